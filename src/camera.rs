@@ -1,0 +1,204 @@
+//! The camera convention of GUIDE.md §3, shared by every path and the reference.
+//!
+//! `w = normalize(E − T)`, `u = normalize(U × w)`, `v = w × u`. Pixel `(i, j)` is
+//! sampled at its centre, row 0 at the top: `x = 2(i + ½)/W − 1`, `y = 1 − 2(j + ½)/H`.
+
+use crate::error::{Error, Result};
+use glam::{DMat4, DVec3, DVec4};
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "projection", rename_all = "lowercase")]
+pub enum Projection {
+    /// Orthographic with the image height in world units.
+    Ortho { height: f64 },
+    /// Perspective with the vertical field of view in degrees.
+    Perspective { fov_deg: f64 },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Camera {
+    pub eye: [f64; 3],
+    pub target: [f64; 3],
+    pub up: [f64; 3],
+    #[serde(flatten)]
+    pub projection: Projection,
+}
+
+/// The orthonormal frame `(u, v, w)` of a camera.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame {
+    pub eye: DVec3,
+    pub u: DVec3,
+    pub v: DVec3,
+    pub w: DVec3,
+}
+
+impl Camera {
+    pub fn new(eye: DVec3, target: DVec3, up: DVec3, projection: Projection) -> Result<Camera> {
+        let c = Camera {
+            eye: eye.to_array(),
+            target: target.to_array(),
+            up: up.to_array(),
+            projection,
+        };
+        c.frame()?;
+        match projection {
+            Projection::Ortho { height } if !(height > 0.0 && height.is_finite()) => {
+                return Err(Error::usage(format!(
+                    "--ortho-height must be positive, got {height}"
+                )))
+            }
+            Projection::Perspective { fov_deg } if !(fov_deg > 0.0 && fov_deg < 179.0) => {
+                return Err(Error::usage(format!(
+                    "--fov must be in (0, 179) degrees, got {fov_deg}"
+                )))
+            }
+            _ => {}
+        }
+        Ok(c)
+    }
+
+    /// The default camera of GUIDE.md §3: orthographic, framing the bounding sphere
+    /// of `bounds`, looking along −z with +y up, turned by `view = (azimuth, elevation)`
+    /// degrees about the bounds' centre (azimuth about +y, then elevation).
+    pub fn framing(bounds: [f64; 6], view: Option<(f64, f64)>) -> Camera {
+        let lo = DVec3::new(bounds[0], bounds[1], bounds[2]);
+        let hi = DVec3::new(bounds[3], bounds[4], bounds[5]);
+        let centre = (lo + hi) * 0.5;
+        let r = ((hi - lo).length() * 0.5).max(1e-12);
+        let (az, el) = view.unwrap_or((0.0, 0.0));
+        let (az, el) = (az.to_radians(), el.to_radians());
+        let dir = DVec3::new(az.sin() * el.cos(), el.sin(), az.cos() * el.cos());
+        let up = DVec3::new(-az.sin() * el.sin(), el.cos(), -az.cos() * el.sin());
+        Camera {
+            eye: (centre + dir * (2.0 * r)).to_array(),
+            target: centre.to_array(),
+            up: up.to_array(),
+            projection: Projection::Ortho {
+                height: 2.0 * r * 1.02,
+            },
+        }
+    }
+
+    pub fn frame(&self) -> Result<Frame> {
+        let e = DVec3::from_array(self.eye);
+        let t = DVec3::from_array(self.target);
+        let up = DVec3::from_array(self.up);
+        let w = e - t;
+        if !(w.length() > 0.0) || !w.is_finite() {
+            return Err(Error::usage("camera: eye and target must differ"));
+        }
+        let w = w.normalize();
+        let u = up.cross(w);
+        if !(u.length() > 1e-12 * up.length()) || !u.is_finite() {
+            return Err(Error::usage(
+                "camera: up must not be parallel to the view direction",
+            ));
+        }
+        let u = u.normalize();
+        Ok(Frame {
+            eye: e,
+            u,
+            v: w.cross(u),
+            w,
+        })
+    }
+
+    pub fn is_ortho(&self) -> bool {
+        matches!(self.projection, Projection::Ortho { .. })
+    }
+
+    /// The ray through the centre of pixel `(i, j)` of a `width × height` image:
+    /// origin and unit direction.
+    pub fn ray(
+        &self,
+        f: &Frame,
+        i: usize,
+        j: usize,
+        width: usize,
+        height: usize,
+    ) -> (DVec3, DVec3) {
+        let x = 2.0 * (i as f64 + 0.5) / width as f64 - 1.0;
+        let y = 1.0 - 2.0 * (j as f64 + 0.5) / height as f64;
+        let aspect = width as f64 / height as f64;
+        match self.projection {
+            Projection::Ortho { height: h } => (
+                f.eye + x * (h * aspect) * 0.5 * f.u + y * (h * 0.5) * f.v,
+                -f.w,
+            ),
+            Projection::Perspective { fov_deg } => {
+                let t = (fov_deg.to_radians() * 0.5).tan();
+                (
+                    f.eye,
+                    (-f.w + x * t * aspect * f.u + y * t * f.v).normalize(),
+                )
+            }
+        }
+    }
+
+    /// World → Vulkan clip space for a `width × height` target, depth mapping
+    /// view distance `near..far` to 0..1. Row 0 of the image is the top (Vulkan's
+    /// framebuffer y runs down, so clip y = −v).
+    pub fn clip_from_world(
+        &self,
+        width: usize,
+        height: usize,
+        near: f64,
+        far: f64,
+    ) -> Result<DMat4> {
+        let f = self.frame()?;
+        // View matrix: rows u, v, w; camera looks along −w.
+        let view = DMat4::from_cols(
+            DVec4::new(f.u.x, f.v.x, f.w.x, 0.0),
+            DVec4::new(f.u.y, f.v.y, f.w.y, 0.0),
+            DVec4::new(f.u.z, f.v.z, f.w.z, 0.0),
+            DVec4::new(-f.u.dot(f.eye), -f.v.dot(f.eye), -f.w.dot(f.eye), 1.0),
+        );
+        let aspect = width as f64 / height as f64;
+        let proj = match self.projection {
+            Projection::Ortho { height: h } => {
+                let sx = 2.0 / (h * aspect);
+                let sy = -2.0 / h;
+                // depth = (−z_view − near)/(far − near)
+                let sz = -1.0 / (far - near);
+                let tz = -near / (far - near);
+                DMat4::from_cols(
+                    DVec4::new(sx, 0.0, 0.0, 0.0),
+                    DVec4::new(0.0, sy, 0.0, 0.0),
+                    DVec4::new(0.0, 0.0, sz, 0.0),
+                    DVec4::new(0.0, 0.0, tz, 1.0),
+                )
+            }
+            Projection::Perspective { fov_deg } => {
+                let t = (fov_deg.to_radians() * 0.5).tan();
+                let sx = 1.0 / (t * aspect);
+                let sy = -1.0 / t;
+                // z_clip = (−z·far/(far−near)) − far·near/(far−near), w_clip = −z.
+                let a = far / (near - far);
+                let b = far * near / (near - far);
+                DMat4::from_cols(
+                    DVec4::new(sx, 0.0, 0.0, 0.0),
+                    DVec4::new(0.0, sy, 0.0, 0.0),
+                    DVec4::new(0.0, 0.0, a, -1.0),
+                    DVec4::new(0.0, 0.0, b, 0.0),
+                )
+            }
+        };
+        Ok(proj * view)
+    }
+
+    pub fn describe(&self) -> String {
+        let p = |a: [f64; 3]| format!("{:.6},{:.6},{:.6}", a[0], a[1], a[2]);
+        let proj = match self.projection {
+            Projection::Ortho { height } => format!("--ortho-height {height:.6}"),
+            Projection::Perspective { fov_deg } => format!("--fov {fov_deg:.6}"),
+        };
+        format!(
+            "--eye {} --target {} --up {} {proj}",
+            p(self.eye),
+            p(self.target),
+            p(self.up)
+        )
+    }
+}

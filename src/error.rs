@@ -1,0 +1,87 @@
+//! Typed errors of the library. `main.rs` maps them to exit codes:
+//! bad input / bad arguments → 2, everything else (device, I/O of outputs) → 1.
+
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Where in a file something went wrong.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Location {
+    Line(usize),
+    Byte(u64),
+    Point(usize),
+    Cell(usize),
+    Whole,
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Location::Line(l) => write!(f, "line {l}"),
+            Location::Byte(b) => write!(f, "byte {b}"),
+            Location::Point(p) => write!(f, "point {p}"),
+            Location::Cell(c) => write!(f, "cell {c}"),
+            Location::Whole => write!(f, "file"),
+        }
+    }
+}
+
+#[derive(Debug, Error)]
+pub enum Error {
+    /// A malformed, truncated or inconsistent input file.
+    #[error("{}: {location}: {message}", file.display())]
+    Input {
+        file: PathBuf,
+        location: Location,
+        message: String,
+    },
+    /// A mesh that is structurally invalid (not tied to a file position).
+    #[error("{source_name}: {location}: {message}")]
+    Mesh {
+        source_name: String,
+        location: Location,
+        message: String,
+    },
+    /// Bad command-line arguments or scene settings.
+    #[error("{0}")]
+    Usage(String),
+    /// Reading or writing a file failed at the OS level.
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The Vulkan device or driver failed.
+    #[error("device: {0}")]
+    Device(String),
+}
+
+impl Error {
+    pub fn input(file: &Path, location: Location, message: impl Into<String>) -> Self {
+        Error::Input {
+            file: file.to_path_buf(),
+            location,
+            message: message.into(),
+        }
+    }
+    pub fn usage(message: impl Into<String>) -> Self {
+        Error::Usage(message.into())
+    }
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+    /// Exit status per GUIDE.md §7: 2 for bad input or arguments, 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Input { .. } | Error::Mesh { .. } | Error::Usage(_) => 2,
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
+            Error::Io { .. } | Error::Device(_) => 1,
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,55 @@
+//! `cellproj info`: a mesh summary, as text or JSON.
+
+use crate::mesh::TetMesh;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+#[derive(Debug, Serialize)]
+pub struct MeshInfo {
+    pub source: String,
+    pub tets: usize,
+    pub points: usize,
+    pub bounds: [f64; 6],
+    pub scalars: BTreeMap<String, [f64; 2]>,
+    pub reoriented: usize,
+    pub degenerate: usize,
+    pub boundary_faces: usize,
+    pub max_edge: f64,
+    pub load_ms: f64,
+}
+
+impl MeshInfo {
+    pub fn new(source: String, mesh: &TetMesh, load_ms: f64) -> MeshInfo {
+        MeshInfo {
+            source,
+            tets: mesh.tets.len(),
+            points: mesh.points.len(),
+            bounds: mesh.bounds(),
+            scalars: mesh
+                .scalars
+                .iter()
+                .map(|f| (f.name.clone(), f.range()))
+                .collect(),
+            reoriented: mesh.report.reoriented,
+            degenerate: mesh.report.degenerate,
+            boundary_faces: mesh.boundary_faces().len(),
+            max_edge: mesh.max_edge_length(),
+            load_ms,
+        }
+    }
+
+    pub fn text(&self) -> String {
+        let b = self.bounds;
+        let mut s = format!(
+            "{}\n  tets            {}\n  points          {}\n  bounds          [{:.6}, {:.6}] × [{:.6}, {:.6}] × [{:.6}, {:.6}]\n  boundary faces  {}\n  reoriented      {}\n  degenerate      {}\n  max edge        {:.6}\n  loaded in       {:.1} ms\n  scalars",
+            self.source, self.tets, self.points, b[0], b[3], b[1], b[4], b[2], b[5], self.boundary_faces, self.reoriented, self.degenerate, self.max_edge, self.load_ms
+        );
+        if self.scalars.is_empty() {
+            s.push_str("         (none)");
+        }
+        for (name, r) in &self.scalars {
+            s.push_str(&format!("\n    {name:<16} [{:.6}, {:.6}]", r[0], r[1]));
+        }
+        s
+    }
+}

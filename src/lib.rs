@@ -1,0 +1,17 @@
+//! cellproj — view-independent cell projection of tetrahedral meshes
+//! (Weiler, Kraus, Ertl: "Hardware-Based View-Independent Cell Projection", 2002).
+//!
+//! See `docs/architecture.md` for how the modules fit together.
+
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN as well.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod camera;
+pub mod error;
+pub mod info;
+pub mod mesh;
+pub mod optics;
+pub mod scene;
+pub mod synth;
+
+pub use error::{Error, Result};

@@ -1,0 +1,295 @@
+//! The tetrahedral mesh: f64 positions, named point scalars, tets as `[u32; 4]`,
+//! validated on construction, with face adjacency computed once.
+//!
+//! Conventions: face `i` of a tet is the face opposite its vertex `i` (ALGORITHM.md §2).
+//! After validation every tet has positive orientation:
+//! `(p1 − p0) · ((p2 − p0) × (p3 − p0)) > 0`.
+
+pub mod cells;
+pub mod gmsh;
+pub mod plot3d;
+pub mod reader;
+pub mod tetgen;
+pub mod vtk;
+pub mod vtu;
+
+pub use reader::{load, Format, LoadOptions};
+
+use crate::error::{Error, Location, Result};
+use glam::DVec3;
+
+/// Marks "no neighbour": the face lies on the boundary.
+pub const BOUNDARY: u32 = u32::MAX;
+
+/// Relative volume below which a tet counts as degenerate:
+/// `|6·V| < DEGENERATE_REL · (max edge)³`. A regular tet has `6V/e³ ≈ 0.707`.
+pub const DEGENERATE_REL: f64 = 1e-9;
+
+#[derive(Debug, Clone)]
+pub struct ScalarField {
+    pub name: String,
+    pub values: Vec<f64>,
+}
+
+impl ScalarField {
+    pub fn range(&self) -> [f64; 2] {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for &v in &self.values {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        [lo, hi]
+    }
+}
+
+/// What validation changed or found.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ValidationReport {
+    /// Tets whose vertex order was swapped to make their orientation positive.
+    pub reoriented: usize,
+    /// Tets whose volume is tiny relative to their edge lengths (kept, but they
+    /// contribute nothing and the render layouts skip them).
+    pub degenerate: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct TetMesh {
+    pub points: Vec<DVec3>,
+    pub tets: Vec<[u32; 4]>,
+    pub scalars: Vec<ScalarField>,
+    pub report: ValidationReport,
+    /// `neighbors[t][i]`: the tet across face `i` of tet `t`, or [`BOUNDARY`].
+    pub neighbors: Vec<[u32; 4]>,
+    /// Degenerate flag per tet.
+    pub degenerate: Vec<bool>,
+}
+
+/// The three vertex slots of face `i` (opposite vertex `i`), ordered so that the
+/// face is counter-clockwise seen from outside a positively oriented tet.
+pub const FACE_VERTS: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+
+impl TetMesh {
+    /// Validates and builds a mesh. `source_name` names the file (or synthetic scene)
+    /// in error messages.
+    pub fn new(
+        source_name: &str,
+        points: Vec<DVec3>,
+        mut tets: Vec<[u32; 4]>,
+        scalars: Vec<ScalarField>,
+    ) -> Result<TetMesh> {
+        let err = |location, message: String| Error::Mesh {
+            source_name: source_name.to_string(),
+            location,
+            message,
+        };
+        if points.is_empty() || tets.is_empty() {
+            return Err(err(
+                Location::Whole,
+                format!(
+                    "empty mesh ({} points, {} tetrahedra)",
+                    points.len(),
+                    tets.len()
+                ),
+            ));
+        }
+        if points.len() > u32::MAX as usize - 1 {
+            return Err(err(
+                Location::Whole,
+                "too many points for u32 indices".into(),
+            ));
+        }
+        for (i, p) in points.iter().enumerate() {
+            if !p.is_finite() {
+                return Err(err(
+                    Location::Point(i),
+                    format!("position is not finite ({}, {}, {})", p.x, p.y, p.z),
+                ));
+            }
+        }
+        for f in &scalars {
+            if f.values.len() != points.len() {
+                return Err(err(
+                    Location::Whole,
+                    format!(
+                        "scalar '{}' has {} values for {} points",
+                        f.name,
+                        f.values.len(),
+                        points.len()
+                    ),
+                ));
+            }
+            if let Some(i) = f.values.iter().position(|v| !v.is_finite()) {
+                return Err(err(
+                    Location::Point(i),
+                    format!("scalar '{}' is not finite ({})", f.name, f.values[i]),
+                ));
+            }
+        }
+        let n = points.len() as u32;
+        let mut report = ValidationReport::default();
+        let mut degenerate = vec![false; tets.len()];
+        for (c, t) in tets.iter_mut().enumerate() {
+            if let Some(&bad) = t.iter().find(|&&v| v >= n) {
+                return Err(err(
+                    Location::Cell(c),
+                    format!("vertex index {bad} out of range (mesh has {n} points)"),
+                ));
+            }
+            if t[0] == t[1]
+                || t[0] == t[2]
+                || t[0] == t[3]
+                || t[1] == t[2]
+                || t[1] == t[3]
+                || t[2] == t[3]
+            {
+                degenerate[c] = true;
+                report.degenerate += 1;
+                continue;
+            }
+            let p = t.map(|v| points[v as usize]);
+            let vol6 = (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]));
+            let e = max_edge(&p);
+            if !(vol6.abs() >= DEGENERATE_REL * e * e * e) || e == 0.0 {
+                degenerate[c] = true;
+                report.degenerate += 1;
+            } else if vol6 < 0.0 {
+                t.swap(2, 3);
+                report.reoriented += 1;
+            }
+        }
+        let neighbors = face_adjacency(&tets).map_err(|(c, msg)| err(Location::Cell(c), msg))?;
+        Ok(TetMesh {
+            points,
+            tets,
+            scalars,
+            report,
+            neighbors,
+            degenerate,
+        })
+    }
+
+    pub fn scalar(&self, name: &str) -> Option<&ScalarField> {
+        self.scalars.iter().find(|f| f.name == name)
+    }
+
+    /// The scalar a scene uses when it names none: the first one.
+    pub fn scalar_or_default(&self, name: Option<&str>) -> Result<&ScalarField> {
+        match name {
+            Some(n) => self.scalar(n).ok_or_else(|| {
+                Error::usage(format!(
+                    "no scalar named '{n}' (have: {})",
+                    self.scalar_names().join(", ")
+                ))
+            }),
+            None => self
+                .scalars
+                .first()
+                .ok_or_else(|| Error::usage("the mesh has no point scalars")),
+        }
+    }
+
+    pub fn scalar_names(&self) -> Vec<String> {
+        self.scalars.iter().map(|f| f.name.clone()).collect()
+    }
+
+    /// `[xmin, ymin, zmin, xmax, ymax, zmax]`.
+    pub fn bounds(&self) -> [f64; 6] {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for p in &self.points {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        [lo.x, lo.y, lo.z, hi.x, hi.y, hi.z]
+    }
+
+    pub fn tet_points(&self, t: usize) -> [DVec3; 4] {
+        self.tets[t].map(|v| self.points[v as usize])
+    }
+
+    /// Faces with no neighbour, as `(tet, face)`.
+    pub fn boundary_faces(&self) -> Vec<(u32, u8)> {
+        let mut out = Vec::new();
+        for (t, nb) in self.neighbors.iter().enumerate() {
+            if self.degenerate[t] {
+                continue;
+            }
+            for (f, &n) in nb.iter().enumerate() {
+                if n == BOUNDARY {
+                    out.push((t as u32, f as u8));
+                }
+            }
+        }
+        out
+    }
+
+    /// The longest edge of the whole mesh.
+    pub fn max_edge_length(&self) -> f64 {
+        (0..self.tets.len())
+            .filter(|&t| !self.degenerate[t])
+            .map(|t| max_edge(&self.tet_points(t)))
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The longest of a tet's six edges.
+pub fn max_edge(p: &[DVec3; 4]) -> f64 {
+    let mut m: f64 = 0.0;
+    for i in 0..4 {
+        for j in i + 1..4 {
+            m = m.max(p[i].distance(p[j]));
+        }
+    }
+    m
+}
+
+/// Neighbour across each face, by sorting the faces' vertex triples. A face
+/// shared by more than two tets is an error naming one of the cells.
+fn face_adjacency(tets: &[[u32; 4]]) -> std::result::Result<Vec<[u32; 4]>, (usize, String)> {
+    let mut faces: Vec<([u32; 3], u32)> = Vec::with_capacity(tets.len() * 4);
+    for (t, tv) in tets.iter().enumerate() {
+        let repeated = (0..4).any(|i| (i + 1..4).any(|j| tv[i] == tv[j]));
+        if repeated {
+            continue; // a collapsed cell has no faces to share
+        }
+        for (f, fv) in FACE_VERTS.iter().enumerate() {
+            let mut key = fv.map(|i| tv[i]);
+            key.sort_unstable();
+            faces.push((key, (t as u32) * 4 + f as u32));
+        }
+    }
+    faces.sort_unstable();
+    let mut neighbors = vec![[BOUNDARY; 4]; tets.len()];
+    let mut i = 0;
+    while i < faces.len() {
+        let mut j = i + 1;
+        while j < faces.len() && faces[j].0 == faces[i].0 {
+            j += 1;
+        }
+        match j - i {
+            1 => {}
+            2 => {
+                let (a, b) = (faces[i].1, faces[i + 1].1);
+                neighbors[(a / 4) as usize][(a % 4) as usize] = b / 4;
+                neighbors[(b / 4) as usize][(b % 4) as usize] = a / 4;
+            }
+            k => {
+                let cells: Vec<String> =
+                    faces[i..j].iter().map(|f| (f.1 / 4).to_string()).collect();
+                return Err((
+                    (faces[i].1 / 4) as usize,
+                    format!(
+                        "face ({}, {}, {}) is shared by {k} cells ({}); a tetrahedral mesh allows two",
+                        faces[i].0[0],
+                        faces[i].0[1],
+                        faces[i].0[2],
+                        cells.join(", ")
+                    ),
+                ));
+            }
+        }
+        i = j;
+    }
+    Ok(neighbors)
+}

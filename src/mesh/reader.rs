@@ -1,0 +1,288 @@
+//! Choosing a reader, and the cursor every reader parses with. The cursor knows
+//! the file name, the byte offset and the line, so every error can name the place;
+//! it checks each count against the bytes actually left before anything is sized
+//! by it.
+
+use super::TetMesh;
+use crate::error::{Error, Location, Result};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Vtk,
+    Vtu,
+    Plot3d,
+    Gmsh,
+    Tetgen,
+}
+
+impl Format {
+    pub const NAMES: &'static str = "vtk, vtu, plot3d, msh, tetgen";
+
+    pub fn parse(s: &str) -> Result<Format> {
+        match s.to_ascii_lowercase().as_str() {
+            "vtk" => Ok(Format::Vtk),
+            "vtu" => Ok(Format::Vtu),
+            "plot3d" | "p3d" | "xyz" | "bin" => Ok(Format::Plot3d),
+            "msh" | "gmsh" => Ok(Format::Gmsh),
+            "tetgen" | "node" | "ele" => Ok(Format::Tetgen),
+            other => Err(Error::usage(format!(
+                "unknown mesh format '{other}' (known: {})",
+                Format::NAMES
+            ))),
+        }
+    }
+
+    /// By extension: `.vtk`, `.vtu`, `.msh`, `.node`/`.ele`, `.xyz`/`.bin`/`.p3d`/`.g` (PLOT3D).
+    pub fn from_path(path: &Path) -> Result<Format> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .unwrap_or_default();
+        match ext.as_str() {
+            "vtk" => Ok(Format::Vtk),
+            "vtu" => Ok(Format::Vtu),
+            "msh" => Ok(Format::Gmsh),
+            "node" | "ele" => Ok(Format::Tetgen),
+            "xyz" | "bin" | "p3d" | "g" | "x" => Ok(Format::Plot3d),
+            _ => Err(Error::usage(format!(
+                "{}: cannot tell the mesh format from the extension; pass --format ({})",
+                path.display(),
+                Format::NAMES
+            ))),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    pub format: Option<Format>,
+    /// PLOT3D solution (q) file.
+    pub solution: Option<PathBuf>,
+}
+
+/// Reads and validates a mesh file.
+pub fn load(path: &Path, opts: &LoadOptions) -> Result<TetMesh> {
+    let format = match opts.format {
+        Some(f) => f,
+        None => Format::from_path(path)?,
+    };
+    if opts.solution.is_some() && format != Format::Plot3d {
+        return Err(Error::usage("--solution applies to PLOT3D grids only"));
+    }
+    match format {
+        Format::Vtk => super::vtk::read(path),
+        Format::Vtu => super::vtu::read(path),
+        Format::Plot3d => super::plot3d::read(path, opts.solution.as_deref()),
+        Format::Gmsh => super::gmsh::read(path),
+        Format::Tetgen => super::tetgen::read(path),
+    }
+}
+
+pub fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| Error::io(path, e))
+}
+
+/// Builds the mesh and turns structural mesh errors into errors naming the file.
+pub fn finish_mesh(
+    path: &Path,
+    points: Vec<glam::DVec3>,
+    tets: Vec<[u32; 4]>,
+    scalars: Vec<super::ScalarField>,
+) -> Result<TetMesh> {
+    TetMesh::new(&path.display().to_string(), points, tets, scalars)
+}
+
+/// A position in a file being parsed: bytes, offset, line.
+pub struct Cursor<'a> {
+    pub data: &'a [u8],
+    pub pos: usize,
+    pub line: usize,
+    pub file: &'a Path,
+}
+
+impl<'a> Cursor<'a> {
+    pub fn new(file: &'a Path, data: &'a [u8]) -> Self {
+        Cursor {
+            data,
+            pos: 0,
+            line: 1,
+            file,
+        }
+    }
+
+    pub fn remaining(&self) -> usize {
+        self.data.len() - self.pos
+    }
+
+    pub fn at_end(&self) -> bool {
+        self.pos >= self.data.len()
+    }
+
+    /// An error at the current line (text formats).
+    pub fn err_line(&self, msg: impl Into<String>) -> Error {
+        Error::input(self.file, Location::Line(self.line), msg)
+    }
+
+    /// An error at the current byte offset (binary data).
+    pub fn err_byte(&self, msg: impl Into<String>) -> Error {
+        Error::input(self.file, Location::Byte(self.pos as u64), msg)
+    }
+
+    pub fn skip_space(&mut self) {
+        while self.pos < self.data.len() {
+            match self.data[self.pos] {
+                b'\n' => {
+                    self.line += 1;
+                    self.pos += 1;
+                }
+                b' ' | b'\t' | b'\r' => self.pos += 1,
+                _ => break,
+            }
+        }
+    }
+
+    /// Next whitespace-separated token, or `None` at the end of the file.
+    pub fn token(&mut self) -> Option<&'a str> {
+        self.skip_space();
+        let start = self.pos;
+        while self.pos < self.data.len() && !self.data[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+        if start == self.pos {
+            return None;
+        }
+        std::str::from_utf8(&self.data[start..self.pos])
+            .ok()
+            .or(Some("\u{fffd}"))
+    }
+
+    pub fn expect_token(&mut self, what: &str) -> Result<&'a str> {
+        match self.token() {
+            Some(t) => Ok(t),
+            None => Err(self.err_line(format!("unexpected end of file, expected {what}"))),
+        }
+    }
+
+    pub fn expect_usize(&mut self, what: &str) -> Result<usize> {
+        let t = self.expect_token(what)?;
+        t.parse::<usize>().map_err(|_| {
+            self.err_line(format!(
+                "expected {what} (a non-negative integer), found '{t}'"
+            ))
+        })
+    }
+
+    pub fn expect_i64(&mut self, what: &str) -> Result<i64> {
+        let t = self.expect_token(what)?;
+        t.parse::<i64>()
+            .map_err(|_| self.err_line(format!("expected {what} (an integer), found '{t}'")))
+    }
+
+    pub fn expect_f64(&mut self, what: &str) -> Result<f64> {
+        let t = self.expect_token(what)?;
+        parse_f64(t)
+            .ok_or_else(|| self.err_line(format!("expected {what} (a number), found '{t}'")))
+    }
+
+    /// The rest of the current line (without the newline), advancing past it.
+    pub fn rest_of_line(&mut self) -> &'a str {
+        let start = self.pos;
+        while self.pos < self.data.len() && self.data[self.pos] != b'\n' {
+            self.pos += 1;
+        }
+        let s = std::str::from_utf8(&self.data[start..self.pos]).unwrap_or("");
+        if self.pos < self.data.len() {
+            self.pos += 1;
+            self.line += 1;
+        }
+        s.trim_end_matches('\r')
+    }
+
+    /// Skips to just after the next newline (binary blocks follow their header line).
+    pub fn skip_line_end(&mut self) {
+        self.rest_of_line();
+    }
+
+    /// Checks that `count` items of `size` bytes fit in what is left.
+    pub fn need(&self, count: usize, size: usize, what: &str) -> Result<()> {
+        match count.checked_mul(size) {
+            Some(n) if n <= self.remaining() => Ok(()),
+            _ => Err(self.err_byte(format!(
+                "truncated: {what} needs {count} × {size} bytes, only {} left",
+                self.remaining()
+            ))),
+        }
+    }
+
+    pub fn bytes(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
+        self.need(n, 1, what)?;
+        let s = &self.data[self.pos..self.pos + n];
+        // Binary blocks may contain newlines; keep the line count honest.
+        self.line += s.iter().filter(|&&b| b == b'\n').count();
+        self.pos += n;
+        Ok(s)
+    }
+
+    pub fn u32_at(&mut self, big_endian: bool, what: &str) -> Result<u32> {
+        let b: [u8; 4] = self.bytes(4, what)?.try_into().unwrap_or([0; 4]);
+        Ok(if big_endian {
+            u32::from_be_bytes(b)
+        } else {
+            u32::from_le_bytes(b)
+        })
+    }
+
+    pub fn i32_at(&mut self, big_endian: bool, what: &str) -> Result<i32> {
+        Ok(self.u32_at(big_endian, what)? as i32)
+    }
+
+    pub fn u64_at(&mut self, big_endian: bool, what: &str) -> Result<u64> {
+        let b: [u8; 8] = self.bytes(8, what)?.try_into().unwrap_or([0; 8]);
+        Ok(if big_endian {
+            u64::from_be_bytes(b)
+        } else {
+            u64::from_le_bytes(b)
+        })
+    }
+
+    pub fn f32_at(&mut self, big_endian: bool, what: &str) -> Result<f32> {
+        Ok(f32::from_bits(self.u32_at(big_endian, what)?))
+    }
+
+    pub fn f64_at(&mut self, big_endian: bool, what: &str) -> Result<f64> {
+        Ok(f64::from_bits(self.u64_at(big_endian, what)?))
+    }
+}
+
+/// Parses a number as written by Fortran/C programs (`1.5`, `1e3`, `1.5D+02`, `nan`).
+pub fn parse_f64(t: &str) -> Option<f64> {
+    t.parse::<f64>()
+        .ok()
+        .or_else(|| t.replace(['D', 'd'], "e").parse::<f64>().ok())
+}
+
+/// Checks that a count read from a file is at most what the remaining bytes can
+/// hold at `min_bytes` each (ASCII: at least 2 bytes a number, "0 ").
+pub fn plausible_count(c: &Cursor, count: usize, min_bytes: usize, what: &str) -> Result<()> {
+    if count.saturating_mul(min_bytes) > c.remaining() + min_bytes {
+        return Err(c.err_line(format!(
+            "{what} count {count} is larger than the rest of the file can hold ({} bytes left)",
+            c.remaining()
+        )));
+    }
+    Ok(())
+}
+
+/// Checks a vertex index against the number of points; names the cell on failure.
+pub fn check_index(file: &Path, cell: usize, v: i64, npoints: usize) -> Result<u32> {
+    if v < 0 || v as u64 >= npoints as u64 {
+        return Err(Error::input(
+            file,
+            Location::Cell(cell),
+            format!("vertex index {v} out of range (file has {npoints} points)"),
+        ));
+    }
+    Ok(v as u32)
+}

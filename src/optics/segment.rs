@@ -1,0 +1,189 @@
+//! Exact integrals over one ray segment through a tet: the scalar runs linearly
+//! from `s_f` (entry) to `s_b` (exit) over the length `l` (Eq. 1, §3.1), and the
+//! TF is piecewise linear in `s`, so every integrand is a polynomial in `x` on
+//! each piece between TF knots. These closed forms are the ground truth of the
+//! reference renderer and the values the pre-integration tables store.
+
+use super::tf::TransferFunction;
+
+/// Breakpoints of `[s_f, s_b]` (in `s`, ascending from `s_f` towards `s_b`) at the
+/// TF's knots, as fractions `u ∈ [0, 1]` of the segment.
+fn pieces(tf: &TransferFunction, sf: f64, sb: f64) -> Vec<f64> {
+    let mut u = vec![0.0];
+    if sb != sf {
+        let (lo, hi) = (sf.min(sb), sf.max(sb));
+        let mut k: Vec<f64> = tf
+            .knots_between(lo, hi)
+            .map(|s| (s - sf) / (sb - sf))
+            .collect();
+        k.sort_by(f64::total_cmp);
+        u.extend(k);
+    }
+    u.push(1.0);
+    u
+}
+
+fn lerp4(a: [f64; 4], b: [f64; 4], t: f64) -> [f64; 4] {
+    std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
+}
+
+/// Mean over the segment of `(a·r, a·g, a·b, a)` — exact: on each piece the
+/// product of two linear functions is quadratic, which Simpson's rule integrates
+/// exactly.
+pub fn mean_emission(tf: &TransferFunction, sf: f64, sb: f64) -> [f64; 4] {
+    let u = pieces(tf, sf, sb);
+    let s_at = |t: f64| sf + t * (sb - sf);
+    let mut acc = [0.0; 4];
+    for w in u.windows(2) {
+        let (u0, u1) = (w[0], w[1]);
+        let h = u1 - u0;
+        if h <= 0.0 {
+            continue;
+        }
+        let c0 = tf.eval(s_at(u0));
+        let c1 = tf.eval(s_at(u1));
+        let cm = lerp4(c0, c1, 0.5); // TF is linear on the piece
+        let f = |c: [f64; 4]| [c[3] * c[0], c[3] * c[1], c[3] * c[2], c[3]];
+        let (f0, fm, f1) = (f(c0), f(cm), f(c1));
+        for i in 0..4 {
+            acc[i] += h / 6.0 * (f0[i] + 4.0 * fm[i] + f1[i]);
+        }
+    }
+    acc
+}
+
+/// Emission only: `(∫ k·a·rgb dx, ∫ k·a dx)` over the segment (GUIDE.md §4).
+pub fn emission(tf: &TransferFunction, k: f64, sf: f64, sb: f64, l: f64) -> [f64; 4] {
+    mean_emission(tf, sf, sb).map(|m| m * k * l)
+}
+
+/// Optical depth `τ = ∫ k·a dx` over the segment.
+pub fn optical_depth(tf: &TransferFunction, k: f64, sf: f64, sb: f64, l: f64) -> f64 {
+    mean_emission(tf, sf, sb)[3] * k * l
+}
+
+/// Componentwise maximum of the TF over `[min(s_f, s_b), max(s_f, s_b)]`: the
+/// maximum of a piecewise linear function is at an end or a knot.
+pub fn max_tf(tf: &TransferFunction, sf: f64, sb: f64) -> [f64; 4] {
+    let (lo, hi) = (sf.min(sb), sf.max(sb));
+    let mut m = tf.eval(lo);
+    let mut upd = |c: [f64; 4]| {
+        for i in 0..4 {
+            m[i] = m[i].max(c[i]);
+        }
+    };
+    upd(tf.eval(hi));
+    for s in tf.knots_between(lo, hi) {
+        upd(tf.eval(s));
+    }
+    m
+}
+
+/// Emission–absorption over one segment, front to back:
+/// `C = ∫₀ˡ k·a·rgb·exp(−∫₀ˣ k·a) dx`, returned with the segment's transmittance.
+/// On each TF piece `a` and `rgb` are linear in `x` and `τ(x)` quadratic; the
+/// integral is done by adaptive Simpson to absolute tolerance `tol` per piece
+/// (relative to the piece's emission bound), with the transmittance exact.
+pub fn volume(
+    tf: &TransferFunction,
+    k: f64,
+    sf: f64,
+    sb: f64,
+    l: f64,
+    tol: f64,
+) -> ([f64; 3], f64) {
+    let u = pieces(tf, sf, sb);
+    let s_at = |t: f64| sf + t * (sb - sf);
+    let mut c = [0.0; 3];
+    let mut tau0 = 0.0; // optical depth before the piece
+    for w in u.windows(2) {
+        let (x0, x1) = (w[0] * l, w[1] * l);
+        let h = x1 - x0;
+        if h <= 0.0 {
+            continue;
+        }
+        let e0 = tf.eval(s_at(w[0]));
+        let e1 = tf.eval(s_at(w[1]));
+        // On the piece, with y = x − x0: a(y) = a0 + a1·y, τ(y) = k(a0·y + a1·y²/2).
+        let a0 = e0[3];
+        let a1 = (e1[3] - e0[3]) / h;
+        let f = |y: f64| -> [f64; 3] {
+            let t = y / h;
+            let a = a0 + a1 * y;
+            let tr = (-(tau0 + k * (a0 * y + 0.5 * a1 * y * y))).exp();
+            std::array::from_fn(|i| k * a * (e0[i] + t * (e1[i] - e0[i])) * tr)
+        };
+        let piece = adaptive_simpson3(&f, 0.0, h, tol, 48);
+        for i in 0..3 {
+            c[i] += piece[i];
+        }
+        tau0 += k * h * 0.5 * (e0[3] + e1[3]);
+    }
+    (c, (-tau0).exp())
+}
+
+fn simpson3(fa: [f64; 3], fm: [f64; 3], fb: [f64; 3], h: f64) -> [f64; 3] {
+    std::array::from_fn(|i| h / 6.0 * (fa[i] + 4.0 * fm[i] + fb[i]))
+}
+
+/// Adaptive Simpson for a 3-vector integrand; stops when the Richardson estimate
+/// of the error is below `tol` in every component.
+pub fn adaptive_simpson3(
+    f: &dyn Fn(f64) -> [f64; 3],
+    a: f64,
+    b: f64,
+    tol: f64,
+    depth: u32,
+) -> [f64; 3] {
+    let fa = f(a);
+    let fb = f(b);
+    let m = 0.5 * (a + b);
+    let fm = f(m);
+    let whole = simpson3(fa, fm, fb, b - a);
+    rec(f, a, b, fa, fm, fb, whole, tol, depth)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn rec(
+    f: &dyn Fn(f64) -> [f64; 3],
+    a: f64,
+    b: f64,
+    fa: [f64; 3],
+    fm: [f64; 3],
+    fb: [f64; 3],
+    whole: [f64; 3],
+    tol: f64,
+    depth: u32,
+) -> [f64; 3] {
+    let m = 0.5 * (a + b);
+    let lm = 0.5 * (a + m);
+    let rm = 0.5 * (m + b);
+    let flm = f(lm);
+    let frm = f(rm);
+    let left = simpson3(fa, flm, fm, m - a);
+    let right = simpson3(fm, frm, fb, b - m);
+    let err = (0..3)
+        .map(|i| (left[i] + right[i] - whole[i]).abs())
+        .fold(0.0, f64::max);
+    if depth == 0 || err <= 15.0 * tol {
+        return std::array::from_fn(|i| {
+            left[i] + right[i] + (left[i] + right[i] - whole[i]) / 15.0
+        });
+    }
+    let l = rec(f, a, m, fa, flm, fm, left, tol * 0.5, depth - 1);
+    let r = rec(f, m, b, fm, frm, fb, right, tol * 0.5, depth - 1);
+    std::array::from_fn(|i| l[i] + r[i])
+}
+
+/// Where along the segment (as a length from the entry) the scalar first
+/// crosses `value`, if it does.
+pub fn crossing(sf: f64, sb: f64, l: f64, value: f64) -> Option<f64> {
+    let (lo, hi) = (sf.min(sb), sf.max(sb));
+    if value < lo || value > hi {
+        return None;
+    }
+    if sb == sf {
+        return Some(0.0);
+    }
+    Some(l * (value - sf) / (sb - sf))
+}

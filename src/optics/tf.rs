@@ -1,0 +1,238 @@
+//! Transfer functions: `TF(s) = (r, g, b, a)`, piecewise linear between control
+//! points in data values, constant beyond the ends. Presets are defined on [0, 1]
+//! and stretched over the scalar's range (or `--tf-range`).
+
+use crate::error::{Error, Location, Result};
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransferFunction {
+    /// Sorted by `s`; at least one point.
+    pub points: Vec<(f64, [f64; 4])>,
+}
+
+pub const PRESETS: &str = "gray, cool-to-warm, viridis, unit";
+
+impl TransferFunction {
+    pub fn new(mut points: Vec<(f64, [f64; 4])>) -> Result<Self> {
+        if points.is_empty() {
+            return Err(Error::usage("transfer function has no points"));
+        }
+        for (s, c) in &points {
+            if !s.is_finite() || c.iter().any(|v| !v.is_finite()) {
+                return Err(Error::usage(format!(
+                    "transfer function point at s = {s} is not finite"
+                )));
+            }
+        }
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(TransferFunction { points })
+    }
+
+    /// A named preset, on [0, 1].
+    pub fn preset(name: &str) -> Option<Self> {
+        let pts: Vec<(f64, [f64; 4])> = match name {
+            "gray" => vec![(0.0, [0.0, 0.0, 0.0, 0.0]), (1.0, [1.0, 1.0, 1.0, 1.0])],
+            "unit" => vec![(0.0, [1.0; 4])],
+            "cool-to-warm" => vec![
+                (0.0, [0.230, 0.299, 0.754, 0.0]),
+                (0.5, [0.865, 0.865, 0.865, 0.5]),
+                (1.0, [0.706, 0.016, 0.150, 1.0]),
+            ],
+            "viridis" => vec![
+                (0.0, [0.267, 0.005, 0.329, 0.0]),
+                (0.25, [0.229, 0.322, 0.546, 0.25]),
+                (0.5, [0.128, 0.567, 0.551, 0.5]),
+                (0.75, [0.369, 0.789, 0.383, 0.75]),
+                (1.0, [0.993, 0.906, 0.144, 1.0]),
+            ],
+            _ => return None,
+        };
+        Some(TransferFunction { points: pts })
+    }
+
+    /// Parses `--tf SPEC`: a preset name, inline points `"s,r,g,b,a;…"`, or a
+    /// path to a ParaView colour-map JSON. Returns the TF and whether it is a
+    /// preset (defined on [0, 1], to be stretched over the data range).
+    pub fn parse_spec(spec: &str) -> Result<(Self, bool)> {
+        if let Some(tf) = Self::preset(spec) {
+            return Ok((tf, true));
+        }
+        if spec.contains(',') && !Path::new(spec).exists() {
+            let mut pts = Vec::new();
+            for (k, p) in spec.split(';').filter(|p| !p.trim().is_empty()).enumerate() {
+                let v: Vec<f64> = p
+                    .split(',')
+                    .map(|x| x.trim().parse::<f64>())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|_| {
+                        Error::usage(format!("--tf point {k} '{p}': expected s,r,g,b,a numbers"))
+                    })?;
+                if v.len() != 5 {
+                    return Err(Error::usage(format!(
+                        "--tf point {k} '{p}': expected 5 numbers s,r,g,b,a, got {}",
+                        v.len()
+                    )));
+                }
+                pts.push((v[0], [v[1], v[2], v[3], v[4]]));
+            }
+            return Ok((Self::new(pts)?, false));
+        }
+        let path = Path::new(spec);
+        if path.exists() {
+            return Ok((Self::from_paraview(path)?, false));
+        }
+        Err(Error::usage(format!(
+            "--tf '{spec}': not a preset ({PRESETS}), inline points or an existing file"
+        )))
+    }
+
+    /// A ParaView colour-map JSON: `RGBPoints` `[x, r, g, b, …]` and optional
+    /// opacity `Points` `[x, a, 0.5, 0, …]`. The file may hold one map or a list.
+    pub fn from_paraview(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| Error::input(path, Location::Line(e.line()), format!("JSON: {e}")))?;
+        let map = match &v {
+            serde_json::Value::Array(a) => a.first().cloned().unwrap_or(serde_json::Value::Null),
+            other => other.clone(),
+        };
+        let nums = |key: &str| -> Result<Option<Vec<f64>>> {
+            match map.get(key) {
+                None => Ok(None),
+                Some(serde_json::Value::Array(a)) => a
+                    .iter()
+                    .map(|x| {
+                        x.as_f64().ok_or_else(|| {
+                            Error::input(
+                                path,
+                                Location::Whole,
+                                format!("'{key}' holds a non-number"),
+                            )
+                        })
+                    })
+                    .collect::<Result<Vec<f64>>>()
+                    .map(Some),
+                Some(_) => Err(Error::input(
+                    path,
+                    Location::Whole,
+                    format!("'{key}' is not an array"),
+                )),
+            }
+        };
+        let rgb = nums("RGBPoints")?.ok_or_else(|| {
+            Error::input(
+                path,
+                Location::Whole,
+                "no 'RGBPoints' (is it a ParaView colour map?)",
+            )
+        })?;
+        if rgb.len() < 4 || rgb.len() % 4 != 0 {
+            return Err(Error::input(
+                path,
+                Location::Whole,
+                format!(
+                    "'RGBPoints' has {} numbers, expected groups of 4",
+                    rgb.len()
+                ),
+            ));
+        }
+        let opacity = nums("Points")?;
+        if let Some(o) = &opacity {
+            if o.len() < 4 || o.len() % 4 != 0 {
+                return Err(Error::input(
+                    path,
+                    Location::Whole,
+                    format!("'Points' has {} numbers, expected groups of 4", o.len()),
+                ));
+            }
+        }
+        let colour = |s: f64| -> [f64; 3] {
+            let pts: Vec<(f64, [f64; 4])> = rgb
+                .chunks(4)
+                .map(|c| (c[0], [c[1], c[2], c[3], 0.0]))
+                .collect();
+            let c = eval_points(&pts, s);
+            [c[0], c[1], c[2]]
+        };
+        let alpha = |s: f64| -> f64 {
+            match &opacity {
+                Some(o) => {
+                    let pts: Vec<(f64, [f64; 4])> =
+                        o.chunks(4).map(|c| (c[0], [c[1], 0.0, 0.0, 0.0])).collect();
+                    eval_points(&pts, s)[0]
+                }
+                None => 1.0,
+            }
+        };
+        // Union of both sets of positions keeps the map exactly piecewise linear
+        // in each channel (colour and opacity are each linear between them).
+        let mut xs: Vec<f64> = rgb.chunks(4).map(|c| c[0]).collect();
+        if let Some(o) = &opacity {
+            xs.extend(o.chunks(4).map(|c| c[0]));
+        }
+        xs.sort_by(f64::total_cmp);
+        xs.dedup();
+        let pts = xs
+            .iter()
+            .map(|&s| {
+                let c = colour(s);
+                (s, [c[0], c[1], c[2], alpha(s)])
+            })
+            .collect();
+        Self::new(pts).map_err(|e| Error::input(path, Location::Whole, e.to_string()))
+    }
+
+    /// Maps the TF's own span `[first, last]` linearly onto `[lo, hi]`.
+    pub fn rescaled(&self, lo: f64, hi: f64) -> Self {
+        let a = self.points[0].0;
+        let b = self.points[self.points.len() - 1].0;
+        let span = b - a;
+        let points = self
+            .points
+            .iter()
+            .map(|&(s, c)| {
+                (
+                    if span > 0.0 {
+                        lo + (s - a) / span * (hi - lo)
+                    } else {
+                        lo
+                    },
+                    c,
+                )
+            })
+            .collect();
+        TransferFunction { points }
+    }
+
+    pub fn eval(&self, s: f64) -> [f64; 4] {
+        eval_points(&self.points, s)
+    }
+
+    /// Control-point positions strictly between `lo` and `hi`.
+    pub fn knots_between(&self, lo: f64, hi: f64) -> impl Iterator<Item = f64> + '_ {
+        self.points
+            .iter()
+            .map(|p| p.0)
+            .filter(move |&s| s > lo && s < hi)
+    }
+
+    pub fn max_alpha(&self) -> f64 {
+        self.points.iter().map(|p| p.1[3]).fold(0.0, f64::max)
+    }
+}
+
+fn eval_points(p: &[(f64, [f64; 4])], s: f64) -> [f64; 4] {
+    if s <= p[0].0 {
+        return p[0].1;
+    }
+    let last = p[p.len() - 1];
+    if s >= last.0 {
+        return last.1;
+    }
+    let k = p.partition_point(|q| q.0 <= s);
+    let (s0, c0) = p[k - 1];
+    let (s1, c1) = p[k];
+    let t = if s1 > s0 { (s - s0) / (s1 - s0) } else { 0.0 };
+    std::array::from_fn(|i| c0[i] + t * (c1[i] - c0[i]))
+}

@@ -1,0 +1,153 @@
+//! Deterministic synthetic meshes with analytic fields.
+//!
+//! - `cube:N` — the unit cube `[0,1]³`, `N³` cells × 6 tets (Kuhn split),
+//!   fields `lin = x + 2y + 3z` and `one = 1`.
+//! - `sphere:N` — the unit ball: the grid of `[-1,1]³` with `N³` cells mapped onto the
+//!   ball by `p ↦ p·‖p‖∞/‖p‖₂`, fields `radius = ‖p‖` and `shell = exp(−((‖p‖−0.6)/0.15)²)`.
+//! - `orbital:N` — the box `[-1,1]³`, `N³` cells, a hydrogen 3d_z²-like orbital:
+//!   `psi = (3z² − r²)·exp(−r/0.3)/norm` (in [-1, 1]) and `density = psi²`.
+//!
+//! `sphere` and `orbital` default to N = 29: 6·29³ = 146,334 tets, close to the
+//! 148,955 of the paper's synthetic data sets.
+
+use crate::error::{Error, Result};
+use crate::mesh::cells::structured_grid_tets;
+use crate::mesh::{ScalarField, TetMesh};
+use glam::DVec3;
+
+pub const DEFAULT_N: usize = 29;
+pub const CUBE_DEFAULT_N: usize = 8;
+/// The largest N accepted (6·N³ tets): 6·160³ ≈ 24.6M tets.
+pub const MAX_N: usize = 160;
+pub const NAMES: &str = "cube[:N], sphere[:N], orbital[:N]";
+
+/// The built-in scene of `cellproj render` without arguments.
+pub const DEFAULT_SCENE: &str = "orbital";
+
+fn grid(n: usize, lo: f64, hi: f64) -> Vec<DVec3> {
+    let m = n + 1;
+    let mut pts = Vec::with_capacity(m * m * m);
+    let h = (hi - lo) / n as f64;
+    for k in 0..m {
+        for j in 0..m {
+            for i in 0..m {
+                pts.push(DVec3::new(
+                    lo + i as f64 * h,
+                    lo + j as f64 * h,
+                    lo + k as f64 * h,
+                ));
+            }
+        }
+    }
+    pts
+}
+
+/// Parses `name[:N]` and builds the mesh.
+pub fn build(spec: &str) -> Result<TetMesh> {
+    let (name, n) = match spec.split_once(':') {
+        Some((a, b)) => {
+            let n: usize = b.trim().parse().map_err(|_| {
+                Error::usage(format!(
+                    "synthetic scene '{spec}': '{b}' is not a cell count"
+                ))
+            })?;
+            (a.trim(), Some(n))
+        }
+        None => (spec.trim(), None),
+    };
+    let default = if name == "cube" {
+        CUBE_DEFAULT_N
+    } else {
+        DEFAULT_N
+    };
+    let n = n.unwrap_or(default);
+    if n == 0 || n > MAX_N {
+        return Err(Error::usage(format!(
+            "synthetic scene '{spec}': N must be 1..={MAX_N}"
+        )));
+    }
+    let tets = structured_grid_tets(n + 1, n + 1, n + 1);
+    let (points, scalars) = match name {
+        "cube" => {
+            let p = grid(n, 0.0, 1.0);
+            let lin = p.iter().map(|p| p.x + 2.0 * p.y + 3.0 * p.z).collect();
+            let one = vec![1.0; p.len()];
+            (
+                p,
+                vec![
+                    ScalarField {
+                        name: "lin".into(),
+                        values: lin,
+                    },
+                    ScalarField {
+                        name: "one".into(),
+                        values: one,
+                    },
+                ],
+            )
+        }
+        "sphere" => {
+            let p: Vec<DVec3> = grid(n, -1.0, 1.0)
+                .into_iter()
+                .map(|p| {
+                    let l = p.length();
+                    if l == 0.0 {
+                        p
+                    } else {
+                        p * (p.abs().max_element() / l)
+                    }
+                })
+                .collect();
+            let radius: Vec<f64> = p.iter().map(|p| p.length()).collect();
+            let shell = radius
+                .iter()
+                .map(|r| (-((r - 0.6) / 0.15).powi(2)).exp())
+                .collect();
+            (
+                p,
+                vec![
+                    ScalarField {
+                        name: "radius".into(),
+                        values: radius,
+                    },
+                    ScalarField {
+                        name: "shell".into(),
+                        values: shell,
+                    },
+                ],
+            )
+        }
+        "orbital" => {
+            let p = grid(n, -1.0, 1.0);
+            let raw: Vec<f64> = p
+                .iter()
+                .map(|p| (3.0 * p.z * p.z - p.length_squared()) * (-p.length() / 0.3).exp())
+                .collect();
+            let norm = raw
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()))
+                .max(f64::MIN_POSITIVE);
+            let psi: Vec<f64> = raw.iter().map(|v| v / norm).collect();
+            let density = psi.iter().map(|v| v * v).collect();
+            (
+                p,
+                vec![
+                    ScalarField {
+                        name: "density".into(),
+                        values: density,
+                    },
+                    ScalarField {
+                        name: "psi".into(),
+                        values: psi,
+                    },
+                ],
+            )
+        }
+        other => {
+            return Err(Error::usage(format!(
+                "unknown synthetic scene '{other}' (known: {NAMES})"
+            )))
+        }
+    };
+    TetMesh::new(&format!("synthetic {name}:{n}"), points, tets, scalars)
+}

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Installs every system package cellproj needs on Debian 12 (idempotent).
+#   Vulkan: loader, lavapipe (Mesa's CPU driver), validation layers, vulkaninfo
+#   shaderc's source build: cmake, python3, g++ (plus git, ninja for speed)
+# Says what it did and what is still missing (it never installs Rust itself).
+set -euo pipefail
+
+pkgs=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
+      cmake python3 g++ make pkg-config ninja-build git)
+
+missing=()
+for p in "${pkgs[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all system packages present (${pkgs[*]})"
+else
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then
+    if command -v sudo >/dev/null 2>&1; then SUDO="sudo"; else
+      echo "setup: not root and no sudo; install these by hand: ${missing[*]}" >&2; exit 1; fi
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  echo "setup: installed ${missing[*]}"
+fi
+
+# Report what a build needs but this script does not install.
+status=0
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "setup: MISSING cargo (install Rust from https://rustup.rs, then re-run)" >&2
+  status=1
+else
+  echo "setup: $(cargo --version)"
+fi
+if ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
+  echo "setup: lavapipe ICD present"
+else
+  echo "setup: MISSING lavapipe ICD (mesa-vulkan-drivers)" >&2
+  status=1
+fi
+if ls /usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json >/dev/null 2>&1; then
+  echo "setup: Vulkan validation layer present"
+else
+  echo "setup: MISSING VK_LAYER_KHRONOS_validation (vulkan-validationlayers)" >&2
+  status=1
+fi
+exit $status
