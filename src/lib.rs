@@ -8,9 +8,14 @@
 
 pub mod camera;
 pub mod error;
+pub mod image;
 pub mod info;
 pub mod mesh;
+pub mod metrics;
 pub mod optics;
+pub mod plot;
+pub mod reference;
+pub mod render;
 pub mod scene;
 pub mod synth;
 

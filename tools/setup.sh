@@ -2,11 +2,12 @@
 # Installs every system package cellproj needs on Debian 12 (idempotent).
 #   Vulkan: loader, lavapipe (Mesa's CPU driver), validation layers, vulkaninfo
 #   shaderc's source build: cmake, python3, g++ (plus git, ninja for speed)
+#   fonts-dejavu-core: the font of plot and heat-map legends
 # Says what it did and what is still missing (it never installs Rust itself).
 set -euo pipefail
 
 pkgs=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
-      cmake python3 g++ make pkg-config ninja-build git)
+      cmake python3 g++ make pkg-config ninja-build git fonts-dejavu-core)
 
 missing=()
 for p in "${pkgs[@]}"; do

@@ -293,3 +293,28 @@ fn face_adjacency(tets: &[[u32; 4]]) -> std::result::Result<Vec<[u32; 4]>, (usiz
     }
     Ok(neighbors)
 }
+
+/// The four face planes of a positively oriented tet: unit outward normal `n_i`
+/// and constant `a_i` with `n_i · x = a_i` on face `i` (opposite vertex `i`, §3.2).
+pub fn tet_planes(p: &[DVec3; 4]) -> [(DVec3, f64); 4] {
+    std::array::from_fn(|i| {
+        let [a, b, c] = FACE_VERTS[i].map(|k| p[k]);
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        (n, n.dot(a))
+    })
+}
+
+/// The constant gradient `g` of the linear scalar in a tet and the offset `c`
+/// with `s(x) = g · x + c`.
+pub fn tet_gradient(p: &[DVec3; 4], s: [f64; 4]) -> (DVec3, f64) {
+    let (e1, e2, e3) = (p[1] - p[0], p[2] - p[0], p[3] - p[0]);
+    let det = e1.dot(e2.cross(e3));
+    if det == 0.0 {
+        return (DVec3::ZERO, s[0]);
+    }
+    let g = ((s[1] - s[0]) * e2.cross(e3)
+        + (s[2] - s[0]) * e3.cross(e1)
+        + (s[3] - s[0]) * e1.cross(e2))
+        / det;
+    (g, s[0] - g.dot(p[0]))
+}

@@ -131,3 +131,42 @@ pub fn be_f32(v: f32) -> [u8; 4] {
 pub fn be_i32(v: i32) -> [u8; 4] {
     v.to_be_bytes()
 }
+
+/// The chord `[t0, t1]` (t ≥ 0) of the ray `o + t·d` through the box `[lo, hi]`.
+pub fn box_chord(
+    o: glam::DVec3,
+    d: glam::DVec3,
+    lo: glam::DVec3,
+    hi: glam::DVec3,
+) -> Option<(f64, f64)> {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for a in 0..3 {
+        if d[a].abs() < 1e-300 {
+            if o[a] < lo[a] || o[a] > hi[a] {
+                return None;
+            }
+            continue;
+        }
+        let (u, v) = ((lo[a] - o[a]) / d[a], (hi[a] - o[a]) / d[a]);
+        t0 = t0.max(u.min(v));
+        t1 = t1.min(u.max(v));
+    }
+    (t1 > t0).then_some((t0, t1))
+}
+
+/// The closed-form thickness image of the unit cube for a camera.
+pub fn cube_thickness(cam: &cellproj::camera::Camera, w: usize, h: usize) -> Vec<f64> {
+    let f = cam.frame().unwrap();
+    let mut out = Vec::with_capacity(w * h);
+    for j in 0..h {
+        for i in 0..w {
+            let (o, d) = cam.ray(&f, i, j, w, h);
+            out.push(
+                box_chord(o, d, glam::DVec3::ZERO, glam::DVec3::ONE)
+                    .map(|(a, b)| b - a)
+                    .unwrap_or(0.0),
+            );
+        }
+    }
+    out
+}

@@ -1,0 +1,162 @@
+//! Images of linear values (GUIDE.md §4): `H × W` RGBA f32, row 0 at the top.
+//! `.npy` (`<f4`, shape `(H, W, 4)`, C order) through `npyz`; PNG through `png`.
+
+use crate::error::{Error, Location, Result};
+use crate::optics::Model;
+use std::io::{BufReader, BufWriter};
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    /// Row-major, row 0 at the top.
+    pub data: Vec<[f32; 4]>,
+}
+
+impl Image {
+    pub fn new(width: usize, height: usize, fill: [f32; 4]) -> Image {
+        Image {
+            width,
+            height,
+            data: vec![fill; width * height],
+        }
+    }
+
+    pub fn at(&self, i: usize, j: usize) -> [f32; 4] {
+        self.data[j * self.width + i]
+    }
+
+    pub fn channel(&self, c: usize) -> Vec<f32> {
+        self.data.iter().map(|p| p[c]).collect()
+    }
+
+    pub fn write_npy(&self, path: &Path) -> Result<()> {
+        let f = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+        use npyz::WriterBuilder;
+        let mut w = npyz::WriteOptions::<f32>::new()
+            .default_dtype()
+            .shape(&[self.height as u64, self.width as u64, 4])
+            .writer(BufWriter::new(f))
+            .begin_nd()
+            .map_err(|e| Error::io(path, e))?;
+        for p in &self.data {
+            for &v in p {
+                w.push(&v).map_err(|e| Error::io(path, e))?;
+            }
+        }
+        w.finish().map_err(|e| Error::io(path, e))
+    }
+
+    /// Reads an `.npy` of shape `(H, W, 4)` (or `(H, W)`, as the R channel), `<f4` or `<f8`.
+    pub fn read_npy(path: &Path) -> Result<Image> {
+        let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        let len = f.metadata().map(|m| m.len()).unwrap_or(0);
+        let npy = npyz::NpyFile::new(BufReader::new(f))
+            .map_err(|e| Error::input(path, Location::Byte(0), format!("not a .npy file: {e}")))?;
+        let shape = npy.shape().to_vec();
+        let (h, w, c) = match shape.as_slice() {
+            [h, w, c] if *c == 4 || *c == 3 || *c == 1 => (*h as usize, *w as usize, *c as usize),
+            [h, w] => (*h as usize, *w as usize, 1),
+            other => {
+                return Err(Error::input(
+                    path,
+                    Location::Byte(0),
+                    format!("shape {other:?} is not (H, W, 4)"),
+                ))
+            }
+        };
+        let n = h
+            .checked_mul(w)
+            .and_then(|x| x.checked_mul(c))
+            .ok_or_else(|| Error::input(path, Location::Byte(0), "shape overflows"))?;
+        if (n as u64).saturating_mul(4) > len {
+            return Err(Error::input(
+                path,
+                Location::Byte(0),
+                format!("shape {shape:?} needs more data than the file's {len} bytes"),
+            ));
+        }
+        let vals: Vec<f64> = match npy.dtype() {
+            npyz::DType::Plain(t)
+                if t.type_char() == npyz::TypeChar::Float && t.size_field() == 8 =>
+            {
+                npy.into_vec::<f64>()
+                    .map_err(|e| Error::input(path, Location::Whole, e.to_string()))?
+            }
+            _ => npy
+                .into_vec::<f32>()
+                .map_err(|e| {
+                    Error::input(
+                        path,
+                        Location::Whole,
+                        format!("expected float32 or float64 data: {e}"),
+                    )
+                })?
+                .into_iter()
+                .map(|v| v as f64)
+                .collect(),
+        };
+        if vals.len() != n {
+            return Err(Error::input(
+                path,
+                Location::Whole,
+                format!("{} values for shape {shape:?}", vals.len()),
+            ));
+        }
+        let data = vals
+            .chunks_exact(c)
+            .map(|p| {
+                let mut q = [0.0f32; 4];
+                for (k, v) in p.iter().enumerate() {
+                    q[k] = *v as f32;
+                }
+                q
+            })
+            .collect();
+        Ok(Image {
+            width: w,
+            height: h,
+            data,
+        })
+    }
+
+    /// What a person looks at: 8-bit RGB. Values that are not naturally in
+    /// [0, 1] (thickness, emission) are scaled so the image maximum is white.
+    pub fn write_png(&self, path: &Path, model: Model) -> Result<()> {
+        let scale = match model {
+            Model::Thickness | Model::Emission => {
+                let m = self
+                    .data
+                    .iter()
+                    .flat_map(|p| p[..3].iter().copied())
+                    .filter(|v| v.is_finite())
+                    .fold(0.0f32, f32::max);
+                if m > 0.0 {
+                    1.0 / m
+                } else {
+                    1.0
+                }
+            }
+            _ => 1.0,
+        };
+        let rgb: Vec<u8> = self
+            .data
+            .iter()
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .map(|v| ((v * scale).clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
+            .collect();
+        write_rgb_png(path, self.width, self.height, &rgb)
+    }
+}
+
+pub fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<()> {
+    let f = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+    let mut enc = png::Encoder::new(BufWriter::new(f), width as u32, height as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let io = |e: png::EncodingError| Error::io(path, std::io::Error::other(e.to_string()));
+    let mut w = enc.write_header().map_err(io)?;
+    w.write_image_data(rgb).map_err(io)?;
+    w.finish().map_err(io)
+}

@@ -1,0 +1,181 @@
+//! Rendering a resolved scene on one of the paths, and the report every path
+//! prints (GUIDE.md §7: `render --json`).
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::image::Image;
+use crate::mesh::TetMesh;
+use crate::optics::tf::TransferFunction;
+use crate::reference::{Params, Reference};
+use crate::scene::{PathKind, Scene};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Report {
+    pub device: String,
+    pub driver: String,
+    pub path: String,
+    pub model: String,
+    pub mesh: String,
+    pub tets: usize,
+    pub size: [usize; 2],
+    pub camera: Option<Camera>,
+    /// GPU time per pass from timestamp queries (ms): upload, build, draw, readback.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gpu_ms: Option<BTreeMap<String, f64>>,
+    /// CPU time per stage (ms), for the reference path.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cpu_ms: Option<BTreeMap<String, f64>>,
+    pub tets_per_s: f64,
+    pub bytes_per_tet: f64,
+    pub buffer_bytes: u64,
+    /// Vertex/storage data read per frame / draw time.
+    pub mb_per_s: f64,
+    pub device_local: bool,
+    /// Anything the user should know (a knob that does not apply, a limitation).
+    pub notes: Vec<String>,
+}
+
+impl Report {
+    pub fn text(&self) -> String {
+        let mut s = format!(
+            "{} path, {} model, {} ({} tets), {}×{}\ndevice: {} ({})\n",
+            self.path,
+            self.model,
+            self.mesh,
+            self.tets,
+            self.size[0],
+            self.size[1],
+            self.device,
+            self.driver
+        );
+        if let Some(c) = &self.camera {
+            s += &format!("camera: {}\n", c.describe());
+        }
+        for (label, m) in [("GPU", &self.gpu_ms), ("CPU", &self.cpu_ms)] {
+            if let Some(m) = m {
+                let parts: Vec<String> = m.iter().map(|(k, v)| format!("{k} {v:.3} ms")).collect();
+                s += &format!("{label} time: {}\n", parts.join(", "));
+            }
+        }
+        s += &format!("{:.3} M tets/s", self.tets_per_s / 1e6);
+        if self.buffer_bytes > 0 {
+            s += &format!(
+                ", {:.1} bytes/tet, buffer {:.2} MB ({}), {:.1} MB/s",
+                self.bytes_per_tet,
+                self.buffer_bytes as f64 / 1e6,
+                if self.device_local {
+                    "device-local"
+                } else {
+                    "host-visible"
+                },
+                self.mb_per_s
+            );
+        }
+        for n in &self.notes {
+            s += &format!("\nnote: {n}");
+        }
+        s
+    }
+}
+
+pub struct RenderOutput {
+    pub image: Image,
+    pub report: Report,
+}
+
+/// The mesh, its scalar and TF, and the camera of a scene, loaded and resolved.
+pub struct Prepared {
+    pub mesh: TetMesh,
+    pub scalar: Option<Vec<f64>>,
+    pub scalar_range: [f64; 2],
+    pub tf: TransferFunction,
+    pub camera: Camera,
+    pub load_ms: f64,
+}
+
+pub fn prepare(scene: &Scene) -> Result<Prepared> {
+    let t0 = Instant::now();
+    let mesh = scene.source.load()?;
+    let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let (scalar, scalar_range) = if scene.model.uses_scalar() {
+        let f = mesh.scalar_or_default(scene.scalar.as_deref())?;
+        (Some(f.values.clone()), f.range())
+    } else {
+        (None, [0.0, 1.0])
+    };
+    let tf = scene.transfer_function(scalar_range);
+    let camera = scene.camera.resolve(&mesh);
+    if scene.model == crate::optics::Model::Iso && scene.isovalues.is_empty() {
+        return Err(Error::usage(
+            "the iso model needs isovalues (scene file: isovalues = [[value, r, g, b], …])",
+        ));
+    }
+    Ok(Prepared {
+        mesh,
+        scalar,
+        scalar_range,
+        tf,
+        camera,
+        load_ms,
+    })
+}
+
+pub fn reference_params(scene: &Scene, tf: &TransferFunction) -> Params {
+    Params {
+        model: scene.model,
+        tf: tf.clone(),
+        density: scene.density,
+        isovalues: scene.isovalues.clone(),
+        lights: scene.lights.clone(),
+        tolerance: scene.tolerance,
+        clip: scene.settings.clip.clone().unwrap_or_default(),
+    }
+}
+
+/// Renders with the exact CPU reference.
+pub fn render_reference(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
+    let t0 = Instant::now();
+    let r = Reference::new(&prep.mesh, prep.scalar.as_deref());
+    let build_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t1 = Instant::now();
+    let image = r.render(
+        &prep.camera,
+        scene.width,
+        scene.height,
+        &reference_params(scene, &prep.tf),
+    )?;
+    let render_ms = t1.elapsed().as_secs_f64() * 1e3;
+    let mut cpu = BTreeMap::new();
+    cpu.insert("load".to_string(), prep.load_ms);
+    cpu.insert("build".to_string(), build_ms);
+    cpu.insert("render".to_string(), render_ms);
+    let report = Report {
+        device: "CPU".into(),
+        driver: format!("reference f64, {} threads", rayon::current_num_threads()),
+        path: PathKind::Reference.name().into(),
+        model: scene.model.name().into(),
+        mesh: scene.source.describe(),
+        tets: prep.mesh.tets.len(),
+        size: [scene.width, scene.height],
+        camera: Some(prep.camera),
+        cpu_ms: Some(cpu),
+        tets_per_s: prep.mesh.tets.len() as f64 / (render_ms / 1e3),
+        ..Default::default()
+    };
+    Ok(RenderOutput { image, report })
+}
+
+/// Renders a scene on its path.
+pub fn render(scene: &Scene) -> Result<RenderOutput> {
+    let prep = prepare(scene)?;
+    match scene.path {
+        PathKind::Reference => render_reference(scene, &prep),
+        other => Err(Error::usage(format!(
+            "the {} path is not available yet",
+            other.name()
+        ))),
+    }
+}
