@@ -46,12 +46,8 @@ pub enum Error {
     #[error("{0}")]
     Usage(String),
     /// Reading or writing a file failed at the OS level.
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
     /// The Vulkan device or driver failed.
     #[error("device: {0}")]
     Device(String),
@@ -71,14 +67,14 @@ impl Error {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Error::Io {
             path: path.to_path_buf(),
-            source,
+            err: source,
         }
     }
     /// Exit status per GUIDE.md §7: 2 for bad input or arguments, 1 otherwise.
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input { .. } | Error::Mesh { .. } | Error::Usage(_) => 2,
-            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
+            Error::Io { err, .. } if err.kind() == std::io::ErrorKind::NotFound => 2,
             Error::Io { .. } | Error::Device(_) => 1,
         }
     }

@@ -8,8 +8,10 @@
 
 pub mod camera;
 pub mod error;
+pub mod gpu;
 pub mod image;
 pub mod info;
+pub mod layout;
 pub mod mesh;
 pub mod metrics;
 pub mod optics;

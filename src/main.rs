@@ -339,6 +339,7 @@ fn run(cli: Cli) -> Result<()> {
         None => render(&RenderArgs {
             out: Some(PathBuf::from(DEFAULT_OUT)),
             path: Some(DEFAULT_MAIN_PATH.into()),
+            view: Some([30.0, 20.0]),
             ..Default::default()
         }),
     }
@@ -346,7 +347,7 @@ fn run(cli: Cli) -> Result<()> {
 
 /// Where the main job (no subcommand) writes its image.
 const DEFAULT_OUT: &str = "cellproj.png";
-const DEFAULT_MAIN_PATH: &str = "reference";
+const DEFAULT_MAIN_PATH: &str = "legacy";
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {

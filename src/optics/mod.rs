@@ -3,6 +3,7 @@
 
 pub mod segment;
 
+pub mod tables;
 pub mod tf;
 
 use crate::error::{Error, Result};

@@ -1,13 +1,20 @@
 //! Rendering a resolved scene on one of the paths, and the report every path
 //! prints (GUIDE.md §7: `render --json`).
 
+pub mod glsl;
+pub mod legacy;
+pub mod options;
+
 use crate::camera::Camera;
 use crate::error::{Error, Result};
+use crate::gpu::MemoryKind;
 use crate::image::Image;
 use crate::mesh::TetMesh;
 use crate::optics::tf::TransferFunction;
 use crate::reference::{Params, Reference};
 use crate::scene::{PathKind, Scene};
+use legacy::LegacyRenderer;
+use options::GpuOptions;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -34,6 +41,8 @@ pub struct Report {
     /// Vertex/storage data read per frame / draw time.
     pub mb_per_s: f64,
     pub device_local: bool,
+    /// Whether the Vulkan validation layer was on (and reported nothing).
+    pub validation: bool,
     /// Anything the user should know (a knob that does not apply, a limitation).
     pub notes: Vec<String>,
 }
@@ -168,14 +177,90 @@ pub fn render_reference(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> 
     Ok(RenderOutput { image, report })
 }
 
+/// Renders with the legacy (GeForce3-faithful) path.
+pub fn render_legacy(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
+    let opts = GpuOptions::from_settings(&scene.settings)?;
+    if !prep.camera.is_ortho() {
+        return Err(Error::usage("the legacy path is orthographic only, as on the GeForce3 (§4: t_i is linear across a face only under parallel projection); use --path modern for perspective"));
+    }
+    if scene.settings.clip.as_ref().is_some_and(|c| !c.is_empty()) {
+        return Err(Error::usage(
+            "clip planes need the modern path (--path modern)",
+        ));
+    }
+    let mut r = LegacyRenderer::new(
+        prep,
+        scene.model,
+        scene.density,
+        scene.width,
+        scene.height,
+        &opts,
+        MemoryKind::Device,
+    )?;
+    let draw_ms = r.draw(&prep.camera)?;
+    let (image, readback_ms) = r.read()?;
+    r.gpu.check_validation()?;
+    let mut gpu_ms = BTreeMap::new();
+    gpu_ms.insert("upload".to_string(), r.upload_ms);
+    gpu_ms.insert("build".to_string(), r.build_ms);
+    gpu_ms.insert("draw".to_string(), draw_ms);
+    gpu_ms.insert("readback".to_string(), readback_ms);
+    let mut cpu = BTreeMap::new();
+    cpu.insert("load".to_string(), prep.load_ms);
+    cpu.insert("layout".to_string(), r.layout_cpu_ms);
+    cpu.insert("tables".to_string(), r.tables_cpu_ms);
+    let draw_s = (draw_ms / 1e3).max(1e-12);
+    let mut notes = vec![format!(
+        "legacy: {} records, edge fix {}, B = {}, minimum texture {}³ {} ({:?}), framebuffer {}",
+        opts.vertex_format.name(),
+        opts.edge_fix.name(),
+        opts.big_value,
+        opts.min_texture,
+        opts.min_format.name(),
+        opts.min_filter,
+        opts.framebuffer.name()
+    )];
+    if crate::optics::tables::Table::dims_for(scene.model).is_some() {
+        notes.push(format!(
+            "pre-integration table {} texels per axis, {}",
+            opts.table,
+            opts.table_format.name()
+        ));
+    }
+    if prep.mesh.report.degenerate > 0 {
+        notes.push(format!(
+            "{} degenerate tets skipped",
+            prep.mesh.report.degenerate
+        ));
+    }
+    let report = Report {
+        device: r.gpu.info.name.clone(),
+        driver: r.gpu.info.driver.clone(),
+        path: PathKind::Legacy.name().into(),
+        model: scene.model.name().into(),
+        mesh: scene.source.describe(),
+        tets: r.tets,
+        size: [scene.width, scene.height],
+        camera: Some(prep.camera),
+        gpu_ms: Some(gpu_ms),
+        cpu_ms: Some(cpu),
+        tets_per_s: r.tets as f64 / draw_s,
+        bytes_per_tet: r.bytes_per_tet as f64,
+        buffer_bytes: r.buffer_bytes,
+        mb_per_s: r.buffer_bytes as f64 / 1e6 / draw_s,
+        device_local: r.device_local,
+        validation: r.gpu.info.validation,
+        notes,
+    };
+    Ok(RenderOutput { image, report })
+}
+
 /// Renders a scene on its path.
 pub fn render(scene: &Scene) -> Result<RenderOutput> {
     let prep = prepare(scene)?;
     match scene.path {
         PathKind::Reference => render_reference(scene, &prep),
-        other => Err(Error::usage(format!(
-            "the {} path is not available yet",
-            other.name()
-        ))),
+        PathKind::Legacy => render_legacy(scene, &prep),
+        PathKind::Modern => Err(Error::usage("the modern path is not available yet")),
     }
 }

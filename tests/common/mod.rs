@@ -170,3 +170,73 @@ pub fn cube_thickness(cam: &cellproj::camera::Camera, w: usize, h: usize) -> Vec
     }
     out
 }
+
+/// Renders through the library with the validation layer on (any message is an error).
+pub fn render(settings: cellproj::scene::SceneSettings) -> cellproj::render::RenderOutput {
+    std::env::set_var("CELLPROJ_VALIDATION", "1");
+    let scene = cellproj::scene::Scene::resolve(settings).expect("scene");
+    let out = cellproj::render::render(&scene).unwrap_or_else(|e| panic!("render failed: {e}"));
+    if out.report.path != "reference" && validation_layer_installed() {
+        assert!(
+            out.report.validation,
+            "the validation layer must be on in tests"
+        );
+    }
+    out
+}
+
+pub fn validation_layer_installed() -> bool {
+    [
+        "/usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json",
+        "/usr/local/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json",
+    ]
+    .iter()
+    .any(|p| std::path::Path::new(p).exists())
+}
+
+/// Settings for a synthetic scene rendered at `size` from the default camera turned by `view`.
+pub fn synth(
+    name: &str,
+    path: &str,
+    model: &str,
+    size: usize,
+    view: [f64; 2],
+) -> cellproj::scene::SceneSettings {
+    cellproj::scene::SceneSettings {
+        synthetic: Some(name.into()),
+        path: Some(path.into()),
+        model: Some(model.into()),
+        size: Some(format!("{size}x{size}")),
+        view: Some(view),
+        ..Default::default()
+    }
+}
+
+/// Relative errors of `img` channel 0 against `truth` over pixels whose truth is
+/// at least `frac` of the maximum: (median, max).
+pub fn rel_errors(img: &cellproj::image::Image, truth: &[f64], frac: f64) -> (f64, f64) {
+    let tmax = truth.iter().copied().fold(0.0, f64::max);
+    let mut e: Vec<f64> = truth
+        .iter()
+        .enumerate()
+        .filter(|(_, &t)| t >= frac * tmax && t > 0.0)
+        .map(|(i, &t)| (img.data[i][0] as f64 - t).abs() / t)
+        .collect();
+    e.sort_by(f64::total_cmp);
+    (e[e.len() / 2], *e.last().unwrap())
+}
+
+/// Pixels whose error exceeds `tol` × the truth's maximum.
+pub fn wrong_pixels(
+    img: &cellproj::image::Image,
+    truth: &[f64],
+    tol: f64,
+    keep: impl Fn(usize) -> bool,
+) -> usize {
+    let tmax = truth.iter().copied().fold(0.0, f64::max);
+    truth
+        .iter()
+        .enumerate()
+        .filter(|&(i, &t)| keep(i) && (img.data[i][0] as f64 - t).abs() > tol * tmax)
+        .count()
+}

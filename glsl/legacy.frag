@@ -1,0 +1,58 @@
+#version 450
+// Paper stage: the texture-shader chain of §5 (Fig. 8; ALGORITHM.md §3.3) and the
+// final register combiner. Nothing else happens per fragment: no min(), no
+// division, no branches, no arithmetic before the last fetch.
+//
+// Variants (#define): MODEL_THICKNESS, MODEL_EMISSION, MODEL_ABSORPTION, MODEL_MIP.
+
+layout(location = 0) in vec4 tc0;
+#if !MODEL_THICKNESS
+layout(location = 1) in vec2 tc1;
+layout(location = 2) in vec2 tc2;
+#endif
+#if !MODEL_MIP
+layout(location = 3) in vec2 tc3;
+#endif
+
+layout(set = 0, binding = 0) uniform sampler3D min_texture;
+#if MODEL_EMISSION || MODEL_MIP
+layout(set = 0, binding = 1) uniform sampler2D preintegration_table;
+#elif MODEL_ABSORPTION
+layout(set = 0, binding = 1) uniform sampler3D preintegration_table;
+#endif
+
+layout(location = 0) out vec4 color;
+
+void main() {
+    // Stage 0: projective 3D fetch of the minimum texture at (r, s, t) / q.
+    // The texture holds min(r, s, t) = l / q in red; alpha is 1.
+    vec2 L1 = textureProj(min_texture, tc0).ra;
+
+#if !MODEL_THICKNESS
+    // Stage 1: dot product of texcoord 1 with (L, 1): s_b.
+    float s_b = dot(tc1, L1);
+
+    // Stage 2: dot product of texcoord 2 with (L, 1): s_f.
+    float s_f = dot(tc2, L1);
+#endif
+
+    // Stage 3: dot product of texcoord 3 with (L, 1): the thickness l (scaled),
+    // or its table coordinate; then the dependent fetch of the table.
+#if !MODEL_MIP
+    float l3 = dot(tc3, L1);
+#endif
+#if MODEL_EMISSION || MODEL_MIP
+    vec4 segment = texture(preintegration_table, vec2(s_f, s_b));
+#elif MODEL_ABSORPTION
+    vec4 segment = texture(preintegration_table, vec3(s_f, s_b, l3));
+#endif
+
+    // Final combiner.
+#if MODEL_THICKNESS
+    color = vec4(l3, l3, l3, 1.0);       // thickness (Fig. 7)
+#elif MODEL_EMISSION
+    color = segment * l3;                // mean emission times l
+#else
+    color = segment;                     // transmittance (absorption) or max (MIP)
+#endif
+}

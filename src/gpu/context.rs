@@ -1,0 +1,488 @@
+//! Instance and device selection (headless, any Vulkan 1.2+ device), the
+//! validation layer and its messages, the queue, one-shot submissions and GPU
+//! timestamp queries around every pass.
+
+use super::vkerr;
+use crate::error::{Error, Result};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::cell::RefCell;
+use std::ffi::{c_void, CStr};
+use std::rc::Rc;
+use std::sync::Mutex;
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+/// Timestamps one submission may write.
+const MAX_TIMESTAMPS: u32 = 16;
+
+/// Messages the validation layer reported (warnings and errors).
+static VALIDATION_MESSAGES: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+/// Called by the validation layer.
+///
+/// SAFETY (of the body): the layer passes a valid callback-data pointer whose
+/// `p_message` is a NUL-terminated string for the duration of the call.
+unsafe extern "system" fn debug_callback(
+    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
+    _ty: vk::DebugUtilsMessageTypeFlagsEXT,
+    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
+    _user: *mut c_void,
+) -> vk::Bool32 {
+    // SAFETY: see the function comment; a null pointer is checked.
+    let msg = unsafe {
+        if data.is_null() || (*data).p_message.is_null() {
+            "(no message)".to_string()
+        } else {
+            CStr::from_ptr((*data).p_message)
+                .to_string_lossy()
+                .into_owned()
+        }
+    };
+    if let Ok(mut v) = VALIDATION_MESSAGES.lock() {
+        v.push(format!("{severity:?}: {msg}"));
+    }
+    vk::FALSE
+}
+
+/// The device and driver, as printed and written into reports.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DeviceInfo {
+    pub name: String,
+    pub driver: String,
+    pub api_version: String,
+    pub validation: bool,
+    pub device_type: String,
+}
+
+/// State shared by the context and every resource, destroyed last.
+pub(crate) struct Shared {
+    _entry: ash::Entry,
+    pub(crate) instance: ash::Instance,
+    pub(crate) device: ash::Device,
+    pub(crate) allocator: RefCell<Option<Allocator>>,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+}
+
+impl Drop for Shared {
+    fn drop(&mut self) {
+        // SAFETY: every resource holds an Rc<Shared>, so none is alive now; the
+        // device is idle before it and the instance are destroyed, in that order.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            self.allocator.borrow_mut().take();
+            self.device.destroy_device(None);
+            if let Some((d, m)) = self.debug.take() {
+                d.destroy_debug_utils_messenger(m, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+pub struct Gpu {
+    pub(crate) shared: Rc<Shared>,
+    pub(crate) pdev: vk::PhysicalDevice,
+    pub(crate) queue: vk::Queue,
+    pool: vk::CommandPool,
+    pub(crate) cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    queries: vk::QueryPool,
+    timestamp_period_ns: f64,
+    timestamp_mask: u64,
+    pub(crate) limits: vk::PhysicalDeviceLimits,
+    pub info: DeviceInfo,
+}
+
+impl Drop for Gpu {
+    fn drop(&mut self) {
+        // SAFETY: waits for the queue, then destroys objects this struct created.
+        unsafe {
+            let d = &self.shared.device;
+            let _ = d.device_wait_idle();
+            d.destroy_query_pool(self.queries, None);
+            d.destroy_fence(self.fence, None);
+            d.destroy_command_pool(self.pool, None);
+        }
+    }
+}
+
+/// Timestamps inside one submission: `mark` after each pass.
+pub struct Timer<'a> {
+    gpu: &'a Gpu,
+    next: u32,
+}
+
+impl Timer<'_> {
+    pub(crate) fn mark(&mut self, cmd: vk::CommandBuffer) {
+        if self.next < MAX_TIMESTAMPS {
+            // SAFETY: the query index is within the pool, which was reset at the
+            // start of this command buffer.
+            unsafe {
+                self.gpu.shared.device.cmd_write_timestamp(
+                    cmd,
+                    vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                    self.gpu.queries,
+                    self.next,
+                );
+            }
+            self.next += 1;
+        }
+    }
+}
+
+fn device_type_name(t: vk::PhysicalDeviceType) -> &'static str {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
+        vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated GPU",
+        vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual GPU",
+        vk::PhysicalDeviceType::CPU => "CPU",
+        _ => "other",
+    }
+}
+
+impl Gpu {
+    /// Whether `CELLPROJ_VALIDATION=1` asks for the validation layer.
+    pub fn validation_requested() -> bool {
+        std::env::var("CELLPROJ_VALIDATION")
+            .map(|v| v == "1")
+            .unwrap_or(false)
+    }
+
+    /// Opens a headless device: the first Vulkan 1.2+ device whose name contains
+    /// `filter` (case-insensitive), else the best by type (discrete first).
+    pub fn new(filter: Option<&str>) -> Result<Gpu> {
+        // SAFETY: loading the system Vulkan loader; failure is an error value.
+        let entry = unsafe { ash::Entry::load() }.map_err(|e| {
+            Error::Device(format!(
+                "cannot load the Vulkan loader (libvulkan.so.1): {e}; run tools/setup.sh"
+            ))
+        })?;
+        // SAFETY: plain enumeration calls on a loaded entry.
+        let layers = unsafe { entry.enumerate_instance_layer_properties() }
+            .map_err(vkerr("vkEnumerateInstanceLayerProperties"))?;
+        let have_layer = layers.iter().any(|l| {
+            l.layer_name_as_c_str()
+                .map(|n| n == VALIDATION_LAYER)
+                .unwrap_or(false)
+        });
+        let validation = Self::validation_requested() && have_layer;
+        let app = vk::ApplicationInfo::default()
+            .application_name(c"cellproj")
+            .api_version(vk::API_VERSION_1_2);
+        let layer_ptrs: Vec<*const i8> = if validation {
+            vec![VALIDATION_LAYER.as_ptr()]
+        } else {
+            vec![]
+        };
+        let ext_ptrs: Vec<*const i8> = if validation {
+            vec![ash::ext::debug_utils::NAME.as_ptr()]
+        } else {
+            vec![]
+        };
+        let ci = vk::InstanceCreateInfo::default()
+            .application_info(&app)
+            .enabled_layer_names(&layer_ptrs)
+            .enabled_extension_names(&ext_ptrs);
+        // SAFETY: the create info points at locals that outlive the call.
+        let instance =
+            unsafe { entry.create_instance(&ci, None) }.map_err(vkerr("vkCreateInstance"))?;
+        let debug = if validation {
+            let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )
+                .pfn_user_callback(Some(debug_callback));
+            // SAFETY: valid instance with the debug-utils extension enabled.
+            let m = unsafe { du.create_debug_utils_messenger(&info, None) }
+                .map_err(vkerr("vkCreateDebugUtilsMessengerEXT"))?;
+            Some((du, m))
+        } else {
+            None
+        };
+        match Self::open_device(entry, instance, debug, filter, validation) {
+            Ok(g) => Ok(g),
+            Err(e) => Err(e),
+        }
+    }
+
+    fn open_device(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+        filter: Option<&str>,
+        validation: bool,
+    ) -> Result<Gpu> {
+        // On failure before the Shared exists, tear the instance down here.
+        let fail =
+            |instance: &ash::Instance,
+             debug: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+             e: Error| {
+                // SAFETY: nothing else refers to the instance yet.
+                unsafe {
+                    if let Some((d, m)) = debug {
+                        d.destroy_debug_utils_messenger(*m, None);
+                    }
+                    instance.destroy_instance(None);
+                }
+                e
+            };
+        // SAFETY: enumeration on a valid instance.
+        let pdevs = match unsafe { instance.enumerate_physical_devices() } {
+            Ok(p) => p,
+            Err(e) => {
+                return Err(fail(
+                    &instance,
+                    &debug,
+                    vkerr("vkEnumeratePhysicalDevices")(e),
+                ))
+            }
+        };
+        let mut candidates = Vec::new();
+        for pd in pdevs {
+            // SAFETY: pd comes from this instance.
+            let props = unsafe { instance.get_physical_device_properties(pd) };
+            let name = props
+                .device_name_as_c_str()
+                .map(|c| c.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            if props.api_version < vk::API_VERSION_1_2 {
+                continue;
+            }
+            if let Some(f) = filter {
+                if !name.to_lowercase().contains(&f.to_lowercase()) {
+                    continue;
+                }
+            }
+            // SAFETY: as above.
+            let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+            let Some(qfi) = families.iter().position(|q| {
+                q.queue_flags.contains(vk::QueueFlags::GRAPHICS) && q.timestamp_valid_bits > 0
+            }) else {
+                continue;
+            };
+            let rank = match props.device_type {
+                vk::PhysicalDeviceType::DISCRETE_GPU => 0,
+                vk::PhysicalDeviceType::INTEGRATED_GPU => 1,
+                vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
+                vk::PhysicalDeviceType::CPU => 3,
+                _ => 4,
+            };
+            candidates.push((
+                rank,
+                pd,
+                qfi as u32,
+                props,
+                name,
+                families[qfi].timestamp_valid_bits,
+            ));
+        }
+        candidates.sort_by_key(|c| c.0);
+        let Some((_, pdev, qfi, props, name, ts_bits)) = candidates.into_iter().next() else {
+            let what = filter
+                .map(|f| format!(" whose name contains '{f}'"))
+                .unwrap_or_default();
+            return Err(fail(&instance, &debug, Error::Device(format!("no Vulkan 1.2 device with graphics and timestamps{what}; is mesa-vulkan-drivers (lavapipe) installed? run tools/setup.sh"))));
+        };
+        let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
+        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver_props);
+        // SAFETY: Vulkan 1.2 device; the chain points at a local.
+        unsafe { instance.get_physical_device_properties2(pdev, &mut props2) };
+        let driver = format!(
+            "{} {}",
+            driver_props
+                .driver_name_as_c_str()
+                .map(|c| c.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            driver_props
+                .driver_info_as_c_str()
+                .map(|c| c.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        );
+        let v = props.api_version;
+        let info = DeviceInfo {
+            name: name.clone(),
+            driver: driver.trim().to_string(),
+            api_version: format!(
+                "{}.{}.{}",
+                vk::api_version_major(v),
+                vk::api_version_minor(v),
+                vk::api_version_patch(v)
+            ),
+            validation,
+            device_type: device_type_name(props.device_type).to_string(),
+        };
+        let prio = [1.0f32];
+        let qci = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(qfi)
+            .queue_priorities(&prio)];
+        let dci = vk::DeviceCreateInfo::default().queue_create_infos(&qci);
+        // SAFETY: create info points at locals.
+        let device = match unsafe { instance.create_device(pdev, &dci, None) } {
+            Ok(d) => d,
+            Err(e) => return Err(fail(&instance, &debug, vkerr("vkCreateDevice")(e))),
+        };
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: pdev,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        });
+        let shared = Rc::new(Shared {
+            _entry: entry,
+            instance,
+            device,
+            allocator: RefCell::new(None),
+            debug,
+        });
+        let allocator = allocator.map_err(|e| Error::Device(format!("gpu-allocator: {e}")))?;
+        *shared.allocator.borrow_mut() = Some(allocator);
+        let d = &shared.device;
+        // SAFETY: straightforward object creation on a valid device; the handles
+        // are destroyed in Gpu::drop.
+        unsafe {
+            let queue = d.get_device_queue(qfi, 0);
+            let pool = d
+                .create_command_pool(
+                    &vk::CommandPoolCreateInfo::default()
+                        .queue_family_index(qfi)
+                        .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+                    None,
+                )
+                .map_err(vkerr("vkCreateCommandPool"))?;
+            let cmd = d
+                .allocate_command_buffers(
+                    &vk::CommandBufferAllocateInfo::default()
+                        .command_pool(pool)
+                        .command_buffer_count(1)
+                        .level(vk::CommandBufferLevel::PRIMARY),
+                )
+                .map_err(vkerr("vkAllocateCommandBuffers"))?[0];
+            let fence = d
+                .create_fence(&vk::FenceCreateInfo::default(), None)
+                .map_err(vkerr("vkCreateFence"))?;
+            let queries = d
+                .create_query_pool(
+                    &vk::QueryPoolCreateInfo::default()
+                        .query_type(vk::QueryType::TIMESTAMP)
+                        .query_count(MAX_TIMESTAMPS),
+                    None,
+                )
+                .map_err(vkerr("vkCreateQueryPool"))?;
+            Ok(Gpu {
+                shared: shared.clone(),
+                pdev,
+                queue,
+                pool,
+                cmd,
+                fence,
+                queries,
+                timestamp_period_ns: props.limits.timestamp_period as f64,
+                timestamp_mask: if ts_bits >= 64 {
+                    u64::MAX
+                } else {
+                    (1u64 << ts_bits) - 1
+                },
+                limits: props.limits,
+                info,
+            })
+        }
+    }
+
+    /// Records commands into the one command buffer, submits, waits, and returns
+    /// the GPU time between consecutive `Timer::mark`s (ms) from timestamp queries.
+    pub(crate) fn submit_timed(
+        &self,
+        record: impl FnOnce(vk::CommandBuffer, &mut Timer),
+    ) -> Result<Vec<f64>> {
+        let d = &self.shared.device;
+        let cmd = self.cmd;
+        let mut timer = Timer { gpu: self, next: 0 };
+        // SAFETY: the command buffer is idle (every submission waits on the fence
+        // before returning); the query pool and fence belong to this device.
+        unsafe {
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
+                .map_err(vkerr("vkResetCommandBuffer"))?;
+            d.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )
+            .map_err(vkerr("vkBeginCommandBuffer"))?;
+            d.cmd_reset_query_pool(cmd, self.queries, 0, MAX_TIMESTAMPS);
+            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, self.queries, 0);
+            timer.next = 1;
+            record(cmd, &mut timer);
+            d.end_command_buffer(cmd)
+                .map_err(vkerr("vkEndCommandBuffer"))?;
+            let cmds = [cmd];
+            let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+            d.queue_submit(self.queue, &submit, self.fence)
+                .map_err(vkerr("vkQueueSubmit"))?;
+            d.wait_for_fences(&[self.fence], true, u64::MAX)
+                .map_err(vkerr("vkWaitForFences"))?;
+            d.reset_fences(&[self.fence])
+                .map_err(vkerr("vkResetFences"))?;
+            let n = timer.next as usize;
+            let mut ts = vec![0u64; n];
+            d.get_query_pool_results(
+                self.queries,
+                0,
+                &mut ts,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
+            .map_err(vkerr("vkGetQueryPoolResults"))?;
+            Ok(ts
+                .windows(2)
+                .map(|w| {
+                    (w[1].wrapping_sub(w[0]) & self.timestamp_mask) as f64
+                        * self.timestamp_period_ns
+                        * 1e-6
+                })
+                .collect())
+        }
+    }
+
+    /// Messages from the validation layer since the last call.
+    pub fn take_validation_messages() -> Vec<String> {
+        VALIDATION_MESSAGES
+            .lock()
+            .map(|mut v| std::mem::take(&mut *v))
+            .unwrap_or_default()
+    }
+
+    /// An error if the validation layer reported anything.
+    pub fn check_validation(&self) -> Result<()> {
+        let m = Self::take_validation_messages();
+        if m.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::Device(format!(
+                "the validation layer reported {} message(s); first: {}",
+                m.len(),
+                m[0]
+            )))
+        }
+    }
+
+    pub(crate) fn device(&self) -> &ash::Device {
+        &self.shared.device
+    }
+
+    pub(crate) fn format_features(&self, format: vk::Format) -> vk::FormatProperties {
+        // SAFETY: query on a valid physical device.
+        unsafe {
+            self.shared
+                .instance
+                .get_physical_device_format_properties(self.pdev, format)
+        }
+    }
+}

@@ -1,0 +1,54 @@
+//! GLSL → SPIR-V at run time with `shaderc`, with `#include` and `#define`s, so a
+//! scene gets exactly the shader variant it needs.
+
+use crate::error::{Error, Result};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    Vertex,
+    Fragment,
+}
+
+/// Where GLSL sources come from: a lookup by file name (the `glsl/` folder).
+pub struct ShaderSource<'a> {
+    pub lookup: &'a dyn Fn(&str) -> Option<String>,
+}
+
+/// Compiles `name` for `stage` with the given `#define NAME VALUE`s.
+pub fn compile(
+    src: &ShaderSource,
+    name: &str,
+    stage: Stage,
+    defines: &[(String, String)],
+) -> Result<Vec<u32>> {
+    let text = (src.lookup)(name)
+        .ok_or_else(|| Error::Device(format!("shader source '{name}' not found")))?;
+    let compiler = shaderc::Compiler::new().map_err(|e| Error::Device(format!("shaderc: {e}")))?;
+    let mut opts = shaderc::CompileOptions::new()
+        .map_err(|e| Error::Device(format!("shaderc options: {e}")))?;
+    opts.set_target_env(
+        shaderc::TargetEnv::Vulkan,
+        shaderc::EnvVersion::Vulkan1_2 as u32,
+    );
+    opts.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    for (k, v) in defines {
+        opts.add_macro_definition(k, Some(v));
+    }
+    let lookup = src.lookup;
+    opts.set_include_callback(move |requested, _ty, _from, _depth| {
+        lookup(requested)
+            .map(|content| shaderc::ResolvedInclude {
+                resolved_name: requested.to_string(),
+                content,
+            })
+            .ok_or_else(|| format!("include '{requested}' not found in glsl/"))
+    });
+    let kind = match stage {
+        Stage::Vertex => shaderc::ShaderKind::Vertex,
+        Stage::Fragment => shaderc::ShaderKind::Fragment,
+    };
+    let art = compiler
+        .compile_into_spirv(&text, kind, name, "main", Some(&opts))
+        .map_err(|e| Error::Device(format!("compiling {name}: {e}")))?;
+    Ok(art.as_binary().to_vec())
+}

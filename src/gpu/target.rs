@@ -1,0 +1,364 @@
+//! The render target (one colour attachment), draws into it, and read-back.
+
+use super::buffer::Buffer;
+use super::context::{Gpu, Shared};
+use super::pipeline::Pipeline;
+use super::texture::TexelFormat;
+use super::vkerr;
+use crate::error::{Error, Result};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+use std::rc::Rc;
+
+pub struct Target {
+    shared: Rc<Shared>,
+    image: vk::Image,
+    view: vk::ImageView,
+    pub(crate) render_pass: vk::RenderPass,
+    framebuffer: vk::Framebuffer,
+    alloc: Option<Allocation>,
+    readback: Buffer,
+    pub width: u32,
+    pub height: u32,
+    pub format: TexelFormat,
+}
+
+impl Drop for Target {
+    fn drop(&mut self) {
+        // SAFETY: not in use (submissions are synchronous); objects of this device.
+        unsafe {
+            let d = &self.shared.device;
+            d.destroy_framebuffer(self.framebuffer, None);
+            d.destroy_render_pass(self.render_pass, None);
+            d.destroy_image_view(self.view, None);
+            d.destroy_image(self.image, None);
+        }
+        if let (Some(a), Some(al)) = (
+            self.alloc.take(),
+            self.shared.allocator.borrow_mut().as_mut(),
+        ) {
+            let _ = al.free(a);
+        }
+    }
+}
+
+/// One draw of a pass.
+pub struct Draw<'a> {
+    pub pipeline: &'a Pipeline,
+    /// One (buffer, offset) per vertex binding of the pipeline.
+    pub vertex_buffers: &'a [(&'a Buffer, u64)],
+    pub vertex_count: u32,
+    pub first_vertex: u32,
+    pub push: &'a [u8],
+}
+
+impl Gpu {
+    pub fn create_target(&self, width: u32, height: u32, format: TexelFormat) -> Result<Target> {
+        if format.channels() != 4 {
+            return Err(Error::usage(format!(
+                "framebuffer format {} must be an RGBA format",
+                format.name()
+            )));
+        }
+        let vf = format.vk();
+        let feats = self.format_features(vf).optimal_tiling_features;
+        if !feats.contains(
+            vk::FormatFeatureFlags::COLOR_ATTACHMENT
+                | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND,
+        ) {
+            return Err(Error::Device(format!(
+                "this device cannot blend into {} framebuffers",
+                format.name()
+            )));
+        }
+        let max = self
+            .limits
+            .max_framebuffer_width
+            .min(self.limits.max_framebuffer_height);
+        if width > max || height > max {
+            return Err(Error::usage(format!(
+                "image size {width}×{height} exceeds the device's framebuffer limit {max}"
+            )));
+        }
+        let d = self.device();
+        let readback = self.create_buffer(
+            width as u64 * height as u64 * format.bytes_per_texel() as u64,
+            super::BufferUsage::Readback,
+            MemoryLocation::GpuToCpu,
+            "readback",
+        )?;
+        // SAFETY: object creation with create infos pointing at locals; all owned
+        // by the returned Target.
+        unsafe {
+            let ci = vk::ImageCreateInfo::default()
+                .image_type(vk::ImageType::TYPE_2D)
+                .format(vf)
+                .extent(vk::Extent3D {
+                    width,
+                    height,
+                    depth: 1,
+                })
+                .mip_levels(1)
+                .array_layers(1)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .tiling(vk::ImageTiling::OPTIMAL)
+                .usage(vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC)
+                .initial_layout(vk::ImageLayout::UNDEFINED);
+            let image = d.create_image(&ci, None).map_err(vkerr("vkCreateImage"))?;
+            let requirements = d.get_image_memory_requirements(image);
+            let alloc = self
+                .shared
+                .allocator
+                .borrow_mut()
+                .as_mut()
+                .ok_or_else(|| Error::Device("allocator gone".into()))?
+                .allocate(&AllocationCreateDesc {
+                    name: "target",
+                    requirements,
+                    location: MemoryLocation::GpuOnly,
+                    linear: false,
+                    allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+                })
+                .map_err(|e| Error::Device(format!("allocating the render target: {e}")))?;
+            d.bind_image_memory(image, alloc.memory(), alloc.offset())
+                .map_err(vkerr("vkBindImageMemory"))?;
+            let range = vk::ImageSubresourceRange {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                base_mip_level: 0,
+                level_count: 1,
+                base_array_layer: 0,
+                layer_count: 1,
+            };
+            let view = d
+                .create_image_view(
+                    &vk::ImageViewCreateInfo::default()
+                        .image(image)
+                        .view_type(vk::ImageViewType::TYPE_2D)
+                        .format(vf)
+                        .subresource_range(range),
+                    None,
+                )
+                .map_err(vkerr("vkCreateImageView"))?;
+            let att = [vk::AttachmentDescription::default()
+                .format(vf)
+                .samples(vk::SampleCountFlags::TYPE_1)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .initial_layout(vk::ImageLayout::UNDEFINED)
+                .final_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)];
+            let refs = [vk::AttachmentReference {
+                attachment: 0,
+                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            }];
+            let sub = [vk::SubpassDescription::default()
+                .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+                .color_attachments(&refs)];
+            let deps = [
+                vk::SubpassDependency::default()
+                    .src_subpass(vk::SUBPASS_EXTERNAL)
+                    .dst_subpass(0)
+                    .src_stage_mask(
+                        vk::PipelineStageFlags::TRANSFER
+                            | vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+                    )
+                    .dst_stage_mask(
+                        vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
+                            | vk::PipelineStageFlags::VERTEX_INPUT
+                            | vk::PipelineStageFlags::VERTEX_SHADER
+                            | vk::PipelineStageFlags::FRAGMENT_SHADER,
+                    )
+                    .src_access_mask(
+                        vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::TRANSFER_READ,
+                    )
+                    .dst_access_mask(
+                        vk::AccessFlags::COLOR_ATTACHMENT_WRITE
+                            | vk::AccessFlags::COLOR_ATTACHMENT_READ
+                            | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
+                            | vk::AccessFlags::SHADER_READ,
+                    ),
+                vk::SubpassDependency::default()
+                    .src_subpass(0)
+                    .dst_subpass(vk::SUBPASS_EXTERNAL)
+                    .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+                    .dst_stage_mask(vk::PipelineStageFlags::TRANSFER)
+                    .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+                    .dst_access_mask(vk::AccessFlags::TRANSFER_READ),
+            ];
+            let render_pass = d
+                .create_render_pass(
+                    &vk::RenderPassCreateInfo::default()
+                        .attachments(&att)
+                        .subpasses(&sub)
+                        .dependencies(&deps),
+                    None,
+                )
+                .map_err(vkerr("vkCreateRenderPass"))?;
+            let views = [view];
+            let framebuffer = d
+                .create_framebuffer(
+                    &vk::FramebufferCreateInfo::default()
+                        .render_pass(render_pass)
+                        .attachments(&views)
+                        .width(width)
+                        .height(height)
+                        .layers(1),
+                    None,
+                )
+                .map_err(vkerr("vkCreateFramebuffer"))?;
+            Ok(Target {
+                shared: self.shared.clone(),
+                image,
+                view,
+                render_pass,
+                framebuffer,
+                alloc: Some(alloc),
+                readback,
+                width,
+                height,
+                format,
+            })
+        }
+    }
+
+    /// Clears the target to `clear` and records `draws` in one render pass;
+    /// returns the GPU time of the pass (ms) from timestamps.
+    pub fn draw(&self, target: &Target, clear: [f32; 4], draws: &[Draw]) -> Result<f64> {
+        for dr in draws {
+            if dr.push.len() as u32 != dr.pipeline.push_bytes {
+                return Err(Error::Device(format!(
+                    "push constants: {} bytes given, pipeline takes {}",
+                    dr.push.len(),
+                    dr.pipeline.push_bytes
+                )));
+            }
+            if dr.pipeline.vertex_bindings != dr.vertex_buffers.len() {
+                return Err(Error::Device(format!(
+                    "{} vertex buffers given, the pipeline reads {}",
+                    dr.vertex_buffers.len(),
+                    dr.pipeline.vertex_bindings
+                )));
+            }
+        }
+        let d = self.device().clone();
+        let t = self.submit_timed(|cmd, timer| {
+            let cv = [vk::ClearValue {
+                color: vk::ClearColorValue { float32: clear },
+            }];
+            let rp = vk::RenderPassBeginInfo::default()
+                .render_pass(target.render_pass)
+                .framebuffer(target.framebuffer)
+                .render_area(vk::Rect2D {
+                    offset: vk::Offset2D { x: 0, y: 0 },
+                    extent: vk::Extent2D {
+                        width: target.width,
+                        height: target.height,
+                    },
+                })
+                .clear_values(&cv);
+            // SAFETY: every handle belongs to this device and outlives the
+            // (synchronous) submission; push sizes and vertex input were checked.
+            unsafe {
+                d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
+                for dr in draws {
+                    let p = dr.pipeline;
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.raw);
+                    if let Some(set) = p.set {
+                        d.cmd_bind_descriptor_sets(
+                            cmd,
+                            vk::PipelineBindPoint::GRAPHICS,
+                            p.layout,
+                            0,
+                            &[set],
+                            &[],
+                        );
+                    }
+                    if !dr.push.is_empty() {
+                        d.cmd_push_constants(
+                            cmd,
+                            p.layout,
+                            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                            0,
+                            dr.push,
+                        );
+                    }
+                    if !dr.vertex_buffers.is_empty() {
+                        let bufs: Vec<vk::Buffer> =
+                            dr.vertex_buffers.iter().map(|(b, _)| b.raw).collect();
+                        let offs: Vec<u64> = dr.vertex_buffers.iter().map(|(_, o)| *o).collect();
+                        d.cmd_bind_vertex_buffers(cmd, 0, &bufs, &offs);
+                    }
+                    d.cmd_draw(cmd, dr.vertex_count, 1, dr.first_vertex, 0);
+                }
+                d.cmd_end_render_pass(cmd);
+            }
+            timer.mark(cmd);
+        })?;
+        Ok(t.iter().sum())
+    }
+
+    /// Copies the target to host memory: RGBA f32 per pixel, row 0 at the top,
+    /// and the GPU copy time (ms).
+    pub fn readback(&self, target: &mut Target) -> Result<(Vec<[f32; 4]>, f64)> {
+        let d = self.device().clone();
+        let (image, buf, w, h) = (
+            target.image,
+            target.readback.raw,
+            target.width,
+            target.height,
+        );
+        let t = self.submit_timed(|cmd, timer| {
+            let region = [vk::BufferImageCopy::default()
+                .image_subresource(vk::ImageSubresourceLayers {
+                    aspect_mask: vk::ImageAspectFlags::COLOR,
+                    mip_level: 0,
+                    base_array_layer: 0,
+                    layer_count: 1,
+                })
+                .image_extent(vk::Extent3D {
+                    width: w,
+                    height: h,
+                    depth: 1,
+                })];
+            let mb = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                .dst_access_mask(vk::AccessFlags::HOST_READ)];
+            // SAFETY: the image is in TRANSFER_SRC_OPTIMAL (the render pass's final
+            // layout) and the buffer holds exactly one image.
+            unsafe {
+                d.cmd_copy_image_to_buffer(
+                    cmd,
+                    image,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    buf,
+                    &region,
+                );
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::HOST,
+                    vk::DependencyFlags::empty(),
+                    &mb,
+                    &[],
+                    &[],
+                );
+            }
+            timer.mark(cmd);
+        })?;
+        let bytes = target
+            .readback
+            .mapped_ref()
+            .ok_or_else(|| Error::Device("read-back buffer is not host-mapped".into()))?;
+        let vals = target
+            .format
+            .decode(&bytes[..(w * h) as usize * target.format.bytes_per_texel()]);
+        Ok((
+            vals.chunks_exact(4)
+                .map(|c| [c[0], c[1], c[2], c[3]])
+                .collect(),
+            t.iter().sum(),
+        ))
+    }
+}

@@ -1,0 +1,328 @@
+//! The paper's vertex layout (§6, ALGORITHM.md §5): 12 vertex instances per tet
+//! (4 faces × 3), each carrying the one plane it needs — the face opposite its
+//! own vertex — plus what the edge fix (§4.3) needs.
+//!
+//! Vertex instance `k` (0, 1, 2 in counter-clockwise order) of face `f` is vertex
+//! `v = FACE_VERTS[f][k]`; its component index is `k`, and its own `t` is the
+//! distance along the ray to the plane opposite `v`. The edge it starts,
+//! `(c_k, c_{k+1})`, is shared with the face opposite `c_{k+2}` (slot `k + 2`);
+//! the full fix also needs the face opposite `c_{k+1}` (slot `k + 1`).
+//!
+//! Each attribute is its own vertex array (the paper's "four separate vertex
+//! arrays", §6), all in one device-local buffer, drawn with one call:
+//!
+//! | array (location) | f32 (720 B/tet) | i16 (456 B/tet) |
+//! |---|---|---|
+//! | 0 | position xyz (relative to the mesh centre) + `h` | same, 4 × f32 |
+//! | 1 | `n_0, n_1` (Eq. 4 sign convention), index, `q` = max edge | 4 × snorm16: `n_0, n_1, index/4, q/q_max` |
+//! | 2 | gradient xyz + scalar | 4 × snorm16: `g/g_max`, `(s − s_min)/Δs` |
+//! | 3 | adjacent-face normal xyz | 3 × snorm16 |
+//! | 4 (`full` only) | second adjacent normal | 3 × snorm16 |
+//!
+//! Only what the scene needs is built: `thickness` has no scalar, so no array 2
+//! (528 / 336 B/tet); `--edge-fix off` needs no adjacent normal, so no array 3;
+//! `full` adds array 4 (864 / 528 B/tet).
+//!
+//! `h = a − n·v`, the distance from the vertex to its opposite plane, is what
+//! Eq. 3's numerator is at the vertex itself. It is view-independent, so it is
+//! computed here in f64 instead of on the GPU from `a` and the position in f32,
+//! which would cancel catastrophically for meshes far from the origin; the shader
+//! then computes `t = h / (n·d)`.
+
+use crate::error::{Error, Result};
+use crate::gpu::{AttrFormat, VertexAttr, VertexBinding};
+use crate::mesh::{max_edge, tet_gradient, tet_planes, TetMesh, FACE_VERTS};
+use glam::DVec3;
+use rayon::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VertexFormat {
+    F32,
+    I16,
+}
+
+impl VertexFormat {
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "f32" => Ok(VertexFormat::F32),
+            "i16" => Ok(VertexFormat::I16),
+            other => Err(Error::usage(format!(
+                "--vertex-format '{other}': expected f32 or i16"
+            ))),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            VertexFormat::F32 => "f32",
+            VertexFormat::I16 => "i16",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EdgeFix {
+    Off,
+    On,
+    Full,
+}
+
+impl EdgeFix {
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "off" => Ok(EdgeFix::Off),
+            "on" => Ok(EdgeFix::On),
+            "full" => Ok(EdgeFix::Full),
+            other => Err(Error::usage(format!(
+                "--edge-fix '{other}': expected off, on or full"
+            ))),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            EdgeFix::Off => "off",
+            EdgeFix::On => "on",
+            EdgeFix::Full => "full",
+        }
+    }
+}
+
+pub const VERTICES_PER_TET: usize = 12;
+
+/// Values the shader needs to decode the records.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decode {
+    /// Centre subtracted from positions.
+    pub origin: DVec3,
+    /// i16: `q = q_max · stored`, `g = g_max · stored`, `s = s_min + Δs · stored`.
+    pub q_max: f64,
+    pub g_max: f64,
+    pub s_min: f64,
+    pub s_range: f64,
+}
+
+/// One vertex array: its bytes and how the pipeline reads them.
+pub struct Stream {
+    pub data: Vec<u8>,
+    pub binding: VertexBinding,
+}
+
+pub struct LegacyLayout {
+    pub streams: Vec<Stream>,
+    /// Tets in the buffer (degenerate ones are skipped).
+    pub tets: usize,
+    pub decode: Decode,
+    pub format: VertexFormat,
+    pub edge_fix: EdgeFix,
+}
+
+impl LegacyLayout {
+    pub fn bytes_per_tet(&self) -> usize {
+        self.streams
+            .iter()
+            .map(|s| s.binding.stride as usize)
+            .sum::<usize>()
+            * VERTICES_PER_TET
+    }
+    pub fn vertex_count(&self) -> u32 {
+        (self.tets * VERTICES_PER_TET) as u32
+    }
+    pub fn bytes(&self) -> usize {
+        self.streams.iter().map(|s| s.data.len()).sum()
+    }
+}
+
+/// Which arrays a scene needs: (location, components, is a 4-vector).
+fn arrays(with_scalar: bool, fix: EdgeFix) -> Vec<(u32, usize)> {
+    let mut v = vec![(0, 4), (1, 4)];
+    if with_scalar {
+        v.push((2, 4));
+    }
+    if fix != EdgeFix::Off {
+        v.push((3, 3));
+    }
+    if fix == EdgeFix::Full {
+        v.push((4, 3));
+    }
+    v
+}
+
+fn binding(format: VertexFormat, location: u32, comps: usize) -> VertexBinding {
+    let (f, size) = match (format, location, comps) {
+        (_, 0, _) | (VertexFormat::F32, _, 4) => (AttrFormat::F32x4, 16),
+        (VertexFormat::F32, _, _) => (AttrFormat::F32x3, 12),
+        (VertexFormat::I16, _, 4) => (AttrFormat::Snorm16x4, 8),
+        (VertexFormat::I16, _, _) => (AttrFormat::Snorm16x3, 6),
+    };
+    VertexBinding {
+        stride: size,
+        attrs: vec![VertexAttr {
+            location,
+            format: f,
+            offset: 0,
+        }],
+    }
+}
+
+fn snorm(v: f64) -> [u8; 2] {
+    ((v.clamp(-1.0, 1.0) * 32767.0).round() as i16).to_le_bytes()
+}
+
+/// Tets per parallel work item.
+const BLOCK: usize = 4096;
+
+/// Builds the records of every non-degenerate tet. `scalar`: per point, or
+/// `None` (thickness), which builds no scalar array.
+pub fn build(
+    mesh: &TetMesh,
+    scalar: Option<&[f64]>,
+    format: VertexFormat,
+    fix: EdgeFix,
+) -> Result<LegacyLayout> {
+    let kept: Vec<usize> = (0..mesh.tets.len())
+        .filter(|&t| !mesh.degenerate[t])
+        .collect();
+    if kept.is_empty() {
+        return Err(Error::usage("the mesh has no non-degenerate tets to draw"));
+    }
+    if kept.len() > (u32::MAX as usize) / VERTICES_PER_TET {
+        return Err(Error::usage(format!(
+            "{} tets are too many for one draw call",
+            kept.len()
+        )));
+    }
+    let with_scalar = scalar.is_some();
+    let arrays = arrays(with_scalar, fix);
+    let b = mesh.bounds();
+    let origin = (DVec3::new(b[0], b[1], b[2]) + DVec3::new(b[3], b[4], b[5])) * 0.5;
+    let range = match scalar {
+        Some(s) => s.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |r, &v| {
+            [r[0].min(v), r[1].max(v)]
+        }),
+        None => [0.0, 0.0],
+    };
+    let s_range = crate::optics::tables::span(range);
+    let geo = |t: usize| {
+        let p = mesh.tet_points(t);
+        let s = scalar
+            .map(|v| mesh.tets[t].map(|i| v[i as usize]))
+            .unwrap_or([0.0; 4]);
+        (p, s, tet_planes(&p), tet_gradient(&p, s).0, max_edge(&p))
+    };
+    let (q_max, g_max) = kept
+        .par_iter()
+        .map(|&t| {
+            let (_, _, _, g, q) = geo(t);
+            (q, g.abs().max_element())
+        })
+        .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    let g_max = if g_max > 0.0 { g_max } else { 1.0 };
+    let decode = Decode {
+        origin,
+        q_max,
+        g_max,
+        s_min: range[0],
+        s_range,
+    };
+    let enc = |x: f64, out: &mut Vec<u8>, full_float: bool| {
+        if full_float || format == VertexFormat::F32 {
+            out.extend_from_slice(&(x as f32).to_le_bytes());
+        } else {
+            out.extend_from_slice(&snorm(x));
+        }
+    };
+    // Each block of tets fills its own piece of every array; pieces are then
+    // concatenated in order.
+    let blocks: Vec<Vec<Vec<u8>>> = kept
+        .par_chunks(BLOCK)
+        .map(|block| {
+            let mut out: Vec<Vec<u8>> = arrays
+                .iter()
+                .map(|&(loc, c)| {
+                    Vec::with_capacity(
+                        block.len() * VERTICES_PER_TET * binding(format, loc, c).stride as usize,
+                    )
+                })
+                .collect();
+            for &t in block {
+                let (p, s, planes, g, q) = geo(t);
+                for fv in FACE_VERTS {
+                    for k in 0..3 {
+                        let v = fv[k];
+                        let (mut n, a) = planes[v];
+                        // Eq. 3's numerator at the vertex itself: its height above the opposite plane.
+                        let mut h = a - n.dot(p[v]);
+                        // Eq. 4 sign convention: send the plane with n_2 >= 0; negating the
+                        // whole plane leaves t unchanged (h is negated with it).
+                        if n.z < 0.0 {
+                            n = -n;
+                            h = -h;
+                        }
+                        let pos = p[v] - origin;
+                        for (slot, &(loc, _)) in arrays.iter().enumerate() {
+                            let o = &mut out[slot];
+                            match loc {
+                                0 => [pos.x, pos.y, pos.z, h]
+                                    .iter()
+                                    .for_each(|&x| enc(x, o, true)),
+                                1 => match format {
+                                    VertexFormat::F32 => [n.x, n.y, k as f64, q]
+                                        .iter()
+                                        .for_each(|&x| enc(x, o, false)),
+                                    VertexFormat::I16 => [n.x, n.y, k as f64 / 4.0, q / q_max]
+                                        .iter()
+                                        .for_each(|&x| enc(x, o, false)),
+                                },
+                                2 => match format {
+                                    VertexFormat::F32 => {
+                                        [g.x, g.y, g.z, s[v]].iter().for_each(|&x| enc(x, o, false))
+                                    }
+                                    VertexFormat::I16 => [
+                                        g.x / g_max,
+                                        g.y / g_max,
+                                        g.z / g_max,
+                                        (s[v] - range[0]) / s_range,
+                                    ]
+                                    .iter()
+                                    .for_each(|&x| enc(x, o, false)),
+                                },
+                                // §4.3: the face across the edge this vertex starts (slot k + 2) …
+                                3 => planes[fv[(k + 2) % 3]]
+                                    .0
+                                    .to_array()
+                                    .iter()
+                                    .for_each(|&x| enc(x, o, false)),
+                                // … and, for the full fix, the other neighbouring face (slot k + 1).
+                                _ => planes[fv[(k + 1) % 3]]
+                                    .0
+                                    .to_array()
+                                    .iter()
+                                    .for_each(|&x| enc(x, o, false)),
+                            }
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let streams = arrays
+        .iter()
+        .enumerate()
+        .map(|(slot, &(loc, c))| {
+            let binding = binding(format, loc, c);
+            let mut data =
+                Vec::with_capacity(kept.len() * VERTICES_PER_TET * binding.stride as usize);
+            for b in &blocks {
+                data.extend_from_slice(&b[slot]);
+            }
+            Stream { data, binding }
+        })
+        .collect();
+    Ok(LegacyLayout {
+        streams,
+        tets: kept.len(),
+        decode,
+        format,
+        edge_fix: fix,
+    })
+}

@@ -1,0 +1,149 @@
+//! Pre-integration tables (§4, §5), built on the CPU in f64 from the exact
+//! segment integrals of `optics::segment`, for a scalar range `[s_min, s_max]`.
+//!
+//! Texel `i` of an axis of `N` texels holds the value at `s_min + i/(N−1)·Δs`
+//! (and `l = i/(N−1)·l_max` on the length axis), so the table's ends are exact; the
+//! renderers map a value to the texture coordinate `(i + ½)/N` by the affine map
+//! [`Table::coord`], folded into per-vertex texture coordinates.
+
+use super::segment;
+use super::tf::TransferFunction;
+use super::Model;
+use rayon::prelude::*;
+
+#[derive(Debug, Clone)]
+pub struct Table {
+    /// `[N, N, 0]` for 2D, `[N, N, N_l]` for 3D.
+    pub extent: [u32; 3],
+    /// RGBA per texel, x (s_f) fastest, then y (s_b), then z (l).
+    pub values: Vec<f32>,
+    /// Values are stored multiplied by this (to fit a normalized format).
+    pub scale: f64,
+    pub s_min: f64,
+    pub s_range: f64,
+    pub l_max: f64,
+}
+
+/// Affine map `value ↦ a·value + b` to a texture coordinate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoordMap {
+    pub a: f64,
+    pub b: f64,
+}
+
+/// The map from `[lo, lo + range]` onto texel centres `0.5/N … (N − 0.5)/N`.
+pub fn coord_map(lo: f64, range: f64, n: u32) -> CoordMap {
+    let n = n as f64;
+    let a = (n - 1.0) / (n * range);
+    CoordMap {
+        a,
+        b: 0.5 / n - a * lo,
+    }
+}
+
+/// A usable scalar span: a constant field gets span 1 so coordinates stay finite.
+pub fn span(range: [f64; 2]) -> f64 {
+    let r = range[1] - range[0];
+    if r > 0.0 && r.is_finite() {
+        r
+    } else {
+        1.0
+    }
+}
+
+impl Table {
+    /// Which table a model needs on the table-based paths: none for thickness,
+    /// 2D for emission and MIP, 3D for absorption.
+    pub fn dims_for(model: Model) -> Option<usize> {
+        match model {
+            Model::Thickness => None,
+            Model::Emission | Model::Mip => Some(2),
+            Model::Absorption => Some(3),
+            Model::Volume | Model::Iso => None,
+        }
+    }
+
+    pub fn s_coord(&self) -> CoordMap {
+        coord_map(self.s_min, self.s_range, self.extent[0])
+    }
+
+    pub fn l_coord(&self) -> CoordMap {
+        coord_map(0.0, self.l_max, self.extent[2].max(1))
+    }
+
+    /// Builds the table of `model` with `n` texels per scalar axis (and `n` on the
+    /// length axis for 3D tables). `unit_range`: the storage format clamps to
+    /// [0, 1], so values are scaled by `1/max` (recorded in `scale`).
+    pub fn build(
+        model: Model,
+        tf: &TransferFunction,
+        density: f64,
+        range: [f64; 2],
+        l_max: f64,
+        n: u32,
+        unit_range: bool,
+    ) -> Option<Table> {
+        let dims = Self::dims_for(model)?;
+        let n = n.max(2);
+        let nl = if dims == 3 { n } else { 0 };
+        let s_range = span(range);
+        let s_at = |i: u32| range[0] + i as f64 / (n - 1) as f64 * s_range;
+        let texel = |i: u32, j: u32, kz: u32| -> [f64; 4] {
+            let (sf, sb) = (s_at(i), s_at(j));
+            match model {
+                // Mean of (k·a·rgb, k·a) over [s_f, s_b]; the renderer multiplies by l.
+                Model::Emission => segment::mean_emission(tf, sf, sb).map(|v| v * density),
+                Model::Mip => segment::max_tf(tf, sf, sb),
+                Model::Absorption => {
+                    let l = kz as f64 / (nl - 1).max(1) as f64 * l_max;
+                    let t = (-segment::optical_depth(tf, density, sf, sb, l)).exp();
+                    [t, t, t, t]
+                }
+                _ => [0.0; 4],
+            }
+        };
+        let layers = nl.max(1);
+        let raw: Vec<[f64; 4]> = (0..layers)
+            .into_par_iter()
+            .flat_map_iter(|kz| (0..n).flat_map(move |j| (0..n).map(move |i| (i, j, kz))))
+            .map(|(i, j, kz)| texel(i, j, kz))
+            .collect();
+        let max = raw
+            .iter()
+            .flat_map(|v| v.iter().copied())
+            .fold(0.0f64, f64::max);
+        let scale = if unit_range && max > 1.0 {
+            1.0 / max
+        } else {
+            1.0
+        };
+        let values = raw
+            .iter()
+            .flat_map(|v| v.map(|x| (x * scale) as f32))
+            .collect();
+        Some(Table {
+            extent: [n, n, nl],
+            values,
+            scale,
+            s_min: range[0],
+            s_range,
+            l_max,
+        })
+    }
+}
+
+/// The minimum texture (§3.2): `min(r, s, t)` over `[0, 1]³` on an `n³` grid whose
+/// texel `(i, j, k)` holds `min(i, j, k)/(n − 1)`.
+pub fn min_texture(n: u32) -> Vec<f32> {
+    let n = n.max(2);
+    let d = (n - 1) as f32;
+    let mut v = Vec::with_capacity((n * n * n) as usize);
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                v.push(i.min(j).min(k) as f32 / d);
+            }
+        }
+    }
+    v
+}

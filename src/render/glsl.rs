@@ -1,0 +1,25 @@
+//! The GLSL sources of `glsl/`, embedded at build time and compiled at run time
+//! (so a scene gets exactly its variant). `CELLPROJ_GLSL_DIR` points the program
+//! at another folder, for shader development without rebuilding.
+
+const SOURCES: &[(&str, &str)] = &[
+    (
+        "legacy_push.glsl",
+        include_str!("../../glsl/legacy_push.glsl"),
+    ),
+    ("legacy.vert", include_str!("../../glsl/legacy.vert")),
+    ("legacy.frag", include_str!("../../glsl/legacy.frag")),
+];
+
+/// The source of `name`, from `CELLPROJ_GLSL_DIR` if set, else the embedded copy.
+pub fn lookup(name: &str) -> Option<String> {
+    if let Ok(dir) = std::env::var("CELLPROJ_GLSL_DIR") {
+        if let Ok(s) = std::fs::read_to_string(std::path::Path::new(&dir).join(name)) {
+            return Some(s);
+        }
+    }
+    SOURCES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, s)| s.to_string())
+}
