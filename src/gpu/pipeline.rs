@@ -88,6 +88,8 @@ pub struct PipelineDesc<'a> {
     pub vertex_bindings: &'a [VertexBinding],
     pub blend: Blend,
     pub cull: Cull,
+    /// Triangle strip (the modern path's 8 vertices per tet) instead of a list.
+    pub strip: bool,
     pub bindings: &'a [BindingKind],
     pub push_constant_bytes: u32,
 }
@@ -328,8 +330,11 @@ impl Gpu {
             let vi = vk::PipelineVertexInputStateCreateInfo::default()
                 .vertex_binding_descriptions(&vb)
                 .vertex_attribute_descriptions(&va);
-            let ia = vk::PipelineInputAssemblyStateCreateInfo::default()
-                .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+            let ia = vk::PipelineInputAssemblyStateCreateInfo::default().topology(if desc.strip {
+                vk::PrimitiveTopology::TRIANGLE_STRIP
+            } else {
+                vk::PrimitiveTopology::TRIANGLE_LIST
+            });
             let viewports = [vk::Viewport {
                 x: 0.0,
                 y: 0.0,

@@ -3,3 +3,4 @@
 //! when the view changes.
 
 pub mod legacy;
+pub mod modern;

@@ -9,6 +9,12 @@ const SOURCES: &[(&str, &str)] = &[
     ),
     ("legacy.vert", include_str!("../../glsl/legacy.vert")),
     ("legacy.frag", include_str!("../../glsl/legacy.frag")),
+    (
+        "modern_common.glsl",
+        include_str!("../../glsl/modern_common.glsl"),
+    ),
+    ("modern.vert", include_str!("../../glsl/modern.vert")),
+    ("modern.frag", include_str!("../../glsl/modern.frag")),
 ];
 
 /// The source of `name`, from `CELLPROJ_GLSL_DIR` if set, else the embedded copy.

@@ -1,8 +1,10 @@
 //! Rendering a resolved scene on one of the paths, and the report every path
 //! prints (GUIDE.md §7: `render --json`).
 
+pub mod common;
 pub mod glsl;
 pub mod legacy;
+pub mod modern;
 pub mod options;
 
 use crate::camera::Camera;
@@ -13,7 +15,9 @@ use crate::mesh::TetMesh;
 use crate::optics::tf::TransferFunction;
 use crate::reference::{Params, Reference};
 use crate::scene::{PathKind, Scene};
+use common::GpuRun;
 use legacy::LegacyRenderer;
+use modern::{Integration, ModernRenderer};
 use options::GpuOptions;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -177,15 +181,31 @@ pub fn render_reference(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> 
     Ok(RenderOutput { image, report })
 }
 
+fn gpu_cpu_ms(prep: &Prepared, layout_ms: f64, tables_ms: f64) -> BTreeMap<String, f64> {
+    [
+        ("load", prep.load_ms),
+        ("layout", layout_ms),
+        ("tables", tables_ms),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
 /// Renders with the legacy (GeForce3-faithful) path.
 pub fn render_legacy(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
     let opts = GpuOptions::from_settings(&scene.settings)?;
     if !prep.camera.is_ortho() {
-        return Err(Error::usage("the legacy path is orthographic only, as on the GeForce3 (§4: t_i is linear across a face only under parallel projection); use --path modern for perspective"));
+        return Err(Error::usage(legacy::ORTHO_ONLY));
     }
     if scene.settings.clip.as_ref().is_some_and(|c| !c.is_empty()) {
         return Err(Error::usage(
             "clip planes need the modern path (--path modern)",
+        ));
+    }
+    if scene.settings.integration.is_some() {
+        return Err(Error::usage(
+            "--integration applies to the modern path; the legacy path always uses the tables",
         ));
     }
     let mut r = LegacyRenderer::new(
@@ -200,16 +220,6 @@ pub fn render_legacy(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
     let draw_ms = r.draw(&prep.camera)?;
     let (image, readback_ms) = r.read()?;
     r.gpu.check_validation()?;
-    let mut gpu_ms = BTreeMap::new();
-    gpu_ms.insert("upload".to_string(), r.upload_ms);
-    gpu_ms.insert("build".to_string(), r.build_ms);
-    gpu_ms.insert("draw".to_string(), draw_ms);
-    gpu_ms.insert("readback".to_string(), readback_ms);
-    let mut cpu = BTreeMap::new();
-    cpu.insert("load".to_string(), prep.load_ms);
-    cpu.insert("layout".to_string(), r.layout_cpu_ms);
-    cpu.insert("tables".to_string(), r.tables_cpu_ms);
-    let draw_s = (draw_ms / 1e3).max(1e-12);
     let mut notes = vec![format!(
         "legacy: {} records, edge fix {}, B = {}, minimum texture {}³ {} ({:?}), framebuffer {}",
         opts.vertex_format.name(),
@@ -220,11 +230,65 @@ pub fn render_legacy(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
         opts.min_filter,
         opts.framebuffer.name()
     )];
-    if crate::optics::tables::Table::dims_for(scene.model).is_some() {
+    notes.extend(common::table_note(scene.model, &opts));
+    if prep.mesh.report.degenerate > 0 {
         notes.push(format!(
-            "pre-integration table {} texels per axis, {}",
-            opts.table,
-            opts.table_format.name()
+            "{} degenerate tets skipped",
+            prep.mesh.report.degenerate
+        ));
+    }
+    let run = GpuRun {
+        path: PathKind::Legacy.name(),
+        device: &r.gpu.info,
+        tets: r.tets,
+        bytes_per_tet: r.bytes_per_tet as f64,
+        buffer_bytes: r.buffer_bytes,
+        device_local: r.device_local,
+        upload_ms: r.upload_ms,
+        build_ms: r.build_ms,
+        draw_ms,
+        readback_ms,
+        cpu_ms: gpu_cpu_ms(prep, r.layout_cpu_ms, r.tables_cpu_ms),
+        notes,
+    };
+    Ok(RenderOutput {
+        image,
+        report: run.report(scene, prep.camera),
+    })
+}
+
+/// Renders with the modern (per-fragment) path.
+pub fn render_modern(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
+    let opts = GpuOptions::from_settings(&scene.settings)?;
+    let integration = Integration::parse(scene.settings.integration.as_deref())?;
+    let clip = scene.settings.clip.clone().unwrap_or_default();
+    let mut r = ModernRenderer::new(
+        prep,
+        scene.model,
+        scene.density,
+        scene.width,
+        scene.height,
+        &opts,
+        integration,
+        &clip,
+        MemoryKind::Device,
+    )?;
+    let draw_ms = r.draw(&prep.camera)?;
+    let (image, readback_ms) = r.read()?;
+    r.gpu.check_validation()?;
+    let mut notes = vec![format!(
+        "modern: integration {}, {} clip planes, framebuffer {}",
+        integration.name(),
+        clip.len(),
+        opts.framebuffer.name()
+    )];
+    if integration == Integration::Table {
+        notes.extend(common::table_note(scene.model, &opts));
+    }
+    if r.near_cells > 0 {
+        notes.push(format!(
+            "{} cells cut by the near plane drawn from the ray origin (back faces)",
+            r.near_cells
         ));
     }
     if prep.mesh.report.degenerate > 0 {
@@ -233,26 +297,24 @@ pub fn render_legacy(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
             prep.mesh.report.degenerate
         ));
     }
-    let report = Report {
-        device: r.gpu.info.name.clone(),
-        driver: r.gpu.info.driver.clone(),
-        path: PathKind::Legacy.name().into(),
-        model: scene.model.name().into(),
-        mesh: scene.source.describe(),
+    let run = GpuRun {
+        path: PathKind::Modern.name(),
+        device: &r.gpu.info,
         tets: r.tets,
-        size: [scene.width, scene.height],
-        camera: Some(prep.camera),
-        gpu_ms: Some(gpu_ms),
-        cpu_ms: Some(cpu),
-        tets_per_s: r.tets as f64 / draw_s,
-        bytes_per_tet: r.bytes_per_tet as f64,
+        bytes_per_tet: r.bytes_per_tet,
         buffer_bytes: r.buffer_bytes,
-        mb_per_s: r.buffer_bytes as f64 / 1e6 / draw_s,
         device_local: r.device_local,
-        validation: r.gpu.info.validation,
+        upload_ms: r.upload_ms,
+        build_ms: r.build_ms,
+        draw_ms,
+        readback_ms,
+        cpu_ms: gpu_cpu_ms(prep, r.layout_cpu_ms, r.tables_cpu_ms),
         notes,
     };
-    Ok(RenderOutput { image, report })
+    Ok(RenderOutput {
+        image,
+        report: run.report(scene, prep.camera),
+    })
 }
 
 /// Renders a scene on its path.
@@ -261,6 +323,6 @@ pub fn render(scene: &Scene) -> Result<RenderOutput> {
     match scene.path {
         PathKind::Reference => render_reference(scene, &prep),
         PathKind::Legacy => render_legacy(scene, &prep),
-        PathKind::Modern => Err(Error::usage("the modern path is not available yet")),
+        PathKind::Modern => render_modern(scene, &prep),
     }
 }

@@ -1,0 +1,144 @@
+#version 450
+// Paper stage: §8 future work — the exit point per fragment. Eq. 3 against the
+// tet's planes read from memory (no minimum texture, no per-vertex ray
+// parameters, so no edge artifacts), Eq. 1 for s_b, then the pre-integrated
+// table of the legacy path or the closed-form integrals. Perspective needs
+// nothing else: d is the pixel's own ray direction.
+//
+// Variants (#define): MODEL_THICKNESS | MODEL_EMISSION | MODEL_ABSORPTION | MODEL_MIP;
+// PERSPECTIVE; INTEGRATION_ANALYTIC with TF_N, TF_S, TF_C (the
+// transfer function's knots); CLIP_COUNT with CLIP_PLANES (relative to the origin).
+
+#include "modern_common.glsl"
+
+layout(location = 0) flat in uint tet_id;
+
+#if !MODEL_THICKNESS && !INTEGRATION_ANALYTIC
+#if MODEL_ABSORPTION
+layout(set = 0, binding = 4) uniform sampler3D preintegration_table;
+#else
+layout(set = 0, binding = 4) uniform sampler2D preintegration_table;
+#endif
+#endif
+
+layout(location = 0) out vec4 color;
+
+#if INTEGRATION_ANALYTIC
+const float tf_s[TF_N] = TF_S;
+const vec4 tf_c[TF_N] = TF_C;
+
+vec4 tf_eval(float s) {
+    if (s <= tf_s[0]) return tf_c[0];
+    for (int i = 1; i < TF_N; i++) {
+        if (s <= tf_s[i]) {
+            float w = tf_s[i] - tf_s[i - 1];
+            float t = w > 0.0 ? (s - tf_s[i - 1]) / w : 1.0;
+            return mix(tf_c[i - 1], tf_c[i], t);
+        }
+    }
+    return tf_c[TF_N - 1];
+}
+
+vec4 emitted(vec4 c) { return vec4(c.rgb * c.a, c.a); }
+
+// Mean of (a·rgb, a) over [lo, hi]: exact (Simpson on each linear TF piece,
+// where the integrand is quadratic).
+vec4 mean_emission(float lo, float hi) {
+    if (hi - lo <= 1e-6 * max(1.0, abs(hi) + abs(lo))) return emitted(tf_eval(0.5 * (lo + hi)));
+    vec4 acc = vec4(0.0);
+    float a = lo;
+    for (int i = 0; i <= TF_N; i++) {
+        float b = i < TF_N ? min(tf_s[i], hi) : hi;
+        if (b > a) {
+            vec4 ca = tf_eval(a);
+            vec4 cb = tf_eval(b);
+            acc += (b - a) / 6.0 * (emitted(ca) + 4.0 * emitted(0.5 * (ca + cb)) + emitted(cb));
+            a = b;
+        }
+    }
+    return acc / (hi - lo);
+}
+
+vec4 max_tf(float lo, float hi) {
+    vec4 m = max(tf_eval(lo), tf_eval(hi));
+    for (int i = 0; i < TF_N; i++) {
+        if (tf_s[i] > lo && tf_s[i] < hi) m = max(m, tf_c[i]);
+    }
+    return m;
+}
+#endif
+
+void main() {
+    // The pixel's own ray (GUIDE.md §3), from its centre: the segment does not
+    // depend on where the rasterizer snapped the vertices.
+    vec2 ndc = vec2(2.0 * gl_FragCoord.x / pc.misc.z - 1.0, 1.0 - 2.0 * gl_FragCoord.y / pc.misc.w);
+    vec3 across = ndc.x / pc.u_sx.w * pc.u_sx.xyz + ndc.y / pc.v_sy.w * pc.v_sy.xyz;
+#if PERSPECTIVE
+    vec3 o = pc.eye_near.xyz;
+    vec3 d = normalize(across - pc.w_far.xyz);
+#else
+    vec3 o = pc.eye_near.xyz + across;
+    vec3 d = -pc.w_far.xyz;
+#endif
+
+    // Cyrus–Beck against the tet's four planes (Eq. 3): the entry is the
+    // largest entering t, the exit the smallest exiting t. Front faces
+    // (main pass) and back faces (cells cut by the near plane) alike; the
+    // segment starts no earlier than the ray origin.
+    uint base = tet_id * 4u;
+    float t0 = 0.0;
+    float t1 = 3.0e38;
+    for (uint i = 0u; i < 4u; i++) {
+        vec4 P = planes[base + i];
+        float nd = dot(P.xyz, d);
+        float t = (P.w - dot(P.xyz, o)) / nd;
+        if (nd > 0.0) t1 = min(t1, t);
+        else if (nd < 0.0) t0 = max(t0, t);
+    }
+
+#if CLIP_COUNT > 0
+    // §8 clip planes: keep A·x + D >= 0, clipping the segment exactly.
+    const vec4 clip_planes[CLIP_COUNT] = CLIP_PLANES;
+    for (int k = 0; k < CLIP_COUNT; k++) {
+        float e0 = dot(clip_planes[k].xyz, o) + clip_planes[k].w;
+        float e1 = dot(clip_planes[k].xyz, d);
+        if (e1 > 0.0) t0 = max(t0, -e0 / e1);
+        else if (e1 < 0.0) t1 = min(t1, -e0 / e1);
+        else if (e0 < 0.0) t1 = -1.0;
+    }
+#endif
+    if (t1 <= t0) discard;
+    float l = t1 - t0;
+
+#if MODEL_THICKNESS
+    color = vec4(vec3(l * pc.misc.x), 1.0);
+#else
+    // Eq. 1: s_b = s_f + (g . d) l, with s_f exact at the entry point.
+    vec4 lin = linear[tet_id];
+    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
+    float s_b = s_f + dot(lin.xyz, d) * l;
+#if INTEGRATION_ANALYTIC
+    float k = pc.misc.y;
+    float lo = min(s_f, s_b);
+    float hi = max(s_f, s_b);
+#if MODEL_EMISSION
+    color = mean_emission(lo, hi) * (k * l * pc.misc.x);
+#elif MODEL_ABSORPTION
+    float T = exp(-k * l * mean_emission(lo, hi).a);
+    color = vec4(T);
+#else
+    color = max_tf(lo, hi);
+#endif
+#else
+    float uf = pc.coords.x * s_f + pc.coords.y;
+    float ub = pc.coords.x * s_b + pc.coords.y;
+#if MODEL_EMISSION
+    color = texture(preintegration_table, vec2(uf, ub)) * (l * pc.misc.x);
+#elif MODEL_ABSORPTION
+    color = texture(preintegration_table, vec3(uf, ub, pc.coords.z * l + pc.coords.w));
+#else
+    color = texture(preintegration_table, vec2(uf, ub));
+#endif
+#endif
+#endif
+}

@@ -1,0 +1,18 @@
+// Shared by modern.vert and modern.frag: push constants (the camera frame of
+// GUIDE.md §3, relative to the layout origin) and the mesh arrays, all ranges
+// of the one device-local buffer.
+layout(push_constant) uniform Push {
+    vec4 eye_near;  // xyz: eye E; w: near-plane depth
+    vec4 u_sx;      // xyz: u; w: x scale (orthographic 2/(h·W/H), perspective 1/(tan(φ/2)·W/H))
+    vec4 v_sy;      // xyz: v; w: y scale (orthographic 2/h, perspective 1/tan(φ/2))
+    vec4 w_far;     // xyz: w (the camera looks along -w); w: far-plane depth
+    vec4 coords;    // scalar -> table coordinate (a, b); length -> table coordinate (a, b)
+    vec4 misc;      // x: output scale; y: density k; z, w: image width, height
+} pc;
+
+layout(std430, set = 0, binding = 0) readonly buffer Points { vec4 points[]; };   // xyz, scalar
+layout(std430, set = 0, binding = 1) readonly buffer Tets { uvec4 tets[]; };      // vertex indices
+layout(std430, set = 0, binding = 2) readonly buffer Planes { vec4 planes[]; };   // 4 per tet: n, a
+#if !MODEL_THICKNESS
+layout(std430, set = 0, binding = 3) readonly buffer Linear { vec4 linear[]; };   // g, c: s = g.x + c
+#endif

@@ -1,0 +1,117 @@
+//! The modern path's records (§8 future work, realised): mesh vertices are
+//! shared and pulled by index, and the per-tet data — the four face planes and
+//! the scalar's linear form — is read per fragment. All arrays live in one
+//! device-local buffer, bound as storage-buffer ranges.
+//!
+//! | array | per | bytes | content |
+//! |---|---|---|---|
+//! | `points` | point | 16 | position relative to the mesh centre, scalar |
+//! | `tets` | tet | 16 | the four vertex indices |
+//! | `planes` | tet | 64 | `(n_i, a_i)` for faces `i = 0..3`, unit outward normals, relative to the centre |
+//! | `linear` | tet | 16 | `(g, c)` with `s(x) = g · x + c` (x relative to the centre); not built for `thickness` |
+//!
+//! About 96 B per tet plus 16 B per point (≈ 99 B/tet on a structured split),
+//! against the legacy path's 720. Each tet is drawn as a triangle strip of its
+//! four faces, 8 vertices with the stitching repeats (`[a a b c d a b b]`),
+//! instead of 12 vertex instances.
+
+use crate::error::{Error, Result};
+use crate::mesh::{tet_gradient, tet_planes, TetMesh};
+use glam::DVec3;
+use rayon::prelude::*;
+
+pub const STRIP_VERTICES_PER_TET: usize = 8;
+
+pub struct ModernLayout {
+    pub points: Vec<u8>,
+    pub tets: Vec<u8>,
+    pub planes: Vec<u8>,
+    /// Empty when the model needs no scalar.
+    pub linear: Vec<u8>,
+    /// Mesh tet index of each drawn tet (degenerate ones are skipped).
+    pub drawn: Vec<u32>,
+    pub origin: DVec3,
+}
+
+impl ModernLayout {
+    pub fn bytes(&self) -> usize {
+        self.points.len() + self.tets.len() + self.planes.len() + self.linear.len()
+    }
+    pub fn bytes_per_tet(&self) -> f64 {
+        self.bytes() as f64 / self.drawn.len() as f64
+    }
+}
+
+fn f32s(v: impl IntoIterator<Item = f64>, out: &mut Vec<u8>) {
+    for x in v {
+        out.extend_from_slice(&(x as f32).to_le_bytes());
+    }
+}
+
+pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>) -> Result<ModernLayout> {
+    let drawn: Vec<u32> = (0..mesh.tets.len() as u32)
+        .filter(|&t| !mesh.degenerate[t as usize])
+        .collect();
+    if drawn.is_empty() {
+        return Err(Error::usage("the mesh has no non-degenerate tets to draw"));
+    }
+    if drawn.len() > (u32::MAX as usize) / STRIP_VERTICES_PER_TET {
+        return Err(Error::usage(format!(
+            "{} tets are too many for one draw call",
+            drawn.len()
+        )));
+    }
+    let b = mesh.bounds();
+    let origin = (DVec3::new(b[0], b[1], b[2]) + DVec3::new(b[3], b[4], b[5])) * 0.5;
+    let mut points = Vec::with_capacity(mesh.points.len() * 16);
+    for (i, p) in mesh.points.iter().enumerate() {
+        let q = *p - origin;
+        f32s(
+            [q.x, q.y, q.z, scalar.map(|s| s[i]).unwrap_or(0.0)],
+            &mut points,
+        );
+    }
+    let per_tet: Vec<(Vec<u8>, Vec<u8>, Vec<u8>)> = drawn
+        .par_chunks(4096)
+        .map(|block| {
+            let (mut t, mut pl, mut li) = (
+                Vec::with_capacity(block.len() * 16),
+                Vec::with_capacity(block.len() * 64),
+                Vec::with_capacity(block.len() * 16),
+            );
+            for &k in block {
+                let k = k as usize;
+                for v in mesh.tets[k] {
+                    t.extend_from_slice(&v.to_le_bytes());
+                }
+                // Relative to the centre: planes and the linear form stay well
+                // conditioned for meshes far from the origin.
+                let p = mesh.tet_points(k).map(|x| x - origin);
+                for (n, a) in tet_planes(&p) {
+                    f32s([n.x, n.y, n.z, a], &mut pl);
+                }
+                if let Some(s) = scalar {
+                    let (g, c) = tet_gradient(&p, mesh.tets[k].map(|i| s[i as usize]));
+                    f32s([g.x, g.y, g.z, c], &mut li);
+                }
+            }
+            (t, pl, li)
+        })
+        .collect();
+    let mut tets = Vec::with_capacity(drawn.len() * 16);
+    let mut planes = Vec::with_capacity(drawn.len() * 64);
+    let mut linear = Vec::with_capacity(drawn.len() * 16);
+    for (t, p, l) in per_tet {
+        tets.extend_from_slice(&t);
+        planes.extend_from_slice(&p);
+        linear.extend_from_slice(&l);
+    }
+    Ok(ModernLayout {
+        points,
+        tets,
+        planes,
+        linear,
+        drawn,
+        origin,
+    })
+}

@@ -1,0 +1,250 @@
+//! What the GPU paths share: blending per model, the storage scales of
+//! unit-range formats and their undoing on read-back, the depth range, and the
+//! report of a GPU render.
+
+use super::options::GpuOptions;
+use super::Report;
+use crate::camera::{Camera, Frame};
+use crate::gpu::Blend;
+use crate::image::Image;
+use crate::optics::tf::TransferFunction;
+use crate::optics::Model;
+use glam::DVec3;
+use std::collections::BTreeMap;
+
+/// Framebuffer blending per commutative model (§5).
+pub fn blend_for(model: Model) -> Blend {
+    match model {
+        Model::Thickness => Blend::AddColorMaxAlpha,
+        Model::Emission => Blend::Add,
+        Model::Absorption => Blend::Multiply,
+        _ => Blend::Max,
+    }
+}
+
+/// The bounding sphere of a mesh's bounds.
+#[derive(Debug, Clone, Copy)]
+pub struct Sphere {
+    pub centre: DVec3,
+    pub radius: f64,
+}
+
+impl Sphere {
+    pub fn of_bounds(b: [f64; 6]) -> Sphere {
+        let lo = DVec3::new(b[0], b[1], b[2]);
+        let hi = DVec3::new(b[3], b[4], b[5]);
+        Sphere {
+            centre: (lo + hi) * 0.5,
+            radius: ((hi - lo).length() * 0.5).max(1e-300),
+        }
+    }
+
+    /// View depths (along −w from the eye) covering the sphere, never behind the
+    /// eye: `near` is `near_min` at least (0 for orthographic).
+    pub fn depth_range(&self, f: &Frame, near_min: f64) -> (f64, f64) {
+        let dist = (f.eye - self.centre).dot(f.w);
+        let near = (dist - 1.01 * self.radius).max(near_min);
+        let far = (dist + 1.01 * self.radius).max(near + 1e-6 * self.radius);
+        (near, far)
+    }
+}
+
+/// How values are stored in the framebuffer: multiplied by `fb` (so unit-range
+/// formats do not clamp), and tables by `table`.
+#[derive(Debug, Clone, Copy)]
+pub struct Scales {
+    pub fb: f64,
+    pub table: f64,
+}
+
+impl Scales {
+    pub fn new(
+        model: Model,
+        tf: &TransferFunction,
+        density: f64,
+        sphere: &Sphere,
+        framebuffer_unorm: bool,
+        table_scale: f64,
+    ) -> Scales {
+        // A bound on a pixel's value: no ray is longer inside than the sphere's diameter.
+        let bound = match model {
+            Model::Thickness => 2.0 * sphere.radius,
+            Model::Emission => {
+                2.0 * sphere.radius
+                    * density
+                    * tf.points
+                        .iter()
+                        .map(|p| (p.1[3] * p.1[0].max(p.1[1]).max(p.1[2])).max(p.1[3]))
+                        .fold(0.0, f64::max)
+            }
+            _ => 1.0,
+        };
+        let fb = if framebuffer_unorm && bound > 0.0 {
+            1.0 / bound
+        } else {
+            1.0
+        };
+        Scales {
+            fb,
+            table: table_scale,
+        }
+    }
+
+    /// The shader's output multiplier for l-weighted models.
+    pub fn out_scale(&self) -> f64 {
+        self.fb / self.table
+    }
+
+    /// Framebuffer values → GUIDE.md §4 values.
+    pub fn to_values(&self, model: Model, px: Vec<[f32; 4]>, width: usize, height: usize) -> Image {
+        let inv = (1.0 / self.fb) as f32;
+        let tinv = (1.0 / self.table) as f32;
+        let data = px
+            .into_iter()
+            .map(|p| match model {
+                Model::Thickness => [p[0] * inv, p[1] * inv, p[2] * inv, p[3]],
+                Model::Emission => p.map(|x| x * inv),
+                Model::Absorption => [p[0], p[1], p[2], 1.0 - p[3]],
+                _ => p.map(|x| x * tinv),
+            })
+            .collect();
+        Image {
+            width,
+            height,
+            data,
+        }
+    }
+}
+
+/// The clear colour of the framebuffer per model.
+pub fn clear_for(model: Model) -> [f32; 4] {
+    match model {
+        Model::Absorption => [1.0; 4], // transmittance 1 everywhere, alpha stores T too
+        _ => [0.0; 4],
+    }
+}
+
+/// Timings and sizes of one GPU render, turned into the report.
+pub struct GpuRun<'a> {
+    pub path: &'a str,
+    pub device: &'a crate::gpu::DeviceInfo,
+    pub tets: usize,
+    pub bytes_per_tet: f64,
+    pub buffer_bytes: u64,
+    pub device_local: bool,
+    pub upload_ms: f64,
+    pub build_ms: f64,
+    pub draw_ms: f64,
+    pub readback_ms: f64,
+    pub cpu_ms: BTreeMap<String, f64>,
+    pub notes: Vec<String>,
+}
+
+impl GpuRun<'_> {
+    pub fn report(self, scene: &crate::scene::Scene, camera: Camera) -> Report {
+        let gpu_ms: BTreeMap<String, f64> = [
+            ("upload", self.upload_ms),
+            ("build", self.build_ms),
+            ("draw", self.draw_ms),
+            ("readback", self.readback_ms),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        let draw_s = (self.draw_ms / 1e3).max(1e-12);
+        Report {
+            device: self.device.name.clone(),
+            driver: self.device.driver.clone(),
+            path: self.path.into(),
+            model: scene.model.name().into(),
+            mesh: scene.source.describe(),
+            tets: self.tets,
+            size: [scene.width, scene.height],
+            camera: Some(camera),
+            gpu_ms: Some(gpu_ms),
+            cpu_ms: Some(self.cpu_ms),
+            tets_per_s: self.tets as f64 / draw_s,
+            bytes_per_tet: self.bytes_per_tet,
+            buffer_bytes: self.buffer_bytes,
+            mb_per_s: self.buffer_bytes as f64 / 1e6 / draw_s,
+            device_local: self.device_local,
+            validation: self.device.validation,
+            notes: self.notes,
+        }
+    }
+}
+
+/// The note naming the table a model uses, if any.
+pub fn table_note(model: Model, opts: &GpuOptions) -> Option<String> {
+    crate::optics::tables::Table::dims_for(model).map(|d| {
+        format!(
+            "pre-integration table {d}D, {} texels per axis, {}",
+            opts.table,
+            opts.table_format.name()
+        )
+    })
+}
+
+/// The pre-integration table a model needs, built on the CPU and uploaded.
+pub struct TableTexture {
+    pub texture: Option<crate::gpu::Texture>,
+    /// Coordinate maps `(a_s, b_s, a_l, b_l)`.
+    pub coords: [f64; 4],
+    pub scale: f64,
+    pub gpu_ms: f64,
+    pub cpu_ms: f64,
+}
+
+pub fn table_texture(
+    gpu: &crate::gpu::Gpu,
+    model: Model,
+    prep: &super::Prepared,
+    density: f64,
+    opts: &GpuOptions,
+) -> crate::error::Result<TableTexture> {
+    use crate::optics::tables::{coord_map, Table};
+    let t0 = std::time::Instant::now();
+    let table = Table::build(
+        model,
+        &prep.tf,
+        density,
+        prep.scalar_range,
+        prep.mesh.max_edge_length(),
+        opts.table,
+        opts.table_format.is_unorm(),
+    );
+    let cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let Some(t) = table else {
+        let c = coord_map(0.0, 1.0, 2);
+        return Ok(TableTexture {
+            texture: None,
+            coords: [c.a, c.b, c.a, c.b],
+            scale: 1.0,
+            gpu_ms: 0.0,
+            cpu_ms,
+        });
+    };
+    let desc = crate::gpu::TextureDesc {
+        extent: t.extent,
+        format: opts.table_format,
+        filter: crate::gpu::Filter::Linear,
+    };
+    let (tex, gpu_ms) = gpu.upload_texture(
+        desc,
+        &opts.table_format.encode(&t.values),
+        "pre-integration table",
+    )?;
+    let (s, l) = (t.s_coord(), t.l_coord());
+    Ok(TableTexture {
+        texture: Some(tex),
+        coords: [s.a, s.b, l.a, l.b],
+        scale: t.scale,
+        gpu_ms,
+        cpu_ms,
+    })
+}
+
+/// Push-constant bytes from f32 values.
+pub fn push_bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}

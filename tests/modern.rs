@@ -1,0 +1,220 @@
+//! The modern path (exit points per fragment) on lavapipe, validation layer on.
+
+mod common;
+use cellproj::scene::{SceneSettings, TfSetting};
+use common::*;
+use glam::DVec3;
+
+fn explicit(
+    s: &mut SceneSettings,
+    eye: [f64; 3],
+    target: [f64; 3],
+    up: [f64; 3],
+    fov: Option<f64>,
+    height: Option<f64>,
+) {
+    s.view = None;
+    s.eye = Some(eye);
+    s.target = Some(target);
+    s.up = Some(up);
+    s.fov = fov;
+    s.ortho_height = height;
+}
+
+/// Truth: the chord of the box `[lo, hi]` along each pixel's ray.
+fn box_truth(cam: &cellproj::camera::Camera, size: usize, lo: DVec3, hi: DVec3) -> Vec<f64> {
+    let f = cam.frame().unwrap();
+    (0..size * size)
+        .map(|k| {
+            let (o, d) = cam.ray(&f, k % size, k / size, size, size);
+            box_chord(o, d, lo, hi).map(|(a, b)| b - a).unwrap_or(0.0)
+        })
+        .collect()
+}
+
+fn check_thickness(s: SceneSettings, size: usize, lo: DVec3, hi: DVec3, what: &str) {
+    let out = render(s);
+    let truth = box_truth(&out.report.camera.unwrap(), size, lo, hi);
+    let (median, max) = rel_errors(&out.image, &truth, 0.01);
+    let wrong = wrong_pixels(&out.image, &truth, 0.05, |_| true);
+    eprintln!("{what}: median {median:.2e}, max {max:.2e}, wrong {wrong}");
+    assert!(max <= 1e-4, "{what}: max relative error {max}");
+    assert_eq!(wrong, 0, "{what}: no seams on any edge");
+}
+
+#[test]
+fn cube_thickness_orthographic_and_perspective() {
+    let size = 128;
+    check_thickness(
+        synth("cube:4", "modern", "thickness", size, [31.0, 23.0]),
+        size,
+        DVec3::ZERO,
+        DVec3::ONE,
+        "ortho",
+    );
+    let mut s = synth("cube:4", "modern", "thickness", size, [0.0, 0.0]);
+    explicit(
+        &mut s,
+        [2.1, 1.7, 2.6],
+        [0.5, 0.45, 0.55],
+        [0.0, 1.0, 0.0],
+        Some(40.0),
+        None,
+    );
+    check_thickness(s, size, DVec3::ZERO, DVec3::ONE, "perspective");
+}
+
+#[test]
+fn eye_inside_the_cube_gives_the_distance_to_the_exit() {
+    let size = 96;
+    let mut s = synth("cube:6", "modern", "thickness", size, [0.0, 0.0]);
+    explicit(
+        &mut s,
+        [0.43, 0.52, 0.61],
+        [0.9, 0.1, 0.2],
+        [0.0, 0.0, 1.0],
+        Some(90.0),
+        None,
+    );
+    let out = render(s.clone());
+    assert!(
+        out.report.notes.iter().any(|n| n.contains("near plane")),
+        "{:?}",
+        out.report.notes
+    );
+    check_thickness(s, size, DVec3::ZERO, DVec3::ONE, "perspective, eye inside");
+    // Orthographic with the eye plane inside: rays start on the eye plane.
+    let mut s = synth("cube:6", "modern", "thickness", size, [0.0, 0.0]);
+    explicit(
+        &mut s,
+        [0.43, 0.52, 0.61],
+        [0.9, 0.1, 0.2],
+        [0.0, 0.0, 1.0],
+        None,
+        Some(0.8),
+    );
+    check_thickness(
+        s,
+        size,
+        DVec3::ZERO,
+        DVec3::ONE,
+        "orthographic, eye plane inside",
+    );
+}
+
+#[test]
+fn clip_planes_cut_the_cube_exactly() {
+    let size = 128;
+    let mut s = synth("cube:5", "modern", "thickness", size, [31.0, 23.0]);
+    // Keep x ≥ 0.3 and z ≤ 0.8: the box [0.3, 1] × [0, 1] × [0, 0.8].
+    s.clip = Some(vec![[1.0, 0.0, 0.0, -0.3], [0.0, 0.0, -2.0, 1.6]]);
+    check_thickness(
+        s,
+        size,
+        DVec3::new(0.3, 0.0, 0.0),
+        DVec3::new(1.0, 1.0, 0.8),
+        "clipped",
+    );
+}
+
+fn compare_with_reference(
+    scene: &str,
+    scalar: &str,
+    model: &str,
+    f: impl Fn(&mut SceneSettings),
+) -> cellproj::metrics::Metrics {
+    let mut s = synth(scene, "modern", model, 96, [25.0, 15.0]);
+    s.scalar = Some(scalar.into());
+    s.density = Some(4.0);
+    f(&mut s);
+    let gpu = render(s.clone());
+    s.path = Some("reference".into());
+    s.integration = None;
+    let exact = render(s);
+    let channel = if model == "absorption" { 'a' } else { 'r' };
+    cellproj::metrics::compare(&gpu.image, &exact.image, channel, 0.05).unwrap()
+}
+
+/// Bounds. Table: a 256-texel rgba32f table, bilinear (trilinear for the 3D
+/// absorption table with l on its third axis). The TF is piecewise linear with
+/// knots at 0, ½, 1 of the range, so the tabulated means are smooth except along
+/// the knot lines, where bilinear interpolation errs by at most ~h·|Δ slope|/4,
+/// h = 1/255 of the range: ≤ 0.5% of the value; averaged over the image the
+/// relative RMSE is well below 1%. MIP tables hold a max (piecewise linear in
+/// s_f, s_b), whose interpolation error is h-sized at the kinks: same bound.
+/// Analytic: f32 arithmetic only (~1e-7 per operation, ~100 segments a ray).
+#[test]
+fn sphere_and_orbital_agree_with_the_reference() {
+    for (scene, scalar) in [("sphere:12", "shell"), ("orbital:12", "density")] {
+        for model in ["emission", "absorption", "mip"] {
+            let m = compare_with_reference(scene, scalar, model, |s| {
+                s.table = Some(256);
+                s.table_format = Some("rgba32f".into());
+            });
+            eprintln!(
+                "{scene} {model} table: rel_rmse {:.2e} max_rel {:.2e} wrong {}",
+                m.rel_rmse, m.max_rel, m.wrong_pixels
+            );
+            assert!(m.rel_rmse < 0.01, "{scene} {model}: {}", m.rel_rmse);
+            assert_eq!(m.wrong_pixels, 0, "{scene} {model}");
+            let a = compare_with_reference(scene, scalar, model, |s| {
+                s.integration = Some("analytic".into())
+            });
+            eprintln!(
+                "{scene} {model} analytic: rel_rmse {:.2e} max_abs {:.2e}",
+                a.rel_rmse, a.max_abs
+            );
+            assert!(
+                a.rel_rmse < 1e-5,
+                "{scene} {model} analytic: {}",
+                a.rel_rmse
+            );
+        }
+    }
+}
+
+#[test]
+fn analytic_thickness_and_emission_match_to_f32_precision() {
+    let t = compare_with_reference("sphere:12", "radius", "thickness", |s| {
+        s.integration = Some("analytic".into())
+    });
+    let e = compare_with_reference("sphere:12", "radius", "emission", |s| {
+        s.integration = Some("analytic".into());
+        s.tf = Some(TfSetting::Spec(
+            "0,0.2,0.4,1,0;0.5,1,0.5,0.1,0.6;1,1,1,1,0.1".into(),
+        ));
+    });
+    eprintln!(
+        "analytic thickness rel_rmse {:.2e}, emission rel_rmse {:.2e}",
+        t.rel_rmse, e.rel_rmse
+    );
+    assert!(
+        t.rel_rmse < 2e-6 && e.rel_rmse < 2e-6,
+        "{} {}",
+        t.rel_rmse,
+        e.rel_rmse
+    );
+}
+
+#[test]
+fn less_data_per_tet_in_one_device_local_buffer() {
+    let out = render(synth("sphere:10", "modern", "emission", 32, [0.0, 0.0]));
+    assert!(out.report.device_local);
+    assert!(
+        out.report.bytes_per_tet < 110.0 && out.report.bytes_per_tet > 96.0,
+        "{}",
+        out.report.bytes_per_tet
+    );
+    let t = render(synth("sphere:10", "modern", "thickness", 32, [0.0, 0.0]));
+    assert!(
+        t.report.bytes_per_tet < 90.0,
+        "thickness builds no scalar arrays: {}",
+        t.report.bytes_per_tet
+    );
+    let scene =
+        cellproj::scene::Scene::resolve(synth("cube:2", "modern", "iso", 32, [0.0, 0.0])).unwrap();
+    assert!(cellproj::render::render(&scene).is_err());
+    let mut s = synth("cube:2", "modern", "emission", 32, [0.0, 0.0]);
+    s.integration = Some("magic".into());
+    assert!(cellproj::render::render(&cellproj::scene::Scene::resolve(s).unwrap()).is_err());
+}
