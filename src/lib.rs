@@ -6,6 +6,7 @@
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod bench;
 pub mod camera;
 pub mod error;
 pub mod gpu;

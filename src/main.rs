@@ -29,6 +29,138 @@ enum Command {
     Render(Box<RenderArgs>),
     /// Compare an image A against a reference B (both .npy).
     Compare(CompareArgs),
+    /// Benchmark the GPU paths: fps, tets/s, MB/s, against the rasterization ceiling.
+    Bench(BenchArgs),
+    /// Sweep the speed/accuracy knobs for one scene against the exact reference.
+    Sweep(SweepArgs),
+}
+
+#[derive(Args)]
+struct SourceArgs {
+    /// Synthetic scenes, comma-separated (bench: several; sweep: one).
+    #[arg(long, value_delimiter = ',')]
+    synthetic: Vec<String>,
+    /// A mesh file (in addition to or instead of synthetic scenes).
+    #[arg(long)]
+    mesh: Option<PathBuf>,
+    #[arg(long)]
+    solution: Option<PathBuf>,
+    #[arg(long)]
+    format: Option<String>,
+    /// Point scalar (default: each mesh's first).
+    #[arg(long)]
+    scalar: Option<String>,
+    /// Transfer function (as for render).
+    #[arg(long)]
+    tf: Option<String>,
+    #[arg(long)]
+    density: Option<f64>,
+    /// Vulkan device whose name contains this text.
+    #[arg(long)]
+    device: Option<String>,
+}
+
+impl SourceArgs {
+    fn scenes(&self) -> Vec<SceneSettings> {
+        let base = SceneSettings {
+            scalar: self.scalar.clone(),
+            tf: self.tf.clone().map(TfSetting::Spec),
+            density: self.density,
+            device: self.device.clone(),
+            ..Default::default()
+        };
+        let mut v: Vec<SceneSettings> = self
+            .synthetic
+            .iter()
+            .map(|n| SceneSettings {
+                synthetic: Some(n.clone()),
+                ..base.clone()
+            })
+            .collect();
+        if let Some(m) = &self.mesh {
+            v.push(SceneSettings {
+                mesh: Some(m.clone()),
+                solution: self.solution.clone(),
+                format: self.format.clone(),
+                ..base.clone()
+            });
+        }
+        v
+    }
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    #[command(flatten)]
+    source: SourceArgs,
+    /// The paper's scaling series instead: cube:12 … cube:88 (≈10K … 4.1M tets).
+    #[arg(long)]
+    scaling: bool,
+    /// Paths: legacy-f32, legacy-i16, modern.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "legacy-f32,legacy-i16,modern"
+    )]
+    paths: Vec<String>,
+    /// Optical models.
+    #[arg(long, value_delimiter = ',', default_value = "emission")]
+    models: Vec<String>,
+    /// Image sizes WxH.
+    #[arg(long, value_delimiter = ',', default_value = "512x512")]
+    sizes: Vec<String>,
+    /// Timed frames per configuration (medians are over these).
+    #[arg(long, default_value_t = 10)]
+    frames: usize,
+    /// Untimed frames first.
+    #[arg(long, default_value_t = 2)]
+    warmup: usize,
+    /// Where the vertex data lives: device (device-local), host (host-visible), both.
+    #[arg(long, default_value = "device")]
+    vertex_memory: String,
+    /// Skip the rasterization-ceiling measurement.
+    #[arg(long)]
+    no_ceiling: bool,
+    /// Also write the Markdown table here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Plot tets/s against tets per path (SVG).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
+    #[arg(long)]
+    csv: bool,
+}
+
+#[derive(Args)]
+struct SweepArgs {
+    #[command(flatten)]
+    source: SourceArgs,
+    /// Optical model.
+    #[arg(long, default_value = "emission")]
+    model: String,
+    /// Image size WxH.
+    #[arg(long, default_value = "256x256")]
+    size: String,
+    /// Default camera turned by AZ,EL degrees (the compared view).
+    #[arg(long, value_parser = parse2, default_value = "30,25")]
+    view: [f64; 2],
+    #[arg(long, default_value_t = 5)]
+    frames: usize,
+    #[arg(long, default_value_t = 1)]
+    warmup: usize,
+    /// Write CSV here.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Write the Markdown table here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Plot error against tets/s with the Pareto front (SVG).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
 }
 
 fn parse_vec<const N: usize>(s: &str) -> std::result::Result<[f64; N], String> {
@@ -266,6 +398,153 @@ wrote {what} to {}",
     Ok(())
 }
 
+fn progress_bar(total: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+fn bench(a: &BenchArgs) -> Result<()> {
+    use cellproj::bench::{self, BenchPath, BenchSpec};
+    let mut scenes = a.source.scenes();
+    if a.scaling {
+        let base = SceneSettings {
+            scalar: a.source.scalar.clone(),
+            device: a.source.device.clone(),
+            ..Default::default()
+        };
+        scenes = [12, 16, 24, 32, 44, 56, 70, 88]
+            .iter()
+            .map(|n| SceneSettings {
+                synthetic: Some(format!("cube:{n}")),
+                ..base.clone()
+            })
+            .collect();
+    }
+    if scenes.is_empty() {
+        scenes.push(SceneSettings {
+            synthetic: Some(cellproj::synth::DEFAULT_SCENE.into()),
+            ..Default::default()
+        });
+    }
+    let memories = match a.vertex_memory.as_str() {
+        "device" => vec![cellproj::gpu::MemoryKind::Device],
+        "host" => vec![cellproj::gpu::MemoryKind::Host],
+        "both" => vec![
+            cellproj::gpu::MemoryKind::Device,
+            cellproj::gpu::MemoryKind::Host,
+        ],
+        other => {
+            return Err(cellproj::Error::usage(format!(
+                "--vertex-memory '{other}': expected device, host or both"
+            ))
+            .into())
+        }
+    };
+    let spec = BenchSpec {
+        scenes,
+        paths: a
+            .paths
+            .iter()
+            .map(|p| BenchPath::parse(p))
+            .collect::<cellproj::Result<_>>()?,
+        models: a.models.clone(),
+        sizes: a
+            .sizes
+            .iter()
+            .map(|s| cellproj::scene::parse_size(s))
+            .collect::<cellproj::Result<_>>()?,
+        memories,
+        frames: a.frames,
+        warmup: a.warmup,
+        ceiling: !a.no_ceiling,
+    };
+    let bar = progress_bar(0);
+    let report = bench::run(&spec, |done, total, label| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(label.to_string());
+    })?;
+    bar.finish_and_clear();
+    let md = report.markdown();
+    if let Some(p) = &a.out {
+        std::fs::write(p, &md).map_err(|e| cellproj::Error::io(p, e))?;
+    }
+    if let Some(p) = &a.plot {
+        let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        for r in &report.rows {
+            let name = format!("{} {}", r.path, r.model);
+            match series.iter_mut().find(|s| s.0 == name) {
+                Some(s) => s.1.push((r.tets as f64, r.tets_per_s)),
+                None => series.push((name, vec![(r.tets as f64, r.tets_per_s)])),
+            }
+        }
+        bench::plot::lines(
+            p,
+            &format!("tets/s against mesh size — {}", report.device),
+            "tets",
+            "tets/s",
+            &series,
+        )?;
+    }
+    if a.json {
+        eprintln!("{md}");
+        println!("{}", serde_json::to_string(&report)?);
+    } else if a.csv {
+        eprintln!("{md}");
+        print!("{}", report.csv());
+    } else {
+        println!("{md}");
+    }
+    Ok(())
+}
+
+fn sweep(a: &SweepArgs) -> Result<()> {
+    use cellproj::bench::sweep;
+    let mut scenes = a.source.scenes();
+    if scenes.len() > 1 {
+        return Err(cellproj::Error::usage(
+            "sweep takes one scene (one --synthetic or one --mesh)",
+        )
+        .into());
+    }
+    let mut base = scenes.pop().unwrap_or(SceneSettings {
+        synthetic: Some(cellproj::synth::DEFAULT_SCENE.into()),
+        ..Default::default()
+    });
+    base.model = Some(a.model.clone());
+    base.size = Some(a.size.clone());
+    base.view = Some(a.view);
+    let grid = sweep::grid();
+    let bar = progress_bar(grid.len() + 1);
+    let report = sweep::run(&base, &grid, a.frames, a.warmup, |done, total, label| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(label.to_string());
+    })?;
+    bar.finish_and_clear();
+    let md = report.markdown();
+    if let Some(p) = &a.out {
+        std::fs::write(p, &md).map_err(|e| cellproj::Error::io(p, e))?;
+    }
+    if let Some(p) = &a.csv {
+        std::fs::write(p, report.csv()).map_err(|e| cellproj::Error::io(p, e))?;
+    }
+    if let Some(p) = &a.plot {
+        report.plot(p)?;
+    }
+    if a.json {
+        eprintln!("{md}");
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!("{md}");
+    }
+    Ok(())
+}
+
 fn compare(a: &CompareArgs) -> Result<()> {
     let ia = Image::read_npy(&a.a)?;
     let ib = Image::read_npy(&a.b)?;
@@ -335,6 +614,8 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Info(a)) => info(a),
         Some(Command::Render(a)) => render(&a),
         Some(Command::Compare(a)) => compare(&a),
+        Some(Command::Bench(a)) => bench(&a),
+        Some(Command::Sweep(a)) => sweep(&a),
         // The main job: render the built-in scene to a PNG.
         None => render(&RenderArgs {
             out: Some(PathBuf::from(DEFAULT_OUT)),

@@ -15,6 +15,8 @@ const SOURCES: &[(&str, &str)] = &[
     ),
     ("modern.vert", include_str!("../../glsl/modern.vert")),
     ("modern.frag", include_str!("../../glsl/modern.frag")),
+    ("ceiling.vert", include_str!("../../glsl/ceiling.vert")),
+    ("ceiling.frag", include_str!("../../glsl/ceiling.frag")),
 ];
 
 /// The source of `name`, from `CELLPROJ_GLSL_DIR` if set, else the embedded copy.

@@ -29,6 +29,9 @@ pub struct LegacyRenderer {
     _table: Option<Texture>,
     target: Target,
     pipeline: gpu::Pipeline,
+    /// The benchmark's pass-through pipeline over the same vertices, made on first use.
+    ceiling: Option<gpu::Pipeline>,
+    position_binding: gpu::VertexBinding,
     model: Model,
     decode: layout::Decode,
     coords: [f64; 4],
@@ -169,6 +172,8 @@ impl LegacyRenderer {
             _table: table.texture,
             target,
             pipeline,
+            ceiling: None,
+            position_binding: bindings[0].clone(),
             model,
             decode,
             coords: table.coords,
@@ -232,6 +237,47 @@ impl LegacyRenderer {
             push: &push,
         };
         self.gpu.draw(&self.target, clear_for(self.model), &[draw])
+    }
+
+    /// Draws the same vertices and triangles with a pass-through shader and no
+    /// texture fetch: the rasterization ceiling of this device (GPU ms).
+    pub fn draw_ceiling(&mut self, camera: &Camera) -> Result<f64> {
+        if !camera.is_ortho() {
+            return Err(Error::usage(ORTHO_ONLY));
+        }
+        if self.ceiling.is_none() {
+            let src = ShaderSource {
+                lookup: &glsl::lookup,
+            };
+            let vert = gpu::shader::compile(&src, "ceiling.vert", Stage::Vertex, &[])?;
+            let frag = gpu::shader::compile(&src, "ceiling.frag", Stage::Fragment, &[])?;
+            let bindings = [self.position_binding.clone()];
+            let desc = PipelineDesc {
+                vert: &vert,
+                frag: &frag,
+                vertex_bindings: &bindings,
+                blend: gpu::Blend::Add,
+                cull: Cull::Back,
+                strip: false,
+                bindings: &[],
+                push_constant_bytes: 64,
+            };
+            self.ceiling = Some(self.gpu.create_pipeline(&desc, &self.target, &[])?);
+        }
+        let push = self.push_constants(camera)?;
+        let arrays = [(&self.buffer, self.offsets[0])];
+        let pipeline = self
+            .ceiling
+            .as_ref()
+            .ok_or_else(|| Error::Device("no ceiling pipeline".into()))?;
+        let draw = Draw {
+            pipeline,
+            vertex_buffers: &arrays,
+            vertex_count: self.vertex_count,
+            first_vertex: 0,
+            push: &push[..64],
+        };
+        self.gpu.draw(&self.target, [0.0; 4], &[draw])
     }
 
     /// Reads the image back, in GUIDE.md §4 values.

@@ -11,6 +11,7 @@ use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::gpu::MemoryKind;
 use crate::image::Image;
+
 use crate::mesh::TetMesh;
 use crate::optics::tf::TransferFunction;
 use crate::reference::{Params, Reference};
@@ -324,5 +325,96 @@ pub fn render(scene: &Scene) -> Result<RenderOutput> {
         PathKind::Reference => render_reference(scene, &prep),
         PathKind::Legacy => render_legacy(scene, &prep),
         PathKind::Modern => render_modern(scene, &prep),
+    }
+}
+
+/// A GPU renderer of either path, built once and drawn many times (the
+/// benchmark turns the camera between frames; the buffer never changes).
+pub enum Renderer {
+    Legacy(LegacyRenderer),
+    Modern(ModernRenderer),
+}
+
+impl Renderer {
+    pub fn draw(&mut self, camera: &Camera) -> Result<f64> {
+        match self {
+            Renderer::Legacy(r) => r.draw(camera),
+            Renderer::Modern(r) => r.draw(camera),
+        }
+    }
+    pub fn read(&mut self) -> Result<(Image, f64)> {
+        match self {
+            Renderer::Legacy(r) => r.read(),
+            Renderer::Modern(r) => r.read(),
+        }
+    }
+    pub fn gpu(&self) -> &crate::gpu::Gpu {
+        match self {
+            Renderer::Legacy(r) => &r.gpu,
+            Renderer::Modern(r) => &r.gpu,
+        }
+    }
+    pub fn tets(&self) -> usize {
+        match self {
+            Renderer::Legacy(r) => r.tets,
+            Renderer::Modern(r) => r.tets,
+        }
+    }
+    pub fn bytes_per_tet(&self) -> f64 {
+        match self {
+            Renderer::Legacy(r) => r.bytes_per_tet as f64,
+            Renderer::Modern(r) => r.bytes_per_tet,
+        }
+    }
+    pub fn buffer_bytes(&self) -> u64 {
+        match self {
+            Renderer::Legacy(r) => r.buffer_bytes,
+            Renderer::Modern(r) => r.buffer_bytes,
+        }
+    }
+    pub fn device_local(&self) -> bool {
+        match self {
+            Renderer::Legacy(r) => r.device_local,
+            Renderer::Modern(r) => r.device_local,
+        }
+    }
+    /// Preprocessing: CPU layout + table building and the GPU upload/build passes (ms).
+    pub fn preprocess_ms(&self) -> f64 {
+        match self {
+            Renderer::Legacy(r) => r.layout_cpu_ms + r.tables_cpu_ms + r.upload_ms + r.build_ms,
+            Renderer::Modern(r) => r.layout_cpu_ms + r.tables_cpu_ms + r.upload_ms + r.build_ms,
+        }
+    }
+}
+
+/// Builds the GPU renderer of a scene's path (legacy or modern).
+pub fn gpu_renderer(scene: &Scene, prep: &Prepared, memory: MemoryKind) -> Result<Renderer> {
+    let opts = GpuOptions::from_settings(&scene.settings)?;
+    match scene.path {
+        PathKind::Legacy => Ok(Renderer::Legacy(LegacyRenderer::new(
+            prep,
+            scene.model,
+            scene.density,
+            scene.width,
+            scene.height,
+            &opts,
+            memory,
+        )?)),
+        PathKind::Modern => {
+            let integration = Integration::parse(scene.settings.integration.as_deref())?;
+            let clip = scene.settings.clip.clone().unwrap_or_default();
+            Ok(Renderer::Modern(ModernRenderer::new(
+                prep,
+                scene.model,
+                scene.density,
+                scene.width,
+                scene.height,
+                &opts,
+                integration,
+                &clip,
+                memory,
+            )?))
+        }
+        PathKind::Reference => Err(Error::usage("the reference path is not a GPU path")),
     }
 }

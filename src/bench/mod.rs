@@ -1,0 +1,371 @@
+//! `cellproj bench`: frames per second, tets/s and MB/s of the GPU paths, in the
+//! shape of the paper's Tables 1–3, with the device's rasterization ceiling
+//! measured in the same run.
+
+pub mod pareto;
+pub mod plot;
+pub mod stats;
+pub mod sweep;
+pub mod table;
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::gpu::MemoryKind;
+use crate::render::{self, Renderer};
+use crate::scene::{PathKind, Scene, SceneSettings};
+use serde::Serialize;
+use std::time::Instant;
+
+/// A path as the benchmark names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum BenchPath {
+    #[serde(rename = "legacy-f32")]
+    LegacyF32,
+    #[serde(rename = "legacy-i16")]
+    LegacyI16,
+    #[serde(rename = "modern")]
+    Modern,
+}
+
+impl BenchPath {
+    pub fn parse(s: &str) -> Result<BenchPath> {
+        match s {
+            "legacy-f32" | "legacy" => Ok(BenchPath::LegacyF32),
+            "legacy-i16" => Ok(BenchPath::LegacyI16),
+            "modern" => Ok(BenchPath::Modern),
+            other => Err(Error::usage(format!(
+                "bench path '{other}': expected legacy-f32, legacy-i16 or modern"
+            ))),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            BenchPath::LegacyF32 => "legacy-f32",
+            BenchPath::LegacyI16 => "legacy-i16",
+            BenchPath::Modern => "modern",
+        }
+    }
+    /// The scene settings that select this path.
+    pub fn apply(self, s: &mut SceneSettings) {
+        match self {
+            BenchPath::LegacyF32 => {
+                s.path = Some("legacy".into());
+                s.vertex_format = Some("f32".into());
+            }
+            BenchPath::LegacyI16 => {
+                s.path = Some("legacy".into());
+                s.vertex_format = Some("i16".into());
+            }
+            BenchPath::Modern => {
+                s.path = Some("modern".into());
+                s.vertex_format = None;
+            }
+        }
+    }
+}
+
+/// What to benchmark: every combination of scenes × paths × models × sizes × memories.
+#[derive(Debug, Clone)]
+pub struct BenchSpec {
+    /// Base settings per scene (mesh or synthetic, scalar, TF, density …).
+    pub scenes: Vec<SceneSettings>,
+    pub paths: Vec<BenchPath>,
+    pub models: Vec<String>,
+    pub sizes: Vec<(usize, usize)>,
+    pub memories: Vec<MemoryKind>,
+    pub frames: usize,
+    pub warmup: usize,
+    /// Also measure the rasterization ceiling (pass-through shader, legacy vertices).
+    pub ceiling: bool,
+}
+
+/// One configuration's measurements.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    pub scene: String,
+    pub path: String,
+    pub model: String,
+    pub size: [usize; 2],
+    pub vertex_memory: String,
+    pub tets: usize,
+    pub frames: usize,
+    pub draw_ms_median: f64,
+    pub draw_ms_min: f64,
+    pub draw_ms_max: f64,
+    pub wall_ms_median: f64,
+    pub fps: f64,
+    pub tets_per_s: f64,
+    pub mb_per_s: f64,
+    pub bytes_per_tet: f64,
+    pub buffer_bytes: u64,
+    pub device_local: bool,
+    pub preprocess_ms: f64,
+    pub preprocess_tets_per_s: f64,
+    pub peak_rss_mb: f64,
+    /// tets/s as a fraction of the ceiling's, measured in the same run.
+    pub of_ceiling: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub device: String,
+    pub driver: String,
+    pub lp_num_threads: Option<String>,
+    pub cpus: usize,
+    pub rows: Vec<BenchRow>,
+}
+
+/// The camera of frame `k` of `n`: the default framing turned about +y.
+pub fn turning_camera(bounds: [f64; 6], k: usize, n: usize) -> Camera {
+    Camera::framing(bounds, Some((360.0 * k as f64 / n.max(1) as f64, 20.0)))
+}
+
+/// Runs `frames` timed draws (after `warmup`) with a turning camera; returns
+/// per-frame GPU draw times and wall times (ms).
+pub fn time_frames(
+    r: &mut impl FnMut(&Camera) -> Result<f64>,
+    bounds: [f64; 6],
+    warmup: usize,
+    frames: usize,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    for k in 0..warmup {
+        r(&turning_camera(bounds, k, warmup.max(1)))?;
+    }
+    let (mut gpu, mut wall) = (Vec::with_capacity(frames), Vec::with_capacity(frames));
+    for k in 0..frames {
+        let cam = turning_camera(bounds, k, frames);
+        let t = Instant::now();
+        gpu.push(r(&cam)?);
+        wall.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok((gpu, wall))
+}
+
+fn memory_name(m: MemoryKind) -> &'static str {
+    match m {
+        MemoryKind::Device => "device",
+        MemoryKind::Host => "host",
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn row(
+    scene: &str,
+    path: &str,
+    model: &str,
+    size: (usize, usize),
+    memory: MemoryKind,
+    tets: usize,
+    bytes_per_tet: f64,
+    buffer_bytes: u64,
+    device_local: bool,
+    preprocess_ms: f64,
+    gpu: &[f64],
+    wall: &[f64],
+) -> BenchRow {
+    let med = stats::median(gpu);
+    let wmed = stats::median(wall);
+    BenchRow {
+        scene: scene.to_string(),
+        path: path.to_string(),
+        model: model.to_string(),
+        size: [size.0, size.1],
+        vertex_memory: memory_name(memory).into(),
+        tets,
+        frames: gpu.len(),
+        draw_ms_median: med,
+        draw_ms_min: stats::min(gpu),
+        draw_ms_max: stats::max(gpu),
+        wall_ms_median: wmed,
+        fps: 1e3 / wmed,
+        tets_per_s: tets as f64 / (med / 1e3),
+        mb_per_s: buffer_bytes as f64 / 1e6 / (med / 1e3),
+        bytes_per_tet,
+        buffer_bytes,
+        device_local,
+        preprocess_ms,
+        preprocess_tets_per_s: tets as f64 / (preprocess_ms / 1e3),
+        peak_rss_mb: stats::peak_rss_mb().unwrap_or(f64::NAN),
+        of_ceiling: None,
+    }
+}
+
+/// Runs the benchmark; `progress(done, total, label)` is called per configuration.
+pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Result<BenchReport> {
+    if spec.frames == 0 {
+        return Err(Error::usage("--frames must be at least 1"));
+    }
+    let total = spec.scenes.len()
+        * spec.models.len()
+        * spec.sizes.len()
+        * spec.memories.len()
+        * (spec.paths.len() + spec.ceiling as usize);
+    let mut done = 0;
+    let mut rows = Vec::new();
+    let (mut device, mut driver) = (String::new(), String::new());
+    for base in &spec.scenes {
+        for model in &spec.models {
+            // One load per scene and model.
+            let mut s0 = base.clone();
+            s0.model = Some(model.clone());
+            s0.path = Some("legacy".into());
+            let scene0 = Scene::resolve(s0.clone())?;
+            let prep = render::prepare(&scene0)?;
+            let bounds = prep.mesh.bounds();
+            let name = scene0.source.describe();
+            for &size in &spec.sizes {
+                for &memory in &spec.memories {
+                    let mut ceiling_rate: Option<f64> = None;
+                    let first = rows.len();
+                    for &path in &spec.paths {
+                        let mut s = s0.clone();
+                        path.apply(&mut s);
+                        s.size = Some(format!("{}x{}", size.0, size.1));
+                        let scene = Scene::resolve(s)?;
+                        progress(
+                            done,
+                            total,
+                            &format!("{name} {} {model} {}×{}", path.name(), size.0, size.1),
+                        );
+                        let mut r = render::gpu_renderer(&scene, &prep, memory)?;
+                        device = r.gpu().info.name.clone();
+                        driver = r.gpu().info.driver.clone();
+                        let (gpu, wall) =
+                            time_frames(&mut |c| r.draw(c), bounds, spec.warmup, spec.frames)?;
+                        r.gpu().check_validation()?;
+                        rows.push(row(
+                            &name,
+                            path.name(),
+                            model,
+                            size,
+                            memory,
+                            r.tets(),
+                            r.bytes_per_tet(),
+                            r.buffer_bytes(),
+                            r.device_local(),
+                            r.preprocess_ms(),
+                            &gpu,
+                            &wall,
+                        ));
+                        done += 1;
+                        if spec.ceiling && ceiling_rate.is_none() && scene.path == PathKind::Legacy
+                        {
+                            if let Renderer::Legacy(l) = &mut r {
+                                progress(
+                                    done,
+                                    total,
+                                    &format!("{name} ceiling {}×{}", size.0, size.1),
+                                );
+                                let (gpu, wall) = time_frames(
+                                    &mut |c| l.draw_ceiling(c),
+                                    bounds,
+                                    spec.warmup,
+                                    spec.frames,
+                                )?;
+                                let mut c = row(
+                                    &name,
+                                    "ceiling",
+                                    "pass-through",
+                                    size,
+                                    memory,
+                                    l.tets,
+                                    16.0 * 12.0,
+                                    l.tets as u64 * 16 * 12,
+                                    l.device_local,
+                                    0.0,
+                                    &gpu,
+                                    &wall,
+                                );
+                                c.of_ceiling = Some(1.0);
+                                ceiling_rate = Some(c.tets_per_s);
+                                rows.push(c);
+                                done += 1;
+                            }
+                        }
+                    }
+                    if let Some(rate) = ceiling_rate {
+                        for r in &mut rows[first..] {
+                            r.of_ceiling = Some(r.tets_per_s / rate);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(BenchReport {
+        device,
+        driver,
+        lp_num_threads: std::env::var("LP_NUM_THREADS").ok(),
+        cpus: std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+        rows,
+    })
+}
+
+pub const HEADER: [&str; 14] = [
+    "scene",
+    "cells",
+    "path",
+    "model",
+    "size",
+    "memory",
+    "fps",
+    "tets/sec",
+    "MB/sec",
+    "B/tet",
+    "draw ms (median, min–max)",
+    "of ceiling",
+    "preprocess tets/s",
+    "peak MB",
+];
+
+/// The report in the paper's shape (cells, fps, tets/sec, MB/sec) plus the rest.
+pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
+    r.rows
+        .iter()
+        .map(|x| {
+            vec![
+                x.scene.clone(),
+                table::thousands(x.tets as f64),
+                x.path.clone(),
+                x.model.clone(),
+                format!("{}×{}", x.size[0], x.size[1]),
+                x.vertex_memory.clone(),
+                format!("{:.2}", x.fps),
+                table::thousands(x.tets_per_s),
+                format!("{:.1}", x.mb_per_s),
+                format!("{:.1}", x.bytes_per_tet),
+                format!(
+                    "{:.1} ({:.1}–{:.1})",
+                    x.draw_ms_median, x.draw_ms_min, x.draw_ms_max
+                ),
+                x.of_ceiling
+                    .map(|c| format!("{:.0}%", 100.0 * c))
+                    .unwrap_or_else(|| "–".into()),
+                if x.preprocess_ms > 0.0 {
+                    table::thousands(x.preprocess_tets_per_s)
+                } else {
+                    "–".into()
+                },
+                format!("{:.0}", x.peak_rss_mb),
+            ]
+        })
+        .collect()
+}
+
+impl BenchReport {
+    pub fn markdown(&self) -> String {
+        format!(
+            "device: {} ({}), {} CPUs, LP_NUM_THREADS={}\n\n{}",
+            self.device,
+            self.driver,
+            self.cpus,
+            self.lp_num_threads.as_deref().unwrap_or("unset"),
+            table::markdown(&HEADER, &rows_as_cells(self))
+        )
+    }
+    pub fn csv(&self) -> String {
+        table::csv(&HEADER, &rows_as_cells(self))
+    }
+}

@@ -1,0 +1,160 @@
+//! SVG plots with `plotters`: the scaling series and the sweep's Pareto plot.
+
+use crate::error::{Error, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+fn err(path: &Path) -> impl Fn(String) -> Error + '_ {
+    move |e| Error::io(path, std::io::Error::other(e))
+}
+
+const COLORS: [RGBColor; 5] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+];
+
+/// Log–log lines, one series per name: `(x, y)` points.
+pub fn lines(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<()> {
+    crate::plot::ensure_font();
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.1.iter().copied())
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        .collect();
+    if pts.is_empty() {
+        return Err(Error::usage("nothing to plot"));
+    }
+    let (x0, x1) = pts
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.0), a.1.max(p.0)));
+    let (y0, y1) = pts
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let e = err(path);
+    let root = SVGBackend::new(path, (800, 520)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(70)
+        .build_cartesian_2d(
+            (x0 / 1.3..x1 * 1.3).log_scale(),
+            (y0 / 1.5..y1 * 1.5).log_scale(),
+        )
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(xlabel)
+        .y_desc(ylabel)
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    for (i, (name, s)) in series.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(2)))
+            .map_err(|x| e(x.to_string()))?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+        chart
+            .draw_series(s.iter().map(|&p| Circle::new(p, 3, c.filled())))
+            .map_err(|x| e(x.to_string()))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    root.present().map_err(|x| e(x.to_string()))
+}
+
+/// Error against speed: every configuration a point, the Pareto front marked
+/// and labelled. `points`: (tets/s, error, label).
+pub fn pareto(
+    path: &Path,
+    title: &str,
+    ylabel: &str,
+    points: &[(f64, f64, String)],
+    front: &[usize],
+) -> Result<()> {
+    crate::plot::ensure_font();
+    let ok: Vec<&(f64, f64, String)> = points
+        .iter()
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+        .collect();
+    if ok.is_empty() {
+        return Err(Error::usage("nothing to plot"));
+    }
+    let (x0, x1) = ok
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.0), a.1.max(p.0)));
+    let (y0, y1) = ok
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let e = err(path);
+    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0 * 0.9)..(x1 * 1.1), (y0 / 2.0..y1 * 2.0).log_scale())
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("tets/s")
+        .y_desc(ylabel)
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .draw_series(
+            ok.iter()
+                .map(|p| Circle::new((p.0, p.1), 4, COLORS[0].mix(0.6).filled())),
+        )
+        .map_err(|x| e(x.to_string()))?
+        .label("configuration")
+        .legend(|(x, y)| Circle::new((x + 8, y), 4, COLORS[0].filled()));
+    let fp: Vec<(f64, f64)> = front.iter().map(|&i| (points[i].0, points[i].1)).collect();
+    chart
+        .draw_series(LineSeries::new(
+            fp.iter().copied(),
+            COLORS[1].stroke_width(2),
+        ))
+        .map_err(|x| e(x.to_string()))?
+        .label("Pareto front")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], COLORS[1].stroke_width(2)));
+    chart
+        .draw_series(
+            front
+                .iter()
+                .map(|&i| Circle::new((points[i].0, points[i].1), 6, COLORS[1].filled())),
+        )
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .draw_series(front.iter().map(|&i| {
+            Text::new(
+                points[i].2.clone(),
+                (points[i].0, points[i].1),
+                ("sans-serif", 11).into_font(),
+            )
+        }))
+        .map_err(|x| e(x.to_string()))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| e(x.to_string()))?;
+    root.present().map_err(|x| e(x.to_string()))
+}

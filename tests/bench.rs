@@ -1,0 +1,188 @@
+//! The benchmark harness's logic: the configuration grid, table formatting,
+//! Pareto-front selection, statistics, and one tiny real run of each command.
+//! Nothing here asserts a time.
+
+mod common;
+use cellproj::bench::{pareto, stats, sweep, table, BenchPath, BenchSpec};
+use cellproj::gpu::MemoryKind;
+use cellproj::scene::SceneSettings;
+
+#[test]
+fn pareto_front_selection() {
+    // (speed, error): 0 dominates 3; 1, 2, 0 are on the front; 4 is dominated by 2.
+    let pts = [
+        (10.0, 0.1),
+        (5.0, 0.01),
+        (1.0, 0.001),
+        (9.0, 0.2),
+        (0.5, 0.002),
+        (f64::NAN, 0.0),
+    ];
+    assert_eq!(pareto::front(&pts), vec![2, 1, 0], "sorted by speed");
+    // Ties: identical points do not dominate each other.
+    assert_eq!(pareto::front(&[(1.0, 1.0), (1.0, 1.0)]), vec![0, 1]);
+    assert!(pareto::front(&[]).is_empty());
+}
+
+#[test]
+fn statistics() {
+    assert_eq!(stats::median(&[3.0, 1.0, 2.0]), 2.0);
+    assert_eq!(stats::median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+    assert!(stats::median(&[]).is_nan());
+    assert_eq!(stats::min(&[3.0, 1.0]), 1.0);
+    assert_eq!(stats::max(&[3.0, 1.0]), 3.0);
+    assert!(stats::peak_rss_mb().unwrap() > 1.0);
+}
+
+#[test]
+fn table_formatting() {
+    let md = table::markdown(
+        &["a", "b|c"],
+        &[vec!["1".into(), "x|y".into()], vec!["2".into(), "z".into()]],
+    );
+    let lines: Vec<&str> = md.lines().collect();
+    assert_eq!(
+        lines,
+        vec!["| a | b\\|c |", "|---|---|", "| 1 | x\\|y |", "| 2 | z |"]
+    );
+    let csv = table::csv(&["a", "b"], &[vec!["1,5".into(), "say \"hi\"".into()]]);
+    assert_eq!(csv, "a,b\n\"1,5\",\"say \"\"hi\"\"\"\n");
+    assert_eq!(table::thousands(224874.0), "224,874");
+    assert_eq!(table::thousands(999.4), "999");
+    assert_eq!(table::thousands(1234567.0), "1,234,567");
+    assert_eq!(table::thousands(-1000.0), "-1,000");
+}
+
+#[test]
+fn sweep_grid_covers_every_knob_once() {
+    let g = sweep::grid();
+    for (i, a) in g.iter().enumerate() {
+        for b in &g[i + 1..] {
+            assert_ne!(
+                a.knobs, b.knobs,
+                "duplicate configuration {} / {}",
+                a.label, b.label
+            );
+        }
+    }
+    let has = |k: &str, v: &str| {
+        g.iter()
+            .any(|c| c.knobs.iter().any(|(kk, vv)| kk == &k && vv == v))
+    };
+    for n in ["16", "32", "64", "128", "256"] {
+        assert!(has("min-texture", n), "min-texture {n}");
+    }
+    for f in ["r8", "r16", "r32f"] {
+        assert!(has("min-format", f));
+    }
+    for f in ["rgba8", "rgba16f", "rgba32f"] {
+        assert!(has("table-format", f) && has("framebuffer", f));
+    }
+    for (k, v) in [
+        ("vertex-format", "i16"),
+        ("edge-fix", "off"),
+        ("edge-fix", "full"),
+        ("integration", "analytic"),
+        ("path", "modern"),
+        ("faithful", "true"),
+    ] {
+        assert!(has(k, v), "{k} {v}");
+    }
+    // Every knob applies to a scene.
+    for c in &g {
+        let mut s = SceneSettings::default();
+        for (k, v) in &c.knobs {
+            sweep::apply(&mut s, k, v).unwrap();
+        }
+        cellproj::scene::Scene::resolve(s).unwrap();
+    }
+    assert!(sweep::apply(&mut SceneSettings::default(), "warp", "9").is_err());
+}
+
+#[test]
+fn tiny_bench_run_reports_every_configuration() {
+    std::env::set_var("CELLPROJ_VALIDATION", "1");
+    let spec = BenchSpec {
+        scenes: vec![SceneSettings {
+            synthetic: Some("cube:2".into()),
+            ..Default::default()
+        }],
+        paths: vec![
+            BenchPath::LegacyF32,
+            BenchPath::LegacyI16,
+            BenchPath::Modern,
+        ],
+        models: vec!["emission".into(), "thickness".into()],
+        sizes: vec![(32, 32)],
+        memories: vec![MemoryKind::Device, MemoryKind::Host],
+        frames: 2,
+        warmup: 1,
+        ceiling: true,
+    };
+    let mut calls = 0;
+    let r = cellproj::bench::run(&spec, |_, _, _| calls += 1).unwrap();
+    // 2 models × 2 memories × (3 paths + ceiling)
+    assert_eq!(r.rows.len(), 16);
+    assert_eq!(calls, 16);
+    for row in &r.rows {
+        assert_eq!(row.frames, 2);
+        assert!(
+            row.tets_per_s > 0.0
+                && row.draw_ms_min <= row.draw_ms_median
+                && row.draw_ms_median <= row.draw_ms_max
+        );
+        assert!(row.of_ceiling.is_some());
+        assert_eq!(
+            row.device_local,
+            row.vertex_memory == "device" || !cellproj_is_discrete(&r.device),
+            "{row:?}"
+        );
+    }
+    let ceiling: Vec<_> = r.rows.iter().filter(|x| x.path == "ceiling").collect();
+    assert_eq!(ceiling.len(), 4);
+    assert!(ceiling.iter().all(|c| c.of_ceiling == Some(1.0)));
+    let md = r.markdown();
+    assert!(md.contains("tets/sec") && md.contains("legacy-i16") && md.contains("LP_NUM_THREADS"));
+    assert_eq!(r.csv().lines().count(), 17);
+}
+
+/// Host-visible memory may also be device-local on unified-memory devices (lavapipe).
+fn cellproj_is_discrete(device: &str) -> bool {
+    !device.contains("llvmpipe")
+}
+
+#[test]
+fn tiny_sweep_compares_with_the_reference() {
+    std::env::set_var("CELLPROJ_VALIDATION", "1");
+    let base = SceneSettings {
+        synthetic: Some("cube:2".into()),
+        model: Some("emission".into()),
+        size: Some("32x32".into()),
+        view: Some([30.0, 20.0]),
+        ..Default::default()
+    };
+    let g: Vec<sweep::Config> = sweep::grid()
+        .into_iter()
+        .filter(|c| {
+            c.label == "legacy min 256 r32f"
+                || c.label == "legacy min-texture 16"
+                || c.label == "modern analytic"
+        })
+        .collect();
+    assert_eq!(g.len(), 3);
+    let r = sweep::run(&base, &g, 1, 0, |_, _, _| {}).unwrap();
+    assert_eq!(r.rows.len(), 3);
+    let by = |l: &str| r.rows.iter().find(|x| x.config == l).unwrap();
+    assert!(
+        by("modern analytic").rel_rmse < 1e-5,
+        "{}",
+        by("modern analytic").rel_rmse
+    );
+    assert!(by("legacy min-texture 16").rel_rmse > by("legacy min 256 r32f").rel_rmse);
+    assert!(r.rows.iter().any(|x| x.pareto), "someone is on the front");
+    assert_eq!(r.csv().lines().count(), 4);
+    let d = common::tmp();
+    let svg = d.path().join("p.svg");
+    r.plot(&svg).unwrap();
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+}
