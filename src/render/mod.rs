@@ -331,8 +331,8 @@ pub fn render(scene: &Scene) -> Result<RenderOutput> {
 /// A GPU renderer of either path, built once and drawn many times (the
 /// benchmark turns the camera between frames; the buffer never changes).
 pub enum Renderer {
-    Legacy(LegacyRenderer),
-    Modern(ModernRenderer),
+    Legacy(Box<LegacyRenderer>),
+    Modern(Box<ModernRenderer>),
 }
 
 impl Renderer {
@@ -391,7 +391,7 @@ impl Renderer {
 pub fn gpu_renderer(scene: &Scene, prep: &Prepared, memory: MemoryKind) -> Result<Renderer> {
     let opts = GpuOptions::from_settings(&scene.settings)?;
     match scene.path {
-        PathKind::Legacy => Ok(Renderer::Legacy(LegacyRenderer::new(
+        PathKind::Legacy => Ok(Renderer::Legacy(Box::new(LegacyRenderer::new(
             prep,
             scene.model,
             scene.density,
@@ -399,11 +399,11 @@ pub fn gpu_renderer(scene: &Scene, prep: &Prepared, memory: MemoryKind) -> Resul
             scene.height,
             &opts,
             memory,
-        )?)),
+        )?))),
         PathKind::Modern => {
             let integration = Integration::parse(scene.settings.integration.as_deref())?;
             let clip = scene.settings.clip.clone().unwrap_or_default();
-            Ok(Renderer::Modern(ModernRenderer::new(
+            Ok(Renderer::Modern(Box::new(ModernRenderer::new(
                 prep,
                 scene.model,
                 scene.density,
@@ -413,7 +413,7 @@ pub fn gpu_renderer(scene: &Scene, prep: &Prepared, memory: MemoryKind) -> Resul
                 integration,
                 &clip,
                 memory,
-            )?))
+            )?)))
         }
         PathKind::Reference => Err(Error::usage("the reference path is not a GPU path")),
     }
