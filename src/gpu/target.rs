@@ -50,6 +50,9 @@ pub struct Draw<'a> {
     pub vertex_buffers: &'a [(&'a Buffer, u64)],
     pub vertex_count: u32,
     pub first_vertex: u32,
+    /// Instances (1 for a plain draw) and the first instance.
+    pub instances: u32,
+    pub first_instance: u32,
     pub push: &'a [u8],
 }
 
@@ -290,7 +293,7 @@ impl Gpu {
                         let offs: Vec<u64> = dr.vertex_buffers.iter().map(|(_, o)| *o).collect();
                         d.cmd_bind_vertex_buffers(cmd, 0, &bufs, &offs);
                     }
-                    d.cmd_draw(cmd, dr.vertex_count, 1, dr.first_vertex, 0);
+                    d.cmd_draw(cmd, dr.vertex_count, dr.instances, dr.first_vertex, dr.first_instance);
                 }
                 d.cmd_end_render_pass(cmd);
             }

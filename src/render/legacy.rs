@@ -234,6 +234,8 @@ impl LegacyRenderer {
             vertex_buffers: &arrays,
             vertex_count: self.vertex_count,
             first_vertex: 0,
+            instances: 1,
+            first_instance: 0,
             push: &push,
         };
         self.gpu.draw(&self.target, clear_for(self.model), &[draw])
@@ -275,6 +277,8 @@ impl LegacyRenderer {
             vertex_buffers: &arrays,
             vertex_count: self.vertex_count,
             first_vertex: 0,
+            instances: 1,
+            first_instance: 0,
             push: &push[..64],
         };
         self.gpu.draw(&self.target, [0.0; 4], &[draw])

@@ -377,6 +377,8 @@ impl ModernRenderer {
                     vertex_buffers: &[],
                     vertex_count: (first - next) * k,
                     first_vertex: next * k,
+                    instances: 1,
+                    first_instance: 0,
                     push: &push,
                 });
             }
@@ -389,6 +391,8 @@ impl ModernRenderer {
                     vertex_buffers: &[],
                     vertex_count: count * k,
                     first_vertex: first * k,
+                    instances: 1,
+                    first_instance: 0,
                     push: &push,
                 });
             }
