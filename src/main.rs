@@ -47,7 +47,8 @@ struct SourceArgs {
     solution: Option<PathBuf>,
     #[arg(long)]
     format: Option<String>,
-    /// Point scalar (default: each mesh's first).
+    /// Point scalar of the mesh file (synthetic scenes use their first, unless a
+    /// single synthetic scene is given alone).
     #[arg(long)]
     scalar: Option<String>,
     /// Transfer function (as for render).
@@ -61,19 +62,27 @@ struct SourceArgs {
 }
 
 impl SourceArgs {
+    /// The scenes: `--scalar` names the mesh file's scalar (or, with a single
+    /// synthetic scene and no file, that scene's); otherwise synthetic scenes use
+    /// their first scalar.
     fn scenes(&self) -> Vec<SceneSettings> {
         let base = SceneSettings {
-            scalar: self.scalar.clone(),
             tf: self.tf.clone().map(TfSetting::Spec),
             density: self.density,
             device: self.device.clone(),
             ..Default::default()
         };
+        let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;
         let mut v: Vec<SceneSettings> = self
             .synthetic
             .iter()
             .map(|n| SceneSettings {
                 synthetic: Some(n.clone()),
+                scalar: if lone_synthetic {
+                    self.scalar.clone()
+                } else {
+                    None
+                },
                 ..base.clone()
             })
             .collect();
@@ -82,6 +91,7 @@ impl SourceArgs {
                 mesh: Some(m.clone()),
                 solution: self.solution.clone(),
                 format: self.format.clone(),
+                scalar: self.scalar.clone(),
                 ..base.clone()
             });
         }

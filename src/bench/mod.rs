@@ -104,6 +104,8 @@ pub struct BenchRow {
     pub peak_rss_mb: f64,
     /// tets/s as a fraction of the ceiling's, measured in the same run.
     pub of_ceiling: Option<f64>,
+    /// Why this configuration could not run (a device limit, say); the numbers are then NaN.
+    pub error: Option<String>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -187,6 +189,7 @@ fn row(
         preprocess_tets_per_s: tets as f64 / (preprocess_ms / 1e3),
         peak_rss_mb: stats::peak_rss_mb().unwrap_or(f64::NAN),
         of_ceiling: None,
+        error: None,
     }
 }
 
@@ -227,7 +230,31 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                             total,
                             &format!("{name} {} {model} {}×{}", path.name(), size.0, size.1),
                         );
-                        let mut r = render::gpu_renderer(&scene, &prep, memory)?;
+                        let mut r = match render::gpu_renderer(&scene, &prep, memory) {
+                            Ok(r) => r,
+                            // A device that cannot hold this configuration: say so in its row, go on.
+                            Err(Error::Device(msg)) => {
+                                let mut x = row(
+                                    &name,
+                                    path.name(),
+                                    model,
+                                    size,
+                                    memory,
+                                    prep.mesh.tets.len(),
+                                    f64::NAN,
+                                    0,
+                                    false,
+                                    f64::NAN,
+                                    &[f64::NAN],
+                                    &[f64::NAN],
+                                );
+                                x.error = Some(msg);
+                                rows.push(x);
+                                done += 1;
+                                continue;
+                            }
+                            Err(e) => return Err(e),
+                        };
                         device = r.gpu().info.name.clone();
                         driver = r.gpu().info.driver.clone();
                         let (gpu, wall) =
@@ -349,6 +376,7 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                     "–".into()
                 },
                 format!("{:.0}", x.peak_rss_mb),
+                x.error.clone().unwrap_or_default(),
             ]
         })
         .collect()

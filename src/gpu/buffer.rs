@@ -76,6 +76,13 @@ impl Gpu {
         if size == 0 {
             return Err(Error::Device(format!("buffer '{name}' of size 0")));
         }
+        if size > self.max_allocation {
+            return Err(Error::Device(format!(
+                "'{name}' needs {:.2} GB, more than this device allocates at once ({:.2} GB); use a smaller mesh, or --vertex-format i16 on the legacy path",
+                size as f64 / 1e9,
+                self.max_allocation as f64 / 1e9
+            )));
+        }
         let flags = match usage {
             BufferUsage::Vertex => {
                 vk::BufferUsageFlags::VERTEX_BUFFER

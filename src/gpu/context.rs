@@ -90,6 +90,8 @@ pub struct Gpu {
     timestamp_period_ns: f64,
     timestamp_mask: u64,
     pub(crate) limits: vk::PhysicalDeviceLimits,
+    /// The largest single allocation (Vulkan 1.1 maintenance3).
+    pub(crate) max_allocation: u64,
     pub info: DeviceInfo,
 }
 
@@ -291,7 +293,10 @@ impl Gpu {
             return Err(fail(&instance, &debug, Error::Device(format!("no Vulkan 1.2 device with graphics and timestamps{what}; is mesa-vulkan-drivers (lavapipe) installed? run tools/setup.sh"))));
         };
         let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
-        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver_props);
+        let mut m3 = vk::PhysicalDeviceMaintenance3Properties::default();
+        let mut props2 = vk::PhysicalDeviceProperties2::default()
+            .push_next(&mut driver_props)
+            .push_next(&mut m3);
         // SAFETY: Vulkan 1.2 device; the chain points at a local.
         unsafe { instance.get_physical_device_properties2(pdev, &mut props2) };
         let driver = format!(
@@ -392,6 +397,7 @@ impl Gpu {
                     (1u64 << ts_bits) - 1
                 },
                 limits: props.limits,
+                max_allocation: m3.max_memory_allocation_size,
                 info,
             })
         }
@@ -471,6 +477,16 @@ impl Gpu {
                 m[0]
             )))
         }
+    }
+
+    /// The largest range one storage-buffer binding may cover.
+    pub fn max_storage_range(&self) -> u64 {
+        self.limits.max_storage_buffer_range as u64
+    }
+
+    /// The largest single memory allocation.
+    pub fn max_allocation(&self) -> u64 {
+        self.max_allocation
     }
 
     pub(crate) fn device(&self) -> &ash::Device {

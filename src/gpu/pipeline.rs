@@ -143,6 +143,18 @@ impl Gpu {
                 resources.len()
             )));
         }
+        for r in resources {
+            if let Binding::Storage { range, .. } = r {
+                if *range > self.limits.max_storage_buffer_range as u64 {
+                    return Err(Error::Device(format!(
+                        "a storage-buffer range of {:.1} MB exceeds this device's limit of {:.1} MB (maxStorageBufferRange); the modern path holds 64 bytes of planes per tet, so at most {} tets here",
+                        *range as f64 / 1e6,
+                        self.limits.max_storage_buffer_range as f64 / 1e6,
+                        self.limits.max_storage_buffer_range / 64
+                    )));
+                }
+            }
+        }
         if desc.push_constant_bytes > self.limits.max_push_constants_size {
             return Err(Error::Device(format!(
                 "{} bytes of push constants exceed the device's {}",

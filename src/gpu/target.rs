@@ -293,7 +293,13 @@ impl Gpu {
                         let offs: Vec<u64> = dr.vertex_buffers.iter().map(|(_, o)| *o).collect();
                         d.cmd_bind_vertex_buffers(cmd, 0, &bufs, &offs);
                     }
-                    d.cmd_draw(cmd, dr.vertex_count, dr.instances, dr.first_vertex, dr.first_instance);
+                    d.cmd_draw(
+                        cmd,
+                        dr.vertex_count,
+                        dr.instances,
+                        dr.first_vertex,
+                        dr.first_instance,
+                    );
                 }
                 d.cmd_end_render_pass(cmd);
             }
