@@ -230,8 +230,34 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                             total,
                             &format!("{name} {} {model} {}×{}", path.name(), size.0, size.1),
                         );
-                        let mut r = match render::gpu_renderer(&scene, &prep, memory) {
-                            Ok(r) => r,
+                        let measured = (|| -> Result<(Renderer, BenchRow)> {
+                            let mut r = render::gpu_renderer(&scene, &prep, memory)?;
+                            let (gpu, wall) =
+                                time_frames(&mut |c| r.draw(c), bounds, spec.warmup, spec.frames)?;
+                            r.gpu().check_validation()?;
+                            let x = row(
+                                &name,
+                                path.name(),
+                                model,
+                                size,
+                                memory,
+                                r.tets(),
+                                r.bytes_per_tet(),
+                                r.buffer_bytes(),
+                                r.device_local(),
+                                r.preprocess_ms(),
+                                &gpu,
+                                &wall,
+                            );
+                            Ok((r, x))
+                        })();
+                        let mut r = match measured {
+                            Ok((r, x)) => {
+                                device = r.gpu().info.name.clone();
+                                driver = r.gpu().info.driver.clone();
+                                rows.push(x);
+                                r
+                            }
                             // A device that cannot hold this configuration: say so in its row, go on.
                             Err(Error::Device(msg)) => {
                                 let mut x = row(
@@ -255,25 +281,6 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                             }
                             Err(e) => return Err(e),
                         };
-                        device = r.gpu().info.name.clone();
-                        driver = r.gpu().info.driver.clone();
-                        let (gpu, wall) =
-                            time_frames(&mut |c| r.draw(c), bounds, spec.warmup, spec.frames)?;
-                        r.gpu().check_validation()?;
-                        rows.push(row(
-                            &name,
-                            path.name(),
-                            model,
-                            size,
-                            memory,
-                            r.tets(),
-                            r.bytes_per_tet(),
-                            r.buffer_bytes(),
-                            r.device_local(),
-                            r.preprocess_ms(),
-                            &gpu,
-                            &wall,
-                        ));
                         done += 1;
                         if spec.ceiling && ceiling_rate.is_none() && scene.path == PathKind::Legacy
                         {
@@ -352,32 +359,41 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
     r.rows
         .iter()
         .map(|x| {
-            vec![
+            let head = vec![
                 x.scene.clone(),
                 table::thousands(x.tets as f64),
                 x.path.clone(),
                 x.model.clone(),
                 format!("{}×{}", x.size[0], x.size[1]),
                 x.vertex_memory.clone(),
-                format!("{:.2}", x.fps),
-                table::thousands(x.tets_per_s),
-                format!("{:.1}", x.mb_per_s),
-                format!("{:.1}", x.bytes_per_tet),
-                format!(
-                    "{:.1} ({:.1}–{:.1})",
-                    x.draw_ms_median, x.draw_ms_min, x.draw_ms_max
-                ),
-                x.of_ceiling
-                    .map(|c| format!("{:.0}%", 100.0 * c))
-                    .unwrap_or_else(|| "–".into()),
-                if x.preprocess_ms > 0.0 {
-                    table::thousands(x.preprocess_tets_per_s)
-                } else {
-                    "–".into()
-                },
-                format!("{:.0}", x.peak_rss_mb),
-                x.error.clone().unwrap_or_default(),
-            ]
+            ];
+            let measured = if x.error.is_some() {
+                vec!["–".to_string(); 8]
+            } else {
+                vec![
+                    format!("{:.2}", x.fps),
+                    table::thousands(x.tets_per_s),
+                    format!("{:.1}", x.mb_per_s),
+                    format!("{:.1}", x.bytes_per_tet),
+                    format!(
+                        "{:.1} ({:.1}–{:.1})",
+                        x.draw_ms_median, x.draw_ms_min, x.draw_ms_max
+                    ),
+                    x.of_ceiling
+                        .map(|c| format!("{:.0}%", 100.0 * c))
+                        .unwrap_or_else(|| "–".into()),
+                    if x.preprocess_ms > 0.0 {
+                        table::thousands(x.preprocess_tets_per_s)
+                    } else {
+                        "–".into()
+                    },
+                    format!("{:.0}", x.peak_rss_mb),
+                ]
+            };
+            let mut v = head;
+            v.extend(measured);
+            v.push(x.error.clone().unwrap_or_default());
+            v
         })
         .collect()
 }

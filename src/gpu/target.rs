@@ -7,7 +7,7 @@ use super::texture::TexelFormat;
 use super::vkerr;
 use crate::error::{Error, Result};
 use ash::vk;
-use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 use std::rc::Rc;
 
@@ -108,41 +108,8 @@ impl Gpu {
                 .tiling(vk::ImageTiling::OPTIMAL)
                 .usage(vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC)
                 .initial_layout(vk::ImageLayout::UNDEFINED);
-            let image = d.create_image(&ci, None).map_err(vkerr("vkCreateImage"))?;
-            let requirements = d.get_image_memory_requirements(image);
-            let alloc = self
-                .shared
-                .allocator
-                .borrow_mut()
-                .as_mut()
-                .ok_or_else(|| Error::Device("allocator gone".into()))?
-                .allocate(&AllocationCreateDesc {
-                    name: "target",
-                    requirements,
-                    location: MemoryLocation::GpuOnly,
-                    linear: false,
-                    allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-                })
-                .map_err(|e| Error::Device(format!("allocating the render target: {e}")))?;
-            d.bind_image_memory(image, alloc.memory(), alloc.offset())
-                .map_err(vkerr("vkBindImageMemory"))?;
-            let range = vk::ImageSubresourceRange {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                base_mip_level: 0,
-                level_count: 1,
-                base_array_layer: 0,
-                layer_count: 1,
-            };
-            let view = d
-                .create_image_view(
-                    &vk::ImageViewCreateInfo::default()
-                        .image(image)
-                        .view_type(vk::ImageViewType::TYPE_2D)
-                        .format(vf)
-                        .subresource_range(range),
-                    None,
-                )
-                .map_err(vkerr("vkCreateImageView"))?;
+            let super::texture::ImageParts { image, view, alloc } =
+                self.create_image(&ci, vk::ImageViewType::TYPE_2D, "render target")?;
             let att = [vk::AttachmentDescription::default()
                 .format(vf)
                 .samples(vk::SampleCountFlags::TYPE_1)

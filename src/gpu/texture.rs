@@ -260,35 +260,7 @@ impl Gpu {
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST)
             .initial_layout(vk::ImageLayout::UNDEFINED);
-        // SAFETY: valid device and create info; destroyed by Texture::drop.
-        let image = unsafe { d.create_image(&ci, None) }.map_err(vkerr("vkCreateImage"))?;
-        // SAFETY: image of this device.
-        let requirements = unsafe { d.get_image_memory_requirements(image) };
-        let alloc = self
-            .shared
-            .allocator
-            .borrow_mut()
-            .as_mut()
-            .ok_or_else(|| Error::Device("allocator gone".into()))?
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location: MemoryLocation::GpuOnly,
-                linear: false,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            })
-            .map_err(|e| Error::Device(format!("allocating texture '{name}': {e}")));
-        let alloc = match alloc {
-            Ok(a) => a,
-            Err(e) => {
-                // SAFETY: unbound image, never used.
-                unsafe { d.destroy_image(image, None) };
-                return Err(e);
-            }
-        };
-        // SAFETY: memory satisfies the image's requirements.
-        unsafe { d.bind_image_memory(image, alloc.memory(), alloc.offset()) }
-            .map_err(vkerr("vkBindImageMemory"))?;
+        let ImageParts { image, view, alloc } = self.create_image(&ci, view_ty, name)?;
         let range = vk::ImageSubresourceRange {
             aspect_mask: vk::ImageAspectFlags::COLOR,
             base_mip_level: 0,
@@ -296,18 +268,6 @@ impl Gpu {
             base_array_layer: 0,
             layer_count: 1,
         };
-        // SAFETY: view of the image just created.
-        let view = unsafe {
-            d.create_image_view(
-                &vk::ImageViewCreateInfo::default()
-                    .image(image)
-                    .view_type(view_ty)
-                    .format(format)
-                    .subresource_range(range),
-                None,
-            )
-        }
-        .map_err(vkerr("vkCreateImageView"))?;
         let f = if desc.filter == Filter::Linear {
             vk::Filter::LINEAR
         } else {
@@ -448,5 +408,87 @@ impl Gpu {
             transfer_barrier(d, cmd);
         })?;
         Ok((tex, ms))
+    }
+}
+
+/// An image with its memory and a view: what textures and render targets share.
+pub(crate) struct ImageParts {
+    pub image: vk::Image,
+    pub view: vk::ImageView,
+    pub alloc: Allocation,
+}
+
+impl Gpu {
+    /// Creates a single-mip colour image (2D or 3D) in device-local memory, bound,
+    /// with a view of all of it. On failure nothing is left behind.
+    pub(crate) fn create_image(
+        &self,
+        ci: &vk::ImageCreateInfo,
+        view_type: vk::ImageViewType,
+        name: &str,
+    ) -> Result<ImageParts> {
+        let d = self.device();
+        // SAFETY: valid device and create info; the image is destroyed on every
+        // error path below, or owned by the caller.
+        let image = unsafe { d.create_image(ci, None) }.map_err(vkerr("vkCreateImage"))?;
+        // SAFETY: image of this device.
+        let requirements = unsafe { d.get_image_memory_requirements(image) };
+        let alloc = self
+            .shared
+            .allocator
+            .borrow_mut()
+            .as_mut()
+            .ok_or_else(|| Error::Device("allocator gone".into()))
+            .and_then(|al| {
+                al.allocate(&AllocationCreateDesc {
+                    name,
+                    requirements,
+                    location: MemoryLocation::GpuOnly,
+                    linear: false,
+                    allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+                })
+                .map_err(|e| Error::Device(format!("allocating image '{name}': {e}")))
+            });
+        let alloc = match alloc {
+            Ok(a) => a,
+            Err(e) => {
+                // SAFETY: unbound image, never used.
+                unsafe { d.destroy_image(image, None) };
+                return Err(e);
+            }
+        };
+        let range = vk::ImageSubresourceRange {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            base_mip_level: 0,
+            level_count: 1,
+            base_array_layer: 0,
+            layer_count: 1,
+        };
+        // SAFETY: the memory satisfies the image's requirements; the view covers
+        // the image just created.
+        let view = unsafe {
+            d.bind_image_memory(image, alloc.memory(), alloc.offset())
+                .and_then(|_| {
+                    d.create_image_view(
+                        &vk::ImageViewCreateInfo::default()
+                            .image(image)
+                            .view_type(view_type)
+                            .format(ci.format)
+                            .subresource_range(range),
+                        None,
+                    )
+                })
+        };
+        match view {
+            Ok(view) => Ok(ImageParts { image, view, alloc }),
+            Err(e) => {
+                // SAFETY: never used; freed before returning.
+                unsafe { d.destroy_image(image, None) };
+                if let Some(al) = self.shared.allocator.borrow_mut().as_mut() {
+                    let _ = al.free(alloc);
+                }
+                Err(vkerr("vkBindImageMemory/vkCreateImageView")(e))
+            }
+        }
     }
 }

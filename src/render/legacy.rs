@@ -50,6 +50,7 @@ pub struct LegacyRenderer {
     /// CPU time (ms) of the view-independent preprocessing and table building.
     pub layout_cpu_ms: f64,
     pub tables_cpu_ms: f64,
+    opts: GpuOptions,
 }
 
 pub fn supports(model: Model) -> bool {
@@ -180,6 +181,7 @@ impl LegacyRenderer {
             scales,
             big_value: opts.big_value,
             min_n: n,
+            opts: opts.clone(),
             sphere,
             vertex_count,
             tets,
@@ -219,6 +221,23 @@ impl LegacyRenderer {
         // texel-centre map of the minimum texture, (N − 1)/N and 0.5/N.
         v.extend([self.scales.out_scale(), (n - 1.0) / n, 0.5 / n, 0.0].map(|x| x as f32));
         Ok(push_bytes(&v))
+    }
+
+    /// What a report should say about this configuration.
+    pub fn notes(&self) -> Vec<String> {
+        let o = &self.opts;
+        let mut v = vec![format!(
+            "legacy: {} records, edge fix {}, B = {}, minimum texture {}³ {} ({:?}), framebuffer {}",
+            o.vertex_format.name(),
+            o.edge_fix.name(),
+            o.big_value,
+            o.min_texture,
+            o.min_format.name(),
+            o.min_filter,
+            o.framebuffer.name()
+        )];
+        v.extend(super::common::table_note(self.model, o));
+        v
     }
 
     /// Draws one frame for `camera` (orthographic only); returns the GPU draw time (ms).

@@ -193,9 +193,8 @@ fn gpu_cpu_ms(prep: &Prepared, layout_ms: f64, tables_ms: f64) -> BTreeMap<Strin
     .collect()
 }
 
-/// Renders with the legacy (GeForce3-faithful) path.
-pub fn render_legacy(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
-    let opts = GpuOptions::from_settings(&scene.settings)?;
+/// What the legacy path cannot do, as clear errors.
+fn check_legacy(scene: &Scene, prep: &Prepared) -> Result<()> {
     if !prep.camera.is_ortho() {
         return Err(Error::usage(legacy::ORTHO_ONLY));
     }
@@ -209,107 +208,38 @@ pub fn render_legacy(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
             "--integration applies to the modern path; the legacy path always uses the tables",
         ));
     }
-    let mut r = LegacyRenderer::new(
-        prep,
-        scene.model,
-        scene.density,
-        scene.width,
-        scene.height,
-        &opts,
-        MemoryKind::Device,
-    )?;
-    let draw_ms = r.draw(&prep.camera)?;
-    let (image, readback_ms) = r.read()?;
-    r.gpu.check_validation()?;
-    let mut notes = vec![format!(
-        "legacy: {} records, edge fix {}, B = {}, minimum texture {}³ {} ({:?}), framebuffer {}",
-        opts.vertex_format.name(),
-        opts.edge_fix.name(),
-        opts.big_value,
-        opts.min_texture,
-        opts.min_format.name(),
-        opts.min_filter,
-        opts.framebuffer.name()
-    )];
-    notes.extend(common::table_note(scene.model, &opts));
-    if prep.mesh.report.degenerate > 0 {
-        notes.push(format!(
-            "{} degenerate tets skipped",
-            prep.mesh.report.degenerate
-        ));
-    }
-    let run = GpuRun {
-        path: PathKind::Legacy.name(),
-        device: &r.gpu.info,
-        tets: r.tets,
-        bytes_per_tet: r.bytes_per_tet as f64,
-        buffer_bytes: r.buffer_bytes,
-        device_local: r.device_local,
-        upload_ms: r.upload_ms,
-        build_ms: r.build_ms,
-        draw_ms,
-        readback_ms,
-        cpu_ms: gpu_cpu_ms(prep, r.layout_cpu_ms, r.tables_cpu_ms),
-        notes,
-    };
-    Ok(RenderOutput {
-        image,
-        report: run.report(scene, prep.camera),
-    })
+    Ok(())
 }
 
-/// Renders with the modern (per-fragment) path.
-pub fn render_modern(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
-    let opts = GpuOptions::from_settings(&scene.settings)?;
-    let integration = Integration::parse(scene.settings.integration.as_deref())?;
-    let clip = scene.settings.clip.clone().unwrap_or_default();
-    let mut r = ModernRenderer::new(
-        prep,
-        scene.model,
-        scene.density,
-        scene.width,
-        scene.height,
-        &opts,
-        integration,
-        &clip,
-        MemoryKind::Device,
-    )?;
+/// Renders with a GPU path (legacy or modern): build, draw, read back, report.
+pub fn render_gpu(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
+    if scene.path == PathKind::Legacy {
+        check_legacy(scene, prep)?;
+    }
+    let mut r = gpu_renderer(scene, prep, MemoryKind::Device)?;
     let draw_ms = r.draw(&prep.camera)?;
     let (image, readback_ms) = r.read()?;
-    r.gpu.check_validation()?;
-    let mut notes = vec![format!(
-        "modern: integration {}, {} clip planes, framebuffer {}",
-        integration.name(),
-        clip.len(),
-        opts.framebuffer.name()
-    )];
-    if integration == Integration::Table {
-        notes.extend(common::table_note(scene.model, &opts));
-    }
-    if r.near_cells > 0 {
-        notes.push(format!(
-            "{} cells cut by the near plane drawn from the ray origin (back faces)",
-            r.near_cells
-        ));
-    }
+    r.gpu().check_validation()?;
+    let mut notes = r.notes();
     if prep.mesh.report.degenerate > 0 {
         notes.push(format!(
             "{} degenerate tets skipped",
             prep.mesh.report.degenerate
         ));
     }
+    let t = r.timings();
     let run = GpuRun {
-        path: PathKind::Modern.name(),
-        device: &r.gpu.info,
-        tets: r.tets,
-        bytes_per_tet: r.bytes_per_tet,
-        buffer_bytes: r.buffer_bytes,
-        device_local: r.device_local,
-        upload_ms: r.upload_ms,
-        build_ms: r.build_ms,
+        path: scene.path.name(),
+        device: &r.gpu().info,
+        tets: r.tets(),
+        bytes_per_tet: r.bytes_per_tet(),
+        buffer_bytes: r.buffer_bytes(),
+        device_local: r.device_local(),
+        upload_ms: t.upload_ms,
+        build_ms: t.build_ms,
         draw_ms,
         readback_ms,
-        cpu_ms: gpu_cpu_ms(prep, r.layout_cpu_ms, r.tables_cpu_ms),
+        cpu_ms: gpu_cpu_ms(prep, t.layout_cpu_ms, t.tables_cpu_ms),
         notes,
     };
     Ok(RenderOutput {
@@ -323,9 +253,17 @@ pub fn render(scene: &Scene) -> Result<RenderOutput> {
     let prep = prepare(scene)?;
     match scene.path {
         PathKind::Reference => render_reference(scene, &prep),
-        PathKind::Legacy => render_legacy(scene, &prep),
-        PathKind::Modern => render_modern(scene, &prep),
+        PathKind::Legacy | PathKind::Modern => render_gpu(scene, &prep),
     }
+}
+
+/// GPU times of the one-time passes and CPU times of the preprocessing (ms).
+#[derive(Debug, Clone, Copy)]
+pub struct Timings {
+    pub upload_ms: f64,
+    pub build_ms: f64,
+    pub layout_cpu_ms: f64,
+    pub tables_cpu_ms: f64,
 }
 
 /// A GPU renderer of either path, built once and drawn many times (the
@@ -378,12 +316,29 @@ impl Renderer {
             Renderer::Modern(r) => r.device_local,
         }
     }
+    pub fn notes(&self) -> Vec<String> {
+        match self {
+            Renderer::Legacy(r) => r.notes(),
+            Renderer::Modern(r) => r.notes(),
+        }
+    }
+    /// The one-time passes' times.
+    pub fn timings(&self) -> Timings {
+        let (u, b, l, t) = match self {
+            Renderer::Legacy(r) => (r.upload_ms, r.build_ms, r.layout_cpu_ms, r.tables_cpu_ms),
+            Renderer::Modern(r) => (r.upload_ms, r.build_ms, r.layout_cpu_ms, r.tables_cpu_ms),
+        };
+        Timings {
+            upload_ms: u,
+            build_ms: b,
+            layout_cpu_ms: l,
+            tables_cpu_ms: t,
+        }
+    }
     /// Preprocessing: CPU layout + table building and the GPU upload/build passes (ms).
     pub fn preprocess_ms(&self) -> f64 {
-        match self {
-            Renderer::Legacy(r) => r.layout_cpu_ms + r.tables_cpu_ms + r.upload_ms + r.build_ms,
-            Renderer::Modern(r) => r.layout_cpu_ms + r.tables_cpu_ms + r.upload_ms + r.build_ms,
-        }
+        let t = self.timings();
+        t.layout_cpu_ms + t.tables_cpu_ms + t.upload_ms + t.build_ms
     }
 }
 

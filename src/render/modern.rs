@@ -85,6 +85,9 @@ pub struct ModernRenderer {
     pub tables_cpu_ms: f64,
     /// Cells drawn by the near-plane pass in the last frame.
     pub near_cells: usize,
+    opts: GpuOptions,
+    integration: Integration,
+    clip_count: usize,
 }
 
 fn glsl_float(x: f64) -> String {
@@ -153,6 +156,23 @@ impl ModernRenderer {
         let lay = layout::build(&prep.mesh, scalar)?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let gpu = Gpu::new(opts.device.as_deref())?;
+        let largest = [
+            lay.points.len(),
+            lay.tets.len(),
+            lay.planes.len(),
+            lay.linear.len(),
+        ]
+        .into_iter()
+        .max()
+        .unwrap_or(0) as u64;
+        if largest > gpu.max_storage_range() {
+            return Err(Error::Device(format!(
+                "the modern path's largest array ({:.1} MB: 64 bytes of planes per tet) exceeds this device's storage-buffer range of {:.1} MB; at most {} tets here",
+                largest as f64 / 1e6,
+                gpu.max_storage_range() as f64 / 1e6,
+                gpu.max_storage_range() / 64
+            )));
+        }
         let mut parts: Vec<&[u8]> = vec![&lay.points, &lay.tets, &lay.planes];
         if !lay.linear.is_empty() {
             parts.push(&lay.linear);
@@ -258,7 +278,30 @@ impl ModernRenderer {
             layout_cpu_ms,
             tables_cpu_ms: table_cpu_ms,
             near_cells: 0,
+            opts: opts.clone(),
+            integration,
+            clip_count: clip.len(),
         })
+    }
+
+    /// What a report should say about this configuration and the last frame.
+    pub fn notes(&self) -> Vec<String> {
+        let mut v = vec![format!(
+            "modern: integration {}, {} clip planes, framebuffer {}",
+            self.integration.name(),
+            self.clip_count,
+            self.opts.framebuffer.name()
+        )];
+        if self.integration == Integration::Table {
+            v.extend(super::common::table_note(self.model, &self.opts));
+        }
+        if self.near_cells > 0 {
+            v.push(format!(
+                "{} cells cut by the near plane drawn from the ray origin (back faces)",
+                self.near_cells
+            ));
+        }
+        v
     }
 
     /// The pipeline for a projection and pass, compiled on first use.
