@@ -56,10 +56,18 @@ pub fn lines(
         .configure_mesh()
         .x_desc(xlabel)
         .y_desc(ylabel)
+        .x_label_formatter(&|x| super::table::thousands(*x))
+        .y_label_formatter(&|y| super::table::thousands(*y))
         .draw()
         .map_err(|x| e(x.to_string()))?;
     for (i, (name, s)) in series.iter().enumerate() {
         let c = COLORS[i % COLORS.len()];
+        // Configurations that did not run (NaN) are left out of their line.
+        let s: Vec<(f64, f64)> = s
+            .iter()
+            .copied()
+            .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+            .collect();
         chart
             .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(2)))
             .map_err(|x| e(x.to_string()))?
@@ -115,6 +123,7 @@ pub fn pareto(
         .configure_mesh()
         .x_desc("tets/s")
         .y_desc(ylabel)
+        .x_label_formatter(&|x| super::table::thousands(*x))
         .draw()
         .map_err(|x| e(x.to_string()))?;
     chart
