@@ -141,6 +141,13 @@ fn tiny_bench_run_reports_every_configuration() {
     let ceiling: Vec<_> = r.rows.iter().filter(|x| x.path == "ceiling").collect();
     assert_eq!(ceiling.len(), 4);
     assert!(ceiling.iter().all(|c| c.of_ceiling == Some(1.0)));
+    for cells in cellproj::bench::rows_as_cells(&r) {
+        assert_eq!(
+            cells.len(),
+            cellproj::bench::HEADER.len(),
+            "a cell per column"
+        );
+    }
     let md = r.markdown();
     assert!(md.contains("tets/sec") && md.contains("legacy-i16") && md.contains("LP_NUM_THREADS"));
     assert_eq!(r.csv().lines().count(), 17);

@@ -337,7 +337,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
     })
 }
 
-pub const HEADER: [&str; 14] = [
+pub const HEADER: [&str; 15] = [
     "scene",
     "cells",
     "path",
@@ -352,6 +352,7 @@ pub const HEADER: [&str; 14] = [
     "of ceiling",
     "preprocess tets/s",
     "peak MB",
+    "note",
 ];
 
 /// The report in the paper's shape (cells, fps, tets/sec, MB/sec) plus the rest.

@@ -268,7 +268,7 @@ impl SweepReport {
     }
     pub fn markdown(&self) -> String {
         format!(
-            "{} , {}, {}×{}; device: {} ({}); reference {:.0} ms\n\n{}",
+            "{}, {}, {}×{}; device: {} ({}); reference {:.0} ms\n\n{}",
             self.scene,
             self.model,
             self.size[0],
