@@ -408,13 +408,24 @@ wrote {what} to {}",
     Ok(())
 }
 
-fn progress_bar(total: usize) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(total as u64);
+/// Runs `f` with a progress callback `(done, total, label)` drawn as a bar on stderr.
+fn with_progress<T>(f: impl FnOnce(&mut dyn FnMut(usize, usize, &str)) -> T) -> T {
+    let bar = indicatif::ProgressBar::new(0);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    bar
+    let out = f(&mut |done, total, label| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(label.to_string());
+    });
+    bar.finish_and_clear();
+    out
+}
+
+fn write_text(path: &std::path::Path, text: &str) -> cellproj::Result<()> {
+    std::fs::write(path, text).map_err(|e| cellproj::Error::io(path, e))
 }
 
 fn bench(a: &BenchArgs) -> Result<()> {
@@ -472,16 +483,10 @@ fn bench(a: &BenchArgs) -> Result<()> {
         warmup: a.warmup,
         ceiling: !a.no_ceiling,
     };
-    let bar = progress_bar(0);
-    let report = bench::run(&spec, |done, total, label| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-        bar.set_message(label.to_string());
-    })?;
-    bar.finish_and_clear();
+    let report = with_progress(|p| bench::run(&spec, p))?;
     let md = report.markdown();
     if let Some(p) = &a.out {
-        std::fs::write(p, &md).map_err(|e| cellproj::Error::io(p, e))?;
+        write_text(p, &md)?;
     }
     if let Some(p) = &a.plot {
         let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
@@ -529,19 +534,13 @@ fn sweep(a: &SweepArgs) -> Result<()> {
     base.size = Some(a.size.clone());
     base.view = Some(a.view);
     let grid = sweep::grid();
-    let bar = progress_bar(grid.len() + 1);
-    let report = sweep::run(&base, &grid, a.frames, a.warmup, |done, total, label| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-        bar.set_message(label.to_string());
-    })?;
-    bar.finish_and_clear();
+    let report = with_progress(|p| sweep::run(&base, &grid, a.frames, a.warmup, p))?;
     let md = report.markdown();
     if let Some(p) = &a.out {
-        std::fs::write(p, &md).map_err(|e| cellproj::Error::io(p, e))?;
+        write_text(p, &md)?;
     }
     if let Some(p) = &a.csv {
-        std::fs::write(p, report.csv()).map_err(|e| cellproj::Error::io(p, e))?;
+        write_text(p, &report.csv())?;
     }
     if let Some(p) = &a.plot {
         report.plot(p)?;

@@ -47,12 +47,7 @@ impl Drop for Buffer {
         // SAFETY: callers wait for the queue before dropping resources (every
         // submission is synchronous), so the buffer is not in use.
         unsafe { self.shared.device.destroy_buffer(self.raw, None) };
-        if let (Some(a), Some(al)) = (
-            self.alloc.take(),
-            self.shared.allocator.borrow_mut().as_mut(),
-        ) {
-            let _ = al.free(a);
-        }
+        self.shared.free(self.alloc.take());
     }
 }
 

@@ -63,6 +63,15 @@ pub(crate) struct Shared {
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
 }
 
+impl Shared {
+    /// Returns a resource's memory to the allocator (in a resource's `Drop`).
+    pub(crate) fn free(&self, alloc: Option<gpu_allocator::vulkan::Allocation>) {
+        if let (Some(a), Some(al)) = (alloc, self.allocator.borrow_mut().as_mut()) {
+            let _ = al.free(a);
+        }
+    }
+}
+
 impl Drop for Shared {
     fn drop(&mut self) {
         // SAFETY: every resource holds an Rc<Shared>, so none is alive now; the

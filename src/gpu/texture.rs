@@ -177,12 +177,7 @@ impl Drop for Texture {
             d.destroy_image_view(self.view, None);
             d.destroy_image(self.image, None);
         }
-        if let (Some(a), Some(al)) = (
-            self.alloc.take(),
-            self.shared.allocator.borrow_mut().as_mut(),
-        ) {
-            let _ = al.free(a);
-        }
+        self.shared.free(self.alloc.take());
     }
 }
 
