@@ -84,17 +84,42 @@ void main() {
     // Cyrus–Beck against the tet's four planes (Eq. 3): the entry is the
     // largest entering t, the exit the smallest exiting t. Front faces
     // (main pass) and back faces (cells cut by the near plane) alike; the
-    // segment starts no earlier than the ray origin.
+    // segment starts no earlier than the ray origin. The planes are relative
+    // to the tet's vertex 0 (faces 1–3 pass through it), and t is measured from
+    // the ray's point nearest to that vertex, so nothing cancels for thin or
+    // distant cells.
     uint base = tet_id * 4u;
-    float t0 = 0.0;
+    vec4 P0 = planes[base];
+    vec4 P1 = planes[base + 1u];
+    vec4 P2 = planes[base + 2u];
+    vec4 P3 = planes[base + 3u];
+    vec3 v0 = vec3(P1.w, P2.w, P3.w);
+    float tc = dot(v0 - o, d);
+    vec3 ol = o + tc * d - v0;  // the local ray origin, relative to vertex 0
+    float t0 = -tc;             // no earlier than the ray origin
     float t1 = 3.0e38;
-    for (uint i = 0u; i < 4u; i++) {
-        vec4 P = planes[base + i];
-        float nd = dot(P.xyz, d);
-        float t = (P.w - dot(P.xyz, o)) / nd;
-        if (nd > 0.0) t1 = min(t1, t);
-        else if (nd < 0.0) t0 = max(t0, t);
+    float eps = 2.0e-6 * (abs(P0.w) + length(ol));
+    for (int i = 0; i < 4; i++) {
+        vec3 n = i == 0 ? P0.xyz : (i == 1 ? P1.xyz : (i == 2 ? P2.xyz : P3.xyz));
+        float a = i == 0 ? P0.w : 0.0;
+        float nd = dot(n, d);
+        float num = a - dot(n, ol);
+        if (abs(nd) <= 1.0e-5 && abs(num) <= eps) {
+            // The ray runs in the face's plane: count it for one of the two
+            // cells sharing the face only, as the reference does (a fixed
+            // symbolic perturbation of the ray).
+            if (dot(n, vec3(0.7548776662, 0.5698402910, 0.3247179572)) >= 0.0) t1 = -3.0e38;
+        } else if (nd > 0.0) {
+            t1 = min(t1, num / nd);
+        } else if (nd < 0.0) {
+            t0 = max(t0, num / nd);
+        } else if (num < 0.0) {
+            t1 = -3.0e38;
+        }
     }
+    // Back to the pixel ray's own parameter.
+    t0 += tc;
+    t1 += tc;
 
 #if CLIP_COUNT > 0
     // §8 clip planes: keep A·x + D >= 0, clipping the segment exactly.

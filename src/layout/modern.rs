@@ -7,7 +7,7 @@
 //! |---|---|---|---|
 //! | `points` | point | 16 | position relative to the mesh centre, scalar |
 //! | `tets` | tet | 16 | the four vertex indices |
-//! | `planes` | tet | 64 | `(n_i, a_i)` for faces `i = 0..3`, unit outward normals, relative to the centre |
+//! | `planes` | tet | 64 | unit outward normals `n_0..n_3`; face 0's constant relative to vertex 0; vertex 0 (relative to the centre) in the w of `n_1..n_3` |
 //! | `linear` | tet | 16 | `(g, c)` with `s(x) = g · x + c` (x relative to the centre); not built for `thickness` |
 //!
 //! About 96 B per tet plus 16 B per point (≈ 99 B/tet on a structured split),
@@ -84,11 +84,22 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>) -> Result<ModernLayout> {
                 for v in mesh.tets[k] {
                     t.extend_from_slice(&v.to_le_bytes());
                 }
-                // Relative to the centre: planes and the linear form stay well
-                // conditioned for meshes far from the origin.
+                // Planes relative to the tet's vertex 0: faces 1–3 pass through it
+                // (constant 0), so the record holds the four unit normals, face 0's
+                // constant, and vertex 0 itself (in the w slots of normals 1–3). The
+                // fragment shader then works in coordinates local to the tet, which
+                // keeps Eq. 3 accurate for thin or distant cells.
                 let p = mesh.tet_points(k).map(|x| x - origin);
-                for (n, a) in tet_planes(&p) {
-                    f32s([n.x, n.y, n.z, a], &mut pl);
+                let local = p.map(|x| x - p[0]);
+                let planes = tet_planes(&local);
+                for (i, (n, a)) in planes.iter().enumerate() {
+                    let w = match i {
+                        0 => *a,
+                        1 => p[0].x,
+                        2 => p[0].y,
+                        _ => p[0].z,
+                    };
+                    f32s([n.x, n.y, n.z, w], &mut pl);
                 }
                 if let Some(s) = scalar {
                     let (g, c) = tet_gradient(&p, mesh.tets[k].map(|i| s[i as usize]));
