@@ -200,8 +200,9 @@ fn convert(ctx: &Ctx, ty: &str, bytes: &[u8]) -> Vec<f64> {
 /// Reads one DataArray; checks it has exactly `expect` values.
 fn data_array(ctx: &Ctx, node: roxmltree::Node, expect: usize) -> Result<Vec<f64>> {
     let ty = node.attribute("type").unwrap_or("Float32");
-    let size = type_size(ty)
-        .ok_or_else(|| ctx.err_at(node, format!("unsupported DataArray type '{ty}'")))?;
+    if type_size(ty).is_none() {
+        return Err(ctx.err_at(node, format!("unsupported DataArray type '{ty}'")));
+    }
     let format = node.attribute("format").unwrap_or("ascii");
     let name = node.attribute("Name").unwrap_or("(unnamed)");
     let values = match format {
@@ -282,7 +283,6 @@ fn data_array(ctx: &Ctx, node: roxmltree::Node, expect: usize) -> Result<Vec<f64
             ))
         }
     };
-    let _ = size;
     if values.len() != expect {
         return Err(ctx.err_at(
             node,
