@@ -123,7 +123,8 @@ impl Image {
 
     /// What a person looks at: 8-bit RGB. Values that are not naturally in
     /// [0, 1] (thickness, emission) are scaled so the image maximum is white.
-    pub fn write_png(&self, path: &Path, model: Model) -> Result<()> {
+    /// `meta` goes into tEXt chunks (the camera, the path, the scale).
+    pub fn write_png(&self, path: &Path, model: Model, meta: &[(&str, String)]) -> Result<()> {
         let scale = match model {
             Model::Thickness | Model::Emission => {
                 let m = self
@@ -146,16 +147,32 @@ impl Image {
             .flat_map(|p| [p[0], p[1], p[2]])
             .map(|v| ((v * scale).clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
             .collect();
-        write_rgb_png(path, self.width, self.height, &rgb)
+        let mut meta: Vec<(&str, String)> = meta.to_vec();
+        meta.push(("cellproj-display-scale", format!("{scale}")));
+        write_png_with_text(path, self.width, self.height, &rgb, &meta)
     }
 }
 
 pub fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<()> {
+    write_png_with_text(path, width, height, rgb, &[])
+}
+
+/// An 8-bit RGB PNG with tEXt chunks (keyword, text).
+pub fn write_png_with_text(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgb: &[u8],
+    text: &[(&str, String)],
+) -> Result<()> {
     let f = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
     let mut enc = png::Encoder::new(BufWriter::new(f), width as u32, height as u32);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     let io = |e: png::EncodingError| Error::io(path, std::io::Error::other(e.to_string()));
+    for (k, v) in text {
+        enc.add_text_chunk(k.to_string(), v.clone()).map_err(io)?;
+    }
     let mut w = enc.write_header().map_err(io)?;
     w.write_image_data(rgb).map_err(io)?;
     w.finish().map_err(io)

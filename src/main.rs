@@ -381,7 +381,16 @@ fn render(a: &RenderArgs) -> Result<()> {
     let scene = Scene::resolve(settings)?;
     let out = cellproj::render::render(&scene)?;
     if let Some(p) = &scene.settings.out {
-        out.image.write_png(p, scene.model)?;
+        // The camera (GUIDE.md §3) and what made the image go into its metadata.
+        let camera = out.report.camera.map(|c| c.describe()).unwrap_or_default();
+        let meta = [
+            ("cellproj-camera", camera),
+            ("cellproj-path", out.report.path.clone()),
+            ("cellproj-model", out.report.model.clone()),
+            ("cellproj-mesh", out.report.mesh.clone()),
+            ("cellproj-device", out.report.device.clone()),
+        ];
+        out.image.write_png(p, scene.model, &meta)?;
     }
     if let Some(p) = &scene.settings.raw {
         out.image.write_npy(p)?;
