@@ -8,6 +8,25 @@ fn err(path: &Path) -> impl Fn(String) -> Error + '_ {
     move |e| Error::io(path, std::io::Error::other(e))
 }
 
+/// The bounds `((x0, x1), (y0, y1))` of the plottable points (both coordinates
+/// positive and finite, as log axes need), or an error when there are none.
+fn extent(points: impl Iterator<Item = (f64, f64)>) -> Result<((f64, f64), (f64, f64))> {
+    let mut b = ((f64::INFINITY, 0.0f64), (f64::INFINITY, 0.0f64));
+    let mut any = false;
+    for (x, y) in points.filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite()) {
+        any = true;
+        b = (
+            (b.0 .0.min(x), b.0 .1.max(x)),
+            (b.1 .0.min(y), b.1 .1.max(y)),
+        );
+    }
+    if any {
+        Ok(b)
+    } else {
+        Err(Error::usage("nothing to plot"))
+    }
+}
+
 const COLORS: [RGBColor; 5] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -25,20 +44,7 @@ pub fn lines(
     series: &[(String, Vec<(f64, f64)>)],
 ) -> Result<()> {
     crate::plot::ensure_font();
-    let pts: Vec<(f64, f64)> = series
-        .iter()
-        .flat_map(|s| s.1.iter().copied())
-        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
-        .collect();
-    if pts.is_empty() {
-        return Err(Error::usage("nothing to plot"));
-    }
-    let (x0, x1) = pts
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.0), a.1.max(p.0)));
-    let (y0, y1) = pts
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let ((x0, x1), (y0, y1)) = extent(series.iter().flat_map(|s| s.1.iter().copied()))?;
     let e = err(path);
     let root = SVGBackend::new(path, (800, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
@@ -100,15 +106,7 @@ pub fn pareto(
         .iter()
         .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
         .collect();
-    if ok.is_empty() {
-        return Err(Error::usage("nothing to plot"));
-    }
-    let (x0, x1) = ok
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.0), a.1.max(p.0)));
-    let (y0, y1) = ok
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let ((x0, x1), (y0, y1)) = extent(ok.iter().map(|p| (p.0, p.1)))?;
     let e = err(path);
     let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;

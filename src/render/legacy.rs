@@ -44,12 +44,8 @@ pub struct LegacyRenderer {
     pub bytes_per_tet: usize,
     pub buffer_bytes: u64,
     pub device_local: bool,
-    /// GPU times (ms) of the one-time passes.
-    pub upload_ms: f64,
-    pub build_ms: f64,
-    /// CPU time (ms) of the view-independent preprocessing and table building.
-    pub layout_cpu_ms: f64,
-    pub tables_cpu_ms: f64,
+    /// The one-time passes.
+    pub timings: super::Timings,
     opts: GpuOptions,
 }
 
@@ -187,10 +183,12 @@ impl LegacyRenderer {
             tets,
             bytes_per_tet,
             buffer_bytes,
-            upload_ms,
-            build_ms: min_ms + table.gpu_ms,
-            layout_cpu_ms,
-            tables_cpu_ms: min_cpu_ms + table.cpu_ms,
+            timings: super::Timings {
+                upload_ms,
+                build_ms: min_ms + table.gpu_ms,
+                layout_cpu_ms,
+                tables_cpu_ms: min_cpu_ms + table.cpu_ms,
+            },
         })
     }
 

@@ -324,15 +324,9 @@ impl Renderer {
     }
     /// The one-time passes' times.
     pub fn timings(&self) -> Timings {
-        let (u, b, l, t) = match self {
-            Renderer::Legacy(r) => (r.upload_ms, r.build_ms, r.layout_cpu_ms, r.tables_cpu_ms),
-            Renderer::Modern(r) => (r.upload_ms, r.build_ms, r.layout_cpu_ms, r.tables_cpu_ms),
-        };
-        Timings {
-            upload_ms: u,
-            build_ms: b,
-            layout_cpu_ms: l,
-            tables_cpu_ms: t,
+        match self {
+            Renderer::Legacy(r) => r.timings,
+            Renderer::Modern(r) => r.timings,
         }
     }
     /// Preprocessing: CPU layout + table building and the GPU upload/build passes (ms).
