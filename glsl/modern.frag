@@ -7,7 +7,8 @@
 //
 // Variants (#define): MODEL_THICKNESS | MODEL_EMISSION | MODEL_ABSORPTION | MODEL_MIP;
 // PERSPECTIVE; INTEGRATION_ANALYTIC with TF_N, TF_S, TF_C (the
-// transfer function's knots); CLIP_COUNT with CLIP_PLANES (relative to the origin).
+// transfer function's knots); CLIP_COUNT with CLIP_PLANES (relative to the origin);
+// TIE_BREAK (the reference's perturbation direction, src/reference/mod.rs).
 
 #include "modern_common.glsl"
 
@@ -108,7 +109,7 @@ void main() {
             // The ray runs in the face's plane: count it for one of the two
             // cells sharing the face only, as the reference does (a fixed
             // symbolic perturbation of the ray).
-            if (dot(n, vec3(0.7548776662, 0.5698402910, 0.3247179572)) >= 0.0) t1 = -3.0e38;
+            if (dot(n, TIE_BREAK) >= 0.0) t1 = -3.0e38;
         } else if (nd > 0.0) {
             t1 = min(t1, num / nd);
         } else if (nd < 0.0) {

@@ -63,10 +63,8 @@ impl Camera {
     /// of `bounds`, looking along −z with +y up, turned by `view = (azimuth, elevation)`
     /// degrees about the bounds' centre (azimuth about +y, then elevation).
     pub fn framing(bounds: [f64; 6], view: Option<(f64, f64)>) -> Camera {
-        let lo = DVec3::new(bounds[0], bounds[1], bounds[2]);
-        let hi = DVec3::new(bounds[3], bounds[4], bounds[5]);
-        let centre = (lo + hi) * 0.5;
-        let r = ((hi - lo).length() * 0.5).max(1e-12);
+        let (centre, r) = crate::mesh::bounding_sphere(bounds);
+        let r = r.max(1e-12);
         let (az, el) = view.unwrap_or((0.0, 0.0));
         let (az, el) = (az.to_radians(), el.to_radians());
         let dir = DVec3::new(az.sin() * el.cos(), el.sin(), az.cos() * el.cos());

@@ -34,16 +34,9 @@ fn settings(mesh: &std::path::Path, path: &str, size: usize) -> SceneSettings {
     }
 }
 
-/// Thickness truth: the chord of the box `[lo, hi]`.
+/// Thickness truth: the chord of the box `[lo, hi]` seen by the render's camera.
 fn truth(out: &cellproj::render::RenderOutput, size: usize, lo: DVec3, hi: DVec3) -> Vec<f64> {
-    let cam = out.report.camera.unwrap();
-    let f = cam.frame().unwrap();
-    (0..size * size)
-        .map(|k| {
-            let (o, d) = cam.ray(&f, k % size, k / size, size, size);
-            box_chord(o, d, lo, hi).map(|(a, b)| b - a).unwrap_or(0.0)
-        })
-        .collect()
+    box_thickness(&out.report.camera.unwrap(), size, size, lo, hi)
 }
 
 fn check_all_paths(mesh: &std::path::Path, lo: DVec3, hi: DVec3, what: &str) {

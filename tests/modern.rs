@@ -21,20 +21,9 @@ fn explicit(
     s.ortho_height = height;
 }
 
-/// Truth: the chord of the box `[lo, hi]` along each pixel's ray.
-fn box_truth(cam: &cellproj::camera::Camera, size: usize, lo: DVec3, hi: DVec3) -> Vec<f64> {
-    let f = cam.frame().unwrap();
-    (0..size * size)
-        .map(|k| {
-            let (o, d) = cam.ray(&f, k % size, k / size, size, size);
-            box_chord(o, d, lo, hi).map(|(a, b)| b - a).unwrap_or(0.0)
-        })
-        .collect()
-}
-
 fn check_thickness(s: SceneSettings, size: usize, lo: DVec3, hi: DVec3, what: &str) {
     let out = render(s);
-    let truth = box_truth(&out.report.camera.unwrap(), size, lo, hi);
+    let truth = box_thickness(&out.report.camera.unwrap(), size, size, lo, hi);
     let (median, max) = rel_errors(&out.image, &truth, 0.01);
     let wrong = wrong_pixels(&out.image, &truth, 0.05, |_| true);
     eprintln!("{what}: median {median:.2e}, max {max:.2e}, wrong {wrong}");

@@ -192,8 +192,7 @@ pub fn build(
     }
     let with_scalar = scalar.is_some();
     let arrays = arrays(with_scalar, fix);
-    let b = mesh.bounds();
-    let origin = (DVec3::new(b[0], b[1], b[2]) + DVec3::new(b[3], b[4], b[5])) * 0.5;
+    let origin = mesh.bounding_sphere().0;
     let range = match scalar {
         Some(s) => s.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |r, &v| {
             [r[0].min(v), r[1].max(v)]

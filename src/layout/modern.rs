@@ -61,8 +61,7 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>) -> Result<ModernLayout> {
             drawn.len()
         )));
     }
-    let b = mesh.bounds();
-    let origin = (DVec3::new(b[0], b[1], b[2]) + DVec3::new(b[3], b[4], b[5])) * 0.5;
+    let origin = mesh.bounding_sphere().0;
     let mut points = Vec::with_capacity(mesh.points.len() * 16);
     for (i, p) in mesh.points.iter().enumerate() {
         let q = *p - origin;

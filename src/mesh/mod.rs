@@ -224,6 +224,11 @@ impl TetMesh {
         out
     }
 
+    /// The centre and radius of the sphere around the bounding box.
+    pub fn bounding_sphere(&self) -> (DVec3, f64) {
+        bounding_sphere(self.bounds())
+    }
+
     /// The longest edge of the whole mesh.
     pub fn max_edge_length(&self) -> f64 {
         (0..self.tets.len())
@@ -231,6 +236,14 @@ impl TetMesh {
             .map(|t| max_edge(&self.tet_points(t)))
             .fold(0.0, f64::max)
     }
+}
+
+/// Centre and radius (half the diagonal) of the sphere around bounds
+/// `[xmin, ymin, zmin, xmax, ymax, zmax]`.
+pub fn bounding_sphere(b: [f64; 6]) -> (DVec3, f64) {
+    let lo = DVec3::new(b[0], b[1], b[2]);
+    let hi = DVec3::new(b[3], b[4], b[5]);
+    ((lo + hi) * 0.5, (hi - lo).length() * 0.5)
 }
 
 /// The longest of a tet's six edges.

@@ -58,8 +58,9 @@ pub struct Params {
 
 /// `|n·d|` at or below which a unit ray counts as parallel to a plane.
 const PARALLEL: f64 = 1e-13;
-/// The fixed generic direction of the symbolic perturbation (tie-breaking).
-const TIE_BREAK: DVec3 = DVec3::new(0.7548776662, 0.5698402910, 0.3247179572);
+/// The fixed generic direction of the symbolic perturbation (tie-breaking);
+/// the modern path's shader gets the same vector (`#define TIE_BREAK`).
+pub const TIE_BREAK: DVec3 = DVec3::new(0.7548776662, 0.5698402910, 0.3247179572);
 
 pub struct Reference {
     geoms: Vec<TetGeom>,

@@ -12,6 +12,14 @@ use crate::optics::Model;
 use glam::DVec3;
 use std::collections::BTreeMap;
 
+/// The models the GPU paths draw without sorting (commutative compositing, §5).
+pub fn unsorted_model(model: Model) -> bool {
+    matches!(
+        model,
+        Model::Thickness | Model::Emission | Model::Absorption | Model::Mip
+    )
+}
+
 /// Framebuffer blending per commutative model (§5).
 pub fn blend_for(model: Model) -> Blend {
     match model {
@@ -31,11 +39,10 @@ pub struct Sphere {
 
 impl Sphere {
     pub fn of_bounds(b: [f64; 6]) -> Sphere {
-        let lo = DVec3::new(b[0], b[1], b[2]);
-        let hi = DVec3::new(b[3], b[4], b[5]);
+        let (centre, radius) = crate::mesh::bounding_sphere(b);
         Sphere {
-            centre: (lo + hi) * 0.5,
-            radius: ((hi - lo).length() * 0.5).max(1e-300),
+            centre,
+            radius: radius.max(1e-300),
         }
     }
 

@@ -49,13 +49,6 @@ pub struct LegacyRenderer {
     opts: GpuOptions,
 }
 
-pub fn supports(model: Model) -> bool {
-    matches!(
-        model,
-        Model::Thickness | Model::Emission | Model::Absorption | Model::Mip
-    )
-}
-
 pub const ORTHO_ONLY: &str = "the legacy path is orthographic only, as on the GeForce3 (§4: t_i is linear across a face only under parallel projection); use --path modern for perspective";
 
 impl LegacyRenderer {
@@ -68,7 +61,7 @@ impl LegacyRenderer {
         opts: &GpuOptions,
         memory: MemoryKind,
     ) -> Result<LegacyRenderer> {
-        if !supports(model) {
+        if !super::common::unsorted_model(model) {
             return Err(Error::usage(format!("the legacy path renders thickness, emission, absorption and mip (unsorted, §5); '{}' needs the reference path", model.name())));
         }
         let t0 = Instant::now();

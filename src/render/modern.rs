@@ -47,13 +47,6 @@ impl Integration {
     }
 }
 
-pub fn supports(model: Model) -> bool {
-    matches!(
-        model,
-        Model::Thickness | Model::Emission | Model::Absorption | Model::Mip
-    )
-}
-
 /// Near-plane depth of perspective views, as a fraction of the bounding radius.
 pub const PERSPECTIVE_NEAR: f64 = 1e-4;
 
@@ -139,7 +132,7 @@ impl ModernRenderer {
         clip: &[[f64; 4]],
         memory: MemoryKind,
     ) -> Result<ModernRenderer> {
-        if !supports(model) {
+        if !super::common::unsorted_model(model) {
             return Err(Error::usage(format!("the modern path renders thickness, emission, absorption and mip (unsorted); '{}' needs the reference path", model.name())));
         }
         if clip.len() > 16 {
@@ -224,6 +217,17 @@ impl ModernRenderer {
             defines.push(("INTEGRATION_ANALYTIC".into(), "1".into()));
             defines.extend(tf_defines(&prep.tf));
         }
+        // The reference's tie-break for rays lying in a shared face, so both agree.
+        let tb = crate::reference::TIE_BREAK;
+        defines.push((
+            "TIE_BREAK".into(),
+            format!(
+                "vec3({}, {}, {})",
+                glsl_float(tb.x),
+                glsl_float(tb.y),
+                glsl_float(tb.z)
+            ),
+        ));
         defines.push(("CLIP_COUNT".into(), clip.len().to_string()));
         if !clip.is_empty() {
             // Relative to the layout origin: A·(x' + o) + D = A·x' + (A·o + D).

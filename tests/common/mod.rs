@@ -154,21 +154,27 @@ pub fn box_chord(
     (t1 > t0).then_some((t0, t1))
 }
 
+/// The closed-form thickness image of the box `[lo, hi]` for a camera:
+/// the chord of each pixel's ray.
+pub fn box_thickness(
+    cam: &cellproj::camera::Camera,
+    w: usize,
+    h: usize,
+    lo: glam::DVec3,
+    hi: glam::DVec3,
+) -> Vec<f64> {
+    let f = cam.frame().unwrap();
+    (0..w * h)
+        .map(|k| {
+            let (o, d) = cam.ray(&f, k % w, k / w, w, h);
+            box_chord(o, d, lo, hi).map(|(a, b)| b - a).unwrap_or(0.0)
+        })
+        .collect()
+}
+
 /// The closed-form thickness image of the unit cube for a camera.
 pub fn cube_thickness(cam: &cellproj::camera::Camera, w: usize, h: usize) -> Vec<f64> {
-    let f = cam.frame().unwrap();
-    let mut out = Vec::with_capacity(w * h);
-    for j in 0..h {
-        for i in 0..w {
-            let (o, d) = cam.ray(&f, i, j, w, h);
-            out.push(
-                box_chord(o, d, glam::DVec3::ZERO, glam::DVec3::ONE)
-                    .map(|(a, b)| b - a)
-                    .unwrap_or(0.0),
-            );
-        }
-    }
-    out
+    box_thickness(cam, w, h, glam::DVec3::ZERO, glam::DVec3::ONE)
 }
 
 /// Renders through the library with the validation layer on (any message is an error).
