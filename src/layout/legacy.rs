@@ -200,18 +200,25 @@ pub fn build(
         None => [0.0, 0.0],
     };
     let s_range = crate::optics::tables::span(range);
+    let scalars_of = |t: usize| {
+        scalar
+            .map(|v| mesh.tets[t].map(|i| v[i as usize]))
+            .unwrap_or([0.0; 4])
+    };
     let geo = |t: usize| {
         let p = mesh.tet_points(t);
-        let s = scalar
-            .map(|v| mesh.tets[t].map(|i| v[i as usize]))
-            .unwrap_or([0.0; 4]);
+        let s = scalars_of(t);
         (p, s, tet_planes(&p), tet_gradient(&p, s).0, max_edge(&p))
     };
     let (q_max, g_max) = kept
         .par_iter()
         .map(|&t| {
-            let (_, _, _, g, q) = geo(t);
-            (q, g.abs().max_element())
+            // Only what the i16 scales need; the planes are computed once, below.
+            let p = mesh.tet_points(t);
+            (
+                max_edge(&p),
+                tet_gradient(&p, scalars_of(t)).0.abs().max_element(),
+            )
         })
         .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
     let g_max = if g_max > 0.0 { g_max } else { 1.0 };
