@@ -6,9 +6,8 @@
 // nothing else: d is the pixel's own ray direction.
 //
 // Variants (#define): MODEL_THICKNESS | MODEL_EMISSION | MODEL_ABSORPTION | MODEL_MIP;
-// PERSPECTIVE; INTEGRATION_ANALYTIC with TF_N, TF_S, TF_C (the
-// transfer function's knots); CLIP_COUNT with CLIP_PLANES (relative to the origin);
-// TIE_BREAK (the reference's perturbation direction, src/reference/mod.rs).
+// PERSPECTIVE; INTEGRATION_ANALYTIC; CLIP. Values (the transfer function's
+// knots, the clip planes, the tie-break direction) come in `consts`.
 
 #include "modern_common.glsl"
 
@@ -16,24 +15,25 @@ layout(location = 0) flat in uint tet_id;
 
 #if !MODEL_THICKNESS && !INTEGRATION_ANALYTIC
 #if MODEL_ABSORPTION
-layout(set = 0, binding = 4) uniform sampler3D preintegration_table;
+layout(set = 0, binding = 5) uniform sampler3D preintegration_table;
 #else
-layout(set = 0, binding = 4) uniform sampler2D preintegration_table;
+layout(set = 0, binding = 5) uniform sampler2D preintegration_table;
 #endif
 #endif
 
 layout(location = 0) out vec4 color;
 
 #if INTEGRATION_ANALYTIC
-const float tf_s[TF_N] = TF_S;
-const vec4 tf_c[TF_N] = TF_C;
+#define TF_N int(consts.counts.y)
+float tf_s(int i) { return consts.tf_s4[i >> 2][i & 3]; }
+#define tf_c consts.tf_c
 
 vec4 tf_eval(float s) {
-    if (s <= tf_s[0]) return tf_c[0];
+    if (s <= tf_s(0)) return tf_c[0];
     for (int i = 1; i < TF_N; i++) {
-        if (s <= tf_s[i]) {
-            float w = tf_s[i] - tf_s[i - 1];
-            float t = w > 0.0 ? (s - tf_s[i - 1]) / w : 1.0;
+        if (s <= tf_s(i)) {
+            float w = tf_s(i) - tf_s(i - 1);
+            float t = w > 0.0 ? (s - tf_s(i - 1)) / w : 1.0;
             return mix(tf_c[i - 1], tf_c[i], t);
         }
     }
@@ -49,7 +49,7 @@ vec4 mean_emission(float lo, float hi) {
     vec4 acc = vec4(0.0);
     float a = lo;
     for (int i = 0; i <= TF_N; i++) {
-        float b = i < TF_N ? min(tf_s[i], hi) : hi;
+        float b = i < TF_N ? min(tf_s(i), hi) : hi;
         if (b > a) {
             vec4 ca = tf_eval(a);
             vec4 cb = tf_eval(b);
@@ -63,7 +63,7 @@ vec4 mean_emission(float lo, float hi) {
 vec4 max_tf(float lo, float hi) {
     vec4 m = max(tf_eval(lo), tf_eval(hi));
     for (int i = 0; i < TF_N; i++) {
-        if (tf_s[i] > lo && tf_s[i] < hi) m = max(m, tf_c[i]);
+        if (tf_s(i) > lo && tf_s(i) < hi) m = max(m, tf_c[i]);
     }
     return m;
 }
@@ -109,7 +109,7 @@ void main() {
             // The ray runs in the face's plane: count it for one of the two
             // cells sharing the face only, as the reference does (a fixed
             // symbolic perturbation of the ray).
-            if (dot(n, TIE_BREAK) >= 0.0) t1 = -3.0e38;
+            if (dot(n, consts.tie_break.xyz) >= 0.0) t1 = -3.0e38;
         } else if (nd > 0.0) {
             t1 = min(t1, num / nd);
         } else if (nd < 0.0) {
@@ -122,12 +122,12 @@ void main() {
     t0 += tc;
     t1 += tc;
 
-#if CLIP_COUNT > 0
+#if CLIP
     // §8 clip planes: keep A·x + D >= 0, clipping the segment exactly.
-    const vec4 clip_planes[CLIP_COUNT] = CLIP_PLANES;
-    for (int k = 0; k < CLIP_COUNT; k++) {
-        float e0 = dot(clip_planes[k].xyz, o) + clip_planes[k].w;
-        float e1 = dot(clip_planes[k].xyz, d);
+    for (int k = 0; k < int(consts.counts.x); k++) {
+        vec4 cp = consts.clip_planes[k];
+        float e0 = dot(cp.xyz, o) + cp.w;
+        float e1 = dot(cp.xyz, d);
         if (e1 > 0.0) t0 = max(t0, -e0 / e1);
         else if (e1 < 0.0) t1 = min(t1, -e0 / e1);
         else if (e0 < 0.0) t1 = -1.0;

@@ -107,19 +107,70 @@ impl Camera {
         matches!(self.projection, Projection::Ortho { .. })
     }
 
-    /// The ray through the centre of pixel `(i, j)` of a `width × height` image:
-    /// origin and unit direction.
-    pub fn ray(
-        &self,
-        f: &Frame,
-        i: usize,
-        j: usize,
-        width: usize,
-        height: usize,
-    ) -> (DVec3, DVec3) {
-        let x = 2.0 * (i as f64 + 0.5) / width as f64 - 1.0;
-        let y = 1.0 - 2.0 * (j as f64 + 0.5) / height as f64;
+    /// The camera's projection onto a `width × height` image.
+    pub fn view(&self, width: usize, height: usize) -> Result<View> {
+        let frame = self.frame()?;
         let aspect = width as f64 / height as f64;
+        // The clip scales: x_clip = sx·(u·p), y_clip = −sy·(v·p) for a point p
+        // relative to the eye (divided by the view depth in perspective).
+        let scale = match self.projection {
+            Projection::Ortho { height: h } => [2.0 / (h * aspect), 2.0 / h],
+            Projection::Perspective { fov_deg } => {
+                let t = (fov_deg.to_radians() * 0.5).tan();
+                [1.0 / (t * aspect), 1.0 / t]
+            }
+        };
+        Ok(View {
+            frame,
+            projection: self.projection,
+            width,
+            height,
+            aspect,
+            scale,
+        })
+    }
+
+    pub fn describe(&self) -> String {
+        let p = |a: [f64; 3]| format!("{:.6},{:.6},{:.6}", a[0], a[1], a[2]);
+        let proj = match self.projection {
+            Projection::Ortho { height } => format!("--ortho-height {height:.6}"),
+            Projection::Perspective { fov_deg } => format!("--fov {fov_deg:.6}"),
+        };
+        format!(
+            "--eye {} --target {} --up {} {proj}",
+            p(self.eye),
+            p(self.target),
+            p(self.up)
+        )
+    }
+}
+
+/// The one projection of a camera onto an image (GUIDE.md §3): the reference's
+/// rays, the clip matrix of the legacy path and the modern path's shader inputs
+/// all come from here.
+#[derive(Debug, Clone, Copy)]
+pub struct View {
+    pub frame: Frame,
+    pub projection: Projection,
+    pub width: usize,
+    pub height: usize,
+    pub aspect: f64,
+    /// Clip-space scales `(sx, sy)`: orthographic `2/(h·W/H)`, `2/h`; perspective
+    /// `1/(tan(φ/2)·W/H)`, `1/tan(φ/2)`.
+    pub scale: [f64; 2],
+}
+
+impl View {
+    pub fn is_ortho(&self) -> bool {
+        matches!(self.projection, Projection::Ortho { .. })
+    }
+
+    /// The ray through the centre of pixel `(i, j)`: origin and unit direction.
+    pub fn ray(&self, i: usize, j: usize) -> (DVec3, DVec3) {
+        let f = &self.frame;
+        let x = 2.0 * (i as f64 + 0.5) / self.width as f64 - 1.0;
+        let y = 1.0 - 2.0 * (j as f64 + 0.5) / self.height as f64;
+        let aspect = self.aspect;
         match self.projection {
             Projection::Ortho { height: h } => (
                 f.eye + x * (h * aspect) * 0.5 * f.u + y * (h * 0.5) * f.v,
@@ -135,17 +186,16 @@ impl Camera {
         }
     }
 
-    /// World → Vulkan clip space for a `width × height` target, depth mapping
-    /// view distance `near..far` to 0..1. Row 0 of the image is the top (Vulkan's
-    /// framebuffer y runs down, so clip y = −v).
-    pub fn clip_from_world(
-        &self,
-        width: usize,
-        height: usize,
-        near: f64,
-        far: f64,
-    ) -> Result<DMat4> {
-        let f = self.frame()?;
+    /// View depths (along −w from the eye) of a point.
+    pub fn depth(&self, p: DVec3) -> f64 {
+        (self.frame.eye - p).dot(self.frame.w)
+    }
+
+    /// World → Vulkan clip space, depth mapping view distance `near..far` to 0..1.
+    /// Row 0 of the image is the top (Vulkan's framebuffer y runs down, so clip
+    /// y = −v).
+    pub fn clip_from_world(&self, near: f64, far: f64) -> DMat4 {
+        let f = &self.frame;
         // View matrix: rows u, v, w; camera looks along −w.
         let view = DMat4::from_cols(
             DVec4::new(f.u.x, f.v.x, f.w.x, 0.0),
@@ -153,50 +203,28 @@ impl Camera {
             DVec4::new(f.u.z, f.v.z, f.w.z, 0.0),
             DVec4::new(-f.u.dot(f.eye), -f.v.dot(f.eye), -f.w.dot(f.eye), 1.0),
         );
-        let aspect = width as f64 / height as f64;
-        let proj = match self.projection {
-            Projection::Ortho { height: h } => {
-                let sx = 2.0 / (h * aspect);
-                let sy = -2.0 / h;
-                // depth = (−z_view − near)/(far − near)
-                let sz = -1.0 / (far - near);
-                let tz = -near / (far - near);
-                DMat4::from_cols(
-                    DVec4::new(sx, 0.0, 0.0, 0.0),
-                    DVec4::new(0.0, sy, 0.0, 0.0),
-                    DVec4::new(0.0, 0.0, sz, 0.0),
-                    DVec4::new(0.0, 0.0, tz, 1.0),
-                )
-            }
-            Projection::Perspective { fov_deg } => {
-                let t = (fov_deg.to_radians() * 0.5).tan();
-                let sx = 1.0 / (t * aspect);
-                let sy = -1.0 / t;
-                // z_clip = (−z·far/(far−near)) − far·near/(far−near), w_clip = −z.
-                let a = far / (near - far);
-                let b = far * near / (near - far);
-                DMat4::from_cols(
-                    DVec4::new(sx, 0.0, 0.0, 0.0),
-                    DVec4::new(0.0, sy, 0.0, 0.0),
-                    DVec4::new(0.0, 0.0, a, -1.0),
-                    DVec4::new(0.0, 0.0, b, 0.0),
-                )
-            }
+        let [sx, sy] = self.scale;
+        let proj = if self.is_ortho() {
+            // depth = (−z_view − near)/(far − near)
+            let sz = -1.0 / (far - near);
+            let tz = -near / (far - near);
+            DMat4::from_cols(
+                DVec4::new(sx, 0.0, 0.0, 0.0),
+                DVec4::new(0.0, -sy, 0.0, 0.0),
+                DVec4::new(0.0, 0.0, sz, 0.0),
+                DVec4::new(0.0, 0.0, tz, 1.0),
+            )
+        } else {
+            // z_clip = (−z·far/(far−near)) − far·near/(far−near), w_clip = −z.
+            let a = far / (near - far);
+            let b = far * near / (near - far);
+            DMat4::from_cols(
+                DVec4::new(sx, 0.0, 0.0, 0.0),
+                DVec4::new(0.0, -sy, 0.0, 0.0),
+                DVec4::new(0.0, 0.0, a, -1.0),
+                DVec4::new(0.0, 0.0, b, 0.0),
+            )
         };
-        Ok(proj * view)
-    }
-
-    pub fn describe(&self) -> String {
-        let p = |a: [f64; 3]| format!("{:.6},{:.6},{:.6}", a[0], a[1], a[2]);
-        let proj = match self.projection {
-            Projection::Ortho { height } => format!("--ortho-height {height:.6}"),
-            Projection::Perspective { fov_deg } => format!("--fov {fov_deg:.6}"),
-        };
-        format!(
-            "--eye {} --target {} --up {} {proj}",
-            p(self.eye),
-            p(self.target),
-            p(self.up)
-        )
+        proj * view
     }
 }

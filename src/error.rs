@@ -51,6 +51,31 @@ pub enum Error {
     /// The Vulkan device or driver failed.
     #[error("device: {0}")]
     Device(String),
+    /// A request that does not fit one of the device's limits: `gpu/` names the
+    /// Vulkan limit; `render/` adds the sentence a user can act on.
+    #[error("{}{}", .0, .1.as_deref().map(|a| format!("; {a}")).unwrap_or_default())]
+    Limit(Limit, Option<String>),
+}
+
+/// Which device limit a request exceeds, what was asked and what is available.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Limit {
+    /// What asked (a buffer's name, "image size", …).
+    pub what: String,
+    /// The Vulkan limit or capability, e.g. `maxStorageBufferRange`.
+    pub limit: &'static str,
+    pub asked: u64,
+    pub available: u64,
+}
+
+impl std::fmt::Display for Limit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} needs {} but this device's {} is {}",
+            self.what, self.asked, self.limit, self.available
+        )
+    }
 }
 
 impl Error {
@@ -64,6 +89,34 @@ impl Error {
     pub fn usage(message: impl Into<String>) -> Self {
         Error::Usage(message.into())
     }
+    /// A device-limit error (from `gpu/`), without advice yet.
+    pub fn limit(what: impl Into<String>, limit: &'static str, asked: u64, available: u64) -> Self {
+        Error::Limit(
+            Limit {
+                what: what.into(),
+                limit,
+                asked,
+                available,
+            },
+            None,
+        )
+    }
+    /// Adds the user's sentence (which flag to change) to a limit error; other
+    /// errors pass unchanged.
+    pub fn advise(self, advice: impl FnOnce(&Limit) -> Option<String>) -> Self {
+        match self {
+            Error::Limit(l, None) => {
+                let a = advice(&l);
+                Error::Limit(l, a)
+            }
+            e => e,
+        }
+    }
+    /// Whether the device (not the input) could not run a configuration: the
+    /// benchmark records such a configuration's row and goes on.
+    pub fn is_device_limit(&self) -> bool {
+        matches!(self, Error::Limit(..) | Error::Device(_))
+    }
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Error::Io {
             path: path.to_path_buf(),
@@ -75,7 +128,7 @@ impl Error {
         match self {
             Error::Input { .. } | Error::Mesh { .. } | Error::Usage(_) => 2,
             Error::Io { err, .. } if err.kind() == std::io::ErrorKind::NotFound => 2,
-            Error::Io { .. } | Error::Device(_) => 1,
+            Error::Io { .. } | Error::Device(_) | Error::Limit(..) => 1,
         }
     }
 }

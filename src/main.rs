@@ -4,7 +4,7 @@ use anyhow::Result;
 use cellproj::image::Image;
 use cellproj::info::MeshInfo;
 use cellproj::mesh::{self, Format, LoadOptions};
-use cellproj::scene::{Scene, SceneSettings, TfSetting};
+use cellproj::scene::{parse2, Scene, SceneSettings, TfSetting};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -65,7 +65,7 @@ impl SourceArgs {
     /// The scenes: `--scalar` names the mesh file's scalar (or, with a single
     /// synthetic scene and no file, that scene's); otherwise synthetic scenes use
     /// their first scalar.
-    fn scenes(&self) -> Vec<SceneSettings> {
+    fn settings(&self) -> Vec<SceneSettings> {
         let base = SceneSettings {
             tf: self.tf.clone().map(TfSetting::Spec),
             density: self.density,
@@ -173,184 +173,15 @@ struct SweepArgs {
     json: bool,
 }
 
-fn parse_vec<const N: usize>(s: &str) -> std::result::Result<[f64; N], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| format!("'{s}': expected {N} comma-separated numbers"))?;
-    if v.len() != N || v.iter().any(|x| !x.is_finite()) {
-        return Err(format!(
-            "'{s}': expected {N} comma-separated finite numbers"
-        ));
-    }
-    let mut a = [0.0; N];
-    a.copy_from_slice(&v);
-    Ok(a)
-}
-fn parse3(s: &str) -> std::result::Result<[f64; 3], String> {
-    parse_vec::<3>(s)
-}
-fn parse2(s: &str) -> std::result::Result<[f64; 2], String> {
-    parse_vec::<2>(s)
-}
-fn parse4(s: &str) -> std::result::Result<[f64; 4], String> {
-    parse_vec::<4>(s)
-}
-
 #[derive(Args, Default)]
 struct RenderArgs {
     /// Scene file (TOML); flags override it.
     scene: Option<PathBuf>,
-    /// Mesh file.
-    #[arg(long)]
-    mesh: Option<PathBuf>,
-    /// PLOT3D solution file.
-    #[arg(long)]
-    solution: Option<PathBuf>,
-    /// Mesh format (vtk, vtu, plot3d, msh, tetgen).
-    #[arg(long)]
-    format: Option<String>,
-    /// Synthetic scene: cube[:N], sphere[:N], orbital[:N].
-    #[arg(long)]
-    synthetic: Option<String>,
-    /// Point scalar to render (default: the mesh's first).
-    #[arg(long)]
-    scalar: Option<String>,
-    /// Optical model: thickness, emission, absorption, mip, volume, iso.
-    #[arg(long)]
-    model: Option<String>,
-    /// legacy | modern | reference.
-    #[arg(long)]
-    path: Option<String>,
-    /// Transfer function: preset (gray, cool-to-warm, viridis, unit), ParaView JSON, or "s,r,g,b,a;…".
-    #[arg(long)]
-    tf: Option<String>,
-    /// Rescale the TF to MIN,MAX.
-    #[arg(long, value_parser = parse2)]
-    tf_range: Option<[f64; 2]>,
-    /// Density scale k.
-    #[arg(long)]
-    density: Option<f64>,
-    /// Image size WxH.
-    #[arg(long)]
-    size: Option<String>,
-    #[arg(long, value_parser = parse3)]
-    eye: Option<[f64; 3]>,
-    #[arg(long, value_parser = parse3)]
-    target: Option<[f64; 3]>,
-    #[arg(long, value_parser = parse3)]
-    up: Option<[f64; 3]>,
-    /// Orthographic image height (world units).
-    #[arg(long)]
-    ortho_height: Option<f64>,
-    /// Perspective vertical field of view (degrees).
-    #[arg(long)]
-    fov: Option<f64>,
-    /// Default camera turned by AZ,EL degrees.
-    #[arg(long, value_parser = parse2)]
-    view: Option<[f64; 2]>,
-    /// Vulkan device whose name contains this text.
-    #[arg(long)]
-    device: Option<String>,
-    /// Minimum texture resolution N (N³ texels).
-    #[arg(long)]
-    min_texture: Option<u32>,
-    /// Minimum texture format: r8, r16, r32f.
-    #[arg(long)]
-    min_format: Option<String>,
-    /// Minimum texture filter: linear, nearest.
-    #[arg(long)]
-    min_filter: Option<String>,
-    /// Pre-integration table resolution N.
-    #[arg(long)]
-    table: Option<u32>,
-    /// Table format: rgba8, rgba16f, rgba32f.
-    #[arg(long)]
-    table_format: Option<String>,
-    /// Framebuffer format: rgba8, rgba16f, rgba32f.
-    #[arg(long)]
-    framebuffer: Option<String>,
-    /// Legacy vertex format: f32 (720 B/tet), i16 (456 B/tet).
-    #[arg(long)]
-    vertex_format: Option<String>,
-    /// Edge-artifact fix: off, on (the paper's), full.
-    #[arg(long)]
-    edge_fix: Option<String>,
-    /// The "large value" for entering faces, in units of the tet's max edge.
-    #[arg(long)]
-    big_value: Option<f64>,
-    /// How the vertex program selects the r/s/t component: slt, arl.
-    #[arg(long)]
-    component_select: Option<String>,
-    /// Modern path: table (pre-integrated) or analytic.
-    #[arg(long)]
-    integration: Option<String>,
-    /// Clip plane A,B,C,D keeping A·x+B·y+C·z+D ≥ 0 (repeatable).
-    #[arg(long, value_parser = parse4)]
-    clip: Vec<[f64; 4]>,
-    /// GeForce3 formats everywhere (r8 minimum texture, rgba8 tables and framebuffer).
-    #[arg(long)]
-    faithful: bool,
-    /// Reference: quadrature tolerance of the volume model.
-    #[arg(long)]
-    tolerance: Option<f64>,
-    /// Write the image people look at.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Write the linear values (.npy, <f4, (H, W, 4)).
-    #[arg(long)]
-    raw: Option<PathBuf>,
+    #[command(flatten)]
+    settings: SceneSettings,
     /// Print one JSON object on stdout.
     #[arg(long)]
     json: bool,
-}
-
-impl RenderArgs {
-    fn settings(&self) -> SceneSettings {
-        SceneSettings {
-            mesh: self.mesh.clone(),
-            solution: self.solution.clone(),
-            format: self.format.clone(),
-            synthetic: self.synthetic.clone(),
-            scalar: self.scalar.clone(),
-            model: self.model.clone(),
-            path: self.path.clone(),
-            tf: self.tf.clone().map(TfSetting::Spec),
-            tf_range: self.tf_range,
-            density: self.density,
-            size: self.size.clone(),
-            eye: self.eye,
-            target: self.target,
-            up: self.up,
-            ortho_height: self.ortho_height,
-            fov: self.fov,
-            view: self.view,
-            device: self.device.clone(),
-            min_texture: self.min_texture,
-            min_format: self.min_format.clone(),
-            min_filter: self.min_filter.clone(),
-            table: self.table,
-            table_format: self.table_format.clone(),
-            framebuffer: self.framebuffer.clone(),
-            vertex_format: self.vertex_format.clone(),
-            edge_fix: self.edge_fix.clone(),
-            big_value: self.big_value,
-            component_select: self.component_select.clone(),
-            integration: self.integration.clone(),
-            clip: if self.clip.is_empty() {
-                None
-            } else {
-                Some(self.clip.clone())
-            },
-            faithful: if self.faithful { Some(true) } else { None },
-            isovalues: None,
-            lights: None,
-            tolerance: self.tolerance,
-            out: self.out.clone(),
-            raw: self.raw.clone(),
-        }
-    }
 }
 
 #[derive(Args)]
@@ -372,15 +203,14 @@ struct CompareArgs {
     json: bool,
 }
 
-fn render(a: &RenderArgs) -> Result<()> {
+fn render(a: RenderArgs) -> Result<()> {
     let file = match &a.scene {
         Some(p) => SceneSettings::from_file(p)?,
         None => SceneSettings::default(),
     };
-    let settings = file.merge(a.settings());
-    let scene = Scene::resolve(settings)?;
+    let scene = Scene::resolve(file.merge(a.settings))?;
     let out = cellproj::render::render(&scene)?;
-    if let Some(p) = &scene.settings.out {
+    if let Some(p) = &scene.out {
         // The camera (GUIDE.md §3) and what made the image go into its metadata.
         let camera = out.report.camera.map(|c| c.describe()).unwrap_or_default();
         let meta = [
@@ -392,20 +222,13 @@ fn render(a: &RenderArgs) -> Result<()> {
         ];
         out.image.write_png(p, scene.model, &meta)?;
     }
-    if let Some(p) = &scene.settings.raw {
+    if let Some(p) = &scene.raw {
         out.image.write_npy(p)?;
     }
     let mut text = out.report.text();
-    for (what, p) in [
-        ("image", &scene.settings.out),
-        ("raw values", &scene.settings.raw),
-    ] {
+    for (what, p) in [("image", &scene.out), ("raw values", &scene.raw)] {
         if let Some(p) = p {
-            text += &format!(
-                "
-wrote {what} to {}",
-                p.display()
-            );
+            text += &format!("\nwrote {what} to {}", p.display());
         }
     }
     if a.json {
@@ -439,34 +262,25 @@ fn write_text(path: &std::path::Path, text: &str) -> cellproj::Result<()> {
 
 fn bench(a: &BenchArgs) -> Result<()> {
     use cellproj::bench::{self, BenchPath, BenchSpec};
-    let mut scenes = a.source.scenes();
+    use cellproj::gpu::MemoryKind;
+    let mut scenes = a.source.settings();
     if a.scaling {
-        let base = SceneSettings {
-            scalar: a.source.scalar.clone(),
-            device: a.source.device.clone(),
-            ..Default::default()
-        };
         scenes = [12, 16, 24, 32, 44, 56, 70, 88]
             .iter()
             .map(|n| SceneSettings {
                 synthetic: Some(format!("cube:{n}")),
-                ..base.clone()
+                scalar: a.source.scalar.clone(),
+                ..Default::default()
             })
             .collect();
     }
     if scenes.is_empty() {
-        scenes.push(SceneSettings {
-            synthetic: Some(cellproj::synth::DEFAULT_SCENE.into()),
-            ..Default::default()
-        });
+        scenes.push(SceneSettings::default());
     }
     let memories = match a.vertex_memory.as_str() {
-        "device" => vec![cellproj::gpu::MemoryKind::Device],
-        "host" => vec![cellproj::gpu::MemoryKind::Host],
-        "both" => vec![
-            cellproj::gpu::MemoryKind::Device,
-            cellproj::gpu::MemoryKind::Host,
-        ],
+        "device" => vec![MemoryKind::Device],
+        "host" => vec![MemoryKind::Host],
+        "both" => vec![MemoryKind::Device, MemoryKind::Host],
         other => {
             return Err(cellproj::Error::usage(format!(
                 "--vertex-memory '{other}': expected device, host or both"
@@ -475,13 +289,20 @@ fn bench(a: &BenchArgs) -> Result<()> {
         }
     };
     let spec = BenchSpec {
-        scenes,
+        scenes: scenes
+            .into_iter()
+            .map(Scene::resolve)
+            .collect::<cellproj::Result<_>>()?,
         paths: a
             .paths
             .iter()
             .map(|p| BenchPath::parse(p))
             .collect::<cellproj::Result<_>>()?,
-        models: a.models.clone(),
+        models: a
+            .models
+            .iter()
+            .map(|m| cellproj::optics::Model::parse(m))
+            .collect::<cellproj::Result<_>>()?,
         sizes: a
             .sizes
             .iter()
@@ -491,6 +312,7 @@ fn bench(a: &BenchArgs) -> Result<()> {
         frames: a.frames,
         warmup: a.warmup,
         ceiling: !a.no_ceiling,
+        device: a.source.device.clone(),
     };
     let report = with_progress(|p| bench::run(&spec, p))?;
     let md = report.markdown();
@@ -528,20 +350,18 @@ fn bench(a: &BenchArgs) -> Result<()> {
 
 fn sweep(a: &SweepArgs) -> Result<()> {
     use cellproj::bench::sweep;
-    let mut scenes = a.source.scenes();
+    let mut scenes = a.source.settings();
     if scenes.len() > 1 {
         return Err(cellproj::Error::usage(
             "sweep takes one scene (one --synthetic or one --mesh)",
         )
         .into());
     }
-    let mut base = scenes.pop().unwrap_or(SceneSettings {
-        synthetic: Some(cellproj::synth::DEFAULT_SCENE.into()),
-        ..Default::default()
-    });
+    let mut base = scenes.pop().unwrap_or_default();
     base.model = Some(a.model.clone());
     base.size = Some(a.size.clone());
     base.view = Some(a.view);
+    let base = Scene::resolve(base)?;
     let grid = sweep::grid();
     let report = with_progress(|p| sweep::run(&base, &grid, a.frames, a.warmup, p))?;
     let md = report.markdown();
@@ -630,15 +450,18 @@ fn info(a: InfoArgs) -> Result<()> {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Info(a)) => info(a),
-        Some(Command::Render(a)) => render(&a),
+        Some(Command::Render(a)) => render(*a),
         Some(Command::Compare(a)) => compare(&a),
         Some(Command::Bench(a)) => bench(&a),
         Some(Command::Sweep(a)) => sweep(&a),
         // The main job: render the built-in scene to a PNG.
-        None => render(&RenderArgs {
-            out: Some(PathBuf::from(DEFAULT_OUT)),
-            path: Some(DEFAULT_MAIN_PATH.into()),
-            view: Some([30.0, 20.0]),
+        None => render(RenderArgs {
+            settings: SceneSettings {
+                out: Some(PathBuf::from(DEFAULT_OUT)),
+                path: Some(DEFAULT_MAIN_PATH.into()),
+                view: Some([30.0, 20.0]),
+                ..Default::default()
+            },
             ..Default::default()
         }),
     }

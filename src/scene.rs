@@ -24,6 +24,8 @@ use crate::error::{Error, Result};
 use crate::mesh::{self, Format, LoadOptions, TetMesh};
 use crate::optics::tf::TransferFunction;
 use crate::optics::{Isovalue, Light, Model};
+use crate::render::options::Knobs;
+use crate::render::PathEntry;
 use glam::DVec3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -36,52 +38,176 @@ pub enum TfSetting {
     Points(Vec<[f64; 5]>),
 }
 
-/// Every setting a scene can hold; `None` = not given. The CLI fills the same
-/// struct, and [`SceneSettings::merge`] lets the CLI win.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub struct SceneSettings {
-    #[serde(alias = "file")]
-    pub mesh: Option<PathBuf>,
-    pub solution: Option<PathBuf>,
-    pub format: Option<String>,
-    pub synthetic: Option<String>,
-    pub scalar: Option<String>,
-    pub model: Option<String>,
-    pub path: Option<String>,
-    pub tf: Option<TfSetting>,
-    pub tf_range: Option<[f64; 2]>,
-    pub density: Option<f64>,
-    pub size: Option<String>,
-    pub eye: Option<[f64; 3]>,
-    pub target: Option<[f64; 3]>,
-    pub up: Option<[f64; 3]>,
-    pub ortho_height: Option<f64>,
-    pub fov: Option<f64>,
-    pub view: Option<[f64; 2]>,
-    pub device: Option<String>,
-    pub min_texture: Option<u32>,
-    pub min_format: Option<String>,
-    pub min_filter: Option<String>,
-    pub table: Option<u32>,
-    pub table_format: Option<String>,
-    pub framebuffer: Option<String>,
-    pub vertex_format: Option<String>,
-    pub edge_fix: Option<String>,
-    pub big_value: Option<f64>,
-    pub component_select: Option<String>,
-    pub integration: Option<String>,
-    pub clip: Option<Vec<[f64; 4]>>,
-    pub faithful: Option<bool>,
-    pub isovalues: Option<Vec<[f64; 4]>>,
-    pub lights: Option<Vec<[f64; 6]>>,
-    pub tolerance: Option<f64>,
-    pub out: Option<PathBuf>,
-    pub raw: Option<PathBuf>,
+fn numbers<const N: usize>(s: &str) -> std::result::Result<[f64; N], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| format!("'{s}': expected {N} comma-separated numbers"))?;
+    if v.len() != N || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!(
+            "'{s}': expected {N} comma-separated finite numbers"
+        ));
+    }
+    let mut a = [0.0; N];
+    a.copy_from_slice(&v);
+    Ok(a)
+}
+pub fn parse2(s: &str) -> std::result::Result<[f64; 2], String> {
+    numbers::<2>(s)
+}
+pub fn parse3(s: &str) -> std::result::Result<[f64; 3], String> {
+    numbers::<3>(s)
+}
+pub fn parse4(s: &str) -> std::result::Result<[f64; 4], String> {
+    numbers::<4>(s)
+}
+fn parse_tf(s: &str) -> std::result::Result<TfSetting, String> {
+    Ok(TfSetting::Spec(s.to_string()))
+}
+/// `V[:R,G,B]`: an isovalue and its material colour (white when omitted).
+fn parse_iso(s: &str) -> std::result::Result<[f64; 4], String> {
+    let (v, c) = s.split_once(':').unwrap_or((s, "1,1,1"));
+    let [v] = numbers::<1>(v)?;
+    let [r, g, b] = numbers::<3>(c)?;
+    Ok([v, r, g, b])
+}
+/// `DX,DY,DZ[:R,G,B]`: a light's direction and diffuse colour (white when omitted).
+fn parse_light(s: &str) -> std::result::Result<[f64; 6], String> {
+    let (d, c) = s.split_once(':').unwrap_or((s, "1,1,1"));
+    let [x, y, z] = numbers::<3>(d)?;
+    let [r, g, b] = numbers::<3>(c)?;
+    Ok([x, y, z, r, g, b])
 }
 
-macro_rules! merge_fields {
-    ($base:ident, $over:ident; $($f:ident),*) => { $( if $over.$f.is_some() { $base.$f = $over.$f; } )* };
+/// Declares [`SceneSettings`] from one list of settings: each is a field of the
+/// scene file (TOML, snake_case), a flag of `cellproj render` (clap, kebab-case)
+/// and a line of the merge, so the list is kept in exactly one place.
+macro_rules! settings {
+    ($( $(#[$m:meta])* $f:ident : $t:ty ),* $(,)?) => {
+        /// Every setting a scene can hold; `None` = not given. The scene file and
+        /// the command line fill the same struct; [`SceneSettings::merge`] lets the
+        /// command line win.
+        #[derive(Debug, Clone, Default, Deserialize, PartialEq, clap::Args)]
+        #[serde(deny_unknown_fields, rename_all = "snake_case")]
+        pub struct SceneSettings { $( $(#[$m])* pub $f: $t, )* }
+        impl SceneSettings {
+            fn take_given(&mut self, over: SceneSettings) {
+                $( if over.$f.is_some() { self.$f = over.$f; } )*
+            }
+        }
+    };
+}
+
+settings! {
+    /// Mesh file (.vtk, .vtu, .msh, .node/.ele, PLOT3D grid).
+    #[serde(alias = "file")]
+    #[arg(long)]
+    mesh: Option<PathBuf>,
+    /// PLOT3D solution file.
+    #[arg(long)]
+    solution: Option<PathBuf>,
+    /// Mesh format (vtk, vtu, plot3d, msh, tetgen).
+    #[arg(long)]
+    format: Option<String>,
+    /// Synthetic scene: cube[:N], sphere[:N], orbital[:N].
+    #[arg(long)]
+    synthetic: Option<String>,
+    /// Point scalar to render (default: the mesh's first).
+    #[arg(long)]
+    scalar: Option<String>,
+    /// Optical model: thickness, emission, absorption, mip, volume, iso.
+    #[arg(long)]
+    model: Option<String>,
+    /// legacy | modern | reference.
+    #[arg(long)]
+    path: Option<String>,
+    /// Transfer function: preset (gray, cool-to-warm, viridis, unit), ParaView JSON, or "s,r,g,b,a;…".
+    #[arg(long, value_parser = parse_tf)]
+    tf: Option<TfSetting>,
+    /// Rescale the TF to MIN,MAX.
+    #[arg(long, value_parser = parse2)]
+    tf_range: Option<[f64; 2]>,
+    /// Density scale k.
+    #[arg(long)]
+    density: Option<f64>,
+    /// Image size WxH.
+    #[arg(long)]
+    size: Option<String>,
+    #[arg(long, value_parser = parse3)]
+    eye: Option<[f64; 3]>,
+    #[arg(long, value_parser = parse3)]
+    target: Option<[f64; 3]>,
+    #[arg(long, value_parser = parse3)]
+    up: Option<[f64; 3]>,
+    /// Orthographic image height (world units).
+    #[arg(long)]
+    ortho_height: Option<f64>,
+    /// Perspective vertical field of view (degrees).
+    #[arg(long)]
+    fov: Option<f64>,
+    /// Default camera turned by AZ,EL degrees.
+    #[arg(long, value_parser = parse2)]
+    view: Option<[f64; 2]>,
+    /// Vulkan device whose name contains this text.
+    #[arg(long)]
+    device: Option<String>,
+    /// Minimum texture resolution N (N³ texels).
+    #[arg(long)]
+    min_texture: Option<u32>,
+    /// Minimum texture format: r8, r16, r32f.
+    #[arg(long)]
+    min_format: Option<String>,
+    /// Minimum texture filter: linear, nearest.
+    #[arg(long)]
+    min_filter: Option<String>,
+    /// Pre-integration table resolution N.
+    #[arg(long)]
+    table: Option<u32>,
+    /// Table format: rgba8, rgba16f, rgba32f.
+    #[arg(long)]
+    table_format: Option<String>,
+    /// Framebuffer format: rgba8, rgba16f, rgba32f.
+    #[arg(long)]
+    framebuffer: Option<String>,
+    /// Legacy vertex format: f32 (720 B/tet), i16 (456 B/tet).
+    #[arg(long)]
+    vertex_format: Option<String>,
+    /// Edge-artifact fix: off, on (the paper's), full.
+    #[arg(long)]
+    edge_fix: Option<String>,
+    /// The "large value" for entering faces, in units of the tet's max edge.
+    #[arg(long)]
+    big_value: Option<f64>,
+    /// How the vertex program selects the r/s/t component: slt, arl.
+    #[arg(long)]
+    component_select: Option<String>,
+    /// Modern path: table (pre-integrated) or analytic.
+    #[arg(long)]
+    integration: Option<String>,
+    /// Clip plane A,B,C,D keeping A·x+B·y+C·z+D ≥ 0 (repeatable).
+    #[arg(long, value_parser = parse4)]
+    clip: Option<Vec<[f64; 4]>>,
+    /// GeForce3 formats everywhere (r8 minimum texture, rgba8 tables and framebuffer).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true")]
+    faithful: Option<bool>,
+    /// Isovalue V[:R,G,B] in data units with its material colour (repeatable).
+    #[serde(alias = "iso")]
+    #[arg(long = "iso", value_parser = parse_iso)]
+    isovalues: Option<Vec<[f64; 4]>>,
+    /// Directional light DX,DY,DZ[:R,G,B] towards which the vector points (repeatable).
+    #[serde(alias = "light")]
+    #[arg(long = "light", value_parser = parse_light)]
+    lights: Option<Vec<[f64; 6]>>,
+    /// Reference: quadrature tolerance of the volume model.
+    #[arg(long)]
+    tolerance: Option<f64>,
+    /// Write the image people look at.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write the linear values (.npy, <f4, (H, W, 4)).
+    #[arg(long)]
+    raw: Option<PathBuf>,
 }
 
 impl SceneSettings {
@@ -137,10 +263,7 @@ impl SceneSettings {
         if over.fov.is_some() {
             self.ortho_height = None;
         }
-        merge_fields!(self, over; mesh, solution, format, synthetic, scalar, model, path, tf, tf_range, density, size,
-            eye, target, up, ortho_height, fov, view, device, min_texture, min_format, min_filter, table, table_format,
-            framebuffer, vertex_format, edge_fix, big_value, component_select, integration, clip, faithful, isovalues,
-            lights, tolerance, out, raw);
+        self.take_given(over);
         self
     }
 }
@@ -180,35 +303,6 @@ impl MeshSource {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PathKind {
-    Legacy,
-    Modern,
-    Reference,
-}
-
-impl PathKind {
-    pub fn parse(s: &str) -> Result<PathKind> {
-        Ok(match s {
-            "legacy" => PathKind::Legacy,
-            "modern" => PathKind::Modern,
-            "reference" => PathKind::Reference,
-            other => {
-                return Err(Error::usage(format!(
-                    "unknown path '{other}' (legacy, modern, reference)"
-                )))
-            }
-        })
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            PathKind::Legacy => "legacy",
-            PathKind::Modern => "modern",
-            PathKind::Reference => "reference",
-        }
-    }
-}
-
 /// How the camera is given: explicitly, or the default framing (GUIDE.md §3).
 #[derive(Debug, Clone, PartialEq)]
 pub enum CameraSetting {
@@ -225,14 +319,15 @@ impl CameraSetting {
     }
 }
 
-/// A fully resolved scene: what to render and how. GPU knobs stay as given
-/// (strings/numbers) and are checked by the render paths that use them.
+/// A fully resolved scene: what to render and how, every value typed and
+/// checked (before any mesh is read).
 #[derive(Debug, Clone)]
 pub struct Scene {
     pub source: MeshSource,
     pub scalar: Option<String>,
     pub model: Model,
-    pub path: PathKind,
+    /// The render path, from the registry (`render::PATHS`).
+    pub path: &'static PathEntry,
     /// The TF and whether it is a [0,1] preset to stretch over the data range.
     pub tf: (TransferFunction, bool),
     pub tf_range: Option<[f64; 2]>,
@@ -244,7 +339,10 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// Quadrature tolerance of the reference `volume` model.
     pub tolerance: f64,
-    pub settings: SceneSettings,
+    /// The paths' knobs, typed, with their defaults.
+    pub knobs: Knobs,
+    pub out: Option<PathBuf>,
+    pub raw: Option<PathBuf>,
 }
 
 pub const DEFAULT_SIZE: (usize, usize) = (512, 512);
@@ -266,8 +364,30 @@ pub fn parse_size(s: &str) -> Result<(usize, usize)> {
     Ok((w, h))
 }
 
+/// An error unless every value is finite (TOML reads `nan` and `inf`).
+fn finite(flag: &str, values: &[f64]) -> Result<()> {
+    match values.iter().find(|v| !v.is_finite()) {
+        Some(v) => Err(Error::usage(format!("{flag}: {v} is not a finite number"))),
+        None => Ok(()),
+    }
+}
+
 impl Scene {
     pub fn resolve(s: SceneSettings) -> Result<Scene> {
+        for (flag, v) in [
+            ("--eye", s.eye.map(|a| a.to_vec())),
+            ("--target", s.target.map(|a| a.to_vec())),
+            ("--up", s.up.map(|a| a.to_vec())),
+            ("--view", s.view.map(|a| a.to_vec())),
+            ("--ortho-height", s.ortho_height.map(|a| vec![a])),
+            ("--fov", s.fov.map(|a| vec![a])),
+            ("--tf-range", s.tf_range.map(|a| a.to_vec())),
+            ("--clip", s.clip.as_ref().map(|c| c.concat())),
+            ("--iso", s.isovalues.as_ref().map(|c| c.concat())),
+            ("--light", s.lights.as_ref().map(|c| c.concat())),
+        ] {
+            finite(flag, v.as_deref().unwrap_or_default())?;
+        }
         let source = match (&s.mesh, &s.synthetic) {
             (Some(_), Some(_)) => {
                 return Err(Error::usage(
@@ -283,7 +403,7 @@ impl Scene {
             (None, None) => MeshSource::Synthetic(crate::synth::DEFAULT_SCENE.to_string()),
         };
         let model = Model::parse(s.model.as_deref().unwrap_or("emission"))?;
-        let path = PathKind::parse(s.path.as_deref().unwrap_or("legacy"))?;
+        let path = crate::render::path_entry(s.path.as_deref().unwrap_or("legacy"))?;
         let tf = match &s.tf {
             None => (
                 TransferFunction::preset("cool-to-warm")
@@ -299,7 +419,7 @@ impl Scene {
             ),
         };
         if let Some([lo, hi]) = s.tf_range {
-            if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+            if !(hi > lo) {
                 return Err(Error::usage(format!(
                     "--tf-range {lo},{hi}: need MIN < MAX"
                 )));
@@ -363,23 +483,29 @@ impl Scene {
                 color: [v[1], v[2], v[3]],
             })
             .collect();
-        let lights = s
+        let mut lights = Vec::new();
+        for l in s
             .lights
             .clone()
             .unwrap_or_else(|| vec![[0.3, 0.5, 1.0, 0.8, 0.8, 0.8]])
-            .into_iter()
-            .map(|l| {
-                let d = DVec3::new(l[0], l[1], l[2]).normalize_or_zero();
-                Light {
-                    direction: d.to_array(),
-                    color: [l[3], l[4], l[5]],
-                }
-            })
-            .collect();
+        {
+            let d = DVec3::new(l[0], l[1], l[2]);
+            if !(d.length() > 0.0) {
+                return Err(Error::usage(format!(
+                    "--light {},{},{}: the direction must not be zero",
+                    l[0], l[1], l[2]
+                )));
+            }
+            lights.push(Light {
+                direction: d.normalize().to_array(),
+                color: [l[3], l[4], l[5]],
+            });
+        }
         let tolerance = s.tolerance.unwrap_or(DEFAULT_TOLERANCE);
         if !(tolerance > 0.0 && tolerance.is_finite()) {
             return Err(Error::usage("tolerance must be positive"));
         }
+        let knobs = Knobs::from_settings(&s)?;
         Ok(Scene {
             source,
             scalar: s.scalar.clone(),
@@ -394,7 +520,9 @@ impl Scene {
             isovalues,
             lights,
             tolerance,
-            settings: s,
+            knobs,
+            out: s.out.clone(),
+            raw: s.raw.clone(),
         })
     }
 

@@ -5,7 +5,9 @@
 mod common;
 use cellproj::bench::{pareto, stats, sweep, table, BenchPath, BenchSpec};
 use cellproj::gpu::MemoryKind;
-use cellproj::scene::SceneSettings;
+use cellproj::optics::Model;
+use cellproj::scene::{Scene, SceneSettings};
+use clap::Parser;
 
 #[test]
 fn pareto_front_selection() {
@@ -67,7 +69,7 @@ fn sweep_grid_covers_every_knob_once() {
     }
     let has = |k: &str, v: &str| {
         g.iter()
-            .any(|c| c.knobs.iter().any(|(kk, vv)| kk == &k && vv == v))
+            .any(|c| c.knobs.iter().any(|x| x.flag() == (k, v.to_string())))
     };
     for n in ["16", "32", "64", "128", "256"] {
         assert!(has("min-texture", n), "min-texture {n}");
@@ -88,36 +90,49 @@ fn sweep_grid_covers_every_knob_once() {
     ] {
         assert!(has(k, v), "{k} {v}");
     }
-    // Every knob applies to a scene.
+    // Every configuration, set typed, is the scene its printed flags give.
     for c in &g {
-        let mut s = SceneSettings::default();
-        for (k, v) in &c.knobs {
-            sweep::apply(&mut s, k, v).unwrap();
+        let mut typed = Scene::resolve(SceneSettings::default()).unwrap();
+        for k in &c.knobs {
+            k.apply(&mut typed);
         }
-        cellproj::scene::Scene::resolve(s).unwrap();
+        let mut argv = vec!["render".to_string()];
+        argv.extend(c.flags().split(' ').map(String::from));
+        let flags = Flags::try_parse_from(&argv).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
+        let parsed = Scene::resolve(flags.s).unwrap();
+        assert_eq!(parsed.path, typed.path, "{}", c.label);
+        assert_eq!(parsed.knobs, typed.knobs, "{}", c.label);
     }
-    assert!(sweep::apply(&mut SceneSettings::default(), "warp", "9").is_err());
+}
+
+/// The scene flags of `cellproj render`, as the command line parses them.
+#[derive(clap::Parser)]
+struct Flags {
+    #[command(flatten)]
+    s: SceneSettings,
 }
 
 #[test]
 fn tiny_bench_run_reports_every_configuration() {
     std::env::set_var("CELLPROJ_VALIDATION", "1");
     let spec = BenchSpec {
-        scenes: vec![SceneSettings {
+        scenes: vec![Scene::resolve(SceneSettings {
             synthetic: Some("cube:2".into()),
             ..Default::default()
-        }],
+        })
+        .unwrap()],
         paths: vec![
             BenchPath::LegacyF32,
             BenchPath::LegacyI16,
             BenchPath::Modern,
         ],
-        models: vec!["emission".into(), "thickness".into()],
+        models: vec![Model::Emission, Model::Thickness],
         sizes: vec![(32, 32)],
         memories: vec![MemoryKind::Device, MemoryKind::Host],
         frames: 2,
         warmup: 1,
         ceiling: true,
+        device: None,
     };
     let mut calls = 0;
     let r = cellproj::bench::run(&spec, |_, _, _| calls += 1).unwrap();
@@ -132,11 +147,21 @@ fn tiny_bench_run_reports_every_configuration() {
                 && row.draw_ms_median <= row.draw_ms_max
         );
         assert!(row.of_ceiling.is_some());
-        assert_eq!(
-            row.device_local,
-            row.vertex_memory == "device" || !cellproj_is_discrete(&r.device),
-            "{row:?}"
-        );
+        // The allocation's own memory flags: device memory is device-local; host
+        // memory is host-visible, and not device-local wherever the device has
+        // such a type (lavapipe has none).
+        let flags: Vec<&str> = row.memory_flags.split('|').collect();
+        if row.vertex_memory == "device" {
+            assert!(flags.contains(&"DEVICE_LOCAL"), "{row:?}");
+        } else {
+            assert!(flags.contains(&"HOST_VISIBLE"), "{row:?}");
+            assert_eq!(
+                flags.contains(&"DEVICE_LOCAL"),
+                !r.host_only_memory,
+                "{row:?}"
+            );
+        }
+        assert_eq!(row.device_local, flags.contains(&"DEVICE_LOCAL"));
     }
     let ceiling: Vec<_> = r.rows.iter().filter(|x| x.path == "ceiling").collect();
     assert_eq!(ceiling.len(), 4);
@@ -153,21 +178,63 @@ fn tiny_bench_run_reports_every_configuration() {
     assert_eq!(r.csv().lines().count(), 17);
 }
 
-/// Host-visible memory may also be device-local on unified-memory devices (lavapipe).
-fn cellproj_is_discrete(device: &str) -> bool {
-    !device.contains("llvmpipe")
+#[test]
+fn a_bench_of_several_configurations_opens_the_device_once() {
+    let r = common::run_env(
+        &[
+            "bench",
+            "--synthetic",
+            "cube:2",
+            "--paths",
+            "legacy-f32,legacy-i16,modern",
+            "--models",
+            "emission,thickness",
+            "--sizes",
+            "16x16,24x16",
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+            "--json",
+        ],
+        &[("CELLPROJ_DEBUG", "1")],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let rows = serde_json::from_str::<serde_json::Value>(&r.stdout).unwrap()["rows"]
+        .as_array()
+        .unwrap()
+        .len();
+    assert_eq!(rows, 2 * 2 * 4, "2 models × 2 sizes × (3 paths + ceiling)");
+    let opened = r.stderr.matches("debug: opened Vulkan device").count();
+    assert_eq!(opened, 1, "{}", r.stderr);
+    // The reference path opens none.
+    let r = common::run_env(
+        &[
+            "render",
+            "--synthetic",
+            "cube:2",
+            "--path",
+            "reference",
+            "--size",
+            "8x8",
+        ],
+        &[("CELLPROJ_DEBUG", "1")],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(r.stderr.matches("debug: opened Vulkan device").count(), 0);
 }
 
 #[test]
 fn tiny_sweep_compares_with_the_reference() {
     std::env::set_var("CELLPROJ_VALIDATION", "1");
-    let base = SceneSettings {
+    let base = Scene::resolve(SceneSettings {
         synthetic: Some("cube:2".into()),
         model: Some("emission".into()),
         size: Some("32x32".into()),
         view: Some([30.0, 20.0]),
         ..Default::default()
-    };
+    })
+    .unwrap();
     let g: Vec<sweep::Config> = sweep::grid()
         .into_iter()
         .filter(|c| {

@@ -148,11 +148,11 @@ fn emission_absorption_mip_match_closed_forms() {
         s.edge_fix = Some("full".into());
         let out = render(s);
         let cam = out.report.camera.unwrap();
-        let f = cam.frame().unwrap();
+        let f = cam.view(size, size).unwrap();
         let mut errs = Vec::new();
         for j in 0..size {
             for i in 0..size {
-                let (o, d) = cam.ray(&f, i, j, size, size);
+                let (o, d) = f.ray(i, j);
                 let Some((t0, t1)) = box_chord(o, d, DVec3::ZERO, DVec3::ONE) else {
                     continue;
                 };
@@ -237,7 +237,11 @@ fn legacy_rejects_what_it_cannot_do() {
     assert!(e.contains("legacy"), "{e}");
     let mut s = synth("cube:2", "legacy", "thickness", 32, VIEW);
     s.min_format = Some("rgba8".into());
-    assert!(cellproj::render::render(&cellproj::scene::Scene::resolve(s).unwrap()).is_err());
+    // Typed knobs: refused when the scene is resolved, before any mesh is read.
+    match cellproj::scene::Scene::resolve(s) {
+        Err(cellproj::Error::Usage(m)) => assert!(m.contains("--min-format"), "{m}"),
+        other => panic!("expected a usage error naming --min-format, got {other:?}"),
+    }
     // The CLI reports it with exit status 2.
     let r = run(&[
         "render",

@@ -202,8 +202,15 @@ fn less_data_per_tet_in_one_device_local_buffer() {
     );
     let scene =
         cellproj::scene::Scene::resolve(synth("cube:2", "modern", "iso", 32, [0.0, 0.0])).unwrap();
-    assert!(cellproj::render::render(&scene).is_err());
+    match cellproj::render::render(&scene) {
+        Err(cellproj::Error::Usage(m)) => assert!(m.contains("iso"), "{m}"),
+        Err(e) => panic!("expected a usage error, got {e}"),
+        Ok(_) => panic!("iso without isovalues must fail"),
+    }
     let mut s = synth("cube:2", "modern", "emission", 32, [0.0, 0.0]);
     s.integration = Some("magic".into());
-    assert!(cellproj::render::render(&cellproj::scene::Scene::resolve(s).unwrap()).is_err());
+    match cellproj::scene::Scene::resolve(s) {
+        Err(cellproj::Error::Usage(m)) => assert!(m.contains("--integration 'magic'"), "{m}"),
+        other => panic!("expected a usage error naming --integration, got {other:?}"),
+    }
 }

@@ -629,7 +629,13 @@ fn synthetic_scenes() {
         cellproj::synth::build("orbital:10").unwrap().points,
         o.points
     );
-    assert!(cellproj::synth::build("torus").is_err());
-    assert!(cellproj::synth::build("cube:0").is_err());
-    assert!(cellproj::synth::build("cube:100000").is_err());
+    for bad in ["torus", "cube:0", "cube:100000"] {
+        match cellproj::synth::build(bad) {
+            Err(cellproj::Error::Usage(m)) => {
+                assert!(m.contains(&format!("'{bad}'")), "{bad}: {m}")
+            }
+            Err(e) => panic!("{bad}: expected a usage error, got {e}"),
+            Ok(_) => panic!("{bad} must be refused"),
+        }
+    }
 }

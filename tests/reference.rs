@@ -48,12 +48,12 @@ fn max_rel(img: &[f32], truth: &[f64], channel_of: impl Fn(usize) -> f64) -> f64
 
 fn render_f64(r: &Reference, cam: &Camera, w: usize, h: usize, p: &Params) -> Vec<[f64; 4]> {
     // f64 per pixel (the image stores f32; closed-form checks at 1e-9 need f64).
-    let f = cam.frame().unwrap();
+    let f = cam.view(w, h).unwrap();
     let mut segs = Vec::new();
     let mut out = Vec::new();
     for j in 0..h {
         for i in 0..w {
-            let (o, d) = cam.ray(&f, i, j, w, h);
+            let (o, d) = f.ray(i, j);
             out.push(r.integrate(o, d, p, &mut segs));
         }
     }
@@ -108,7 +108,7 @@ fn cube_emission_absorption_mip_closed_forms() {
     let k = 1.7;
     let cam = ortho((27.0, 19.0));
     let (w, h) = (48, 48);
-    let f = cam.frame().unwrap();
+    let f = cam.view(w, h).unwrap();
     let lin_at = |x: DVec3| x.x + 2.0 * x.y + 3.0 * x.z;
     let em = render_f64(&r, &cam, w, h, &params(Model::Emission, tf.clone(), k));
     let ab = render_f64(&r, &cam, w, h, &params(Model::Absorption, tf.clone(), k));
@@ -116,7 +116,7 @@ fn cube_emission_absorption_mip_closed_forms() {
     let mut checked = 0;
     for j in 0..h {
         for i in 0..w {
-            let (o, d) = cam.ray(&f, i, j, w, h);
+            let (o, d) = f.ray(i, j);
             let Some((t0, t1)) = box_chord(o, d, DVec3::ZERO, DVec3::ONE) else {
                 continue;
             };
@@ -218,12 +218,12 @@ fn non_convex_thickness_is_the_sum_of_box_chords() {
     let mut reentering = 0;
     for cam in views {
         let (w, h) = (40, 40);
-        let f = cam.frame().unwrap();
+        let f = cam.view(w, h).unwrap();
         let img = render_f64(&r, &cam, w, h, &p);
         let mut segs = Vec::new();
         for j in 0..h {
             for i in 0..w {
-                let (o, d) = cam.ray(&f, i, j, w, h);
+                let (o, d) = f.ray(i, j);
                 let truth: f64 = boxes
                     .iter()
                     .filter_map(|(lo, hi)| box_chord(o, d, *lo, *hi))
@@ -266,11 +266,11 @@ fn camera_inside_the_cube_gives_eye_to_exit_distance() {
     )
     .unwrap();
     let (w, h) = (40, 30);
-    let f = cam.frame().unwrap();
+    let f = cam.view(w, h).unwrap();
     let img = render_f64(&r, &cam, w, h, &p);
     for j in 0..h {
         for i in 0..w {
-            let (o, d) = cam.ray(&f, i, j, w, h);
+            let (o, d) = f.ray(i, j);
             let (t0, t1) = box_chord(o, d, DVec3::ZERO, DVec3::ONE).unwrap();
             assert_eq!(t0, 0.0);
             let got = img[j * w + i][0];
@@ -383,5 +383,9 @@ fn compare_self_is_zero_and_a_known_perturbation_is_measured() {
     assert!((m.max_rel - 0.5 / 1.7).abs() < 1e-6);
     assert!((m.psnr - 20.0 * (0.9 / rmse).log10()).abs() < 1e-3);
     assert_eq!(m.wrong_pixels, 1);
-    assert!(compare(&a, &Image::new(5, 5, [0.0; 4]), 'r', 0.05).is_err());
+    match compare(&a, &Image::new(5, 5, [0.0; 4]), 'r', 0.05) {
+        Err(cellproj::Error::Usage(m)) => assert!(m.contains("shape"), "{m}"),
+        Err(e) => panic!("expected a usage error about the shapes, got {e}"),
+        Ok(_) => panic!("images of different shapes must not compare"),
+    }
 }

@@ -1,7 +1,7 @@
 //! Scene files: parsing, relative paths, and CLI settings overriding the file.
 
 mod common;
-use cellproj::scene::{CameraSetting, MeshSource, PathKind, Scene, SceneSettings, TfSetting};
+use cellproj::scene::{CameraSetting, MeshSource, Scene, SceneSettings, TfSetting};
 
 #[test]
 fn scene_file_then_cli_overrides() {
@@ -27,7 +27,7 @@ fn scene_file_then_cli_overrides() {
             view: Some((30.0, 10.0))
         }
     );
-    assert_eq!(scene.settings.min_texture, Some(64));
+    assert_eq!(scene.knobs.min_texture, 64, "typed when resolved");
     // CLI: a synthetic mesh replaces the file's mesh; an explicit camera replaces --view.
     let cli = SceneSettings {
         synthetic: Some("cube:2".into()),
@@ -42,7 +42,7 @@ fn scene_file_then_cli_overrides() {
     let scene = Scene::resolve(file.merge(cli)).unwrap();
     assert_eq!(scene.source, MeshSource::Synthetic("cube:2".into()));
     assert_eq!(scene.model, cellproj::optics::Model::Emission);
-    assert_eq!(scene.path, PathKind::Reference);
+    assert_eq!(scene.path.name, "reference");
     assert!(matches!(scene.camera, CameraSetting::Explicit(c) if !c.is_ortho()));
     assert_eq!(scene.scalar.as_deref(), Some("lin"), "kept from the file");
     assert_eq!(scene.density, 2.5, "kept from the file");

@@ -11,8 +11,10 @@ pub mod table;
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::gpu::MemoryKind;
-use crate::render::{self, Renderer};
-use crate::scene::{PathKind, Scene, SceneSettings};
+use crate::layout::legacy::VertexFormat;
+use crate::optics::Model;
+use crate::render::{self, PathStats, Session};
+use crate::scene::Scene;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -45,21 +47,18 @@ impl BenchPath {
             BenchPath::Modern => "modern",
         }
     }
-    /// The scene settings that select this path.
-    pub fn apply(self, s: &mut SceneSettings) {
+    /// The scene on this path (typed: the path and its record format).
+    pub fn apply(self, s: &mut Scene) {
         match self {
-            BenchPath::LegacyF32 => {
-                s.path = Some("legacy".into());
-                s.vertex_format = Some("f32".into());
+            BenchPath::LegacyF32 | BenchPath::LegacyI16 => {
+                s.path = &render::legacy::PATH;
+                s.knobs.vertex_format = if self == BenchPath::LegacyI16 {
+                    VertexFormat::I16
+                } else {
+                    VertexFormat::F32
+                };
             }
-            BenchPath::LegacyI16 => {
-                s.path = Some("legacy".into());
-                s.vertex_format = Some("i16".into());
-            }
-            BenchPath::Modern => {
-                s.path = Some("modern".into());
-                s.vertex_format = None;
-            }
+            BenchPath::Modern => s.path = &render::modern::PATH,
         }
     }
 }
@@ -67,16 +66,19 @@ impl BenchPath {
 /// What to benchmark: every combination of scenes × paths × models × sizes × memories.
 #[derive(Debug, Clone)]
 pub struct BenchSpec {
-    /// Base settings per scene (mesh or synthetic, scalar, TF, density …).
-    pub scenes: Vec<SceneSettings>,
+    /// Resolved scenes (mesh or synthetic, scalar, TF, density …); the
+    /// benchmark sets path, model, size and memory on copies.
+    pub scenes: Vec<Scene>,
     pub paths: Vec<BenchPath>,
-    pub models: Vec<String>,
+    pub models: Vec<Model>,
     pub sizes: Vec<(usize, usize)>,
     pub memories: Vec<MemoryKind>,
     pub frames: usize,
     pub warmup: usize,
     /// Also measure the rasterization ceiling (pass-through shader, legacy vertices).
     pub ceiling: bool,
+    /// The device every configuration runs on (opened once).
+    pub device: Option<String>,
 }
 
 /// One configuration's measurements.
@@ -99,6 +101,8 @@ pub struct BenchRow {
     pub bytes_per_tet: f64,
     pub buffer_bytes: u64,
     pub device_local: bool,
+    /// The memory-type flags of the path's buffer (what `vertex_memory` got).
+    pub memory_flags: String,
     pub preprocess_ms: f64,
     pub preprocess_tets_per_s: f64,
     pub peak_rss_mb: f64,
@@ -114,6 +118,8 @@ pub struct BenchReport {
     pub driver: String,
     pub lp_num_threads: Option<String>,
     pub cpus: usize,
+    /// Whether the device has host memory that is not device-local.
+    pub host_only_memory: bool,
     pub rows: Vec<BenchRow>,
 }
 
@@ -143,61 +149,75 @@ pub fn time_frames(
     Ok((gpu, wall))
 }
 
-fn memory_name(m: MemoryKind) -> &'static str {
-    match m {
-        MemoryKind::Device => "device",
-        MemoryKind::Host => "host",
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
+/// One configuration's row from its measured frames.
 fn row(
-    scene: &str,
+    scene: &Scene,
     path: &str,
-    model: &str,
-    size: (usize, usize),
     memory: MemoryKind,
-    tets: usize,
-    bytes_per_tet: f64,
-    buffer_bytes: u64,
-    device_local: bool,
-    preprocess_ms: f64,
+    stats: &PathStats,
     gpu: &[f64],
     wall: &[f64],
 ) -> BenchRow {
     let med = stats::median(gpu);
     let wmed = stats::median(wall);
+    let preprocess_ms = stats.preprocess_ms();
     BenchRow {
-        scene: scene.to_string(),
+        scene: scene.source.describe(),
         path: path.to_string(),
-        model: model.to_string(),
-        size: [size.0, size.1],
-        vertex_memory: memory_name(memory).into(),
-        tets,
+        model: scene.model.name().to_string(),
+        size: [scene.width, scene.height],
+        vertex_memory: memory.name().into(),
+        tets: stats.tets,
         frames: gpu.len(),
         draw_ms_median: med,
         draw_ms_min: stats::min(gpu),
         draw_ms_max: stats::max(gpu),
         wall_ms_median: wmed,
         fps: 1e3 / wmed,
-        tets_per_s: tets as f64 / (med / 1e3),
-        mb_per_s: buffer_bytes as f64 / 1e6 / (med / 1e3),
-        bytes_per_tet,
-        buffer_bytes,
-        device_local,
+        tets_per_s: stats.tets as f64 / (med / 1e3),
+        mb_per_s: stats.buffer_bytes as f64 / 1e6 / (med / 1e3),
+        bytes_per_tet: stats.bytes_per_tet,
+        buffer_bytes: stats.buffer_bytes,
+        device_local: stats.device_local,
+        memory_flags: stats.memory_flags.clone(),
         preprocess_ms,
-        preprocess_tets_per_s: tets as f64 / (preprocess_ms / 1e3),
+        preprocess_tets_per_s: stats.tets as f64 / (preprocess_ms / 1e3),
         peak_rss_mb: stats::peak_rss_mb().unwrap_or(f64::NAN),
         of_ceiling: None,
         error: None,
     }
 }
 
-/// Runs the benchmark; `progress(done, total, label)` is called per configuration.
+/// The row of a configuration the device cannot run, with the reason.
+fn failed_row(scene: &Scene, path: &str, memory: MemoryKind, tets: usize, why: String) -> BenchRow {
+    let stats = PathStats {
+        device: crate::gpu::DeviceInfo {
+            name: String::new(),
+            driver: String::new(),
+            api_version: String::new(),
+            validation: false,
+            device_type: String::new(),
+        },
+        tets,
+        bytes_per_tet: f64::NAN,
+        buffer_bytes: 0,
+        device_local: false,
+        memory_flags: String::new(),
+        preprocess: vec![("none", f64::NAN, false)],
+        notes: Vec::new(),
+    };
+    let mut x = row(scene, path, memory, &stats, &[f64::NAN], &[f64::NAN]);
+    x.error = Some(why);
+    x
+}
+
+/// Runs the benchmark on one device, opened once for every configuration;
+/// `progress(done, total, label)` is called per configuration.
 pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Result<BenchReport> {
     if spec.frames == 0 {
         return Err(Error::usage("--frames must be at least 1"));
     }
+    let session = Session::new(spec.device.clone());
     let total = spec.scenes.len()
         * spec.models.len()
         * spec.sizes.len()
@@ -205,14 +225,11 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
         * (spec.paths.len() + spec.ceiling as usize);
     let mut done = 0;
     let mut rows = Vec::new();
-    let (mut device, mut driver) = (String::new(), String::new());
     for base in &spec.scenes {
-        for model in &spec.models {
+        for &model in &spec.models {
             // One load per scene and model.
-            let mut s0 = base.clone();
-            s0.model = Some(model.clone());
-            s0.path = Some("legacy".into());
-            let scene0 = Scene::resolve(s0.clone())?;
+            let mut scene0 = base.clone();
+            scene0.model = model;
             let prep = render::prepare(&scene0)?;
             let bounds = prep.mesh.bounds();
             let name = scene0.source.describe();
@@ -221,101 +238,78 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                     let mut ceiling_rate: Option<f64> = None;
                     let first = rows.len();
                     for &path in &spec.paths {
-                        let mut s = s0.clone();
-                        path.apply(&mut s);
-                        s.size = Some(format!("{}x{}", size.0, size.1));
-                        let scene = Scene::resolve(s)?;
+                        let mut scene = scene0.clone();
+                        path.apply(&mut scene);
+                        (scene.width, scene.height) = size;
+                        scene.knobs.memory = memory;
                         progress(
                             done,
                             total,
-                            &format!("{name} {} {model} {}×{}", path.name(), size.0, size.1),
+                            &format!(
+                                "{name} {} {} {}×{}",
+                                path.name(),
+                                model.name(),
+                                size.0,
+                                size.1
+                            ),
                         );
-                        let measured = (|| -> Result<(Renderer, BenchRow)> {
-                            let mut r = render::gpu_renderer(&scene, &prep, memory)?;
+                        let measured = (|| {
+                            let mut r = render::build(&session, &scene, &prep)?;
                             let (gpu, wall) =
                                 time_frames(&mut |c| r.draw(c), bounds, spec.warmup, spec.frames)?;
-                            r.gpu().check_validation()?;
-                            let x = row(
-                                &name,
-                                path.name(),
-                                model,
-                                size,
-                                memory,
-                                r.tets(),
-                                r.bytes_per_tet(),
-                                r.buffer_bytes(),
-                                r.device_local(),
-                                r.preprocess_ms(),
-                                &gpu,
-                                &wall,
-                            );
-                            Ok((r, x))
+                            session.check_validation()?;
+                            let x = row(&scene, path.name(), memory, &r.stats(), &gpu, &wall);
+                            Ok::<_, Error>((r, x))
                         })();
                         let mut r = match measured {
                             Ok((r, x)) => {
-                                device = r.gpu().info.name.clone();
-                                driver = r.gpu().info.driver.clone();
                                 rows.push(x);
                                 r
                             }
                             // A device that cannot hold this configuration: say so in its row, go on.
-                            Err(Error::Device(msg)) => {
-                                let mut x = row(
-                                    &name,
+                            Err(e) if e.is_device_limit() => {
+                                rows.push(failed_row(
+                                    &scene,
                                     path.name(),
-                                    model,
-                                    size,
                                     memory,
                                     prep.mesh.tets.len(),
-                                    f64::NAN,
-                                    0,
-                                    false,
-                                    f64::NAN,
-                                    &[f64::NAN],
-                                    &[f64::NAN],
-                                );
-                                x.error = Some(msg);
-                                rows.push(x);
+                                    e.to_string(),
+                                ));
                                 done += 1;
                                 continue;
                             }
                             Err(e) => return Err(e),
                         };
                         done += 1;
-                        if spec.ceiling && ceiling_rate.is_none() && scene.path == PathKind::Legacy
-                        {
-                            if let Renderer::Legacy(l) = &mut r {
-                                progress(
-                                    done,
-                                    total,
-                                    &format!("{name} ceiling {}×{}", size.0, size.1),
-                                );
-                                let (gpu, wall) = time_frames(
-                                    &mut |c| l.draw_ceiling(c),
-                                    bounds,
-                                    spec.warmup,
-                                    spec.frames,
-                                )?;
-                                let mut c = row(
-                                    &name,
-                                    "ceiling",
-                                    "pass-through",
-                                    size,
-                                    memory,
-                                    l.tets,
-                                    16.0 * 12.0,
-                                    l.tets as u64 * 16 * 12,
-                                    l.device_local,
-                                    0.0,
-                                    &gpu,
-                                    &wall,
-                                );
-                                c.of_ceiling = Some(1.0);
-                                ceiling_rate = Some(c.tets_per_s);
-                                rows.push(c);
-                                done += 1;
-                            }
+                        if !spec.ceiling || ceiling_rate.is_some() {
+                            continue;
                         }
+                        progress(
+                            done,
+                            total,
+                            &format!("{name} ceiling {}×{}", size.0, size.1),
+                        );
+                        let mut ceiling = |c: &Camera| {
+                            r.draw_ceiling(c)
+                                .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))
+                        };
+                        if ceiling(&prep.camera).is_err() {
+                            continue; // a path without a ceiling pass: the next may have one
+                        }
+                        let (gpu, wall) =
+                            time_frames(&mut ceiling, bounds, spec.warmup, spec.frames)?;
+                        let mut stats = r.stats();
+                        // The ceiling reads the positions only: 16 bytes per vertex.
+                        stats.bytes_per_tet = 16.0 * 12.0;
+                        stats.buffer_bytes = stats.tets as u64 * 16 * 12;
+                        stats.preprocess.clear();
+                        let mut c = row(&scene, "ceiling", memory, &stats, &gpu, &wall);
+                        c.model = "pass-through".into();
+                        c.preprocess_ms = 0.0;
+                        c.of_ceiling = Some(1.0);
+                        ceiling_rate = Some(c.tets_per_s);
+                        rows.push(c);
+                        done += 1;
                     }
                     if let Some(rate) = ceiling_rate {
                         for r in &mut rows[first..] {
@@ -326,13 +320,17 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
             }
         }
     }
+    let info = session.opened().map(|g| g.info.clone());
     Ok(BenchReport {
-        device,
-        driver,
+        device: info.as_ref().map(|i| i.name.clone()).unwrap_or_default(),
+        driver: info.map(|i| i.driver).unwrap_or_default(),
         lp_num_threads: std::env::var("LP_NUM_THREADS").ok(),
         cpus: std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),
+        host_only_memory: session
+            .opened()
+            .is_some_and(|g| g.caps.host_only_memory_types != 0),
         rows,
     })
 }

@@ -2,40 +2,83 @@
 //! configuration timed and compared with the exact reference.
 
 use super::{pareto, stats, table, time_frames};
-use crate::error::{Error, Result};
-use crate::gpu::MemoryKind;
+use crate::error::Result;
+use crate::gpu::TexelFormat;
+use crate::layout::legacy::{EdgeFix, VertexFormat};
 use crate::metrics;
-use crate::render;
-use crate::scene::{Scene, SceneSettings};
+use crate::render::{self, options::Integration, PathEntry, Session};
+use crate::scene::Scene;
 use serde::Serialize;
 
-/// One configuration: knob settings applied on top of the base scene.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Config {
-    pub label: String,
-    pub knobs: Vec<(&'static str, String)>,
+/// One knob of the grid, typed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Knob {
+    Path(&'static PathEntry),
+    MinTexture(u32),
+    MinFormat(TexelFormat),
+    Table(u32),
+    TableFormat(TexelFormat),
+    Framebuffer(TexelFormat),
+    VertexFormat(VertexFormat),
+    EdgeFix(EdgeFix),
+    Integration(Integration),
+    /// The GeForce3's formats together (`--faithful`).
+    Faithful,
 }
 
-/// Sets one knob (named as its CLI flag) in a scene.
-pub fn apply(s: &mut SceneSettings, knob: &str, value: &str) -> Result<()> {
-    let num = |v: &str| {
-        v.parse::<u32>()
-            .map_err(|_| Error::usage(format!("{knob}: '{v}' is not a number")))
-    };
-    match knob {
-        "path" => s.path = Some(value.into()),
-        "min-texture" => s.min_texture = Some(num(value)?),
-        "min-format" => s.min_format = Some(value.into()),
-        "table" => s.table = Some(num(value)?),
-        "table-format" => s.table_format = Some(value.into()),
-        "framebuffer" => s.framebuffer = Some(value.into()),
-        "vertex-format" => s.vertex_format = Some(value.into()),
-        "edge-fix" => s.edge_fix = Some(value.into()),
-        "integration" => s.integration = Some(value.into()),
-        "faithful" => s.faithful = Some(value == "true"),
-        other => return Err(Error::usage(format!("unknown sweep knob '{other}'"))),
+impl Knob {
+    /// The flag and value a user would give for this knob.
+    pub fn flag(&self) -> (&'static str, String) {
+        match *self {
+            Knob::Path(p) => ("path", p.name.into()),
+            Knob::MinTexture(n) => ("min-texture", n.to_string()),
+            Knob::MinFormat(f) => ("min-format", f.name().into()),
+            Knob::Table(n) => ("table", n.to_string()),
+            Knob::TableFormat(f) => ("table-format", f.name().into()),
+            Knob::Framebuffer(f) => ("framebuffer", f.name().into()),
+            Knob::VertexFormat(f) => ("vertex-format", f.name().into()),
+            Knob::EdgeFix(f) => ("edge-fix", f.name().into()),
+            Knob::Integration(i) => ("integration", i.name().into()),
+            Knob::Faithful => ("faithful", "true".into()),
+        }
     }
-    Ok(())
+    /// Sets the knob on a scene.
+    pub fn apply(&self, s: &mut Scene) {
+        let k = &mut s.knobs;
+        match *self {
+            Knob::Path(p) => s.path = p,
+            Knob::MinTexture(n) => k.min_texture = n,
+            Knob::MinFormat(f) => k.min_format = f,
+            Knob::Table(n) => k.table = n,
+            Knob::TableFormat(f) => k.table_format = f,
+            Knob::Framebuffer(f) => k.framebuffer = f,
+            Knob::VertexFormat(f) => k.vertex_format = f,
+            Knob::EdgeFix(f) => k.edge_fix = f,
+            Knob::Integration(i) => k.integration = Some(i),
+            Knob::Faithful => k.set_faithful(),
+        }
+    }
+}
+
+/// One configuration: knob settings applied on top of the base scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    pub label: String,
+    pub knobs: Vec<Knob>,
+}
+
+impl Config {
+    /// The configuration as flags (`--min-texture 16 …`).
+    pub fn flags(&self) -> String {
+        self.knobs
+            .iter()
+            .map(|k| {
+                let (f, v) = k.flag();
+                format!("--{f} {v}")
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
 }
 
 /// The grid: the legacy defaults, then one knob at a time over its values
@@ -43,13 +86,18 @@ pub fn apply(s: &mut SceneSettings, knob: &str, value: &str) -> Result<()> {
 /// framebuffer, vertex format, edge fix), the GeForce3's formats together, and
 /// the modern path with tables or closed forms. Duplicates are dropped.
 pub fn grid() -> Vec<Config> {
-    let legacy = |knobs: Vec<(&'static str, String)>| {
-        let mut k = vec![("path", "legacy".to_string())];
+    use crate::layout::legacy as lay;
+    use crate::render::options as opt;
+    use Knob::*;
+    use TexelFormat::{R32f, Rgba16f, Rgba32f, Rgba8, R16, R8};
+    let (legacy_path, modern_path) = (&render::legacy::PATH, &render::modern::PATH);
+    let legacy = |knobs: Vec<Knob>| {
+        let mut k = vec![Path(legacy_path)];
         k.extend(knobs);
         k
     };
     let mut out: Vec<Config> = Vec::new();
-    let mut push = |label: String, knobs: Vec<(&'static str, String)>| {
+    let mut push = |label: String, knobs: Vec<Knob>| {
         if !out.iter().any(|c| c.knobs == knobs) {
             out.push(Config { label, knobs });
         }
@@ -58,75 +106,66 @@ pub fn grid() -> Vec<Config> {
     for n in [16, 32, 64, 128, 256] {
         push(
             format!("legacy min-texture {n}"),
-            legacy(vec![("min-texture", n.to_string())]),
+            legacy(vec![MinTexture(n)]),
         );
     }
-    for f in ["r8", "r16", "r32f"] {
+    for f in [R8, R16, R32f] {
         push(
-            format!("legacy min-format {f}"),
-            legacy(vec![("min-format", f.into())]),
+            format!("legacy min-format {}", f.name()),
+            legacy(vec![MinFormat(f)]),
         );
     }
     push(
         "legacy min 256 r32f".into(),
-        legacy(vec![
-            ("min-texture", "256".into()),
-            ("min-format", "r32f".into()),
-        ]),
+        legacy(vec![MinTexture(256), MinFormat(R32f)]),
     );
     for n in [32, 64, 128, 256] {
+        push(format!("legacy table {n}"), legacy(vec![Table(n)]));
+    }
+    for f in [Rgba8, Rgba16f, Rgba32f] {
         push(
-            format!("legacy table {n}"),
-            legacy(vec![("table", n.to_string())]),
+            format!("legacy table-format {}", f.name()),
+            legacy(vec![TableFormat(f)]),
         );
     }
-    for f in ["rgba8", "rgba16f", "rgba32f"] {
+    for f in [Rgba8, Rgba16f, Rgba32f] {
         push(
-            format!("legacy table-format {f}"),
-            legacy(vec![("table-format", f.into())]),
+            format!("legacy framebuffer {}", f.name()),
+            legacy(vec![Framebuffer(f)]),
         );
     }
-    for f in ["rgba8", "rgba16f", "rgba32f"] {
+    for f in [lay::VertexFormat::F32, lay::VertexFormat::I16] {
         push(
-            format!("legacy framebuffer {f}"),
-            legacy(vec![("framebuffer", f.into())]),
+            format!("legacy vertex-format {}", f.name()),
+            legacy(vec![VertexFormat(f)]),
         );
     }
-    for f in ["f32", "i16"] {
+    for f in [lay::EdgeFix::Off, lay::EdgeFix::On, lay::EdgeFix::Full] {
         push(
-            format!("legacy vertex-format {f}"),
-            legacy(vec![("vertex-format", f.into())]),
-        );
-    }
-    for f in ["off", "on", "full"] {
-        push(
-            format!("legacy edge-fix {f}"),
-            legacy(vec![("edge-fix", f.into())]),
+            format!("legacy edge-fix {}", f.name()),
+            legacy(vec![EdgeFix(f)]),
         );
     }
     push(
         "legacy faithful (GeForce3 formats)".into(),
-        legacy(vec![("faithful", "true".into())]),
+        legacy(vec![Faithful]),
     );
     push(
         "modern table".into(),
-        vec![("path", "modern".into()), ("integration", "table".into())],
+        vec![Path(modern_path), Integration(opt::Integration::Table)],
     );
     push(
         "modern table 256 rgba32f".into(),
         vec![
-            ("path", "modern".into()),
-            ("integration", "table".into()),
-            ("table", "256".into()),
-            ("table-format", "rgba32f".into()),
+            Path(modern_path),
+            Integration(opt::Integration::Table),
+            Table(256),
+            TableFormat(Rgba32f),
         ],
     );
     push(
         "modern analytic".into(),
-        vec![
-            ("path", "modern".into()),
-            ("integration", "analytic".into()),
-        ],
+        vec![Path(modern_path), Integration(opt::Integration::Analytic)],
     );
     out
 }
@@ -157,21 +196,22 @@ pub struct SweepReport {
 }
 
 /// Runs every configuration of `configs` on `base` (which fixes the mesh, the
-/// model, the TF, the size and the camera), compares each with the reference.
+/// model, the TF, the size and the camera) on one device, compares each with
+/// the reference.
 pub fn run(
-    base: &SceneSettings,
+    base: &Scene,
     configs: &[Config],
     frames: usize,
     warmup: usize,
     mut progress: impl FnMut(usize, usize, &str),
 ) -> Result<SweepReport> {
-    let mut rs = base.clone();
-    rs.path = Some("reference".into());
-    let reference_scene = Scene::resolve(rs)?;
+    let mut reference_scene = base.clone();
+    reference_scene.path = &render::reference::PATH;
     let prep = render::prepare(&reference_scene)?;
+    let session = Session::new(base.knobs.device.clone());
     progress(0, configs.len() + 1, "reference");
     let t = std::time::Instant::now();
-    let exact = render::render_reference(&reference_scene, &prep)?;
+    let exact = render::render_with(&session, &reference_scene, &prep)?;
     let reference_ms = t.elapsed().as_secs_f64() * 1e3;
     let channel = if reference_scene.model == crate::optics::Model::Absorption {
         'a'
@@ -179,36 +219,28 @@ pub fn run(
         'r'
     };
     let bounds = prep.mesh.bounds();
-    let (mut device, mut driver) = (String::new(), String::new());
     let mut rows = Vec::new();
     for (i, c) in configs.iter().enumerate() {
         progress(i + 1, configs.len() + 1, &c.label);
-        let mut s = base.clone();
-        for (k, v) in &c.knobs {
-            apply(&mut s, k, v)?;
+        let mut scene = base.clone();
+        for k in &c.knobs {
+            k.apply(&mut scene);
         }
-        let scene = Scene::resolve(s)?;
-        let mut r = render::gpu_renderer(&scene, &prep, MemoryKind::Device)?;
-        device = r.gpu().info.name.clone();
-        driver = r.gpu().info.driver.clone();
+        let mut r = render::build(&session, &scene, &prep)?;
         let (gpu, _) = time_frames(&mut |cam| r.draw(cam), bounds, warmup, frames)?;
         // The compared image is of the scene's own camera.
         r.draw(&prep.camera)?;
         let (img, _) = r.read()?;
-        r.gpu().check_validation()?;
+        session.check_validation()?;
         let m = metrics::compare(&img, &exact.image, channel, 0.05)?;
         let med = stats::median(&gpu);
+        let st = r.stats();
         rows.push(SweepRow {
             config: c.label.clone(),
-            knobs: c
-                .knobs
-                .iter()
-                .map(|(k, v)| format!("--{k} {v}"))
-                .collect::<Vec<_>>()
-                .join(" "),
-            tets_per_s: r.tets() as f64 / (med / 1e3),
+            knobs: c.flags(),
+            tets_per_s: st.tets as f64 / (med / 1e3),
             draw_ms_median: med,
-            bytes_per_tet: r.bytes_per_tet(),
+            bytes_per_tet: st.bytes_per_tet,
             rel_rmse: m.rel_rmse,
             psnr: m.psnr,
             max_abs: m.max_abs,
@@ -220,12 +252,13 @@ pub fn run(
     for i in pareto::front(&pts) {
         rows[i].pareto = true;
     }
+    let info = session.opened().map(|g| g.info.clone());
     Ok(SweepReport {
         scene: reference_scene.source.describe(),
         model: reference_scene.model.name().into(),
         size: [reference_scene.width, reference_scene.height],
-        device,
-        driver,
+        device: info.as_ref().map(|i| i.name.clone()).unwrap_or_default(),
+        driver: info.map(|i| i.driver).unwrap_or_default(),
         reference_ms,
         rows,
     })

@@ -6,7 +6,7 @@ use super::vkerr;
 use crate::error::{Error, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
-use gpu_allocator::MemoryLocation;
+pub use gpu_allocator::MemoryLocation;
 use std::rc::Rc;
 
 /// Staging chunk: uploads larger than this go through it piece by piece, so the
@@ -17,12 +17,37 @@ pub const STAGING_BYTES: u64 = 64 << 20;
 pub enum BufferUsage {
     /// Vertex data (also readable as a storage buffer by the modern path).
     Vertex,
-    /// Storage buffer only.
+    /// Storage buffer (read and written by shaders, copied from and to).
     Storage,
+    /// Uniform buffer (small per-scene constants).
+    Uniform,
+    /// Index data (an order of vertices or cells).
+    Index,
+    /// Indirect draw or dispatch arguments (written by compute, read by draws).
+    Indirect,
     /// Staging source.
     Staging,
     /// Read-back destination.
     Readback,
+}
+
+impl BufferUsage {
+    fn flags(self) -> vk::BufferUsageFlags {
+        use vk::BufferUsageFlags as F;
+        match self {
+            BufferUsage::Vertex => {
+                F::VERTEX_BUFFER | F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::TRANSFER_DST
+            }
+            BufferUsage::Storage => {
+                F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::TRANSFER_DST | F::TRANSFER_SRC
+            }
+            BufferUsage::Uniform => F::UNIFORM_BUFFER | F::TRANSFER_DST,
+            BufferUsage::Index => F::INDEX_BUFFER | F::STORAGE_BUFFER | F::TRANSFER_DST,
+            BufferUsage::Indirect => F::INDIRECT_BUFFER | F::STORAGE_BUFFER | F::TRANSFER_DST,
+            BufferUsage::Staging => F::TRANSFER_SRC,
+            BufferUsage::Readback => F::TRANSFER_DST,
+        }
+    }
 }
 
 /// Where a buffer lives.
@@ -30,8 +55,34 @@ pub enum BufferUsage {
 pub enum MemoryKind {
     /// Device-local: the analogue of the paper's vertex array range.
     Device,
-    /// Host-visible memory read by the device each frame (plain vertex arrays).
+    /// Host memory read by the device each frame (plain vertex arrays): a memory
+    /// type that is host-visible and *not* device-local where the device has one.
     Host,
+}
+
+impl MemoryKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            MemoryKind::Device => "device",
+            MemoryKind::Host => "host",
+        }
+    }
+}
+
+/// The property flags of a buffer's memory, as reports name them.
+pub fn memory_flags_name(f: vk::MemoryPropertyFlags) -> String {
+    use vk::MemoryPropertyFlags as M;
+    let names: Vec<&str> = [
+        (M::DEVICE_LOCAL, "DEVICE_LOCAL"),
+        (M::HOST_VISIBLE, "HOST_VISIBLE"),
+        (M::HOST_COHERENT, "HOST_COHERENT"),
+        (M::HOST_CACHED, "HOST_CACHED"),
+    ]
+    .iter()
+    .filter(|(b, _)| f.contains(*b))
+    .map(|(_, n)| *n)
+    .collect();
+    names.join("|")
 }
 
 pub struct Buffer {
@@ -40,6 +91,8 @@ pub struct Buffer {
     alloc: Option<Allocation>,
     pub size: u64,
     pub device_local: bool,
+    /// The memory type's property flags (`memory_flags_name` spells them).
+    pub memory_flags: vk::MemoryPropertyFlags,
 }
 
 impl Drop for Buffer {
@@ -58,38 +111,48 @@ impl Buffer {
     pub(crate) fn mapped_ref(&self) -> Option<&[u8]> {
         self.alloc.as_ref().and_then(|a| a.mapped_slice())
     }
+    /// Writes `bytes` at `offset` of a host-visible buffer (uniforms).
+    pub fn write(&mut self, offset: u64, bytes: &[u8]) -> Result<()> {
+        let end = offset as usize + bytes.len();
+        let m = self
+            .mapped()
+            .ok_or_else(|| Error::Device("buffer is not host-mapped".into()))?;
+        if end > m.len() {
+            return Err(Error::Device(format!(
+                "write of {} bytes at {offset} past a buffer of {}",
+                bytes.len(),
+                m.len()
+            )));
+        }
+        m[offset as usize..end].copy_from_slice(bytes);
+        Ok(())
+    }
+    pub fn memory_flags_name(&self) -> String {
+        memory_flags_name(self.memory_flags)
+    }
 }
 
 impl Gpu {
+    /// A buffer of `size` bytes in `location`; `kind` = `Some(Host)` restricts
+    /// host memory to types that are not device-local where the device has them.
     pub fn create_buffer(
         &self,
         size: u64,
         usage: BufferUsage,
         location: MemoryLocation,
+        kind: Option<MemoryKind>,
         name: &str,
     ) -> Result<Buffer> {
         if size == 0 {
             return Err(Error::Device(format!("buffer '{name}' of size 0")));
         }
-        if size > self.max_allocation {
-            return Err(Error::Device(format!(
-                "'{name}' needs {:.2} GB, more than this device allocates at once ({:.2} GB); use a smaller mesh, or --vertex-format i16 on the legacy path",
-                size as f64 / 1e9,
-                self.max_allocation as f64 / 1e9
-            )));
-        }
-        let flags = match usage {
-            BufferUsage::Vertex => {
-                vk::BufferUsageFlags::VERTEX_BUFFER
-                    | vk::BufferUsageFlags::STORAGE_BUFFER
-                    | vk::BufferUsageFlags::TRANSFER_DST
-            }
-            BufferUsage::Storage => {
-                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST
-            }
-            BufferUsage::Staging => vk::BufferUsageFlags::TRANSFER_SRC,
-            BufferUsage::Readback => vk::BufferUsageFlags::TRANSFER_DST,
-        };
+        Gpu::within(
+            || format!("buffer '{name}'"),
+            "maxMemoryAllocationSize",
+            size,
+            self.caps.max_allocation,
+        )?;
+        let flags = usage.flags();
         let d = self.device();
         // SAFETY: valid device; the buffer is bound to memory below or destroyed.
         let raw = unsafe {
@@ -103,7 +166,16 @@ impl Gpu {
         }
         .map_err(vkerr("vkCreateBuffer"))?;
         // SAFETY: raw is a valid buffer of this device.
-        let requirements = unsafe { d.get_buffer_memory_requirements(raw) };
+        let mut requirements = unsafe { d.get_buffer_memory_requirements(raw) };
+        // Host memory that is not device-local, where the device has such a type:
+        // gpu-allocator's CpuToGpu would prefer DEVICE_LOCAL|HOST_VISIBLE (VRAM
+        // through a resizable BAR on a discrete GPU).
+        if kind == Some(MemoryKind::Host) {
+            let m = requirements.memory_type_bits & self.caps.host_only_memory_types;
+            if m != 0 {
+                requirements.memory_type_bits = m;
+            }
+        }
         let alloc = self
             .shared
             .allocator
@@ -127,9 +199,8 @@ impl Gpu {
                 )));
             }
         };
-        let device_local = alloc
-            .memory_properties()
-            .contains(vk::MemoryPropertyFlags::DEVICE_LOCAL);
+        let memory_flags = alloc.memory_properties();
+        let device_local = memory_flags.contains(vk::MemoryPropertyFlags::DEVICE_LOCAL);
         // SAFETY: memory from the allocator satisfies the buffer's requirements.
         let bound = unsafe { d.bind_buffer_memory(raw, alloc.memory(), alloc.offset()) };
         let buf = Buffer {
@@ -138,6 +209,7 @@ impl Gpu {
             alloc: Some(alloc),
             size,
             device_local,
+            memory_flags,
         };
         bound.map_err(vkerr("vkBindBufferMemory"))?;
         Ok(buf)
@@ -176,7 +248,7 @@ impl Gpu {
             MemoryKind::Device => MemoryLocation::GpuOnly,
             MemoryKind::Host => MemoryLocation::CpuToGpu,
         };
-        let mut dst = self.create_buffer(size.max(256), usage, location, name)?;
+        let mut dst = self.create_buffer(size.max(256), usage, location, Some(kind), name)?;
         let mut ms = 0.0;
         match kind {
             MemoryKind::Host => {
@@ -222,6 +294,7 @@ impl Gpu {
             chunk,
             BufferUsage::Staging,
             MemoryLocation::CpuToGpu,
+            None,
             "staging",
         )?;
         let mut total = 0.0;
@@ -242,6 +315,55 @@ impl Gpu {
             off += len;
         }
         Ok(total)
+    }
+}
+
+impl Gpu {
+    /// Copies `len` bytes at `offset` of a device buffer back to the host (what
+    /// compute passes wrote).
+    pub fn read_buffer(&self, buffer: &Buffer, offset: u64, len: u64) -> Result<Vec<u8>> {
+        if offset + len > buffer.size || len == 0 {
+            return Err(Error::Device(format!(
+                "read of {len} bytes at {offset} from a buffer of {}",
+                buffer.size
+            )));
+        }
+        let dst = self.create_buffer(
+            len,
+            BufferUsage::Readback,
+            MemoryLocation::GpuToCpu,
+            None,
+            "buffer read-back",
+        )?;
+        let (src, raw) = (buffer.raw, dst.raw);
+        let d = self.device().clone();
+        self.submit_timed(|cmd, timer| {
+            let region = [vk::BufferCopy {
+                src_offset: offset,
+                dst_offset: 0,
+                size: len,
+            }];
+            let mb = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                .dst_access_mask(vk::AccessFlags::HOST_READ)];
+            // SAFETY: both buffers are valid; the region lies inside both.
+            unsafe {
+                d.cmd_copy_buffer(cmd, src, raw, &region);
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::HOST,
+                    vk::DependencyFlags::empty(),
+                    &mb,
+                    &[],
+                    &[],
+                );
+            }
+            timer.mark(cmd);
+        })?;
+        dst.mapped_ref()
+            .map(|m| m[..len as usize].to_vec())
+            .ok_or_else(|| Error::Device("read-back buffer is not host-mapped".into()))
     }
 }
 

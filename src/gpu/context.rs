@@ -9,24 +9,27 @@ use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use std::cell::RefCell;
 use std::ffi::{c_void, CStr};
 use std::rc::Rc;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 /// Timestamps one submission may write.
 const MAX_TIMESTAMPS: u32 = 16;
 
-/// Messages the validation layer reported (warnings and errors).
-static VALIDATION_MESSAGES: Mutex<Vec<String>> = Mutex::new(Vec::new());
+/// The messages one instance's validation layer reported (warnings and errors):
+/// each `Gpu` has its own, so tests running in parallel cannot blame each other.
+type Sink = Arc<Mutex<Vec<String>>>;
 
-/// Called by the validation layer.
+/// Called by the validation layer with the instance's sink as user data.
 ///
 /// SAFETY (of the body): the layer passes a valid callback-data pointer whose
-/// `p_message` is a NUL-terminated string for the duration of the call.
+/// `p_message` is a NUL-terminated string for the duration of the call, and
+/// `user` is the `Mutex` of the sink that `Shared` keeps alive until after the
+/// messenger is destroyed.
 unsafe extern "system" fn debug_callback(
     severity: vk::DebugUtilsMessageSeverityFlagsEXT,
     _ty: vk::DebugUtilsMessageTypeFlagsEXT,
     data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
-    _user: *mut c_void,
+    user: *mut c_void,
 ) -> vk::Bool32 {
     // SAFETY: see the function comment; a null pointer is checked.
     let msg = unsafe {
@@ -38,7 +41,12 @@ unsafe extern "system" fn debug_callback(
                 .into_owned()
         }
     };
-    if let Ok(mut v) = VALIDATION_MESSAGES.lock() {
+    if user.is_null() {
+        return vk::FALSE;
+    }
+    // SAFETY: see the function comment.
+    let sink = unsafe { &*(user as *const Mutex<Vec<String>>) };
+    if let Ok(mut v) = sink.lock() {
         v.push(format!("{severity:?}: {msg}"));
     }
     vk::FALSE
@@ -61,6 +69,8 @@ pub(crate) struct Shared {
     pub(crate) device: ash::Device,
     pub(crate) allocator: RefCell<Option<Allocator>>,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// Outlives the messenger (dropped after `Drop::drop` destroyed it).
+    sink: Sink,
 }
 
 impl Shared {
@@ -88,9 +98,39 @@ impl Drop for Shared {
     }
 }
 
+/// What the device can do, queried once when it is opened (as wgpu-hal does):
+/// every later check reads these instead of asking the driver again.
+#[derive(Debug, Clone)]
+pub struct Capabilities {
+    pub limits: vk::PhysicalDeviceLimits,
+    /// The largest single allocation (Vulkan 1.1 maintenance3).
+    pub max_allocation: u64,
+    /// Property flags of each memory type.
+    pub memory_types: Vec<vk::MemoryPropertyFlags>,
+    /// Memory types that are host-visible and coherent but not device-local (a
+    /// discrete GPU's system memory); 0 where the device has none (lavapipe).
+    pub host_only_memory_types: u32,
+    /// Pipeline-statistics queries (fragment-shader invocations).
+    pub pipeline_statistics: bool,
+    /// More than one draw per indirect call.
+    pub multi_draw_indirect: bool,
+    /// Format properties of every format `gpu/` uses.
+    pub formats: Vec<(vk::Format, vk::FormatProperties)>,
+}
+
+impl Capabilities {
+    /// The properties of `format` (queried at open; empty if never listed).
+    pub fn format(&self, format: vk::Format) -> vk::FormatProperties {
+        self.formats
+            .iter()
+            .find(|(f, _)| *f == format)
+            .map(|(_, p)| *p)
+            .unwrap_or_default()
+    }
+}
+
 pub struct Gpu {
     pub(crate) shared: Rc<Shared>,
-    pub(crate) pdev: vk::PhysicalDevice,
     pub(crate) queue: vk::Queue,
     pool: vk::CommandPool,
     pub(crate) cmd: vk::CommandBuffer,
@@ -98,9 +138,7 @@ pub struct Gpu {
     queries: vk::QueryPool,
     timestamp_period_ns: f64,
     timestamp_mask: u64,
-    pub(crate) limits: vk::PhysicalDeviceLimits,
-    /// The largest single allocation (Vulkan 1.1 maintenance3).
-    pub(crate) max_allocation: u64,
+    pub caps: Capabilities,
     pub info: DeviceInfo,
 }
 
@@ -159,8 +197,17 @@ impl Gpu {
             .unwrap_or(false)
     }
 
+    /// Whether `CELLPROJ_DEBUG=1` asks for debug lines on stderr (the device
+    /// opened, say: a test counts them to show a benchmark opens it once).
+    pub fn debug_requested() -> bool {
+        std::env::var("CELLPROJ_DEBUG")
+            .map(|v| v == "1")
+            .unwrap_or(false)
+    }
+
     /// Opens a headless device: the first Vulkan 1.2+ device whose name contains
     /// `filter` (case-insensitive), else the best by type (discrete first).
+    /// A process opens one and every renderer borrows it.
     pub fn new(filter: Option<&str>) -> Result<Gpu> {
         // SAFETY: loading the system Vulkan loader; failure is an error value.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| {
@@ -197,6 +244,7 @@ impl Gpu {
         // SAFETY: the create info points at locals that outlive the call.
         let instance =
             unsafe { entry.create_instance(&ci, None) }.map_err(vkerr("vkCreateInstance"))?;
+        let sink: Sink = Arc::new(Mutex::new(Vec::new()));
         let debug = if validation {
             let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
             let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
@@ -209,24 +257,36 @@ impl Gpu {
                         | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
                         | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
                 )
-                .pfn_user_callback(Some(debug_callback));
-            // SAFETY: valid instance with the debug-utils extension enabled.
-            let m = unsafe { du.create_debug_utils_messenger(&info, None) }
-                .map_err(vkerr("vkCreateDebugUtilsMessengerEXT"))?;
-            Some((du, m))
+                .pfn_user_callback(Some(debug_callback))
+                .user_data(Arc::as_ptr(&sink) as *mut c_void);
+            // SAFETY: valid instance with the debug-utils extension enabled; the
+            // user data is the sink, which outlives the messenger (Shared).
+            match unsafe { du.create_debug_utils_messenger(&info, None) } {
+                Ok(m) => Some((du, m)),
+                Err(e) => {
+                    // SAFETY: nothing else refers to the instance yet.
+                    unsafe { instance.destroy_instance(None) };
+                    return Err(vkerr("vkCreateDebugUtilsMessengerEXT")(e));
+                }
+            }
         } else {
             None
         };
-        match Self::open_device(entry, instance, debug, filter, validation) {
-            Ok(g) => Ok(g),
-            Err(e) => Err(e),
+        let gpu = Self::open_device(entry, instance, debug, sink, filter, validation)?;
+        if Self::debug_requested() {
+            eprintln!(
+                "cellproj: debug: opened Vulkan device {} ({})",
+                gpu.info.name, gpu.info.driver
+            );
         }
+        Ok(gpu)
     }
 
     fn open_device(
         entry: ash::Entry,
         instance: ash::Instance,
         debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+        sink: Sink,
         filter: Option<&str>,
         validation: bool,
     ) -> Result<Gpu> {
@@ -274,7 +334,9 @@ impl Gpu {
             // SAFETY: as above.
             let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
             let Some(qfi) = families.iter().position(|q| {
-                q.queue_flags.contains(vk::QueueFlags::GRAPHICS) && q.timestamp_valid_bits > 0
+                q.queue_flags
+                    .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE)
+                    && q.timestamp_valid_bits > 0
             }) else {
                 continue;
             };
@@ -299,7 +361,7 @@ impl Gpu {
             let what = filter
                 .map(|f| format!(" whose name contains '{f}'"))
                 .unwrap_or_default();
-            return Err(fail(&instance, &debug, Error::Device(format!("no Vulkan 1.2 device with graphics and timestamps{what}; is mesa-vulkan-drivers (lavapipe) installed? run tools/setup.sh"))));
+            return Err(fail(&instance, &debug, Error::Device(format!("no Vulkan 1.2 device with graphics, compute and timestamps{what}; is mesa-vulkan-drivers (lavapipe) installed? run tools/setup.sh"))));
         };
         let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
         let mut m3 = vk::PhysicalDeviceMaintenance3Properties::default();
@@ -332,12 +394,49 @@ impl Gpu {
             validation,
             device_type: device_type_name(props.device_type).to_string(),
         };
+        // Capabilities, once.
+        // SAFETY: queries on a physical device of this instance.
+        let (features, memory, formats) = unsafe {
+            (
+                instance.get_physical_device_features(pdev),
+                instance.get_physical_device_memory_properties(pdev),
+                super::KNOWN_FORMATS
+                    .iter()
+                    .map(|&f| (f, instance.get_physical_device_format_properties(pdev, f)))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        let memory_types: Vec<vk::MemoryPropertyFlags> = memory.memory_types
+            [..memory.memory_type_count as usize]
+            .iter()
+            .map(|t| t.property_flags)
+            .collect();
+        let host = vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT;
+        let host_only_memory_types = memory_types
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.contains(host) && !f.contains(vk::MemoryPropertyFlags::DEVICE_LOCAL))
+            .fold(0u32, |m, (i, _)| m | (1 << i));
+        let caps = Capabilities {
+            limits: props.limits,
+            max_allocation: m3.max_memory_allocation_size,
+            memory_types,
+            host_only_memory_types,
+            pipeline_statistics: features.pipeline_statistics_query == vk::TRUE,
+            multi_draw_indirect: features.multi_draw_indirect == vk::TRUE,
+            formats,
+        };
+        let enabled = vk::PhysicalDeviceFeatures::default()
+            .pipeline_statistics_query(caps.pipeline_statistics)
+            .multi_draw_indirect(caps.multi_draw_indirect);
         let prio = [1.0f32];
         let qci = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(qfi)
             .queue_priorities(&prio)];
-        let dci = vk::DeviceCreateInfo::default().queue_create_infos(&qci);
-        // SAFETY: create info points at locals.
+        let dci = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&qci)
+            .enabled_features(&enabled);
+        // SAFETY: create info points at locals; the one place a device is created.
         let device = match unsafe { instance.create_device(pdev, &dci, None) } {
             Ok(d) => d,
             Err(e) => return Err(fail(&instance, &debug, vkerr("vkCreateDevice")(e))),
@@ -356,6 +455,7 @@ impl Gpu {
             device,
             allocator: RefCell::new(None),
             debug,
+            sink,
         });
         let allocator = allocator.map_err(|e| Error::Device(format!("gpu-allocator: {e}")))?;
         *shared.allocator.borrow_mut() = Some(allocator);
@@ -393,7 +493,6 @@ impl Gpu {
                 .map_err(vkerr("vkCreateQueryPool"))?;
             Ok(Gpu {
                 shared: shared.clone(),
-                pdev,
                 queue,
                 pool,
                 cmd,
@@ -405,8 +504,7 @@ impl Gpu {
                 } else {
                     (1u64 << ts_bits) - 1
                 },
-                limits: props.limits,
-                max_allocation: m3.max_memory_allocation_size,
+                caps,
                 info,
             })
         }
@@ -466,17 +564,18 @@ impl Gpu {
         }
     }
 
-    /// Messages from the validation layer since the last call.
-    pub fn take_validation_messages() -> Vec<String> {
-        VALIDATION_MESSAGES
+    /// Messages this device's validation layer reported since the last call.
+    pub fn take_validation_messages(&self) -> Vec<String> {
+        self.shared
+            .sink
             .lock()
             .map(|mut v| std::mem::take(&mut *v))
             .unwrap_or_default()
     }
 
-    /// An error if the validation layer reported anything.
+    /// An error if the validation layer reported anything on this device.
     pub fn check_validation(&self) -> Result<()> {
-        let m = Self::take_validation_messages();
+        let m = self.take_validation_messages();
         if m.is_empty() {
             Ok(())
         } else {
@@ -488,26 +587,21 @@ impl Gpu {
         }
     }
 
-    /// The largest range one storage-buffer binding may cover.
-    pub fn max_storage_range(&self) -> u64 {
-        self.limits.max_storage_buffer_range as u64
-    }
-
-    /// The largest single memory allocation.
-    pub fn max_allocation(&self) -> u64 {
-        self.max_allocation
-    }
-
     pub(crate) fn device(&self) -> &ash::Device {
         &self.shared.device
     }
 
-    pub(crate) fn format_features(&self, format: vk::Format) -> vk::FormatProperties {
-        // SAFETY: query on a valid physical device.
-        unsafe {
-            self.shared
-                .instance
-                .get_physical_device_format_properties(self.pdev, format)
+    /// An error naming `limit` when `asked` exceeds `available`.
+    pub(crate) fn within(
+        what: impl FnOnce() -> String,
+        limit: &'static str,
+        asked: u64,
+        available: u64,
+    ) -> Result<()> {
+        if asked > available {
+            Err(Error::limit(what(), limit, asked, available))
+        } else {
+            Ok(())
         }
     }
 }

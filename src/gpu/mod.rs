@@ -1,25 +1,31 @@
 //! The Vulkan layer — the only place with `ash` and `unsafe`. Everything above it
-//! speaks in buffers, textures, pipelines, targets and milliseconds.
+//! speaks in buffers, textures, pipelines, targets and milliseconds. Its errors
+//! speak Vulkan only (a limit that does not fit is `Error::Limit`, naming the
+//! limit); `render/` words them for the user.
 //!
-//! One Vulkan concept per file: `context` (instance, device, queue, validation,
-//! submission, timestamps), `buffer`, `texture`, `shader`, `pipeline`, `target`
-//! (render target and read-back).
+//! One Vulkan concept per file: `context` (instance, device, capabilities,
+//! validation, submission, timestamps), `buffer`, `texture`, `shader`,
+//! `descriptors`, `pipeline` (graphics), `compute`, `target` (render target,
+//! draws and read-back).
 
 pub mod buffer;
+pub mod compute;
 pub mod context;
+pub mod descriptors;
 pub mod pipeline;
 pub mod shader;
 pub mod target;
 pub mod texture;
 
-pub use buffer::{Buffer, BufferUsage, MemoryKind};
-pub use context::{DeviceInfo, Gpu};
+pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
+pub use compute::{ComputeDesc, ComputePipeline, Dispatch};
+pub use context::{Capabilities, DeviceInfo, Gpu};
+pub use descriptors::{Binding, BindingKind};
 pub use pipeline::{
-    AttrFormat, Binding, BindingKind, Blend, Cull, Pipeline, PipelineDesc, VertexAttr,
-    VertexBinding,
+    AttrFormat, Blend, Cull, Depth, Pipeline, PipelineDesc, VertexAttr, VertexBinding,
 };
 pub use shader::{ShaderSource, Stage};
-pub use target::{Draw, Target};
+pub use target::{Draw, DrawCall, Target, TargetDesc};
 pub use texture::{Filter, TexelFormat, Texture, TextureDesc};
 
 use crate::error::Error;
@@ -29,3 +35,12 @@ use ash::vk;
 pub(crate) fn vkerr(what: &'static str) -> impl Fn(vk::Result) -> Error {
     move |r| Error::Device(format!("{what}: {r}"))
 }
+
+/// Every format whose properties `Capabilities` records at open.
+pub(crate) static KNOWN_FORMATS: std::sync::LazyLock<Vec<vk::Format>> =
+    std::sync::LazyLock::new(|| {
+        let mut v: Vec<vk::Format> = TexelFormat::ALL.iter().map(|f| f.vk()).collect();
+        v.extend(AttrFormat::ALL.iter().map(|f| f.vk()));
+        v.push(vk::Format::D32_SFLOAT);
+        v
+    });

@@ -1,10 +1,9 @@
 //! Graphics pipelines described by plain structs: shaders, vertex layout,
-//! culling, blending, descriptor bindings and push constants.
+//! culling, blending, the depth test, descriptor bindings and push constants.
 
-use super::buffer::Buffer;
 use super::context::{Gpu, Shared};
+use super::descriptors::{Binding, BindingKind, DescriptorSet};
 use super::target::Target;
-use super::texture::Texture;
 use super::vkerr;
 use crate::error::{Error, Result};
 use ash::vk;
@@ -23,7 +22,17 @@ pub enum AttrFormat {
 }
 
 impl AttrFormat {
-    fn vk(self) -> vk::Format {
+    pub(crate) const ALL: [AttrFormat; 8] = [
+        AttrFormat::F32x1,
+        AttrFormat::F32x2,
+        AttrFormat::F32x3,
+        AttrFormat::F32x4,
+        AttrFormat::Snorm16x2,
+        AttrFormat::Snorm16x3,
+        AttrFormat::Snorm16x4,
+        AttrFormat::U32x1,
+    ];
+    pub(crate) fn vk(self) -> vk::Format {
         match self {
             AttrFormat::F32x1 => vk::Format::R32_SFLOAT,
             AttrFormat::F32x2 => vk::Format::R32G32_SFLOAT,
@@ -73,12 +82,13 @@ pub enum Cull {
     Front,
 }
 
+/// The depth test of a pass (needs a target with a depth attachment).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BindingKind {
-    /// A combined image sampler read by the fragment stage.
-    Texture,
-    /// A storage buffer read by the vertex and fragment stages.
-    Storage,
+pub enum Depth {
+    /// No depth test (the commutative models).
+    Off,
+    /// Keep the nearest fragment (less), writing its depth (isosurfaces).
+    Nearest,
 }
 
 pub struct PipelineDesc<'a> {
@@ -90,27 +100,16 @@ pub struct PipelineDesc<'a> {
     pub cull: Cull,
     /// Triangle strip (the modern path's 8 vertices per tet) instead of a list.
     pub strip: bool,
+    pub depth: Depth,
     pub bindings: &'a [BindingKind],
     pub push_constant_bytes: u32,
-}
-
-/// A resource bound to a pipeline's descriptor set, in binding order.
-pub enum Binding<'a> {
-    Texture(&'a Texture),
-    Storage {
-        buffer: &'a Buffer,
-        offset: u64,
-        range: u64,
-    },
 }
 
 pub struct Pipeline {
     shared: Rc<Shared>,
     pub(crate) raw: vk::Pipeline,
     pub(crate) layout: vk::PipelineLayout,
-    set_layout: vk::DescriptorSetLayout,
-    pool: vk::DescriptorPool,
-    pub(crate) set: Option<vk::DescriptorSet>,
+    pub(crate) descriptors: DescriptorSet,
     pub(crate) push_bytes: u32,
     pub(crate) vertex_bindings: usize,
 }
@@ -120,13 +119,18 @@ impl Drop for Pipeline {
         // SAFETY: not in use (submissions are synchronous); objects of this device.
         unsafe {
             let d = &self.shared.device;
-            d.destroy_pipeline(self.raw, None);
+            if self.raw != vk::Pipeline::null() {
+                d.destroy_pipeline(self.raw, None);
+            }
             d.destroy_pipeline_layout(self.layout, None);
-            d.destroy_descriptor_pool(self.pool, None);
-            d.destroy_descriptor_set_layout(self.set_layout, None);
         }
     }
 }
+
+/// The stages every graphics binding and push constant is visible to.
+pub(crate) const GRAPHICS_STAGES: vk::ShaderStageFlags = vk::ShaderStageFlags::from_raw(
+    vk::ShaderStageFlags::VERTEX.as_raw() | vk::ShaderStageFlags::FRAGMENT.as_raw(),
+);
 
 impl Gpu {
     /// Builds a pipeline for `target`'s render pass and binds `resources`.
@@ -136,172 +140,43 @@ impl Gpu {
         target: &Target,
         resources: &[Binding],
     ) -> Result<Pipeline> {
-        if resources.len() != desc.bindings.len() {
-            return Err(Error::Device(format!(
-                "pipeline has {} bindings, {} resources given",
-                desc.bindings.len(),
-                resources.len()
-            )));
-        }
-        for r in resources {
-            if let Binding::Storage { range, .. } = r {
-                if *range > self.limits.max_storage_buffer_range as u64 {
-                    return Err(Error::Device(format!(
-                        "a storage-buffer range of {:.1} MB exceeds this device's limit of {:.1} MB (maxStorageBufferRange); the modern path holds 64 bytes of planes per tet, so at most {} tets here",
-                        *range as f64 / 1e6,
-                        self.limits.max_storage_buffer_range as f64 / 1e6,
-                        self.limits.max_storage_buffer_range / 64
-                    )));
-                }
-            }
-        }
-        if desc.push_constant_bytes > self.limits.max_push_constants_size {
-            return Err(Error::Device(format!(
-                "{} bytes of push constants exceed the device's {}",
-                desc.push_constant_bytes, self.limits.max_push_constants_size
-            )));
-        }
         for a in desc.vertex_bindings.iter().flat_map(|b| b.attrs.iter()) {
-            let f = self.format_features(a.format.vk()).buffer_features;
+            let f = self.caps.format(a.format.vk()).buffer_features;
             if !f.contains(vk::FormatFeatureFlags::VERTEX_BUFFER) {
-                return Err(Error::Device(format!(
-                    "this device cannot read vertex attributes of format {:?}",
-                    a.format
-                )));
+                return Err(Error::limit(
+                    format!("vertex attributes of format {:?}", a.format),
+                    "VK_FORMAT_FEATURE_VERTEX_BUFFER_BIT",
+                    1,
+                    0,
+                ));
             }
         }
+        if desc.depth != Depth::Off && !target.has_depth() {
+            return Err(Error::Device(
+                "a depth-tested pipeline needs a target with a depth attachment".into(),
+            ));
+        }
+        let descriptors = self.create_descriptor_set(desc.bindings, resources, GRAPHICS_STAGES)?;
+        let layout =
+            self.create_pipeline_layout(&descriptors, desc.push_constant_bytes, GRAPHICS_STAGES)?;
         let d = self.device();
-        let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let lb: Vec<vk::DescriptorSetLayoutBinding> = desc
-            .bindings
-            .iter()
-            .enumerate()
-            .map(|(i, k)| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(i as u32)
-                    .descriptor_count(1)
-                    .stage_flags(stages)
-                    .descriptor_type(match k {
-                        BindingKind::Texture => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                        BindingKind::Storage => vk::DescriptorType::STORAGE_BUFFER,
-                    })
-            })
-            .collect();
+        let mut p = Pipeline {
+            shared: self.shared.clone(),
+            raw: vk::Pipeline::null(),
+            layout,
+            descriptors,
+            push_bytes: desc.push_constant_bytes,
+            vertex_bindings: desc.vertex_bindings.len(),
+        };
         // SAFETY: object creation on a valid device with create infos pointing at
-        // locals; every object is owned by the returned Pipeline (or destroyed on
-        // the error paths by it, once constructed).
+        // locals; the pipeline is owned by `p`, the shader modules destroyed here.
         unsafe {
-            let set_layout = d
-                .create_descriptor_set_layout(
-                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&lb),
-                    None,
-                )
-                .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
-            let sizes = [
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                    descriptor_count: 4,
-                },
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::STORAGE_BUFFER,
-                    descriptor_count: 4,
-                },
-            ];
-            let pool = d
-                .create_descriptor_pool(
-                    &vk::DescriptorPoolCreateInfo::default()
-                        .max_sets(1)
-                        .pool_sizes(&sizes),
-                    None,
-                )
-                .map_err(vkerr("vkCreateDescriptorPool"))?;
-            let pcr = [vk::PushConstantRange {
-                stage_flags: stages,
-                offset: 0,
-                size: desc.push_constant_bytes,
-            }];
-            let set_layouts = [set_layout];
-            let mut lci = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
-            if desc.push_constant_bytes > 0 {
-                lci = lci.push_constant_ranges(&pcr);
-            }
-            let layout = d
-                .create_pipeline_layout(&lci, None)
-                .map_err(vkerr("vkCreatePipelineLayout"))?;
-            let mut p = Pipeline {
-                shared: self.shared.clone(),
-                raw: vk::Pipeline::null(),
-                layout,
-                set_layout,
-                pool,
-                set: None,
-                push_bytes: desc.push_constant_bytes,
-                vertex_bindings: desc.vertex_bindings.len(),
-            };
-            if !desc.bindings.is_empty() {
-                let set = d
-                    .allocate_descriptor_sets(
-                        &vk::DescriptorSetAllocateInfo::default()
-                            .descriptor_pool(pool)
-                            .set_layouts(&set_layouts),
-                    )
-                    .map_err(vkerr("vkAllocateDescriptorSets"))?[0];
-                let images: Vec<[vk::DescriptorImageInfo; 1]> = resources
-                    .iter()
-                    .map(|r| match r {
-                        Binding::Texture(t) => [vk::DescriptorImageInfo {
-                            sampler: t.sampler,
-                            image_view: t.view,
-                            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                        }],
-                        _ => [vk::DescriptorImageInfo::default()],
-                    })
-                    .collect();
-                let bufs: Vec<[vk::DescriptorBufferInfo; 1]> = resources
-                    .iter()
-                    .map(|r| match r {
-                        Binding::Storage {
-                            buffer,
-                            offset,
-                            range,
-                        } => [vk::DescriptorBufferInfo {
-                            buffer: buffer.raw,
-                            offset: *offset,
-                            range: *range,
-                        }],
-                        _ => [vk::DescriptorBufferInfo::default()],
-                    })
-                    .collect();
-                let writes: Vec<vk::WriteDescriptorSet> = resources
-                    .iter()
-                    .enumerate()
-                    .map(|(i, r)| {
-                        let w = vk::WriteDescriptorSet::default()
-                            .dst_set(set)
-                            .dst_binding(i as u32);
-                        match r {
-                            Binding::Texture(_) => w
-                                .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                                .image_info(&images[i]),
-                            Binding::Storage { .. } => w
-                                .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                                .buffer_info(&bufs[i]),
-                        }
-                    })
-                    .collect();
-                d.update_descriptor_sets(&writes, &[]);
-                p.set = Some(set);
-            }
-            let vs = d
-                .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(desc.vert), None)
-                .map_err(vkerr("vkCreateShaderModule"))?;
-            let fs = match d
-                .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(desc.frag), None)
-            {
+            let vs = self.create_shader_module(desc.vert)?;
+            let fs = match self.create_shader_module(desc.frag) {
                 Ok(f) => f,
                 Err(e) => {
                     d.destroy_shader_module(vs, None);
-                    return Err(vkerr("vkCreateShaderModule")(e));
+                    return Err(e);
                 }
             };
             let stages_ci = [
@@ -428,6 +303,11 @@ impl Gpu {
                 .dst_alpha_blend_factor(da)
                 .color_write_mask(vk::ColorComponentFlags::RGBA)];
             let cb = vk::PipelineColorBlendStateCreateInfo::default().attachments(&att);
+            let on = desc.depth == Depth::Nearest;
+            let ds = vk::PipelineDepthStencilStateCreateInfo::default()
+                .depth_test_enable(on)
+                .depth_write_enable(on)
+                .depth_compare_op(vk::CompareOp::LESS);
             let ci = [vk::GraphicsPipelineCreateInfo::default()
                 .stages(&stages_ci)
                 .vertex_input_state(&vi)
@@ -436,6 +316,7 @@ impl Gpu {
                 .rasterization_state(&rs)
                 .multisample_state(&ms)
                 .color_blend_state(&cb)
+                .depth_stencil_state(&ds)
                 .layout(layout)
                 .render_pass(target.render_pass)
                 .subpass(0)];

@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 pub enum Stage {
     Vertex,
     Fragment,
+    Compute,
 }
 
 /// Where GLSL sources come from: a lookup by file name (the `glsl/` folder).
@@ -46,6 +47,7 @@ pub fn compile(
     let kind = match stage {
         Stage::Vertex => shaderc::ShaderKind::Vertex,
         Stage::Fragment => shaderc::ShaderKind::Fragment,
+        Stage::Compute => shaderc::ShaderKind::Compute,
     };
     let art = compiler
         .compile_into_spirv(&text, kind, name, "main", Some(&opts))

@@ -1,4 +1,5 @@
-//! The render target (one colour attachment), draws into it, and read-back.
+//! The render target (one colour attachment, optionally a depth attachment),
+//! draws into it (plain, indexed or indirect), and read-back.
 
 use super::buffer::Buffer;
 use super::context::{Gpu, Shared};
@@ -11,10 +12,30 @@ use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 use std::rc::Rc;
 
+/// The depth attachment's format (every Vulkan device supports it for depth).
+const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+
+/// What a render target holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TargetDesc {
+    pub width: u32,
+    pub height: u32,
+    pub format: TexelFormat,
+    /// A depth attachment, cleared to 1 (far) each pass.
+    pub depth: bool,
+}
+
+struct DepthImage {
+    image: vk::Image,
+    view: vk::ImageView,
+    alloc: Option<Allocation>,
+}
+
 pub struct Target {
     shared: Rc<Shared>,
     image: vk::Image,
     view: vk::ImageView,
+    depth: Option<DepthImage>,
     pub(crate) render_pass: vk::RenderPass,
     framebuffer: vk::Framebuffer,
     alloc: Option<Allocation>,
@@ -33,9 +54,48 @@ impl Drop for Target {
             d.destroy_render_pass(self.render_pass, None);
             d.destroy_image_view(self.view, None);
             d.destroy_image(self.image, None);
+            if let Some(z) = &self.depth {
+                d.destroy_image_view(z.view, None);
+                d.destroy_image(z.image, None);
+            }
         }
         self.shared.free(self.alloc.take());
+        if let Some(mut z) = self.depth.take() {
+            self.shared.free(z.alloc.take());
+        }
     }
+}
+
+impl Target {
+    pub fn has_depth(&self) -> bool {
+        self.depth.is_some()
+    }
+}
+
+/// How a draw takes its vertices.
+pub enum DrawCall<'a> {
+    /// `count` vertices from `first`, `instances` times.
+    Vertices {
+        count: u32,
+        first: u32,
+        instances: u32,
+        first_instance: u32,
+    },
+    /// `count` u32 indices from `first` in `indices` (at byte `offset`).
+    Indexed {
+        indices: &'a Buffer,
+        offset: u64,
+        count: u32,
+        first: u32,
+        instances: u32,
+    },
+    /// `draws` VkDrawIndirectCommands at byte `offset` of `args` (written by a
+    /// compute pass, say).
+    Indirect {
+        args: &'a Buffer,
+        offset: u64,
+        draws: u32,
+    },
 }
 
 /// One draw of a pass.
@@ -43,47 +103,56 @@ pub struct Draw<'a> {
     pub pipeline: &'a Pipeline,
     /// One (buffer, offset) per vertex binding of the pipeline.
     pub vertex_buffers: &'a [(&'a Buffer, u64)],
-    pub vertex_count: u32,
-    pub first_vertex: u32,
-    /// Instances (1 for a plain draw) and the first instance.
-    pub instances: u32,
-    pub first_instance: u32,
+    pub call: DrawCall<'a>,
     pub push: &'a [u8],
 }
 
 impl Gpu {
-    pub fn create_target(&self, width: u32, height: u32, format: TexelFormat) -> Result<Target> {
+    pub fn create_target(&self, desc: TargetDesc) -> Result<Target> {
+        let TargetDesc {
+            width,
+            height,
+            format,
+            depth,
+        } = desc;
         if format.channels() != 4 {
-            return Err(Error::usage(format!(
-                "framebuffer format {} must be an RGBA format",
+            return Err(Error::Device(format!(
+                "a colour target needs an RGBA format, not {}",
                 format.name()
             )));
         }
         let vf = format.vk();
-        let feats = self.format_features(vf).optimal_tiling_features;
+        let feats = self.caps.format(vf).optimal_tiling_features;
         if !feats.contains(
             vk::FormatFeatureFlags::COLOR_ATTACHMENT
                 | vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND,
         ) {
-            return Err(Error::Device(format!(
-                "this device cannot blend into {} framebuffers",
-                format.name()
-            )));
+            return Err(Error::limit(
+                format!("blending into {} targets", format.name()),
+                "VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BLEND_BIT",
+                1,
+                0,
+            ));
         }
-        let max = self
-            .limits
-            .max_framebuffer_width
-            .min(self.limits.max_framebuffer_height);
-        if width > max || height > max {
-            return Err(Error::usage(format!(
-                "image size {width}×{height} exceeds the device's framebuffer limit {max}"
-            )));
-        }
+        let l = &self.caps.limits;
+        Gpu::within(
+            || "image width".into(),
+            "maxFramebufferWidth",
+            width as u64,
+            l.max_framebuffer_width as u64,
+        )?;
+        Gpu::within(
+            || "image height".into(),
+            "maxFramebufferHeight",
+            height as u64,
+            l.max_framebuffer_height as u64,
+        )?;
         let d = self.device();
         let readback = self.create_buffer(
             width as u64 * height as u64 * format.bytes_per_texel() as u64,
             super::BufferUsage::Readback,
             MemoryLocation::GpuToCpu,
+            None,
             "readback",
         )?;
         // SAFETY: object creation with create infos pointing at locals; all owned
@@ -103,9 +172,42 @@ impl Gpu {
                 .tiling(vk::ImageTiling::OPTIMAL)
                 .usage(vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC)
                 .initial_layout(vk::ImageLayout::UNDEFINED);
-            let super::texture::ImageParts { image, view, alloc } =
-                self.create_image(&ci, vk::ImageViewType::TYPE_2D, "render target")?;
-            let att = [vk::AttachmentDescription::default()
+            let super::texture::ImageParts { image, view, alloc } = self.create_image(
+                &ci,
+                vk::ImageViewType::TYPE_2D,
+                vk::ImageAspectFlags::COLOR,
+                "render target",
+            )?;
+            let mut target = Target {
+                shared: self.shared.clone(),
+                image,
+                view,
+                depth: None,
+                render_pass: vk::RenderPass::null(),
+                framebuffer: vk::Framebuffer::null(),
+                alloc: Some(alloc),
+                readback,
+                width,
+                height,
+                format,
+            };
+            if depth {
+                let zci = ci
+                    .format(DEPTH_FORMAT)
+                    .usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT);
+                let z = self.create_image(
+                    &zci,
+                    vk::ImageViewType::TYPE_2D,
+                    vk::ImageAspectFlags::DEPTH,
+                    "depth attachment",
+                )?;
+                target.depth = Some(DepthImage {
+                    image: z.image,
+                    view: z.view,
+                    alloc: Some(z.alloc),
+                });
+            }
+            let mut att = vec![vk::AttachmentDescription::default()
                 .format(vf)
                 .samples(vk::SampleCountFlags::TYPE_1)
                 .load_op(vk::AttachmentLoadOp::CLEAR)
@@ -114,35 +216,63 @@ impl Gpu {
                 .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
                 .initial_layout(vk::ImageLayout::UNDEFINED)
                 .final_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)];
+            if depth {
+                att.push(
+                    vk::AttachmentDescription::default()
+                        .format(DEPTH_FORMAT)
+                        .samples(vk::SampleCountFlags::TYPE_1)
+                        .load_op(vk::AttachmentLoadOp::CLEAR)
+                        .store_op(vk::AttachmentStoreOp::DONT_CARE)
+                        .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+                        .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+                        .initial_layout(vk::ImageLayout::UNDEFINED)
+                        .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
+                );
+            }
             let refs = [vk::AttachmentReference {
                 attachment: 0,
                 layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
             }];
-            let sub = [vk::SubpassDescription::default()
+            let zref = vk::AttachmentReference {
+                attachment: 1,
+                layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+            };
+            let mut sub0 = vk::SubpassDescription::default()
                 .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
-                .color_attachments(&refs)];
+                .color_attachments(&refs);
+            if depth {
+                sub0 = sub0.depth_stencil_attachment(&zref);
+            }
+            let sub = [sub0];
             let deps = [
                 vk::SubpassDependency::default()
                     .src_subpass(vk::SUBPASS_EXTERNAL)
                     .dst_subpass(0)
                     .src_stage_mask(
                         vk::PipelineStageFlags::TRANSFER
-                            | vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+                            | vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
+                            | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS,
                     )
                     .dst_stage_mask(
                         vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
                             | vk::PipelineStageFlags::VERTEX_INPUT
                             | vk::PipelineStageFlags::VERTEX_SHADER
-                            | vk::PipelineStageFlags::FRAGMENT_SHADER,
+                            | vk::PipelineStageFlags::FRAGMENT_SHADER
+                            | vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS
+                            | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS,
                     )
                     .src_access_mask(
-                        vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::TRANSFER_READ,
+                        vk::AccessFlags::TRANSFER_WRITE
+                            | vk::AccessFlags::TRANSFER_READ
+                            | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
                     )
                     .dst_access_mask(
                         vk::AccessFlags::COLOR_ATTACHMENT_WRITE
                             | vk::AccessFlags::COLOR_ATTACHMENT_READ
                             | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
-                            | vk::AccessFlags::SHADER_READ,
+                            | vk::AccessFlags::SHADER_READ
+                            | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ
+                            | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
                     ),
                 vk::SubpassDependency::default()
                     .src_subpass(0)
@@ -152,7 +282,7 @@ impl Gpu {
                     .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
                     .dst_access_mask(vk::AccessFlags::TRANSFER_READ),
             ];
-            let render_pass = d
+            target.render_pass = d
                 .create_render_pass(
                     &vk::RenderPassCreateInfo::default()
                         .attachments(&att)
@@ -161,11 +291,14 @@ impl Gpu {
                     None,
                 )
                 .map_err(vkerr("vkCreateRenderPass"))?;
-            let views = [view];
-            let framebuffer = d
+            let mut views = vec![view];
+            if let Some(z) = &target.depth {
+                views.push(z.view);
+            }
+            target.framebuffer = d
                 .create_framebuffer(
                     &vk::FramebufferCreateInfo::default()
-                        .render_pass(render_pass)
+                        .render_pass(target.render_pass)
                         .attachments(&views)
                         .width(width)
                         .height(height)
@@ -173,18 +306,7 @@ impl Gpu {
                     None,
                 )
                 .map_err(vkerr("vkCreateFramebuffer"))?;
-            Ok(Target {
-                shared: self.shared.clone(),
-                image,
-                view,
-                render_pass,
-                framebuffer,
-                alloc: Some(alloc),
-                readback,
-                width,
-                height,
-                format,
-            })
+            Ok(target)
         }
     }
 
@@ -199,6 +321,16 @@ impl Gpu {
                     dr.pipeline.push_bytes
                 )));
             }
+            if let DrawCall::Indirect { draws, .. } = dr.call {
+                if draws > 1 && !self.caps.multi_draw_indirect {
+                    return Err(Error::limit(
+                        "several draws in one indirect call",
+                        "multiDrawIndirect",
+                        draws as u64,
+                        1,
+                    ));
+                }
+            }
             if dr.pipeline.vertex_bindings != dr.vertex_buffers.len() {
                 return Err(Error::Device(format!(
                     "{} vertex buffers given, the pipeline reads {}",
@@ -209,9 +341,18 @@ impl Gpu {
         }
         let d = self.device().clone();
         let t = self.submit_timed(|cmd, timer| {
-            let cv = [vk::ClearValue {
-                color: vk::ClearColorValue { float32: clear },
-            }];
+            let cv = [
+                vk::ClearValue {
+                    color: vk::ClearColorValue { float32: clear },
+                },
+                vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue {
+                        depth: 1.0,
+                        stencil: 0,
+                    },
+                },
+            ];
+            let cv = &cv[..1 + target.depth.is_some() as usize];
             let rp = vk::RenderPassBeginInfo::default()
                 .render_pass(target.render_pass)
                 .framebuffer(target.framebuffer)
@@ -222,7 +363,7 @@ impl Gpu {
                         height: target.height,
                     },
                 })
-                .clear_values(&cv);
+                .clear_values(cv);
             // SAFETY: every handle belongs to this device and outlives the
             // (synchronous) submission; push sizes and vertex input were checked.
             unsafe {
@@ -230,7 +371,7 @@ impl Gpu {
                 for dr in draws {
                     let p = dr.pipeline;
                     d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.raw);
-                    if let Some(set) = p.set {
+                    if let Some(set) = p.descriptors.set {
                         d.cmd_bind_descriptor_sets(
                             cmd,
                             vk::PipelineBindPoint::GRAPHICS,
@@ -244,7 +385,7 @@ impl Gpu {
                         d.cmd_push_constants(
                             cmd,
                             p.layout,
-                            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                            super::pipeline::GRAPHICS_STAGES,
                             0,
                             dr.push,
                         );
@@ -255,13 +396,40 @@ impl Gpu {
                         let offs: Vec<u64> = dr.vertex_buffers.iter().map(|(_, o)| *o).collect();
                         d.cmd_bind_vertex_buffers(cmd, 0, &bufs, &offs);
                     }
-                    d.cmd_draw(
-                        cmd,
-                        dr.vertex_count,
-                        dr.instances,
-                        dr.first_vertex,
-                        dr.first_instance,
-                    );
+                    match &dr.call {
+                        DrawCall::Vertices {
+                            count,
+                            first,
+                            instances,
+                            first_instance,
+                        } => d.cmd_draw(cmd, *count, *instances, *first, *first_instance),
+                        DrawCall::Indexed {
+                            indices,
+                            offset,
+                            count,
+                            first,
+                            instances,
+                        } => {
+                            d.cmd_bind_index_buffer(
+                                cmd,
+                                indices.raw,
+                                *offset,
+                                vk::IndexType::UINT32,
+                            );
+                            d.cmd_draw_indexed(cmd, *count, *instances, *first, 0, 0);
+                        }
+                        DrawCall::Indirect {
+                            args,
+                            offset,
+                            draws,
+                        } => d.cmd_draw_indirect(
+                            cmd,
+                            args.raw,
+                            *offset,
+                            *draws,
+                            std::mem::size_of::<vk::DrawIndirectCommand>() as u32,
+                        ),
+                    }
                 }
                 d.cmd_end_render_pass(cmd);
             }

@@ -22,20 +22,17 @@ pub enum TexelFormat {
 }
 
 impl TexelFormat {
-    pub fn parse(s: &str, what: &str) -> Result<TexelFormat> {
-        Ok(match s {
-            "r8" => TexelFormat::R8,
-            "r16" => TexelFormat::R16,
-            "r32f" => TexelFormat::R32f,
-            "rgba8" => TexelFormat::Rgba8,
-            "rgba16f" => TexelFormat::Rgba16f,
-            "rgba32f" => TexelFormat::Rgba32f,
-            other => {
-                return Err(Error::usage(format!(
-                    "{what} '{other}': expected one of r8, r16, r32f, rgba8, rgba16f, rgba32f"
-                )))
-            }
-        })
+    pub const ALL: [TexelFormat; 6] = [
+        TexelFormat::R8,
+        TexelFormat::R16,
+        TexelFormat::R32f,
+        TexelFormat::Rgba8,
+        TexelFormat::Rgba16f,
+        TexelFormat::Rgba32f,
+    ];
+    /// The format of a name (`r8`, …, `rgba32f`).
+    pub fn from_name(s: &str) -> Option<TexelFormat> {
+        TexelFormat::ALL.into_iter().find(|f| f.name() == s)
     }
     pub fn name(self) -> &'static str {
         match self {
@@ -128,13 +125,10 @@ pub enum Filter {
 }
 
 impl Filter {
-    pub fn parse(s: &str) -> Result<Filter> {
-        match s {
-            "linear" => Ok(Filter::Linear),
-            "nearest" => Ok(Filter::Nearest),
-            other => Err(Error::usage(format!(
-                "--min-filter '{other}': expected linear or nearest"
-            ))),
+    pub fn name(self) -> &'static str {
+        match self {
+            Filter::Linear => "linear",
+            Filter::Nearest => "nearest",
         }
     }
 }
@@ -198,7 +192,7 @@ impl Gpu {
             )));
         }
         let format = desc.format.vk();
-        let feats = self.format_features(format).optimal_tiling_features;
+        let feats = self.caps.format(format).optimal_tiling_features;
         let need = vk::FormatFeatureFlags::SAMPLED_IMAGE
             | if desc.filter == Filter::Linear {
                 vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR
@@ -206,23 +200,35 @@ impl Gpu {
                 vk::FormatFeatureFlags::empty()
             };
         if !feats.contains(need) {
-            return Err(Error::Device(format!(
-                "this device cannot sample {} textures with {:?} filtering",
-                desc.format.name(),
-                desc.filter
-            )));
+            return Err(Error::limit(
+                format!(
+                    "sampling {} textures with {} filtering",
+                    desc.format.name(),
+                    desc.filter.name()
+                ),
+                "VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT",
+                1,
+                0,
+            ));
         }
-        let max = if desc.is_3d() {
-            self.limits.max_image_dimension3_d
+        let (max, limit) = if desc.is_3d() {
+            (
+                self.caps.limits.max_image_dimension3_d,
+                "maxImageDimension3D",
+            )
         } else {
-            self.limits.max_image_dimension2_d
+            (
+                self.caps.limits.max_image_dimension2_d,
+                "maxImageDimension2D",
+            )
         };
-        if desc.extent.iter().any(|&e| e > max) {
-            return Err(Error::usage(format!(
-                "texture '{name}' of {:?} texels exceeds the device limit {max}",
-                desc.extent
-            )));
-        }
+        let largest = desc.extent.iter().copied().max().unwrap_or(0);
+        Gpu::within(
+            || format!("texture '{name}'"),
+            limit,
+            largest as u64,
+            max as u64,
+        )?;
         let (ty, view_ty, extent) = if desc.is_3d() {
             (
                 vk::ImageType::TYPE_3D,
@@ -255,7 +261,8 @@ impl Gpu {
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST)
             .initial_layout(vk::ImageLayout::UNDEFINED);
-        let ImageParts { image, view, alloc } = self.create_image(&ci, view_ty, name)?;
+        let ImageParts { image, view, alloc } =
+            self.create_image(&ci, view_ty, vk::ImageAspectFlags::COLOR, name)?;
         let range = vk::ImageSubresourceRange {
             aspect_mask: vk::ImageAspectFlags::COLOR,
             base_mip_level: 0,
@@ -414,12 +421,13 @@ pub(crate) struct ImageParts {
 }
 
 impl Gpu {
-    /// Creates a single-mip colour image (2D or 3D) in device-local memory, bound,
-    /// with a view of all of it. On failure nothing is left behind.
+    /// Creates a single-mip image (2D or 3D, colour or depth) in device-local
+    /// memory, bound, with a view of all of it. On failure nothing is left behind.
     pub(crate) fn create_image(
         &self,
         ci: &vk::ImageCreateInfo,
         view_type: vk::ImageViewType,
+        aspect: vk::ImageAspectFlags,
         name: &str,
     ) -> Result<ImageParts> {
         let d = self.device();
@@ -453,7 +461,7 @@ impl Gpu {
             }
         };
         let range = vk::ImageSubresourceRange {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
+            aspect_mask: aspect,
             base_mip_level: 0,
             level_count: 1,
             base_array_layer: 0,

@@ -42,15 +42,6 @@ pub enum VertexFormat {
 }
 
 impl VertexFormat {
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "f32" => Ok(VertexFormat::F32),
-            "i16" => Ok(VertexFormat::I16),
-            other => Err(Error::usage(format!(
-                "--vertex-format '{other}': expected f32 or i16"
-            ))),
-        }
-    }
     pub fn name(self) -> &'static str {
         match self {
             VertexFormat::F32 => "f32",
@@ -67,16 +58,6 @@ pub enum EdgeFix {
 }
 
 impl EdgeFix {
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "off" => Ok(EdgeFix::Off),
-            "on" => Ok(EdgeFix::On),
-            "full" => Ok(EdgeFix::Full),
-            other => Err(Error::usage(format!(
-                "--edge-fix '{other}': expected off, on or full"
-            ))),
-        }
-    }
     pub fn name(self) -> &'static str {
         match self {
             EdgeFix::Off => "off",

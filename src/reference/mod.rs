@@ -253,7 +253,7 @@ impl Reference {
         height: usize,
         p: &Params,
     ) -> Result<Image> {
-        let frame = camera.frame()?;
+        let view = camera.view(width, height)?;
         let mut img = Image::new(width, height, [0.0; 4]);
         let start = Instant::now();
         let bar = indicatif::ProgressBar::with_draw_target(
@@ -272,7 +272,7 @@ impl Reference {
             .enumerate()
             .for_each_init(Vec::new, |segs, (j, row)| {
                 for (i, px) in row.iter_mut().enumerate() {
-                    let (o, d) = camera.ray(&frame, i, j, width, height);
+                    let (o, d) = view.ray(i, j);
                     let v = self.integrate(o, d, p, segs);
                     *px = v.map(|x| x as f32);
                 }

@@ -1,16 +1,16 @@
 //! What the GPU paths share: blending per model, the storage scales of
-//! unit-range formats and their undoing on read-back, the depth range, and the
-//! report of a GPU render.
+//! unit-range formats and their undoing on read-back, the depth range, the
+//! pre-integration table, the stats of a GPU path and the words for device limits.
 
-use super::options::GpuOptions;
-use super::Report;
-use crate::camera::{Camera, Frame};
-use crate::gpu::Blend;
+use super::options::Knobs;
+use super::PathStats;
+use crate::camera::Frame;
+use crate::error::Limit;
+use crate::gpu::{Blend, Buffer, Gpu, MemoryKind};
 use crate::image::Image;
 use crate::optics::tf::TransferFunction;
 use crate::optics::Model;
 use glam::DVec3;
-use std::collections::BTreeMap;
 
 /// The models the GPU paths draw without sorting (commutative compositing, §5).
 pub fn unsorted_model(model: Model) -> bool {
@@ -131,58 +131,78 @@ pub fn clear_for(model: Model) -> [f32; 4] {
     }
 }
 
-/// Timings and sizes of one GPU render, turned into the report.
-pub struct GpuRun<'a> {
-    pub path: &'a str,
-    pub device: &'a crate::gpu::DeviceInfo,
+/// What a GPU path built: sizes and the one-time passes' times.
+#[derive(Debug, Clone, Copy)]
+pub struct GpuStats {
     pub tets: usize,
     pub bytes_per_tet: f64,
     pub buffer_bytes: u64,
-    pub device_local: bool,
+    /// GPU: the upload of the one buffer, the textures' upload.
     pub upload_ms: f64,
     pub build_ms: f64,
-    pub draw_ms: f64,
-    pub readback_ms: f64,
-    pub cpu_ms: BTreeMap<String, f64>,
-    pub notes: Vec<String>,
+    /// CPU: the view-independent layout, the tables.
+    pub layout_cpu_ms: f64,
+    pub tables_cpu_ms: f64,
 }
 
-impl GpuRun<'_> {
-    pub fn report(self, scene: &crate::scene::Scene, camera: Camera) -> Report {
-        let gpu_ms: BTreeMap<String, f64> = [
-            ("upload", self.upload_ms),
-            ("build", self.build_ms),
-            ("draw", self.draw_ms),
-            ("readback", self.readback_ms),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-        let draw_s = (self.draw_ms / 1e3).max(1e-12);
-        Report {
-            device: self.device.name.clone(),
-            driver: self.device.driver.clone(),
-            path: self.path.into(),
-            model: scene.model.name().into(),
-            mesh: scene.source.describe(),
+impl GpuStats {
+    /// The stats of a path whose one buffer is `buffer`, asked for in `memory`.
+    pub fn path_stats(
+        &self,
+        gpu: &Gpu,
+        buffer: &Buffer,
+        memory: MemoryKind,
+        notes: Vec<String>,
+    ) -> PathStats {
+        let mut notes = notes;
+        if memory == MemoryKind::Host && gpu.caps.host_only_memory_types == 0 {
+            notes.push(format!(
+                "host memory asked for, but this device has no memory type that is host-visible and not device-local: the buffer is {}",
+                buffer.memory_flags_name()
+            ));
+        }
+        PathStats {
+            device: gpu.info.clone(),
             tets: self.tets,
-            size: [scene.width, scene.height],
-            camera: Some(camera),
-            gpu_ms: Some(gpu_ms),
-            cpu_ms: Some(self.cpu_ms),
-            tets_per_s: self.tets as f64 / draw_s,
             bytes_per_tet: self.bytes_per_tet,
             buffer_bytes: self.buffer_bytes,
-            mb_per_s: self.buffer_bytes as f64 / 1e6 / draw_s,
-            device_local: self.device_local,
-            validation: self.device.validation,
-            notes: self.notes,
+            device_local: buffer.device_local,
+            memory_flags: buffer.memory_flags_name(),
+            preprocess: vec![
+                ("layout", self.layout_cpu_ms, false),
+                ("tables", self.tables_cpu_ms, false),
+                ("upload", self.upload_ms, true),
+                ("build", self.build_ms, true),
+            ],
+            notes,
         }
     }
 }
 
+/// The user's sentence for a device limit any GPU path can meet: which flag
+/// to change.
+pub fn advise(l: &Limit) -> Option<String> {
+    Some(
+        match l.limit {
+            "maxFramebufferWidth" | "maxFramebufferHeight" => "use a smaller --size",
+            "maxImageDimension3D" | "maxImageDimension2D" => {
+                "use a smaller --min-texture or --table"
+            }
+            "maxMemoryAllocationSize" => {
+                "use a smaller mesh, or --vertex-format i16 on the legacy path"
+            }
+            "VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT" => {
+                "choose another --min-format, --table-format or --min-filter nearest"
+            }
+            "VK_FORMAT_FEATURE_COLOR_ATTACHMENT_BLEND_BIT" => "choose another --framebuffer",
+            _ => return None,
+        }
+        .to_string(),
+    )
+}
+
 /// The note naming the table a model uses, if any.
-pub fn table_note(model: Model, opts: &GpuOptions) -> Option<String> {
+pub fn table_note(model: Model, opts: &Knobs) -> Option<String> {
     crate::optics::tables::Table::dims_for(model).map(|d| {
         format!(
             "pre-integration table {d}D, {} texels per axis, {}",
@@ -207,7 +227,7 @@ pub fn table_texture(
     model: Model,
     prep: &super::Prepared,
     density: f64,
-    opts: &GpuOptions,
+    opts: &Knobs,
 ) -> crate::error::Result<TableTexture> {
     use crate::optics::tables::{coord_map, Table};
     let t0 = std::time::Instant::now();
@@ -249,9 +269,4 @@ pub fn table_texture(
         gpu_ms,
         cpu_ms,
     })
-}
-
-/// Push-constant bytes from f32 values.
-pub fn push_bytes(v: &[f32]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }

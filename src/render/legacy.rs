@@ -3,25 +3,94 @@
 //! vertex program computing per-vertex ray parameters, the 3D minimum texture
 //! and the dependent-lookup chain, one draw call for the whole mesh, unsorted.
 
-use super::common::{blend_for, clear_for, push_bytes, table_texture, Scales, Sphere};
-use super::options::{ComponentSelect, GpuOptions};
-use super::{glsl, Prepared};
+use super::common::{
+    blend_for, clear_for, table_texture, unsorted_model, GpuStats, Scales, Sphere,
+};
+use super::options::{ComponentSelect, Knobs};
+use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
-use crate::error::{Error, Result};
+use crate::error::{Error, Limit, Result};
 use crate::gpu::{
-    self, Binding, BindingKind, Cull, Draw, Gpu, MemoryKind, PipelineDesc, ShaderSource, Stage,
-    Target, Texture, TextureDesc,
+    self, Binding, BindingKind, Cull, Depth, Draw, DrawCall, Gpu, PipelineDesc, ShaderSource,
+    Stage, Target, TargetDesc, Texture, TextureDesc,
 };
 use crate::image::Image;
 use crate::layout::legacy::{self as layout, EdgeFix, VertexFormat};
 use crate::optics::tables;
 use crate::optics::Model;
+use crate::scene::Scene;
+use bytemuck::{Pod, Zeroable};
 use glam::DMat4;
 use std::time::Instant;
 
+pub static PATH: PathEntry = PathEntry {
+    name: "legacy",
+    gpu: true,
+    build,
+    advise,
+};
+
+fn advise(l: &Limit) -> Option<String> {
+    match l.limit {
+        "maxMemoryAllocationSize" => Some(
+            "the legacy records take 720 bytes per tet (456 with --vertex-format i16); use i16 records or a smaller mesh".into(),
+        ),
+        _ => super::common::advise(l),
+    }
+}
+
+pub const ORTHO_ONLY: &str = "the legacy path is orthographic only, as on the GeForce3 (§4: t_i is linear across a face only under parallel projection); use --path modern for perspective";
+
+/// What the legacy path cannot do, as clear errors, before anything is built.
+fn check(scene: &Scene, prep: &Prepared) -> Result<()> {
+    if !unsorted_model(scene.model) {
+        return Err(Error::usage(format!("the legacy path renders thickness, emission, absorption and mip (unsorted, §5); '{}' needs the reference path", scene.model.name())));
+    }
+    if !prep.camera.is_ortho() {
+        return Err(Error::usage(ORTHO_ONLY));
+    }
+    if !scene.knobs.clip.is_empty() {
+        return Err(Error::usage(
+            "clip planes need the modern path (--path modern)",
+        ));
+    }
+    if scene.knobs.integration.is_some() {
+        return Err(Error::usage(
+            "--integration applies to the modern path; the legacy path always uses the tables",
+        ));
+    }
+    Ok(())
+}
+
+fn build<'a>(
+    session: &'a Session,
+    scene: &Scene,
+    prep: &'a Prepared,
+) -> Result<Box<dyn RenderPath + 'a>> {
+    check(scene, prep)?;
+    Ok(Box::new(LegacyRenderer::new(session.gpu()?, scene, prep)?))
+}
+
+/// Push constants, mirrored by `Push` in glsl/legacy_push.glsl (128 bytes, the
+/// Vulkan minimum).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Push {
+    /// World (relative to the layout origin) → clip, column-major.
+    clip_from_world: [f32; 16],
+    /// xyz: unit ray direction d; w: the large value B (units of q).
+    view_dir_big: [f32; 4],
+    /// scalar → table coordinate (a, b); length → table coordinate (a, b).
+    coords: [f32; 4],
+    /// i16 records: q_max, g_max, s_min, s_range.
+    decode: [f32; 4],
+    /// x: output scale; y, z: minimum-texture texel-centre map (N−1)/N, 0.5/N.
+    misc: [f32; 4],
+}
+
 /// Everything built once per scene; a frame only changes push constants.
-pub struct LegacyRenderer {
-    pub gpu: Gpu,
+pub struct LegacyRenderer<'g> {
+    gpu: &'g Gpu,
     buffer: gpu::Buffer,
     /// Offset of each vertex array in the one buffer.
     offsets: Vec<u64>,
@@ -36,34 +105,15 @@ pub struct LegacyRenderer {
     decode: layout::Decode,
     coords: [f64; 4],
     scales: Scales,
-    big_value: f64,
-    min_n: u32,
     sphere: Sphere,
     vertex_count: u32,
-    pub tets: usize,
-    pub bytes_per_tet: usize,
-    pub buffer_bytes: u64,
-    pub device_local: bool,
-    /// The one-time passes.
-    pub timings: super::Timings,
-    opts: GpuOptions,
+    stats: GpuStats,
+    knobs: Knobs,
 }
 
-pub const ORTHO_ONLY: &str = "the legacy path is orthographic only, as on the GeForce3 (§4: t_i is linear across a face only under parallel projection); use --path modern for perspective";
-
-impl LegacyRenderer {
-    pub fn new(
-        prep: &Prepared,
-        model: Model,
-        density: f64,
-        width: usize,
-        height: usize,
-        opts: &GpuOptions,
-        memory: MemoryKind,
-    ) -> Result<LegacyRenderer> {
-        if !super::common::unsorted_model(model) {
-            return Err(Error::usage(format!("the legacy path renders thickness, emission, absorption and mip (unsorted, §5); '{}' needs the reference path", model.name())));
-        }
+impl<'g> LegacyRenderer<'g> {
+    pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared) -> Result<LegacyRenderer<'g>> {
+        let (model, density, opts) = (scene.model, scene.density, &scene.knobs);
         let t0 = Instant::now();
         let lay = layout::build(
             &prep.mesh,
@@ -72,12 +122,11 @@ impl LegacyRenderer {
             opts.edge_fix,
         )?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let gpu = Gpu::new(opts.device.as_deref())?;
         let parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
         let (buffer, offsets, upload_ms) = gpu.upload_parts(
             &parts,
             gpu::BufferUsage::Vertex,
-            memory,
+            opts.memory,
             "legacy vertex arrays",
         )?;
         let bindings: Vec<gpu::VertexBinding> =
@@ -105,7 +154,7 @@ impl LegacyRenderer {
             &min_bytes,
             "minimum texture",
         )?;
-        let table = table_texture(&gpu, model, prep, density, opts)?;
+        let table = table_texture(gpu, model, prep, density, opts)?;
         let sphere = Sphere::of_bounds(prep.mesh.bounds());
         let scales = Scales::new(
             model,
@@ -116,7 +165,12 @@ impl LegacyRenderer {
             table.scale,
         );
 
-        let target = gpu.create_target(width as u32, height as u32, opts.framebuffer)?;
+        let target = gpu.create_target(TargetDesc {
+            width: scene.width as u32,
+            height: scene.height as u32,
+            format: opts.framebuffer,
+            depth: false,
+        })?;
         let mut defines: Vec<(String, String)> =
             vec![(format!("MODEL_{}", model.name().to_uppercase()), "1".into())];
         if opts.vertex_format == VertexFormat::I16 {
@@ -148,13 +202,13 @@ impl LegacyRenderer {
             blend: blend_for(model),
             cull: Cull::Back,
             strip: false,
+            depth: Depth::Off,
             bindings: &kinds,
-            push_constant_bytes: PUSH_BYTES,
+            push_constant_bytes: std::mem::size_of::<Push>() as u32,
         };
         let pipeline = gpu.create_pipeline(&desc, &target, &res)?;
         drop(res);
         Ok(LegacyRenderer {
-            device_local: buffer.device_local,
             gpu,
             buffer,
             offsets,
@@ -168,15 +222,13 @@ impl LegacyRenderer {
             decode,
             coords: table.coords,
             scales,
-            big_value: opts.big_value,
-            min_n: n,
-            opts: opts.clone(),
+            knobs: opts.clone(),
             sphere,
             vertex_count,
-            tets,
-            bytes_per_tet,
-            buffer_bytes,
-            timings: super::Timings {
+            stats: GpuStats {
+                tets,
+                bytes_per_tet: bytes_per_tet as f64,
+                buffer_bytes,
                 upload_ms,
                 build_ms: min_ms + table.gpu_ms,
                 layout_cpu_ms,
@@ -185,121 +237,135 @@ impl LegacyRenderer {
         })
     }
 
-    fn push_constants(&self, camera: &Camera) -> Result<Vec<u8>> {
-        let f = camera.frame()?;
+    fn push_constants(&self, camera: &Camera) -> Result<Push> {
+        if !camera.is_ortho() {
+            return Err(Error::usage(ORTHO_ONLY));
+        }
+        let view = camera.view(self.target.width as usize, self.target.height as usize)?;
+        let f = view.frame;
         let (near, far) = self.sphere.depth_range(&f, 0.0);
-        let m = camera.clip_from_world(
-            self.target.width as usize,
-            self.target.height as usize,
-            near,
-            far,
-        )? * DMat4::from_translation(self.decode.origin);
+        let m = view.clip_from_world(near, far) * DMat4::from_translation(self.decode.origin);
         let d = -f.w;
-        let n = self.min_n as f64;
-        let mut v: Vec<f32> = m.to_cols_array().iter().map(|&x| x as f32).collect();
-        v.extend([d.x, d.y, d.z, self.big_value].map(|x| x as f32));
-        v.extend(self.coords.map(|x| x as f32));
-        v.extend(
-            [
+        let n = self.knobs.min_texture as f64;
+        let f32x4 = |v: [f64; 4]| v.map(|x| x as f32);
+        Ok(Push {
+            clip_from_world: m.to_cols_array().map(|x| x as f32),
+            view_dir_big: f32x4([d.x, d.y, d.z, self.knobs.big_value]),
+            coords: f32x4(self.coords),
+            decode: f32x4([
                 self.decode.q_max,
                 self.decode.g_max,
                 self.decode.s_min,
                 self.decode.s_range,
-            ]
-            .map(|x| x as f32),
-        );
-        // The combiner's scale (folded into tc3 by the vertex program) and the
-        // texel-centre map of the minimum texture, (N − 1)/N and 0.5/N.
-        v.extend([self.scales.out_scale(), (n - 1.0) / n, 0.5 / n, 0.0].map(|x| x as f32));
-        Ok(push_bytes(&v))
+            ]),
+            // The combiner's scale (folded into tc3 by the vertex program) and the
+            // texel-centre map of the minimum texture, (N − 1)/N and 0.5/N.
+            misc: f32x4([self.scales.out_scale(), (n - 1.0) / n, 0.5 / n, 0.0]),
+        })
     }
 
     /// What a report should say about this configuration.
-    pub fn notes(&self) -> Vec<String> {
-        let o = &self.opts;
+    fn notes(&self) -> Vec<String> {
+        let o = &self.knobs;
         let mut v = vec![format!(
-            "legacy: {} records, edge fix {}, B = {}, minimum texture {}³ {} ({:?}), framebuffer {}",
+            "legacy: {} records, edge fix {}, B = {}, minimum texture {}³ {} ({}), framebuffer {}",
             o.vertex_format.name(),
             o.edge_fix.name(),
             o.big_value,
             o.min_texture,
             o.min_format.name(),
-            o.min_filter,
+            o.min_filter.name(),
             o.framebuffer.name()
         )];
         v.extend(super::common::table_note(self.model, o));
         v
     }
 
+    /// One draw of every vertex of the mesh from `arrays`.
+    fn draw_all(
+        &self,
+        pipeline: &gpu::Pipeline,
+        arrays: &[(&gpu::Buffer, u64)],
+        clear: [f32; 4],
+        push: &[u8],
+    ) -> Result<f64> {
+        let draw = Draw {
+            pipeline,
+            vertex_buffers: arrays,
+            call: DrawCall::Vertices {
+                count: self.vertex_count,
+                first: 0,
+                instances: 1,
+                first_instance: 0,
+            },
+            push,
+        };
+        self.gpu.draw(&self.target, clear, &[draw])
+    }
+}
+
+impl RenderPath for LegacyRenderer<'_> {
     /// Draws one frame for `camera` (orthographic only); returns the GPU draw time (ms).
-    pub fn draw(&mut self, camera: &Camera) -> Result<f64> {
-        if !camera.is_ortho() {
-            return Err(Error::usage(ORTHO_ONLY));
-        }
+    fn draw(&mut self, camera: &Camera) -> Result<f64> {
         let push = self.push_constants(camera)?;
         let arrays: Vec<(&gpu::Buffer, u64)> =
             self.offsets.iter().map(|&o| (&self.buffer, o)).collect();
-        let draw = Draw {
-            pipeline: &self.pipeline,
-            vertex_buffers: &arrays,
-            vertex_count: self.vertex_count,
-            first_vertex: 0,
-            instances: 1,
-            first_instance: 0,
-            push: &push,
-        };
-        self.gpu.draw(&self.target, clear_for(self.model), &[draw])
+        self.draw_all(
+            &self.pipeline,
+            &arrays,
+            clear_for(self.model),
+            bytemuck::bytes_of(&push),
+        )
     }
 
     /// Draws the same vertices and triangles with a pass-through shader and no
     /// texture fetch: the rasterization ceiling of this device (GPU ms).
-    pub fn draw_ceiling(&mut self, camera: &Camera) -> Result<f64> {
-        if !camera.is_ortho() {
-            return Err(Error::usage(ORTHO_ONLY));
-        }
-        if self.ceiling.is_none() {
-            let src = ShaderSource {
-                lookup: &glsl::lookup,
-            };
-            let vert = gpu::shader::compile(&src, "ceiling.vert", Stage::Vertex, &[])?;
-            let frag = gpu::shader::compile(&src, "ceiling.frag", Stage::Fragment, &[])?;
-            let bindings = [self.position_binding.clone()];
-            let desc = PipelineDesc {
-                vert: &vert,
-                frag: &frag,
-                vertex_bindings: &bindings,
-                blend: gpu::Blend::Add,
-                cull: Cull::Back,
-                strip: false,
-                bindings: &[],
-                push_constant_bytes: 64,
-            };
-            self.ceiling = Some(self.gpu.create_pipeline(&desc, &self.target, &[])?);
-        }
-        let push = self.push_constants(camera)?;
-        let arrays = [(&self.buffer, self.offsets[0])];
-        let pipeline = self
-            .ceiling
-            .as_ref()
-            .ok_or_else(|| Error::Device("no ceiling pipeline".into()))?;
-        let draw = Draw {
-            pipeline,
-            vertex_buffers: &arrays,
-            vertex_count: self.vertex_count,
-            first_vertex: 0,
-            instances: 1,
-            first_instance: 0,
-            push: &push[..64],
-        };
-        self.gpu.draw(&self.target, [0.0; 4], &[draw])
+    fn draw_ceiling(&mut self, camera: &Camera) -> Option<Result<f64>> {
+        Some((|| {
+            let push = self.push_constants(camera)?;
+            if self.ceiling.is_none() {
+                let src = ShaderSource {
+                    lookup: &glsl::lookup,
+                };
+                let vert = gpu::shader::compile(&src, "ceiling.vert", Stage::Vertex, &[])?;
+                let frag = gpu::shader::compile(&src, "ceiling.frag", Stage::Fragment, &[])?;
+                let bindings = [self.position_binding.clone()];
+                let desc = PipelineDesc {
+                    vert: &vert,
+                    frag: &frag,
+                    vertex_bindings: &bindings,
+                    blend: gpu::Blend::Add,
+                    cull: Cull::Back,
+                    strip: false,
+                    depth: Depth::Off,
+                    bindings: &[],
+                    push_constant_bytes: std::mem::size_of_val(&push.clip_from_world) as u32,
+                };
+                self.ceiling = Some(self.gpu.create_pipeline(&desc, &self.target, &[])?);
+            }
+            let pipeline = self
+                .ceiling
+                .as_ref()
+                .ok_or_else(|| Error::Device("no ceiling pipeline".into()))?;
+            let arrays = [(&self.buffer, self.offsets[0])];
+            self.draw_all(
+                pipeline,
+                &arrays,
+                [0.0; 4],
+                bytemuck::bytes_of(&push.clip_from_world),
+            )
+        })())
     }
 
     /// Reads the image back, in GUIDE.md §4 values.
-    pub fn read(&mut self) -> Result<(Image, f64)> {
+    fn read(&mut self) -> Result<(Image, f64)> {
         let (px, ms) = self.gpu.readback(&mut self.target)?;
         let (w, h) = (self.target.width as usize, self.target.height as usize);
         Ok((self.scales.to_values(self.model, px, w, h), ms))
     }
-}
 
-const PUSH_BYTES: u32 = 128;
+    fn stats(&self) -> PathStats {
+        self.stats
+            .path_stats(self.gpu, &self.buffer, self.knobs.memory, self.notes())
+    }
+}

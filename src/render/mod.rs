@@ -1,28 +1,156 @@
-//! Rendering a resolved scene on one of the paths, and the report every path
-//! prints (GUIDE.md §7: `render --json`).
+//! Rendering a resolved scene on one of the registered paths, and the report
+//! every path prints (GUIDE.md §7: `render --json`).
+//!
+//! A path is a [`RenderPath`]: built once from the view-independent data of a
+//! scene, then drawn for any camera. [`PATHS`] registers them; adding a path is
+//! a new file here plus one line there (docs/architecture.md has the recipe).
+//! GPU paths borrow the one [`Gpu`] of a [`Session`].
 
 pub mod common;
 pub mod glsl;
 pub mod legacy;
 pub mod modern;
 pub mod options;
+pub mod reference;
 
 use crate::camera::Camera;
-use crate::error::{Error, Result};
-use crate::gpu::MemoryKind;
+use crate::error::{Error, Limit, Result};
+use crate::gpu::{DeviceInfo, Gpu};
 use crate::image::Image;
-
 use crate::mesh::TetMesh;
 use crate::optics::tf::TransferFunction;
-use crate::reference::{Params, Reference};
-use crate::scene::{PathKind, Scene};
-use common::GpuRun;
-use legacy::LegacyRenderer;
-use modern::{Integration, ModernRenderer};
-use options::GpuOptions;
+use crate::scene::Scene;
 use serde::Serialize;
+use std::cell::OnceCell;
 use std::collections::BTreeMap;
 use std::time::Instant;
+
+/// The paths, by name. Adding a path: a file under `src/render/` with its
+/// `PathEntry`, and one line here.
+pub static PATHS: [&PathEntry; 3] = [&legacy::PATH, &modern::PATH, &reference::PATH];
+
+/// A registered render path.
+pub struct PathEntry {
+    /// Its `--path` name.
+    pub name: &'static str,
+    /// Whether it draws on the GPU (else it never opens a device).
+    pub gpu: bool,
+    /// Builds the view-independent data of a scene (checking first what the path
+    /// cannot do, as clear errors).
+    pub build: for<'a> fn(&'a Session, &Scene, &'a Prepared) -> Result<Box<dyn RenderPath + 'a>>,
+    /// The user's sentence for a device limit this path's data ran into.
+    pub advise: fn(&Limit) -> Option<String>,
+}
+
+impl std::fmt::Debug for PathEntry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PathEntry({})", self.name)
+    }
+}
+
+impl PartialEq for PathEntry {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
+    }
+}
+
+/// The registered path of a name.
+pub fn path_entry(name: &str) -> Result<&'static PathEntry> {
+    PATHS
+        .iter()
+        .copied()
+        .find(|p| p.name == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = PATHS.iter().map(|p| p.name).collect();
+            Error::usage(format!("unknown path '{name}' ({})", names.join(", ")))
+        })
+}
+
+/// A path built for one scene: draws frames for any camera.
+pub trait RenderPath {
+    /// Draws one frame for `camera`; returns the draw pass's time (GPU ms from
+    /// timestamps; CPU ms for a CPU path).
+    fn draw(&mut self, camera: &Camera) -> Result<f64>;
+    /// The last frame in GUIDE.md §4 values, and the read-back time (ms).
+    fn read(&mut self) -> Result<(Image, f64)>;
+    /// What the path built and what a report should say about it.
+    fn stats(&self) -> PathStats;
+    /// Draws the same triangles with a pass-through shader: the device's raster
+    /// ceiling for this path's geometry, where it has one.
+    fn draw_ceiling(&mut self, _camera: &Camera) -> Option<Result<f64>> {
+        None
+    }
+}
+
+/// What a built path reports: sizes, where its data lives, its preprocessing.
+#[derive(Debug, Clone)]
+pub struct PathStats {
+    pub device: DeviceInfo,
+    /// Tets drawn per frame.
+    pub tets: usize,
+    pub bytes_per_tet: f64,
+    pub buffer_bytes: u64,
+    pub device_local: bool,
+    /// The buffer's memory-type flags (`DEVICE_LOCAL|HOST_VISIBLE…`), empty for CPU paths.
+    pub memory_flags: String,
+    /// One-time preprocessing stages: name, ms, and whether timed on the GPU.
+    pub preprocess: Vec<(&'static str, f64, bool)>,
+    pub notes: Vec<String>,
+}
+
+impl PathStats {
+    /// All preprocessing (CPU and GPU stages), ms.
+    pub fn preprocess_ms(&self) -> f64 {
+        self.preprocess.iter().map(|p| p.1).sum()
+    }
+}
+
+/// The device of a run, opened on first use and borrowed by every GPU path:
+/// `render`, `bench`, `sweep` and the viewer open it once per process. This is
+/// the one place a Vulkan device is opened.
+pub struct Session {
+    device: Option<String>,
+    gpu: OnceCell<Gpu>,
+}
+
+impl Session {
+    /// A session for the first device whose name contains `device` (else the best).
+    pub fn new(device: Option<String>) -> Session {
+        Session {
+            device,
+            gpu: OnceCell::new(),
+        }
+    }
+    /// The device, opened now if it is not yet.
+    pub fn gpu(&self) -> Result<&Gpu> {
+        if self.gpu.get().is_none() {
+            let g = Gpu::new(self.device.as_deref())?;
+            let _ = self.gpu.set(g);
+        }
+        self.gpu
+            .get()
+            .ok_or_else(|| Error::Device("the device did not open".into()))
+    }
+    /// The device if a path opened it.
+    pub fn opened(&self) -> Option<&Gpu> {
+        self.gpu.get()
+    }
+    /// An error if the device's validation layer reported anything.
+    pub fn check_validation(&self) -> Result<()> {
+        self.opened().map_or(Ok(()), |g| g.check_validation())
+    }
+    /// Whether a scene's `--device` agrees with this session's.
+    pub fn serves(&self, device: &Option<String>) -> Result<()> {
+        if device.is_some() && *device != self.device {
+            return Err(Error::usage(format!(
+                "--device {}: one run uses one device ({})",
+                device.as_deref().unwrap_or_default(),
+                self.device.as_deref().unwrap_or("the default")
+            )));
+        }
+        Ok(())
+    }
+}
 
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct Report {
@@ -46,6 +174,9 @@ pub struct Report {
     /// Vertex/storage data read per frame / draw time.
     pub mb_per_s: f64,
     pub device_local: bool,
+    /// The memory-type flags of the path's buffer.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub memory_flags: String,
     /// Whether the Vulkan validation layer was on (and reported nothing).
     pub validation: bool,
     /// Anything the user should know (a knob that does not apply, a limitation).
@@ -111,6 +242,11 @@ pub struct Prepared {
 }
 
 pub fn prepare(scene: &Scene) -> Result<Prepared> {
+    if scene.model == crate::optics::Model::Iso && scene.isovalues.is_empty() {
+        return Err(Error::usage(
+            "the iso model needs isovalues (--iso V[:R,G,B]; scene file: isovalues = [[value, r, g, b], …])",
+        ));
+    }
     let t0 = Instant::now();
     let mesh = scene.source.load()?;
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -122,11 +258,6 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     };
     let tf = scene.transfer_function(scalar_range);
     let camera = scene.camera.resolve(&mesh);
-    if scene.model == crate::optics::Model::Iso && scene.isovalues.is_empty() {
-        return Err(Error::usage(
-            "the iso model needs isovalues (scene file: isovalues = [[value, r, g, b], …])",
-        ));
-    }
     Ok(Prepared {
         mesh,
         scalar,
@@ -137,233 +268,85 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     })
 }
 
-pub fn reference_params(scene: &Scene, tf: &TransferFunction) -> Params {
-    Params {
-        model: scene.model,
-        tf: tf.clone(),
-        density: scene.density,
-        isovalues: scene.isovalues.clone(),
-        lights: scene.lights.clone(),
-        tolerance: scene.tolerance,
-        clip: scene.settings.clip.clone().unwrap_or_default(),
+/// Builds a scene's path on `session`'s device, a device limit worded for the user.
+pub fn build<'a>(
+    session: &'a Session,
+    scene: &Scene,
+    prep: &'a Prepared,
+) -> Result<Box<dyn RenderPath + 'a>> {
+    if scene.path.gpu {
+        session.serves(&scene.knobs.device)?;
     }
+    (scene.path.build)(session, scene, prep).map_err(|e| e.advise(scene.path.advise))
 }
 
-/// Renders with the exact CPU reference.
-pub fn render_reference(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
-    let t0 = Instant::now();
-    let r = Reference::new(&prep.mesh, prep.scalar.as_deref());
-    let build_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let t1 = Instant::now();
-    let image = r.render(
-        &prep.camera,
-        scene.width,
-        scene.height,
-        &reference_params(scene, &prep.tf),
-    )?;
-    let render_ms = t1.elapsed().as_secs_f64() * 1e3;
-    let mut cpu = BTreeMap::new();
-    cpu.insert("load".to_string(), prep.load_ms);
-    cpu.insert("build".to_string(), build_ms);
-    cpu.insert("render".to_string(), render_ms);
-    let report = Report {
-        device: "CPU".into(),
-        driver: format!("reference f64, {} threads", rayon::current_num_threads()),
-        path: PathKind::Reference.name().into(),
-        model: scene.model.name().into(),
-        mesh: scene.source.describe(),
-        tets: prep.mesh.tets.len(),
-        size: [scene.width, scene.height],
-        camera: Some(prep.camera),
-        cpu_ms: Some(cpu),
-        tets_per_s: prep.mesh.tets.len() as f64 / (render_ms / 1e3),
-        ..Default::default()
-    };
-    Ok(RenderOutput { image, report })
-}
-
-fn gpu_cpu_ms(prep: &Prepared, layout_ms: f64, tables_ms: f64) -> BTreeMap<String, f64> {
-    [
-        ("load", prep.load_ms),
-        ("layout", layout_ms),
-        ("tables", tables_ms),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect()
-}
-
-/// What the legacy path cannot do, as clear errors.
-fn check_legacy(scene: &Scene, prep: &Prepared) -> Result<()> {
-    if !prep.camera.is_ortho() {
-        return Err(Error::usage(legacy::ORTHO_ONLY));
-    }
-    if scene.settings.clip.as_ref().is_some_and(|c| !c.is_empty()) {
-        return Err(Error::usage(
-            "clip planes need the modern path (--path modern)",
-        ));
-    }
-    if scene.settings.integration.is_some() {
-        return Err(Error::usage(
-            "--integration applies to the modern path; the legacy path always uses the tables",
-        ));
-    }
-    Ok(())
-}
-
-/// Renders with a GPU path (legacy or modern): build, draw, read back, report.
-pub fn render_gpu(scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
-    if scene.path == PathKind::Legacy {
-        check_legacy(scene, prep)?;
-    }
-    let mut r = gpu_renderer(scene, prep, MemoryKind::Device)?;
+/// Renders one frame of a prepared scene on `session` and reports it.
+pub fn render_with(session: &Session, scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
+    let mut r = build(session, scene, prep)?;
     let draw_ms = r.draw(&prep.camera)?;
     let (image, readback_ms) = r.read()?;
-    r.gpu().check_validation()?;
-    let mut notes = r.notes();
-    if prep.mesh.report.degenerate > 0 {
-        notes.push(format!(
-            "{} degenerate tets skipped",
-            prep.mesh.report.degenerate
-        ));
-    }
-    let t = r.timings();
-    let run = GpuRun {
-        path: scene.path.name(),
-        device: &r.gpu().info,
-        tets: r.tets(),
-        bytes_per_tet: r.bytes_per_tet(),
-        buffer_bytes: r.buffer_bytes(),
-        device_local: r.device_local(),
-        upload_ms: t.upload_ms,
-        build_ms: t.build_ms,
-        draw_ms,
-        readback_ms,
-        cpu_ms: gpu_cpu_ms(prep, t.layout_cpu_ms, t.tables_cpu_ms),
-        notes,
-    };
+    session.check_validation()?;
+    let stats = r.stats();
     Ok(RenderOutput {
         image,
-        report: run.report(scene, prep.camera),
+        report: report(scene, prep, &stats, draw_ms, readback_ms),
     })
 }
 
 /// Renders a scene on its path.
 pub fn render(scene: &Scene) -> Result<RenderOutput> {
     let prep = prepare(scene)?;
-    match scene.path {
-        PathKind::Reference => render_reference(scene, &prep),
-        PathKind::Legacy | PathKind::Modern => render_gpu(scene, &prep),
-    }
+    render_with(&Session::new(scene.knobs.device.clone()), scene, &prep)
 }
 
-/// GPU times of the one-time passes and CPU times of the preprocessing (ms).
-#[derive(Debug, Clone, Copy)]
-pub struct Timings {
-    pub upload_ms: f64,
-    pub build_ms: f64,
-    pub layout_cpu_ms: f64,
-    pub tables_cpu_ms: f64,
-}
-
-/// A GPU renderer of either path, built once and drawn many times (the
-/// benchmark turns the camera between frames; the buffer never changes).
-pub enum Renderer {
-    Legacy(Box<LegacyRenderer>),
-    Modern(Box<ModernRenderer>),
-}
-
-impl Renderer {
-    pub fn draw(&mut self, camera: &Camera) -> Result<f64> {
-        match self {
-            Renderer::Legacy(r) => r.draw(camera),
-            Renderer::Modern(r) => r.draw(camera),
-        }
+/// The report of one frame: GPU paths time the draw and read-back on the GPU,
+/// CPU paths the render on the CPU.
+pub fn report(
+    scene: &Scene,
+    prep: &Prepared,
+    stats: &PathStats,
+    draw_ms: f64,
+    readback_ms: f64,
+) -> Report {
+    let mut cpu: BTreeMap<String, f64> = BTreeMap::new();
+    let mut gpu: BTreeMap<String, f64> = BTreeMap::new();
+    cpu.insert("load".into(), prep.load_ms);
+    for &(k, v, on_gpu) in &stats.preprocess {
+        let into = if on_gpu { &mut gpu } else { &mut cpu };
+        into.insert(k.into(), v);
     }
-    pub fn read(&mut self) -> Result<(Image, f64)> {
-        match self {
-            Renderer::Legacy(r) => r.read(),
-            Renderer::Modern(r) => r.read(),
-        }
+    if scene.path.gpu {
+        gpu.insert("draw".into(), draw_ms);
+        gpu.insert("readback".into(), readback_ms);
+    } else {
+        cpu.insert("render".into(), draw_ms);
     }
-    pub fn gpu(&self) -> &crate::gpu::Gpu {
-        match self {
-            Renderer::Legacy(r) => &r.gpu,
-            Renderer::Modern(r) => &r.gpu,
-        }
+    let mut notes = stats.notes.clone();
+    if prep.mesh.report.degenerate > 0 {
+        notes.push(format!(
+            "{} degenerate tets skipped",
+            prep.mesh.report.degenerate
+        ));
     }
-    pub fn tets(&self) -> usize {
-        match self {
-            Renderer::Legacy(r) => r.tets,
-            Renderer::Modern(r) => r.tets,
-        }
-    }
-    pub fn bytes_per_tet(&self) -> f64 {
-        match self {
-            Renderer::Legacy(r) => r.bytes_per_tet as f64,
-            Renderer::Modern(r) => r.bytes_per_tet,
-        }
-    }
-    pub fn buffer_bytes(&self) -> u64 {
-        match self {
-            Renderer::Legacy(r) => r.buffer_bytes,
-            Renderer::Modern(r) => r.buffer_bytes,
-        }
-    }
-    pub fn device_local(&self) -> bool {
-        match self {
-            Renderer::Legacy(r) => r.device_local,
-            Renderer::Modern(r) => r.device_local,
-        }
-    }
-    pub fn notes(&self) -> Vec<String> {
-        match self {
-            Renderer::Legacy(r) => r.notes(),
-            Renderer::Modern(r) => r.notes(),
-        }
-    }
-    /// The one-time passes' times.
-    pub fn timings(&self) -> Timings {
-        match self {
-            Renderer::Legacy(r) => r.timings,
-            Renderer::Modern(r) => r.timings,
-        }
-    }
-    /// Preprocessing: CPU layout + table building and the GPU upload/build passes (ms).
-    pub fn preprocess_ms(&self) -> f64 {
-        let t = self.timings();
-        t.layout_cpu_ms + t.tables_cpu_ms + t.upload_ms + t.build_ms
-    }
-}
-
-/// Builds the GPU renderer of a scene's path (legacy or modern).
-pub fn gpu_renderer(scene: &Scene, prep: &Prepared, memory: MemoryKind) -> Result<Renderer> {
-    let opts = GpuOptions::from_settings(&scene.settings)?;
-    match scene.path {
-        PathKind::Legacy => Ok(Renderer::Legacy(Box::new(LegacyRenderer::new(
-            prep,
-            scene.model,
-            scene.density,
-            scene.width,
-            scene.height,
-            &opts,
-            memory,
-        )?))),
-        PathKind::Modern => {
-            let integration = Integration::parse(scene.settings.integration.as_deref())?;
-            let clip = scene.settings.clip.clone().unwrap_or_default();
-            Ok(Renderer::Modern(Box::new(ModernRenderer::new(
-                prep,
-                scene.model,
-                scene.density,
-                scene.width,
-                scene.height,
-                &opts,
-                integration,
-                &clip,
-                memory,
-            )?)))
-        }
-        PathKind::Reference => Err(Error::usage("the reference path is not a GPU path")),
+    let draw_s = (draw_ms / 1e3).max(1e-12);
+    Report {
+        device: stats.device.name.clone(),
+        driver: stats.device.driver.clone(),
+        path: scene.path.name.into(),
+        model: scene.model.name().into(),
+        mesh: scene.source.describe(),
+        tets: stats.tets,
+        size: [scene.width, scene.height],
+        camera: Some(prep.camera),
+        gpu_ms: scene.path.gpu.then_some(gpu),
+        cpu_ms: Some(cpu),
+        tets_per_s: stats.tets as f64 / draw_s,
+        bytes_per_tet: stats.bytes_per_tet,
+        buffer_bytes: stats.buffer_bytes,
+        mb_per_s: stats.buffer_bytes as f64 / 1e6 / draw_s,
+        device_local: stats.device_local,
+        memory_flags: stats.memory_flags.clone(),
+        validation: stats.device.validation,
+        notes,
     }
 }

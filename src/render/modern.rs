@@ -4,56 +4,96 @@
 //! as well as orthographic, the camera inside the mesh, clip planes, and table
 //! or closed-form integration.
 
-use super::common::{blend_for, clear_for, push_bytes, table_texture, Scales, Sphere};
-use super::options::GpuOptions;
-use super::{glsl, Prepared};
-use crate::camera::{Camera, Projection};
-use crate::error::{Error, Result};
+use super::common::{
+    blend_for, clear_for, table_texture, unsorted_model, GpuStats, Scales, Sphere,
+};
+use super::options::{Integration, Knobs};
+use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
+use crate::camera::Camera;
+use crate::error::{Error, Limit, Result};
 use crate::gpu::{
-    self, Binding, BindingKind, Cull, Draw, Gpu, MemoryKind, PipelineDesc, ShaderSource, Stage,
-    Target, Texture,
+    self, Binding, BindingKind, Cull, Depth, Draw, DrawCall, Gpu, PipelineDesc, ShaderSource,
+    Stage, Target, TargetDesc, Texture,
 };
 use crate::image::Image;
 use crate::layout::modern::{self as layout, STRIP_VERTICES_PER_TET};
-use crate::optics::tf::TransferFunction;
 use crate::optics::Model;
+use crate::scene::Scene;
+use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 use std::collections::HashMap;
 use std::time::Instant;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Integration {
-    /// The pre-integrated tables of the legacy path.
-    Table,
-    /// Closed forms per TF piece in the fragment shader (no table; exact up to f32).
-    Analytic,
+pub static PATH: PathEntry = PathEntry {
+    name: "modern",
+    gpu: true,
+    build,
+    advise,
+};
+
+fn advise(l: &Limit) -> Option<String> {
+    match l.limit {
+        "maxStorageBufferRange" => Some(format!(
+            "the modern path holds 64 bytes of planes per tet, so at most {} tets fit this device; use --path legacy --vertex-format i16",
+            l.available / 64
+        )),
+        _ => super::common::advise(l),
+    }
 }
 
-impl Integration {
-    pub fn parse(s: Option<&str>) -> Result<Integration> {
-        match s {
-            None | Some("table") => Ok(Integration::Table),
-            Some("analytic") => Ok(Integration::Analytic),
-            Some(other) => Err(Error::usage(format!(
-                "--integration '{other}': expected table or analytic"
-            ))),
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            Integration::Table => "table",
-            Integration::Analytic => "analytic",
-        }
-    }
+fn build<'a>(
+    session: &'a Session,
+    scene: &Scene,
+    prep: &'a Prepared,
+) -> Result<Box<dyn RenderPath + 'a>> {
+    Ok(Box::new(ModernRenderer::new(session.gpu()?, scene, prep)?))
 }
 
 /// Near-plane depth of perspective views, as a fraction of the bounding radius.
 pub const PERSPECTIVE_NEAR: f64 = 1e-4;
+/// The most TF points the analytic integration's uniform block holds.
+pub const MAX_TF_POINTS: usize = 256;
 
-pub struct ModernRenderer {
-    pub gpu: Gpu,
+/// Push constants, mirrored by `Push` in glsl/modern_common.glsl: the camera
+/// frame of GUIDE.md §3 relative to the layout origin.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Push {
+    /// xyz: eye E; w: near-plane depth.
+    eye_near: [f32; 4],
+    /// xyz: u; w: x scale (the view's clip scale sx).
+    u_sx: [f32; 4],
+    /// xyz: v; w: y scale (sy).
+    v_sy: [f32; 4],
+    /// xyz: w (the camera looks along −w); w: far-plane depth.
+    w_far: [f32; 4],
+    /// scalar → table coordinate (a, b); length → table coordinate (a, b).
+    coords: [f32; 4],
+    /// x: output scale; y: density k; z, w: image width, height.
+    misc: [f32; 4],
+}
+
+/// The per-scene constants (std140), mirrored by `SceneConstants` in
+/// glsl/modern_common.glsl: values, never `#define`s.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Constants {
+    /// The reference's tie-break direction for rays in a shared face (xyz).
+    tie_break: [f32; 4],
+    /// x: clip planes; y: TF points.
+    counts: [u32; 4],
+    /// Clip planes relative to the layout origin, unit normals.
+    clip: [[f32; 4]; super::options::MAX_CLIP_PLANES],
+    /// TF positions, four to a vec4.
+    tf_s: [[f32; 4]; MAX_TF_POINTS / 4],
+    /// TF colours (r, g, b, a).
+    tf_c: [[f32; 4]; MAX_TF_POINTS],
+}
+
+pub struct ModernRenderer<'g> {
+    gpu: &'g Gpu,
     buffer: gpu::Buffer,
-    /// (offset, size) of the points, tets, planes and linear arrays.
+    /// (offset, size) of the points, tets, planes, linear arrays and constants.
     ranges: Vec<(u64, u64)>,
     table: Option<Texture>,
     target: Target,
@@ -67,77 +107,56 @@ pub struct ModernRenderer {
     sphere: Sphere,
     /// For choosing the cells the near plane cuts: drawn tets' vertex indices and points.
     tets_cpu: Vec<[u32; 4]>,
-    points_cpu: Vec<DVec3>,
-    pub tets: usize,
-    pub bytes_per_tet: f64,
-    pub buffer_bytes: u64,
-    pub device_local: bool,
-    /// The one-time passes.
-    pub timings: super::Timings,
+    points: &'g [DVec3],
+    stats: GpuStats,
     /// Cells drawn by the near-plane pass in the last frame.
     pub near_cells: usize,
-    opts: GpuOptions,
+    knobs: Knobs,
     integration: Integration,
-    clip_count: usize,
 }
 
-fn glsl_float(x: f64) -> String {
-    let x = x as f32;
-    if x.is_finite() {
-        format!("{x:e}")
-    } else {
-        "0.0".into()
+/// The per-scene constants of a scene (clip planes relative to `origin`).
+fn constants(
+    scene: &Scene,
+    prep: &Prepared,
+    origin: DVec3,
+    integration: Integration,
+) -> Result<Constants> {
+    let mut c = Constants::zeroed();
+    let tb = crate::reference::TIE_BREAK;
+    c.tie_break = [tb.x as f32, tb.y as f32, tb.z as f32, 0.0];
+    let clip = &scene.knobs.clip;
+    for (dst, p) in c.clip.iter_mut().zip(clip) {
+        // Relative to the layout origin: A·(x' + o) + D = A·x' + (A·o + D).
+        let a = DVec3::new(p[0], p[1], p[2]);
+        let len = a.length().max(1e-300);
+        let d = a.dot(origin) + p[3];
+        *dst = [p[0] / len, p[1] / len, p[2] / len, d / len].map(|x| x as f32);
     }
+    let tf = &prep.tf.points;
+    if integration == Integration::Analytic {
+        if tf.len() > MAX_TF_POINTS {
+            return Err(Error::usage(format!(
+                "--integration analytic holds at most {MAX_TF_POINTS} transfer-function points, this one has {}; use --integration table",
+                tf.len()
+            )));
+        }
+        for (i, (s, col)) in tf.iter().enumerate() {
+            c.tf_s[i / 4][i % 4] = *s as f32;
+            c.tf_c[i] = col.map(|x| x as f32);
+        }
+    }
+    c.counts = [clip.len() as u32, tf.len() as u32, 0, 0];
+    Ok(c)
 }
 
-/// `TF_N`, `TF_S`, `TF_C`: the TF's knots as GLSL array initializers.
-fn tf_defines(tf: &TransferFunction) -> Vec<(String, String)> {
-    let s: Vec<String> = tf.points.iter().map(|p| glsl_float(p.0)).collect();
-    let c: Vec<String> = tf
-        .points
-        .iter()
-        .map(|p| {
-            format!(
-                "vec4({})",
-                p.1.iter()
-                    .map(|&x| glsl_float(x))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        })
-        .collect();
-    vec![
-        ("TF_N".into(), tf.points.len().to_string()),
-        (
-            "TF_S".into(),
-            format!("float[{}]({})", s.len(), s.join(", ")),
-        ),
-        (
-            "TF_C".into(),
-            format!("vec4[{}]({})", c.len(), c.join(", ")),
-        ),
-    ]
-}
-
-impl ModernRenderer {
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        prep: &Prepared,
-        model: Model,
-        density: f64,
-        width: usize,
-        height: usize,
-        opts: &GpuOptions,
-        integration: Integration,
-        clip: &[[f64; 4]],
-        memory: MemoryKind,
-    ) -> Result<ModernRenderer> {
-        if !super::common::unsorted_model(model) {
+impl<'g> ModernRenderer<'g> {
+    pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ModernRenderer<'g>> {
+        let (model, density, knobs) = (scene.model, scene.density, &scene.knobs);
+        if !unsorted_model(model) {
             return Err(Error::usage(format!("the modern path renders thickness, emission, absorption and mip (unsorted); '{}' needs the reference path", model.name())));
         }
-        if clip.len() > 16 {
-            return Err(Error::usage("at most 16 clip planes"));
-        }
+        let integration = knobs.integration.unwrap_or(Integration::Table);
         let t0 = Instant::now();
         let scalar = if model.uses_scalar() {
             prep.scalar.as_deref()
@@ -145,33 +164,23 @@ impl ModernRenderer {
             None
         };
         let lay = layout::build(&prep.mesh, scalar)?;
+        let consts = constants(scene, prep, lay.origin, integration)?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let gpu = Gpu::new(opts.device.as_deref())?;
-        let largest = [
-            lay.points.len(),
-            lay.tets.len(),
-            lay.planes.len(),
-            lay.linear.len(),
-        ]
-        .into_iter()
-        .max()
-        .unwrap_or(0) as u64;
-        if largest > gpu.max_storage_range() {
-            return Err(Error::Device(format!(
-                "the modern path's largest array ({:.1} MB: 64 bytes of planes per tet) exceeds this device's storage-buffer range of {:.1} MB; at most {} tets here",
-                largest as f64 / 1e6,
-                gpu.max_storage_range() as f64 / 1e6,
-                gpu.max_storage_range() / 64
-            )));
-        }
-        let mut parts: Vec<&[u8]> = vec![&lay.points, &lay.tets, &lay.planes];
+        // Bindings 0–4 (glsl/modern_common.glsl): points, tets, planes, the
+        // constants, and the linear fields where the model uses a scalar.
+        let mut parts: Vec<&[u8]> = vec![
+            &lay.points,
+            &lay.tets,
+            &lay.planes,
+            bytemuck::bytes_of(&consts),
+        ];
         if !lay.linear.is_empty() {
             parts.push(&lay.linear);
         }
         let (buffer, offsets, upload_ms) = gpu.upload_parts(
             &parts,
             gpu::BufferUsage::Storage,
-            memory,
+            knobs.memory,
             "modern per-tet arrays",
         )?;
         let ranges: Vec<(u64, u64)> = offsets
@@ -184,17 +193,20 @@ impl ModernRenderer {
             .iter()
             .map(|&t| prep.mesh.tets[t as usize])
             .collect();
-        let points_cpu = prep.mesh.points.clone();
-        let (tets, bytes_per_tet, buffer_bytes, origin) = (
-            lay.drawn.len(),
-            lay.bytes_per_tet(),
-            lay.bytes() as u64,
-            lay.origin,
-        );
+        let stats = GpuStats {
+            tets: lay.drawn.len(),
+            bytes_per_tet: lay.bytes_per_tet(),
+            buffer_bytes: lay.bytes() as u64,
+            upload_ms,
+            build_ms: 0.0,
+            layout_cpu_ms,
+            tables_cpu_ms: 0.0,
+        };
+        let origin = lay.origin;
         drop(lay);
 
         let table = if integration == Integration::Table {
-            Some(table_texture(&gpu, model, prep, density, opts)?)
+            Some(table_texture(gpu, model, prep, density, knobs)?)
         } else {
             None
         };
@@ -205,58 +217,31 @@ impl ModernRenderer {
             &prep.tf,
             density,
             &sphere,
-            opts.framebuffer.is_unorm(),
+            knobs.framebuffer.is_unorm(),
             table_scale,
         );
         let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
-        let target = gpu.create_target(width as u32, height as u32, opts.framebuffer)?;
+        let target = gpu.create_target(TargetDesc {
+            width: scene.width as u32,
+            height: scene.height as u32,
+            format: knobs.framebuffer,
+            depth: false,
+        })?;
 
+        // Variants only: the model, the integration, whether clip planes exist.
         let mut defines: Vec<(String, String)> =
             vec![(format!("MODEL_{}", model.name().to_uppercase()), "1".into())];
         if integration == Integration::Analytic {
             defines.push(("INTEGRATION_ANALYTIC".into(), "1".into()));
-            defines.extend(tf_defines(&prep.tf));
         }
-        // The reference's tie-break for rays lying in a shared face, so both agree.
-        let tb = crate::reference::TIE_BREAK;
-        defines.push((
-            "TIE_BREAK".into(),
-            format!(
-                "vec3({}, {}, {})",
-                glsl_float(tb.x),
-                glsl_float(tb.y),
-                glsl_float(tb.z)
-            ),
-        ));
-        defines.push(("CLIP_COUNT".into(), clip.len().to_string()));
-        if !clip.is_empty() {
-            // Relative to the layout origin: A·(x' + o) + D = A·x' + (A·o + D).
-            let planes: Vec<String> = clip
-                .iter()
-                .map(|c| {
-                    let a = DVec3::new(c[0], c[1], c[2]);
-                    let len = a.length().max(1e-300);
-                    let d = a.dot(origin) + c[3];
-                    format!(
-                        "vec4({}, {}, {}, {})",
-                        glsl_float(c[0] / len),
-                        glsl_float(c[1] / len),
-                        glsl_float(c[2] / len),
-                        glsl_float(d / len)
-                    )
-                })
-                .collect();
-            defines.push((
-                "CLIP_PLANES".into(),
-                format!("vec4[{}]({})", planes.len(), planes.join(", ")),
-            ));
+        if !knobs.clip.is_empty() {
+            defines.push(("CLIP".into(), "1".into()));
         }
         let (table_tex, table_gpu_ms, table_cpu_ms) = match table {
             Some(t) => (t.texture, t.gpu_ms, t.cpu_ms),
             None => (None, 0.0, 0.0),
         };
         Ok(ModernRenderer {
-            device_local: buffer.device_local,
             gpu,
             buffer,
             ranges,
@@ -271,33 +256,28 @@ impl ModernRenderer {
             scales,
             sphere,
             tets_cpu,
-            points_cpu,
-            tets,
-            bytes_per_tet,
-            buffer_bytes,
-            timings: super::Timings {
-                upload_ms,
+            points: &prep.mesh.points,
+            stats: GpuStats {
                 build_ms: table_gpu_ms,
-                layout_cpu_ms,
                 tables_cpu_ms: table_cpu_ms,
+                ..stats
             },
             near_cells: 0,
-            opts: opts.clone(),
+            knobs: knobs.clone(),
             integration,
-            clip_count: clip.len(),
         })
     }
 
     /// What a report should say about this configuration and the last frame.
-    pub fn notes(&self) -> Vec<String> {
+    fn notes(&self) -> Vec<String> {
         let mut v = vec![format!(
             "modern: integration {}, {} clip planes, framebuffer {}",
             self.integration.name(),
-            self.clip_count,
-            self.opts.framebuffer.name()
+            self.knobs.clip.len(),
+            self.knobs.framebuffer.name()
         )];
         if self.integration == Integration::Table {
-            v.extend(super::common::table_note(self.model, &self.opts));
+            v.extend(super::common::table_note(self.model, &self.knobs));
         }
         if self.near_cells > 0 {
             v.push(format!(
@@ -322,16 +302,34 @@ impl ModernRenderer {
         };
         let vert = gpu::shader::compile(&src, "modern.vert", Stage::Vertex, &defines)?;
         let frag = gpu::shader::compile(&src, "modern.frag", Stage::Fragment, &defines)?;
-        let mut kinds = vec![BindingKind::Storage; self.ranges.len()];
+        let mut kinds = vec![
+            BindingKind::Storage,
+            BindingKind::Storage,
+            BindingKind::Storage,
+            BindingKind::Uniform,
+        ];
         let mut res: Vec<Binding> = self
             .ranges
             .iter()
-            .map(|&(offset, range)| Binding::Storage {
-                buffer: &self.buffer,
-                offset,
-                range,
+            .enumerate()
+            .map(|(i, &(offset, range))| {
+                let buffer = &self.buffer;
+                if i == 3 {
+                    Binding::Uniform {
+                        buffer,
+                        offset,
+                        range,
+                    }
+                } else {
+                    Binding::Storage {
+                        buffer,
+                        offset,
+                        range,
+                    }
+                }
             })
             .collect();
+        kinds.resize(res.len(), BindingKind::Storage);
         if let Some(t) = &self.table {
             kinds.push(BindingKind::Texture);
             res.push(Binding::Texture(t));
@@ -343,8 +341,9 @@ impl ModernRenderer {
             blend: blend_for(self.model),
             cull: if near_pass { Cull::Front } else { Cull::Back },
             strip: true,
+            depth: Depth::Off,
             bindings: &kinds,
-            push_constant_bytes: PUSH_BYTES,
+            push_constant_bytes: std::mem::size_of::<Push>() as u32,
         };
         let p = self.gpu.create_pipeline(&desc, &self.target, &res)?;
         self.pipelines.insert((perspective, near_pass), p);
@@ -352,16 +351,14 @@ impl ModernRenderer {
     }
 
     /// Ranges of drawn tets that straddle the near plane at view depth `near`.
-    fn near_ranges(&self, camera: &Camera, near: f64) -> Result<Vec<(u32, u32)>> {
-        let f = camera.frame()?;
-        let dist = (f.eye - self.sphere.centre).dot(f.w);
+    fn near_ranges(&self, view: &crate::camera::View, near: f64) -> Vec<(u32, u32)> {
+        let dist = view.depth(self.sphere.centre);
         if dist - self.sphere.radius > near {
-            return Ok(Vec::new()); // the whole mesh is beyond the near plane
+            return Vec::new(); // the whole mesh is beyond the near plane
         }
-        let depth = |p: DVec3| (f.eye - p).dot(f.w);
         let mut ranges: Vec<(u32, u32)> = Vec::new();
         for (i, t) in self.tets_cpu.iter().enumerate() {
-            let z = t.map(|v| depth(self.points_cpu[v as usize]));
+            let z = t.map(|v| view.depth(self.points[v as usize]));
             let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if lo < near && hi >= near {
@@ -371,37 +368,35 @@ impl ModernRenderer {
                 }
             }
         }
-        Ok(ranges)
+        ranges
     }
+}
 
-    pub fn draw(&mut self, camera: &Camera) -> Result<f64> {
-        let persp = !camera.is_ortho();
-        let f = camera.frame()?;
+impl RenderPath for ModernRenderer<'_> {
+    fn draw(&mut self, camera: &Camera) -> Result<f64> {
+        let (w, h) = (self.target.width as usize, self.target.height as usize);
+        let view = camera.view(w, h)?;
+        let persp = !view.is_ortho();
+        let f = view.frame;
         let near_min = if persp {
             PERSPECTIVE_NEAR * self.sphere.radius
         } else {
             0.0
         };
         let (near, far) = self.sphere.depth_range(&f, near_min);
-        let (w, h) = (self.target.width as f64, self.target.height as f64);
-        let aspect = w / h;
-        let (sx, sy) = match camera.projection {
-            Projection::Ortho { height } => (2.0 / (height * aspect), 2.0 / height),
-            Projection::Perspective { fov_deg } => {
-                let t = (fov_deg.to_radians() * 0.5).tan();
-                (1.0 / (t * aspect), 1.0 / t)
-            }
-        };
+        let [sx, sy] = view.scale;
         let eye = f.eye - self.origin;
-        let mut v: Vec<f32> = Vec::with_capacity(24);
-        v.extend([eye.x, eye.y, eye.z, near].map(|x| x as f32));
-        v.extend([f.u.x, f.u.y, f.u.z, sx].map(|x| x as f32));
-        v.extend([f.v.x, f.v.y, f.v.z, sy].map(|x| x as f32));
-        v.extend([f.w.x, f.w.y, f.w.z, far].map(|x| x as f32));
-        v.extend(self.coords.map(|x| x as f32));
-        v.extend([self.scales.out_scale(), self.density, w, h].map(|x| x as f32));
-        let push = push_bytes(&v);
-        let near_ranges = self.near_ranges(camera, near)?;
+        let f32x4 = |v: [f64; 4]| v.map(|x| x as f32);
+        let push = Push {
+            eye_near: f32x4([eye.x, eye.y, eye.z, near]),
+            u_sx: f32x4([f.u.x, f.u.y, f.u.z, sx]),
+            v_sy: f32x4([f.v.x, f.v.y, f.v.z, sy]),
+            w_far: f32x4([f.w.x, f.w.y, f.w.z, far]),
+            coords: f32x4(self.coords),
+            misc: f32x4([self.scales.out_scale(), self.density, w as f64, h as f64]),
+        };
+        let push = bytemuck::bytes_of(&push);
+        let near_ranges = self.near_ranges(&view, near);
         self.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
         self.pipeline(persp, false)?;
         if !near_ranges.is_empty() {
@@ -411,22 +406,25 @@ impl ModernRenderer {
         // faces, the segment starting at the ray origin or at its true entry);
         // every other cell by the main pass: each cell is counted exactly once.
         let k = STRIP_VERTICES_PER_TET as u32;
+        let strip = |first: u32, count: u32| DrawCall::Vertices {
+            count: count * k,
+            first: first * k,
+            instances: 1,
+            first_instance: 0,
+        };
         let main = &self.pipelines[&(persp, false)];
         let mut draws = Vec::with_capacity(2 * near_ranges.len() + 1);
         let mut next = 0u32;
         for &(first, count) in near_ranges
             .iter()
-            .chain(std::iter::once(&(self.tets as u32, 0)))
+            .chain(std::iter::once(&(self.stats.tets as u32, 0)))
         {
             if first > next {
                 draws.push(Draw {
                     pipeline: main,
                     vertex_buffers: &[],
-                    vertex_count: (first - next) * k,
-                    first_vertex: next * k,
-                    instances: 1,
-                    first_instance: 0,
-                    push: &push,
+                    call: strip(next, first - next),
+                    push,
                 });
             }
             next = first + count;
@@ -436,22 +434,22 @@ impl ModernRenderer {
                 draws.push(Draw {
                     pipeline: np,
                     vertex_buffers: &[],
-                    vertex_count: count * k,
-                    first_vertex: first * k,
-                    instances: 1,
-                    first_instance: 0,
-                    push: &push,
+                    call: strip(first, count),
+                    push,
                 });
             }
         }
         self.gpu.draw(&self.target, clear_for(self.model), &draws)
     }
 
-    pub fn read(&mut self) -> Result<(Image, f64)> {
+    fn read(&mut self) -> Result<(Image, f64)> {
         let (px, ms) = self.gpu.readback(&mut self.target)?;
         let (w, h) = (self.target.width as usize, self.target.height as usize);
         Ok((self.scales.to_values(self.model, px, w, h), ms))
     }
-}
 
-const PUSH_BYTES: u32 = 96;
+    fn stats(&self) -> PathStats {
+        self.stats
+            .path_stats(self.gpu, &self.buffer, self.knobs.memory, self.notes())
+    }
+}

@@ -1,7 +1,8 @@
-//! The GPU paths' knobs, parsed from a scene's settings with their defaults.
+//! The paths' knobs, typed, parsed from a scene's settings with their defaults
+//! and checks: every flag's error names the flag, before any mesh is read.
 
 use crate::error::{Error, Result};
-use crate::gpu::{Filter, TexelFormat};
+use crate::gpu::{Filter, MemoryKind, TexelFormat};
 use crate::layout::legacy::{EdgeFix, VertexFormat};
 use crate::scene::SceneSettings;
 
@@ -13,8 +14,26 @@ pub enum ComponentSelect {
     Arl,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integration {
+    /// The pre-integrated tables of the legacy path.
+    Table,
+    /// Closed forms per TF piece in the fragment shader (no table; exact up to f32).
+    Analytic,
+}
+
+impl Integration {
+    pub fn name(self) -> &'static str {
+        match self {
+            Integration::Table => "table",
+            Integration::Analytic => "analytic",
+        }
+    }
+}
+
+/// Every knob of the paths, typed.
 #[derive(Debug, Clone, PartialEq)]
-pub struct GpuOptions {
+pub struct Knobs {
     pub device: Option<String>,
     pub min_texture: u32,
     pub min_format: TexelFormat,
@@ -26,6 +45,14 @@ pub struct GpuOptions {
     pub edge_fix: EdgeFix,
     pub big_value: f64,
     pub component_select: ComponentSelect,
+    /// `None` = not given (the modern path then uses tables; the legacy path
+    /// refuses a given one).
+    pub integration: Option<Integration>,
+    /// Keep `A·x + B·y + C·z + D ≥ 0`.
+    pub clip: Vec<[f64; 4]>,
+    pub faithful: bool,
+    /// Where the GPU paths' one buffer lives (the benchmark measures both).
+    pub memory: MemoryKind,
 }
 
 /// Defaults (docs/legacy.md explains them): the GeForce3's 128³ 8-bit minimum
@@ -34,48 +61,94 @@ pub struct GpuOptions {
 pub const DEFAULT_MIN_TEXTURE: u32 = 128;
 pub const DEFAULT_TABLE: u32 = 128;
 pub const DEFAULT_BIG_VALUE: f64 = 1000.0;
+/// At most this many clip planes (the modern path's uniform block holds them).
+pub const MAX_CLIP_PLANES: usize = 16;
 
-impl GpuOptions {
-    pub fn from_settings(s: &SceneSettings) -> Result<GpuOptions> {
+/// `value` of `flag` as one of `choices` (name, value).
+pub fn choose<T: Copy>(flag: &str, value: &str, choices: &[(&str, T)]) -> Result<T> {
+    choices
+        .iter()
+        .find(|(n, _)| *n == value)
+        .map(|(_, v)| *v)
+        .ok_or_else(|| {
+            let names: Vec<&str> = choices.iter().map(|(n, _)| *n).collect();
+            Error::usage(format!("{flag} '{value}': expected {}", names.join(", ")))
+        })
+}
+
+/// A texel format of `flag` among `allowed`.
+pub fn texel_format(flag: &str, value: &str, allowed: &[TexelFormat]) -> Result<TexelFormat> {
+    let choices: Vec<(&str, TexelFormat)> = allowed.iter().map(|f| (f.name(), *f)).collect();
+    choose(flag, value, &choices)
+}
+
+pub const SINGLE_CHANNEL: [TexelFormat; 3] = [TexelFormat::R8, TexelFormat::R16, TexelFormat::R32f];
+pub const RGBA: [TexelFormat; 3] = [
+    TexelFormat::Rgba8,
+    TexelFormat::Rgba16f,
+    TexelFormat::Rgba32f,
+];
+
+pub fn vertex_format(value: &str) -> Result<VertexFormat> {
+    choose(
+        "--vertex-format",
+        value,
+        &[("f32", VertexFormat::F32), ("i16", VertexFormat::I16)],
+    )
+}
+pub fn edge_fix(value: &str) -> Result<EdgeFix> {
+    choose(
+        "--edge-fix",
+        value,
+        &[
+            ("off", EdgeFix::Off),
+            ("on", EdgeFix::On),
+            ("full", EdgeFix::Full),
+        ],
+    )
+}
+pub fn integration(value: &str) -> Result<Integration> {
+    choose(
+        "--integration",
+        value,
+        &[
+            ("table", Integration::Table),
+            ("analytic", Integration::Analytic),
+        ],
+    )
+}
+
+impl Knobs {
+    pub fn from_settings(s: &SceneSettings) -> Result<Knobs> {
         let faithful = s.faithful.unwrap_or(false);
-        let fmt = |v: &Option<String>, what: &str, default: TexelFormat| -> Result<TexelFormat> {
+        let fmt = |v: &Option<String>, flag: &str, allowed: &[TexelFormat], default| {
             v.as_deref()
-                .map(|x| TexelFormat::parse(x, what))
+                .map(|x| texel_format(flag, x, allowed))
                 .transpose()
                 .map(|f| f.unwrap_or(default))
         };
-        let min_format = fmt(&s.min_format, "--min-format", TexelFormat::R8)?;
-        if min_format.channels() != 1 {
-            return Err(Error::usage("--min-format must be r8, r16 or r32f"));
-        }
-        let table_format = fmt(
-            &s.table_format,
-            "--table-format",
-            if faithful {
-                TexelFormat::Rgba8
-            } else {
-                TexelFormat::Rgba16f
-            },
+        let rgba_default = if faithful {
+            TexelFormat::Rgba8
+        } else {
+            TexelFormat::Rgba16f
+        };
+        let min_format = fmt(
+            &s.min_format,
+            "--min-format",
+            &SINGLE_CHANNEL,
+            TexelFormat::R8,
         )?;
+        let table_format = fmt(&s.table_format, "--table-format", &RGBA, rgba_default)?;
         let framebuffer = fmt(
             &s.framebuffer,
             "--framebuffer",
+            &RGBA,
             if faithful {
                 TexelFormat::Rgba8
             } else {
                 TexelFormat::Rgba32f
             },
         )?;
-        for (f, what) in [
-            (table_format, "--table-format"),
-            (framebuffer, "--framebuffer"),
-        ] {
-            if f.channels() != 4 {
-                return Err(Error::usage(format!(
-                    "{what} must be rgba8, rgba16f or rgba32f"
-                )));
-            }
-        }
         let min_texture = s.min_texture.unwrap_or(DEFAULT_MIN_TEXTURE);
         if !(2..=512).contains(&min_texture) {
             return Err(Error::usage(format!(
@@ -92,14 +165,33 @@ impl GpuOptions {
                 "--big-value {big_value}: must be in [1, 1e6] (units of the tet's max edge)"
             )));
         }
-        Ok(GpuOptions {
+        let clip = s.clip.clone().unwrap_or_default();
+        if clip.len() > MAX_CLIP_PLANES {
+            return Err(Error::usage(format!(
+                "--clip: at most {MAX_CLIP_PLANES} clip planes, {} given",
+                clip.len()
+            )));
+        }
+        if let Some(c) = clip.iter().find(|c| !(c[0].hypot(c[1]).hypot(c[2]) > 0.0)) {
+            return Err(Error::usage(format!(
+                "--clip {},{},{},{}: the normal A,B,C must not be zero",
+                c[0], c[1], c[2], c[3]
+            )));
+        }
+        Ok(Knobs {
             device: s.device.clone(),
             min_texture,
             min_format,
             min_filter: s
                 .min_filter
                 .as_deref()
-                .map(Filter::parse)
+                .map(|v| {
+                    choose(
+                        "--min-filter",
+                        v,
+                        &[("linear", Filter::Linear), ("nearest", Filter::Nearest)],
+                    )
+                })
                 .transpose()?
                 .unwrap_or(Filter::Linear),
             table,
@@ -108,25 +200,39 @@ impl GpuOptions {
             vertex_format: s
                 .vertex_format
                 .as_deref()
-                .map(VertexFormat::parse)
+                .map(vertex_format)
                 .transpose()?
                 .unwrap_or(VertexFormat::F32),
             edge_fix: s
                 .edge_fix
                 .as_deref()
-                .map(EdgeFix::parse)
+                .map(edge_fix)
                 .transpose()?
                 .unwrap_or(EdgeFix::On),
             big_value,
-            component_select: match s.component_select.as_deref() {
-                None | Some("slt") => ComponentSelect::Slt,
-                Some("arl") => ComponentSelect::Arl,
-                Some(other) => {
-                    return Err(Error::usage(format!(
-                        "--component-select '{other}': expected slt or arl"
-                    )))
-                }
-            },
+            component_select: s
+                .component_select
+                .as_deref()
+                .map(|v| {
+                    choose(
+                        "--component-select",
+                        v,
+                        &[("slt", ComponentSelect::Slt), ("arl", ComponentSelect::Arl)],
+                    )
+                })
+                .transpose()?
+                .unwrap_or(ComponentSelect::Slt),
+            integration: s.integration.as_deref().map(integration).transpose()?,
+            clip,
+            faithful,
+            memory: MemoryKind::Device,
         })
+    }
+
+    /// The GeForce3 formats everywhere (`--faithful`).
+    pub fn set_faithful(&mut self) {
+        self.faithful = true;
+        self.table_format = TexelFormat::Rgba8;
+        self.framebuffer = TexelFormat::Rgba8;
     }
 }

@@ -16,9 +16,15 @@ pub struct Run {
 }
 
 pub fn run(args: &[&str]) -> Run {
+    run_env(args, &[])
+}
+
+/// Runs the binary (validation on) with extra environment variables.
+pub fn run_env(args: &[&str], env: &[(&str, &str)]) -> Run {
     let out = Command::new(bin())
         .args(args)
         .env("CELLPROJ_VALIDATION", "1")
+        .envs(env.iter().copied())
         .output()
         .expect("run cellproj");
     Run {
@@ -163,10 +169,10 @@ pub fn box_thickness(
     lo: glam::DVec3,
     hi: glam::DVec3,
 ) -> Vec<f64> {
-    let f = cam.frame().unwrap();
+    let f = cam.view(w, h).unwrap();
     (0..w * h)
         .map(|k| {
-            let (o, d) = cam.ray(&f, k % w, k / w, w, h);
+            let (o, d) = f.ray(k % w, k / w);
             box_chord(o, d, lo, hi).map(|(a, b)| b - a).unwrap_or(0.0)
         })
         .collect()

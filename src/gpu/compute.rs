@@ -1,0 +1,163 @@
+//! Compute pipelines and timed dispatches: one shader, its descriptor set and
+//! push constants; dispatches in one submission, each made visible to the next
+//! (and to later draws and copies) by a barrier.
+
+use super::context::{Gpu, Shared};
+use super::descriptors::{Binding, BindingKind, DescriptorSet};
+use super::vkerr;
+use crate::error::{Error, Result};
+use ash::vk;
+use std::rc::Rc;
+
+pub struct ComputeDesc<'a> {
+    pub shader: &'a [u32],
+    pub bindings: &'a [BindingKind],
+    pub push_constant_bytes: u32,
+}
+
+pub struct ComputePipeline {
+    shared: Rc<Shared>,
+    raw: vk::Pipeline,
+    layout: vk::PipelineLayout,
+    descriptors: DescriptorSet,
+    push_bytes: u32,
+}
+
+impl Drop for ComputePipeline {
+    fn drop(&mut self) {
+        // SAFETY: not in use (submissions are synchronous); objects of this device.
+        unsafe {
+            let d = &self.shared.device;
+            if self.raw != vk::Pipeline::null() {
+                d.destroy_pipeline(self.raw, None);
+            }
+            d.destroy_pipeline_layout(self.layout, None);
+        }
+    }
+}
+
+/// One dispatch of a compute pipeline.
+pub struct Dispatch<'a> {
+    pub pipeline: &'a ComputePipeline,
+    /// Work groups in x, y, z.
+    pub groups: [u32; 3],
+    pub push: &'a [u8],
+}
+
+impl Gpu {
+    pub fn create_compute_pipeline(
+        &self,
+        desc: &ComputeDesc,
+        resources: &[Binding],
+    ) -> Result<ComputePipeline> {
+        let stage = vk::ShaderStageFlags::COMPUTE;
+        let descriptors = self.create_descriptor_set(desc.bindings, resources, stage)?;
+        let layout = self.create_pipeline_layout(&descriptors, desc.push_constant_bytes, stage)?;
+        let mut p = ComputePipeline {
+            shared: self.shared.clone(),
+            raw: vk::Pipeline::null(),
+            layout,
+            descriptors,
+            push_bytes: desc.push_constant_bytes,
+        };
+        let module = self.create_shader_module(desc.shader)?;
+        let ci = [vk::ComputePipelineCreateInfo::default()
+            .stage(
+                vk::PipelineShaderStageCreateInfo::default()
+                    .stage(stage)
+                    .module(module)
+                    .name(c"main"),
+            )
+            .layout(layout)];
+        // SAFETY: valid device, module and layout; the module is destroyed after
+        // pipeline creation, the pipeline owned by `p`.
+        let res = unsafe {
+            let r = self
+                .device()
+                .create_compute_pipelines(vk::PipelineCache::null(), &ci, None);
+            self.device().destroy_shader_module(module, None);
+            r
+        };
+        p.raw = res.map_err(|(_, e)| vkerr("vkCreateComputePipelines")(e))?[0];
+        Ok(p)
+    }
+
+    /// Runs `dispatches` in order in one submission; returns the GPU time (ms).
+    pub fn dispatch(&self, dispatches: &[Dispatch]) -> Result<f64> {
+        let max = self.caps.limits.max_compute_work_group_count;
+        for ds in dispatches {
+            if ds.push.len() as u32 != ds.pipeline.push_bytes {
+                return Err(Error::Device(format!(
+                    "push constants: {} bytes given, pipeline takes {}",
+                    ds.push.len(),
+                    ds.pipeline.push_bytes
+                )));
+            }
+            for (g, m) in ds.groups.iter().zip(max) {
+                Gpu::within(
+                    || "a dispatch".to_string(),
+                    "maxComputeWorkGroupCount",
+                    *g as u64,
+                    m as u64,
+                )?;
+            }
+        }
+        let d = self.device().clone();
+        let t = self.submit_timed(|cmd, timer| {
+            // SAFETY: every handle belongs to this device and outlives the
+            // (synchronous) submission; push sizes and group counts were checked.
+            unsafe {
+                for ds in dispatches {
+                    let p = ds.pipeline;
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.raw);
+                    if let Some(set) = p.descriptors.set {
+                        d.cmd_bind_descriptor_sets(
+                            cmd,
+                            vk::PipelineBindPoint::COMPUTE,
+                            p.layout,
+                            0,
+                            &[set],
+                            &[],
+                        );
+                    }
+                    if !ds.push.is_empty() {
+                        d.cmd_push_constants(
+                            cmd,
+                            p.layout,
+                            vk::ShaderStageFlags::COMPUTE,
+                            0,
+                            ds.push,
+                        );
+                    }
+                    d.cmd_dispatch(cmd, ds.groups[0], ds.groups[1], ds.groups[2]);
+                    let mb = [vk::MemoryBarrier::default()
+                        .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                        .dst_access_mask(
+                            vk::AccessFlags::SHADER_READ
+                                | vk::AccessFlags::SHADER_WRITE
+                                | vk::AccessFlags::INDIRECT_COMMAND_READ
+                                | vk::AccessFlags::INDEX_READ
+                                | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
+                                | vk::AccessFlags::TRANSFER_READ,
+                        )];
+                    d.cmd_pipeline_barrier(
+                        cmd,
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::PipelineStageFlags::COMPUTE_SHADER
+                            | vk::PipelineStageFlags::DRAW_INDIRECT
+                            | vk::PipelineStageFlags::VERTEX_INPUT
+                            | vk::PipelineStageFlags::VERTEX_SHADER
+                            | vk::PipelineStageFlags::FRAGMENT_SHADER
+                            | vk::PipelineStageFlags::TRANSFER,
+                        vk::DependencyFlags::empty(),
+                        &mb,
+                        &[],
+                        &[],
+                    );
+                }
+            }
+            timer.mark(cmd);
+        })?;
+        Ok(t.iter().sum())
+    }
+}

@@ -1,0 +1,95 @@
+//! The reference as a render path: the exact f64 CPU ray integrator
+//! (`crate::reference`) behind the same interface as the GPU paths, so every
+//! tool that draws a scene can draw it exactly. It never opens a device.
+
+use super::{PathEntry, PathStats, Prepared, RenderPath, Session};
+use crate::camera::Camera;
+use crate::error::Result;
+use crate::gpu::DeviceInfo;
+use crate::image::Image;
+use crate::reference::{Params, Reference};
+use crate::scene::Scene;
+use std::time::Instant;
+
+pub static PATH: PathEntry = PathEntry {
+    name: "reference",
+    gpu: false,
+    build,
+    advise: |_| None,
+};
+
+/// What the reference integrates, from a scene.
+pub fn params(scene: &Scene, prep: &Prepared) -> Params {
+    Params {
+        model: scene.model,
+        tf: prep.tf.clone(),
+        density: scene.density,
+        isovalues: scene.isovalues.clone(),
+        lights: scene.lights.clone(),
+        tolerance: scene.tolerance,
+        clip: scene.knobs.clip.clone(),
+    }
+}
+
+struct ReferencePath {
+    reference: Reference,
+    params: Params,
+    size: (usize, usize),
+    tets: usize,
+    build_ms: f64,
+    image: Option<Image>,
+}
+
+fn build<'a>(
+    _session: &'a Session,
+    scene: &Scene,
+    prep: &'a Prepared,
+) -> Result<Box<dyn RenderPath + 'a>> {
+    let t0 = Instant::now();
+    let reference = Reference::new(&prep.mesh, prep.scalar.as_deref());
+    Ok(Box::new(ReferencePath {
+        reference,
+        params: params(scene, prep),
+        size: (scene.width, scene.height),
+        tets: prep.mesh.tets.len(),
+        build_ms: t0.elapsed().as_secs_f64() * 1e3,
+        image: None,
+    }))
+}
+
+impl RenderPath for ReferencePath {
+    fn draw(&mut self, camera: &Camera) -> Result<f64> {
+        let t = Instant::now();
+        let (w, h) = self.size;
+        self.image = Some(self.reference.render(camera, w, h, &self.params)?);
+        Ok(t.elapsed().as_secs_f64() * 1e3)
+    }
+
+    fn read(&mut self) -> Result<(Image, f64)> {
+        let (w, h) = self.size;
+        let img = self
+            .image
+            .clone()
+            .unwrap_or_else(|| Image::new(w, h, self.params.model.background().map(|x| x as f32)));
+        Ok((img, 0.0))
+    }
+
+    fn stats(&self) -> PathStats {
+        PathStats {
+            device: DeviceInfo {
+                name: "CPU".into(),
+                driver: format!("reference f64, {} threads", rayon::current_num_threads()),
+                api_version: String::new(),
+                validation: false,
+                device_type: "CPU".into(),
+            },
+            tets: self.tets,
+            bytes_per_tet: 0.0,
+            buffer_bytes: 0,
+            device_local: false,
+            memory_flags: String::new(),
+            preprocess: vec![("build", self.build_ms, false)],
+            notes: Vec::new(),
+        }
+    }
+}
