@@ -46,7 +46,7 @@ pub enum Binding<'a> {
 }
 
 impl Binding<'_> {
-    fn kind(&self) -> BindingKind {
+    pub fn kind(&self) -> BindingKind {
         match self {
             Binding::Texture(_) => BindingKind::Texture,
             Binding::Storage { .. } => BindingKind::Storage,

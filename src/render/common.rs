@@ -65,14 +65,16 @@ pub struct Scales {
 }
 
 impl Scales {
+    /// The scales of a scene's model and framebuffer for a mesh of bounding
+    /// `sphere`, with tables stored multiplied by `table_scale`.
     pub fn new(
-        model: Model,
+        scene: &crate::scene::Scene,
         tf: &TransferFunction,
-        density: f64,
         sphere: &Sphere,
-        framebuffer_unorm: bool,
         table_scale: f64,
     ) -> Scales {
+        let (model, density) = (scene.model, scene.density);
+        let framebuffer_unorm = scene.knobs.framebuffer.is_unorm();
         // A bound on a pixel's value: no ray is longer inside than the sphere's diameter.
         let bound = match model {
             Model::Thickness => 2.0 * sphere.radius,
@@ -177,6 +179,74 @@ impl GpuStats {
             notes,
         }
     }
+}
+
+/// The descriptor bindings of a pass, in binding order, with their kinds.
+#[derive(Default)]
+pub struct Bindings<'a> {
+    pub kinds: Vec<crate::gpu::BindingKind>,
+    pub resources: Vec<crate::gpu::Binding<'a>>,
+}
+
+impl<'a> Bindings<'a> {
+    pub fn push(&mut self, b: crate::gpu::Binding<'a>) {
+        self.kinds.push(b.kind());
+        self.resources.push(b);
+    }
+    /// The table, where the model has one.
+    pub fn table(&mut self, t: Option<&'a crate::gpu::Texture>) {
+        if let Some(t) = t {
+            self.push(crate::gpu::Binding::Texture(t));
+        }
+    }
+}
+
+/// The pipeline of a commutative pass (§5): the model's blending, back faces
+/// culled, no depth test, no vertex arrays; callers change what differs.
+pub fn pass_desc<'a>(
+    vert: &'a [u32],
+    frag: &'a [u32],
+    model: Model,
+    bindings: &'a [crate::gpu::BindingKind],
+    push_constant_bytes: usize,
+) -> crate::gpu::PipelineDesc<'a> {
+    crate::gpu::PipelineDesc {
+        vert,
+        frag,
+        vertex_bindings: &[],
+        blend: blend_for(model),
+        cull: crate::gpu::Cull::Back,
+        strip: false,
+        depth: crate::gpu::Depth::Off,
+        bindings,
+        push_constant_bytes: push_constant_bytes as u32,
+    }
+}
+
+/// The colour target of a scene's image (no depth attachment).
+pub fn color_target(
+    gpu: &Gpu,
+    scene: &crate::scene::Scene,
+) -> crate::error::Result<crate::gpu::Target> {
+    gpu.create_target(crate::gpu::TargetDesc {
+        width: scene.width as u32,
+        height: scene.height as u32,
+        format: scene.knobs.framebuffer,
+        depth: false,
+    })
+}
+
+/// Reads a target back and undoes its storage scales: GUIDE.md §4 values and
+/// the read-back time (ms).
+pub fn read_values(
+    gpu: &Gpu,
+    target: &mut crate::gpu::Target,
+    scales: &Scales,
+    model: Model,
+) -> crate::error::Result<(Image, f64)> {
+    let (px, ms) = gpu.readback(target)?;
+    let (w, h) = (target.width as usize, target.height as usize);
+    Ok((scales.to_values(model, px, w, h), ms))
 }
 
 /// The user's sentence for a device limit any GPU path can meet: which flag

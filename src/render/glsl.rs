@@ -31,3 +31,21 @@ pub fn lookup(name: &str) -> Option<String> {
         .find(|(n, _)| *n == name)
         .map(|(_, s)| s.to_string())
 }
+
+/// Compiles `name.vert` and `name.frag` of `glsl/` with `defines` (the variant).
+pub fn compile_pair(
+    name: &str,
+    defines: &[(String, String)],
+) -> crate::error::Result<(Vec<u32>, Vec<u32>)> {
+    use crate::gpu::{shader::compile, ShaderSource, Stage};
+    let src = ShaderSource { lookup: &lookup };
+    Ok((
+        compile(&src, &format!("{name}.vert"), Stage::Vertex, defines)?,
+        compile(&src, &format!("{name}.frag"), Stage::Fragment, defines)?,
+    ))
+}
+
+/// The `MODEL_…` define selecting a model's variant.
+pub fn model_define(model: crate::optics::Model) -> (String, String) {
+    (format!("MODEL_{}", model.name().to_uppercase()), "1".into())
+}

@@ -4,16 +4,14 @@
 //! and the dependent-lookup chain, one draw call for the whole mesh, unsorted.
 
 use super::common::{
-    blend_for, clear_for, table_texture, unsorted_model, GpuStats, Scales, Sphere,
+    clear_for, color_target, pass_desc, read_values, table_texture, unsorted_model, Bindings,
+    GpuStats, Scales, Sphere,
 };
 use super::options::{ComponentSelect, Knobs};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
-use crate::gpu::{
-    self, Binding, BindingKind, Cull, Depth, Draw, DrawCall, Gpu, PipelineDesc, ShaderSource,
-    Stage, Target, TargetDesc, Texture, TextureDesc,
-};
+use crate::gpu::{self, Binding, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture, TextureDesc};
 use crate::image::Image;
 use crate::layout::legacy::{self as layout, EdgeFix, VertexFormat};
 use crate::optics::tables;
@@ -23,21 +21,17 @@ use bytemuck::{Pod, Zeroable};
 use glam::DMat4;
 use std::time::Instant;
 
-pub static PATH: PathEntry = PathEntry {
-    name: "legacy",
-    gpu: true,
-    build,
-    advise,
-};
+pub static PATH: PathEntry = PathEntry::gpu("legacy", build, advise);
 
+/// The records' size is what a large mesh runs into.
 fn advise(l: &Limit) -> Option<String> {
-    match l.limit {
-        "maxMemoryAllocationSize" => Some(
-            "the legacy records take 720 bytes per tet (456 with --vertex-format i16); use i16 records or a smaller mesh".into(),
-        ),
-        _ => super::common::advise(l),
-    }
+    (l.limit == "maxMemoryAllocationSize")
+        .then(|| "the legacy records take 720 bytes per tet (456 with --vertex-format i16); use i16 records or a smaller mesh".to_string())
+        .or_else(|| super::common::advise(l))
 }
+
+/// The one buffer's name (in allocation errors and debuggers).
+const NAME: &str = "legacy vertex arrays";
 
 pub const ORTHO_ONLY: &str = "the legacy path is orthographic only, as on the GeForce3 (§4: t_i is linear across a face only under parallel projection); use --path modern for perspective";
 
@@ -72,20 +66,20 @@ fn build<'a>(
 }
 
 /// Push constants, mirrored by `Push` in glsl/legacy_push.glsl (128 bytes, the
-/// Vulkan minimum).
+/// Vulkan minimum): `clip_from_world` maps the world (relative to the layout
+/// origin) to clip space, column-major; `view_dir_big` is the unit ray
+/// direction d and the large value B (units of q); `coords` map a scalar and a
+/// length to table coordinates (a, b each); `decode` holds the i16 records'
+/// q_max, g_max, s_min, s_range; `misc` the output scale and the
+/// minimum-texture texel-centre map (N−1)/N, 0.5/N.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Push {
-    /// World (relative to the layout origin) → clip, column-major.
-    clip_from_world: [f32; 16],
-    /// xyz: unit ray direction d; w: the large value B (units of q).
-    view_dir_big: [f32; 4],
-    /// scalar → table coordinate (a, b); length → table coordinate (a, b).
-    coords: [f32; 4],
-    /// i16 records: q_max, g_max, s_min, s_range.
-    decode: [f32; 4],
-    /// x: output scale; y, z: minimum-texture texel-centre map (N−1)/N, 0.5/N.
-    misc: [f32; 4],
+    clip_from_world: glam::Mat4,
+    view_dir_big: glam::Vec4,
+    coords: glam::Vec4,
+    decode: glam::Vec4,
+    misc: glam::Vec4,
 }
 
 /// Everything built once per scene; a frame only changes push constants.
@@ -123,12 +117,9 @@ impl<'g> LegacyRenderer<'g> {
         )?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
-        let (buffer, offsets, upload_ms) = gpu.upload_parts(
-            &parts,
-            gpu::BufferUsage::Vertex,
-            opts.memory,
-            "legacy vertex arrays",
-        )?;
+        // The paper's separate vertex arrays, in the one buffer.
+        let usage = gpu::BufferUsage::Vertex;
+        let (buffer, offsets, upload_ms) = gpu.upload_parts(&parts, usage, opts.memory, NAME)?;
         let bindings: Vec<gpu::VertexBinding> =
             lay.streams.iter().map(|s| s.binding.clone()).collect();
         let (buffer_bytes, vertex_count, bytes_per_tet, tets, decode) = (
@@ -156,23 +147,10 @@ impl<'g> LegacyRenderer<'g> {
         )?;
         let table = table_texture(gpu, model, prep, density, opts)?;
         let sphere = Sphere::of_bounds(prep.mesh.bounds());
-        let scales = Scales::new(
-            model,
-            &prep.tf,
-            density,
-            &sphere,
-            opts.framebuffer.is_unorm(),
-            table.scale,
-        );
+        let scales = Scales::new(scene, &prep.tf, &sphere, table.scale);
 
-        let target = gpu.create_target(TargetDesc {
-            width: scene.width as u32,
-            height: scene.height as u32,
-            format: opts.framebuffer,
-            depth: false,
-        })?;
-        let mut defines: Vec<(String, String)> =
-            vec![(format!("MODEL_{}", model.name().to_uppercase()), "1".into())];
+        let target = color_target(gpu, scene)?;
+        let mut defines = vec![glsl::model_define(model)];
         if opts.vertex_format == VertexFormat::I16 {
             defines.push(("VERTEX_I16".into(), "1".into()));
         }
@@ -184,30 +162,16 @@ impl<'g> LegacyRenderer<'g> {
         if opts.component_select == ComponentSelect::Slt {
             defines.push(("COMPONENT_SELECT_SLT".into(), "1".into()));
         }
-        let src = ShaderSource {
-            lookup: &glsl::lookup,
-        };
-        let vert = gpu::shader::compile(&src, "legacy.vert", Stage::Vertex, &defines)?;
-        let frag = gpu::shader::compile(&src, "legacy.frag", Stage::Fragment, &defines)?;
-        let mut kinds = vec![BindingKind::Texture];
-        let mut res = vec![Binding::Texture(&min_texture)];
-        if let Some(t) = &table.texture {
-            kinds.push(BindingKind::Texture);
-            res.push(Binding::Texture(t));
-        }
+        let (vert, frag) = glsl::compile_pair("legacy", &defines)?;
+        let mut b = Bindings::default();
+        b.push(Binding::Texture(&min_texture));
+        b.table(table.texture.as_ref());
         let desc = PipelineDesc {
-            vert: &vert,
-            frag: &frag,
             vertex_bindings: &bindings,
-            blend: blend_for(model),
-            cull: Cull::Back,
-            strip: false,
-            depth: Depth::Off,
-            bindings: &kinds,
-            push_constant_bytes: std::mem::size_of::<Push>() as u32,
+            ..pass_desc(&vert, &frag, model, &b.kinds, std::mem::size_of::<Push>())
         };
-        let pipeline = gpu.create_pipeline(&desc, &target, &res)?;
-        drop(res);
+        let pipeline = gpu.create_pipeline(&desc, &target, &b.resources)?;
+        drop(b);
         Ok(LegacyRenderer {
             gpu,
             buffer,
@@ -247,9 +211,9 @@ impl<'g> LegacyRenderer<'g> {
         let m = view.clip_from_world(near, far) * DMat4::from_translation(self.decode.origin);
         let d = -f.w;
         let n = self.knobs.min_texture as f64;
-        let f32x4 = |v: [f64; 4]| v.map(|x| x as f32);
+        let f32x4 = |v: [f64; 4]| glam::Vec4::from_array(v.map(|x| x as f32));
         Ok(Push {
-            clip_from_world: m.to_cols_array().map(|x| x as f32),
+            clip_from_world: m.as_mat4(),
             view_dir_big: f32x4([d.x, d.y, d.z, self.knobs.big_value]),
             coords: f32x4(self.coords),
             decode: f32x4([
@@ -324,22 +288,18 @@ impl RenderPath for LegacyRenderer<'_> {
         Some((|| {
             let push = self.push_constants(camera)?;
             if self.ceiling.is_none() {
-                let src = ShaderSource {
-                    lookup: &glsl::lookup,
-                };
-                let vert = gpu::shader::compile(&src, "ceiling.vert", Stage::Vertex, &[])?;
-                let frag = gpu::shader::compile(&src, "ceiling.frag", Stage::Fragment, &[])?;
+                let (vert, frag) = glsl::compile_pair("ceiling", &[])?;
                 let bindings = [self.position_binding.clone()];
                 let desc = PipelineDesc {
-                    vert: &vert,
-                    frag: &frag,
                     vertex_bindings: &bindings,
                     blend: gpu::Blend::Add,
-                    cull: Cull::Back,
-                    strip: false,
-                    depth: Depth::Off,
-                    bindings: &[],
-                    push_constant_bytes: std::mem::size_of_val(&push.clip_from_world) as u32,
+                    ..pass_desc(
+                        &vert,
+                        &frag,
+                        Model::Emission,
+                        &[],
+                        std::mem::size_of_val(&push.clip_from_world),
+                    )
                 };
                 self.ceiling = Some(self.gpu.create_pipeline(&desc, &self.target, &[])?);
             }
@@ -357,11 +317,8 @@ impl RenderPath for LegacyRenderer<'_> {
         })())
     }
 
-    /// Reads the image back, in GUIDE.md §4 values.
     fn read(&mut self) -> Result<(Image, f64)> {
-        let (px, ms) = self.gpu.readback(&mut self.target)?;
-        let (w, h) = (self.target.width as usize, self.target.height as usize);
-        Ok((self.scales.to_values(self.model, px, w, h), ms))
+        read_values(self.gpu, &mut self.target, &self.scales, self.model)
     }
 
     fn stats(&self) -> PathStats {

@@ -42,6 +42,22 @@ pub struct PathEntry {
     pub advise: fn(&Limit) -> Option<String>,
 }
 
+impl PathEntry {
+    /// A GPU path's entry.
+    pub const fn gpu(
+        name: &'static str,
+        build: for<'a> fn(&'a Session, &Scene, &'a Prepared) -> Result<Box<dyn RenderPath + 'a>>,
+        advise: fn(&Limit) -> Option<String>,
+    ) -> PathEntry {
+        PathEntry {
+            name,
+            gpu: true,
+            build,
+            advise,
+        }
+    }
+}
+
 impl std::fmt::Debug for PathEntry {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "PathEntry({})", self.name)

@@ -5,16 +5,14 @@
 //! or closed-form integration.
 
 use super::common::{
-    blend_for, clear_for, table_texture, unsorted_model, GpuStats, Scales, Sphere,
+    clear_for, color_target, pass_desc, read_values, table_texture, unsorted_model, Bindings,
+    GpuStats, Scales, Sphere,
 };
 use super::options::{Integration, Knobs};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
-use crate::gpu::{
-    self, Binding, BindingKind, Cull, Depth, Draw, DrawCall, Gpu, PipelineDesc, ShaderSource,
-    Stage, Target, TargetDesc, Texture,
-};
+use crate::gpu::{self, Binding, Cull, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture};
 use crate::image::Image;
 use crate::layout::modern::{self as layout, STRIP_VERTICES_PER_TET};
 use crate::optics::Model;
@@ -24,12 +22,7 @@ use glam::DVec3;
 use std::collections::HashMap;
 use std::time::Instant;
 
-pub static PATH: PathEntry = PathEntry {
-    name: "modern",
-    gpu: true,
-    build,
-    advise,
-};
+pub static PATH: PathEntry = PathEntry::gpu("modern", build, advise);
 
 fn advise(l: &Limit) -> Option<String> {
     match l.limit {
@@ -55,21 +48,16 @@ pub const PERSPECTIVE_NEAR: f64 = 1e-4;
 pub const MAX_TF_POINTS: usize = 256;
 
 /// Push constants, mirrored by `Push` in glsl/modern_common.glsl: the camera
-/// frame of GUIDE.md §3 relative to the layout origin.
+/// frame of GUIDE.md §3 relative to the layout origin, each axis with the
+/// view's clip scale or a depth in w — the eye E with the near-plane depth, u
+/// with sx, v with sy, w (the camera looks along −w) with the far-plane depth;
+/// then the table coordinates (scalar a, b; length a, b) and `misc`: output
+/// scale, density k, image width and height.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Push {
-    /// xyz: eye E; w: near-plane depth.
-    eye_near: [f32; 4],
-    /// xyz: u; w: x scale (the view's clip scale sx).
-    u_sx: [f32; 4],
-    /// xyz: v; w: y scale (sy).
-    v_sy: [f32; 4],
-    /// xyz: w (the camera looks along −w); w: far-plane depth.
-    w_far: [f32; 4],
-    /// scalar → table coordinate (a, b); length → table coordinate (a, b).
+    frame: [[f32; 4]; 4],
     coords: [f32; 4],
-    /// x: output scale; y: density k; z, w: image width, height.
     misc: [f32; 4],
 }
 
@@ -212,25 +200,12 @@ impl<'g> ModernRenderer<'g> {
         };
         let sphere = Sphere::of_bounds(prep.mesh.bounds());
         let table_scale = table.as_ref().map(|t| t.scale).unwrap_or(1.0);
-        let scales = Scales::new(
-            model,
-            &prep.tf,
-            density,
-            &sphere,
-            knobs.framebuffer.is_unorm(),
-            table_scale,
-        );
+        let scales = Scales::new(scene, &prep.tf, &sphere, table_scale);
         let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
-        let target = gpu.create_target(TargetDesc {
-            width: scene.width as u32,
-            height: scene.height as u32,
-            format: knobs.framebuffer,
-            depth: false,
-        })?;
+        let target = color_target(gpu, scene)?;
 
         // Variants only: the model, the integration, whether clip planes exist.
-        let mut defines: Vec<(String, String)> =
-            vec![(format!("MODEL_{}", model.name().to_uppercase()), "1".into())];
+        let mut defines = vec![glsl::model_define(model)];
         if integration == Integration::Analytic {
             defines.push(("INTEGRATION_ANALYTIC".into(), "1".into()));
         }
@@ -297,55 +272,41 @@ impl<'g> ModernRenderer<'g> {
         if perspective {
             defines.push(("PERSPECTIVE".into(), "1".into()));
         }
-        let src = ShaderSource {
-            lookup: &glsl::lookup,
-        };
-        let vert = gpu::shader::compile(&src, "modern.vert", Stage::Vertex, &defines)?;
-        let frag = gpu::shader::compile(&src, "modern.frag", Stage::Fragment, &defines)?;
-        let mut kinds = vec![
-            BindingKind::Storage,
-            BindingKind::Storage,
-            BindingKind::Storage,
-            BindingKind::Uniform,
-        ];
-        let mut res: Vec<Binding> = self
-            .ranges
-            .iter()
-            .enumerate()
-            .map(|(i, &(offset, range))| {
-                let buffer = &self.buffer;
-                if i == 3 {
-                    Binding::Uniform {
-                        buffer,
-                        offset,
-                        range,
-                    }
-                } else {
-                    Binding::Storage {
-                        buffer,
-                        offset,
-                        range,
-                    }
+        let (vert, frag) = glsl::compile_pair("modern", &defines)?;
+        // Bindings 0–4: points, tets, planes (storage), the constants (uniform),
+        // the linear fields (storage); 5: the table.
+        let mut b = Bindings::default();
+        for (i, &(offset, range)) in self.ranges.iter().enumerate() {
+            let buffer = &self.buffer;
+            b.push(if i == 3 {
+                Binding::Uniform {
+                    buffer,
+                    offset,
+                    range,
                 }
-            })
-            .collect();
-        kinds.resize(res.len(), BindingKind::Storage);
-        if let Some(t) = &self.table {
-            kinds.push(BindingKind::Texture);
-            res.push(Binding::Texture(t));
+            } else {
+                Binding::Storage {
+                    buffer,
+                    offset,
+                    range,
+                }
+            });
         }
+        b.table(self.table.as_ref());
         let desc = PipelineDesc {
-            vert: &vert,
-            frag: &frag,
-            vertex_bindings: &[],
-            blend: blend_for(self.model),
             cull: if near_pass { Cull::Front } else { Cull::Back },
             strip: true,
-            depth: Depth::Off,
-            bindings: &kinds,
-            push_constant_bytes: std::mem::size_of::<Push>() as u32,
+            ..pass_desc(
+                &vert,
+                &frag,
+                self.model,
+                &b.kinds,
+                std::mem::size_of::<Push>(),
+            )
         };
-        let p = self.gpu.create_pipeline(&desc, &self.target, &res)?;
+        let p = self
+            .gpu
+            .create_pipeline(&desc, &self.target, &b.resources)?;
         self.pipelines.insert((perspective, near_pass), p);
         Ok(())
     }
@@ -388,10 +349,12 @@ impl RenderPath for ModernRenderer<'_> {
         let eye = f.eye - self.origin;
         let f32x4 = |v: [f64; 4]| v.map(|x| x as f32);
         let push = Push {
-            eye_near: f32x4([eye.x, eye.y, eye.z, near]),
-            u_sx: f32x4([f.u.x, f.u.y, f.u.z, sx]),
-            v_sy: f32x4([f.v.x, f.v.y, f.v.z, sy]),
-            w_far: f32x4([f.w.x, f.w.y, f.w.z, far]),
+            frame: [
+                f32x4([eye.x, eye.y, eye.z, near]),
+                f32x4([f.u.x, f.u.y, f.u.z, sx]),
+                f32x4([f.v.x, f.v.y, f.v.z, sy]),
+                f32x4([f.w.x, f.w.y, f.w.z, far]),
+            ],
             coords: f32x4(self.coords),
             misc: f32x4([self.scales.out_scale(), self.density, w as f64, h as f64]),
         };
@@ -443,9 +406,7 @@ impl RenderPath for ModernRenderer<'_> {
     }
 
     fn read(&mut self) -> Result<(Image, f64)> {
-        let (px, ms) = self.gpu.readback(&mut self.target)?;
-        let (w, h) = (self.target.width as usize, self.target.height as usize);
-        Ok((self.scales.to_values(self.model, px, w, h), ms))
+        read_values(self.gpu, &mut self.target, &self.scales, self.model)
     }
 
     fn stats(&self) -> PathStats {

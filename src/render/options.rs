@@ -89,33 +89,37 @@ pub const RGBA: [TexelFormat; 3] = [
     TexelFormat::Rgba32f,
 ];
 
-pub fn vertex_format(value: &str) -> Result<VertexFormat> {
-    choose(
-        "--vertex-format",
-        value,
-        &[("f32", VertexFormat::F32), ("i16", VertexFormat::I16)],
-    )
+/// A knob whose values are names: its flag and each name with its value.
+pub trait Named: Copy + 'static {
+    const FLAG: &'static str;
+    const CHOICES: &'static [(&'static str, Self)];
+    /// The value of a name, or an error naming the flag and the choices.
+    fn parse(value: &str) -> Result<Self> {
+        choose(Self::FLAG, value, Self::CHOICES)
+    }
 }
-pub fn edge_fix(value: &str) -> Result<EdgeFix> {
-    choose(
-        "--edge-fix",
-        value,
-        &[
-            ("off", EdgeFix::Off),
-            ("on", EdgeFix::On),
-            ("full", EdgeFix::Full),
-        ],
-    )
+
+macro_rules! named {
+    ($($ty:ty, $flag:literal: $($name:literal => $val:expr),+;)+) => {
+        $(impl Named for $ty {
+            const FLAG: &'static str = $flag;
+            const CHOICES: &'static [(&'static str, Self)] = &[$(($name, $val)),+];
+        })+
+    };
 }
-pub fn integration(value: &str) -> Result<Integration> {
-    choose(
-        "--integration",
-        value,
-        &[
-            ("table", Integration::Table),
-            ("analytic", Integration::Analytic),
-        ],
-    )
+
+#[rustfmt::skip]
+named! {
+    VertexFormat, "--vertex-format": "f32" => VertexFormat::F32, "i16" => VertexFormat::I16;
+    EdgeFix, "--edge-fix": "off" => EdgeFix::Off, "on" => EdgeFix::On, "full" => EdgeFix::Full;
+    Integration, "--integration": "table" => Integration::Table, "analytic" => Integration::Analytic;
+    Filter, "--min-filter": "linear" => Filter::Linear, "nearest" => Filter::Nearest;
+    ComponentSelect, "--component-select": "slt" => ComponentSelect::Slt, "arl" => ComponentSelect::Arl;
+}
+
+/// A given setting parsed, else the default.
+fn given<T: Named>(v: &Option<String>, default: T) -> Result<T> {
+    Ok(v.as_deref().map(T::parse).transpose()?.unwrap_or(default))
 }
 
 impl Knobs {
@@ -182,47 +186,19 @@ impl Knobs {
             device: s.device.clone(),
             min_texture,
             min_format,
-            min_filter: s
-                .min_filter
-                .as_deref()
-                .map(|v| {
-                    choose(
-                        "--min-filter",
-                        v,
-                        &[("linear", Filter::Linear), ("nearest", Filter::Nearest)],
-                    )
-                })
-                .transpose()?
-                .unwrap_or(Filter::Linear),
+            min_filter: given(&s.min_filter, Filter::Linear)?,
             table,
             table_format,
             framebuffer,
-            vertex_format: s
-                .vertex_format
-                .as_deref()
-                .map(vertex_format)
-                .transpose()?
-                .unwrap_or(VertexFormat::F32),
-            edge_fix: s
-                .edge_fix
-                .as_deref()
-                .map(edge_fix)
-                .transpose()?
-                .unwrap_or(EdgeFix::On),
+            vertex_format: given(&s.vertex_format, VertexFormat::F32)?,
+            edge_fix: given(&s.edge_fix, EdgeFix::On)?,
             big_value,
-            component_select: s
-                .component_select
+            component_select: given(&s.component_select, ComponentSelect::Slt)?,
+            integration: s
+                .integration
                 .as_deref()
-                .map(|v| {
-                    choose(
-                        "--component-select",
-                        v,
-                        &[("slt", ComponentSelect::Slt), ("arl", ComponentSelect::Arl)],
-                    )
-                })
-                .transpose()?
-                .unwrap_or(ComponentSelect::Slt),
-            integration: s.integration.as_deref().map(integration).transpose()?,
+                .map(Integration::parse)
+                .transpose()?,
             clip,
             faithful,
             memory: MemoryKind::Device,
