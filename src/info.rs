@@ -19,6 +19,17 @@ pub struct MeshInfo {
 }
 
 impl MeshInfo {
+    /// Loads a mesh (timed) and summarizes it.
+    pub fn of(source: &crate::scene::MeshSource) -> crate::Result<MeshInfo> {
+        let t0 = std::time::Instant::now();
+        let mesh = source.load()?;
+        Ok(MeshInfo::new(
+            source.describe(),
+            &mesh,
+            t0.elapsed().as_secs_f64() * 1e3,
+        ))
+    }
+
     pub fn new(source: String, mesh: &TetMesh, load_ms: f64) -> MeshInfo {
         MeshInfo {
             source,

@@ -3,12 +3,11 @@
 use anyhow::Result;
 use cellproj::image::Image;
 use cellproj::info::MeshInfo;
-use cellproj::mesh::{self, Format, LoadOptions};
-use cellproj::scene::{parse2, Scene, SceneSettings, TfSetting};
+use cellproj::mesh::Format;
+use cellproj::scene::{parse2, Scene, SceneSettings};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 #[derive(Parser)]
 #[command(
@@ -36,73 +35,9 @@ enum Command {
 }
 
 #[derive(Args)]
-struct SourceArgs {
-    /// Synthetic scenes, comma-separated (bench: several; sweep: one).
-    #[arg(long, value_delimiter = ',')]
-    synthetic: Vec<String>,
-    /// A mesh file (in addition to or instead of synthetic scenes).
-    #[arg(long)]
-    mesh: Option<PathBuf>,
-    #[arg(long)]
-    solution: Option<PathBuf>,
-    #[arg(long)]
-    format: Option<String>,
-    /// Point scalar of the mesh file (synthetic scenes use their first, unless a
-    /// single synthetic scene is given alone).
-    #[arg(long)]
-    scalar: Option<String>,
-    /// Transfer function (as for render).
-    #[arg(long)]
-    tf: Option<String>,
-    #[arg(long)]
-    density: Option<f64>,
-    /// Vulkan device whose name contains this text.
-    #[arg(long)]
-    device: Option<String>,
-}
-
-impl SourceArgs {
-    /// The scenes: `--scalar` names the mesh file's scalar (or, with a single
-    /// synthetic scene and no file, that scene's); otherwise synthetic scenes use
-    /// their first scalar.
-    fn settings(&self) -> Vec<SceneSettings> {
-        let base = SceneSettings {
-            tf: self.tf.clone().map(TfSetting::Spec),
-            density: self.density,
-            device: self.device.clone(),
-            ..Default::default()
-        };
-        let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;
-        let mut v: Vec<SceneSettings> = self
-            .synthetic
-            .iter()
-            .map(|n| SceneSettings {
-                synthetic: Some(n.clone()),
-                scalar: if lone_synthetic {
-                    self.scalar.clone()
-                } else {
-                    None
-                },
-                ..base.clone()
-            })
-            .collect();
-        if let Some(m) = &self.mesh {
-            v.push(SceneSettings {
-                mesh: Some(m.clone()),
-                solution: self.solution.clone(),
-                format: self.format.clone(),
-                scalar: self.scalar.clone(),
-                ..base.clone()
-            });
-        }
-        v
-    }
-}
-
-#[derive(Args)]
 struct BenchArgs {
     #[command(flatten)]
-    source: SourceArgs,
+    source: cellproj::bench::Source,
     /// The paper's scaling series instead: cube:12 … cube:88 (≈10K … 4.1M tets).
     #[arg(long)]
     scaling: bool,
@@ -146,7 +81,7 @@ struct BenchArgs {
 #[derive(Args)]
 struct SweepArgs {
     #[command(flatten)]
-    source: SourceArgs,
+    source: cellproj::bench::Source,
     /// Optical model.
     #[arg(long, default_value = "emission")]
     model: String,
@@ -210,26 +145,9 @@ fn render(a: RenderArgs) -> Result<()> {
     };
     let scene = Scene::resolve(file.merge(a.settings))?;
     let out = cellproj::render::render(&scene)?;
-    if let Some(p) = &scene.out {
-        // The camera (GUIDE.md §3) and what made the image go into its metadata.
-        let camera = out.report.camera.map(|c| c.describe()).unwrap_or_default();
-        let meta = [
-            ("cellproj-camera", camera),
-            ("cellproj-path", out.report.path.clone()),
-            ("cellproj-model", out.report.model.clone()),
-            ("cellproj-mesh", out.report.mesh.clone()),
-            ("cellproj-device", out.report.device.clone()),
-        ];
-        out.image.write_png(p, scene.model, &meta)?;
-    }
-    if let Some(p) = &scene.raw {
-        out.image.write_npy(p)?;
-    }
     let mut text = out.report.text();
-    for (what, p) in [("image", &scene.out), ("raw values", &scene.raw)] {
-        if let Some(p) = p {
-            text += &format!("\nwrote {what} to {}", p.display());
-        }
+    for line in out.write_outputs(&scene)? {
+        text += &format!("\n{line}");
     }
     if a.json {
         eprintln!("{text}");
@@ -265,14 +183,7 @@ fn bench(a: &BenchArgs) -> Result<()> {
     use cellproj::gpu::MemoryKind;
     let mut scenes = a.source.settings();
     if a.scaling {
-        scenes = [12, 16, 24, 32, 44, 56, 70, 88]
-            .iter()
-            .map(|n| SceneSettings {
-                synthetic: Some(format!("cube:{n}")),
-                scalar: a.source.scalar.clone(),
-                ..Default::default()
-            })
-            .collect();
+        scenes = bench::scaling_series(a.source.scalar.clone());
     }
     if scenes.is_empty() {
         scenes.push(SceneSettings::default());
@@ -320,21 +231,7 @@ fn bench(a: &BenchArgs) -> Result<()> {
         write_text(p, &md)?;
     }
     if let Some(p) = &a.plot {
-        let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-        for r in &report.rows {
-            let name = format!("{} {}", r.path, r.model);
-            match series.iter_mut().find(|s| s.0 == name) {
-                Some(s) => s.1.push((r.tets as f64, r.tets_per_s)),
-                None => series.push((name, vec![(r.tets as f64, r.tets_per_s)])),
-            }
-        }
-        bench::plot::lines(
-            p,
-            &format!("tets/s against mesh size — {}", report.device),
-            "tets",
-            "tets/s",
-            &series,
-        )?;
+        report.plot(p)?;
     }
     if a.json {
         eprintln!("{md}");
@@ -420,25 +317,18 @@ struct InfoArgs {
 }
 
 fn info(a: InfoArgs) -> Result<()> {
-    let t0 = Instant::now();
-    let (source, mesh) = match (&a.mesh, &a.synthetic) {
-        (Some(p), None) => {
-            let format = a.format.as_deref().map(Format::parse).transpose()?;
-            let m = mesh::load(
-                p,
-                &LoadOptions {
-                    format,
-                    solution: a.solution.clone(),
-                },
-            )?;
-            (p.display().to_string(), m)
-        }
-        (None, Some(s)) => (format!("synthetic {s}"), cellproj::synth::build(s)?),
+    let source = match (a.mesh, a.synthetic) {
+        (Some(path), None) => cellproj::scene::MeshSource::File {
+            path,
+            solution: a.solution,
+            format: a.format.as_deref().map(Format::parse).transpose()?,
+        },
+        (None, Some(s)) => cellproj::scene::MeshSource::Synthetic(s),
         _ => {
             return Err(cellproj::Error::usage("info needs a MESH file or --synthetic NAME").into())
         }
     };
-    let info = MeshInfo::new(source, &mesh, t0.elapsed().as_secs_f64() * 1e3);
+    let info = MeshInfo::of(&source)?;
     if a.json {
         println!("{}", serde_json::to_string(&info)?);
     } else {

@@ -283,15 +283,13 @@ fn faithful_formats_band_but_render() {
 
 #[test]
 fn bluntfin_renders_emission_and_mip_if_present() {
-    let g = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bluntfinxyz.bin");
-    if !g.exists() {
-        eprintln!("skipping: no Bluntfin data");
+    let Some((g, q)) = common::bluntfin() else {
         return;
-    }
+    };
     for model in ["emission", "mip"] {
         let s = |path: &str| SceneSettings {
             mesh: Some(g.clone()),
-            solution: Some(g.with_file_name("bluntfinq.bin")),
+            solution: Some(q.clone()),
             scalar: Some("density".into()),
             model: Some(model.into()),
             path: Some(path.into()),

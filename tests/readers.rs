@@ -420,12 +420,9 @@ fn plot3d_every_layout() {
 #[test]
 fn plot3d_bluntfin_if_present() {
     // The real data set lives outside the project; check it when it is there.
-    let g = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bluntfinxyz.bin");
-    let q = g.with_file_name("bluntfinq.bin");
-    if !g.exists() || !q.exists() {
-        eprintln!("skipping: no Bluntfin data at {}", g.display());
+    let Some((g, q)) = common::bluntfin() else {
         return;
-    }
+    };
     let j = info_json(&g, &["--solution", q.to_str().unwrap()]);
     assert_eq!(j["tets"], 224_874);
     let r = &j["scalars"]["density"];

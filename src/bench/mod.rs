@@ -4,6 +4,7 @@
 
 pub mod pareto;
 pub mod plot;
+pub mod source;
 pub mod stats;
 pub mod sweep;
 pub mod table;
@@ -16,6 +17,7 @@ use crate::optics::Model;
 use crate::render::{self, PathStats, Session};
 use crate::scene::Scene;
 use serde::Serialize;
+pub use source::{scaling_series, Source};
 use std::time::Instant;
 
 /// A path as the benchmark names it.
@@ -410,5 +412,23 @@ impl BenchReport {
     }
     pub fn csv(&self) -> String {
         table::csv(&HEADER, &rows_as_cells(self))
+    }
+    /// Plots tets/s against tets, one line per path and model (SVG).
+    pub fn plot(&self, path: &std::path::Path) -> Result<()> {
+        let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        for r in &self.rows {
+            let name = format!("{} {}", r.path, r.model);
+            match series.iter_mut().find(|s| s.0 == name) {
+                Some(s) => s.1.push((r.tets as f64, r.tets_per_s)),
+                None => series.push((name, vec![(r.tets as f64, r.tets_per_s)])),
+            }
+        }
+        plot::lines(
+            path,
+            &format!("tets/s against mesh size — {}", self.device),
+            "tets",
+            "tets/s",
+            &series,
+        )
     }
 }

@@ -34,16 +34,16 @@ pub enum BufferUsage {
 impl BufferUsage {
     fn flags(self) -> vk::BufferUsageFlags {
         use vk::BufferUsageFlags as F;
+        // Every device buffer can be copied to (uploads) and from (read-back).
+        let copies = F::TRANSFER_DST | F::TRANSFER_SRC;
         match self {
             BufferUsage::Vertex => {
-                F::VERTEX_BUFFER | F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::TRANSFER_DST
+                F::VERTEX_BUFFER | F::STORAGE_BUFFER | F::UNIFORM_BUFFER | copies
             }
-            BufferUsage::Storage => {
-                F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::TRANSFER_DST | F::TRANSFER_SRC
-            }
-            BufferUsage::Uniform => F::UNIFORM_BUFFER | F::TRANSFER_DST,
-            BufferUsage::Index => F::INDEX_BUFFER | F::STORAGE_BUFFER | F::TRANSFER_DST,
-            BufferUsage::Indirect => F::INDIRECT_BUFFER | F::STORAGE_BUFFER | F::TRANSFER_DST,
+            BufferUsage::Storage => F::STORAGE_BUFFER | F::UNIFORM_BUFFER | copies,
+            BufferUsage::Uniform => F::UNIFORM_BUFFER | copies,
+            BufferUsage::Index => F::INDEX_BUFFER | F::STORAGE_BUFFER | copies,
+            BufferUsage::Indirect => F::INDIRECT_BUFFER | F::STORAGE_BUFFER | copies,
             BufferUsage::Staging => F::TRANSFER_SRC,
             BufferUsage::Readback => F::TRANSFER_DST,
         }

@@ -313,3 +313,140 @@ pub fn build(
         edge_fix: fix,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::ScalarField;
+
+    /// The corner tet (0,0,0), (1,0,0), (0,1,0), (0,0,1), shifted by `offset`,
+    /// with the scalar `s = x + 2y + 3z`.
+    fn corner(offset: DVec3) -> TetMesh {
+        let p: Vec<DVec3> = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z]
+            .iter()
+            .map(|&v| v + offset)
+            .collect();
+        let s = p.iter().map(|v| v.x + 2.0 * v.y + 3.0 * v.z).collect();
+        TetMesh::new(
+            "corner",
+            p,
+            vec![[0, 1, 2, 3]],
+            vec![ScalarField {
+                name: "s".into(),
+                values: s,
+            }],
+        )
+        .expect("valid tet")
+    }
+
+    fn f32s(b: &[u8]) -> Vec<f32> {
+        b.chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect()
+    }
+
+    #[test]
+    fn records_have_the_papers_sizes() {
+        let m = corner(DVec3::ZERO);
+        let s = &m.scalars[0].values;
+        let f = build(&m, Some(s), VertexFormat::F32, EdgeFix::On).unwrap();
+        assert_eq!(
+            f.bytes_per_tet(),
+            720,
+            "§6: 15 floats (here 60 bytes) × 12 vertices"
+        );
+        assert_eq!(f.bytes(), 720);
+        assert_eq!(f.vertex_count(), 12);
+        let i = build(&m, Some(s), VertexFormat::I16, EdgeFix::On).unwrap();
+        assert_eq!(i.bytes_per_tet(), 456, "§6: 38 bytes × 12 vertices");
+        let t = build(&m, None, VertexFormat::F32, EdgeFix::Off).unwrap();
+        assert_eq!(t.bytes_per_tet(), 384, "thickness: position and plane only");
+        let full = build(&m, Some(s), VertexFormat::F32, EdgeFix::Full).unwrap();
+        assert_eq!(full.streams.len(), 5);
+    }
+
+    #[test]
+    fn each_vertex_holds_its_opposite_plane() {
+        let offset = DVec3::new(1e3, -2e3, 5e2);
+        let m = corner(offset);
+        let l = build(
+            &m,
+            Some(&m.scalars[0].values),
+            VertexFormat::F32,
+            EdgeFix::On,
+        )
+        .unwrap();
+        let pos = f32s(&l.streams[0].data);
+        let plane = f32s(&l.streams[1].data);
+        let grad = f32s(&l.streams[2].data);
+        let corners = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z];
+        for (f, fv) in FACE_VERTS.iter().enumerate() {
+            let mut slots = Vec::new();
+            for (k, &v) in fv.iter().enumerate() {
+                let r = 4 * (3 * f + k);
+                // Positions relative to the origin the shader adds back.
+                let p = DVec3::new(pos[r] as f64, pos[r + 1] as f64, pos[r + 2] as f64)
+                    + l.decode.origin;
+                assert!(
+                    (p - (corners[v] + offset)).length() < 1e-3,
+                    "face {f} vertex {k}"
+                );
+                // Eq. 4: n_2 rebuilt from two components is non-negative; the
+                // stored h is the vertex's signed height over its opposite plane.
+                let (n0, n1) = (plane[r] as f64, plane[r + 1] as f64);
+                assert!(n0 * n0 + n1 * n1 <= 1.0 + 1e-6);
+                let height = if v == 0 { 1.0 / 3f64.sqrt() } else { 1.0 };
+                assert!(
+                    ((pos[r + 3] as f64).abs() - height).abs() < 1e-6,
+                    "vertex {v}: h = {}",
+                    pos[r + 3]
+                );
+                slots.push(plane[r + 2] as usize);
+                assert!((plane[r + 3] - 2f32.sqrt()).abs() < 1e-6, "q = max edge");
+                assert_eq!(
+                    [grad[r], grad[r + 1], grad[r + 2]],
+                    [1.0, 2.0, 3.0],
+                    "the tet's gradient"
+                );
+            }
+            slots.sort();
+            assert_eq!(slots, vec![0, 1, 2], "face {f}: one r/s/t slot per vertex");
+        }
+    }
+
+    #[test]
+    fn i16_records_decode_to_the_f32_ones() {
+        let m = corner(DVec3::new(0.3, 0.1, -0.2));
+        let s = &m.scalars[0].values;
+        let f = build(&m, Some(s), VertexFormat::F32, EdgeFix::Off).unwrap();
+        let i = build(&m, Some(s), VertexFormat::I16, EdgeFix::Off).unwrap();
+        assert_eq!(f.streams[0].data, i.streams[0].data, "positions stay f32");
+        let snorm = |b: &[u8]| -> Vec<f64> {
+            b.chunks_exact(2)
+                .map(|c| i16::from_le_bytes([c[0], c[1]]) as f64 / 32767.0)
+                .collect()
+        };
+        let (fp, ip) = (f32s(&f.streams[1].data), snorm(&i.streams[1].data));
+        let (fg, ig) = (f32s(&f.streams[2].data), snorm(&i.streams[2].data));
+        let d = i.decode;
+        for r in (0..48).step_by(4) {
+            assert!((fp[r] as f64 - ip[r]).abs() < 1e-4, "n_0");
+            assert_eq!(fp[r + 2] as f64, (ip[r + 2] * 4.0).round(), "slot index");
+            assert!((fp[r + 3] as f64 - ip[r + 3] * d.q_max).abs() < 1e-4, "q");
+            assert!((fg[r] as f64 - ig[r] * d.g_max).abs() < 1e-3, "g_x");
+            let s = d.s_min + d.s_range * ig[r + 3];
+            assert!((fg[r + 3] as f64 - s).abs() < 1e-3, "s");
+        }
+    }
+
+    #[test]
+    fn a_mesh_of_degenerate_tets_is_refused() {
+        let p = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::new(1.0, 1.0, 0.0)];
+        let m = TetMesh::new("flat", p, vec![[0, 1, 2, 3]], vec![]).unwrap();
+        match build(&m, None, VertexFormat::F32, EdgeFix::On) {
+            Err(Error::Usage(msg)) => assert!(msg.contains("non-degenerate"), "{msg}"),
+            Err(e) => panic!("expected a usage error, got {e}"),
+            Ok(_) => panic!("a flat tet has nothing to draw"),
+        }
+    }
+}

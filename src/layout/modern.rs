@@ -125,3 +125,70 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>) -> Result<ModernLayout> {
         origin,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::ScalarField;
+
+    fn f32s(b: &[u8]) -> Vec<f32> {
+        b.chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect()
+    }
+
+    #[test]
+    fn planes_are_local_to_vertex_zero() {
+        let far = DVec3::new(1e4, 2e4, -3e4);
+        let p: Vec<DVec3> = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z]
+            .iter()
+            .map(|&v| v * 1e-3 + far)
+            .collect();
+        let s: Vec<f64> = p.iter().map(|v| v.x - v.z).collect();
+        let m = TetMesh::new(
+            "thin",
+            p.clone(),
+            vec![[0, 1, 2, 3]],
+            vec![ScalarField {
+                name: "s".into(),
+                values: s,
+            }],
+        )
+        .unwrap();
+        let l = build(&m, Some(&m.scalars[0].values)).unwrap();
+        assert_eq!(l.drawn, vec![0]);
+        assert_eq!(l.bytes(), 4 * 16 + 16 + 64 + 16);
+        let pl = f32s(&l.planes);
+        // Face 0 (opposite vertex 0) is x + y + z = 1e-3 in local coordinates.
+        let n0 = DVec3::new(pl[0] as f64, pl[1] as f64, pl[2] as f64);
+        assert!((n0 - DVec3::ONE / 3f64.sqrt()).length() < 1e-6);
+        assert!(
+            (pl[3] as f64 - 1e-3 / 3f64.sqrt()).abs() < 1e-9,
+            "{}",
+            pl[3]
+        );
+        // Vertex 0 relative to the origin, in the w slots of planes 1–3.
+        let v0 = DVec3::new(pl[7] as f64, pl[11] as f64, pl[15] as f64) + l.origin;
+        assert!((v0 - p[0]).length() < 1e-2 * 1e-3 * 1e3, "{v0}");
+        // The linear field s = g·x + c relative to the origin: g = (1, 0, −1).
+        let li = f32s(&l.linear);
+        assert_eq!([li[0], li[1], li[2]], [1.0, 0.0, -1.0]);
+        // The tet record: its four vertex indices.
+        assert_eq!(
+            l.tets,
+            [0u32, 1, 2, 3]
+                .iter()
+                .flat_map(|v| v.to_le_bytes())
+                .collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn thickness_builds_no_scalar_arrays() {
+        let p = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z];
+        let m = TetMesh::new("t", p, vec![[0, 1, 2, 3]], vec![]).unwrap();
+        let l = build(&m, None).unwrap();
+        assert!(l.linear.is_empty());
+        assert_eq!(l.bytes_per_tet(), (4 * 16 + 16 + 64) as f64);
+    }
+}

@@ -147,3 +147,87 @@ pub fn min_texture(n: u32) -> Vec<f32> {
     }
     v
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gray() -> TransferFunction {
+        TransferFunction::preset("gray").expect("preset")
+    }
+
+    #[test]
+    fn coordinates_hit_the_texel_centres() {
+        let c = coord_map(2.0, 4.0, 5);
+        // The range's ends land on the first and last texel centres.
+        assert!((c.a * 2.0 + c.b - 0.5 / 5.0).abs() < 1e-12);
+        assert!((c.a * 6.0 + c.b - 4.5 / 5.0).abs() < 1e-12);
+        assert_eq!(
+            span([3.0, 3.0]),
+            1.0,
+            "a constant field keeps finite coordinates"
+        );
+        assert_eq!(span([0.0, f64::INFINITY]), 1.0);
+        assert_eq!(span([1.0, 3.5]), 2.5);
+    }
+
+    #[test]
+    fn emission_table_holds_the_exact_segment_means() {
+        let tf = gray();
+        let t = Table::build(Model::Emission, &tf, 2.0, [0.0, 1.0], 1.0, 9, false).unwrap();
+        assert_eq!(t.extent, [9, 9, 0]);
+        assert_eq!(t.values.len(), 9 * 9 * 4);
+        assert_eq!(t.scale, 1.0);
+        for (i, j) in [(0, 0), (8, 8), (2, 7), (7, 2), (4, 4)] {
+            let (sf, sb) = (i as f64 / 8.0, j as f64 / 8.0);
+            let want = segment::mean_emission(&tf, sf, sb).map(|v| v * 2.0);
+            let at = 4 * (j * 9 + i);
+            for (c, w) in want.iter().enumerate() {
+                assert!(
+                    (t.values[at + c] as f64 - w).abs() < 1e-6,
+                    "texel ({i}, {j}) channel {c}"
+                );
+            }
+        }
+        // Symmetric in (s_f, s_b): the mean does not depend on the direction.
+        assert_eq!(t.values[4 * (7 * 9 + 2)], t.values[4 * (2 * 9 + 7)]);
+    }
+
+    #[test]
+    fn absorption_table_is_3d_and_starts_transparent() {
+        let tf = gray();
+        let t = Table::build(Model::Absorption, &tf, 1.0, [0.0, 1.0], 3.0, 5, false).unwrap();
+        assert_eq!(t.extent, [5, 5, 5]);
+        // l = 0: transmittance 1 everywhere; it falls along l where a > 0.
+        assert!(t.values[..5 * 5 * 4]
+            .iter()
+            .all(|&v| (v - 1.0).abs() < 1e-7));
+        let last = |i: usize, j: usize| t.values[4 * (4 * 25 + j * 5 + i)] as f64;
+        let want = (-segment::optical_depth(&tf, 1.0, 1.0, 1.0, 3.0)).exp();
+        assert!((last(4, 4) - want).abs() < 1e-6, "{} vs {want}", last(4, 4));
+        assert!(last(0, 0) > 0.999, "a = 0 at s = 0 absorbs nothing");
+    }
+
+    #[test]
+    fn unit_range_tables_are_scaled_to_fit() {
+        let tf = gray();
+        let t = Table::build(Model::Emission, &tf, 10.0, [0.0, 1.0], 1.0, 4, true).unwrap();
+        assert!((t.scale - 0.1).abs() < 1e-12, "{}", t.scale);
+        let max = t.values.iter().copied().fold(0.0f32, f32::max);
+        assert!((max - 1.0).abs() < 1e-6, "{max}");
+        assert!(Table::build(Model::Thickness, &tf, 1.0, [0.0, 1.0], 1.0, 4, true).is_none());
+        assert_eq!(Table::dims_for(Model::Mip), Some(2));
+        assert_eq!(Table::dims_for(Model::Volume), None);
+    }
+
+    #[test]
+    fn minimum_texture_stores_the_minimum() {
+        let n = 4;
+        let v = min_texture(n);
+        assert_eq!(v.len(), 64);
+        for (i, j, k) in [(0, 3, 3), (3, 1, 2), (3, 3, 3), (2, 2, 1)] {
+            let at = (k * 16 + j * 4 + i) as usize;
+            assert_eq!(v[at], i.min(j).min(k) as f32 / 3.0, "({i}, {j}, {k})");
+        }
+    }
+}

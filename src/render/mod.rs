@@ -247,6 +247,33 @@ pub struct RenderOutput {
     pub report: Report,
 }
 
+impl RenderOutput {
+    /// Writes the scene's outputs: the PNG people look at (the camera of GUIDE.md
+    /// §3 and what made the image in its metadata) and the raw values. Returns a
+    /// line per file written.
+    pub fn write_outputs(&self, scene: &Scene) -> Result<Vec<String>> {
+        let mut wrote = Vec::new();
+        if let Some(p) = &scene.out {
+            let r = &self.report;
+            let camera = r.camera.map(|c| c.describe()).unwrap_or_default();
+            let meta = [
+                ("cellproj-camera", camera),
+                ("cellproj-path", r.path.clone()),
+                ("cellproj-model", r.model.clone()),
+                ("cellproj-mesh", r.mesh.clone()),
+                ("cellproj-device", r.device.clone()),
+            ];
+            self.image.write_png(p, scene.model, &meta)?;
+            wrote.push(format!("wrote image to {}", p.display()));
+        }
+        if let Some(p) = &scene.raw {
+            self.image.write_npy(p)?;
+            wrote.push(format!("wrote raw values to {}", p.display()));
+        }
+        Ok(wrote)
+    }
+}
+
 /// The mesh, its scalar and TF, and the camera of a scene, loaded and resolved.
 pub struct Prepared {
     pub mesh: TetMesh,

@@ -252,3 +252,23 @@ pub fn wrong_pixels(
         .filter(|&(i, &t)| keep(i) && (img.data[i][0] as f64 - t).abs() > tol * tmax)
         .count()
 }
+
+/// The paper's Bluntfin grid and solution in `../shared/data`, when present.
+/// Under CI (`CI` set, and CI has the data) a missing file fails the test
+/// loudly; elsewhere the test says it is skipped.
+pub fn bluntfin() -> Option<(PathBuf, PathBuf)> {
+    let g = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bluntfinxyz.bin");
+    let q = g.with_file_name("bluntfinq.bin");
+    if g.exists() && q.exists() {
+        return Some((g, q));
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!(
+            "CI runs with ../shared/data, but {} or {} is missing",
+            g.display(),
+            q.display()
+        );
+    }
+    eprintln!("skipping: no Bluntfin data at {}", g.display());
+    None
+}

@@ -1,0 +1,81 @@
+//! The scenes a `bench` or `sweep` run measures, as its flags give them.
+
+use crate::scene::{SceneSettings, TfSetting};
+use std::path::PathBuf;
+
+/// The mesh flags of `bench` and `sweep`: synthetic scenes and/or one mesh file.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct Source {
+    /// Synthetic scenes, comma-separated (bench: several; sweep: one).
+    #[arg(long, value_delimiter = ',')]
+    pub synthetic: Vec<String>,
+    /// A mesh file (in addition to or instead of synthetic scenes).
+    #[arg(long)]
+    pub mesh: Option<PathBuf>,
+    #[arg(long)]
+    pub solution: Option<PathBuf>,
+    #[arg(long)]
+    pub format: Option<String>,
+    /// Point scalar of the mesh file (synthetic scenes use their first, unless a
+    /// single synthetic scene is given alone).
+    #[arg(long)]
+    pub scalar: Option<String>,
+    /// Transfer function (as for render).
+    #[arg(long)]
+    pub tf: Option<String>,
+    #[arg(long)]
+    pub density: Option<f64>,
+    /// Vulkan device whose name contains this text.
+    #[arg(long)]
+    pub device: Option<String>,
+}
+
+impl Source {
+    /// The scenes: `--scalar` names the mesh file's scalar (or, with a single
+    /// synthetic scene and no file, that scene's); otherwise synthetic scenes use
+    /// their first scalar.
+    pub fn settings(&self) -> Vec<SceneSettings> {
+        let base = SceneSettings {
+            tf: self.tf.clone().map(TfSetting::Spec),
+            density: self.density,
+            device: self.device.clone(),
+            ..Default::default()
+        };
+        let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;
+        let mut v: Vec<SceneSettings> = self
+            .synthetic
+            .iter()
+            .map(|n| SceneSettings {
+                synthetic: Some(n.clone()),
+                scalar: if lone_synthetic {
+                    self.scalar.clone()
+                } else {
+                    None
+                },
+                ..base.clone()
+            })
+            .collect();
+        if let Some(m) = &self.mesh {
+            v.push(SceneSettings {
+                mesh: Some(m.clone()),
+                solution: self.solution.clone(),
+                format: self.format.clone(),
+                scalar: self.scalar.clone(),
+                ..base.clone()
+            });
+        }
+        v
+    }
+}
+
+/// The paper's scaling series: cube:12 … cube:88 (≈10K … 4.1M tets).
+pub fn scaling_series(scalar: Option<String>) -> Vec<SceneSettings> {
+    [12, 16, 24, 32, 44, 56, 70, 88]
+        .iter()
+        .map(|n| SceneSettings {
+            synthetic: Some(format!("cube:{n}")),
+            scalar: scalar.clone(),
+            ..Default::default()
+        })
+        .collect()
+}
