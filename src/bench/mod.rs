@@ -366,7 +366,11 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                 x.path.clone(),
                 x.model.clone(),
                 format!("{}×{}", x.size[0], x.size[1]),
-                x.vertex_memory.clone(),
+                if x.memory_flags.is_empty() {
+                    x.vertex_memory.clone()
+                } else {
+                    format!("{} ({})", x.vertex_memory, x.memory_flags)
+                },
             ];
             let measured = if x.error.is_some() {
                 vec!["–".to_string(); 8]
