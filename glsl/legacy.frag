@@ -3,19 +3,23 @@
 // final register combiner. Nothing else happens per fragment: no min(), no
 // division, no branches, no arithmetic before the last fetch.
 //
-// Variants (#define): MODEL_THICKNESS, MODEL_EMISSION, MODEL_ABSORPTION, MODEL_MIP.
+// Variants (#define): MODEL_THICKNESS, MODEL_EMISSION, MODEL_ABSORPTION, MODEL_MIP,
+// MODEL_ISO (§5.2: the 2D isosurface table, then the fixed-function alpha test).
 
 layout(location = 0) in vec4 tc0;
 #if !MODEL_THICKNESS
 layout(location = 1) in vec2 tc1;
 layout(location = 2) in vec2 tc2;
 #endif
-#if !MODEL_MIP
+#if !MODEL_MIP && !MODEL_ISO
 layout(location = 3) in vec2 tc3;
+#endif
+#if MODEL_ISO
+layout(location = 4) flat in vec3 light;
 #endif
 
 layout(set = 0, binding = 0) uniform sampler3D min_texture;
-#if MODEL_EMISSION || MODEL_MIP
+#if MODEL_EMISSION || MODEL_MIP || MODEL_ISO
 layout(set = 0, binding = 1) uniform sampler2D preintegration_table;
 #elif MODEL_ABSORPTION
 layout(set = 0, binding = 1) uniform sampler3D preintegration_table;
@@ -38,10 +42,10 @@ void main() {
 
     // Stage 3: dot product of texcoord 3 with (L, 1): the thickness l (scaled),
     // or its table coordinate; then the dependent fetch of the table.
-#if !MODEL_MIP
+#if !MODEL_MIP && !MODEL_ISO
     float l3 = dot(tc3, L1);
 #endif
-#if MODEL_EMISSION || MODEL_MIP
+#if MODEL_EMISSION || MODEL_MIP || MODEL_ISO
     vec4 segment = texture(preintegration_table, vec2(s_f, s_b));
 #elif MODEL_ABSORPTION
     vec4 segment = texture(preintegration_table, vec3(s_f, s_b, l3));
@@ -52,6 +56,11 @@ void main() {
     color = vec4(l3, l3, l3, 1.0);       // thickness (Fig. 7)
 #elif MODEL_EMISSION
     color = segment * l3;                // mean emission times l
+#elif MODEL_ISO
+    // The alpha test (fixed function, after the combiners) keeps the opaque
+    // texels; the combiner multiplies the material colour by the lighting.
+    if (segment.a < 0.5) discard;
+    color = vec4(segment.rgb * light, 1.0);
 #else
     color = segment;                     // transmittance (absorption) or max (MIP)
 #endif

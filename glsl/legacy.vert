@@ -8,9 +8,15 @@
 //
 // Variants (#define): VERTEX_I16, EDGE_FIX_ON, EDGE_FIX_FULL,
 // COMPONENT_SELECT_SLT (else ARL), and the model: MODEL_THICKNESS, MODEL_EMISSION,
-// MODEL_ABSORPTION (3D table coordinate in tc3), MODEL_MIP.
+// MODEL_ABSORPTION (3D table coordinate in tc3), MODEL_MIP, MODEL_ISO (flat
+// lighting from the tet's gradient, as a GeForce3 vertex program could).
 
 #include "legacy_push.glsl"
+#if MODEL_ISO
+#include "lighting.glsl"
+layout(std140, set = 0, binding = 2) uniform Lights { Lighting lighting; };
+layout(location = 4) flat out vec3 light;  // the tet's flat lighting, multiplied in the final combiner
+#endif
 
 layout(location = 0) in vec4 in_pos_h;   // position, h = distance to the opposite plane
 layout(location = 1) in vec4 in_plane;   // n_0, n_1, component index, q (max edge)
@@ -30,7 +36,7 @@ layout(location = 0) out vec4 tc0;  // (r, s, t, q): projective minimum-texture 
 layout(location = 1) out vec2 tc1;  // dot with (L, 1) -> s_b coordinate
 layout(location = 2) out vec2 tc2;  // dot with (L, 1) -> s_f coordinate
 #endif
-#if !MODEL_MIP
+#if !MODEL_MIP && !MODEL_ISO
 layout(location = 3) out vec2 tc3;  // dot with (L, 1) -> l (scaled) or its table coordinate
 #endif
 
@@ -102,6 +108,8 @@ void main() {
 #endif
 #if MODEL_ABSORPTION
     tc3 = vec2(pc.coords.z * q, pc.coords.w);
+#elif MODEL_ISO
+    light = shade_light(lighting, g, d);
 #elif !MODEL_MIP
     tc3 = vec2(q * pc.misc.x, 0.0);
 #endif

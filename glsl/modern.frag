@@ -5,7 +5,8 @@
 // table of the legacy path or the closed-form integrals. Perspective needs
 // nothing else: d is the pixel's own ray direction.
 //
-// Variants (#define): MODEL_THICKNESS | MODEL_EMISSION | MODEL_ABSORPTION | MODEL_MIP;
+// Variants (#define): MODEL_THICKNESS | MODEL_EMISSION | MODEL_ABSORPTION | MODEL_MIP
+// | MODEL_ISO (§5.2 without a table: the exact first crossing, its depth written);
 // PERSPECTIVE; INTEGRATION_ANALYTIC; CLIP. Values (the transfer function's
 // knots, the clip planes, the tie-break direction) come in `consts`.
 
@@ -13,7 +14,7 @@
 
 layout(location = 0) flat in uint tet_id;
 
-#if !MODEL_THICKNESS && !INTEGRATION_ANALYTIC
+#if !MODEL_THICKNESS && !MODEL_ISO && !INTEGRATION_ANALYTIC
 #if MODEL_ABSORPTION
 layout(set = 0, binding = 5) uniform sampler3D preintegration_table;
 #else
@@ -138,6 +139,39 @@ void main() {
 
 #if MODEL_THICKNESS
     color = vec4(vec3(l * pc.misc.x), 1.0);
+#elif MODEL_ISO
+    // Eq. 1 solved for each isovalue: the first crossing from s_f wins (for
+    // s_f < s_b smaller isovalues occlude larger ones, and the reverse).
+    vec4 lin = linear[tet_id];
+    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
+    float s_b = s_f + dot(lin.xyz, d) * l;
+    float lo = min(s_f, s_b);
+    float hi = max(s_f, s_b);
+    float best = 3.0e38;
+    vec3 material = vec3(0.0);
+    for (int k = 0; k < int(consts.counts.z); k++) {
+        float v = consts.iso[k].x;
+        if (v >= lo && v <= hi) {
+            float t = s_b == s_f ? 0.0 : l * (v - s_f) / (s_b - s_f);
+            if (t < best) {
+                best = t;
+                material = consts.iso[k].yzw;
+            }
+        }
+    }
+    if (best > 1.0e38) discard;
+    // The hit's depth, in the projection of modern.vert: the depth test keeps
+    // the nearest hit across tets.
+    vec3 x = o + (t0 + best) * d;
+    float dist = dot(pc.eye_near.xyz - x, pc.w_far.xyz);
+    float near = pc.eye_near.w;
+    float far = pc.w_far.w;
+#if PERSPECTIVE
+    gl_FragDepth = clamp((dist - near) * far / ((far - near) * dist), 0.0, 1.0);
+#else
+    gl_FragDepth = clamp((dist - near) / (far - near), 0.0, 1.0);
+#endif
+    color = vec4(material * shade_light(consts.lighting, lin.xyz, d), 1.0);
 #else
     // Eq. 1: s_b = s_f + (g . d) l, with s_f exact at the entry point.
     vec4 lin = linear[tet_id];

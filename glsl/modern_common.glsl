@@ -11,18 +11,22 @@ layout(push_constant) uniform Push {
     vec4 misc;      // x: output scale; y: density k; z, w: image width, height
 } pc;
 
+#include "lighting.glsl"
 const int MAX_CLIP_PLANES = 16;
 const int MAX_TF_POINTS = 256;
+const int MAX_ISOVALUES = 64;
 
 layout(std430, set = 0, binding = 0) readonly buffer Points { vec4 points[]; };   // xyz, scalar
 layout(std430, set = 0, binding = 1) readonly buffer Tets { uvec4 tets[]; };      // vertex indices
 layout(std430, set = 0, binding = 2) readonly buffer Planes { vec4 planes[]; };   // 4 per tet: n, a
 layout(std140, set = 0, binding = 3) uniform Constants {
     vec4 tie_break;                  // xyz: the reference's perturbation direction (src/reference/mod.rs)
-    uvec4 counts;                    // x: clip planes; y: TF points
+    uvec4 counts;                    // x: clip planes; y: TF points; z: isovalues
     vec4 clip_planes[MAX_CLIP_PLANES];  // relative to the origin, unit normals: keep A·x + D >= 0
     vec4 tf_s4[MAX_TF_POINTS / 4];   // TF positions, four to a vec4
     vec4 tf_c[MAX_TF_POINTS];        // TF colours
+    vec4 iso[MAX_ISOVALUES];         // isovalue, material colour
+    Lighting lighting;               // flat isosurface shading
 } consts;
 #if !MODEL_THICKNESS
 layout(std430, set = 0, binding = 4) readonly buffer Linear { vec4 linear[]; };   // g, c: s = g.x + c

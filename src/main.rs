@@ -131,6 +131,9 @@ struct CompareArgs {
     /// A pixel is wrong when |A − B| > TOL · max|B|.
     #[arg(long, default_value_t = 0.05)]
     tol: f64,
+    /// Also count isosurface errors: coverage (missed, extra) and colour.
+    #[arg(long)]
+    iso: bool,
     /// Write the error as a colour-mapped PNG with a legend.
     #[arg(long)]
     heatmap: Option<PathBuf>,
@@ -259,7 +262,7 @@ fn sweep(a: &SweepArgs) -> Result<()> {
     base.size = Some(a.size.clone());
     base.view = Some(a.view);
     let base = Scene::resolve(base)?;
-    let grid = sweep::grid();
+    let grid = sweep::grid_for(base.model);
     let report = with_progress(|p| sweep::run(&base, &grid, a.frames, a.warmup, p))?;
     let md = report.markdown();
     if let Some(p) = &a.out {
@@ -284,13 +287,24 @@ fn compare(a: &CompareArgs) -> Result<()> {
     let ia = Image::read_npy(&a.a)?;
     let ib = Image::read_npy(&a.b)?;
     let m = cellproj::metrics::compare(&ia, &ib, a.channel, a.tol)?;
+    let iso = a
+        .iso
+        .then(|| cellproj::metrics::iso_errors(&ia, &ib, a.tol))
+        .transpose()?;
     if let Some(h) = &a.heatmap {
         cellproj::metrics::write_heatmap(&ia, &ib, a.channel, h)?;
     }
     if a.json {
-        println!("{}", serde_json::to_string(&m)?);
+        let mut j = serde_json::to_value(m)?;
+        if let Some(e) = iso {
+            j["iso"] = serde_json::to_value(e)?;
+        }
+        println!("{j}");
     } else {
         println!("{}", m.text());
+        if let Some(e) = iso {
+            println!("{}", e.text());
+        }
         if let Some(h) = &a.heatmap {
             println!("wrote heat map to {}", h.display());
         }

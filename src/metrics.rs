@@ -46,6 +46,67 @@ pub fn compare(a: &Image, b: &Image, channel: char, tol: f64) -> Result<Metrics>
     compare_values(&a.channel(c), &b.channel(c), channel, tol, |_| true)
 }
 
+/// Isosurface errors against the reference: coverage (a hit in one image, none
+/// in the other) and colour (both hit, some channel off by more than `tol`
+/// of the reference's largest colour value), counted separately.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct IsoErrors {
+    /// `missed + extra`.
+    pub coverage_wrong: usize,
+    /// Hit in the reference only: gaps, pinholes.
+    pub missed: usize,
+    /// Hit in the image only: a displaced or widened surface.
+    pub extra: usize,
+    pub colour_wrong: usize,
+    /// Pixels the reference covers.
+    pub covered: usize,
+    pub pixels: usize,
+}
+
+impl IsoErrors {
+    pub fn text(&self) -> String {
+        format!(
+            "isosurface: coverage {} wrong ({} missed, {} extra) of {} covered, colour {} wrong, {} pixels",
+            self.coverage_wrong, self.missed, self.extra, self.covered, self.colour_wrong, self.pixels
+        )
+    }
+}
+
+pub fn iso_errors(a: &Image, b: &Image, tol: f64) -> Result<IsoErrors> {
+    if (a.width, a.height) != (b.width, b.height) {
+        return Err(Error::usage(format!(
+            "images differ in shape: {}×{} vs {}×{}",
+            a.width, a.height, b.width, b.height
+        )));
+    }
+    let scale = b
+        .data
+        .iter()
+        .flat_map(|p| p[..3].iter().map(|x| x.abs()))
+        .fold(0.0f32, f32::max)
+        .max(1e-30) as f64;
+    let mut e = IsoErrors {
+        coverage_wrong: 0,
+        missed: 0,
+        extra: 0,
+        colour_wrong: 0,
+        covered: 0,
+        pixels: b.data.len(),
+    };
+    for (pa, pb) in a.data.iter().zip(&b.data) {
+        let (ha, hb) = (pa[3] > 0.5, pb[3] > 0.5);
+        e.covered += hb as usize;
+        if ha != hb {
+            e.coverage_wrong += 1;
+            e.missed += hb as usize;
+            e.extra += ha as usize;
+        } else if hb && (0..3).any(|c| ((pa[c] - pb[c]) as f64).abs() > tol * scale) {
+            e.colour_wrong += 1;
+        }
+    }
+    Ok(e)
+}
+
 /// The same over a subset of pixels (`keep(index)`), e.g. pixels whose true
 /// thickness is above a threshold.
 pub fn compare_values(

@@ -66,14 +66,14 @@ fn parse_tf(s: &str) -> std::result::Result<TfSetting, String> {
     Ok(TfSetting::Spec(s.to_string()))
 }
 /// `V[:R,G,B]`: an isovalue and its material colour (white when omitted).
-fn parse_iso(s: &str) -> std::result::Result<[f64; 4], String> {
+pub fn parse_iso(s: &str) -> std::result::Result<[f64; 4], String> {
     let (v, c) = s.split_once(':').unwrap_or((s, "1,1,1"));
     let [v] = numbers::<1>(v)?;
     let [r, g, b] = numbers::<3>(c)?;
     Ok([v, r, g, b])
 }
 /// `DX,DY,DZ[:R,G,B]`: a light's direction and diffuse colour (white when omitted).
-fn parse_light(s: &str) -> std::result::Result<[f64; 6], String> {
+pub fn parse_light(s: &str) -> std::result::Result<[f64; 6], String> {
     let (d, c) = s.split_once(':').unwrap_or((s, "1,1,1"));
     let [x, y, z] = numbers::<3>(d)?;
     let [r, g, b] = numbers::<3>(c)?;
@@ -199,6 +199,9 @@ settings! {
     #[serde(alias = "light")]
     #[arg(long = "light", value_parser = parse_light)]
     lights: Option<Vec<[f64; 6]>>,
+    /// Legacy isosurfaces: widen the table's opaque band by this many texels (§5.2).
+    #[arg(long)]
+    iso_thicken: Option<f64>,
     /// Reference: quadrature tolerance of the volume model.
     #[arg(long)]
     tolerance: Option<f64>,

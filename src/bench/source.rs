@@ -25,6 +25,12 @@ pub struct Source {
     pub tf: Option<String>,
     #[arg(long)]
     pub density: Option<f64>,
+    /// Isovalue V[:R,G,B] of the iso model (repeatable).
+    #[arg(long = "iso", value_parser = crate::scene::parse_iso)]
+    pub iso: Vec<[f64; 4]>,
+    /// Directional light DX,DY,DZ[:R,G,B] of the iso model (repeatable).
+    #[arg(long = "light", value_parser = crate::scene::parse_light)]
+    pub light: Vec<[f64; 6]>,
     /// Vulkan device whose name contains this text.
     #[arg(long)]
     pub device: Option<String>,
@@ -39,6 +45,8 @@ impl Source {
             tf: self.tf.clone().map(TfSetting::Spec),
             density: self.density,
             device: self.device.clone(),
+            isovalues: (!self.iso.is_empty()).then(|| self.iso.clone()),
+            lights: (!self.light.is_empty()).then(|| self.light.clone()),
             ..Default::default()
         };
         let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;

@@ -24,6 +24,8 @@ pub enum Knob {
     Integration(Integration),
     /// The GeForce3's formats together (`--faithful`).
     Faithful,
+    /// The isosurface table's thickening, texels.
+    IsoThicken(f64),
 }
 
 impl Knob {
@@ -40,6 +42,7 @@ impl Knob {
             Knob::EdgeFix(f) => ("edge-fix", f.name().into()),
             Knob::Integration(i) => ("integration", i.name().into()),
             Knob::Faithful => ("faithful", "true".into()),
+            Knob::IsoThicken(t) => ("iso-thicken", t.to_string()),
         }
     }
     /// Sets the knob on a scene.
@@ -56,6 +59,7 @@ impl Knob {
             Knob::EdgeFix(f) => k.edge_fix = f,
             Knob::Integration(i) => k.integration = Some(i),
             Knob::Faithful => k.set_faithful(),
+            Knob::IsoThicken(t) => k.iso_thicken = t,
         }
     }
 }
@@ -79,6 +83,57 @@ impl Config {
             .collect::<Vec<_>>()
             .join(" ")
     }
+}
+
+/// The grid for a model: isosurfaces have their own (`iso_grid`).
+pub fn grid_for(model: crate::optics::Model) -> Vec<Config> {
+    if model == crate::optics::Model::Iso {
+        iso_grid()
+    } else {
+        grid()
+    }
+}
+
+/// The isosurface grid: the legacy path's thickening 0…4 texels, its table's
+/// resolution and format, i16 records, and the modern path's exact crossing.
+pub fn iso_grid() -> Vec<Config> {
+    use crate::gpu::TexelFormat::{Rgba32f, Rgba8};
+    use Knob::*;
+    let legacy = Path(&render::legacy::PATH);
+    let mut out = vec![Config {
+        label: "legacy iso defaults".into(),
+        knobs: vec![legacy],
+    }];
+    for t in [0.0, 0.5, 1.0, 2.0, 4.0] {
+        out.push(Config {
+            label: format!("legacy iso-thicken {t}"),
+            knobs: vec![legacy, IsoThicken(t)],
+        });
+    }
+    for n in [32, 64, 256] {
+        out.push(Config {
+            label: format!("legacy iso table {n}"),
+            knobs: vec![legacy, Table(n)],
+        });
+    }
+    for (f, t) in [(Rgba8, 0.0), (Rgba8, 1.0), (Rgba32f, 1.0)] {
+        out.push(Config {
+            label: format!("legacy iso table-format {} iso-thicken {t}", f.name()),
+            knobs: vec![legacy, TableFormat(f), IsoThicken(t)],
+        });
+    }
+    out.push(Config {
+        label: "legacy iso vertex-format i16".into(),
+        knobs: vec![
+            legacy,
+            VertexFormat(crate::layout::legacy::VertexFormat::I16),
+        ],
+    });
+    out.push(Config {
+        label: "modern iso (exact crossing)".into(),
+        knobs: vec![Path(&render::modern::PATH)],
+    });
+    out
 }
 
 /// The grid: the legacy defaults, then one knob at a time over its values
@@ -181,6 +236,12 @@ pub struct SweepRow {
     pub psnr: f64,
     pub max_abs: f64,
     pub wrong_pixels: usize,
+    /// Isosurfaces: pixels hit in one image and not in the other, and pixels
+    /// hit in both with a colour off by more than 5 %.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coverage_wrong: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub colour_wrong: Option<usize>,
     pub pareto: bool,
 }
 
@@ -233,6 +294,9 @@ pub fn run(
         let (img, _) = r.read()?;
         session.check_validation()?;
         let m = metrics::compare(&img, &exact.image, channel, 0.05)?;
+        let iso = (scene.model == crate::optics::Model::Iso)
+            .then(|| metrics::iso_errors(&img, &exact.image, 0.05))
+            .transpose()?;
         let med = stats::median(&gpu);
         let st = r.stats();
         rows.push(SweepRow {
@@ -245,6 +309,8 @@ pub fn run(
             psnr: m.psnr,
             max_abs: m.max_abs,
             wrong_pixels: m.wrong_pixels,
+            coverage_wrong: iso.map(|e| e.coverage_wrong),
+            colour_wrong: iso.map(|e| e.colour_wrong),
             pareto: false,
         });
     }
@@ -289,7 +355,12 @@ impl SweepReport {
                     format!("{:.0}", r.bytes_per_tet),
                     format!("{:.2e}", r.rel_rmse),
                     format!("{:.1}", r.psnr),
-                    r.wrong_pixels.to_string(),
+                    match (r.coverage_wrong, r.colour_wrong) {
+                        (Some(c), Some(k)) => {
+                            format!("{} (coverage {c}, colour {k})", r.wrong_pixels)
+                        }
+                        _ => r.wrong_pixels.to_string(),
+                    },
                     if r.pareto {
                         "★".into()
                     } else {

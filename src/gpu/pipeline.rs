@@ -73,6 +73,9 @@ pub enum Blend {
     Max,
     /// Front to back "under": dst + (1 − dst.a)·src, premultiplied.
     Under,
+    /// No blending: the fragment replaces the pixel (opaque surfaces, with the
+    /// depth test).
+    Replace,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -252,6 +255,14 @@ impl Gpu {
             let ms = vk::PipelineMultisampleStateCreateInfo::default()
                 .rasterization_samples(vk::SampleCountFlags::TYPE_1);
             let (cop, aop, sc, dc, sa, da) = match desc.blend {
+                Blend::Replace => (
+                    vk::BlendOp::ADD,
+                    vk::BlendOp::ADD,
+                    vk::BlendFactor::ONE,
+                    vk::BlendFactor::ZERO,
+                    vk::BlendFactor::ONE,
+                    vk::BlendFactor::ZERO,
+                ),
                 Blend::Add => (
                     vk::BlendOp::ADD,
                     vk::BlendOp::ADD,
@@ -294,7 +305,7 @@ impl Gpu {
                 ),
             };
             let att = [vk::PipelineColorBlendAttachmentState::default()
-                .blend_enable(true)
+                .blend_enable(desc.blend != Blend::Replace)
                 .color_blend_op(cop)
                 .alpha_blend_op(aop)
                 .src_color_blend_factor(sc)

@@ -8,7 +8,7 @@
 
 use super::segment;
 use super::tf::TransferFunction;
-use super::Model;
+use super::{Isovalue, Model};
 use rayon::prelude::*;
 
 #[derive(Debug, Clone)]
@@ -57,9 +57,9 @@ impl Table {
     pub fn dims_for(model: Model) -> Option<usize> {
         match model {
             Model::Thickness => None,
-            Model::Emission | Model::Mip => Some(2),
+            Model::Emission | Model::Mip | Model::Iso => Some(2),
             Model::Absorption => Some(3),
-            Model::Volume | Model::Iso => None,
+            Model::Volume => None,
         }
     }
 
@@ -129,6 +129,52 @@ impl Table {
             s_range,
             l_max,
         })
+    }
+}
+
+impl Table {
+    /// The isosurface table of §5.2 over `(s_f, s_b)`: opaque (the material
+    /// colour, alpha 1) where an isovalue lies in `[min(s_f, s_b), max(s_f, s_b)]`
+    /// widened by `thicken` texels on each side, transparent (alpha 0) elsewhere.
+    /// Of several isovalues in the band the one nearest `s_f` wins (the first
+    /// crossing along the ray). Transparent texels keep the colour of the nearest
+    /// isovalue, so filtering across the band's edge changes alpha, not colour.
+    pub fn iso(isovalues: &[Isovalue], range: [f64; 2], n: u32, thicken: f64) -> Table {
+        let n = n.max(2);
+        let s_range = span(range);
+        let texel = s_range / (n - 1) as f64;
+        let widen = thicken.max(0.0) * texel;
+        let s_at = |i: u32| range[0] + i as f64 / (n - 1) as f64 * s_range;
+        let values: Vec<f32> = (0..n)
+            .into_par_iter()
+            .flat_map_iter(|j| (0..n).map(move |i| (i, j)))
+            .flat_map_iter(|(i, j)| {
+                let (sf, sb) = (s_at(i), s_at(j));
+                let (lo, hi) = (sf.min(sb) - widen, sf.max(sb) + widen);
+                let inside = isovalues
+                    .iter()
+                    .filter(|v| v.value >= lo && v.value <= hi)
+                    .min_by(|a, b| (a.value - sf).abs().total_cmp(&(b.value - sf).abs()));
+                let nearest = isovalues.iter().min_by(|a, b| {
+                    let gap = |v: f64| (lo - v).max(v - hi).max(0.0);
+                    gap(a.value).total_cmp(&gap(b.value))
+                });
+                let (c, a) = match (inside, nearest) {
+                    (Some(v), _) => (v.color, 1.0),
+                    (None, Some(v)) => (v.color, 0.0),
+                    (None, None) => ([0.0; 3], 0.0),
+                };
+                [c[0] as f32, c[1] as f32, c[2] as f32, a]
+            })
+            .collect();
+        Table {
+            extent: [n, n, 0],
+            values,
+            scale: 1.0,
+            s_min: range[0],
+            s_range,
+            l_max: 0.0,
+        }
     }
 }
 
@@ -218,6 +264,34 @@ mod tests {
         assert!(Table::build(Model::Thickness, &tf, 1.0, [0.0, 1.0], 1.0, 4, true).is_none());
         assert_eq!(Table::dims_for(Model::Mip), Some(2));
         assert_eq!(Table::dims_for(Model::Volume), None);
+        assert_eq!(Table::dims_for(Model::Absorption), Some(3));
+    }
+
+    #[test]
+    fn iso_table_is_opaque_where_an_isovalue_lies_between() {
+        let red = Isovalue {
+            value: 0.25,
+            color: [1.0, 0.0, 0.0],
+        };
+        let green = Isovalue {
+            value: 0.75,
+            color: [0.0, 1.0, 0.0],
+        };
+        let t = Table::iso(&[red, green], [0.0, 1.0], 5, 0.0);
+        let at = |i: usize, j: usize| &t.values[4 * (j * 5 + i)..4 * (j * 5 + i) + 4];
+        // s_f = 0 → s_b = 0.5 crosses 0.25 only.
+        assert_eq!(at(0, 2), [1.0, 0.0, 0.0, 1.0]);
+        // Both crossed: s_f < s_b sees the smaller first, s_f > s_b the larger.
+        assert_eq!(at(0, 4), [1.0, 0.0, 0.0, 1.0]);
+        assert_eq!(at(4, 0), [0.0, 1.0, 0.0, 1.0]);
+        // Neither: transparent, with the nearest isovalue's colour.
+        assert_eq!(at(2, 2), [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(at(4, 4)[3], 0.0);
+        // Thickened by one texel (0.25), s_f = s_b = 0.5 reaches both: 0.25 and
+        // 0.75 are equally near; one of them, opaque.
+        let thick = Table::iso(&[red, green], [0.0, 1.0], 5, 1.0);
+        assert_eq!(thick.values[4 * (2 * 5 + 2) + 3], 1.0);
+        assert_eq!(Table::dims_for(Model::Iso), Some(2));
     }
 
     #[test]

@@ -12,21 +12,45 @@ use crate::optics::tf::TransferFunction;
 use crate::optics::Model;
 use glam::DVec3;
 
-/// The models the GPU paths draw without sorting (commutative compositing, §5).
+/// The models the GPU paths draw without sorting (§5): commutative compositing,
+/// and isosurfaces (opaque, by the depth test).
 pub fn unsorted_model(model: Model) -> bool {
     matches!(
         model,
-        Model::Thickness | Model::Emission | Model::Absorption | Model::Mip
+        Model::Thickness | Model::Emission | Model::Absorption | Model::Mip | Model::Iso
     )
 }
 
-/// Framebuffer blending per commutative model (§5).
+/// What the GPU paths cannot draw, as the user's sentence.
+pub fn check_model(path: &str, model: Model) -> crate::error::Result<()> {
+    if unsorted_model(model) {
+        Ok(())
+    } else {
+        Err(crate::error::Error::usage(format!(
+            "the {path} path renders thickness, emission, absorption, mip and iso (unsorted, §5); '{}' needs the reference path",
+            model.name()
+        )))
+    }
+}
+
+/// Framebuffer blending per model (§5): the commutative ones blend, the
+/// isosurface replaces (the depth test keeps the nearest hit).
 pub fn blend_for(model: Model) -> Blend {
     match model {
         Model::Thickness => Blend::AddColorMaxAlpha,
         Model::Emission => Blend::Add,
         Model::Absorption => Blend::Multiply,
+        Model::Iso => Blend::Replace,
         _ => Blend::Max,
+    }
+}
+
+/// The depth test per model: only opaque isosurfaces need one.
+pub fn depth_for(model: Model) -> crate::gpu::Depth {
+    if model == Model::Iso {
+        crate::gpu::Depth::Nearest
+    } else {
+        crate::gpu::Depth::Off
     }
 }
 
@@ -181,6 +205,46 @@ impl GpuStats {
     }
 }
 
+/// The most lights the shaders take (`MAX_LIGHTS` in glsl/lighting.glsl).
+pub const MAX_LIGHTS: usize = 16;
+
+/// The lights of flat isosurface shading (std140), mirrored by `Lighting` in
+/// glsl/lighting.glsl: x of `ambient_count` the ambient term, y the number of
+/// lights; unit directions towards the lights and their diffuse colours.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Lighting {
+    pub ambient_count: [f32; 4],
+    pub dir: [[f32; 4]; MAX_LIGHTS],
+    pub col: [[f32; 4]; MAX_LIGHTS],
+}
+
+impl Lighting {
+    pub fn of(scene: &crate::scene::Scene) -> crate::error::Result<Lighting> {
+        let lights = &scene.lights;
+        if lights.len() > MAX_LIGHTS {
+            return Err(crate::error::Error::usage(format!(
+                "--light: the GPU paths take at most {MAX_LIGHTS} lights, {} given",
+                lights.len()
+            )));
+        }
+        let mut l = <Lighting as bytemuck::Zeroable>::zeroed();
+        l.ambient_count = [
+            crate::optics::ISO_AMBIENT as f32,
+            lights.len() as f32,
+            0.0,
+            0.0,
+        ];
+        for (i, li) in lights.iter().enumerate() {
+            let [x, y, z] = li.direction.map(|v| v as f32);
+            let [r, g, b] = li.color.map(|v| v as f32);
+            l.dir[i] = [x, y, z, 0.0];
+            l.col[i] = [r, g, b, 0.0];
+        }
+        Ok(l)
+    }
+}
+
 /// The descriptor bindings of a pass, in binding order, with their kinds.
 #[derive(Default)]
 pub struct Bindings<'a> {
@@ -217,13 +281,14 @@ pub fn pass_desc<'a>(
         blend: blend_for(model),
         cull: crate::gpu::Cull::Back,
         strip: false,
-        depth: crate::gpu::Depth::Off,
+        depth: depth_for(model),
         bindings,
         push_constant_bytes: push_constant_bytes as u32,
     }
 }
 
-/// The colour target of a scene's image (no depth attachment).
+/// The colour target of a scene's image, with a depth attachment where the
+/// model has a depth test.
 pub fn color_target(
     gpu: &Gpu,
     scene: &crate::scene::Scene,
@@ -232,7 +297,7 @@ pub fn color_target(
         width: scene.width as u32,
         height: scene.height as u32,
         format: scene.knobs.framebuffer,
-        depth: false,
+        depth: depth_for(scene.model) != crate::gpu::Depth::Off,
     })
 }
 
@@ -274,8 +339,13 @@ pub fn advise(l: &Limit) -> Option<String> {
 /// The note naming the table a model uses, if any.
 pub fn table_note(model: Model, opts: &Knobs) -> Option<String> {
     crate::optics::tables::Table::dims_for(model).map(|d| {
+        let what = if model == Model::Iso {
+            format!("isosurface table, thickened by {} texels", opts.iso_thicken)
+        } else {
+            "pre-integration table".to_string()
+        };
         format!(
-            "pre-integration table {d}D, {} texels per axis, {}",
+            "{what} {d}D, {} texels per axis, {}",
             opts.table,
             opts.table_format.name()
         )
@@ -294,22 +364,29 @@ pub struct TableTexture {
 
 pub fn table_texture(
     gpu: &crate::gpu::Gpu,
-    model: Model,
+    scene: &crate::scene::Scene,
     prep: &super::Prepared,
-    density: f64,
-    opts: &Knobs,
 ) -> crate::error::Result<TableTexture> {
     use crate::optics::tables::{coord_map, Table};
+    let opts = &scene.knobs;
     let t0 = std::time::Instant::now();
-    let table = Table::build(
-        model,
-        &prep.tf,
-        density,
-        prep.scalar_range,
-        prep.mesh.max_edge_length(),
-        opts.table,
-        opts.table_format.is_unorm(),
-    );
+    let table = match scene.model {
+        Model::Iso => Some(Table::iso(
+            &scene.isovalues,
+            prep.scalar_range,
+            opts.table,
+            opts.iso_thicken,
+        )),
+        model => Table::build(
+            model,
+            &prep.tf,
+            scene.density,
+            prep.scalar_range,
+            prep.mesh.max_edge_length(),
+            opts.table,
+            opts.table_format.is_unorm(),
+        ),
+    };
     let cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
     let Some(t) = table else {
         let c = coord_map(0.0, 1.0, 2);

@@ -16,6 +16,7 @@ const SOURCES: &[(&str, &str)] = &[
     ("modern.vert", include_str!("../../glsl/modern.vert")),
     ("modern.frag", include_str!("../../glsl/modern.frag")),
     ("ceiling.vert", include_str!("../../glsl/ceiling.vert")),
+    ("lighting.glsl", include_str!("../../glsl/lighting.glsl")),
     ("ceiling.frag", include_str!("../../glsl/ceiling.frag")),
 ];
 

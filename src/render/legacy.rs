@@ -4,8 +4,8 @@
 //! and the dependent-lookup chain, one draw call for the whole mesh, unsorted.
 
 use super::common::{
-    clear_for, color_target, pass_desc, read_values, table_texture, unsorted_model, Bindings,
-    GpuStats, Scales, Sphere,
+    check_model, clear_for, color_target, pass_desc, read_values, table_texture, Bindings,
+    GpuStats, Lighting, Scales, Sphere,
 };
 use super::options::{ComponentSelect, Knobs};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
@@ -37,9 +37,7 @@ pub const ORTHO_ONLY: &str = "the legacy path is orthographic only, as on the Ge
 
 /// What the legacy path cannot do, as clear errors, before anything is built.
 fn check(scene: &Scene, prep: &Prepared) -> Result<()> {
-    if !unsorted_model(scene.model) {
-        return Err(Error::usage(format!("the legacy path renders thickness, emission, absorption and mip (unsorted, §5); '{}' needs the reference path", scene.model.name())));
-    }
+    check_model("legacy", scene.model)?;
     if !prep.camera.is_ortho() {
         return Err(Error::usage(ORTHO_ONLY));
     }
@@ -95,6 +93,8 @@ pub struct LegacyRenderer<'g> {
     /// The benchmark's pass-through pipeline over the same vertices, made on first use.
     ceiling: Option<gpu::Pipeline>,
     position_binding: gpu::VertexBinding,
+    /// How many of the buffer's parts are vertex arrays (the lights follow).
+    position_arrays: usize,
     model: Model,
     decode: layout::Decode,
     coords: [f64; 4],
@@ -107,7 +107,7 @@ pub struct LegacyRenderer<'g> {
 
 impl<'g> LegacyRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared) -> Result<LegacyRenderer<'g>> {
-        let (model, density, opts) = (scene.model, scene.density, &scene.knobs);
+        let (model, opts) = (scene.model, &scene.knobs);
         let t0 = Instant::now();
         let lay = layout::build(
             &prep.mesh,
@@ -116,12 +116,18 @@ impl<'g> LegacyRenderer<'g> {
             opts.edge_fix,
         )?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
+        let mut parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
+        // Isosurfaces: the lights, as a uniform block in the same buffer.
+        let lighting = Lighting::of(scene)?;
+        if model == Model::Iso {
+            parts.push(bytemuck::bytes_of(&lighting));
+        }
         // The paper's separate vertex arrays, in the one buffer.
         let usage = gpu::BufferUsage::Vertex;
         let (buffer, offsets, upload_ms) = gpu.upload_parts(&parts, usage, opts.memory, NAME)?;
         let bindings: Vec<gpu::VertexBinding> =
             lay.streams.iter().map(|s| s.binding.clone()).collect();
+        let lights_at = (model == Model::Iso).then(|| offsets[lay.streams.len()]);
         let (buffer_bytes, vertex_count, bytes_per_tet, tets, decode) = (
             lay.bytes() as u64,
             lay.vertex_count(),
@@ -145,7 +151,7 @@ impl<'g> LegacyRenderer<'g> {
             &min_bytes,
             "minimum texture",
         )?;
-        let table = table_texture(gpu, model, prep, density, opts)?;
+        let table = table_texture(gpu, scene, prep)?;
         let sphere = Sphere::of_bounds(prep.mesh.bounds());
         let scales = Scales::new(scene, &prep.tf, &sphere, table.scale);
 
@@ -166,6 +172,13 @@ impl<'g> LegacyRenderer<'g> {
         let mut b = Bindings::default();
         b.push(Binding::Texture(&min_texture));
         b.table(table.texture.as_ref());
+        if let Some(offset) = lights_at {
+            b.push(Binding::Uniform {
+                buffer: &buffer,
+                offset,
+                range: std::mem::size_of::<Lighting>() as u64,
+            });
+        }
         let desc = PipelineDesc {
             vertex_bindings: &bindings,
             ..pass_desc(&vert, &frag, model, &b.kinds, std::mem::size_of::<Push>())
@@ -182,6 +195,7 @@ impl<'g> LegacyRenderer<'g> {
             pipeline,
             ceiling: None,
             position_binding: bindings[0].clone(),
+            position_arrays: bindings.len(),
             model,
             decode,
             coords: table.coords,
@@ -272,8 +286,10 @@ impl RenderPath for LegacyRenderer<'_> {
     /// Draws one frame for `camera` (orthographic only); returns the GPU draw time (ms).
     fn draw(&mut self, camera: &Camera) -> Result<f64> {
         let push = self.push_constants(camera)?;
-        let arrays: Vec<(&gpu::Buffer, u64)> =
-            self.offsets.iter().map(|&o| (&self.buffer, o)).collect();
+        let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.position_arrays]
+            .iter()
+            .map(|&o| (&self.buffer, o))
+            .collect();
         self.draw_all(
             &self.pipeline,
             &arrays,

@@ -365,6 +365,19 @@ pub fn report(
         cpu.insert("render".into(), draw_ms);
     }
     let mut notes = stats.notes.clone();
+    if scene.model == crate::optics::Model::Iso {
+        let [lo, hi] = prep.scalar_range;
+        for iv in scene
+            .isovalues
+            .iter()
+            .filter(|v| v.value < lo || v.value > hi)
+        {
+            notes.push(format!(
+                "isovalue {} lies outside the scalar range [{lo}, {hi}]: it draws nothing",
+                iv.value
+            ));
+        }
+    }
     if prep.mesh.report.degenerate > 0 {
         notes.push(format!(
             "{} degenerate tets skipped",

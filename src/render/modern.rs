@@ -5,8 +5,8 @@
 //! or closed-form integration.
 
 use super::common::{
-    clear_for, color_target, pass_desc, read_values, table_texture, unsorted_model, Bindings,
-    GpuStats, Scales, Sphere,
+    check_model, clear_for, color_target, pass_desc, read_values, table_texture, Bindings,
+    GpuStats, Lighting, Scales, Sphere,
 };
 use super::options::{Integration, Knobs};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
@@ -46,6 +46,8 @@ fn build<'a>(
 pub const PERSPECTIVE_NEAR: f64 = 1e-4;
 /// The most TF points the analytic integration's uniform block holds.
 pub const MAX_TF_POINTS: usize = 256;
+/// The most isovalues the uniform block holds.
+pub const MAX_ISOVALUES: usize = 64;
 
 /// Push constants, mirrored by `Push` in glsl/modern_common.glsl: the camera
 /// frame of GUIDE.md §3 relative to the layout origin, each axis with the
@@ -76,6 +78,9 @@ struct Constants {
     tf_s: [[f32; 4]; MAX_TF_POINTS / 4],
     /// TF colours (r, g, b, a).
     tf_c: [[f32; 4]; MAX_TF_POINTS],
+    /// Isovalues and their material colours.
+    iso: [[f32; 4]; MAX_ISOVALUES],
+    lighting: Lighting,
 }
 
 pub struct ModernRenderer<'g> {
@@ -134,16 +139,25 @@ fn constants(
             c.tf_c[i] = col.map(|x| x as f32);
         }
     }
-    c.counts = [clip.len() as u32, tf.len() as u32, 0, 0];
+    let iso = &scene.isovalues;
+    if iso.len() > MAX_ISOVALUES {
+        return Err(Error::usage(format!(
+            "--iso: the modern path takes at most {MAX_ISOVALUES} isovalues, {} given",
+            iso.len()
+        )));
+    }
+    for (dst, v) in c.iso.iter_mut().zip(iso) {
+        *dst = [v.value, v.color[0], v.color[1], v.color[2]].map(|x| x as f32);
+    }
+    c.lighting = Lighting::of(scene)?;
+    c.counts = [clip.len() as u32, tf.len() as u32, iso.len() as u32, 0];
     Ok(c)
 }
 
 impl<'g> ModernRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ModernRenderer<'g>> {
         let (model, density, knobs) = (scene.model, scene.density, &scene.knobs);
-        if !unsorted_model(model) {
-            return Err(Error::usage(format!("the modern path renders thickness, emission, absorption and mip (unsorted); '{}' needs the reference path", model.name())));
-        }
+        check_model("modern", model)?;
         let integration = knobs.integration.unwrap_or(Integration::Table);
         let t0 = Instant::now();
         let scalar = if model.uses_scalar() {
@@ -193,8 +207,9 @@ impl<'g> ModernRenderer<'g> {
         let origin = lay.origin;
         drop(lay);
 
-        let table = if integration == Integration::Table {
-            Some(table_texture(gpu, model, prep, density, knobs)?)
+        // Isosurfaces need no table: the crossing is exact per fragment.
+        let table = if integration == Integration::Table && model != Model::Iso {
+            Some(table_texture(gpu, scene, prep)?)
         } else {
             None
         };
@@ -251,7 +266,9 @@ impl<'g> ModernRenderer<'g> {
             self.knobs.clip.len(),
             self.knobs.framebuffer.name()
         )];
-        if self.integration == Integration::Table {
+        if self.model == Model::Iso {
+            v.push("iso: the exact first crossing per fragment, no table".into());
+        } else if self.integration == Integration::Table {
             v.extend(super::common::table_note(self.model, &self.knobs));
         }
         if self.near_cells > 0 {

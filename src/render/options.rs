@@ -51,6 +51,8 @@ pub struct Knobs {
     /// Keep `A·x + B·y + C·z + D ≥ 0`.
     pub clip: Vec<[f64; 4]>,
     pub faithful: bool,
+    /// Legacy isosurfaces: the table's opaque band widened by this many texels.
+    pub iso_thicken: f64,
     /// Where the GPU paths' one buffer lives (the benchmark measures both).
     pub memory: MemoryKind,
 }
@@ -61,6 +63,8 @@ pub struct Knobs {
 pub const DEFAULT_MIN_TEXTURE: u32 = 128;
 pub const DEFAULT_TABLE: u32 = 128;
 pub const DEFAULT_BIG_VALUE: f64 = 1000.0;
+/// The isosurface table's thickening in texels (docs/results.md measures it).
+pub const DEFAULT_ISO_THICKEN: f64 = 0.5;
 /// At most this many clip planes (the modern path's uniform block holds them).
 pub const MAX_CLIP_PLANES: usize = 16;
 
@@ -117,6 +121,26 @@ named! {
     ComponentSelect, "--component-select": "slt" => ComponentSelect::Slt, "arl" => ComponentSelect::Arl;
 }
 
+/// A given number, else the default, within `range` (NaN is not).
+fn within<T: PartialOrd + std::fmt::Display + Copy>(
+    flag: &str,
+    v: Option<T>,
+    default: T,
+    range: std::ops::RangeInclusive<T>,
+    unit: &str,
+) -> Result<T> {
+    let v = v.unwrap_or(default);
+    if range.contains(&v) {
+        Ok(v)
+    } else {
+        Err(Error::usage(format!(
+            "{flag} {v}: must be in [{}, {}]{unit}",
+            range.start(),
+            range.end()
+        )))
+    }
+}
+
 /// A given setting parsed, else the default.
 fn given<T: Named>(v: &Option<String>, default: T) -> Result<T> {
     Ok(v.as_deref().map(T::parse).transpose()?.unwrap_or(default))
@@ -153,22 +177,28 @@ impl Knobs {
                 TexelFormat::Rgba32f
             },
         )?;
-        let min_texture = s.min_texture.unwrap_or(DEFAULT_MIN_TEXTURE);
-        if !(2..=512).contains(&min_texture) {
-            return Err(Error::usage(format!(
-                "--min-texture {min_texture}: must be 2..=512"
-            )));
-        }
-        let table = s.table.unwrap_or(DEFAULT_TABLE);
-        if !(2..=4096).contains(&table) {
-            return Err(Error::usage(format!("--table {table}: must be 2..=4096")));
-        }
-        let big_value = s.big_value.unwrap_or(DEFAULT_BIG_VALUE);
-        if !(1.0..=1e6).contains(&big_value) {
-            return Err(Error::usage(format!(
-                "--big-value {big_value}: must be in [1, 1e6] (units of the tet's max edge)"
-            )));
-        }
+        let min_texture = within(
+            "--min-texture",
+            s.min_texture,
+            DEFAULT_MIN_TEXTURE,
+            2..=512,
+            "",
+        )?;
+        let table = within("--table", s.table, DEFAULT_TABLE, 2..=4096, "")?;
+        let big_value = within(
+            "--big-value",
+            s.big_value,
+            DEFAULT_BIG_VALUE,
+            1.0..=1e6,
+            " (units of the tet's max edge)",
+        )?;
+        let iso_thicken = within(
+            "--iso-thicken",
+            s.iso_thicken,
+            DEFAULT_ISO_THICKEN,
+            0.0..=16.0,
+            " texels",
+        )?;
         let clip = s.clip.clone().unwrap_or_default();
         if clip.len() > MAX_CLIP_PLANES {
             return Err(Error::usage(format!(
@@ -201,6 +231,7 @@ impl Knobs {
                 .transpose()?,
             clip,
             faithful,
+            iso_thicken,
             memory: MemoryKind::Device,
         })
     }
