@@ -90,8 +90,14 @@ fn sweep_grid_covers_every_knob_once() {
     ] {
         assert!(has(k, v), "{k} {v}");
     }
-    // Every configuration, set typed, is the scene its printed flags give.
-    for c in &g {
+    // Every configuration (of both grids), set typed, is the scene its printed
+    // flags give.
+    let iso = sweep::grid_for(Model::Iso);
+    assert!(iso
+        .iter()
+        .any(|c| c.flags().contains("--iso-thicken 0 ") || c.flags().ends_with("--iso-thicken 0")));
+    assert!(iso.iter().any(|c| c.flags() == "--path modern"));
+    for c in g.iter().chain(&iso) {
         let mut typed = Scene::resolve(SceneSettings::default()).unwrap();
         for k in &c.knobs {
             k.apply(&mut typed);
