@@ -64,7 +64,8 @@ impl Camera {
     /// degrees about the bounds' centre (azimuth about +y, then elevation).
     pub fn framing(bounds: [f64; 6], view: Option<(f64, f64)>) -> Camera {
         let (centre, r) = crate::mesh::bounding_sphere(bounds);
-        let r = r.max(1e-12);
+        // A mesh of (nearly) no extent still gets an eye distinct from its centre.
+        let r = r.max(1e-12).max(1e-9 * centre.abs().max_element());
         let (az, el) = view.unwrap_or((0.0, 0.0));
         let (az, el) = (az.to_radians(), el.to_radians());
         let dir = DVec3::new(az.sin() * el.cos(), el.sin(), az.cos() * el.cos());

@@ -123,12 +123,13 @@ impl Error {
             err: source,
         }
     }
-    /// Exit status per GUIDE.md §7: 2 for bad input or arguments, 1 otherwise.
+    /// Exit status per GUIDE.md §7: 2 for bad input or arguments — a file that
+    /// cannot be read or written is the user's to fix, whatever the OS said —
+    /// and 1 for the device.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Error::Input { .. } | Error::Mesh { .. } | Error::Usage(_) => 2,
-            Error::Io { err, .. } if err.kind() == std::io::ErrorKind::NotFound => 2,
-            Error::Io { .. } | Error::Device(_) | Error::Limit(..) => 1,
+            Error::Input { .. } | Error::Mesh { .. } | Error::Usage(_) | Error::Io { .. } => 2,
+            Error::Device(_) | Error::Limit(..) => 1,
         }
     }
 }

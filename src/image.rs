@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Location, Result};
 use crate::optics::Model;
-use std::io::{BufReader, BufWriter};
+use std::io::BufWriter;
 use std::path::Path;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -50,10 +50,29 @@ impl Image {
 
     /// Reads an `.npy` of shape `(H, W, 4)` (or `(H, W)`, as the R channel), `<f4` or `<f8`.
     pub fn read_npy(path: &Path) -> Result<Image> {
-        let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        let len = f.metadata().map(|m| m.len()).unwrap_or(0);
-        let npy = npyz::NpyFile::new(BufReader::new(f))
-            .map_err(|e| Error::input(path, Location::Byte(0), format!("not a .npy file: {e}")))?;
+        let bytes = crate::mesh::reader::read_file(path)?;
+        let len = bytes.len() as u64;
+        // The header's length field is checked against the file before the
+        // header is parsed (a claim of 4 GB is not allocated).
+        let bad = |m: String| Error::input(path, Location::Byte(0), m);
+        if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+            return Err(bad("not a .npy file (no \\x93NUMPY magic)".into()));
+        }
+        let (hlen, start) = match bytes[6] {
+            1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as u64, 10u64),
+            2 | 3 if bytes.len() >= 12 => (
+                u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as u64,
+                12,
+            ),
+            v => return Err(bad(format!("unsupported .npy version {v}"))),
+        };
+        if start + hlen > len {
+            return Err(bad(format!(
+                "header of {hlen} bytes claimed, the file has {len}"
+            )));
+        }
+        let npy = npyz::NpyFile::new(std::io::Cursor::new(&bytes[..]))
+            .map_err(|e| bad(format!("not a .npy file: {e}")))?;
         let shape = npy.shape().to_vec();
         let (h, w, c) = match shape.as_slice() {
             [h, w, c] if *c == 4 || *c == 3 || *c == 1 => (*h as usize, *w as usize, *c as usize),

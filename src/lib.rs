@@ -13,6 +13,7 @@ pub mod gpu;
 pub mod image;
 pub mod info;
 pub mod layout;
+pub mod mem;
 pub mod mesh;
 pub mod metrics;
 pub mod optics;

@@ -142,11 +142,7 @@ struct CompareArgs {
 }
 
 fn render(a: RenderArgs) -> Result<()> {
-    let file = match &a.scene {
-        Some(p) => SceneSettings::from_file(p)?,
-        None => SceneSettings::default(),
-    };
-    let scene = Scene::resolve(file.merge(a.settings))?;
+    let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings)?;
     let out = cellproj::render::render(&scene)?;
     let mut text = out.report.text();
     for line in out.write_outputs(&scene)? {
@@ -286,11 +282,19 @@ fn sweep(a: &SweepArgs) -> Result<()> {
 fn compare(a: &CompareArgs) -> Result<()> {
     let ia = Image::read_npy(&a.a)?;
     let ib = Image::read_npy(&a.b)?;
-    let m = cellproj::metrics::compare(&ia, &ib, a.channel, a.tol)?;
+    // Errors about the pair name both files.
+    let pair = |e: cellproj::Error| match e {
+        cellproj::Error::Usage(m) => {
+            cellproj::Error::usage(format!("{} vs {}: {m}", a.a.display(), a.b.display()))
+        }
+        e => e,
+    };
+    let m = cellproj::metrics::compare(&ia, &ib, a.channel, a.tol).map_err(pair)?;
     let iso = a
         .iso
         .then(|| cellproj::metrics::iso_errors(&ia, &ib, a.tol))
-        .transpose()?;
+        .transpose()
+        .map_err(pair)?;
     if let Some(h) = &a.heatmap {
         cellproj::metrics::write_heatmap(&ia, &ib, a.channel, h)?;
     }

@@ -20,7 +20,7 @@
 //! ```
 
 use crate::camera::{Camera, Projection};
-use crate::error::{Error, Result};
+use crate::error::{Error, Location, Result};
 use crate::mesh::{self, Format, LoadOptions, TetMesh};
 use crate::optics::tf::TransferFunction;
 use crate::optics::{Isovalue, Light, Model};
@@ -94,6 +94,13 @@ macro_rules! settings {
         impl SceneSettings {
             fn take_given(&mut self, over: SceneSettings) {
                 $( if over.$f.is_some() { self.$f = over.$f; } )*
+            }
+            /// Whether the setting of scene-file key `key` is given.
+            pub fn given(&self, key: &str) -> bool {
+                match key {
+                    $( stringify!($f) => self.$f.is_some(), )*
+                    _ => false,
+                }
             }
         }
     };
@@ -215,7 +222,7 @@ settings! {
 
 impl SceneSettings {
     pub fn from_file(path: &Path) -> Result<SceneSettings> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::mesh::reader::read_text(path)?;
         let mut s: SceneSettings = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
@@ -351,6 +358,8 @@ pub struct Scene {
 pub const DEFAULT_SIZE: (usize, usize) = (512, 512);
 pub const MAX_SIZE: usize = 16384;
 pub const DEFAULT_TOLERANCE: f64 = 1e-9;
+/// The smallest quadrature tolerance of the reference `volume` model.
+pub const MIN_TOLERANCE: f64 = 1e-14;
 
 pub fn parse_size(s: &str) -> Result<(usize, usize)> {
     let bad = || {
@@ -365,6 +374,73 @@ pub fn parse_size(s: &str) -> Result<(usize, usize)> {
         return Err(bad());
     }
     Ok((w, h))
+}
+
+/// The scene-file key an error of [`Scene::resolve`] is about: its flag
+/// (`--min-texture` → `min_texture`, `--iso` → `isovalues`) or its subject.
+fn key_of(message: &str) -> Option<String> {
+    if let Some(flag) = message.strip_prefix("--") {
+        let name: String = flag
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+            .collect();
+        return Some(match name.as_str() {
+            "iso" => "isovalues".into(),
+            "light" => "lights".into(),
+            n => n.replace('-', "_"),
+        });
+    }
+    let subjects = [
+        ("transfer function", "tf"),
+        ("unknown path", "path"),
+        ("unknown model", "model"),
+        ("unknown mesh format", "format"),
+        ("camera:", "eye"),
+        ("give either a mesh file", "mesh"),
+        ("tolerance", "tolerance"),
+    ];
+    subjects
+        .iter()
+        .find(|(p, _)| message.starts_with(p))
+        .map(|(_, k)| k.to_string())
+}
+
+impl Scene {
+    /// The scene of an optional scene file and the command line's settings (which
+    /// win). A bad value that came from the file is reported as the file's, with
+    /// its key and line, not as a flag the user never gave.
+    pub fn from_file_and_flags(file: Option<&Path>, cli: SceneSettings) -> Result<Scene> {
+        let Some(path) = file else {
+            return Scene::resolve(cli);
+        };
+        let from_file = SceneSettings::from_file(path)?;
+        let merged = from_file.clone().merge(cli.clone());
+        Scene::resolve(merged).map_err(|e| match e {
+            Error::Usage(m) => match key_of(&m) {
+                Some(key) if from_file.given(&key) && !cli.given(&key) => {
+                    let text = crate::mesh::reader::read_text(path).unwrap_or_default();
+                    let line = text
+                        .lines()
+                        .position(|l| l.trim_start().starts_with(&key))
+                        .map(|i| i + 1)
+                        .unwrap_or(0);
+                    // The flag the user never gave is replaced by the file's key.
+                    let said = match m.strip_prefix("--") {
+                        Some(rest) => {
+                            let flag_len = rest
+                                .find(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+                                .unwrap_or(rest.len());
+                            format!("{key}{}", &rest[flag_len..])
+                        }
+                        None => format!("{key}: {m}"),
+                    };
+                    Error::input(path, Location::Line(line), said)
+                }
+                _ => Error::Usage(m),
+            },
+            other => other,
+        })
+    }
 }
 
 /// An error unless every value is finite (TOML reads `nan` and `inf`).
@@ -422,6 +498,12 @@ impl Scene {
             ),
         };
         if let Some([lo, hi]) = s.tf_range {
+            if lo.abs().max(hi.abs()) > crate::optics::tf::LIMIT {
+                return Err(Error::usage(format!(
+                    "--tf-range {lo},{hi}: must lie within ±{:e}",
+                    crate::optics::tf::LIMIT
+                )));
+            }
             if !(hi > lo) {
                 return Err(Error::usage(format!(
                     "--tf-range {lo},{hi}: need MIN < MAX"
@@ -429,9 +511,10 @@ impl Scene {
             }
         }
         let density = s.density.unwrap_or(1.0);
-        if !(density.is_finite() && density >= 0.0) {
+        if !(0.0..=crate::optics::tf::LIMIT).contains(&density) {
             return Err(Error::usage(format!(
-                "--density {density}: must be a finite number ≥ 0"
+                "--density {density}: must be a number in [0, {:e}]",
+                crate::optics::tf::LIMIT
             )));
         }
         let (width, height) = match &s.size {
@@ -505,8 +588,10 @@ impl Scene {
             });
         }
         let tolerance = s.tolerance.unwrap_or(DEFAULT_TOLERANCE);
-        if !(tolerance > 0.0 && tolerance.is_finite()) {
-            return Err(Error::usage("tolerance must be positive"));
+        if !(MIN_TOLERANCE..=1.0).contains(&tolerance) {
+            return Err(Error::usage(format!(
+                "--tolerance {tolerance}: must be in [{MIN_TOLERANCE:e}, 1] (below it f64 rounding, not the quadrature, decides the error, and the quadrature would not end)"
+            )));
         }
         let knobs = Knobs::from_settings(&s)?;
         Ok(Scene {

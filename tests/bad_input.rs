@@ -277,7 +277,11 @@ fn bad_vtu_payloads() {
     };
     let s = format!("{head}<DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"binary\">{claim}</DataArray></Points></Piece></UnstructuredGrid></VTKFile>");
     let e = expect_bad(&write(d.path(), "claim.vtu", s), &[], "line 1");
-    assert!(e.contains("truncated"), "{e}");
+    // The claim is checked against what the counts need, before any allocation.
+    assert!(
+        e.contains("header says 1000000 bytes, the counts need 48"),
+        "{e}"
+    );
     let s = format!("{head}<DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 x</DataArray></Points></Piece></UnstructuredGrid></VTKFile>");
     expect_bad(&write(d.path(), "nan.vtu", s), &[], "line 1");
     let s = format!("{head}<DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"appended\" offset=\"5000\"/></Points></Piece></UnstructuredGrid><AppendedData encoding=\"raw\">_abc</AppendedData></VTKFile>");

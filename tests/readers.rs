@@ -3,10 +3,8 @@
 //! library and through `cellproj info --json`.
 
 mod common;
-use base64::Engine;
 use cellproj::mesh::{self, LoadOptions};
 use common::*;
-use std::io::Write;
 
 fn load(p: &std::path::Path) -> cellproj::mesh::TetMesh {
     mesh::load(p, &LoadOptions::default()).unwrap_or_else(|e| panic!("load {}: {e}", p.display()))
@@ -41,56 +39,6 @@ fn vtk_ascii_classic_tets_with_scalars_and_field() {
         j["bounds"],
         serde_json::json!([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
     );
-}
-
-fn binary_vtk_hexes(v5: bool) -> Vec<u8> {
-    let (pts, cells) = two_hexes();
-    let mut b: Vec<u8> =
-        b"# vtk DataFile Version 5.1\nbin\nBINARY\nDATASET UNSTRUCTURED_GRID\n".to_vec();
-    writeln!(b, "POINTS {} float", pts.len()).unwrap();
-    for p in &pts {
-        for c in p {
-            b.extend(be_f32(*c as f32));
-        }
-    }
-    b.push(b'\n');
-    if v5 {
-        write!(b, "CELLS 3 16\nOFFSETS vtktypeint64\n").unwrap();
-        for o in [0i64, 8, 16] {
-            b.extend(o.to_be_bytes());
-        }
-        b.push(b'\n');
-        writeln!(b, "CONNECTIVITY vtktypeint64").unwrap();
-        for c in &cells {
-            for &v in c {
-                b.extend((v as i64).to_be_bytes());
-            }
-        }
-    } else {
-        writeln!(b, "CELLS 2 18").unwrap();
-        for c in &cells {
-            b.extend(be_i32(8));
-            for &v in c {
-                b.extend(be_i32(v as i32));
-            }
-        }
-    }
-    b.push(b'\n');
-    writeln!(b, "CELL_TYPES 2").unwrap();
-    b.extend(be_i32(12));
-    b.extend(be_i32(12));
-    b.push(b'\n');
-    write!(
-        b,
-        "POINT_DATA {}\nSCALARS x double\nLOOKUP_TABLE default\n",
-        pts.len()
-    )
-    .unwrap();
-    for p in &pts {
-        b.extend(p[0].to_be_bytes());
-    }
-    b.push(b'\n');
-    b
 }
 
 #[test]
@@ -162,149 +110,6 @@ fn vtk_structured_grid() {
 
 // ---------------------------------------------------------------- VTU
 
-fn vtu(format: &str, compressed: bool, u64_header: bool) -> Vec<u8> {
-    let (pts, tets) = cube_tets();
-    let coords: Vec<f32> = pts.iter().flatten().map(|&v| v as f32).collect();
-    let conn: Vec<i64> = tets.iter().flatten().map(|&v| v as i64).collect();
-    let offs: Vec<i64> = (1..=6).map(|k| 4 * k).collect();
-    let types: Vec<u8> = vec![10; 6];
-    let scal: Vec<f64> = lin(&pts);
-    let arrays: Vec<(&str, &str, usize, Vec<u8>)> = vec![
-        (
-            "Points",
-            "Float32",
-            3,
-            coords.iter().flat_map(|v| v.to_le_bytes()).collect(),
-        ),
-        (
-            "connectivity",
-            "Int64",
-            1,
-            conn.iter().flat_map(|v| v.to_le_bytes()).collect(),
-        ),
-        (
-            "offsets",
-            "Int64",
-            1,
-            offs.iter().flat_map(|v| v.to_le_bytes()).collect(),
-        ),
-        ("types", "UInt8", 1, types.clone()),
-        (
-            "lin",
-            "Float64",
-            1,
-            scal.iter().flat_map(|v| v.to_le_bytes()).collect(),
-        ),
-    ];
-    let ascii_of = |name: &str| -> String {
-        match name {
-            "Points" => coords
-                .iter()
-                .map(|v| v.to_string())
-                .collect::<Vec<_>>()
-                .join(" "),
-            "connectivity" => conn
-                .iter()
-                .map(|v| v.to_string())
-                .collect::<Vec<_>>()
-                .join(" "),
-            "offsets" => offs
-                .iter()
-                .map(|v| v.to_string())
-                .collect::<Vec<_>>()
-                .join(" "),
-            "types" => types
-                .iter()
-                .map(|v| v.to_string())
-                .collect::<Vec<_>>()
-                .join(" "),
-            _ => scal
-                .iter()
-                .map(|v| v.to_string())
-                .collect::<Vec<_>>()
-                .join(" "),
-        }
-    };
-    let hdr = |n: usize| -> Vec<u8> {
-        if u64_header {
-            (n as u64).to_le_bytes().to_vec()
-        } else {
-            (n as u32).to_le_bytes().to_vec()
-        }
-    };
-    let block = |raw: &[u8]| -> Vec<u8> {
-        if compressed {
-            let mut e = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
-            e.write_all(raw).unwrap();
-            let c = e.finish().unwrap();
-            let mut h = hdr(1);
-            h.extend(hdr(raw.len()));
-            h.extend(hdr(raw.len()));
-            h.extend(hdr(c.len()));
-            h.extend(c);
-            h
-        } else {
-            let mut h = hdr(raw.len());
-            h.extend_from_slice(raw);
-            h
-        }
-    };
-    let b64 = |b: &[u8]| base64::engine::general_purpose::STANDARD.encode(b);
-    let mut appended: Vec<u8> = Vec::new();
-    let mut el = |name: &str, ty: &str, nc: usize, raw: &[u8]| -> String {
-        let nm = if name == "Points" {
-            String::new()
-        } else {
-            format!(" Name=\"{name}\"")
-        };
-        let body = match format {
-            "ascii" => format!(" format=\"ascii\">{}</DataArray>", ascii_of(name)),
-            "binary" => format!(" format=\"binary\">{}</DataArray>", b64(&block(raw))),
-            "appended_b64" => {
-                let off = appended.len();
-                appended.extend(b64(&block(raw)).into_bytes());
-                format!(" format=\"appended\" offset=\"{off}\"/>")
-            }
-            _ => {
-                let off = appended.len();
-                appended.extend(block(raw));
-                format!(" format=\"appended\" offset=\"{off}\"/>")
-            }
-        };
-        format!("<DataArray type=\"{ty}\"{nm} NumberOfComponents=\"{nc}\"{body}\n")
-    };
-    let p = el(arrays[0].0, arrays[0].1, 3, &arrays[0].3);
-    let c1 = el(arrays[1].0, arrays[1].1, 1, &arrays[1].3);
-    let c2 = el(arrays[2].0, arrays[2].1, 1, &arrays[2].3);
-    let c3 = el(arrays[3].0, arrays[3].1, 1, &arrays[3].3);
-    let s1 = el(arrays[4].0, arrays[4].1, 1, &arrays[4].3);
-    let comp = if compressed {
-        " compressor=\"vtkZLibDataCompressor\""
-    } else {
-        ""
-    };
-    let ht = if u64_header { "UInt64" } else { "UInt32" };
-    let mut out = format!(
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"{ht}\"{comp}>\n<UnstructuredGrid>\n<Piece NumberOfPoints=\"8\" NumberOfCells=\"6\">\n<PointData>\n{s1}</PointData>\n<Points>\n{p}</Points>\n<Cells>\n{c1}{c2}{c3}</Cells>\n</Piece>\n</UnstructuredGrid>\n"
-    )
-    .into_bytes();
-    match format {
-        "appended_raw" => {
-            out.extend(b"<AppendedData encoding=\"raw\">\n_");
-            out.extend(&appended);
-            out.extend(b"\n</AppendedData>\n");
-        }
-        "appended_b64" => {
-            out.extend(b"<AppendedData encoding=\"base64\">\n_");
-            out.extend(&appended);
-            out.extend(b"\n</AppendedData>\n");
-        }
-        _ => {}
-    }
-    out.extend(b"</VTKFile>\n");
-    out
-}
-
 #[test]
 fn vtu_every_encoding() {
     let d = tmp();
@@ -329,63 +134,6 @@ fn vtu_every_encoding() {
 // ---------------------------------------------------------------- PLOT3D
 
 /// A 3×2×2 grid and solution; `markers`: Fortran records; `le`: little-endian.
-pub fn plot3d_files(markers: bool, le: bool, padding: usize) -> (Vec<u8>, Vec<u8>) {
-    let (ni, nj, nk) = (3usize, 2usize, 2usize);
-    let n = ni * nj * nk;
-    let i32b = |v: i32| if le { v.to_le_bytes() } else { v.to_be_bytes() };
-    let f32b = |v: f32| if le { v.to_le_bytes() } else { v.to_be_bytes() };
-    let rec = |out: &mut Vec<u8>, body: Vec<u8>| {
-        if markers {
-            out.extend(i32b(body.len() as i32));
-        }
-        let len = body.len();
-        out.extend(body);
-        if markers {
-            out.extend(i32b(len as i32));
-        }
-    };
-    let dims: Vec<u8> = [ni, nj, nk].iter().flat_map(|&v| i32b(v as i32)).collect();
-    let mut g = Vec::new();
-    rec(&mut g, dims.clone());
-    let mut xyz = Vec::new();
-    for axis in 0..3 {
-        for k in 0..nk {
-            for j in 0..nj {
-                for i in 0..ni {
-                    let v = [i, j, k][axis] as f32 * 0.5;
-                    xyz.extend(f32b(v));
-                }
-            }
-        }
-    }
-    rec(&mut g, xyz);
-    let mut q = Vec::new();
-    rec(&mut q, dims);
-    rec(
-        &mut q,
-        [2.95f32, 0.0, 2.1e6, 1.3911]
-            .iter()
-            .flat_map(|&v| f32b(v))
-            .collect(),
-    );
-    let mut body = Vec::new();
-    for var in 0..5 {
-        for p in 0..n {
-            let rho = 1.0 + p as f32;
-            let v = match var {
-                0 => rho,
-                1 => rho * 3.0, // u = 3
-                2 => rho * 4.0, // v = 4
-                3 => 0.0,
-                _ => 100.0,
-            };
-            body.extend(f32b(v));
-        }
-    }
-    rec(&mut q, body);
-    q.extend(vec![0u8; padding]);
-    (g, q)
-}
 
 #[test]
 fn plot3d_every_layout() {
@@ -432,77 +180,6 @@ fn plot3d_bluntfin_if_present() {
 
 // ---------------------------------------------------------------- Gmsh
 
-fn gmsh(binary: bool) -> Vec<u8> {
-    let (pts, tets) = cube_tets();
-    let mut b: Vec<u8> = Vec::new();
-    if !binary {
-        let mut s = String::from("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n1\n3 1 \"vol\"\n$EndPhysicalNames\n");
-        s += "$Nodes\n1 8 1 8\n3 1 0 8\n";
-        for i in 1..=8 {
-            s += &format!("{i}\n");
-        }
-        for p in &pts {
-            s += &format!("{} {} {}\n", p[0], p[1], p[2]);
-        }
-        s += "$EndNodes\n$Elements\n2 8 1 8\n2 1 2 2\n1 1 2 3\n2 2 3 4\n3 1 4 6\n";
-        for (k, t) in tets.iter().enumerate() {
-            s += &format!(
-                "{} {} {} {} {}\n",
-                k + 3,
-                t[0] + 1,
-                t[1] + 1,
-                t[2] + 1,
-                t[3] + 1
-            );
-        }
-        s += "$EndElements\n$NodeData\n1\n\"lin\"\n1\n0.0\n3\n0\n1\n8\n";
-        for (i, v) in lin(&pts).iter().enumerate() {
-            s += &format!("{} {v}\n", i + 1);
-        }
-        s += "$EndNodeData\n";
-        return s.into_bytes();
-    }
-    b.extend(b"$MeshFormat\n4.1 1 8\n");
-    b.extend(1i32.to_le_bytes());
-    b.extend(b"\n$EndMeshFormat\n$Nodes\n");
-    for v in [1u64, 8, 1, 8] {
-        b.extend(v.to_le_bytes());
-    }
-    for v in [3i32, 1, 0] {
-        b.extend(v.to_le_bytes());
-    }
-    b.extend(8u64.to_le_bytes());
-    for i in 1..=8u64 {
-        b.extend(i.to_le_bytes());
-    }
-    for p in &pts {
-        for c in p {
-            b.extend(c.to_le_bytes());
-        }
-    }
-    b.extend(b"\n$EndNodes\n$Elements\n");
-    for v in [1u64, 6, 1, 6] {
-        b.extend(v.to_le_bytes());
-    }
-    for v in [3i32, 1, 4] {
-        b.extend(v.to_le_bytes());
-    }
-    b.extend(6u64.to_le_bytes());
-    for (k, t) in tets.iter().enumerate() {
-        b.extend((k as u64 + 1).to_le_bytes());
-        for &v in t {
-            b.extend((v as u64 + 1).to_le_bytes());
-        }
-    }
-    b.extend(b"\n$EndElements\n$NodeData\n1\n\"lin\"\n1\n0.0\n3\n0\n1\n8\n");
-    for (i, v) in lin(&pts).iter().enumerate() {
-        b.extend((i as i32 + 1).to_le_bytes());
-        b.extend(v.to_le_bytes());
-    }
-    b.extend(b"\n$EndNodeData\n");
-    b
-}
-
 #[test]
 fn gmsh_ascii_and_binary() {
     let d = tmp();
@@ -522,30 +199,7 @@ fn gmsh_ascii_and_binary() {
 #[test]
 fn tetgen_node_ele_with_attributes() {
     let d = tmp();
-    let (pts, tets) = cube_tets();
-    let mut node = String::from("# cube\n8 3 2 1\n");
-    for (i, p) in pts.iter().enumerate() {
-        node += &format!(
-            "{} {} {} {} {} {} 0 # comment\n",
-            i + 1,
-            p[0],
-            p[1],
-            p[2],
-            p[0] + 2.0 * p[1] + 3.0 * p[2],
-            5.0
-        );
-    }
-    let mut ele = String::from("6 4 0\n");
-    for (k, t) in tets.iter().enumerate() {
-        ele += &format!(
-            "{} {} {} {} {}\n",
-            k + 1,
-            t[0] + 1,
-            t[1] + 1,
-            t[2] + 1,
-            t[3] + 1
-        );
-    }
+    let (node, ele) = tetgen_files();
     write(d.path(), "c.node", node);
     let p = write(d.path(), "c.ele", ele);
     let m = load(&p);

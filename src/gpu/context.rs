@@ -316,6 +316,7 @@ impl Gpu {
             }
         };
         let mut candidates = Vec::new();
+        let mut all_names = Vec::new();
         for pd in pdevs {
             // SAFETY: pd comes from this instance.
             let props = unsafe { instance.get_physical_device_properties(pd) };
@@ -323,6 +324,7 @@ impl Gpu {
                 .device_name_as_c_str()
                 .map(|c| c.to_string_lossy().into_owned())
                 .unwrap_or_default();
+            all_names.push(name.clone());
             if props.api_version < vk::API_VERSION_1_2 {
                 continue;
             }
@@ -358,10 +360,15 @@ impl Gpu {
         }
         candidates.sort_by_key(|c| c.0);
         let Some((_, pdev, qfi, props, name, ts_bits)) = candidates.into_iter().next() else {
-            let what = filter
-                .map(|f| format!(" whose name contains '{f}'"))
-                .unwrap_or_default();
-            return Err(fail(&instance, &debug, Error::Device(format!("no Vulkan 1.2 device with graphics, compute and timestamps{what}; is mesa-vulkan-drivers (lavapipe) installed? run tools/setup.sh"))));
+            let e = match filter {
+                // A name the user chose that matches no device: their input (exit 2).
+                Some(f) if !all_names.is_empty() => Error::usage(format!(
+                    "no Vulkan 1.2 device whose name contains '{f}' (devices: {})",
+                    all_names.join(", ")
+                )),
+                _ => Error::Device("no Vulkan 1.2 device with graphics, compute and timestamps; is mesa-vulkan-drivers (lavapipe) installed? run tools/setup.sh".into()),
+            };
+            return Err(fail(&instance, &debug, e));
         };
         let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
         let mut m3 = vk::PhysicalDeviceMaintenance3Properties::default();

@@ -69,6 +69,16 @@ impl TexelFormat {
             TexelFormat::Rgba32f => 16,
         }
     }
+    /// The largest value stored without clamping or overflow, with headroom for
+    /// filtering and blending: 1 for normalized formats, half of f16's 65504,
+    /// 1e37 for f32.
+    pub fn max_value(self) -> f64 {
+        match self {
+            TexelFormat::R8 | TexelFormat::R16 | TexelFormat::Rgba8 => 1.0,
+            TexelFormat::Rgba16f => 32768.0,
+            TexelFormat::R32f | TexelFormat::Rgba32f => 1e37,
+        }
+    }
     /// Whether values are clamped to [0, 1] (normalized integer formats).
     pub fn is_unorm(self) -> bool {
         matches!(

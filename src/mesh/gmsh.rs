@@ -231,6 +231,8 @@ pub fn read(path: &Path) -> Result<TetMesh> {
             "$NodeData" => {
                 // The header tags are ASCII even in binary files.
                 let ns = c.expect_usize("string tag count")?;
+                // Each tag takes a line at least: a count the file cannot hold is refused.
+                c.need(ns, 1, "string tags")?;
                 let mut name = String::from("field");
                 for k in 0..ns {
                     c.skip_space();
@@ -240,10 +242,12 @@ pub fn read(path: &Path) -> Result<TetMesh> {
                     }
                 }
                 let nr = c.expect_usize("real tag count")?;
+                c.need(nr, 2, "real tags")?;
                 for _ in 0..nr {
                     c.expect_f64("real tag")?;
                 }
                 let ni = c.expect_usize("integer tag count")?;
+                c.need(ni, 2, "integer tags")?;
                 let mut ints = Vec::new();
                 for _ in 0..ni.min(16) {
                     ints.push(c.expect_i64("integer tag")?);

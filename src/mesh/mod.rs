@@ -63,7 +63,13 @@ pub struct TetMesh {
     pub neighbors: Vec<[u32; 4]>,
     /// Degenerate flag per tet.
     pub degenerate: Vec<bool>,
+    /// The file (or synthetic scene) it came from, for later errors.
+    pub source: String,
 }
+
+/// The largest coordinate magnitude accepted: beyond it a tet's geometry (edge
+/// products, plane constants) would overflow, and no GPU path holds it in f32.
+pub const MAX_COORDINATE: f64 = 1e30;
 
 /// The three vertex slots of face `i` (opposite vertex `i`), ordered so that the
 /// face is counter-clockwise seen from outside a positively oriented tet.
@@ -106,6 +112,15 @@ impl TetMesh {
                     format!("position is not finite ({}, {}, {})", p.x, p.y, p.z),
                 ));
             }
+            if p.abs().max_element() > MAX_COORDINATE {
+                return Err(err(
+                    Location::Point(i),
+                    format!(
+                        "position ({:e}, {:e}, {:e}) is beyond ±{MAX_COORDINATE:e}, where its geometry would overflow",
+                        p.x, p.y, p.z
+                    ),
+                ));
+            }
         }
         for f in &scalars {
             if f.values.len() != points.len() {
@@ -123,6 +138,15 @@ impl TetMesh {
                 return Err(err(
                     Location::Point(i),
                     format!("scalar '{}' is not finite ({})", f.name, f.values[i]),
+                ));
+            }
+            if let Some(i) = f.values.iter().position(|v| v.abs() > MAX_COORDINATE) {
+                return Err(err(
+                    Location::Point(i),
+                    format!(
+                        "scalar '{}' is {:e}, beyond ±{MAX_COORDINATE:e} (the GPU paths hold f32)",
+                        f.name, f.values[i]
+                    ),
                 ));
             }
         }
@@ -166,6 +190,7 @@ impl TetMesh {
             report,
             neighbors,
             degenerate,
+            source: source_name.to_string(),
         })
     }
 
@@ -177,16 +202,38 @@ impl TetMesh {
     pub fn scalar_or_default(&self, name: Option<&str>) -> Result<&ScalarField> {
         match name {
             Some(n) => self.scalar(n).ok_or_else(|| {
-                Error::usage(format!(
+                self.error(format!(
                     "no scalar named '{n}' (have: {})",
                     self.scalar_names().join(", ")
                 ))
             }),
-            None => self
-                .scalars
-                .first()
-                .ok_or_else(|| Error::usage("the mesh has no point scalars")),
+            None => self.scalars.first().ok_or_else(|| {
+                self.error(
+                    "the mesh has no point scalars; the model needs one (try --model thickness)"
+                        .into(),
+                )
+            }),
         }
+    }
+
+    /// An error about the whole mesh, naming its file.
+    pub fn error(&self, message: String) -> Error {
+        Error::Mesh {
+            source_name: self.source.clone(),
+            location: Location::Whole,
+            message,
+        }
+    }
+
+    /// An error unless some tet can be drawn (not every one is degenerate).
+    pub fn check_drawable(&self) -> Result<()> {
+        if self.degenerate.iter().all(|&d| d) {
+            return Err(self.error(format!(
+                "all {} tets are degenerate (zero volume); nothing to draw",
+                self.tets.len()
+            )));
+        }
+        Ok(())
     }
 
     pub fn scalar_names(&self) -> Vec<String> {

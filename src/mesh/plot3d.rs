@@ -168,6 +168,24 @@ fn read_solution(path: &Path, grid: &Layout, n: usize, f64s: bool) -> Result<Vec
         speed.push(u.length());
         pressure.push((GAMMA - 1.0) * (e - 0.5 * rho * u.length_squared()));
     }
+    // The solution's values are the solution file's fault, not the grid's.
+    for (name, v) in [
+        ("density", &density),
+        ("pressure", &pressure),
+        ("velocity_magnitude", &speed),
+    ] {
+        if let Some(i) = v.iter().position(|x| !(x.abs() <= super::MAX_COORDINATE)) {
+            return Err(Error::input(
+                path,
+                Location::Point(i),
+                format!(
+                    "{name} is {:e}: not finite or beyond ±{:e}",
+                    v[i],
+                    super::MAX_COORDINATE
+                ),
+            ));
+        }
+    }
     Ok(vec![
         ScalarField {
             name: "density".into(),

@@ -80,8 +80,57 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<TetMesh> {
     }
 }
 
+/// The largest input file read (64 GiB): a size the machine could not hold is
+/// refused before it is read.
+pub const MAX_INPUT_BYTES: u64 = 64 << 30;
+
+/// Reads an input file whole: a regular file only (a directory, a pipe or a
+/// device such as /dev/zero is refused up front, never read or waited on), of
+/// at most [`MAX_INPUT_BYTES`]; the bytes read are the file's, never more.
 pub fn read_file(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| Error::io(path, e))
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    let ft = meta.file_type();
+    if !ft.is_file() {
+        let what = if ft.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a pipe, socket or device)"
+        };
+        return Err(Error::input(
+            path,
+            Location::Whole,
+            format!("{what}; give a file"),
+        ));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(Error::input(
+            path,
+            Location::Whole,
+            format!(
+                "{} bytes, more than the {} GiB an input may have",
+                meta.len(),
+                MAX_INPUT_BYTES >> 30
+            ),
+        ));
+    }
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut data = Vec::with_capacity(meta.len() as usize);
+    f.take(MAX_INPUT_BYTES)
+        .read_to_end(&mut data)
+        .map_err(|e| Error::io(path, e))?;
+    Ok(data)
+}
+
+/// Reads a text input file (scene, TF) with [`read_file`]'s checks.
+pub fn read_text(path: &Path) -> Result<String> {
+    String::from_utf8(read_file(path)?).map_err(|e| {
+        Error::input(
+            path,
+            Location::Byte(e.utf8_error().valid_up_to() as u64),
+            "not UTF-8 text",
+        )
+    })
 }
 
 /// Builds the mesh and turns structural mesh errors into errors naming the file.

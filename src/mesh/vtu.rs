@@ -19,6 +19,8 @@ struct Ctx<'a> {
     compressed: bool,
     appended_raw: Option<(&'a [u8], usize)>, // (bytes after '_', their file offset)
     appended_b64: Option<String>,
+    /// The offsets of every appended DataArray, where each one's data ends.
+    appended_offsets: Vec<usize>,
     xml_text: &'a str,
 }
 
@@ -62,7 +64,9 @@ fn b64(s: &str) -> std::result::Result<Vec<u8>, String> {
 /// Splits a header+data byte stream and returns the data bytes (decompressed).
 /// `stream` starts at the header. `take_b64`: for inline base64 where header and
 /// data may be encoded separately, a closure decoding the stream in two parts.
-fn unpack(ctx: &Ctx, node: roxmltree::Node, stream: &[u8]) -> Result<Vec<u8>> {
+/// `want`: the bytes the array's counts need; a header claiming another size is
+/// refused before anything is decompressed or allocated.
+fn unpack(ctx: &Ctx, node: roxmltree::Node, stream: &[u8], want: usize) -> Result<Vec<u8>> {
     let hs = ctx.hs();
     let short = |what: &str| ctx.err_at(node, format!("truncated binary data: {what}"));
     if stream.len() < hs {
@@ -70,6 +74,12 @@ fn unpack(ctx: &Ctx, node: roxmltree::Node, stream: &[u8]) -> Result<Vec<u8>> {
     }
     if !ctx.compressed {
         let n = ctx.uint(stream) as usize;
+        if n != want {
+            return Err(ctx.err_at(
+                node,
+                format!("binary data: header says {n} bytes, the counts need {want}"),
+            ));
+        }
         if stream.len() - hs < n {
             return Err(ctx.err_at(
                 node,
@@ -89,8 +99,23 @@ fn unpack(ctx: &Ctx, node: roxmltree::Node, stream: &[u8]) -> Result<Vec<u8>> {
         .ok_or_else(|| short("compression header"))?;
     let block = ctx.uint(&stream[hs..]) as usize;
     let last = ctx.uint(&stream[2 * hs..]) as usize;
+    // The decompressed total the header claims must be what the counts need.
+    let total = match nb {
+        0 => Some(0),
+        _ => block
+            .checked_mul(nb - 1)
+            .and_then(|x| x.checked_add(if last != 0 { last } else { block })),
+    };
+    if total != Some(want) {
+        return Err(ctx.err_at(
+            node,
+            format!(
+                "compressed data: {nb} blocks of {block} bytes (last {last}) claimed, the counts need {want}"
+            ),
+        ));
+    }
     let mut pos = hdr_len;
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(want);
     for b in 0..nb {
         let csize = ctx.uint(&stream[(3 + b) * hs..]) as usize;
         let end = pos
@@ -129,11 +154,11 @@ fn unpack(ctx: &Ctx, node: roxmltree::Node, stream: &[u8]) -> Result<Vec<u8>> {
 
 /// Inline base64: VTK encodes the header and the data either together or as two
 /// separate base64 runs; accept both.
-fn inline_b64(ctx: &Ctx, node: roxmltree::Node, text: &str) -> Result<Vec<u8>> {
+fn inline_b64(ctx: &Ctx, node: roxmltree::Node, text: &str, want: usize) -> Result<Vec<u8>> {
     let s: String = text.chars().filter(|c| !c.is_whitespace()).collect();
     let whole = b64(&s).ok();
     if let Some(bytes) = &whole {
-        if let Ok(v) = unpack(ctx, node, bytes) {
+        if let Ok(v) = unpack(ctx, node, bytes, want) {
             return Ok(v);
         }
     }
@@ -158,7 +183,7 @@ fn inline_b64(ctx: &Ctx, node: roxmltree::Node, text: &str) -> Result<Vec<u8>> {
     stream.truncate(hdr_bytes);
     let rest = b64(&s[hc..]).map_err(|e| ctx.err_at(node, format!("base64 data: {e}")))?;
     stream.extend_from_slice(&rest);
-    unpack(ctx, node, &stream)
+    unpack(ctx, node, &stream, want)
 }
 
 fn type_size(t: &str) -> Option<usize> {
@@ -205,6 +230,14 @@ fn data_array(ctx: &Ctx, node: roxmltree::Node, expect: usize) -> Result<Vec<f64
     }
     let format = node.attribute("format").unwrap_or("ascii");
     let name = node.attribute("Name").unwrap_or("(unnamed)");
+    let want = expect
+        .checked_mul(type_size(ty).unwrap_or(1))
+        .ok_or_else(|| {
+            ctx.err_at(
+                node,
+                format!("DataArray '{name}': {expect} values overflow"),
+            )
+        })?;
     let values = match format {
         "ascii" => {
             let text = node.text().unwrap_or("");
@@ -216,7 +249,11 @@ fn data_array(ctx: &Ctx, node: roxmltree::Node, expect: usize) -> Result<Vec<f64
             }
             v
         }
-        "binary" => convert(ctx, ty, &inline_b64(ctx, node, node.text().unwrap_or(""))?),
+        "binary" => convert(
+            ctx,
+            ty,
+            &inline_b64(ctx, node, node.text().unwrap_or(""), want)?,
+        ),
         "appended" => {
             let off: usize = node
                 .attribute("offset")
@@ -241,7 +278,7 @@ fn data_array(ctx: &Ctx, node: roxmltree::Node, expect: usize) -> Result<Vec<f64
                 convert(
                     ctx,
                     ty,
-                    &unpack(ctx, node, stream).map_err(|e| match e {
+                    &unpack(ctx, node, stream, want).map_err(|e| match e {
                         Error::Input { message, .. } => Error::input(
                             ctx.path,
                             Location::Byte((file_off + off) as u64),
@@ -257,18 +294,18 @@ fn data_array(ctx: &Ctx, node: roxmltree::Node, expect: usize) -> Result<Vec<f64
                         format!("DataArray '{name}': offset {off} is past the appended data"),
                     )
                 })?;
-                // The run for this array ends where the next starts; decoding the
-                // whole tail works when each array is padded, so cut at '='.
-                let end = s
-                    .find('=')
-                    .map(|i| {
-                        s[i..]
-                            .find(|c: char| c != '=')
-                            .map(|j| i + j)
-                            .unwrap_or(s.len())
-                    })
-                    .unwrap_or(s.len());
-                convert(ctx, ty, &inline_b64(ctx, node, &s[..end])?)
+                // The run for this array ends where the next array's starts (header
+                // and data may be two base64 runs, each padded).
+                let end = ctx
+                    .appended_offsets
+                    .iter()
+                    .copied()
+                    .filter(|&o| o > off)
+                    .min()
+                    .map(|o| o - off)
+                    .unwrap_or(s.len())
+                    .min(s.len());
+                convert(ctx, ty, &inline_b64(ctx, node, &s[..end], want)?)
             } else {
                 return Err(ctx.err_at(
                     node,
@@ -392,6 +429,11 @@ pub fn read(path: &Path) -> Result<TetMesh> {
         },
         appended_raw: appended,
         appended_b64,
+        appended_offsets: root
+            .descendants()
+            .filter(|n| n.has_tag_name("DataArray") && n.attribute("format") == Some("appended"))
+            .filter_map(|n| n.attribute("offset").and_then(|o| o.trim().parse().ok()))
+            .collect(),
         xml_text: text,
     };
     let grid = root

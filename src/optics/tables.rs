@@ -72,8 +72,9 @@ impl Table {
     }
 
     /// Builds the table of `model` with `n` texels per scalar axis (and `n` on the
-    /// length axis for 3D tables). `unit_range`: the storage format clamps to
-    /// [0, 1], so values are scaled by `1/max` (recorded in `scale`).
+    /// length axis for 3D tables). `limit`: the largest value the storage format
+    /// holds (1 for normalized formats); larger tables are scaled by `limit/max`
+    /// (recorded in `scale`) so that none clamps or overflows.
     pub fn build(
         model: Model,
         tf: &TransferFunction,
@@ -81,7 +82,7 @@ impl Table {
         range: [f64; 2],
         l_max: f64,
         n: u32,
-        unit_range: bool,
+        limit: f64,
     ) -> Option<Table> {
         let dims = Self::dims_for(model)?;
         let n = n.max(2);
@@ -112,11 +113,7 @@ impl Table {
             .iter()
             .flat_map(|v| v.iter().copied())
             .fold(0.0f64, f64::max);
-        let scale = if unit_range && max > 1.0 {
-            1.0 / max
-        } else {
-            1.0
-        };
+        let scale = if max > limit { limit / max } else { 1.0 };
         let values = raw
             .iter()
             .flat_map(|v| v.map(|x| (x * scale) as f32))
@@ -220,7 +217,7 @@ mod tests {
     #[test]
     fn emission_table_holds_the_exact_segment_means() {
         let tf = gray();
-        let t = Table::build(Model::Emission, &tf, 2.0, [0.0, 1.0], 1.0, 9, false).unwrap();
+        let t = Table::build(Model::Emission, &tf, 2.0, [0.0, 1.0], 1.0, 9, f64::MAX).unwrap();
         assert_eq!(t.extent, [9, 9, 0]);
         assert_eq!(t.values.len(), 9 * 9 * 4);
         assert_eq!(t.scale, 1.0);
@@ -242,7 +239,7 @@ mod tests {
     #[test]
     fn absorption_table_is_3d_and_starts_transparent() {
         let tf = gray();
-        let t = Table::build(Model::Absorption, &tf, 1.0, [0.0, 1.0], 3.0, 5, false).unwrap();
+        let t = Table::build(Model::Absorption, &tf, 1.0, [0.0, 1.0], 3.0, 5, f64::MAX).unwrap();
         assert_eq!(t.extent, [5, 5, 5]);
         // l = 0: transmittance 1 everywhere; it falls along l where a > 0.
         assert!(t.values[..5 * 5 * 4]
@@ -257,11 +254,15 @@ mod tests {
     #[test]
     fn unit_range_tables_are_scaled_to_fit() {
         let tf = gray();
-        let t = Table::build(Model::Emission, &tf, 10.0, [0.0, 1.0], 1.0, 4, true).unwrap();
+        let t = Table::build(Model::Emission, &tf, 10.0, [0.0, 1.0], 1.0, 4, 1.0).unwrap();
         assert!((t.scale - 0.1).abs() < 1e-12, "{}", t.scale);
         let max = t.values.iter().copied().fold(0.0f32, f32::max);
         assert!((max - 1.0).abs() < 1e-6, "{max}");
-        assert!(Table::build(Model::Thickness, &tf, 1.0, [0.0, 1.0], 1.0, 4, true).is_none());
+        // A half-float table of huge emission fits below its largest value.
+        let h = Table::build(Model::Emission, &tf, 1e10, [0.0, 1.0], 1.0, 4, 32768.0).unwrap();
+        let hmax = h.values.iter().copied().fold(0.0f32, f32::max);
+        assert!((hmax - 32768.0).abs() < 1.0 && (h.scale - 32768.0 / 1e10).abs() < 1e-12);
+        assert!(Table::build(Model::Thickness, &tf, 1.0, [0.0, 1.0], 1.0, 4, 1.0).is_none());
         assert_eq!(Table::dims_for(Model::Mip), Some(2));
         assert_eq!(Table::dims_for(Model::Volume), None);
         assert_eq!(Table::dims_for(Model::Absorption), Some(3));

@@ -11,6 +11,10 @@ pub struct TransferFunction {
     pub points: Vec<(f64, [f64; 4])>,
 }
 
+/// The largest magnitude of a TF position or value (and of a data value, see
+/// `mesh::MAX_COORDINATE`): beyond it the GPU paths' f32 overflows.
+pub const LIMIT: f64 = 1e30;
+
 pub const PRESETS: &str = "gray, cool-to-warm, viridis, unit";
 
 impl TransferFunction {
@@ -22,6 +26,11 @@ impl TransferFunction {
             if !s.is_finite() || c.iter().any(|v| !v.is_finite()) {
                 return Err(Error::usage(format!(
                     "transfer function point at s = {s} is not finite"
+                )));
+            }
+            if s.abs() > LIMIT || c.iter().any(|v| v.abs() > LIMIT) {
+                return Err(Error::usage(format!(
+                    "transfer function point at s = {s}: values beyond ±{LIMIT:e} overflow the GPU paths' f32"
                 )));
             }
         }
@@ -90,7 +99,7 @@ impl TransferFunction {
     /// A ParaView colour-map JSON: `RGBPoints` `[x, r, g, b, …]` and optional
     /// opacity `Points` `[x, a, 0.5, 0, …]`. The file may hold one map or a list.
     pub fn from_paraview(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::mesh::reader::read_text(path)?;
         let v: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| Error::input(path, Location::Line(e.line()), format!("JSON: {e}")))?;
         let map = match &v {
@@ -230,7 +239,8 @@ fn eval_points(p: &[(f64, [f64; 4])], s: f64) -> [f64; 4] {
     if s >= last.0 {
         return last.1;
     }
-    let k = p.partition_point(|q| q.0 <= s);
+    // Between two knots (clamped: a NaN `s` must not index outside).
+    let k = p.partition_point(|q| q.0 <= s).clamp(1, p.len() - 1);
     let (s0, c0) = p[k - 1];
     let (s1, c1) = p[k];
     let t = if s1 > s0 { (s - s0) / (s1 - s0) } else { 0.0 };

@@ -85,6 +85,9 @@ impl Bvh {
 
     /// Calls `visit` for every tet whose box the ray `o + t·d`, `t ∈ [0, ∞)`, meets.
     pub fn traverse(&self, o: DVec3, d: DVec3, mut visit: impl FnMut(u32)) {
+        if self.order.is_empty() {
+            return; // no tet: the root is an empty leaf
+        }
         let inv = DVec3::ONE / d;
         let mut stack: Vec<u32> = Vec::with_capacity(64);
         stack.push(0);

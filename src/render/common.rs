@@ -98,7 +98,7 @@ impl Scales {
         table_scale: f64,
     ) -> Scales {
         let (model, density) = (scene.model, scene.density);
-        let framebuffer_unorm = scene.knobs.framebuffer.is_unorm();
+        let framebuffer_max = scene.knobs.framebuffer.max_value();
         // A bound on a pixel's value: no ray is longer inside than the sphere's diameter.
         let bound = match model {
             Model::Thickness => 2.0 * sphere.radius,
@@ -112,8 +112,10 @@ impl Scales {
             }
             _ => 1.0,
         };
-        let fb = if framebuffer_unorm && bound > 0.0 {
-            1.0 / bound
+        // Unit-range framebuffers hold every pixel scaled into [0, 1] (as
+        // before); float ones only when the pixel's bound would overflow them.
+        let fb = if bound > 0.0 && (framebuffer_max == 1.0 || bound > framebuffer_max) {
+            framebuffer_max / bound
         } else {
             1.0
         };
@@ -384,7 +386,7 @@ pub fn table_texture(
             prep.scalar_range,
             prep.mesh.max_edge_length(),
             opts.table,
-            opts.table_format.is_unorm(),
+            opts.table_format.max_value(),
         ),
     };
     let cpu_ms = t0.elapsed().as_secs_f64() * 1e3;

@@ -293,6 +293,7 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     let t0 = Instant::now();
     let mesh = scene.source.load()?;
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+    mesh.check_drawable()?;
     let (scalar, scalar_range) = if scene.model.uses_scalar() {
         let f = mesh.scalar_or_default(scene.scalar.as_deref())?;
         (Some(f.values.clone()), f.range())
@@ -300,6 +301,7 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
         (None, [0.0, 1.0])
     };
     let tf = scene.transfer_function(scalar_range);
+    check_optical_range(scene, &mesh, &tf)?;
     let camera = scene.camera.resolve(&mesh);
     Ok(Prepared {
         mesh,
@@ -309,6 +311,33 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
         camera,
         load_ms,
     })
+}
+
+/// The largest emission or optical depth a ray may gather: beyond it an image
+/// value (f32) or an integral would overflow.
+pub const MAX_OPTICAL: f64 = 1e30;
+
+/// Refuses a density and TF whose emission or optical depth along a ray through
+/// this mesh could overflow (a finite image is promised, not an inf or NaN).
+fn check_optical_range(scene: &Scene, mesh: &TetMesh, tf: &TransferFunction) -> Result<()> {
+    use crate::optics::Model;
+    if matches!(scene.model, Model::Thickness | Model::Mip | Model::Iso) {
+        return Ok(());
+    }
+    let diameter = 2.0 * mesh.bounding_sphere().1;
+    let strongest = tf
+        .points
+        .iter()
+        .map(|p| p.1[3] * p.1[0].max(p.1[1]).max(p.1[2]).max(1.0))
+        .fold(0.0, f64::max);
+    let reach = diameter * scene.density * strongest;
+    if !(reach <= MAX_OPTICAL) {
+        return Err(Error::usage(format!(
+            "--density {}: with this TF (opacity × colour up to {strongest:e}) a ray through the mesh (diameter {diameter:e}) gathers up to {reach:e}, beyond {MAX_OPTICAL:e}; lower --density",
+            scene.density
+        )));
+    }
+    Ok(())
 }
 
 /// Builds a scene's path on `session`'s device, a device limit worded for the user.

@@ -45,6 +45,11 @@ fn build<'a>(
     scene: &Scene,
     prep: &'a Prepared,
 ) -> Result<Box<dyn RenderPath + 'a>> {
+    // Measured: about 210 bytes a tet (planes, gradients, boxes, the BVH).
+    crate::mem::check(
+        &format!("the reference of {} tets", prep.mesh.tets.len()),
+        prep.mesh.tets.len() as f64 * 210.0,
+    )?;
     let t0 = Instant::now();
     let reference = Reference::new(&prep.mesh, prep.scalar.as_deref());
     Ok(Box::new(ReferencePath {

@@ -66,6 +66,11 @@ pub fn build(spec: &str) -> Result<TetMesh> {
             "synthetic scene '{spec}': N must be 1..={MAX_N}"
         )));
     }
+    // Measured: about 110 bytes a tet (points, tets, adjacency, scalars).
+    crate::mem::check(
+        &format!("synthetic scene '{spec}'"),
+        6.0 * (n as f64).powi(3) * 110.0,
+    )?;
     let tets = structured_grid_tets(n + 1, n + 1, n + 1);
     let (points, scalars) = match name {
         "cube" => {

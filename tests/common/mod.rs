@@ -2,6 +2,11 @@
 //! supported format, and a runner for the `cellproj` binary.
 #![allow(dead_code)]
 
+pub mod formats;
+pub mod harness;
+#[allow(unused_imports)]
+pub use formats::*;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -44,82 +49,6 @@ pub fn write(dir: &Path, name: &str, data: impl AsRef<[u8]>) -> PathBuf {
     p
 }
 
-/// The unit cube's 8 corners in VTK hexahedron order, with x offset `dx`.
-pub fn hex_points(dx: f64) -> Vec<[f64; 3]> {
-    vec![
-        [dx, 0., 0.],
-        [dx + 1., 0., 0.],
-        [dx + 1., 1., 0.],
-        [dx, 1., 0.],
-        [dx, 0., 1.],
-        [dx + 1., 0., 1.],
-        [dx + 1., 1., 1.],
-        [dx, 1., 1.],
-    ]
-}
-
-/// Two unit hexahedra side by side sharing the face x = 1 (12 points).
-pub fn two_hexes() -> (Vec<[f64; 3]>, Vec<Vec<u32>>) {
-    let mut pts = hex_points(0.0);
-    pts.extend([[2., 0., 0.], [2., 1., 0.], [2., 0., 1.], [2., 1., 1.]]);
-    // second hex: 1, 8, 9, 2, 5, 10, 11, 6
-    (
-        pts,
-        vec![vec![0, 1, 2, 3, 4, 5, 6, 7], vec![1, 8, 9, 2, 5, 10, 11, 6]],
-    )
-}
-
-/// The unit cube as 6 Kuhn tets on 8 corners in lattice order (i fastest).
-pub fn cube_tets() -> (Vec<[f64; 3]>, Vec<[u32; 4]>) {
-    let mut pts = Vec::new();
-    for k in 0..2 {
-        for j in 0..2 {
-            for i in 0..2 {
-                pts.push([i as f64, j as f64, k as f64]);
-            }
-        }
-    }
-    let tets = vec![
-        [0, 1, 3, 7],
-        [0, 1, 5, 7],
-        [0, 2, 3, 7],
-        [0, 2, 6, 7],
-        [0, 4, 5, 7],
-        [0, 4, 6, 7],
-    ];
-    (pts, tets)
-}
-
-/// `lin = x + 2y + 3z` at the given points.
-pub fn lin(pts: &[[f64; 3]]) -> Vec<f64> {
-    pts.iter().map(|p| p[0] + 2.0 * p[1] + 3.0 * p[2]).collect()
-}
-
-pub fn ascii_vtk_tets(pts: &[[f64; 3]], tets: &[[u32; 4]], scalars: &[f64]) -> String {
-    let mut s =
-        String::from("# vtk DataFile Version 3.0\ntest\nASCII\nDATASET UNSTRUCTURED_GRID\n");
-    s += &format!("POINTS {} float\n", pts.len());
-    for p in pts {
-        s += &format!("{} {} {}\n", p[0], p[1], p[2]);
-    }
-    s += &format!("CELLS {} {}\n", tets.len(), tets.len() * 5);
-    for t in tets {
-        s += &format!("4 {} {} {} {}\n", t[0], t[1], t[2], t[3]);
-    }
-    s += &format!("CELL_TYPES {}\n", tets.len());
-    for _ in tets {
-        s += "10\n";
-    }
-    s += &format!(
-        "POINT_DATA {}\nSCALARS lin float 1\nLOOKUP_TABLE default\n",
-        pts.len()
-    );
-    for v in scalars {
-        s += &format!("{v}\n");
-    }
-    s
-}
-
 /// JSON of `cellproj info --json` for a file.
 pub fn info_json(path: &Path, extra: &[&str]) -> serde_json::Value {
     let p = path.to_str().expect("utf-8 path");
@@ -129,13 +58,6 @@ pub fn info_json(path: &Path, extra: &[&str]) -> serde_json::Value {
     let r = run(&args);
     assert_eq!(r.code, 0, "info failed: {}", r.stderr);
     serde_json::from_str(&r.stdout).expect("info json")
-}
-
-pub fn be_f32(v: f32) -> [u8; 4] {
-    v.to_be_bytes()
-}
-pub fn be_i32(v: i32) -> [u8; 4] {
-    v.to_be_bytes()
 }
 
 /// The chord `[t0, t1]` (t ≥ 0) of the ray `o + t·d` through the box `[lo, hi]`.
