@@ -1,5 +1,6 @@
 //! Images of linear values (GUIDE.md §4): `H × W` RGBA f32, row 0 at the top.
-//! `.npy` (`<f4`, shape `(H, W, 4)`, C order) through `npyz`; PNG through `png`.
+//! `.npy` (`<f4`, shape `(H, W, 4)`, C order) through `npyz`; 32-bit float
+//! OpenEXR through `exr`; PNG through `png`.
 
 use crate::error::{Error, Location, Result};
 use crate::optics::Model;
@@ -29,6 +30,76 @@ impl Image {
 
     pub fn channel(&self, c: usize) -> Vec<f32> {
         self.data.iter().map(|p| p[c]).collect()
+    }
+
+    /// Writes the linear values by the file's extension: `.exr` (32-bit float
+    /// RGBA OpenEXR, which image tools and ParaView read), else `.npy`.
+    pub fn write_raw(&self, path: &Path) -> Result<()> {
+        if is_exr(path) {
+            self.write_exr(path)
+        } else {
+            self.write_npy(path)
+        }
+    }
+
+    /// Reads linear values by the file's extension: `.exr`, else `.npy`.
+    pub fn read_raw(path: &Path) -> Result<Image> {
+        if is_exr(path) {
+            Image::read_exr(path)
+        } else {
+            Image::read_npy(path)
+        }
+    }
+
+    /// 32-bit float RGBA OpenEXR, row 0 at the top (EXR's own convention).
+    pub fn write_exr(&self, path: &Path) -> Result<()> {
+        if let Ok(m) = std::fs::metadata(path) {
+            if m.is_dir() {
+                return Err(Error::io(path, std::io::Error::other("is a directory")));
+            }
+        }
+        exr::prelude::write_rgba_file(path, self.width, self.height, |x, y| {
+            let p = self.data[y * self.width + x];
+            (p[0], p[1], p[2], p[3])
+        })
+        .map_err(|e| Error::io(path, std::io::Error::other(e.to_string())))
+    }
+
+    /// Reads the first RGBA layer of an OpenEXR file (any sample type, as f32;
+    /// a missing alpha reads as 1). Its size is checked before pixels are allocated.
+    pub fn read_exr(path: &Path) -> Result<Image> {
+        use exr::prelude::{read, ReadChannels, ReadLayers};
+        let bytes = crate::mesh::reader::read_file(path)?;
+        let bad = |m: String| Error::input(path, Location::Whole, m);
+        let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false)
+            .map_err(|e| bad(format!("not an OpenEXR file: {e}")))?;
+        let header = meta
+            .headers
+            .first()
+            .ok_or_else(|| bad("no image in the file".into()))?;
+        let size = header.layer_size;
+        let max = crate::scene::MAX_SIZE;
+        if size.0 > max || size.1 > max {
+            return Err(bad(format!(
+                "{}×{} pixels, more than {max} on a side",
+                size.0, size.1
+            )));
+        }
+        let img = read::read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .rgba_channels(
+                |res, _| Image::new(res.0, res.1, [0.0, 0.0, 0.0, 1.0]),
+                |img: &mut Image, pos, (r, g, b, a): (f32, f32, f32, f32)| {
+                    let w = img.width;
+                    img.data[pos.1 * w + pos.0] = [r, g, b, a];
+                },
+            )
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(std::io::Cursor::new(&bytes[..]))
+            .map_err(|e| bad(format!("OpenEXR: {e}")))?;
+        Ok(img.layer_data.channel_data.pixels)
     }
 
     pub fn write_npy(&self, path: &Path) -> Result<()> {
@@ -195,4 +266,10 @@ pub fn write_png_with_text(
     let mut w = enc.write_header().map_err(io)?;
     w.write_image_data(rgb).map_err(io)?;
     w.finish().map_err(io)
+}
+
+fn is_exr(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
 }

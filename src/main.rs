@@ -280,8 +280,8 @@ fn sweep(a: &SweepArgs) -> Result<()> {
 }
 
 fn compare(a: &CompareArgs) -> Result<()> {
-    let ia = Image::read_npy(&a.a)?;
-    let ib = Image::read_npy(&a.b)?;
+    let ia = Image::read_raw(&a.a)?;
+    let ib = Image::read_raw(&a.b)?;
     // Errors about the pair name both files.
     let pair = |e: cellproj::Error| match e {
         cellproj::Error::Usage(m) => {

@@ -338,8 +338,8 @@ pub struct Scene {
     pub model: Model,
     /// The render path, from the registry (`render::PATHS`).
     pub path: &'static PathEntry,
-    /// The TF and whether it is a [0,1] preset to stretch over the data range.
-    pub tf: (TransferFunction, bool),
+    /// The TF and how it meets the data (stretched or not; notes).
+    pub tf: (TransferFunction, crate::optics::tf::Spec),
     pub tf_range: Option<[f64; 2]>,
     pub density: f64,
     pub width: usize,
@@ -443,6 +443,16 @@ impl Scene {
     }
 }
 
+/// A range of zero width widened about its value (`None` when it has width):
+/// `[c − h, c + h]` with `h = max(|c|, 1)/2`.
+pub fn widened(lo: f64, hi: f64) -> Option<(f64, f64)> {
+    if hi > lo {
+        return None;
+    }
+    let h = 0.5 * lo.abs().max(1.0);
+    Some((lo - h, lo + h))
+}
+
 /// An error unless every value is finite (TOML reads `nan` and `inf`).
 fn finite(flag: &str, values: &[f64]) -> Result<()> {
     match values.iter().find(|v| !v.is_finite()) {
@@ -483,18 +493,18 @@ impl Scene {
         };
         let model = Model::parse(s.model.as_deref().unwrap_or("emission"))?;
         let path = crate::render::path_entry(s.path.as_deref().unwrap_or("legacy"))?;
+        use crate::optics::tf::{Spec, Stretch};
         let tf = match &s.tf {
-            None => (
-                TransferFunction::preset("cool-to-warm")
-                    .ok_or_else(|| Error::usage("missing preset"))?,
-                true,
-            ),
+            None => TransferFunction::parse_spec("cool-to-warm")?,
             Some(TfSetting::Spec(spec)) => TransferFunction::parse_spec(spec)?,
             Some(TfSetting::Points(p)) => (
                 TransferFunction::new(
                     p.iter().map(|q| (q[0], [q[1], q[2], q[3], q[4]])).collect(),
                 )?,
-                false,
+                Spec {
+                    stretch: Stretch::Never,
+                    notes: Vec::new(),
+                },
             ),
         };
         if let Some([lo, hi]) = s.tf_range {
@@ -504,9 +514,9 @@ impl Scene {
                     crate::optics::tf::LIMIT
                 )));
             }
-            if !(hi > lo) {
+            if !(hi >= lo) {
                 return Err(Error::usage(format!(
-                    "--tf-range {lo},{hi}: need MIN < MAX"
+                    "--tf-range {lo},{hi}: need MIN ≤ MAX"
                 )));
             }
         }
@@ -614,14 +624,44 @@ impl Scene {
         })
     }
 
-    /// The TF in data values for `mesh`: presets stretched over the scalar's range
-    /// (or `--tf-range`), explicit maps rescaled only when `--tf-range` is given.
-    pub fn transfer_function(&self, data_range: [f64; 2]) -> TransferFunction {
-        let (tf, preset) = &self.tf;
-        match (self.tf_range, preset) {
-            (Some([lo, hi]), _) => tf.rescaled(lo, hi),
-            (None, true) => tf.rescaled(data_range[0], data_range[1]),
-            (None, false) => tf.clone(),
-        }
+    /// The TF in data values for data of `data_range`, and what a report should
+    /// say: presets stretched over the data range (or `--tf-range`); a ParaView
+    /// preset (positions in [0, 1]) too, unless the data lie in [0, 1]; explicit
+    /// maps rescaled only when `--tf-range` is given. A range of zero width (a
+    /// constant field, or `--tf-range C,C`) is widened about its value, so the
+    /// mesh shows with the TF's middle at that constant.
+    pub fn transfer_function(&self, data_range: [f64; 2]) -> (TransferFunction, Vec<String>) {
+        use crate::optics::tf::Stretch;
+        let (tf, spec) = &self.tf;
+        let mut notes = spec.notes.clone();
+        let normalized_data = data_range[0] >= 0.0 && data_range[1] <= 1.0;
+        let stretch = match (self.tf_range, spec.stretch) {
+            (Some(r), _) => Some((r, "--tf-range")),
+            (None, Stretch::Always) => Some((data_range, "the data range")),
+            (None, Stretch::IfNormalized) if !normalized_data => {
+                notes.push(format!(
+                    "the colour map's positions are normalized (all in [0, 1]); rescaled to the data range [{}, {}], as ParaView applies a preset",
+                    data_range[0], data_range[1]
+                ));
+                Some((data_range, "the data range"))
+            }
+            _ => None,
+        };
+        let tf = match stretch {
+            Some(([lo, hi], what)) => {
+                let (lo, hi) = match widened(lo, hi) {
+                    Some((a, b)) => {
+                        notes.push(format!(
+                            "{what} has zero width (the value {lo} everywhere): the transfer function is centred on it, over [{a}, {b}]"
+                        ));
+                        (a, b)
+                    }
+                    None => (lo, hi),
+                };
+                tf.rescaled(lo, hi)
+            }
+            None => tf.clone(),
+        };
+        (tf, notes)
     }
 }

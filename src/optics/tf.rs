@@ -15,6 +15,32 @@ pub struct TransferFunction {
 /// `mesh::MAX_COORDINATE`): beyond it the GPU paths' f32 overflows.
 pub const LIMIT: f64 = 1e30;
 
+/// How a parsed TF meets the data: stretched over the data range (named presets
+/// on [0, 1]), stretched only when its positions are normalized and the data are
+/// not (a ParaView preset, as ParaView applies one), or taken as data values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stretch {
+    Always,
+    IfNormalized,
+    Never,
+}
+
+/// A parsed `--tf`: how it meets the data, and what a report should say.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spec {
+    pub stretch: Stretch,
+    pub notes: Vec<String>,
+}
+
+impl Spec {
+    fn plain(stretch: Stretch) -> Spec {
+        Spec {
+            stretch,
+            notes: Vec::new(),
+        }
+    }
+}
+
 pub const PRESETS: &str = "gray, cool-to-warm, viridis, unit";
 
 impl TransferFunction {
@@ -61,11 +87,12 @@ impl TransferFunction {
     }
 
     /// Parses `--tf SPEC`: a preset name, inline points `"s,r,g,b,a;…"`, or a
-    /// path to a ParaView colour-map JSON. Returns the TF and whether it is a
-    /// preset (defined on [0, 1], to be stretched over the data range).
-    pub fn parse_spec(spec: &str) -> Result<(Self, bool)> {
+    /// path to a ParaView colour-map JSON (`FILE.json:NAME` picks a preset of a
+    /// file holding several, as ParaView's `ColorMaps.json`). Returns the TF and
+    /// how it meets the data.
+    pub fn parse_spec(spec: &str) -> Result<(Self, Spec)> {
         if let Some(tf) = Self::preset(spec) {
-            return Ok((tf, true));
+            return Ok((tf, Spec::plain(Stretch::Always)));
         }
         if spec.contains(',') && !Path::new(spec).exists() {
             let mut pts = Vec::new();
@@ -85,11 +112,16 @@ impl TransferFunction {
                 }
                 pts.push((v[0], [v[1], v[2], v[3], v[4]]));
             }
-            return Ok((Self::new(pts)?, false));
+            return Ok((Self::new(pts)?, Spec::plain(Stretch::Never)));
         }
         let path = Path::new(spec);
         if path.exists() {
-            return Ok((Self::from_paraview(path)?, false));
+            return Self::from_paraview(path, None);
+        }
+        if let Some((file, name)) = spec.rsplit_once(':') {
+            if Path::new(file).exists() {
+                return Self::from_paraview(Path::new(file), Some(name));
+            }
         }
         Err(Error::usage(format!(
             "--tf '{spec}': not a preset ({PRESETS}), inline points or an existing file"
@@ -97,14 +129,53 @@ impl TransferFunction {
     }
 
     /// A ParaView colour-map JSON: `RGBPoints` `[x, r, g, b, …]` and optional
-    /// opacity `Points` `[x, a, 0.5, 0, …]`. The file may hold one map or a list.
-    pub fn from_paraview(path: &Path) -> Result<Self> {
+    /// opacity `Points` `[x, a, 0.5, 0, …]`. The file may hold one map or a list
+    /// of presets (`name` picks one by its `Name`, else the first). A map whose
+    /// positions all lie in [0, 1] is a preset: it is stretched over the data
+    /// range when the data are not in [0, 1] (as ParaView applies presets); one
+    /// without opacity points gets ParaView's default ramp, 0 to 1 over the map.
+    pub fn from_paraview(path: &Path, name: Option<&str>) -> Result<(Self, Spec)> {
         let text = crate::mesh::reader::read_text(path)?;
         let v: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| Error::input(path, Location::Line(e.line()), format!("JSON: {e}")))?;
-        let map = match &v {
-            serde_json::Value::Array(a) => a.first().cloned().unwrap_or(serde_json::Value::Null),
-            other => other.clone(),
+        let file = path.file_name().and_then(|f| f.to_str()).unwrap_or("the map");
+        let mut notes = Vec::new();
+        let name_of = |m: &serde_json::Value| {
+            m.get("Name")
+                .and_then(|n| n.as_str())
+                .unwrap_or("(unnamed)")
+                .to_string()
+        };
+        let map = match (&v, name) {
+            (serde_json::Value::Array(a), Some(want)) => {
+                a.iter().find(|m| name_of(m) == want).cloned().ok_or_else(|| {
+                    let names: Vec<String> = a.iter().map(name_of).collect();
+                    Error::input(
+                        path,
+                        Location::Whole,
+                        format!("no preset named '{want}'; the file has: {}", names.join(", ")),
+                    )
+                })?
+            }
+            (serde_json::Value::Array(a), None) => {
+                let m = a.first().cloned().unwrap_or(serde_json::Value::Null);
+                if a.len() > 1 {
+                    notes.push(format!(
+                        "{file} holds {} presets; took the first, '{}' (choose one with --tf {file}:NAME)",
+                        a.len(),
+                        name_of(&m)
+                    ));
+                }
+                m
+            }
+            (other, Some(want)) if name_of(other) != want => {
+                return Err(Error::input(
+                    path,
+                    Location::Whole,
+                    format!("no preset named '{want}'; the file has: {}", name_of(other)),
+                ))
+            }
+            (other, _) => other.clone(),
         };
         let nums = |key: &str| -> Result<Option<Vec<f64>>> {
             match map.get(key) {
@@ -164,6 +235,11 @@ impl TransferFunction {
             let c = eval_points(&pts, s);
             [c[0], c[1], c[2]]
         };
+        // ParaView's default opacity when a map has none: a ramp from 0 to 1
+        // over the map's positions.
+        let (x0, x1) = rgb
+            .chunks(4)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(c[0]), b.max(c[0])));
         let alpha = |s: f64| -> f64 {
             match &opacity {
                 Some(o) => {
@@ -171,9 +247,15 @@ impl TransferFunction {
                         o.chunks(4).map(|c| (c[0], [c[1], 0.0, 0.0, 0.0])).collect();
                     eval_points(&pts, s)[0]
                 }
+                None if x1 > x0 => ((s - x0) / (x1 - x0)).clamp(0.0, 1.0),
                 None => 1.0,
             }
         };
+        if opacity.is_none() {
+            notes.push(format!(
+                "{file} has no opacity 'Points': opacity is ParaView's default ramp, 0 to 1 over the map"
+            ));
+        }
         // Union of both sets of positions keeps the map exactly piecewise linear
         // in each channel (colour and opacity are each linear between them).
         let mut xs: Vec<f64> = rgb.chunks(4).map(|c| c[0]).collect();
@@ -189,7 +271,14 @@ impl TransferFunction {
                 (s, [c[0], c[1], c[2], alpha(s)])
             })
             .collect();
-        Self::new(pts).map_err(|e| Error::input(path, Location::Whole, e.to_string()))
+        let normalized = xs.iter().all(|&x| (0.0..=1.0).contains(&x));
+        let tf = Self::new(pts).map_err(|e| Error::input(path, Location::Whole, e.to_string()))?;
+        let stretch = if normalized {
+            Stretch::IfNormalized
+        } else {
+            Stretch::Never
+        };
+        Ok((tf, Spec { stretch, notes }))
     }
 
     /// Maps the TF's own span `[first, last]` linearly onto `[lo, hi]`.

@@ -267,7 +267,7 @@ impl RenderOutput {
             wrote.push(format!("wrote image to {}", p.display()));
         }
         if let Some(p) = &scene.raw {
-            self.image.write_npy(p)?;
+            self.image.write_raw(p)?;
             wrote.push(format!("wrote raw values to {}", p.display()));
         }
         Ok(wrote)
@@ -282,6 +282,8 @@ pub struct Prepared {
     pub tf: TransferFunction,
     pub camera: Camera,
     pub load_ms: f64,
+    /// What the report should say about the data and the TF.
+    pub notes: Vec<String>,
 }
 
 pub fn prepare(scene: &Scene) -> Result<Prepared> {
@@ -294,13 +296,24 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     let mesh = scene.source.load()?;
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
     mesh.check_drawable()?;
-    let (scalar, scalar_range) = if scene.model.uses_scalar() {
+    let (scalar, scalar_range, name) = if scene.model.uses_scalar() {
         let f = mesh.scalar_or_default(scene.scalar.as_deref())?;
-        (Some(f.values.clone()), f.range())
+        (Some(f.values.clone()), f.range(), f.name.clone())
     } else {
-        (None, [0.0, 1.0])
+        (None, [0.0, 1.0], String::new())
     };
-    let tf = scene.transfer_function(scalar_range);
+    let (tf, mut notes) = scene.transfer_function(scalar_range);
+    // A constant field: its tables span a range about the constant, like its TF.
+    let scalar_range = match crate::scene::widened(scalar_range[0], scalar_range[1]) {
+        Some((a, b)) if scene.model.uses_scalar() => {
+            notes.push(format!(
+                "'{name}' is constant ({}) over the mesh",
+                scalar_range[0]
+            ));
+            [a, b]
+        }
+        _ => scalar_range,
+    };
     check_optical_range(scene, &mesh, &tf)?;
     let camera = scene.camera.resolve(&mesh);
     Ok(Prepared {
@@ -310,6 +323,7 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
         tf,
         camera,
         load_ms,
+        notes,
     })
 }
 
@@ -393,7 +407,8 @@ pub fn report(
     } else {
         cpu.insert("render".into(), draw_ms);
     }
-    let mut notes = stats.notes.clone();
+    let mut notes = prep.notes.clone();
+    notes.extend(stats.notes.iter().cloned());
     if scene.model == crate::optics::Model::Iso {
         let [lo, hi] = prep.scalar_range;
         for iv in scene
