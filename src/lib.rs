@@ -18,6 +18,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod optics;
 pub mod plot;
+pub mod progress;
 pub mod reference;
 pub mod render;
 pub mod scene;

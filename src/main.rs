@@ -159,11 +159,7 @@ fn render(a: RenderArgs) -> Result<()> {
 
 /// Runs `f` with a progress callback `(done, total, label)` drawn as a bar on stderr.
 fn with_progress<T>(f: impl FnOnce(&mut dyn FnMut(usize, usize, &str)) -> T) -> T {
-    let bar = indicatif::ProgressBar::new(0);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = cellproj::progress::bar(0, "{bar:30} {pos}/{len} {msg}");
     let out = f(&mut |done, total, label| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
@@ -356,6 +352,16 @@ fn info(a: InfoArgs) -> Result<()> {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    // With --json, stderr carries the human text only: no progress.
+    let json = match &cli.command {
+        Some(Command::Info(a)) => a.json,
+        Some(Command::Render(a)) => a.json,
+        Some(Command::Compare(a)) => a.json,
+        Some(Command::Bench(a)) => a.json,
+        Some(Command::Sweep(a)) => a.json,
+        None => false,
+    };
+    cellproj::progress::hide(json);
     match cli.command {
         Some(Command::Info(a)) => info(a),
         Some(Command::Render(a)) => render(*a),

@@ -289,7 +289,9 @@ pub enum MeshSource {
 }
 
 impl MeshSource {
+    /// Reads (or generates) and validates the mesh, with progress when slow.
     pub fn load(&self) -> Result<TetMesh> {
+        let _step = crate::progress::step(&format!("reading and validating {}", self.describe()));
         match self {
             MeshSource::File {
                 path,
@@ -305,9 +307,14 @@ impl MeshSource {
             MeshSource::Synthetic(s) => crate::synth::build(s),
         }
     }
+    /// The mesh as reports, tables and figures name it: a file by its file name
+    /// (never a machine's path), a synthetic scene by its spec.
     pub fn describe(&self) -> String {
         match self {
-            MeshSource::File { path, .. } => path.display().to_string(),
+            MeshSource::File { path, .. } => path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| path.display().to_string()),
             MeshSource::Synthetic(s) => format!("synthetic {s}"),
         }
     }

@@ -62,8 +62,10 @@ pub fn lines(
         .configure_mesh()
         .x_desc(xlabel)
         .y_desc(ylabel)
-        .x_label_formatter(&|x| super::table::thousands(*x))
-        .y_label_formatter(&|y| super::table::thousands(*y))
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|x| short(*x))
+        .y_label_formatter(&|y| short(*y))
         .draw()
         .map_err(|x| e(x.to_string()))?;
     for (i, (name, s)) in series.iter().enumerate() {
@@ -83,13 +85,35 @@ pub fn lines(
             .draw_series(s.iter().map(|&p| Circle::new(p, 3, c.filled())))
             .map_err(|x| e(x.to_string()))?;
     }
+    // Rates rise with mesh size: the lower right is free of data.
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .draw()
         .map_err(|x| e(x.to_string()))?;
     root.present().map_err(|x| e(x.to_string()))
+}
+
+/// A short axis label: 950, 12K, 1.5M, 2G.
+fn short(v: f64) -> String {
+    let a = v.abs();
+    let (d, unit) = if a >= 1e9 {
+        (1e9, "G")
+    } else if a >= 1e6 {
+        (1e6, "M")
+    } else if a >= 1e3 {
+        (1e3, "K")
+    } else {
+        (1.0, "")
+    };
+    let x = v / d;
+    if (x - x.round()).abs() < 0.05 {
+        format!("{:.0}{unit}", x)
+    } else {
+        format!("{:.1}{unit}", x)
+    }
 }
 
 /// Error against speed: every configuration a point, the Pareto front marked
@@ -108,9 +132,22 @@ pub fn pareto(
         .collect();
     let ((x0, x1), (y0, y1)) = extent(ok.iter().map(|p| (p.0, p.1)))?;
     let e = err(path);
-    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    let root = SVGBackend::new(path, (1200, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-    let mut chart = ChartBuilder::on(&root)
+    // Every configuration is numbered on the plot and keyed on the right.
+    let (plot_area, key_area) = root.split_horizontally(820);
+    let key_font = ("sans-serif", 12).into_font();
+    for (k, p) in points.iter().enumerate() {
+        let mark = if front.contains(&k) { "(Pareto) " } else { "" };
+        key_area
+            .draw(&Text::new(
+                format!("{:>2}  {mark}{}", k + 1, p.2),
+                (4, 40 + 18 * k as i32),
+                key_font.clone(),
+            ))
+            .map_err(|x| e(x.to_string()))?;
+    }
+    let mut chart = ChartBuilder::on(&plot_area)
         .caption(title, ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(42)
@@ -121,7 +158,8 @@ pub fn pareto(
         .configure_mesh()
         .x_desc("tets/s")
         .y_desc(ylabel)
-        .x_label_formatter(&|x| super::table::thousands(*x))
+        .x_label_formatter(&|x| short(*x))
+        .y_label_formatter(&|y| format!("{y:.0e}"))
         .draw()
         .map_err(|x| e(x.to_string()))?;
     chart
@@ -149,16 +187,23 @@ pub fn pareto(
         )
         .map_err(|x| e(x.to_string()))?;
     chart
-        .draw_series(front.iter().map(|&i| {
-            Text::new(
-                points[i].2.clone(),
-                (points[i].0, points[i].1),
-                ("sans-serif", 11).into_font(),
-            )
-        }))
+        .draw_series(
+            points
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+                .map(|(k, p)| {
+                    Text::new(
+                        format!("{}", k + 1),
+                        (p.0, p.1),
+                        ("sans-serif", 11).into_font(),
+                    )
+                }),
+        )
         .map_err(|x| e(x.to_string()))?;
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .draw()

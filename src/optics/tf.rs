@@ -138,7 +138,10 @@ impl TransferFunction {
         let text = crate::mesh::reader::read_text(path)?;
         let v: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| Error::input(path, Location::Line(e.line()), format!("JSON: {e}")))?;
-        let file = path.file_name().and_then(|f| f.to_str()).unwrap_or("the map");
+        let file = path
+            .file_name()
+            .and_then(|f| f.to_str())
+            .unwrap_or("the map");
         let mut notes = Vec::new();
         let name_of = |m: &serde_json::Value| {
             m.get("Name")
@@ -147,16 +150,21 @@ impl TransferFunction {
                 .to_string()
         };
         let map = match (&v, name) {
-            (serde_json::Value::Array(a), Some(want)) => {
-                a.iter().find(|m| name_of(m) == want).cloned().ok_or_else(|| {
+            (serde_json::Value::Array(a), Some(want)) => a
+                .iter()
+                .find(|m| name_of(m) == want)
+                .cloned()
+                .ok_or_else(|| {
                     let names: Vec<String> = a.iter().map(name_of).collect();
                     Error::input(
                         path,
                         Location::Whole,
-                        format!("no preset named '{want}'; the file has: {}", names.join(", ")),
+                        format!(
+                            "no preset named '{want}'; the file has: {}",
+                            names.join(", ")
+                        ),
                     )
-                })?
-            }
+                })?,
             (serde_json::Value::Array(a), None) => {
                 let m = a.first().cloned().unwrap_or(serde_json::Value::Null);
                 if a.len() > 1 {
@@ -239,7 +247,9 @@ impl TransferFunction {
         // over the map's positions.
         let (x0, x1) = rgb
             .chunks(4)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| (a.min(c[0]), b.max(c[0])));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+                (a.min(c[0]), b.max(c[0]))
+            });
         let alpha = |s: f64| -> f64 {
             match &opacity {
                 Some(o) => {

@@ -22,7 +22,7 @@ use crate::optics::{Isovalue, Light, Model, ISO_AMBIENT};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 #[derive(Debug, Clone, Copy)]
 struct TetGeom {
@@ -276,7 +276,9 @@ impl Reference {
                     let v = self.integrate(o, d, p, segs);
                     *px = v.map(|x| x as f32);
                 }
-                if start.elapsed() > Duration::from_secs(1) && !shown.swap(true, Ordering::Relaxed)
+                if start.elapsed() > crate::progress::SHOW_AFTER
+                    && !crate::progress::hidden()
+                    && !shown.swap(true, Ordering::Relaxed)
                 {
                     bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
                 }

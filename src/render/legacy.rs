@@ -108,6 +108,7 @@ pub struct LegacyRenderer<'g> {
 impl<'g> LegacyRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared) -> Result<LegacyRenderer<'g>> {
         let (model, opts) = (scene.model, &scene.knobs);
+        let _step = crate::progress::step("building the legacy records");
         let t0 = Instant::now();
         let lay = layout::build(
             &prep.mesh,

@@ -159,6 +159,7 @@ impl<'g> ModernRenderer<'g> {
         let (model, density, knobs) = (scene.model, scene.density, &scene.knobs);
         check_model("modern", model)?;
         let integration = knobs.integration.unwrap_or(Integration::Table);
+        let _step = crate::progress::step("building the modern per-tet arrays");
         let t0 = Instant::now();
         let scalar = if model.uses_scalar() {
             prep.scalar.as_deref()
@@ -178,6 +179,17 @@ impl<'g> ModernRenderer<'g> {
         ];
         if !lay.linear.is_empty() {
             parts.push(&lay.linear);
+        }
+        // Each array is one storage binding: one that cannot be bound is refused
+        // before anything is uploaded.
+        let max = gpu.caps.limits.max_storage_buffer_range as u64;
+        if let Some((i, p)) = parts.iter().enumerate().find(|(_, p)| p.len() as u64 > max) {
+            return Err(Error::limit(
+                format!("storage binding {i}"),
+                "maxStorageBufferRange",
+                p.len() as u64,
+                max,
+            ));
         }
         let (buffer, offsets, upload_ms) = gpu.upload_parts(
             &parts,

@@ -50,6 +50,7 @@ fn build<'a>(
         &format!("the reference of {} tets", prep.mesh.tets.len()),
         prep.mesh.tets.len() as f64 * 210.0,
     )?;
+    let _step = crate::progress::step("building the reference's planes and BVH");
     let t0 = Instant::now();
     let reference = Reference::new(&prep.mesh, prep.scalar.as_deref());
     Ok(Box::new(ReferencePath {

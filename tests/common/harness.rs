@@ -198,8 +198,8 @@ pub enum Kind {
     Scene,
     /// A ParaView colour-map JSON.
     Tf,
-    /// An `.npy` image.
-    Npy,
+    /// An image of linear values (`.npy` or `.exr`, by its name).
+    Image,
 }
 
 /// A fuzzing target: its seed files and which one is mutated.
@@ -209,6 +209,17 @@ pub struct Target {
     /// (file name, seed bytes); `mutated` indexes the one a case changes.
     pub files: Vec<(&'static str, Vec<u8>)>,
     pub mutated: usize,
+}
+
+/// A 32-bit float OpenEXR image as `--raw FILE.exr` writes it.
+fn exr_image(w: usize, h: usize) -> Vec<u8> {
+    let p = std::env::temp_dir().join(format!("cellproj-seed-{}.exr", std::process::id()));
+    let mut img = cellproj::image::Image::new(w, h, [0.25, 0.5, 0.75, 1.0]);
+    img.data[0] = [2.0, -1.0, 1e-3, 0.5];
+    img.write_exr(&p).expect("write the EXR seed");
+    let b = std::fs::read(&p).expect("read the EXR seed");
+    let _ = std::fs::remove_file(&p);
+    b
 }
 
 /// Every reader and parser, with seeds in each encoding.
@@ -304,8 +315,14 @@ pub fn targets() -> Vec<Target> {
         },
         Target {
             name: "npy",
-            kind: Kind::Npy,
+            kind: Kind::Image,
             files: vec![("a.npy", npy_image(5, 4))],
+            mutated: 0,
+        },
+        Target {
+            name: "exr",
+            kind: Kind::Image,
+            files: vec![("a.exr", exr_image(5, 4))],
             mutated: 0,
         },
     ]);
@@ -541,9 +558,11 @@ fn run_case(kind: Kind, files: &[PathBuf]) -> Result<(), CaseError> {
                 _ => Ok(()),
             }
         }
-        Kind::Npy => {
-            let img = cellproj::image::Image::read_npy(&files[0]).map_err(|e| refused(e, files))?;
-            let _ = img;
+        Kind::Image => {
+            let img = cellproj::image::Image::read_raw(&files[0]).map_err(|e| refused(e, files))?;
+            if img.data.len() != img.width * img.height {
+                return Err(Bad("an accepted image's pixels do not fill it".into()));
+            }
             Ok(())
         }
     }
