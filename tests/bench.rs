@@ -264,5 +264,10 @@ fn tiny_sweep_compares_with_the_reference() {
     let d = common::tmp();
     let svg = d.path().join("p.svg");
     r.plot(&svg).unwrap();
-    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("<svg"));
+    // Every configuration is keyed on the plot, by number and label.
+    for (k, c) in g.iter().enumerate() {
+        assert!(text.contains(&format!("{} ", k + 1)) && text.contains(&c.label), "{}", c.label);
+    }
 }
