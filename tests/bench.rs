@@ -268,6 +268,10 @@ fn tiny_sweep_compares_with_the_reference() {
     assert!(text.contains("<svg"));
     // Every configuration is keyed on the plot, by number and label.
     for (k, c) in g.iter().enumerate() {
-        assert!(text.contains(&format!("{} ", k + 1)) && text.contains(&c.label), "{}", c.label);
+        assert!(
+            text.contains(&format!("{} ", k + 1)) && text.contains(&c.label),
+            "{}",
+            c.label
+        );
     }
 }

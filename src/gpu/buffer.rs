@@ -343,28 +343,34 @@ impl Gpu {
                 dst_offset: 0,
                 size: len,
             }];
-            let mb = [vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                .dst_access_mask(vk::AccessFlags::HOST_READ)];
             // SAFETY: both buffers are valid; the region lies inside both.
-            unsafe {
-                d.cmd_copy_buffer(cmd, src, raw, &region);
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::HOST,
-                    vk::DependencyFlags::empty(),
-                    &mb,
-                    &[],
-                    &[],
-                );
-            }
+            unsafe { d.cmd_copy_buffer(cmd, src, raw, &region) };
+            host_read_barrier(&d, cmd);
             timer.mark(cmd);
         })?;
         dst.mapped_ref()
             .map(|m| m[..len as usize].to_vec())
             .ok_or_else(|| Error::Device("read-back buffer is not host-mapped".into()))
     }
+}
+
+/// Makes transfer writes visible to the host (after a copy for read-back).
+pub(crate) fn host_read_barrier(d: &ash::Device, cmd: vk::CommandBuffer) {
+    let mb = [vk::MemoryBarrier::default()
+        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+        .dst_access_mask(vk::AccessFlags::HOST_READ)];
+    // SAFETY: a global memory barrier in a command buffer being recorded.
+    unsafe {
+        d.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::HOST,
+            vk::DependencyFlags::empty(),
+            &mb,
+            &[],
+            &[],
+        )
+    };
 }
 
 /// Makes transfer writes visible to every later read on the queue (later

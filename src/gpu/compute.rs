@@ -2,12 +2,12 @@
 //! push constants; dispatches in one submission, each made visible to the next
 //! (and to later draws and copies) by a barrier.
 
-use super::context::{Gpu, Shared};
-use super::descriptors::{Binding, BindingKind, DescriptorSet};
+use super::context::Gpu;
+use super::descriptors::{Binding, BindingKind};
+use super::pipeline::Pipeline;
 use super::vkerr;
 use crate::error::{Error, Result};
 use ash::vk;
-use std::rc::Rc;
 
 pub struct ComputeDesc<'a> {
     pub shader: &'a [u32],
@@ -15,26 +15,9 @@ pub struct ComputeDesc<'a> {
     pub push_constant_bytes: u32,
 }
 
-pub struct ComputePipeline {
-    shared: Rc<Shared>,
-    raw: vk::Pipeline,
-    layout: vk::PipelineLayout,
-    descriptors: DescriptorSet,
-    push_bytes: u32,
-}
-
-impl Drop for ComputePipeline {
-    fn drop(&mut self) {
-        // SAFETY: not in use (submissions are synchronous); objects of this device.
-        unsafe {
-            let d = &self.shared.device;
-            if self.raw != vk::Pipeline::null() {
-                d.destroy_pipeline(self.raw, None);
-            }
-            d.destroy_pipeline_layout(self.layout, None);
-        }
-    }
-}
+/// A compute pipeline: the same type as a graphics one, bound at the compute
+/// bind point.
+pub type ComputePipeline = Pipeline;
 
 /// One dispatch of a compute pipeline.
 pub struct Dispatch<'a> {
@@ -53,12 +36,15 @@ impl Gpu {
         let stage = vk::ShaderStageFlags::COMPUTE;
         let descriptors = self.create_descriptor_set(desc.bindings, resources, stage)?;
         let layout = self.create_pipeline_layout(&descriptors, desc.push_constant_bytes, stage)?;
-        let mut p = ComputePipeline {
+        let mut p = Pipeline {
             shared: self.shared.clone(),
             raw: vk::Pipeline::null(),
             layout,
             descriptors,
             push_bytes: desc.push_constant_bytes,
+            vertex_bindings: 0,
+            bind_point: vk::PipelineBindPoint::COMPUTE,
+            stages: stage,
         };
         let module = self.create_shader_module(desc.shader)?;
         let ci = [vk::ComputePipelineCreateInfo::default()
@@ -86,6 +72,11 @@ impl Gpu {
     pub fn dispatch(&self, dispatches: &[Dispatch]) -> Result<f64> {
         let max = self.caps.limits.max_compute_work_group_count;
         for ds in dispatches {
+            if ds.pipeline.bind_point != vk::PipelineBindPoint::COMPUTE {
+                return Err(Error::Device(
+                    "a graphics pipeline given to dispatch".into(),
+                ));
+            }
             if ds.push.len() as u32 != ds.pipeline.push_bytes {
                 return Err(Error::Device(format!(
                     "push constants: {} bytes given, pipeline takes {}",
@@ -108,27 +99,7 @@ impl Gpu {
             // (synchronous) submission; push sizes and group counts were checked.
             unsafe {
                 for ds in dispatches {
-                    let p = ds.pipeline;
-                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, p.raw);
-                    if let Some(set) = p.descriptors.set {
-                        d.cmd_bind_descriptor_sets(
-                            cmd,
-                            vk::PipelineBindPoint::COMPUTE,
-                            p.layout,
-                            0,
-                            &[set],
-                            &[],
-                        );
-                    }
-                    if !ds.push.is_empty() {
-                        d.cmd_push_constants(
-                            cmd,
-                            p.layout,
-                            vk::ShaderStageFlags::COMPUTE,
-                            0,
-                            ds.push,
-                        );
-                    }
+                    ds.pipeline.bind(cmd, ds.push);
                     d.cmd_dispatch(cmd, ds.groups[0], ds.groups[1], ds.groups[2]);
                     let mb = [vk::MemoryBarrier::default()
                         .src_access_mask(vk::AccessFlags::SHADER_WRITE)

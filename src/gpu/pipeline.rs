@@ -108,13 +108,37 @@ pub struct PipelineDesc<'a> {
     pub push_constant_bytes: u32,
 }
 
+/// A graphics or compute pipeline with its layout and descriptor set.
 pub struct Pipeline {
-    shared: Rc<Shared>,
+    pub(crate) shared: Rc<Shared>,
     pub(crate) raw: vk::Pipeline,
     pub(crate) layout: vk::PipelineLayout,
     pub(crate) descriptors: DescriptorSet,
     pub(crate) push_bytes: u32,
     pub(crate) vertex_bindings: usize,
+    pub(crate) bind_point: vk::PipelineBindPoint,
+    /// The stages its bindings and push constants are visible to.
+    pub(crate) stages: vk::ShaderStageFlags,
+}
+
+impl Pipeline {
+    /// Records the binding of the pipeline, its descriptor set and `push`.
+    ///
+    /// SAFETY (for callers): `cmd` is recording on this pipeline's device, and
+    /// `push` has the pipeline's push-constant size (checked by the callers).
+    pub(crate) unsafe fn bind(&self, cmd: vk::CommandBuffer, push: &[u8]) {
+        let d = &self.shared.device;
+        // SAFETY: see the function comment; the handles belong to this device.
+        unsafe {
+            d.cmd_bind_pipeline(cmd, self.bind_point, self.raw);
+            if let Some(set) = self.descriptors.set {
+                d.cmd_bind_descriptor_sets(cmd, self.bind_point, self.layout, 0, &[set], &[]);
+            }
+            if !push.is_empty() {
+                d.cmd_push_constants(cmd, self.layout, self.stages, 0, push);
+            }
+        }
+    }
 }
 
 impl Drop for Pipeline {
@@ -170,6 +194,8 @@ impl Gpu {
             descriptors,
             push_bytes: desc.push_constant_bytes,
             vertex_bindings: desc.vertex_bindings.len(),
+            bind_point: vk::PipelineBindPoint::GRAPHICS,
+            stages: GRAPHICS_STAGES,
         };
         // SAFETY: object creation on a valid device with create infos pointing at
         // locals; the pipeline is owned by `p`, the shader modules destroyed here.

@@ -314,6 +314,9 @@ impl Gpu {
     /// returns the GPU time of the pass (ms) from timestamps.
     pub fn draw(&self, target: &Target, clear: [f32; 4], draws: &[Draw]) -> Result<f64> {
         for dr in draws {
+            if dr.pipeline.bind_point != vk::PipelineBindPoint::GRAPHICS {
+                return Err(Error::Device("a compute pipeline given to draw".into()));
+            }
             if dr.push.len() as u32 != dr.pipeline.push_bytes {
                 return Err(Error::Device(format!(
                     "push constants: {} bytes given, pipeline takes {}",
@@ -369,27 +372,7 @@ impl Gpu {
             unsafe {
                 d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
                 for dr in draws {
-                    let p = dr.pipeline;
-                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.raw);
-                    if let Some(set) = p.descriptors.set {
-                        d.cmd_bind_descriptor_sets(
-                            cmd,
-                            vk::PipelineBindPoint::GRAPHICS,
-                            p.layout,
-                            0,
-                            &[set],
-                            &[],
-                        );
-                    }
-                    if !dr.push.is_empty() {
-                        d.cmd_push_constants(
-                            cmd,
-                            p.layout,
-                            super::pipeline::GRAPHICS_STAGES,
-                            0,
-                            dr.push,
-                        );
-                    }
+                    dr.pipeline.bind(cmd, dr.push);
                     if !dr.vertex_buffers.is_empty() {
                         let bufs: Vec<vk::Buffer> =
                             dr.vertex_buffers.iter().map(|(b, _)| b.raw).collect();
@@ -461,9 +444,6 @@ impl Gpu {
                     height: h,
                     depth: 1,
                 })];
-            let mb = [vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                .dst_access_mask(vk::AccessFlags::HOST_READ)];
             // SAFETY: the image is in TRANSFER_SRC_OPTIMAL (the render pass's final
             // layout) and the buffer holds exactly one image.
             unsafe {
@@ -474,16 +454,8 @@ impl Gpu {
                     buf,
                     &region,
                 );
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::HOST,
-                    vk::DependencyFlags::empty(),
-                    &mb,
-                    &[],
-                    &[],
-                );
             }
+            super::buffer::host_read_barrier(&d, cmd);
             timer.mark(cmd);
         })?;
         let bytes = target
