@@ -153,6 +153,13 @@ fn tiny_bench_run_reports_every_configuration() {
                 && row.draw_ms_median <= row.draw_ms_max
         );
         assert!(row.of_ceiling.is_some());
+        // Fragments counted by pipeline statistics (lavapipe has them): the work
+        // of each frame, more than one per tet at 32² for cube:2.
+        let f = row
+            .fragments_per_tet
+            .expect("fragments_per_tet in every row");
+        assert!(f > 1.0 && f.is_finite(), "{row:?}");
+        assert!(row.fragments_per_s.is_some_and(|x| x > 0.0));
         // The allocation's own memory flags: device memory is device-local; host
         // memory is host-visible, and not device-local wherever the device has
         // such a type (lavapipe has none).

@@ -110,6 +110,11 @@ pub struct BenchRow {
     pub peak_rss_mb: f64,
     /// tets/s as a fraction of the ceiling's, measured in the same run.
     pub of_ceiling: Option<f64>,
+    /// Fragment-shader invocations per tet (median frame), from a
+    /// pipeline-statistics query where the device counts them.
+    pub fragments_per_tet: Option<f64>,
+    /// Fragment-shader invocations per second of draw time (median frame).
+    pub fragments_per_s: Option<f64>,
     /// Why this configuration could not run (a device limit, say); the numbers are then NaN.
     pub error: Option<String>,
 }
@@ -159,8 +164,10 @@ fn row(
     stats: &PathStats,
     gpu: &[f64],
     wall: &[f64],
+    fragments: &[f64],
 ) -> BenchRow {
     let med = stats::median(gpu);
+    let frags = (!fragments.is_empty()).then(|| stats::median(fragments));
     let wmed = stats::median(wall);
     let preprocess_ms = stats.preprocess_ms();
     BenchRow {
@@ -186,8 +193,36 @@ fn row(
         preprocess_tets_per_s: stats.tets as f64 / (preprocess_ms / 1e3),
         peak_rss_mb: stats::peak_rss_mb().unwrap_or(f64::NAN),
         of_ceiling: None,
+        fragments_per_tet: frags.map(|f| f / stats.tets.max(1) as f64),
+        fragments_per_s: frags.map(|f| f / (med / 1e3)),
         error: None,
     }
+}
+
+/// Times frames of `draw` and gathers each timed frame's fragment count.
+fn measure(
+    session: &Session,
+    draw: &mut dyn FnMut(&Camera) -> Result<f64>,
+    bounds: [f64; 6],
+    warmup: usize,
+    frames: usize,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let mut fragments = Vec::new();
+    let (gpu, wall) = time_frames(
+        &mut |c| {
+            let ms = draw(c)?;
+            if let Some(f) = session.opened().and_then(|g| g.last_fragments()) {
+                fragments.push(f as f64);
+            }
+            Ok(ms)
+        },
+        bounds,
+        warmup,
+        frames,
+    )?;
+    // The timed frames are the last ones.
+    let timed = fragments.split_off(fragments.len().saturating_sub(frames));
+    Ok((gpu, wall, timed))
 }
 
 /// The row of a configuration the device cannot run, with the reason.
@@ -208,7 +243,7 @@ fn failed_row(scene: &Scene, path: &str, memory: MemoryKind, tets: usize, why: S
         preprocess: vec![("none", f64::NAN, false)],
         notes: Vec::new(),
     };
-    let mut x = row(scene, path, memory, &stats, &[f64::NAN], &[f64::NAN]);
+    let mut x = row(scene, path, memory, &stats, &[f64::NAN], &[f64::NAN], &[]);
     x.error = Some(why);
     x
 }
@@ -257,10 +292,16 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         );
                         let measured = (|| {
                             let mut r = render::build(&session, &scene, &prep)?;
-                            let (gpu, wall) =
-                                time_frames(&mut |c| r.draw(c), bounds, spec.warmup, spec.frames)?;
+                            let (gpu, wall, frags) = measure(
+                                &session,
+                                &mut |c| r.draw(c),
+                                bounds,
+                                spec.warmup,
+                                spec.frames,
+                            )?;
                             session.check_validation()?;
-                            let x = row(&scene, path.name(), memory, &r.stats(), &gpu, &wall);
+                            let x =
+                                row(&scene, path.name(), memory, &r.stats(), &gpu, &wall, &frags);
                             Ok::<_, Error>((r, x))
                         })();
                         let mut r = match measured {
@@ -298,14 +339,14 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         if ceiling(&prep.camera).is_err() {
                             continue; // a path without a ceiling pass: the next may have one
                         }
-                        let (gpu, wall) =
-                            time_frames(&mut ceiling, bounds, spec.warmup, spec.frames)?;
+                        let (gpu, wall, frags) =
+                            measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
                         let mut stats = r.stats();
                         // The ceiling reads the positions only: 16 bytes per vertex.
                         stats.bytes_per_tet = 16.0 * 12.0;
                         stats.buffer_bytes = stats.tets as u64 * 16 * 12;
                         stats.preprocess.clear();
-                        let mut c = row(&scene, "ceiling", memory, &stats, &gpu, &wall);
+                        let mut c = row(&scene, "ceiling", memory, &stats, &gpu, &wall, &frags);
                         c.model = "pass-through".into();
                         c.preprocess_ms = 0.0;
                         c.of_ceiling = Some(1.0);
@@ -337,7 +378,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
     })
 }
 
-pub const HEADER: [&str; 15] = [
+pub const HEADER: [&str; 16] = [
     "scene",
     "cells",
     "path",
@@ -350,6 +391,7 @@ pub const HEADER: [&str; 15] = [
     "B/tet",
     "draw ms (median, min–max)",
     "of ceiling",
+    "frags/tet",
     "preprocess tets/s",
     "peak MB",
     "note",
@@ -373,7 +415,7 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                 },
             ];
             let measured = if x.error.is_some() {
-                vec!["–".to_string(); 8]
+                vec!["–".to_string(); 9]
             } else {
                 vec![
                     format!("{:.2}", x.fps),
@@ -386,6 +428,9 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                     ),
                     x.of_ceiling
                         .map(|c| format!("{:.0}%", 100.0 * c))
+                        .unwrap_or_else(|| "–".into()),
+                    x.fragments_per_tet
+                        .map(|f| format!("{f:.1}"))
                         .unwrap_or_else(|| "–".into()),
                     if x.preprocess_ms > 0.0 {
                         table::thousands(x.preprocess_tets_per_s)

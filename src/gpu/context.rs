@@ -136,6 +136,10 @@ pub struct Gpu {
     pub(crate) cmd: vk::CommandBuffer,
     fence: vk::Fence,
     queries: vk::QueryPool,
+    /// Fragment-shader invocations of the last draw pass, where the device
+    /// counts them (pipeline-statistics queries).
+    pub(crate) fragment_queries: Option<vk::QueryPool>,
+    pub(crate) last_fragments: std::cell::Cell<Option<u64>>,
     timestamp_period_ns: f64,
     timestamp_mask: u64,
     pub caps: Capabilities,
@@ -149,6 +153,9 @@ impl Drop for Gpu {
             let d = &self.shared.device;
             let _ = d.device_wait_idle();
             d.destroy_query_pool(self.queries, None);
+            if let Some(q) = self.fragment_queries {
+                d.destroy_query_pool(q, None);
+            }
             d.destroy_fence(self.fence, None);
             d.destroy_command_pool(self.pool, None);
         }
@@ -498,6 +505,22 @@ impl Gpu {
                     None,
                 )
                 .map_err(vkerr("vkCreateQueryPool"))?;
+            let fragment_queries = if caps.pipeline_statistics {
+                Some(
+                    d.create_query_pool(
+                        &vk::QueryPoolCreateInfo::default()
+                            .query_type(vk::QueryType::PIPELINE_STATISTICS)
+                            .query_count(1)
+                            .pipeline_statistics(
+                                vk::QueryPipelineStatisticFlags::FRAGMENT_SHADER_INVOCATIONS,
+                            ),
+                        None,
+                    )
+                    .map_err(vkerr("vkCreateQueryPool"))?,
+                )
+            } else {
+                None
+            };
             Ok(Gpu {
                 shared: shared.clone(),
                 queue,
@@ -505,6 +528,8 @@ impl Gpu {
                 cmd,
                 fence,
                 queries,
+                fragment_queries,
+                last_fragments: std::cell::Cell::new(None),
                 timestamp_period_ns: props.limits.timestamp_period as f64,
                 timestamp_mask: if ts_bits >= 64 {
                     u64::MAX
@@ -596,6 +621,12 @@ impl Gpu {
 
     pub(crate) fn device(&self) -> &ash::Device {
         &self.shared.device
+    }
+
+    /// Fragment-shader invocations of the last draw pass (pipeline statistics),
+    /// `None` where the device cannot count them.
+    pub fn last_fragments(&self) -> Option<u64> {
+        self.last_fragments.get()
     }
 
     /// An error naming `limit` when `asked` exceeds `available`.

@@ -367,9 +367,15 @@ impl Gpu {
                     },
                 })
                 .clear_values(cv);
+            let frags = self.fragment_queries;
             // SAFETY: every handle belongs to this device and outlives the
-            // (synchronous) submission; push sizes and vertex input were checked.
+            // (synchronous) submission; push sizes and vertex input were checked;
+            // the statistics query is reset outside the render pass it counts.
             unsafe {
+                if let Some(q) = frags {
+                    d.cmd_reset_query_pool(cmd, q, 0, 1);
+                    d.cmd_begin_query(cmd, q, 0, vk::QueryControlFlags::empty());
+                }
                 d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
                 for dr in draws {
                     dr.pipeline.bind(cmd, dr.push);
@@ -415,9 +421,30 @@ impl Gpu {
                     }
                 }
                 d.cmd_end_render_pass(cmd);
+                if let Some(q) = frags {
+                    d.cmd_end_query(cmd, q, 0);
+                }
             }
             timer.mark(cmd);
         })?;
+        let fragments = match self.fragment_queries {
+            Some(q) => {
+                let mut v = [0u64; 1];
+                // SAFETY: the submission finished (submit_timed waits); one query.
+                unsafe {
+                    self.device().get_query_pool_results(
+                        q,
+                        0,
+                        &mut v,
+                        vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                    )
+                }
+                .map_err(super::vkerr("vkGetQueryPoolResults"))?;
+                Some(v[0])
+            }
+            None => None,
+        };
+        self.last_fragments.set(fragments);
         Ok(t.iter().sum())
     }
 

@@ -193,6 +193,9 @@ pub struct Report {
     /// The memory-type flags of the path's buffer.
     #[serde(skip_serializing_if = "String::is_empty")]
     pub memory_flags: String,
+    /// Fragment-shader invocations of the frame (pipeline statistics), GPU paths.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fragments: Option<u64>,
     /// Whether the Vulkan validation layer was on (and reported nothing).
     pub validation: bool,
     /// Anything the user should know (a knob that does not apply, a limitation).
@@ -370,13 +373,13 @@ pub fn build<'a>(
 pub fn render_with(session: &Session, scene: &Scene, prep: &Prepared) -> Result<RenderOutput> {
     let mut r = build(session, scene, prep)?;
     let draw_ms = r.draw(&prep.camera)?;
+    let fragments = session.opened().and_then(|g| g.last_fragments());
     let (image, readback_ms) = r.read()?;
     session.check_validation()?;
     let stats = r.stats();
-    Ok(RenderOutput {
-        image,
-        report: report(scene, prep, &stats, draw_ms, readback_ms),
-    })
+    let mut report = report(scene, prep, &stats, draw_ms, readback_ms);
+    report.fragments = fragments.filter(|_| scene.path.gpu);
+    Ok(RenderOutput { image, report })
 }
 
 /// Renders a scene on its path.
@@ -446,6 +449,7 @@ pub fn report(
         mb_per_s: stats.buffer_bytes as f64 / 1e6 / draw_s,
         device_local: stats.device_local,
         memory_flags: stats.memory_flags.clone(),
+        fragments: None,
         validation: stats.device.validation,
         notes,
     }
