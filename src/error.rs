@@ -129,9 +129,35 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input { .. } | Error::Mesh { .. } | Error::Usage(_) | Error::Io { .. } => 2,
-            Error::Device(_) | Error::Limit(..) => 1,
+            // A limit the user's choice ran into, with the flag to change: theirs.
+            Error::Limit(_, Some(_)) => 2,
+            Error::Device(_) | Error::Limit(_, None) => 1,
         }
     }
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exit_codes_follow_the_guide() {
+        let l = Error::limit("image width", "maxFramebufferWidth", 9000, 8192);
+        assert_eq!(l.exit_code(), 1, "a bare device limit is the device's");
+        let advised = l.advise(|_| Some("use a smaller --size".into()));
+        assert_eq!(
+            advised.exit_code(),
+            2,
+            "with the flag to change it is the user's"
+        );
+        assert!(advised
+            .to_string()
+            .contains("maxFramebufferWidth is 8192; use a smaller --size"));
+        assert_eq!(Error::Device("lost".into()).exit_code(), 1);
+        let io = Error::io(Path::new("/dev/full"), std::io::Error::other("no space"));
+        assert_eq!(io.exit_code(), 2);
+        assert_eq!(Error::usage("x").exit_code(), 2);
+    }
+}
