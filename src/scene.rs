@@ -196,7 +196,7 @@ settings! {
     #[arg(long, value_parser = parse4)]
     clip: Option<Vec<[f64; 4]>>,
     /// GeForce3 formats everywhere (r8 minimum texture, rgba8 tables and framebuffer).
-    #[arg(long, num_args = 0..=1, default_missing_value = "true")]
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true")]
     faithful: Option<bool>,
     /// Isovalue V[:R,G,B] in data units with its material colour (repeatable).
     #[serde(alias = "iso")]

@@ -86,7 +86,7 @@ fn sweep_grid_covers_every_knob_once() {
         ("edge-fix", "full"),
         ("integration", "analytic"),
         ("path", "modern"),
-        ("faithful", "true"),
+        ("faithful", ""),
     ] {
         assert!(has(k, v), "{k} {v}");
     }

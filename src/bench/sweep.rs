@@ -41,7 +41,7 @@ impl Knob {
             Knob::VertexFormat(f) => ("vertex-format", f.name().into()),
             Knob::EdgeFix(f) => ("edge-fix", f.name().into()),
             Knob::Integration(i) => ("integration", i.name().into()),
-            Knob::Faithful => ("faithful", "true".into()),
+            Knob::Faithful => ("faithful", String::new()),
             Knob::IsoThicken(t) => ("iso-thicken", t.to_string()),
         }
     }
@@ -76,9 +76,9 @@ impl Config {
     pub fn flags(&self) -> String {
         self.knobs
             .iter()
-            .map(|k| {
-                let (f, v) = k.flag();
-                format!("--{f} {v}")
+            .map(|k| match k.flag() {
+                (f, v) if v.is_empty() => format!("--{f}"),
+                (f, v) => format!("--{f} {v}"),
             })
             .collect::<Vec<_>>()
             .join(" ")
