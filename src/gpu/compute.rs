@@ -33,19 +33,13 @@ impl Gpu {
         desc: &ComputeDesc,
         resources: &[Binding],
     ) -> Result<ComputePipeline> {
-        let stage = vk::ShaderStageFlags::COMPUTE;
-        let descriptors = self.create_descriptor_set(desc.bindings, resources, stage)?;
-        let layout = self.create_pipeline_layout(&descriptors, desc.push_constant_bytes, stage)?;
-        let mut p = Pipeline {
-            shared: self.shared.clone(),
-            raw: vk::Pipeline::null(),
-            layout,
-            descriptors,
-            push_bytes: desc.push_constant_bytes,
-            vertex_bindings: 0,
-            bind_point: vk::PipelineBindPoint::COMPUTE,
-            stages: stage,
-        };
+        let mut p = self.pipeline_shell(
+            desc.bindings,
+            resources,
+            desc.push_constant_bytes,
+            vk::PipelineBindPoint::COMPUTE,
+        )?;
+        let (stage, layout) = (p.stages, p.layout);
         let module = self.create_shader_module(desc.shader)?;
         let ci = [vk::ComputePipelineCreateInfo::default()
             .stage(

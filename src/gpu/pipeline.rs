@@ -160,6 +160,35 @@ pub(crate) const GRAPHICS_STAGES: vk::ShaderStageFlags = vk::ShaderStageFlags::f
 );
 
 impl Gpu {
+    /// A pipeline without its Vulkan pipeline yet: the descriptor set binding
+    /// `resources`, the layout with `push_bytes` of push constants, the stages
+    /// of its bind point. Graphics and compute pipelines both start here.
+    pub(crate) fn pipeline_shell(
+        &self,
+        kinds: &[BindingKind],
+        resources: &[Binding],
+        push_bytes: u32,
+        bind_point: vk::PipelineBindPoint,
+    ) -> Result<Pipeline> {
+        let stages = if bind_point == vk::PipelineBindPoint::COMPUTE {
+            vk::ShaderStageFlags::COMPUTE
+        } else {
+            GRAPHICS_STAGES
+        };
+        let descriptors = self.create_descriptor_set(kinds, resources, stages)?;
+        let layout = self.create_pipeline_layout(&descriptors, push_bytes, stages)?;
+        Ok(Pipeline {
+            shared: self.shared.clone(),
+            raw: vk::Pipeline::null(),
+            layout,
+            descriptors,
+            push_bytes,
+            vertex_bindings: 0,
+            bind_point,
+            stages,
+        })
+    }
+
     /// Builds a pipeline for `target`'s render pass and binds `resources`.
     pub fn create_pipeline(
         &self,
@@ -183,20 +212,15 @@ impl Gpu {
                 "a depth-tested pipeline needs a target with a depth attachment".into(),
             ));
         }
-        let descriptors = self.create_descriptor_set(desc.bindings, resources, GRAPHICS_STAGES)?;
-        let layout =
-            self.create_pipeline_layout(&descriptors, desc.push_constant_bytes, GRAPHICS_STAGES)?;
+        let mut p = self.pipeline_shell(
+            desc.bindings,
+            resources,
+            desc.push_constant_bytes,
+            vk::PipelineBindPoint::GRAPHICS,
+        )?;
+        p.vertex_bindings = desc.vertex_bindings.len();
+        let layout = p.layout;
         let d = self.device();
-        let mut p = Pipeline {
-            shared: self.shared.clone(),
-            raw: vk::Pipeline::null(),
-            layout,
-            descriptors,
-            push_bytes: desc.push_constant_bytes,
-            vertex_bindings: desc.vertex_bindings.len(),
-            bind_point: vk::PipelineBindPoint::GRAPHICS,
-            stages: GRAPHICS_STAGES,
-        };
         // SAFETY: object creation on a valid device with create infos pointing at
         // locals; the pipeline is owned by `p`, the shader modules destroyed here.
         unsafe {
