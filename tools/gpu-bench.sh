@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# Benchmarks cellproj on an NVIDIA GPU: the Bluntfin tables (512² and 1024²), the
+# scaling series and the emission sweep, each step bounded so the whole run ends
+# within about 10 minutes. Results go to OUTDIR (default gpu-results/) as Markdown,
+# JSON and SVG, with the device and driver named in every file.
+#
+#   tools/gpu-bench.sh [OUTDIR]
+#
+#   CELLPROJ_BIN  a prebuilt cellproj (default: target/release/cellproj, built with
+#                 cargo when missing)
+#   DATA          the folder holding bluntfinxyz.bin and bluntfinq.bin (default
+#                 ../shared/data; the Bluntfin steps are skipped, and say so, when absent)
+#   STEP_SECONDS  the limit of each step (default 150)
+#   ALLOW_CPU=1   run on a CPU device too (to try the script itself on lavapipe)
+#
+# It refuses to run on lavapipe or any CPU device: the point is the GPU's figures.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-gpu-results}
+mkdir -p "$out"
+out=$(realpath "$out")
+step=${STEP_SECONDS:-150}
+
+# NVIDIA's Vulkan ICD, where a container's driver installs it outside the loader's path.
+if [ -z "${VK_DRIVER_FILES:-}" ]; then
+  for icd in /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json \
+             /usr/share/vulkan/icd.d/nvidia_icd.json /etc/vulkan/icd.d/nvidia_icd.json; do
+    if [ -f "$icd" ]; then export VK_DRIVER_FILES="$icd"; break; fi
+  done
+fi
+
+bin=${CELLPROJ_BIN:-target/release/cellproj}
+if [ ! -x "$bin" ]; then
+  echo "gpu-bench: building cellproj (cargo build --release)"
+  cargo build --release || { echo "gpu-bench: the build failed" >&2; exit 1; }
+fi
+bin=$(realpath "$bin")
+
+# The device must be the GPU.
+probe=$("$bin" render --synthetic cube:2 --size 8x8 --path modern --json 2>/dev/null)
+device=$(printf '%s' "$probe" | grep -o '"device":"[^"]*"' | head -1 | cut -d'"' -f4)
+driver=$(printf '%s' "$probe" | grep -o '"driver":"[^"]*"' | head -1 | cut -d'"' -f4)
+case "$device" in
+  "")
+    echo "gpu-bench: no Vulkan device answered ($bin render failed)" >&2
+    exit 2 ;;
+  *llvmpipe*|*lavapipe*|*SwiftShader*)
+    [ "${ALLOW_CPU:-}" = 1 ] && { echo "gpu-bench: ALLOW_CPU=1: running on $device"; } || {
+    echo "gpu-bench: the Vulkan device is '$device', not a GPU; install the NVIDIA driver's Vulkan ICD or set VK_DRIVER_FILES" >&2
+    exit 2; } ;;
+esac
+echo "gpu-bench: device $device ($driver); results in $out/"
+
+run() { # name, then the command
+  local name=$1; shift
+  echo "gpu-bench: $name"
+  if timeout "$step" "$@" > "$out/$name.json" 2> "$out/$name.log"; then
+    echo "gpu-bench: $name done"
+  else
+    echo "gpu-bench: $name stopped (exit $?); see $out/$name.log" >&2
+  fi
+}
+
+here=$(pwd)
+data=${DATA:-../shared/data}
+if [ -f "$data/bluntfinxyz.bin" ] && [ -f "$data/bluntfinq.bin" ]; then
+  # From the data's folder, so that reports name the data by file name.
+  (cd "$data" && run tables "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
+      --scalar density --synthetic sphere,orbital --sizes 512x512,1024x1024 --frames 20 --warmup 3 \
+      --vertex-memory both --out "$out/tables.md" --json)
+  (cd "$data" && run sweep "$bin" sweep --mesh bluntfinxyz.bin --solution bluntfinq.bin \
+      --scalar density --model emission --size 1024x1024 --frames 10 --warmup 2 \
+      --out "$out/sweep.md" --plot "$out/sweep.svg" --json)
+else
+  echo "gpu-bench: no Bluntfin data in $data; the tables run on the synthetic scenes only" >&2
+  run tables "$bin" bench --synthetic sphere,orbital --sizes 512x512,1024x1024 --frames 20 --warmup 3 \
+      --vertex-memory both --out "$out/tables.md" --json
+fi
+run scaling "$bin" bench --scaling --frames 5 --warmup 2 --out "$out/scaling.md" --plot "$out/scaling.svg" --json
+echo "gpu-bench: finished on $device ($driver)"
