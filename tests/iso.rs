@@ -279,6 +279,28 @@ fn bad_iso_input_is_refused_or_noted() {
         "{}",
         r.stdout
     );
+    // Lights count only where the model draws them: 17 are refused for iso on
+    // the GPU paths, and ignored by emission.
+    let lights: Vec<&str> = std::iter::repeat_n(["--light", "0,0,1"], 17)
+        .flatten()
+        .collect();
+    for path in ["legacy", "modern"] {
+        let mut a = vec![
+            "render",
+            "--synthetic",
+            "cube:3",
+            "--size",
+            "8x8",
+            "--path",
+            path,
+        ];
+        a.extend(&lights);
+        assert_eq!(run(&a).code, 0, "{path}: emission ignores the lights");
+        a.extend(["--model", "iso", "--iso", "3"]);
+        let r = run(&a);
+        assert_eq!(r.code, 2, "{path}: {}", r.stderr);
+        assert!(r.stderr.contains("at most 16 lights"), "{}", r.stderr);
+    }
     for (args, needle) in [
         (vec!["--model", "iso"], "needs isovalues"),
         (

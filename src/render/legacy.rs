@@ -119,9 +119,11 @@ impl<'g> LegacyRenderer<'g> {
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let mut parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
         // Isosurfaces: the lights, as a uniform block in the same buffer.
-        let lighting = Lighting::of(scene)?;
-        if model == Model::Iso {
-            parts.push(bytemuck::bytes_of(&lighting));
+        let lighting = (model == Model::Iso)
+            .then(|| Lighting::of(scene))
+            .transpose()?;
+        if let Some(l) = &lighting {
+            parts.push(bytemuck::bytes_of(l));
         }
         // The paper's separate vertex arrays, in the one buffer.
         let usage = gpu::BufferUsage::Vertex;

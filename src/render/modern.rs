@@ -139,7 +139,12 @@ fn constants(
             c.tf_c[i] = col.map(|x| x as f32);
         }
     }
-    let iso = &scene.isovalues;
+    // Isovalues and lights only where the model draws them.
+    let iso: &[_] = if scene.model == Model::Iso {
+        &scene.isovalues
+    } else {
+        &[]
+    };
     if iso.len() > MAX_ISOVALUES {
         return Err(Error::usage(format!(
             "--iso: the modern path takes at most {MAX_ISOVALUES} isovalues, {} given",
@@ -149,7 +154,9 @@ fn constants(
     for (dst, v) in c.iso.iter_mut().zip(iso) {
         *dst = [v.value, v.color[0], v.color[1], v.color[2]].map(|x| x as f32);
     }
-    c.lighting = Lighting::of(scene)?;
+    if scene.model == Model::Iso {
+        c.lighting = Lighting::of(scene)?;
+    }
     c.counts = [clip.len() as u32, tf.len() as u32, iso.len() as u32, 0];
     Ok(c)
 }
