@@ -31,17 +31,7 @@ fn main() {
         let d = dir.join(t.name);
         std::fs::create_dir_all(&d).expect("fuzz folder");
         let st = harness::fuzz(&t, cases, seed, None, &d);
-        println!(
-            "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.0} |",
-            st.target,
-            st.cases,
-            st.accepted,
-            st.rejected,
-            st.failures.len(),
-            st.max_ms,
-            st.peak_bytes as f64 / 1e6,
-            st.peak_ratio
-        );
+        println!("{}", st.row());
         for f in &st.failures {
             eprintln!("{}: {f}", st.target);
         }

@@ -404,7 +404,6 @@ fn key_of(message: &str) -> Option<String> {
         ("unknown mesh format", "format"),
         ("camera:", "eye"),
         ("give either a mesh file", "mesh"),
-        ("tolerance", "tolerance"),
     ];
     subjects
         .iter()

@@ -17,20 +17,12 @@ fn every_reader_survives_mutated_input() {
     // About a minute for the whole suite's run, shared by the targets.
     let budget = Duration::from_secs_f64(50.0 / all.len() as f64);
     let mut failures = Vec::new();
+    eprintln!("{}", common::harness::REPORT_HEADER);
     for t in &all {
         let dir = d.path().join(t.name);
         std::fs::create_dir_all(&dir).unwrap();
         let st = fuzz(t, 5_000, 0xC0FFEE, Some(budget), &dir);
-        eprintln!(
-            "{:24} {:5} cases, {:5} accepted, {:5} rejected, {} failures, max {:.1} ms, peak {} KB",
-            st.target,
-            st.cases,
-            st.accepted,
-            st.rejected,
-            st.failures.len(),
-            st.max_ms,
-            st.peak_bytes / 1024
-        );
+        eprintln!("{}", st.row());
         assert!(st.cases >= 20, "{}: only {} cases ran", st.target, st.cases);
         failures.extend(st.failures.iter().map(|f| format!("{}: {f}", st.target)));
     }

@@ -325,6 +325,16 @@ impl TransferFunction {
             .filter(move |&s| s > lo && s < hi)
     }
 
+    /// The largest emission density of the TF per unit of density `k`: the
+    /// largest of `a·max(r, g, b)` and `a` over its points (it is piecewise
+    /// linear, so its knots bound it).
+    pub fn peak_emission(&self) -> f64 {
+        self.points
+            .iter()
+            .map(|p| (p.1[3] * p.1[0].max(p.1[1]).max(p.1[2])).max(p.1[3]))
+            .fold(0.0, f64::max)
+    }
+
     pub fn max_alpha(&self) -> f64 {
         self.points.iter().map(|p| p.1[3]).fold(0.0, f64::max)
     }

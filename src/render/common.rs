@@ -102,14 +102,7 @@ impl Scales {
         // A bound on a pixel's value: no ray is longer inside than the sphere's diameter.
         let bound = match model {
             Model::Thickness => 2.0 * sphere.radius,
-            Model::Emission => {
-                2.0 * sphere.radius
-                    * density
-                    * tf.points
-                        .iter()
-                        .map(|p| (p.1[3] * p.1[0].max(p.1[1]).max(p.1[2])).max(p.1[3]))
-                        .fold(0.0, f64::max)
-            }
+            Model::Emission => 2.0 * sphere.radius * density * tf.peak_emission(),
             _ => 1.0,
         };
         // Unit-range framebuffers hold every pixel scaled into [0, 1] (as

@@ -342,11 +342,7 @@ fn check_optical_range(scene: &Scene, mesh: &TetMesh, tf: &TransferFunction) -> 
         return Ok(());
     }
     let diameter = 2.0 * mesh.bounding_sphere().1;
-    let strongest = tf
-        .points
-        .iter()
-        .map(|p| p.1[3] * p.1[0].max(p.1[1]).max(p.1[2]).max(1.0))
-        .fold(0.0, f64::max);
+    let strongest = tf.peak_emission();
     let reach = diameter * scene.density * strongest;
     if !(reach <= MAX_OPTICAL) {
         return Err(Error::usage(format!(

@@ -344,6 +344,27 @@ pub struct Stats {
     pub peak_ratio: f64,
 }
 
+impl Stats {
+    /// The report's row: target, cases, accepted, rejected, failures, slowest
+    /// case (ms), peak allocation (MB) and its ratio to the input.
+    pub fn row(&self) -> String {
+        format!(
+            "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.0} |",
+            self.target,
+            self.cases,
+            self.accepted,
+            self.rejected,
+            self.failures.len(),
+            self.max_ms,
+            self.peak_bytes as f64 / 1e6,
+            self.peak_ratio
+        )
+    }
+}
+
+/// The header of [`Stats::row`].
+pub const REPORT_HEADER: &str = "| target | cases | accepted | rejected | failures | slowest ms | peak MB | peak / input |\n|---|---|---|---|---|---|---|---|";
+
 /// A case may allocate this multiple of its input, plus a fixed allowance.
 pub const MEMORY_FACTOR: usize = 256;
 pub const MEMORY_SLACK: usize = 64 << 20;
