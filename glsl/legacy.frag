@@ -4,7 +4,15 @@
 // division, no branches, no arithmetic before the last fetch.
 //
 // Variants (#define): MODEL_THICKNESS, MODEL_EMISSION, MODEL_ABSORPTION, MODEL_MIP,
-// MODEL_ISO (§5.2: the 2D isosurface table, then the fixed-function alpha test).
+// MODEL_VOLUME (§5: the 3D emission–absorption table, premultiplied, composited
+// "over" in visibility order), MODEL_ISO (§5.2: the 2D isosurface table, then
+// the fixed-function alpha test); DEPTH_CUE (§5: the fixed-function fog stage
+// after the final combiner, GL_EXP from the interpolated fog coordinate).
+
+#if DEPTH_CUE
+#include "legacy_push.glsl"
+layout(location = 5) in float fog_z;
+#endif
 
 layout(location = 0) in vec4 tc0;
 #if !MODEL_THICKNESS
@@ -21,7 +29,7 @@ layout(location = 4) flat in vec3 light;
 layout(set = 0, binding = 0) uniform sampler3D min_texture;
 #if MODEL_EMISSION || MODEL_MIP || MODEL_ISO
 layout(set = 0, binding = 1) uniform sampler2D preintegration_table;
-#elif MODEL_ABSORPTION
+#elif MODEL_ABSORPTION || MODEL_VOLUME
 layout(set = 0, binding = 1) uniform sampler3D preintegration_table;
 #endif
 
@@ -47,7 +55,7 @@ void main() {
 #endif
 #if MODEL_EMISSION || MODEL_MIP || MODEL_ISO
     vec4 segment = texture(preintegration_table, vec2(s_f, s_b));
-#elif MODEL_ABSORPTION
+#elif MODEL_ABSORPTION || MODEL_VOLUME
     vec4 segment = texture(preintegration_table, vec3(s_f, s_b, l3));
 #endif
 
@@ -62,6 +70,18 @@ void main() {
     if (segment.a < 0.5) discard;
     color = vec4(segment.rgb * light, 1.0);
 #else
-    color = segment;                     // transmittance (absorption) or max (MIP)
+    color = segment;                     // transmittance (absorption), max (MIP), or (C, 1 − T) (volume)
+#endif
+
+#if DEPTH_CUE
+    // Fog: the colour moves towards the fog colour by 1 − f, f = exp(−C·z) —
+    // black for the models that add light, white for transmittance. Alpha
+    // (coverage, opacity) is not fogged.
+    float fog = exp(-pc.fog.x * fog_z);
+#if MODEL_ABSORPTION
+    color.rgb = 1.0 - fog * (1.0 - color.rgb);
+#else
+    color.rgb *= fog;
+#endif
 #endif
 }

@@ -7,8 +7,9 @@
 // the texture coordinates of the dependent-lookup chain (§5, Fig. 8).
 //
 // Variants (#define): VERTEX_I16, EDGE_FIX_ON, EDGE_FIX_FULL,
-// COMPONENT_SELECT_SLT (else ARL), and the model: MODEL_THICKNESS, MODEL_EMISSION,
-// MODEL_ABSORPTION (3D table coordinate in tc3), MODEL_MIP, MODEL_ISO (flat
+// COMPONENT_SELECT_SLT (else ARL), DEPTH_CUE (the fog coordinate: the vertex's
+// depth), and the model: MODEL_THICKNESS, MODEL_EMISSION, MODEL_ABSORPTION and
+// MODEL_VOLUME (3D table coordinate in tc3), MODEL_MIP, MODEL_ISO (flat
 // lighting from the tet's gradient, as a GeForce3 vertex program could).
 
 #include "legacy_push.glsl"
@@ -38,6 +39,9 @@ layout(location = 2) out vec2 tc2;  // dot with (L, 1) -> s_f coordinate
 #endif
 #if !MODEL_MIP && !MODEL_ISO
 layout(location = 3) out vec2 tc3;  // dot with (L, 1) -> l (scaled) or its table coordinate
+#endif
+#if DEPTH_CUE
+layout(location = 5) out float fog_z;  // the fog coordinate: depth from the eye (linear across a face)
 #endif
 
 // One-hot vector selecting component `idx` of (r, s, t).
@@ -106,12 +110,15 @@ void main() {
     tc1 = vec2(pc.coords.x * dot(g, d) * q, sf);
     tc2 = vec2(0.0, sf);
 #endif
-#if MODEL_ABSORPTION
+#if MODEL_ABSORPTION || MODEL_VOLUME
     tc3 = vec2(pc.coords.z * q, pc.coords.w);
 #elif MODEL_ISO
     light = shade_light(lighting, g, d);
 #elif !MODEL_MIP
     tc3 = vec2(q * pc.misc.x, 0.0);
+#endif
+#if DEPTH_CUE
+    fog_z = dot(in_pos_h.xyz, d) + pc.fog.y;
 #endif
     gl_Position = pc.clip_from_world * vec4(in_pos_h.xyz, 1.0);
 }

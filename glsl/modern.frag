@@ -6,8 +6,10 @@
 // nothing else: d is the pixel's own ray direction.
 //
 // Variants (#define): MODEL_THICKNESS | MODEL_EMISSION | MODEL_ABSORPTION | MODEL_MIP
-// | MODEL_ISO (§5.2 without a table: the exact first crossing, its depth written);
-// PERSPECTIVE; INTEGRATION_ANALYTIC; CLIP. Values (the transfer function's
+// | MODEL_VOLUME (§5: the 3D emission–absorption table, premultiplied, composited
+// "over" in visibility order) | MODEL_ISO (§5.2 without a table: the exact first
+// crossing, its depth written); PERSPECTIVE; INTEGRATION_ANALYTIC; CLIP;
+// DEPTH_CUE (§5: each contribution weighted by exp(−C·z), per segment). Values (the transfer function's
 // knots, the clip planes, the tie-break direction) come in `consts`.
 
 #include "modern_common.glsl"
@@ -15,7 +17,7 @@
 layout(location = 0) flat in uint tet_id;
 
 #if !MODEL_THICKNESS && !MODEL_ISO && !INTEGRATION_ANALYTIC
-#if MODEL_ABSORPTION
+#if MODEL_ABSORPTION || MODEL_VOLUME
 layout(set = 0, binding = 5) uniform sampler3D preintegration_table;
 #else
 layout(set = 0, binding = 5) uniform sampler2D preintegration_table;
@@ -137,8 +139,19 @@ void main() {
     if (t1 <= t0) discard;
     float l = t1 - t0;
 
+#if DEPTH_CUE
+    // z = t along the unit ray (from the eye, or the image plane when orthographic).
+    float cue = pc.cue.x;
+    float at_entry = exp(-cue * t0);
+#endif
 #if MODEL_THICKNESS
+#if DEPTH_CUE
+    // ∫ exp(−C·z) dz over the segment, exactly.
+    float lc = cue * l > 1e-4 ? at_entry * (1.0 - exp(-cue * l)) / cue : at_entry * l * (1.0 - 0.5 * cue * l);
+    color = vec4(vec3(lc * pc.misc.x), 1.0);
+#else
     color = vec4(vec3(l * pc.misc.x), 1.0);
+#endif
 #elif MODEL_ISO
     // Eq. 1 solved for each isovalue: the first crossing from s_f wins (for
     // s_f < s_b smaller isovalues occlude larger ones, and the reverse).
@@ -172,6 +185,9 @@ void main() {
     gl_FragDepth = clamp((dist - near) / (far - near), 0.0, 1.0);
 #endif
     color = vec4(material * shade_light(consts.lighting, lin.xyz, d), 1.0);
+#if DEPTH_CUE
+    color.rgb *= exp(-cue * (t0 + best));
+#endif
 #else
     // Eq. 1: s_b = s_f + (g . d) l, with s_f exact at the entry point.
     vec4 lin = linear[tet_id];
@@ -194,10 +210,25 @@ void main() {
     float ub = pc.coords.x * s_b + pc.coords.y;
 #if MODEL_EMISSION
     color = texture(preintegration_table, vec2(uf, ub)) * (l * pc.misc.x);
-#elif MODEL_ABSORPTION
+#elif MODEL_ABSORPTION || MODEL_VOLUME
     color = texture(preintegration_table, vec3(uf, ub, pc.coords.z * l + pc.coords.w));
 #else
     color = texture(preintegration_table, vec2(uf, ub));
+#endif
+#endif
+#if DEPTH_CUE
+    // Per segment: volume's table holds exp(−C·x) along the segment, so the
+    // entry weight makes it exact; emission and absorption take the weight at
+    // the segment's midpoint, MIP at its entry (docs/results.md measures them).
+    // Alpha is not weighted.
+#if MODEL_VOLUME
+    color.rgb *= at_entry;
+#elif MODEL_ABSORPTION
+    color.rgb = pow(color.rgb, vec3(exp(-cue * (t0 + 0.5 * l))));
+#elif MODEL_EMISSION
+    color.rgb *= exp(-cue * (t0 + 0.5 * l));
+#else
+    color.rgb *= at_entry;
 #endif
 #endif
 #endif

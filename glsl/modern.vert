@@ -33,7 +33,14 @@ vec4 project(vec3 world) {
 
 void main() {
     const int strip[8] = int[8](0, 0, 1, 2, 3, 0, 1, 1);
-    uint tet = uint(gl_VertexIndex) / 8u;
+    // The strip's slot in the draw; sorted volume reads the cell through the
+    // frame's visibility order.
+    uint slot = uint(gl_VertexIndex) / 8u;
+#if ORDERED
+    uint tet = order[slot];
+#else
+    uint tet = slot;
+#endif
     uvec4 idx = tets[tet];
     vec4 c = project(0.25 * (points[idx.x].xyz + points[idx.y].xyz + points[idx.z].xyz + points[idx.w].xyz));
     vec4 q = project(points[idx[strip[gl_VertexIndex % 8]]].xyz);

@@ -9,6 +9,7 @@ layout(push_constant) uniform Push {
     vec4 w_far;     // xyz: w (the camera looks along -w); w: far-plane depth
     vec4 coords;    // scalar -> table coordinate (a, b); length -> table coordinate (a, b)
     vec4 misc;      // x: output scale; y: density k; z, w: image width, height
+    vec4 cue;       // x: depth cue C (contributions weighted by exp(-C z))
 } pc;
 
 #include "lighting.glsl"
@@ -30,4 +31,7 @@ layout(std140, set = 0, binding = 3) uniform Constants {
 } consts;
 #if !MODEL_THICKNESS
 layout(std430, set = 0, binding = 4) readonly buffer Linear { vec4 linear[]; };   // g, c: s = g.x + c
+#endif
+#if ORDERED
+layout(std430, set = 0, binding = 6) readonly buffer Order { uint order[]; };    // the frame's cells, back to front
 #endif

@@ -209,6 +209,15 @@ settings! {
     /// Legacy isosurfaces: widen the table's opaque band by this many texels (§5.2).
     #[arg(long)]
     iso_thicken: Option<f64>,
+    /// Visibility order of the cells for `volume`: mpvo, centroid, none.
+    #[arg(long)]
+    sort: Option<String>,
+    /// Where the centroid sort runs: auto (the faster for the device), cpu, gpu.
+    #[arg(long)]
+    sort_device: Option<String>,
+    /// Depth cueing: weight every contribution by exp(−C·z), z the distance from the eye.
+    #[arg(long)]
+    depth_cue: Option<f64>,
     /// Reference: quadrature tolerance of the volume model.
     #[arg(long)]
     tolerance: Option<f64>,
@@ -356,6 +365,8 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// Quadrature tolerance of the reference `volume` model.
     pub tolerance: f64,
+    /// Depth cueing `C`: contributions weighted by `exp(−C·z)` (0: none).
+    pub depth_cue: f64,
     /// The paths' knobs, typed, with their defaults.
     pub knobs: Knobs,
     pub out: Option<PathBuf>,
@@ -367,6 +378,9 @@ pub const MAX_SIZE: usize = 16384;
 pub const DEFAULT_TOLERANCE: f64 = 1e-9;
 /// The smallest quadrature tolerance of the reference `volume` model.
 pub const MIN_TOLERANCE: f64 = 1e-14;
+/// The largest depth cue: beyond it `exp(−C·z)` underflows for any depth a
+/// mesh of unit size has.
+pub const MAX_DEPTH_CUE: f64 = 1e6;
 
 pub fn parse_size(s: &str) -> Result<(usize, usize)> {
     let bad = || {
@@ -609,6 +623,12 @@ impl Scene {
                 "--tolerance {tolerance}: must be in [{MIN_TOLERANCE:e}, 1] (below it f64 rounding, not the quadrature, decides the error, and the quadrature would not end)"
             )));
         }
+        let depth_cue = s.depth_cue.unwrap_or(0.0);
+        if !(0.0..=MAX_DEPTH_CUE).contains(&depth_cue) {
+            return Err(Error::usage(format!(
+                "--depth-cue {depth_cue}: must be in [0, {MAX_DEPTH_CUE:e}] (per world unit of depth)"
+            )));
+        }
         let knobs = Knobs::from_settings(&s)?;
         Ok(Scene {
             source,
@@ -624,6 +644,7 @@ impl Scene {
             isovalues,
             lights,
             tolerance,
+            depth_cue,
             knobs,
             out: s.out.clone(),
             raw: s.raw.clone(),

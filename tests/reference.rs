@@ -18,6 +18,7 @@ fn params(model: Model, tf: TransferFunction, density: f64) -> Params {
         lights: vec![],
         tolerance: 1e-10,
         clip: vec![],
+        depth_cue: 0.0,
     }
 }
 

@@ -38,7 +38,7 @@ impl BufferUsage {
         let copies = F::TRANSFER_DST | F::TRANSFER_SRC;
         match self {
             BufferUsage::Vertex => {
-                F::VERTEX_BUFFER | F::STORAGE_BUFFER | F::UNIFORM_BUFFER | copies
+                F::VERTEX_BUFFER | F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::INDEX_BUFFER | copies
             }
             BufferUsage::Storage => F::STORAGE_BUFFER | F::UNIFORM_BUFFER | copies,
             BufferUsage::Uniform => F::UNIFORM_BUFFER | copies,
@@ -276,6 +276,34 @@ impl Gpu {
             }
         }
         Ok((dst, offsets, ms))
+    }
+
+    /// Writes `bytes` at `offset` of an existing buffer (a per-frame order, say):
+    /// a direct write where it is host-mapped, else a staged copy. Returns the
+    /// GPU copy time (ms; 0 for a direct write).
+    pub fn write_buffer(&self, buffer: &mut Buffer, offset: u64, bytes: &[u8]) -> Result<f64> {
+        if offset + bytes.len() as u64 > buffer.size {
+            return Err(Error::Device(format!(
+                "write of {} bytes at {offset} past a buffer of {}",
+                bytes.len(),
+                buffer.size
+            )));
+        }
+        if buffer.mapped().is_some() {
+            buffer.write(offset, bytes)?;
+            return Ok(0.0);
+        }
+        let raw = buffer.raw;
+        self.staged_copy(bytes, 4, |cmd, d, staging, off, len| {
+            let region = [vk::BufferCopy {
+                src_offset: 0,
+                dst_offset: offset + off,
+                size: len,
+            }];
+            // SAFETY: both buffers are valid; the region lies inside both.
+            unsafe { d.cmd_copy_buffer(cmd, staging, raw, &region) };
+            transfer_barrier(d, cmd);
+        })
     }
 
     /// The staging helper: copies `bytes` through one host-visible buffer of at

@@ -73,6 +73,8 @@ pub enum Blend {
     Max,
     /// Front to back "under": dst + (1 − dst.a)·src, premultiplied.
     Under,
+    /// Back to front "over": src + (1 − src.a)·dst, premultiplied (sorted volume).
+    Over,
     /// No blending: the fragment replaces the pixel (opaque surfaces, with the
     /// depth test).
     Replace,
@@ -344,6 +346,14 @@ impl Gpu {
                     vk::BlendFactor::ONE,
                     vk::BlendFactor::ONE,
                     vk::BlendFactor::ONE,
+                ),
+                Blend::Over => (
+                    vk::BlendOp::ADD,
+                    vk::BlendOp::ADD,
+                    vk::BlendFactor::ONE,
+                    vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+                    vk::BlendFactor::ONE,
+                    vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
                 ),
                 Blend::Under => (
                     vk::BlendOp::ADD,

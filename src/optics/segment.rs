@@ -92,6 +92,21 @@ pub fn volume(
     l: f64,
     tol: f64,
 ) -> ([f64; 3], f64) {
+    volume_cued(tf, k, sf, sb, l, tol, &|_| 1.0)
+}
+
+/// [`volume`] with every contribution weighted by `cue(x)` (depth cueing: the
+/// emission at `x` along the segment counts `cue(x)` times; the transmittance
+/// is not weighted).
+pub fn volume_cued(
+    tf: &TransferFunction,
+    k: f64,
+    sf: f64,
+    sb: f64,
+    l: f64,
+    tol: f64,
+    cue: &dyn Fn(f64) -> f64,
+) -> ([f64; 3], f64) {
     let u = pieces(tf, sf, sb);
     let s_at = |t: f64| sf + t * (sb - sf);
     let mut c = [0.0; 3];
@@ -110,7 +125,7 @@ pub fn volume(
         let f = |y: f64| -> [f64; 3] {
             let t = y / h;
             let a = a0 + a1 * y;
-            let tr = (-(tau0 + k * (a0 * y + 0.5 * a1 * y * y))).exp();
+            let tr = (-(tau0 + k * (a0 * y + 0.5 * a1 * y * y))).exp() * cue(x0 + y);
             std::array::from_fn(|i| k * a * (e0[i] + t * (e1[i] - e0[i])) * tr)
         };
         let piece = adaptive_simpson3(&f, 0.0, h, tol, 48);
@@ -120,6 +135,167 @@ pub fn volume(
         tau0 += k * h * 0.5 * (e0[3] + e1[3]);
     }
     (c, (-tau0).exp())
+}
+
+/// `(∫ k·a·rgb·cue(x) dx, ∫ k·a·cue(x) dx)` over the segment: emission (and,
+/// in the last component, optical depth) with each contribution weighted by
+/// `cue(x)`, by adaptive Simpson per TF piece to absolute tolerance `tol`.
+pub fn emission_cued(
+    tf: &TransferFunction,
+    k: f64,
+    sf: f64,
+    sb: f64,
+    l: f64,
+    tol: f64,
+    cue: &dyn Fn(f64) -> f64,
+) -> [f64; 4] {
+    let u = pieces(tf, sf, sb);
+    let s_at = |t: f64| sf + t * (sb - sf);
+    let mut acc = [0.0; 4];
+    for w in u.windows(2) {
+        let (x0, x1) = (w[0] * l, w[1] * l);
+        let h = x1 - x0;
+        if h <= 0.0 {
+            continue;
+        }
+        let e0 = tf.eval(s_at(w[0]));
+        let e1 = tf.eval(s_at(w[1]));
+        let at = |y: f64| lerp4(e0, e1, y / h);
+        let rgb = adaptive_simpson3(
+            &|y| {
+                let c = at(y);
+                let wgt = k * c[3] * cue(x0 + y);
+                [wgt * c[0], wgt * c[1], wgt * c[2]]
+            },
+            0.0,
+            h,
+            tol,
+            48,
+        );
+        let a = adaptive_simpson3(
+            &|y| [k * at(y)[3] * cue(x0 + y), 0.0, 0.0],
+            0.0,
+            h,
+            tol,
+            48,
+        );
+        for i in 0..3 {
+            acc[i] += rgb[i];
+        }
+        acc[3] += a[0];
+    }
+    acc
+}
+
+/// Componentwise maximum over the segment of `TF(s(x))·exp(−c·x)` (depth-cued
+/// MIP, `c ≥ 0`): on each TF piece a component is `(p + q·y)·exp(−c·y)` up to
+/// a constant factor, whose maximum is at an end or where its derivative
+/// vanishes, `y* = 1/c − p/q`.
+pub fn max_tf_cued(tf: &TransferFunction, sf: f64, sb: f64, l: f64, c: f64) -> [f64; 4] {
+    if c <= 0.0 {
+        return max_tf(tf, sf, sb);
+    }
+    let u = pieces(tf, sf, sb);
+    let s_at = |t: f64| sf + t * (sb - sf);
+    let mut m = [0.0f64; 4];
+    for w in u.windows(2) {
+        let (x0, x1) = (w[0] * l, w[1] * l);
+        let h = x1 - x0;
+        let e0 = tf.eval(s_at(w[0]));
+        let e1 = tf.eval(s_at(w[1]));
+        for i in 0..4 {
+            let (p, q) = (e0[i], if h > 0.0 { (e1[i] - e0[i]) / h } else { 0.0 });
+            let f = |y: f64| (p + q * y) * (-c * (x0 + y)).exp();
+            let mut best = f(0.0).max(f(h));
+            if q != 0.0 {
+                let y = 1.0 / c - p / q;
+                if y > 0.0 && y < h {
+                    best = best.max(f(y));
+                }
+            }
+            m[i] = m[i].max(best);
+        }
+    }
+    m
+}
+
+/// `∫₀ˡ exp(−c·x) dx` (`l` when `c = 0`), without cancellation for small `c·l`.
+pub fn cued_length(l: f64, c: f64) -> f64 {
+    if c > 0.0 {
+        -(-c * l).exp_m1() / c
+    } else {
+        l
+    }
+}
+
+/// Emission–absorption of a segment for every length of `lengths` at once:
+/// for each, `(C_rgb, 1 − T)` with `C = ∫₀ˡ k·a·rgb·T(x)·exp(−cue·x) dx` — the
+/// texels of one `(s_f, s_b)` column of the 3D `volume` table. The segment's
+/// scalar depends on `u = x/l` only, so with composite Simpson nodes `u_j` on
+/// each TF piece (`per_piece` intervals), `A(u) = ∫₀ᵘ a` exact at the nodes, and
+/// `β_j = k·A(u_j) + cue·u_j`, the integral is `Σ w_j·l·k·a_j·rgb_j·exp(−l·β_j)`;
+/// the lengths are equally spaced, so `exp(−l·β_j)` is a running product.
+pub fn volume_by_length(
+    tf: &TransferFunction,
+    k: f64,
+    sf: f64,
+    sb: f64,
+    dl: f64,
+    count: usize,
+    cue: f64,
+    per_piece: usize,
+) -> Vec<[f64; 4]> {
+    let u = pieces(tf, sf, sb);
+    let s_at = |t: f64| sf + t * (sb - sf);
+    let m = per_piece.max(1);
+    // Nodes: (weight in u, k·a·rgb, β).
+    let mut nodes: Vec<(f64, [f64; 3], f64)> = Vec::new();
+    let mut a_total = 0.0; // ∫ a du before the piece
+    for w in u.windows(2) {
+        let (u0, u1) = (w[0], w[1]);
+        let h = u1 - u0;
+        if h <= 0.0 {
+            continue;
+        }
+        let (c0, c1) = (tf.eval(s_at(u0)), tf.eval(s_at(u1)));
+        let step = h / (2 * m) as f64;
+        for j in 0..=2 * m {
+            let y = j as f64 * step;
+            let c = lerp4(c0, c1, y / h);
+            // a is linear on the piece: ∫₀ʸ a = y·(a0 + a(y))/2, exact.
+            let a_cum = a_total + y * 0.5 * (c0[3] + c[3]);
+            let simpson = if j == 0 || j == 2 * m {
+                1.0
+            } else if j % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            let wgt = simpson * step / 3.0;
+            let e = [k * c[3] * c[0], k * c[3] * c[1], k * c[3] * c[2]];
+            nodes.push((wgt, e, k * a_cum + cue * (u0 + y)));
+        }
+        a_total += h * 0.5 * (c0[3] + c1[3]);
+    }
+    let ratio: Vec<f64> = nodes.iter().map(|n| (-dl * n.2).exp()).collect();
+    let mut running: Vec<f64> = vec![1.0; nodes.len()];
+    let tau_unit = k * a_total; // optical depth per unit length
+    (0..count)
+        .map(|kz| {
+            let l = kz as f64 * dl;
+            let mut c = [0.0; 3];
+            for (j, n) in nodes.iter().enumerate() {
+                if kz > 0 {
+                    running[j] *= ratio[j];
+                }
+                let f = n.0 * l * running[j];
+                for i in 0..3 {
+                    c[i] += f * n.1[i];
+                }
+            }
+            [c[0], c[1], c[2], -(-tau_unit * l).exp_m1()]
+        })
+        .collect()
 }
 
 fn simpson3(fa: [f64; 3], fm: [f64; 3], fb: [f64; 3], h: f64) -> [f64; 3] {

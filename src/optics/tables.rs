@@ -53,13 +53,13 @@ pub fn span(range: [f64; 2]) -> f64 {
 
 impl Table {
     /// Which table a model needs on the table-based paths: none for thickness,
-    /// 2D for emission and MIP, 3D for absorption.
+    /// 2D for emission and MIP, 3D over `(s_f, s_b, l)` for absorption and
+    /// emission–absorption (`volume`).
     pub fn dims_for(model: Model) -> Option<usize> {
         match model {
             Model::Thickness => None,
             Model::Emission | Model::Mip | Model::Iso => Some(2),
-            Model::Absorption => Some(3),
-            Model::Volume => None,
+            Model::Absorption | Model::Volume => Some(3),
         }
     }
 
@@ -74,7 +74,10 @@ impl Table {
     /// Builds the table of `model` with `n` texels per scalar axis (and `n` on the
     /// length axis for 3D tables). `limit`: the largest value the storage format
     /// holds (1 for normalized formats); larger tables are scaled by `limit/max`
-    /// (recorded in `scale`) so that none clamps or overflows.
+    /// (recorded in `scale`) so that none clamps or overflows. `cue`: the depth
+    /// cue `C` folded into the `volume` table as `exp(−C·x)` along the segment
+    /// (the renderers weight by `exp(−C·z)` at the entry); 0 for none.
+    #[allow(clippy::too_many_arguments)]
     pub fn build(
         model: Model,
         tf: &TransferFunction,
@@ -83,12 +86,16 @@ impl Table {
         l_max: f64,
         n: u32,
         limit: f64,
+        cue: f64,
     ) -> Option<Table> {
         let dims = Self::dims_for(model)?;
         let n = n.max(2);
         let nl = if dims == 3 { n } else { 0 };
         let s_range = span(range);
         let s_at = |i: u32| range[0] + i as f64 / (n - 1) as f64 * s_range;
+        if model == Model::Volume {
+            return Some(Self::volume(tf, density, range, l_max, n, limit, cue));
+        }
         let texel = |i: u32, j: u32, kz: u32| -> [f64; 4] {
             let (sf, sb) = (s_at(i), s_at(j));
             match model {
@@ -128,6 +135,71 @@ impl Table {
         })
     }
 }
+
+impl Table {
+    /// The `volume` table: texel `(i, j, k)` holds `(C_rgb, 1 − T)` of the
+    /// segment from `s_i` to `s_j` of length `l_k` (front to back, with the
+    /// depth cue's `exp(−cue·x)` in `C`), premultiplied for "over" compositing.
+    /// Only the colour is scaled to fit `limit`: the alpha composites.
+    fn volume(
+        tf: &TransferFunction,
+        density: f64,
+        range: [f64; 2],
+        l_max: f64,
+        n: u32,
+        limit: f64,
+        cue: f64,
+    ) -> Table {
+        let s_range = span(range);
+        let s_at = |i: u32| range[0] + i as f64 / (n - 1) as f64 * s_range;
+        let dl = l_max / (n - 1) as f64;
+        let columns: Vec<Vec<[f64; 4]>> = (0..n * n)
+            .into_par_iter()
+            .map(|ij| {
+                let (i, j) = (ij % n, ij / n);
+                segment::volume_by_length(
+                    tf,
+                    density,
+                    s_at(i),
+                    s_at(j),
+                    dl,
+                    n as usize,
+                    cue,
+                    VOLUME_NODES_PER_PIECE,
+                )
+            })
+            .collect();
+        let max = columns
+            .iter()
+            .flatten()
+            .flat_map(|v| v[..3].iter().copied())
+            .fold(0.0f64, f64::max);
+        let scale = if max > limit { limit / max } else { 1.0 };
+        let plane = (n * n) as usize;
+        let mut values = vec![0.0f32; plane * n as usize * 4];
+        for (ij, col) in columns.iter().enumerate() {
+            for (kz, v) in col.iter().enumerate() {
+                let at = 4 * (kz * plane + ij);
+                for c in 0..3 {
+                    values[at + c] = (v[c] * scale) as f32;
+                }
+                values[at + 3] = v[3] as f32;
+            }
+        }
+        Table {
+            extent: [n, n, n],
+            values,
+            scale,
+            s_min: range[0],
+            s_range,
+            l_max,
+        }
+    }
+}
+
+/// Composite-Simpson intervals per TF piece of a `volume` texel (tests bound
+/// the error against the adaptive reference integral).
+pub const VOLUME_NODES_PER_PIECE: usize = 12;
 
 impl Table {
     /// The isosurface table of §5.2 over `(s_f, s_b)`: opaque (the material
@@ -217,7 +289,7 @@ mod tests {
     #[test]
     fn emission_table_holds_the_exact_segment_means() {
         let tf = gray();
-        let t = Table::build(Model::Emission, &tf, 2.0, [0.0, 1.0], 1.0, 9, f64::MAX).unwrap();
+        let t = Table::build(Model::Emission, &tf, 2.0, [0.0, 1.0], 1.0, 9, f64::MAX, 0.0).unwrap();
         assert_eq!(t.extent, [9, 9, 0]);
         assert_eq!(t.values.len(), 9 * 9 * 4);
         assert_eq!(t.scale, 1.0);
@@ -239,7 +311,7 @@ mod tests {
     #[test]
     fn absorption_table_is_3d_and_starts_transparent() {
         let tf = gray();
-        let t = Table::build(Model::Absorption, &tf, 1.0, [0.0, 1.0], 3.0, 5, f64::MAX).unwrap();
+        let t = Table::build(Model::Absorption, &tf, 1.0, [0.0, 1.0], 3.0, 5, f64::MAX, 0.0).unwrap();
         assert_eq!(t.extent, [5, 5, 5]);
         // l = 0: transmittance 1 everywhere; it falls along l where a > 0.
         assert!(t.values[..5 * 5 * 4]
@@ -254,18 +326,59 @@ mod tests {
     #[test]
     fn unit_range_tables_are_scaled_to_fit() {
         let tf = gray();
-        let t = Table::build(Model::Emission, &tf, 10.0, [0.0, 1.0], 1.0, 4, 1.0).unwrap();
+        let t = Table::build(Model::Emission, &tf, 10.0, [0.0, 1.0], 1.0, 4, 1.0, 0.0).unwrap();
         assert!((t.scale - 0.1).abs() < 1e-12, "{}", t.scale);
         let max = t.values.iter().copied().fold(0.0f32, f32::max);
         assert!((max - 1.0).abs() < 1e-6, "{max}");
         // A half-float table of huge emission fits below its largest value.
-        let h = Table::build(Model::Emission, &tf, 1e10, [0.0, 1.0], 1.0, 4, 32768.0).unwrap();
+        let h = Table::build(Model::Emission, &tf, 1e10, [0.0, 1.0], 1.0, 4, 32768.0, 0.0).unwrap();
         let hmax = h.values.iter().copied().fold(0.0f32, f32::max);
         assert!((hmax - 32768.0).abs() < 1.0 && (h.scale - 32768.0 / 1e10).abs() < 1e-12);
-        assert!(Table::build(Model::Thickness, &tf, 1.0, [0.0, 1.0], 1.0, 4, 1.0).is_none());
+        assert!(Table::build(Model::Thickness, &tf, 1.0, [0.0, 1.0], 1.0, 4, 1.0, 0.0).is_none());
         assert_eq!(Table::dims_for(Model::Mip), Some(2));
-        assert_eq!(Table::dims_for(Model::Volume), None);
+        assert_eq!(Table::dims_for(Model::Volume), Some(3));
         assert_eq!(Table::dims_for(Model::Absorption), Some(3));
+    }
+
+    #[test]
+    fn volume_table_matches_the_adaptive_integral() {
+        let tf = TransferFunction::preset("cool-to-warm").expect("preset");
+        for cue in [0.0, 0.7] {
+            let n = 9;
+            let t = Table::build(Model::Volume, &tf, 3.0, [0.0, 1.0], 2.0, n, f64::MAX, cue)
+                .unwrap();
+            assert_eq!(t.extent, [n, n, n]);
+            let n = n as usize;
+            for (i, j, kz) in [(0, 8, 8), (8, 0, 4), (3, 5, 1), (4, 4, 8), (2, 7, 0)] {
+                let (sf, sb, l) = (i as f64 / 8.0, j as f64 / 8.0, kz as f64 / 8.0 * 2.0);
+                let cued = |x: f64| (-cue * x).exp();
+                let (c, tr) = segment::volume_cued(&tf, 3.0, sf, sb, l, 1e-12, &cued);
+                let at = 4 * ((kz * n + j) * n + i);
+                for ch in 0..3 {
+                    let got = t.values[at + ch] as f64;
+                    // Far below a half-float texel's rounding (~5e-4 relative).
+                    assert!((got - c[ch]).abs() < 1e-5, "({i},{j},{kz}) cue {cue} ch {ch}: {got} vs {}", c[ch]);
+                }
+                assert!((t.values[at + 3] as f64 - (1.0 - tr)).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn depth_cued_integrals_reduce_to_closed_forms() {
+        let unit = TransferFunction::preset("unit").expect("preset");
+        // Constant TF: ∫₀ˡ k·e^{−c x} dx = k·(1 − e^{−c l})/c.
+        let (k, l, c) = (2.0, 1.5, 0.8);
+        let e = segment::emission_cued(&unit, k, 0.0, 1.0, l, 1e-13, &|x| (-c * x).exp());
+        let want = k * segment::cued_length(l, c);
+        assert!(e.iter().all(|v| (v - want).abs() < 1e-10), "{e:?} vs {want}");
+        assert!((segment::cued_length(l, c) - (1.0 - (-c * l).exp()) / c).abs() < 1e-15);
+        assert_eq!(segment::cued_length(l, 0.0), l);
+        // Depth-cued MIP of a ramp 0 → 1 over l: max of (x/l)·e^{−c x}, at x = 1/c.
+        let gray = gray();
+        let m = segment::max_tf_cued(&gray, 0.0, 1.0, 4.0, 0.5);
+        let want = (2.0 / 4.0) * (-1.0f64).exp();
+        assert!((m[0] - want).abs() < 1e-12, "{} vs {want}", m[0]);
     }
 
     #[test]

@@ -54,6 +54,10 @@ pub struct Params {
     pub tolerance: f64,
     /// Keep `A·x + B·y + C·z + D ≥ 0`.
     pub clip: Vec<[f64; 4]>,
+    /// Depth cueing `C`: every contribution to a pixel's colour weighted by
+    /// `exp(−C·z)`, `z` the ray parameter (the distance from the eye, or from
+    /// the image plane for orthographic cameras); alpha is not weighted.
+    pub depth_cue: f64,
 }
 
 /// `|n·d|` at or below which a unit ray counts as parallel to a plane.
@@ -177,6 +181,9 @@ impl Reference {
             (sf, sb, s.t1 - s.t0)
         };
         let k = p.density;
+        if p.depth_cue > 0.0 {
+            return self.integrate_cued(segs, &sample, d, p);
+        }
         match p.model {
             Model::Thickness => {
                 let l: f64 = segs.iter().map(|s| s.t1 - s.t0).sum();
@@ -238,6 +245,95 @@ impl Reference {
                     if let Some((_, iv)) = hit {
                         let c = shade(self.geoms[s.tet as usize].grad, d, iv, &p.lights);
                         return [c[0], c[1], c[2], 1.0];
+                    }
+                }
+                [0.0; 4]
+            }
+        }
+    }
+
+    /// [`Reference::integrate`] with depth cueing: on each segment the weight
+    /// is `exp(−C·(t₀ + x))`, integrated with the contribution (adaptive
+    /// Simpson to the scene's tolerance, closed forms where they exist).
+    fn integrate_cued(
+        &self,
+        segs: &[Segment],
+        sample: &dyn Fn(&Segment) -> (f64, f64, f64),
+        d: DVec3,
+        p: &Params,
+    ) -> [f64; 4] {
+        let (k, c, tol) = (p.density, p.depth_cue, p.tolerance);
+        let at = |s: &Segment| (-c * s.t0).exp();
+        match p.model {
+            Model::Thickness => {
+                let v: f64 = segs
+                    .iter()
+                    .map(|s| at(s) * segment::cued_length(s.t1 - s.t0, c))
+                    .sum();
+                [v, v, v, if segs.is_empty() { 0.0 } else { 1.0 }]
+            }
+            Model::Emission | Model::Absorption => {
+                let mut acc = [0.0; 4];
+                let mut tau = 0.0;
+                for s in segs {
+                    let (sf, sb, l) = sample(s);
+                    let w = at(s);
+                    let e = segment::emission_cued(&p.tf, k, sf, sb, l, tol, &|x| {
+                        (-c * x).exp()
+                    });
+                    for i in 0..4 {
+                        acc[i] += w * e[i];
+                    }
+                    tau += segment::optical_depth(&p.tf, k, sf, sb, l);
+                }
+                if p.model == Model::Emission {
+                    [acc[0], acc[1], acc[2], tau]
+                } else {
+                    // The optical depth is what is cued; the alpha stays 1 − T.
+                    let t = (-acc[3]).exp();
+                    [t, t, t, -(-tau).exp_m1()]
+                }
+            }
+            Model::Mip => {
+                let mut m = [0.0f64; 4];
+                for s in segs {
+                    let (sf, sb, l) = sample(s);
+                    let w = at(s);
+                    let cm = segment::max_tf_cued(&p.tf, sf, sb, l, c);
+                    let plain = segment::max_tf(&p.tf, sf, sb);
+                    for i in 0..3 {
+                        m[i] = m[i].max(w * cm[i]);
+                    }
+                    m[3] = m[3].max(plain[3]);
+                }
+                m
+            }
+            Model::Volume => {
+                let (mut col, mut tr) = ([0.0; 3], 1.0);
+                for s in segs {
+                    let (sf, sb, l) = sample(s);
+                    let w = at(s);
+                    let (cs, ts) =
+                        segment::volume_cued(&p.tf, k, sf, sb, l, tol, &|x| (-c * x).exp());
+                    for i in 0..3 {
+                        col[i] += tr * w * cs[i];
+                    }
+                    tr *= ts;
+                }
+                [col[0], col[1], col[2], 1.0 - tr]
+            }
+            Model::Iso => {
+                for s in segs {
+                    let (sf, sb, l) = sample(s);
+                    let hit = p
+                        .isovalues
+                        .iter()
+                        .filter_map(|iv| segment::crossing(sf, sb, l, iv.value).map(|x| (x, iv)))
+                        .min_by(|a, b| a.0.total_cmp(&b.0));
+                    if let Some((x, iv)) = hit {
+                        let w = (-c * (s.t0 + x)).exp();
+                        let col = shade(self.geoms[s.tet as usize].grad, d, iv, &p.lights);
+                        return [w * col[0], w * col[1], w * col[2], 1.0];
                     }
                 }
                 [0.0; 4]

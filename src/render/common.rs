@@ -12,22 +12,26 @@ use crate::optics::tf::TransferFunction;
 use crate::optics::Model;
 use glam::DVec3;
 
-/// The models the GPU paths draw without sorting (§5): commutative compositing,
-/// and isosurfaces (opaque, by the depth test).
-pub fn unsorted_model(model: Model) -> bool {
+/// The models a GPU path draws: every model, `volume` in visibility order.
+pub fn gpu_model(model: Model) -> bool {
     matches!(
         model,
-        Model::Thickness | Model::Emission | Model::Absorption | Model::Mip | Model::Iso
+        Model::Thickness
+            | Model::Emission
+            | Model::Absorption
+            | Model::Mip
+            | Model::Iso
+            | Model::Volume
     )
 }
 
 /// What the GPU paths cannot draw, as the user's sentence.
 pub fn check_model(path: &str, model: Model) -> crate::error::Result<()> {
-    if unsorted_model(model) {
+    if gpu_model(model) {
         Ok(())
     } else {
         Err(crate::error::Error::usage(format!(
-            "the {path} path renders thickness, emission, absorption, mip and iso (unsorted, §5); '{}' needs the reference path",
+            "the {path} path cannot render '{}'; use the reference path",
             model.name()
         )))
     }
@@ -41,6 +45,7 @@ pub fn blend_for(model: Model) -> Blend {
         Model::Emission => Blend::Add,
         Model::Absorption => Blend::Multiply,
         Model::Iso => Blend::Replace,
+        Model::Volume => Blend::Over,
         _ => Blend::Max,
     }
 }
@@ -133,6 +138,8 @@ impl Scales {
                 Model::Thickness => [p[0] * inv, p[1] * inv, p[2] * inv, p[3]],
                 Model::Emission => p.map(|x| x * inv),
                 Model::Absorption => [p[0], p[1], p[2], 1.0 - p[3]],
+                // Premultiplied colour (stored × the table's scale) over opacity 1 − T.
+                Model::Volume => [p[0] * tinv, p[1] * tinv, p[2] * tinv, p[3]],
                 _ => p.map(|x| x * tinv),
             })
             .collect();
@@ -380,6 +387,7 @@ pub fn table_texture(
             prep.mesh.max_edge_length(),
             opts.table,
             opts.table_format.max_value(),
+            scene.depth_cue,
         ),
     };
     let cpu_ms = t0.elapsed().as_secs_f64() * 1e3;

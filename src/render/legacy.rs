@@ -1,13 +1,16 @@
 //! The legacy path, faithful to the GeForce3 (§4, ALGORITHM.md §3): the paper's
 //! 12-vertex records as separate vertex arrays in one device-local buffer, the
 //! vertex program computing per-vertex ray parameters, the 3D minimum texture
-//! and the dependent-lookup chain, one draw call for the whole mesh, unsorted.
+//! and the dependent-lookup chain, one draw call for the whole mesh — unsorted,
+//! or for `volume` indexed through the frame's visibility order (§5), whose
+//! indices live in the same buffer.
 
 use super::common::{
     check_model, clear_for, color_target, pass_desc, read_values, table_texture, Bindings,
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::options::{ComponentSelect, Knobs};
+use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
@@ -52,6 +55,15 @@ fn check(scene: &Scene, prep: &Prepared) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// Push constants with depth cueing: the fog constants after the 128 bytes.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct PushCued {
+    base: Push,
+    /// x: the depth cue C; y: z0, with a vertex's depth `z = x·d + z0`.
+    fog: glam::Vec4,
 }
 
 fn build<'a>(
@@ -103,6 +115,9 @@ pub struct LegacyRenderer<'g> {
     vertex_count: u32,
     stats: GpuStats,
     knobs: Knobs,
+    /// The visibility order of `volume` and the offset of its indices in the buffer.
+    ordering: Option<(Ordering, u64)>,
+    depth_cue: f64,
 }
 
 impl<'g> LegacyRenderer<'g> {
@@ -125,12 +140,35 @@ impl<'g> LegacyRenderer<'g> {
         if let Some(l) = &lighting {
             parts.push(bytemuck::bytes_of(l));
         }
+        // Sorted volume: room for the frame's 12 indices per tet, in the same buffer.
+        let ordering = Ordering::of_scene(scene, &prep.mesh);
+        let index_room = match &ordering {
+            Some(_) => vec![0u8; lay.vertex_count() as usize * 4],
+            None => Vec::new(),
+        };
+        if ordering.is_some() {
+            parts.push(&index_room);
+        }
+        if scene.depth_cue > 0.0 {
+            let need = std::mem::size_of::<PushCued>() as u64;
+            let have = gpu.caps.limits.max_push_constants_size as u64;
+            if have < need {
+                return Err(Error::limit(
+                    "the legacy path's push constants with depth cueing",
+                    "maxPushConstantsSize",
+                    need,
+                    have,
+                ));
+            }
+        }
         // The paper's separate vertex arrays, in the one buffer.
         let usage = gpu::BufferUsage::Vertex;
         let (buffer, offsets, upload_ms) = gpu.upload_parts(&parts, usage, opts.memory, NAME)?;
         let bindings: Vec<gpu::VertexBinding> =
             lay.streams.iter().map(|s| s.binding.clone()).collect();
         let lights_at = (model == Model::Iso).then(|| offsets[lay.streams.len()]);
+        let ordering = ordering.map(|o| (o, offsets[offsets.len() - 1]));
+        drop(index_room);
         let (buffer_bytes, vertex_count, bytes_per_tet, tets, decode) = (
             lay.bytes() as u64,
             lay.vertex_count(),
@@ -171,6 +209,14 @@ impl<'g> LegacyRenderer<'g> {
         if opts.component_select == ComponentSelect::Slt {
             defines.push(("COMPONENT_SELECT_SLT".into(), "1".into()));
         }
+        if scene.depth_cue > 0.0 {
+            defines.push(("DEPTH_CUE".into(), "1".into()));
+        }
+        let push_bytes = if scene.depth_cue > 0.0 {
+            std::mem::size_of::<PushCued>()
+        } else {
+            std::mem::size_of::<Push>()
+        };
         let (vert, frag) = glsl::compile_pair("legacy", &defines)?;
         let mut b = Bindings::default();
         b.push(Binding::Texture(&min_texture));
@@ -184,7 +230,7 @@ impl<'g> LegacyRenderer<'g> {
         }
         let desc = PipelineDesc {
             vertex_bindings: &bindings,
-            ..pass_desc(&vert, &frag, model, &b.kinds, std::mem::size_of::<Push>())
+            ..pass_desc(&vert, &frag, model, &b.kinds, push_bytes)
         };
         let pipeline = gpu.create_pipeline(&desc, &target, &b.resources)?;
         drop(b);
@@ -206,6 +252,8 @@ impl<'g> LegacyRenderer<'g> {
             knobs: opts.clone(),
             sphere,
             vertex_count,
+            ordering,
+            depth_cue: scene.depth_cue,
             stats: GpuStats {
                 tets,
                 bytes_per_tet: bytes_per_tet as f64,
@@ -259,26 +307,90 @@ impl<'g> LegacyRenderer<'g> {
             o.framebuffer.name()
         )];
         v.extend(super::common::table_note(self.model, o));
+        if let Some((ord, _)) = &self.ordering {
+            v.extend(ord.notes());
+        }
+        if self.depth_cue > 0.0 {
+            v.push(format!(
+                "depth cue {}: the fixed-function fog per fragment, exp(−C·z) at the entry face{}",
+                self.depth_cue,
+                if self.model == Model::Volume {
+                    " (the table holds exp(−C·x) along the segment: exact)"
+                } else {
+                    " (an approximation: docs/results.md measures it)"
+                }
+            ));
+        }
         v
     }
 
-    /// One draw of every vertex of the mesh from `arrays`.
+    /// The push-constant bytes of a frame (with the fog constants when cued).
+    fn push_bytes(&self, camera: &Camera) -> Result<Vec<u8>> {
+        let base = self.push_constants(camera)?;
+        if self.depth_cue <= 0.0 {
+            return Ok(bytemuck::bytes_of(&base).to_vec());
+        }
+        let view = camera.view(self.target.width as usize, self.target.height as usize)?;
+        let d = -view.frame.w;
+        let z0 = (self.decode.origin - view.frame.eye).dot(d);
+        let cued = PushCued {
+            base,
+            fog: glam::Vec4::new(self.depth_cue as f32, z0 as f32, 0.0, 0.0),
+        };
+        Ok(bytemuck::bytes_of(&cued).to_vec())
+    }
+
+    /// Sorts the cells for `camera` and writes their 12 vertex indices each,
+    /// back to front, into the buffer: the frame's index buffer.
+    fn write_order(&mut self, camera: &Camera) -> Result<()> {
+        let Some((ord, offset)) = &mut self.ordering else {
+            return Ok(());
+        };
+        let view = camera.view(self.target.width as usize, self.target.height as usize)?;
+        let order = ord.order(&view);
+        let t0 = Instant::now();
+        let per = layout::VERTICES_PER_TET as u32;
+        let indices: Vec<u32> = order
+            .iter()
+            .flat_map(|&slot| (0..per).map(move |k| slot * per + k))
+            .collect();
+        ord.upload_ms = self
+            .gpu
+            .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&indices))?;
+        ord.write_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+        Ok(())
+    }
+
+    /// One draw of every vertex of the mesh from `arrays` (through the frame's
+    /// order when `ordered` and the model has one).
     fn draw_all(
         &self,
         pipeline: &gpu::Pipeline,
         arrays: &[(&gpu::Buffer, u64)],
         clear: [f32; 4],
         push: &[u8],
+        ordered: bool,
     ) -> Result<f64> {
-        let draw = Draw {
-            pipeline,
-            vertex_buffers: arrays,
-            call: DrawCall::Vertices {
+        let call = match &self.ordering {
+            // Sorted: the same vertices, through the frame's order.
+            Some((_, offset)) if ordered => DrawCall::Indexed {
+                indices: &self.buffer,
+                offset: *offset,
+                count: self.vertex_count,
+                first: 0,
+                instances: 1,
+            },
+            _ => DrawCall::Vertices {
                 count: self.vertex_count,
                 first: 0,
                 instances: 1,
                 first_instance: 0,
             },
+        };
+        let draw = Draw {
+            pipeline,
+            vertex_buffers: arrays,
+            call,
             push,
         };
         self.gpu.draw(&self.target, clear, &[draw])
@@ -288,17 +400,20 @@ impl<'g> LegacyRenderer<'g> {
 impl RenderPath for LegacyRenderer<'_> {
     /// Draws one frame for `camera` (orthographic only); returns the GPU draw time (ms).
     fn draw(&mut self, camera: &Camera) -> Result<f64> {
-        let push = self.push_constants(camera)?;
+        let push = self.push_bytes(camera)?;
+        self.write_order(camera)?;
         let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.position_arrays]
             .iter()
             .map(|&o| (&self.buffer, o))
             .collect();
-        self.draw_all(
-            &self.pipeline,
-            &arrays,
-            clear_for(self.model),
-            bytemuck::bytes_of(&push),
-        )
+        self.draw_all(&self.pipeline, &arrays, clear_for(self.model), &push, true)
+    }
+
+    fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
+        self.ordering
+            .as_ref()
+            .map(|(o, _)| o.passes())
+            .unwrap_or_default()
     }
 
     /// Draws the same vertices and triangles with a pass-through shader and no
@@ -332,6 +447,7 @@ impl RenderPath for LegacyRenderer<'_> {
                 &arrays,
                 [0.0; 4],
                 bytemuck::bytes_of(&push.clip_from_world),
+                false,
             )
         })())
     }

@@ -12,6 +12,7 @@ pub mod legacy;
 pub mod modern;
 pub mod options;
 pub mod reference;
+pub mod sort;
 
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
@@ -95,6 +96,11 @@ pub trait RenderPath {
     /// ceiling for this path's geometry, where it has one.
     fn draw_ceiling(&mut self, _camera: &Camera) -> Option<Result<f64>> {
         None
+    }
+    /// The last frame's passes besides the draw (a visibility sort, an order
+    /// upload): name, ms, and whether timed on the GPU.
+    fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
+        Vec::new()
     }
 }
 
@@ -203,6 +209,21 @@ pub struct Report {
 }
 
 impl Report {
+    /// Adds a frame's passes besides the draw (the sort) to the times, and
+    /// counts them in the frame's tets/s.
+    pub fn add_passes(&mut self, passes: &[(&'static str, f64, bool)]) {
+        let mut extra = 0.0;
+        for &(name, ms, on_gpu) in passes {
+            let into = if on_gpu { &mut self.gpu_ms } else { &mut self.cpu_ms };
+            into.get_or_insert_with(BTreeMap::new).insert(name.into(), ms);
+            extra += ms;
+        }
+        if extra > 0.0 && self.tets_per_s > 0.0 {
+            let frame_s = self.tets as f64 / self.tets_per_s + extra / 1e3;
+            self.tets_per_s = self.tets as f64 / frame_s;
+        }
+    }
+
     pub fn text(&self) -> String {
         let mut s = format!(
             "{} path, {} model, {} ({} tets), {}×{}\ndevice: {} ({})\n",
@@ -374,6 +395,7 @@ pub fn render_with(session: &Session, scene: &Scene, prep: &Prepared) -> Result<
     session.check_validation()?;
     let stats = r.stats();
     let mut report = report(scene, prep, &stats, draw_ms, readback_ms);
+    report.add_passes(&r.frame_passes());
     report.fragments = fragments.filter(|_| scene.path.gpu);
     Ok(RenderOutput { image, report })
 }
@@ -418,6 +440,20 @@ pub fn report(
             notes.push(format!(
                 "isovalue {} lies outside the scalar range [{lo}, {hi}]: it draws nothing",
                 iv.value
+            ));
+        }
+    }
+    if let Some(sort) = scene.knobs.sort {
+        if !sort::needs_order(scene.model) {
+            notes.push(format!(
+                "--sort {}: the {} model composites in any order, so nothing is sorted",
+                sort.name(),
+                scene.model.name()
+            ));
+        } else if !scene.path.gpu {
+            notes.push(format!(
+                "--sort {}: the reference orders each ray's segments exactly, so it needs no cell sort",
+                sort.name()
             ));
         }
     }

@@ -9,6 +9,7 @@ use super::common::{
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::options::{Integration, Knobs};
+use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
@@ -53,14 +54,16 @@ pub const MAX_ISOVALUES: usize = 64;
 /// frame of GUIDE.md §3 relative to the layout origin, each axis with the
 /// view's clip scale or a depth in w — the eye E with the near-plane depth, u
 /// with sx, v with sy, w (the camera looks along −w) with the far-plane depth;
-/// then the table coordinates (scalar a, b; length a, b) and `misc`: output
-/// scale, density k, image width and height.
+/// then the table coordinates (scalar a, b; length a, b), `misc`: output
+/// scale, density k, image width and height; and the depth cue.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Push {
     frame: [[f32; 4]; 4],
     coords: [f32; 4],
     misc: [f32; 4],
+    /// x: the depth cue C.
+    cue: [f32; 4],
 }
 
 /// The per-scene constants (std140), mirrored by `SceneConstants` in
@@ -104,8 +107,13 @@ pub struct ModernRenderer<'g> {
     stats: GpuStats,
     /// Cells drawn by the near-plane pass in the last frame.
     pub near_cells: usize,
+    /// The last frame's order (sorted volume), for the near-plane split.
+    order_cpu: Vec<u32>,
     knobs: Knobs,
     integration: Integration,
+    /// Sorted volume: the visibility order and its range (binding 6) in the buffer.
+    ordering: Option<(Ordering, (u64, u64))>,
+    depth_cue: f64,
 }
 
 /// The per-scene constants of a scene (clip planes relative to `origin`).
@@ -166,6 +174,11 @@ impl<'g> ModernRenderer<'g> {
         let (model, density, knobs) = (scene.model, scene.density, &scene.knobs);
         check_model("modern", model)?;
         let integration = knobs.integration.unwrap_or(Integration::Table);
+        if model == Model::Volume && integration == Integration::Analytic {
+            return Err(Error::usage(
+                "--integration analytic: the volume model's in-segment attenuation has no closed form here; use --integration table (its 3D table is exact to the texel)",
+            ));
+        }
         let _step = crate::progress::step("building the modern per-tet arrays");
         let t0 = Instant::now();
         let scalar = if model.uses_scalar() {
@@ -187,6 +200,15 @@ impl<'g> ModernRenderer<'g> {
         if !lay.linear.is_empty() {
             parts.push(&lay.linear);
         }
+        // Sorted volume: room for the frame's order (a cell id per drawn slot).
+        let ordering = Ordering::of_scene(scene, &prep.mesh);
+        let order_room = match &ordering {
+            Some(_) => vec![0u8; lay.drawn.len() * 4],
+            None => Vec::new(),
+        };
+        if ordering.is_some() {
+            parts.push(&order_room);
+        }
         // Each array is one storage binding: one that cannot be bound is refused
         // before anything is uploaded.
         let max = gpu.caps.limits.max_storage_buffer_range as u64;
@@ -204,11 +226,16 @@ impl<'g> ModernRenderer<'g> {
             knobs.memory,
             "modern per-tet arrays",
         )?;
-        let ranges: Vec<(u64, u64)> = offsets
+        let mut ranges: Vec<(u64, u64)> = offsets
             .iter()
             .zip(&parts)
             .map(|(&o, p)| (o, p.len() as u64))
             .collect();
+        let ordering = match ordering {
+            Some(o) => ranges.pop().map(|r| (o, r)),
+            None => None,
+        };
+        drop(order_room);
         let tets_cpu: Vec<[u32; 4]> = lay
             .drawn
             .iter()
@@ -246,6 +273,12 @@ impl<'g> ModernRenderer<'g> {
         if !knobs.clip.is_empty() {
             defines.push(("CLIP".into(), "1".into()));
         }
+        if ordering.is_some() {
+            defines.push(("ORDERED".into(), "1".into()));
+        }
+        if scene.depth_cue > 0.0 {
+            defines.push(("DEPTH_CUE".into(), "1".into()));
+        }
         let (table_tex, table_gpu_ms, table_cpu_ms) = match table {
             Some(t) => (t.texture, t.gpu_ms, t.cpu_ms),
             None => (None, 0.0, 0.0),
@@ -272,8 +305,11 @@ impl<'g> ModernRenderer<'g> {
                 ..stats
             },
             near_cells: 0,
+            order_cpu: Vec::new(),
             knobs: knobs.clone(),
             integration,
+            ordering,
+            depth_cue: scene.depth_cue,
         })
     }
 
@@ -289,6 +325,21 @@ impl<'g> ModernRenderer<'g> {
             v.push("iso: the exact first crossing per fragment, no table".into());
         } else if self.integration == Integration::Table {
             v.extend(super::common::table_note(self.model, &self.knobs));
+        }
+        if let Some((o, _)) = &self.ordering {
+            v.extend(o.notes());
+        }
+        if self.depth_cue > 0.0 {
+            v.push(format!(
+                "depth cue {}: per segment, {}",
+                self.depth_cue,
+                match self.model {
+                    Model::Volume => "the table holds exp(−C·x) along the segment, weighted at the entry: exact",
+                    Model::Thickness | Model::Iso => "exact",
+                    Model::Mip => "weighted at the entry (an upper bound; docs/results.md measures it)",
+                    _ => "weighted at the midpoint (docs/results.md measures it)",
+                }
+            ));
         }
         if self.near_cells > 0 {
             v.push(format!(
@@ -329,6 +380,13 @@ impl<'g> ModernRenderer<'g> {
             });
         }
         b.table(self.table.as_ref());
+        if let Some((_, (offset, range))) = &self.ordering {
+            b.push(Binding::Storage {
+                buffer: &self.buffer,
+                offset: *offset,
+                range: *range,
+            });
+        }
         let desc = PipelineDesc {
             cull: if near_pass { Cull::Front } else { Cull::Back },
             strip: true,
@@ -347,18 +405,33 @@ impl<'g> ModernRenderer<'g> {
         Ok(())
     }
 
-    /// Ranges of drawn tets that straddle the near plane at view depth `near`.
-    fn near_ranges(&self, view: &crate::camera::View, near: f64) -> Vec<(u32, u32)> {
-        let dist = view.depth(self.sphere.centre);
-        if dist - self.sphere.radius > near {
+    /// Whether drawn cell `i` straddles the near plane at view depth `near`.
+    fn cut_by_near(&self, view: &crate::camera::View, near: f64, i: usize) -> bool {
+        let z = self.tets_cpu[i].map(|v| view.depth(self.points[v as usize]));
+        let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        lo < near && hi >= near
+    }
+
+    /// Whether any cell may reach the near plane at view depth `near`.
+    fn near_reaches(&self, view: &crate::camera::View, near: f64) -> bool {
+        view.depth(self.sphere.centre) - self.sphere.radius <= near
+    }
+
+    /// Ranges of drawn slots whose cells straddle the near plane at view depth
+    /// `near`, the slots holding `cell(slot)`.
+    fn near_ranges(
+        &self,
+        view: &crate::camera::View,
+        near: f64,
+        cell: impl Fn(usize) -> usize,
+    ) -> Vec<(u32, u32)> {
+        if !self.near_reaches(view, near) {
             return Vec::new(); // the whole mesh is beyond the near plane
         }
         let mut ranges: Vec<(u32, u32)> = Vec::new();
-        for (i, t) in self.tets_cpu.iter().enumerate() {
-            let z = t.map(|v| view.depth(self.points[v as usize]));
-            let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            if lo < near && hi >= near {
+        for i in 0..self.tets_cpu.len() {
+            if self.cut_by_near(view, near, cell(i)) {
                 match ranges.last_mut() {
                     Some(r) if r.0 + r.1 == i as u32 => r.1 += 1,
                     _ => ranges.push((i as u32, 1)),
@@ -366,6 +439,36 @@ impl<'g> ModernRenderer<'g> {
             }
         }
         ranges
+    }
+
+    /// Sorted volume: the frame's order written into the buffer, the cells cut
+    /// by the near plane moved to the end in their order (nothing the main pass
+    /// draws can lie in front of them along a ray they cover).
+    fn write_order(&mut self, view: &crate::camera::View, near: f64) -> Result<()> {
+        let Some((ord, _)) = &mut self.ordering else {
+            return Ok(());
+        };
+        let order = ord.order(view);
+        let t0 = Instant::now();
+        let order = if self.near_reaches(view, near) {
+            let (mut main, cut): (Vec<u32>, Vec<u32>) = order
+                .into_iter()
+                .partition(|&c| !self.cut_by_near(view, near, c as usize));
+            main.extend(cut);
+            main
+        } else {
+            order
+        };
+        let Some((ord, (offset, _))) = &mut self.ordering else {
+            return Ok(());
+        };
+        let gpu_ms = self
+            .gpu
+            .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&order))?;
+        ord.upload_ms = gpu_ms;
+        ord.write_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+        self.order_cpu = order;
+        Ok(())
     }
 }
 
@@ -393,9 +496,14 @@ impl RenderPath for ModernRenderer<'_> {
             ],
             coords: f32x4(self.coords),
             misc: f32x4([self.scales.out_scale(), self.density, w as f64, h as f64]),
+            cue: f32x4([self.depth_cue, 0.0, 0.0, 0.0]),
         };
         let push = bytemuck::bytes_of(&push);
-        let near_ranges = self.near_ranges(&view, near);
+        self.write_order(&view, near)?;
+        let near_ranges = match &self.ordering {
+            Some(_) => self.near_ranges(&view, near, |slot| self.order_cpu[slot] as usize),
+            None => self.near_ranges(&view, near, |i| i),
+        };
         self.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
         self.pipeline(persp, false)?;
         if !near_ranges.is_empty() {
@@ -443,6 +551,13 @@ impl RenderPath for ModernRenderer<'_> {
 
     fn read(&mut self) -> Result<(Image, f64)> {
         read_values(self.gpu, &mut self.target, &self.scales, self.model)
+    }
+
+    fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
+        self.ordering
+            .as_ref()
+            .map(|(o, _)| o.passes())
+            .unwrap_or_default()
     }
 
     fn stats(&self) -> PathStats {

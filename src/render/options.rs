@@ -31,6 +31,26 @@ impl Integration {
     }
 }
 
+/// The visibility order of the cells (`--sort`), for models that need one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sort {
+    /// Williams' MPVO from the face adjacency (exact for convex acyclic meshes).
+    Mpvo,
+    /// A radix sort of the cells' centroid depths (what VTK's PT mapper does).
+    Centroid,
+    /// Unsorted on purpose, to show the error.
+    None,
+}
+
+/// Where the centroid sort runs (`--sort-device`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SortDevice {
+    /// The one measured faster on this kind of device (docs/results.md).
+    Auto,
+    Cpu,
+    Gpu,
+}
+
 /// Every knob of the paths, typed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Knobs {
@@ -55,6 +75,9 @@ pub struct Knobs {
     pub iso_thicken: f64,
     /// Where the GPU paths' one buffer lives (the benchmark measures both).
     pub memory: MemoryKind,
+    /// `None` = not given: the most accurate order the mesh allows.
+    pub sort: Option<Sort>,
+    pub sort_device: SortDevice,
 }
 
 /// Defaults (docs/legacy.md explains them): the GeForce3's 128³ 8-bit minimum
@@ -119,6 +142,29 @@ named! {
     Integration, "--integration": "table" => Integration::Table, "analytic" => Integration::Analytic;
     Filter, "--min-filter": "linear" => Filter::Linear, "nearest" => Filter::Nearest;
     ComponentSelect, "--component-select": "slt" => ComponentSelect::Slt, "arl" => ComponentSelect::Arl;
+    Sort, "--sort": "mpvo" => Sort::Mpvo, "centroid" => Sort::Centroid, "none" => Sort::None;
+    SortDevice, "--sort-device": "auto" => SortDevice::Auto, "cpu" => SortDevice::Cpu, "gpu" => SortDevice::Gpu;
+}
+
+impl Sort {
+    pub fn name(self) -> &'static str {
+        name_of(self)
+    }
+}
+
+impl SortDevice {
+    pub fn name(self) -> &'static str {
+        name_of(self)
+    }
+}
+
+/// The flag value naming `v`.
+pub fn name_of<T: Named + PartialEq>(v: T) -> &'static str {
+    T::CHOICES
+        .iter()
+        .find(|(_, x)| *x == v)
+        .map(|(n, _)| *n)
+        .unwrap_or("?")
 }
 
 /// A given number, else the default, within `range` (NaN is not).
@@ -233,6 +279,8 @@ impl Knobs {
             faithful,
             iso_thicken,
             memory: MemoryKind::Device,
+            sort: s.sort.as_deref().map(Sort::parse).transpose()?,
+            sort_device: given(&s.sort_device, SortDevice::Auto)?,
         })
     }
 

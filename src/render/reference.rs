@@ -28,6 +28,7 @@ pub fn params(scene: &Scene, prep: &Prepared) -> Params {
         lights: scene.lights.clone(),
         tolerance: scene.tolerance,
         clip: scene.knobs.clip.clone(),
+        depth_cue: scene.depth_cue,
     }
 }
 

@@ -1,0 +1,548 @@
+//! The visibility order of the cells (paper §5: "with a visibility sort of the
+//! cells, the full emission–absorption model … can be reproduced with the same
+//! vertex data"), computed per frame on the CPU. The GPU paths draw the drawn
+//! (non-degenerate) cells back to front in this order; `gpu_sort.rs` computes
+//! the centroid order on the device instead.
+//!
+//! - **MPVO** (Williams 1992): every interior face orders the two cells it
+//!   separates — the one on the eye's side is in front. A topological sort of
+//!   that graph (Kahn's algorithm) is an exact visibility order for a convex
+//!   mesh without cycles. On a non-convex mesh cells that no chain of faces
+//!   relates (across a gap, or two components) are left unordered by the graph;
+//!   here the cells ready to go are taken far to near by centroid depth (a
+//!   priority queue instead of Williams' FIFO), which orders them as the
+//!   centroid sort would while keeping every face constraint. A cycle (possible
+//!   on non-convex or degenerate meshes) stalls the queue: the farthest cell not
+//!   yet drawn is then drawn anyway, counted, and the sort goes on — it never
+//!   loops and never drops a cell.
+//! - **Centroid**: an LSD radix sort of the cells' centroid depths, farthest
+//!   first (what VTK's projected-tetrahedra mapper does each frame).
+//! - **None**: the drawn order, to show the error.
+
+use super::options::Sort;
+use crate::camera::View;
+use crate::mesh::{tet_planes, TetMesh, BOUNDARY, FACE_VERTS};
+use glam::DVec3;
+use rayon::prelude::*;
+use std::collections::{BinaryHeap, HashMap};
+
+/// Whether the mesh's boundary is convex, and if not, why (the default sort
+/// and the report's note depend on it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Convexity {
+    pub convex: bool,
+    pub why: String,
+}
+
+/// What a frame's sort did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SortInfo {
+    pub sort: Sort,
+    /// CPU time of the sort (ms).
+    pub ms: f64,
+    /// Cells drawn out of MPVO order to break a cycle (0 for a DAG).
+    pub cycles_broken: usize,
+}
+
+/// The view-independent data of the sorts, built once per scene.
+pub struct Sorter {
+    /// Per mesh tet: the four face planes (unit outward normal, constant), each
+    /// interior face's plane shared exactly (negated) by the two cells.
+    planes: Vec<[(DVec3, f64); 4]>,
+    neighbors: Vec<[u32; 4]>,
+    centroids: Vec<DVec3>,
+    /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not drawn).
+    slot: Vec<u32>,
+    drawn: usize,
+    pub convexity: Convexity,
+}
+
+/// An f32's bits as a u32 whose unsigned order is the float's order.
+pub fn sortable(f: f32) -> u32 {
+    let b = f.to_bits();
+    if b & 0x8000_0000 != 0 {
+        !b
+    } else {
+        b | 0x8000_0000
+    }
+}
+
+/// Sorts `(key, value)` pairs by key, ascending and stable: four 8-bit LSD
+/// passes of counting sort.
+pub fn radix_sort(pairs: &mut Vec<(u32, u32)>) {
+    let mut tmp = vec![(0u32, 0u32); pairs.len()];
+    for pass in 0..4 {
+        let shift = 8 * pass;
+        let mut count = [0usize; 257];
+        for &(k, _) in pairs.iter() {
+            count[((k >> shift) & 0xff) as usize + 1] += 1;
+        }
+        if count.iter().any(|&c| c == pairs.len()) {
+            continue; // every key has this digit: the pass changes nothing
+        }
+        for i in 0..256 {
+            count[i + 1] += count[i];
+        }
+        for &p in pairs.iter() {
+            let d = ((p.0 >> shift) & 0xff) as usize;
+            tmp[count[d]] = p;
+            count[d] += 1;
+        }
+        std::mem::swap(pairs, &mut tmp);
+    }
+}
+
+impl Sorter {
+    pub fn new(mesh: &TetMesh) -> Sorter {
+        let n = mesh.tets.len();
+        let own: Vec<[(DVec3, f64); 4]> = (0..n)
+            .into_par_iter()
+            .map(|t| tet_planes(&mesh.tet_points(t)))
+            .collect();
+        // Each interior face's plane comes from one cell (the non-degenerate one,
+        // else the lower index) and is negated for the other, so the two cells
+        // always agree on which is in front.
+        let owner = |t: usize, nb: usize| -> bool {
+            match (mesh.degenerate[t], mesh.degenerate[nb]) {
+                (false, true) => true,
+                (true, false) => false,
+                _ => t < nb,
+            }
+        };
+        let planes: Vec<[(DVec3, f64); 4]> = (0..n)
+            .into_par_iter()
+            .map(|t| {
+                std::array::from_fn(|i| {
+                    let nb = mesh.neighbors[t][i];
+                    if nb == BOUNDARY || owner(t, nb as usize) {
+                        return own[t][i];
+                    }
+                    let j = mesh.neighbors[nb as usize]
+                        .iter()
+                        .position(|&x| x as usize == t)
+                        .unwrap_or(0);
+                    let (m, a) = own[nb as usize][j];
+                    (-m, -a)
+                })
+            })
+            .collect();
+        let centroids = (0..n)
+            .into_par_iter()
+            .map(|t| mesh.tet_points(t).iter().sum::<DVec3>() * 0.25)
+            .collect();
+        let mut slot = vec![u32::MAX; n];
+        let mut drawn = 0u32;
+        for (t, s) in slot.iter_mut().enumerate() {
+            if !mesh.degenerate[t] {
+                *s = drawn;
+                drawn += 1;
+            }
+        }
+        Sorter {
+            planes,
+            neighbors: mesh.neighbors.clone(),
+            centroids,
+            slot,
+            drawn: drawn as usize,
+            convexity: convexity(mesh),
+        }
+    }
+
+    /// The sort a model gets when none is asked for: MPVO, exact where the
+    /// mesh is convex, and measured better than the centroid sort on the
+    /// non-convex meshes of docs/results.md.
+    pub fn default_sort(&self) -> Sort {
+        Sort::Mpvo
+    }
+
+    /// The report's sentence on a sort for this mesh.
+    pub fn note(&self, sort: Sort, asked: bool) -> String {
+        let why = if asked { "asked for" } else { "the default for volume" };
+        match (sort, self.convexity.convex) {
+            (Sort::Mpvo, true) => format!(
+                "sort mpvo ({why}): the mesh is convex ({}), so the face order is an exact visibility order",
+                self.convexity.why
+            ),
+            (Sort::Mpvo, false) => format!(
+                "sort mpvo ({why}): the mesh is not convex ({}); cells the faces do not order are taken far to near by centroid, cycles broken at the farthest cell",
+                self.convexity.why
+            ),
+            (Sort::Centroid, _) => format!(
+                "sort centroid ({why}): cells far to near by centroid depth, not exact where cells of different sizes overlap"
+            ),
+            (Sort::None, _) => format!(
+                "sort none ({why}): cells drawn unsorted, so the volume image is wrong where cells overlap"
+            ),
+        }
+    }
+
+    /// Depth of each cell's centroid for the view: along the view axis
+    /// (orthographic) or the distance from the eye (perspective).
+    fn depths(&self, view: &View) -> Vec<f32> {
+        let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
+        self.centroids
+            .par_iter()
+            .map(|&c| {
+                if ortho {
+                    (eye - c).dot(w) as f32
+                } else {
+                    (c - eye).length() as f32
+                }
+            })
+            .collect()
+    }
+
+    /// Mesh cells far to near by centroid depth (every cell, drawn or not).
+    fn centroid_order(&self, depths: &[f32]) -> Vec<u32> {
+        // Descending depth = ascending complement of the sortable bits.
+        let mut pairs: Vec<(u32, u32)> = depths
+            .par_iter()
+            .enumerate()
+            .map(|(t, &d)| (!sortable(d), t as u32))
+            .collect();
+        radix_sort(&mut pairs);
+        pairs.into_iter().map(|p| p.1).collect()
+    }
+
+    /// The drawn slots of mesh cells in `order`, degenerate ones left out.
+    fn slots(&self, order: impl Iterator<Item = u32>) -> Vec<u32> {
+        let mut out = Vec::with_capacity(self.drawn);
+        out.extend(
+            order
+                .map(|t| self.slot[t as usize])
+                .filter(|&s| s != u32::MAX),
+        );
+        out
+    }
+
+    /// The drawn cells' slots back to front for `view`, and what the sort did.
+    pub fn order(&self, sort: Sort, view: &View) -> (Vec<u32>, SortInfo) {
+        let t0 = std::time::Instant::now();
+        let mut cycles_broken = 0;
+        let order = match sort {
+            Sort::None => (0..self.drawn as u32).collect(),
+            Sort::Centroid => {
+                let d = self.depths(view);
+                self.slots(self.centroid_order(&d).into_iter())
+            }
+            Sort::Mpvo => {
+                let d = self.depths(view);
+                let (o, broken) = self.mpvo(view, &d);
+                cycles_broken = broken;
+                self.slots(o.into_iter())
+            }
+        };
+        let info = SortInfo {
+            sort,
+            ms: t0.elapsed().as_secs_f64() * 1e3,
+            cycles_broken,
+        };
+        (order, info)
+    }
+
+    /// MPVO: Kahn's topological sort of the "behind" relation of the faces,
+    /// the ready cells taken far to near.
+    fn mpvo(&self, view: &View, depths: &[f32]) -> (Vec<u32>, usize) {
+        let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
+        // side < 0: the neighbour across the face is behind the cell (the eye
+        // is on the cell's side of the face); > 0: in front; 0: unrelated.
+        let side = |(n, a): (DVec3, f64)| -> f64 {
+            if ortho {
+                n.dot(w)
+            } else {
+                n.dot(eye) - a
+            }
+        };
+        // Per cell: bit i set when the neighbour across face i is behind it
+        // (low nibble) or in front of it (high nibble).
+        let masks: Vec<u8> = self
+            .planes
+            .par_iter()
+            .zip(self.neighbors.par_iter())
+            .map(|(pl, nb)| {
+                let mut m = 0u8;
+                for i in 0..4 {
+                    if nb[i] == BOUNDARY {
+                        continue;
+                    }
+                    let s = side(pl[i]);
+                    if s < 0.0 {
+                        m |= 1 << i;
+                    } else if s > 0.0 {
+                        m |= 16 << i;
+                    }
+                }
+                m
+            })
+            .collect();
+        graph_order(&masks, &self.neighbors, depths, || {
+            self.centroid_order(depths)
+        })
+    }
+}
+
+/// Which models need a visibility order: only emission–absorption composites
+/// non-commutatively.
+pub fn needs_order(model: crate::optics::Model) -> bool {
+    model == crate::optics::Model::Volume
+}
+
+/// A GPU path's per-frame cell order: the sort chosen for the scene, its data,
+/// and what the last frame's sort did.
+pub struct Ordering {
+    pub sorter: Sorter,
+    pub sort: Sort,
+    asked: bool,
+    pub last: Option<SortInfo>,
+    /// GPU time of the last frame's order upload (ms; 0 where the buffer is
+    /// host-visible and written directly).
+    pub upload_ms: f64,
+    /// CPU time of writing the last frame's order (expanding it, the write).
+    pub write_cpu_ms: f64,
+}
+
+impl Ordering {
+    /// The order of a scene whose model needs one, else `None`.
+    pub fn of_scene(scene: &crate::scene::Scene, mesh: &TetMesh) -> Option<Ordering> {
+        if !needs_order(scene.model) {
+            return None;
+        }
+        let _step = crate::progress::step("building the visibility sort's face planes");
+        let sorter = Sorter::new(mesh);
+        let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
+        Some(Ordering {
+            sorter,
+            sort,
+            asked: scene.knobs.sort.is_some(),
+            last: None,
+            upload_ms: 0.0,
+            write_cpu_ms: 0.0,
+        })
+    }
+
+    /// The drawn cells' slots back to front for `view` (the CPU sort).
+    pub fn order(&mut self, view: &View) -> Vec<u32> {
+        let (o, info) = self.sorter.order(self.sort, view);
+        self.last = Some(info);
+        o
+    }
+
+    pub fn notes(&self) -> Vec<String> {
+        let mut v = vec![self.sorter.note(self.sort, self.asked)];
+        if let Some(i) = self.last.filter(|i| i.cycles_broken > 0) {
+            v.push(format!(
+                "sort mpvo: the face order had cycles for this view; {} cells drawn early (farthest first) to break them",
+                i.cycles_broken
+            ));
+        }
+        v
+    }
+
+    /// The last frame's sort and order upload, as report passes (name, ms, on GPU).
+    pub fn passes(&self) -> Vec<(&'static str, f64, bool)> {
+        let Some(i) = self.last else {
+            return Vec::new();
+        };
+        let mut v = vec![("order", self.write_cpu_ms, false)];
+        if i.sort != Sort::None {
+            v.push(("sort", i.ms, false));
+        }
+        if self.upload_ms > 0.0 {
+            v.push(("order", self.upload_ms, true));
+        }
+        v
+    }
+}
+
+/// Kahn's algorithm over cells whose `masks` say which neighbours are behind
+/// (bits 0–3) and in front (bits 4–7); ready cells come out farthest first by
+/// `depths`. A stall (a cycle) draws the farthest cell not yet drawn, from
+/// `far_to_near()` (called once, on the first stall). Returns the order of
+/// every cell and the number of cells drawn to break cycles.
+pub fn graph_order(
+    masks: &[u8],
+    neighbors: &[[u32; 4]],
+    depths: &[f32],
+    far_to_near: impl FnOnce() -> Vec<u32>,
+) -> (Vec<u32>, usize) {
+    let n = masks.len();
+    let mut behind: Vec<u8> = masks.iter().map(|m| (m & 15).count_ones() as u8).collect();
+    let mut done = vec![false; n];
+    let mut heap: BinaryHeap<(u32, u32)> = (0..n)
+        .filter(|&t| behind[t] == 0)
+        .map(|t| (sortable(depths[t]), t as u32))
+        .collect();
+    let mut out = Vec::with_capacity(n);
+    let mut fallback: Option<(Vec<u32>, usize)> = None;
+    let mut far_to_near = Some(far_to_near);
+    let mut broken = 0;
+    while out.len() < n {
+        let t = match heap.pop() {
+            Some((_, t)) if done[t as usize] => continue,
+            Some((_, t)) => t,
+            None => {
+                // A cycle: the farthest cell not yet drawn goes now.
+                let (order, at) = fallback.get_or_insert_with(|| {
+                    let f = far_to_near.take().map(|f| f()).unwrap_or_default();
+                    (f, 0)
+                });
+                while *at < order.len() && done[order[*at] as usize] {
+                    *at += 1;
+                }
+                match order.get(*at) {
+                    Some(&t) => {
+                        broken += 1;
+                        t
+                    }
+                    None => break, // unreachable: every cell is in the order
+                }
+            }
+        };
+        done[t as usize] = true;
+        out.push(t);
+        let m = masks[t as usize];
+        for i in 0..4 {
+            if m & (16 << i) == 0 {
+                continue;
+            }
+            let nb = neighbors[t as usize][i] as usize;
+            if done[nb] {
+                continue;
+            }
+            behind[nb] = behind[nb].saturating_sub(1);
+            if behind[nb] == 0 {
+                heap.push((sortable(depths[nb]), nb as u32));
+            }
+        }
+    }
+    (out, broken)
+}
+
+/// Whether the boundary of `mesh` is convex: one connected component whose
+/// boundary surface is closed, manifold and locally convex at every edge (a
+/// closed connected locally convex surface bounds a convex body).
+pub fn convexity(mesh: &TetMesh) -> Convexity {
+    let no = |why: String| Convexity { convex: false, why };
+    let components = components(mesh);
+    if components > 1 {
+        return no(format!("{components} separate components"));
+    }
+    let faces = mesh.boundary_faces();
+    let mut edges: HashMap<(u32, u32), Vec<(u32, u8)>> = HashMap::new();
+    for &(t, f) in &faces {
+        let tv = mesh.tets[t as usize];
+        let fv = FACE_VERTS[f as usize].map(|k| tv[k]);
+        for k in 0..3 {
+            let (a, b) = (fv[k], fv[(k + 1) % 3]);
+            edges.entry((a.min(b), a.max(b))).or_default().push((t, f));
+        }
+    }
+    let scale = {
+        let b = mesh.bounds();
+        DVec3::new(b[3] - b[0], b[4] - b[1], b[5] - b[2]).length()
+    };
+    let mut concave = 0usize;
+    for (edge, fs) in &edges {
+        if fs.len() != 2 {
+            return no(format!(
+                "the boundary is not a closed manifold at edge {}–{}",
+                edge.0, edge.1
+            ));
+        }
+        let (t0, f0) = fs[0];
+        let (t1, f1) = fs[1];
+        let (n, a) = tet_planes(&mesh.tet_points(t0 as usize))[f0 as usize];
+        // The vertex of the other face that is not on the edge.
+        let tv = mesh.tets[t1 as usize];
+        let other = FACE_VERTS[f1 as usize]
+            .map(|k| tv[k])
+            .into_iter()
+            .find(|&v| v != edge.0 && v != edge.1)
+            .unwrap_or(edge.0);
+        if n.dot(mesh.points[other as usize]) - a > 1e-9 * scale {
+            concave += 1;
+        }
+    }
+    if concave > 0 {
+        return no(format!("{concave} concave boundary edges"));
+    }
+    Convexity {
+        convex: true,
+        why: format!("one component, {} boundary faces, no concave edge", faces.len()),
+    }
+}
+
+/// Connected components of the non-degenerate cells through shared faces.
+fn components(mesh: &TetMesh) -> usize {
+    let n = mesh.tets.len();
+    let mut seen = vec![false; n];
+    let mut count = 0;
+    let mut stack = Vec::new();
+    for start in 0..n {
+        if seen[start] || mesh.degenerate[start] {
+            continue;
+        }
+        count += 1;
+        seen[start] = true;
+        stack.push(start);
+        while let Some(t) = stack.pop() {
+            for &nb in &mesh.neighbors[t] {
+                if nb != BOUNDARY && !seen[nb as usize] {
+                    seen[nb as usize] = true;
+                    stack.push(nb as usize);
+                }
+            }
+        }
+    }
+    count
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radix_sort_is_a_stable_sort() {
+        let mut v: Vec<(u32, u32)> = (0..5000u32)
+            .map(|i| (i.wrapping_mul(2654435761) % 977, i))
+            .collect();
+        let mut want = v.clone();
+        want.sort_by_key(|p| p.0);
+        radix_sort(&mut v);
+        assert_eq!(v, want);
+        let mut f: Vec<f32> = vec![-3.5, 2.0, -0.0, 0.0, 1e-30, -1e30, 7.25];
+        let mut keyed: Vec<(u32, u32)> =
+            f.iter().enumerate().map(|(i, &x)| (sortable(x), i as u32)).collect();
+        radix_sort(&mut keyed);
+        let sorted: Vec<f32> = keyed.iter().map(|p| f[p.1 as usize]).collect();
+        f.sort_by(f32::total_cmp);
+        assert_eq!(sorted, f);
+    }
+
+    #[test]
+    fn a_cycle_is_broken_at_the_farthest_cell_and_nothing_is_lost() {
+        // Three cells in a ring, each behind the next (0 behind 1 behind 2
+        // behind 0), and a fourth behind cell 0: no topological order exists.
+        let neighbors = vec![
+            [1, 2, 3, BOUNDARY],
+            [0, 2, BOUNDARY, BOUNDARY],
+            [1, 0, BOUNDARY, BOUNDARY],
+            [0, BOUNDARY, BOUNDARY, BOUNDARY],
+        ];
+        // Bits 0–3: neighbour i is behind; 4–7: in front.
+        let masks = vec![
+            (16 << 0) | (1 << 1) | (1 << 2), // 1 in front; 2 and 3 behind
+            1 | (16 << 1),                   // 0 behind; 2 in front
+            1 | (16 << 1),                   // 1 behind; 0 in front
+            16,                              // 0 in front
+        ];
+        let depths = [5.0f32, 4.0, 3.0, 9.0];
+        let (order, broken) =
+            graph_order(&masks, &neighbors, &depths, || vec![3, 0, 1, 2]);
+        let mut seen = order.clone();
+        seen.sort();
+        assert_eq!(seen, vec![0, 1, 2, 3], "every cell exactly once: {order:?}");
+        assert_eq!(order[0], 3, "the only source goes first");
+        assert_eq!(broken, 1, "one cell drawn to break the ring: {order:?}");
+    }
+}
