@@ -77,7 +77,7 @@ void main() {
     // Fog: the colour moves towards the fog colour by 1 − f, f = exp(−C·z) —
     // black for the models that add light, white for transmittance. Alpha
     // (coverage, opacity) is not fogged.
-    float fog = exp(-pc.fog.x * fog_z);
+    float fog = exp(-fog_c.x * fog_z);
 #if MODEL_ABSORPTION
     color.rgb = 1.0 - fog * (1.0 - color.rgb);
 #else

@@ -118,7 +118,7 @@ void main() {
     tc3 = vec2(q * pc.misc.x, 0.0);
 #endif
 #if DEPTH_CUE
-    fog_z = dot(in_pos_h.xyz, d) + pc.fog.y;
+    fog_z = dot(in_pos_h.xyz, d) + fog_c.y;
 #endif
     gl_Position = pc.clip_from_world * vec4(in_pos_h.xyz, 1.0);
 }

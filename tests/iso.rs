@@ -111,38 +111,10 @@ fn two_isovalues_occlude_in_the_order_of_the_ray() {
     }
 }
 
-/// A U of five unit cubes (Kuhn split) on a 4×3×2 lattice: rays along x at
-/// 1 < y < 2 cross one arm, the gap, and the other arm.
+/// The U of [`U_CELLS`] with `s = y + x/4 + z/2`.
 fn u_mesh_file(dir: &std::path::Path) -> std::path::PathBuf {
-    let (ni, nj) = (4, 3);
-    let idx = |i: usize, j: usize, k: usize| (k * nj * ni + j * ni + i) as u32;
-    let mut pts = Vec::new();
-    for k in 0..2 {
-        for j in 0..nj {
-            for i in 0..ni {
-                pts.push([i as f64, j as f64, k as f64]);
-            }
-        }
-    }
-    let (_, local) = cube_tets();
-    let mut tets = Vec::new();
-    for (ci, cj) in [(0, 0), (1, 0), (2, 0), (0, 1), (2, 1)] {
-        let corner = |c: u32| {
-            idx(
-                ci + (c & 1) as usize,
-                cj + ((c >> 1) & 1) as usize,
-                ((c >> 2) & 1) as usize,
-            )
-        };
-        for t in &local {
-            tets.push(t.map(corner));
-        }
-    }
-    let s: Vec<f64> = pts
-        .iter()
-        .map(|p| p[1] + 0.25 * p[0] + 0.5 * p[2])
-        .collect();
-    write(dir, "u.vtk", ascii_vtk_tets(&pts, &tets, &s))
+    let vtk = blocks_vtk(&U_CELLS, |p| p[1] + 0.25 * p[0] + 0.5 * p[2]);
+    write(dir, "u.vtk", vtk)
 }
 
 #[test]

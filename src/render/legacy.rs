@@ -57,13 +57,14 @@ fn check(scene: &Scene, prep: &Prepared) -> Result<()> {
     Ok(())
 }
 
-/// Push constants with depth cueing: the fog constants after the 128 bytes.
+/// The fog constants of depth cueing (std140), mirrored by `Fog` in
+/// glsl/legacy_push.glsl: x the depth cue C, y z0 with a vertex's depth
+/// `z = x·d + z0`. A uniform in the one buffer, written per frame (the push
+/// constants' 128 bytes are taken).
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
-struct PushCued {
-    base: Push,
-    /// x: the depth cue C; y: z0, with a vertex's depth `z = x·d + z0`.
-    fog: glam::Vec4,
+struct Fog {
+    cz: glam::Vec4,
 }
 
 fn build<'a>(
@@ -118,6 +119,8 @@ pub struct LegacyRenderer<'g> {
     /// The visibility order of `volume` and the offset of its indices in the buffer.
     ordering: Option<(Ordering, u64)>,
     depth_cue: f64,
+    /// Offset of the fog constants in the buffer (depth cueing).
+    fog_at: Option<u64>,
 }
 
 impl<'g> LegacyRenderer<'g> {
@@ -149,17 +152,10 @@ impl<'g> LegacyRenderer<'g> {
         if ordering.is_some() {
             parts.push(&index_room);
         }
+        // Depth cueing: the fog constants, a uniform in the same buffer.
+        let fog = Fog::zeroed();
         if scene.depth_cue > 0.0 {
-            let need = std::mem::size_of::<PushCued>() as u64;
-            let have = gpu.caps.limits.max_push_constants_size as u64;
-            if have < need {
-                return Err(Error::limit(
-                    "the legacy path's push constants with depth cueing",
-                    "maxPushConstantsSize",
-                    need,
-                    have,
-                ));
-            }
+            parts.push(bytemuck::bytes_of(&fog));
         }
         // The paper's separate vertex arrays, in the one buffer.
         let usage = gpu::BufferUsage::Vertex;
@@ -167,7 +163,9 @@ impl<'g> LegacyRenderer<'g> {
         let bindings: Vec<gpu::VertexBinding> =
             lay.streams.iter().map(|s| s.binding.clone()).collect();
         let lights_at = (model == Model::Iso).then(|| offsets[lay.streams.len()]);
-        let ordering = ordering.map(|o| (o, offsets[offsets.len() - 1]));
+        let fog_at = (scene.depth_cue > 0.0).then(|| offsets[offsets.len() - 1]);
+        let index_at = offsets.len() - 1 - fog_at.is_some() as usize;
+        let ordering = ordering.map(|o| (o, offsets[index_at]));
         drop(index_room);
         let (buffer_bytes, vertex_count, bytes_per_tet, tets, decode) = (
             lay.bytes() as u64,
@@ -210,13 +208,11 @@ impl<'g> LegacyRenderer<'g> {
             defines.push(("COMPONENT_SELECT_SLT".into(), "1".into()));
         }
         if scene.depth_cue > 0.0 {
+            // The fog block follows the textures and lights.
+            let binding = 1 + table.texture.is_some() as usize + lights_at.is_some() as usize;
             defines.push(("DEPTH_CUE".into(), "1".into()));
+            defines.push(("FOG_BINDING".into(), binding.to_string()));
         }
-        let push_bytes = if scene.depth_cue > 0.0 {
-            std::mem::size_of::<PushCued>()
-        } else {
-            std::mem::size_of::<Push>()
-        };
         let (vert, frag) = glsl::compile_pair("legacy", &defines)?;
         let mut b = Bindings::default();
         b.push(Binding::Texture(&min_texture));
@@ -228,9 +224,16 @@ impl<'g> LegacyRenderer<'g> {
                 range: std::mem::size_of::<Lighting>() as u64,
             });
         }
+        if let Some(offset) = fog_at {
+            b.push(Binding::Uniform {
+                buffer: &buffer,
+                offset,
+                range: std::mem::size_of::<Fog>() as u64,
+            });
+        }
         let desc = PipelineDesc {
             vertex_bindings: &bindings,
-            ..pass_desc(&vert, &frag, model, &b.kinds, push_bytes)
+            ..pass_desc(&vert, &frag, model, &b.kinds, std::mem::size_of::<Push>())
         };
         let pipeline = gpu.create_pipeline(&desc, &target, &b.resources)?;
         drop(b);
@@ -254,6 +257,7 @@ impl<'g> LegacyRenderer<'g> {
             vertex_count,
             ordering,
             depth_cue: scene.depth_cue,
+            fog_at,
             stats: GpuStats {
                 tets,
                 bytes_per_tet: bytes_per_tet as f64,
@@ -324,20 +328,20 @@ impl<'g> LegacyRenderer<'g> {
         v
     }
 
-    /// The push-constant bytes of a frame (with the fog constants when cued).
-    fn push_bytes(&self, camera: &Camera) -> Result<Vec<u8>> {
-        let base = self.push_constants(camera)?;
-        if self.depth_cue <= 0.0 {
-            return Ok(bytemuck::bytes_of(&base).to_vec());
-        }
+    /// Depth cueing: the frame's fog constants written into the buffer.
+    fn write_fog(&mut self, camera: &Camera) -> Result<()> {
+        let Some(offset) = self.fog_at else {
+            return Ok(());
+        };
         let view = camera.view(self.target.width as usize, self.target.height as usize)?;
         let d = -view.frame.w;
         let z0 = (self.decode.origin - view.frame.eye).dot(d);
-        let cued = PushCued {
-            base,
-            fog: glam::Vec4::new(self.depth_cue as f32, z0 as f32, 0.0, 0.0),
+        let fog = Fog {
+            cz: glam::Vec4::new(self.depth_cue as f32, z0 as f32, 0.0, 0.0),
         };
-        Ok(bytemuck::bytes_of(&cued).to_vec())
+        self.gpu
+            .write_buffer(&mut self.buffer, offset, bytemuck::bytes_of(&fog))?;
+        Ok(())
     }
 
     /// Sorts the cells for `camera` and writes their 12 vertex indices each,
@@ -400,13 +404,15 @@ impl<'g> LegacyRenderer<'g> {
 impl RenderPath for LegacyRenderer<'_> {
     /// Draws one frame for `camera` (orthographic only); returns the GPU draw time (ms).
     fn draw(&mut self, camera: &Camera) -> Result<f64> {
-        let push = self.push_bytes(camera)?;
+        let push = self.push_constants(camera)?;
+        self.write_fog(camera)?;
         self.write_order(camera)?;
         let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.position_arrays]
             .iter()
             .map(|&o| (&self.buffer, o))
             .collect();
-        self.draw_all(&self.pipeline, &arrays, clear_for(self.model), &push, true)
+        let push = bytemuck::bytes_of(&push);
+        self.draw_all(&self.pipeline, &arrays, clear_for(self.model), push, true)
     }
 
     fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {

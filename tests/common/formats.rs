@@ -52,6 +52,44 @@ pub fn cube_tets() -> (Vec<[f64; 3]>, Vec<[u32; 4]>) {
     (pts, tets)
 }
 
+/// Unit cubes at integer lattice positions `cells` (each split into the 6 Kuhn
+/// tets of [`cube_tets`], corners shared between touching cubes), with the
+/// point scalar `scalar(x, y, z)`: an ASCII legacy VTK file. Cubes that share
+/// no corner make separate components; a U of cubes makes a non-convex mesh.
+pub fn blocks_vtk(cells: &[[usize; 3]], scalar: impl Fn([f64; 3]) -> f64) -> String {
+    let dims = [0, 1, 2].map(|a| cells.iter().map(|c| c[a]).max().unwrap_or(0) + 2);
+    let idx = |i: usize, j: usize, k: usize| (k * dims[1] * dims[0] + j * dims[0] + i) as u32;
+    let mut pts = Vec::new();
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                pts.push([i as f64, j as f64, k as f64]);
+            }
+        }
+    }
+    let (_, local) = cube_tets();
+    let mut tets = Vec::new();
+    for c in cells {
+        let corner = |v: u32| {
+            idx(
+                c[0] + (v & 1) as usize,
+                c[1] + ((v >> 1) & 1) as usize,
+                c[2] + ((v >> 2) & 1) as usize,
+            )
+        };
+        for t in &local {
+            tets.push(t.map(corner));
+        }
+    }
+    // Points no cube uses stay in the file: readers must not care.
+    let s: Vec<f64> = pts.iter().map(|&p| scalar(p)).collect();
+    ascii_vtk_tets(&pts, &tets, &s)
+}
+
+/// A U of five unit cubes on a 4×3×2 lattice: rays along x at 1 < y < 2
+/// cross one arm, the gap, and the other arm.
+pub const U_CELLS: [[usize; 3]; 5] = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [2, 1, 0]];
+
 /// `lin = x + 2y + 3z` at the given points.
 pub fn lin(pts: &[[f64; 3]]) -> Vec<f64> {
     pts.iter().map(|p| p[0] + 2.0 * p[1] + 3.0 * p[2]).collect()

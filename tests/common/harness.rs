@@ -571,6 +571,7 @@ fn run_case(kind: Kind, files: &[PathBuf]) -> Result<(), CaseError> {
                 1.0,
                 8,
                 f64::MAX,
+                0.0,
             );
             match t {
                 Some(t) if t.values.iter().any(|v| !v.is_finite()) => {

@@ -1,0 +1,334 @@
+//! Sorted emission–absorption (`volume`, paper §5) on both GPU paths and depth
+//! cueing on every path: closed forms (a constant-colour box, `C = c(1 − T)`;
+//! a depth-cued slab), the reference, a non-convex mesh where the unsorted
+//! image is wrong and the sorted one right, two components one behind the
+//! other, the camera inside, and the bad input of the flags.
+
+mod common;
+use cellproj::image::Image;
+use cellproj::scene::SceneSettings;
+use common::*;
+
+/// Relative RMSE of the RGB of `a` against `b` (over all pixels).
+fn rel_rmse(a: &Image, b: &Image) -> f64 {
+    let (mut se, mut ss) = (0.0, 0.0);
+    for (p, q) in a.data.iter().zip(&b.data) {
+        for c in 0..3 {
+            let d = p[c] as f64 - q[c] as f64;
+            se += d * d;
+            ss += (q[c] as f64).powi(2);
+        }
+    }
+    (se / ss.max(1e-300)).sqrt()
+}
+
+fn volume(name: &str, path: &str, view: [f64; 2], sort: Option<&str>) -> SceneSettings {
+    SceneSettings {
+        density: Some(12.0),
+        sort: sort.map(String::from),
+        ..synth(name, path, "volume", 64, view)
+    }
+}
+
+#[test]
+fn a_constant_colour_box_is_c_times_one_minus_t() {
+    // TF constant (c, a): C = c·(1 − exp(−k·a·l)), A = 1 − exp(−k·a·l), in any order.
+    let (c, a, k) = ([0.9, 0.5, 0.2], 0.8, 2.5);
+    let tf = format!(
+        "0,{0},{1},{2},{a};10,{0},{1},{2},{a}",
+        c[0], c[1], c[2]
+    );
+    for path in ["legacy", "modern"] {
+        for sort in ["mpvo", "none"] {
+            let out = render(SceneSettings {
+                tf: Some(cellproj::scene::TfSetting::Spec(tf.clone())),
+                tf_range: None,
+                density: Some(k),
+                sort: Some(sort.into()),
+                ..synth("cube:4", path, "volume", 64, [30.0, 20.0])
+            });
+            let cam = out.report.camera.unwrap();
+            let chord = cube_thickness(&cam, 64, 64);
+            let mut worst: f64 = 0.0;
+            for (px, l) in out.image.data.iter().zip(&chord) {
+                let alpha = 1.0 - (-k * a * l).exp();
+                for ch in 0..3 {
+                    worst = worst.max((px[ch] as f64 - c[ch] * alpha).abs());
+                }
+                worst = worst.max((px[3] as f64 - alpha).abs());
+            }
+            // The legacy path's l comes from the 8-bit minimum texture.
+            let bound = if path == "modern" { 2e-3 } else { 2e-2 };
+            assert!(worst < bound, "{path} {sort}: max error {worst}");
+        }
+    }
+}
+
+#[test]
+fn sorted_volume_matches_the_reference_on_a_convex_mesh() {
+    for view in [[30.0, 20.0], [200.0, -30.0]] {
+        let reference = render(volume("sphere:10", "reference", view, None));
+        for path in ["modern", "legacy"] {
+            let mpvo = render(volume("sphere:10", path, view, Some("mpvo")));
+            let e = rel_rmse(&mpvo.image, &reference.image);
+            let bound = if path == "modern" { 1e-3 } else { 5e-3 };
+            assert!(e < bound, "{path} {view:?} mpvo: rel RMSE {e}");
+            assert!(
+                mpvo.report.notes.iter().any(|n| n.contains("sort mpvo")),
+                "{:?}",
+                mpvo.report.notes
+            );
+            assert!(
+                mpvo.report.cpu_ms.as_ref().unwrap().contains_key("sort"),
+                "the sort is timed as its own pass"
+            );
+        }
+    }
+    // The default is MPVO, and a convex mesh says it is exact.
+    let out = render(volume("cube:6", "modern", [30.0, 20.0], None));
+    assert!(
+        out.report
+            .notes
+            .iter()
+            .any(|n| n.contains("sort mpvo (the default") && n.contains("convex")),
+        "{:?}",
+        out.report.notes
+    );
+}
+
+/// Renders the mesh file `mesh` as volume with `sort` from `view`.
+fn file_volume(mesh: &std::path::Path, path: &str, view: [f64; 2], sort: &str) -> Image {
+    render(SceneSettings {
+        mesh: Some(mesh.to_path_buf()),
+        path: Some(path.into()),
+        model: Some("volume".into()),
+        size: Some("96x72".into()),
+        view: Some(view),
+        density: Some(3.0),
+        sort: Some(sort.into()),
+        ..Default::default()
+    })
+    .image
+}
+
+/// Asserts, for each GPU path and view, that MPVO matches the reference and
+/// that the unsorted image is visibly wrong from at least one view.
+fn sorted_right_unsorted_wrong(mesh: &std::path::Path, views: &[[f64; 2]]) {
+    for path in ["modern", "legacy"] {
+        let mut worst_none: f64 = 0.0;
+        for &view in views {
+            let reference = render(SceneSettings {
+                path: Some("reference".into()),
+                ..SceneSettings {
+                    mesh: Some(mesh.to_path_buf()),
+                    model: Some("volume".into()),
+                    size: Some("96x72".into()),
+                    view: Some(view),
+                    density: Some(3.0),
+                    ..Default::default()
+                }
+            });
+            let mpvo = rel_rmse(&file_volume(mesh, path, view, "mpvo"), &reference.image);
+            let none = rel_rmse(&file_volume(mesh, path, view, "none"), &reference.image);
+            eprintln!("{path} {view:?}: mpvo {mpvo:.2e}, none {none:.2e}");
+            let bound = if path == "modern" { 2e-3 } else { 1e-2 };
+            assert!(mpvo < bound, "{path} {view:?}: mpvo rel RMSE {mpvo}");
+            worst_none = worst_none.max(none);
+        }
+        assert!(
+            worst_none > 0.05,
+            "{path}: unsorted should be visibly wrong somewhere ({worst_none})"
+        );
+    }
+}
+
+#[test]
+fn a_non_convex_mesh_is_sorted_right_and_unsorted_wrong() {
+    let d = tmp();
+    let mesh = write(
+        d.path(),
+        "u.vtk",
+        blocks_vtk(&U_CELLS, |p| p[1] + 0.25 * p[0] + 0.5 * p[2]),
+    );
+    sorted_right_unsorted_wrong(&mesh, &[[90.0, 15.0], [270.0, -15.0]]);
+    // The report names the mesh non-convex.
+    let out = render(SceneSettings {
+        mesh: Some(mesh.clone()),
+        path: Some("modern".into()),
+        model: Some("volume".into()),
+        size: Some("32x32".into()),
+        ..Default::default()
+    });
+    assert!(
+        out.report
+            .notes
+            .iter()
+            .any(|n| n.contains("not convex") && n.contains("concave")),
+        "{:?}",
+        out.report.notes
+    );
+}
+
+#[test]
+fn two_components_one_behind_the_other() {
+    let d = tmp();
+    // Two cubes on the z axis with a gap of one between them.
+    let mesh = write(
+        d.path(),
+        "two.vtk",
+        blocks_vtk(&[[0, 0, 0], [0, 0, 2]], |p| p[2] + 0.3 * p[0]),
+    );
+    sorted_right_unsorted_wrong(&mesh, &[[10.0, 10.0], [190.0, -10.0]]);
+    let out = render(SceneSettings {
+        mesh: Some(mesh.clone()),
+        path: Some("legacy".into()),
+        model: Some("volume".into()),
+        size: Some("32x32".into()),
+        ..Default::default()
+    });
+    assert!(
+        out.report
+            .notes
+            .iter()
+            .any(|n| n.contains("2 separate components")),
+        "{:?}",
+        out.report.notes
+    );
+}
+
+#[test]
+fn the_modern_path_composites_from_inside() {
+    let inside = |path: &str| SceneSettings {
+        eye: Some([0.5, 0.45, 0.55]),
+        target: Some([0.0, 0.2, 0.0]),
+        up: Some([0.0, 1.0, 0.0]),
+        fov: Some(80.0),
+        view: None,
+        ..volume("cube:6", path, [0.0, 0.0], None)
+    };
+    let reference = render(inside("reference"));
+    let out = render(inside("modern"));
+    let e = rel_rmse(&out.image, &reference.image);
+    assert!(e < 2e-3, "rel RMSE {e}");
+    assert!(
+        out.report
+            .notes
+            .iter()
+            .any(|n| n.contains("cut by the near plane")),
+        "{:?}",
+        out.report.notes
+    );
+}
+
+#[test]
+fn depth_cue_of_thickness_is_the_integral_of_the_weight() {
+    // Orthographic: z is the ray parameter from the image plane; along a ray
+    // with chord [t0, t1] the cued thickness is (e^{−C t0} − e^{−C t1})/C.
+    let c = 0.9;
+    let view = [30.0, 20.0];
+    let reference = render(SceneSettings {
+        depth_cue: Some(c),
+        ..synth("cube:4", "reference", "thickness", 48, view)
+    });
+    let cam = reference.report.camera.unwrap();
+    let v = cam.view(48, 48).unwrap();
+    let truth: Vec<f64> = (0..48 * 48)
+        .map(|k| {
+            let (o, d) = v.ray(k % 48, k / 48);
+            box_chord(o, d, glam::DVec3::ZERO, glam::DVec3::ONE)
+                .map(|(a, b)| ((-c * a).exp() - (-c * b).exp()) / c)
+                .unwrap_or(0.0)
+        })
+        .collect();
+    let (_, max) = rel_errors(&reference.image, &truth, 0.05);
+    assert!(max < 1e-6, "reference: {max}");
+    let modern = render(SceneSettings {
+        depth_cue: Some(c),
+        ..synth("cube:4", "modern", "thickness", 48, view)
+    });
+    let (_, max) = rel_errors(&modern.image, &truth, 0.05);
+    assert!(max < 1e-4, "modern: {max}");
+    // The legacy fog weights each segment at its entry: within C·l of the truth.
+    let legacy = render(SceneSettings {
+        depth_cue: Some(c),
+        ..synth("cube:4", "legacy", "thickness", 48, view)
+    });
+    let (median, _) = rel_errors(&legacy.image, &truth, 0.05);
+    assert!(median < 0.2, "legacy: {median}");
+    assert!(legacy.report.notes.iter().any(|n| n.contains("fog")));
+}
+
+#[test]
+fn depth_cue_on_every_model_follows_the_reference() {
+    // Each model with a depth cue against the exact reference; volume's cue
+    // is exact in the table, the others per segment (bounds from docs/results.md).
+    let iso = Some(vec![[0.6, 0.9, 0.5, 0.2]]);
+    for (model, modern_bound, legacy_bound) in [
+        ("volume", 5e-4, 5e-3),
+        ("emission", 2e-3, 0.06),
+        ("absorption", 5e-4, 0.04),
+        ("mip", 0.1, 0.1),
+        ("iso", 1e-4, 0.12),
+    ] {
+        let s = |path: &str| SceneSettings {
+            depth_cue: Some(0.5),
+            density: Some(3.0),
+            isovalues: iso.clone(),
+            ..synth("sphere:8", path, model, 48, [40.0, 25.0])
+        };
+        let reference = render(s("reference"));
+        let plain = render(SceneSettings {
+            depth_cue: None,
+            ..s("reference")
+        });
+        let cue_effect = rel_rmse(&plain.image, &reference.image);
+        assert!(cue_effect > 0.05, "{model}: the cue should change the image ({cue_effect})");
+        for (path, bound) in [("modern", modern_bound), ("legacy", legacy_bound)] {
+            let out = render(s(path));
+            let e = rel_rmse(&out.image, &reference.image);
+            eprintln!("{model} {path}: rel RMSE {e:.2e} (cue changes the image by {cue_effect:.2e})");
+            assert!(e < bound, "{model} {path}: rel RMSE {e}");
+        }
+    }
+}
+
+#[test]
+fn bad_sort_and_depth_cue_flags_exit_2() {
+    for (args, says) in [
+        (vec!["--sort", "bogus"], "--sort 'bogus'"),
+        (vec!["--sort-device", "tpu"], "--sort-device 'tpu'"),
+        (vec!["--depth-cue=-1"], "--depth-cue -1"),
+        (vec!["--depth-cue", "nan"], "--depth-cue"),
+        (
+            vec!["--path", "modern", "--integration", "analytic"],
+            "volume",
+        ),
+    ] {
+        let mut a = vec![
+            "render",
+            "--synthetic",
+            "cube:2",
+            "--model",
+            "volume",
+            "--size",
+            "8x8",
+        ];
+        a.extend(args.iter());
+        let r = run(&a);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
+    }
+    // A model that needs no order says the sort is ignored.
+    let out = render(SceneSettings {
+        sort: Some("centroid".into()),
+        ..synth("cube:2", "modern", "emission", 8, [0.0, 0.0])
+    });
+    assert!(
+        out.report
+            .notes
+            .iter()
+            .any(|n| n.contains("--sort centroid") && n.contains("nothing is sorted")),
+        "{:?}",
+        out.report.notes
+    );
+}
