@@ -97,7 +97,14 @@ fn sweep_grid_covers_every_knob_once() {
         .iter()
         .any(|c| c.flags().contains("--iso-thicken 0 ") || c.flags().ends_with("--iso-thicken 0")));
     assert!(iso.iter().any(|c| c.flags() == "--path modern"));
-    for c in g.iter().chain(&iso) {
+    let volume = sweep::grid_for(Model::Volume);
+    for sort in ["mpvo", "centroid", "none"] {
+        for path in ["legacy", "modern"] {
+            let want = format!("--path {path} --sort {sort}");
+            assert!(volume.iter().any(|c| c.flags() == want), "{want}");
+        }
+    }
+    for c in g.iter().chain(&iso).chain(&volume) {
         let mut typed = Scene::resolve(SceneSettings::default()).unwrap();
         for k in &c.knobs {
             k.apply(&mut typed);
@@ -281,4 +288,42 @@ fn tiny_sweep_compares_with_the_reference() {
             c.label
         );
     }
+}
+
+#[test]
+fn sorted_volume_rows_time_the_sort_as_part_of_the_frame() {
+    std::env::set_var("CELLPROJ_VALIDATION", "1");
+    let spec = BenchSpec {
+        scenes: vec![Scene::resolve(SceneSettings {
+            synthetic: Some("sphere:6".into()),
+            ..Default::default()
+        })
+        .unwrap()],
+        paths: vec![BenchPath::LegacyI16, BenchPath::Modern],
+        models: vec![Model::Volume, Model::Emission],
+        sizes: vec![(32, 32)],
+        memories: vec![MemoryKind::Device],
+        frames: 2,
+        warmup: 1,
+        ceiling: false,
+        device: None,
+    };
+    let r = cellproj::bench::run(&spec, |_, _, _| {}).unwrap();
+    assert_eq!(r.rows.len(), 4);
+    for row in &r.rows {
+        if row.model == "volume" {
+            let sort = row.sort_ms_median.expect("volume rows time their sort");
+            let share = row.sort_share.unwrap();
+            assert!(sort > 0.0 && share > 0.0 && share < 1.0, "{row:?}");
+            // tets/s counts the whole frame: the draw and the sort.
+            let frame_s = (row.draw_ms_median + sort) / 1e3;
+            assert!((row.tets_per_s - row.tets as f64 / frame_s).abs() < 1e-6 * row.tets_per_s);
+        } else {
+            assert!(
+                row.sort_ms_median.is_none(),
+                "emission sorts nothing: {row:?}"
+            );
+        }
+    }
+    assert!(r.markdown().contains("sort ms (share)"));
 }

@@ -34,10 +34,7 @@ fn volume(name: &str, path: &str, view: [f64; 2], sort: Option<&str>) -> SceneSe
 fn a_constant_colour_box_is_c_times_one_minus_t() {
     // TF constant (c, a): C = c·(1 − exp(−k·a·l)), A = 1 − exp(−k·a·l), in any order.
     let (c, a, k) = ([0.9, 0.5, 0.2], 0.8, 2.5);
-    let tf = format!(
-        "0,{0},{1},{2},{a};10,{0},{1},{2},{a}",
-        c[0], c[1], c[2]
-    );
+    let tf = format!("0,{0},{1},{2},{a};10,{0},{1},{2},{a}", c[0], c[1], c[2]);
     for path in ["legacy", "modern"] {
         for sort in ["mpvo", "none"] {
             let out = render(SceneSettings {
@@ -282,11 +279,16 @@ fn depth_cue_on_every_model_follows_the_reference() {
             ..s("reference")
         });
         let cue_effect = rel_rmse(&plain.image, &reference.image);
-        assert!(cue_effect > 0.05, "{model}: the cue should change the image ({cue_effect})");
+        assert!(
+            cue_effect > 0.05,
+            "{model}: the cue should change the image ({cue_effect})"
+        );
         for (path, bound) in [("modern", modern_bound), ("legacy", legacy_bound)] {
             let out = render(s(path));
             let e = rel_rmse(&out.image, &reference.image);
-            eprintln!("{model} {path}: rel RMSE {e:.2e} (cue changes the image by {cue_effect:.2e})");
+            eprintln!(
+                "{model} {path}: rel RMSE {e:.2e} (cue changes the image by {cue_effect:.2e})"
+            );
             assert!(e < bound, "{model} {path}: rel RMSE {e}");
         }
     }
@@ -331,4 +333,42 @@ fn bad_sort_and_depth_cue_flags_exit_2() {
         "{:?}",
         out.report.notes
     );
+}
+
+#[test]
+fn the_device_centroid_sort_draws_the_cpu_order() {
+    for path in ["legacy", "modern"] {
+        let s = |device: &str| SceneSettings {
+            sort_device: Some(device.into()),
+            ..volume("sphere:8", path, [200.0, -30.0], Some("centroid"))
+        };
+        let cpu = render(s("cpu"));
+        let gpu = render(s("gpu"));
+        assert!(
+            gpu.report.gpu_ms.as_ref().unwrap().contains_key("sort"),
+            "the device sort is timed on the GPU: {:?}",
+            gpu.report.gpu_ms
+        );
+        assert!(cpu.report.cpu_ms.as_ref().unwrap().contains_key("sort"));
+        assert_eq!(
+            cpu.image.data, gpu.image.data,
+            "{path}: the same order, the same image"
+        );
+    }
+    // MPVO is a topological sort: it does not run on the device.
+    let r = run(&[
+        "render",
+        "--synthetic",
+        "cube:2",
+        "--model",
+        "volume",
+        "--size",
+        "8x8",
+        "--sort",
+        "mpvo",
+        "--sort-device",
+        "gpu",
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("only the centroid sort"), "{}", r.stderr);
 }

@@ -115,6 +115,11 @@ pub struct BenchRow {
     pub fragments_per_tet: Option<f64>,
     /// Fragment-shader invocations per second of draw time (median frame).
     pub fragments_per_s: Option<f64>,
+    /// The frame's passes besides the draw (visibility sort, order upload),
+    /// median ms; counted in `tets_per_s`.
+    pub sort_ms_median: Option<f64>,
+    /// The sort's share of the frame (median sort / (median draw + median sort)).
+    pub sort_share: Option<f64>,
     /// Why this configuration could not run (a device limit, say); the numbers are then NaN.
     pub error: Option<String>,
 }
@@ -162,11 +167,12 @@ fn row(
     path: &str,
     memory: MemoryKind,
     stats: &PathStats,
-    gpu: &[f64],
-    wall: &[f64],
-    fragments: &[f64],
+    frames: &Frames,
 ) -> BenchRow {
+    let (gpu, wall, fragments) = (&frames.draw[..], &frames.wall[..], &frames.fragments[..]);
+    let sort = (!frames.extra.is_empty()).then(|| stats::median(&frames.extra));
     let med = stats::median(gpu);
+    let frame_ms = med + sort.unwrap_or(0.0);
     let frags = (!fragments.is_empty()).then(|| stats::median(fragments));
     let wmed = stats::median(wall);
     let preprocess_ms = stats.preprocess_ms();
@@ -183,8 +189,8 @@ fn row(
         draw_ms_max: stats::max(gpu),
         wall_ms_median: wmed,
         fps: 1e3 / wmed,
-        tets_per_s: stats.tets as f64 / (med / 1e3),
-        mb_per_s: stats.buffer_bytes as f64 / 1e6 / (med / 1e3),
+        tets_per_s: stats.tets as f64 / (frame_ms / 1e3),
+        mb_per_s: stats.buffer_bytes as f64 / 1e6 / (frame_ms / 1e3),
         bytes_per_tet: stats.bytes_per_tet,
         buffer_bytes: stats.buffer_bytes,
         device_local: stats.device_local,
@@ -195,25 +201,39 @@ fn row(
         of_ceiling: None,
         fragments_per_tet: frags.map(|f| f / stats.tets.max(1) as f64),
         fragments_per_s: frags.map(|f| f / (med / 1e3)),
+        sort_ms_median: sort,
+        sort_share: sort.map(|x| x / frame_ms),
         error: None,
     }
 }
 
-/// Times frames of `draw` and gathers each timed frame's fragment count.
+/// One configuration's timed frames: draw ms (GPU), wall ms, fragment counts,
+/// and the ms of the passes besides the draw (empty when there are none).
+#[derive(Default)]
+struct Frames {
+    draw: Vec<f64>,
+    wall: Vec<f64>,
+    fragments: Vec<f64>,
+    extra: Vec<f64>,
+}
+
+/// Times frames of `draw`, which returns the draw ms and the ms of the frame's
+/// other passes (if any), and gathers each timed frame's fragment count.
 fn measure(
     session: &Session,
-    draw: &mut dyn FnMut(&Camera) -> Result<f64>,
+    draw: &mut dyn FnMut(&Camera) -> Result<(f64, Option<f64>)>,
     bounds: [f64; 6],
     warmup: usize,
     frames: usize,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
-    let mut fragments = Vec::new();
+) -> Result<Frames> {
+    let (mut fragments, mut extra) = (Vec::new(), Vec::new());
     let (gpu, wall) = time_frames(
         &mut |c| {
-            let ms = draw(c)?;
+            let (ms, more) = draw(c)?;
             if let Some(f) = session.opened().and_then(|g| g.last_fragments()) {
                 fragments.push(f as f64);
             }
+            extra.extend(more);
             Ok(ms)
         },
         bounds,
@@ -221,8 +241,21 @@ fn measure(
         frames,
     )?;
     // The timed frames are the last ones.
-    let timed = fragments.split_off(fragments.len().saturating_sub(frames));
-    Ok((gpu, wall, timed))
+    let last = |v: &mut Vec<f64>| v.split_off(v.len().saturating_sub(frames));
+    Ok(Frames {
+        draw: gpu,
+        wall,
+        fragments: last(&mut fragments),
+        extra: last(&mut extra),
+    })
+}
+
+/// A path's frame: the draw's ms and the sum of its other passes (the sort).
+fn frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<(f64, Option<f64>)> {
+    let ms = r.draw(c)?;
+    let passes = r.frame_passes();
+    let extra = (!passes.is_empty()).then(|| passes.iter().map(|p| p.1).sum());
+    Ok((ms, extra))
 }
 
 /// The row of a configuration the device cannot run, with the reason.
@@ -243,7 +276,12 @@ fn failed_row(scene: &Scene, path: &str, memory: MemoryKind, tets: usize, why: S
         preprocess: vec![("none", f64::NAN, false)],
         notes: Vec::new(),
     };
-    let mut x = row(scene, path, memory, &stats, &[f64::NAN], &[f64::NAN], &[]);
+    let nan = Frames {
+        draw: vec![f64::NAN],
+        wall: vec![f64::NAN],
+        ..Default::default()
+    };
+    let mut x = row(scene, path, memory, &stats, &nan);
     x.error = Some(why);
     x
 }
@@ -292,16 +330,15 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         );
                         let measured = (|| {
                             let mut r = render::build(&session, &scene, &prep)?;
-                            let (gpu, wall, frags) = measure(
+                            let frames = measure(
                                 &session,
-                                &mut |c| r.draw(c),
+                                &mut |c| frame(r.as_mut(), c),
                                 bounds,
                                 spec.warmup,
                                 spec.frames,
                             )?;
                             session.check_validation()?;
-                            let x =
-                                row(&scene, path.name(), memory, &r.stats(), &gpu, &wall, &frags);
+                            let x = row(&scene, path.name(), memory, &r.stats(), &frames);
                             Ok::<_, Error>((r, x))
                         })();
                         let mut r = match measured {
@@ -335,18 +372,19 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         let mut ceiling = |c: &Camera| {
                             r.draw_ceiling(c)
                                 .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))
+                                .map(|ms| (ms, None))
                         };
                         if ceiling(&prep.camera).is_err() {
                             continue; // a path without a ceiling pass: the next may have one
                         }
-                        let (gpu, wall, frags) =
+                        let frames =
                             measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
                         let mut stats = r.stats();
                         // The ceiling reads the positions only: 16 bytes per vertex.
                         stats.bytes_per_tet = 16.0 * 12.0;
                         stats.buffer_bytes = stats.tets as u64 * 16 * 12;
                         stats.preprocess.clear();
-                        let mut c = row(&scene, "ceiling", memory, &stats, &gpu, &wall, &frags);
+                        let mut c = row(&scene, "ceiling", memory, &stats, &frames);
                         c.model = "pass-through".into();
                         c.preprocess_ms = 0.0;
                         c.of_ceiling = Some(1.0);
@@ -378,7 +416,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
     })
 }
 
-pub const HEADER: [&str; 16] = [
+pub const HEADER: [&str; 17] = [
     "scene",
     "cells",
     "path",
@@ -390,6 +428,7 @@ pub const HEADER: [&str; 16] = [
     "MB/sec",
     "B/tet",
     "draw ms (median, min–max)",
+    "sort ms (share)",
     "of ceiling",
     "frags/tet",
     "preprocess tets/s",
@@ -415,7 +454,7 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                 },
             ];
             let measured = if x.error.is_some() {
-                vec!["–".to_string(); 9]
+                vec!["–".to_string(); 10]
             } else {
                 vec![
                     format!("{:.2}", x.fps),
@@ -426,6 +465,10 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                         "{:.1} ({:.1}–{:.1})",
                         x.draw_ms_median, x.draw_ms_min, x.draw_ms_max
                     ),
+                    match (x.sort_ms_median, x.sort_share) {
+                        (Some(m), Some(f)) => format!("{m:.2} ({:.0}%)", 100.0 * f),
+                        _ => "–".into(),
+                    },
                     x.of_ceiling
                         .map(|c| format!("{:.0}%", 100.0 * c))
                         .unwrap_or_else(|| "–".into()),

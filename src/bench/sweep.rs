@@ -26,6 +26,8 @@ pub enum Knob {
     Faithful,
     /// The isosurface table's thickening, texels.
     IsoThicken(f64),
+    /// The visibility sort of `volume`.
+    Sort(crate::render::options::Sort),
 }
 
 impl Knob {
@@ -43,6 +45,7 @@ impl Knob {
             Knob::Integration(i) => ("integration", i.name().into()),
             Knob::Faithful => ("faithful", String::new()),
             Knob::IsoThicken(t) => ("iso-thicken", t.to_string()),
+            Knob::Sort(x) => ("sort", x.name().into()),
         }
     }
     /// Sets the knob on a scene.
@@ -60,6 +63,7 @@ impl Knob {
             Knob::Integration(i) => k.integration = Some(i),
             Knob::Faithful => k.set_faithful(),
             Knob::IsoThicken(t) => k.iso_thicken = t,
+            Knob::Sort(x) => k.sort = Some(x),
         }
     }
 }
@@ -85,13 +89,45 @@ impl Config {
     }
 }
 
-/// The grid for a model: isosurfaces have their own (`iso_grid`).
+/// The grid for a model: isosurfaces and sorted volume have their own.
 pub fn grid_for(model: crate::optics::Model) -> Vec<Config> {
-    if model == crate::optics::Model::Iso {
-        iso_grid()
-    } else {
-        grid()
+    match model {
+        crate::optics::Model::Iso => iso_grid(),
+        crate::optics::Model::Volume => volume_grid(),
+        _ => grid(),
     }
+}
+
+/// The sorted-volume grid: each sort on each path, then the 3D table's
+/// resolution and the minimum texture's with the default sort.
+pub fn volume_grid() -> Vec<Config> {
+    use crate::render::options::Sort as S;
+    use Knob::*;
+    let mut out = Vec::new();
+    for (name, p) in [
+        ("legacy", &render::legacy::PATH),
+        ("modern", &render::modern::PATH),
+    ] {
+        for sort in [S::Mpvo, S::Centroid, S::None] {
+            out.push(Config {
+                label: format!("{name} sort {}", sort.name()),
+                knobs: vec![Path(p), Sort(sort)],
+            });
+        }
+        for n in [32, 64, 256] {
+            out.push(Config {
+                label: format!("{name} mpvo table {n}"),
+                knobs: vec![Path(p), Sort(S::Mpvo), Table(n)],
+            });
+        }
+    }
+    for n in [64, 256] {
+        out.push(Config {
+            label: format!("legacy mpvo min-texture {n}"),
+            knobs: vec![Path(&render::legacy::PATH), Sort(S::Mpvo), MinTexture(n)],
+        });
+    }
+    out
 }
 
 /// The isosurface grid: the legacy path's thickening 0…4 texels, its table's
@@ -288,7 +324,16 @@ pub fn run(
             k.apply(&mut scene);
         }
         let mut r = render::build(&session, &scene, &prep)?;
-        let (gpu, _) = time_frames(&mut |cam| r.draw(cam), bounds, warmup, frames)?;
+        // A frame is the draw and its other passes (the visibility sort).
+        let (gpu, _) = time_frames(
+            &mut |cam| {
+                let ms = r.draw(cam)?;
+                Ok(ms + r.frame_passes().iter().map(|p| p.1).sum::<f64>())
+            },
+            bounds,
+            warmup,
+            frames,
+        )?;
         // The compared image is of the scene's own camera.
         r.draw(&prep.camera)?;
         let (img, _) = r.read()?;

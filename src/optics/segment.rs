@@ -172,13 +172,7 @@ pub fn emission_cued(
             tol,
             48,
         );
-        let a = adaptive_simpson3(
-            &|y| [k * at(y)[3] * cue(x0 + y), 0.0, 0.0],
-            0.0,
-            h,
-            tol,
-            48,
-        );
+        let a = adaptive_simpson3(&|y| [k * at(y)[3] * cue(x0 + y), 0.0, 0.0], 0.0, h, tol, 48);
         for i in 0..3 {
             acc[i] += rgb[i];
         }

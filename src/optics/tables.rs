@@ -311,7 +311,17 @@ mod tests {
     #[test]
     fn absorption_table_is_3d_and_starts_transparent() {
         let tf = gray();
-        let t = Table::build(Model::Absorption, &tf, 1.0, [0.0, 1.0], 3.0, 5, f64::MAX, 0.0).unwrap();
+        let t = Table::build(
+            Model::Absorption,
+            &tf,
+            1.0,
+            [0.0, 1.0],
+            3.0,
+            5,
+            f64::MAX,
+            0.0,
+        )
+        .unwrap();
         assert_eq!(t.extent, [5, 5, 5]);
         // l = 0: transmittance 1 everywhere; it falls along l where a > 0.
         assert!(t.values[..5 * 5 * 4]
@@ -345,8 +355,8 @@ mod tests {
         let tf = TransferFunction::preset("cool-to-warm").expect("preset");
         for cue in [0.0, 0.7] {
             let n = 9;
-            let t = Table::build(Model::Volume, &tf, 3.0, [0.0, 1.0], 2.0, n, f64::MAX, cue)
-                .unwrap();
+            let t =
+                Table::build(Model::Volume, &tf, 3.0, [0.0, 1.0], 2.0, n, f64::MAX, cue).unwrap();
             assert_eq!(t.extent, [n, n, n]);
             let n = n as usize;
             for (i, j, kz) in [(0, 8, 8), (8, 0, 4), (3, 5, 1), (4, 4, 8), (2, 7, 0)] {
@@ -357,7 +367,11 @@ mod tests {
                 for ch in 0..3 {
                     let got = t.values[at + ch] as f64;
                     // Far below a half-float texel's rounding (~5e-4 relative).
-                    assert!((got - c[ch]).abs() < 1e-5, "({i},{j},{kz}) cue {cue} ch {ch}: {got} vs {}", c[ch]);
+                    assert!(
+                        (got - c[ch]).abs() < 1e-5,
+                        "({i},{j},{kz}) cue {cue} ch {ch}: {got} vs {}",
+                        c[ch]
+                    );
                 }
                 assert!((t.values[at + 3] as f64 - (1.0 - tr)).abs() < 1e-6);
             }
@@ -371,7 +385,10 @@ mod tests {
         let (k, l, c) = (2.0, 1.5, 0.8);
         let e = segment::emission_cued(&unit, k, 0.0, 1.0, l, 1e-13, &|x| (-c * x).exp());
         let want = k * segment::cued_length(l, c);
-        assert!(e.iter().all(|v| (v - want).abs() < 1e-10), "{e:?} vs {want}");
+        assert!(
+            e.iter().all(|v| (v - want).abs() < 1e-10),
+            "{e:?} vs {want}"
+        );
         assert!((segment::cued_length(l, c) - (1.0 - (-c * l).exp()) / c).abs() < 1e-15);
         assert_eq!(segment::cued_length(l, 0.0), l);
         // Depth-cued MIP of a ramp 0 → 1 over l: max of (x/l)·e^{−c x}, at x = 1/c.

@@ -278,9 +278,7 @@ impl Reference {
                 for s in segs {
                     let (sf, sb, l) = sample(s);
                     let w = at(s);
-                    let e = segment::emission_cued(&p.tf, k, sf, sb, l, tol, &|x| {
-                        (-c * x).exp()
-                    });
+                    let e = segment::emission_cued(&p.tf, k, sf, sb, l, tol, &|x| (-c * x).exp());
                     for i in 0..4 {
                         acc[i] += w * e[i];
                     }

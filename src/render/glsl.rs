@@ -18,6 +18,12 @@ const SOURCES: &[(&str, &str)] = &[
     ("ceiling.vert", include_str!("../../glsl/ceiling.vert")),
     ("lighting.glsl", include_str!("../../glsl/lighting.glsl")),
     ("ceiling.frag", include_str!("../../glsl/ceiling.frag")),
+    ("sort_keys.comp", include_str!("../../glsl/sort_keys.comp")),
+    ("bitonic.comp", include_str!("../../glsl/bitonic.comp")),
+    (
+        "sort_expand.comp",
+        include_str!("../../glsl/sort_expand.comp"),
+    ),
 ];
 
 /// The source of `name`, from `CELLPROJ_GLSL_DIR` if set, else the embedded copy.
@@ -44,6 +50,17 @@ pub fn compile_pair(
         compile(&src, &format!("{name}.vert"), Stage::Vertex, defines)?,
         compile(&src, &format!("{name}.frag"), Stage::Fragment, defines)?,
     ))
+}
+
+/// Compiles the compute shader `name` of `glsl/` with `defines`.
+pub fn compile_compute(name: &str, defines: &[(String, String)]) -> crate::error::Result<Vec<u32>> {
+    use crate::gpu::{shader::compile, ShaderSource, Stage};
+    compile(
+        &ShaderSource { lookup: &lookup },
+        name,
+        Stage::Compute,
+        defines,
+    )
 }
 
 /// The `MODEL_…` define selecting a model's variant.

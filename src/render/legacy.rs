@@ -9,6 +9,7 @@ use super::common::{
     check_model, clear_for, color_target, pass_desc, read_values, table_texture, Bindings,
     GpuStats, Lighting, Scales, Sphere,
 };
+use super::gpu_sort;
 use super::options::{ComponentSelect, Knobs};
 use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
@@ -144,13 +145,21 @@ impl<'g> LegacyRenderer<'g> {
             parts.push(bytemuck::bytes_of(l));
         }
         // Sorted volume: room for the frame's 12 indices per tet, in the same buffer.
-        let ordering = Ordering::of_scene(scene, &prep.mesh);
+        let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
         let index_room = match &ordering {
             Some(_) => vec![0u8; lay.vertex_count() as usize * 4],
             None => Vec::new(),
         };
+        // The device sort's pairs, when it sorts there.
+        let scratch = match &ordering {
+            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(lay.tets) as usize],
+            _ => Vec::new(),
+        };
         if ordering.is_some() {
             parts.push(&index_room);
+        }
+        if !scratch.is_empty() {
+            parts.push(&scratch);
         }
         // Depth cueing: the fog constants, a uniform in the same buffer.
         let fog = Fog::zeroed();
@@ -164,9 +173,27 @@ impl<'g> LegacyRenderer<'g> {
             lay.streams.iter().map(|s| s.binding.clone()).collect();
         let lights_at = (model == Model::Iso).then(|| offsets[lay.streams.len()]);
         let fog_at = (scene.depth_cue > 0.0).then(|| offsets[offsets.len() - 1]);
-        let index_at = offsets.len() - 1 - fog_at.is_some() as usize;
-        let ordering = ordering.map(|o| (o, offsets[index_at]));
+        let index_at =
+            offsets.len() - 1 - fog_at.is_some() as usize - (!scratch.is_empty()) as usize;
+        let mut ordering = ordering.map(|o| (o, offsets[index_at]));
+        if let Some((o, index_offset)) = ordering.as_mut().filter(|(o, _)| o.on_gpu) {
+            let positions = gpu::Binding::Storage {
+                buffer: &buffer,
+                offset: offsets[0],
+                range: lay.streams[0].data.len() as u64,
+            };
+            o.device_sort = Some(gpu_sort::GpuSort::new(
+                gpu,
+                gpu_sort::KeySource::LegacyPositions(positions),
+                &buffer,
+                (offsets[index_at + 1], scratch.len() as u64),
+                (*index_offset, index_room.len() as u64),
+                lay.tets,
+                layout::VERTICES_PER_TET as u32,
+            )?);
+        }
         drop(index_room);
+        drop(scratch);
         let (buffer_bytes, vertex_count, bytes_per_tet, tets, decode) = (
             lay.bytes() as u64,
             lay.vertex_count(),
@@ -351,6 +378,9 @@ impl<'g> LegacyRenderer<'g> {
             return Ok(());
         };
         let view = camera.view(self.target.width as usize, self.target.height as usize)?;
+        if ord.run_on_device(self.gpu, &view, self.decode.origin, Ok(()))? {
+            return Ok(());
+        }
         let order = ord.order(&view);
         let t0 = Instant::now();
         let per = layout::VERTICES_PER_TET as u32;
@@ -358,9 +388,9 @@ impl<'g> LegacyRenderer<'g> {
             .iter()
             .flat_map(|&slot| (0..per).map(move |k| slot * per + k))
             .collect();
-        ord.upload_ms = self
-            .gpu
-            .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&indices))?;
+        ord.upload_ms =
+            self.gpu
+                .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&indices))?;
         ord.write_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         Ok(())
     }

@@ -8,6 +8,7 @@
 
 pub mod common;
 pub mod glsl;
+pub mod gpu_sort;
 pub mod legacy;
 pub mod modern;
 pub mod options;
@@ -214,8 +215,13 @@ impl Report {
     pub fn add_passes(&mut self, passes: &[(&'static str, f64, bool)]) {
         let mut extra = 0.0;
         for &(name, ms, on_gpu) in passes {
-            let into = if on_gpu { &mut self.gpu_ms } else { &mut self.cpu_ms };
-            into.get_or_insert_with(BTreeMap::new).insert(name.into(), ms);
+            let into = if on_gpu {
+                &mut self.gpu_ms
+            } else {
+                &mut self.cpu_ms
+            };
+            into.get_or_insert_with(BTreeMap::new)
+                .insert(name.into(), ms);
             extra += ms;
         }
         if extra > 0.0 && self.tets_per_s > 0.0 {

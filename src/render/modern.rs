@@ -8,6 +8,7 @@ use super::common::{
     check_model, clear_for, color_target, pass_desc, read_values, table_texture, Bindings,
     GpuStats, Lighting, Scales, Sphere,
 };
+use super::gpu_sort;
 use super::options::{Integration, Knobs};
 use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
@@ -201,11 +202,19 @@ impl<'g> ModernRenderer<'g> {
             parts.push(&lay.linear);
         }
         // Sorted volume: room for the frame's order (a cell id per drawn slot).
-        let ordering = Ordering::of_scene(scene, &prep.mesh);
+        let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
         let order_room = match &ordering {
             Some(_) => vec![0u8; lay.drawn.len() * 4],
             None => Vec::new(),
         };
+        let scratch = match &ordering {
+            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(lay.drawn.len()) as usize],
+            _ => Vec::new(),
+        };
+        // The device sort's pairs first, then the order (the last part).
+        if !scratch.is_empty() {
+            parts.push(&scratch);
+        }
         if ordering.is_some() {
             parts.push(&order_room);
         }
@@ -231,11 +240,29 @@ impl<'g> ModernRenderer<'g> {
             .zip(&parts)
             .map(|(&o, p)| (o, p.len() as u64))
             .collect();
-        let ordering = match ordering {
+        let mut ordering = match ordering {
             Some(o) => ranges.pop().map(|r| (o, r)),
             None => None,
         };
+        let scratch_range = (!scratch.is_empty()).then(|| ranges.pop()).flatten();
+        if let (Some((o, order_range)), Some(pairs)) = (ordering.as_mut(), scratch_range) {
+            let storage = |(offset, range): (u64, u64)| Binding::Storage {
+                buffer: &buffer,
+                offset,
+                range,
+            };
+            o.device_sort = Some(gpu_sort::GpuSort::new(
+                gpu,
+                gpu_sort::KeySource::ModernPointsTets(storage(ranges[0]), storage(ranges[1])),
+                &buffer,
+                pairs,
+                *order_range,
+                lay.drawn.len(),
+                1,
+            )?);
+        }
         drop(order_room);
+        drop(scratch);
         let tets_cpu: Vec<[u32; 4]> = lay
             .drawn
             .iter()
@@ -334,9 +361,11 @@ impl<'g> ModernRenderer<'g> {
                 "depth cue {}: per segment, {}",
                 self.depth_cue,
                 match self.model {
-                    Model::Volume => "the table holds exp(−C·x) along the segment, weighted at the entry: exact",
+                    Model::Volume =>
+                        "the table holds exp(−C·x) along the segment, weighted at the entry: exact",
                     Model::Thickness | Model::Iso => "exact",
-                    Model::Mip => "weighted at the entry (an upper bound; docs/results.md measures it)",
+                    Model::Mip =>
+                        "weighted at the entry (an upper bound; docs/results.md measures it)",
                     _ => "weighted at the midpoint (docs/results.md measures it)",
                 }
             ));
@@ -445,9 +474,20 @@ impl<'g> ModernRenderer<'g> {
     /// by the near plane moved to the end in their order (nothing the main pass
     /// draws can lie in front of them along a ray they cover).
     fn write_order(&mut self, view: &crate::camera::View, near: f64) -> Result<()> {
+        let reaches = self.near_reaches(view, near);
         let Some((ord, _)) = &mut self.ordering else {
             return Ok(());
         };
+        // The device sorts unless cells may be cut by the near plane (their
+        // split off the order is made on the CPU).
+        let allowed = if reaches {
+            Err("cells may be cut by the near plane")
+        } else {
+            Ok(())
+        };
+        if ord.run_on_device(self.gpu, view, self.origin, allowed)? {
+            return Ok(());
+        }
         let order = ord.order(view);
         let t0 = Instant::now();
         let order = if self.near_reaches(view, near) {
@@ -462,9 +502,9 @@ impl<'g> ModernRenderer<'g> {
         let Some((ord, (offset, _))) = &mut self.ordering else {
             return Ok(());
         };
-        let gpu_ms = self
-            .gpu
-            .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&order))?;
+        let gpu_ms =
+            self.gpu
+                .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&order))?;
         ord.upload_ms = gpu_ms;
         ord.write_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         self.order_cpu = order;
@@ -501,6 +541,8 @@ impl RenderPath for ModernRenderer<'_> {
         let push = bytemuck::bytes_of(&push);
         self.write_order(&view, near)?;
         let near_ranges = match &self.ordering {
+            // Sorted on the device only when no cell reaches the near plane.
+            Some((o, _)) if o.device_ms.is_some() => Vec::new(),
             Some(_) => self.near_ranges(&view, near, |slot| self.order_cpu[slot] as usize),
             None => self.near_ranges(&view, near, |i| i),
         };

@@ -157,7 +157,11 @@ impl Sorter {
 
     /// The report's sentence on a sort for this mesh.
     pub fn note(&self, sort: Sort, asked: bool) -> String {
-        let why = if asked { "asked for" } else { "the default for volume" };
+        let why = if asked {
+            "asked for"
+        } else {
+            "the default for volume"
+        };
         match (sort, self.convexity.convex) {
             (Sort::Mpvo, true) => format!(
                 "sort mpvo ({why}): the mesh is convex ({}), so the face order is an exact visibility order",
@@ -288,11 +292,20 @@ pub fn needs_order(model: crate::optics::Model) -> bool {
 }
 
 /// A GPU path's per-frame cell order: the sort chosen for the scene, its data,
-/// and what the last frame's sort did.
+/// where it runs, and what the last frame's sort did.
 pub struct Ordering {
     pub sorter: Sorter,
     pub sort: Sort,
     asked: bool,
+    /// Whether the centroid sort runs on the device (`gpu_sort.rs`).
+    pub on_gpu: bool,
+    why_device: String,
+    /// The device sort, once the path has built it.
+    pub device_sort: Option<super::gpu_sort::GpuSort>,
+    /// GPU time of the last frame's device sort (ms), when it ran.
+    pub device_ms: Option<f64>,
+    /// Why the last frame fell back to the CPU sort, if it did.
+    pub fell_back: Option<&'static str>,
     pub last: Option<SortInfo>,
     /// GPU time of the last frame's order upload (ms; 0 where the buffer is
     /// host-visible and written directly).
@@ -302,22 +315,86 @@ pub struct Ordering {
 }
 
 impl Ordering {
-    /// The order of a scene whose model needs one, else `None`.
-    pub fn of_scene(scene: &crate::scene::Scene, mesh: &TetMesh) -> Option<Ordering> {
+    /// The order of a scene whose model needs one, else `None`; `device_type`
+    /// (Vulkan's, e.g. "CPU") decides where `--sort-device auto` sorts.
+    pub fn of_scene(
+        scene: &crate::scene::Scene,
+        mesh: &TetMesh,
+        device_type: &str,
+    ) -> crate::error::Result<Option<Ordering>> {
+        use super::options::SortDevice;
         if !needs_order(scene.model) {
-            return None;
+            return Ok(None);
         }
         let _step = crate::progress::step("building the visibility sort's face planes");
         let sorter = Sorter::new(mesh);
         let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
-        Some(Ordering {
+        let (on_gpu, why_device) = match (scene.knobs.sort_device, sort) {
+            (SortDevice::Gpu, Sort::Centroid) => (true, "asked for".to_string()),
+            (SortDevice::Gpu, other) => return Err(crate::error::Error::usage(format!(
+                "--sort-device gpu: only the centroid sort runs on the device (--sort {} is {})",
+                other.name(),
+                if other == Sort::Mpvo {
+                    "a topological sort, on the CPU"
+                } else {
+                    "no sort"
+                }
+            ))),
+            (SortDevice::Cpu, _) => (false, "asked for".to_string()),
+            (SortDevice::Auto, Sort::Centroid) => {
+                let gpu = device_type != "CPU";
+                (
+                    gpu,
+                    format!(
+                        "auto: the faster on a {} device (docs/results.md)",
+                        if gpu { "GPU" } else { "CPU" }
+                    ),
+                )
+            }
+            (SortDevice::Auto, _) => (false, "auto".to_string()),
+        };
+        Ok(Some(Ordering {
             sorter,
             sort,
             asked: scene.knobs.sort.is_some(),
+            on_gpu,
+            why_device,
+            device_sort: None,
+            device_ms: None,
+            fell_back: None,
             last: None,
             upload_ms: 0.0,
             write_cpu_ms: 0.0,
-        })
+        }))
+    }
+
+    /// Sorts on the device when it is set up to and `allowed` (else the
+    /// caller sorts on the CPU); `Ok(true)` when the device wrote the order.
+    pub fn run_on_device(
+        &mut self,
+        gpu: &crate::gpu::Gpu,
+        view: &View,
+        origin: DVec3,
+        allowed: Result<(), &'static str>,
+    ) -> crate::error::Result<bool> {
+        self.device_ms = None;
+        self.fell_back = None;
+        let Some(ds) = self.device_sort.as_ref().filter(|_| self.on_gpu) else {
+            return Ok(false);
+        };
+        if let Err(why) = allowed {
+            self.fell_back = Some(why);
+            return Ok(false);
+        }
+        self.device_ms = Some(ds.run(gpu, view, origin)?);
+        self.last = Some(SortInfo {
+            sort: self.sort,
+            ms: 0.0,
+            cycles_broken: 0,
+        });
+        self.upload_ms = 0.0;
+        self.write_cpu_ms = 0.0;
+        Ok(true)
     }
 
     /// The drawn cells' slots back to front for `view` (the CPU sort).
@@ -329,6 +406,20 @@ impl Ordering {
 
     pub fn notes(&self) -> Vec<String> {
         let mut v = vec![self.sorter.note(self.sort, self.asked)];
+        if self.sort != Sort::None {
+            v.push(format!(
+                "the sort runs on the {} ({})",
+                if self.on_gpu {
+                    "device: keys, a bitonic network, the order in the buffer"
+                } else {
+                    "CPU"
+                },
+                self.why_device
+            ));
+        }
+        if let Some(why) = self.fell_back {
+            v.push(format!("this frame was sorted on the CPU: {why}"));
+        }
         if let Some(i) = self.last.filter(|i| i.cycles_broken > 0) {
             v.push(format!(
                 "sort mpvo: the face order had cycles for this view; {} cells drawn early (farthest first) to break them",
@@ -340,6 +431,9 @@ impl Ordering {
 
     /// The last frame's sort and order upload, as report passes (name, ms, on GPU).
     pub fn passes(&self) -> Vec<(&'static str, f64, bool)> {
+        if let Some(ms) = self.device_ms {
+            return vec![("sort", ms, true)];
+        }
         let Some(i) = self.last else {
             return Vec::new();
         };
@@ -468,7 +562,10 @@ pub fn convexity(mesh: &TetMesh) -> Convexity {
     }
     Convexity {
         convex: true,
-        why: format!("one component, {} boundary faces, no concave edge", faces.len()),
+        why: format!(
+            "one component, {} boundary faces, no concave edge",
+            faces.len()
+        ),
     }
 }
 
@@ -511,8 +608,11 @@ mod tests {
         radix_sort(&mut v);
         assert_eq!(v, want);
         let mut f: Vec<f32> = vec![-3.5, 2.0, -0.0, 0.0, 1e-30, -1e30, 7.25];
-        let mut keyed: Vec<(u32, u32)> =
-            f.iter().enumerate().map(|(i, &x)| (sortable(x), i as u32)).collect();
+        let mut keyed: Vec<(u32, u32)> = f
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| (sortable(x), i as u32))
+            .collect();
         radix_sort(&mut keyed);
         let sorted: Vec<f32> = keyed.iter().map(|p| f[p.1 as usize]).collect();
         f.sort_by(f32::total_cmp);
@@ -537,8 +637,7 @@ mod tests {
             16,                              // 0 in front
         ];
         let depths = [5.0f32, 4.0, 3.0, 9.0];
-        let (order, broken) =
-            graph_order(&masks, &neighbors, &depths, || vec![3, 0, 1, 2]);
+        let (order, broken) = graph_order(&masks, &neighbors, &depths, || vec![3, 0, 1, 2]);
         let mut seen = order.clone();
         seen.sort();
         assert_eq!(seen, vec![0, 1, 2, 3], "every cell exactly once: {order:?}");
