@@ -217,11 +217,14 @@ struct Frames {
     extra: Vec<f64>,
 }
 
+/// A frame's draw: its ms, and the ms of its other passes (if any).
+type FrameFn<'a> = dyn FnMut(&Camera) -> Result<(f64, Option<f64>)> + 'a;
+
 /// Times frames of `draw`, which returns the draw ms and the ms of the frame's
 /// other passes (if any), and gathers each timed frame's fragment count.
 fn measure(
     session: &Session,
-    draw: &mut dyn FnMut(&Camera) -> Result<(f64, Option<f64>)>,
+    draw: &mut FrameFn,
     bounds: [f64; 6],
     warmup: usize,
     frames: usize,

@@ -229,6 +229,7 @@ pub fn cued_length(l: f64, c: f64) -> f64 {
 /// each TF piece (`per_piece` intervals), `A(u) = ∫₀ᵘ a` exact at the nodes, and
 /// `β_j = k·A(u_j) + cue·u_j`, the integral is `Σ w_j·l·k·a_j·rgb_j·exp(−l·β_j)`;
 /// the lengths are equally spaced, so `exp(−l·β_j)` is a running product.
+#[allow(clippy::too_many_arguments)]
 pub fn volume_by_length(
     tf: &TransferFunction,
     k: f64,
@@ -283,8 +284,8 @@ pub fn volume_by_length(
                     running[j] *= ratio[j];
                 }
                 let f = n.0 * l * running[j];
-                for i in 0..3 {
-                    c[i] += f * n.1[i];
+                for (ci, e) in c.iter_mut().zip(n.1) {
+                    *ci += f * e;
                 }
             }
             [c[0], c[1], c[2], -(-tau_unit * l).exp_m1()]

@@ -364,13 +364,12 @@ mod tests {
                 let cued = |x: f64| (-cue * x).exp();
                 let (c, tr) = segment::volume_cued(&tf, 3.0, sf, sb, l, 1e-12, &cued);
                 let at = 4 * ((kz * n + j) * n + i);
-                for ch in 0..3 {
+                for (ch, want) in c.iter().enumerate() {
                     let got = t.values[at + ch] as f64;
                     // Far below a half-float texel's rounding (~5e-4 relative).
                     assert!(
-                        (got - c[ch]).abs() < 1e-5,
-                        "({i},{j},{kz}) cue {cue} ch {ch}: {got} vs {}",
-                        c[ch]
+                        (got - want).abs() < 1e-5,
+                        "({i},{j},{kz}) cue {cue} ch {ch}: {got} vs {want}"
                     );
                 }
                 assert!((t.values[at + 3] as f64 - (1.0 - tr)).abs() < 1e-6);

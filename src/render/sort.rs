@@ -77,7 +77,7 @@ pub fn radix_sort(pairs: &mut Vec<(u32, u32)>) {
         for &(k, _) in pairs.iter() {
             count[((k >> shift) & 0xff) as usize + 1] += 1;
         }
-        if count.iter().any(|&c| c == pairs.len()) {
+        if count.contains(&pairs.len()) {
             continue; // every key has this digit: the pass changes nothing
         }
         for i in 0..256 {
@@ -331,7 +331,8 @@ impl Ordering {
         let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
         let (on_gpu, why_device) = match (scene.knobs.sort_device, sort) {
             (SortDevice::Gpu, Sort::Centroid) => (true, "asked for".to_string()),
-            (SortDevice::Gpu, other) => return Err(crate::error::Error::usage(format!(
+            (SortDevice::Gpu, other) => {
+                return Err(crate::error::Error::usage(format!(
                 "--sort-device gpu: only the centroid sort runs on the device (--sort {} is {})",
                 other.name(),
                 if other == Sort::Mpvo {
@@ -339,7 +340,8 @@ impl Ordering {
                 } else {
                     "no sort"
                 }
-            ))),
+            )))
+            }
             (SortDevice::Cpu, _) => (false, "asked for".to_string()),
             (SortDevice::Auto, Sort::Centroid) => {
                 let gpu = device_type != "CPU";
@@ -495,11 +497,11 @@ pub fn graph_order(
         done[t as usize] = true;
         out.push(t);
         let m = masks[t as usize];
-        for i in 0..4 {
+        for (i, &nb) in neighbors[t as usize].iter().enumerate() {
             if m & (16 << i) == 0 {
                 continue;
             }
-            let nb = neighbors[t as usize][i] as usize;
+            let nb = nb as usize;
             if done[nb] {
                 continue;
             }
@@ -631,10 +633,10 @@ mod tests {
         ];
         // Bits 0–3: neighbour i is behind; 4–7: in front.
         let masks = vec![
-            (16 << 0) | (1 << 1) | (1 << 2), // 1 in front; 2 and 3 behind
-            1 | (16 << 1),                   // 0 behind; 2 in front
-            1 | (16 << 1),                   // 1 behind; 0 in front
-            16,                              // 0 in front
+            16 | (1 << 1) | (1 << 2), // 1 in front; 2 and 3 behind
+            1 | (16 << 1),            // 0 behind; 2 in front
+            1 | (16 << 1),            // 1 behind; 0 in front
+            16,                       // 0 in front
         ];
         let depths = [5.0f32, 4.0, 3.0, 9.0];
         let (order, broken) = graph_order(&masks, &neighbors, &depths, || vec![3, 0, 1, 2]);
