@@ -228,13 +228,14 @@ fn legacy_rejects_what_it_cannot_do() {
         .expect("perspective must fail")
         .to_string();
     assert!(e.contains("orthographic"), "{e}");
-    let scene =
-        cellproj::scene::Scene::resolve(synth("cube:2", "legacy", "volume", 32, VIEW)).unwrap();
+    let mut s = synth("cube:2", "legacy", "volume", 32, VIEW);
+    s.clip = Some(vec![[1.0, 0.0, 0.0, -0.5]]);
+    let scene = cellproj::scene::Scene::resolve(s).unwrap();
     let e = cellproj::render::render(&scene)
         .err()
-        .expect("volume must fail")
+        .expect("clip planes must fail")
         .to_string();
-    assert!(e.contains("legacy"), "{e}");
+    assert!(e.contains("modern"), "{e}");
     let mut s = synth("cube:2", "legacy", "thickness", 32, VIEW);
     s.min_format = Some("rgba8".into());
     // Typed knobs: refused when the scene is resolved, before any mesh is read.

@@ -7,6 +7,11 @@
 //! - `orbital:N` — the box `[-1,1]³`, `N³` cells, a hydrogen 3d_z²-like orbital:
 //!   `psi = (3z² − r²)·exp(−r/0.3)/norm` (in [-1, 1]) and `density = psi²`.
 //!
+//! - `heatsink:N` — a heat sink of boxes, non-convex: a base plate (the lower
+//!   quarter of `[0,1]³` in z) carrying fins two cells thick with gaps of two
+//!   cells along x, on the grid of `N³` cells (N a multiple of 4, default 16);
+//!   field `temperature = 1 − 0.6·z − 0.3·|x − ½|`, hottest at the base's middle.
+//!
 //! `sphere` and `orbital` default to N = 29: 6·29³ = 146,334 tets, close to the
 //! 148,955 of the paper's synthetic data sets.
 
@@ -19,7 +24,8 @@ pub const DEFAULT_N: usize = 29;
 pub const CUBE_DEFAULT_N: usize = 8;
 /// The largest N accepted (6·N³ tets): 6·160³ ≈ 24.6M tets.
 pub const MAX_N: usize = 160;
-pub const NAMES: &str = "cube[:N], sphere[:N], orbital[:N]";
+pub const NAMES: &str = "cube[:N], sphere[:N], orbital[:N], heatsink[:N]";
+pub const HEATSINK_DEFAULT_N: usize = 16;
 
 /// The built-in scene of `cellproj render` without arguments.
 pub const DEFAULT_SCENE: &str = "orbital";
@@ -55,10 +61,10 @@ pub fn build(spec: &str) -> Result<TetMesh> {
         }
         None => (spec.trim(), None),
     };
-    let default = if name == "cube" {
-        CUBE_DEFAULT_N
-    } else {
-        DEFAULT_N
+    let default = match name {
+        "cube" => CUBE_DEFAULT_N,
+        "heatsink" => HEATSINK_DEFAULT_N,
+        _ => DEFAULT_N,
     };
     let n = n.unwrap_or(default);
     if n == 0 || n > MAX_N {
@@ -71,7 +77,26 @@ pub fn build(spec: &str) -> Result<TetMesh> {
         &format!("synthetic scene '{spec}'"),
         6.0 * (n as f64).powi(3) * 110.0,
     )?;
-    let tets = structured_grid_tets(n + 1, n + 1, n + 1);
+    let mut tets = structured_grid_tets(n + 1, n + 1, n + 1);
+    if name == "heatsink" {
+        if n % 4 != 0 {
+            return Err(Error::usage(format!(
+                "synthetic scene '{spec}': the heat sink's N must be a multiple of 4"
+            )));
+        }
+        // Tets come 6 to a cell, cells with i fastest, then j, then k.
+        let keep = |t: usize| {
+            let c = t / 6;
+            let (i, k) = (c % n, c / (n * n));
+            k < n / 4 || i % 4 < 2
+        };
+        tets = tets
+            .into_iter()
+            .enumerate()
+            .filter(|&(t, _)| keep(t))
+            .map(|(_, v)| v)
+            .collect();
+    }
     let (points, scalars) = match name {
         "cube" => {
             let p = grid(n, 0.0, 1.0);
@@ -146,6 +171,20 @@ pub fn build(spec: &str) -> Result<TetMesh> {
                         values: psi,
                     },
                 ],
+            )
+        }
+        "heatsink" => {
+            let p = grid(n, 0.0, 1.0);
+            let t = p
+                .iter()
+                .map(|p| 1.0 - 0.6 * p.z - 0.3 * (p.x - 0.5).abs())
+                .collect();
+            (
+                p,
+                vec![ScalarField {
+                    name: "temperature".into(),
+                    values: t,
+                }],
             )
         }
         other => {
