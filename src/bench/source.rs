@@ -31,6 +31,15 @@ pub struct Source {
     /// Directional light DX,DY,DZ[:R,G,B] of the iso model (repeatable).
     #[arg(long = "light", value_parser = crate::scene::parse_light)]
     pub light: Vec<[f64; 6]>,
+    /// Visibility sort of the volume model: mpvo, centroid, none.
+    #[arg(long)]
+    pub sort: Option<String>,
+    /// Where the centroid sort runs: auto, cpu, gpu.
+    #[arg(long)]
+    pub sort_device: Option<String>,
+    /// Depth cueing C for every model.
+    #[arg(long)]
+    pub depth_cue: Option<f64>,
     /// Vulkan device whose name contains this text.
     #[arg(long)]
     pub device: Option<String>,
@@ -47,6 +56,9 @@ impl Source {
             device: self.device.clone(),
             isovalues: (!self.iso.is_empty()).then(|| self.iso.clone()),
             lights: (!self.light.is_empty()).then(|| self.light.clone()),
+            sort: self.sort.clone(),
+            sort_device: self.sort_device.clone(),
+            depth_cue: self.depth_cue,
             ..Default::default()
         };
         let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;

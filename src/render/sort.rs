@@ -24,7 +24,7 @@ use crate::camera::View;
 use crate::mesh::{tet_planes, TetMesh, BOUNDARY, FACE_VERTS};
 use glam::DVec3;
 use rayon::prelude::*;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::{BTreeMap, BinaryHeap};
 
 /// Whether the mesh's boundary is convex, and if not, why (the default sort
 /// and the report's note depend on it).
@@ -524,7 +524,7 @@ pub fn convexity(mesh: &TetMesh) -> Convexity {
         return no(format!("{components} separate components"));
     }
     let faces = mesh.boundary_faces();
-    let mut edges: HashMap<(u32, u32), Vec<(u32, u8)>> = HashMap::new();
+    let mut edges: BTreeMap<(u32, u32), Vec<(u32, u8)>> = BTreeMap::new();
     for &(t, f) in &faces {
         let tv = mesh.tets[t as usize];
         let fv = FACE_VERTS[f as usize].map(|k| tv[k]);
