@@ -93,40 +93,40 @@ fn sorted_volume_matches_the_reference_on_a_convex_mesh() {
     );
 }
 
-/// Renders the mesh file `mesh` as volume with `sort` from `view`.
-fn file_volume(mesh: &std::path::Path, path: &str, view: [f64; 2], sort: &str) -> Image {
-    render(SceneSettings {
+/// The mesh file `mesh` as volume on `path` from `view`, 96×72, density 3.
+fn mesh_volume(
+    mesh: &std::path::Path,
+    path: &str,
+    view: [f64; 2],
+    sort: Option<&str>,
+) -> SceneSettings {
+    SceneSettings {
         mesh: Some(mesh.to_path_buf()),
         path: Some(path.into()),
         model: Some("volume".into()),
         size: Some("96x72".into()),
         view: Some(view),
         density: Some(3.0),
-        sort: Some(sort.into()),
+        sort: sort.map(String::from),
         ..Default::default()
-    })
-    .image
+    }
 }
 
 /// Asserts, for each GPU path and view, that MPVO matches the reference and
-/// that the unsorted image is visibly wrong from at least one view.
-fn sorted_right_unsorted_wrong(mesh: &std::path::Path, views: &[[f64; 2]]) {
+/// that the unsorted image is visibly wrong from at least one view; returns the
+/// default-sort report's notes (modern path, first view).
+fn sorted_right_unsorted_wrong(mesh: &std::path::Path, views: &[[f64; 2]]) -> Vec<String> {
     for path in ["modern", "legacy"] {
         let mut worst_none: f64 = 0.0;
         for &view in views {
-            let reference = render(SceneSettings {
-                path: Some("reference".into()),
-                ..SceneSettings {
-                    mesh: Some(mesh.to_path_buf()),
-                    model: Some("volume".into()),
-                    size: Some("96x72".into()),
-                    view: Some(view),
-                    density: Some(3.0),
-                    ..Default::default()
-                }
-            });
-            let mpvo = rel_rmse(&file_volume(mesh, path, view, "mpvo"), &reference.image);
-            let none = rel_rmse(&file_volume(mesh, path, view, "none"), &reference.image);
+            let reference = render(mesh_volume(mesh, "reference", view, None)).image;
+            let err = |sort| {
+                rel_rmse(
+                    &render(mesh_volume(mesh, path, view, Some(sort))).image,
+                    &reference,
+                )
+            };
+            let (mpvo, none) = (err("mpvo"), err("none"));
             eprintln!("{path} {view:?}: mpvo {mpvo:.2e}, none {none:.2e}");
             let bound = if path == "modern" { 2e-3 } else { 1e-2 };
             assert!(mpvo < bound, "{path} {view:?}: mpvo rel RMSE {mpvo}");
@@ -137,6 +137,9 @@ fn sorted_right_unsorted_wrong(mesh: &std::path::Path, views: &[[f64; 2]]) {
             "{path}: unsorted should be visibly wrong somewhere ({worst_none})"
         );
     }
+    render(mesh_volume(mesh, "modern", views[0], None))
+        .report
+        .notes
 }
 
 #[test]
@@ -147,22 +150,13 @@ fn a_non_convex_mesh_is_sorted_right_and_unsorted_wrong() {
         "u.vtk",
         blocks_vtk(&U_CELLS, |p| p[1] + 0.25 * p[0] + 0.5 * p[2]),
     );
-    sorted_right_unsorted_wrong(&mesh, &[[90.0, 15.0], [270.0, -15.0]]);
+    let notes = sorted_right_unsorted_wrong(&mesh, &[[90.0, 15.0], [270.0, -15.0]]);
     // The report names the mesh non-convex.
-    let out = render(SceneSettings {
-        mesh: Some(mesh.clone()),
-        path: Some("modern".into()),
-        model: Some("volume".into()),
-        size: Some("32x32".into()),
-        ..Default::default()
-    });
     assert!(
-        out.report
-            .notes
+        notes
             .iter()
             .any(|n| n.contains("not convex") && n.contains("concave")),
-        "{:?}",
-        out.report.notes
+        "{notes:?}"
     );
 }
 
@@ -175,21 +169,10 @@ fn two_components_one_behind_the_other() {
         "two.vtk",
         blocks_vtk(&[[0, 0, 0], [0, 0, 2]], |p| p[2] + 0.3 * p[0]),
     );
-    sorted_right_unsorted_wrong(&mesh, &[[10.0, 10.0], [190.0, -10.0]]);
-    let out = render(SceneSettings {
-        mesh: Some(mesh.clone()),
-        path: Some("legacy".into()),
-        model: Some("volume".into()),
-        size: Some("32x32".into()),
-        ..Default::default()
-    });
+    let notes = sorted_right_unsorted_wrong(&mesh, &[[10.0, 10.0], [190.0, -10.0]]);
     assert!(
-        out.report
-            .notes
-            .iter()
-            .any(|n| n.contains("2 separate components")),
-        "{:?}",
-        out.report.notes
+        notes.iter().any(|n| n.contains("2 separate components")),
+        "{notes:?}"
     );
 }
 

@@ -261,17 +261,7 @@ impl Gpu {
             }
             MemoryKind::Device => {
                 for (p, &o) in parts.iter().zip(&offsets) {
-                    let raw = dst.raw;
-                    ms += self.staged_copy(p, 1, |cmd, d, staging, off, len| {
-                        let region = [vk::BufferCopy {
-                            src_offset: 0,
-                            dst_offset: o + off,
-                            size: len,
-                        }];
-                        // SAFETY: both buffers are valid; the region lies inside both.
-                        unsafe { d.cmd_copy_buffer(cmd, staging, raw, &region) };
-                        transfer_barrier(d, cmd);
-                    })?;
+                    ms += self.staged_write(dst.raw, o, p, 1)?;
                 }
             }
         }
@@ -293,8 +283,19 @@ impl Gpu {
             buffer.write(offset, bytes)?;
             return Ok(0.0);
         }
-        let raw = buffer.raw;
-        self.staged_copy(bytes, 4, |cmd, d, staging, off, len| {
+        self.staged_write(buffer.raw, offset, bytes, 4)
+    }
+
+    /// Copies `bytes` to byte `offset` of the device buffer `raw` through
+    /// staging (chunks a multiple of `align`); returns the GPU copy time (ms).
+    fn staged_write(
+        &self,
+        raw: vk::Buffer,
+        offset: u64,
+        bytes: &[u8],
+        align: usize,
+    ) -> Result<f64> {
+        self.staged_copy(bytes, align, |cmd, d, staging, off, len| {
             let region = [vk::BufferCopy {
                 src_offset: 0,
                 dst_offset: offset + off,

@@ -23,6 +23,35 @@ fn pieces(tf: &TransferFunction, sf: f64, sb: f64) -> Vec<f64> {
     u
 }
 
+/// One TF piece of a segment of length `l`: it starts `x0` from the entry, is
+/// `h > 0` long, and the TF is `e0` at its start and `e1` at its end (linear between).
+struct Piece {
+    x0: f64,
+    h: f64,
+    e0: [f64; 4],
+    e1: [f64; 4],
+}
+
+/// The segment's non-empty TF pieces, entry to exit.
+fn segment_pieces(
+    tf: &TransferFunction,
+    sf: f64,
+    sb: f64,
+    l: f64,
+) -> impl Iterator<Item = Piece> + '_ {
+    let u = pieces(tf, sf, sb);
+    let s_at = move |t: f64| sf + t * (sb - sf);
+    (0..u.len().saturating_sub(1)).filter_map(move |i| {
+        let (x0, x1) = (u[i] * l, u[i + 1] * l);
+        (x1 > x0).then(|| Piece {
+            x0,
+            h: x1 - x0,
+            e0: tf.eval(s_at(u[i])),
+            e1: tf.eval(s_at(u[i + 1])),
+        })
+    })
+}
+
 fn lerp4(a: [f64; 4], b: [f64; 4], t: f64) -> [f64; 4] {
     std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
 }
@@ -107,18 +136,9 @@ pub fn volume_cued(
     tol: f64,
     cue: &dyn Fn(f64) -> f64,
 ) -> ([f64; 3], f64) {
-    let u = pieces(tf, sf, sb);
-    let s_at = |t: f64| sf + t * (sb - sf);
     let mut c = [0.0; 3];
     let mut tau0 = 0.0; // optical depth before the piece
-    for w in u.windows(2) {
-        let (x0, x1) = (w[0] * l, w[1] * l);
-        let h = x1 - x0;
-        if h <= 0.0 {
-            continue;
-        }
-        let e0 = tf.eval(s_at(w[0]));
-        let e1 = tf.eval(s_at(w[1]));
+    for Piece { x0, h, e0, e1 } in segment_pieces(tf, sf, sb, l) {
         // On the piece, with y = x − x0: a(y) = a0 + a1·y, τ(y) = k(a0·y + a1·y²/2).
         let a0 = e0[3];
         let a1 = (e1[3] - e0[3]) / h;
@@ -149,17 +169,8 @@ pub fn emission_cued(
     tol: f64,
     cue: &dyn Fn(f64) -> f64,
 ) -> [f64; 4] {
-    let u = pieces(tf, sf, sb);
-    let s_at = |t: f64| sf + t * (sb - sf);
     let mut acc = [0.0; 4];
-    for w in u.windows(2) {
-        let (x0, x1) = (w[0] * l, w[1] * l);
-        let h = x1 - x0;
-        if h <= 0.0 {
-            continue;
-        }
-        let e0 = tf.eval(s_at(w[0]));
-        let e1 = tf.eval(s_at(w[1]));
+    for Piece { x0, h, e0, e1 } in segment_pieces(tf, sf, sb, l) {
         let at = |y: f64| lerp4(e0, e1, y / h);
         let rgb = adaptive_simpson3(
             &|y| {
@@ -186,19 +197,13 @@ pub fn emission_cued(
 /// a constant factor, whose maximum is at an end or where its derivative
 /// vanishes, `y* = 1/c − p/q`.
 pub fn max_tf_cued(tf: &TransferFunction, sf: f64, sb: f64, l: f64, c: f64) -> [f64; 4] {
-    if c <= 0.0 {
+    if c <= 0.0 || l <= 0.0 {
         return max_tf(tf, sf, sb);
     }
-    let u = pieces(tf, sf, sb);
-    let s_at = |t: f64| sf + t * (sb - sf);
     let mut m = [0.0f64; 4];
-    for w in u.windows(2) {
-        let (x0, x1) = (w[0] * l, w[1] * l);
-        let h = x1 - x0;
-        let e0 = tf.eval(s_at(w[0]));
-        let e1 = tf.eval(s_at(w[1]));
+    for Piece { x0, h, e0, e1 } in segment_pieces(tf, sf, sb, l) {
         for i in 0..4 {
-            let (p, q) = (e0[i], if h > 0.0 { (e1[i] - e0[i]) / h } else { 0.0 });
+            let (p, q) = (e0[i], (e1[i] - e0[i]) / h);
             let f = |y: f64| (p + q * y) * (-c * (x0 + y)).exp();
             let mut best = f(0.0).max(f(h));
             if q != 0.0 {
@@ -240,19 +245,18 @@ pub fn volume_by_length(
     cue: f64,
     per_piece: usize,
 ) -> Vec<[f64; 4]> {
-    let u = pieces(tf, sf, sb);
-    let s_at = |t: f64| sf + t * (sb - sf);
     let m = per_piece.max(1);
     // Nodes: (weight in u, k·a·rgb, β).
     let mut nodes: Vec<(f64, [f64; 3], f64)> = Vec::new();
     let mut a_total = 0.0; // ∫ a du before the piece
-    for w in u.windows(2) {
-        let (u0, u1) = (w[0], w[1]);
-        let h = u1 - u0;
-        if h <= 0.0 {
-            continue;
-        }
-        let (c0, c1) = (tf.eval(s_at(u0)), tf.eval(s_at(u1)));
+                           // The pieces in units of the segment's length (u = x/l).
+    for Piece {
+        x0: u0,
+        h,
+        e0: c0,
+        e1: c1,
+    } in segment_pieces(tf, sf, sb, 1.0)
+    {
         let step = h / (2 * m) as f64;
         for j in 0..=2 * m {
             let y = j as f64 * step;

@@ -234,21 +234,13 @@ impl Reference {
                 }
                 [c[0], c[1], c[2], 1.0 - tr]
             }
-            Model::Iso => {
-                for s in segs.iter() {
-                    let (sf, sb, l) = sample(s);
-                    let hit = p
-                        .isovalues
-                        .iter()
-                        .filter_map(|iv| segment::crossing(sf, sb, l, iv.value).map(|x| (x, iv)))
-                        .min_by(|a, b| a.0.total_cmp(&b.0));
-                    if let Some((_, iv)) = hit {
-                        let c = shade(self.geoms[s.tet as usize].grad, d, iv, &p.lights);
-                        return [c[0], c[1], c[2], 1.0];
-                    }
+            Model::Iso => match first_hit(segs, &sample, p) {
+                Some((s, _, iv)) => {
+                    let c = shade(self.geoms[s.tet as usize].grad, d, iv, &p.lights);
+                    [c[0], c[1], c[2], 1.0]
                 }
-                [0.0; 4]
-            }
+                None => [0.0; 4],
+            },
         }
     }
 
@@ -320,22 +312,14 @@ impl Reference {
                 }
                 [col[0], col[1], col[2], 1.0 - tr]
             }
-            Model::Iso => {
-                for s in segs {
-                    let (sf, sb, l) = sample(s);
-                    let hit = p
-                        .isovalues
-                        .iter()
-                        .filter_map(|iv| segment::crossing(sf, sb, l, iv.value).map(|x| (x, iv)))
-                        .min_by(|a, b| a.0.total_cmp(&b.0));
-                    if let Some((x, iv)) = hit {
-                        let w = (-c * (s.t0 + x)).exp();
-                        let col = shade(self.geoms[s.tet as usize].grad, d, iv, &p.lights);
-                        return [w * col[0], w * col[1], w * col[2], 1.0];
-                    }
+            Model::Iso => match first_hit(segs, sample, p) {
+                Some((s, x, iv)) => {
+                    let w = (-c * (s.t0 + x)).exp();
+                    let col = shade(self.geoms[s.tet as usize].grad, d, iv, &p.lights);
+                    [w * col[0], w * col[1], w * col[2], 1.0]
                 }
-                [0.0; 4]
-            }
+                None => [0.0; 4],
+            },
         }
     }
 
@@ -381,6 +365,23 @@ impl Reference {
         bar.finish_and_clear();
         Ok(img)
     }
+}
+
+/// The first isosurface crossing along the ray: its segment, the distance into
+/// the segment and the isovalue (the nearest crossing of any isovalue).
+fn first_hit<'a>(
+    segs: &'a [Segment],
+    sample: &dyn Fn(&Segment) -> (f64, f64, f64),
+    p: &'a Params,
+) -> Option<(&'a Segment, f64, &'a Isovalue)> {
+    segs.iter().find_map(|s| {
+        let (sf, sb, l) = sample(s);
+        p.isovalues
+            .iter()
+            .filter_map(|iv| segment::crossing(sf, sb, l, iv.value).map(|x| (x, iv)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(x, iv)| (s, x, iv))
+    })
 }
 
 /// Flat shading of an isosurface hit (§5.2): the normal is the tet's gradient
