@@ -215,6 +215,15 @@ impl Image {
     /// [0, 1] (thickness, emission) are scaled so the image maximum is white.
     /// `meta` goes into tEXt chunks (the camera, the path, the scale).
     pub fn write_png(&self, path: &Path, model: Model, meta: &[(&str, String)]) -> Result<()> {
+        let (rgb, scale) = self.display_rgb(model);
+        let mut meta: Vec<(&str, String)> = meta.to_vec();
+        meta.push(("cellproj-display-scale", format!("{scale}")));
+        write_png_with_text(path, self.width, self.height, &rgb, &meta)
+    }
+
+    /// The 8-bit RGB a person looks at (what `write_png` writes and the viewer
+    /// shows), and the display scale applied.
+    pub fn display_rgb(&self, model: Model) -> (Vec<u8>, f32) {
         let scale = match model {
             Model::Thickness | Model::Emission => {
                 let m = self
@@ -237,9 +246,7 @@ impl Image {
             .flat_map(|p| [p[0], p[1], p[2]])
             .map(|v| ((v * scale).clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
             .collect();
-        let mut meta: Vec<(&str, String)> = meta.to_vec();
-        meta.push(("cellproj-display-scale", format!("{scale}")));
-        write_png_with_text(path, self.width, self.height, &rgb, &meta)
+        (rgb, scale)
     }
 }
 

@@ -23,5 +23,6 @@ pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod synth;
+pub mod viewer;
 
 pub use error::{Error, Result};

@@ -26,6 +26,8 @@ enum Command {
     Info(InfoArgs),
     /// Render a scene (file and/or flags) on the legacy, modern or reference path.
     Render(Box<RenderArgs>),
+    /// Show a scene in a window: orbit, zoom, pan; keys switch path, model and knobs (h).
+    View(Box<ViewArgs>),
     /// Compare an image A against a reference B (both .npy).
     Compare(CompareArgs),
     /// Benchmark the GPU paths: fps, tets/s, MB/s, against the rasterization ceiling.
@@ -117,6 +119,36 @@ struct RenderArgs {
     /// Print one JSON object on stdout.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Args, Default)]
+struct ViewArgs {
+    /// Scene file (TOML); flags override it.
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    settings: SceneSettings,
+    /// Draw this many frames, then exit (scripted use, tests, figures).
+    #[arg(long)]
+    frames: Option<usize>,
+    /// After the frames, save the last swapchain image as a PNG.
+    #[arg(long)]
+    screenshot: Option<PathBuf>,
+    /// Keys to press, one per frame after the first (scripted use; see `h`).
+    #[arg(long, default_value = "")]
+    keys: String,
+}
+
+fn view(a: ViewArgs) -> Result<()> {
+    let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings)?;
+    cellproj::viewer::run(
+        scene,
+        cellproj::viewer::ViewArgs {
+            frames: a.frames,
+            screenshot: a.screenshot,
+            keys: a.keys,
+        },
+    )?;
+    Ok(())
 }
 
 #[derive(Args)]
@@ -356,6 +388,7 @@ fn run(cli: Cli) -> Result<()> {
     let json = match &cli.command {
         Some(Command::Info(a)) => a.json,
         Some(Command::Render(a)) => a.json,
+        Some(Command::View(_)) => false,
         Some(Command::Compare(a)) => a.json,
         Some(Command::Bench(a)) => a.json,
         Some(Command::Sweep(a)) => a.json,
@@ -365,6 +398,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Info(a)) => info(a),
         Some(Command::Render(a)) => render(*a),
+        Some(Command::View(a)) => view(*a),
         Some(Command::Compare(a)) => compare(&a),
         Some(Command::Bench(a)) => bench(&a),
         Some(Command::Sweep(a)) => sweep(&a),

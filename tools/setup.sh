@@ -3,11 +3,14 @@
 #   Vulkan: loader, lavapipe (Mesa's CPU driver), validation layers, vulkaninfo
 #   shaderc's source build: cmake, python3, g++ (plus git, ninja for speed)
 #   fonts-dejavu-core: the font of plot and heat-map legends
+#   the viewer's window: X11 client libraries (winit loads them at run time),
+#   and xvfb + xauth, a headless X server for its test
 # Says what it did and what is still missing (it never installs Rust itself).
 set -euo pipefail
 
 pkgs=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
-      cmake python3 g++ make pkg-config ninja-build git fonts-dejavu-core)
+      cmake python3 g++ make pkg-config ninja-build git fonts-dejavu-core
+      libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 xvfb xauth)
 
 missing=()
 for p in "${pkgs[@]}"; do

@@ -63,6 +63,13 @@ pub struct DeviceInfo {
 }
 
 /// State shared by the context and every resource, destroyed last.
+/// A window to present to, by its platform handles (raw-window-handle 0.6).
+#[derive(Debug, Clone, Copy)]
+pub struct WindowHandles {
+    pub display: raw_window_handle::RawDisplayHandle,
+    pub window: raw_window_handle::RawWindowHandle,
+}
+
 pub(crate) struct Shared {
     _entry: ash::Entry,
     pub(crate) instance: ash::Instance,
@@ -71,6 +78,8 @@ pub(crate) struct Shared {
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// Outlives the messenger (dropped after `Drop::drop` destroyed it).
     sink: Sink,
+    /// The window surface of a presenting device (the viewer), with its loader.
+    pub(crate) surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
 }
 
 impl Shared {
@@ -90,6 +99,9 @@ impl Drop for Shared {
             let _ = self.device.device_wait_idle();
             self.allocator.borrow_mut().take();
             self.device.destroy_device(None);
+            if let Some((l, surface)) = self.surface.take() {
+                l.destroy_surface(surface, None);
+            }
             if let Some((d, m)) = self.debug.take() {
                 d.destroy_debug_utils_messenger(m, None);
             }
@@ -131,6 +143,7 @@ impl Capabilities {
 
 pub struct Gpu {
     pub(crate) shared: Rc<Shared>,
+    pub(crate) physical_device: vk::PhysicalDevice,
     pub(crate) queue: vk::Queue,
     pool: vk::CommandPool,
     pub(crate) cmd: vk::CommandBuffer,
@@ -216,6 +229,17 @@ impl Gpu {
     /// `filter` (case-insensitive), else the best by type (discrete first).
     /// A process opens one and every renderer borrows it.
     pub fn new(filter: Option<&str>) -> Result<Gpu> {
+        Self::open(filter, None)
+    }
+
+    /// A device that can also present to `window` (the viewer): the surface
+    /// extensions on the instance, a queue that presents, and the swapchain
+    /// extension on the device.
+    pub fn presenting(filter: Option<&str>, window: WindowHandles) -> Result<Gpu> {
+        Self::open(filter, Some(window))
+    }
+
+    fn open(filter: Option<&str>, window: Option<WindowHandles>) -> Result<Gpu> {
         // SAFETY: loading the system Vulkan loader; failure is an error value.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| {
             Error::Device(format!(
@@ -239,11 +263,19 @@ impl Gpu {
         } else {
             vec![]
         };
-        let ext_ptrs: Vec<*const i8> = if validation {
+        let mut ext_ptrs: Vec<*const i8> = if validation {
             vec![ash::ext::debug_utils::NAME.as_ptr()]
         } else {
             vec![]
         };
+        if let Some(w) = &window {
+            let exts = ash_window::enumerate_required_extensions(w.display).map_err(|e| {
+                Error::usage(format!(
+                    "no Vulkan surface for this display ({e}); use `cellproj render`"
+                ))
+            })?;
+            ext_ptrs.extend_from_slice(exts);
+        }
         let ci = vk::InstanceCreateInfo::default()
             .application_info(&app)
             .enabled_layer_names(&layer_ptrs)
@@ -279,7 +311,31 @@ impl Gpu {
         } else {
             None
         };
-        let gpu = Self::open_device(entry, instance, debug, sink, filter, validation)?;
+        let surface = match &window {
+            None => None,
+            Some(w) => {
+                // SAFETY: the handles come from a live window that outlives the
+                // device (the viewer drops the device first); the instance has
+                // the surface extensions enabled.
+                let made = unsafe {
+                    ash_window::create_surface(&entry, &instance, w.display, w.window, None)
+                };
+                match made {
+                    Ok(sf) => Some((ash::khr::surface::Instance::new(&entry, &instance), sf)),
+                    Err(e) => {
+                        // SAFETY: nothing else refers to the instance yet.
+                        unsafe {
+                            if let Some((d, m)) = &debug {
+                                d.destroy_debug_utils_messenger(*m, None);
+                            }
+                            instance.destroy_instance(None);
+                        }
+                        return Err(vkerr("vkCreate*SurfaceKHR")(e));
+                    }
+                }
+            }
+        };
+        let gpu = Self::open_device(entry, instance, debug, sink, filter, validation, surface)?;
         if Self::debug_requested() {
             eprintln!(
                 "cellproj: debug: opened Vulkan device {} ({})",
@@ -296,6 +352,7 @@ impl Gpu {
         sink: Sink,
         filter: Option<&str>,
         validation: bool,
+        surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
     ) -> Result<Gpu> {
         // On failure before the Shared exists, tear the instance down here.
         let fail =
@@ -304,6 +361,9 @@ impl Gpu {
              e: Error| {
                 // SAFETY: nothing else refers to the instance yet.
                 unsafe {
+                    if let Some((l, sf)) = &surface {
+                        l.destroy_surface(*sf, None);
+                    }
                     if let Some((d, m)) = debug {
                         d.destroy_debug_utils_messenger(*m, None);
                     }
@@ -342,10 +402,19 @@ impl Gpu {
             }
             // SAFETY: as above.
             let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
-            let Some(qfi) = families.iter().position(|q| {
+            let presents = |i: usize| match &surface {
+                // SAFETY: the surface and pd belong to this instance.
+                Some((l, sf)) => unsafe {
+                    l.get_physical_device_surface_support(pd, i as u32, *sf)
+                        .unwrap_or(false)
+                },
+                None => true,
+            };
+            let Some(qfi) = families.iter().enumerate().position(|(i, q)| {
                 q.queue_flags
                     .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE)
                     && q.timestamp_valid_bits > 0
+                    && presents(i)
             }) else {
                 continue;
             };
@@ -447,8 +516,14 @@ impl Gpu {
         let qci = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(qfi)
             .queue_priorities(&prio)];
+        let device_exts: Vec<*const i8> = if surface.is_some() {
+            vec![ash::khr::swapchain::NAME.as_ptr()]
+        } else {
+            vec![]
+        };
         let dci = vk::DeviceCreateInfo::default()
             .queue_create_infos(&qci)
+            .enabled_extension_names(&device_exts)
             .enabled_features(&enabled);
         // SAFETY: create info points at locals; the one place a device is created.
         let device = match unsafe { instance.create_device(pdev, &dci, None) } {
@@ -470,6 +545,7 @@ impl Gpu {
             allocator: RefCell::new(None),
             debug,
             sink,
+            surface,
         });
         let allocator = allocator.map_err(|e| Error::Device(format!("gpu-allocator: {e}")))?;
         *shared.allocator.borrow_mut() = Some(allocator);
@@ -523,6 +599,7 @@ impl Gpu {
             };
             Ok(Gpu {
                 shared: shared.clone(),
+                physical_device: pdev,
                 queue,
                 pool,
                 cmd,
@@ -548,6 +625,17 @@ impl Gpu {
         &self,
         record: impl FnOnce(vk::CommandBuffer, &mut Timer),
     ) -> Result<Vec<f64>> {
+        self.submit_timed_with(record, &[], &[])
+    }
+
+    /// [`Gpu::submit_timed`] waiting on `waits` (semaphore, stage) and
+    /// signalling `signals` (a swapchain image's acquire and present).
+    pub(crate) fn submit_timed_with(
+        &self,
+        record: impl FnOnce(vk::CommandBuffer, &mut Timer),
+        waits: &[(vk::Semaphore, vk::PipelineStageFlags)],
+        signals: &[vk::Semaphore],
+    ) -> Result<Vec<f64>> {
         let d = &self.shared.device;
         let cmd = self.cmd;
         let mut timer = Timer { gpu: self, next: 0 };
@@ -569,7 +657,12 @@ impl Gpu {
             d.end_command_buffer(cmd)
                 .map_err(vkerr("vkEndCommandBuffer"))?;
             let cmds = [cmd];
-            let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+            let (wait_sems, wait_stages): (Vec<_>, Vec<_>) = waits.iter().copied().unzip();
+            let submit = [vk::SubmitInfo::default()
+                .command_buffers(&cmds)
+                .wait_semaphores(&wait_sems)
+                .wait_dst_stage_mask(&wait_stages)
+                .signal_semaphores(signals)];
             d.queue_submit(self.queue, &submit, self.fence)
                 .map_err(vkerr("vkQueueSubmit"))?;
             d.wait_for_fences(&[self.fence], true, u64::MAX)

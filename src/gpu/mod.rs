@@ -14,17 +14,19 @@ pub mod context;
 pub mod descriptors;
 pub mod pipeline;
 pub mod shader;
+pub mod swapchain;
 pub mod target;
 pub mod texture;
 
 pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
 pub use compute::{ComputeDesc, ComputePipeline, Dispatch};
-pub use context::{Capabilities, DeviceInfo, Gpu};
+pub use context::{Capabilities, DeviceInfo, Gpu, WindowHandles};
 pub use descriptors::{Binding, BindingKind};
 pub use pipeline::{
     AttrFormat, Blend, Cull, Depth, Pipeline, PipelineDesc, VertexAttr, VertexBinding,
 };
 pub use shader::{ShaderSource, Stage};
+pub use swapchain::{Presented, Swapchain};
 pub use target::{Draw, DrawCall, Target, TargetDesc};
 pub use texture::{Filter, TexelFormat, Texture, TextureDesc};
 

@@ -12,7 +12,7 @@ use super::common::{
 use super::gpu_sort;
 use super::options::{ComponentSelect, Knobs};
 use super::sort::Ordering;
-use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
+use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{self, Binding, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture, TextureDesc};
@@ -68,6 +68,25 @@ struct Fog {
     cz: glam::Vec4,
 }
 
+/// The minimum texture of the knobs (§3.2), uploaded: the texture, its GPU
+/// upload ms and its CPU build ms.
+fn min_texture(gpu: &Gpu, opts: &Knobs) -> Result<(Texture, f64, f64)> {
+    let t = Instant::now();
+    let n = opts.min_texture;
+    let bytes = opts.min_format.encode(&tables::min_texture(n));
+    let cpu_ms = t.elapsed().as_secs_f64() * 1e3;
+    let (tex, ms) = gpu.upload_texture(
+        TextureDesc {
+            extent: [n, n, n],
+            format: opts.min_format,
+            filter: opts.min_filter,
+        },
+        &bytes,
+        "minimum texture",
+    )?;
+    Ok((tex, ms, cpu_ms))
+}
+
 fn build<'a>(
     session: &'a Session,
     scene: &Scene,
@@ -100,15 +119,19 @@ pub struct LegacyRenderer<'g> {
     buffer: gpu::Buffer,
     /// Offset of each vertex array in the one buffer.
     offsets: Vec<u64>,
-    _min_texture: Texture,
-    _table: Option<Texture>,
+    min_texture: Texture,
+    table: Option<Texture>,
     target: Target,
-    pipeline: gpu::Pipeline,
+    /// The pass's pipeline (made after the textures it binds).
+    pipeline: Option<gpu::Pipeline>,
     /// The benchmark's pass-through pipeline over the same vertices, made on first use.
     ceiling: Option<gpu::Pipeline>,
-    position_binding: gpu::VertexBinding,
-    /// How many of the buffer's parts are vertex arrays (the lights follow).
-    position_arrays: usize,
+    /// The vertex arrays (the paper's separate arrays: positions first).
+    vertex_bindings: Vec<gpu::VertexBinding>,
+    /// The shader variant.
+    defines: Vec<(String, String)>,
+    /// Offset of the lights (isosurfaces) in the buffer.
+    lights_at: Option<u64>,
     model: Model,
     decode: layout::Decode,
     coords: [f64; 4],
@@ -204,19 +227,7 @@ impl<'g> LegacyRenderer<'g> {
         drop(lay);
 
         // The minimum texture, and the table only if the model needs one.
-        let t1 = Instant::now();
-        let n = opts.min_texture;
-        let min_bytes = opts.min_format.encode(&tables::min_texture(n));
-        let min_cpu_ms = t1.elapsed().as_secs_f64() * 1e3;
-        let (min_texture, min_ms) = gpu.upload_texture(
-            TextureDesc {
-                extent: [n, n, n],
-                format: opts.min_format,
-                filter: opts.min_filter,
-            },
-            &min_bytes,
-            "minimum texture",
-        )?;
+        let (min_texture, min_ms, min_cpu_ms) = min_texture(gpu, opts)?;
         let table = table_texture(gpu, scene, prep)?;
         let sphere = Sphere::of_bounds(prep.mesh.bounds());
         let scales = Scales::new(scene, &prep.tf, &sphere, table.scale);
@@ -240,41 +251,18 @@ impl<'g> LegacyRenderer<'g> {
             defines.push(("DEPTH_CUE".into(), "1".into()));
             defines.push(("FOG_BINDING".into(), binding.to_string()));
         }
-        let (vert, frag) = glsl::compile_pair("legacy", &defines)?;
-        let mut b = Bindings::default();
-        b.push(Binding::Texture(&min_texture));
-        b.table(table.texture.as_ref());
-        if let Some(offset) = lights_at {
-            b.push(Binding::Uniform {
-                buffer: &buffer,
-                offset,
-                range: std::mem::size_of::<Lighting>() as u64,
-            });
-        }
-        if let Some(offset) = fog_at {
-            b.push(Binding::Uniform {
-                buffer: &buffer,
-                offset,
-                range: std::mem::size_of::<Fog>() as u64,
-            });
-        }
-        let desc = PipelineDesc {
-            vertex_bindings: &bindings,
-            ..pass_desc(&vert, &frag, model, &b.kinds, std::mem::size_of::<Push>())
-        };
-        let pipeline = gpu.create_pipeline(&desc, &target, &b.resources)?;
-        drop(b);
-        Ok(LegacyRenderer {
+        let mut r = LegacyRenderer {
             gpu,
             buffer,
             offsets,
-            _min_texture: min_texture,
-            _table: table.texture,
+            min_texture,
+            table: table.texture,
             target,
-            pipeline,
+            pipeline: None,
             ceiling: None,
-            position_binding: bindings[0].clone(),
-            position_arrays: bindings.len(),
+            vertex_bindings: bindings,
+            defines,
+            lights_at,
             model,
             decode,
             coords: table.coords,
@@ -294,7 +282,46 @@ impl<'g> LegacyRenderer<'g> {
                 layout_cpu_ms,
                 tables_cpu_ms: min_cpu_ms + table.cpu_ms,
             },
-        })
+        };
+        r.pipeline = Some(r.make_pipeline()?);
+        Ok(r)
+    }
+
+    /// The pass's pipeline over the current textures and uniforms.
+    fn make_pipeline(&self) -> Result<gpu::Pipeline> {
+        let (vert, frag) = glsl::compile_pair("legacy", &self.defines)?;
+        let mut b = Bindings::default();
+        b.push(Binding::Texture(&self.min_texture));
+        b.table(self.table.as_ref());
+        for (at, range) in [
+            (self.lights_at, std::mem::size_of::<Lighting>()),
+            (self.fog_at, std::mem::size_of::<Fog>()),
+        ] {
+            if let Some(offset) = at {
+                b.push(Binding::Uniform {
+                    buffer: &self.buffer,
+                    offset,
+                    range: range as u64,
+                });
+            }
+        }
+        let desc = PipelineDesc {
+            vertex_bindings: &self.vertex_bindings,
+            ..pass_desc(
+                &vert,
+                &frag,
+                self.model,
+                &b.kinds,
+                std::mem::size_of::<Push>(),
+            )
+        };
+        self.gpu.create_pipeline(&desc, &self.target, &b.resources)
+    }
+
+    fn pipeline(&self) -> Result<&gpu::Pipeline> {
+        self.pipeline
+            .as_ref()
+            .ok_or_else(|| Error::Device("no legacy pipeline".into()))
     }
 
     fn push_constants(&self, camera: &Camera) -> Result<Push> {
@@ -437,12 +464,12 @@ impl RenderPath for LegacyRenderer<'_> {
         let push = self.push_constants(camera)?;
         self.write_fog(camera)?;
         self.write_order(camera)?;
-        let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.position_arrays]
+        let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.vertex_bindings.len()]
             .iter()
             .map(|&o| (&self.buffer, o))
             .collect();
         let push = bytemuck::bytes_of(&push);
-        self.draw_all(&self.pipeline, &arrays, clear_for(self.model), push, true)
+        self.draw_all(self.pipeline()?, &arrays, clear_for(self.model), push, true)
     }
 
     fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
@@ -452,6 +479,38 @@ impl RenderPath for LegacyRenderer<'_> {
             .unwrap_or_default()
     }
 
+    fn retune(
+        &mut self,
+        scene: &Scene,
+        prep: &Prepared,
+        change: &Retune,
+    ) -> Result<Option<String>> {
+        let t = Instant::now();
+        let what = match change {
+            Retune::Sort(sort) => match &mut self.ordering {
+                Some((o, _)) => o.set_sort(*sort)?,
+                None => "nothing (the model needs no order)".into(),
+            },
+            Retune::MinTexture(n) => {
+                self.knobs.min_texture = *n;
+                let (tex, _, _) = min_texture(self.gpu, &self.knobs)?;
+                self.min_texture = tex;
+                self.pipeline = Some(self.make_pipeline()?);
+                format!("the minimum texture ({n}³) and the pipeline")
+            }
+            Retune::Isovalues if self.model == Model::Iso => {
+                self.table = table_texture(self.gpu, scene, prep)?.texture;
+                self.pipeline = Some(self.make_pipeline()?);
+                "the isosurface table and the pipeline".into()
+            }
+            Retune::Isovalues => "nothing (the model draws no isosurface)".into(),
+        };
+        Ok(Some(format!(
+            "{what}, {:.0} ms",
+            t.elapsed().as_secs_f64() * 1e3
+        )))
+    }
+
     /// Draws the same vertices and triangles with a pass-through shader and no
     /// texture fetch: the rasterization ceiling of this device (GPU ms).
     fn draw_ceiling(&mut self, camera: &Camera) -> Option<Result<f64>> {
@@ -459,7 +518,7 @@ impl RenderPath for LegacyRenderer<'_> {
             let push = self.push_constants(camera)?;
             if self.ceiling.is_none() {
                 let (vert, frag) = glsl::compile_pair("ceiling", &[])?;
-                let bindings = [self.position_binding.clone()];
+                let bindings = [self.vertex_bindings[0].clone()];
                 let desc = PipelineDesc {
                     vertex_bindings: &bindings,
                     blend: gpu::Blend::Add,

@@ -103,6 +103,26 @@ pub trait RenderPath {
     fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
         Vec::new()
     }
+    /// Applies `change` (already in `scene`) in place, rebuilding only what
+    /// depends on it; returns what was rebuilt, or `None` when the path must be
+    /// built anew for it.
+    fn retune(
+        &mut self,
+        _scene: &Scene,
+        _prep: &Prepared,
+        _change: &Retune,
+    ) -> Result<Option<String>> {
+        Ok(None)
+    }
+}
+
+/// A change of a built path's scene that may not need the whole path rebuilt
+/// (the viewer's keys).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Retune {
+    Sort(options::Sort),
+    MinTexture(u32),
+    Isovalues,
 }
 
 /// What a built path reports: sizes, where its data lives, its preprocessing.
@@ -133,6 +153,8 @@ impl PathStats {
 /// the one place a Vulkan device is opened.
 pub struct Session {
     device: Option<String>,
+    /// The viewer's window, which the device must also present to.
+    window: Option<crate::gpu::WindowHandles>,
     gpu: OnceCell<Gpu>,
 }
 
@@ -141,13 +163,25 @@ impl Session {
     pub fn new(device: Option<String>) -> Session {
         Session {
             device,
+            window: None,
+            gpu: OnceCell::new(),
+        }
+    }
+    /// A session whose device also presents to `window` (the viewer).
+    pub fn presenting(device: Option<String>, window: crate::gpu::WindowHandles) -> Session {
+        Session {
+            device,
+            window: Some(window),
             gpu: OnceCell::new(),
         }
     }
     /// The device, opened now if it is not yet.
     pub fn gpu(&self) -> Result<&Gpu> {
         if self.gpu.get().is_none() {
-            let g = Gpu::new(self.device.as_deref())?;
+            let g = match self.window {
+                Some(w) => Gpu::presenting(self.device.as_deref(), w)?,
+                None => Gpu::new(self.device.as_deref())?,
+            };
             let _ = self.gpu.set(g);
         }
         self.gpu

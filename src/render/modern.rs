@@ -11,7 +11,7 @@ use super::common::{
 use super::gpu_sort;
 use super::options::{Integration, Knobs};
 use super::sort::Ordering;
-use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Session};
+use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{self, Binding, Cull, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture};
@@ -600,6 +600,34 @@ impl RenderPath for ModernRenderer<'_> {
             .as_ref()
             .map(|(o, _)| o.passes())
             .unwrap_or_default()
+    }
+
+    fn retune(
+        &mut self,
+        scene: &Scene,
+        prep: &Prepared,
+        change: &Retune,
+    ) -> Result<Option<String>> {
+        let t = Instant::now();
+        let what = match change {
+            Retune::Sort(sort) => match &mut self.ordering {
+                Some((o, _)) => o.set_sort(*sort)?,
+                None => "nothing (the model needs no order)".into(),
+            },
+            Retune::MinTexture(_) => "nothing (the modern path has no minimum texture)".into(),
+            Retune::Isovalues => {
+                // The isovalues are values in the constants block: rewritten in place.
+                let c = constants(scene, prep, self.origin, self.integration)?;
+                let at = self.ranges[3].0;
+                self.gpu
+                    .write_buffer(&mut self.buffer, at, bytemuck::bytes_of(&c))?;
+                "the constants block (no pipeline, no table)".into()
+            }
+        };
+        Ok(Some(format!(
+            "{what}, {:.0} ms",
+            t.elapsed().as_secs_f64() * 1e3
+        )))
     }
 
     fn stats(&self) -> PathStats {

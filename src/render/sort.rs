@@ -399,6 +399,17 @@ impl Ordering {
         Ok(true)
     }
 
+    /// Another sort for the next frames (the face planes stay).
+    pub fn set_sort(&mut self, sort: Sort) -> crate::error::Result<String> {
+        if self.on_gpu && sort != Sort::Centroid {
+            self.on_gpu = false;
+            self.why_device = "the device sorts by centroid only".into();
+        }
+        self.sort = sort;
+        self.asked = true;
+        Ok(format!("the order only ({})", sort.name()))
+    }
+
     /// The drawn cells' slots back to front for `view` (the CPU sort).
     pub fn order(&mut self, view: &View) -> Vec<u32> {
         let (o, info) = self.sorter.order(self.sort, view);

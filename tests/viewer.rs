@@ -1,0 +1,251 @@
+//! `cellproj view` under a real, headless X server (Xvfb, installed by
+//! tools/setup.sh): the screenshot of a scene is `render`'s PNG of the same
+//! scene and camera, keys switch path, knobs and model live (each screenshot
+//! against `render` with the same settings), the reference still, and the clear
+//! errors without a display. The validation layer is on for every run.
+
+mod common;
+use common::*;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// An Xvfb server on a free display number, stopped when dropped.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    fn start() -> Xvfb {
+        let which = Command::new("sh")
+            .args(["-c", "command -v Xvfb"])
+            .output()
+            .expect("sh");
+        assert!(
+            which.status.success(),
+            "Xvfb is not installed: run tools/setup.sh (it installs xvfb and xauth)"
+        );
+        for n in 0..50 {
+            let num = 140 + (std::process::id() % 200) as usize + n;
+            let socket = format!("/tmp/.X11-unix/X{num}");
+            if std::path::Path::new(&socket).exists() {
+                continue;
+            }
+            let child = Command::new("Xvfb")
+                .args([
+                    &format!(":{num}"),
+                    "-screen",
+                    "0",
+                    "640x480x24",
+                    "-nolisten",
+                    "tcp",
+                ])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("Xvfb starts");
+            let t = Instant::now();
+            while !std::path::Path::new(&socket).exists() && t.elapsed() < Duration::from_secs(10) {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            assert!(
+                std::path::Path::new(&socket).exists(),
+                "Xvfb :{num} did not come up"
+            );
+            return Xvfb {
+                child,
+                display: format!(":{num}"),
+            };
+        }
+        panic!("no free X display number");
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The RGB bytes of a PNG.
+fn rgb(path: &std::path::Path) -> (u32, u32, Vec<u8>) {
+    let dec = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    ));
+    let mut r = dec.read_info().expect("png header");
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).expect("png data");
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+const SCENE: [&str; 6] = [
+    "--synthetic",
+    "sphere:8",
+    "--size",
+    "96x72",
+    "--view",
+    "30,20",
+];
+
+/// `view` with `keys` pressed one per frame, its screenshot; asserts exit 0.
+fn view(
+    x: &Xvfb,
+    dir: &std::path::Path,
+    name: &str,
+    extra: &[&str],
+    keys: &str,
+) -> std::path::PathBuf {
+    let shot = dir.join(format!("{name}.png"));
+    let frames = (keys.chars().count() + 2).to_string();
+    let mut args = vec!["view"];
+    args.extend(SCENE);
+    args.extend(extra);
+    args.extend(["--frames", &frames, "--keys", keys, "--screenshot"]);
+    let shot_s = shot.display().to_string();
+    args.push(&shot_s);
+    let r = run_env(
+        &args,
+        &[("DISPLAY", &x.display), ("CELLPROJ_VALIDATION", "1")],
+    );
+    assert_eq!(r.code, 0, "view {extra:?} keys {keys:?}: {}", r.stderr);
+    assert!(r.stderr.contains("wrote screenshot"), "{}", r.stderr);
+    shot
+}
+
+/// `render`'s PNG of the same scene with `extra` flags.
+fn rendered(dir: &std::path::Path, name: &str, extra: &[&str]) -> std::path::PathBuf {
+    let out = dir.join(format!("{name}_render.png"));
+    let out_s = out.display().to_string();
+    let mut args = vec!["render"];
+    args.extend(SCENE);
+    args.extend(extra);
+    args.extend(["--out", &out_s]);
+    let r = run_env(&args, &[("CELLPROJ_VALIDATION", "1")]);
+    assert_eq!(r.code, 0, "render {extra:?}: {}", r.stderr);
+    out
+}
+
+fn same_image(a: &std::path::Path, b: &std::path::Path, what: &str) {
+    let (wa, ha, pa) = rgb(a);
+    let (wb, hb, pb) = rgb(b);
+    assert_eq!((wa, ha), (wb, hb), "{what}: sizes");
+    let differ = pa.iter().zip(&pb).filter(|(x, y)| x != y).count();
+    assert_eq!(differ, 0, "{what}: {differ} bytes differ");
+}
+
+#[test]
+fn the_viewer_shows_what_render_writes_and_keys_switch_live() {
+    let x = Xvfb::start();
+    let d = tmp();
+    let dir = d.path();
+    // The scene as it opens: render's PNG of the same camera, byte for byte.
+    let shot = view(&x, dir, "legacy", &[], "");
+    same_image(&shot, &rendered(dir, "legacy", &[]), "legacy emission");
+    // p: the modern path; ]: the minimum texture doubled (retuned in place).
+    same_image(
+        &view(&x, dir, "modern", &[], "p"),
+        &rendered(dir, "modern", &["--path", "modern"]),
+        "key p",
+    );
+    same_image(
+        &view(&x, dir, "min256", &[], "]"),
+        &rendered(dir, "min256", &["--min-texture", "256"]),
+        "key ]",
+    );
+    // m three times: volume (sorted); s: the centroid sort.
+    same_image(
+        &view(&x, dir, "volume", &[], "mmms"),
+        &rendered(dir, "volume", &["--model", "volume", "--sort", "centroid"]),
+        "keys mmms",
+    );
+    // e then f: the full edge fix on i16 records (the path rebuilt).
+    same_image(
+        &view(&x, dir, "edge", &[], "ef"),
+        &rendered(
+            dir,
+            "edge",
+            &["--edge-fix", "full", "--vertex-format", "i16"],
+        ),
+        "keys ef",
+    );
+    // r: the exact reference of the view, as a still.
+    same_image(
+        &view(&x, dir, "reference", &[], "r"),
+        &rendered(dir, "reference", &["--path", "reference"]),
+        "key r",
+    );
+}
+
+#[test]
+fn isovalue_keys_retune_the_surface() {
+    let x = Xvfb::start();
+    let d = tmp();
+    let dir = d.path();
+    for path in ["legacy", "modern"] {
+        let base = ["--path", path, "--model", "iso", "--iso", "0.5:0.9,0.6,0.3"];
+        // + twice: the isovalue up by 2 × 2% of the scalar range.
+        let shot = view(&x, dir, &format!("iso_{path}"), &base, "++");
+        let scene = cellproj::scene::Scene::resolve(cellproj::scene::SceneSettings {
+            synthetic: Some("sphere:8".into()),
+            model: Some("iso".into()),
+            ..Default::default()
+        })
+        .unwrap();
+        let prep = cellproj::render::prepare(&cellproj::scene::Scene {
+            isovalues: vec![cellproj::optics::Isovalue {
+                value: 0.5,
+                color: [1.0; 3],
+            }],
+            ..scene
+        })
+        .unwrap();
+        let [lo, hi] = prep.scalar_range;
+        let mut v: f64 = 0.5;
+        for _ in 0..2 {
+            v = (v + 0.02 * (hi - lo)).clamp(lo, hi);
+        }
+        let iso = format!("{v:?}:0.9,0.6,0.3");
+        let want = rendered(
+            dir,
+            &format!("iso_{path}"),
+            &["--path", path, "--model", "iso", "--iso", &iso],
+        );
+        same_image(&shot, &want, &format!("{path} iso ++"));
+        let before = rendered(dir, &format!("iso0_{path}"), &base);
+        let (_, _, a) = rgb(&shot);
+        let (_, _, b) = rgb(&before);
+        assert_ne!(a, b, "{path}: the surface moved");
+    }
+}
+
+#[test]
+fn without_a_display_the_viewer_says_so() {
+    let r = run_env(
+        &["view", "--synthetic", "cube:2", "--frames", "1"],
+        &[("DISPLAY", ""), ("WAYLAND_DISPLAY", "")],
+    );
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("no display") && r.stderr.contains("cellproj render"),
+        "{}",
+        r.stderr
+    );
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    // A display that is not there: the same clear error.
+    let r = run_env(
+        &["view", "--synthetic", "cube:2", "--frames", "1"],
+        &[("DISPLAY", ":9999")],
+    );
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("no display"), "{}", r.stderr);
+    // --screenshot needs --frames.
+    let r = run_env(
+        &["view", "--synthetic", "cube:2", "--screenshot", "x.png"],
+        &[("DISPLAY", ":9999")],
+    );
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--frames"), "{}", r.stderr);
+}
