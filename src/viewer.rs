@@ -526,11 +526,14 @@ fn frames(
                 continue;
             }
             let fps = 1.0 / t.elapsed().as_secs_f64().max(1e-9);
-            window.set_title(&format!("cellproj — {fps:.1} fps | {title}"));
+            let title = format!("cellproj — {fps:.1} fps | {title}");
+            window.set_title(&title);
             dirty = false;
             drawn += 1;
             if let Some(n) = args.frames {
                 if drawn >= n {
+                    // Scripted runs have no one reading the title: print it.
+                    eprintln!("title: {title}");
                     if let Some(p) = &args.screenshot {
                         let shot = gpu.read_presented(&swap)?;
                         let meta = [
