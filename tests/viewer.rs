@@ -16,7 +16,10 @@ struct Xvfb {
 }
 
 impl Xvfb {
+    /// Starts Xvfb on a display number it chooses itself (`-displayfd`), so
+    /// tests running at once never share one.
     fn start() -> Xvfb {
+        use std::io::BufRead;
         let which = Command::new("sh")
             .args(["-c", "command -v Xvfb"])
             .output()
@@ -25,39 +28,27 @@ impl Xvfb {
             which.status.success(),
             "Xvfb is not installed: run tools/setup.sh (it installs xvfb and xauth)"
         );
-        for n in 0..50 {
-            let num = 140 + (std::process::id() % 200) as usize + n;
-            let socket = format!("/tmp/.X11-unix/X{num}");
-            if std::path::Path::new(&socket).exists() {
-                continue;
-            }
-            let child = Command::new("Xvfb")
-                .args([
-                    &format!(":{num}"),
-                    "-screen",
-                    "0",
-                    "640x480x24",
-                    "-nolisten",
-                    "tcp",
-                ])
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .expect("Xvfb starts");
-            let t = Instant::now();
-            while !std::path::Path::new(&socket).exists() && t.elapsed() < Duration::from_secs(10) {
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            assert!(
-                std::path::Path::new(&socket).exists(),
-                "Xvfb :{num} did not come up"
-            );
-            return Xvfb {
-                child,
-                display: format!(":{num}"),
-            };
+        let mut child = Command::new("Xvfb")
+            .args(["-displayfd", "1", "-screen", "0", "640x480x24", "-nolisten", "tcp"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb starts");
+        let mut line = String::new();
+        let out = child.stdout.take().expect("Xvfb's stdout");
+        std::io::BufReader::new(out)
+            .read_line(&mut line)
+            .expect("Xvfb reports its display");
+        let num: u32 = line.trim().parse().unwrap_or_else(|_| panic!("Xvfb said {line:?}"));
+        let socket = format!("/tmp/.X11-unix/X{num}");
+        let t = Instant::now();
+        while !std::path::Path::new(&socket).exists() && t.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(Duration::from_millis(50));
         }
-        panic!("no free X display number");
+        Xvfb {
+            child,
+            display: format!(":{num}"),
+        }
     }
 }
 

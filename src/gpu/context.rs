@@ -126,6 +126,10 @@ pub struct Capabilities {
     pub pipeline_statistics: bool,
     /// More than one draw per indirect call.
     pub multi_draw_indirect: bool,
+    /// `atomicAdd` on f32 in storage buffers (VK_EXT_shader_atomic_float).
+    pub float_atomic_add: bool,
+    /// 64-bit integer atomics in storage buffers (Vulkan 1.2).
+    pub int64_atomics: bool,
     /// Format properties of every format `gpu/` uses.
     pub formats: Vec<(vk::Format, vk::FormatProperties)>,
 }
@@ -500,7 +504,29 @@ impl Gpu {
             .enumerate()
             .filter(|(_, f)| f.contains(host) && !f.contains(vk::MemoryPropertyFlags::DEVICE_LOCAL))
             .fold(0u32, |m, (i, _)| m | (1 << i));
+        // Atomics of the compute path: asked once, enabled where present.
+        // SAFETY: enumeration on a physical device of this instance.
+        let exts = unsafe { instance.enumerate_device_extension_properties(pdev) }.unwrap_or_default();
+        let has_ext = |name: &std::ffi::CStr| {
+            exts.iter()
+                .any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false))
+        };
+        let atomic_float_ext = has_ext(ash::ext::shader_atomic_float::NAME);
+        let mut af = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default();
+        let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
+        {
+            let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut v12);
+            if atomic_float_ext {
+                f2 = f2.push_next(&mut af);
+            }
+            // SAFETY: Vulkan 1.2 device; the chain points at locals.
+            unsafe { instance.get_physical_device_features2(pdev, &mut f2) };
+        }
+        let float_atomic_add = atomic_float_ext && af.shader_buffer_float32_atomic_add == vk::TRUE;
+        let int64_atomics = v12.shader_buffer_int64_atomics == vk::TRUE;
         let caps = Capabilities {
+            float_atomic_add,
+            int64_atomics,
             limits: props.limits,
             max_allocation: m3.max_memory_allocation_size,
             memory_types,
@@ -516,15 +542,26 @@ impl Gpu {
         let qci = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(qfi)
             .queue_priorities(&prio)];
-        let device_exts: Vec<*const i8> = if surface.is_some() {
+        let mut device_exts: Vec<*const i8> = if surface.is_some() {
             vec![ash::khr::swapchain::NAME.as_ptr()]
         } else {
             vec![]
         };
-        let dci = vk::DeviceCreateInfo::default()
+        if caps.float_atomic_add {
+            device_exts.push(ash::ext::shader_atomic_float::NAME.as_ptr());
+        }
+        let mut af_on = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default()
+            .shader_buffer_float32_atomic_add(caps.float_atomic_add);
+        let mut v12_on =
+            vk::PhysicalDeviceVulkan12Features::default().shader_buffer_int64_atomics(caps.int64_atomics);
+        let mut dci = vk::DeviceCreateInfo::default()
             .queue_create_infos(&qci)
             .enabled_extension_names(&device_exts)
-            .enabled_features(&enabled);
+            .enabled_features(&enabled)
+            .push_next(&mut v12_on);
+        if caps.float_atomic_add {
+            dci = dci.push_next(&mut af_on);
+        }
         // SAFETY: create info points at locals; the one place a device is created.
         let device = match unsafe { instance.create_device(pdev, &dci, None) } {
             Ok(d) => d,
