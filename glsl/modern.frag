@@ -13,6 +13,7 @@
 // knots, the clip planes, the tie-break direction) come in `consts`.
 
 #include "modern_common.glsl"
+#include "modern_segment.glsl"
 
 layout(location = 0) flat in uint tet_id;
 
@@ -75,68 +76,10 @@ vec4 max_tf(float lo, float hi) {
 void main() {
     // The pixel's own ray (GUIDE.md §3), from its centre: the segment does not
     // depend on where the rasterizer snapped the vertices.
-    vec2 ndc = vec2(2.0 * gl_FragCoord.x / pc.misc.z - 1.0, 1.0 - 2.0 * gl_FragCoord.y / pc.misc.w);
-    vec3 across = ndc.x / pc.u_sx.w * pc.u_sx.xyz + ndc.y / pc.v_sy.w * pc.v_sy.xyz;
-#if PERSPECTIVE
-    vec3 o = pc.eye_near.xyz;
-    vec3 d = normalize(across - pc.w_far.xyz);
-#else
-    vec3 o = pc.eye_near.xyz + across;
-    vec3 d = -pc.w_far.xyz;
-#endif
-
-    // Cyrus–Beck against the tet's four planes (Eq. 3): the entry is the
-    // largest entering t, the exit the smallest exiting t. Front faces
-    // (main pass) and back faces (cells cut by the near plane) alike; the
-    // segment starts no earlier than the ray origin. The planes are relative
-    // to the tet's vertex 0 (faces 1–3 pass through it), and t is measured from
-    // the ray's point nearest to that vertex, so nothing cancels for thin or
-    // distant cells.
-    uint base = tet_id * 4u;
-    vec4 P0 = planes[base];
-    vec4 P1 = planes[base + 1u];
-    vec4 P2 = planes[base + 2u];
-    vec4 P3 = planes[base + 3u];
-    vec3 v0 = vec3(P1.w, P2.w, P3.w);
-    float tc = dot(v0 - o, d);
-    vec3 ol = o + tc * d - v0;  // the local ray origin, relative to vertex 0
-    float t0 = -tc;             // no earlier than the ray origin
-    float t1 = 3.0e38;
-    float eps = 2.0e-6 * (abs(P0.w) + length(ol));
-    for (int i = 0; i < 4; i++) {
-        vec3 n = i == 0 ? P0.xyz : (i == 1 ? P1.xyz : (i == 2 ? P2.xyz : P3.xyz));
-        float a = i == 0 ? P0.w : 0.0;
-        float nd = dot(n, d);
-        float num = a - dot(n, ol);
-        if (abs(nd) <= 1.0e-5 && abs(num) <= eps) {
-            // The ray runs in the face's plane: count it for one of the two
-            // cells sharing the face only, as the reference does (a fixed
-            // symbolic perturbation of the ray).
-            if (dot(n, consts.tie_break.xyz) >= 0.0) t1 = -3.0e38;
-        } else if (nd > 0.0) {
-            t1 = min(t1, num / nd);
-        } else if (nd < 0.0) {
-            t0 = max(t0, num / nd);
-        } else if (num < 0.0) {
-            t1 = -3.0e38;
-        }
-    }
-    // Back to the pixel ray's own parameter.
-    t0 += tc;
-    t1 += tc;
-
-#if CLIP
-    // §8 clip planes: keep A·x + D >= 0, clipping the segment exactly.
-    for (int k = 0; k < int(consts.counts.x); k++) {
-        vec4 cp = consts.clip_planes[k];
-        float e0 = dot(cp.xyz, o) + cp.w;
-        float e1 = dot(cp.xyz, d);
-        if (e1 > 0.0) t0 = max(t0, -e0 / e1);
-        else if (e1 < 0.0) t1 = min(t1, -e0 / e1);
-        else if (e0 < 0.0) t1 = -1.0;
-    }
-#endif
-    if (t1 <= t0) discard;
+    vec3 o, d;
+    pixel_ray(gl_FragCoord.xy, o, d);
+    float t0, t1;
+    if (!tet_segment(tet_id, o, d, t0, t1)) discard;
     float l = t1 - t0;
 
 #if DEPTH_CUE

@@ -13,6 +13,10 @@ const SOURCES: &[(&str, &str)] = &[
         "modern_common.glsl",
         include_str!("../../glsl/modern_common.glsl"),
     ),
+    (
+        "modern_segment.glsl",
+        include_str!("../../glsl/modern_segment.glsl"),
+    ),
     ("modern.vert", include_str!("../../glsl/modern.vert")),
     ("modern.frag", include_str!("../../glsl/modern.frag")),
     ("ceiling.vert", include_str!("../../glsl/ceiling.vert")),
