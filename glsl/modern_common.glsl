@@ -10,6 +10,9 @@ layout(push_constant) uniform Push {
     vec4 coords;    // scalar -> table coordinate (a, b); length -> table coordinate (a, b)
     vec4 misc;      // x: output scale; y: density k; z, w: image width, height
     vec4 cue;       // x: depth cue C (contributions weighted by exp(-C z))
+#if COMPUTE
+    vec4 compute;   // x: cells (uint bits); y: the largest footprint drawn in compute (uint bits); z: fixed-point scale
+#endif
 } pc;
 
 #include "lighting.glsl"
@@ -33,5 +36,5 @@ layout(std140, set = 0, binding = 3) uniform Constants {
 layout(std430, set = 0, binding = 4) readonly buffer Linear { vec4 linear[]; };   // g, c: s = g.x + c
 #endif
 #if ORDERED
-layout(std430, set = 0, binding = 6) readonly buffer Order { uint order[]; };    // the frame's cells, back to front
+layout(std430, set = 0, binding = ORDER_BINDING) readonly buffer Order { uint order[]; };  // the frame's cells, back to front
 #endif

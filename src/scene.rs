@@ -218,6 +218,12 @@ settings! {
     /// Depth cueing: weight every contribution by exp(−C·z), z the distance from the eye.
     #[arg(long)]
     depth_cue: Option<f64>,
+    /// Compute path: fixed (integer atomics, the same bytes every run) or float atomics.
+    #[arg(long)]
+    accumulate: Option<String>,
+    /// Compute path: tets covering more pixels than this go to the raster pass.
+    #[arg(long)]
+    compute_max_px: Option<u32>,
     /// Reference: quadrature tolerance of the volume model.
     #[arg(long)]
     tolerance: Option<f64>,

@@ -31,7 +31,7 @@ use winit::window::{Window, WindowId};
 /// The keys, as `h` prints them.
 pub const KEYS: &str = "\
 mouse: left drag orbits about the target, right drag pans, wheel zooms
-p        path: legacy ↔ modern
+p        path: legacy → modern → compute
 m        model: thickness → emission → absorption → mip → volume → iso
 e        edge fix: off → on → full (legacy)
 [  ]     minimum texture: half / double (legacy)
@@ -146,10 +146,10 @@ fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
         "h" => Change::Help,
         "r" => Change::Reference,
         "p" => {
-            scene.path = if scene.path.name == "legacy" {
-                &render::modern::PATH
-            } else {
-                &render::legacy::PATH
+            scene.path = match scene.path.name {
+                "legacy" => &render::modern::PATH,
+                "modern" => &render::compute::PATH,
+                _ => &render::legacy::PATH,
             };
             Change::Rebuild
         }

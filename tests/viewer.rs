@@ -29,7 +29,15 @@ impl Xvfb {
             "Xvfb is not installed: run tools/setup.sh (it installs xvfb and xauth)"
         );
         let mut child = Command::new("Xvfb")
-            .args(["-displayfd", "1", "-screen", "0", "640x480x24", "-nolisten", "tcp"])
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "640x480x24",
+                "-nolisten",
+                "tcp",
+            ])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
@@ -39,7 +47,10 @@ impl Xvfb {
         std::io::BufReader::new(out)
             .read_line(&mut line)
             .expect("Xvfb reports its display");
-        let num: u32 = line.trim().parse().unwrap_or_else(|_| panic!("Xvfb said {line:?}"));
+        let num: u32 = line
+            .trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("Xvfb said {line:?}"));
         let socket = format!("/tmp/.X11-unix/X{num}");
         let t = Instant::now();
         while !std::path::Path::new(&socket).exists() && t.elapsed() < Duration::from_secs(10) {

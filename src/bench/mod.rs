@@ -29,6 +29,8 @@ pub enum BenchPath {
     LegacyI16,
     #[serde(rename = "modern")]
     Modern,
+    #[serde(rename = "compute")]
+    Compute,
 }
 
 impl BenchPath {
@@ -37,8 +39,9 @@ impl BenchPath {
             "legacy-f32" | "legacy" => Ok(BenchPath::LegacyF32),
             "legacy-i16" => Ok(BenchPath::LegacyI16),
             "modern" => Ok(BenchPath::Modern),
+            "compute" => Ok(BenchPath::Compute),
             other => Err(Error::usage(format!(
-                "bench path '{other}': expected legacy-f32, legacy-i16 or modern"
+                "bench path '{other}': expected legacy-f32, legacy-i16, modern or compute"
             ))),
         }
     }
@@ -47,6 +50,7 @@ impl BenchPath {
             BenchPath::LegacyF32 => "legacy-f32",
             BenchPath::LegacyI16 => "legacy-i16",
             BenchPath::Modern => "modern",
+            BenchPath::Compute => "compute",
         }
     }
     /// The scene on this path (typed: the path and its record format).
@@ -61,6 +65,7 @@ impl BenchPath {
                 };
             }
             BenchPath::Modern => s.path = &render::modern::PATH,
+            BenchPath::Compute => s.path = &render::compute::PATH,
         }
     }
 }

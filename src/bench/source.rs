@@ -40,6 +40,12 @@ pub struct Source {
     /// Depth cueing C for every model.
     #[arg(long)]
     pub depth_cue: Option<f64>,
+    /// Compute path: fixed or float atomics.
+    #[arg(long)]
+    pub accumulate: Option<String>,
+    /// Compute path: footprints over this many pixels go to the raster pass.
+    #[arg(long)]
+    pub compute_max_px: Option<u32>,
     /// Vulkan device whose name contains this text.
     #[arg(long)]
     pub device: Option<String>,
@@ -59,6 +65,8 @@ impl Source {
             sort: self.sort.clone(),
             sort_device: self.sort_device.clone(),
             depth_cue: self.depth_cue,
+            accumulate: self.accumulate.clone(),
+            compute_max_px: self.compute_max_px,
             ..Default::default()
         };
         let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;

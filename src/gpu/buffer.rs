@@ -351,6 +351,16 @@ impl Gpu {
     /// Copies `len` bytes at `offset` of a device buffer back to the host (what
     /// compute passes wrote).
     pub fn read_buffer(&self, buffer: &Buffer, offset: u64, len: u64) -> Result<Vec<u8>> {
+        Ok(self.read_buffer_timed(buffer, offset, len)?.0)
+    }
+
+    /// [`Gpu::read_buffer`] and the copy's GPU time (ms).
+    pub fn read_buffer_timed(
+        &self,
+        buffer: &Buffer,
+        offset: u64,
+        len: u64,
+    ) -> Result<(Vec<u8>, f64)> {
         if offset + len > buffer.size || len == 0 {
             return Err(Error::Device(format!(
                 "read of {len} bytes at {offset} from a buffer of {}",
@@ -366,7 +376,7 @@ impl Gpu {
         )?;
         let (src, raw) = (buffer.raw, dst.raw);
         let d = self.device().clone();
-        self.submit_timed(|cmd, timer| {
+        let t = self.submit_timed(|cmd, timer| {
             let region = [vk::BufferCopy {
                 src_offset: offset,
                 dst_offset: 0,
@@ -377,9 +387,11 @@ impl Gpu {
             host_read_barrier(&d, cmd);
             timer.mark(cmd);
         })?;
-        dst.mapped_ref()
+        let bytes = dst
+            .mapped_ref()
             .map(|m| m[..len as usize].to_vec())
-            .ok_or_else(|| Error::Device("read-back buffer is not host-mapped".into()))
+            .ok_or_else(|| Error::Device("read-back buffer is not host-mapped".into()))?;
+        Ok((bytes, t.iter().sum()))
     }
 }
 

@@ -128,7 +128,8 @@ pub struct Capabilities {
     pub multi_draw_indirect: bool,
     /// `atomicAdd` on f32 in storage buffers (VK_EXT_shader_atomic_float).
     pub float_atomic_add: bool,
-    /// 64-bit integer atomics in storage buffers (Vulkan 1.2).
+    /// 64-bit integers and their atomics in storage buffers (shaderInt64,
+    /// Vulkan 1.2's shaderBufferInt64Atomics).
     pub int64_atomics: bool,
     /// Format properties of every format `gpu/` uses.
     pub formats: Vec<(vk::Format, vk::FormatProperties)>,
@@ -506,10 +507,14 @@ impl Gpu {
             .fold(0u32, |m, (i, _)| m | (1 << i));
         // Atomics of the compute path: asked once, enabled where present.
         // SAFETY: enumeration on a physical device of this instance.
-        let exts = unsafe { instance.enumerate_device_extension_properties(pdev) }.unwrap_or_default();
+        let exts =
+            unsafe { instance.enumerate_device_extension_properties(pdev) }.unwrap_or_default();
         let has_ext = |name: &std::ffi::CStr| {
-            exts.iter()
-                .any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false))
+            exts.iter().any(|e| {
+                e.extension_name_as_c_str()
+                    .map(|n| n == name)
+                    .unwrap_or(false)
+            })
         };
         let atomic_float_ext = has_ext(ash::ext::shader_atomic_float::NAME);
         let mut af = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default();
@@ -523,7 +528,8 @@ impl Gpu {
             unsafe { instance.get_physical_device_features2(pdev, &mut f2) };
         }
         let float_atomic_add = atomic_float_ext && af.shader_buffer_float32_atomic_add == vk::TRUE;
-        let int64_atomics = v12.shader_buffer_int64_atomics == vk::TRUE;
+        let int64_atomics =
+            v12.shader_buffer_int64_atomics == vk::TRUE && features.shader_int64 == vk::TRUE;
         let caps = Capabilities {
             float_atomic_add,
             int64_atomics,
@@ -536,6 +542,7 @@ impl Gpu {
             formats,
         };
         let enabled = vk::PhysicalDeviceFeatures::default()
+            .shader_int64(caps.int64_atomics)
             .pipeline_statistics_query(caps.pipeline_statistics)
             .multi_draw_indirect(caps.multi_draw_indirect);
         let prio = [1.0f32];
@@ -552,8 +559,8 @@ impl Gpu {
         }
         let mut af_on = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default()
             .shader_buffer_float32_atomic_add(caps.float_atomic_add);
-        let mut v12_on =
-            vk::PhysicalDeviceVulkan12Features::default().shader_buffer_int64_atomics(caps.int64_atomics);
+        let mut v12_on = vk::PhysicalDeviceVulkan12Features::default()
+            .shader_buffer_int64_atomics(caps.int64_atomics);
         let mut dci = vk::DeviceCreateInfo::default()
             .queue_create_infos(&qci)
             .enabled_extension_names(&device_exts)
@@ -757,6 +764,13 @@ impl Gpu {
     /// `None` where the device cannot count them.
     pub fn last_fragments(&self) -> Option<u64> {
         self.last_fragments.get()
+    }
+
+    /// Records the work of a frame whose fragments are not all the
+    /// rasterizer's (the compute path: its covered pixels plus the raster
+    /// pass's invocations), as the frame's fragment count.
+    pub fn record_fragments(&self, n: Option<u64>) {
+        self.last_fragments.set(n);
     }
 
     /// An error naming `limit` when `asked` exceeds `available`.

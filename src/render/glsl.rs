@@ -28,6 +28,7 @@ const SOURCES: &[(&str, &str)] = &[
         "sort_expand.comp",
         include_str!("../../glsl/sort_expand.comp"),
     ),
+    ("compute.comp", include_str!("../../glsl/compute.comp")),
 ];
 
 /// The source of `name`, from `CELLPROJ_GLSL_DIR` if set, else the embedded copy.

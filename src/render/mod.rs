@@ -7,6 +7,7 @@
 //! GPU paths borrow the one [`Gpu`] of a [`Session`].
 
 pub mod common;
+pub mod compute;
 pub mod glsl;
 pub mod gpu_sort;
 pub mod legacy;
@@ -29,7 +30,12 @@ use std::time::Instant;
 
 /// The paths, by name. Adding a path: a file under `src/render/` with its
 /// `PathEntry`, and one line here.
-pub static PATHS: [&PathEntry; 3] = [&legacy::PATH, &modern::PATH, &reference::PATH];
+pub static PATHS: [&PathEntry; 4] = [
+    &legacy::PATH,
+    &modern::PATH,
+    &compute::PATH,
+    &reference::PATH,
+];
 
 /// A registered render path.
 pub struct PathEntry {

@@ -59,10 +59,11 @@ pub const MAX_ISOVALUES: usize = 64;
 /// scale, density k, image width and height; and the depth cue.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
-struct Push {
+pub(super) struct Push {
     frame: [[f32; 4]; 4],
     coords: [f32; 4],
-    misc: [f32; 4],
+    /// x: output scale; y: density; z, w: image width and height.
+    pub(super) misc: [f32; 4],
     /// x: the depth cue C.
     cue: [f32; 4],
 }
@@ -110,9 +111,11 @@ pub struct ModernRenderer<'g> {
     pub near_cells: usize,
     /// The last frame's order (sorted volume), for the near-plane split.
     order_cpu: Vec<u32>,
+    /// The compute path's pass over a list of cells (projection, pipeline).
+    listed: Option<(bool, gpu::Pipeline)>,
     knobs: Knobs,
     integration: Integration,
-    /// Sorted volume: the visibility order and its range (binding 6) in the buffer.
+    /// Sorted volume: the visibility order and its range in the buffer (bound after the data and the table).
     ordering: Option<(Ordering, (u64, u64))>,
     depth_cue: f64,
 }
@@ -333,6 +336,7 @@ impl<'g> ModernRenderer<'g> {
             },
             near_cells: 0,
             order_cpu: Vec::new(),
+            listed: None,
             knobs: knobs.clone(),
             integration,
             ordering,
@@ -388,27 +392,11 @@ impl<'g> ModernRenderer<'g> {
         if perspective {
             defines.push(("PERSPECTIVE".into(), "1".into()));
         }
-        let (vert, frag) = glsl::compile_pair("modern", &defines)?;
         // Bindings 0–4: points, tets, planes (storage), the constants (uniform),
-        // the linear fields (storage); 5: the table.
-        let mut b = Bindings::default();
-        for (i, &(offset, range)) in self.ranges.iter().enumerate() {
-            let buffer = &self.buffer;
-            b.push(if i == 3 {
-                Binding::Uniform {
-                    buffer,
-                    offset,
-                    range,
-                }
-            } else {
-                Binding::Storage {
-                    buffer,
-                    offset,
-                    range,
-                }
-            });
-        }
-        b.table(self.table.as_ref());
+        // the linear fields (storage); 5: the table; then the order.
+        let mut b = self.data_bindings();
+        defines.push(("ORDER_BINDING".into(), b.kinds.len().to_string()));
+        let (vert, frag) = glsl::compile_pair("modern", &defines)?;
         if let Some((_, (offset, range))) = &self.ordering {
             b.push(Binding::Storage {
                 buffer: &self.buffer,
@@ -432,6 +420,134 @@ impl<'g> ModernRenderer<'g> {
             .create_pipeline(&desc, &self.target, &b.resources)?;
         self.pipelines.insert((perspective, near_pass), p);
         Ok(())
+    }
+
+    /// The push constants of a view (the camera frame with its near and far
+    /// depths, table coordinates, scales, depth cue) and the near depth.
+    pub(super) fn push_for(&self, view: &crate::camera::View) -> (Push, f64) {
+        let (w, h) = (view.width, view.height);
+        let f = view.frame;
+        let near_min = if view.is_ortho() {
+            0.0
+        } else {
+            PERSPECTIVE_NEAR * self.sphere.radius
+        };
+        let (near, far) = self.sphere.depth_range(&f, near_min);
+        let [sx, sy] = view.scale;
+        let eye = f.eye - self.origin;
+        let f32x4 = |v: [f64; 4]| v.map(|x| x as f32);
+        let push = Push {
+            frame: [
+                f32x4([eye.x, eye.y, eye.z, near]),
+                f32x4([f.u.x, f.u.y, f.u.z, sx]),
+                f32x4([f.v.x, f.v.y, f.v.z, sy]),
+                f32x4([f.w.x, f.w.y, f.w.z, far]),
+            ],
+            coords: f32x4(self.coords),
+            misc: f32x4([self.scales.out_scale(), self.density, w as f64, h as f64]),
+            cue: f32x4([self.depth_cue, 0.0, 0.0, 0.0]),
+        };
+        (push, near)
+    }
+
+    /// The buffer and its storage ranges (points, tets, planes, constants,
+    /// linear), the table, the scales: what the compute path reads.
+    pub(super) fn data(&self) -> (&gpu::Buffer, &[(u64, u64)], Option<&Texture>, &Scales) {
+        (
+            &self.buffer,
+            &self.ranges,
+            self.table.as_ref(),
+            &self.scales,
+        )
+    }
+
+    /// Draws the cells listed in `ids` (a cell id per strip slot) with the
+    /// count in the indirect arguments at `args` — both written on the device
+    /// (the compute path's large cells); returns the GPU ms. The pipeline (the
+    /// main pass, reading the list after the data and the table) is made on first use.
+    pub(super) fn draw_listed(
+        &mut self,
+        camera: &Camera,
+        list: &gpu::Buffer,
+        ids: (u64, u64),
+        args: u64,
+    ) -> Result<f64> {
+        let view = camera.view(self.target.width as usize, self.target.height as usize)?;
+        let persp = !view.is_ortho();
+        if self.listed.is_none() {
+            let mut defines = self.defines.clone();
+            defines.push(("ORDERED".into(), "1".into()));
+            if persp {
+                defines.push(("PERSPECTIVE".into(), "1".into()));
+            }
+            let mut b = self.data_bindings();
+            defines.push(("ORDER_BINDING".into(), b.kinds.len().to_string()));
+            let (vert, frag) = glsl::compile_pair("modern", &defines)?;
+            b.push(Binding::Storage {
+                buffer: list,
+                offset: ids.0,
+                range: ids.1,
+            });
+            let desc = PipelineDesc {
+                cull: Cull::Back,
+                strip: true,
+                ..pass_desc(
+                    &vert,
+                    &frag,
+                    self.model,
+                    &b.kinds,
+                    std::mem::size_of::<Push>(),
+                )
+            };
+            self.listed = Some((
+                persp,
+                self.gpu
+                    .create_pipeline(&desc, &self.target, &b.resources)?,
+            ));
+        }
+        let (push, _) = self.push_for(&view);
+        let Some((was_persp, pipeline)) = &self.listed else {
+            return Err(Error::Device("no listed pipeline".into()));
+        };
+        if *was_persp != persp {
+            return Err(Error::usage(
+                "the projection changed after the path was built; build it again",
+            ));
+        }
+        let draw = Draw {
+            pipeline,
+            vertex_buffers: &[],
+            call: DrawCall::Indirect {
+                args: list,
+                offset: args,
+                draws: 1,
+            },
+            push: bytemuck::bytes_of(&push),
+        };
+        self.gpu.draw(&self.target, clear_for(self.model), &[draw])
+    }
+
+    /// Bindings 0–5: the storage ranges (the constants as a uniform) and the table.
+    fn data_bindings(&self) -> Bindings<'_> {
+        let mut b = Bindings::default();
+        for (i, &(offset, range)) in self.ranges.iter().enumerate() {
+            let buffer = &self.buffer;
+            b.push(if i == 3 {
+                Binding::Uniform {
+                    buffer,
+                    offset,
+                    range,
+                }
+            } else {
+                Binding::Storage {
+                    buffer,
+                    offset,
+                    range,
+                }
+            });
+        }
+        b.table(self.table.as_ref());
+        b
     }
 
     /// Whether drawn cell `i` straddles the near plane at view depth `near`.
@@ -517,27 +633,7 @@ impl RenderPath for ModernRenderer<'_> {
         let (w, h) = (self.target.width as usize, self.target.height as usize);
         let view = camera.view(w, h)?;
         let persp = !view.is_ortho();
-        let f = view.frame;
-        let near_min = if persp {
-            PERSPECTIVE_NEAR * self.sphere.radius
-        } else {
-            0.0
-        };
-        let (near, far) = self.sphere.depth_range(&f, near_min);
-        let [sx, sy] = view.scale;
-        let eye = f.eye - self.origin;
-        let f32x4 = |v: [f64; 4]| v.map(|x| x as f32);
-        let push = Push {
-            frame: [
-                f32x4([eye.x, eye.y, eye.z, near]),
-                f32x4([f.u.x, f.u.y, f.u.z, sx]),
-                f32x4([f.v.x, f.v.y, f.v.z, sy]),
-                f32x4([f.w.x, f.w.y, f.w.z, far]),
-            ],
-            coords: f32x4(self.coords),
-            misc: f32x4([self.scales.out_scale(), self.density, w as f64, h as f64]),
-            cue: f32x4([self.depth_cue, 0.0, 0.0, 0.0]),
-        };
+        let (push, near) = self.push_for(&view);
         let push = bytemuck::bytes_of(&push);
         self.write_order(&view, near)?;
         let near_ranges = match &self.ordering {

@@ -51,6 +51,24 @@ pub enum SortDevice {
     Gpu,
 }
 
+/// How the compute path accumulates (`--accumulate`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Accumulate {
+    /// 32-bit fixed-point integer atomics: sums in any order give the same bits.
+    Fixed,
+    /// f32 atomic adds (VK_EXT_shader_atomic_float): rounding depends on the order.
+    Float,
+}
+
+impl Accumulate {
+    pub fn name(self) -> &'static str {
+        name_of(self)
+    }
+}
+
+/// The compute path's default footprint limit, pixels (docs/results.md measures it).
+pub const DEFAULT_COMPUTE_MAX_PX: u32 = 64;
+
 /// Every knob of the paths, typed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Knobs {
@@ -78,6 +96,9 @@ pub struct Knobs {
     /// `None` = not given: the most accurate order the mesh allows.
     pub sort: Option<Sort>,
     pub sort_device: SortDevice,
+    pub accumulate: Accumulate,
+    /// Compute path: tets whose footprint exceeds this many pixels are rasterized.
+    pub compute_max_px: u32,
 }
 
 /// Defaults (docs/legacy.md explains them): the GeForce3's 128³ 8-bit minimum
@@ -144,6 +165,7 @@ named! {
     ComponentSelect, "--component-select": "slt" => ComponentSelect::Slt, "arl" => ComponentSelect::Arl;
     Sort, "--sort": "mpvo" => Sort::Mpvo, "centroid" => Sort::Centroid, "none" => Sort::None;
     SortDevice, "--sort-device": "auto" => SortDevice::Auto, "cpu" => SortDevice::Cpu, "gpu" => SortDevice::Gpu;
+    Accumulate, "--accumulate": "fixed" => Accumulate::Fixed, "float" => Accumulate::Float;
 }
 
 impl Sort {
@@ -281,6 +303,14 @@ impl Knobs {
             memory: MemoryKind::Device,
             sort: s.sort.as_deref().map(Sort::parse).transpose()?,
             sort_device: given(&s.sort_device, SortDevice::Auto)?,
+            accumulate: given(&s.accumulate, Accumulate::Fixed)?,
+            compute_max_px: within(
+                "--compute-max-px",
+                s.compute_max_px,
+                DEFAULT_COMPUTE_MAX_PX,
+                1..=1 << 28,
+                " pixels",
+            )?,
         })
     }
 

@@ -1,0 +1,318 @@
+#version 450
+// The compute path: small tets rasterized in compute, past the fixed-function
+// ceiling. One invocation per tet projects its 4 vertices, bounds the footprint
+// (clipped to the image), and for every covered pixel centre computes the exact
+// ray segment — the modern path's math (modern_segment.glsl: Eq. 3, clip
+// planes, perspective, the camera inside) — and adds its contribution with
+// atomics: sums for thickness, emission and optical depth, an atomic max for
+// MIP, a 64-bit atomic min of (depth, tet) for isosurfaces. A tet whose
+// footprint exceeds the limit is appended to a list the modern raster pass
+// draws in the same frame (HYBRID). RESOLVE: the per-pixel pass after it, from
+// the accumulated words to RGBA values.
+//
+// Variants (#define): MODEL_*, PERSPECTIVE, CLIP, DEPTH_CUE, INTEGRATION_ANALYTIC,
+// FLOAT_ATOMICS (else fixed-point: deterministic), HYBRID, RESOLVE, CLEAR;
+// binding numbers TABLE_BINDING, ACC_BINDING, ACCF_BINDING, LIST_BINDING, OUT_BINDING.
+
+#if FLOAT_ATOMICS && !RESOLVE && !CLEAR
+#extension GL_EXT_shader_atomic_float : require
+#endif
+#if MODEL_ISO
+#extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
+#extension GL_EXT_shader_atomic_int64 : require
+#endif
+
+#include "modern_common.glsl"
+#include "modern_segment.glsl"
+
+layout(local_size_x = 64) in;
+
+#if !MODEL_THICKNESS && !MODEL_ISO && !INTEGRATION_ANALYTIC
+layout(set = 0, binding = TABLE_BINDING) uniform sampler2D preintegration_table;  // emission's (absorption: its alpha)
+#endif
+// The accumulation words: 4 per pixel (an iso pixel uses the first two as one 64-bit word).
+#if MODEL_ISO
+layout(std430, set = 0, binding = ACC_BINDING) buffer Acc { uint64_t acc64[]; };
+#else
+layout(std430, set = 0, binding = ACC_BINDING) buffer Acc { uint acc[]; };
+#endif
+#if FLOAT_ATOMICS
+layout(std430, set = 0, binding = ACCF_BINDING) buffer AccF { float accf[]; };  // the same words
+#endif
+// The cells left to the raster pass and its indirect draw.
+layout(std430, set = 0, binding = LIST_BINDING) buffer List {
+    uint raster_cells;
+    uint pixels;       // footprint pixels visited in compute (the pass's work)
+    uint pad0;
+    uint pad1;
+    uvec4 draw_args;   // VkDrawIndirectCommand: vertexCount, instanceCount, firstVertex, firstInstance
+    uint ids[];
+};
+layout(std430, set = 0, binding = OUT_BINDING) buffer Out { vec4 out_px[]; };
+
+uint cells() { return floatBitsToUint(pc.compute.x); }
+uint max_px() { return floatBitsToUint(pc.compute.y); }
+uint width() { return uint(pc.misc.z); }
+uint height() { return uint(pc.misc.w); }
+
+#if INTEGRATION_ANALYTIC
+#define TF_N int(consts.counts.y)
+float tf_s(int i) { return consts.tf_s4[i >> 2][i & 3]; }
+vec4 tf_eval(float s) {
+    if (s <= tf_s(0)) return consts.tf_c[0];
+    for (int i = 1; i < TF_N; i++) {
+        if (s <= tf_s(i)) {
+            float w = tf_s(i) - tf_s(i - 1);
+            float t = w > 0.0 ? (s - tf_s(i - 1)) / w : 1.0;
+            return mix(consts.tf_c[i - 1], consts.tf_c[i], t);
+        }
+    }
+    return consts.tf_c[TF_N - 1];
+}
+vec4 emitted(vec4 c) { return vec4(c.rgb * c.a, c.a); }
+vec4 mean_emission(float lo, float hi) {
+    if (hi - lo <= 1e-6 * max(1.0, abs(hi) + abs(lo))) return emitted(tf_eval(0.5 * (lo + hi)));
+    vec4 acc = vec4(0.0);
+    float a = lo;
+    for (int i = 0; i <= TF_N; i++) {
+        float b = i < TF_N ? min(tf_s(i), hi) : hi;
+        if (b > a) {
+            vec4 ca = tf_eval(a);
+            vec4 cb = tf_eval(b);
+            acc += (b - a) / 6.0 * (emitted(ca) + 4.0 * emitted(0.5 * (ca + cb)) + emitted(cb));
+            a = b;
+        }
+    }
+    return acc / (hi - lo);
+}
+vec4 max_tf(float lo, float hi) {
+    vec4 m = max(tf_eval(lo), tf_eval(hi));
+    for (int i = 0; i < TF_N; i++) {
+        if (tf_s(i) > lo && tf_s(i) < hi) m = max(m, consts.tf_c[i]);
+    }
+    return m;
+}
+#endif
+
+#if MODEL_ISO
+// The first isovalue crossed in the segment: its distance from the entry (or
+// a huge value) and its material colour.
+float first_crossing(uint tet, vec3 o, vec3 d, float t0, float l, out vec3 material) {
+    vec4 lin = linear[tet];
+    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
+    float s_b = s_f + dot(lin.xyz, d) * l;
+    float lo = min(s_f, s_b);
+    float hi = max(s_f, s_b);
+    float best = 3.0e38;
+    material = vec3(0.0);
+    for (int k = 0; k < int(consts.counts.z); k++) {
+        float v = consts.iso[k].x;
+        if (v >= lo && v <= hi) {
+            float t = s_b == s_f ? 0.0 : l * (v - s_f) / (s_b - s_f);
+            if (t < best) {
+                best = t;
+                material = consts.iso[k].yzw;
+            }
+        }
+    }
+    return best;
+}
+#endif
+
+#if !RESOLVE && !CLEAR
+#if !MODEL_ISO
+void add(uint i, float v) {
+#if FLOAT_ATOMICS
+    atomicAdd(accf[i], v);
+#else
+    atomicAdd(acc[i], uint(max(v, 0.0) * pc.compute.z + 0.5));
+#endif
+}
+
+// Non-negative floats order as their bits: an atomic max on the words.
+void max_bits(uint i, float v) { atomicMax(acc[i], floatBitsToUint(max(v, 0.0))); }
+#endif
+
+// The segment [t0, t0 + l] of pixel p's ray through the tet, accumulated.
+void accumulate(uint p, uint tet, vec3 o, vec3 d, float t0, float l) {
+    uint i = 4u * p;
+#if DEPTH_CUE
+    float cue = pc.cue.x;
+    float at_entry = exp(-cue * t0);
+    float at_mid = exp(-cue * (t0 + 0.5 * l));
+#else
+    float at_entry = 1.0;
+    float at_mid = 1.0;
+#endif
+#if MODEL_THICKNESS
+#if DEPTH_CUE
+    float lc = cue * l > 1e-4 ? at_entry * (1.0 - exp(-cue * l)) / cue : at_entry * l * (1.0 - 0.5 * cue * l);
+#else
+    float lc = l;
+#endif
+    // One sum (the resolve copies it to g and b) and the coverage.
+    add(i, lc);
+    max_bits(i + 3u, 1.0);
+#elif MODEL_ISO
+    vec3 material;
+    float best = first_crossing(tet, o, d, t0, l, material);
+    if (best > 1.0e38) return;
+    float t_hit = max(t0 + best, 0.0);
+    atomicMin(acc64[2u * p], (uint64_t(floatBitsToUint(t_hit)) << 32) | uint64_t(tet));
+#else
+    vec4 lin = linear[tet];
+    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
+    float s_b = s_f + dot(lin.xyz, d) * l;
+#if INTEGRATION_ANALYTIC
+    float lo = min(s_f, s_b);
+    float hi = max(s_f, s_b);
+#if MODEL_MIP
+    vec4 seg = max_tf(lo, hi);
+#else
+    vec4 seg = mean_emission(lo, hi) * pc.misc.y;  // × k: the table's texels hold k·mean
+#endif
+#else
+    vec4 seg = texture(preintegration_table, vec2(pc.coords.x * s_f + pc.coords.y, pc.coords.x * s_b + pc.coords.y));
+    seg *= pc.misc.x;  // undo the table's storage scale
+#endif
+#if MODEL_EMISSION
+    add(i, seg.r * l * at_mid);
+    add(i + 1u, seg.g * l * at_mid);
+    add(i + 2u, seg.b * l * at_mid);
+    add(i + 3u, seg.a * l);
+#elif MODEL_ABSORPTION
+    // Optical depth: cued in RGB (as the modern path's midpoint weight), plain in alpha.
+    float tau = seg.a * l;
+    add(i, tau * at_mid);
+    add(i + 1u, tau * at_mid);
+    add(i + 2u, tau * at_mid);
+    add(i + 3u, tau);
+#else
+    max_bits(i, seg.r * at_entry);
+    max_bits(i + 1u, seg.g * at_entry);
+    max_bits(i + 2u, seg.b * at_entry);
+    max_bits(i + 3u, seg.a);
+#endif
+#endif
+}
+
+// A vertex in clip space, as modern.vert projects it.
+vec4 project(vec3 world) {
+    vec3 p = world - pc.eye_near.xyz;
+    float x = dot(p, pc.u_sx.xyz) * pc.u_sx.w;
+    float y = -dot(p, pc.v_sy.xyz) * pc.v_sy.w;
+    float dist = -dot(p, pc.w_far.xyz);
+#if PERSPECTIVE
+    return vec4(x, y, dist, dist);
+#else
+    return vec4(x, y, dist, 1.0);
+#endif
+}
+#endif
+
+void main() {
+#if CLEAR
+    // Before a frame: the accumulation words (iso: +∞ depth), the list empty.
+    uint i = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
+    if (i == 0u) {
+        raster_cells = 0u;
+        pixels = 0u;
+        draw_args = uvec4(0u, 1u, 0u, 0u);
+    }
+    if (i < width() * height()) {
+#if MODEL_ISO
+        acc64[2u * i] = ~uint64_t(0);
+        acc64[2u * i + 1u] = ~uint64_t(0);
+#else
+        acc[4u * i] = 0u;
+        acc[4u * i + 1u] = 0u;
+        acc[4u * i + 2u] = 0u;
+        acc[4u * i + 3u] = 0u;
+#endif
+    }
+#elif RESOLVE
+    // After it: the words to RGBA values.
+    uint p = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
+    if (p >= width() * height()) return;
+#if MODEL_ISO
+    uint64_t h = acc64[2u * p];
+    if (h == ~uint64_t(0)) {
+        out_px[p] = vec4(0.0);
+        return;
+    }
+    uint tet = uint(h & 0xFFFFFFFFul);
+    vec3 o, d;
+    pixel_ray(vec2(float(p % width()) + 0.5, float(p / width()) + 0.5), o, d);
+    float t0, t1;
+    tet_segment(tet, o, d, t0, t1);
+    vec3 material;
+    float best = first_crossing(tet, o, d, t0, t1 - t0, material);
+    vec3 c = material * shade_light(consts.lighting, linear[tet].xyz, d);
+#if DEPTH_CUE
+    c *= exp(-pc.cue.x * (t0 + best));
+#endif
+    out_px[p] = vec4(c, 1.0);
+#else
+    uint i = 4u * p;
+#if MODEL_MIP
+    out_px[p] = uintBitsToFloat(uvec4(acc[i], acc[i + 1u], acc[i + 2u], acc[i + 3u]));
+#else
+#if FLOAT_ATOMICS
+    vec4 v = vec4(accf[i], accf[i + 1u], accf[i + 2u], accf[i + 3u]);
+#else
+    vec4 v = vec4(acc[i], acc[i + 1u], acc[i + 2u], acc[i + 3u]) / pc.compute.z;
+#endif
+#if MODEL_THICKNESS
+    v = vec4(v.r, v.r, v.r, uintBitsToFloat(acc[i + 3u]));
+#endif
+    // Absorption stays optical depth here: exp(−τ) is applied after the raster
+    // part's τ is added (the path's resolve on read-back).
+    out_px[p] = v;
+#endif
+#endif
+#else
+    uint tet = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
+    if (tet >= cells()) return;
+    uvec4 idx = tets[tet];
+    vec2 size = pc.misc.zw;
+    vec2 lo = vec2(3.0e38);
+    vec2 hi = vec2(-3.0e38);
+    bool whole = false;
+    for (int k = 0; k < 4; k++) {
+        vec4 c = project(points[idx[k]].xyz);
+        // A vertex at or before the near plane: the footprint is unbounded, so
+        // the whole image (clipped, never more).
+#if PERSPECTIVE
+        if (c.z <= pc.eye_near.w) whole = true;
+#endif
+        vec2 px = (c.xy / c.w * 0.5 + 0.5) * size;
+        lo = min(lo, px);
+        hi = max(hi, px);
+    }
+    // Pixel centres (i + 0.5) inside the bounds, with a margin for rounding.
+    ivec2 i0 = whole ? ivec2(0) : ivec2(ceil(lo - 0.5 - 1e-3));
+    ivec2 i1 = whole ? ivec2(size) - 1 : ivec2(floor(hi - 0.5 + 1e-3));
+    i0 = max(i0, ivec2(0));
+    i1 = min(i1, ivec2(size) - 1);
+    if (i1.x < i0.x || i1.y < i0.y) return;
+    uint area = uint(i1.x - i0.x + 1) * uint(i1.y - i0.y + 1);
+#if HYBRID
+    if (!whole && area > max_px()) {
+        uint slot = atomicAdd(raster_cells, 1u);
+        ids[slot] = tet;
+        atomicAdd(draw_args.x, 8u);
+        return;
+    }
+#endif
+    atomicAdd(pixels, area);
+    for (int y = i0.y; y <= i1.y; y++) {
+        for (int x = i0.x; x <= i1.x; x++) {
+            vec3 o, d;
+            pixel_ray(vec2(float(x) + 0.5, float(y) + 0.5), o, d);
+            float t0, t1;
+            if (!tet_segment(tet, o, d, t0, t1)) continue;
+            accumulate(uint(y) * width() + uint(x), tet, o, d, t0, t1 - t0);
+        }
+    }
+#endif
+}

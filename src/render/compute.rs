@@ -1,0 +1,452 @@
+//! The compute path: small tets rasterized in compute, past the fixed-function
+//! ceiling (glsl/compute.comp). The per-tet data are the modern path's — the
+//! same device-local buffer, built by a `ModernRenderer` this path holds — and
+//! so is the math per pixel (modern_segment.glsl). Per frame:
+//!
+//! 1. clear the accumulation words (a compute pass);
+//! 2. one invocation per tet: footprint, exact segments, atomic accumulation —
+//!    tets whose footprint exceeds `--compute-max-px` are listed instead;
+//! 3. the modern raster pass draws the listed tets (an indirect draw whose
+//!    count the compute pass wrote), into its own target;
+//! 4. resolve: the words to values (fixed point decoded, isosurfaces shaded),
+//!    read back, combined with the raster part (sums, products, maxima), and
+//!    absorption's `exp(−τ)` applied — exact, unlike multiplicative blending.
+//!
+//! Commutative models only: sorted `volume` needs the legacy or modern path.
+
+use super::common::{check_model, Sphere};
+use super::modern::{ModernRenderer, Push};
+use super::options::{Accumulate, Integration, Knobs};
+use super::{PathEntry, PathStats, Prepared, RenderPath, Session};
+use crate::camera::Camera;
+use crate::error::{Error, Limit, Result};
+use crate::gpu::{self, Binding, BindingKind, ComputeDesc, Dispatch, Gpu, MemoryKind};
+use crate::image::Image;
+use crate::optics::Model;
+use crate::scene::Scene;
+use bytemuck::{Pod, Zeroable};
+
+pub static PATH: PathEntry = PathEntry::gpu("compute", build, advise);
+
+/// The data are the modern path's, so are the limits they meet.
+fn advise(l: &Limit) -> Option<String> {
+    (super::modern::PATH.advise)(l)
+}
+
+fn build<'a>(
+    session: &'a Session,
+    scene: &Scene,
+    prep: &'a Prepared,
+) -> Result<Box<dyn RenderPath + 'a>> {
+    Ok(Box::new(ComputeRenderer::new(session.gpu()?, scene, prep)?))
+}
+
+/// Invocations per work group in glsl/compute.comp.
+const GROUP: u32 = 64;
+/// The list region's header: counts and the indirect draw (bytes).
+const LIST_HEADER: u64 = 32;
+
+/// The modern path's push constants and the compute pass's own.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct ComputePush {
+    base: Push,
+    /// x: cells (u32 bits); y: the footprint limit (u32 bits); z: fixed-point scale.
+    compute: [f32; 4],
+}
+
+/// What the compute path refuses, as the user's sentence, before anything is built.
+fn check(gpu: &Gpu, scene: &Scene) -> Result<()> {
+    check_model("compute", scene.model)?;
+    if scene.model == Model::Volume {
+        return Err(Error::usage(
+            "the compute path accumulates in any order (atomics), so it draws the commutative models and iso; sorted volume needs --path modern or legacy",
+        ));
+    }
+    let need = |has: bool, feature: &str, why: &str| {
+        if has {
+            Ok(())
+        } else {
+            Err(Error::usage(format!(
+                "the compute path needs {feature} for {why}, which this device ({}) lacks",
+                gpu.info.name
+            )))
+        }
+    };
+    if scene.model == Model::Iso {
+        need(
+            gpu.caps.int64_atomics,
+            "shaderInt64 and shaderBufferInt64Atomics",
+            "isosurfaces (a 64-bit atomic min of depth and tet)",
+        )?;
+    }
+    if scene.knobs.accumulate == Accumulate::Float && scene.model != Model::Mip {
+        need(
+            gpu.caps.float_atomic_add,
+            "shaderBufferFloat32AtomicAdd (VK_EXT_shader_atomic_float)",
+            "--accumulate float",
+        )?;
+    }
+    Ok(())
+}
+
+pub struct ComputeRenderer<'g> {
+    gpu: &'g Gpu,
+    /// The per-tet data, the table and the raster pass for large tets.
+    modern: ModernRenderer<'g>,
+    /// The frame's target: accumulation words, the raster list, the resolved values.
+    target: gpu::Buffer,
+    list: (u64, u64),
+    out: (u64, u64),
+    clear: gpu::Pipeline,
+    kernel: gpu::Pipeline,
+    resolve: gpu::Pipeline,
+    model: Model,
+    width: u32,
+    height: u32,
+    cells: u32,
+    fixed_scale: f64,
+    /// 1 / the table's storage scale (values come out unscaled).
+    out_scale: f64,
+    knobs: Knobs,
+    /// Whether large tets go to the raster pass (not for iso, nor for cued absorption).
+    hybrid: bool,
+    /// The last frame: (compute ms, raster ms, resolve ms), cells rastered, pixels visited.
+    last: Option<(f64, f64, f64, u32, u32)>,
+    raster_fragments: Option<u64>,
+    /// The projection the kernel was compiled for.
+    ortho: bool,
+}
+
+/// The largest value a pixel can gather for the model: the bound of its sums,
+/// which sets the fixed-point scale (chords are at most the mesh's diameter).
+fn pixel_bound(scene: &Scene, prep: &Prepared, sphere: &Sphere) -> f64 {
+    let diameter = 2.0 * sphere.radius;
+    let tf = &prep.tf;
+    let rgb_max = tf
+        .points
+        .iter()
+        .map(|p| p.1[0].max(p.1[1]).max(p.1[2]))
+        .fold(1.0f64, f64::max);
+    match scene.model {
+        Model::Thickness => diameter,
+        _ => diameter * scene.density * tf.max_alpha() * rgb_max,
+    }
+    .max(1e-30)
+}
+
+impl<'g> ComputeRenderer<'g> {
+    pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ComputeRenderer<'g>> {
+        check(gpu, scene)?;
+        let model = scene.model;
+        // The data are the modern path's; absorption reads the emission table,
+        // whose alpha is k·mean(a): the segment's optical depth over l.
+        let mut inner = scene.clone();
+        inner.path = &super::modern::PATH;
+        if model == Model::Absorption {
+            inner.model = Model::Emission;
+        }
+        let modern = ModernRenderer::new(gpu, &inner, prep)?;
+        let (w, h) = (scene.width as u32, scene.height as u32);
+        let pixels = w as u64 * h as u64;
+        let cells = modern.stats().tets as u32;
+        let acc_bytes = pixels * 16;
+        let list_bytes = LIST_HEADER + 4 * cells as u64;
+        let out_bytes = pixels * 16;
+        let align = |x: u64| x.div_ceil(256) * 256;
+        let acc = (0, acc_bytes);
+        let list = (align(acc_bytes), list_bytes);
+        let out = (list.0 + align(list_bytes), out_bytes);
+        let target = gpu.create_buffer(
+            out.0 + out.1,
+            gpu::BufferUsage::Indirect,
+            gpu::MemoryLocation::GpuOnly,
+            Some(MemoryKind::Device),
+            "compute target",
+        )?;
+        let sphere = Sphere::of_bounds(prep.mesh.bounds());
+        let bound = pixel_bound(scene, prep, &sphere);
+        // Sums stay below 2³¹ with the rounding of every contribution to spare.
+        let fixed_scale = (1u64 << 31) as f64 / (bound * 1.01);
+        let integration = scene.knobs.integration.unwrap_or(Integration::Table);
+        let hybrid = model != Model::Iso && !(model == Model::Absorption && scene.depth_cue > 0.0);
+        let (buffer, ranges, table, scales) = modern.data();
+        let out_scale = 1.0 / scales.table;
+        // Bindings: the modern data (0–4), the table (5), then the target's.
+        let mut kinds: Vec<BindingKind> = Vec::new();
+        let mut res: Vec<Binding> = Vec::new();
+        for (i, &(offset, range)) in ranges.iter().enumerate() {
+            let b = if i == 3 {
+                Binding::Uniform {
+                    buffer,
+                    offset,
+                    range,
+                }
+            } else {
+                Binding::Storage {
+                    buffer,
+                    offset,
+                    range,
+                }
+            };
+            kinds.push(b.kind());
+            res.push(b);
+        }
+        let mut defines = vec![
+            super::glsl::model_define(model),
+            ("COMPUTE".to_string(), "1".to_string()),
+        ];
+        let table_used =
+            !matches!(model, Model::Thickness | Model::Iso) && integration == Integration::Table;
+        if table_used {
+            let t =
+                table.ok_or_else(|| Error::Device("the compute path's table is missing".into()))?;
+            defines.push(("TABLE_BINDING".into(), res.len().to_string()));
+            res.push(Binding::Texture(t));
+            kinds.push(BindingKind::Texture);
+        }
+        let storage = |(offset, range): (u64, u64)| Binding::Storage {
+            buffer: &target,
+            offset,
+            range,
+        };
+        defines.push(("ACC_BINDING".into(), res.len().to_string()));
+        res.push(storage(acc));
+        let float = scene.knobs.accumulate == Accumulate::Float
+            && model != Model::Mip
+            && model != Model::Iso;
+        if float {
+            defines.push(("FLOAT_ATOMICS".into(), "1".into()));
+            defines.push(("ACCF_BINDING".into(), res.len().to_string()));
+            res.push(storage(acc));
+        }
+        defines.push(("LIST_BINDING".into(), res.len().to_string()));
+        res.push(storage(list));
+        defines.push(("OUT_BINDING".into(), res.len().to_string()));
+        res.push(storage(out));
+        kinds.resize(res.len(), BindingKind::Storage);
+        for (i, r) in res.iter().enumerate() {
+            kinds[i] = r.kind();
+        }
+        if integration == Integration::Analytic {
+            defines.push(("INTEGRATION_ANALYTIC".into(), "1".into()));
+        }
+        if !scene.knobs.clip.is_empty() {
+            defines.push(("CLIP".into(), "1".into()));
+        }
+        if scene.depth_cue > 0.0 {
+            defines.push(("DEPTH_CUE".into(), "1".into()));
+        }
+        if !prep.camera.is_ortho() {
+            defines.push(("PERSPECTIVE".into(), "1".into()));
+        }
+        if hybrid {
+            defines.push(("HYBRID".into(), "1".into()));
+        }
+        let pipeline = |extra: Option<&str>| -> Result<gpu::Pipeline> {
+            let mut d = defines.clone();
+            if let Some(e) = extra {
+                d.push((e.to_string(), "1".to_string()));
+            }
+            let shader = super::glsl::compile_compute("compute.comp", &d)?;
+            gpu.create_compute_pipeline(
+                &ComputeDesc {
+                    shader: &shader,
+                    bindings: &kinds,
+                    push_constant_bytes: std::mem::size_of::<ComputePush>() as u32,
+                },
+                &res,
+            )
+        };
+        let (clear, kernel, resolve) = (
+            pipeline(Some("CLEAR"))?,
+            pipeline(None)?,
+            pipeline(Some("RESOLVE"))?,
+        );
+        drop(res);
+        Ok(ComputeRenderer {
+            gpu,
+            modern,
+            target,
+            list,
+            out,
+            clear,
+            kernel,
+            resolve,
+            model,
+            width: w,
+            height: h,
+            cells,
+            fixed_scale,
+            out_scale,
+            knobs: scene.knobs.clone(),
+            hybrid,
+            last: None,
+            raster_fragments: None,
+            ortho: prep.camera.is_ortho(),
+        })
+    }
+
+    /// Work groups for `n` invocations, spread over x and y within the limits.
+    fn groups(&self, n: u32) -> [u32; 3] {
+        let g = n.div_ceil(GROUP).max(1);
+        let max = self.gpu.caps.limits.max_compute_work_group_count[0].min(65535);
+        [g.min(max), g.div_ceil(max), 1]
+    }
+
+    fn push(&self, camera: &Camera) -> Result<ComputePush> {
+        let view = camera.view(self.width as usize, self.height as usize)?;
+        let (mut base, _) = self.modern.push_for(&view);
+        base.misc[0] = self.out_scale as f32;
+        Ok(ComputePush {
+            base,
+            compute: [
+                f32::from_bits(self.cells),
+                f32::from_bits(self.knobs.compute_max_px),
+                self.fixed_scale as f32,
+                0.0,
+            ],
+        })
+    }
+}
+
+impl RenderPath for ComputeRenderer<'_> {
+    fn draw(&mut self, camera: &Camera) -> Result<f64> {
+        if camera.is_ortho() != self.ortho {
+            return Err(Error::usage(
+                "the compute path's variant is built for the scene's projection; build it again for another",
+            ));
+        }
+        let push = self.push(camera)?;
+        let p = bytemuck::bytes_of(&push);
+        let pixels = self.width * self.height;
+        let compute_ms = self.gpu.dispatch(&[
+            Dispatch {
+                pipeline: &self.clear,
+                groups: self.groups(pixels),
+                push: p,
+            },
+            Dispatch {
+                pipeline: &self.kernel,
+                groups: self.groups(self.cells),
+                push: p,
+            },
+        ])?;
+        let header = self.gpu.read_buffer(&self.target, self.list.0, 8)?;
+        let rastered = u32::from_le_bytes([header[0], header[1], header[2], header[3]]);
+        let visited = u32::from_le_bytes([header[4], header[5], header[6], header[7]]);
+        // The raster pass always runs (an empty indirect draw clears its target).
+        let raster_ms = if self.hybrid {
+            let ids = (self.list.0 + LIST_HEADER, self.list.1 - LIST_HEADER);
+            let ms = self
+                .modern
+                .draw_listed(camera, &self.target, ids, self.list.0 + 16)?;
+            self.raster_fragments = self.gpu.last_fragments();
+            ms
+        } else {
+            self.raster_fragments = Some(0);
+            0.0
+        };
+        let resolve_ms = self.gpu.dispatch(&[Dispatch {
+            pipeline: &self.resolve,
+            groups: self.groups(pixels),
+            push: p,
+        }])?;
+        self.gpu
+            .record_fragments(self.raster_fragments.map(|f| f + visited as u64));
+        self.last = Some((compute_ms, raster_ms, resolve_ms, rastered, visited));
+        Ok(compute_ms + raster_ms + resolve_ms)
+    }
+
+    fn read(&mut self) -> Result<(Image, f64)> {
+        let (bytes, ms) = self
+            .gpu
+            .read_buffer_timed(&self.target, self.out.0, self.out.1)?;
+        let vals: &[f32] = bytemuck::cast_slice(&bytes);
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut data: Vec<[f32; 4]> = vals
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect();
+        let mut read_ms = ms;
+        // The raster part's values, combined per model.
+        let rastered = self.last.map(|l| l.3).unwrap_or(0);
+        if self.hybrid && rastered > 0 {
+            let (img, rms) = self.modern.read()?;
+            read_ms += rms;
+            for (d, r) in data.iter_mut().zip(&img.data) {
+                match self.model {
+                    Model::Mip => {
+                        for c in 0..4 {
+                            d[c] = d[c].max(r[c]);
+                        }
+                    }
+                    Model::Thickness => {
+                        for c in 0..3 {
+                            d[c] += r[c];
+                        }
+                        d[3] = d[3].max(r[3]);
+                    }
+                    // Emission; absorption's raster part is emission-like: its
+                    // alpha is the optical depth.
+                    Model::Absorption => {
+                        for x in d.iter_mut() {
+                            *x += r[3];
+                        }
+                    }
+                    _ => {
+                        for c in 0..4 {
+                            d[c] += r[c];
+                        }
+                    }
+                }
+            }
+        }
+        if self.model == Model::Absorption {
+            // The resolve: transmittance exp(−τ) (cued τ in RGB), alpha 1 − T.
+            for d in &mut data {
+                let t = (-d[3]).exp();
+                *d = [(-d[0]).exp(), (-d[1]).exp(), (-d[2]).exp(), 1.0 - t];
+            }
+        }
+        Ok((
+            Image {
+                width: w,
+                height: h,
+                data,
+            },
+            read_ms,
+        ))
+    }
+
+    fn stats(&self) -> PathStats {
+        let mut s = self.modern.stats();
+        s.notes.retain(|n| !n.starts_with("modern:"));
+        s.notes.insert(
+            0,
+            format!(
+                "compute: {} accumulation{}, footprints over {} px to the raster pass{}",
+                self.knobs.accumulate.name(),
+                if self.knobs.accumulate == Accumulate::Fixed {
+                    " (integer atomics: the same bytes every run)"
+                } else {
+                    " (f32 atomics: the sum's rounding depends on the order)"
+                },
+                self.knobs.compute_max_px,
+                if self.hybrid {
+                    ""
+                } else {
+                    " (off for this model: every tet in compute)"
+                }
+            ),
+        );
+        if let Some((c, r, v, rastered, visited)) = self.last {
+            s.notes.push(format!(
+                "compute {c:.2} ms ({} tets, {visited} footprint pixels), raster {r:.2} ms ({rastered} tets, {} fragments), resolve {v:.2} ms",
+                self.cells - rastered,
+                self.raster_fragments.unwrap_or(0)
+            ));
+        }
+        s
+    }
+}

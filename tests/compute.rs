@@ -1,0 +1,190 @@
+//! The compute path (`--path compute`) against closed forms and the reference:
+//! thickness and emission on the cube (orthographic and perspective, all in
+//! compute, all rastered, and the hybrid split), no seams where rays run in
+//! shared faces, the camera inside with a clip plane, MIP, absorption and
+//! isosurfaces, the fixed-point mode's identical bytes run to run, and the
+//! clear errors of what it cannot do.
+
+mod common;
+use cellproj::scene::SceneSettings;
+use common::*;
+
+fn compute(
+    name: &str,
+    model: &str,
+    size: usize,
+    view: [f64; 2],
+    max_px: u32,
+    acc: &str,
+) -> SceneSettings {
+    SceneSettings {
+        compute_max_px: Some(max_px),
+        accumulate: Some(acc.into()),
+        ..synth(name, "compute", model, size, view)
+    }
+}
+
+/// Relative RMSE of the RGB of `a` against `b`.
+fn rel_rmse(a: &cellproj::image::Image, b: &cellproj::image::Image) -> f64 {
+    let (mut se, mut ss) = (0.0, 0.0);
+    for (p, q) in a.data.iter().zip(&b.data) {
+        for c in 0..3 {
+            se += (p[c] as f64 - q[c] as f64).powi(2);
+            ss += (q[c] as f64).powi(2);
+        }
+    }
+    (se / ss.max(1e-300)).sqrt()
+}
+
+#[test]
+fn thickness_and_emission_are_the_chord_in_every_split() {
+    // max_px 1: every tet of more than one pixel rastered; 1<<28: all in compute.
+    for (max_px, acc) in [
+        (1 << 28, "fixed"),
+        (64, "fixed"),
+        (1, "fixed"),
+        (64, "float"),
+    ] {
+        for view in [[30.0, 20.0], [0.0, 0.0]] {
+            let out = render(compute("cube:4", "thickness", 64, view, max_px, acc));
+            let cam = out.report.camera.unwrap();
+            let truth = cube_thickness(&cam, 64, 64);
+            let (_, max) = rel_errors(&out.image, &truth, 0.01);
+            assert!(max <= 1e-4, "{max_px} {acc} {view:?}: max rel error {max}");
+            // Every pixel once: no seam, no double count where rays run in faces.
+            let wrong = wrong_pixels(&out.image, &truth, 1e-4, |_| true);
+            assert_eq!(wrong, 0, "{max_px} {acc} {view:?}");
+        }
+        // Emission of a constant TF (1, 1, 1, a) with density k: k·a·l in every channel.
+        let out = render(SceneSettings {
+            tf: Some(cellproj::scene::TfSetting::Spec(
+                "0,1,1,1,0.5;100,1,1,1,0.5".into(),
+            )),
+            density: Some(2.0),
+            ..compute("cube:4", "emission", 64, [30.0, 20.0], max_px, acc)
+        });
+        let cam = out.report.camera.unwrap();
+        let truth: Vec<f64> = cube_thickness(&cam, 64, 64)
+            .iter()
+            .map(|l| l * 2.0 * 0.5)
+            .collect();
+        let (_, max) = rel_errors(&out.image, &truth, 0.01);
+        assert!(max <= 1e-4, "emission {max_px} {acc}: max rel error {max}");
+    }
+}
+
+#[test]
+fn perspective_inside_and_clipped_match_the_reference() {
+    let inside = |path: &str, clip: Option<Vec<[f64; 4]>>| SceneSettings {
+        eye: Some([0.5, 0.45, 0.55]),
+        target: Some([0.0, 0.2, 0.0]),
+        up: Some([0.0, 1.0, 0.0]),
+        fov: Some(80.0),
+        view: None,
+        clip,
+        ..synth("cube:4", path, "thickness", 48, [0.0, 0.0])
+    };
+    for clip in [None, Some(vec![[1.0, 0.0, 0.0, -0.3]])] {
+        let reference = render(inside("reference", clip.clone()));
+        let out = render(inside("compute", clip.clone()));
+        let e = rel_rmse(&out.image, &reference.image);
+        assert!(e < 1e-4, "{clip:?}: rel RMSE {e}");
+    }
+    // Perspective from outside, the hybrid split.
+    let p = |path: &str| SceneSettings {
+        eye: Some([2.1, 1.7, 2.6]),
+        target: Some([0.5, 0.45, 0.55]),
+        up: Some([0.0, 1.0, 0.0]),
+        fov: Some(40.0),
+        view: None,
+        compute_max_px: Some(16),
+        ..synth("cube:4", path, "thickness", 64, [0.0, 0.0])
+    };
+    let reference = render(p("reference"));
+    let out = render(p("compute"));
+    let e = rel_rmse(&out.image, &reference.image);
+    assert!(e < 1e-4, "perspective: rel RMSE {e}");
+    assert!(
+        out.report
+            .notes
+            .iter()
+            .any(|n| n.starts_with("compute ") && n.contains("raster")),
+        "{:?}",
+        out.report.notes
+    );
+}
+
+#[test]
+fn every_commutative_model_follows_the_modern_path() {
+    let iso = Some(vec![[0.6, 0.9, 0.5, 0.2], [0.85, 0.2, 0.5, 0.9]]);
+    for model in ["emission", "absorption", "mip", "iso"] {
+        let s = |path: &str| SceneSettings {
+            isovalues: iso.clone(),
+            density: Some(2.0),
+            ..synth("sphere:8", path, model, 64, [30.0, 20.0])
+        };
+        let modern = render(s("modern"));
+        let out = render(s("compute"));
+        let e = rel_rmse(&out.image, &modern.image);
+        // The same segments and tables; iso differs only where two tets tie.
+        let bound = if model == "iso" { 2e-2 } else { 1e-4 };
+        assert!(e < bound, "{model}: rel RMSE against modern {e}");
+        if model == "iso" {
+            let m = cellproj::metrics::iso_errors(&out.image, &modern.image, 0.05).unwrap();
+            assert!(m.coverage_wrong <= 2, "{}", m.text());
+        }
+    }
+}
+
+#[test]
+fn fixed_point_accumulation_gives_the_same_bytes_every_run() {
+    let d = tmp();
+    let run_to = |name: &str| {
+        let p = d.path().join(name);
+        let r = run(&[
+            "render",
+            "--synthetic",
+            "sphere:10",
+            "--path",
+            "compute",
+            "--model",
+            "emission",
+            "--size",
+            "96x96",
+            "--compute-max-px",
+            "100000000",
+            "--raw",
+            p.to_str().unwrap(),
+        ]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        std::fs::read(p).unwrap()
+    };
+    let (a, b) = (run_to("a.npy"), run_to("b.npy"));
+    assert!(
+        a == b,
+        "fixed-point accumulation must be bit-identical run to run"
+    );
+}
+
+#[test]
+fn what_the_compute_path_cannot_do_is_said() {
+    for (args, says) in [
+        (vec!["--model", "volume"], "sorted volume"),
+        (vec!["--accumulate", "double"], "--accumulate 'double'"),
+        (vec!["--compute-max-px", "0"], "--compute-max-px 0"),
+    ] {
+        let mut a = vec![
+            "render",
+            "--synthetic",
+            "cube:2",
+            "--path",
+            "compute",
+            "--size",
+            "8x8",
+        ];
+        a.extend(args.iter());
+        let r = run(&a);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
+    }
+}
