@@ -133,8 +133,9 @@ void add(uint i, float v) {
 void max_bits(uint i, float v) { atomicMax(acc[i], floatBitsToUint(max(v, 0.0))); }
 #endif
 
-// The segment [t0, t0 + l] of pixel p's ray through the tet, accumulated.
-void accumulate(uint p, uint tet, vec3 o, vec3 d, float t0, float l) {
+// The segment [t0, t0 + l] of pixel p's ray through the tet (its linear
+// field `lin`), accumulated.
+void accumulate(uint p, uint tet, vec4 lin, vec3 o, vec3 d, float t0, float l) {
     uint i = 4u * p;
 #if DEPTH_CUE
     float cue = pc.cue.x;
@@ -160,7 +161,6 @@ void accumulate(uint p, uint tet, vec3 o, vec3 d, float t0, float l) {
     float t_hit = max(t0 + best, 0.0);
     atomicMin(acc64[2u * p], (uint64_t(floatBitsToUint(t_hit)) << 32) | uint64_t(tet));
 #else
-    vec4 lin = linear[tet];
     float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
     float s_b = s_f + dot(lin.xyz, d) * l;
 #if INTEGRATION_ANALYTIC
@@ -305,13 +305,24 @@ void main() {
     }
 #endif
     atomicAdd(pixels, area);
+    // The tet's planes and field, read once for all its pixels.
+    uint base = tet * 4u;
+    vec4 P0 = planes[base];
+    vec4 P1 = planes[base + 1u];
+    vec4 P2 = planes[base + 2u];
+    vec4 P3 = planes[base + 3u];
+#if MODEL_THICKNESS
+    vec4 lin = vec4(0.0);
+#else
+    vec4 lin = linear[tet];
+#endif
     for (int y = i0.y; y <= i1.y; y++) {
         for (int x = i0.x; x <= i1.x; x++) {
             vec3 o, d;
             pixel_ray(vec2(float(x) + 0.5, float(y) + 0.5), o, d);
             float t0, t1;
-            if (!tet_segment(tet, o, d, t0, t1)) continue;
-            accumulate(uint(y) * width() + uint(x), tet, o, d, t0, t1 - t0);
+            if (!segment_of_planes(P0, P1, P2, P3, o, d, t0, t1)) continue;
+            accumulate(uint(y) * width() + uint(x), tet, lin, o, d, t0, t1 - t0);
         }
     }
 #endif

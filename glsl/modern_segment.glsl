@@ -23,12 +23,8 @@ void pixel_ray(vec2 frag, out vec3 o, out vec3 d) {
 // the ray origin. The planes are relative to the tet's vertex 0 (faces 1–3 pass
 // through it), and t is measured from the ray's point nearest to that vertex,
 // so nothing cancels for thin or distant cells. False when the segment is empty.
-bool tet_segment(uint tet_id, vec3 o, vec3 d, out float t0, out float t1) {
-    uint base = tet_id * 4u;
-    vec4 P0 = planes[base];
-    vec4 P1 = planes[base + 1u];
-    vec4 P2 = planes[base + 2u];
-    vec4 P3 = planes[base + 3u];
+// `P0`…`P3`: the tet's four planes as stored (see `tet_segment`).
+bool segment_of_planes(vec4 P0, vec4 P1, vec4 P2, vec4 P3, vec3 o, vec3 d, out float t0, out float t1) {
     vec3 v0 = vec3(P1.w, P2.w, P3.w);
     float tc = dot(v0 - o, d);
     vec3 ol = o + tc * d - v0;  // the local ray origin, relative to vertex 0
@@ -68,4 +64,10 @@ bool tet_segment(uint tet_id, vec3 o, vec3 d, out float t0, out float t1) {
     }
 #endif
     return t1 > t0;
+}
+
+// The segment through tet `tet_id`, its planes read from memory.
+bool tet_segment(uint tet_id, vec3 o, vec3 d, out float t0, out float t1) {
+    uint base = tet_id * 4u;
+    return segment_of_planes(planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u], o, d, t0, t1);
 }

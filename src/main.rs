@@ -43,7 +43,7 @@ struct BenchArgs {
     /// The paper's scaling series instead: cube:12 … cube:88 (≈10K … 4.1M tets).
     #[arg(long)]
     scaling: bool,
-    /// Paths: legacy-f32, legacy-i16, modern.
+    /// Paths: legacy-f32, legacy-i16, modern, compute, compute-all (every tet in compute).
     #[arg(
         long,
         value_delimiter = ',',
@@ -74,6 +74,9 @@ struct BenchArgs {
     /// Plot tets/s against tets per path (SVG).
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Plot tets/s against pixels per tet per path (SVG): the compute/raster crossover.
+    #[arg(long)]
+    plot_footprint: Option<PathBuf>,
     #[arg(long)]
     json: bool,
     #[arg(long)]
@@ -259,6 +262,9 @@ fn bench(a: &BenchArgs) -> Result<()> {
     }
     if let Some(p) = &a.plot {
         report.plot(p)?;
+    }
+    if let Some(p) = &a.plot_footprint {
+        report.plot_footprint(p)?;
     }
     if a.json {
         eprintln!("{md}");

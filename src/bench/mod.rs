@@ -31,6 +31,9 @@ pub enum BenchPath {
     Modern,
     #[serde(rename = "compute")]
     Compute,
+    /// The compute path with every tet in compute (no raster pass).
+    #[serde(rename = "compute-all")]
+    ComputeAll,
 }
 
 impl BenchPath {
@@ -40,8 +43,9 @@ impl BenchPath {
             "legacy-i16" => Ok(BenchPath::LegacyI16),
             "modern" => Ok(BenchPath::Modern),
             "compute" => Ok(BenchPath::Compute),
+            "compute-all" => Ok(BenchPath::ComputeAll),
             other => Err(Error::usage(format!(
-                "bench path '{other}': expected legacy-f32, legacy-i16, modern or compute"
+                "bench path '{other}': expected legacy-f32, legacy-i16, modern, compute or compute-all"
             ))),
         }
     }
@@ -51,6 +55,7 @@ impl BenchPath {
             BenchPath::LegacyI16 => "legacy-i16",
             BenchPath::Modern => "modern",
             BenchPath::Compute => "compute",
+            BenchPath::ComputeAll => "compute-all",
         }
     }
     /// The scene on this path (typed: the path and its record format).
@@ -66,6 +71,10 @@ impl BenchPath {
             }
             BenchPath::Modern => s.path = &render::modern::PATH,
             BenchPath::Compute => s.path = &render::compute::PATH,
+            BenchPath::ComputeAll => {
+                s.path = &render::compute::PATH;
+                s.knobs.compute_max_px = render::options::MAX_COMPUTE_MAX_PX;
+            }
         }
     }
 }
@@ -514,6 +523,31 @@ impl BenchReport {
         table::csv(&HEADER, &rows_as_cells(self))
     }
     /// Plots tets/s against tets, one line per path and model (SVG).
+    /// tets/s against the pixels a tet covers (fragment-shader invocations per
+    /// tet, the compute pass's footprint pixels), per path: where compute
+    /// overtakes the rasterizer.
+    pub fn plot_footprint(&self, path: &std::path::Path) -> Result<()> {
+        let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        for r in self.rows.iter().filter(|r| r.error.is_none()) {
+            let Some(f) = r.fragments_per_tet else { continue };
+            let name = format!("{} {}", r.path, r.model);
+            match series.iter_mut().find(|s| s.0 == name) {
+                Some(s) => s.1.push((f, r.tets_per_s)),
+                None => series.push((name, vec![(f, r.tets_per_s)])),
+            }
+        }
+        for s in &mut series {
+            s.1.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        plot::lines(
+            path,
+            &format!("tets/s against pixels per tet — {}", self.device),
+            "pixels (fragments) per tet",
+            "tets/s",
+            &series,
+        )
+    }
+
     pub fn plot(&self, path: &std::path::Path) -> Result<()> {
         let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for r in &self.rows {

@@ -68,6 +68,8 @@ impl Accumulate {
 
 /// The compute path's default footprint limit, pixels (docs/results.md measures it).
 pub const DEFAULT_COMPUTE_MAX_PX: u32 = 64;
+/// The largest footprint limit: every tet in compute.
+pub const MAX_COMPUTE_MAX_PX: u32 = 1 << 28;
 
 /// Every knob of the paths, typed.
 #[derive(Debug, Clone, PartialEq)]
@@ -308,7 +310,7 @@ impl Knobs {
                 "--compute-max-px",
                 s.compute_max_px,
                 DEFAULT_COMPUTE_MAX_PX,
-                1..=1 << 28,
+                1..=MAX_COMPUTE_MAX_PX,
                 " pixels",
             )?,
         })
