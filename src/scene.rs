@@ -126,7 +126,7 @@ settings! {
     /// Optical model: thickness, emission, absorption, mip, volume, iso.
     #[arg(long)]
     model: Option<String>,
-    /// legacy | modern | reference.
+    /// legacy | modern | compute | reference.
     #[arg(long)]
     path: Option<String>,
     /// Transfer function: preset (gray, cool-to-warm, viridis, unit), ParaView JSON, or "s,r,g,b,a;…".

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Benchmarks cellproj on an NVIDIA GPU: the Bluntfin tables (512² and 1024²), the
-# scaling series and the emission sweep, each step bounded so the whole run ends
+# emission sweep, sorted volume against emission, the compute path against the
+# ceiling, and the scaling series (all four GPU paths), each step bounded so the whole run ends
 # within about 10 minutes. Results go to OUTDIR (default gpu-results/) as Markdown,
 # JSON and SVG, with the device and driver named in every file.
 #
@@ -10,7 +11,7 @@
 #                 cargo when missing)
 #   DATA          the folder holding bluntfinxyz.bin and bluntfinq.bin (default
 #                 ../shared/data; the Bluntfin steps are skipped, and say so, when absent)
-#   STEP_SECONDS  the limit of each step (default 150)
+#   STEP_SECONDS  the limit of each of the six steps (default 90: the run ends within 10 minutes)
 #   ALLOW_CPU=1   run on a CPU device too (to try the script itself on lavapipe)
 #
 # It refuses to run on lavapipe or any CPU device: the point is the GPU's figures.
@@ -19,7 +20,7 @@ cd "$(dirname "$0")/.."
 out=${1:-gpu-results}
 mkdir -p "$out"
 out=$(realpath "$out")
-step=${STEP_SECONDS:-150}
+step=${STEP_SECONDS:-90}
 
 # NVIDIA's Vulkan ICD, where a container's driver installs it outside the loader's path.
 if [ -z "${VK_DRIVER_FILES:-}" ]; then
@@ -71,10 +72,19 @@ if [ -f "$data/bluntfinxyz.bin" ] && [ -f "$data/bluntfinq.bin" ]; then
   (cd "$data" && run sweep "$bin" sweep --mesh bluntfinxyz.bin --solution bluntfinq.bin \
       --scalar density --model emission --size 1024x1024 --frames 10 --warmup 2 \
       --out "$out/sweep.md" --plot "$out/sweep.svg" --json)
+  # Sorted volume next to emission (the sort on the device: auto picks it on a GPU),
+  # and the compute path against the ceiling.
+  (cd "$data" && run volume "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
+      --scalar density --models emission,volume --sizes 1024x1024 --frames 10 --warmup 2 \
+      --out "$out/volume.md" --json)
+  (cd "$data" && run compute "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
+      --scalar density --paths legacy-i16,modern,compute,compute-all --sizes 512x512,1024x1024 \
+      --frames 10 --warmup 2 --out "$out/compute.md" --json)
 else
   echo "gpu-bench: no Bluntfin data in $data; the tables run on the synthetic scenes only" >&2
   run tables "$bin" bench --synthetic sphere,orbital --sizes 512x512,1024x1024 --frames 20 --warmup 3 \
       --vertex-memory both --out "$out/tables.md" --json
 fi
-run scaling "$bin" bench --scaling --frames 5 --warmup 2 --out "$out/scaling.md" --plot "$out/scaling.svg" --json
+run scaling "$bin" bench --scaling --paths legacy-f32,legacy-i16,modern,compute --frames 5 --warmup 2 \
+    --out "$out/scaling.md" --plot "$out/scaling.svg" --plot-footprint "$out/scaling_footprint.svg" --json
 echo "gpu-bench: finished on $device ($driver)"

@@ -529,7 +529,9 @@ impl BenchReport {
     pub fn plot_footprint(&self, path: &std::path::Path) -> Result<()> {
         let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for r in self.rows.iter().filter(|r| r.error.is_none()) {
-            let Some(f) = r.fragments_per_tet else { continue };
+            let Some(f) = r.fragments_per_tet else {
+                continue;
+            };
             let name = format!("{} {}", r.path, r.model);
             match series.iter_mut().find(|s| s.0 == name) {
                 Some(s) => s.1.push((f, r.tets_per_s)),
