@@ -170,40 +170,17 @@ impl<'g> ComputeRenderer<'g> {
         let fixed_scale = (1u64 << 31) as f64 / (bound * 1.01);
         let integration = scene.knobs.integration.unwrap_or(Integration::Table);
         let hybrid = model != Model::Iso && !(model == Model::Absorption && scene.depth_cue > 0.0);
-        let (buffer, ranges, table, scales) = modern.data();
-        let out_scale = 1.0 / scales.table;
-        // Bindings: the modern data (0–4), the table (5), then the target's.
-        let mut kinds: Vec<BindingKind> = Vec::new();
-        let mut res: Vec<Binding> = Vec::new();
-        for (i, &(offset, range)) in ranges.iter().enumerate() {
-            let b = if i == 3 {
-                Binding::Uniform {
-                    buffer,
-                    offset,
-                    range,
-                }
-            } else {
-                Binding::Storage {
-                    buffer,
-                    offset,
-                    range,
-                }
-            };
-            kinds.push(b.kind());
-            res.push(b);
-        }
+        let out_scale = 1.0 / modern.table_scale();
+        // Bindings: the modern data (0–4) and its table (5, where the model has
+        // one), then the target's.
+        let data = modern.data_bindings();
+        let (mut kinds, mut res) = (data.kinds, data.resources);
         let mut defines = vec![
             super::glsl::model_define(model),
             ("COMPUTE".to_string(), "1".to_string()),
         ];
-        let table_used =
-            !matches!(model, Model::Thickness | Model::Iso) && integration == Integration::Table;
-        if table_used {
-            let t =
-                table.ok_or_else(|| Error::Device("the compute path's table is missing".into()))?;
-            defines.push(("TABLE_BINDING".into(), res.len().to_string()));
-            res.push(Binding::Texture(t));
-            kinds.push(BindingKind::Texture);
+        if kinds.last() == Some(&BindingKind::Texture) {
+            defines.push(("TABLE_BINDING".into(), (res.len() - 1).to_string()));
         }
         let storage = |(offset, range): (u64, u64)| Binding::Storage {
             buffer: &target,

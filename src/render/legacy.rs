@@ -473,10 +473,7 @@ impl RenderPath for LegacyRenderer<'_> {
     }
 
     fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
-        self.ordering
-            .as_ref()
-            .map(|(o, _)| o.passes())
-            .unwrap_or_default()
+        super::sort::passes_of(&self.ordering)
     }
 
     fn retune(
@@ -487,10 +484,7 @@ impl RenderPath for LegacyRenderer<'_> {
     ) -> Result<Option<String>> {
         let t = Instant::now();
         let what = match change {
-            Retune::Sort(sort) => match &mut self.ordering {
-                Some((o, _)) => o.set_sort(*sort)?,
-                None => "nothing (the model needs no order)".into(),
-            },
+            Retune::Sort(sort) => super::sort::retune_sort(&mut self.ordering, *sort)?,
             Retune::MinTexture(n) => {
                 self.knobs.min_texture = *n;
                 let (tex, _, _) = min_texture(self.gpu, &self.knobs)?;

@@ -450,15 +450,9 @@ impl<'g> ModernRenderer<'g> {
         (push, near)
     }
 
-    /// The buffer and its storage ranges (points, tets, planes, constants,
-    /// linear), the table, the scales: what the compute path reads.
-    pub(super) fn data(&self) -> (&gpu::Buffer, &[(u64, u64)], Option<&Texture>, &Scales) {
-        (
-            &self.buffer,
-            &self.ranges,
-            self.table.as_ref(),
-            &self.scales,
-        )
+    /// The table's storage scale (values come out of it multiplied by this).
+    pub(super) fn table_scale(&self) -> f64 {
+        self.scales.table
     }
 
     /// Draws the cells listed in `ids` (a cell id per strip slot) with the
@@ -528,7 +522,7 @@ impl<'g> ModernRenderer<'g> {
     }
 
     /// Bindings 0–5: the storage ranges (the constants as a uniform) and the table.
-    fn data_bindings(&self) -> Bindings<'_> {
+    pub(super) fn data_bindings(&self) -> Bindings<'_> {
         let mut b = Bindings::default();
         for (i, &(offset, range)) in self.ranges.iter().enumerate() {
             let buffer = &self.buffer;
@@ -692,10 +686,7 @@ impl RenderPath for ModernRenderer<'_> {
     }
 
     fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
-        self.ordering
-            .as_ref()
-            .map(|(o, _)| o.passes())
-            .unwrap_or_default()
+        super::sort::passes_of(&self.ordering)
     }
 
     fn retune(
@@ -706,10 +697,7 @@ impl RenderPath for ModernRenderer<'_> {
     ) -> Result<Option<String>> {
         let t = Instant::now();
         let what = match change {
-            Retune::Sort(sort) => match &mut self.ordering {
-                Some((o, _)) => o.set_sort(*sort)?,
-                None => "nothing (the model needs no order)".into(),
-            },
+            Retune::Sort(sort) => super::sort::retune_sort(&mut self.ordering, *sort)?,
             Retune::MinTexture(_) => "nothing (the modern path has no minimum texture)".into(),
             Retune::Isovalues => {
                 // The isovalues are values in the constants block: rewritten in place.

@@ -461,6 +461,20 @@ impl Ordering {
     }
 }
 
+/// The last frame's sort passes of a path's optional order (with whatever the
+/// path keeps beside it).
+pub fn passes_of<T>(o: &Option<(Ordering, T)>) -> Vec<(&'static str, f64, bool)> {
+    o.as_ref().map(|(o, _)| o.passes()).unwrap_or_default()
+}
+
+/// Another sort for a path's optional order: what changed, for the viewer.
+pub fn retune_sort<T>(o: &mut Option<(Ordering, T)>, sort: Sort) -> crate::error::Result<String> {
+    match o {
+        Some((o, _)) => o.set_sort(sort),
+        None => Ok("nothing (the model needs no order)".into()),
+    }
+}
+
 /// Kahn's algorithm over cells whose `masks` say which neighbours are behind
 /// (bits 0–3) and in front (bits 4–7); ready cells come out farthest first by
 /// `depths`. A stall (a cycle) draws the farthest cell not yet drawn, from
