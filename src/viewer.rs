@@ -31,6 +31,9 @@ use winit::window::{Window, WindowId};
 /// The keys, as `h` prints them.
 pub const KEYS: &str = "\
 mouse: left drag orbits about the target, right drag pans, wheel zooms
+j l      turn left / right 15° (azimuth)
+i k      turn up / down 15° (elevation)
+, .      zoom in / out
 p        path: legacy → modern → compute
 m        model: thickness → emission → absorption → mip → volume → iso
 e        edge fix: off → on → full (legacy)
@@ -113,6 +116,13 @@ impl Orbit {
             self.projection,
         )
     }
+    /// Zooms by `f` (< 1: closer): the orthographic height, or the distance.
+    fn zoom(&mut self, f: f64) {
+        match &mut self.projection {
+            Projection::Ortho { height } => *height *= f,
+            Projection::Perspective { .. } => self.dist *= f,
+        }
+    }
     /// The world length of one pixel at the target, for panning.
     fn pixel(&self, height: u32) -> f64 {
         match self.projection {
@@ -135,6 +145,8 @@ enum Change {
     Reference,
     Help,
     Quit,
+    /// Turn the camera: azimuth and elevation (degrees), zoom factor.
+    Turn(f64, f64, f64),
     None,
 }
 
@@ -145,6 +157,13 @@ fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
         "q" => Change::Quit,
         "h" => Change::Help,
         "r" => Change::Reference,
+        // The camera from the keyboard, in the mouse's steps.
+        "j" => Change::Turn(-15.0, 0.0, 1.0),
+        "l" => Change::Turn(15.0, 0.0, 1.0),
+        "i" => Change::Turn(0.0, 15.0, 1.0),
+        "k" => Change::Turn(0.0, -15.0, 1.0),
+        "," => Change::Turn(0.0, 0.0, 0.8),
+        "." => Change::Turn(0.0, 0.0, 1.25),
         "p" => {
             scene.path = match scene.path.name {
                 "legacy" => &render::modern::PATH,
@@ -420,11 +439,7 @@ fn frames(
                             MouseScrollDelta::LineDelta(_, y) => y as f64,
                             MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
                         };
-                        let f = 0.9f64.powf(lines);
-                        match &mut orbit.projection {
-                            Projection::Ortho { height } => *height *= f,
-                            Projection::Perspective { .. } => orbit.dist *= f,
-                        }
+                        orbit.zoom(0.9f64.powf(lines));
                         camera = orbit.camera()?;
                         still = None;
                         dirty = true;
@@ -438,6 +453,14 @@ fn frames(
                 Change::Help => {
                     eprintln!("cellproj view keys:\n{KEYS}");
                     window.set_title("cellproj — keys printed on the terminal (h)");
+                }
+                Change::Turn(az, el, zoom) => {
+                    orbit.az += az.to_radians();
+                    orbit.el = (orbit.el + el.to_radians()).clamp(-1.55, 1.55);
+                    orbit.zoom(zoom);
+                    camera = orbit.camera()?;
+                    still = None;
+                    dirty = true;
                 }
                 Change::Retune(r) => {
                     status = match path.retune(scene, prep_now, &r)? {

@@ -173,6 +173,34 @@ fn the_viewer_shows_what_render_writes_and_keys_switch_live() {
         ),
         "keys ef",
     );
+    // l twice: the camera turned 30° in azimuth, as --view 60,20 frames it (the
+    // orbit's camera is the framing's to rounding: a few pixels may differ by one).
+    let (_, _, a) = rgb(&view(&x, dir, "turned", &[], "ll"));
+    let want = dir.join("turned_render.png");
+    let r = run_env(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:8",
+            "--size",
+            "96x72",
+            "--view",
+            "60,20",
+            "--out",
+            want.to_str().unwrap(),
+        ],
+        &[("CELLPROJ_VALIDATION", "1")],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let (_, _, b) = rgb(&want);
+    let off = a
+        .iter()
+        .zip(&b)
+        .filter(|(p, q)| p.abs_diff(**q) > 1)
+        .count();
+    assert!(off <= 3, "keys ll: {off} bytes off by more than 1");
+    let (_, _, c) = rgb(&rendered(dir, "unturned", &[]));
+    assert_ne!(a, c, "keys ll turned the camera");
     // r: the exact reference of the view, as a still.
     same_image(
         &view(&x, dir, "reference", &[], "r"),
@@ -221,6 +249,67 @@ fn isovalue_keys_retune_the_surface() {
         let (_, _, b) = rgb(&before);
         assert_ne!(a, b, "{path}: the surface moved");
     }
+}
+
+#[test]
+fn the_mouse_orbits_and_the_window_resizes() {
+    let x = Xvfb::start();
+    let d = tmp();
+    let shot = d.path().join("mouse.png");
+    let mut viewer = Command::new(bin())
+        .args([
+            "view",
+            "--synthetic",
+            "sphere:8",
+            "--size",
+            "160x120",
+            "--frames",
+            "800",
+            "--screenshot",
+        ])
+        .arg(&shot)
+        .env("DISPLAY", &x.display)
+        .env("CELLPROJ_VALIDATION", "1")
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the viewer starts");
+    let xdo = |args: &[&str]| {
+        let out = Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &x.display)
+            .output()
+            .expect("xdotool is installed (tools/setup.sh)");
+        String::from_utf8_lossy(&out.stdout).trim().to_string()
+    };
+    // Wait for the window, then resize it and drag across it with the left button.
+    let win = xdo(&["search", "--sync", "--name", "cellproj"]);
+    let win = win.lines().next().unwrap_or_default().to_string();
+    assert!(!win.is_empty(), "no viewer window appeared");
+    xdo(&["windowsize", &win, "200", "150"]);
+    std::thread::sleep(Duration::from_millis(300));
+    xdo(&["mousemove", "--window", &win, "80", "60", "mousedown", "1"]);
+    xdo(&["mousemove", "--window", &win, "130", "75", "mouseup", "1"]);
+    let out = viewer.wait_with_output().expect("the viewer ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    // The screenshot has the window's new size, and the camera turned.
+    let (w, h, turned) = rgb(&shot);
+    assert_eq!((w, h), (200, 150), "{stderr}");
+    let still = d.path().join("still.png");
+    let r = run_env(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:8",
+            "--size",
+            "200x150",
+            "--out",
+            still.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_ne!(turned, rgb(&still).2, "the drag orbited the camera");
 }
 
 #[test]

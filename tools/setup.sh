@@ -4,13 +4,13 @@
 #   shaderc's source build: cmake, python3, g++ (plus git, ninja for speed)
 #   fonts-dejavu-core: the font of plot and heat-map legends
 #   the viewer's window: X11 client libraries (winit loads them at run time),
-#   and xvfb + xauth, a headless X server for its test
+#   and xvfb + xauth, a headless X server for its test, xdotool to drive its mouse
 # Says what it did and what is still missing (it never installs Rust itself).
 set -euo pipefail
 
 pkgs=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
       cmake python3 g++ make pkg-config ninja-build git fonts-dejavu-core
-      libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 xvfb xauth)
+      libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 xvfb xauth xdotool)
 
 missing=()
 for p in "${pkgs[@]}"; do
