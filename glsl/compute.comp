@@ -271,8 +271,11 @@ void main() {
 #endif
 #endif
 #else
-    uint tet = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
-    if (tet >= cells()) return;
+    // The dispatch covers one chunk of cells (their planes in the binding), from
+    // the first one named in pc.cue.y.
+    uint local = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
+    if (local >= cells()) return;
+    uint tet = local + floatBitsToUint(pc.cue.y);
     uvec4 idx = tets[tet];
     vec2 size = pc.misc.zw;
     vec2 lo = vec2(3.0e38);
@@ -306,7 +309,7 @@ void main() {
 #endif
     atomicAdd(pixels, area);
     // The tet's planes and field, read once for all its pixels.
-    uint base = tet * 4u;
+    uint base = local * 4u;
     vec4 P0 = planes[base];
     vec4 P1 = planes[base + 1u];
     vec4 P2 = planes[base + 2u];

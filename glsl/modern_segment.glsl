@@ -66,8 +66,9 @@ bool segment_of_planes(vec4 P0, vec4 P1, vec4 P2, vec4 P3, vec3 o, vec3 d, out f
     return t1 > t0;
 }
 
-// The segment through tet `tet_id`, its planes read from memory.
+// The segment through tet `tet_id`, its planes read from memory (the planes
+// binding holds the chunk of cells from the first one named in pc.cue.y).
 bool tet_segment(uint tet_id, vec3 o, vec3 d, out float t0, out float t1) {
-    uint base = tet_id * 4u;
+    uint base = (tet_id - floatBitsToUint(pc.cue.y)) * 4u;
     return segment_of_planes(planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u], o, d, t0, t1);
 }

@@ -188,3 +188,75 @@ fn what_the_compute_path_cannot_do_is_said() {
         assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
     }
 }
+
+#[test]
+fn planes_in_several_chunks_draw_the_same_image() {
+    // CELLPROJ_PLANES_CHUNK makes the planes' bindings small (lavapipe's real
+    // limit is 2.1M cells): the image must not change, on either path.
+    let d = tmp();
+    let raw = |name: &str, chunk: Option<&str>, extra: &[&str]| {
+        let p = d.path().join(name);
+        let mut args = vec!["render", "--synthetic", "sphere:10", "--size", "64x64"];
+        args.extend(extra);
+        args.extend(["--raw", p.to_str().unwrap()]);
+        let env: Vec<(&str, &str)> = chunk
+            .map(|c| vec![("CELLPROJ_PLANES_CHUNK", c)])
+            .unwrap_or_default();
+        let r = run_env(&args, &env);
+        assert_eq!(r.code, 0, "{extra:?}: {}", r.stderr);
+        std::fs::read(p).unwrap()
+    };
+    let inside = [
+        "--path",
+        "modern",
+        "--model",
+        "emission",
+        "--eye",
+        "0.1,0.05,0.2",
+        "--target",
+        "0,0,0",
+        "--up",
+        "0,1,0",
+        "--fov",
+        "70",
+        "--clip",
+        "1,0.2,0,0.1",
+    ];
+    for extra in [
+        &["--path", "modern", "--model", "emission", "--view", "30,20"][..],
+        &inside[..],
+        &[
+            "--path",
+            "compute",
+            "--model",
+            "thickness",
+            "--view",
+            "30,20",
+        ][..],
+        &["--path", "compute", "--model", "mip", "--view", "200,-30"][..],
+    ] {
+        let whole = raw("whole.npy", None, extra);
+        let chunked = raw("chunked.npy", Some("1000"), extra);
+        assert!(
+            whole == chunked,
+            "{extra:?}: chunked planes changed the image"
+        );
+    }
+    // What must see every cell's planes at once says so (the sort spans the chunks).
+    let r = run_env(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:10",
+            "--size",
+            "16x16",
+            "--path",
+            "modern",
+            "--model",
+            "volume",
+        ],
+        &[("CELLPROJ_PLANES_CHUNK", "1000")],
+    );
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("maxStorageBufferRange"), "{}", r.stderr);
+}

@@ -31,6 +31,7 @@ impl BindingKind {
 }
 
 /// A resource bound to a pipeline's descriptor set, in binding order.
+#[derive(Clone, Copy)]
 pub enum Binding<'a> {
     Texture(&'a Texture),
     Storage {

@@ -99,8 +99,11 @@ pub struct ComputeRenderer<'g> {
     list: (u64, u64),
     out: (u64, u64),
     clear: gpu::Pipeline,
-    kernel: gpu::Pipeline,
+    /// The per-tet pass, one per chunk of planes.
+    kernels: Vec<gpu::Pipeline>,
     resolve: gpu::Pipeline,
+    /// Cells per chunk of planes.
+    chunk: u32,
     model: Model,
     width: u32,
     height: u32,
@@ -169,12 +172,26 @@ impl<'g> ComputeRenderer<'g> {
         // Sums stay below 2³¹ with the rounding of every contribution to spare.
         let fixed_scale = (1u64 << 31) as f64 / (bound * 1.01);
         let integration = scene.knobs.integration.unwrap_or(Integration::Table);
-        let hybrid = model != Model::Iso && !(model == Model::Absorption && scene.depth_cue > 0.0);
+        // More cells than one planes binding holds: a dispatch per chunk, and
+        // every tet in compute (the raster list would span the chunks).
+        let (chunk, chunks) = modern.chunking();
+        if chunks > 1 && model == Model::Iso {
+            return Err(Error::limit(
+                "isosurfaces on the compute path (their resolve reads any cell's planes)",
+                "maxStorageBufferRange",
+                64 * cells as u64,
+                64 * chunk as u64,
+            ));
+        }
+        let hybrid = model != Model::Iso
+            && !(model == Model::Absorption && scene.depth_cue > 0.0)
+            && chunks == 1;
         let out_scale = 1.0 / modern.table_scale();
         // Bindings: the modern data (0–4) and its table (5, where the model has
         // one), then the target's.
-        let data = modern.data_bindings();
+        let data = modern.chunk_bindings(0);
         let (mut kinds, mut res) = (data.kinds, data.resources);
+        let data_count = res.len();
         let mut defines = vec![
             super::glsl::model_define(model),
             ("COMPUTE".to_string(), "1".to_string()),
@@ -220,7 +237,7 @@ impl<'g> ComputeRenderer<'g> {
         if hybrid {
             defines.push(("HYBRID".into(), "1".into()));
         }
-        let pipeline = |extra: Option<&str>| -> Result<gpu::Pipeline> {
+        let pipeline = |extra: Option<&str>, res: &[Binding]| -> Result<gpu::Pipeline> {
             let mut d = defines.clone();
             if let Some(e) = extra {
                 d.push((e.to_string(), "1".to_string()));
@@ -232,14 +249,21 @@ impl<'g> ComputeRenderer<'g> {
                     bindings: &kinds,
                     push_constant_bytes: std::mem::size_of::<ComputePush>() as u32,
                 },
-                &res,
+                res,
             )
         };
-        let (clear, kernel, resolve) = (
-            pipeline(Some("CLEAR"))?,
-            pipeline(None)?,
-            pipeline(Some("RESOLVE"))?,
+        let (clear, resolve) = (
+            pipeline(Some("CLEAR"), &res)?,
+            pipeline(Some("RESOLVE"), &res)?,
         );
+        // The per-tet pass, one per chunk: the chunk's planes, the same target.
+        let kernels = (0..chunks)
+            .map(|c| {
+                let mut r = modern.chunk_bindings(c).resources;
+                r.extend_from_slice(&res[data_count..]);
+                pipeline(None, &r)
+            })
+            .collect::<Result<Vec<_>>>()?;
         drop(res);
         Ok(ComputeRenderer {
             gpu,
@@ -248,8 +272,9 @@ impl<'g> ComputeRenderer<'g> {
             list,
             out,
             clear,
-            kernel,
+            kernels,
             resolve,
+            chunk,
             model,
             width: w,
             height: h,
@@ -297,18 +322,29 @@ impl RenderPath for ComputeRenderer<'_> {
         let push = self.push(camera)?;
         let p = bytemuck::bytes_of(&push);
         let pixels = self.width * self.height;
-        let compute_ms = self.gpu.dispatch(&[
-            Dispatch {
-                pipeline: &self.clear,
-                groups: self.groups(pixels),
-                push: p,
-            },
-            Dispatch {
-                pipeline: &self.kernel,
-                groups: self.groups(self.cells),
-                push: p,
-            },
-        ])?;
+        // One dispatch per chunk of planes: its cells, from its first.
+        let per_chunk: Vec<ComputePush> = (0..self.kernels.len() as u32)
+            .map(|c| {
+                let first = c * self.chunk;
+                let mut q = push;
+                q.base.cue[1] = f32::from_bits(first);
+                q.compute[0] = f32::from_bits(self.chunk.min(self.cells - first));
+                q
+            })
+            .collect();
+        let mut dispatches = vec![Dispatch {
+            pipeline: &self.clear,
+            groups: self.groups(pixels),
+            push: p,
+        }];
+        for (k, q) in self.kernels.iter().zip(&per_chunk) {
+            dispatches.push(Dispatch {
+                pipeline: k,
+                groups: self.groups(self.chunk.min(self.cells)),
+                push: bytemuck::bytes_of(q),
+            });
+        }
+        let compute_ms = self.gpu.dispatch(&dispatches)?;
         let header = self.gpu.read_buffer(&self.target, self.list.0, 8)?;
         let rastered = u32::from_le_bytes([header[0], header[1], header[2], header[3]]);
         let visited = u32::from_le_bytes([header[4], header[5], header[6], header[7]]);

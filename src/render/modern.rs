@@ -29,8 +29,9 @@ pub static PATH: PathEntry = PathEntry::gpu("modern", build, advise);
 fn advise(l: &Limit) -> Option<String> {
     match l.limit {
         "maxStorageBufferRange" => Some(format!(
-            "the modern path holds 64 bytes of planes per tet, so at most {} tets fit this device; use --path legacy --vertex-format i16",
-            l.available / 64
+            "one storage binding holds {} cells' planes (sorted volume and compute-path isosurfaces need every cell's at once) and {} cells' vertex indices; use --path legacy --vertex-format i16",
+            l.available / 64,
+            l.available / 16
         )),
         _ => super::common::advise(l),
     }
@@ -42,6 +43,19 @@ fn build<'a>(
     prep: &'a Prepared,
 ) -> Result<Box<dyn RenderPath + 'a>> {
     Ok(Box::new(ModernRenderer::new(session.gpu()?, scene, prep)?))
+}
+
+/// Cells per chunk of planes: as many as one storage binding holds (64 bytes a
+/// cell), a multiple of the binding offset alignment; `CELLPROJ_PLANES_CHUNK`
+/// (cells) makes it smaller, for tests of the chunking on small meshes.
+fn planes_chunk(max_range: u64, align: u64) -> u32 {
+    let step = (align.max(64) / 64).max(1);
+    let fit = (max_range / 64 / step * step).max(step);
+    let asked = std::env::var("CELLPROJ_PLANES_CHUNK")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+        .map(|c| (c / step * step).max(step));
+    asked.unwrap_or(fit).min(fit).min(u32::MAX as u64) as u32
 }
 
 /// Near-plane depth of perspective views, as a fraction of the bounding radius.
@@ -64,8 +78,8 @@ pub(super) struct Push {
     coords: [f32; 4],
     /// x: output scale; y: density; z, w: image width and height.
     pub(super) misc: [f32; 4],
-    /// x: the depth cue C.
-    cue: [f32; 4],
+    /// x: the depth cue C; y: the first cell of the planes binding (u32 bits).
+    pub(super) cue: [f32; 4],
 }
 
 /// The per-scene constants (std140), mirrored by `SceneConstants` in
@@ -95,7 +109,11 @@ pub struct ModernRenderer<'g> {
     ranges: Vec<(u64, u64)>,
     table: Option<Texture>,
     target: Target,
-    pipelines: HashMap<(bool, bool), gpu::Pipeline>,
+    /// Pipelines by (perspective, near pass, planes chunk).
+    pipelines: HashMap<(bool, bool, u32), gpu::Pipeline>,
+    /// Cells per planes chunk, and the chunks (1 where every plane fits one binding).
+    chunk: u32,
+    chunks: u32,
     defines: Vec<(String, String)>,
     model: Model,
     density: f64,
@@ -222,9 +240,24 @@ impl<'g> ModernRenderer<'g> {
             parts.push(&order_room);
         }
         // Each array is one storage binding: one that cannot be bound is refused
-        // before anything is uploaded.
+        // before anything is uploaded — except the planes (64 bytes a tet), bound
+        // a chunk of cells at a time, each chunk drawn with its own binding.
         let max = gpu.caps.limits.max_storage_buffer_range as u64;
-        if let Some((i, p)) = parts.iter().enumerate().find(|(_, p)| p.len() as u64 > max) {
+        let chunk = planes_chunk(max, gpu.caps.limits.min_storage_buffer_offset_alignment);
+        let chunks = (lay.drawn.len() as u64).div_ceil(chunk as u64) as u32;
+        if chunks > 1 && ordering.is_some() {
+            return Err(Error::limit(
+                "the sorted cells' planes (the visibility order spans every chunk of them)",
+                "maxStorageBufferRange",
+                lay.planes.len() as u64,
+                64 * chunk as u64,
+            ));
+        }
+        if let Some((i, p)) = parts
+            .iter()
+            .enumerate()
+            .find(|&(i, p)| i != 2 && p.len() as u64 > max)
+        {
             return Err(Error::limit(
                 format!("storage binding {i}"),
                 "maxStorageBufferRange",
@@ -320,6 +353,8 @@ impl<'g> ModernRenderer<'g> {
             table: table_tex,
             target,
             pipelines: HashMap::new(),
+            chunk,
+            chunks,
             defines,
             model,
             density,
@@ -384,8 +419,11 @@ impl<'g> ModernRenderer<'g> {
     }
 
     /// The pipeline for a projection and pass, compiled on first use.
-    fn pipeline(&mut self, perspective: bool, near_pass: bool) -> Result<()> {
-        if self.pipelines.contains_key(&(perspective, near_pass)) {
+    fn pipeline(&mut self, perspective: bool, near_pass: bool, chunk: u32) -> Result<()> {
+        if self
+            .pipelines
+            .contains_key(&(perspective, near_pass, chunk))
+        {
             return Ok(());
         }
         let mut defines = self.defines.clone();
@@ -394,7 +432,7 @@ impl<'g> ModernRenderer<'g> {
         }
         // Bindings 0–4: points, tets, planes (storage), the constants (uniform),
         // the linear fields (storage); 5: the table; then the order.
-        let mut b = self.data_bindings();
+        let mut b = self.chunk_bindings(chunk);
         defines.push(("ORDER_BINDING".into(), b.kinds.len().to_string()));
         let (vert, frag) = glsl::compile_pair("modern", &defines)?;
         if let Some((_, (offset, range))) = &self.ordering {
@@ -418,7 +456,7 @@ impl<'g> ModernRenderer<'g> {
         let p = self
             .gpu
             .create_pipeline(&desc, &self.target, &b.resources)?;
-        self.pipelines.insert((perspective, near_pass), p);
+        self.pipelines.insert((perspective, near_pass, chunk), p);
         Ok(())
     }
 
@@ -523,9 +561,27 @@ impl<'g> ModernRenderer<'g> {
 
     /// Bindings 0–5: the storage ranges (the constants as a uniform) and the table.
     pub(super) fn data_bindings(&self) -> Bindings<'_> {
+        self.chunk_bindings(0)
+    }
+
+    /// The chunks of the planes: cells per chunk and how many.
+    pub(super) fn chunking(&self) -> (u32, u32) {
+        (self.chunk, self.chunks)
+    }
+
+    /// [`Self::data_bindings`] with the planes of chunk `chunk` only (cells
+    /// `chunk·C …`, C cells a chunk).
+    pub(super) fn chunk_bindings(&self, chunk: u32) -> Bindings<'_> {
         let mut b = Bindings::default();
         for (i, &(offset, range)) in self.ranges.iter().enumerate() {
             let buffer = &self.buffer;
+            let (offset, range) = if i == 2 {
+                let per = 64 * self.chunk as u64;
+                let start = per * chunk as u64;
+                (offset + start, per.min(range - start))
+            } else {
+                (offset, range)
+            };
             b.push(if i == 3 {
                 Binding::Uniform {
                     buffer,
@@ -628,7 +684,6 @@ impl RenderPath for ModernRenderer<'_> {
         let view = camera.view(w, h)?;
         let persp = !view.is_ortho();
         let (push, near) = self.push_for(&view);
-        let push = bytemuck::bytes_of(&push);
         self.write_order(&view, near)?;
         let near_ranges = match &self.ordering {
             // Sorted on the device only when no cell reaches the near plane.
@@ -637,10 +692,33 @@ impl RenderPath for ModernRenderer<'_> {
             None => self.near_ranges(&view, near, |i| i),
         };
         self.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
-        self.pipeline(persp, false)?;
-        if !near_ranges.is_empty() {
-            self.pipeline(persp, true)?;
+        for c in 0..self.chunks {
+            self.pipeline(persp, false, c)?;
+            if !near_ranges.is_empty() {
+                self.pipeline(persp, true, c)?;
+            }
         }
+        // Per chunk of planes, the push constants name its first cell.
+        let pushes: Vec<Push> = (0..self.chunks)
+            .map(|c| {
+                let mut p = push;
+                p.cue[1] = f32::from_bits(c * self.chunk);
+                p
+            })
+            .collect();
+        let chunk = self.chunk;
+        // A range of slots split at the chunks' bounds: (chunk, first, count).
+        let split = |first: u32, count: u32| {
+            let mut out = Vec::new();
+            let (mut a, end) = (first, first + count);
+            while a < end {
+                let c = a / chunk;
+                let b = end.min((c + 1) * chunk);
+                out.push((c, a, b - a));
+                a = b;
+            }
+            out
+        };
         // Cells cut by the near plane are drawn only by the near pass (back
         // faces, the segment starting at the ray origin or at its true entry);
         // every other cell by the main pass: each cell is counted exactly once.
@@ -651,32 +729,34 @@ impl RenderPath for ModernRenderer<'_> {
             instances: 1,
             first_instance: 0,
         };
-        let main = &self.pipelines[&(persp, false)];
         let mut draws = Vec::with_capacity(2 * near_ranges.len() + 1);
         let mut next = 0u32;
+        let mut add = |near: bool, first: u32, count: u32| -> Result<()> {
+            for (c, a, n) in split(first, count) {
+                let pipeline = self
+                    .pipelines
+                    .get(&(persp, near, c))
+                    .ok_or_else(|| Error::Device("no modern pipeline for a chunk".into()))?;
+                draws.push(Draw {
+                    pipeline,
+                    vertex_buffers: &[],
+                    call: strip(a, n),
+                    push: bytemuck::bytes_of(&pushes[c as usize]),
+                });
+            }
+            Ok(())
+        };
         for &(first, count) in near_ranges
             .iter()
             .chain(std::iter::once(&(self.stats.tets as u32, 0)))
         {
             if first > next {
-                draws.push(Draw {
-                    pipeline: main,
-                    vertex_buffers: &[],
-                    call: strip(next, first - next),
-                    push,
-                });
+                add(false, next, first - next)?;
             }
             next = first + count;
         }
-        if let Some(np) = self.pipelines.get(&(persp, true)) {
-            for &(first, count) in &near_ranges {
-                draws.push(Draw {
-                    pipeline: np,
-                    vertex_buffers: &[],
-                    call: strip(first, count),
-                    push,
-                });
-            }
+        for &(first, count) in &near_ranges {
+            add(true, first, count)?;
         }
         self.gpu.draw(&self.target, clear_for(self.model), &draws)
     }
