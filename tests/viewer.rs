@@ -256,7 +256,7 @@ fn the_mouse_orbits_and_the_window_resizes() {
     let x = Xvfb::start();
     let d = tmp();
     let shot = d.path().join("mouse.png");
-    let mut viewer = Command::new(bin())
+    let viewer = Command::new(bin())
         .args([
             "view",
             "--synthetic",
