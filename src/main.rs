@@ -68,6 +68,10 @@ struct BenchArgs {
     /// Skip the rasterization-ceiling measurement.
     #[arg(long)]
     no_ceiling: bool,
+    /// Time a peer in the same run: vtk (VTK's projected-tetrahedra mapper, through
+    /// tools/peer_vtk.py; needs Python 3, `pip install vtk` and an X display).
+    #[arg(long)]
+    peer: Option<String>,
     /// Also write the Markdown table here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -254,6 +258,15 @@ fn bench(a: &BenchArgs) -> Result<()> {
         warmup: a.warmup,
         ceiling: !a.no_ceiling,
         device: a.source.device.clone(),
+        peer_vtk: match a.peer.as_deref() {
+            None => false,
+            Some("vtk") => true,
+            Some(other) => {
+                return Err(
+                    cellproj::Error::usage(format!("--peer '{other}': expected vtk")).into(),
+                )
+            }
+        },
     };
     let report = with_progress(|p| bench::run(&spec, p))?;
     let md = report.markdown();

@@ -146,6 +146,7 @@ fn tiny_bench_run_reports_every_configuration() {
         warmup: 1,
         ceiling: true,
         device: None,
+        peer_vtk: false,
     };
     let mut calls = 0;
     let r = cellproj::bench::run(&spec, |_, _, _| calls += 1).unwrap();
@@ -307,6 +308,7 @@ fn sorted_volume_rows_time_the_sort_as_part_of_the_frame() {
         warmup: 1,
         ceiling: false,
         device: None,
+        peer_vtk: false,
     };
     let r = cellproj::bench::run(&spec, |_, _, _| {}).unwrap();
     assert_eq!(r.rows.len(), 4);

@@ -3,6 +3,7 @@
 //! measured in the same run.
 
 pub mod pareto;
+pub mod peer;
 pub mod plot;
 pub mod source;
 pub mod stats;
@@ -95,6 +96,9 @@ pub struct BenchSpec {
     pub ceiling: bool,
     /// The device every configuration runs on (opened once).
     pub device: Option<String>,
+    /// Also time VTK's projected-tetrahedra mapper on each scene and size
+    /// (tools/peer_vtk.py), for the ratio in the same run.
+    pub peer_vtk: bool,
 }
 
 /// One configuration's measurements.
@@ -136,6 +140,9 @@ pub struct BenchRow {
     pub sort_share: Option<f64>,
     /// Why this configuration could not run (a device limit, say); the numbers are then NaN.
     pub error: Option<String>,
+    /// What the row is, where the path alone does not say (the peer's renderer).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -218,6 +225,7 @@ fn row(
         sort_ms_median: sort,
         sort_share: sort.map(|x| x / frame_ms),
         error: None,
+        note: None,
     }
 }
 
@@ -273,6 +281,55 @@ fn frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<(f64, Option<f64>
     let passes = r.frame_passes();
     let extra = (!passes.is_empty()).then(|| passes.iter().map(|p| p.1).sum());
     Ok((ms, extra))
+}
+
+/// The peer's row: VTK's projected tetrahedra on the same mesh, size and
+/// cameras (its own emission–absorption model), or why it could not run.
+fn peer_row(scene: &Scene, prep: &render::Prepared, warmup: usize, frames: usize) -> BenchRow {
+    let tets = prep.mesh.tets.len() - prep.mesh.report.degenerate;
+    match peer::run_vtk(scene, prep, warmup, frames) {
+        Ok(p) => {
+            let stats = PathStats {
+                device: crate::gpu::DeviceInfo {
+                    name: p.device.clone(),
+                    driver: String::new(),
+                    api_version: String::new(),
+                    validation: false,
+                    device_type: String::new(),
+                },
+                tets: p.cells.max(1),
+                bytes_per_tet: f64::NAN,
+                buffer_bytes: 0,
+                device_local: false,
+                memory_flags: String::new(),
+                preprocess: Vec::new(),
+                notes: Vec::new(),
+            };
+            let f = Frames {
+                draw: p.ms.clone(),
+                wall: p.ms,
+                ..Default::default()
+            };
+            let mut x = row(scene, "vtk-pt", MemoryKind::Device, &stats, &f);
+            x.model = "volume (VTK PT)".into();
+            x.vertex_memory = "–".into();
+            x.preprocess_ms = 0.0;
+            x.note = Some(format!(
+                "VTK vtkProjectedTetrahedraMapper on {} (frames timed on the CPU: its centroid sort and OpenGL draw, to completion)",
+                p.device
+            ));
+            x
+        }
+        Err(e) => {
+            let why = match e {
+                Error::Device(m) => m,
+                other => other.to_string(),
+            };
+            let mut x = failed_row(scene, "vtk-pt", MemoryKind::Device, tets, why);
+            x.model = "volume (VTK PT)".into();
+            x
+        }
+    }
 }
 
 /// The row of a configuration the device cannot run, with the reason.
@@ -409,6 +466,18 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         rows.push(c);
                         done += 1;
                     }
+                    // The peer once per scene and size (its own volume model,
+                    // whatever --models asks), on the first memory kind.
+                    if spec.peer_vtk && model == spec.models[0] && memory == spec.memories[0] {
+                        let mut scene = scene0.clone();
+                        (scene.width, scene.height) = size;
+                        progress(
+                            done,
+                            total,
+                            &format!("{name} peer vtk {}×{}", size.0, size.1),
+                        );
+                        rows.push(peer_row(&scene, &prep, spec.warmup, spec.frames));
+                    }
                     if let Some(rate) = ceiling_rate {
                         for r in &mut rows[first..] {
                             r.of_ceiling = Some(r.tets_per_s / rate);
@@ -502,7 +571,12 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
             };
             let mut v = head;
             v.extend(measured);
-            v.push(x.error.clone().unwrap_or_default());
+            v.push(
+                x.error
+                    .clone()
+                    .or_else(|| x.note.clone())
+                    .unwrap_or_default(),
+            );
             v
         })
         .collect()

@@ -1,0 +1,80 @@
+#!/usr/bin/env python3
+"""The peer in the same run: VTK's vtkProjectedTetrahedraMapper (CPU visibility
+sort by centroid every frame, projected tetrahedra on OpenGL) timed on the mesh
+cellproj's bench draws, at the same size, with the same turning cameras.
+
+    python3 tools/peer_vtk.py JOB.json        (what `cellproj bench --peer vtk` runs)
+
+JOB.json: {"mesh": "FILE.vtk", "scalar": "NAME", "size": [W, H], "warmup": N,
+           "tf": [[s, r, g, b, a], ...],
+           "cameras": [{"eye": [x,y,z], "target": [...], "up": [...], "ortho_height": h}, ...]}
+Prints one JSON object: the OpenGL renderer and driver, and the ms of each timed frame.
+Needs the `vtk` package (pip install vtk); its off-screen OpenGL context needs no
+display with recent wheels (9.4 and later fall back to EGL/OSMesa), an X display
+(Xvfb works) with older ones.
+"""
+import json
+import sys
+import time
+
+
+def main():
+    job = json.load(open(sys.argv[1]))
+    try:
+        import vtk
+    except ImportError as e:
+        print(json.dumps({"error": f"the vtk package is not installed ({e}); pip install vtk"}))
+        return 2
+    reader = vtk.vtkUnstructuredGridReader()
+    reader.SetFileName(job["mesh"])
+    reader.Update()
+    grid = reader.GetOutput()
+    grid.GetPointData().SetActiveScalars(job["scalar"])
+    color = vtk.vtkColorTransferFunction()
+    opacity = vtk.vtkPiecewiseFunction()
+    for s, r, g, b, a in job["tf"]:
+        color.AddRGBPoint(s, r, g, b)
+        opacity.AddPoint(s, a)
+    prop = vtk.vtkVolumeProperty()
+    prop.SetColor(color)
+    prop.SetScalarOpacity(opacity)
+    mapper = vtk.vtkProjectedTetrahedraMapper()
+    mapper.SetInputData(grid)
+    volume = vtk.vtkVolume()
+    volume.SetMapper(mapper)
+    volume.SetProperty(prop)
+    ren = vtk.vtkRenderer()
+    ren.AddVolume(volume)
+    win = vtk.vtkRenderWindow()
+    win.SetOffScreenRendering(1)
+    win.AddRenderer(ren)
+    w, h = job["size"]
+    win.SetSize(w, h)
+    cam = ren.GetActiveCamera()
+    cam.ParallelProjectionOn()
+
+    def frame(c):
+        cam.SetPosition(*c["eye"])
+        cam.SetFocalPoint(*c["target"])
+        cam.SetViewUp(*c["up"])
+        cam.SetParallelScale(c["ortho_height"] / 2.0)
+        ren.ResetCameraClippingRange()
+        t = time.perf_counter()
+        win.Render()
+        # Render returns once the frame is submitted; finishing it is part of the cost.
+        win.WaitForCompletion()
+        return (time.perf_counter() - t) * 1e3
+
+    cams = job["cameras"]
+    for k in range(job.get("warmup", 1)):
+        frame(cams[k % len(cams)])
+    ms = [frame(c) for c in cams]
+    info = win.ReportCapabilities() or ""
+    renderer = next((l.split(":", 1)[1].strip() for l in info.splitlines() if "renderer string" in l), "unknown")
+    version = next((l.split(":", 1)[1].strip() for l in info.splitlines() if "version string" in l and "OpenGL" in l), "")
+    print(json.dumps({"renderer": renderer, "version": version, "cells": grid.GetNumberOfCells(), "ms": ms}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
