@@ -389,7 +389,7 @@ fn frames(
             }
             for ev in input.events.drain(..) {
                 match ev {
-                    WindowEvent::CloseRequested => return Ok(()),
+                    WindowEvent::CloseRequested | WindowEvent::Destroyed => return Ok(()),
                     WindowEvent::Resized(s) if s.width > 0 && s.height > 0 => {
                         swap = gpu.create_swapchain(s.width, s.height, Some(&swap))?;
                         (scene.width, scene.height) = (swap.width as usize, swap.height as usize);

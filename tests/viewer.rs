@@ -313,6 +313,50 @@ fn the_mouse_orbits_and_the_window_resizes() {
 }
 
 #[test]
+fn quitting_ends_the_viewer_cleanly() {
+    let x = Xvfb::start();
+    // No --frames: it runs until told; q (and the window's close) end it with
+    // exit 0 and a quiet validation layer.
+    let mut viewer = Command::new(bin())
+        .args(["view", "--synthetic", "cube:3", "--size", "64x48"])
+        .env("DISPLAY", &x.display)
+        .env("CELLPROJ_VALIDATION", "1")
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the viewer starts");
+    let xdo = |args: &[&str]| {
+        Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &x.display)
+            .output()
+            .expect("xdotool is installed (tools/setup.sh)")
+    };
+    let found = xdo(&["search", "--sync", "--name", "cellproj"]);
+    let win = String::from_utf8_lossy(&found.stdout)
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    assert!(!win.is_empty(), "no viewer window appeared");
+    xdo(&["windowfocus", &win]);
+    xdo(&["key", "q"]);
+    let t = Instant::now();
+    while viewer.try_wait().expect("wait").is_none() {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "q did not end the viewer"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = viewer.wait_with_output().expect("output");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
 fn without_a_display_the_viewer_says_so() {
     let r = run_env(
         &["view", "--synthetic", "cube:2", "--frames", "1"],
