@@ -63,6 +63,26 @@ impl Xvfb {
     }
 }
 
+impl Xvfb {
+    /// Runs xdotool on this display; its standard output.
+    fn xdo(&self, args: &[&str]) -> String {
+        let out = Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &self.display)
+            .output()
+            .expect("xdotool is installed (tools/setup.sh)");
+        String::from_utf8_lossy(&out.stdout).trim().to_string()
+    }
+
+    /// The viewer's window, once it is there.
+    fn viewer_window(&self) -> String {
+        let found = self.xdo(&["search", "--sync", "--name", "cellproj"]);
+        let win = found.lines().next().unwrap_or_default().to_string();
+        assert!(!win.is_empty(), "no viewer window appeared");
+        win
+    }
+}
+
 impl Drop for Xvfb {
     fn drop(&mut self) {
         let _ = self.child.kill();
@@ -273,22 +293,12 @@ fn the_mouse_orbits_and_the_window_resizes() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("the viewer starts");
-    let xdo = |args: &[&str]| {
-        let out = Command::new("xdotool")
-            .args(args)
-            .env("DISPLAY", &x.display)
-            .output()
-            .expect("xdotool is installed (tools/setup.sh)");
-        String::from_utf8_lossy(&out.stdout).trim().to_string()
-    };
     // Wait for the window, then resize it and drag across it with the left button.
-    let win = xdo(&["search", "--sync", "--name", "cellproj"]);
-    let win = win.lines().next().unwrap_or_default().to_string();
-    assert!(!win.is_empty(), "no viewer window appeared");
-    xdo(&["windowsize", &win, "200", "150"]);
+    let win = x.viewer_window();
+    x.xdo(&["windowsize", &win, "200", "150"]);
     std::thread::sleep(Duration::from_millis(300));
-    xdo(&["mousemove", "--window", &win, "80", "60", "mousedown", "1"]);
-    xdo(&["mousemove", "--window", &win, "130", "75", "mouseup", "1"]);
+    x.xdo(&["mousemove", "--window", &win, "80", "60", "mousedown", "1"]);
+    x.xdo(&["mousemove", "--window", &win, "130", "75", "mouseup", "1"]);
     let out = viewer.wait_with_output().expect("the viewer ends");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
@@ -324,22 +334,9 @@ fn quitting_ends_the_viewer_cleanly() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("the viewer starts");
-    let xdo = |args: &[&str]| {
-        Command::new("xdotool")
-            .args(args)
-            .env("DISPLAY", &x.display)
-            .output()
-            .expect("xdotool is installed (tools/setup.sh)")
-    };
-    let found = xdo(&["search", "--sync", "--name", "cellproj"]);
-    let win = String::from_utf8_lossy(&found.stdout)
-        .lines()
-        .next()
-        .unwrap_or_default()
-        .to_string();
-    assert!(!win.is_empty(), "no viewer window appeared");
-    xdo(&["windowfocus", &win]);
-    xdo(&["key", "q"]);
+    let win = x.viewer_window();
+    x.xdo(&["windowfocus", &win]);
+    x.xdo(&["key", "q"]);
     let t = Instant::now();
     while viewer.try_wait().expect("wait").is_none() {
         assert!(

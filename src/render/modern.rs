@@ -426,20 +426,42 @@ impl<'g> ModernRenderer<'g> {
         {
             return Ok(());
         }
+        // Bindings 0–4: points, tets, planes (storage), the constants (uniform),
+        // the linear fields (storage); 5: the table; then the order.
+        let order = self
+            .ordering
+            .as_ref()
+            .map(|(_, (offset, range))| (&self.buffer, (*offset, *range)));
+        let p = self.strip_pipeline(perspective, near_pass, chunk, order)?;
+        self.pipelines.insert((perspective, near_pass, chunk), p);
+        Ok(())
+    }
+
+    /// A pipeline drawing tets as strips: main pass (back faces culled) or the
+    /// near-plane pass (front faces culled), over planes chunk `chunk`, with the
+    /// cells read through `order` (a buffer range of cell ids) where given.
+    fn strip_pipeline(
+        &self,
+        perspective: bool,
+        near_pass: bool,
+        chunk: u32,
+        order: Option<(&gpu::Buffer, (u64, u64))>,
+    ) -> Result<gpu::Pipeline> {
         let mut defines = self.defines.clone();
         if perspective {
             defines.push(("PERSPECTIVE".into(), "1".into()));
         }
-        // Bindings 0–4: points, tets, planes (storage), the constants (uniform),
-        // the linear fields (storage); 5: the table; then the order.
+        if order.is_some() && !defines.iter().any(|d| d.0 == "ORDERED") {
+            defines.push(("ORDERED".into(), "1".into()));
+        }
         let mut b = self.chunk_bindings(chunk);
         defines.push(("ORDER_BINDING".into(), b.kinds.len().to_string()));
         let (vert, frag) = glsl::compile_pair("modern", &defines)?;
-        if let Some((_, (offset, range))) = &self.ordering {
+        if let Some((buffer, (offset, range))) = order {
             b.push(Binding::Storage {
-                buffer: &self.buffer,
-                offset: *offset,
-                range: *range,
+                buffer,
+                offset,
+                range,
             });
         }
         let desc = PipelineDesc {
@@ -453,11 +475,7 @@ impl<'g> ModernRenderer<'g> {
                 std::mem::size_of::<Push>(),
             )
         };
-        let p = self
-            .gpu
-            .create_pipeline(&desc, &self.target, &b.resources)?;
-        self.pipelines.insert((perspective, near_pass, chunk), p);
-        Ok(())
+        self.gpu.create_pipeline(&desc, &self.target, &b.resources)
     }
 
     /// The push constants of a view (the camera frame with its near and far
@@ -507,35 +525,8 @@ impl<'g> ModernRenderer<'g> {
         let view = camera.view(self.target.width as usize, self.target.height as usize)?;
         let persp = !view.is_ortho();
         if self.listed.is_none() {
-            let mut defines = self.defines.clone();
-            defines.push(("ORDERED".into(), "1".into()));
-            if persp {
-                defines.push(("PERSPECTIVE".into(), "1".into()));
-            }
-            let mut b = self.data_bindings();
-            defines.push(("ORDER_BINDING".into(), b.kinds.len().to_string()));
-            let (vert, frag) = glsl::compile_pair("modern", &defines)?;
-            b.push(Binding::Storage {
-                buffer: list,
-                offset: ids.0,
-                range: ids.1,
-            });
-            let desc = PipelineDesc {
-                cull: Cull::Back,
-                strip: true,
-                ..pass_desc(
-                    &vert,
-                    &frag,
-                    self.model,
-                    &b.kinds,
-                    std::mem::size_of::<Push>(),
-                )
-            };
-            self.listed = Some((
-                persp,
-                self.gpu
-                    .create_pipeline(&desc, &self.target, &b.resources)?,
-            ));
+            let p = self.strip_pipeline(persp, false, 0, Some((list, ids)))?;
+            self.listed = Some((persp, p));
         }
         let (push, _) = self.push_for(&view);
         let Some((was_persp, pipeline)) = &self.listed else {
@@ -559,18 +550,13 @@ impl<'g> ModernRenderer<'g> {
         self.gpu.draw(&self.target, clear_for(self.model), &[draw])
     }
 
-    /// Bindings 0–5: the storage ranges (the constants as a uniform) and the table.
-    pub(super) fn data_bindings(&self) -> Bindings<'_> {
-        self.chunk_bindings(0)
-    }
-
     /// The chunks of the planes: cells per chunk and how many.
     pub(super) fn chunking(&self) -> (u32, u32) {
         (self.chunk, self.chunks)
     }
 
-    /// [`Self::data_bindings`] with the planes of chunk `chunk` only (cells
-    /// `chunk·C …`, C cells a chunk).
+    /// Bindings 0–5: the storage ranges (the constants as a uniform) and the
+    /// table, with the planes of chunk `chunk` only (cells `chunk·C …`, C cells a chunk).
     pub(super) fn chunk_bindings(&self, chunk: u32) -> Bindings<'_> {
         let mut b = Bindings::default();
         for (i, &(offset, range)) in self.ranges.iter().enumerate() {
