@@ -17,6 +17,7 @@ const SOURCES: &[(&str, &str)] = &[
         "modern_segment.glsl",
         include_str!("../../glsl/modern_segment.glsl"),
     ),
+    ("modern_tf.glsl", include_str!("../../glsl/modern_tf.glsl")),
     ("modern.vert", include_str!("../../glsl/modern.vert")),
     ("modern.frag", include_str!("../../glsl/modern.frag")),
     ("ceiling.vert", include_str!("../../glsl/ceiling.vert")),

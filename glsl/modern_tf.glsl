@@ -1,0 +1,74 @@
+// Shared by modern.frag and compute.comp (needs modern_common.glsl): the
+// closed forms of the transfer function over a segment (INTEGRATION_ANALYTIC)
+// and, for isosurfaces, the first isovalue a segment crosses.
+
+#if INTEGRATION_ANALYTIC
+#define TF_N int(consts.counts.y)
+float tf_s(int i) { return consts.tf_s4[i >> 2][i & 3]; }
+#define tf_c consts.tf_c
+
+vec4 tf_eval(float s) {
+    if (s <= tf_s(0)) return tf_c[0];
+    for (int i = 1; i < TF_N; i++) {
+        if (s <= tf_s(i)) {
+            float w = tf_s(i) - tf_s(i - 1);
+            float t = w > 0.0 ? (s - tf_s(i - 1)) / w : 1.0;
+            return mix(tf_c[i - 1], tf_c[i], t);
+        }
+    }
+    return tf_c[TF_N - 1];
+}
+
+vec4 emitted(vec4 c) { return vec4(c.rgb * c.a, c.a); }
+
+// Mean of (a·rgb, a) over [lo, hi]: exact (Simpson on each linear TF piece,
+// where the integrand is quadratic).
+vec4 mean_emission(float lo, float hi) {
+    if (hi - lo <= 1e-6 * max(1.0, abs(hi) + abs(lo))) return emitted(tf_eval(0.5 * (lo + hi)));
+    vec4 acc = vec4(0.0);
+    float a = lo;
+    for (int i = 0; i <= TF_N; i++) {
+        float b = i < TF_N ? min(tf_s(i), hi) : hi;
+        if (b > a) {
+            vec4 ca = tf_eval(a);
+            vec4 cb = tf_eval(b);
+            acc += (b - a) / 6.0 * (emitted(ca) + 4.0 * emitted(0.5 * (ca + cb)) + emitted(cb));
+            a = b;
+        }
+    }
+    return acc / (hi - lo);
+}
+
+vec4 max_tf(float lo, float hi) {
+    vec4 m = max(tf_eval(lo), tf_eval(hi));
+    for (int i = 0; i < TF_N; i++) {
+        if (tf_s(i) > lo && tf_s(i) < hi) m = max(m, tf_c[i]);
+    }
+    return m;
+}
+#endif
+
+#if MODEL_ISO
+// The first isovalue crossed in the segment: its distance from the entry (or
+// a huge value) and its material colour.
+float first_crossing(uint tet, vec3 o, vec3 d, float t0, float l, out vec3 material) {
+    vec4 lin = linear[tet];
+    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
+    float s_b = s_f + dot(lin.xyz, d) * l;
+    float lo = min(s_f, s_b);
+    float hi = max(s_f, s_b);
+    float best = 3.0e38;
+    material = vec3(0.0);
+    for (int k = 0; k < int(consts.counts.z); k++) {
+        float v = consts.iso[k].x;
+        if (v >= lo && v <= hi) {
+            float t = s_b == s_f ? 0.0 : l * (v - s_f) / (s_b - s_f);
+            if (t < best) {
+                best = t;
+                material = consts.iso[k].yzw;
+            }
+        }
+    }
+    return best;
+}
+#endif
