@@ -20,7 +20,7 @@ layout(std430, set = 0, binding = 0) readonly buffer Positions { vec4 positions[
 layout(std430, set = 0, binding = 0) readonly buffer Points { vec4 points[]; };        // xyz, scalar
 layout(std430, set = 0, binding = 1) readonly buffer Tets { uvec4 tets[]; };
 #endif
-layout(std430, set = 0, binding = 2) writeonly buffer Pairs { uvec2 pairs[]; };
+layout(std430, set = 0, binding = PAIRS_BINDING) writeonly buffer Pairs { uvec2 pairs[]; };
 
 // An f32's bits as a uint whose unsigned order is the float's order.
 uint sortable(float f) {

@@ -276,7 +276,7 @@ fn measure(
 }
 
 /// A path's frame: the draw's ms and the sum of its other passes (the sort).
-fn frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<(f64, Option<f64>)> {
+pub(crate) fn frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<(f64, Option<f64>)> {
     let ms = r.draw(c)?;
     let passes = r.frame_passes();
     let extra = (!passes.is_empty()).then(|| passes.iter().map(|p| p.1).sum());

@@ -326,10 +326,7 @@ pub fn run(
         let mut r = render::build(&session, &scene, &prep)?;
         // A frame is the draw and its other passes (the visibility sort).
         let (gpu, _) = time_frames(
-            &mut |cam| {
-                let ms = r.draw(cam)?;
-                Ok(ms + r.frame_passes().iter().map(|p| p.1).sum::<f64>())
-            },
+            &mut |cam| super::frame(r.as_mut(), cam).map(|(ms, more)| ms + more.unwrap_or(0.0)),
             bounds,
             warmup,
             frames,

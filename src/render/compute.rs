@@ -189,39 +189,36 @@ impl<'g> ComputeRenderer<'g> {
         let out_scale = 1.0 / modern.table_scale();
         // Bindings: the modern data (0–4) and its table (5, where the model has
         // one), then the target's.
-        let data = modern.chunk_bindings(0);
-        let (mut kinds, mut res) = (data.kinds, data.resources);
-        let data_count = res.len();
+        let mut b = modern.chunk_bindings(0);
+        let data_count = b.kinds.len();
         let mut defines = vec![
             super::glsl::model_define(model),
             ("COMPUTE".to_string(), "1".to_string()),
         ];
-        if kinds.last() == Some(&BindingKind::Texture) {
-            defines.push(("TABLE_BINDING".into(), (res.len() - 1).to_string()));
+        if b.kinds.last() == Some(&BindingKind::Texture) {
+            defines.push(("TABLE_BINDING".into(), (data_count - 1).to_string()));
         }
-        let storage = |(offset, range): (u64, u64)| Binding::Storage {
-            buffer: &target,
-            offset,
-            range,
-        };
-        defines.push(("ACC_BINDING".into(), res.len().to_string()));
-        res.push(storage(acc));
         let float = scene.knobs.accumulate == Accumulate::Float
             && model != Model::Mip
             && model != Model::Iso;
         if float {
             defines.push(("FLOAT_ATOMICS".into(), "1".into()));
-            defines.push(("ACCF_BINDING".into(), res.len().to_string()));
-            res.push(storage(acc));
         }
-        defines.push(("LIST_BINDING".into(), res.len().to_string()));
-        res.push(storage(list));
-        defines.push(("OUT_BINDING".into(), res.len().to_string()));
-        res.push(storage(out));
-        kinds.resize(res.len(), BindingKind::Storage);
-        for (i, r) in res.iter().enumerate() {
-            kinds[i] = r.kind();
+        // The target's ranges at the next bindings, their numbers as defines.
+        let mut named = vec![("ACC_BINDING", acc)];
+        if float {
+            named.push(("ACCF_BINDING", acc)); // the same words, as floats
         }
+        named.extend([("LIST_BINDING", list), ("OUT_BINDING", out)]);
+        for (name, (offset, range)) in named {
+            defines.push((name.to_string(), b.kinds.len().to_string()));
+            b.push(Binding::Storage {
+                buffer: &target,
+                offset,
+                range,
+            });
+        }
+        let (kinds, res) = (b.kinds, b.resources);
         if integration == Integration::Analytic {
             defines.push(("INTEGRATION_ANALYTIC".into(), "1".into()));
         }

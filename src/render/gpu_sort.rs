@@ -79,14 +79,10 @@ impl GpuSort {
                 resources.push(t);
             }
         }
-        // Binding 2 holds the pairs in both variants; a legacy source leaves 1 free.
-        let mut kinds = vec![BindingKind::Storage; resources.len()];
-        if resources.len() == 1 {
-            resources.push(pair_binding());
-            kinds.push(BindingKind::Storage);
-        }
+        // The pairs follow the source's bindings.
+        defines.push(("PAIRS_BINDING".to_string(), resources.len().to_string()));
         resources.push(pair_binding());
-        kinds.push(BindingKind::Storage);
+        let kinds = vec![BindingKind::Storage; resources.len()];
         let keys = gpu.create_compute_pipeline(
             &ComputeDesc {
                 shader: &super::glsl::compile_compute("sort_keys.comp", &defines)?,

@@ -127,8 +127,6 @@ pub struct ModernRenderer<'g> {
     stats: GpuStats,
     /// Cells drawn by the near-plane pass in the last frame.
     pub near_cells: usize,
-    /// The last frame's order (sorted volume), for the near-plane split.
-    order_cpu: Vec<u32>,
     /// The compute path's pass over a list of cells (projection, pipeline).
     listed: Option<(bool, gpu::Pipeline)>,
     knobs: Knobs,
@@ -370,7 +368,6 @@ impl<'g> ModernRenderer<'g> {
                 ..stats
             },
             near_cells: 0,
-            order_cpu: Vec::new(),
             listed: None,
             knobs: knobs.clone(),
             integration,
@@ -599,20 +596,14 @@ impl<'g> ModernRenderer<'g> {
         view.depth(self.sphere.centre) - self.sphere.radius <= near
     }
 
-    /// Ranges of drawn slots whose cells straddle the near plane at view depth
-    /// `near`, the slots holding `cell(slot)`.
-    fn near_ranges(
-        &self,
-        view: &crate::camera::View,
-        near: f64,
-        cell: impl Fn(usize) -> usize,
-    ) -> Vec<(u32, u32)> {
+    /// Ranges of drawn cells that straddle the near plane at view depth `near`.
+    fn near_ranges(&self, view: &crate::camera::View, near: f64) -> Vec<(u32, u32)> {
         if !self.near_reaches(view, near) {
             return Vec::new(); // the whole mesh is beyond the near plane
         }
         let mut ranges: Vec<(u32, u32)> = Vec::new();
         for i in 0..self.tets_cpu.len() {
-            if self.cut_by_near(view, near, cell(i)) {
+            if self.cut_by_near(view, near, i) {
                 match ranges.last_mut() {
                     Some(r) if r.0 + r.1 == i as u32 => r.1 += 1,
                     _ => ranges.push((i as u32, 1)),
@@ -624,11 +615,12 @@ impl<'g> ModernRenderer<'g> {
 
     /// Sorted volume: the frame's order written into the buffer, the cells cut
     /// by the near plane moved to the end in their order (nothing the main pass
-    /// draws can lie in front of them along a ray they cover).
-    fn write_order(&mut self, view: &crate::camera::View, near: f64) -> Result<()> {
+    /// draws can lie in front of them along a ray they cover). Returns the slots
+    /// of those cells, for the near pass.
+    fn write_order(&mut self, view: &crate::camera::View, near: f64) -> Result<Vec<(u32, u32)>> {
         let reaches = self.near_reaches(view, near);
         let Some((ord, _)) = &mut self.ordering else {
-            return Ok(());
+            return Ok(Vec::new());
         };
         // The device sorts unless cells may be cut by the near plane (their
         // split off the order is made on the CPU).
@@ -638,29 +630,31 @@ impl<'g> ModernRenderer<'g> {
             Ok(())
         };
         if ord.run_on_device(self.gpu, view, self.origin, allowed)? {
-            return Ok(());
+            return Ok(Vec::new());
         }
         let order = ord.order(view);
         let t0 = Instant::now();
-        let order = if self.near_reaches(view, near) {
-            let (mut main, cut): (Vec<u32>, Vec<u32>) = order
-                .into_iter()
-                .partition(|&c| !self.cut_by_near(view, near, c as usize));
-            main.extend(cut);
-            main
-        } else {
+        let (mut order, cut): (Vec<u32>, Vec<u32>) = if reaches {
             order
+                .into_iter()
+                .partition(|&c| !self.cut_by_near(view, near, c as usize))
+        } else {
+            (order, Vec::new())
         };
+        let near_slots = match cut.len() as u32 {
+            0 => Vec::new(),
+            m => vec![(order.len() as u32, m)],
+        };
+        order.extend(cut);
         let Some((ord, (offset, _))) = &mut self.ordering else {
-            return Ok(());
+            return Ok(Vec::new());
         };
         let gpu_ms =
             self.gpu
                 .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&order))?;
         ord.upload_ms = gpu_ms;
         ord.write_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        self.order_cpu = order;
-        Ok(())
+        Ok(near_slots)
     }
 }
 
@@ -670,12 +664,9 @@ impl RenderPath for ModernRenderer<'_> {
         let view = camera.view(w, h)?;
         let persp = !view.is_ortho();
         let (push, near) = self.push_for(&view);
-        self.write_order(&view, near)?;
-        let near_ranges = match &self.ordering {
-            // Sorted on the device only when no cell reaches the near plane.
-            Some((o, _)) if o.device_ms.is_some() => Vec::new(),
-            Some(_) => self.near_ranges(&view, near, |slot| self.order_cpu[slot] as usize),
-            None => self.near_ranges(&view, near, |i| i),
+        let near_ranges = match self.ordering {
+            Some(_) => self.write_order(&view, near)?,
+            None => self.near_ranges(&view, near),
         };
         self.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
         for c in 0..self.chunks {
