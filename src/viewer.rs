@@ -277,7 +277,7 @@ pub fn run(mut scene: Scene, args: ViewArgs) -> Result<()> {
     }
     if !scene.path.gpu {
         return Err(Error::usage(
-            "the viewer draws the GPU paths (legacy, modern); `r` shows the reference of a view",
+            "the viewer draws the GPU paths (legacy, modern, compute); `r` shows the reference of a view",
         ));
     }
     let mut prep = render::prepare(&scene)?;
@@ -367,9 +367,23 @@ fn frames(
     let mut status = String::new();
     let mut still: Option<(Vec<u8>, usize, usize)> = None;
     let mut scripted = args.keys.chars();
+    // The settings before the last key, restored when its change cannot be
+    // drawn (a path that refuses the model or camera, say): the reason shows in
+    // the title and the viewer goes on.
+    let mut before: Option<Scene> = None;
     'prepare: loop {
         let prep_now: &Prepared = prep;
-        let mut path = render::build(session, scene, prep_now)?;
+        let built = render::build(session, scene, prep_now);
+        if before.is_some() && matches!(&built, Err(e) if e.exit_code() == 2) {
+            let why = built.err().map(|e| e.to_string()).unwrap_or_default();
+            if let Some(b) = before.take() {
+                *scene = b;
+            }
+            status = format!("not drawn ({why}); kept the previous settings");
+            *prep = render::prepare(scene)?;
+            continue 'prepare;
+        }
+        let mut path = built?;
         let mut dirty = true;
         loop {
             let timeout = if dirty || args.frames.is_some() {
@@ -384,6 +398,7 @@ fn frames(
             // A scripted key per frame, after the first frame.
             if drawn > 0 {
                 if let Some(c) = scripted.next() {
+                    before = Some(scene.clone());
                     change = key(scene, prep_now, &c.to_string());
                 }
             }
@@ -393,6 +408,7 @@ fn frames(
                     WindowEvent::Resized(s) if s.width > 0 && s.height > 0 => {
                         swap = gpu.create_swapchain(s.width, s.height, Some(&swap))?;
                         (scene.width, scene.height) = (swap.width as usize, swap.height as usize);
+                        before = None;
                         change = Change::Rebuild;
                     }
                     WindowEvent::KeyboardInput { event, .. }
@@ -403,6 +419,7 @@ fn frames(
                             Key::Character(c) => c.to_string(),
                             _ => String::new(),
                         };
+                        before = Some(scene.clone());
                         change = key(scene, prep_now, &k);
                     }
                     WindowEvent::MouseInput { state, button, .. } => {
@@ -475,21 +492,41 @@ fn frames(
                 Change::Rebuild => {
                     let t = Instant::now();
                     drop(path);
-                    path = render::build(session, scene, prep_now)?;
-                    status = format!(
-                        "rebuilt the path, {:.0} ms",
-                        t.elapsed().as_secs_f64() * 1e3
-                    );
+                    path = match (render::build(session, scene, prep_now), before.take()) {
+                        (Ok(p), _) => {
+                            status = format!(
+                                "rebuilt the path, {:.0} ms",
+                                t.elapsed().as_secs_f64() * 1e3
+                            );
+                            p
+                        }
+                        (Err(e), Some(b)) if e.exit_code() == 2 => {
+                            *scene = b;
+                            status = format!("not drawn ({e}); kept the previous settings");
+                            render::build(session, scene, prep_now)?
+                        }
+                        (Err(e), _) => return Err(e),
+                    };
                     still = None;
                     dirty = true;
                 }
-                Change::Reprepare => {
-                    drop(path);
-                    *prep = render::prepare(scene)?;
-                    status = "rebuilt the scene (model)".into();
-                    still = None;
-                    continue 'prepare;
-                }
+                Change::Reprepare => match render::prepare(scene) {
+                    Ok(p) => {
+                        drop(path);
+                        *prep = p;
+                        status = "rebuilt the scene (model)".into();
+                        still = None;
+                        continue 'prepare;
+                    }
+                    Err(e) => match before.take() {
+                        Some(b) if e.exit_code() == 2 => {
+                            *scene = b;
+                            status = format!("not drawn ({e}); kept the previous settings");
+                            dirty = true;
+                        }
+                        _ => return Err(e),
+                    },
+                },
                 Change::Reference => {
                     let mut rs = scene.clone();
                     rs.path = &render::reference::PATH;

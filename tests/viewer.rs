@@ -230,6 +230,40 @@ fn the_viewer_shows_what_render_writes_and_keys_switch_live() {
 }
 
 #[test]
+fn a_key_the_path_cannot_draw_keeps_the_previous_settings() {
+    // Sorted volume on the modern path; p asks for the compute path, which
+    // refuses volume: the viewer says so in its title and keeps drawing modern.
+    let x = Xvfb::start();
+    let d = tmp();
+    let dir = d.path();
+    let extra = ["--model", "volume", "--path", "modern"];
+    let shot = dir.join("kept.png");
+    let frames = "3";
+    let mut args = vec!["view"];
+    args.extend(SCENE);
+    args.extend(extra);
+    args.extend([
+        "--frames",
+        frames,
+        "--keys",
+        "p",
+        "--screenshot",
+        shot.to_str().unwrap(),
+    ]);
+    let r = run_env(
+        &args,
+        &[("DISPLAY", &x.display), ("CELLPROJ_VALIDATION", "1")],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("kept the previous settings") && r.stderr.contains("modern volume"),
+        "{}",
+        r.stderr
+    );
+    same_image(&shot, &rendered(dir, "kept", &extra), "kept modern volume");
+}
+
+#[test]
 fn isovalue_keys_retune_the_surface() {
     let x = Xvfb::start();
     let d = tmp();
