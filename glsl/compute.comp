@@ -219,12 +219,16 @@ void main() {
     vec2 lo = vec2(3.0e38);
     vec2 hi = vec2(-3.0e38);
     bool whole = false;
+    bool far_out = false;  // beyond the raster pass's interpolation guard
     for (int k = 0; k < 4; k++) {
         vec4 c = project(points[idx[k]].xyz);
         // A vertex at or before the near plane: the footprint is unbounded, so
         // the whole image (clipped, never more).
 #if PERSPECTIVE
         if (c.z <= pc.eye_near.w) whole = true;
+#endif
+#if HYBRID
+        if (any(greaterThan(abs(c.xy / c.w), vec2(INTERPOLATION_GUARD_NDC)))) far_out = true;
 #endif
         vec2 px = (c.xy / c.w * 0.5 + 0.5) * size;
         lo = min(lo, px);
@@ -238,7 +242,7 @@ void main() {
     if (i1.x < i0.x || i1.y < i0.y) return;
     uint area = uint(i1.x - i0.x + 1) * uint(i1.y - i0.y + 1);
 #if HYBRID
-    if (!whole && area > max_px()) {
+    if (!whole && !far_out && area > max_px()) {
         uint slot = atomicAdd(raster_cells, 1u);
         ids[slot] = tet;
         atomicAdd(draw_args.x, 8u);

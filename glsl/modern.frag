@@ -15,7 +15,33 @@
 #include "modern_common.glsl"
 #include "modern_segment.glsl"
 
+// The cell, where the fragment stage reads it.
+#define NEEDS_TET_ID (!SEGMENT_INTERPOLATED || MODEL_ISO)
+#if NEEDS_TET_ID
 layout(location = 0) flat in uint tet_id;
+#endif
+#if SEGMENT_INTERPOLATED
+// Eq. 3's terms for this pixel's ray, interpolated (modern.vert): x = r + s·D.
+layout(location = 1) noperspective in vec4 plane_num;
+layout(location = 2) noperspective in vec4 plane_den;
+layout(location = 3) flat in vec2 ray_frame;  // x: t at s = 0; y: the in-plane tolerance on num
+#if !MODEL_THICKNESS
+layout(location = 4) noperspective in vec2 ray_scalar;  // s(r), g·D
+#endif
+layout(location = 5) flat in uint plane_elsewhere;
+
+// Cyrus–Beck against the four planes from the interpolated terms: the segment
+// [s0, s1] in the ray's parameter s, starting no earlier than the ray origin.
+bool interpolated_segment(float nd_eps, out float s0, out float s1) {
+    s0 = -ray_frame.x;
+    s1 = 3.0e38;
+    for (int i = 0; i < 4; i++) {
+        bool elsewhere = ((plane_elsewhere >> uint(i)) & 1u) != 0u;
+        cross_plane(plane_den[i], plane_num[i], nd_eps, ray_frame.y, elsewhere, s0, s1);
+    }
+    return s1 > s0;
+}
+#endif
 
 #if !MODEL_THICKNESS && !MODEL_ISO && !INTEGRATION_ANALYTIC
 #if MODEL_ABSORPTION || MODEL_VOLUME
@@ -30,13 +56,46 @@ layout(location = 0) out vec4 color;
 #include "modern_tf.glsl"
 
 void main() {
-    // The pixel's own ray (GUIDE.md §3), from its centre: the segment does not
-    // depend on where the rasterizer snapped the vertices.
+    // The segment [t0, t1] along the pixel's own unit ray (GUIDE.md §3), from
+    // its centre: it does not depend on where the rasterizer snapped the vertices.
+    float t0, t1;
+#if SEGMENT_INTERPOLATED
+#if PERSPECTIVE
+    float dlen = length(across_of(ndc_of(gl_FragCoord.xy)) - pc.w_far.xyz);  // |D|
+#else
+    float dlen = 1.0;
+#endif
+    float s0, s1;
+    if (!interpolated_segment(1.0e-5 * dlen, s0, s1)) discard;
+    t0 = (s0 + ray_frame.x) * dlen;
+    t1 = (s1 + ray_frame.x) * dlen;
+#if CLIP || MODEL_ISO
     vec3 o, d;
     pixel_ray(gl_FragCoord.xy, o, d);
-    float t0, t1;
+#endif
+#if CLIP
+    clip_segment(o, d, t0, t1);
+    if (!(t1 > t0)) discard;
+    s0 = t0 / dlen - ray_frame.x;
+#endif
+    float l = t1 - t0;
+#if !MODEL_THICKNESS
+    // Eq. 1 along the ray: s_f at the entry, s_b = s_f + (g·d) l.
+    float s_f = ray_scalar.x + ray_scalar.y * s0;
+    float s_b = s_f + ray_scalar.y * (l / dlen);
+#endif
+#else
+    vec3 o, d;
+    pixel_ray(gl_FragCoord.xy, o, d);
     if (!tet_segment(tet_id, o, d, t0, t1)) discard;
     float l = t1 - t0;
+#if !MODEL_THICKNESS
+    // Eq. 1: s_b = s_f + (g . d) l, with s_f exact at the entry point.
+    vec4 lin = linear[tet_id];
+    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
+    float s_b = s_f + dot(lin.xyz, d) * l;
+#endif
+#endif
 
 #if DEPTH_CUE
     // z = t along the unit ray (from the eye, or the image plane when orthographic).
@@ -54,9 +113,8 @@ void main() {
 #elif MODEL_ISO
     // Eq. 1 solved for each isovalue: the first crossing from s_f wins (for
     // s_f < s_b smaller isovalues occlude larger ones, and the reverse).
-    vec4 lin = linear[tet_id];
     vec3 material;
-    float best = first_crossing(tet_id, o, d, t0, l, material);
+    float best = first_crossing_of(s_f, s_b, l, material);
     if (best > 1.0e38) discard;
     // The hit's depth, in the projection of modern.vert: the depth test keeps
     // the nearest hit across tets.
@@ -69,15 +127,11 @@ void main() {
 #else
     gl_FragDepth = clamp((dist - near) / (far - near), 0.0, 1.0);
 #endif
-    color = vec4(material * shade_light(consts.lighting, lin.xyz, d), 1.0);
+    color = vec4(material * shade_light(consts.lighting, linear[tet_id].xyz, d), 1.0);
 #if DEPTH_CUE
     color.rgb *= exp(-cue * (t0 + best));
 #endif
 #else
-    // Eq. 1: s_b = s_f + (g . d) l, with s_f exact at the entry point.
-    vec4 lin = linear[tet_id];
-    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
-    float s_b = s_f + dot(lin.xyz, d) * l;
 #if INTEGRATION_ANALYTIC
     float k = pc.misc.y;
     float lo = min(s_f, s_b);

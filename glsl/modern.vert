@@ -5,9 +5,38 @@
 // stored. The rasterizer only decides which tet may cover a pixel; the fragment
 // stage computes the pixel's ray segment exactly.
 
-#include "modern_common.glsl"
+//
+// SEGMENT_INTERPOLATED (the main pass by default): the vertex stage also writes
+// Eq. 3's terms for the ray through the vertex, which the rasterizer
+// interpolates, so the fragment stage reads nothing from memory. Along a ray
+// x = r + s·D, face i (inside: n_i·(x − v0) <= a_i) is crossed at
+// s_i = num_i / den_i, num_i = a_i − n_i·(r − v0), den_i = n_i·D. Orthographic:
+// D = −w and r the ray's point nearest v0, which moves affinely across the
+// image, den constant; perspective: r = E and D the direction through the
+// pixel at unit view depth, num constant and den affine. Both are affine in
+// screen space either way, so noperspective interpolation reproduces them at
+// each pixel centre up to f32 rounding — the same exact segment, without the
+// fragment stage's four gathers. The scalar's s(r) and g·D likewise. Cells cut
+// by the near plane (the near pass) keep the gathers: their clipped triangles
+// have vertices behind the eye, where screen space is not affine.
 
+#include "modern_common.glsl"
+#include "modern_segment.glsl"
+
+// The cell, where the fragment stage reads it.
+#define NEEDS_TET_ID (!SEGMENT_INTERPOLATED || MODEL_ISO)
+#if NEEDS_TET_ID
 layout(location = 0) flat out uint tet_id;
+#endif
+#if SEGMENT_INTERPOLATED
+layout(location = 5) flat out uint plane_elsewhere;  // bit i: face i leaves a ray in its plane to the neighbour
+layout(location = 1) noperspective out vec4 plane_num;
+layout(location = 2) noperspective out vec4 plane_den;
+layout(location = 3) flat out vec2 ray_frame;  // x: t at s = 0 (orthographic; 0 for perspective); y: the in-plane tolerance on num
+#if !MODEL_THICKNESS
+layout(location = 4) noperspective out vec2 ray_scalar;  // s(r), g·D
+#endif
+#endif
 
 // Screen-space dilation of each tet's footprint, in pixels. The segment is
 // computed exactly per pixel, so covering a pixel too many is harmless (its
@@ -35,7 +64,14 @@ void main() {
     const int strip[8] = int[8](0, 0, 1, 2, 3, 0, 1, 1);
     // The strip's slot in the draw; sorted volume reads the cell through the
     // frame's visibility order.
+#if STRIP_INDEXED
+    // Drawn through the index pattern: vertex id 4·slot + corner.
+    uint slot = uint(gl_VertexIndex) >> 2;
+    int corner = gl_VertexIndex & 3;
+#else
     uint slot = uint(gl_VertexIndex) / 8u;
+    int corner = strip[gl_VertexIndex % 8];
+#endif
 #if ORDERED
     uint tet = order[slot];
 #else
@@ -43,13 +79,56 @@ void main() {
 #endif
     uvec4 idx = tets[tet];
     vec4 c = project(0.25 * (points[idx.x].xyz + points[idx.y].xyz + points[idx.z].xyz + points[idx.w].xyz));
-    vec4 q = project(points[idx[strip[gl_VertexIndex % 8]]].xyz);
+    vec3 x = points[idx[corner]].xyz;
+    vec4 q = project(x);
     // Move the vertex away from the projected centroid by DILATE_PX pixels
     // (in clip space: scaled by w, for perspective).
     vec2 ndc = q.xy / q.w;
     vec2 away = ndc - c.xy / c.w;
     float len = length(away * pc.misc.zw);
-    if (len > 0.0 && c.w > 0.0 && q.w > 0.0) ndc += away * (DILATE_PX / len);
+    vec2 shift = len > 0.0 && c.w > 0.0 && q.w > 0.0 ? away * (DILATE_PX / len) : vec2(0.0);
+    ndc += shift;
     gl_Position = vec4(ndc * q.w, q.zw);
+
+#if NEEDS_TET_ID
     tet_id = tet;
+#endif
+#if SEGMENT_INTERPOLATED
+    uint base = (tet - floatBitsToUint(pc.cue.y)) * 4u;
+    vec4 P[4] = vec4[4](planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u]);
+    uint elsewhere = 0u;
+    for (int i = 0; i < 4; i++) {
+        if (in_plane_counts_elsewhere(P[i].xyz)) elsewhere |= 1u << i;
+    }
+    plane_elsewhere = elsewhere;
+    vec3 v0 = vec3(P[1].w, P[2].w, P[3].w);
+    // The ray through the shifted vertex, from r, a point on it near v0 (so
+    // that nothing large cancels), with parameter t_at_r there. (Clip space
+    // has y down, the image-plane offsets of pixel_ray y up.)
+    vec3 xv = x - v0;
+    vec3 across_shift = across_of(shift * vec2(1.0, -1.0));
+#if PERSPECTIVE
+    // D has unit view depth, so s is the view depth; r is the ray's point at
+    // v0's depth, reached from x along the ray through x (depth q.w), then
+    // moved across by the shift.
+    vec3 D = across_of(ndc * vec2(1.0, -1.0)) - pc.w_far.xyz;
+    float t_at_r = q.w + dot(xv, pc.w_far.xyz);
+    vec3 r = xv + (dot(xv, pc.w_far.xyz) / q.w) * (x - pc.eye_near.xyz) + t_at_r * across_shift;
+#else
+    // x moved across the image by the shift, then along the view to the
+    // point nearest v0.
+    vec3 D = -pc.w_far.xyz;
+    vec3 r = xv - dot(xv, D) * D + across_shift;
+    float t_at_r = dot(v0 - pc.eye_near.xyz, D);
+#endif
+    for (int i = 0; i < 4; i++) {
+        plane_num[i] = (i == 0 ? P[0].w : 0.0) - dot(P[i].xyz, r);
+        plane_den[i] = dot(P[i].xyz, D);
+    }
+    ray_frame = vec2(t_at_r, 2.0e-6 * (abs(P[0].w) + length(r)));
+#if !MODEL_THICKNESS
+    vec4 lin = linear[tet];
+    ray_scalar = vec2(dot(lin.xyz, v0 + r) + lin.w, dot(lin.xyz, D));
+#endif
+#endif
 }

@@ -3,11 +3,21 @@
 // and the compute path: the same pixel gets the same segment on both.
 // Needs modern_common.glsl.
 
+// Normalized device coordinates of framebuffer position `frag` (y down).
+vec2 ndc_of(vec2 frag) {
+    return vec2(2.0 * frag.x / pc.misc.z - 1.0, 1.0 - 2.0 * frag.y / pc.misc.w);
+}
+
+// The offset in the image plane of NDC position `ndc` (GUIDE.md §3): from the
+// eye for orthographic views, at unit distance along the view for perspective.
+vec3 across_of(vec2 ndc) {
+    return ndc.x / pc.u_sx.w * pc.u_sx.xyz + ndc.y / pc.v_sy.w * pc.v_sy.xyz;
+}
+
 // The ray of GUIDE.md §3 through framebuffer position `frag` (a pixel centre,
 // y down): origin o and unit direction d, relative to the layout origin.
 void pixel_ray(vec2 frag, out vec3 o, out vec3 d) {
-    vec2 ndc = vec2(2.0 * frag.x / pc.misc.z - 1.0, 1.0 - 2.0 * frag.y / pc.misc.w);
-    vec3 across = ndc.x / pc.u_sx.w * pc.u_sx.xyz + ndc.y / pc.v_sy.w * pc.v_sy.xyz;
+    vec3 across = across_of(ndc_of(frag));
 #if PERSPECTIVE
     o = pc.eye_near.xyz;
     d = normalize(across - pc.w_far.xyz);
@@ -15,6 +25,45 @@ void pixel_ray(vec2 frag, out vec3 o, out vec3 d) {
     o = pc.eye_near.xyz + across;
     d = -pc.w_far.xyz;
 #endif
+}
+
+#if CLIP
+// §8 clip planes: keep A·x + D >= 0, clipping the segment [t0, t1] of the ray
+// o + t·d exactly.
+void clip_segment(vec3 o, vec3 d, inout float t0, inout float t1) {
+    for (int k = 0; k < int(consts.counts.x); k++) {
+        vec4 cp = consts.clip_planes[k];
+        float e0 = dot(cp.xyz, o) + cp.w;
+        float e1 = dot(cp.xyz, d);
+        if (e1 > 0.0) t0 = max(t0, -e0 / e1);
+        else if (e1 < 0.0) t1 = min(t1, -e0 / e1);
+        else if (e0 < 0.0) t1 = -1.0;
+    }
+}
+#endif
+
+// Whether a ray lying in the plane of a face with normal n is left to the
+// cell on the other side of the face (the reference's fixed symbolic
+// perturbation of the ray: each such ray counts for one of the two cells).
+bool in_plane_counts_elsewhere(vec3 n) {
+    return dot(n, consts.tie_break.xyz) >= 0.0;
+}
+
+// One plane of Eq. 3 for a ray x(t) crossing it at t = num/nd (num: the
+// plane's constant minus n·(ray origin − v0); nd = n·direction): an exit
+// bounds [t0, t1] from above (nd > 0), an entry from below (nd < 0). A ray in
+// the plane (|nd| <= nd_eps, |num| <= eps) is inside for one of the two cells
+// sharing the face only; a ray parallel to it outside is outside.
+void cross_plane(float nd, float num, float nd_eps, float eps, bool elsewhere, inout float t0, inout float t1) {
+    if (abs(nd) <= nd_eps && abs(num) <= eps) {
+        if (elsewhere) t1 = -3.0e38;
+    } else if (nd > 0.0) {
+        t1 = min(t1, num / nd);
+    } else if (nd < 0.0) {
+        t0 = max(t0, num / nd);
+    } else if (num < 0.0) {
+        t1 = -3.0e38;
+    }
 }
 
 // Cyrus–Beck against the tet's four planes (Eq. 3): the entry is the largest
@@ -34,34 +83,13 @@ bool segment_of_planes(vec4 P0, vec4 P1, vec4 P2, vec4 P3, vec3 o, vec3 d, out f
     for (int i = 0; i < 4; i++) {
         vec3 n = i == 0 ? P0.xyz : (i == 1 ? P1.xyz : (i == 2 ? P2.xyz : P3.xyz));
         float a = i == 0 ? P0.w : 0.0;
-        float nd = dot(n, d);
-        float num = a - dot(n, ol);
-        if (abs(nd) <= 1.0e-5 && abs(num) <= eps) {
-            // The ray runs in the face's plane: count it for one of the two
-            // cells sharing the face only, as the reference does (a fixed
-            // symbolic perturbation of the ray).
-            if (dot(n, consts.tie_break.xyz) >= 0.0) t1 = -3.0e38;
-        } else if (nd > 0.0) {
-            t1 = min(t1, num / nd);
-        } else if (nd < 0.0) {
-            t0 = max(t0, num / nd);
-        } else if (num < 0.0) {
-            t1 = -3.0e38;
-        }
+        cross_plane(dot(n, d), a - dot(n, ol), 1.0e-5, eps, in_plane_counts_elsewhere(n), t0, t1);
     }
     // Back to the pixel ray's own parameter.
     t0 += tc;
     t1 += tc;
 #if CLIP
-    // §8 clip planes: keep A·x + D >= 0, clipping the segment exactly.
-    for (int k = 0; k < int(consts.counts.x); k++) {
-        vec4 cp = consts.clip_planes[k];
-        float e0 = dot(cp.xyz, o) + cp.w;
-        float e1 = dot(cp.xyz, d);
-        if (e1 > 0.0) t0 = max(t0, -e0 / e1);
-        else if (e1 < 0.0) t1 = min(t1, -e0 / e1);
-        else if (e0 < 0.0) t1 = -1.0;
-    }
+    clip_segment(o, d, t0, t1);
 #endif
     return t1 > t0;
 }

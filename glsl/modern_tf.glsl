@@ -49,12 +49,9 @@ vec4 max_tf(float lo, float hi) {
 #endif
 
 #if MODEL_ISO
-// The first isovalue crossed in the segment: its distance from the entry (or
-// a huge value) and its material colour.
-float first_crossing(uint tet, vec3 o, vec3 d, float t0, float l, out vec3 material) {
-    vec4 lin = linear[tet];
-    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
-    float s_b = s_f + dot(lin.xyz, d) * l;
+// The first isovalue crossed in a segment of length l whose scalar runs from
+// s_f to s_b: its distance from the entry (or a huge value) and its material colour.
+float first_crossing_of(float s_f, float s_b, float l, out vec3 material) {
     float lo = min(s_f, s_b);
     float hi = max(s_f, s_b);
     float best = 3.0e38;
@@ -70,5 +67,12 @@ float first_crossing(uint tet, vec3 o, vec3 d, float t0, float l, out vec3 mater
         }
     }
     return best;
+}
+
+// The same for the segment [t0, t0 + l] of ray o + t·d through tet `tet`.
+float first_crossing(uint tet, vec3 o, vec3 d, float t0, float l, out vec3 material) {
+    vec4 lin = linear[tet];
+    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
+    return first_crossing_of(s_f, s_f + dot(lin.xyz, d) * l, l, material);
 }
 #endif

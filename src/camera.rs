@@ -192,6 +192,38 @@ impl View {
         (self.frame.eye - p).dot(self.frame.w)
     }
 
+    /// Normalized device coordinates of a point (x right, y up; the image
+    /// spans −1…1), for a point in front of a perspective eye.
+    pub fn ndc(&self, p: DVec3) -> [f64; 2] {
+        let f = &self.frame;
+        let q = p - f.eye;
+        let [sx, sy] = self.scale;
+        let per = if self.is_ortho() {
+            1.0
+        } else {
+            1.0 / self.depth(p)
+        };
+        [q.dot(f.u) * sx * per, q.dot(f.v) * sy * per]
+    }
+
+    /// The largest |NDC| coordinate any point of a sphere projects to, or
+    /// infinity where the sphere reaches the eye plane (perspective).
+    pub fn ndc_bound(&self, centre: DVec3, radius: f64) -> f64 {
+        let f = &self.frame;
+        let q = centre - f.eye;
+        let [sx, sy] = self.scale;
+        let per = if self.is_ortho() {
+            1.0
+        } else {
+            let nearest = self.depth(centre) - radius;
+            if nearest <= 0.0 {
+                return f64::INFINITY;
+            }
+            1.0 / nearest
+        };
+        ((q.dot(f.u).abs() + radius) * sx * per).max((q.dot(f.v).abs() + radius) * sy * per)
+    }
+
     /// World → Vulkan clip space, depth mapping view distance `near..far` to 0..1.
     /// Row 0 of the image is the top (Vulkan's framebuffer y runs down, so clip
     /// y = −v).

@@ -43,7 +43,8 @@ struct BenchArgs {
     /// The paper's scaling series instead: cube:12 … cube:88 (≈10K … 4.1M tets).
     #[arg(long)]
     scaling: bool,
-    /// Paths: legacy-f32, legacy-i16, modern, compute, compute-all (every tet in compute).
+    /// Paths: legacy-f32, legacy-i16, modern, modern-gathered (the fragment stage reads
+    /// the planes from memory), compute, compute-all (every tet in compute).
     #[arg(
         long,
         value_delimiter = ',',

@@ -221,6 +221,10 @@ settings! {
     /// Compute path: fixed (integer atomics, the same bytes every run) or float atomics.
     #[arg(long)]
     accumulate: Option<String>,
+    /// Modern path: where the fragment stage gets Eq. 3's terms: interpolated
+    /// (by the rasterizer, from the vertex stage) or gathered (the planes from memory).
+    #[arg(long)]
+    segment: Option<String>,
     /// Compute path: tets covering more pixels than this go to the raster pass.
     #[arg(long)]
     compute_max_px: Option<u32>,

@@ -256,8 +256,10 @@ fn indexed_draws_keep_the_nearest_fragment_with_the_depth_test() {
         let call = |first| DrawCall::Indexed {
             indices: &indices,
             offset: 0,
+            short: false,
             count: 3,
             first,
+            vertex_offset: 0,
             instances: 1,
         };
         g.draw(

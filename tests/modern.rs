@@ -21,14 +21,26 @@ fn explicit(
     s.ortho_height = height;
 }
 
+/// The thickness image against the box's chord lengths, with the segment's
+/// terms interpolated (the default) and gathered from memory.
 fn check_thickness(s: SceneSettings, size: usize, lo: DVec3, hi: DVec3, what: &str) {
-    let out = render(s);
-    let truth = box_thickness(&out.report.camera.unwrap(), size, size, lo, hi);
-    let (median, max) = rel_errors(&out.image, &truth, 0.01);
-    let wrong = wrong_pixels(&out.image, &truth, 0.05, |_| true);
-    eprintln!("{what}: median {median:.2e}, max {max:.2e}, wrong {wrong}");
-    assert!(max <= 1e-4, "{what}: max relative error {max}");
-    assert_eq!(wrong, 0, "{what}: no seams on any edge");
+    for segment in ["interpolated", "gathered"] {
+        let out = render(SceneSettings {
+            segment: Some(segment.into()),
+            ..s.clone()
+        });
+        assert!(
+            out.report.notes[0].contains(&format!("segment terms {segment}")),
+            "{:?}",
+            out.report.notes
+        );
+        let truth = box_thickness(&out.report.camera.unwrap(), size, size, lo, hi);
+        let (median, max) = rel_errors(&out.image, &truth, 0.01);
+        let wrong = wrong_pixels(&out.image, &truth, 0.05, |_| true);
+        eprintln!("{what}, {segment}: median {median:.2e}, max {max:.2e}, wrong {wrong}");
+        assert!(max <= 1e-4, "{what}, {segment}: max relative error {max}");
+        assert_eq!(wrong, 0, "{what}, {segment}: no seams on any edge");
+    }
 }
 
 #[test]

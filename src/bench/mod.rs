@@ -30,6 +30,9 @@ pub enum BenchPath {
     LegacyI16,
     #[serde(rename = "modern")]
     Modern,
+    /// The modern path with its fragment stage gathering the planes from memory.
+    #[serde(rename = "modern-gathered")]
+    ModernGathered,
     #[serde(rename = "compute")]
     Compute,
     /// The compute path with every tet in compute (no raster pass).
@@ -43,10 +46,11 @@ impl BenchPath {
             "legacy-f32" | "legacy" => Ok(BenchPath::LegacyF32),
             "legacy-i16" => Ok(BenchPath::LegacyI16),
             "modern" => Ok(BenchPath::Modern),
+            "modern-gathered" => Ok(BenchPath::ModernGathered),
             "compute" => Ok(BenchPath::Compute),
             "compute-all" => Ok(BenchPath::ComputeAll),
             other => Err(Error::usage(format!(
-                "bench path '{other}': expected legacy-f32, legacy-i16, modern, compute or compute-all"
+                "bench path '{other}': expected legacy-f32, legacy-i16, modern, modern-gathered, compute or compute-all"
             ))),
         }
     }
@@ -55,6 +59,7 @@ impl BenchPath {
             BenchPath::LegacyF32 => "legacy-f32",
             BenchPath::LegacyI16 => "legacy-i16",
             BenchPath::Modern => "modern",
+            BenchPath::ModernGathered => "modern-gathered",
             BenchPath::Compute => "compute",
             BenchPath::ComputeAll => "compute-all",
         }
@@ -71,6 +76,10 @@ impl BenchPath {
                 };
             }
             BenchPath::Modern => s.path = &render::modern::PATH,
+            BenchPath::ModernGathered => {
+                s.path = &render::modern::PATH;
+                s.knobs.segment = render::options::Segment::Gathered;
+            }
             BenchPath::Compute => s.path = &render::compute::PATH,
             BenchPath::ComputeAll => {
                 s.path = &render::compute::PATH;

@@ -17,7 +17,8 @@ pub const STAGING_BYTES: u64 = 64 << 20;
 pub enum BufferUsage {
     /// Vertex data (also readable as a storage buffer by the modern path).
     Vertex,
-    /// Storage buffer (read and written by shaders, copied from and to).
+    /// Storage buffer (read and written by shaders, copied from and to; also
+    /// index data drawn with, such as a fixed strip pattern).
     Storage,
     /// Uniform buffer (small per-scene constants).
     Uniform,
@@ -40,7 +41,9 @@ impl BufferUsage {
             BufferUsage::Vertex => {
                 F::VERTEX_BUFFER | F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::INDEX_BUFFER | copies
             }
-            BufferUsage::Storage => F::STORAGE_BUFFER | F::UNIFORM_BUFFER | copies,
+            BufferUsage::Storage => {
+                F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::INDEX_BUFFER | copies
+            }
             BufferUsage::Uniform => F::UNIFORM_BUFFER | copies,
             BufferUsage::Index => F::INDEX_BUFFER | F::STORAGE_BUFFER | copies,
             BufferUsage::Indirect => F::INDIRECT_BUFFER | F::STORAGE_BUFFER | copies,

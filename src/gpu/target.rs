@@ -81,12 +81,15 @@ pub enum DrawCall<'a> {
         instances: u32,
         first_instance: u32,
     },
-    /// `count` u32 indices from `first` in `indices` (at byte `offset`).
+    /// `count` indices from `first` in `indices` (at byte `offset`; u16 when
+    /// `short`, else u32), each index plus `vertex_offset` the vertex id.
     Indexed {
         indices: &'a Buffer,
         offset: u64,
+        short: bool,
         count: u32,
         first: u32,
+        vertex_offset: i32,
         instances: u32,
     },
     /// `draws` VkDrawIndirectCommands at byte `offset` of `args` (written by a
@@ -395,17 +398,19 @@ impl Gpu {
                         DrawCall::Indexed {
                             indices,
                             offset,
+                            short,
                             count,
                             first,
+                            vertex_offset,
                             instances,
                         } => {
-                            d.cmd_bind_index_buffer(
-                                cmd,
-                                indices.raw,
-                                *offset,
-                                vk::IndexType::UINT32,
-                            );
-                            d.cmd_draw_indexed(cmd, *count, *instances, *first, 0, 0);
+                            let kind = if *short {
+                                vk::IndexType::UINT16
+                            } else {
+                                vk::IndexType::UINT32
+                            };
+                            d.cmd_bind_index_buffer(cmd, indices.raw, *offset, kind);
+                            d.cmd_draw_indexed(cmd, *count, *instances, *first, *vertex_offset, 0);
                         }
                         DrawCall::Indirect {
                             args,

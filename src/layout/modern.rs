@@ -22,6 +22,23 @@ use rayon::prelude::*;
 
 pub const STRIP_VERTICES_PER_TET: usize = 8;
 
+/// Cells per indexed strip draw: the u16 index pattern below covers this many
+/// (4 vertex ids a cell, all below 2^16), and each draw shifts it to its first
+/// cell by the draw's vertex offset.
+pub const STRIP_BATCH: u32 = 8192;
+
+/// The strip of `STRIP_BATCH` cells as u16 indices (little-endian): cell k's
+/// vertices are ids `4k + corner`, stitched `[a a b c d a b b]`. Indexed, the
+/// vertex stage runs once per distinct id — once per corner instead of eight
+/// times a cell — where the device caches shaded vertices (llvmpipe does).
+pub fn strip_indices() -> Vec<u8> {
+    const CORNERS: [u16; STRIP_VERTICES_PER_TET] = [0, 0, 1, 2, 3, 0, 1, 1];
+    (0..STRIP_BATCH as u16)
+        .flat_map(|k| CORNERS.map(|c| 4 * k + c))
+        .flat_map(u16::to_le_bytes)
+        .collect()
+}
+
 pub struct ModernLayout {
     pub points: Vec<u8>,
     pub tets: Vec<u8>,

@@ -233,6 +233,11 @@ impl<'g> ComputeRenderer<'g> {
         }
         if hybrid {
             defines.push(("HYBRID".into(), "1".into()));
+            // Cells projecting beyond the raster pass's interpolation guard stay in compute.
+            defines.push((
+                "INTERPOLATION_GUARD_NDC".into(),
+                format!("{:.1}", super::modern::INTERPOLATION_GUARD_NDC),
+            ));
         }
         let pipeline = |extra: Option<&str>, res: &[Binding]| -> Result<gpu::Pipeline> {
             let mut d = defines.clone();

@@ -437,8 +437,10 @@ impl<'g> LegacyRenderer<'g> {
             Some((_, offset)) if ordered => DrawCall::Indexed {
                 indices: &self.buffer,
                 offset: *offset,
+                short: false,
                 count: self.vertex_count,
                 first: 0,
+                vertex_offset: 0,
                 instances: 1,
             },
             _ => DrawCall::Vertices {

@@ -9,14 +9,14 @@ use super::common::{
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
-use super::options::{Integration, Knobs};
+use super::options::{Integration, Knobs, Segment};
 use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{self, Binding, Cull, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture};
 use crate::image::Image;
-use crate::layout::modern::{self as layout, STRIP_VERTICES_PER_TET};
+use crate::layout::modern::{self as layout, STRIP_BATCH, STRIP_VERTICES_PER_TET};
 use crate::optics::Model;
 use crate::scene::Scene;
 use bytemuck::{Pod, Zeroable};
@@ -57,6 +57,15 @@ fn planes_chunk(max_range: u64, align: u64) -> u32 {
         .map(|c| (c / step * step).max(step));
     asked.unwrap_or(fit).min(fit).min(u32::MAX as u64) as u32
 }
+
+/// How far out (in NDC, where the image spans −1…1) a cell's vertices may
+/// project for the main pass's interpolated terms: the image itself. A
+/// triangle reaching outside may be clipped, and the clipper's noperspective
+/// interpolation (on lavapipe: NaNs from 2× the image out, measured) or f32
+/// extrapolation from vertex values that dwarf the pixel's lose the segment.
+/// Such cells — in views zoomed in, or very close to a perspective eye — are
+/// drawn by the near pass, which gathers the planes; a framed mesh has none.
+pub const INTERPOLATION_GUARD_NDC: f64 = 1.0;
 
 /// Near-plane depth of perspective views, as a fraction of the bounding radius.
 pub const PERSPECTIVE_NEAR: f64 = 1e-4;
@@ -109,6 +118,8 @@ pub struct ModernRenderer<'g> {
     ranges: Vec<(u64, u64)>,
     table: Option<Texture>,
     target: Target,
+    /// Byte offset of the strip's u16 index pattern (`layout::strip_indices`).
+    strips: u64,
     /// Pipelines by (perspective, near pass, planes chunk).
     pipelines: HashMap<(bool, bool, u32), gpu::Pipeline>,
     /// Cells per planes chunk, and the chunks (1 where every plane fits one binding).
@@ -237,6 +248,9 @@ impl<'g> ModernRenderer<'g> {
         if ordering.is_some() {
             parts.push(&order_room);
         }
+        // Last, the strip's index pattern (drawn from, never bound).
+        let pattern = layout::strip_indices();
+        parts.push(&pattern);
         // Each array is one storage binding: one that cannot be bound is refused
         // before anything is uploaded — except the planes (64 bytes a tet), bound
         // a chunk of cells at a time, each chunk drawn with its own binding.
@@ -274,6 +288,10 @@ impl<'g> ModernRenderer<'g> {
             .zip(&parts)
             .map(|(&o, p)| (o, p.len() as u64))
             .collect();
+        let strips = ranges
+            .pop()
+            .ok_or_else(|| Error::Device("no strip pattern range".into()))?
+            .0;
         let mut ordering = match ordering {
             Some(o) => ranges.pop().map(|r| (o, r)),
             None => None,
@@ -350,6 +368,7 @@ impl<'g> ModernRenderer<'g> {
             ranges,
             table: table_tex,
             target,
+            strips,
             pipelines: HashMap::new(),
             chunk,
             chunks,
@@ -379,7 +398,8 @@ impl<'g> ModernRenderer<'g> {
     /// What a report should say about this configuration and the last frame.
     fn notes(&self) -> Vec<String> {
         let mut v = vec![format!(
-            "modern: integration {}, {} clip planes, framebuffer {}",
+            "modern: segment terms {}, integration {}, {} clip planes, framebuffer {}",
+            self.knobs.segment.name(),
             self.integration.name(),
             self.knobs.clip.len(),
             self.knobs.framebuffer.name()
@@ -408,7 +428,7 @@ impl<'g> ModernRenderer<'g> {
         }
         if self.near_cells > 0 {
             v.push(format!(
-                "{} cells cut by the near plane drawn from the ray origin (back faces)",
+                "{} cells cut by the near plane or projecting far outside the image drawn by the near pass (back faces, gathered planes, from the ray origin)",
                 self.near_cells
             ));
         }
@@ -429,24 +449,36 @@ impl<'g> ModernRenderer<'g> {
             .ordering
             .as_ref()
             .map(|(_, (offset, range))| (&self.buffer, (*offset, *range)));
-        let p = self.strip_pipeline(perspective, near_pass, chunk, order)?;
+        let p = self.strip_pipeline(perspective, near_pass, true, chunk, order)?;
         self.pipelines.insert((perspective, near_pass, chunk), p);
         Ok(())
     }
 
     /// A pipeline drawing tets as strips: main pass (back faces culled) or the
     /// near-plane pass (front faces culled), over planes chunk `chunk`, with the
-    /// cells read through `order` (a buffer range of cell ids) where given.
+    /// cells read through `order` (a buffer range of cell ids) where given;
+    /// `indexed`: the strips are drawn through the index pattern (vertex id
+    /// `4·slot + corner`), else as 8 vertices a slot.
     fn strip_pipeline(
         &self,
         perspective: bool,
         near_pass: bool,
+        indexed: bool,
         chunk: u32,
         order: Option<(&gpu::Buffer, (u64, u64))>,
     ) -> Result<gpu::Pipeline> {
         let mut defines = self.defines.clone();
         if perspective {
             defines.push(("PERSPECTIVE".into(), "1".into()));
+        }
+        // The main pass takes Eq. 3's terms interpolated where asked; the near
+        // pass always gathers them (its clipped triangles reach behind the eye,
+        // where the terms are not affine in screen space).
+        if !near_pass && self.knobs.segment == Segment::Interpolated {
+            defines.push(("SEGMENT_INTERPOLATED".into(), "1".into()));
+        }
+        if indexed {
+            defines.push(("STRIP_INDEXED".into(), "1".into()));
         }
         if order.is_some() && !defines.iter().any(|d| d.0 == "ORDERED") {
             defines.push(("ORDERED".into(), "1".into()));
@@ -522,7 +554,7 @@ impl<'g> ModernRenderer<'g> {
         let view = camera.view(self.target.width as usize, self.target.height as usize)?;
         let persp = !view.is_ortho();
         if self.listed.is_none() {
-            let p = self.strip_pipeline(persp, false, 0, Some((list, ids)))?;
+            let p = self.strip_pipeline(persp, false, false, 0, Some((list, ids)))?;
             self.listed = Some((persp, p));
         }
         let (push, _) = self.push_for(&view);
@@ -583,40 +615,73 @@ impl<'g> ModernRenderer<'g> {
         b
     }
 
-    /// Whether drawn cell `i` straddles the near plane at view depth `near`.
-    fn cut_by_near(&self, view: &crate::camera::View, near: f64, i: usize) -> bool {
+    /// Whether the main pass interpolates Eq. 3's terms.
+    fn interpolated(&self) -> bool {
+        self.knobs.segment == Segment::Interpolated
+    }
+
+    /// Whether drawn cell `i` straddles the near plane at view depth `near`;
+    /// `None` when it lies wholly before it (clipped away by either pass).
+    fn cut_by_near(&self, view: &crate::camera::View, near: f64, i: usize) -> Option<bool> {
         let z = self.tets_cpu[i].map(|v| view.depth(self.points[v as usize]));
         let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        lo < near && hi >= near
+        (hi >= near).then_some(lo < near)
     }
 
-    /// Whether any cell may reach the near plane at view depth `near`.
-    fn near_reaches(&self, view: &crate::camera::View, near: f64) -> bool {
-        view.depth(self.sphere.centre) - self.sphere.radius <= near
-    }
-
-    /// Ranges of drawn cells that straddle the near plane at view depth `near`.
-    fn near_ranges(&self, view: &crate::camera::View, near: f64) -> Vec<(u32, u32)> {
-        if !self.near_reaches(view, near) {
-            return Vec::new(); // the whole mesh is beyond the near plane
+    /// Whether drawn cell `i` is the near pass's: it straddles the near plane
+    /// at view depth `near`, or (interpolated terms) it projects beyond
+    /// `INTERPOLATION_GUARD_NDC`.
+    fn for_near_pass(&self, view: &crate::camera::View, near: f64, i: usize) -> bool {
+        match self.cut_by_near(view, near, i) {
+            Some(true) => true,
+            None => false,
+            Some(false) => {
+                self.interpolated()
+                    && self.tets_cpu[i].iter().any(|&v| {
+                        let [a, b] = view.ndc(self.points[v as usize]);
+                        a.abs().max(b.abs()) > INTERPOLATION_GUARD_NDC
+                    })
+            }
         }
-        let mut ranges: Vec<(u32, u32)> = Vec::new();
-        for i in 0..self.tets_cpu.len() {
-            if self.cut_by_near(view, near, i) {
-                match ranges.last_mut() {
-                    Some(r) if r.0 + r.1 == i as u32 => r.1 += 1,
-                    _ => ranges.push((i as u32, 1)),
+    }
+
+    /// Whether any cell may be the near pass's at view depth `near`.
+    fn near_reaches(&self, view: &crate::camera::View, near: f64) -> bool {
+        let (c, r) = (self.sphere.centre, self.sphere.radius);
+        view.depth(c) - r <= near
+            || (self.interpolated() && view.ndc_bound(c, r) > INTERPOLATION_GUARD_NDC)
+    }
+
+    /// Runs of slots (first, count) whose cells the near pass draws at view
+    /// depth `near`; slot `k` holds cell `cell(k)`.
+    fn near_runs(
+        &self,
+        view: &crate::camera::View,
+        near: f64,
+        slots: usize,
+        cell: impl Fn(usize) -> usize,
+    ) -> Vec<(u32, u32)> {
+        if !self.near_reaches(view, near) {
+            return Vec::new(); // the main pass draws every cell
+        }
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        for k in 0..slots {
+            if self.for_near_pass(view, near, cell(k)) {
+                match runs.last_mut() {
+                    Some(r) if r.0 + r.1 == k as u32 => r.1 += 1,
+                    _ => runs.push((k as u32, 1)),
                 }
             }
         }
-        ranges
+        runs
     }
 
     /// Sorted volume: the frame's order written into the buffer, the cells cut
     /// by the near plane moved to the end in their order (nothing the main pass
-    /// draws can lie in front of them along a ray they cover). Returns the slots
-    /// of those cells, for the near pass.
+    /// draws can lie in front of them along a ray they cover); cells the near
+    /// pass draws for the interpolation guard keep their place. Returns the
+    /// runs of slots the near pass draws.
     fn write_order(&mut self, view: &crate::camera::View, near: f64) -> Result<Vec<(u32, u32)>> {
         let reaches = self.near_reaches(view, near);
         let Some((ord, _)) = &mut self.ordering else {
@@ -625,7 +690,7 @@ impl<'g> ModernRenderer<'g> {
         // The device sorts unless cells may be cut by the near plane (their
         // split off the order is made on the CPU).
         let allowed = if reaches {
-            Err("cells may be cut by the near plane")
+            Err("cells may be cut by the near plane or project far outside the image")
         } else {
             Ok(())
         };
@@ -637,15 +702,12 @@ impl<'g> ModernRenderer<'g> {
         let (mut order, cut): (Vec<u32>, Vec<u32>) = if reaches {
             order
                 .into_iter()
-                .partition(|&c| !self.cut_by_near(view, near, c as usize))
+                .partition(|&c| self.cut_by_near(view, near, c as usize) != Some(true))
         } else {
             (order, Vec::new())
         };
-        let near_slots = match cut.len() as u32 {
-            0 => Vec::new(),
-            m => vec![(order.len() as u32, m)],
-        };
         order.extend(cut);
+        let near_slots = self.near_runs(view, near, order.len(), |k| order[k] as usize);
         let Some((ord, (offset, _))) = &mut self.ordering else {
             return Ok(Vec::new());
         };
@@ -666,7 +728,7 @@ impl RenderPath for ModernRenderer<'_> {
         let (push, near) = self.push_for(&view);
         let near_ranges = match self.ordering {
             Some(_) => self.write_order(&view, near)?,
-            None => self.near_ranges(&view, near),
+            None => self.near_runs(&view, near, self.tets_cpu.len(), |k| k),
         };
         self.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
         for c in 0..self.chunks {
@@ -696,20 +758,32 @@ impl RenderPath for ModernRenderer<'_> {
             }
             out
         };
-        // Cells cut by the near plane are drawn only by the near pass (back
-        // faces, the segment starting at the ray origin or at its true entry);
-        // every other cell by the main pass: each cell is counted exactly once.
+        // The near pass's cells (cut by the near plane, or beyond the
+        // interpolation guard) are drawn only by it (back faces, gathered
+        // planes, the segment starting at the ray origin or at its true entry);
+        // every other cell by the main pass: each cell is counted exactly once,
+        // and the runs are drawn in slot order (the visibility order, sorted).
+        // Through the index pattern, a batch of cells a draw.
         let k = STRIP_VERTICES_PER_TET as u32;
-        let strip = |first: u32, count: u32| DrawCall::Vertices {
+        let (buffer, strips) = (&self.buffer, self.strips);
+        let strip = |first: u32, count: u32| DrawCall::Indexed {
+            indices: buffer,
+            offset: strips,
+            short: true,
             count: count * k,
-            first: first * k,
+            first: 0,
+            vertex_offset: (4 * first) as i32,
             instances: 1,
-            first_instance: 0,
         };
         let mut draws = Vec::with_capacity(2 * near_ranges.len() + 1);
         let mut next = 0u32;
         let mut add = |near: bool, first: u32, count: u32| -> Result<()> {
-            for (c, a, n) in split(first, count) {
+            for (c, a, n) in split(first, count).into_iter().flat_map(|(c, a, n)| {
+                (0..n.div_ceil(STRIP_BATCH)).map(move |b| {
+                    let at = a + b * STRIP_BATCH;
+                    (c, at, STRIP_BATCH.min(a + n - at))
+                })
+            }) {
                 let pipeline = self
                     .pipelines
                     .get(&(persp, near, c))
@@ -730,10 +804,10 @@ impl RenderPath for ModernRenderer<'_> {
             if first > next {
                 add(false, next, first - next)?;
             }
+            if count > 0 {
+                add(true, first, count)?;
+            }
             next = first + count;
-        }
-        for &(first, count) in &near_ranges {
-            add(true, first, count)?;
         }
         self.gpu.draw(&self.target, clear_for(self.model), &draws)
     }

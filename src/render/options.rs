@@ -66,6 +66,24 @@ impl Accumulate {
     }
 }
 
+/// Where the modern path's fragment stage gets Eq. 3's ray–plane terms (`--segment`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Segment {
+    /// The vertex stage evaluates them for the ray through each vertex and the
+    /// rasterizer interpolates them (they are affine in screen space): no
+    /// memory reads per fragment.
+    Interpolated,
+    /// The fragment stage reads the tet's four planes and its linear field
+    /// from the buffer and intersects its own ray with them.
+    Gathered,
+}
+
+impl Segment {
+    pub fn name(self) -> &'static str {
+        name_of(self)
+    }
+}
+
 /// The compute path's default footprint limit, pixels (docs/results.md measures it).
 pub const DEFAULT_COMPUTE_MAX_PX: u32 = 64;
 /// The largest footprint limit: every tet in compute.
@@ -99,6 +117,8 @@ pub struct Knobs {
     pub sort: Option<Sort>,
     pub sort_device: SortDevice,
     pub accumulate: Accumulate,
+    /// Modern path: where the fragment stage gets the segment's terms.
+    pub segment: Segment,
     /// Compute path: tets whose footprint exceeds this many pixels are rasterized.
     pub compute_max_px: u32,
 }
@@ -168,6 +188,7 @@ named! {
     Sort, "--sort": "mpvo" => Sort::Mpvo, "centroid" => Sort::Centroid, "none" => Sort::None;
     SortDevice, "--sort-device": "auto" => SortDevice::Auto, "cpu" => SortDevice::Cpu, "gpu" => SortDevice::Gpu;
     Accumulate, "--accumulate": "fixed" => Accumulate::Fixed, "float" => Accumulate::Float;
+    Segment, "--segment": "interpolated" => Segment::Interpolated, "gathered" => Segment::Gathered;
 }
 
 impl Sort {
@@ -306,6 +327,7 @@ impl Knobs {
             sort: s.sort.as_deref().map(Sort::parse).transpose()?,
             sort_device: given(&s.sort_device, SortDevice::Auto)?,
             accumulate: given(&s.accumulate, Accumulate::Fixed)?,
+            segment: given(&s.segment, Segment::Interpolated)?,
             compute_max_px: within(
                 "--compute-max-px",
                 s.compute_max_px,
