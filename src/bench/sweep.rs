@@ -28,6 +28,8 @@ pub enum Knob {
     IsoThicken(f64),
     /// The visibility sort of `volume`.
     Sort(crate::render::options::Sort),
+    /// Where the modern path's fragment stage gets the segment's terms.
+    Segment(crate::render::options::Segment),
 }
 
 impl Knob {
@@ -46,6 +48,7 @@ impl Knob {
             Knob::Faithful => ("faithful", String::new()),
             Knob::IsoThicken(t) => ("iso-thicken", t.to_string()),
             Knob::Sort(x) => ("sort", x.name().into()),
+            Knob::Segment(x) => ("segment", x.name().into()),
         }
     }
     /// Sets the knob on a scene.
@@ -64,6 +67,7 @@ impl Knob {
             Knob::Faithful => k.set_faithful(),
             Knob::IsoThicken(t) => k.iso_thicken = t,
             Knob::Sort(x) => k.sort = Some(x),
+            Knob::Segment(x) => k.segment = x,
         }
     }
 }
@@ -257,6 +261,14 @@ pub fn grid() -> Vec<Config> {
     push(
         "modern analytic".into(),
         vec![Path(modern_path), Integration(opt::Integration::Analytic)],
+    );
+    push(
+        "modern table segment gathered".into(),
+        vec![
+            Path(modern_path),
+            Integration(opt::Integration::Table),
+            Segment(opt::Segment::Gathered),
+        ],
     );
     out
 }
