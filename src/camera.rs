@@ -192,36 +192,30 @@ impl View {
         (self.frame.eye - p).dot(self.frame.w)
     }
 
+    /// NDC per unit of image-plane offset at view depth `depth`: 1 for
+    /// orthographic views, 1/depth for perspective (infinite at or behind the eye).
+    fn per_offset(&self, depth: f64) -> f64 {
+        match self.projection {
+            Projection::Ortho { .. } => 1.0,
+            Projection::Perspective { .. } if depth > 0.0 => 1.0 / depth,
+            Projection::Perspective { .. } => f64::INFINITY,
+        }
+    }
+
     /// Normalized device coordinates of a point (x right, y up; the image
     /// spans −1…1), for a point in front of a perspective eye.
     pub fn ndc(&self, p: DVec3) -> [f64; 2] {
-        let f = &self.frame;
-        let q = p - f.eye;
-        let [sx, sy] = self.scale;
-        let per = if self.is_ortho() {
-            1.0
-        } else {
-            1.0 / self.depth(p)
-        };
+        let (f, [sx, sy]) = (&self.frame, self.scale);
+        let (q, per) = (p - f.eye, self.per_offset(self.depth(p)));
         [q.dot(f.u) * sx * per, q.dot(f.v) * sy * per]
     }
 
-    /// The largest |NDC| coordinate any point of a sphere projects to, or
-    /// infinity where the sphere reaches the eye plane (perspective).
+    /// The largest |NDC| coordinate any point of a sphere projects to
+    /// (conservative), infinite where the sphere reaches the eye plane.
     pub fn ndc_bound(&self, centre: DVec3, radius: f64) -> f64 {
-        let f = &self.frame;
-        let q = centre - f.eye;
-        let [sx, sy] = self.scale;
-        let per = if self.is_ortho() {
-            1.0
-        } else {
-            let nearest = self.depth(centre) - radius;
-            if nearest <= 0.0 {
-                return f64::INFINITY;
-            }
-            1.0 / nearest
-        };
-        ((q.dot(f.u).abs() + radius) * sx * per).max((q.dot(f.v).abs() + radius) * sy * per)
+        let (f, [sx, sy]) = (&self.frame, self.scale);
+        let (q, per) = (centre - f.eye, self.per_offset(self.depth(centre) - radius));
+        ((q.dot(f.u).abs() + radius) * sx).max((q.dot(f.v).abs() + radius) * sy) * per
     }
 
     /// World → Vulkan clip space, depth mapping view distance `near..far` to 0..1.
@@ -259,5 +253,68 @@ impl View {
             )
         };
         proj * view
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn views() -> Vec<View> {
+        let (eye, target, up) = (
+            DVec3::new(2.0, 1.5, 3.0),
+            DVec3::new(0.2, 0.1, -0.3),
+            DVec3::Y,
+        );
+        [
+            Projection::Ortho { height: 2.5 },
+            Projection::Perspective { fov_deg: 50.0 },
+        ]
+        .into_iter()
+        .map(|p| {
+            Camera::new(eye, target, up, p)
+                .unwrap()
+                .view(64, 48)
+                .unwrap()
+        })
+        .collect()
+    }
+
+    #[test]
+    fn ndc_inverts_the_pixel_rays() {
+        for v in views() {
+            for (i, j) in [(0, 0), (63, 47), (17, 30)] {
+                let (o, d) = v.ray(i, j);
+                let [x, y] = v.ndc(o + 2.7 * d);
+                let want = [
+                    2.0 * (i as f64 + 0.5) / 64.0 - 1.0,
+                    1.0 - 2.0 * (j as f64 + 0.5) / 48.0,
+                ];
+                assert!((x - want[0]).abs() < 1e-12 && (y - want[1]).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn ndc_bound_holds_every_point_of_the_sphere() {
+        let (c, r) = (DVec3::new(0.3, -0.2, 0.1), 0.8);
+        for v in views() {
+            let bound = v.ndc_bound(c, r);
+            assert!(bound.is_finite());
+            let mut most = 0.0f64;
+            for k in 0..2000 {
+                // Points spread over the sphere (a spiral).
+                let z = 1.0 - 2.0 * (k as f64 + 0.5) / 2000.0;
+                let a = k as f64 * 2.399_963;
+                let s = (1.0 - z * z).sqrt();
+                let [x, y] = v.ndc(c + r * DVec3::new(s * a.cos(), s * a.sin(), z));
+                most = most.max(x.abs()).max(y.abs());
+            }
+            assert!(most <= bound && most > 0.5 * bound, "{most} {bound}");
+            // A sphere around the eye has no bound in perspective.
+            if !v.is_ortho() {
+                assert_eq!(v.ndc_bound(v.frame.eye, 0.1), f64::INFINITY);
+            }
+        }
     }
 }
