@@ -96,7 +96,7 @@ void accumulate(uint p, uint tet, vec4 lin, vec3 o, vec3 d, float t0, float l) {
     vec3 material;
     float best = first_crossing(tet, o, d, t0, l, material);
     if (best > 1.0e38) return;
-    float t_hit = max(t0 + best, 0.0);
+    float t_hit = max(hit_key(t0, best), 0.0);
     atomicMin(acc64[2u * p], (uint64_t(floatBitsToUint(t_hit)) << 32) | uint64_t(tet));
 #else
     float s_f = dot(lin.xyz, o + t0 * d) + lin.w;

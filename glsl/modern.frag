@@ -118,7 +118,7 @@ void main() {
     if (best > 1.0e38) discard;
     // The hit's depth, in the projection of modern.vert: the depth test keeps
     // the nearest hit across tets.
-    vec3 x = o + (t0 + best) * d;
+    vec3 x = o + hit_key(t0, best) * d;
     float dist = dot(pc.eye_near.xyz - x, pc.w_far.xyz);
     float near = pc.eye_near.w;
     float far = pc.w_far.w;

@@ -49,17 +49,29 @@ vec4 max_tf(float lo, float hi) {
 #endif
 
 #if MODEL_ISO
+// An isovalue within this fraction of a segment's scalar range counts as
+// crossed. An isovalue equal to vertex values (round numbers on a structured
+// mesh) puts the surface on faces shared by two tets, where each tet's f32 range
+// may just miss it: holes, where the reference (f64) sees the surface.
+const float ISO_REACH = 1.0e-6;
+// Two tets sharing such a face report the same hit (one at its exit, one at its
+// entry): the earlier segment along the ray wins, as in the reference, by
+// shortening the depth key by this fraction of the distance into the segment.
+// Only surfaces closer than ISO_TIE_BIAS·l apart could swap.
+const float ISO_TIE_BIAS = 1.0e-3;
+
 // The first isovalue crossed in a segment of length l whose scalar runs from
 // s_f to s_b: its distance from the entry (or a huge value) and its material colour.
 float first_crossing_of(float s_f, float s_b, float l, out vec3 material) {
     float lo = min(s_f, s_b);
     float hi = max(s_f, s_b);
+    float reach = ISO_REACH * max(abs(lo), abs(hi));
     float best = 3.0e38;
     material = vec3(0.0);
     for (int k = 0; k < int(consts.counts.z); k++) {
         float v = consts.iso[k].x;
-        if (v >= lo && v <= hi) {
-            float t = s_b == s_f ? 0.0 : l * (v - s_f) / (s_b - s_f);
+        if (v >= lo - reach && v <= hi + reach) {
+            float t = s_b == s_f ? 0.0 : clamp(l * (v - s_f) / (s_b - s_f), 0.0, l);
             if (t < best) {
                 best = t;
                 material = consts.iso[k].yzw;
@@ -67,6 +79,12 @@ float first_crossing_of(float s_f, float s_b, float l, out vec3 material) {
         }
     }
     return best;
+}
+
+// The depth order of a hit `best` into a segment entered at t0 (ties: the
+// earlier segment first).
+float hit_key(float t0, float best) {
+    return t0 + (1.0 - ISO_TIE_BIAS) * best;
 }
 
 // The same for the segment [t0, t0 + l] of ray o + t·d through tet `tet`.

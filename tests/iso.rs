@@ -293,3 +293,27 @@ fn bad_iso_input_is_refused_or_noted() {
         assert!(r.stderr.contains(needle), "{a:?}: {}", r.stderr);
     }
 }
+
+#[test]
+fn an_isovalue_through_mesh_vertices_leaves_no_holes() {
+    // sphere:10 puts its vertices on shells of radius 0.1, 0.2, …: the radius
+    // 0.6 surface runs along faces shared by two tets, where each tet's f32
+    // range may just miss it (holes) and either tet may claim the hit (another
+    // flat shade). Before the crossing's reach and tie rule: 11–14 missed and
+    // 142–327 colour-wrong pixels of ~1,450 on the modern and compute paths.
+    let iso = [[0.3, 1.0, 0.3, 0.2], [0.6, 0.2, 0.6, 1.0]];
+    for view in [[30.0, 20.0], [0.0, 0.0], [100.0, 40.0]] {
+        let reference = render(iso_scene("sphere:10", "reference", 128, view, &iso));
+        for path in ["modern", "compute"] {
+            let out = render(iso_scene("sphere:10", path, 128, view, &iso));
+            let e = iso_errors(&out.image, &reference.image, 0.05).unwrap();
+            assert!(e.covered > 1400, "{path} {view:?}: {}", e.text());
+            assert_eq!(
+                e.coverage_wrong + e.colour_wrong,
+                0,
+                "{path} {view:?}: {}",
+                e.text()
+            );
+        }
+    }
+}

@@ -350,15 +350,22 @@ fn rec(
     std::array::from_fn(|i| l[i] + r[i])
 }
 
+/// How close (relative) to a segment's scalar range an isovalue counts as
+/// crossed. An isovalue equal to vertex values puts the surface on faces
+/// shared by two cells, where rounding may leave it outside both ranges; with
+/// the margin the earlier cell along the ray always takes it.
+pub const CROSSING_REACH: f64 = 1e-12;
+
 /// Where along the segment (as a length from the entry) the scalar first
 /// crosses `value`, if it does.
 pub fn crossing(sf: f64, sb: f64, l: f64, value: f64) -> Option<f64> {
     let (lo, hi) = (sf.min(sb), sf.max(sb));
-    if value < lo || value > hi {
+    let reach = CROSSING_REACH * lo.abs().max(hi.abs());
+    if value < lo - reach || value > hi + reach {
         return None;
     }
     if sb == sf {
         return Some(0.0);
     }
-    Some(l * (value - sf) / (sb - sf))
+    Some((l * (value - sf) / (sb - sf)).clamp(0.0, l))
 }
