@@ -11,13 +11,15 @@
 // the accumulated words to RGBA values.
 //
 // Variants (#define): MODEL_*, PERSPECTIVE, CLIP, DEPTH_CUE, INTEGRATION_ANALYTIC,
-// FLOAT_ATOMICS (else fixed-point: deterministic), HYBRID, RESOLVE, CLEAR;
-// binding numbers TABLE_BINDING, ACC_BINDING, ACCF_BINDING, LIST_BINDING, OUT_BINDING.
+// FLOAT_ATOMICS (else fixed-point: deterministic), PACKED_ATOMICS (fixed-point
+// words added in pairs by 64-bit atomics), HYBRID, RESOLVE, CLEAR; binding
+// numbers TABLE_BINDING, ACC_BINDING, ACCF_BINDING, ACCP_BINDING, LIST_BINDING,
+// OUT_BINDING.
 
 #if FLOAT_ATOMICS && !RESOLVE && !CLEAR
 #extension GL_EXT_shader_atomic_float : require
 #endif
-#if MODEL_ISO
+#if MODEL_ISO || (PACKED_ATOMICS && !RESOLVE && !CLEAR)
 #extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
 #extension GL_EXT_shader_atomic_int64 : require
 #endif
@@ -38,6 +40,9 @@ layout(std430, set = 0, binding = ACC_BINDING) buffer Acc { uint acc[]; };
 #endif
 #if FLOAT_ATOMICS
 layout(std430, set = 0, binding = ACCF_BINDING) buffer AccF { float accf[]; };  // the same words
+#endif
+#if PACKED_ATOMICS && !RESOLVE && !CLEAR
+layout(std430, set = 0, binding = ACCP_BINDING) buffer AccP { uint64_t accp[]; };  // the same words, in pairs
 #endif
 // The cells left to the raster pass and its indirect draw.
 layout(std430, set = 0, binding = LIST_BINDING) buffer List {
@@ -64,6 +69,18 @@ void add(uint i, float v) {
     atomicAdd(accf[i], v);
 #else
     atomicAdd(acc[i], uint(max(v, 0.0) * pc.compute.z + 0.5));
+#endif
+}
+
+// Words i and i + 1 (i even) add a and b: one 64-bit atomic where the device
+// has them (PACKED_ATOMICS, fixed point), else two.
+void add_pair(uint i, float a, float b) {
+#if PACKED_ATOMICS
+    uvec2 w = uvec2(max(vec2(a, b), 0.0) * pc.compute.z + 0.5);
+    atomicAdd(accp[i >> 1], uint64_t(w.x) | (uint64_t(w.y) << 32));
+#else
+    add(i, a);
+    add(i + 1u, b);
 #endif
 }
 
@@ -114,17 +131,13 @@ void accumulate(uint p, uint tet, vec4 lin, vec3 o, vec3 d, float t0, float l) {
     seg *= pc.misc.x;  // undo the table's storage scale
 #endif
 #if MODEL_EMISSION
-    add(i, seg.r * l * at_mid);
-    add(i + 1u, seg.g * l * at_mid);
-    add(i + 2u, seg.b * l * at_mid);
-    add(i + 3u, seg.a * l);
+    add_pair(i, seg.r * l * at_mid, seg.g * l * at_mid);
+    add_pair(i + 2u, seg.b * l * at_mid, seg.a * l);
 #elif MODEL_ABSORPTION
     // Optical depth: cued in RGB (as the modern path's midpoint weight), plain in alpha.
     float tau = seg.a * l;
-    add(i, tau * at_mid);
-    add(i + 1u, tau * at_mid);
-    add(i + 2u, tau * at_mid);
-    add(i + 3u, tau);
+    add_pair(i, tau * at_mid, tau * at_mid);
+    add_pair(i + 2u, tau * at_mid, tau);
 #else
     max_bits(i, seg.r * at_entry);
     max_bits(i + 1u, seg.g * at_entry);

@@ -114,6 +114,8 @@ pub struct ComputeRenderer<'g> {
     knobs: Knobs,
     /// Whether large tets go to the raster pass (not for iso, nor for cued absorption).
     hybrid: bool,
+    /// Whether the fixed-point words are added in pairs by 64-bit atomics.
+    packed: bool,
     /// The last frame: (compute ms, raster ms, resolve ms), cells rastered, pixels visited.
     last: Option<(f64, f64, f64, u32, u32)>,
     raster_fragments: Option<u64>,
@@ -204,10 +206,22 @@ impl<'g> ComputeRenderer<'g> {
         if float {
             defines.push(("FLOAT_ATOMICS".into(), "1".into()));
         }
+        // Emission and absorption add four words a pixel: where the device has
+        // 64-bit atomics they go in two, a pair of words each (every word's sum
+        // stays below 2³¹, so no carry crosses into its neighbour: the same bits).
+        let packed = !float
+            && gpu.caps.int64_atomics
+            && matches!(model, Model::Emission | Model::Absorption);
+        if packed {
+            defines.push(("PACKED_ATOMICS".into(), "1".into()));
+        }
         // The target's ranges at the next bindings, their numbers as defines.
         let mut named = vec![("ACC_BINDING", acc)];
         if float {
             named.push(("ACCF_BINDING", acc)); // the same words, as floats
+        }
+        if packed {
+            named.push(("ACCP_BINDING", acc)); // the same words, in pairs
         }
         named.extend([("LIST_BINDING", list), ("OUT_BINDING", out)]);
         for (name, (offset, range)) in named {
@@ -285,6 +299,7 @@ impl<'g> ComputeRenderer<'g> {
             out_scale,
             knobs: scene.knobs.clone(),
             hybrid,
+            packed,
             last: None,
             raster_fragments: None,
             ortho: prep.camera.is_ortho(),
@@ -442,7 +457,9 @@ impl RenderPath for ComputeRenderer<'_> {
             format!(
                 "compute: {} accumulation{}, footprints over {} px to the raster pass{}",
                 self.knobs.accumulate.name(),
-                if self.knobs.accumulate == Accumulate::Fixed {
+                if self.packed {
+                    " (integer atomics, 64-bit in pairs of words: the same bytes every run)"
+                } else if self.knobs.accumulate == Accumulate::Fixed {
                     " (integer atomics: the same bytes every run)"
                 } else {
                     " (f32 atomics: the sum's rounding depends on the order)"
