@@ -88,9 +88,9 @@ void add_pair(uint i, float a, float b) {
 void max_bits(uint i, float v) { atomicMax(acc[i], floatBitsToUint(max(v, 0.0))); }
 #endif
 
-// The segment [t0, t0 + l] of pixel p's ray through the tet (its linear
-// field `lin`), accumulated.
-void accumulate(uint p, uint tet, vec4 lin, vec3 o, vec3 d, float t0, float l) {
+// The segment [t0, t0 + l] of pixel p's ray through the tet, the scalar
+// running from s_f to s_b along it, accumulated.
+void accumulate(uint p, uint tet, float t0, float l, float s_f, float s_b) {
     uint i = 4u * p;
 #if DEPTH_CUE
     float cue = pc.cue.x;
@@ -111,13 +111,11 @@ void accumulate(uint p, uint tet, vec4 lin, vec3 o, vec3 d, float t0, float l) {
     max_bits(i + 3u, 1.0);
 #elif MODEL_ISO
     vec3 material;
-    float best = first_crossing(tet, o, d, t0, l, material);
+    float best = first_crossing_of(s_f, s_b, l, material);
     if (best > 1.0e38) return;
     float t_hit = max(hit_key(t0, best), 0.0);
     atomicMin(acc64[2u * p], (uint64_t(floatBitsToUint(t_hit)) << 32) | uint64_t(tet));
 #else
-    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
-    float s_b = s_f + dot(lin.xyz, d) * l;
 #if INTEGRATION_ANALYTIC
     float lo = min(s_f, s_b);
     float hi = max(s_f, s_b);
@@ -274,13 +272,69 @@ void main() {
 #else
     vec4 lin = linear[tet];
 #endif
+    // Eq. 3's terms over the footprint (modern_segment.glsl: face_terms), affine
+    // in the pixel: evaluated at the box's first pixel centre and stepped per
+    // pixel, for rays x = v0 + r + s·D — the modern path's interpolated terms,
+    // here exact at every pixel (no rasterizer, no clipping).
+    vec3 v0 = vec3(P1.w, P2.w, P3.w);
+    vec3 A0 = across_of(ndc_of(vec2(i0) + 0.5));
+    vec3 ax = across_of(vec2(2.0 / size.x, 0.0));   // one pixel right
+    vec3 ay = across_of(vec2(0.0, -2.0 / size.y));  // one pixel down
+#if PERSPECTIVE
+    // D at unit view depth, so s is the view depth; r at v0's depth.
+    float t_at_r = dot(pc.eye_near.xyz - v0, pc.w_far.xyz);
+    vec3 D0 = A0 - pc.w_far.xyz;
+    vec3 r0 = (pc.eye_near.xyz - v0) + t_at_r * D0;
+    vec3 rx = t_at_r * ax;
+    vec3 ry = t_at_r * ay;
+#else
+    // r the ray's point nearest v0.
+    vec3 D0 = -pc.w_far.xyz;
+    vec3 ev = pc.eye_near.xyz - v0;
+    vec3 r0 = ev - dot(ev, D0) * D0 + A0;
+    vec3 rx = ax;
+    vec3 ry = ay;
+    float t_at_r = dot(v0 - pc.eye_near.xyz, D0);
+#endif
+    vec4 num0, den0, numx, denx, numy, deny;
+    face_terms(P0, P1, P2, P3, r0, D0, num0, den0);
+    face_terms(vec4(P0.xyz, 0.0), P1, P2, P3, rx, ax, numx, denx);
+    face_terms(vec4(P0.xyz, 0.0), P1, P2, P3, ry, ay, numy, deny);
+    uint elsewhere = elsewhere_mask(P0, P1, P2, P3);
+    vec2 extent = vec2(i1 - i0);
+    float eps = 2.0e-6 * (abs(P0.w) + length(r0) + extent.x * length(rx) + extent.y * length(ry));
+    // The scalar along the ray: s(v0 + r + s·D) = lin·(v0 + r) + lin.w + s·(lin·D).
+    float S0 = dot(lin.xyz, v0 + r0) + lin.w;
+    vec2 Sxy = vec2(dot(lin.xyz, rx), dot(lin.xyz, ry));
+    float G0 = dot(lin.xyz, D0);
+    vec2 Gxy = vec2(dot(lin.xyz, ax), dot(lin.xyz, ay));
     for (int y = i0.y; y <= i1.y; y++) {
         for (int x = i0.x; x <= i1.x; x++) {
+            vec2 f = vec2(x - i0.x, y - i0.y);
+            vec4 num = num0 + f.x * numx + f.y * numy;
+#if PERSPECTIVE
+            vec4 den = den0 + f.x * denx + f.y * deny;
+            float dlen = length(D0 + f.x * ax + f.y * ay);  // |D|: t = s·|D|
+            float G = G0 + dot(f, Gxy);
+#else
+            vec4 den = den0;
+            float dlen = 1.0;
+            float G = G0;
+#endif
+            float s0, s1;
+            if (!segment_of_terms(num, den, -t_at_r, 1.0e-5 * dlen, eps, elsewhere, s0, s1)) continue;
+            float t0 = (s0 + t_at_r) * dlen;
+            float t1 = (s1 + t_at_r) * dlen;
+#if CLIP
             vec3 o, d;
             pixel_ray(vec2(float(x) + 0.5, float(y) + 0.5), o, d);
-            float t0, t1;
-            if (!segment_of_planes(P0, P1, P2, P3, o, d, t0, t1)) continue;
-            accumulate(uint(y) * width() + uint(x), tet, lin, o, d, t0, t1 - t0);
+            clip_segment(o, d, t0, t1);
+            if (!(t1 > t0)) continue;
+            s0 = t0 / dlen - t_at_r;
+#endif
+            float l = t1 - t0;
+            float s_f = S0 + dot(f, Sxy) + G * s0;
+            accumulate(uint(y) * width() + uint(x), tet, t0, l, s_f, s_f + G * (l / dlen));
         }
     }
 #endif

@@ -30,17 +30,6 @@ layout(location = 4) noperspective in vec2 ray_scalar;  // s(r), g·D
 #endif
 layout(location = 5) flat in uint plane_elsewhere;
 
-// Cyrus–Beck against the four planes from the interpolated terms: the segment
-// [s0, s1] in the ray's parameter s, starting no earlier than the ray origin.
-bool interpolated_segment(float nd_eps, out float s0, out float s1) {
-    s0 = -ray_frame.x;
-    s1 = 3.0e38;
-    for (int i = 0; i < 4; i++) {
-        bool elsewhere = ((plane_elsewhere >> uint(i)) & 1u) != 0u;
-        cross_plane(plane_den[i], plane_num[i], nd_eps, ray_frame.y, elsewhere, s0, s1);
-    }
-    return s1 > s0;
-}
 #endif
 
 #if !MODEL_THICKNESS && !MODEL_ISO && !INTEGRATION_ANALYTIC
@@ -66,7 +55,7 @@ void main() {
     float dlen = 1.0;
 #endif
     float s0, s1;
-    if (!interpolated_segment(1.0e-5 * dlen, s0, s1)) discard;
+    if (!segment_of_terms(plane_num, plane_den, -ray_frame.x, 1.0e-5 * dlen, ray_frame.y, plane_elsewhere, s0, s1)) discard;
     t0 = (s0 + ray_frame.x) * dlen;
     t1 = (s1 + ray_frame.x) * dlen;
 #if CLIP || MODEL_ISO

@@ -96,11 +96,7 @@ void main() {
 #if SEGMENT_INTERPOLATED
     uint base = (tet - floatBitsToUint(pc.cue.y)) * 4u;
     vec4 P[4] = vec4[4](planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u]);
-    uint elsewhere = 0u;
-    for (int i = 0; i < 4; i++) {
-        if (in_plane_counts_elsewhere(P[i].xyz)) elsewhere |= 1u << i;
-    }
-    plane_elsewhere = elsewhere;
+    plane_elsewhere = elsewhere_mask(P[0], P[1], P[2], P[3]);
     vec3 v0 = vec3(P[1].w, P[2].w, P[3].w);
     // The ray through the shifted vertex, from r, a point on it near v0 (so
     // that nothing large cancels), with parameter t_at_r there. (Clip space
@@ -121,10 +117,7 @@ void main() {
     vec3 r = xv - dot(xv, D) * D + across_shift;
     float t_at_r = dot(v0 - pc.eye_near.xyz, D);
 #endif
-    for (int i = 0; i < 4; i++) {
-        plane_num[i] = (i == 0 ? P[0].w : 0.0) - dot(P[i].xyz, r);
-        plane_den[i] = dot(P[i].xyz, D);
-    }
+    face_terms(P[0], P[1], P[2], P[3], r, D, plane_num, plane_den);
     ray_frame = vec2(t_at_r, 2.0e-6 * (abs(P[0].w) + length(r)));
 #if !MODEL_THICKNESS
     vec4 lin = linear[tet];

@@ -66,6 +66,36 @@ void cross_plane(float nd, float num, float nd_eps, float eps, bool elsewhere, i
     }
 }
 
+// Bit i set: face i of the tet with planes P0…P3 leaves a ray in its plane to
+// the neighbour (in_plane_counts_elsewhere).
+uint elsewhere_mask(vec4 P0, vec4 P1, vec4 P2, vec4 P3) {
+    return (in_plane_counts_elsewhere(P0.xyz) ? 1u : 0u) | (in_plane_counts_elsewhere(P1.xyz) ? 2u : 0u)
+        | (in_plane_counts_elsewhere(P2.xyz) ? 4u : 0u) | (in_plane_counts_elsewhere(P3.xyz) ? 8u : 0u);
+}
+
+// Eq. 3's terms of the tet's faces for the ray x = v0 + r + s·D (r relative
+// to vertex 0): face i is crossed at s = num_i / den_i, num_i = a_i − n_i·r,
+// den_i = n_i·D. Both are affine in r and D, so along the image they are
+// affine in the pixel (the modern path's interpolated terms, the compute
+// path's per-pixel steps: pass P0.w = 0 for the step of a constant term).
+void face_terms(vec4 P0, vec4 P1, vec4 P2, vec4 P3, vec3 r, vec3 D, out vec4 num, out vec4 den) {
+    num = vec4(P0.w - dot(P0.xyz, r), -dot(P1.xyz, r), -dot(P2.xyz, r), -dot(P3.xyz, r));
+    den = vec4(dot(P0.xyz, D), dot(P1.xyz, D), dot(P2.xyz, D), dot(P3.xyz, D));
+}
+
+// Cyrus–Beck over Eq. 3's terms: the segment [s0, s1] in the ray's parameter
+// s, starting no earlier than s_min (the ray origin); `elsewhere`: the faces'
+// in-plane tie-breaks (elsewhere_mask), `nd_eps` and `eps` the tolerances of a
+// ray in a face's plane on den and num.
+bool segment_of_terms(vec4 num, vec4 den, float s_min, float nd_eps, float eps, uint elsewhere, out float s0, out float s1) {
+    s0 = s_min;
+    s1 = 3.0e38;
+    for (int i = 0; i < 4; i++) {
+        cross_plane(den[i], num[i], nd_eps, eps, ((elsewhere >> uint(i)) & 1u) != 0u, s0, s1);
+    }
+    return s1 > s0;
+}
+
 // Cyrus–Beck against the tet's four planes (Eq. 3): the entry is the largest
 // entering t, the exit the smallest exiting t. Front faces (main pass) and back
 // faces (cells cut by the near plane) alike; the segment starts no earlier than
