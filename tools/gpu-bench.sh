@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Benchmarks cellproj on an NVIDIA GPU: the Bluntfin tables (512² and 1024²), the
 # emission sweep, sorted volume against emission, the compute path against the
-# ceiling, and the scaling series (all four GPU paths), each step bounded so the whole run ends
+# ceiling (with the modern path's gathered variant beside the interpolated one), and the
+# scaling series (all four GPU paths), each step bounded so the whole run ends
 # within about 10 minutes. Results go to OUTDIR (default gpu-results/) as Markdown,
 # JSON and SVG, with the device and driver named in every file.
 #
@@ -78,7 +79,7 @@ if [ -f "$data/bluntfinxyz.bin" ] && [ -f "$data/bluntfinq.bin" ]; then
       --scalar density --models emission,volume --sizes 1024x1024 --frames 10 --warmup 2 \
       --out "$out/volume.md" --json)
   (cd "$data" && run compute "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
-      --scalar density --paths legacy-i16,modern,compute,compute-all --sizes 512x512,1024x1024 \
+      --scalar density --paths legacy-i16,modern,modern-gathered,compute,compute-all --sizes 512x512,1024x1024 \
       --frames 10 --warmup 2 --out "$out/compute.md" --json)
 else
   echo "gpu-bench: no Bluntfin data in $data; the tables run on the synthetic scenes only" >&2
