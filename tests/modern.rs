@@ -104,6 +104,45 @@ fn eye_inside_the_cube_gives_the_distance_to_the_exit() {
 }
 
 #[test]
+fn cells_across_the_image_border_keep_their_exact_chord() {
+    // Zoomed in (orthographic) and close up (perspective): many cells reach
+    // outside the image, where the main pass's interpolated terms are not used
+    // (the near pass gathers them); the chord stays exact on both variants.
+    // Interpolated across the border, the zoomed view measured a max relative
+    // error of 1.4e-3 on lavapipe (its clipped triangles' interpolation).
+    let size = 96;
+    let mut s = synth("cube:6", "modern", "thickness", size, [0.0, 0.0]);
+    explicit(
+        &mut s,
+        [2.3, 1.9, 2.7],
+        [0.55, 0.4, 0.5],
+        [0.0, 1.0, 0.0],
+        None,
+        Some(0.45),
+    );
+    let out = render(s.clone());
+    assert!(
+        out.report
+            .notes
+            .iter()
+            .any(|n| n.contains("outside the image")),
+        "{:?}",
+        out.report.notes
+    );
+    check_thickness(s, size, DVec3::ZERO, DVec3::ONE, "zoomed in");
+    let mut s = synth("cube:6", "modern", "thickness", size, [0.0, 0.0]);
+    explicit(
+        &mut s,
+        [1.25, 1.1, 1.3],
+        [0.5, 0.45, 0.55],
+        [0.0, 1.0, 0.0],
+        Some(70.0),
+        None,
+    );
+    check_thickness(s, size, DVec3::ZERO, DVec3::ONE, "close up");
+}
+
+#[test]
 fn clip_planes_cut_the_cube_exactly() {
     let size = 128;
     let mut s = synth("cube:5", "modern", "thickness", size, [31.0, 23.0]);
