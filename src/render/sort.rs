@@ -230,8 +230,7 @@ impl Sorter {
                 self.slots(self.centroid_order(&d).into_iter())
             }
             Sort::Mpvo => {
-                let d = self.depths(view);
-                let (o, broken) = self.mpvo(view, &d);
+                let (o, broken) = self.mpvo(view);
                 cycles_broken = broken;
                 self.slots(o.into_iter())
             }
@@ -244,9 +243,11 @@ impl Sorter {
         (order, info)
     }
 
-    /// MPVO: Kahn's topological sort of the "behind" relation of the faces,
-    /// the ready cells taken far to near.
-    fn mpvo(&self, view: &View, depths: &[f32]) -> (Vec<u32>, usize) {
+    /// MPVO: Kahn's topological sort of the "behind" relation of the faces;
+    /// the ready cells taken far to near where the mesh is not convex, in
+    /// any (the cheapest) order where it is. Centroid depths only where needed:
+    /// for the non-convex queue, or on a stall.
+    fn mpvo(&self, view: &View) -> (Vec<u32>, usize) {
         let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
         // side < 0: the neighbour across the face is behind the cell (the eye
         // is on the cell's side of the face); > 0: in front; 0: unrelated.
@@ -279,9 +280,16 @@ impl Sorter {
                 m
             })
             .collect();
-        graph_order(&masks, &self.neighbors, depths, || {
-            self.centroid_order(depths)
-        })
+        if self.convexity.convex {
+            graph_order(&masks, &self.neighbors, LastFirst::default(), || {
+                self.centroid_order(&self.depths(view))
+            })
+        } else {
+            let depths = self.depths(view);
+            graph_order(&masks, &self.neighbors, FarthestFirst::new(&depths), || {
+                self.centroid_order(&depths)
+            })
+        }
     }
 }
 
@@ -475,32 +483,78 @@ pub fn retune_sort<T>(o: &mut Option<(Ordering, T)>, sort: Sort) -> crate::error
     }
 }
 
+/// The cells ready to be drawn (nothing left behind them): Kahn's algorithm
+/// may take any of them next.
+pub trait Ready {
+    fn push(&mut self, t: u32);
+    fn pop(&mut self) -> Option<u32>;
+}
+
+/// Ready cells farthest first by centroid depth: the non-convex fix (cells no
+/// chain of faces orders come out far to near).
+pub struct FarthestFirst<'a> {
+    heap: BinaryHeap<(u32, u32)>,
+    depths: &'a [f32],
+}
+
+impl<'a> FarthestFirst<'a> {
+    pub fn new(depths: &'a [f32]) -> FarthestFirst<'a> {
+        FarthestFirst {
+            heap: BinaryHeap::new(),
+            depths,
+        }
+    }
+}
+
+impl Ready for FarthestFirst<'_> {
+    fn push(&mut self, t: u32) {
+        self.heap.push((sortable(self.depths[t as usize]), t));
+    }
+    fn pop(&mut self) -> Option<u32> {
+        self.heap.pop().map(|(_, t)| t)
+    }
+}
+
+/// Ready cells last in, first out: on a convex mesh every topological order is
+/// exact, and this one is O(1) a cell and draws neighbours after each other
+/// (the vertex data they share is fetched while it is still cached).
+#[derive(Default)]
+pub struct LastFirst(Vec<u32>);
+
+impl Ready for LastFirst {
+    fn push(&mut self, t: u32) {
+        self.0.push(t);
+    }
+    fn pop(&mut self) -> Option<u32> {
+        self.0.pop()
+    }
+}
+
 /// Kahn's algorithm over cells whose `masks` say which neighbours are behind
-/// (bits 0–3) and in front (bits 4–7); ready cells come out farthest first by
-/// `depths`. A stall (a cycle) draws the farthest cell not yet drawn, from
-/// `far_to_near()` (called once, on the first stall). Returns the order of
-/// every cell and the number of cells drawn to break cycles.
+/// (bits 0–3) and in front (bits 4–7), ready cells taken from `ready`. A
+/// stall (a cycle) draws the farthest cell not yet drawn, from `far_to_near()`
+/// (called once, on the first stall). Returns the order of every cell and the
+/// number of cells drawn to break cycles.
 pub fn graph_order(
     masks: &[u8],
     neighbors: &[[u32; 4]],
-    depths: &[f32],
+    mut ready: impl Ready,
     far_to_near: impl FnOnce() -> Vec<u32>,
 ) -> (Vec<u32>, usize) {
     let n = masks.len();
     let mut behind: Vec<u8> = masks.iter().map(|m| (m & 15).count_ones() as u8).collect();
     let mut done = vec![false; n];
-    let mut heap: BinaryHeap<(u32, u32)> = (0..n)
-        .filter(|&t| behind[t] == 0)
-        .map(|t| (sortable(depths[t]), t as u32))
-        .collect();
+    for t in (0..n).filter(|&t| behind[t] == 0) {
+        ready.push(t as u32);
+    }
     let mut out = Vec::with_capacity(n);
     let mut fallback: Option<(Vec<u32>, usize)> = None;
     let mut far_to_near = Some(far_to_near);
     let mut broken = 0;
     while out.len() < n {
-        let t = match heap.pop() {
-            Some((_, t)) if done[t as usize] => continue,
-            Some((_, t)) => t,
+        let t = match ready.pop() {
+            Some(t) if done[t as usize] => continue,
+            Some(t) => t,
             None => {
                 // A cycle: the farthest cell not yet drawn goes now.
                 let (order, at) = fallback.get_or_insert_with(|| {
@@ -532,7 +586,7 @@ pub fn graph_order(
             }
             behind[nb] = behind[nb].saturating_sub(1);
             if behind[nb] == 0 {
-                heap.push((sortable(depths[nb]), nb as u32));
+                ready.push(nb as u32);
             }
         }
     }
@@ -664,11 +718,21 @@ mod tests {
             16,                       // 0 in front
         ];
         let depths = [5.0f32, 4.0, 3.0, 9.0];
-        let (order, broken) = graph_order(&masks, &neighbors, &depths, || vec![3, 0, 1, 2]);
-        let mut seen = order.clone();
-        seen.sort();
-        assert_eq!(seen, vec![0, 1, 2, 3], "every cell exactly once: {order:?}");
-        assert_eq!(order[0], 3, "the only source goes first");
-        assert_eq!(broken, 1, "one cell drawn to break the ring: {order:?}");
+        for convex in [false, true] {
+            let (order, broken) = if convex {
+                graph_order(&masks, &neighbors, LastFirst::default(), || {
+                    vec![3, 0, 1, 2]
+                })
+            } else {
+                graph_order(&masks, &neighbors, FarthestFirst::new(&depths), || {
+                    vec![3, 0, 1, 2]
+                })
+            };
+            let mut seen = order.clone();
+            seen.sort();
+            assert_eq!(seen, vec![0, 1, 2, 3], "every cell exactly once: {order:?}");
+            assert_eq!(order[0], 3, "the only source goes first");
+            assert_eq!(broken, 1, "one cell drawn to break the ring: {order:?}");
+        }
     }
 }
