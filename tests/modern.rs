@@ -5,20 +5,34 @@ use cellproj::scene::{SceneSettings, TfSetting};
 use common::*;
 use glam::DVec3;
 
-fn explicit(
-    s: &mut SceneSettings,
-    eye: [f64; 3],
-    target: [f64; 3],
-    up: [f64; 3],
+/// The thickness of synthetic `cube` at `size`² seen from `eye` towards
+/// `target` (`up`), perspective with `fov` or orthographic with `height`.
+fn cube_seen(
+    cube: &str,
+    size: usize,
+    [eye, target, up]: [[f64; 3]; 3],
     fov: Option<f64>,
     height: Option<f64>,
-) {
-    s.view = None;
-    s.eye = Some(eye);
-    s.target = Some(target);
-    s.up = Some(up);
-    s.fov = fov;
-    s.ortho_height = height;
+) -> SceneSettings {
+    SceneSettings {
+        view: None,
+        eye: Some(eye),
+        target: Some(target),
+        up: Some(up),
+        fov,
+        ortho_height: height,
+        ..synth(cube, "modern", "thickness", size, [0.0, 0.0])
+    }
+}
+
+/// Whether a render of `s` has a note containing `needle`.
+fn assert_note(s: &SceneSettings, needle: &str) {
+    let out = render(s.clone());
+    assert!(
+        out.report.notes.iter().any(|n| n.contains(needle)),
+        "{needle}: {:?}",
+        out.report.notes
+    );
 }
 
 /// The thickness image against the box's chord lengths, with the segment's
@@ -53,12 +67,10 @@ fn cube_thickness_orthographic_and_perspective() {
         DVec3::ONE,
         "ortho",
     );
-    let mut s = synth("cube:4", "modern", "thickness", size, [0.0, 0.0]);
-    explicit(
-        &mut s,
-        [2.1, 1.7, 2.6],
-        [0.5, 0.45, 0.55],
-        [0.0, 1.0, 0.0],
+    let s = cube_seen(
+        "cube:4",
+        size,
+        [[2.1, 1.7, 2.6], [0.5, 0.45, 0.55], [0.0, 1.0, 0.0]],
         Some(40.0),
         None,
     );
@@ -68,29 +80,20 @@ fn cube_thickness_orthographic_and_perspective() {
 #[test]
 fn eye_inside_the_cube_gives_the_distance_to_the_exit() {
     let size = 96;
-    let mut s = synth("cube:6", "modern", "thickness", size, [0.0, 0.0]);
-    explicit(
-        &mut s,
-        [0.43, 0.52, 0.61],
-        [0.9, 0.1, 0.2],
-        [0.0, 0.0, 1.0],
+    let s = cube_seen(
+        "cube:6",
+        size,
+        [[0.43, 0.52, 0.61], [0.9, 0.1, 0.2], [0.0, 0.0, 1.0]],
         Some(90.0),
         None,
     );
-    let out = render(s.clone());
-    assert!(
-        out.report.notes.iter().any(|n| n.contains("near plane")),
-        "{:?}",
-        out.report.notes
-    );
+    assert_note(&s, "near plane");
     check_thickness(s, size, DVec3::ZERO, DVec3::ONE, "perspective, eye inside");
     // Orthographic with the eye plane inside: rays start on the eye plane.
-    let mut s = synth("cube:6", "modern", "thickness", size, [0.0, 0.0]);
-    explicit(
-        &mut s,
-        [0.43, 0.52, 0.61],
-        [0.9, 0.1, 0.2],
-        [0.0, 0.0, 1.0],
+    let s = cube_seen(
+        "cube:6",
+        size,
+        [[0.43, 0.52, 0.61], [0.9, 0.1, 0.2], [0.0, 0.0, 1.0]],
         None,
         Some(0.8),
     );
@@ -111,31 +114,19 @@ fn cells_across_the_image_border_keep_their_exact_chord() {
     // Interpolated across the border, the zoomed view measured a max relative
     // error of 1.4e-3 on lavapipe (its clipped triangles' interpolation).
     let size = 96;
-    let mut s = synth("cube:6", "modern", "thickness", size, [0.0, 0.0]);
-    explicit(
-        &mut s,
-        [2.3, 1.9, 2.7],
-        [0.55, 0.4, 0.5],
-        [0.0, 1.0, 0.0],
+    let s = cube_seen(
+        "cube:6",
+        size,
+        [[2.3, 1.9, 2.7], [0.55, 0.4, 0.5], [0.0, 1.0, 0.0]],
         None,
         Some(0.45),
     );
-    let out = render(s.clone());
-    assert!(
-        out.report
-            .notes
-            .iter()
-            .any(|n| n.contains("outside the image")),
-        "{:?}",
-        out.report.notes
-    );
+    assert_note(&s, "outside the image");
     check_thickness(s, size, DVec3::ZERO, DVec3::ONE, "zoomed in");
-    let mut s = synth("cube:6", "modern", "thickness", size, [0.0, 0.0]);
-    explicit(
-        &mut s,
-        [1.25, 1.1, 1.3],
-        [0.5, 0.45, 0.55],
-        [0.0, 1.0, 0.0],
+    let s = cube_seen(
+        "cube:6",
+        size,
+        [[1.25, 1.1, 1.3], [0.5, 0.45, 0.55], [0.0, 1.0, 0.0]],
         Some(70.0),
         None,
     );
