@@ -13,7 +13,7 @@ use super::gpu_sort;
 use super::options::{ComponentSelect, Knobs};
 use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
-use crate::camera::Camera;
+use crate::camera::{Camera, View};
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{self, Binding, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture, TextureDesc};
 use crate::image::Image;
@@ -324,18 +324,23 @@ impl<'g> LegacyRenderer<'g> {
             .ok_or_else(|| Error::Device("no legacy pipeline".into()))
     }
 
-    fn push_constants(&self, camera: &Camera) -> Result<Push> {
+    /// The camera's view of the target (orthographic only: the legacy path's
+    /// ray direction is one per frame).
+    fn view_of(&self, camera: &Camera) -> Result<View> {
         if !camera.is_ortho() {
             return Err(Error::usage(ORTHO_ONLY));
         }
-        let view = camera.view(self.target.width as usize, self.target.height as usize)?;
+        camera.view(self.target.width as usize, self.target.height as usize)
+    }
+
+    fn push_constants(&self, view: &View) -> Push {
         let f = view.frame;
         let (near, far) = self.sphere.depth_range(&f, 0.0);
         let m = view.clip_from_world(near, far) * DMat4::from_translation(self.decode.origin);
         let d = -f.w;
         let n = self.knobs.min_texture as f64;
         let f32x4 = |v: [f64; 4]| glam::Vec4::from_array(v.map(|x| x as f32));
-        Ok(Push {
+        Push {
             clip_from_world: m.as_mat4(),
             view_dir_big: f32x4([d.x, d.y, d.z, self.knobs.big_value]),
             coords: f32x4(self.coords),
@@ -348,7 +353,7 @@ impl<'g> LegacyRenderer<'g> {
             // The combiner's scale (folded into tc3 by the vertex program) and the
             // texel-centre map of the minimum texture, (N − 1)/N and 0.5/N.
             misc: f32x4([self.scales.out_scale(), (n - 1.0) / n, 0.5 / n, 0.0]),
-        })
+        }
     }
 
     /// What a report should say about this configuration.
@@ -383,11 +388,10 @@ impl<'g> LegacyRenderer<'g> {
     }
 
     /// Depth cueing: the frame's fog constants written into the buffer.
-    fn write_fog(&mut self, camera: &Camera) -> Result<()> {
+    fn write_fog(&mut self, view: &View) -> Result<()> {
         let Some(offset) = self.fog_at else {
             return Ok(());
         };
-        let view = camera.view(self.target.width as usize, self.target.height as usize)?;
         let d = -view.frame.w;
         let z0 = (self.decode.origin - view.frame.eye).dot(d);
         let fog = Fog {
@@ -400,15 +404,14 @@ impl<'g> LegacyRenderer<'g> {
 
     /// Sorts the cells for `camera` and writes their 12 vertex indices each,
     /// back to front, into the buffer: the frame's index buffer.
-    fn write_order(&mut self, camera: &Camera) -> Result<()> {
+    fn write_order(&mut self, view: &View) -> Result<()> {
         let Some((ord, offset)) = &mut self.ordering else {
             return Ok(());
         };
-        let view = camera.view(self.target.width as usize, self.target.height as usize)?;
-        if ord.run_on_device(self.gpu, &view, self.decode.origin, Ok(()))? {
+        if ord.run_on_device(self.gpu, view, self.decode.origin, Ok(()))? {
             return Ok(());
         }
-        let order = ord.order(&view);
+        let order = ord.order(view);
         let t0 = Instant::now();
         let per = layout::VERTICES_PER_TET as u32;
         let indices: Vec<u32> = order
@@ -463,9 +466,10 @@ impl<'g> LegacyRenderer<'g> {
 impl RenderPath for LegacyRenderer<'_> {
     /// Draws one frame for `camera` (orthographic only); returns the GPU draw time (ms).
     fn draw(&mut self, camera: &Camera) -> Result<f64> {
-        let push = self.push_constants(camera)?;
-        self.write_fog(camera)?;
-        self.write_order(camera)?;
+        let view = self.view_of(camera)?;
+        let push = self.push_constants(&view);
+        self.write_fog(&view)?;
+        self.write_order(&view)?;
         let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.vertex_bindings.len()]
             .iter()
             .map(|&o| (&self.buffer, o))
@@ -511,7 +515,7 @@ impl RenderPath for LegacyRenderer<'_> {
     /// texture fetch: the rasterization ceiling of this device (GPU ms).
     fn draw_ceiling(&mut self, camera: &Camera) -> Option<Result<f64>> {
         Some((|| {
-            let push = self.push_constants(camera)?;
+            let push = self.push_constants(&self.view_of(camera)?);
             if self.ceiling.is_none() {
                 let (vert, frag) = glsl::compile_pair("ceiling", &[])?;
                 let bindings = [self.vertex_bindings[0].clone()];
