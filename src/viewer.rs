@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::gpu::{Presented, WindowHandles};
 use crate::layout::legacy::{EdgeFix, VertexFormat};
 use crate::optics::{Isovalue, Model};
-use crate::render::options::Sort;
+use crate::render::options::{Segment, Sort};
 use crate::render::{self, Prepared, Retune, Session};
 use crate::scene::Scene;
 use glam::DVec3;
@@ -39,6 +39,7 @@ m        model: thickness → emission → absorption → mip → volume → iso
 e        edge fix: off → on → full (legacy)
 [  ]     minimum texture: half / double (legacy)
 f        records: f32 ↔ i16 (legacy)
+g        segment terms: interpolated ↔ gathered (modern, compute's raster part)
 s        sort: mpvo → centroid → none (volume)
 +  -     isovalue up / down (iso)
 r        the exact reference of this view (a still, with a progress bar)
@@ -200,6 +201,13 @@ fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
             };
             Change::Rebuild
         }
+        "g" => {
+            kn.segment = match kn.segment {
+                Segment::Interpolated => Segment::Gathered,
+                Segment::Gathered => Segment::Interpolated,
+            };
+            Change::Rebuild
+        }
         "f" => {
             kn.vertex_format = match kn.vertex_format {
                 VertexFormat::F32 => VertexFormat::I16,
@@ -248,6 +256,9 @@ fn configuration(scene: &Scene) -> String {
             k.edge_fix.name(),
             k.min_texture
         );
+    }
+    if scene.path.name != "legacy" {
+        s += &format!(", segment {}", k.segment.name());
     }
     if scene.model == Model::Volume {
         s += &format!(", sort {}", k.sort.unwrap_or(Sort::Mpvo).name());

@@ -120,6 +120,17 @@ fn view(
     extra: &[&str],
     keys: &str,
 ) -> std::path::PathBuf {
+    view_titled(x, dir, name, extra, keys).0
+}
+
+/// The same, and the last frame's title (printed by scripted runs).
+fn view_titled(
+    x: &Xvfb,
+    dir: &std::path::Path,
+    name: &str,
+    extra: &[&str],
+    keys: &str,
+) -> (std::path::PathBuf, String) {
     let shot = dir.join(format!("{name}.png"));
     let frames = (keys.chars().count() + 2).to_string();
     let mut args = vec!["view"];
@@ -134,7 +145,13 @@ fn view(
     );
     assert_eq!(r.code, 0, "view {extra:?} keys {keys:?}: {}", r.stderr);
     assert!(r.stderr.contains("wrote screenshot"), "{}", r.stderr);
-    shot
+    let title = r
+        .stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("title: "))
+        .unwrap_or_default()
+        .to_string();
+    (shot, title)
 }
 
 /// `render`'s PNG of the same scene with `extra` flags.
@@ -171,6 +188,21 @@ fn the_viewer_shows_what_render_writes_and_keys_switch_live() {
         &view(&x, dir, "modern", &[], "p"),
         &rendered(dir, "modern", &["--path", "modern"]),
         "key p",
+    );
+    // p then g: the modern path with its segment terms gathered.
+    let (shot, title) = view_titled(&x, dir, "gathered", &[], "pg");
+    assert!(
+        title.contains("modern emission, segment gathered"),
+        "{title}"
+    );
+    same_image(
+        &shot,
+        &rendered(
+            dir,
+            "gathered",
+            &["--path", "modern", "--segment", "gathered"],
+        ),
+        "keys pg",
     );
     same_image(
         &view(&x, dir, "min256", &[], "]"),
