@@ -231,6 +231,7 @@ void main() {
     vec2 hi = vec2(-3.0e38);
     bool whole = false;
     bool far_out = false;  // beyond the raster pass's interpolation guard
+    vec2 corner[4];        // the projected vertices, in pixels
     for (int k = 0; k < 4; k++) {
         vec4 c = project(points[idx[k]].xyz);
         // A vertex at or before the near plane: the footprint is unbounded, so
@@ -242,6 +243,7 @@ void main() {
         if (any(greaterThan(abs(c.xy / c.w), vec2(INTERPOLATION_GUARD_NDC)))) far_out = true;
 #endif
         vec2 px = (c.xy / c.w * 0.5 + 0.5) * size;
+        corner[k] = px;
         lo = min(lo, px);
         hi = max(hi, px);
     }
@@ -260,7 +262,6 @@ void main() {
         return;
     }
 #endif
-    atomicAdd(pixels, area);
     // The tet's planes and field, read once for all its pixels.
     uint base = local * 4u;
     vec4 P0 = planes[base];
@@ -308,8 +309,35 @@ void main() {
     vec2 Sxy = vec2(dot(lin.xyz, rx), dot(lin.xyz, ry));
     float G0 = dot(lin.xyz, D0);
     vec2 Gxy = vec2(dot(lin.xyz, ax), dot(lin.xyz, ay));
+    uint visited = 0u;
     for (int y = i0.y; y <= i1.y; y++) {
-        for (int x = i0.x; x <= i1.x; x++) {
+        // The row's pixel centres inside the footprint: the projected tet is
+        // the convex hull of its projected vertices, and the hull meets the
+        // row's centre line between the crossings of the six edges (with the
+        // box's margin for rounding; the exact segment still decides).
+        int x0 = i0.x;
+        int x1 = i1.x;
+        if (!whole) {
+            // A centre line within the margin beyond the hull is taken at its
+            // extreme vertex.
+            float yc = clamp(float(y) + 0.5, lo.y, hi.y);
+            float xa = 3.0e38;
+            float xb = -3.0e38;
+            for (int e = 0; e < 6; e++) {
+                vec2 a = corner[e < 3 ? 0 : (e < 5 ? 1 : 2)];
+                vec2 b = corner[e < 3 ? e + 1 : (e < 5 ? e - 1 : 3)];
+                if ((a.y - yc) * (b.y - yc) > 0.0) continue;  // the edge misses the line
+                float u = a.y == b.y ? 0.0 : clamp((yc - a.y) / (b.y - a.y), 0.0, 1.0);
+                float x = a.x + u * (b.x - a.x);
+                xa = min(xa, a.y == b.y ? min(a.x, b.x) : x);
+                xb = max(xb, a.y == b.y ? max(a.x, b.x) : x);
+            }
+            if (xa > xb) continue;  // unreachable: some vertex lies on the clamped line
+            x0 = max(x0, int(ceil(xa - 0.5 - 1e-3)));
+            x1 = min(x1, int(floor(xb - 0.5 + 1e-3)));
+        }
+        visited += uint(max(x1 - x0 + 1, 0));
+        for (int x = x0; x <= x1; x++) {
             vec2 f = vec2(x - i0.x, y - i0.y);
             vec4 num = num0 + f.x * numx + f.y * numy;
 #if PERSPECTIVE
@@ -337,5 +365,6 @@ void main() {
             accumulate(uint(y) * width() + uint(x), tet, t0, l, s_f, s_f + G * (l / dlen));
         }
     }
+    atomicAdd(pixels, visited);
 #endif
 }

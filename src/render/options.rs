@@ -85,7 +85,7 @@ impl Segment {
 }
 
 /// The compute path's default footprint limit, pixels (docs/results.md measures it).
-pub const DEFAULT_COMPUTE_MAX_PX: u32 = 64;
+pub const DEFAULT_COMPUTE_MAX_PX: u32 = 256;
 /// The largest footprint limit: every tet in compute.
 pub const MAX_COMPUTE_MAX_PX: u32 = 1 << 28;
 
