@@ -256,3 +256,29 @@ fn less_data_per_tet_in_one_device_local_buffer() {
         other => panic!("expected a usage error naming --integration, got {other:?}"),
     }
 }
+
+#[test]
+fn an_unknown_segment_source_is_refused() {
+    for (args, says) in [
+        (
+            vec![
+                "render",
+                "--synthetic",
+                "cube:2",
+                "--path",
+                "modern",
+                "--segment",
+                "both",
+            ],
+            "--segment 'both': expected interpolated, gathered",
+        ),
+        (
+            vec!["bench", "--synthetic", "cube:2", "--paths", "modern-both"],
+            "expected legacy-f32, legacy-i16, modern, modern-gathered",
+        ),
+    ] {
+        let r = run(&args);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
+    }
+}
