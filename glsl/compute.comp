@@ -303,7 +303,8 @@ void main() {
     face_terms(vec4(P0.xyz, 0.0), P1, P2, P3, ry, ay, numy, deny);
     uint elsewhere = elsewhere_mask(P0, P1, P2, P3);
     vec2 extent = vec2(i1 - i0);
-    float eps = 2.0e-6 * (abs(P0.w) + length(r0) + extent.x * length(rx) + extent.y * length(ry));
+    float eps = 2.0e-6 * (abs(P0.w) + length(r0) + extent.x * length(rx) + extent.y * length(ry))
+        + 1.0e-6 * image_extent(t_at_r);
     // The scalar along the ray: s(v0 + r + s·D) = lin·(v0 + r) + lin.w + s·(lin·D).
     float S0 = dot(lin.xyz, v0 + r0) + lin.w;
     vec2 Sxy = vec2(dot(lin.xyz, rx), dot(lin.xyz, ry));

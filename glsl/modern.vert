@@ -118,16 +118,8 @@ void main() {
     float t_at_r = dot(v0 - pc.eye_near.xyz, D);
 #endif
     face_terms(P[0], P[1], P[2], P[3], r, D, plane_num, plane_den);
-    // The in-plane tolerance on num: as the gathered variant's, plus the
-    // rasterizer's interpolation error, which grows with the distance from
-    // where it anchors the plane (up to the image's extent: the terms' change
-    // per pixel times its size), so both tets sharing a face agree on rays in it.
-#if PERSPECTIVE
-    float extent = t_at_r * (length(across_of(vec2(2.0 / pc.misc.z, 0.0))) * pc.misc.z + length(across_of(vec2(0.0, 2.0 / pc.misc.w))) * pc.misc.w);
-#else
-    float extent = length(across_of(vec2(2.0 / pc.misc.z, 0.0))) * pc.misc.z + length(across_of(vec2(0.0, 2.0 / pc.misc.w))) * pc.misc.w;
-#endif
-    ray_frame = vec2(t_at_r, 2.0e-6 * (abs(P[0].w) + length(r)) + 1.0e-6 * extent);
+    // The in-plane tolerance on num (image_extent: the same on every path).
+    ray_frame = vec2(t_at_r, 2.0e-6 * (abs(P[0].w) + length(r)) + 1.0e-6 * image_extent(t_at_r));
 #if !MODEL_THICKNESS
     vec4 lin = linear[tet];
     ray_scalar = vec2(dot(lin.xyz, v0 + r) + lin.w, dot(lin.xyz, D));

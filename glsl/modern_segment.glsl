@@ -14,6 +14,20 @@ vec3 across_of(vec2 ndc) {
     return ndc.x / pc.u_sx.w * pc.u_sx.xyz + ndc.y / pc.v_sy.w * pc.v_sy.xyz;
 }
 
+// The image's width plus height in world units at view depth `depth` (any
+// depth for orthographic views). A ray within 10⁻⁶ of it of a face's plane
+// counts as lying in the plane (cross_plane): far above the rounding of every
+// way the terms are computed (gathered, interpolated, stepped), so the two
+// cells sharing a face, on whichever path each is drawn, agree on such rays.
+float image_extent(float depth) {
+#if PERSPECTIVE
+    float at = depth;
+#else
+    float at = 1.0;
+#endif
+    return at * (length(across_of(vec2(2.0, 0.0))) + length(across_of(vec2(0.0, 2.0))));
+}
+
 // The ray of GUIDE.md §3 through framebuffer position `frag` (a pixel centre,
 // y down): origin o and unit direction d, relative to the layout origin.
 void pixel_ray(vec2 frag, out vec3 o, out vec3 d) {
@@ -109,7 +123,7 @@ bool segment_of_planes(vec4 P0, vec4 P1, vec4 P2, vec4 P3, vec3 o, vec3 d, out f
     vec3 ol = o + tc * d - v0;  // the local ray origin, relative to vertex 0
     t0 = -tc;                   // no earlier than the ray origin
     t1 = 3.0e38;
-    float eps = 2.0e-6 * (abs(P0.w) + length(ol));
+    float eps = 2.0e-6 * (abs(P0.w) + length(ol)) + 1.0e-6 * image_extent(dot(pc.eye_near.xyz - v0, pc.w_far.xyz));
     for (int i = 0; i < 4; i++) {
         vec3 n = i == 0 ? P0.xyz : (i == 1 ? P1.xyz : (i == 2 ? P2.xyz : P3.xyz));
         float a = i == 0 ? P0.w : 0.0;

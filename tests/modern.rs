@@ -285,20 +285,27 @@ fn an_unknown_segment_source_is_refused() {
 
 #[test]
 fn rays_in_faces_seen_edge_on_count_once_on_both_variants() {
-    // The default framing of sphere:16 sees a diagonal of faces edge-on: rays in
-    // them must go to one of the two tets sharing each face. With the gathered
-    // variant's tolerance alone, the interpolated terms' rounding (anchored far
-    // from the triangle) made 25 pixels of that diagonal wrong by 5–15%.
-    for segment in ["interpolated", "gathered"] {
+    // The default framing of sphere:16 sees a diagonal of faces edge-on, and
+    // cube:10 from straight above its vertical faces: rays in them must go to
+    // one of the two tets sharing each face. With a tolerance local to each tet
+    // only, the interpolated terms' rounding (anchored far from the triangle)
+    // made 25 pixels of sphere:16's diagonal wrong by 5–15%, and the gathered
+    // variant lost one pixel of cube:10 (both tets gave it away).
+    for (scene, size, view, segment) in [
+        ("sphere:16", 128, None, "interpolated"),
+        ("sphere:16", 128, None, "gathered"),
+        ("cube:10", 64, Some([30.0, 90.0]), "interpolated"),
+        ("cube:10", 64, Some([30.0, 90.0]), "gathered"),
+    ] {
         let s = |path: &str| SceneSettings {
-            view: None,
+            view,
             segment: Some(segment.into()),
-            ..synth("sphere:16", path, "emission", 128, [0.0, 0.0])
+            ..synth(scene, path, "emission", size, [0.0, 0.0])
         };
         let gpu = render(s("modern"));
         let exact = render(s("reference"));
         let m = cellproj::metrics::compare(&gpu.image, &exact.image, 'r', 0.05).unwrap();
-        assert_eq!(m.wrong_pixels, 0, "{segment}: {m:?}");
-        assert!(m.rel_rmse < 1e-4, "{segment}: {m:?}");
+        assert_eq!(m.wrong_pixels, 0, "{scene} {segment}: {m:?}");
+        assert!(m.rel_rmse < 1e-4, "{scene} {segment}: {m:?}");
     }
 }
