@@ -21,12 +21,12 @@
 layout(location = 0) flat in uint tet_id;
 #endif
 #if SEGMENT_INTERPOLATED
-// Eq. 3's terms for this pixel's ray, interpolated (modern.vert): x = r + s·D.
+// Eq. 3's terms for this pixel's ray, interpolated (modern.vert): x = v0 + r + s·D.
 layout(location = 1) noperspective in vec4 plane_num;
 layout(location = 2) noperspective in vec4 plane_den;
-layout(location = 3) flat in vec2 ray_frame;  // x: t at s = 0; y: the in-plane tolerance on num
+layout(location = 3) flat in vec2 ray_frame;  // x: s0 with t = (s + s0)·|D| (the ray origin at s = −s0); y: the in-plane tolerance on num
 #if !MODEL_THICKNESS
-layout(location = 4) noperspective in vec2 ray_scalar;  // s(r), g·D
+layout(location = 4) noperspective in vec2 ray_scalar;  // s(v0 + r), g·D
 #endif
 layout(location = 5) flat in uint plane_elsewhere;
 

@@ -2,23 +2,25 @@
 // Paper stage: §8 future work — vertex pulling. Each tet is a triangle strip of
 // its four faces (8 vertices with the stitching repeats [a a b c d a b b]); the
 // vertex positions come from the shared mesh points, nothing per vertex is
-// stored. The rasterizer only decides which tet may cover a pixel; the fragment
-// stage computes the pixel's ray segment exactly.
-
+// stored. STRIP_INDEXED: drawn through the fixed index pattern, vertex id
+// 4·slot + corner (src/layout/modern.rs), so each corner is shaded once. The
+// rasterizer only decides which tet may cover a pixel; the fragment stage
+// computes the pixel's ray segment exactly.
 //
 // SEGMENT_INTERPOLATED (the main pass by default): the vertex stage also writes
 // Eq. 3's terms for the ray through the vertex, which the rasterizer
 // interpolates, so the fragment stage reads nothing from memory. Along a ray
-// x = r + s·D, face i (inside: n_i·(x − v0) <= a_i) is crossed at
-// s_i = num_i / den_i, num_i = a_i − n_i·(r − v0), den_i = n_i·D. Orthographic:
-// D = −w and r the ray's point nearest v0, which moves affinely across the
-// image, den constant; perspective: r = E and D the direction through the
-// pixel at unit view depth, num constant and den affine. Both are affine in
-// screen space either way, so noperspective interpolation reproduces them at
-// each pixel centre up to f32 rounding — the same exact segment, without the
-// fragment stage's four gathers. The scalar's s(r) and g·D likewise. Cells cut
-// by the near plane (the near pass) keep the gathers: their clipped triangles
-// have vertices behind the eye, where screen space is not affine.
+// x = v0 + r + s·D, face i (inside: n_i·(x − v0) <= a_i) is crossed at
+// s_i = num_i / den_i, num_i = a_i − n_i·r, den_i = n_i·D (face_terms).
+// Orthographic: D = −w and r the ray's point nearest v0, which moves affinely
+// across the image, den constant; perspective: D the direction through the
+// pixel at unit view depth and r the ray's point at v0's view depth, both
+// affine. So noperspective interpolation reproduces the terms at each pixel
+// centre up to f32 rounding — the same exact segment, without the fragment
+// stage's four gathers; the scalar's s(v0 + r) and g·D likewise. The near pass
+// keeps the gathers: its cells are cut by the near plane (clipped triangles
+// with vertices behind the eye, where screen space is not affine) or reach
+// outside the image (clipped, or extrapolated over huge footprints).
 
 #include "modern_common.glsl"
 #include "modern_segment.glsl"
@@ -32,9 +34,9 @@ layout(location = 0) flat out uint tet_id;
 layout(location = 5) flat out uint plane_elsewhere;  // bit i: face i leaves a ray in its plane to the neighbour
 layout(location = 1) noperspective out vec4 plane_num;
 layout(location = 2) noperspective out vec4 plane_den;
-layout(location = 3) flat out vec2 ray_frame;  // x: t at s = 0 (orthographic; 0 for perspective); y: the in-plane tolerance on num
+layout(location = 3) flat out vec2 ray_frame;  // x: s0 with t = (s + s0)·|D| (the ray origin at s = −s0); y: the in-plane tolerance on num
 #if !MODEL_THICKNESS
-layout(location = 4) noperspective out vec2 ray_scalar;  // s(r), g·D
+layout(location = 4) noperspective out vec2 ray_scalar;  // s(v0 + r), g·D
 #endif
 #endif
 
