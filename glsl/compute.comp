@@ -1,9 +1,10 @@
 #version 450
 // The compute path: small tets rasterized in compute, past the fixed-function
 // ceiling. One invocation per tet projects its 4 vertices, bounds the footprint
-// (clipped to the image), and for every covered pixel centre computes the exact
-// ray segment — the modern path's math (modern_segment.glsl: Eq. 3, clip
-// planes, perspective, the camera inside) — and adds its contribution with
+// (clipped to the image; row by row, the projected hull's span), and for every
+// covered pixel centre computes the exact ray segment — the modern path's math
+// (modern_segment.glsl: Eq. 3's face terms, evaluated once and stepped per
+// pixel; clip planes, perspective, the camera inside) — and adds its contribution with
 // atomics: sums for thickness, emission and optical depth, an atomic max for
 // MIP, a 64-bit atomic min of (depth, tet) for isosurfaces. A tet whose
 // footprint exceeds the limit is appended to a list the modern raster pass
