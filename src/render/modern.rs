@@ -67,6 +67,29 @@ fn planes_chunk(max_range: u64, align: u64) -> u32 {
 /// drawn by the near pass, which gathers the planes; a framed mesh has none.
 pub const INTERPOLATION_GUARD_NDC: f64 = 1.0;
 
+/// Which pass draws a cell in a frame.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum CellPass {
+    /// Front faces, the terms interpolated or gathered as asked.
+    Main,
+    /// The near pass: the cell straddles the near plane.
+    NearCut,
+    /// The near pass: a vertex projects outside the image (interpolated terms).
+    Outside,
+}
+
+/// Runs `(first, count)` of the slots whose flag is set.
+fn runs(flags: impl Iterator<Item = bool>) -> Vec<(u32, u32)> {
+    let mut out: Vec<(u32, u32)> = Vec::new();
+    for (k, _) in flags.enumerate().filter(|&(_, f)| f) {
+        match out.last_mut() {
+            Some(r) if r.0 + r.1 == k as u32 => r.1 += 1,
+            _ => out.push((k as u32, 1)),
+        }
+    }
+    out
+}
+
 /// Near-plane depth of perspective views, as a fraction of the bounding radius.
 pub const PERSPECTIVE_NEAR: f64 = 1e-4;
 /// The most TF points the analytic integration's uniform block holds.
@@ -472,9 +495,9 @@ impl<'g> ModernRenderer<'g> {
             defines.push(("PERSPECTIVE".into(), "1".into()));
         }
         // The main pass takes Eq. 3's terms interpolated where asked; the near
-        // pass always gathers them (its clipped triangles reach behind the eye,
-        // where the terms are not affine in screen space).
-        if !near_pass && self.knobs.segment == Segment::Interpolated {
+        // pass always gathers them (its cells reach behind the eye or outside
+        // the image, where the interpolated terms are not to be trusted).
+        if !near_pass && self.interpolated() {
             defines.push(("SEGMENT_INTERPOLATED".into(), "1".into()));
         }
         if indexed {
@@ -620,61 +643,39 @@ impl<'g> ModernRenderer<'g> {
         self.knobs.segment == Segment::Interpolated
     }
 
-    /// Whether drawn cell `i` straddles the near plane at view depth `near`;
-    /// `None` when it lies wholly before it (clipped away by either pass).
-    fn cut_by_near(&self, view: &crate::camera::View, near: f64, i: usize) -> Option<bool> {
+    /// Which pass draws drawn cell `i` at view depth `near`.
+    fn cell_pass(&self, view: &crate::camera::View, near: f64, i: usize) -> CellPass {
         let z = self.tets_cpu[i].map(|v| view.depth(self.points[v as usize]));
         let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        (hi >= near).then_some(lo < near)
-    }
-
-    /// Whether drawn cell `i` is the near pass's: it straddles the near plane
-    /// at view depth `near`, or (interpolated terms) it projects beyond
-    /// `INTERPOLATION_GUARD_NDC`.
-    fn for_near_pass(&self, view: &crate::camera::View, near: f64, i: usize) -> bool {
-        match self.cut_by_near(view, near, i) {
-            Some(true) => true,
-            None => false,
-            Some(false) => {
-                self.interpolated()
-                    && self.tets_cpu[i].iter().any(|&v| {
-                        let [a, b] = view.ndc(self.points[v as usize]);
-                        a.abs().max(b.abs()) > INTERPOLATION_GUARD_NDC
-                    })
-            }
+        if hi < near {
+            CellPass::Main // wholly before the near plane: clipped away by either pass
+        } else if lo < near {
+            CellPass::NearCut
+        } else if self.interpolated()
+            && self.tets_cpu[i].iter().any(|&v| {
+                let [a, b] = view.ndc(self.points[v as usize]);
+                a.abs().max(b.abs()) > INTERPOLATION_GUARD_NDC
+            })
+        {
+            CellPass::Outside
+        } else {
+            CellPass::Main
         }
     }
 
-    /// Whether any cell may be the near pass's at view depth `near`.
-    fn near_reaches(&self, view: &crate::camera::View, near: f64) -> bool {
+    /// The pass of every drawn cell at view depth `near`, or `None` where the
+    /// main pass draws them all (the bounding sphere lies beyond the near plane
+    /// and, with interpolated terms, inside the image).
+    fn cell_passes(&self, view: &crate::camera::View, near: f64) -> Option<Vec<CellPass>> {
         let (c, r) = (self.sphere.centre, self.sphere.radius);
-        view.depth(c) - r <= near
-            || (self.interpolated() && view.ndc_bound(c, r) > INTERPOLATION_GUARD_NDC)
-    }
-
-    /// Runs of slots (first, count) whose cells the near pass draws at view
-    /// depth `near`; slot `k` holds cell `cell(k)`.
-    fn near_runs(
-        &self,
-        view: &crate::camera::View,
-        near: f64,
-        slots: usize,
-        cell: impl Fn(usize) -> usize,
-    ) -> Vec<(u32, u32)> {
-        if !self.near_reaches(view, near) {
-            return Vec::new(); // the main pass draws every cell
-        }
-        let mut runs: Vec<(u32, u32)> = Vec::new();
-        for k in 0..slots {
-            if self.for_near_pass(view, near, cell(k)) {
-                match runs.last_mut() {
-                    Some(r) if r.0 + r.1 == k as u32 => r.1 += 1,
-                    _ => runs.push((k as u32, 1)),
-                }
-            }
-        }
-        runs
+        let reaches = view.depth(c) - r <= near
+            || (self.interpolated() && view.ndc_bound(c, r) > INTERPOLATION_GUARD_NDC);
+        reaches.then(|| {
+            (0..self.tets_cpu.len())
+                .map(|i| self.cell_pass(view, near, i))
+                .collect()
+        })
     }
 
     /// Sorted volume: the frame's order written into the buffer, the cells cut
@@ -683,31 +684,32 @@ impl<'g> ModernRenderer<'g> {
     /// pass draws for the interpolation guard keep their place. Returns the
     /// runs of slots the near pass draws.
     fn write_order(&mut self, view: &crate::camera::View, near: f64) -> Result<Vec<(u32, u32)>> {
-        let reaches = self.near_reaches(view, near);
+        let passes = self.cell_passes(view, near);
         let Some((ord, _)) = &mut self.ordering else {
             return Ok(Vec::new());
         };
-        // The device sorts unless cells may be cut by the near plane (their
-        // split off the order is made on the CPU).
-        let allowed = if reaches {
-            Err("cells may be cut by the near plane or project far outside the image")
-        } else {
-            Ok(())
+        // The device sorts unless some cells are the near pass's (their split
+        // off the order is made on the CPU).
+        let allowed = match passes {
+            Some(_) => Err("cells may be cut by the near plane or project far outside the image"),
+            None => Ok(()),
         };
         if ord.run_on_device(self.gpu, view, self.origin, allowed)? {
             return Ok(Vec::new());
         }
-        let order = ord.order(view);
+        let mut order = ord.order(view);
         let t0 = Instant::now();
-        let (mut order, cut): (Vec<u32>, Vec<u32>) = if reaches {
-            order
-                .into_iter()
-                .partition(|&c| self.cut_by_near(view, near, c as usize) != Some(true))
-        } else {
-            (order, Vec::new())
+        let near_slots = match &passes {
+            Some(p) => {
+                let (main, cut): (Vec<u32>, Vec<u32>) = order
+                    .into_iter()
+                    .partition(|&c| p[c as usize] != CellPass::NearCut);
+                order = main;
+                order.extend(cut);
+                runs(order.iter().map(|&c| p[c as usize] != CellPass::Main))
+            }
+            None => Vec::new(),
         };
-        order.extend(cut);
-        let near_slots = self.near_runs(view, near, order.len(), |k| order[k] as usize);
         let Some((ord, (offset, _))) = &mut self.ordering else {
             return Ok(Vec::new());
         };
@@ -728,7 +730,10 @@ impl RenderPath for ModernRenderer<'_> {
         let (push, near) = self.push_for(&view);
         let near_ranges = match self.ordering {
             Some(_) => self.write_order(&view, near)?,
-            None => self.near_runs(&view, near, self.tets_cpu.len(), |k| k),
+            None => self
+                .cell_passes(&view, near)
+                .map(|p| runs(p.iter().map(|&c| c != CellPass::Main)))
+                .unwrap_or_default(),
         };
         self.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
         for c in 0..self.chunks {
@@ -746,13 +751,14 @@ impl RenderPath for ModernRenderer<'_> {
             })
             .collect();
         let chunk = self.chunk;
-        // A range of slots split at the chunks' bounds: (chunk, first, count).
+        // A range of slots split at the chunks' bounds and into batches of the
+        // index pattern: (chunk, first, count), one draw each.
         let split = |first: u32, count: u32| {
             let mut out = Vec::new();
             let (mut a, end) = (first, first + count);
             while a < end {
                 let c = a / chunk;
-                let b = end.min((c + 1) * chunk);
+                let b = end.min((c + 1) * chunk).min(a + STRIP_BATCH);
                 out.push((c, a, b - a));
                 a = b;
             }
@@ -778,12 +784,7 @@ impl RenderPath for ModernRenderer<'_> {
         let mut draws = Vec::with_capacity(2 * near_ranges.len() + 1);
         let mut next = 0u32;
         let mut add = |near: bool, first: u32, count: u32| -> Result<()> {
-            for (c, a, n) in split(first, count).into_iter().flat_map(|(c, a, n)| {
-                (0..n.div_ceil(STRIP_BATCH)).map(move |b| {
-                    let at = a + b * STRIP_BATCH;
-                    (c, at, STRIP_BATCH.min(a + n - at))
-                })
-            }) {
+            for (c, a, n) in split(first, count) {
                 let pipeline = self
                     .pipelines
                     .get(&(persp, near, c))
