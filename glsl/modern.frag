@@ -15,8 +15,7 @@
 #include "modern_common.glsl"
 #include "modern_segment.glsl"
 
-// The cell, where the fragment stage reads it.
-#define NEEDS_TET_ID (!SEGMENT_INTERPOLATED || MODEL_ISO)
+// The cell, where the fragment stage reads it (NEEDS_TET_ID: modern_common.glsl).
 #if NEEDS_TET_ID
 layout(location = 0) flat in uint tet_id;
 #endif
@@ -79,10 +78,9 @@ void main() {
     if (!tet_segment(tet_id, o, d, t0, t1)) discard;
     float l = t1 - t0;
 #if !MODEL_THICKNESS
-    // Eq. 1: s_b = s_f + (g . d) l, with s_f exact at the entry point.
-    vec4 lin = linear[tet_id];
-    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
-    float s_b = s_f + dot(lin.xyz, d) * l;
+    vec2 ends = scalar_ends(tet_id, o, d, t0, l);
+    float s_f = ends.x;
+    float s_b = ends.y;
 #endif
 #endif
 

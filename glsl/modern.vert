@@ -25,8 +25,7 @@
 #include "modern_common.glsl"
 #include "modern_segment.glsl"
 
-// The cell, where the fragment stage reads it.
-#define NEEDS_TET_ID (!SEGMENT_INTERPOLATED || MODEL_ISO)
+// The cell, where the fragment stage reads it (NEEDS_TET_ID: modern_common.glsl).
 #if NEEDS_TET_ID
 layout(location = 0) flat out uint tet_id;
 #endif

@@ -35,6 +35,9 @@ layout(std140, set = 0, binding = 3) uniform Constants {
 #if !MODEL_THICKNESS
 layout(std430, set = 0, binding = 4) readonly buffer Linear { vec4 linear[]; };   // g, c: s = g.x + c
 #endif
+// Whether modern.vert passes the cell's id to modern.frag: the gathered
+// variant reads the cell's planes through it, isosurfaces its gradient.
+#define NEEDS_TET_ID (!SEGMENT_INTERPOLATED || MODEL_ISO)
 #if ORDERED
 layout(std430, set = 0, binding = ORDER_BINDING) readonly buffer Order { uint order[]; };  // the frame's cells, back to front
 #endif

@@ -89,8 +89,7 @@ float hit_key(float t0, float best) {
 
 // The same for the segment [t0, t0 + l] of ray o + t·d through tet `tet`.
 float first_crossing(uint tet, vec3 o, vec3 d, float t0, float l, out vec3 material) {
-    vec4 lin = linear[tet];
-    float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
-    return first_crossing_of(s_f, s_f + dot(lin.xyz, d) * l, l, material);
+    vec2 s = scalar_ends(tet, o, d, t0, l);
+    return first_crossing_of(s.x, s.y, l, material);
 }
 #endif
