@@ -491,8 +491,11 @@ fn frames(
                     dirty = true;
                 }
                 Change::Retune(r) => {
+                    let t = Instant::now();
                     status = match path.retune(scene, prep_now, &r)? {
-                        Some(what) => format!("rebuilt {what}"),
+                        Some(what) => {
+                            format!("rebuilt {what}, {:.0} ms", t.elapsed().as_secs_f64() * 1e3)
+                        }
                         None => {
                             path = render::build(session, scene, prep_now)?;
                             "rebuilt the path".into()

@@ -488,7 +488,6 @@ impl RenderPath for LegacyRenderer<'_> {
         prep: &Prepared,
         change: &Retune,
     ) -> Result<Option<String>> {
-        let t = Instant::now();
         let what = match change {
             Retune::Sort(sort) => super::sort::retune_sort(&mut self.ordering, *sort)?,
             Retune::MinTexture(n) => {
@@ -505,10 +504,7 @@ impl RenderPath for LegacyRenderer<'_> {
             }
             Retune::Isovalues => "nothing (the model draws no isosurface)".into(),
         };
-        Ok(Some(format!(
-            "{what}, {:.0} ms",
-            t.elapsed().as_secs_f64() * 1e3
-        )))
+        Ok(Some(what))
     }
 
     /// Draws the same vertices and triangles with a pass-through shader and no

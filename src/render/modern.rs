@@ -827,7 +827,6 @@ impl RenderPath for ModernRenderer<'_> {
         prep: &Prepared,
         change: &Retune,
     ) -> Result<Option<String>> {
-        let t = Instant::now();
         let what = match change {
             Retune::Sort(sort) => super::sort::retune_sort(&mut self.ordering, *sort)?,
             Retune::MinTexture(_) => "nothing (the modern path has no minimum texture)".into(),
@@ -840,10 +839,7 @@ impl RenderPath for ModernRenderer<'_> {
                 "the constants block (no pipeline, no table)".into()
             }
         };
-        Ok(Some(format!(
-            "{what}, {:.0} ms",
-            t.elapsed().as_secs_f64() * 1e3
-        )))
+        Ok(Some(what))
     }
 
     fn stats(&self) -> PathStats {
