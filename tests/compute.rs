@@ -183,9 +183,7 @@ fn what_the_compute_path_cannot_do_is_said() {
             "8x8",
         ];
         a.extend(args.iter());
-        let r = run(&a);
-        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
-        assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
+        assert_refused(&run(&a), says, &format!("{args:?}"));
     }
 }
 
@@ -257,6 +255,5 @@ fn planes_in_several_chunks_draw_the_same_image() {
         ],
         &[("CELLPROJ_PLANES_CHUNK", "1000")],
     );
-    assert_eq!(r.code, 2, "{}", r.stderr);
-    assert!(r.stderr.contains("maxStorageBufferRange"), "{}", r.stderr);
+    assert_refused(&r, "maxStorageBufferRange", "iso in chunks");
 }

@@ -269,9 +269,7 @@ fn bad_iso_input_is_refused_or_noted() {
         a.extend(&lights);
         assert_eq!(run(&a).code, 0, "{path}: emission ignores the lights");
         a.extend(["--model", "iso", "--iso", "3"]);
-        let r = run(&a);
-        assert_eq!(r.code, 2, "{path}: {}", r.stderr);
-        assert!(r.stderr.contains("at most 16 lights"), "{}", r.stderr);
+        assert_refused(&run(&a), "at most 16 lights", path);
     }
     for (args, needle) in [
         (vec!["--model", "iso"], "needs isovalues"),
@@ -288,9 +286,7 @@ fn bad_iso_input_is_refused_or_noted() {
     ] {
         let mut a = vec!["render", "--synthetic", "cube:3", "--size", "8x8"];
         a.extend(args);
-        let r = run(&a);
-        assert_eq!(r.code, 2, "{a:?}: {}", r.stderr);
-        assert!(r.stderr.contains(needle), "{a:?}: {}", r.stderr);
+        assert_refused(&run(&a), needle, &format!("{a:?}"));
     }
 }
 

@@ -277,9 +277,7 @@ fn an_unknown_segment_source_is_refused() {
             "expected legacy-f32, legacy-i16, modern, modern-gathered",
         ),
     ] {
-        let r = run(&args);
-        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
-        assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
+        assert_refused(&run(&args), says, &format!("{args:?}"));
     }
 }
 

@@ -437,13 +437,11 @@ fn without_a_display_the_viewer_says_so() {
         &["view", "--synthetic", "cube:2", "--frames", "1"],
         &[("DISPLAY", ":9999")],
     );
-    assert_eq!(r.code, 2, "{}", r.stderr);
-    assert!(r.stderr.contains("no display"), "{}", r.stderr);
+    assert_refused(&r, "no display", "DISPLAY=:9999");
     // --screenshot needs --frames.
     let r = run_env(
         &["view", "--synthetic", "cube:2", "--screenshot", "x.png"],
         &[("DISPLAY", ":9999")],
     );
-    assert_eq!(r.code, 2, "{}", r.stderr);
-    assert!(r.stderr.contains("--frames"), "{}", r.stderr);
+    assert_refused(&r, "--frames", "--screenshot without --frames");
 }

@@ -299,9 +299,7 @@ fn bad_sort_and_depth_cue_flags_exit_2() {
             "8x8",
         ];
         a.extend(args.iter());
-        let r = run(&a);
-        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
-        assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
+        assert_refused(&run(&a), says, &format!("{args:?}"));
     }
     // A model that needs no order says the sort is ignored.
     let out = render(SceneSettings {
@@ -352,6 +350,5 @@ fn the_device_centroid_sort_draws_the_cpu_order() {
         "--sort-device",
         "gpu",
     ]);
-    assert_eq!(r.code, 2, "{}", r.stderr);
-    assert!(r.stderr.contains("only the centroid sort"), "{}", r.stderr);
+    assert_refused(&r, "only the centroid sort", "mpvo on the device");
 }

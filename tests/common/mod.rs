@@ -39,6 +39,12 @@ pub fn run_env(args: &[&str], env: &[(&str, &str)]) -> Run {
     }
 }
 
+/// Asserts that `run` was refused as bad input: exit 2, its message saying `says`.
+pub fn assert_refused(r: &Run, says: &str, what: &str) {
+    assert_eq!(r.code, 2, "{what}: {}", r.stderr);
+    assert!(r.stderr.contains(says), "{what}: {}", r.stderr);
+}
+
 pub fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().expect("tempdir")
 }
