@@ -41,6 +41,13 @@ pub fn coord_map(lo: f64, range: f64, n: u32) -> CoordMap {
     }
 }
 
+/// The scalar at texel `i` of the `n` along a table axis over `range` (the
+/// ends at the first and last texel centres).
+fn scalar_at(range: [f64; 2], n: u32) -> impl Fn(u32) -> f64 + Copy + Send + Sync {
+    let s_range = span(range);
+    move |i| range[0] + i as f64 / (n - 1) as f64 * s_range
+}
+
 /// A usable scalar span: a constant field gets span 1 so coordinates stay finite.
 pub fn span(range: [f64; 2]) -> f64 {
     let r = range[1] - range[0];
@@ -91,11 +98,11 @@ impl Table {
         let dims = Self::dims_for(model)?;
         let n = n.max(2);
         let nl = if dims == 3 { n } else { 0 };
-        let s_range = span(range);
-        let s_at = |i: u32| range[0] + i as f64 / (n - 1) as f64 * s_range;
         if model == Model::Volume {
             return Some(Self::volume(tf, density, range, l_max, n, limit, cue));
         }
+        let s_range = span(range);
+        let s_at = scalar_at(range, n);
         let texel = |i: u32, j: u32, kz: u32| -> [f64; 4] {
             let (sf, sb) = (s_at(i), s_at(j));
             match model {
@@ -151,7 +158,7 @@ impl Table {
         cue: f64,
     ) -> Table {
         let s_range = span(range);
-        let s_at = |i: u32| range[0] + i as f64 / (n - 1) as f64 * s_range;
+        let s_at = scalar_at(range, n);
         let dl = l_max / (n - 1) as f64;
         let columns: Vec<Vec<[f64; 4]>> = (0..n * n)
             .into_par_iter()
@@ -213,7 +220,7 @@ impl Table {
         let s_range = span(range);
         let texel = s_range / (n - 1) as f64;
         let widen = thicken.max(0.0) * texel;
-        let s_at = |i: u32| range[0] + i as f64 / (n - 1) as f64 * s_range;
+        let s_at = scalar_at(range, n);
         let values: Vec<f32> = (0..n)
             .into_par_iter()
             .flat_map_iter(|j| (0..n).map(move |i| (i, j)))
