@@ -9,7 +9,7 @@ layout(push_constant) uniform Push {
     vec4 w_far;     // xyz: w (the camera looks along -w); w: far-plane depth
     vec4 coords;    // scalar -> table coordinate (a, b); length -> table coordinate (a, b)
     vec4 misc;      // x: output scale; y: density k; z, w: image width, height
-    vec4 cue;       // x: depth cue C (contributions weighted by exp(-C z)); y: the first cell of the planes binding (uint bits)
+    vec4 cue;       // x: depth cue C (contributions weighted by exp(-C z)); y: the first cell of the planes binding (uint bits); z: the image's width plus height (world units; per unit of view depth for perspective)
 #if COMPUTE
     vec4 compute;   // x: cells (uint bits); y: the largest footprint drawn in compute (uint bits); z: fixed-point scale
 #endif

@@ -25,7 +25,7 @@ float image_extent(float depth) {
 #else
     float at = 1.0;
 #endif
-    return at * (length(across_of(vec2(2.0, 0.0))) + length(across_of(vec2(0.0, 2.0))));
+    return at * pc.cue.z;
 }
 
 // The ray of GUIDE.md §3 through framebuffer position `frag` (a pixel centre,

@@ -110,7 +110,9 @@ pub(super) struct Push {
     coords: [f32; 4],
     /// x: output scale; y: density; z, w: image width and height.
     pub(super) misc: [f32; 4],
-    /// x: the depth cue C; y: the first cell of the planes binding (u32 bits).
+    /// x: the depth cue C; y: the first cell of the planes binding (u32 bits);
+    /// z: the image's extent (width plus height, world units; per unit of view
+    /// depth for perspective).
     pub(super) cue: [f32; 4],
 }
 
@@ -553,7 +555,9 @@ impl<'g> ModernRenderer<'g> {
             ],
             coords: f32x4(self.coords),
             misc: f32x4([self.scales.out_scale(), self.density, w as f64, h as f64]),
-            cue: f32x4([self.depth_cue, 0.0, 0.0, 0.0]),
+            // z: the image's width plus height in world units (orthographic) or
+            // per unit of view depth (perspective): image_extent in GLSL.
+            cue: f32x4([self.depth_cue, 0.0, 2.0 / sx + 2.0 / sy, 0.0]),
         };
         (push, near)
     }
