@@ -161,6 +161,20 @@ fn a_non_convex_mesh_is_sorted_right_and_unsorted_wrong() {
 }
 
 #[test]
+fn cells_across_the_heat_sinks_gaps_are_ordered_far_to_near() {
+    // From these views a ray crosses several fins: the face order leaves the
+    // fins unordered, and only the depth slabs of the ready queue put the far
+    // fins first (one slab, a plain stack, leaves thousands of wrong pixels).
+    for view in [[30.0, 20.0], [135.0, 0.0]] {
+        let reference = render(volume("heatsink:16", "reference", view, None));
+        let mpvo = render(volume("heatsink:16", "modern", view, Some("mpvo")));
+        let e = rel_rmse(&mpvo.image, &reference.image);
+        eprintln!("heatsink:16 {view:?}: mpvo {e:.2e}");
+        assert!(e < 2e-3, "{view:?}: mpvo rel RMSE {e}");
+    }
+}
+
+#[test]
 fn two_components_one_behind_the_other() {
     let d = tmp();
     // Two cubes on the z axis with a gap of one between them.

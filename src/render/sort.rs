@@ -9,9 +9,10 @@
 //!   that graph (Kahn's algorithm) is an exact visibility order for a convex
 //!   mesh without cycles. On a non-convex mesh cells that no chain of faces
 //!   relates (across a gap, or two components) are left unordered by the graph;
-//!   here the cells ready to go are taken far to near by centroid depth (a
-//!   priority queue instead of Williams' FIFO), which orders them as the
-//!   centroid sort would while keeping every face constraint. A cycle (possible
+//!   here the cells ready to go are taken far to near by centroid depth, in
+//!   `MPVO_SLABS` slabs of the depth range and last in, first out within one (a
+//!   bucket queue instead of Williams' FIFO), which orders them as the centroid
+//!   sort would, to within a slab, while keeping every face constraint. A cycle (possible
 //!   on non-convex or degenerate meshes) stalls the queue: the farthest cell not
 //!   yet drawn is then drawn anyway, counted, and the sort goes on — it never
 //!   loops and never drops a cell.
@@ -24,7 +25,7 @@ use crate::camera::View;
 use crate::mesh::{tet_planes, TetMesh, BOUNDARY, FACE_VERTS};
 use glam::DVec3;
 use rayon::prelude::*;
-use std::collections::{BTreeMap, BinaryHeap};
+use std::collections::BTreeMap;
 
 /// Whether the mesh's boundary is convex, and if not, why (the default sort
 /// and the report's note depend on it).
@@ -168,7 +169,7 @@ impl Sorter {
                 self.convexity.why
             ),
             (Sort::Mpvo, false) => format!(
-                "sort mpvo ({why}): the mesh is not convex ({}); cells the faces do not order are taken far to near by centroid, cycles broken at the farthest cell",
+                "sort mpvo ({why}): the mesh is not convex ({}); cells the faces do not order are taken far to near by centroid ({MPVO_SLABS} depth slabs), cycles broken at the farthest cell",
                 self.convexity.why
             ),
             (Sort::Centroid, _) => format!(
@@ -286,7 +287,7 @@ impl Sorter {
             })
         } else {
             let depths = self.depths(view);
-            graph_order(&masks, &self.neighbors, FarthestFirst::new(&depths), || {
+            graph_order(&masks, &self.neighbors, FarSlabsFirst::new(&depths), || {
                 self.centroid_order(&depths)
             })
         }
@@ -490,28 +491,72 @@ pub trait Ready {
     fn pop(&mut self) -> Option<u32>;
 }
 
-/// Ready cells farthest first by centroid depth: the non-convex fix (cells no
-/// chain of faces orders come out far to near).
-pub struct FarthestFirst<'a> {
-    heap: BinaryHeap<(u32, u32)>,
+/// Slabs of the depth range the non-convex queue orders ready cells by. Within
+/// one slab the ready cells go last in, first out: a cell's front neighbours
+/// follow it while their vertex data is still cached, where a strict far-to-near
+/// queue jumps across the mesh at every cell (on Bluntfin the draw took up to
+/// 30% longer in that order, and the heap cost twice the sort). Measured against
+/// the reference (docs/volume.md): on the heat sink of boxes 4 slabs already
+/// leave no wrong pixel and 16 give the strict queue's image; on Bluntfin 256
+/// give its relative RMSE to within 5e-10 in four views.
+pub const MPVO_SLABS: usize = 256;
+
+/// Ready cells far to near by centroid depth, to within a slab of the depth
+/// range (`MPVO_SLABS`): the non-convex fix (cells no chain of faces orders come
+/// out far to near), as a bucket queue (O(1) a cell).
+pub struct FarSlabsFirst<'a> {
+    slabs: Vec<Vec<u32>>,
     depths: &'a [f32],
+    near: f32,
+    per_depth: f32,
+    /// The farthest slab that may hold a ready cell.
+    top: usize,
+    count: usize,
 }
 
-impl<'a> FarthestFirst<'a> {
-    pub fn new(depths: &'a [f32]) -> FarthestFirst<'a> {
-        FarthestFirst {
-            heap: BinaryHeap::new(),
+impl<'a> FarSlabsFirst<'a> {
+    pub fn new(depths: &'a [f32]) -> FarSlabsFirst<'a> {
+        let (near, far) = depths
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), &d| (a.min(d), b.max(d)));
+        let range = far - near;
+        FarSlabsFirst {
+            slabs: vec![Vec::new(); MPVO_SLABS],
             depths,
+            near,
+            per_depth: if range > 0.0 && range.is_finite() {
+                MPVO_SLABS as f32 / range
+            } else {
+                0.0
+            },
+            top: 0,
+            count: 0,
         }
     }
 }
 
-impl Ready for FarthestFirst<'_> {
+impl Ready for FarSlabsFirst<'_> {
     fn push(&mut self, t: u32) {
-        self.heap.push((sortable(self.depths[t as usize]), t));
+        // Larger depth = farther = a higher slab; NaN goes to the nearest.
+        let x = (self.depths[t as usize] - self.near) * self.per_depth;
+        let slab = (x.max(0.0) as usize).min(MPVO_SLABS - 1);
+        self.slabs[slab].push(t);
+        self.top = if self.count == 0 {
+            slab
+        } else {
+            self.top.max(slab)
+        };
+        self.count += 1;
     }
     fn pop(&mut self) -> Option<u32> {
-        self.heap.pop().map(|(_, t)| t)
+        if self.count == 0 {
+            return None;
+        }
+        while self.slabs[self.top].is_empty() {
+            self.top -= 1;
+        }
+        self.count -= 1;
+        self.slabs[self.top].pop()
     }
 }
 
@@ -701,6 +746,28 @@ mod tests {
     }
 
     #[test]
+    fn ready_cells_come_far_slabs_first_and_last_in_within_a_slab() {
+        // Depths over [0, 256): one slab per unit. Cells 0 and 1 share the
+        // far slab, 2 and 3 a near one; 4 is NaN (the nearest slab, no panic).
+        let depths = [255.2f32, 255.9, 3.5, 3.1, f32::NAN, 0.0];
+        let mut q = FarSlabsFirst::new(&depths);
+        for t in [2, 0, 4, 3, 1] {
+            q.push(t);
+        }
+        assert_eq!(q.pop(), Some(1), "the far slab, last in");
+        assert_eq!(q.pop(), Some(0));
+        // A cell pushed farther than the slab being drained goes next.
+        q.push(5);
+        q.push(0);
+        assert_eq!(q.pop(), Some(0));
+        assert_eq!(q.pop(), Some(3), "then the near slab, last in first");
+        assert_eq!(q.pop(), Some(2));
+        assert_eq!(q.pop(), Some(5));
+        assert_eq!(q.pop(), Some(4));
+        assert_eq!(q.pop(), None);
+    }
+
+    #[test]
     fn a_cycle_is_broken_at_the_farthest_cell_and_nothing_is_lost() {
         // Three cells in a ring, each behind the next (0 behind 1 behind 2
         // behind 0), and a fourth behind cell 0: no topological order exists.
@@ -724,7 +791,7 @@ mod tests {
                     vec![3, 0, 1, 2]
                 })
             } else {
-                graph_order(&masks, &neighbors, FarthestFirst::new(&depths), || {
+                graph_order(&masks, &neighbors, FarSlabsFirst::new(&depths), || {
                     vec![3, 0, 1, 2]
                 })
             };
