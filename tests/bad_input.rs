@@ -299,3 +299,42 @@ fn missing_file_and_bad_flags() {
     let r = run(&["info", "--bogus-flag"]);
     assert_eq!(r.code, 2);
 }
+
+#[test]
+fn an_output_named_for_the_other_kind_is_refused() {
+    let d = tmp();
+    let npy = d.path().join("image.npy");
+    let png = d.path().join("values.png");
+    let base = [
+        "render",
+        "--synthetic",
+        "cube:2",
+        "--size",
+        "8x8",
+        "--path",
+        "reference",
+    ];
+    let with = |flag: &str, p: &Path| {
+        let mut a: Vec<&str> = base.to_vec();
+        a.extend([flag, p.to_str().unwrap()]);
+        run(&a)
+    };
+    assert_refused(&with("--out", &npy), "--out writes a PNG", "--out x.npy");
+    assert_refused(
+        &with("--raw", &png),
+        "--raw writes linear values",
+        "--raw x.png",
+    );
+    assert!(!npy.exists() && !png.exists(), "nothing is written");
+    // The right kinds still write.
+    let mut a: Vec<&str> = base.to_vec();
+    a.extend([
+        "--out",
+        png.to_str().unwrap(),
+        "--raw",
+        npy.to_str().unwrap(),
+    ]);
+    let r = run(&a);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(npy.exists() && png.exists());
+}
