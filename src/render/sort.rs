@@ -494,11 +494,12 @@ pub trait Ready {
 /// Slabs of the depth range the non-convex queue orders ready cells by. Within
 /// one slab the ready cells go last in, first out: a cell's front neighbours
 /// follow it while their vertex data is still cached, where a strict far-to-near
-/// queue jumps across the mesh at every cell (on Bluntfin the draw took up to
-/// 30% longer in that order, and the heap cost twice the sort). Measured against
-/// the reference (docs/volume.md): on the heat sink of boxes 4 slabs already
-/// leave no wrong pixel and 16 give the strict queue's image; on Bluntfin 256
-/// give its relative RMSE to within 5e-10 in four views.
+/// queue jumps across the mesh at every cell (on Bluntfin its sorted draw took
+/// up to 30% longer, and its heap made the sort ~27 ms against ~16). Measured
+/// against the reference (docs/volume.md): on the heat sink of boxes one slab
+/// (a plain stack) leaves thousands of wrong pixels, 2 slabs none, and 16 give
+/// the strict queue's image; on Bluntfin 256 give its relative RMSE to within
+/// 5e-10 in four views.
 pub const MPVO_SLABS: usize = 256;
 
 /// Ready cells far to near by centroid depth, to within a slab of the depth
