@@ -8,12 +8,14 @@
 // atomics: sums for thickness, emission and optical depth, an atomic max for
 // MIP, a 64-bit atomic min of (depth, tet) for isosurfaces. A tet whose
 // footprint exceeds the limit is appended to a list the modern raster pass
-// draws in the same frame (HYBRID). RESOLVE: the per-pixel pass after it, from
-// the accumulated words to RGBA values.
+// draws in the same frame (HYBRID), or that LARGE_TETS, a pass of a work group
+// per listed tet, shares among its invocations. RESOLVE: the per-pixel pass
+// after it, from the accumulated words to RGBA values.
 //
 // Variants (#define): MODEL_*, PERSPECTIVE, CLIP, DEPTH_CUE, INTEGRATION_ANALYTIC,
 // FLOAT_ATOMICS (else fixed-point: deterministic), PACKED_ATOMICS (fixed-point
-// words added in pairs by 64-bit atomics), HYBRID, RESOLVE, CLEAR; binding
+// words added in pairs by 64-bit atomics), HYBRID, LARGE_TETS (LARGE_GROUP
+// invocations a group), RESOLVE, CLEAR; binding
 // numbers TABLE_BINDING, ACC_BINDING, ACCF_BINDING, ACCP_BINDING, LIST_BINDING,
 // OUT_BINDING.
 
@@ -28,7 +30,13 @@
 #include "modern_common.glsl"
 #include "modern_segment.glsl"
 
+#if LARGE_TETS
+// A work group per large tet, a subgroup wide (the device's, queried once): its
+// invocations share the tet's pixels instead of one looping over them all.
+layout(local_size_x = LARGE_GROUP) in;
+#else
 layout(local_size_x = 64) in;
+#endif
 
 #if !MODEL_THICKNESS && !MODEL_ISO && !INTEGRATION_ANALYTIC
 layout(set = 0, binding = TABLE_BINDING) uniform sampler2D preintegration_table;  // emission's (absorption: its alpha)
@@ -49,9 +57,10 @@ layout(std430, set = 0, binding = ACCP_BINDING) buffer AccP { uint64_t accp[]; }
 layout(std430, set = 0, binding = LIST_BINDING) buffer List {
     uint raster_cells;
     uint pixels;       // footprint pixels visited in compute (the pass's work)
-    uint pad0;
+    uint large_pixels; // box pixels the large-tet pass visited (LARGE_TETS)
     uint pad1;
     uvec4 draw_args;   // VkDrawIndirectCommand: vertexCount, instanceCount, firstVertex, firstInstance
+    uvec4 group_args;  // VkDispatchIndirectCommand (x, y, z) of the large-tet pass: a work group per listed tet, at most 65535
     uint ids[];
 };
 layout(std430, set = 0, binding = OUT_BINDING) buffer Out { vec4 out_px[]; };
@@ -160,6 +169,172 @@ vec4 project(vec3 world) {
 }
 #endif
 
+#if !RESOLVE && !CLEAR
+// The footprint of tet `tet` in the image: its projected vertices (pixels), their
+// bounds, and the box of pixel centres inside them, clipped to the image.
+struct Footprint {
+    vec2 corner[4];
+    vec2 lo;
+    vec2 hi;
+    ivec2 i0;
+    ivec2 i1;
+    bool whole;    // a vertex at or before the near plane: the whole image (clipped, never more)
+    bool far_out;  // beyond the raster pass's interpolation guard
+};
+
+// False when no pixel centre lies in the box.
+bool footprint_of(uint tet, out Footprint fp) {
+    uvec4 idx = tets[tet];
+    vec2 size = pc.misc.zw;
+    fp.lo = vec2(3.0e38);
+    fp.hi = vec2(-3.0e38);
+    fp.whole = false;
+    fp.far_out = false;
+    for (int k = 0; k < 4; k++) {
+        vec4 c = project(points[idx[k]].xyz);
+#if PERSPECTIVE
+        if (c.z <= pc.eye_near.w) fp.whole = true;
+#endif
+#if HYBRID
+        if (any(greaterThan(abs(c.xy / c.w), vec2(INTERPOLATION_GUARD_NDC)))) fp.far_out = true;
+#endif
+        vec2 px = (c.xy / c.w * 0.5 + 0.5) * size;
+        fp.corner[k] = px;
+        fp.lo = min(fp.lo, px);
+        fp.hi = max(fp.hi, px);
+    }
+    // Pixel centres (i + 0.5) inside the bounds, with a margin for rounding.
+    fp.i0 = fp.whole ? ivec2(0) : ivec2(ceil(fp.lo - 0.5 - 1e-3));
+    fp.i1 = fp.whole ? ivec2(size) - 1 : ivec2(floor(fp.hi - 0.5 + 1e-3));
+    fp.i0 = max(fp.i0, ivec2(0));
+    fp.i1 = min(fp.i1, ivec2(size) - 1);
+    return fp.i1.x >= fp.i0.x && fp.i1.y >= fp.i0.y;
+}
+
+// Row y's pixel centres inside the footprint, [x0, x1]: the projected tet is
+// the convex hull of its projected vertices, and the hull meets the row's
+// centre line between the crossings of the six edges (with the box's margin
+// for rounding; the exact segment still decides). False when none.
+bool row_span(Footprint fp, int y, out int x0, out int x1) {
+    x0 = fp.i0.x;
+    x1 = fp.i1.x;
+    if (fp.whole) return true;
+    // A centre line within the margin beyond the hull is taken at its extreme vertex.
+    float yc = clamp(float(y) + 0.5, fp.lo.y, fp.hi.y);
+    float xa = 3.0e38;
+    float xb = -3.0e38;
+    for (int e = 0; e < 6; e++) {
+        vec2 a = fp.corner[e < 3 ? 0 : (e < 5 ? 1 : 2)];
+        vec2 b = fp.corner[e < 3 ? e + 1 : (e < 5 ? e - 1 : 3)];
+        if ((a.y - yc) * (b.y - yc) > 0.0) continue;  // the edge misses the line
+        float u = a.y == b.y ? 0.0 : clamp((yc - a.y) / (b.y - a.y), 0.0, 1.0);
+        float x = a.x + u * (b.x - a.x);
+        xa = min(xa, a.y == b.y ? min(a.x, b.x) : x);
+        xb = max(xb, a.y == b.y ? max(a.x, b.x) : x);
+    }
+    if (xa > xb) return false;  // unreachable: some vertex lies on the clamped line
+    x0 = max(x0, int(ceil(xa - 0.5 - 1e-3)));
+    x1 = min(x1, int(floor(xb - 0.5 + 1e-3)));
+    return x1 >= x0;
+}
+
+// Eq. 3's terms over a footprint (modern_segment.glsl: face_terms), affine in
+// the pixel: evaluated at the box's first pixel centre and stepped per pixel,
+// for rays x = v0 + r + s·D — the modern path's interpolated terms, here exact
+// at every pixel (no rasterizer, no clipping) — and the scalar along the ray.
+struct Terms {
+    vec4 num0, den0, numx, denx, numy, deny;
+    vec3 D0, ax, ay;
+    float t_at_r;
+    float eps;
+    uint elsewhere;
+    float S0;   // s(v0 + r) at the box's first centre
+    vec2 Sxy;   // its steps
+    float G0;   // g·D
+    vec2 Gxy;   // its steps
+};
+
+// `local`: the tet's index in the dispatch's chunk of planes.
+Terms terms_of(uint local, uint tet, ivec2 i0, ivec2 i1) {
+    Terms T;
+    vec2 size = pc.misc.zw;
+    // The tet's planes and field, read once for all its pixels.
+    uint base = local * 4u;
+    vec4 P0 = planes[base];
+    vec4 P1 = planes[base + 1u];
+    vec4 P2 = planes[base + 2u];
+    vec4 P3 = planes[base + 3u];
+#if MODEL_THICKNESS
+    vec4 lin = vec4(0.0);
+#else
+    vec4 lin = linear[tet];
+#endif
+    vec3 v0 = vec3(P1.w, P2.w, P3.w);
+    vec3 A0 = across_of(ndc_of(vec2(i0) + 0.5));
+    T.ax = across_of(vec2(2.0 / size.x, 0.0));   // one pixel right
+    T.ay = across_of(vec2(0.0, -2.0 / size.y));  // one pixel down
+#if PERSPECTIVE
+    // D at unit view depth, so s is the view depth; r at v0's depth.
+    T.t_at_r = dot(pc.eye_near.xyz - v0, pc.w_far.xyz);
+    T.D0 = A0 - pc.w_far.xyz;
+    vec3 r0 = (pc.eye_near.xyz - v0) + T.t_at_r * T.D0;
+    vec3 rx = T.t_at_r * T.ax;
+    vec3 ry = T.t_at_r * T.ay;
+#else
+    // r the ray's point nearest v0.
+    T.D0 = -pc.w_far.xyz;
+    vec3 ev = pc.eye_near.xyz - v0;
+    vec3 r0 = ev - dot(ev, T.D0) * T.D0 + A0;
+    vec3 rx = T.ax;
+    vec3 ry = T.ay;
+    T.t_at_r = dot(v0 - pc.eye_near.xyz, T.D0);
+#endif
+    face_terms(P0, P1, P2, P3, r0, T.D0, T.num0, T.den0);
+    face_terms(vec4(P0.xyz, 0.0), P1, P2, P3, rx, T.ax, T.numx, T.denx);
+    face_terms(vec4(P0.xyz, 0.0), P1, P2, P3, ry, T.ay, T.numy, T.deny);
+    T.elsewhere = elsewhere_mask(P0, P1, P2, P3);
+    vec2 extent = vec2(i1 - i0);
+    T.eps = 2.0e-6 * (abs(P0.w) + length(r0) + extent.x * length(rx) + extent.y * length(ry))
+        + 1.0e-6 * image_extent(T.t_at_r);
+    // The scalar along the ray: s(v0 + r + s·D) = lin·(v0 + r) + lin.w + s·(lin·D).
+    T.S0 = dot(lin.xyz, v0 + r0) + lin.w;
+    T.Sxy = vec2(dot(lin.xyz, rx), dot(lin.xyz, ry));
+    T.G0 = dot(lin.xyz, T.D0);
+    T.Gxy = vec2(dot(lin.xyz, T.ax), dot(lin.xyz, T.ay));
+    return T;
+}
+
+// Pixel (x, y) of the footprint whose box starts at i0: its exact segment
+// through the tet, accumulated.
+void shade_pixel(Terms T, uint tet, ivec2 i0, int x, int y) {
+    vec2 f = vec2(x - i0.x, y - i0.y);
+    vec4 num = T.num0 + f.x * T.numx + f.y * T.numy;
+#if PERSPECTIVE
+    vec4 den = T.den0 + f.x * T.denx + f.y * T.deny;
+    float dlen = length(T.D0 + f.x * T.ax + f.y * T.ay);  // |D|: t = s·|D|
+    float G = T.G0 + dot(f, T.Gxy);
+#else
+    vec4 den = T.den0;
+    float dlen = 1.0;
+    float G = T.G0;
+#endif
+    float s0, s1;
+    if (!segment_of_terms(num, den, -T.t_at_r, 1.0e-5 * dlen, T.eps, T.elsewhere, s0, s1)) return;
+    float t0 = (s0 + T.t_at_r) * dlen;
+    float t1 = (s1 + T.t_at_r) * dlen;
+#if CLIP
+    vec3 o, d;
+    pixel_ray(vec2(float(x) + 0.5, float(y) + 0.5), o, d);
+    clip_segment(o, d, t0, t1);
+    if (!(t1 > t0)) return;
+    s0 = t0 / dlen - T.t_at_r;
+#endif
+    float l = t1 - t0;
+    float s_f = T.S0 + dot(f, T.Sxy) + G * s0;
+    accumulate(uint(y) * width() + uint(x), tet, t0, l, s_f, s_f + G * (l / dlen));
+}
+#endif
+
 void main() {
 #if CLEAR
     // Before a frame: the accumulation words (iso: +∞ depth), the list empty.
@@ -167,7 +342,9 @@ void main() {
     if (i == 0u) {
         raster_cells = 0u;
         pixels = 0u;
+        large_pixels = 0u;
         draw_args = uvec4(0u, 1u, 0u, 0u);
+        group_args = uvec4(0u, 1u, 1u, 0u);
     }
     if (i < width() * height()) {
 #if MODEL_ISO
@@ -220,152 +397,53 @@ void main() {
     out_px[p] = v;
 #endif
 #endif
+#elif LARGE_TETS
+    // The tets the per-tet pass listed (footprints over the limit): a work
+    // group each, row by row, its invocations taking the row's pixels inside
+    // the hull in turn. Groups beyond 65535 take every 65535th tet.
+    int lane = int(gl_LocalInvocationID.x);
+    int lanes = int(gl_WorkGroupSize.x);
+    for (uint k = gl_WorkGroupID.x; k < raster_cells; k += gl_NumWorkGroups.x) {
+        uint tet = ids[k];
+        Footprint fp;
+        if (!footprint_of(tet, fp)) continue;
+        Terms T = terms_of(tet, tet, fp.i0, fp.i1);
+        uint visited = 0u;
+        for (int y = fp.i0.y; y <= fp.i1.y; y++) {
+            int x0, x1;
+            if (!row_span(fp, y, x0, x1)) continue;
+            visited += uint(x1 - x0 + 1);
+            for (int x = x0 + lane; x <= x1; x += lanes) shade_pixel(T, tet, fp.i0, x, y);
+        }
+        if (lane == 0) atomicAdd(large_pixels, visited);
+    }
 #else
     // The dispatch covers one chunk of cells (their planes in the binding), from
     // the first one named in pc.cue.y.
     uint local = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
     if (local >= cells()) return;
     uint tet = local + floatBitsToUint(pc.cue.y);
-    uvec4 idx = tets[tet];
-    vec2 size = pc.misc.zw;
-    vec2 lo = vec2(3.0e38);
-    vec2 hi = vec2(-3.0e38);
-    bool whole = false;
-    bool far_out = false;  // beyond the raster pass's interpolation guard
-    vec2 corner[4];        // the projected vertices, in pixels
-    for (int k = 0; k < 4; k++) {
-        vec4 c = project(points[idx[k]].xyz);
-        // A vertex at or before the near plane: the footprint is unbounded, so
-        // the whole image (clipped, never more).
-#if PERSPECTIVE
-        if (c.z <= pc.eye_near.w) whole = true;
-#endif
-#if HYBRID
-        if (any(greaterThan(abs(c.xy / c.w), vec2(INTERPOLATION_GUARD_NDC)))) far_out = true;
-#endif
-        vec2 px = (c.xy / c.w * 0.5 + 0.5) * size;
-        corner[k] = px;
-        lo = min(lo, px);
-        hi = max(hi, px);
-    }
-    // Pixel centres (i + 0.5) inside the bounds, with a margin for rounding.
-    ivec2 i0 = whole ? ivec2(0) : ivec2(ceil(lo - 0.5 - 1e-3));
-    ivec2 i1 = whole ? ivec2(size) - 1 : ivec2(floor(hi - 0.5 + 1e-3));
-    i0 = max(i0, ivec2(0));
-    i1 = min(i1, ivec2(size) - 1);
-    if (i1.x < i0.x || i1.y < i0.y) return;
+    Footprint fp;
+    if (!footprint_of(tet, fp)) return;
+    ivec2 i0 = fp.i0;
+    ivec2 i1 = fp.i1;
     uint area = uint(i1.x - i0.x + 1) * uint(i1.y - i0.y + 1);
 #if HYBRID
-    if (!whole && !far_out && area > max_px()) {
+    if (!fp.whole && !fp.far_out && area > max_px()) {
         uint slot = atomicAdd(raster_cells, 1u);
         ids[slot] = tet;
         atomicAdd(draw_args.x, 8u);
+        atomicMax(group_args.x, min(slot + 1u, 65535u));
         return;
     }
 #endif
-    // The tet's planes and field, read once for all its pixels.
-    uint base = local * 4u;
-    vec4 P0 = planes[base];
-    vec4 P1 = planes[base + 1u];
-    vec4 P2 = planes[base + 2u];
-    vec4 P3 = planes[base + 3u];
-#if MODEL_THICKNESS
-    vec4 lin = vec4(0.0);
-#else
-    vec4 lin = linear[tet];
-#endif
-    // Eq. 3's terms over the footprint (modern_segment.glsl: face_terms), affine
-    // in the pixel: evaluated at the box's first pixel centre and stepped per
-    // pixel, for rays x = v0 + r + s·D — the modern path's interpolated terms,
-    // here exact at every pixel (no rasterizer, no clipping).
-    vec3 v0 = vec3(P1.w, P2.w, P3.w);
-    vec3 A0 = across_of(ndc_of(vec2(i0) + 0.5));
-    vec3 ax = across_of(vec2(2.0 / size.x, 0.0));   // one pixel right
-    vec3 ay = across_of(vec2(0.0, -2.0 / size.y));  // one pixel down
-#if PERSPECTIVE
-    // D at unit view depth, so s is the view depth; r at v0's depth.
-    float t_at_r = dot(pc.eye_near.xyz - v0, pc.w_far.xyz);
-    vec3 D0 = A0 - pc.w_far.xyz;
-    vec3 r0 = (pc.eye_near.xyz - v0) + t_at_r * D0;
-    vec3 rx = t_at_r * ax;
-    vec3 ry = t_at_r * ay;
-#else
-    // r the ray's point nearest v0.
-    vec3 D0 = -pc.w_far.xyz;
-    vec3 ev = pc.eye_near.xyz - v0;
-    vec3 r0 = ev - dot(ev, D0) * D0 + A0;
-    vec3 rx = ax;
-    vec3 ry = ay;
-    float t_at_r = dot(v0 - pc.eye_near.xyz, D0);
-#endif
-    vec4 num0, den0, numx, denx, numy, deny;
-    face_terms(P0, P1, P2, P3, r0, D0, num0, den0);
-    face_terms(vec4(P0.xyz, 0.0), P1, P2, P3, rx, ax, numx, denx);
-    face_terms(vec4(P0.xyz, 0.0), P1, P2, P3, ry, ay, numy, deny);
-    uint elsewhere = elsewhere_mask(P0, P1, P2, P3);
-    vec2 extent = vec2(i1 - i0);
-    float eps = 2.0e-6 * (abs(P0.w) + length(r0) + extent.x * length(rx) + extent.y * length(ry))
-        + 1.0e-6 * image_extent(t_at_r);
-    // The scalar along the ray: s(v0 + r + s·D) = lin·(v0 + r) + lin.w + s·(lin·D).
-    float S0 = dot(lin.xyz, v0 + r0) + lin.w;
-    vec2 Sxy = vec2(dot(lin.xyz, rx), dot(lin.xyz, ry));
-    float G0 = dot(lin.xyz, D0);
-    vec2 Gxy = vec2(dot(lin.xyz, ax), dot(lin.xyz, ay));
+    Terms T = terms_of(local, tet, i0, i1);
     uint visited = 0u;
     for (int y = i0.y; y <= i1.y; y++) {
-        // The row's pixel centres inside the footprint: the projected tet is
-        // the convex hull of its projected vertices, and the hull meets the
-        // row's centre line between the crossings of the six edges (with the
-        // box's margin for rounding; the exact segment still decides).
-        int x0 = i0.x;
-        int x1 = i1.x;
-        if (!whole) {
-            // A centre line within the margin beyond the hull is taken at its
-            // extreme vertex.
-            float yc = clamp(float(y) + 0.5, lo.y, hi.y);
-            float xa = 3.0e38;
-            float xb = -3.0e38;
-            for (int e = 0; e < 6; e++) {
-                vec2 a = corner[e < 3 ? 0 : (e < 5 ? 1 : 2)];
-                vec2 b = corner[e < 3 ? e + 1 : (e < 5 ? e - 1 : 3)];
-                if ((a.y - yc) * (b.y - yc) > 0.0) continue;  // the edge misses the line
-                float u = a.y == b.y ? 0.0 : clamp((yc - a.y) / (b.y - a.y), 0.0, 1.0);
-                float x = a.x + u * (b.x - a.x);
-                xa = min(xa, a.y == b.y ? min(a.x, b.x) : x);
-                xb = max(xb, a.y == b.y ? max(a.x, b.x) : x);
-            }
-            if (xa > xb) continue;  // unreachable: some vertex lies on the clamped line
-            x0 = max(x0, int(ceil(xa - 0.5 - 1e-3)));
-            x1 = min(x1, int(floor(xb - 0.5 + 1e-3)));
-        }
+        int x0, x1;
+        if (!row_span(fp, y, x0, x1)) continue;
         visited += uint(max(x1 - x0 + 1, 0));
-        for (int x = x0; x <= x1; x++) {
-            vec2 f = vec2(x - i0.x, y - i0.y);
-            vec4 num = num0 + f.x * numx + f.y * numy;
-#if PERSPECTIVE
-            vec4 den = den0 + f.x * denx + f.y * deny;
-            float dlen = length(D0 + f.x * ax + f.y * ay);  // |D|: t = s·|D|
-            float G = G0 + dot(f, Gxy);
-#else
-            vec4 den = den0;
-            float dlen = 1.0;
-            float G = G0;
-#endif
-            float s0, s1;
-            if (!segment_of_terms(num, den, -t_at_r, 1.0e-5 * dlen, eps, elsewhere, s0, s1)) continue;
-            float t0 = (s0 + t_at_r) * dlen;
-            float t1 = (s1 + t_at_r) * dlen;
-#if CLIP
-            vec3 o, d;
-            pixel_ray(vec2(float(x) + 0.5, float(y) + 0.5), o, d);
-            clip_segment(o, d, t0, t1);
-            if (!(t1 > t0)) continue;
-            s0 = t0 / dlen - t_at_r;
-#endif
-            float l = t1 - t0;
-            float s_f = S0 + dot(f, Sxy) + G * s0;
-            accumulate(uint(y) * width() + uint(x), tet, t0, l, s_f, s_f + G * (l / dlen));
-        }
+        for (int x = x0; x <= x1; x++) shade_pixel(T, tet, i0, x, y);
     }
     atomicAdd(pixels, visited);
 #endif

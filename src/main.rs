@@ -44,7 +44,8 @@ struct BenchArgs {
     #[arg(long)]
     scaling: bool,
     /// Paths: legacy-f32, legacy-i16, modern, modern-gathered (the fragment stage reads
-    /// the planes from memory), compute, compute-all (every tet in compute).
+    /// the planes from memory), compute, compute-all (every tet in compute, one
+    /// invocation each), compute-group (the large tets in compute work groups).
     #[arg(
         long,
         value_delimiter = ',',

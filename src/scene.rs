@@ -228,6 +228,11 @@ settings! {
     /// Compute path: tets covering more pixels than this go to the raster pass.
     #[arg(long)]
     compute_max_px: Option<u32>,
+    /// Compute path: where the tets over --compute-max-px go: raster (the modern
+    /// raster pass) or group (a compute work group each, its invocations sharing
+    /// the tet's pixels).
+    #[arg(long)]
+    large_tets: Option<String>,
     /// Reference: quadrature tolerance of the volume model.
     #[arg(long)]
     tolerance: Option<f64>,

@@ -38,22 +38,33 @@ fn rel_rmse(a: &cellproj::image::Image, b: &cellproj::image::Image) -> f64 {
 
 #[test]
 fn thickness_and_emission_are_the_chord_in_every_split() {
-    // max_px 1: every tet of more than one pixel rastered; 1<<28: all in compute.
-    for (max_px, acc) in [
-        (1 << 28, "fixed"),
-        (64, "fixed"),
-        (1, "fixed"),
-        (64, "float"),
+    // max_px 1: every tet of more than one pixel rastered (or, with the large
+    // tets in work groups, shared among a group's invocations); 1<<28: all in
+    // compute, one invocation a tet.
+    for (max_px, acc, large) in [
+        (1 << 28, "fixed", "raster"),
+        (64, "fixed", "raster"),
+        (1, "fixed", "raster"),
+        (64, "float", "raster"),
+        (1, "fixed", "group"),
+        (64, "float", "group"),
     ] {
+        let compute = |name: &str, model: &str, size, view, max_px, acc: &str| SceneSettings {
+            large_tets: Some(large.into()),
+            ..compute(name, model, size, view, max_px, acc)
+        };
         for view in [[30.0, 20.0], [0.0, 0.0]] {
             let out = render(compute("cube:4", "thickness", 64, view, max_px, acc));
             let cam = out.report.camera.unwrap();
             let truth = cube_thickness(&cam, 64, 64);
             let (_, max) = rel_errors(&out.image, &truth, 0.01);
-            assert!(max <= 1e-4, "{max_px} {acc} {view:?}: max rel error {max}");
+            assert!(
+                max <= 1e-4,
+                "{max_px} {acc} {large} {view:?}: max rel error {max}"
+            );
             // Every pixel once: no seam, no double count where rays run in faces.
             let wrong = wrong_pixels(&out.image, &truth, 1e-4, |_| true);
-            assert_eq!(wrong, 0, "{max_px} {acc} {view:?}");
+            assert_eq!(wrong, 0, "{max_px} {acc} {large} {view:?}");
         }
         // Emission of a constant TF (1, 1, 1, a) with density k: k·a·l in every channel.
         let out = render(SceneSettings {
@@ -69,7 +80,10 @@ fn thickness_and_emission_are_the_chord_in_every_split() {
             .map(|l| l * 2.0 * 0.5)
             .collect();
         let (_, max) = rel_errors(&out.image, &truth, 0.01);
-        assert!(max <= 1e-4, "emission {max_px} {acc}: max rel error {max}");
+        assert!(
+            max <= 1e-4,
+            "emission {max_px} {acc} {large}: max rel error {max}"
+        );
     }
 }
 
@@ -90,28 +104,32 @@ fn perspective_inside_and_clipped_match_the_reference() {
         let e = rel_rmse(&out.image, &reference.image);
         assert!(e < 1e-4, "{clip:?}: rel RMSE {e}");
     }
-    // Perspective from outside, the hybrid split.
-    let p = |path: &str| SceneSettings {
+    // Perspective from outside, the hybrid split: the large tets rastered or
+    // in work groups.
+    let p = |path: &str, large: &str| SceneSettings {
         eye: Some([2.1, 1.7, 2.6]),
         target: Some([0.5, 0.45, 0.55]),
         up: Some([0.0, 1.0, 0.0]),
         fov: Some(40.0),
         view: None,
         compute_max_px: Some(16),
+        large_tets: Some(large.into()),
         ..synth("cube:4", path, "thickness", 64, [0.0, 0.0])
     };
-    let reference = render(p("reference"));
-    let out = render(p("compute"));
-    let e = rel_rmse(&out.image, &reference.image);
-    assert!(e < 1e-4, "perspective: rel RMSE {e}");
-    assert!(
-        out.report
-            .notes
-            .iter()
-            .any(|n| n.starts_with("compute ") && n.contains("raster")),
-        "{:?}",
-        out.report.notes
-    );
+    let reference = render(p("reference", "raster"));
+    for (large, says) in [("raster", "raster"), ("group", "large tets")] {
+        let out = render(p("compute", large));
+        let e = rel_rmse(&out.image, &reference.image);
+        assert!(e < 1e-4, "perspective, {large}: rel RMSE {e}");
+        assert!(
+            out.report
+                .notes
+                .iter()
+                .any(|n| n.starts_with("compute ") && n.contains(says) && !n.contains(" 0 tets")),
+            "{:?}",
+            out.report.notes
+        );
+    }
 }
 
 #[test]
@@ -138,32 +156,43 @@ fn every_commutative_model_follows_the_modern_path() {
 
 #[test]
 fn fixed_point_accumulation_gives_the_same_bytes_every_run() {
+    // All in compute, one invocation a tet; and the split with the large tets
+    // in work groups (every tet in fixed point: no raster part, whose float
+    // blending follows the list's order).
     let d = tmp();
-    let run_to = |name: &str| {
-        let p = d.path().join(name);
-        let r = run(&[
-            "render",
-            "--synthetic",
-            "sphere:10",
-            "--path",
-            "compute",
-            "--model",
-            "emission",
-            "--size",
-            "96x96",
-            "--compute-max-px",
-            "100000000",
-            "--raw",
-            p.to_str().unwrap(),
-        ]);
-        assert_eq!(r.code, 0, "{}", r.stderr);
-        std::fs::read(p).unwrap()
-    };
-    let (a, b) = (run_to("a.npy"), run_to("b.npy"));
-    assert!(
-        a == b,
-        "fixed-point accumulation must be bit-identical run to run"
-    );
+    for (i, split) in [
+        ["--compute-max-px", "100000000", "--large-tets", "raster"],
+        ["--compute-max-px", "4", "--large-tets", "group"],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let run_to = |name: &str| {
+            let p = d.path().join(format!("{i}{name}"));
+            let mut a = vec![
+                "render",
+                "--synthetic",
+                "sphere:10",
+                "--path",
+                "compute",
+                "--model",
+                "emission",
+                "--size",
+                "96x96",
+                "--raw",
+                p.to_str().unwrap(),
+            ];
+            a.extend(split);
+            let r = run(&a);
+            assert_eq!(r.code, 0, "{}", r.stderr);
+            std::fs::read(p).unwrap()
+        };
+        let (a, b) = (run_to("a.npy"), run_to("b.npy"));
+        assert!(
+            a == b,
+            "{split:?}: fixed-point accumulation must be bit-identical run to run"
+        );
+    }
 }
 
 #[test]
@@ -172,6 +201,7 @@ fn what_the_compute_path_cannot_do_is_said() {
         (vec!["--model", "volume"], "sorted volume"),
         (vec!["--accumulate", "double"], "--accumulate 'double'"),
         (vec!["--compute-max-px", "0"], "--compute-max-px 0"),
+        (vec!["--large-tets", "tile"], "--large-tets 'tile'"),
     ] {
         let mut a = vec![
             "render",

@@ -4,7 +4,7 @@
 
 use cellproj::gpu::{
     shader, Binding, BindingKind, Blend, BufferUsage, ComputeDesc, Cull, Depth, Dispatch, Draw,
-    DrawCall, Gpu, MemoryKind, PipelineDesc, ShaderSource, Stage, TargetDesc, TexelFormat,
+    DrawCall, Gpu, Groups, MemoryKind, PipelineDesc, ShaderSource, Stage, TargetDesc, TexelFormat,
 };
 use cellproj::Error;
 
@@ -62,7 +62,7 @@ void main() { o = colour; }
 "#;
 
 #[test]
-fn compute_fills_a_buffer_and_writes_an_indirect_draw() {
+fn compute_fills_a_buffer_writes_an_indirect_draw_and_runs_an_indirect_dispatch() {
     let g = gpu();
     let n = 256usize;
     let (out, _) = g
@@ -120,7 +120,7 @@ fn compute_fills_a_buffer_and_writes_an_indirect_draw() {
     let ms = g
         .dispatch(&[Dispatch {
             pipeline: &p,
-            groups: [(n / 64) as u32, 1, 1],
+            groups: Groups::Direct([(n / 64) as u32, 1, 1]),
             push: &7u32.to_le_bytes(),
         }])
         .unwrap();
@@ -133,6 +133,34 @@ fn compute_fills_a_buffer_and_writes_an_indirect_draw() {
         u32s(&g.read_buffer(&args, 0, 16).unwrap()),
         vec![3, 1, 0, 0]
     );
+    // An indirect dispatch: the group counts from a buffer (2 × 1 × 1).
+    let gargs: Vec<u8> = [2u32, 1, 1, 0]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
+    let (gargs, _) = g
+        .upload_buffer(
+            &gargs,
+            BufferUsage::Indirect,
+            MemoryKind::Device,
+            "group args",
+        )
+        .unwrap();
+    g.dispatch(&[Dispatch {
+        pipeline: &p,
+        groups: Groups::Indirect(&gargs, 0),
+        push: &100u32.to_le_bytes(),
+    }])
+    .unwrap();
+    let v = u32s(&g.read_buffer(&out, 0, 4 * n as u64).unwrap());
+    for (i, x) in v.iter().enumerate() {
+        let add = if i < 128 { 100 } else { 7 };
+        assert_eq!(
+            *x,
+            3 * i as u32 + add,
+            "element {i} after the indirect dispatch"
+        );
+    }
 
     // The draw the compute pass wrote: one full-screen triangle.
     let mut t = g

@@ -38,6 +38,8 @@ pub enum BenchPath {
     /// The compute path with every tet in compute (no raster pass).
     #[serde(rename = "compute-all")]
     ComputeAll,
+    /// The compute path with the tets over the limit in work groups (`--large-tets group`).
+    ComputeGroup,
 }
 
 impl BenchPath {
@@ -49,8 +51,9 @@ impl BenchPath {
             "modern-gathered" => Ok(BenchPath::ModernGathered),
             "compute" => Ok(BenchPath::Compute),
             "compute-all" => Ok(BenchPath::ComputeAll),
+            "compute-group" => Ok(BenchPath::ComputeGroup),
             other => Err(Error::usage(format!(
-                "bench path '{other}': expected legacy-f32, legacy-i16, modern, modern-gathered, compute or compute-all"
+                "bench path '{other}': expected legacy-f32, legacy-i16, modern, modern-gathered, compute, compute-all or compute-group"
             ))),
         }
     }
@@ -62,6 +65,7 @@ impl BenchPath {
             BenchPath::ModernGathered => "modern-gathered",
             BenchPath::Compute => "compute",
             BenchPath::ComputeAll => "compute-all",
+            BenchPath::ComputeGroup => "compute-group",
         }
     }
     /// The scene on this path (typed: the path and its record format).
@@ -84,6 +88,10 @@ impl BenchPath {
             BenchPath::ComputeAll => {
                 s.path = &render::compute::PATH;
                 s.knobs.compute_max_px = render::options::MAX_COMPUTE_MAX_PX;
+            }
+            BenchPath::ComputeGroup => {
+                s.path = &render::compute::PATH;
+                s.knobs.large_tets = render::options::LargeTets::Group;
             }
         }
     }
@@ -234,8 +242,21 @@ fn row(
         sort_ms_median: sort,
         sort_share: sort.map(|x| x / frame_ms),
         error: None,
-        note: None,
+        note: timing_gap(frame_ms, wmed),
     }
+}
+
+/// A note where the GPU timestamps (and the CPU sort) account for much less of
+/// a frame than its wall time, past the submission overhead: a pass was timed
+/// short (lavapipe can date a compute submission's timestamps early after a
+/// raster pass has run), and the row's rates overstate it.
+fn timing_gap(frame_ms: f64, wall_ms: f64) -> Option<String> {
+    (wall_ms > 5.0 && frame_ms < 0.8 * wall_ms).then(|| {
+        format!(
+            "the GPU timestamps cover {:.0}% of the frame's wall time ({wall_ms:.1} ms): compare this row by its wall time",
+            100.0 * frame_ms / wall_ms
+        )
+    })
 }
 
 /// One configuration's timed frames: draw ms (GPU), wall ms, fragment counts,
@@ -649,5 +670,20 @@ impl BenchReport {
             "tets/s",
             &series,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::timing_gap;
+
+    #[test]
+    fn a_frame_the_timestamps_do_not_cover_is_noted() {
+        assert_eq!(timing_gap(100.0, 101.0), None);
+        assert_eq!(timing_gap(85.0, 100.0), None);
+        let note = timing_gap(40.0, 100.0).expect("a 40% cover is noted");
+        assert!(note.contains("40%") && note.contains("100.0 ms"), "{note}");
+        // Small frames, where the submission itself is a large share: no note.
+        assert_eq!(timing_gap(0.5, 2.0), None);
     }
 }

@@ -46,6 +46,9 @@ pub struct Source {
     /// Compute path: footprints over this many pixels go to the raster pass.
     #[arg(long)]
     pub compute_max_px: Option<u32>,
+    /// Compute path: where footprints over the limit go: raster or group (the bench path compute-group).
+    #[arg(long)]
+    pub large_tets: Option<String>,
     /// Vulkan device whose name contains this text.
     #[arg(long)]
     pub device: Option<String>,
@@ -67,6 +70,7 @@ impl Source {
             depth_cue: self.depth_cue,
             accumulate: self.accumulate.clone(),
             compute_max_px: self.compute_max_px,
+            large_tets: self.large_tets.clone(),
             ..Default::default()
         };
         let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;

@@ -2,6 +2,7 @@
 //! push constants; dispatches in one submission, each made visible to the next
 //! (and to later draws and copies) by a barrier.
 
+use super::buffer::Buffer;
 use super::context::Gpu;
 use super::descriptors::{Binding, BindingKind};
 use super::pipeline::Pipeline;
@@ -22,9 +23,18 @@ pub type ComputePipeline = Pipeline;
 /// One dispatch of a compute pipeline.
 pub struct Dispatch<'a> {
     pub pipeline: &'a ComputePipeline,
-    /// Work groups in x, y, z.
-    pub groups: [u32; 3],
+    pub groups: Groups<'a>,
     pub push: &'a [u8],
+}
+
+/// How many work groups a dispatch runs.
+pub enum Groups<'a> {
+    /// In x, y, z.
+    Direct([u32; 3]),
+    /// As an earlier pass wrote them: a `VkDispatchIndirectCommand` at this
+    /// offset of the buffer (made with `BufferUsage::Indirect`), its counts within
+    /// `maxComputeWorkGroupCount` by the writer's own bound.
+    Indirect(&'a Buffer, u64),
 }
 
 impl Gpu {
@@ -64,6 +74,13 @@ impl Gpu {
 
     /// Runs `dispatches` in order in one submission; returns the GPU time (ms).
     pub fn dispatch(&self, dispatches: &[Dispatch]) -> Result<f64> {
+        Ok(self.dispatch_each(dispatches)?.iter().sum())
+    }
+
+    /// [`Gpu::dispatch`], the GPU time of each dispatch (ms); of all of them
+    /// in one, where there are more than the timestamp queries hold.
+    pub fn dispatch_each(&self, dispatches: &[Dispatch]) -> Result<Vec<f64>> {
+        let each = dispatches.len() < super::context::MAX_TIMESTAMPS as usize;
         let max = self.caps.limits.max_compute_work_group_count;
         for ds in dispatches {
             if ds.pipeline.bind_point != vk::PipelineBindPoint::COMPUTE {
@@ -78,13 +95,15 @@ impl Gpu {
                     ds.pipeline.push_bytes
                 )));
             }
-            for (g, m) in ds.groups.iter().zip(max) {
-                Gpu::within(
-                    || "a dispatch".to_string(),
-                    "maxComputeWorkGroupCount",
-                    *g as u64,
-                    m as u64,
-                )?;
+            if let Groups::Direct(groups) = ds.groups {
+                for (g, m) in groups.iter().zip(max) {
+                    Gpu::within(
+                        || "a dispatch".to_string(),
+                        "maxComputeWorkGroupCount",
+                        *g as u64,
+                        m as u64,
+                    )?;
+                }
             }
         }
         let d = self.device().clone();
@@ -92,9 +111,12 @@ impl Gpu {
             // SAFETY: every handle belongs to this device and outlives the
             // (synchronous) submission; push sizes and group counts were checked.
             unsafe {
-                for ds in dispatches {
+                for (i, ds) in dispatches.iter().enumerate() {
                     ds.pipeline.bind(cmd, ds.push);
-                    d.cmd_dispatch(cmd, ds.groups[0], ds.groups[1], ds.groups[2]);
+                    match ds.groups {
+                        Groups::Direct([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
+                        Groups::Indirect(b, offset) => d.cmd_dispatch_indirect(cmd, b.raw, offset),
+                    }
                     let mb = [vk::MemoryBarrier::default()
                         .src_access_mask(vk::AccessFlags::SHADER_WRITE)
                         .dst_access_mask(
@@ -119,10 +141,12 @@ impl Gpu {
                         &[],
                         &[],
                     );
+                    if each || i + 1 == dispatches.len() {
+                        timer.mark(cmd);
+                    }
                 }
             }
-            timer.mark(cmd);
         })?;
-        Ok(t.iter().sum())
+        Ok(t)
     }
 }

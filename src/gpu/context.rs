@@ -13,7 +13,7 @@ use std::sync::{Arc, Mutex};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 /// Timestamps one submission may write.
-const MAX_TIMESTAMPS: u32 = 16;
+pub(crate) const MAX_TIMESTAMPS: u32 = 16;
 
 /// The messages one instance's validation layer reported (warnings and errors):
 /// each `Gpu` has its own, so tests running in parallel cannot blame each other.
@@ -131,6 +131,9 @@ pub struct Capabilities {
     /// 64-bit integers and their atomics in storage buffers (shaderInt64,
     /// Vulkan 1.2's shaderBufferInt64Atomics).
     pub int64_atomics: bool,
+    /// Invocations a subgroup runs in lockstep (Vulkan 1.1): the compute
+    /// path's work group for a large tet.
+    pub subgroup_size: u32,
     /// Format properties of every format `gpu/` uses.
     pub formats: Vec<(vk::Format, vk::FormatProperties)>,
 }
@@ -453,9 +456,11 @@ impl Gpu {
         };
         let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
         let mut m3 = vk::PhysicalDeviceMaintenance3Properties::default();
+        let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
         let mut props2 = vk::PhysicalDeviceProperties2::default()
             .push_next(&mut driver_props)
-            .push_next(&mut m3);
+            .push_next(&mut m3)
+            .push_next(&mut subgroup);
         // SAFETY: Vulkan 1.2 device; the chain points at a local.
         unsafe { instance.get_physical_device_properties2(pdev, &mut props2) };
         let driver = format!(
@@ -539,6 +544,7 @@ impl Gpu {
             host_only_memory_types,
             pipeline_statistics: features.pipeline_statistics_query == vk::TRUE,
             multi_draw_indirect: features.multi_draw_indirect == vk::TRUE,
+            subgroup_size: subgroup.subgroup_size.max(1),
             formats,
         };
         let enabled = vk::PhysicalDeviceFeatures::default()

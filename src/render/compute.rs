@@ -16,11 +16,11 @@
 
 use super::common::{check_model, Sphere};
 use super::modern::{ModernRenderer, Push};
-use super::options::{Accumulate, Integration, Knobs};
+use super::options::{Accumulate, Integration, Knobs, LargeTets};
 use super::{PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
-use crate::gpu::{self, Binding, BindingKind, ComputeDesc, Dispatch, Gpu, MemoryKind};
+use crate::gpu::{self, Binding, BindingKind, ComputeDesc, Dispatch, Gpu, Groups, MemoryKind};
 use crate::image::Image;
 use crate::optics::Model;
 use crate::scene::Scene;
@@ -43,8 +43,11 @@ fn build<'a>(
 
 /// Invocations per work group in glsl/compute.comp.
 const GROUP: u32 = 64;
-/// The list region's header: counts and the indirect draw (bytes).
-const LIST_HEADER: u64 = 32;
+/// The list region's header: counts, the indirect draw and the large-tet
+/// pass's indirect dispatch (bytes).
+const LIST_HEADER: u64 = 48;
+/// Where in the header the large-tet pass's `VkDispatchIndirectCommand` is.
+const GROUP_ARGS: u64 = 32;
 
 /// The modern path's push constants and the compute pass's own.
 #[repr(C)]
@@ -116,11 +119,31 @@ pub struct ComputeRenderer<'g> {
     hybrid: bool,
     /// Whether the fixed-point words are added in pairs by 64-bit atomics.
     packed: bool,
-    /// The last frame: (compute ms, raster ms, resolve ms), cells rastered, pixels visited.
-    last: Option<(f64, f64, f64, u32, u32)>,
+    /// The pass of a work group per large tet (`--large-tets group`), instead of
+    /// the raster pass.
+    large: Option<gpu::Pipeline>,
+    /// Its work group's invocations (the device's subgroup size).
+    large_group: u32,
+    /// The last frame's split.
+    last: Option<Split>,
     raster_fragments: Option<u64>,
     /// The projection the kernel was compiled for.
     ortho: bool,
+}
+
+/// One frame's passes: their GPU times and what each did.
+#[derive(Clone, Copy)]
+struct Split {
+    compute_ms: f64,
+    large_ms: f64,
+    raster_ms: f64,
+    resolve_ms: f64,
+    /// Tets over the footprint limit (to the raster pass or the large-tet pass).
+    listed: u32,
+    /// Footprint pixels the per-tet pass visited.
+    visited: u32,
+    /// Box pixels the large-tet pass visited.
+    large_pixels: u32,
 }
 
 /// The largest value a pixel can gather for the model: the bound of its sums,
@@ -245,6 +268,13 @@ impl<'g> ComputeRenderer<'g> {
         if !prep.camera.is_ortho() {
             defines.push(("PERSPECTIVE".into(), "1".into()));
         }
+        // A large tet's work group: a subgroup, within the group-size limits.
+        let limits = &gpu.caps.limits;
+        let large_group = gpu.caps.subgroup_size.clamp(
+            1,
+            limits.max_compute_work_group_size[0].min(limits.max_compute_work_group_invocations),
+        );
+        defines.push(("LARGE_GROUP".into(), large_group.to_string()));
         if hybrid {
             defines.push(("HYBRID".into(), "1".into()));
             // Cells projecting beyond the raster pass's interpolation guard stay in compute.
@@ -280,6 +310,11 @@ impl<'g> ComputeRenderer<'g> {
                 pipeline(None, &r)
             })
             .collect::<Result<Vec<_>>>()?;
+        let large = if hybrid && scene.knobs.large_tets == LargeTets::Group {
+            Some(pipeline(Some("LARGE_TETS"), &res)?)
+        } else {
+            None
+        };
         drop(res);
         Ok(ComputeRenderer {
             gpu,
@@ -300,10 +335,17 @@ impl<'g> ComputeRenderer<'g> {
             knobs: scene.knobs.clone(),
             hybrid,
             packed,
+            large,
+            large_group,
             last: None,
             raster_fragments: None,
             ortho: prep.camera.is_ortho(),
         })
+    }
+
+    /// Whether the tets over the footprint limit go to the raster pass.
+    fn rasters_large(&self) -> bool {
+        self.hybrid && self.large.is_none()
     }
 
     /// Work groups for `n` invocations, spread over x and y within the limits.
@@ -351,41 +393,81 @@ impl RenderPath for ComputeRenderer<'_> {
             .collect();
         let mut dispatches = vec![Dispatch {
             pipeline: &self.clear,
-            groups: self.groups(pixels),
+            groups: Groups::Direct(self.groups(pixels)),
             push: p,
         }];
         for (k, q) in self.kernels.iter().zip(&per_chunk) {
             dispatches.push(Dispatch {
                 pipeline: k,
-                groups: self.groups(self.chunk.min(self.cells)),
+                groups: Groups::Direct(self.groups(self.chunk.min(self.cells))),
                 push: bytemuck::bytes_of(q),
             });
         }
-        let compute_ms = self.gpu.dispatch(&dispatches)?;
-        let header = self.gpu.read_buffer(&self.target, self.list.0, 8)?;
-        let rastered = u32::from_le_bytes([header[0], header[1], header[2], header[3]]);
-        let visited = u32::from_le_bytes([header[4], header[5], header[6], header[7]]);
-        // The raster pass always runs (an empty indirect draw clears its target).
-        let raster_ms = if self.hybrid {
-            let ids = (self.list.0 + LIST_HEADER, self.list.1 - LIST_HEADER);
-            let ms = self
-                .modern
-                .draw_listed(camera, &self.target, ids, self.list.0 + 16)?;
-            self.raster_fragments = self.gpu.last_fragments();
-            ms
-        } else {
-            self.raster_fragments = Some(0);
-            0.0
-        };
-        let resolve_ms = self.gpu.dispatch(&[Dispatch {
+        // The listed tets: a work group each, as many as the per-tet pass wrote
+        // (in the same submission, after its barrier).
+        let per_tet = dispatches.len();
+        let resolve = Dispatch {
             pipeline: &self.resolve,
-            groups: self.groups(pixels),
+            groups: Groups::Direct(self.groups(pixels)),
             push: p,
-        }])?;
-        self.gpu
-            .record_fragments(self.raster_fragments.map(|f| f + visited as u64));
-        self.last = Some((compute_ms, raster_ms, resolve_ms, rastered, visited));
-        Ok(compute_ms + raster_ms + resolve_ms)
+        };
+        // Without a raster pass the frame is one submission: the listed tets
+        // (a work group each, as many as the per-tet pass wrote, after its
+        // barrier), then the resolve. (On lavapipe a compute pass submitted on
+        // its own after a raster pass has run can be timed short; one
+        // submission's total stays the frame's.)
+        let (compute_ms, large_ms, resolve_ms, raster_ms) = if let Some(large) = &self.large {
+            dispatches.push(Dispatch {
+                pipeline: large,
+                groups: Groups::Indirect(&self.target, self.list.0 + GROUP_ARGS),
+                push: p,
+            });
+            dispatches.push(resolve);
+            let times = self.gpu.dispatch_each(&dispatches)?;
+            self.raster_fragments = Some(0);
+            let n = times.len();
+            (
+                times[..per_tet.min(n)].iter().sum(),
+                times.get(per_tet).copied().unwrap_or(0.0),
+                times.get(per_tet + 1).copied().unwrap_or(0.0),
+                0.0,
+            )
+        } else {
+            let compute_ms = self.gpu.dispatch(&dispatches)?;
+            // The raster pass always runs where the split is on (an empty
+            // indirect draw clears its target).
+            let raster_ms = if self.hybrid {
+                let ids = (self.list.0 + LIST_HEADER, self.list.1 - LIST_HEADER);
+                let ms = self
+                    .modern
+                    .draw_listed(camera, &self.target, ids, self.list.0 + 16)?;
+                self.raster_fragments = self.gpu.last_fragments();
+                ms
+            } else {
+                self.raster_fragments = Some(0);
+                0.0
+            };
+            let resolve_ms = self.gpu.dispatch(&[resolve])?;
+            (compute_ms, 0.0, resolve_ms, raster_ms)
+        };
+        let header = self.gpu.read_buffer(&self.target, self.list.0, 12)?;
+        let word =
+            |i: usize| u32::from_le_bytes([header[i], header[i + 1], header[i + 2], header[i + 3]]);
+        let (listed, visited, large_pixels) = (word(0), word(4), word(8));
+        self.gpu.record_fragments(
+            self.raster_fragments
+                .map(|f| f + visited as u64 + large_pixels as u64),
+        );
+        self.last = Some(Split {
+            compute_ms,
+            large_ms,
+            raster_ms,
+            resolve_ms,
+            listed,
+            visited,
+            large_pixels,
+        });
+        Ok(compute_ms + large_ms + raster_ms + resolve_ms)
     }
 
     fn read(&mut self) -> Result<(Image, f64)> {
@@ -400,8 +482,8 @@ impl RenderPath for ComputeRenderer<'_> {
             .collect();
         let mut read_ms = ms;
         // The raster part's values, combined per model.
-        let rastered = self.last.map(|l| l.3).unwrap_or(0);
-        if self.hybrid && rastered > 0 {
+        let listed = self.last.map(|l| l.listed).unwrap_or(0);
+        if self.rasters_large() && listed > 0 {
             let (img, rms) = self.modern.read()?;
             read_ms += rms;
             for (d, r) in data.iter_mut().zip(&img.data) {
@@ -455,7 +537,7 @@ impl RenderPath for ComputeRenderer<'_> {
         s.notes.insert(
             0,
             format!(
-                "compute: {} accumulation{}, footprints over {} px to the raster pass{}",
+                "compute: {} accumulation{}, footprints over {} px {}",
                 self.knobs.accumulate.name(),
                 if self.packed {
                     " (integer atomics, 64-bit in pairs of words: the same bytes every run)"
@@ -465,18 +547,38 @@ impl RenderPath for ComputeRenderer<'_> {
                     " (f32 atomics: the sum's rounding depends on the order)"
                 },
                 self.knobs.compute_max_px,
-                if self.hybrid {
-                    ""
+                if !self.hybrid {
+                    "in compute too (the split is off for this model)".to_string()
+                } else if self.large.is_some() {
+                    format!(
+                        "to a compute work group each ({} invocations, --large-tets group)",
+                        self.large_group
+                    )
                 } else {
-                    " (off for this model: every tet in compute)"
+                    "to the raster pass".to_string()
                 }
             ),
         );
-        if let Some((c, r, v, rastered, visited)) = self.last {
+        if let Some(l) = self.last {
+            let large = if self.large.is_some() {
+                format!(
+                    "large tets {:.2} ms ({} tets, {} box pixels)",
+                    l.large_ms, l.listed, l.large_pixels
+                )
+            } else {
+                format!(
+                    "raster {:.2} ms ({} tets, {} fragments)",
+                    l.raster_ms,
+                    l.listed,
+                    self.raster_fragments.unwrap_or(0)
+                )
+            };
             s.notes.push(format!(
-                "compute {c:.2} ms ({} tets, {visited} footprint pixels), raster {r:.2} ms ({rastered} tets, {} fragments), resolve {v:.2} ms",
-                self.cells - rastered,
-                self.raster_fragments.unwrap_or(0)
+                "compute {:.2} ms ({} tets, {} footprint pixels), {large}, resolve {:.2} ms",
+                l.compute_ms,
+                self.cells - l.listed,
+                l.visited,
+                l.resolve_ms
             ));
         }
         s

@@ -7,7 +7,9 @@
 
 use crate::camera::View;
 use crate::error::Result;
-use crate::gpu::{Binding, BindingKind, Buffer, ComputeDesc, ComputePipeline, Dispatch, Gpu};
+use crate::gpu::{
+    Binding, BindingKind, Buffer, ComputeDesc, ComputePipeline, Dispatch, Gpu, Groups,
+};
 use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 
@@ -161,17 +163,17 @@ impl GpuSort {
         let count = self.cells.to_le_bytes();
         let mut dispatches = vec![Dispatch {
             pipeline: &self.keys,
-            groups: groups(self.size),
+            groups: Groups::Direct(groups(self.size)),
             push: bytemuck::bytes_of(&kp),
         }];
         dispatches.extend(steps.iter().map(|s| Dispatch {
             pipeline: &self.bitonic,
-            groups: groups(self.size / 2),
+            groups: Groups::Direct(groups(self.size / 2)),
             push: bytemuck::bytes_of(s),
         }));
         dispatches.push(Dispatch {
             pipeline: &self.expand,
-            groups: groups(self.cells),
+            groups: Groups::Direct(groups(self.cells)),
             push: &count,
         });
         gpu.dispatch(&dispatches)

@@ -66,6 +66,22 @@ impl Accumulate {
     }
 }
 
+/// Where the compute path sends the tets over `--compute-max-px` (`--large-tets`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LargeTets {
+    /// The modern raster pass, into its own target, combined after.
+    Raster,
+    /// A compute work group each, a subgroup wide: its invocations share the
+    /// tet's pixels.
+    Group,
+}
+
+impl LargeTets {
+    pub fn name(self) -> &'static str {
+        name_of(self)
+    }
+}
+
 /// Where the modern path's fragment stage gets Eq. 3's ray–plane terms (`--segment`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Segment {
@@ -117,6 +133,7 @@ pub struct Knobs {
     pub sort: Option<Sort>,
     pub sort_device: SortDevice,
     pub accumulate: Accumulate,
+    pub large_tets: LargeTets,
     /// Modern path: where the fragment stage gets the segment's terms.
     pub segment: Segment,
     /// Compute path: tets whose footprint exceeds this many pixels are rasterized.
@@ -189,6 +206,7 @@ named! {
     SortDevice, "--sort-device": "auto" => SortDevice::Auto, "cpu" => SortDevice::Cpu, "gpu" => SortDevice::Gpu;
     Accumulate, "--accumulate": "fixed" => Accumulate::Fixed, "float" => Accumulate::Float;
     Segment, "--segment": "interpolated" => Segment::Interpolated, "gathered" => Segment::Gathered;
+    LargeTets, "--large-tets": "raster" => LargeTets::Raster, "group" => LargeTets::Group;
 }
 
 impl Sort {
@@ -327,6 +345,7 @@ impl Knobs {
             sort: s.sort.as_deref().map(Sort::parse).transpose()?,
             sort_device: given(&s.sort_device, SortDevice::Auto)?,
             accumulate: given(&s.accumulate, Accumulate::Fixed)?,
+            large_tets: given(&s.large_tets, LargeTets::Raster)?,
             segment: given(&s.segment, Segment::Interpolated)?,
             compute_max_px: within(
                 "--compute-max-px",
