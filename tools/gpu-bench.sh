@@ -79,7 +79,7 @@ if [ -f "$data/bluntfinxyz.bin" ] && [ -f "$data/bluntfinq.bin" ]; then
       --scalar density --models emission,volume --sizes 1024x1024 --frames 10 --warmup 2 \
       --out "$out/volume.md" --json)
   (cd "$data" && run compute "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
-      --scalar density --paths legacy-i16,modern,modern-gathered,compute,compute-all --sizes 512x512,1024x1024 \
+      --scalar density --paths legacy-i16,modern,modern-gathered,compute,compute-group,compute-all --sizes 512x512,1024x1024 \
       --frames 10 --warmup 2 --out "$out/compute.md" --json)
 else
   echo "gpu-bench: no Bluntfin data in $data; the tables run on the synthetic scenes only" >&2
