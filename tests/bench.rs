@@ -87,6 +87,9 @@ fn sweep_grid_covers_every_knob_once() {
         ("integration", "analytic"),
         ("path", "modern"),
         ("faithful", ""),
+        ("path", "compute"),
+        ("accumulate", "float"),
+        ("large-tets", "group"),
     ] {
         assert!(has(k, v), "{k} {v}");
     }
@@ -97,6 +100,7 @@ fn sweep_grid_covers_every_knob_once() {
         .iter()
         .any(|c| c.flags().contains("--iso-thicken 0 ") || c.flags().ends_with("--iso-thicken 0")));
     assert!(iso.iter().any(|c| c.flags() == "--path modern"));
+    assert!(iso.iter().any(|c| c.flags() == "--path compute"));
     let volume = sweep::grid_for(Model::Volume);
     for sort in ["mpvo", "centroid", "none"] {
         for path in ["legacy", "modern"] {
@@ -262,20 +266,27 @@ fn tiny_sweep_compares_with_the_reference() {
             c.label == "legacy min 256 r32f"
                 || c.label == "legacy min-texture 16"
                 || c.label == "modern analytic"
+                || c.label == "compute large tets in groups"
         })
         .collect();
-    assert_eq!(g.len(), 3);
+    assert_eq!(g.len(), 4);
     let r = sweep::run(&base, &g, 1, 0, |_, _, _| {}).unwrap();
-    assert_eq!(r.rows.len(), 3);
+    assert_eq!(r.rows.len(), 4);
     let by = |l: &str| r.rows.iter().find(|x| x.config == l).unwrap();
     assert!(
         by("modern analytic").rel_rmse < 1e-5,
         "{}",
         by("modern analytic").rel_rmse
     );
+    let groups = by("compute large tets in groups");
+    assert!(
+        groups.rel_rmse < 1e-4 && groups.wrong_pixels == 0,
+        "{}",
+        groups.rel_rmse
+    );
     assert!(by("legacy min-texture 16").rel_rmse > by("legacy min 256 r32f").rel_rmse);
     assert!(r.rows.iter().any(|x| x.pareto), "someone is on the front");
-    assert_eq!(r.csv().lines().count(), 4);
+    assert_eq!(r.csv().lines().count(), 5);
     let d = common::tmp();
     let svg = d.path().join("p.svg");
     r.plot(&svg).unwrap();

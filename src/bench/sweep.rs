@@ -30,6 +30,12 @@ pub enum Knob {
     Sort(crate::render::options::Sort),
     /// Where the modern path's fragment stage gets the segment's terms.
     Segment(crate::render::options::Segment),
+    /// How the compute path accumulates.
+    Accumulate(crate::render::options::Accumulate),
+    /// The compute path's footprint limit, pixels.
+    ComputeMaxPx(u32),
+    /// Where the compute path sends the tets over the limit.
+    LargeTets(crate::render::options::LargeTets),
 }
 
 impl Knob {
@@ -49,6 +55,9 @@ impl Knob {
             Knob::IsoThicken(t) => ("iso-thicken", t.to_string()),
             Knob::Sort(x) => ("sort", x.name().into()),
             Knob::Segment(x) => ("segment", x.name().into()),
+            Knob::Accumulate(x) => ("accumulate", x.name().into()),
+            Knob::ComputeMaxPx(n) => ("compute-max-px", n.to_string()),
+            Knob::LargeTets(x) => ("large-tets", x.name().into()),
         }
     }
     /// Sets the knob on a scene.
@@ -68,6 +77,9 @@ impl Knob {
             Knob::IsoThicken(t) => k.iso_thicken = t,
             Knob::Sort(x) => k.sort = Some(x),
             Knob::Segment(x) => k.segment = x,
+            Knob::Accumulate(x) => k.accumulate = x,
+            Knob::ComputeMaxPx(n) => k.compute_max_px = n,
+            Knob::LargeTets(x) => k.large_tets = x,
         }
     }
 }
@@ -173,6 +185,10 @@ pub fn iso_grid() -> Vec<Config> {
         label: "modern iso (exact crossing)".into(),
         knobs: vec![Path(&render::modern::PATH)],
     });
+    out.push(Config {
+        label: "compute iso (exact crossing, 64-bit atomic min)".into(),
+        knobs: vec![Path(&render::compute::PATH)],
+    });
     out
 }
 
@@ -269,6 +285,22 @@ pub fn grid() -> Vec<Config> {
             Integration(opt::Integration::Table),
             Segment(opt::Segment::Gathered),
         ],
+    );
+    // The compute path: its defaults (the large tets rastered), float atomics,
+    // every tet in compute, and the large tets in work groups.
+    let compute = Path(&render::compute::PATH);
+    push("compute".into(), vec![compute]);
+    push(
+        "compute float atomics".into(),
+        vec![compute, Accumulate(opt::Accumulate::Float)],
+    );
+    push(
+        "compute all in compute".into(),
+        vec![compute, ComputeMaxPx(opt::MAX_COMPUTE_MAX_PX)],
+    );
+    push(
+        "compute large tets in groups".into(),
+        vec![compute, LargeTets(opt::LargeTets::Group)],
     );
     out
 }

@@ -7,7 +7,9 @@
 //! 2. one invocation per tet: footprint, exact segments, atomic accumulation —
 //!    tets whose footprint exceeds `--compute-max-px` are listed instead;
 //! 3. the modern raster pass draws the listed tets (an indirect draw whose
-//!    count the compute pass wrote), into its own target;
+//!    count the compute pass wrote), into its own target — or, with
+//!    `--large-tets group`, a compute pass of a work group per listed tet (an
+//!    indirect dispatch of that count) accumulates them into the same words;
 //! 4. resolve: the words to values (fixed point decoded, isosurfaces shaded),
 //!    read back, combined with the raster part (sums, products, maxima), and
 //!    absorption's `exp(−τ)` applied — exact, unlike multiplicative blending.
