@@ -57,7 +57,7 @@ layout(std430, set = 0, binding = ACCP_BINDING) buffer AccP { uint64_t accp[]; }
 layout(std430, set = 0, binding = LIST_BINDING) buffer List {
     uint raster_cells;
     uint pixels;       // footprint pixels visited in compute (the pass's work)
-    uint large_pixels; // box pixels the large-tet pass visited (LARGE_TETS)
+    uint large_pixels; // footprint pixels the large-tet pass visited (LARGE_TETS)
     uint pad1;
     uvec4 draw_args;   // VkDrawIndirectCommand: vertexCount, instanceCount, firstVertex, firstInstance
     uvec4 group_args;  // VkDispatchIndirectCommand (x, y, z) of the large-tet pass: a work group per listed tet, at most 65535

@@ -144,7 +144,7 @@ struct Split {
     listed: u32,
     /// Footprint pixels the per-tet pass visited.
     visited: u32,
-    /// Box pixels the large-tet pass visited.
+    /// Footprint pixels the large-tet pass visited.
     large_pixels: u32,
 }
 
@@ -564,7 +564,7 @@ impl RenderPath for ComputeRenderer<'_> {
         if let Some(l) = self.last {
             let large = if self.large.is_some() {
                 format!(
-                    "large tets {:.2} ms ({} tets, {} box pixels)",
+                    "large tets {:.2} ms ({} tets, {} footprint pixels)",
                     l.large_ms, l.listed, l.large_pixels
                 )
             } else {
