@@ -495,12 +495,13 @@ pub trait Ready {
 /// one slab the ready cells go last in, first out: a cell's front neighbours
 /// follow it while their vertex data is still cached, where a strict far-to-near
 /// queue jumps across the mesh at every cell (on Bluntfin its sorted draw took
-/// up to 30% longer, and its heap made the sort ~27 ms against ~16). Measured
-/// against the reference (docs/volume.md): on the heat sink of boxes one slab
-/// (a plain stack) leaves thousands of wrong pixels, 2 slabs none, and 16 give
-/// the strict queue's image; on Bluntfin 256 give its relative RMSE to within
-/// 5e-10 in four views.
-pub const MPVO_SLABS: usize = 256;
+/// up to 30% longer, and its heap made the sort ~27 ms against ~15). Fewer
+/// slabs, more locality: 64 drew Bluntfin 5–8% faster than 256, and 16 no
+/// faster than 64. Measured against the reference (docs/volume.md): on the heat
+/// sink of boxes one slab (a plain stack) leaves thousands of wrong pixels, 2
+/// slabs none, and 16 give the strict queue's image; on Bluntfin 64 give its
+/// relative RMSE to within 1.1e-7 and its wrong pixels in four views.
+pub const MPVO_SLABS: usize = 64;
 
 /// Ready cells far to near by centroid depth, to within a slab of the depth
 /// range (`MPVO_SLABS`): the non-convex fix (cells no chain of faces orders come
@@ -748,9 +749,9 @@ mod tests {
 
     #[test]
     fn ready_cells_come_far_slabs_first_and_last_in_within_a_slab() {
-        // Depths over [0, 256): one slab per unit. Cells 0 and 1 share the
+        // Depths over [0, 64): one slab per unit. Cells 0 and 1 share the
         // far slab, 2 and 3 a near one; 4 is NaN (the nearest slab, no panic).
-        let depths = [255.2f32, 255.9, 3.5, 3.1, f32::NAN, 0.0];
+        let depths = [63.2f32, 63.9, 3.5, 3.1, f32::NAN, 0.0];
         let mut q = FarSlabsFirst::new(&depths);
         for t in [2, 0, 4, 3, 1] {
             q.push(t);
