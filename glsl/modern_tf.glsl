@@ -3,7 +3,9 @@
 // and, for isosurfaces, the first isovalue a segment crosses.
 
 #if INTEGRATION_ANALYTIC
-#define TF_N int(consts.counts.y)
+// The TF's point count is the variant's (TF_POINTS): the loops over its pieces
+// unroll, and their loads of the knots come from fixed offsets.
+#define TF_N TF_POINTS
 float tf_s(int i) { return consts.tf_s4[i >> 2][i & 3]; }
 #define tf_c consts.tf_c
 
@@ -21,22 +23,34 @@ vec4 tf_eval(float s) {
 
 vec4 emitted(vec4 c) { return vec4(c.rgb * c.a, c.a); }
 
-// Mean of (a·rgb, a) over [lo, hi]: exact (Simpson on each linear TF piece,
-// where the integrand is quadratic).
-vec4 mean_emission(float lo, float hi) {
-    if (hi - lo <= 1e-6 * max(1.0, abs(hi) + abs(lo))) return emitted(tf_eval(0.5 * (lo + hi)));
-    vec4 acc = vec4(0.0);
-    float a = lo;
-    for (int i = 0; i <= TF_N; i++) {
-        float b = i < TF_N ? min(tf_s(i), hi) : hi;
+// ∫ of (a·rgb, a) over [lo, hi], exactly: on each linear TF piece the mean of
+// a product of two linear functions from their ends, (2(f_a g_a + f_b g_b) +
+// f_a g_b + f_b g_a) / 6; beyond the first and last points the TF is constant.
+// One pass over the pieces, the same control flow in every lane.
+vec4 emission_integral(float lo, float hi) {
+    vec4 acc = max(min(hi, tf_s(0)) - lo, 0.0) * emitted(tf_c[0])
+        + max(hi - max(lo, tf_s(TF_N - 1)), 0.0) * emitted(tf_c[TF_N - 1]);
+    for (int i = 0; i + 1 < TF_N; i++) {
+        float ka = tf_s(i);
+        float kb = tf_s(i + 1);
+        float a = max(lo, ka);
+        float b = min(hi, kb);
         if (b > a) {
-            vec4 ca = tf_eval(a);
-            vec4 cb = tf_eval(b);
-            acc += (b - a) / 6.0 * (emitted(ca) + 4.0 * emitted(0.5 * (ca + cb)) + emitted(cb));
-            a = b;
+            // b > a implies kb > ka: the piece has width.
+            vec4 ca = mix(tf_c[i], tf_c[i + 1], (a - ka) / (kb - ka));
+            vec4 cb = mix(tf_c[i], tf_c[i + 1], (b - ka) / (kb - ka));
+            vec3 m = (2.0 * (ca.rgb * ca.a + cb.rgb * cb.a) + ca.rgb * cb.a + cb.rgb * ca.a) / 6.0;
+            acc += (b - a) * vec4(m, 0.5 * (ca.a + cb.a));
         }
     }
-    return acc / (hi - lo);
+    return acc;
+}
+
+// Mean of (a·rgb, a) over [lo, hi], exactly (the point's value where the
+// range is below f32's resolution).
+vec4 mean_emission(float lo, float hi) {
+    if (hi - lo <= 1e-6 * max(1.0, abs(hi) + abs(lo))) return emitted(tf_eval(0.5 * (lo + hi)));
+    return emission_integral(lo, hi) / (hi - lo);
 }
 
 vec4 max_tf(float lo, float hi) {

@@ -49,6 +49,9 @@ pub struct Source {
     /// Compute path: where footprints over the limit go: raster or group (the bench path compute-group).
     #[arg(long)]
     pub large_tets: Option<String>,
+    /// Modern and compute paths: the pre-integrated table or the closed-form integrals.
+    #[arg(long)]
+    pub integration: Option<String>,
     /// Vulkan device whose name contains this text.
     #[arg(long)]
     pub device: Option<String>,
@@ -71,6 +74,7 @@ impl Source {
             accumulate: self.accumulate.clone(),
             compute_max_px: self.compute_max_px,
             large_tets: self.large_tets.clone(),
+            integration: self.integration.clone(),
             ..Default::default()
         };
         let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;

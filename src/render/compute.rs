@@ -259,7 +259,7 @@ impl<'g> ComputeRenderer<'g> {
         }
         let (kinds, res) = (b.kinds, b.resources);
         if integration == Integration::Analytic {
-            defines.push(("INTEGRATION_ANALYTIC".into(), "1".into()));
+            defines.extend(super::modern::analytic_defines(prep));
         }
         if !scene.knobs.clip.is_empty() {
             defines.push(("CLIP".into(), "1".into()));

@@ -92,6 +92,15 @@ fn runs(flags: impl Iterator<Item = bool>) -> Vec<(u32, u32)> {
 
 /// Near-plane depth of perspective views, as a fraction of the bounding radius.
 pub const PERSPECTIVE_NEAR: f64 = 1e-4;
+/// The closed-form integration's variant: its TF's point count is a
+/// compile-time constant (the loops over the pieces unroll).
+pub fn analytic_defines(prep: &Prepared) -> [(String, String); 2] {
+    [
+        ("INTEGRATION_ANALYTIC".into(), "1".into()),
+        ("TF_POINTS".into(), prep.tf.points.len().max(1).to_string()),
+    ]
+}
+
 /// The most TF points the analytic integration's uniform block holds.
 pub const MAX_TF_POINTS: usize = 256;
 /// The most isovalues the uniform block holds.
@@ -372,7 +381,7 @@ impl<'g> ModernRenderer<'g> {
         // Variants only: the model, the integration, whether clip planes exist.
         let mut defines = vec![glsl::model_define(model)];
         if integration == Integration::Analytic {
-            defines.push(("INTEGRATION_ANALYTIC".into(), "1".into()));
+            defines.extend(analytic_defines(prep));
         }
         if !knobs.clip.is_empty() {
             defines.push(("CLIP".into(), "1".into()));
