@@ -287,7 +287,7 @@ pub fn grid() -> Vec<Config> {
         ],
     );
     // The compute path: its defaults (the large tets rastered), float atomics,
-    // every tet in compute, and the large tets in work groups.
+    // every tet in compute, the large tets in work groups, and the closed form.
     let compute = Path(&render::compute::PATH);
     push("compute".into(), vec![compute]);
     push(
@@ -301,6 +301,10 @@ pub fn grid() -> Vec<Config> {
     push(
         "compute large tets in groups".into(),
         vec![compute, LargeTets(opt::LargeTets::Group)],
+    );
+    push(
+        "compute analytic".into(),
+        vec![compute, Integration(opt::Integration::Analytic)],
     );
     out
 }
