@@ -119,6 +119,8 @@ pub struct ComputeRenderer<'g> {
     knobs: Knobs,
     /// Whether large tets go to the raster pass (not for iso, nor for cued absorption).
     hybrid: bool,
+    /// Why not, where not.
+    split_off: Option<&'static str>,
     /// Whether the fixed-point words are added in pairs by 64-bit atomics.
     packed: bool,
     /// The pass of a work group per large tet (`--large-tets group`), instead of
@@ -210,9 +212,17 @@ impl<'g> ComputeRenderer<'g> {
                 64 * chunk as u64,
             ));
         }
-        let hybrid = model != Model::Iso
-            && !(model == Model::Absorption && scene.depth_cue > 0.0)
-            && chunks == 1;
+        // Why every tet stays in compute, where the split is off.
+        let split_off = if model == Model::Iso {
+            Some("isosurfaces take the nearest crossing by one atomic min over all tets")
+        } else if model == Model::Absorption && scene.depth_cue > 0.0 {
+            Some("a raster part of depth-cued absorption would not combine exactly")
+        } else if chunks > 1 {
+            Some("the planes span several bindings, which one raster list cannot")
+        } else {
+            None
+        };
+        let hybrid = split_off.is_none();
         let out_scale = 1.0 / modern.table_scale();
         // Bindings: the modern data (0–4) and its table (5, where the model has
         // one), then the target's.
@@ -336,6 +346,7 @@ impl<'g> ComputeRenderer<'g> {
             out_scale,
             knobs: scene.knobs.clone(),
             hybrid,
+            split_off,
             packed,
             large,
             large_group,
@@ -549,8 +560,8 @@ impl RenderPath for ComputeRenderer<'_> {
                     " (f32 atomics: the sum's rounding depends on the order)"
                 },
                 self.knobs.compute_max_px,
-                if !self.hybrid {
-                    "in compute too (the split is off for this model)".to_string()
+                if let Some(why) = self.split_off {
+                    format!("stay in compute too: {why}")
                 } else if self.large.is_some() {
                     format!(
                         "to a compute work group each ({} invocations, --large-tets group)",
