@@ -568,7 +568,7 @@ impl RenderPath for ComputeRenderer<'_> {
                         self.large_group
                     )
                 } else {
-                    "to the raster pass".to_string()
+                    "to the raster pass (its float blending follows the list's order, so the pixels it draws can differ in their last bits from run to run)".to_string()
                 }
             ),
         );
