@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::gpu::{Presented, WindowHandles};
 use crate::layout::legacy::{EdgeFix, VertexFormat};
 use crate::optics::{Isovalue, Model};
-use crate::render::options::{Segment, Sort};
+use crate::render::options::{Integration, LargeTets, Segment, Sort};
 use crate::render::{self, Prepared, Retune, Session};
 use crate::scene::Scene;
 use glam::DVec3;
@@ -40,6 +40,8 @@ e        edge fix: off → on → full (legacy)
 [  ]     minimum texture: half / double (legacy)
 f        records: f32 ↔ i16 (legacy)
 g        segment terms: interpolated ↔ gathered (modern, compute's raster part)
+a        integration: table ↔ analytic (modern, compute)
+t        large tets: raster pass ↔ compute work groups (compute)
 s        sort: mpvo → centroid → none (volume)
 +  -     isovalue up / down (iso)
 r        the exact reference of this view (a still, with a progress bar)
@@ -208,6 +210,20 @@ fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
             };
             Change::Rebuild
         }
+        "a" => {
+            kn.integration = Some(match kn.integration.unwrap_or(Integration::Table) {
+                Integration::Table => Integration::Analytic,
+                Integration::Analytic => Integration::Table,
+            });
+            Change::Rebuild
+        }
+        "t" => {
+            kn.large_tets = match kn.large_tets {
+                LargeTets::Raster => LargeTets::Group,
+                LargeTets::Group => LargeTets::Raster,
+            };
+            Change::Rebuild
+        }
         "f" => {
             kn.vertex_format = match kn.vertex_format {
                 VertexFormat::F32 => VertexFormat::I16,
@@ -259,6 +275,15 @@ fn configuration(scene: &Scene) -> String {
     }
     if scene.path.name != "legacy" {
         s += &format!(", segment {}", k.segment.name());
+        if !matches!(scene.model, Model::Thickness | Model::Iso) {
+            s += &format!(
+                ", integration {}",
+                k.integration.unwrap_or(Integration::Table).name()
+            );
+        }
+    }
+    if scene.path.name == "compute" {
+        s += &format!(", large tets {}", k.large_tets.name());
     }
     if scene.model == Model::Volume {
         s += &format!(", sort {}", k.sort.unwrap_or(Sort::Mpvo).name());

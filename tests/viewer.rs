@@ -204,6 +204,33 @@ fn the_viewer_shows_what_render_writes_and_keys_switch_live() {
         ),
         "keys pg",
     );
+    // p then a: the modern path's closed-form integration; p p t: the compute
+    // path with its large tets in work groups.
+    let (shot, title) = view_titled(&x, dir, "analytic", &[], "pa");
+    assert!(title.contains("integration analytic"), "{title}");
+    same_image(
+        &shot,
+        &rendered(
+            dir,
+            "analytic",
+            &["--path", "modern", "--integration", "analytic"],
+        ),
+        "keys pa",
+    );
+    let (shot, title) = view_titled(&x, dir, "groups", &[], "ppt");
+    assert!(
+        title.contains("compute emission") && title.contains("large tets group"),
+        "{title}"
+    );
+    same_image(
+        &shot,
+        &rendered(
+            dir,
+            "groups",
+            &["--path", "compute", "--large-tets", "group"],
+        ),
+        "keys ppt",
+    );
     same_image(
         &view(&x, dir, "min256", &[], "]"),
         &rendered(dir, "min256", &["--min-texture", "256"]),
