@@ -14,6 +14,9 @@ pub struct MeshInfo {
     pub reoriented: usize,
     pub degenerate: usize,
     pub boundary_faces: usize,
+    /// Whether the mesh is convex (MPVO's face order is then exact), and why.
+    pub convex: bool,
+    pub convexity: String,
     pub max_edge: f64,
     pub load_ms: f64,
 }
@@ -31,6 +34,7 @@ impl MeshInfo {
     }
 
     pub fn new(source: String, mesh: &TetMesh, load_ms: f64) -> MeshInfo {
+        let convexity = crate::render::sort::convexity(mesh);
         MeshInfo {
             source,
             tets: mesh.tets.len(),
@@ -44,6 +48,8 @@ impl MeshInfo {
             reoriented: mesh.report.reoriented,
             degenerate: mesh.report.degenerate,
             boundary_faces: mesh.boundary_faces().len(),
+            convex: convexity.convex,
+            convexity: convexity.why,
             max_edge: mesh.max_edge_length(),
             load_ms,
         }
@@ -52,8 +58,8 @@ impl MeshInfo {
     pub fn text(&self) -> String {
         let b = self.bounds;
         let mut s = format!(
-            "{}\n  tets            {}\n  points          {}\n  bounds          [{:.6}, {:.6}] × [{:.6}, {:.6}] × [{:.6}, {:.6}]\n  boundary faces  {}\n  reoriented      {}\n  degenerate      {}\n  max edge        {:.6}\n  loaded in       {:.1} ms\n  scalars",
-            self.source, self.tets, self.points, b[0], b[3], b[1], b[4], b[2], b[5], self.boundary_faces, self.reoriented, self.degenerate, self.max_edge, self.load_ms
+            "{}\n  tets            {}\n  points          {}\n  bounds          [{:.6}, {:.6}] × [{:.6}, {:.6}] × [{:.6}, {:.6}]\n  boundary faces  {}\n  convex          {} ({})\n  reoriented      {}\n  degenerate      {}\n  max edge        {:.6}\n  loaded in       {:.1} ms\n  scalars",
+            self.source, self.tets, self.points, b[0], b[3], b[1], b[4], b[2], b[5], self.boundary_faces, if self.convex { "yes" } else { "no" }, self.convexity, self.reoriented, self.degenerate, self.max_edge, self.load_ms
         );
         if self.scalars.is_empty() {
             s.push_str("         (none)");

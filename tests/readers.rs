@@ -35,6 +35,8 @@ fn vtk_ascii_classic_tets_with_scalars_and_field() {
     let j = info_json(&p, &[]);
     assert_eq!(j["tets"], 6);
     assert_eq!(j["boundary_faces"], 12);
+    // A unit cube: convex, which is when MPVO's face order is exact.
+    assert_eq!(j["convex"], true, "{}", j["convexity"]);
     assert_eq!(
         j["bounds"],
         serde_json::json!([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
