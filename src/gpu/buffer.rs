@@ -289,6 +289,31 @@ impl Gpu {
         self.staged_write(buffer.raw, offset, bytes, 4)
     }
 
+    /// Fills `len` bytes at `offset` of `buffer` by `fill`, in place where the
+    /// buffer is host-mapped (no copy of its own), else through staging;
+    /// returns the GPU copy time (ms, 0 when mapped).
+    pub fn fill_buffer(
+        &self,
+        buffer: &mut Buffer,
+        offset: u64,
+        len: usize,
+        fill: impl FnOnce(&mut [u8]),
+    ) -> Result<f64> {
+        if offset + len as u64 > buffer.size {
+            return Err(Error::Device(format!(
+                "write of {len} bytes at {offset} past a buffer of {}",
+                buffer.size
+            )));
+        }
+        if let Some(m) = buffer.mapped() {
+            fill(&mut m[offset as usize..offset as usize + len]);
+            return Ok(0.0);
+        }
+        let mut bytes = vec![0u8; len];
+        fill(&mut bytes);
+        self.staged_write(buffer.raw, offset, &bytes, 4)
+    }
+
     /// Copies `bytes` to byte `offset` of the device buffer `raw` through
     /// staging (chunks a multiple of `align`); returns the GPU copy time (ms).
     fn staged_write(

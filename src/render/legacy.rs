@@ -23,6 +23,7 @@ use crate::optics::Model;
 use crate::scene::Scene;
 use bytemuck::{Pod, Zeroable};
 use glam::DMat4;
+use rayon::prelude::*;
 use std::time::Instant;
 
 pub static PATH: PathEntry = PathEntry::gpu("legacy", build, advise);
@@ -413,14 +414,24 @@ impl<'g> LegacyRenderer<'g> {
         }
         let order = ord.order(view);
         let t0 = Instant::now();
-        let per = layout::VERTICES_PER_TET as u32;
-        let indices: Vec<u32> = order
-            .iter()
-            .flat_map(|&slot| (0..per).map(move |k| slot * per + k))
-            .collect();
+        let per = layout::VERTICES_PER_TET;
+        // The 12 vertex indices of each cell, written in place (in parallel).
         ord.upload_ms =
             self.gpu
-                .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&indices))?;
+                .fill_buffer(&mut self.buffer, *offset, order.len() * per * 4, |bytes| {
+                    bytes
+                        .par_chunks_mut(4096 * per * 4)
+                        .zip(order.par_chunks(4096))
+                        .for_each(|(out, slots)| {
+                            for (cell, &slot) in out.chunks_exact_mut(per * 4).zip(slots) {
+                                for (k, word) in cell.chunks_exact_mut(4).enumerate() {
+                                    word.copy_from_slice(
+                                        &(slot * per as u32 + k as u32).to_le_bytes(),
+                                    );
+                                }
+                            }
+                        })
+                })?;
         ord.write_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         Ok(())
     }
