@@ -48,6 +48,8 @@ const GROUP: u32 = 64;
 /// The list region's header: counts, the indirect draw and the large-tet
 /// pass's indirect dispatch (bytes).
 const LIST_HEADER: u64 = 48;
+/// Where in the header the raster pass's `VkDrawIndirectCommand` is.
+const DRAW_ARGS: u64 = 16;
 /// Where in the header the large-tet pass's `VkDispatchIndirectCommand` is.
 const GROUP_ARGS: u64 = 32;
 
@@ -117,9 +119,8 @@ pub struct ComputeRenderer<'g> {
     /// 1 / the table's storage scale (values come out unscaled).
     out_scale: f64,
     knobs: Knobs,
-    /// Whether large tets go to the raster pass (not for iso, nor for cued absorption).
-    hybrid: bool,
-    /// Why not, where not.
+    /// Why every tet stays in compute, where the split by footprint is off
+    /// (iso, cued absorption, planes over several bindings).
     split_off: Option<&'static str>,
     /// Whether the fixed-point words are added in pairs by 64-bit atomics.
     packed: bool,
@@ -345,7 +346,6 @@ impl<'g> ComputeRenderer<'g> {
             fixed_scale,
             out_scale,
             knobs: scene.knobs.clone(),
-            hybrid,
             split_off,
             packed,
             large,
@@ -356,9 +356,14 @@ impl<'g> ComputeRenderer<'g> {
         })
     }
 
-    /// Whether the tets over the footprint limit go to the raster pass.
+    /// Whether tets over the footprint limit are listed (the split is on).
+    fn hybrid(&self) -> bool {
+        self.split_off.is_none()
+    }
+
+    /// Whether the listed tets go to the raster pass.
     fn rasters_large(&self) -> bool {
-        self.hybrid && self.large.is_none()
+        self.hybrid() && self.large.is_none()
     }
 
     /// Work groups for `n` invocations, spread over x and y within the limits.
@@ -416,8 +421,6 @@ impl RenderPath for ComputeRenderer<'_> {
                 push: bytemuck::bytes_of(q),
             });
         }
-        // The listed tets: a work group each, as many as the per-tet pass wrote
-        // (in the same submission, after its barrier).
         let per_tet = dispatches.len();
         let resolve = Dispatch {
             pipeline: &self.resolve,
@@ -449,11 +452,11 @@ impl RenderPath for ComputeRenderer<'_> {
             let compute_ms = self.gpu.dispatch(&dispatches)?;
             // The raster pass always runs where the split is on (an empty
             // indirect draw clears its target).
-            let raster_ms = if self.hybrid {
+            let raster_ms = if self.hybrid() {
                 let ids = (self.list.0 + LIST_HEADER, self.list.1 - LIST_HEADER);
-                let ms = self
-                    .modern
-                    .draw_listed(camera, &self.target, ids, self.list.0 + 16)?;
+                let ms =
+                    self.modern
+                        .draw_listed(camera, &self.target, ids, self.list.0 + DRAW_ARGS)?;
                 self.raster_fragments = self.gpu.last_fragments();
                 ms
             } else {
