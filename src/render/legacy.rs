@@ -420,15 +420,11 @@ impl<'g> LegacyRenderer<'g> {
             self.gpu
                 .fill_buffer(&mut self.buffer, *offset, order.len() * per * 4, |bytes| {
                     bytes
-                        .par_chunks_mut(4096 * per * 4)
-                        .zip(order.par_chunks(4096))
-                        .for_each(|(out, slots)| {
-                            for (cell, &slot) in out.chunks_exact_mut(per * 4).zip(slots) {
-                                for (k, word) in cell.chunks_exact_mut(4).enumerate() {
-                                    word.copy_from_slice(
-                                        &(slot * per as u32 + k as u32).to_le_bytes(),
-                                    );
-                                }
+                        .par_chunks_mut(per * 4)
+                        .zip(order.par_iter())
+                        .for_each(|(cell, &slot)| {
+                            for (k, word) in cell.chunks_exact_mut(4).enumerate() {
+                                word.copy_from_slice(&(slot * per as u32 + k as u32).to_le_bytes());
                             }
                         })
                 })?;
