@@ -276,7 +276,12 @@ pub fn write_png_with_text(
 }
 
 fn is_exr(path: &Path) -> bool {
+    has_extension(path, &["exr"])
+}
+
+/// Whether `path`'s extension is one of `exts` (ASCII case ignored).
+pub fn has_extension(path: &Path, exts: &[&str]) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+        .is_some_and(|e| exts.iter().any(|x| e.eq_ignore_ascii_case(x)))
 }

@@ -712,27 +712,18 @@ impl Scene {
 /// `--out` writes a PNG and `--raw` linear values (`.npy`, or `.exr`): a file
 /// named for the other kind would get bytes its name does not promise.
 fn check_output_kinds(out: Option<&std::path::Path>, raw: Option<&std::path::Path>) -> Result<()> {
-    let ext = |p: &std::path::Path| {
-        p.extension()
-            .and_then(|e| e.to_str())
-            .map(|e| e.to_ascii_lowercase())
-            .unwrap_or_default()
-    };
-    if let Some(p) = out {
-        if matches!(ext(p).as_str(), "npy" | "exr") {
-            return Err(Error::usage(format!(
-                "--out {}: --out writes a PNG (what a person looks at); linear values go to --raw FILE.npy or FILE.exr",
-                p.display()
-            )));
-        }
+    use crate::image::has_extension;
+    if let Some(p) = out.filter(|p| has_extension(p, &["npy", "exr"])) {
+        return Err(Error::usage(format!(
+            "--out {}: --out writes a PNG (what a person looks at); linear values go to --raw FILE.npy or FILE.exr",
+            p.display()
+        )));
     }
-    if let Some(p) = raw {
-        if matches!(ext(p).as_str(), "png" | "jpg" | "jpeg") {
-            return Err(Error::usage(format!(
-                "--raw {}: --raw writes linear values (.npy, or .exr); the PNG people look at goes to --out FILE.png",
-                p.display()
-            )));
-        }
+    if let Some(p) = raw.filter(|p| has_extension(p, &["png", "jpg", "jpeg"])) {
+        return Err(Error::usage(format!(
+            "--raw {}: --raw writes linear values (.npy, or .exr); the PNG people look at goes to --out FILE.png",
+            p.display()
+        )));
     }
     Ok(())
 }
