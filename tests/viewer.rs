@@ -189,48 +189,36 @@ fn the_viewer_shows_what_render_writes_and_keys_switch_live() {
         &rendered(dir, "modern", &["--path", "modern"]),
         "key p",
     );
-    // p then g: the modern path with its segment terms gathered.
-    let (shot, title) = view_titled(&x, dir, "gathered", &[], "pg");
-    assert!(
-        title.contains("modern emission, segment gathered"),
-        "{title}"
-    );
-    same_image(
-        &shot,
-        &rendered(
-            dir,
+    // p then g: the modern path with its segment terms gathered; p then a: its
+    // closed-form integration; p p t: the compute path with its large tets in
+    // work groups. Each title names the switch, each frame is render's.
+    for (name, keys, says, flags) in [
+        (
             "gathered",
-            &["--path", "modern", "--segment", "gathered"],
+            "pg",
+            &["modern emission, segment gathered"][..],
+            &["--path", "modern", "--segment", "gathered"][..],
         ),
-        "keys pg",
-    );
-    // p then a: the modern path's closed-form integration; p p t: the compute
-    // path with its large tets in work groups.
-    let (shot, title) = view_titled(&x, dir, "analytic", &[], "pa");
-    assert!(title.contains("integration analytic"), "{title}");
-    same_image(
-        &shot,
-        &rendered(
-            dir,
+        (
             "analytic",
+            "pa",
+            &["integration analytic"],
             &["--path", "modern", "--integration", "analytic"],
         ),
-        "keys pa",
-    );
-    let (shot, title) = view_titled(&x, dir, "groups", &[], "ppt");
-    assert!(
-        title.contains("compute emission") && title.contains("large tets group"),
-        "{title}"
-    );
-    same_image(
-        &shot,
-        &rendered(
-            dir,
+        (
             "groups",
+            "ppt",
+            &["compute emission", "large tets group"],
             &["--path", "compute", "--large-tets", "group"],
         ),
-        "keys ppt",
-    );
+    ] {
+        let (shot, title) = view_titled(&x, dir, name, &[], keys);
+        assert!(
+            says.iter().all(|w| title.contains(w)),
+            "keys {keys}: {title}"
+        );
+        same_image(&shot, &rendered(dir, name, flags), &format!("keys {keys}"));
+    }
     same_image(
         &view(&x, dir, "min256", &[], "]"),
         &rendered(dir, "min256", &["--min-texture", "256"]),
