@@ -25,7 +25,7 @@ layout(std430, set = 0, binding = 1) readonly buffer Tets { uvec4 tets[]; };    
 layout(std430, set = 0, binding = 2) readonly buffer Planes { vec4 planes[]; };   // 4 per tet: n, a
 layout(std140, set = 0, binding = 3) uniform Constants {
     vec4 tie_break;                  // xyz: the reference's perturbation direction (src/reference/mod.rs)
-    uvec4 counts;                    // x: clip planes; y: TF points; z: isovalues
+    uvec4 counts;                    // x: clip planes; z: isovalues (the TF's point count is the variant's TF_POINTS)
     vec4 clip_planes[MAX_CLIP_PLANES];  // relative to the origin, unit normals: keep A·x + D >= 0
     vec4 tf_s4[MAX_TF_POINTS / 4];   // TF positions, four to a vec4
     vec4 tf_c[MAX_TF_POINTS];        // TF colours

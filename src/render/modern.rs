@@ -132,7 +132,7 @@ pub(super) struct Push {
 struct Constants {
     /// The reference's tie-break direction for rays in a shared face (xyz).
     tie_break: [f32; 4],
-    /// x: clip planes; y: TF points.
+    /// x: clip planes; z: isovalues (y unused: the TF's point count is compiled in).
     counts: [u32; 4],
     /// Clip planes relative to the layout origin, unit normals.
     clip: [[f32; 4]; super::options::MAX_CLIP_PLANES],
@@ -230,7 +230,7 @@ fn constants(
     if scene.model == Model::Iso {
         c.lighting = Lighting::of(scene)?;
     }
-    c.counts = [clip.len() as u32, tf.len() as u32, iso.len() as u32, 0];
+    c.counts = [clip.len() as u32, 0, iso.len() as u32, 0];
     Ok(c)
 }
 
