@@ -5,7 +5,10 @@
 // stored. STRIP_INDEXED: drawn through the fixed index pattern, vertex id
 // 4·slot + corner (src/layout/modern.rs), so each corner is shaded once. The
 // rasterizer only decides which tet may cover a pixel; the fragment stage
-// computes the pixel's ray segment exactly.
+// computes the pixel's ray segment exactly. HULL (the orthographic main pass):
+// instead of the faces, the footprint's convex hull as two triangles through
+// the hull pattern (corners 0 1 2, 2 1 3), the vertex stage choosing which
+// vertex each corner is.
 //
 // SEGMENT_INTERPOLATED (the main pass by default): the vertex stage also writes
 // Eq. 3's terms for the ray through the vertex, which the rasterizer
@@ -45,6 +48,8 @@ layout(location = 4) noperspective out vec2 ray_scalar;  // s(v0 + r), g·D
 // the rasterizer's vertex snapping (1/256 px) would lose a piece of a ray.
 const float DILATE_PX = 1.0 / 16.0;
 
+float cross2(vec2 a, vec2 b) { return a.x * b.y - a.y * b.x; }
+
 vec4 project(vec3 world) {
     vec3 p = world - pc.eye_near.xyz;
     // The camera of GUIDE.md §3: view coordinates, then Vulkan clip space
@@ -79,9 +84,46 @@ void main() {
     uint tet = slot;
 #endif
     uvec4 idx = tets[tet];
-    vec4 c = project(0.25 * (points[idx.x].xyz + points[idx.y].xyz + points[idx.z].xyz + points[idx.w].xyz));
-    vec3 x = points[idx[corner]].xyz;
+    vec3 X[4] = vec3[4](points[idx.x].xyz, points[idx.y].xyz, points[idx.z].xyz, points[idx.w].xyz);
+#if HULL
+    // The footprint as the convex hull of the four projected vertices, two
+    // triangles (corners 0 1 2, 2 1 3), instead of the two or three front
+    // faces: each pixel of the hull is still covered once, by fewer and larger
+    // triangles. The faces opposite each vertex, consistently oriented, have
+    // projected areas a_i summing to zero; two positive (a quad: the positive
+    // pair's opposite vertices j, k are its far corners, the other two its
+    // diagonal) or one of a sign against three (a triangle: the odd face is the
+    // silhouette, its opposite vertex projects inside and is left out).
+    vec4 Q[4] = vec4[4](project(X[0]), project(X[1]), project(X[2]), project(X[3]));
+    vec2 p0 = Q[0].xy / Q[0].w, p1 = Q[1].xy / Q[1].w, p2 = Q[2].xy / Q[2].w, p3 = Q[3].xy / Q[3].w;
+    vec4 area = vec4(cross2(p2 - p1, p3 - p1), cross2(p3 - p0, p2 - p0), cross2(p1 - p0, p3 - p0), cross2(p2 - p0, p1 - p0));
+    bvec4 pos = greaterThan(area, vec4(0.0));
+    int n_pos = int(pos.x) + int(pos.y) + int(pos.z) + int(pos.w);
+    int v;
+    if (n_pos == 2) {
+        // Far corners j < k (positive), diagonal l < m: corners j l m k.
+        int j = pos.x ? 0 : pos.y ? 1 : 2;
+        int k = pos.w ? 3 : pos.z ? 2 : 1;
+        int l = !pos.x ? 0 : !pos.y ? 1 : 2;
+        int m = !pos.w ? 3 : !pos.z ? 2 : 1;
+        v = corner == 0 ? j : corner == 1 ? l : corner == 2 ? m : k;
+    } else {
+        // The vertex inside: the one whose face's sign is the minority (with
+        // no positive face, a degenerate footprint, any).
+        bvec4 odd = n_pos == 1 ? pos : not(pos);
+        int o = odd.x ? 0 : odd.y ? 1 : odd.z ? 2 : 3;
+        int c3 = min(corner, 2);
+        v = c3 < o ? c3 : c3 + 1;
+    }
+    vec2 c_ndc = 0.25 * (p0 + p1 + p2 + p3);
+    vec3 x = X[v];
+    vec4 q = Q[v];
+    vec4 c = vec4(c_ndc, 0.0, 1.0);
+#else
+    vec4 c = project(0.25 * (X[0] + X[1] + X[2] + X[3]));
+    vec3 x = X[corner];
     vec4 q = project(x);
+#endif
     // Move the vertex away from the projected centroid by DILATE_PX pixels
     // (in clip space: scaled by w, for perspective).
     vec2 ndc = q.xy / q.w;

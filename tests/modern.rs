@@ -307,3 +307,71 @@ fn rays_in_faces_seen_edge_on_count_once_on_both_variants() {
         assert!(m.rel_rmse < 1e-4, "{scene} {segment}: {m:?}");
     }
 }
+
+#[test]
+fn one_tets_footprint_hull_covers_each_pixel_once() {
+    // The orthographic main pass draws a cell's footprint as the convex hull
+    // of its projected vertices (two triangles): seen along a face's normal
+    // one vertex projects inside the silhouette (a triangle), seen along the
+    // line through two opposite edges' midpoints the silhouette is a quad.
+    // Either way every pixel of the footprint is covered once: its exact chord
+    // against the reference, no pixel missing or counted twice.
+    let pts = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let d = tmp();
+    let mesh = write(
+        d.path(),
+        "one.vtk",
+        ascii_vtk_tets(&pts, &[[0, 1, 2, 3]], &lin(&pts)),
+    );
+    let c = [0.25, 0.25, 0.25];
+    // Along −(1, 1, 1): vertex 0 inside; along the midpoints of edges 01 and
+    // 23, (0.5, −0.5, −0.5), tilted a little off the symmetric view.
+    for (what, dir) in [("triangle", [1.0, 1.0, 1.0]), ("quad", [0.5, -0.52, -0.47])] {
+        let size = 64;
+        let s = SceneSettings {
+            mesh: Some(mesh.clone()),
+            model: Some("thickness".into()),
+            size: Some(format!("{size}x{size}")),
+            eye: Some([
+                c[0] + 3.0 * dir[0],
+                c[1] + 3.0 * dir[1],
+                c[2] + 3.0 * dir[2],
+            ]),
+            target: Some(c),
+            up: Some([0.0, 0.0, 1.0]),
+            ortho_height: Some(2.4),
+            ..Default::default()
+        };
+        let truth = render(SceneSettings {
+            path: Some("reference".into()),
+            ..s.clone()
+        });
+        let out = render(SceneSettings {
+            path: Some("modern".into()),
+            ..s
+        });
+        // Drawn by the main pass, not the near pass (cells cut by the near
+        // plane or reaching outside the image).
+        assert!(
+            !out.report
+                .notes
+                .iter()
+                .any(|n| n.contains("drawn by the near pass")),
+            "{what}: {:?}",
+            out.report.notes
+        );
+        let t: Vec<f64> = truth.image.data.iter().map(|p| p[0] as f64).collect();
+        let covered = t.iter().filter(|&&x| x > 0.0).count();
+        assert!(covered > 300, "{what}: {covered} pixels");
+        let (_, max) = rel_errors(&out.image, &t, 0.01);
+        let wrong = wrong_pixels(&out.image, &t, 0.01, |_| true);
+        eprintln!("{what}: {covered} covered, max relative error {max:.2e}, wrong {wrong}");
+        assert!(max <= 1e-4, "{what}: max relative error {max}");
+        assert_eq!(wrong, 0, "{what}: every pixel once");
+    }
+}

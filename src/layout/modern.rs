@@ -39,6 +39,20 @@ pub fn strip_indices() -> Vec<u8> {
         .collect()
 }
 
+/// Indices a cell in the hull pattern: the footprint's two triangles.
+pub const HULL_INDICES_PER_TET: usize = 6;
+
+/// The hull pattern of `STRIP_BATCH` cells as u16 indices: cell k's two
+/// triangles over corners `4k + [0 1 2, 2 1 3]` (modern.vert's HULL picks
+/// which vertex each corner is).
+pub fn hull_indices() -> Vec<u8> {
+    const CORNERS: [u16; HULL_INDICES_PER_TET] = [0, 1, 2, 2, 1, 3];
+    (0..STRIP_BATCH as u16)
+        .flat_map(|k| CORNERS.map(|c| 4 * k + c))
+        .flat_map(u16::to_le_bytes)
+        .collect()
+}
+
 pub struct ModernLayout {
     pub points: Vec<u8>,
     pub tets: Vec<u8>,

@@ -16,7 +16,9 @@ use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{self, Binding, Cull, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture};
 use crate::image::Image;
-use crate::layout::modern::{self as layout, STRIP_BATCH, STRIP_VERTICES_PER_TET};
+use crate::layout::modern::{
+    self as layout, HULL_INDICES_PER_TET, STRIP_BATCH, STRIP_VERTICES_PER_TET,
+};
 use crate::optics::Model;
 use crate::scene::Scene;
 use bytemuck::{Pod, Zeroable};
@@ -145,6 +147,17 @@ struct Constants {
     lighting: Lighting,
 }
 
+/// Whether a pass draws each cell's footprint hull (two triangles, the hull
+/// pattern) instead of its faces: the orthographic main pass, but for
+/// isosurfaces. Fewer triangles, the same pixels each covered once
+/// (docs/results.md measures it). The hull's triangles round the interpolated
+/// terms differently from the faces': perspective close-ups measured above the
+/// closed-form bound, and isosurfaces on shared faces flipped a tie
+/// (docs/modern.md), so those keep the faces.
+fn draws_hull(model: Model, perspective: bool, near_pass: bool) -> bool {
+    !perspective && !near_pass && model != Model::Iso
+}
+
 pub struct ModernRenderer<'g> {
     gpu: &'g Gpu,
     buffer: gpu::Buffer,
@@ -154,6 +167,8 @@ pub struct ModernRenderer<'g> {
     target: Target,
     /// Byte offset of the strip's u16 index pattern (`layout::strip_indices`).
     strips: u64,
+    /// Byte offset of the hull pattern (`layout::hull_indices`).
+    hulls: u64,
     /// Pipelines by (perspective, near pass, planes chunk).
     pipelines: HashMap<(bool, bool, u32), gpu::Pipeline>,
     /// Cells per planes chunk, and the chunks (1 where every plane fits one binding).
@@ -283,7 +298,9 @@ impl<'g> ModernRenderer<'g> {
             parts.push(&order_room);
         }
         // Last, the strip's index pattern (drawn from, never bound).
-        let pattern = layout::strip_indices();
+        let mut pattern = layout::strip_indices();
+        let hull_at = pattern.len() as u64;
+        pattern.extend(layout::hull_indices());
         parts.push(&pattern);
         // Each array is one storage binding: one that cannot be bound is refused
         // before anything is uploaded — except the planes (64 bytes a tet), bound
@@ -403,6 +420,7 @@ impl<'g> ModernRenderer<'g> {
             table: table_tex,
             target,
             strips,
+            hulls: strips + hull_at,
             pipelines: HashMap::new(),
             chunk,
             chunks,
@@ -511,6 +529,10 @@ impl<'g> ModernRenderer<'g> {
         if !near_pass && self.interpolated() {
             defines.push(("SEGMENT_INTERPOLATED".into(), "1".into()));
         }
+        let hull = draws_hull(self.model, perspective, near_pass) && indexed;
+        if hull {
+            defines.push(("HULL".into(), "1".into()));
+        }
         if indexed {
             defines.push(("STRIP_INDEXED".into(), "1".into()));
         }
@@ -528,8 +550,14 @@ impl<'g> ModernRenderer<'g> {
             });
         }
         let desc = PipelineDesc {
-            cull: if near_pass { Cull::Front } else { Cull::Back },
-            strip: true,
+            cull: if near_pass {
+                Cull::Front
+            } else if hull {
+                Cull::None
+            } else {
+                Cull::Back
+            },
+            strip: !hull,
             ..pass_desc(
                 &vert,
                 &frag,
@@ -783,16 +811,22 @@ impl RenderPath for ModernRenderer<'_> {
         // every other cell by the main pass: each cell is counted exactly once,
         // and the runs are drawn in slot order (the visibility order, sorted).
         // Through the index pattern, a batch of cells a draw.
-        let k = STRIP_VERTICES_PER_TET as u32;
-        let (buffer, strips) = (&self.buffer, self.strips);
-        let strip = |first: u32, count: u32| DrawCall::Indexed {
-            indices: buffer,
-            offset: strips,
-            short: true,
-            count: count * k,
-            first: 0,
-            vertex_offset: (4 * first) as i32,
-            instances: 1,
+        let (buffer, strips, hulls, model) = (&self.buffer, self.strips, self.hulls, self.model);
+        let strip = |near: bool, first: u32, count: u32| {
+            let (offset, per_cell) = if draws_hull(model, persp, near) {
+                (hulls, HULL_INDICES_PER_TET)
+            } else {
+                (strips, STRIP_VERTICES_PER_TET)
+            };
+            DrawCall::Indexed {
+                indices: buffer,
+                offset,
+                short: true,
+                count: count * per_cell as u32,
+                first: 0,
+                vertex_offset: (4 * first) as i32,
+                instances: 1,
+            }
         };
         let mut draws = Vec::with_capacity(2 * near_ranges.len() + 1);
         let mut next = 0u32;
@@ -805,7 +839,7 @@ impl RenderPath for ModernRenderer<'_> {
                 draws.push(Draw {
                     pipeline,
                     vertex_buffers: &[],
-                    call: strip(a, n),
+                    call: strip(near, a, n),
                     push: bytemuck::bytes_of(&pushes[c as usize]),
                 });
             }
