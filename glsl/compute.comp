@@ -432,7 +432,7 @@ void main() {
     if (!fp.whole && !fp.far_out && area > max_px()) {
         uint slot = atomicAdd(raster_cells, 1u);
         ids[slot] = tet;
-        atomicAdd(draw_args.x, 8u);
+        atomicAdd(draw_args.x, uint(LISTED_VERTICES));
         atomicMax(group_args.x, min(slot + 1u, 65535u));
         return;
     }

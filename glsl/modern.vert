@@ -74,6 +74,11 @@ void main() {
     // Drawn through the index pattern: vertex id 4·slot + corner.
     uint slot = uint(gl_VertexIndex) >> 2;
     int corner = gl_VertexIndex & 3;
+#elif HULL
+    // Listed cells (the compute path's large ones): the hull's 6 vertices a slot.
+    const int hull[6] = int[6](0, 1, 2, 2, 1, 3);
+    uint slot = uint(gl_VertexIndex) / 6u;
+    int corner = hull[gl_VertexIndex % 6];
 #else
     uint slot = uint(gl_VertexIndex) / 8u;
     int corner = strip[gl_VertexIndex % 8];

@@ -181,7 +181,11 @@ fn the_modern_path_sees_from_inside_and_clips() {
 
 #[test]
 fn thickening_the_legacy_table_closes_its_gaps() {
+    // With the paper's 128³ 8-bit minimum texture, whose error in l adds to
+    // the table's band (the default 64³ r16 one leaves 2 pinholes here).
     let s = |path: &str, thicken: Option<f64>| SceneSettings {
+        min_texture: Some(128),
+        min_format: Some("r8".into()),
         table: Some(64),
         iso_thicken: thicken,
         ..iso_scene("cube:16", path, 96, [20.0, 30.0], &[[2.9, 0.9, 0.9, 0.9]])

@@ -220,8 +220,8 @@ fn the_viewer_shows_what_render_writes_and_keys_switch_live() {
         same_image(&shot, &rendered(dir, name, flags), &format!("keys {keys}"));
     }
     same_image(
-        &view(&x, dir, "min256", &[], "]"),
-        &rendered(dir, "min256", &["--min-texture", "256"]),
+        &view(&x, dir, "min128", &[], "]"),
+        &rendered(dir, "min128", &["--min-texture", "128"]),
         "key ]",
     );
     // m three times: volume (sorted); s: the centroid sort.

@@ -230,6 +230,10 @@ pub fn grid() -> Vec<Config> {
         "legacy min 256 r32f".into(),
         legacy(vec![MinTexture(256), MinFormat(R32f)]),
     );
+    push(
+        "legacy min 128 r8 (the paper's)".into(),
+        legacy(vec![MinTexture(128), MinFormat(R8)]),
+    );
     for n in [32, 64, 128, 256] {
         push(format!("legacy table {n}"), legacy(vec![Table(n)]));
     }

@@ -13,7 +13,8 @@
 //! About 96 B per tet plus 16 B per point (≈ 99 B/tet on a structured split),
 //! against the legacy path's 720. Each tet is drawn as a triangle strip of its
 //! four faces, 8 vertices with the stitching repeats (`[a a b c d a b b]`),
-//! instead of 12 vertex instances.
+//! instead of 12 vertex instances, or (the orthographic main pass) as its
+//! footprint's convex hull, two triangles over the same four corners.
 
 use crate::error::{Error, Result};
 use crate::mesh::{tet_gradient, tet_planes, TetMesh};
@@ -32,11 +33,7 @@ pub const STRIP_BATCH: u32 = 8192;
 /// vertex stage runs once per distinct id — once per corner instead of eight
 /// times a cell — where the device caches shaded vertices (llvmpipe does).
 pub fn strip_indices() -> Vec<u8> {
-    const CORNERS: [u16; STRIP_VERTICES_PER_TET] = [0, 0, 1, 2, 3, 0, 1, 1];
-    (0..STRIP_BATCH as u16)
-        .flat_map(|k| CORNERS.map(|c| 4 * k + c))
-        .flat_map(u16::to_le_bytes)
-        .collect()
+    pattern(&[0, 0, 1, 2, 3, 0, 1, 1])
 }
 
 /// Indices a cell in the hull pattern: the footprint's two triangles.
@@ -46,9 +43,13 @@ pub const HULL_INDICES_PER_TET: usize = 6;
 /// triangles over corners `4k + [0 1 2, 2 1 3]` (modern.vert's HULL picks
 /// which vertex each corner is).
 pub fn hull_indices() -> Vec<u8> {
-    const CORNERS: [u16; HULL_INDICES_PER_TET] = [0, 1, 2, 2, 1, 3];
+    pattern(&[0, 1, 2, 2, 1, 3])
+}
+
+/// `corners` repeated for `STRIP_BATCH` cells, cell k's as `4k + corner`.
+fn pattern(corners: &[u16]) -> Vec<u8> {
     (0..STRIP_BATCH as u16)
-        .flat_map(|k| CORNERS.map(|c| 4 * k + c))
+        .flat_map(|k| corners.iter().map(move |c| 4 * k + c))
         .flat_map(u16::to_le_bytes)
         .collect()
 }

@@ -290,6 +290,11 @@ impl<'g> ComputeRenderer<'g> {
         defines.push(("LARGE_GROUP".into(), large_group.to_string()));
         if hybrid {
             defines.push(("HYBRID".into(), "1".into()));
+            // The vertices each listed cell adds to the raster pass's draw.
+            defines.push((
+                "LISTED_VERTICES".into(),
+                modern.listed_vertices(!prep.camera.is_ortho()).to_string(),
+            ));
             // Cells projecting beyond the raster pass's interpolation guard stay in compute.
             defines.push((
                 "INTERPOLATION_GUARD_NDC".into(),

@@ -297,7 +297,7 @@ impl<'g> ModernRenderer<'g> {
         if ordering.is_some() {
             parts.push(&order_room);
         }
-        // Last, the strip's index pattern (drawn from, never bound).
+        // Last, the index patterns, the strips' then the hulls' (drawn from, never bound).
         let mut pattern = layout::strip_indices();
         let hull_at = pattern.len() as u64;
         pattern.extend(layout::hull_indices());
@@ -506,11 +506,12 @@ impl<'g> ModernRenderer<'g> {
         Ok(())
     }
 
-    /// A pipeline drawing tets as strips: main pass (back faces culled) or the
-    /// near-plane pass (front faces culled), over planes chunk `chunk`, with the
+    /// A pipeline drawing tets as strips: main pass (back faces culled, or the
+    /// footprint hulls, nothing culled: `draws_hull`) or the near-plane pass
+    /// (front faces culled), over planes chunk `chunk`, with the
     /// cells read through `order` (a buffer range of cell ids) where given;
-    /// `indexed`: the strips are drawn through the index pattern (vertex id
-    /// `4·slot + corner`), else as 8 vertices a slot.
+    /// `indexed`: the strips (or hulls) are drawn through the index pattern
+    /// (vertex id `4·slot + corner`), else as 8 vertices a slot (6 for a hull).
     fn strip_pipeline(
         &self,
         perspective: bool,
@@ -529,7 +530,7 @@ impl<'g> ModernRenderer<'g> {
         if !near_pass && self.interpolated() {
             defines.push(("SEGMENT_INTERPOLATED".into(), "1".into()));
         }
-        let hull = draws_hull(self.model, perspective, near_pass) && indexed;
+        let hull = draws_hull(self.model, perspective, near_pass);
         if hull {
             defines.push(("HULL".into(), "1".into()));
         }
@@ -641,6 +642,16 @@ impl<'g> ModernRenderer<'g> {
             push: bytemuck::bytes_of(&push),
         };
         self.gpu.draw(&self.target, clear_for(self.model), &[draw])
+    }
+
+    /// Vertices a listed cell takes in `draw_listed`'s draw (its hull's 6 or
+    /// its strip's 8), for the device to write the draw's vertex count.
+    pub(super) fn listed_vertices(&self, perspective: bool) -> u32 {
+        if draws_hull(self.model, perspective, false) {
+            HULL_INDICES_PER_TET as u32
+        } else {
+            STRIP_VERTICES_PER_TET as u32
+        }
     }
 
     /// The chunks of the planes: cells per chunk and how many.

@@ -140,10 +140,13 @@ pub struct Knobs {
     pub compute_max_px: u32,
 }
 
-/// Defaults (docs/legacy.md explains them): the GeForce3's 128³ 8-bit minimum
-/// texture, a 128-texel rgba16f table, an rgba32f framebuffer, the paper's f32
-/// records with its edge fix, and B = 1000.
-pub const DEFAULT_MIN_TEXTURE: u32 = 128;
+/// Defaults (docs/legacy.md explains them): a 64³ 16-bit minimum texture (the
+/// GeForce3's 128³ 8-bit one with `--faithful`: 3× the error, measured, in four
+/// times the memory), a 128-texel rgba16f table, an rgba32f framebuffer, the
+/// paper's f32 records with its edge fix, and B = 1000.
+pub const DEFAULT_MIN_TEXTURE: u32 = 64;
+/// The paper's minimum texture (§4.1), the default with `--faithful`.
+pub const FAITHFUL_MIN_TEXTURE: u32 = 128;
 pub const DEFAULT_TABLE: u32 = 128;
 pub const DEFAULT_BIG_VALUE: f64 = 1000.0;
 /// The isosurface table's thickening in texels (docs/results.md measures it).
@@ -273,7 +276,11 @@ impl Knobs {
             &s.min_format,
             "--min-format",
             &SINGLE_CHANNEL,
-            TexelFormat::R8,
+            if faithful {
+                TexelFormat::R8
+            } else {
+                TexelFormat::R16
+            },
         )?;
         let table_format = fmt(&s.table_format, "--table-format", &RGBA, rgba_default)?;
         let framebuffer = fmt(
@@ -289,7 +296,11 @@ impl Knobs {
         let min_texture = within(
             "--min-texture",
             s.min_texture,
-            DEFAULT_MIN_TEXTURE,
+            if faithful {
+                FAITHFUL_MIN_TEXTURE
+            } else {
+                DEFAULT_MIN_TEXTURE
+            },
             2..=512,
             "",
         )?;
@@ -357,9 +368,11 @@ impl Knobs {
         })
     }
 
-    /// The GeForce3 formats everywhere (`--faithful`).
+    /// The GeForce3 formats everywhere and the paper's minimum texture (`--faithful`).
     pub fn set_faithful(&mut self) {
         self.faithful = true;
+        self.min_texture = FAITHFUL_MIN_TEXTURE;
+        self.min_format = TexelFormat::R8;
         self.table_format = TexelFormat::Rgba8;
         self.framebuffer = TexelFormat::Rgba8;
     }
