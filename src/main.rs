@@ -70,6 +70,11 @@ struct BenchArgs {
     /// Skip the rasterization-ceiling measurement.
     #[arg(long)]
     no_ceiling: bool,
+    /// Take the frames of each scene/model/size's paths and ceiling in turn (one
+    /// frame of each, then the next), so that their ratios compare the same
+    /// seconds of a noisy machine; every configuration of the group is built first.
+    #[arg(long)]
+    interleave: bool,
     /// Time a peer in the same run: vtk (VTK's projected-tetrahedra mapper, through
     /// tools/peer_vtk.py; needs Python 3, `pip install vtk` and an X display).
     #[arg(long)]
@@ -269,6 +274,7 @@ fn bench(a: &BenchArgs) -> Result<()> {
                 )
             }
         },
+        interleave: a.interleave,
     };
     let report = with_progress(|p| bench::run(&spec, p))?;
     let md = report.markdown();

@@ -151,6 +151,7 @@ fn tiny_bench_run_reports_every_configuration() {
         ceiling: true,
         device: None,
         peer_vtk: false,
+        interleave: false,
     };
     let mut calls = 0;
     let r = cellproj::bench::run(&spec, |_, _, _| calls += 1).unwrap();
@@ -320,6 +321,7 @@ fn sorted_volume_rows_time_the_sort_as_part_of_the_frame() {
         ceiling: false,
         device: None,
         peer_vtk: false,
+        interleave: false,
     };
     let r = cellproj::bench::run(&spec, |_, _, _| {}).unwrap();
     assert_eq!(r.rows.len(), 4);
@@ -339,4 +341,75 @@ fn sorted_volume_rows_time_the_sort_as_part_of_the_frame() {
         }
     }
     assert!(r.markdown().contains("sort ms (share)"));
+}
+
+#[test]
+fn an_interleaved_bench_measures_the_same_configurations_at_the_same_cameras() {
+    // --interleave takes the frames of a scene's configurations (every model's
+    // paths and ceilings) in turn; its rows are the blocked run's rows (same
+    // order, same frames), each frame at the same camera: the fragment
+    // counts, which depend only on the view, are equal.
+    use BenchPath::*;
+    let spec = |paths: Vec<BenchPath>, models: Vec<Model>, interleave| BenchSpec {
+        scenes: vec![Scene::resolve(SceneSettings {
+            synthetic: Some("cube:3".into()),
+            ..Default::default()
+        })
+        .unwrap()],
+        paths,
+        models,
+        sizes: vec![(48, 40)],
+        memories: vec![MemoryKind::Device],
+        frames: 3,
+        warmup: 1,
+        ceiling: true,
+        device: None,
+        peer_vtk: false,
+        interleave,
+    };
+    // The compute path's frame (its passes); emission and sorted volume in
+    // one interleaved group (the sort in the frame).
+    for (paths, models) in [
+        (vec![LegacyI16, Modern, Compute], vec![Model::Emission]),
+        (
+            vec![LegacyI16, Modern],
+            vec![Model::Emission, Model::Volume],
+        ),
+    ] {
+        let blocked =
+            cellproj::bench::run(&spec(paths.clone(), models.clone(), false), |_, _, _| {})
+                .unwrap();
+        let mut calls = 0;
+        let inter = cellproj::bench::run(&spec(paths.clone(), models.clone(), true), |_, _, _| {
+            calls += 1
+        })
+        .unwrap();
+        assert_eq!(calls, 1, "one progress step per scene, size and memory");
+        let key = |r: &cellproj::bench::BenchRow| (r.path.clone(), r.model.clone(), r.frames);
+        let keys: Vec<_> = inter.rows.iter().map(key).collect();
+        assert_eq!(blocked.rows.iter().map(key).collect::<Vec<_>>(), keys);
+        assert_eq!(keys.len(), models.len() * (paths.len() + 1), "{keys:?}");
+        for (a, b) in blocked.rows.iter().zip(&inter.rows) {
+            assert_eq!(
+                a.fragments_per_tet, b.fragments_per_tet,
+                "{} {}",
+                a.path, a.model
+            );
+            assert!(b.fragments_per_tet.is_some_and(|f| f > 0.0), "{b:?}");
+            assert!(b.draw_ms_median > 0.0 && b.of_ceiling.is_some(), "{b:?}");
+            assert_eq!(a.sort_ms_median.is_some(), b.sort_ms_median.is_some());
+            if b.model == "volume" {
+                assert!(b.sort_ms_median.is_some(), "{b:?}");
+            }
+        }
+        assert_eq!(
+            inter
+                .rows
+                .iter()
+                .filter(|r| r.of_ceiling == Some(1.0))
+                .count(),
+            models.len(),
+            "a ceiling per model"
+        );
+    }
 }

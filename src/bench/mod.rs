@@ -116,6 +116,11 @@ pub struct BenchSpec {
     /// Also time VTK's projected-tetrahedra mapper on each scene and size
     /// (tools/peer_vtk.py), for the ratio in the same run.
     pub peer_vtk: bool,
+    /// Take the frames of a group's configurations (the paths and the ceiling
+    /// of one scene, model, size and memory) in turn instead of one
+    /// configuration after another, so that their medians cover the same
+    /// seconds of a noisy machine (`interleaved_group`).
+    pub interleave: bool,
 }
 
 /// One configuration's measurements.
@@ -305,6 +310,224 @@ fn measure(
     })
 }
 
+/// The ceiling's row, measured on a path's renderer (`stats`: that path's).
+fn ceiling_row(
+    scene: &Scene,
+    memory: MemoryKind,
+    mut stats: PathStats,
+    frames: &Frames,
+) -> BenchRow {
+    // The ceiling reads the positions only: 16 bytes per vertex.
+    stats.bytes_per_tet = 16.0 * 12.0;
+    stats.buffer_bytes = stats.tets as u64 * 16 * 12;
+    stats.preprocess.clear();
+    let mut c = row(scene, "ceiling", memory, &stats, frames);
+    c.model = "pass-through".into();
+    c.preprocess_ms = 0.0;
+    c.of_ceiling = Some(1.0);
+    c
+}
+
+/// The rows of one scene at one size and memory kind — for each model its
+/// paths, and the ceiling on the first path that has one — with their frames
+/// taken in turn: every configuration is built first, then each warm-up and
+/// each timed frame runs once per configuration before the next, at the same
+/// camera. So the medians cover the same seconds, and a ratio between rows
+/// (of the ceiling, or sorted volume against emission) does not follow the
+/// machine's load from one configuration to the next (the default order
+/// times each configuration's frames in one block). One list of rows per
+/// model, in the default order's order.
+fn interleaved_groups(
+    session: &Session,
+    spec: &BenchSpec,
+    models: &[(Scene, render::Prepared)],
+    size: (usize, usize),
+    memory: MemoryKind,
+) -> Result<Vec<Vec<BenchRow>>> {
+    let Some(bounds) = models.first().map(|m| m.1.mesh.bounds()) else {
+        return Ok(Vec::new());
+    };
+    // Every configuration, built; a device limit is its row's error.
+    struct Built<'g> {
+        model: usize,
+        path: BenchPath,
+        scene: Scene,
+        r: Box<dyn render::RenderPath + 'g>,
+    }
+    let mut built: Vec<Built> = Vec::new();
+    // Per model: its rows in order, a built configuration's index or a failed row.
+    let mut order: Vec<Vec<std::result::Result<usize, BenchRow>>> = Vec::new();
+    for (m, (scene0, prep)) in models.iter().enumerate() {
+        let mut rows = Vec::new();
+        for &path in &spec.paths {
+            let mut scene = scene0.clone();
+            path.apply(&mut scene);
+            (scene.width, scene.height) = size;
+            scene.knobs.memory = memory;
+            match render::build(session, &scene, prep) {
+                Ok(r) => {
+                    rows.push(Ok(built.len()));
+                    built.push(Built {
+                        model: m,
+                        path,
+                        scene,
+                        r,
+                    });
+                }
+                Err(e) if e.is_device_limit() => rows.push(Err(failed_row(
+                    &scene,
+                    path.name(),
+                    memory,
+                    prep.mesh.tets.len(),
+                    e.to_string(),
+                ))),
+                Err(e) => return Err(e),
+            }
+        }
+        order.push(rows);
+    }
+    // Per model, the configuration whose renderer also draws the ceiling.
+    let mut ceiling_of: Vec<Option<usize>> = vec![None; models.len()];
+    if spec.ceiling {
+        for (i, b) in built.iter_mut().enumerate() {
+            let m = b.model;
+            if ceiling_of[m].is_none()
+                && b.r
+                    .draw_ceiling(&models[m].1.camera)
+                    .is_some_and(|r| r.is_ok())
+            {
+                ceiling_of[m] = Some(i);
+            }
+        }
+    }
+    // Slots: each built configuration (`Ok`), then each model's ceiling (`Err`: its owner).
+    let slots: Vec<std::result::Result<usize, usize>> = (0..built.len())
+        .map(Ok)
+        .chain(ceiling_of.iter().flatten().map(|&i| Err(i)))
+        .collect();
+    let mut frames: Vec<Frames> = slots.iter().map(|_| Frames::default()).collect();
+    let mut step = |slot: usize, cam: &Camera, timed: bool| -> Result<()> {
+        let t = Instant::now();
+        let (ms, more) = match slots[slot] {
+            Ok(i) => frame(built[i].r.as_mut(), cam)?,
+            Err(owner) => {
+                let ms = built[owner]
+                    .r
+                    .draw_ceiling(cam)
+                    .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))?;
+                (ms, None)
+            }
+        };
+        if timed {
+            let f = &mut frames[slot];
+            f.wall.push(t.elapsed().as_secs_f64() * 1e3);
+            f.draw.push(ms);
+            if let Some(n) = session.opened().and_then(|g| g.last_fragments()) {
+                f.fragments.push(n as f64);
+            }
+            f.extra.extend(more);
+        }
+        Ok(())
+    };
+    for k in 0..spec.warmup {
+        let cam = turning_camera(bounds, k, spec.warmup.max(1));
+        for slot in 0..slots.len() {
+            step(slot, &cam, false)?;
+        }
+    }
+    for k in 0..spec.frames {
+        let cam = turning_camera(bounds, k, spec.frames);
+        for slot in 0..slots.len() {
+            step(slot, &cam, true)?;
+        }
+    }
+    session.check_validation()?;
+    let ceiling_slot = |i: usize| slots.iter().position(|s| *s == Err(i));
+    Ok(order
+        .into_iter()
+        .map(|rows| {
+            let mut out = Vec::with_capacity(rows.len() + 1);
+            for r in rows {
+                match r {
+                    Err(failed) => out.push(failed),
+                    Ok(i) => {
+                        let b = &built[i];
+                        out.push(row(
+                            &b.scene,
+                            b.path.name(),
+                            memory,
+                            &b.r.stats(),
+                            &frames[i],
+                        ));
+                        if let Some(c) = ceiling_slot(i) {
+                            out.push(ceiling_row(&b.scene, memory, b.r.stats(), &frames[c]));
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect())
+}
+
+/// `spec`'s rows for scene `base` with `interleaved_groups`: every model's
+/// data prepared first, then a size and memory kind at a time.
+fn run_interleaved(
+    session: &Session,
+    spec: &BenchSpec,
+    base: &Scene,
+    rows: &mut Vec<BenchRow>,
+    (done, total): (&mut usize, usize),
+    progress: &mut impl FnMut(usize, usize, &str),
+) -> Result<()> {
+    let models: Vec<(Scene, render::Prepared)> = spec
+        .models
+        .iter()
+        .map(|&model| {
+            let mut scene0 = base.clone();
+            scene0.model = model;
+            let prep = render::prepare(&scene0)?;
+            Ok((scene0, prep))
+        })
+        .collect::<Result<_>>()?;
+    let name = base.source.describe();
+    for &size in &spec.sizes {
+        for &memory in &spec.memories {
+            progress(
+                *done,
+                total,
+                &format!("{name} {}×{} (interleaved)", size.0, size.1),
+            );
+            let groups = interleaved_groups(session, spec, &models, size, memory)?;
+            for (m, mut group) in groups.into_iter().enumerate() {
+                *done += group.len();
+                if let Some(rate) = group
+                    .iter()
+                    .find(|r| r.path == "ceiling")
+                    .map(|r| r.tets_per_s)
+                {
+                    for r in &mut group {
+                        r.of_ceiling = Some(r.tets_per_s / rate);
+                    }
+                }
+                rows.extend(group);
+                // The peer once per scene and size, after the first model (as blocked).
+                if spec.peer_vtk && m == 0 && memory == spec.memories[0] {
+                    let mut scene = models[0].0.clone();
+                    (scene.width, scene.height) = size;
+                    progress(
+                        *done,
+                        total,
+                        &format!("{name} peer vtk {}×{}", size.0, size.1),
+                    );
+                    rows.push(peer_row(&scene, &models[0].1, spec.warmup, spec.frames));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A path's frame: the draw's ms and the sum of its other passes (the sort).
 pub(crate) fn frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<(f64, Option<f64>)> {
     let ms = r.draw(c)?;
@@ -405,6 +628,17 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
     let mut done = 0;
     let mut rows = Vec::new();
     for base in &spec.scenes {
+        if spec.interleave {
+            run_interleaved(
+                &session,
+                spec,
+                base,
+                &mut rows,
+                (&mut done, total),
+                &mut progress,
+            )?;
+            continue;
+        }
         for &model in &spec.models {
             // One load per scene and model.
             let mut scene0 = base.clone();
@@ -483,15 +717,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         }
                         let frames =
                             measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
-                        let mut stats = r.stats();
-                        // The ceiling reads the positions only: 16 bytes per vertex.
-                        stats.bytes_per_tet = 16.0 * 12.0;
-                        stats.buffer_bytes = stats.tets as u64 * 16 * 12;
-                        stats.preprocess.clear();
-                        let mut c = row(&scene, "ceiling", memory, &stats, &frames);
-                        c.model = "pass-through".into();
-                        c.preprocess_ms = 0.0;
-                        c.of_ceiling = Some(1.0);
+                        let c = ceiling_row(&scene, memory, r.stats(), &frames);
                         ceiling_rate = Some(c.tets_per_s);
                         rows.push(c);
                         done += 1;
