@@ -74,13 +74,13 @@ if [ -f "$data/bluntfinxyz.bin" ] && [ -f "$data/bluntfinq.bin" ]; then
       --scalar density --model emission --size 1024x1024 --frames 10 --warmup 2 \
       --out "$out/sweep.md" --plot "$out/sweep.svg" --json)
   # Sorted volume next to emission (the sort on the device: auto picks it on a GPU),
-  # and the compute path against the ceiling.
+  # and the compute path against the ceiling: their frames interleaved, for the ratios.
   (cd "$data" && run volume "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
       --scalar density --models emission,volume --sizes 1024x1024 --frames 10 --warmup 2 \
-      --out "$out/volume.md" --json)
+      --interleave --out "$out/volume.md" --json)
   (cd "$data" && run compute "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
       --scalar density --paths legacy-i16,modern,modern-gathered,compute,compute-group,compute-all --sizes 512x512,1024x1024 \
-      --frames 10 --warmup 2 --out "$out/compute.md" --json)
+      --frames 10 --warmup 2 --interleave --out "$out/compute.md" --json)
 else
   echo "gpu-bench: no Bluntfin data in $data; the tables run on the synthetic scenes only" >&2
   run tables "$bin" bench --synthetic sphere,orbital --sizes 512x512,1024x1024 --frames 20 --warmup 3 \
