@@ -159,10 +159,10 @@ settings! {
     /// Vulkan device whose name contains this text.
     #[arg(long)]
     device: Option<String>,
-    /// Minimum texture resolution N (N³ texels).
+    /// Minimum texture resolution N (N³ texels; default 64, 128 with --faithful).
     #[arg(long)]
     min_texture: Option<u32>,
-    /// Minimum texture format: r8, r16, r32f.
+    /// Minimum texture format: r8, r16, r32f (default r16, r8 with --faithful).
     #[arg(long)]
     min_format: Option<String>,
     /// Minimum texture filter: linear, nearest.
@@ -195,7 +195,7 @@ settings! {
     /// Clip plane A,B,C,D keeping A·x+B·y+C·z+D ≥ 0 (repeatable).
     #[arg(long, value_parser = parse4)]
     clip: Option<Vec<[f64; 4]>>,
-    /// GeForce3 formats everywhere (r8 minimum texture, rgba8 tables and framebuffer).
+    /// GeForce3 formats everywhere (the paper's 128³ r8 minimum texture, rgba8 tables and framebuffer).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true")]
     faithful: Option<bool>,
     /// Isovalue V[:R,G,B] in data units with its material colour (repeatable).
