@@ -129,29 +129,48 @@ struct Flags {
     s: SceneSettings,
 }
 
-#[test]
-fn tiny_bench_run_reports_every_configuration() {
-    std::env::set_var("CELLPROJ_VALIDATION", "1");
-    let spec = BenchSpec {
+/// A small benchmark of synthetic scene `name` on the device's memory, 2
+/// timed frames after 1 warm-up, the ceiling measured, blocked order.
+fn tiny_spec(
+    name: &str,
+    paths: Vec<BenchPath>,
+    models: Vec<Model>,
+    size: (usize, usize),
+) -> BenchSpec {
+    BenchSpec {
         scenes: vec![Scene::resolve(SceneSettings {
-            synthetic: Some("cube:2".into()),
+            synthetic: Some(name.into()),
             ..Default::default()
         })
         .unwrap()],
-        paths: vec![
-            BenchPath::LegacyF32,
-            BenchPath::LegacyI16,
-            BenchPath::Modern,
-        ],
-        models: vec![Model::Emission, Model::Thickness],
-        sizes: vec![(32, 32)],
-        memories: vec![MemoryKind::Device, MemoryKind::Host],
+        paths,
+        models,
+        sizes: vec![size],
+        memories: vec![MemoryKind::Device],
         frames: 2,
         warmup: 1,
         ceiling: true,
         device: None,
         peer_vtk: false,
         interleave: false,
+    }
+}
+
+#[test]
+fn tiny_bench_run_reports_every_configuration() {
+    std::env::set_var("CELLPROJ_VALIDATION", "1");
+    let spec = BenchSpec {
+        memories: vec![MemoryKind::Device, MemoryKind::Host],
+        ..tiny_spec(
+            "cube:2",
+            vec![
+                BenchPath::LegacyF32,
+                BenchPath::LegacyI16,
+                BenchPath::Modern,
+            ],
+            vec![Model::Emission, Model::Thickness],
+            (32, 32),
+        )
     };
     let mut calls = 0;
     let r = cellproj::bench::run(&spec, |_, _, _| calls += 1).unwrap();
@@ -307,21 +326,13 @@ fn tiny_sweep_compares_with_the_reference() {
 fn sorted_volume_rows_time_the_sort_as_part_of_the_frame() {
     std::env::set_var("CELLPROJ_VALIDATION", "1");
     let spec = BenchSpec {
-        scenes: vec![Scene::resolve(SceneSettings {
-            synthetic: Some("sphere:6".into()),
-            ..Default::default()
-        })
-        .unwrap()],
-        paths: vec![BenchPath::LegacyI16, BenchPath::Modern],
-        models: vec![Model::Volume, Model::Emission],
-        sizes: vec![(32, 32)],
-        memories: vec![MemoryKind::Device],
-        frames: 2,
-        warmup: 1,
         ceiling: false,
-        device: None,
-        peer_vtk: false,
-        interleave: false,
+        ..tiny_spec(
+            "sphere:6",
+            vec![BenchPath::LegacyI16, BenchPath::Modern],
+            vec![Model::Volume, Model::Emission],
+            (32, 32),
+        )
     };
     let r = cellproj::bench::run(&spec, |_, _, _| {}).unwrap();
     assert_eq!(r.rows.len(), 4);
@@ -351,21 +362,9 @@ fn an_interleaved_bench_measures_the_same_configurations_at_the_same_cameras() {
     // counts, which depend only on the view, are equal.
     use BenchPath::*;
     let spec = |paths: Vec<BenchPath>, models: Vec<Model>, interleave| BenchSpec {
-        scenes: vec![Scene::resolve(SceneSettings {
-            synthetic: Some("cube:3".into()),
-            ..Default::default()
-        })
-        .unwrap()],
-        paths,
-        models,
-        sizes: vec![(48, 40)],
-        memories: vec![MemoryKind::Device],
         frames: 3,
-        warmup: 1,
-        ceiling: true,
-        device: None,
-        peer_vtk: false,
         interleave,
+        ..tiny_spec("cube:3", paths, models, (48, 40))
     };
     // The compute path's frame (its passes); emission and sorted volume in
     // one interleaved group (the sort in the frame).
