@@ -253,6 +253,35 @@ fn within<T: PartialOrd + std::fmt::Display + Copy>(
     }
 }
 
+/// The minimum texture's size and the formats a scene gets unless it names
+/// them: the defaults, or the paper's GeForce3 ones (`--faithful`).
+struct StorageDefaults {
+    min_texture: u32,
+    min_format: TexelFormat,
+    table_format: TexelFormat,
+    framebuffer: TexelFormat,
+}
+
+impl StorageDefaults {
+    fn of(faithful: bool) -> StorageDefaults {
+        if faithful {
+            StorageDefaults {
+                min_texture: FAITHFUL_MIN_TEXTURE,
+                min_format: TexelFormat::R8,
+                table_format: TexelFormat::Rgba8,
+                framebuffer: TexelFormat::Rgba8,
+            }
+        } else {
+            StorageDefaults {
+                min_texture: DEFAULT_MIN_TEXTURE,
+                min_format: TexelFormat::R16,
+                table_format: TexelFormat::Rgba16f,
+                framebuffer: TexelFormat::Rgba32f,
+            }
+        }
+    }
+}
+
 /// A given setting parsed, else the default.
 fn given<T: Named>(v: &Option<String>, default: T) -> Result<T> {
     Ok(v.as_deref().map(T::parse).transpose()?.unwrap_or(default))
@@ -267,43 +296,11 @@ impl Knobs {
                 .transpose()
                 .map(|f| f.unwrap_or(default))
         };
-        let rgba_default = if faithful {
-            TexelFormat::Rgba8
-        } else {
-            TexelFormat::Rgba16f
-        };
-        let min_format = fmt(
-            &s.min_format,
-            "--min-format",
-            &SINGLE_CHANNEL,
-            if faithful {
-                TexelFormat::R8
-            } else {
-                TexelFormat::R16
-            },
-        )?;
-        let table_format = fmt(&s.table_format, "--table-format", &RGBA, rgba_default)?;
-        let framebuffer = fmt(
-            &s.framebuffer,
-            "--framebuffer",
-            &RGBA,
-            if faithful {
-                TexelFormat::Rgba8
-            } else {
-                TexelFormat::Rgba32f
-            },
-        )?;
-        let min_texture = within(
-            "--min-texture",
-            s.min_texture,
-            if faithful {
-                FAITHFUL_MIN_TEXTURE
-            } else {
-                DEFAULT_MIN_TEXTURE
-            },
-            2..=512,
-            "",
-        )?;
+        let d = StorageDefaults::of(faithful);
+        let min_format = fmt(&s.min_format, "--min-format", &SINGLE_CHANNEL, d.min_format)?;
+        let table_format = fmt(&s.table_format, "--table-format", &RGBA, d.table_format)?;
+        let framebuffer = fmt(&s.framebuffer, "--framebuffer", &RGBA, d.framebuffer)?;
+        let min_texture = within("--min-texture", s.min_texture, d.min_texture, 2..=512, "")?;
         let table = within("--table", s.table, DEFAULT_TABLE, 2..=4096, "")?;
         let big_value = within(
             "--big-value",
@@ -370,10 +367,11 @@ impl Knobs {
 
     /// The GeForce3 formats everywhere and the paper's minimum texture (`--faithful`).
     pub fn set_faithful(&mut self) {
+        let d = StorageDefaults::of(true);
         self.faithful = true;
-        self.min_texture = FAITHFUL_MIN_TEXTURE;
-        self.min_format = TexelFormat::R8;
-        self.table_format = TexelFormat::Rgba8;
-        self.framebuffer = TexelFormat::Rgba8;
+        self.min_texture = d.min_texture;
+        self.min_format = d.min_format;
+        self.table_format = d.table_format;
+        self.framebuffer = d.framebuffer;
     }
 }
