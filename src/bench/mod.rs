@@ -116,10 +116,10 @@ pub struct BenchSpec {
     /// Also time VTK's projected-tetrahedra mapper on each scene and size
     /// (tools/peer_vtk.py), for the ratio in the same run.
     pub peer_vtk: bool,
-    /// Take the frames of a group's configurations (the paths and the ceiling
-    /// of one scene, model, size and memory) in turn instead of one
-    /// configuration after another, so that their medians cover the same
-    /// seconds of a noisy machine (`interleaved_group`).
+    /// Take the frames of a scene's configurations at one size and memory kind
+    /// (every model's paths and ceiling) in turn instead of one configuration
+    /// after another, so that their medians cover the same seconds of a noisy
+    /// machine (`interleaved_groups`).
     pub interleave: bool,
 }
 
@@ -276,6 +276,8 @@ struct Frames {
 
 /// A frame's draw: its ms, and the ms of its other passes (if any).
 type FrameFn<'a> = dyn FnMut(&Camera) -> Result<(f64, Option<f64>)> + 'a;
+/// The same for one of several configurations, by its slot.
+type SlotFrameFn<'a> = dyn FnMut(usize, &Camera) -> Result<(f64, Option<f64>)> + 'a;
 
 /// Times frames of `draw`, which returns the draw ms and the ms of the frame's
 /// other passes (if any), and gathers each timed frame's fragment count.
@@ -286,28 +288,65 @@ fn measure(
     warmup: usize,
     frames: usize,
 ) -> Result<Frames> {
-    let (mut fragments, mut extra) = (Vec::new(), Vec::new());
-    let (gpu, wall) = time_frames(
-        &mut |c| {
-            let (ms, more) = draw(c)?;
-            if let Some(f) = session.opened().and_then(|g| g.last_fragments()) {
-                fragments.push(f as f64);
+    let mut one = take_frames(session, 1, &mut |_, c| draw(c), bounds, warmup, frames)?;
+    Ok(one.pop().unwrap_or_default())
+}
+
+/// The frames of `slots` configurations taken in turn: each warm-up frame and
+/// then each timed frame runs `draw(slot, camera)` for every slot before the
+/// next camera (one slot: `measure`). Per slot, the timed frames' draw and wall
+/// ms, fragment counts and the ms of the other passes.
+fn take_frames(
+    session: &Session,
+    slots: usize,
+    draw: &mut SlotFrameFn,
+    bounds: [f64; 6],
+    warmup: usize,
+    frames: usize,
+) -> Result<Vec<Frames>> {
+    for k in 0..warmup {
+        let cam = turning_camera(bounds, k, warmup.max(1));
+        for slot in 0..slots {
+            draw(slot, &cam)?;
+        }
+    }
+    let mut out: Vec<Frames> = (0..slots).map(|_| Frames::default()).collect();
+    for k in 0..frames {
+        let cam = turning_camera(bounds, k, frames);
+        for (slot, f) in out.iter_mut().enumerate() {
+            let t = Instant::now();
+            let (ms, more) = draw(slot, &cam)?;
+            f.wall.push(t.elapsed().as_secs_f64() * 1e3);
+            f.draw.push(ms);
+            if let Some(n) = session.opened().and_then(|g| g.last_fragments()) {
+                f.fragments.push(n as f64);
             }
-            extra.extend(more);
-            Ok(ms)
-        },
-        bounds,
-        warmup,
-        frames,
-    )?;
-    // The timed frames are the last ones.
-    let last = |v: &mut Vec<f64>| v.split_off(v.len().saturating_sub(frames));
-    Ok(Frames {
-        draw: gpu,
-        wall,
-        fragments: last(&mut fragments),
-        extra: last(&mut extra),
-    })
+            f.extra.extend(more);
+        }
+    }
+    Ok(out)
+}
+
+/// `scene0` set up for one configuration: the path, the image size, the memory kind.
+fn configured(scene0: &Scene, path: BenchPath, size: (usize, usize), memory: MemoryKind) -> Scene {
+    let mut scene = scene0.clone();
+    path.apply(&mut scene);
+    (scene.width, scene.height) = size;
+    scene.knobs.memory = memory;
+    scene
+}
+
+/// Each row's tets/s as a fraction of the group's ceiling row, where it has one.
+fn relative_to_ceiling(rows: &mut [BenchRow]) {
+    if let Some(rate) = rows
+        .iter()
+        .find(|r| r.path == "ceiling")
+        .map(|r| r.tets_per_s)
+    {
+        for r in rows {
+            r.of_ceiling = Some(r.tets_per_s / rate);
+        }
+    }
 }
 
 /// The ceiling's row, measured on a path's renderer (`stats`: that path's).
@@ -360,10 +399,7 @@ fn interleaved_groups(
     for (m, (scene0, prep)) in models.iter().enumerate() {
         let mut rows = Vec::new();
         for &path in &spec.paths {
-            let mut scene = scene0.clone();
-            path.apply(&mut scene);
-            (scene.width, scene.height) = size;
-            scene.knobs.memory = memory;
+            let scene = configured(scene0, path, size, memory);
             match render::build(session, &scene, prep) {
                 Ok(r) => {
                     rows.push(Ok(built.len()));
@@ -405,42 +441,21 @@ fn interleaved_groups(
         .map(Ok)
         .chain(ceiling_of.iter().flatten().map(|&i| Err(i)))
         .collect();
-    let mut frames: Vec<Frames> = slots.iter().map(|_| Frames::default()).collect();
-    let mut step = |slot: usize, cam: &Camera, timed: bool| -> Result<()> {
-        let t = Instant::now();
-        let (ms, more) = match slots[slot] {
-            Ok(i) => frame(built[i].r.as_mut(), cam)?,
-            Err(owner) => {
-                let ms = built[owner]
-                    .r
-                    .draw_ceiling(cam)
-                    .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))?;
-                (ms, None)
-            }
-        };
-        if timed {
-            let f = &mut frames[slot];
-            f.wall.push(t.elapsed().as_secs_f64() * 1e3);
-            f.draw.push(ms);
-            if let Some(n) = session.opened().and_then(|g| g.last_fragments()) {
-                f.fragments.push(n as f64);
-            }
-            f.extra.extend(more);
-        }
-        Ok(())
-    };
-    for k in 0..spec.warmup {
-        let cam = turning_camera(bounds, k, spec.warmup.max(1));
-        for slot in 0..slots.len() {
-            step(slot, &cam, false)?;
-        }
-    }
-    for k in 0..spec.frames {
-        let cam = turning_camera(bounds, k, spec.frames);
-        for slot in 0..slots.len() {
-            step(slot, &cam, true)?;
-        }
-    }
+    let frames = take_frames(
+        session,
+        slots.len(),
+        &mut |slot, cam| match slots[slot] {
+            Ok(i) => frame(built[i].r.as_mut(), cam),
+            Err(owner) => built[owner]
+                .r
+                .draw_ceiling(cam)
+                .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))
+                .map(|ms| (ms, None)),
+        },
+        bounds,
+        spec.warmup,
+        spec.frames,
+    )?;
     session.check_validation()?;
     let ceiling_slot = |i: usize| slots.iter().position(|s| *s == Err(i));
     Ok(order
@@ -501,17 +516,8 @@ fn run_interleaved(
             let groups = interleaved_groups(session, spec, &models, size, memory)?;
             for (m, mut group) in groups.into_iter().enumerate() {
                 *done += group.len();
-                if let Some(rate) = group
-                    .iter()
-                    .find(|r| r.path == "ceiling")
-                    .map(|r| r.tets_per_s)
-                {
-                    for r in &mut group {
-                        r.of_ceiling = Some(r.tets_per_s / rate);
-                    }
-                }
-                rows.extend(group);
-                // The peer once per scene and size, after the first model (as blocked).
+                // The peer once per scene and size, after the first model, its
+                // ratio to that model's ceiling (as blocked).
                 if spec.peer_vtk && m == 0 && memory == spec.memories[0] {
                     let mut scene = models[0].0.clone();
                     (scene.width, scene.height) = size;
@@ -520,8 +526,10 @@ fn run_interleaved(
                         total,
                         &format!("{name} peer vtk {}×{}", size.0, size.1),
                     );
-                    rows.push(peer_row(&scene, &models[0].1, spec.warmup, spec.frames));
+                    group.push(peer_row(&scene, &models[0].1, spec.warmup, spec.frames));
                 }
+                relative_to_ceiling(&mut group);
+                rows.extend(group);
             }
         }
     }
@@ -648,13 +656,10 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
             let name = scene0.source.describe();
             for &size in &spec.sizes {
                 for &memory in &spec.memories {
-                    let mut ceiling_rate: Option<f64> = None;
+                    let mut have_ceiling = false;
                     let first = rows.len();
                     for &path in &spec.paths {
-                        let mut scene = scene0.clone();
-                        path.apply(&mut scene);
-                        (scene.width, scene.height) = size;
-                        scene.knobs.memory = memory;
+                        let scene = configured(&scene0, path, size, memory);
                         progress(
                             done,
                             total,
@@ -699,7 +704,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                             Err(e) => return Err(e),
                         };
                         done += 1;
-                        if !spec.ceiling || ceiling_rate.is_some() {
+                        if !spec.ceiling || have_ceiling {
                             continue;
                         }
                         progress(
@@ -717,9 +722,8 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         }
                         let frames =
                             measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
-                        let c = ceiling_row(&scene, memory, r.stats(), &frames);
-                        ceiling_rate = Some(c.tets_per_s);
-                        rows.push(c);
+                        rows.push(ceiling_row(&scene, memory, r.stats(), &frames));
+                        have_ceiling = true;
                         done += 1;
                     }
                     // The peer once per scene and size (its own volume model,
@@ -734,11 +738,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         );
                         rows.push(peer_row(&scene, &prep, spec.warmup, spec.frames));
                     }
-                    if let Some(rate) = ceiling_rate {
-                        for r in &mut rows[first..] {
-                            r.of_ceiling = Some(r.tets_per_s / rate);
-                        }
-                    }
+                    relative_to_ceiling(&mut rows[first..]);
                 }
             }
         }
