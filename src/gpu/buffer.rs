@@ -275,13 +275,7 @@ impl Gpu {
     /// a direct write where it is host-mapped, else a staged copy. Returns the
     /// GPU copy time (ms; 0 for a direct write).
     pub fn write_buffer(&self, buffer: &mut Buffer, offset: u64, bytes: &[u8]) -> Result<f64> {
-        if offset + bytes.len() as u64 > buffer.size {
-            return Err(Error::Device(format!(
-                "write of {} bytes at {offset} past a buffer of {}",
-                bytes.len(),
-                buffer.size
-            )));
-        }
+        within_buffer(buffer, offset, bytes.len())?;
         if buffer.mapped().is_some() {
             buffer.write(offset, bytes)?;
             return Ok(0.0);
@@ -299,12 +293,7 @@ impl Gpu {
         len: usize,
         fill: impl FnOnce(&mut [u8]),
     ) -> Result<f64> {
-        if offset + len as u64 > buffer.size {
-            return Err(Error::Device(format!(
-                "write of {len} bytes at {offset} past a buffer of {}",
-                buffer.size
-            )));
-        }
+        within_buffer(buffer, offset, len)?;
         if let Some(m) = buffer.mapped() {
             fill(&mut m[offset as usize..offset as usize + len]);
             return Ok(0.0);
@@ -460,4 +449,15 @@ pub(crate) fn transfer_barrier(d: &ash::Device, cmd: vk::CommandBuffer) {
             &[],
         )
     };
+}
+
+/// A write of `len` bytes at `offset` must end inside `buffer`.
+fn within_buffer(buffer: &Buffer, offset: u64, len: usize) -> Result<()> {
+    if offset + len as u64 > buffer.size {
+        return Err(Error::Device(format!(
+            "write of {len} bytes at {offset} past a buffer of {}",
+            buffer.size
+        )));
+    }
+    Ok(())
 }
