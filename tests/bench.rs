@@ -412,3 +412,42 @@ fn an_interleaved_bench_measures_the_same_configurations_at_the_same_cameras() {
         );
     }
 }
+
+#[test]
+fn a_bench_asked_for_the_ceiling_without_a_legacy_path_says_why_it_has_none() {
+    // The ceiling draws a legacy path's triangles: without one, each row says so
+    // (blocked and interleaved alike) instead of leaving "of ceiling" blank
+    // unexplained; with one, no row carries the note; --no-ceiling, none either.
+    use BenchPath::*;
+    let no_ceiling = |r: &cellproj::bench::BenchRow| {
+        r.note
+            .as_deref()
+            .is_some_and(|n| n.contains(cellproj::bench::NO_CEILING))
+    };
+    for interleave in [false, true] {
+        let spec = |paths: Vec<BenchPath>, ceiling| BenchSpec {
+            interleave,
+            ceiling,
+            ..tiny_spec("cube:2", paths, vec![Model::Emission], (24, 24))
+        };
+        let without =
+            cellproj::bench::run(&spec(vec![Modern, Compute], true), |_, _, _| {}).unwrap();
+        assert_eq!(without.rows.len(), 2, "{:?}", without.rows);
+        for r in &without.rows {
+            assert!(r.of_ceiling.is_none() && no_ceiling(r), "{r:?}");
+            assert!(r.note.as_deref().unwrap().contains("legacy-i16"), "{r:?}");
+        }
+        let with =
+            cellproj::bench::run(&spec(vec![Modern, LegacyI16], true), |_, _, _| {}).unwrap();
+        assert_eq!(with.rows.len(), 3);
+        assert!(with
+            .rows
+            .iter()
+            .all(|r| r.of_ceiling.is_some() && !no_ceiling(r)));
+        let not_asked = cellproj::bench::run(&spec(vec![Modern], false), |_, _, _| {}).unwrap();
+        assert!(not_asked
+            .rows
+            .iter()
+            .all(|r| r.of_ceiling.is_none() && !no_ceiling(r)));
+    }
+}

@@ -336,16 +336,35 @@ fn configured(scene0: &Scene, path: BenchPath, size: (usize, usize), memory: Mem
     scene
 }
 
-/// Each row's tets/s as a fraction of the group's ceiling row, where it has one.
-fn relative_to_ceiling(rows: &mut [BenchRow]) {
-    if let Some(rate) = rows
+/// Why a group asked for the ceiling has none: only the legacy path draws it.
+pub const NO_CEILING: &str =
+    "no ceiling: it is drawn with a legacy path's triangles; add legacy-i16 or legacy-f32 to --paths";
+
+/// Each row's tets/s as a fraction of the group's ceiling row, where it has one;
+/// where `asked` and it has none, each measured row says why.
+fn relative_to_ceiling(rows: &mut [BenchRow], asked: bool) {
+    match rows
         .iter()
         .find(|r| r.path == "ceiling")
         .map(|r| r.tets_per_s)
     {
-        for r in rows {
-            r.of_ceiling = Some(r.tets_per_s / rate);
+        Some(rate) => {
+            for r in rows {
+                r.of_ceiling = Some(r.tets_per_s / rate);
+            }
         }
+        None if asked => {
+            for r in rows
+                .iter_mut()
+                .filter(|r| r.error.is_none() && r.path != "vtk-pt")
+            {
+                r.note = Some(match r.note.take() {
+                    Some(n) => format!("{n}; {NO_CEILING}"),
+                    None => NO_CEILING.to_string(),
+                });
+            }
+        }
+        None => {}
     }
 }
 
@@ -528,7 +547,7 @@ fn run_interleaved(
                     );
                     group.push(peer_row(&scene, &models[0].1, spec.warmup, spec.frames));
                 }
-                relative_to_ceiling(&mut group);
+                relative_to_ceiling(&mut group, spec.ceiling);
                 rows.extend(group);
             }
         }
@@ -738,7 +757,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         );
                         rows.push(peer_row(&scene, &prep, spec.warmup, spec.frames));
                     }
-                    relative_to_ceiling(&mut rows[first..]);
+                    relative_to_ceiling(&mut rows[first..], spec.ceiling);
                 }
             }
         }
