@@ -502,46 +502,49 @@ pub trait Ready {
 /// slabs none, and 16 give the strict queue's image; on Bluntfin 64 give its
 /// relative RMSE to within 1.1e-7 and its wrong pixels in four views.
 pub const MPVO_SLABS: usize = 64;
+const _: () = assert!(MPVO_SLABS <= 256, "a cell's slab is kept in a u8");
 
 /// Ready cells far to near by centroid depth, to within a slab of the depth
 /// range (`MPVO_SLABS`): the non-convex fix (cells no chain of faces orders come
 /// out far to near), as a bucket queue (O(1) a cell).
-pub struct FarSlabsFirst<'a> {
+pub struct FarSlabsFirst {
     slabs: Vec<Vec<u32>>,
-    depths: &'a [f32],
-    near: f32,
-    per_depth: f32,
+    /// Each cell's slab (its centroid depth's), found in parallel up front.
+    slab_of: Vec<u8>,
     /// The farthest slab that may hold a ready cell.
     top: usize,
     count: usize,
 }
 
-impl<'a> FarSlabsFirst<'a> {
-    pub fn new(depths: &'a [f32]) -> FarSlabsFirst<'a> {
+impl FarSlabsFirst {
+    pub fn new(depths: &[f32]) -> FarSlabsFirst {
         let (near, far) = depths
-            .iter()
-            .fold((f32::MAX, f32::MIN), |(a, b), &d| (a.min(d), b.max(d)));
+            .par_iter()
+            .fold(|| (f32::MAX, f32::MIN), |(a, b), &d| (a.min(d), b.max(d)))
+            .reduce(|| (f32::MAX, f32::MIN), |x, y| (x.0.min(y.0), x.1.max(y.1)));
         let range = far - near;
+        let per_depth = if range > 0.0 && range.is_finite() {
+            MPVO_SLABS as f32 / range
+        } else {
+            0.0
+        };
+        // Larger depth = farther = a higher slab; NaN goes to the nearest.
+        let slab_of = depths
+            .par_iter()
+            .map(|&d| (((d - near) * per_depth).max(0.0) as usize).min(MPVO_SLABS - 1) as u8)
+            .collect();
         FarSlabsFirst {
             slabs: vec![Vec::new(); MPVO_SLABS],
-            depths,
-            near,
-            per_depth: if range > 0.0 && range.is_finite() {
-                MPVO_SLABS as f32 / range
-            } else {
-                0.0
-            },
+            slab_of,
             top: 0,
             count: 0,
         }
     }
 }
 
-impl Ready for FarSlabsFirst<'_> {
+impl Ready for FarSlabsFirst {
     fn push(&mut self, t: u32) {
-        // Larger depth = farther = a higher slab; NaN goes to the nearest.
-        let x = (self.depths[t as usize] - self.near) * self.per_depth;
-        let slab = (x.max(0.0) as usize).min(MPVO_SLABS - 1);
+        let slab = self.slab_of[t as usize] as usize;
         self.slabs[slab].push(t);
         self.top = if self.count == 0 {
             slab
@@ -622,12 +625,12 @@ pub fn graph_order(
         };
         done[t as usize] = true;
         out.push(t);
-        let m = masks[t as usize];
-        for (i, &nb) in neighbors[t as usize].iter().enumerate() {
-            if m & (16 << i) == 0 {
-                continue;
-            }
-            let nb = nb as usize;
+        // The neighbours in front of it (bits 4–7), one set bit at a time.
+        let around = &neighbors[t as usize];
+        let mut front = masks[t as usize] >> 4;
+        while front != 0 {
+            let nb = around[front.trailing_zeros() as usize] as usize;
+            front &= front - 1;
             if done[nb] {
                 continue;
             }
