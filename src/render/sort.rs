@@ -47,9 +47,13 @@ pub struct SortInfo {
 
 /// The view-independent data of the sorts, built once per scene.
 pub struct Sorter {
-    /// Per mesh tet: the four face planes (unit outward normal, constant), each
-    /// interior face's plane shared exactly (negated) by the two cells.
-    planes: Vec<[(DVec3, f64); 4]>,
+    /// Per mesh tet: the four face planes (unit outward normal, constant), in
+    /// f32 relative to `centre`; each interior face's plane shared exactly
+    /// (negated) by the two cells, so they always agree on which is in front;
+    /// a boundary face all zeros (it orders nothing). 64 bytes a cell: the
+    /// per-frame masks read nothing else.
+    faces: Vec<[[f32; 4]; 4]>,
+    centre: DVec3,
     neighbors: Vec<[u32; 4]>,
     centroids: Vec<DVec3>,
     /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not drawn).
@@ -110,20 +114,33 @@ impl Sorter {
                 _ => t < nb,
             }
         };
-        let planes: Vec<[(DVec3, f64); 4]> = (0..n)
+        let b = mesh.bounds();
+        let centre = DVec3::new(b[0] + b[3], b[1] + b[4], b[2] + b[5]) * 0.5;
+        let faces: Vec<[[f32; 4]; 4]> = (0..n)
             .into_par_iter()
             .map(|t| {
                 std::array::from_fn(|i| {
                     let nb = mesh.neighbors[t][i];
-                    if nb == BOUNDARY || owner(t, nb as usize) {
-                        return own[t][i];
+                    if nb == BOUNDARY {
+                        return [0.0; 4];
                     }
-                    let j = mesh.neighbors[nb as usize]
-                        .iter()
-                        .position(|&x| x as usize == t)
-                        .unwrap_or(0);
-                    let (m, a) = own[nb as usize][j];
-                    (-m, -a)
+                    let (m, a) = if owner(t, nb as usize) {
+                        own[t][i]
+                    } else {
+                        let j = mesh.neighbors[nb as usize]
+                            .iter()
+                            .position(|&x| x as usize == t)
+                            .unwrap_or(0);
+                        let (m, a) = own[nb as usize][j];
+                        (-m, -a)
+                    };
+                    // Negating (m, a) negates each of these exactly.
+                    [
+                        m.x as f32,
+                        m.y as f32,
+                        m.z as f32,
+                        (a - m.dot(centre)) as f32,
+                    ]
                 })
             })
             .collect();
@@ -140,7 +157,8 @@ impl Sorter {
             }
         }
         Sorter {
-            planes,
+            faces,
+            centre,
             neighbors: mesh.neighbors.clone(),
             centroids,
             slot,
@@ -249,29 +267,34 @@ impl Sorter {
     /// any (the cheapest) order where it is. Centroid depths only where needed:
     /// for the non-convex queue, or on a stall.
     fn mpvo(&self, view: &View) -> (Vec<u32>, usize) {
-        let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
+        let ortho = view.is_ortho();
+        // The view direction (orthographic) or the eye relative to the centre.
+        let d = if ortho {
+            view.frame.w
+        } else {
+            view.frame.eye - self.centre
+        }
+        .as_vec3();
         // side < 0: the neighbour across the face is behind the cell (the eye
-        // is on the cell's side of the face); > 0: in front; 0: unrelated.
-        let side = |(n, a): (DVec3, f64)| -> f64 {
+        // is on the cell's side of the face); > 0: in front; 0: unrelated (and
+        // a boundary face). The two cells of a face get exactly negated sides.
+        let side = |f: [f32; 4]| -> f32 {
+            let nd = f[0] * d.x + f[1] * d.y + f[2] * d.z;
             if ortho {
-                n.dot(w)
+                nd
             } else {
-                n.dot(eye) - a
+                nd - f[3]
             }
         };
         // Per cell: bit i set when the neighbour across face i is behind it
         // (low nibble) or in front of it (high nibble).
         let masks: Vec<u8> = self
-            .planes
+            .faces
             .par_iter()
-            .zip(self.neighbors.par_iter())
-            .map(|(pl, nb)| {
+            .map(|f| {
                 let mut m = 0u8;
                 for i in 0..4 {
-                    if nb[i] == BOUNDARY {
-                        continue;
-                    }
-                    let s = side(pl[i]);
+                    let s = side(f[i]);
                     if s < 0.0 {
                         m |= 1 << i;
                     } else if s > 0.0 {
