@@ -293,8 +293,8 @@ impl Sorter {
             .par_iter()
             .map(|f| {
                 let mut m = 0u8;
-                for i in 0..4 {
-                    let s = side(f[i]);
+                for (i, &face) in f.iter().enumerate() {
+                    let s = side(face);
                     if s < 0.0 {
                         m |= 1 << i;
                     } else if s > 0.0 {
