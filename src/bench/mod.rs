@@ -820,8 +820,17 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                 vec![
                     format!("{:.2}", x.fps),
                     table::thousands(x.tets_per_s),
-                    format!("{:.1}", x.mb_per_s),
-                    format!("{:.1}", x.bytes_per_tet),
+                    // A row without a buffer of ours (the peer's): no bytes to show.
+                    if x.bytes_per_tet.is_finite() {
+                        format!("{:.1}", x.mb_per_s)
+                    } else {
+                        "–".into()
+                    },
+                    if x.bytes_per_tet.is_finite() {
+                        format!("{:.1}", x.bytes_per_tet)
+                    } else {
+                        "–".into()
+                    },
                     format!(
                         "{:.1} ({:.1}–{:.1})",
                         x.draw_ms_median, x.draw_ms_min, x.draw_ms_max
@@ -930,5 +939,37 @@ mod tests {
         assert!(note.contains("40%") && note.contains("100.0 ms"), "{note}");
         // Small frames, where the submission itself is a large share: no note.
         assert_eq!(timing_gap(0.5, 2.0), None);
+    }
+
+    #[test]
+    fn a_row_without_a_buffer_of_ours_shows_no_bytes() {
+        // The peer's row (and a failed one) has no buffer: its MB/s and B/tet
+        // are "–", not "0.0" and "NaN"; a measured row shows both.
+        use super::*;
+        let scene = Scene::resolve(crate::scene::SceneSettings {
+            synthetic: Some("cube:2".into()),
+            ..Default::default()
+        })
+        .unwrap();
+        let mut peer = failed_row(&scene, "vtk-pt", MemoryKind::Device, 48, String::new());
+        peer.error = None;
+        let mut ours = peer.clone();
+        ours.bytes_per_tet = 98.9;
+        ours.mb_per_s = 12.5;
+        let report = BenchReport {
+            device: String::new(),
+            driver: String::new(),
+            lp_num_threads: None,
+            cpus: 1,
+            host_only_memory: false,
+            rows: vec![peer, ours],
+        };
+        let cells = rows_as_cells(&report);
+        let col = |name: &str| HEADER.iter().position(|h| *h == name).unwrap();
+        for c in ["MB/sec", "B/tet"] {
+            assert_eq!(cells[0][col(c)], "–", "{c}: {:?}", cells[0]);
+        }
+        assert_eq!(cells[1][col("MB/sec")], "12.5");
+        assert_eq!(cells[1][col("B/tet")], "98.9");
     }
 }
