@@ -219,6 +219,29 @@ fn write_text(path: &std::path::Path, text: &str) -> cellproj::Result<()> {
     std::fs::write(path, text).map_err(|e| cellproj::Error::io(path, e))
 }
 
+/// `--out` while a long run goes on: each report so far, marked partial, so
+/// that a run stopped early (a time limit, Ctrl-C) keeps what it measured. The
+/// first failed write ends the writing; `finish` returns it.
+struct PartialOut<'a> {
+    path: Option<&'a std::path::Path>,
+    failed: Option<cellproj::Error>,
+}
+
+impl<'a> PartialOut<'a> {
+    fn new(path: Option<&'a std::path::Path>) -> Self {
+        PartialOut { path, failed: None }
+    }
+    fn write(&mut self, markdown: impl FnOnce() -> String) {
+        if let (Some(path), None) = (self.path, &self.failed) {
+            let md = format!("{}\n\n{}", cellproj::bench::PARTIAL, markdown());
+            self.failed = write_text(path, &md).err();
+        }
+    }
+    fn finish(self) -> cellproj::Result<()> {
+        self.failed.map_or(Ok(()), Err)
+    }
+}
+
 fn bench(a: &BenchArgs) -> Result<()> {
     use cellproj::bench::{self, BenchPath, BenchSpec};
     use cellproj::gpu::MemoryKind;
@@ -276,7 +299,11 @@ fn bench(a: &BenchArgs) -> Result<()> {
         },
         interleave: a.interleave,
     };
-    let report = with_progress(|p| bench::run(&spec, p))?;
+    let mut partial = PartialOut::new(a.out.as_deref());
+    let report = with_progress(|p| {
+        bench::run_reporting(&spec, p, |so_far| partial.write(|| so_far.markdown()))
+    })?;
+    partial.finish()?;
     let md = report.markdown();
     if let Some(p) = &a.out {
         write_text(p, &md)?;
@@ -314,7 +341,13 @@ fn sweep(a: &SweepArgs) -> Result<()> {
     base.view = Some(a.view);
     let base = Scene::resolve(base)?;
     let grid = sweep::grid_for(base.model);
-    let report = with_progress(|p| sweep::run(&base, &grid, a.frames, a.warmup, p))?;
+    let mut partial = PartialOut::new(a.out.as_deref());
+    let report = with_progress(|p| {
+        sweep::run_reporting(&base, &grid, a.frames, a.warmup, p, |so_far| {
+            partial.write(|| so_far.markdown())
+        })
+    })?;
+    partial.finish()?;
     let md = report.markdown();
     if let Some(p) = &a.out {
         write_text(p, &md)?;

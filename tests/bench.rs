@@ -290,7 +290,27 @@ fn tiny_sweep_compares_with_the_reference() {
         })
         .collect();
     assert_eq!(g.len(), 4);
-    let r = sweep::run(&base, &g, 1, 0, |_, _, _| {}).unwrap();
+    // The rows so far after each configuration but the last (what `sweep
+    // --out` writes while it goes on), each report extending the one before.
+    let mut partial: Vec<Vec<String>> = Vec::new();
+    let r = sweep::run_reporting(
+        &base,
+        &g,
+        1,
+        0,
+        |_, _, _| {},
+        |so_far| {
+            let labels: Vec<String> = so_far.rows.iter().map(|x| x.config.clone()).collect();
+            assert!(labels.starts_with(partial.last().map_or(&[][..], |l| &l[..])));
+            assert!(so_far.rows.iter().any(|x| x.pareto), "a partial front");
+            partial.push(labels);
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        partial.iter().map(|l| l.len()).collect::<Vec<_>>(),
+        vec![1, 2, 3]
+    );
     assert_eq!(r.rows.len(), 4);
     let by = |l: &str| r.rows.iter().find(|x| x.config == l).unwrap();
     assert!(
@@ -449,5 +469,56 @@ fn a_bench_asked_for_the_ceiling_without_a_legacy_path_says_why_it_has_none() {
             .rows
             .iter()
             .all(|r| r.of_ceiling.is_none() && !no_ceiling(r)));
+    }
+}
+
+#[test]
+fn a_long_bench_reports_its_rows_as_it_goes() {
+    // run_reporting hands over the rows measured so far after each group (a
+    // scene's paths and ceiling at one size), blocked and interleaved alike:
+    // what `bench --out` writes while the run goes on, so a run stopped early
+    // keeps them. Each partial report extends the last; the last is the result.
+    use BenchPath::*;
+    for interleave in [false, true] {
+        let mut spec = BenchSpec {
+            interleave,
+            sizes: vec![(16, 16), (24, 16)],
+            ..tiny_spec(
+                "cube:2",
+                vec![LegacyI16, Modern],
+                vec![Model::Emission],
+                (16, 16),
+            )
+        };
+        spec.scenes.push(spec.scenes[0].clone());
+        let mut seen: Vec<usize> = Vec::new();
+        let mut last = Vec::new();
+        let r = cellproj::bench::run_reporting(
+            &spec,
+            |_, _, _| {},
+            |so_far| {
+                assert!(
+                    !so_far.device.is_empty(),
+                    "the device is named in a partial report"
+                );
+                let keys: Vec<_> = so_far
+                    .rows
+                    .iter()
+                    .map(|x| (x.path.clone(), x.size))
+                    .collect();
+                assert!(
+                    keys.starts_with(&last),
+                    "a partial report extends the one before"
+                );
+                last = keys;
+                seen.push(so_far.rows.len());
+            },
+        )
+        .unwrap();
+        // 2 scenes × 2 sizes, 3 rows each (two paths and the ceiling).
+        assert_eq!(seen, vec![3, 6, 9, 12], "interleave {interleave}");
+        assert_eq!(r.rows.len(), 12);
+        let final_keys: Vec<_> = r.rows.iter().map(|x| (x.path.clone(), x.size)).collect();
+        assert_eq!(final_keys, last);
     }
 }

@@ -59,7 +59,7 @@ run() { # name, then the command
   if timeout "$step" "$@" > "$out/$name.json" 2> "$out/$name.log"; then
     echo "gpu-bench: $name done"
   else
-    echo "gpu-bench: $name stopped (exit $?); see $out/$name.log" >&2
+    echo "gpu-bench: $name stopped (exit $?); see $out/$name.log (the rows it measured are in its .md, marked partial)" >&2
   fi
 }
 

@@ -336,6 +336,10 @@ fn configured(scene0: &Scene, path: BenchPath, size: (usize, usize), memory: Mem
     scene
 }
 
+/// The first line of a `bench --out` file written while the run goes on.
+pub const PARTIAL: &str =
+    "partial: the rows measured so far; the run had not finished when this was written";
+
 /// Why a group asked for the ceiling has none: only the legacy path draws it.
 pub const NO_CEILING: &str =
     "no ceiling: it is drawn with a legacy path's triangles; add legacy-i16 or legacy-f32 to --paths";
@@ -513,6 +517,7 @@ fn run_interleaved(
     rows: &mut Vec<BenchRow>,
     (done, total): (&mut usize, usize),
     progress: &mut impl FnMut(usize, usize, &str),
+    partial: &mut impl FnMut(&[BenchRow]),
 ) -> Result<()> {
     let models: Vec<(Scene, render::Prepared)> = spec
         .models
@@ -549,6 +554,7 @@ fn run_interleaved(
                 }
                 relative_to_ceiling(&mut group, spec.ceiling);
                 rows.extend(group);
+                partial(rows);
             }
         }
     }
@@ -642,7 +648,18 @@ fn failed_row(scene: &Scene, path: &str, memory: MemoryKind, tets: usize, why: S
 
 /// Runs the benchmark on one device, opened once for every configuration;
 /// `progress(done, total, label)` is called per configuration.
-pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Result<BenchReport> {
+pub fn run(spec: &BenchSpec, progress: impl FnMut(usize, usize, &str)) -> Result<BenchReport> {
+    run_reporting(spec, progress, |_| {})
+}
+
+/// [`run`], and `partial(report)` with the rows measured so far after each
+/// group of configurations (a scene's paths and ceiling at one size and
+/// memory kind): what a long run has to show if it is stopped.
+pub fn run_reporting(
+    spec: &BenchSpec,
+    mut progress: impl FnMut(usize, usize, &str),
+    mut partial: impl FnMut(&BenchReport),
+) -> Result<BenchReport> {
     if spec.frames == 0 {
         return Err(Error::usage("--frames must be at least 1"));
     }
@@ -654,6 +671,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
         * (spec.paths.len() + spec.ceiling as usize);
     let mut done = 0;
     let mut rows = Vec::new();
+    let mut partial_rows = |rows: &[BenchRow]| partial(&report(&session, rows.to_vec()));
     for base in &spec.scenes {
         if spec.interleave {
             run_interleaved(
@@ -663,6 +681,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                 &mut rows,
                 (&mut done, total),
                 &mut progress,
+                &mut partial_rows,
             )?;
             continue;
         }
@@ -758,12 +777,18 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
                         rows.push(peer_row(&scene, &prep, spec.warmup, spec.frames));
                     }
                     relative_to_ceiling(&mut rows[first..], spec.ceiling);
+                    partial_rows(&rows);
                 }
             }
         }
     }
+    Ok(report(&session, rows))
+}
+
+/// The report of `rows`, with the device the session opened.
+fn report(session: &Session, rows: Vec<BenchRow>) -> BenchReport {
     let info = session.opened().map(|g| g.info.clone());
-    Ok(BenchReport {
+    BenchReport {
         device: info.as_ref().map(|i| i.name.clone()).unwrap_or_default(),
         driver: info.map(|i| i.driver).unwrap_or_default(),
         lp_num_threads: std::env::var("LP_NUM_THREADS").ok(),
@@ -774,7 +799,7 @@ pub fn run(spec: &BenchSpec, mut progress: impl FnMut(usize, usize, &str)) -> Re
             .opened()
             .is_some_and(|g| g.caps.host_only_memory_types != 0),
         rows,
-    })
+    }
 }
 
 pub const HEADER: [&str; 17] = [

@@ -352,7 +352,21 @@ pub fn run(
     configs: &[Config],
     frames: usize,
     warmup: usize,
+    progress: impl FnMut(usize, usize, &str),
+) -> Result<SweepReport> {
+    run_reporting(base, configs, frames, warmup, progress, |_| {})
+}
+
+/// [`run`], and `partial(report)` with the rows measured so far after each
+/// configuration (their Pareto front among themselves): what a long sweep has
+/// to show if it is stopped.
+pub fn run_reporting(
+    base: &Scene,
+    configs: &[Config],
+    frames: usize,
+    warmup: usize,
     mut progress: impl FnMut(usize, usize, &str),
+    mut partial: impl FnMut(&SweepReport),
 ) -> Result<SweepReport> {
     let mut reference_scene = base.clone();
     reference_scene.path = &render::reference::PATH;
@@ -407,21 +421,40 @@ pub fn run(
             colour_wrong: iso.map(|e| e.colour_wrong),
             pareto: false,
         });
+        if rows.len() < configs.len() {
+            partial(&report(
+                &session,
+                &reference_scene,
+                reference_ms,
+                rows.clone(),
+            ));
+        }
     }
+    Ok(report(&session, &reference_scene, reference_ms, rows))
+}
+
+/// The report of `rows` (their Pareto front marked), with the device the
+/// session opened.
+fn report(
+    session: &Session,
+    reference: &Scene,
+    reference_ms: f64,
+    mut rows: Vec<SweepRow>,
+) -> SweepReport {
     let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.tets_per_s, r.rel_rmse)).collect();
     for i in pareto::front(&pts) {
         rows[i].pareto = true;
     }
     let info = session.opened().map(|g| g.info.clone());
-    Ok(SweepReport {
-        scene: reference_scene.source.describe(),
-        model: reference_scene.model.name().into(),
-        size: [reference_scene.width, reference_scene.height],
+    SweepReport {
+        scene: reference.source.describe(),
+        model: reference.model.name().into(),
+        size: [reference.width, reference.height],
         device: info.as_ref().map(|i| i.name.clone()).unwrap_or_default(),
         driver: info.map(|i| i.driver).unwrap_or_default(),
         reference_ms,
         rows,
-    })
+    }
 }
 
 pub const HEADER: [&str; 9] = [
