@@ -220,7 +220,10 @@ fn write_text(path: &std::path::Path, text: &str) -> cellproj::Result<()> {
 }
 
 /// `--out` while a long run goes on: each report so far, marked partial, so
-/// that a run stopped early (a time limit, Ctrl-C) keeps what it measured. The
+/// that a run stopped early (a time limit, Ctrl-C) keeps what it measured.
+/// Each is written beside the file and renamed over it, so a run stopped
+/// mid-write leaves the last whole one; only a regular file (or a new one) is
+/// written so, never a device or a pipe (those get the final report only). The
 /// first failed write ends the writing; `finish` returns it.
 struct PartialOut<'a> {
     path: Option<&'a std::path::Path>,
@@ -229,12 +232,20 @@ struct PartialOut<'a> {
 
 impl<'a> PartialOut<'a> {
     fn new(path: Option<&'a std::path::Path>) -> Self {
+        let path = path.filter(|p| std::fs::metadata(p).map_or(true, |m| m.is_file()));
         PartialOut { path, failed: None }
     }
     fn write(&mut self, markdown: impl FnOnce() -> String) {
         if let (Some(path), None) = (self.path, &self.failed) {
             let md = format!("{}\n\n{}", cellproj::bench::PARTIAL, markdown());
-            self.failed = write_text(path, &md).err();
+            let mut beside = path.as_os_str().to_owned();
+            beside.push(".partial");
+            let beside = std::path::PathBuf::from(beside);
+            self.failed = write_text(&beside, &md)
+                .and_then(|()| {
+                    std::fs::rename(&beside, path).map_err(|e| cellproj::Error::io(path, e))
+                })
+                .err();
         }
     }
     fn finish(self) -> cellproj::Result<()> {
