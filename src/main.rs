@@ -241,10 +241,10 @@ impl<'a> PartialOut<'a> {
             let mut beside = path.as_os_str().to_owned();
             beside.push(".partial");
             let beside = std::path::PathBuf::from(beside);
-            self.failed = write_text(&beside, &md)
-                .and_then(|()| {
-                    std::fs::rename(&beside, path).map_err(|e| cellproj::Error::io(path, e))
-                })
+            // An error names the file asked for.
+            self.failed = std::fs::write(&beside, &md)
+                .and_then(|()| std::fs::rename(&beside, path))
+                .map_err(|e| cellproj::Error::io(path, e))
                 .err();
         }
     }
