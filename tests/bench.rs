@@ -434,16 +434,16 @@ fn an_interleaved_bench_measures_the_same_configurations_at_the_same_cameras() {
 }
 
 #[test]
-fn a_bench_asked_for_the_ceiling_without_a_legacy_path_says_why_it_has_none() {
-    // The ceiling draws a legacy path's triangles: without one, each row says so
-    // (blocked and interleaved alike) instead of leaving "of ceiling" blank
-    // unexplained; with one, no row carries the note; --no-ceiling, none either.
+fn a_bench_without_a_legacy_path_still_measures_the_ceiling() {
+    // The ceiling draws a legacy path's triangles: without one among the
+    // paths, legacy-i16 is built for the ceiling alone (its row says so, and
+    // no legacy row appears), blocked and interleaved alike, at the same
+    // cameras (equal fragment counts). With a legacy path, no such note;
+    // --no-ceiling, no ceiling.
     use BenchPath::*;
-    let no_ceiling = |r: &cellproj::bench::BenchRow| {
-        r.note
-            .as_deref()
-            .is_some_and(|n| n.contains(cellproj::bench::NO_CEILING))
-    };
+    let added =
+        |r: &cellproj::bench::BenchRow| r.note.as_deref() == Some(cellproj::bench::CEILING_ADDED);
+    let mut ceilings = Vec::new();
     for interleave in [false, true] {
         let spec = |paths: Vec<BenchPath>, ceiling| BenchSpec {
             interleave,
@@ -452,24 +452,25 @@ fn a_bench_asked_for_the_ceiling_without_a_legacy_path_says_why_it_has_none() {
         };
         let without =
             cellproj::bench::run(&spec(vec![Modern, Compute], true), |_, _, _| {}).unwrap();
-        assert_eq!(without.rows.len(), 2, "{:?}", without.rows);
-        for r in &without.rows {
-            assert!(r.of_ceiling.is_none() && no_ceiling(r), "{r:?}");
-            assert!(r.note.as_deref().unwrap().contains("legacy-i16"), "{r:?}");
-        }
+        let paths: Vec<&str> = without.rows.iter().map(|r| r.path.as_str()).collect();
+        assert_eq!(paths, ["modern", "compute", "ceiling"], "{interleave}");
+        assert!(without.rows.iter().all(|r| r.of_ceiling.is_some()));
+        assert!(added(&without.rows[2]) && without.rows[2].of_ceiling == Some(1.0));
+        assert!(!added(&without.rows[0]) && !added(&without.rows[1]));
+        ceilings.push(without.rows[2].fragments_per_tet);
         let with =
             cellproj::bench::run(&spec(vec![Modern, LegacyI16], true), |_, _, _| {}).unwrap();
         assert_eq!(with.rows.len(), 3);
         assert!(with
             .rows
             .iter()
-            .all(|r| r.of_ceiling.is_some() && !no_ceiling(r)));
+            .all(|r| r.of_ceiling.is_some() && !added(r)));
         let not_asked = cellproj::bench::run(&spec(vec![Modern], false), |_, _, _| {}).unwrap();
-        assert!(not_asked
-            .rows
-            .iter()
-            .all(|r| r.of_ceiling.is_none() && !no_ceiling(r)));
+        assert_eq!(not_asked.rows.len(), 1);
+        assert!(not_asked.rows[0].of_ceiling.is_none());
     }
+    assert_eq!(ceilings[0], ceilings[1], "the same cameras in both orders");
+    assert!(ceilings[0].is_some_and(|f| f > 0.0));
 }
 
 #[test]

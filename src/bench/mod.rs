@@ -340,9 +340,15 @@ fn configured(scene0: &Scene, path: BenchPath, size: (usize, usize), memory: Mem
 pub const PARTIAL: &str =
     "partial: the rows measured so far; the run had not finished when this was written";
 
-/// Why a group asked for the ceiling has none: only the legacy path draws it.
-pub const NO_CEILING: &str =
-    "no ceiling: it is drawn with a legacy path's triangles; add legacy-i16 or legacy-f32 to --paths";
+/// The path whose renderer draws the ceiling of a group whose paths cannot
+/// (only the legacy path draws it): built for the ceiling alone.
+pub const CEILING_PATH: BenchPath = BenchPath::LegacyI16;
+
+/// The ceiling row's note when it was drawn by [`CEILING_PATH`], not one of `--paths`.
+pub const CEILING_ADDED: &str = "drawn with legacy-i16's triangles (not among --paths)";
+
+/// Why a group asked for the ceiling has none: [`CEILING_PATH`] could not be built.
+pub const NO_CEILING: &str = "no ceiling: the legacy path that draws it could not run this scene";
 
 /// Each row's tets/s as a fraction of the group's ceiling row, where it has one;
 /// where `asked` and it has none, each measured row says why.
@@ -415,6 +421,8 @@ fn interleaved_groups(
         path: BenchPath,
         scene: Scene,
         r: Box<dyn render::RenderPath + 'g>,
+        /// Built to draw the ceiling only (CEILING_PATH): no row, no frames of its own.
+        ceiling_only: bool,
     }
     let mut built: Vec<Built> = Vec::new();
     // Per model: its rows in order, a built configuration's index or a failed row.
@@ -431,6 +439,7 @@ fn interleaved_groups(
                         path,
                         scene,
                         r,
+                        ceiling_only: false,
                     });
                 }
                 Err(e) if e.is_device_limit() => rows.push(Err(failed_row(
@@ -445,7 +454,8 @@ fn interleaved_groups(
         }
         order.push(rows);
     }
-    // Per model, the configuration whose renderer also draws the ceiling.
+    // Per model, the configuration whose renderer also draws the ceiling; where
+    // none of the asked paths can, CEILING_PATH is built for it (its row last).
     let mut ceiling_of: Vec<Option<usize>> = vec![None; models.len()];
     if spec.ceiling {
         for (i, b) in built.iter_mut().enumerate() {
@@ -458,9 +468,36 @@ fn interleaved_groups(
                 ceiling_of[m] = Some(i);
             }
         }
+        for (m, (scene0, prep)) in models.iter().enumerate() {
+            if ceiling_of[m].is_some() {
+                continue;
+            }
+            let scene = configured(scene0, CEILING_PATH, size, memory);
+            let drawn = render::build(session, &scene, prep).and_then(|mut r| {
+                r.draw_ceiling(&prep.camera)
+                    .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))?;
+                Ok(r)
+            });
+            match drawn {
+                Ok(r) => {
+                    ceiling_of[m] = Some(built.len());
+                    order[m].push(Ok(built.len()));
+                    built.push(Built {
+                        model: m,
+                        path: CEILING_PATH,
+                        scene,
+                        r,
+                        ceiling_only: true,
+                    });
+                }
+                Err(e) if e.is_device_limit() => {}
+                Err(e) => return Err(e),
+            }
+        }
     }
-    // Slots: each built configuration (`Ok`), then each model's ceiling (`Err`: its owner).
+    // Slots: each configuration with a row (`Ok`), then each model's ceiling (`Err`: its owner).
     let slots: Vec<std::result::Result<usize, usize>> = (0..built.len())
+        .filter(|&i| !built[i].ceiling_only)
         .map(Ok)
         .chain(ceiling_of.iter().flatten().map(|&i| Err(i)))
         .collect();
@@ -480,7 +517,7 @@ fn interleaved_groups(
         spec.frames,
     )?;
     session.check_validation()?;
-    let ceiling_slot = |i: usize| slots.iter().position(|s| *s == Err(i));
+    let slot_of = |s: std::result::Result<usize, usize>| slots.iter().position(|x| *x == s);
     Ok(order
         .into_iter()
         .map(|rows| {
@@ -490,15 +527,21 @@ fn interleaved_groups(
                     Err(failed) => out.push(failed),
                     Ok(i) => {
                         let b = &built[i];
-                        out.push(row(
-                            &b.scene,
-                            b.path.name(),
-                            memory,
-                            &b.r.stats(),
-                            &frames[i],
-                        ));
-                        if let Some(c) = ceiling_slot(i) {
-                            out.push(ceiling_row(&b.scene, memory, b.r.stats(), &frames[c]));
+                        if let Some(own) = slot_of(Ok(i)) {
+                            out.push(row(
+                                &b.scene,
+                                b.path.name(),
+                                memory,
+                                &b.r.stats(),
+                                &frames[own],
+                            ));
+                        }
+                        if let Some(c) = slot_of(Err(i)) {
+                            let mut c = ceiling_row(&b.scene, memory, b.r.stats(), &frames[c]);
+                            if b.ceiling_only {
+                                c.note = Some(CEILING_ADDED.into());
+                            }
+                            out.push(c);
                         }
                     }
                 }
@@ -762,6 +805,37 @@ pub fn run_reporting(
                             measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
                         rows.push(ceiling_row(&scene, memory, r.stats(), &frames));
                         have_ceiling = true;
+                        done += 1;
+                    }
+                    // None of the paths draws the ceiling: CEILING_PATH, built for it alone.
+                    if spec.ceiling && !have_ceiling {
+                        let scene = configured(&scene0, CEILING_PATH, size, memory);
+                        progress(
+                            done,
+                            total,
+                            &format!("{name} ceiling {}×{}", size.0, size.1),
+                        );
+                        let measured = (|| {
+                            let mut r = render::build(&session, &scene, &prep)?;
+                            let mut ceiling = |c: &Camera| {
+                                r.draw_ceiling(c)
+                                    .unwrap_or_else(|| {
+                                        Err(Error::usage("this path has no ceiling"))
+                                    })
+                                    .map(|ms| (ms, None))
+                            };
+                            let frames =
+                                measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
+                            session.check_validation()?;
+                            let mut c = ceiling_row(&scene, memory, r.stats(), &frames);
+                            c.note = Some(CEILING_ADDED.into());
+                            Ok::<_, Error>(c)
+                        })();
+                        match measured {
+                            Ok(c) => rows.push(c),
+                            Err(e) if e.is_device_limit() => {}
+                            Err(e) => return Err(e),
+                        }
                         done += 1;
                     }
                     // The peer once per scene and size (its own volume model,
