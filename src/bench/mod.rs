@@ -474,8 +474,7 @@ fn interleaved_groups(
             }
             let scene = configured(scene0, CEILING_PATH, size, memory);
             let drawn = render::build(session, &scene, prep).and_then(|mut r| {
-                r.draw_ceiling(&prep.camera)
-                    .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))?;
+                ceiling_frame(r.as_mut(), &prep.camera)?;
                 Ok(r)
             });
             match drawn {
@@ -506,11 +505,7 @@ fn interleaved_groups(
         slots.len(),
         &mut |slot, cam| match slots[slot] {
             Ok(i) => frame(built[i].r.as_mut(), cam),
-            Err(owner) => built[owner]
-                .r
-                .draw_ceiling(cam)
-                .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))
-                .map(|ms| (ms, None)),
+            Err(owner) => ceiling_frame(built[owner].r.as_mut(), cam),
         },
         bounds,
         spec.warmup,
@@ -602,6 +597,14 @@ fn run_interleaved(
         }
     }
     Ok(())
+}
+
+/// A frame of the ceiling on a path's renderer (no other passes), or an error
+/// where the path has no ceiling pass.
+fn ceiling_frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<(f64, Option<f64>)> {
+    r.draw_ceiling(c)
+        .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))
+        .map(|ms| (ms, None))
 }
 
 /// A path's frame: the draw's ms and the sum of its other passes (the sort).
@@ -793,11 +796,7 @@ pub fn run_reporting(
                             total,
                             &format!("{name} ceiling {}×{}", size.0, size.1),
                         );
-                        let mut ceiling = |c: &Camera| {
-                            r.draw_ceiling(c)
-                                .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))
-                                .map(|ms| (ms, None))
-                        };
+                        let mut ceiling = |c: &Camera| ceiling_frame(r.as_mut(), c);
                         if ceiling(&prep.camera).is_err() {
                             continue; // a path without a ceiling pass: the next may have one
                         }
@@ -817,13 +816,7 @@ pub fn run_reporting(
                         );
                         let measured = (|| {
                             let mut r = render::build(&session, &scene, &prep)?;
-                            let mut ceiling = |c: &Camera| {
-                                r.draw_ceiling(c)
-                                    .unwrap_or_else(|| {
-                                        Err(Error::usage("this path has no ceiling"))
-                                    })
-                                    .map(|ms| (ms, None))
-                            };
+                            let mut ceiling = |c: &Camera| ceiling_frame(r.as_mut(), c);
                             let frames =
                                 measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
                             session.check_validation()?;
