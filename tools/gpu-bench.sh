@@ -14,6 +14,16 @@
 #                 ../shared/data; the Bluntfin steps are skipped, and say so, when absent)
 #   STEP_SECONDS  the limit of each of the six steps (default 90: the run ends within 10 minutes)
 #   ALLOW_CPU=1   run on a CPU device too (to try the script itself on lavapipe)
+#   GPU_BENCH_TAR a file to pack OUTDIR into at the end (one file to bring back), also
+#                 when steps stopped
+#
+# A step stopped at its limit keeps the rows it measured: its .md holds them, marked
+# partial (bench and sweep rewrite --out as they go).
+#
+# On a bare GPU machine without a Rust toolchain: build here, bring the binary
+# (CELLPROJ_BIN), the data (DATA) and, where `ldconfig -p` lists no libvulkan.so.1,
+# the Vulkan loader (Debian's libvulkan1, unpacked with `dpkg -x`, then `ldconfig`);
+# the binary loads libvulkan.so.1 at run time and needs glibc 2.36 or newer.
 #
 # It refuses to run on lavapipe or any CPU device: the point is the GPU's figures.
 set -uo pipefail
@@ -38,13 +48,21 @@ if [ ! -x "$bin" ]; then
 fi
 bin=$(realpath "$bin")
 
+# The Vulkan loader, which the binary opens at run time.
+if ! ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1' \
+   && ! { lib=${LD_LIBRARY_PATH:-}; [ -n "$lib" ] && ls ${lib//:/ } 2>/dev/null | grep -q 'libvulkan\.so\.1'; }; then
+  echo "gpu-bench: no Vulkan loader (libvulkan.so.1) on this machine; install or unpack libvulkan1" >&2
+  exit 2
+fi
+
 # The device must be the GPU.
-probe=$("$bin" render --synthetic cube:2 --size 8x8 --path modern --json 2>/dev/null)
+probe=$("$bin" render --synthetic cube:2 --size 8x8 --path modern --json 2>"$out/probe.log")
 device=$(printf '%s' "$probe" | grep -o '"device":"[^"]*"' | head -1 | cut -d'"' -f4)
 driver=$(printf '%s' "$probe" | grep -o '"driver":"[^"]*"' | head -1 | cut -d'"' -f4)
 case "$device" in
   "")
-    echo "gpu-bench: no Vulkan device answered ($bin render failed)" >&2
+    echo "gpu-bench: no Vulkan device answered ($bin render failed):" >&2
+    tail -3 "$out/probe.log" >&2
     exit 2 ;;
   *llvmpipe*|*lavapipe*|*SwiftShader*)
     [ "${ALLOW_CPU:-}" = 1 ] && { echo "gpu-bench: ALLOW_CPU=1: running on $device"; } || {
@@ -89,3 +107,6 @@ fi
 run scaling "$bin" bench --scaling --paths legacy-f32,legacy-i16,modern,compute --frames 5 --warmup 2 \
     --out "$out/scaling.md" --plot "$out/scaling.svg" --plot-footprint "$out/scaling_footprint.svg" --json
 echo "gpu-bench: finished on $device ($driver)"
+if [ -n "${GPU_BENCH_TAR:-}" ]; then
+  tar czf "$GPU_BENCH_TAR" -C "$out" . && echo "gpu-bench: packed into $GPU_BENCH_TAR"
+fi
