@@ -472,25 +472,16 @@ fn interleaved_groups(
             if ceiling_of[m].is_some() {
                 continue;
             }
-            let scene = configured(scene0, CEILING_PATH, size, memory);
-            let drawn = render::build(session, &scene, prep).and_then(|mut r| {
-                ceiling_frame(r.as_mut(), &prep.camera)?;
-                Ok(r)
-            });
-            match drawn {
-                Ok(r) => {
-                    ceiling_of[m] = Some(built.len());
-                    order[m].push(Ok(built.len()));
-                    built.push(Built {
-                        model: m,
-                        path: CEILING_PATH,
-                        scene,
-                        r,
-                        ceiling_only: true,
-                    });
-                }
-                Err(e) if e.is_device_limit() => {}
-                Err(e) => return Err(e),
+            if let Some((scene, r)) = ceiling_renderer(session, scene0, prep, size, memory)? {
+                ceiling_of[m] = Some(built.len());
+                order[m].push(Ok(built.len()));
+                built.push(Built {
+                    model: m,
+                    path: CEILING_PATH,
+                    scene,
+                    r,
+                    ceiling_only: true,
+                });
             }
         }
     }
@@ -597,6 +588,28 @@ fn run_interleaved(
         }
     }
     Ok(())
+}
+
+/// `scene0` configured for CEILING_PATH and its renderer, built to draw the
+/// ceiling of a group whose paths cannot (one frame drawn to check it); `None`
+/// where the device cannot hold it.
+fn ceiling_renderer<'g>(
+    session: &'g Session,
+    scene0: &Scene,
+    prep: &'g render::Prepared,
+    size: (usize, usize),
+    memory: MemoryKind,
+) -> Result<Option<(Scene, Box<dyn render::RenderPath + 'g>)>> {
+    let scene = configured(scene0, CEILING_PATH, size, memory);
+    let built = render::build(session, &scene, prep).and_then(|mut r| {
+        ceiling_frame(r.as_mut(), &prep.camera)?;
+        Ok(r)
+    });
+    match built {
+        Ok(r) => Ok(Some((scene, r))),
+        Err(e) if e.is_device_limit() => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// A frame of the ceiling on a path's renderer (no other passes), or an error
@@ -808,26 +821,26 @@ pub fn run_reporting(
                     }
                     // None of the paths draws the ceiling: CEILING_PATH, built for it alone.
                     if spec.ceiling && !have_ceiling {
-                        let scene = configured(&scene0, CEILING_PATH, size, memory);
                         progress(
                             done,
                             total,
                             &format!("{name} ceiling {}×{}", size.0, size.1),
                         );
-                        let measured = (|| {
-                            let mut r = render::build(&session, &scene, &prep)?;
+                        if let Some((scene, mut r)) =
+                            ceiling_renderer(&session, &scene0, &prep, size, memory)?
+                        {
                             let mut ceiling = |c: &Camera| ceiling_frame(r.as_mut(), c);
-                            let frames =
-                                measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
-                            session.check_validation()?;
-                            let mut c = ceiling_row(&scene, memory, r.stats(), &frames);
-                            c.note = Some(CEILING_ADDED.into());
-                            Ok::<_, Error>(c)
-                        })();
-                        match measured {
-                            Ok(c) => rows.push(c),
-                            Err(e) if e.is_device_limit() => {}
-                            Err(e) => return Err(e),
+                            match measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)
+                                .and_then(|f| session.check_validation().map(|()| f))
+                            {
+                                Ok(frames) => {
+                                    let mut c = ceiling_row(&scene, memory, r.stats(), &frames);
+                                    c.note = Some(CEILING_ADDED.into());
+                                    rows.push(c);
+                                }
+                                Err(e) if e.is_device_limit() => {}
+                                Err(e) => return Err(e),
+                            }
                         }
                         done += 1;
                     }
@@ -906,23 +919,22 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                     format!("{} ({})", x.vertex_memory, x.memory_flags)
                 },
             ];
+            // A row without a buffer of ours (the peer's): no bytes to show.
+            let bytes = |v: f64| {
+                if x.bytes_per_tet.is_finite() {
+                    format!("{v:.1}")
+                } else {
+                    "–".into()
+                }
+            };
             let measured = if x.error.is_some() {
                 vec!["–".to_string(); 10]
             } else {
                 vec![
                     format!("{:.2}", x.fps),
                     table::thousands(x.tets_per_s),
-                    // A row without a buffer of ours (the peer's): no bytes to show.
-                    if x.bytes_per_tet.is_finite() {
-                        format!("{:.1}", x.mb_per_s)
-                    } else {
-                        "–".into()
-                    },
-                    if x.bytes_per_tet.is_finite() {
-                        format!("{:.1}", x.bytes_per_tet)
-                    } else {
-                        "–".into()
-                    },
+                    bytes(x.mb_per_s),
+                    bytes(x.bytes_per_tet),
                     format!(
                         "{:.1} ({:.1}–{:.1})",
                         x.draw_ms_median, x.draw_ms_min, x.draw_ms_max

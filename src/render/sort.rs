@@ -114,8 +114,7 @@ impl Sorter {
                 _ => t < nb,
             }
         };
-        let b = mesh.bounds();
-        let centre = DVec3::new(b[0] + b[3], b[1] + b[4], b[2] + b[5]) * 0.5;
+        let centre = mesh.bounding_sphere().0;
         let faces: Vec<[[f32; 4]; 4]> = (0..n)
             .into_par_iter()
             .map(|t| {
