@@ -223,33 +223,33 @@ fn write_text(path: &std::path::Path, text: &str) -> cellproj::Result<()> {
 /// that a run stopped early (a time limit, Ctrl-C) keeps what it measured.
 /// Each is written beside the file and renamed over it, so a run stopped
 /// mid-write leaves the last whole one; only a regular file (or a new one) is
-/// written so, never a device or a pipe (those get the final report only). The
-/// first failed write ends the writing; `finish` returns it.
+/// written so, never a device or a pipe. The partial copies are a courtesy: the
+/// first that cannot be written ends them, and the final report's own write
+/// says what is wrong with the file, if anything.
 struct PartialOut<'a> {
     path: Option<&'a std::path::Path>,
-    failed: Option<cellproj::Error>,
 }
 
 impl<'a> PartialOut<'a> {
     fn new(path: Option<&'a std::path::Path>) -> Self {
         let path = path.filter(|p| std::fs::metadata(p).map_or(true, |m| m.is_file()));
-        PartialOut { path, failed: None }
+        PartialOut { path }
     }
     fn write(&mut self, markdown: impl FnOnce() -> String) {
-        if let (Some(path), None) = (self.path, &self.failed) {
-            let md = format!("{}\n\n{}", cellproj::bench::PARTIAL, markdown());
-            let mut beside = path.as_os_str().to_owned();
-            beside.push(".partial");
-            let beside = std::path::PathBuf::from(beside);
-            // An error names the file asked for.
-            self.failed = std::fs::write(&beside, &md)
-                .and_then(|()| std::fs::rename(&beside, path))
-                .map_err(|e| cellproj::Error::io(path, e))
-                .err();
+        let Some(path) = self.path else {
+            return;
+        };
+        let md = format!("{}\n\n{}", cellproj::bench::PARTIAL, markdown());
+        let mut beside = path.as_os_str().to_owned();
+        beside.push(".partial");
+        let beside = std::path::PathBuf::from(beside);
+        if std::fs::write(&beside, &md)
+            .and_then(|()| std::fs::rename(&beside, path))
+            .is_err()
+        {
+            let _ = std::fs::remove_file(&beside);
+            self.path = None;
         }
-    }
-    fn finish(self) -> cellproj::Result<()> {
-        self.failed.map_or(Ok(()), Err)
     }
 }
 
@@ -314,7 +314,6 @@ fn bench(a: &BenchArgs) -> Result<()> {
     let report = with_progress(|p| {
         bench::run_reporting(&spec, p, |so_far| partial.write(|| so_far.markdown()))
     })?;
-    partial.finish()?;
     let md = report.markdown();
     if let Some(p) = &a.out {
         write_text(p, &md)?;
@@ -358,7 +357,6 @@ fn sweep(a: &SweepArgs) -> Result<()> {
             partial.write(|| so_far.markdown())
         })
     })?;
-    partial.finish()?;
     let md = report.markdown();
     if let Some(p) = &a.out {
         write_text(p, &md)?;
