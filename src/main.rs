@@ -75,6 +75,11 @@ struct BenchArgs {
     /// seconds of a noisy machine; every configuration of the group is built first.
     #[arg(long)]
     interleave: bool,
+    /// Sort each frame's cells (sorted `volume`) in its own frame, after the
+    /// previous draw; by default the CPU sorts them during the previous frame's
+    /// draw (frames in flight), and the frame counts only the wait for that sort.
+    #[arg(long)]
+    no_sort_ahead: bool,
     /// Time a peer in the same run: vtk (VTK's projected-tetrahedra mapper, through
     /// tools/peer_vtk.py; needs Python 3, `pip install vtk` and an X display).
     #[arg(long)]
@@ -309,6 +314,7 @@ fn bench(a: &BenchArgs) -> Result<()> {
             }
         },
         interleave: a.interleave,
+        sort_ahead: !a.no_sort_ahead,
     };
     let mut partial = PartialOut::new(a.out.as_deref());
     let report = with_progress(|p| {

@@ -592,12 +592,12 @@ fn frames(
                     let draw_ms = path.draw(&camera)?;
                     let passes = path.frame_passes();
                     let (img, read_ms) = path.read()?;
-                    let extra: f64 = passes.iter().map(|p| p.1).sum();
+                    let extra = crate::render::frame_ms_of(&passes);
                     let tets = path.stats().tets as f64;
                     let mut times = format!("draw {draw_ms:.1} ms");
-                    for (name, ms, on_gpu) in &passes {
-                        times +=
-                            &format!(", {name} {ms:.1} ms{}", if *on_gpu { "" } else { " (CPU)" });
+                    for p in &passes {
+                        let on = if p.on_gpu { "" } else { " (CPU)" };
+                        times += &format!(", {} {:.1} ms{on}", p.name, p.ms);
                     }
                     times += &format!(", readback {read_ms:.1} ms");
                     let rate = tets / ((draw_ms + extra) / 1e3).max(1e-9);

@@ -153,6 +153,7 @@ fn tiny_spec(
         device: None,
         peer_vtk: false,
         interleave: false,
+        sort_ahead: true,
     }
 }
 
@@ -354,24 +355,40 @@ fn sorted_volume_rows_time_the_sort_as_part_of_the_frame() {
             (32, 32),
         )
     };
-    let r = cellproj::bench::run(&spec, |_, _, _| {}).unwrap();
-    assert_eq!(r.rows.len(), 4);
-    for row in &r.rows {
-        if row.model == "volume" {
-            let sort = row.sort_ms_median.expect("volume rows time their sort");
-            let share = row.sort_share.unwrap();
-            assert!(sort > 0.0 && share > 0.0 && share < 1.0, "{row:?}");
-            // tets/s counts the whole frame: the draw and the sort.
-            let frame_s = (row.draw_ms_median + sort) / 1e3;
-            assert!((row.tets_per_s - row.tets as f64 / frame_s).abs() < 1e-6 * row.tets_per_s);
-        } else {
-            assert!(
-                row.sort_ms_median.is_none(),
-                "emission sorts nothing: {row:?}"
-            );
+    // By default each frame's sort runs during the previous frame's draw (the
+    // warm-up frame sorts for the first timed one); --no-sort-ahead sorts
+    // each in its own frame.
+    for sort_ahead in [true, false] {
+        let spec = BenchSpec {
+            sort_ahead,
+            ..spec.clone()
+        };
+        let r = cellproj::bench::run(&spec, |_, _, _| {}).unwrap();
+        assert_eq!(r.rows.len(), 4);
+        for row in &r.rows {
+            if row.model == "volume" {
+                let sort = row.sort_ms_median.expect("volume rows time their sort");
+                let share = row.sort_share.unwrap();
+                assert!(sort > 0.0 && share > 0.0 && share < 1.0, "{row:?}");
+                // tets/s counts the whole frame: the draw and the sort (the
+                // order's write, and the sort or the wait for it).
+                let frame_s = (row.draw_ms_median + sort) / 1e3;
+                assert!((row.tets_per_s - row.tets as f64 / frame_s).abs() < 1e-6 * row.tets_per_s);
+                assert_eq!(
+                    row.sort_ahead_ms_median.is_some_and(|a| a > 0.0),
+                    sort_ahead,
+                    "{row:?}"
+                );
+            } else {
+                assert!(
+                    row.sort_ms_median.is_none() && row.sort_ahead_ms_median.is_none(),
+                    "emission sorts nothing: {row:?}"
+                );
+            }
         }
+        assert!(r.markdown().contains("sort ms (share)"));
+        assert_eq!(r.markdown().contains(" ahead |"), sort_ahead);
     }
-    assert!(r.markdown().contains("sort ms (share)"));
 }
 
 #[test]

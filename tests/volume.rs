@@ -366,3 +366,61 @@ fn the_device_centroid_sort_draws_the_cpu_order() {
     ]);
     assert_refused(&r, "only the centroid sort", "mpvo on the device");
 }
+
+#[test]
+fn an_order_sorted_ahead_is_the_order_of_its_own_frame() {
+    // The bench's frames in flight: the CPU sorts frame k + 1 while frame k
+    // draws. The frame that takes that order draws the image a fresh renderer
+    // draws for its camera, byte for byte; a frame whose camera is not the
+    // planned one sorts in its own time.
+    use cellproj::camera::Camera;
+    use cellproj::render::{self, Session};
+    std::env::set_var("CELLPROJ_VALIDATION", "1");
+    for path in ["legacy", "modern"] {
+        let scene =
+            cellproj::scene::Scene::resolve(volume("heatsink:8", path, [30.0, 20.0], Some("mpvo")))
+                .unwrap();
+        let prep = render::prepare(&scene).unwrap();
+        let session = Session::new(None);
+        let cam = |az| Camera::framing(prep.mesh.bounds(), Some((az, 20.0)));
+        let (a, b, c) = (cam(30.0), cam(100.0), cam(250.0));
+        let fresh = |camera: &Camera| {
+            let mut r = render::build(&session, &scene, &prep).unwrap();
+            r.draw(camera).unwrap();
+            r.read().unwrap().0
+        };
+        let ahead_passes = |r: &dyn render::RenderPath| {
+            r.frame_passes()
+                .iter()
+                .filter(|p| p.ahead)
+                .map(|p| p.name)
+                .collect::<Vec<_>>()
+        };
+        let mut r = render::build(&session, &scene, &prep).unwrap();
+        r.plan_next(Some(&b));
+        r.draw(&a).unwrap();
+        assert!(
+            ahead_passes(r.as_ref()).is_empty(),
+            "{path}: a sorts in its frame"
+        );
+        r.draw(&b).unwrap();
+        assert_eq!(ahead_passes(r.as_ref()), ["sort_ahead"], "{path}");
+        let passes = r.frame_passes();
+        let wait = passes.iter().find(|p| p.name == "sort" && !p.ahead);
+        assert!(wait.is_some_and(|p| p.ms >= 0.0), "{path}: {passes:?}");
+        assert_eq!(r.read().unwrap().0.data, fresh(&b).data, "{path}: b");
+        // Planned for b, drawn for c: c's own sort.
+        r.plan_next(Some(&b));
+        r.draw(&a).unwrap();
+        r.draw(&c).unwrap();
+        assert!(
+            ahead_passes(r.as_ref()).is_empty(),
+            "{path}: c sorts in its frame"
+        );
+        let image_c = r.read().unwrap().0;
+        assert_eq!(image_c.data, fresh(&c).data, "{path}: c");
+        // The views differ: the comparison above can fail.
+        assert_ne!(image_c.data, fresh(&b).data, "{path}");
+        session.check_validation().unwrap();
+    }
+}

@@ -121,6 +121,10 @@ pub struct BenchSpec {
     /// after another, so that their medians cover the same seconds of a noisy
     /// machine (`interleaved_groups`).
     pub interleave: bool,
+    /// Sort each frame's cells during the previous frame's draw (frames in
+    /// flight: the turning camera is known ahead), as a renderer would; else
+    /// in its own frame, after the previous draw.
+    pub sort_ahead: bool,
 }
 
 /// One configuration's measurements.
@@ -160,6 +164,10 @@ pub struct BenchRow {
     pub sort_ms_median: Option<f64>,
     /// The sort's share of the frame (median sort / (median draw + median sort)).
     pub sort_share: Option<f64>,
+    /// The CPU time of the sort run ahead, during the previous frame's draw
+    /// (median ms): not in `tets_per_s`, which counts only the wait for it (in
+    /// `sort_ms_median`). `None` where each frame sorted in its own time.
+    pub sort_ahead_ms_median: Option<f64>,
     /// Why this configuration could not run (a device limit, say); the numbers are then NaN.
     pub error: Option<String>,
     /// What the row is, where the path alone does not say (the peer's renderer).
@@ -183,23 +191,40 @@ pub fn turning_camera(bounds: [f64; 6], k: usize, n: usize) -> Camera {
     Camera::framing(bounds, Some((360.0 * k as f64 / n.max(1) as f64, 20.0)))
 }
 
-/// Runs `frames` timed draws (after `warmup`) with a turning camera; returns
-/// per-frame GPU draw times and wall times (ms).
+/// The cameras of `warmup` untimed and then `frames` timed frames, each with
+/// the camera of the frame after it (`None` for the last): the warm-up turns
+/// once round, then the timed frames do.
+pub fn frame_cameras(
+    bounds: [f64; 6],
+    warmup: usize,
+    frames: usize,
+) -> Vec<(bool, Camera, Option<Camera>)> {
+    let cams: Vec<(bool, Camera)> = (0..warmup)
+        .map(|k| (false, turning_camera(bounds, k, warmup.max(1))))
+        .chain((0..frames).map(|k| (true, turning_camera(bounds, k, frames))))
+        .collect();
+    (0..cams.len())
+        .map(|i| (cams[i].0, cams[i].1, cams.get(i + 1).map(|c| c.1)))
+        .collect()
+}
+
+/// Runs `frames` timed draws (after `warmup`) with a turning camera, each
+/// given the next frame's camera; returns per-frame GPU draw times and wall
+/// times (ms).
 pub fn time_frames(
-    r: &mut impl FnMut(&Camera) -> Result<f64>,
+    r: &mut impl FnMut(&Camera, Option<&Camera>) -> Result<f64>,
     bounds: [f64; 6],
     warmup: usize,
     frames: usize,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
-    for k in 0..warmup {
-        r(&turning_camera(bounds, k, warmup.max(1)))?;
-    }
     let (mut gpu, mut wall) = (Vec::with_capacity(frames), Vec::with_capacity(frames));
-    for k in 0..frames {
-        let cam = turning_camera(bounds, k, frames);
+    for (timed, cam, next) in frame_cameras(bounds, warmup, frames) {
         let t = Instant::now();
-        gpu.push(r(&cam)?);
-        wall.push(t.elapsed().as_secs_f64() * 1e3);
+        let ms = r(&cam, next.as_ref())?;
+        if timed {
+            gpu.push(ms);
+            wall.push(t.elapsed().as_secs_f64() * 1e3);
+        }
     }
     Ok((gpu, wall))
 }
@@ -214,6 +239,7 @@ fn row(
 ) -> BenchRow {
     let (gpu, wall, fragments) = (&frames.draw[..], &frames.wall[..], &frames.fragments[..]);
     let sort = (!frames.extra.is_empty()).then(|| stats::median(&frames.extra));
+    let ahead = (!frames.ahead.is_empty()).then(|| stats::median(&frames.ahead));
     let med = stats::median(gpu);
     let frame_ms = med + sort.unwrap_or(0.0);
     let frags = (!fragments.is_empty()).then(|| stats::median(fragments));
@@ -246,6 +272,7 @@ fn row(
         fragments_per_s: frags.map(|f| f / (med / 1e3)),
         sort_ms_median: sort,
         sort_share: sort.map(|x| x / frame_ms),
+        sort_ahead_ms_median: ahead,
         error: None,
         note: timing_gap(frame_ms, wmed),
     }
@@ -265,22 +292,39 @@ fn timing_gap(frame_ms: f64, wall_ms: f64) -> Option<String> {
 }
 
 /// One configuration's timed frames: draw ms (GPU), wall ms, fragment counts,
-/// and the ms of the passes besides the draw (empty when there are none).
+/// the ms of the passes besides the draw counted in the frame, and of those
+/// run ahead (each empty when there are none).
 #[derive(Default)]
 struct Frames {
     draw: Vec<f64>,
     wall: Vec<f64>,
     fragments: Vec<f64>,
     extra: Vec<f64>,
+    ahead: Vec<f64>,
 }
 
-/// A frame's draw: its ms, and the ms of its other passes (if any).
-type FrameFn<'a> = dyn FnMut(&Camera) -> Result<(f64, Option<f64>)> + 'a;
-/// The same for one of several configurations, by its slot.
-type SlotFrameFn<'a> = dyn FnMut(usize, &Camera) -> Result<(f64, Option<f64>)> + 'a;
+/// One frame's times: the draw's ms, the ms of its other passes (if any), and
+/// of the passes run ahead, during the previous frame's draw (if any).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct FrameTimes {
+    pub draw: f64,
+    pub extra: Option<f64>,
+    pub ahead: Option<f64>,
+}
 
-/// Times frames of `draw`, which returns the draw ms and the ms of the frame's
-/// other passes (if any), and gathers each timed frame's fragment count.
+impl FrameTimes {
+    /// The frame's time: the draw and the passes counted in it (ms).
+    pub fn total(&self) -> f64 {
+        self.draw + self.extra.unwrap_or(0.0)
+    }
+}
+
+/// A frame's draw at a camera, given the next frame's camera where it is planned.
+type FrameFn<'a> = dyn FnMut(&Camera, Option<&Camera>) -> Result<FrameTimes> + 'a;
+/// The same for one of several configurations, by its slot.
+type SlotFrameFn<'a> = dyn FnMut(usize, &Camera, Option<&Camera>) -> Result<FrameTimes> + 'a;
+
+/// Times frames of `draw` and gathers each timed frame's fragment count.
 fn measure(
     session: &Session,
     draw: &mut FrameFn,
@@ -288,14 +332,21 @@ fn measure(
     warmup: usize,
     frames: usize,
 ) -> Result<Frames> {
-    let mut one = take_frames(session, 1, &mut |_, c| draw(c), bounds, warmup, frames)?;
+    let mut one = take_frames(
+        session,
+        1,
+        &mut |_, c, n| draw(c, n),
+        bounds,
+        warmup,
+        frames,
+    )?;
     Ok(one.pop().unwrap_or_default())
 }
 
 /// The frames of `slots` configurations taken in turn: each warm-up frame and
-/// then each timed frame runs `draw(slot, camera)` for every slot before the
-/// next camera (one slot: `measure`). Per slot, the timed frames' draw and wall
-/// ms, fragment counts and the ms of the other passes.
+/// then each timed frame runs `draw(slot, camera, next)` for every slot before
+/// the next camera (one slot: `measure`). Per slot, the timed frames' draw and
+/// wall ms, fragment counts and the ms of the other passes.
 fn take_frames(
     session: &Session,
     slots: usize,
@@ -304,24 +355,21 @@ fn take_frames(
     warmup: usize,
     frames: usize,
 ) -> Result<Vec<Frames>> {
-    for k in 0..warmup {
-        let cam = turning_camera(bounds, k, warmup.max(1));
-        for slot in 0..slots {
-            draw(slot, &cam)?;
-        }
-    }
     let mut out: Vec<Frames> = (0..slots).map(|_| Frames::default()).collect();
-    for k in 0..frames {
-        let cam = turning_camera(bounds, k, frames);
+    for (timed, cam, next) in frame_cameras(bounds, warmup, frames) {
         for (slot, f) in out.iter_mut().enumerate() {
             let t = Instant::now();
-            let (ms, more) = draw(slot, &cam)?;
+            let times = draw(slot, &cam, next.as_ref())?;
+            if !timed {
+                continue;
+            }
             f.wall.push(t.elapsed().as_secs_f64() * 1e3);
-            f.draw.push(ms);
+            f.draw.push(times.draw);
             if let Some(n) = session.opened().and_then(|g| g.last_fragments()) {
                 f.fragments.push(n as f64);
             }
-            f.extra.extend(more);
+            f.extra.extend(times.extra);
+            f.ahead.extend(times.ahead);
         }
     }
     Ok(out)
@@ -494,8 +542,8 @@ fn interleaved_groups(
     let frames = take_frames(
         session,
         slots.len(),
-        &mut |slot, cam| match slots[slot] {
-            Ok(i) => frame(built[i].r.as_mut(), cam),
+        &mut |slot, cam, next| match slots[slot] {
+            Ok(i) => frame(built[i].r.as_mut(), cam, next.filter(|_| spec.sort_ahead)),
             Err(owner) => ceiling_frame(built[owner].r.as_mut(), cam),
         },
         bounds,
@@ -614,18 +662,34 @@ fn ceiling_renderer<'g>(
 
 /// A frame of the ceiling on a path's renderer (no other passes), or an error
 /// where the path has no ceiling pass.
-fn ceiling_frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<(f64, Option<f64>)> {
+fn ceiling_frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<FrameTimes> {
     r.draw_ceiling(c)
         .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))
-        .map(|ms| (ms, None))
+        .map(|draw| FrameTimes {
+            draw,
+            ..Default::default()
+        })
 }
 
-/// A path's frame: the draw's ms and the sum of its other passes (the sort).
-pub(crate) fn frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<(f64, Option<f64>)> {
-    let ms = r.draw(c)?;
+/// A path's frame at camera `c`, `next` planned for the frame after it (the
+/// path may sort for it during this draw): the draw's ms, the sum of its other
+/// passes (the sort, or the wait for the sort run ahead) and of those run
+/// ahead.
+pub(crate) fn frame(
+    r: &mut dyn render::RenderPath,
+    c: &Camera,
+    next: Option<&Camera>,
+) -> Result<FrameTimes> {
+    r.plan_next(next);
+    let draw = r.draw(c)?;
     let passes = r.frame_passes();
-    let extra = (!passes.is_empty()).then(|| passes.iter().map(|p| p.1).sum());
-    Ok((ms, extra))
+    let (now, ahead): (Vec<_>, Vec<_>) = passes.iter().partition(|p| !p.ahead);
+    let sum = |v: &[&render::Pass]| (!v.is_empty()).then(|| v.iter().map(|p| p.ms).sum());
+    Ok(FrameTimes {
+        draw,
+        extra: sum(&now),
+        ahead: sum(&ahead),
+    })
 }
 
 /// The peer's row: VTK's projected tetrahedra on the same mesh, size and
@@ -772,7 +836,7 @@ pub fn run_reporting(
                             let mut r = render::build(&session, &scene, &prep)?;
                             let frames = measure(
                                 &session,
-                                &mut |c| frame(r.as_mut(), c),
+                                &mut |c, n| frame(r.as_mut(), c, n.filter(|_| spec.sort_ahead)),
                                 bounds,
                                 spec.warmup,
                                 spec.frames,
@@ -809,8 +873,9 @@ pub fn run_reporting(
                             total,
                             &format!("{name} ceiling {}×{}", size.0, size.1),
                         );
-                        let mut ceiling = |c: &Camera| ceiling_frame(r.as_mut(), c);
-                        if ceiling(&prep.camera).is_err() {
+                        let mut ceiling =
+                            |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
+                        if ceiling(&prep.camera, None).is_err() {
                             continue; // a path without a ceiling pass: the next may have one
                         }
                         let frames =
@@ -829,7 +894,8 @@ pub fn run_reporting(
                         if let Some((scene, mut r)) =
                             ceiling_renderer(&session, &scene0, &prep, size, memory)?
                         {
-                            let mut ceiling = |c: &Camera| ceiling_frame(r.as_mut(), c);
+                            let mut ceiling =
+                                |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
                             match measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)
                                 .and_then(|f| session.check_validation().map(|()| f))
                             {
@@ -940,7 +1006,12 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                         x.draw_ms_median, x.draw_ms_min, x.draw_ms_max
                     ),
                     match (x.sort_ms_median, x.sort_share) {
-                        (Some(m), Some(f)) => format!("{m:.2} ({:.0}%)", 100.0 * f),
+                        // The sort run during the previous draw: its wait is
+                        // in the frame, its own time beside it.
+                        (Some(m), Some(f)) => match x.sort_ahead_ms_median {
+                            Some(a) => format!("{m:.2} ({:.0}%), {a:.2} ahead", 100.0 * f),
+                            None => format!("{m:.2} ({:.0}%)", 100.0 * f),
+                        },
                         _ => "–".into(),
                     },
                     x.of_ceiling

@@ -390,9 +390,10 @@ pub fn run_reporting(
             k.apply(&mut scene);
         }
         let mut r = render::build(&session, &scene, &prep)?;
-        // A frame is the draw and its other passes (the visibility sort).
+        // A frame is the draw and its other passes (the visibility sort, run
+        // during the previous frame's draw as bench does by default).
         let (gpu, _) = time_frames(
-            &mut |cam| super::frame(r.as_mut(), cam).map(|(ms, more)| ms + more.unwrap_or(0.0)),
+            &mut |cam, next| super::frame(r.as_mut(), cam, next).map(|f| f.total()),
             bounds,
             warmup,
             frames,

@@ -403,16 +403,16 @@ impl<'g> LegacyRenderer<'g> {
         Ok(())
     }
 
-    /// Sorts the cells for `camera` and writes their 12 vertex indices each,
-    /// back to front, into the buffer: the frame's index buffer.
-    fn write_order(&mut self, view: &View) -> Result<()> {
+    /// Sorts the cells for `camera` (its `view`) and writes their 12 vertex
+    /// indices each, back to front, into the buffer: the frame's index buffer.
+    fn write_order(&mut self, camera: &Camera, view: &View) -> Result<()> {
         let Some((ord, offset)) = &mut self.ordering else {
             return Ok(());
         };
         if ord.run_on_device(self.gpu, view, self.decode.origin, Ok(()))? {
             return Ok(());
         }
-        let order = ord.order(view);
+        let order = ord.order(camera, view);
         let t0 = Instant::now();
         let per = layout::VERTICES_PER_TET;
         // The 12 vertex indices of each cell, written in place (in parallel).
@@ -476,17 +476,32 @@ impl RenderPath for LegacyRenderer<'_> {
         let view = self.view_of(camera)?;
         let push = self.push_constants(&view);
         self.write_fog(&view)?;
-        self.write_order(&view)?;
+        self.write_order(camera, &view)?;
+        // The next frame's sort, where it is planned, while this one draws.
+        let next = (self.ordering.as_mut())
+            .and_then(|(o, _)| o.take_planned())
+            .and_then(|c| self.view_of(&c).ok().map(|v| (c, v)));
         let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.vertex_bindings.len()]
             .iter()
             .map(|&o| (&self.buffer, o))
             .collect();
         let push = bytemuck::bytes_of(&push);
-        self.draw_all(self.pipeline()?, &arrays, clear_for(self.model), push, true)
+        let pipeline = self.pipeline()?;
+        let draw = || self.draw_all(pipeline, &arrays, clear_for(self.model), push, true);
+        let (ms, ahead) = match &self.ordering {
+            Some((ord, _)) => ord.alongside(next, draw),
+            None => (draw(), None),
+        };
+        super::sort::keep_ahead_of(&mut self.ordering, ahead);
+        ms
     }
 
-    fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
+    fn frame_passes(&self) -> Vec<super::Pass> {
         super::sort::passes_of(&self.ordering)
+    }
+
+    fn plan_next(&mut self, next: Option<&Camera>) {
+        super::sort::plan_of(&mut self.ordering, next);
     }
 
     fn retune(

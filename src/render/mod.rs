@@ -105,10 +105,15 @@ pub trait RenderPath {
         None
     }
     /// The last frame's passes besides the draw (a visibility sort, an order
-    /// upload): name, ms, and whether timed on the GPU.
-    fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
+    /// upload).
+    fn frame_passes(&self) -> Vec<Pass> {
         Vec::new()
     }
+    /// The camera of the frame after the next `draw`, where the caller knows
+    /// it (a benchmark's turning camera): the path may prepare that frame's
+    /// work during the next draw (the CPU sorts the cells ahead, frames in
+    /// flight). `None`: nothing ahead.
+    fn plan_next(&mut self, _next: Option<&Camera>) {}
     /// Applies `change` (already in `scene`) in place, rebuilding only what
     /// depends on it; returns what was rebuilt, or `None` when the path must be
     /// built anew for it.
@@ -120,6 +125,36 @@ pub trait RenderPath {
     ) -> Result<Option<String>> {
         Ok(None)
     }
+}
+
+/// A frame's pass besides the draw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pass {
+    /// Its report key (`sort`, `order`, `sort_ahead`).
+    pub name: &'static str,
+    pub ms: f64,
+    /// Timed on the GPU (else the CPU).
+    pub on_gpu: bool,
+    /// Run during the previous frame's draw (the sort ahead): reported, and not
+    /// part of this frame's time.
+    pub ahead: bool,
+}
+
+impl Pass {
+    /// A pass of this frame's time.
+    pub fn new(name: &'static str, ms: f64, on_gpu: bool) -> Pass {
+        Pass {
+            name,
+            ms,
+            on_gpu,
+            ahead: false,
+        }
+    }
+}
+
+/// The ms of `passes` that count in their frame's time (not those run ahead).
+pub fn frame_ms_of(passes: &[Pass]) -> f64 {
+    passes.iter().filter(|p| !p.ahead).map(|p| p.ms).sum()
 }
 
 /// A change of a built path's scene that may not need the whole path rebuilt
@@ -251,19 +286,18 @@ pub struct Report {
 
 impl Report {
     /// Adds a frame's passes besides the draw (the sort) to the times, and
-    /// counts them in the frame's tets/s.
-    pub fn add_passes(&mut self, passes: &[(&'static str, f64, bool)]) {
-        let mut extra = 0.0;
-        for &(name, ms, on_gpu) in passes {
-            let into = if on_gpu {
+    /// counts them in the frame's tets/s (all but a sort run ahead).
+    pub fn add_passes(&mut self, passes: &[Pass]) {
+        for p in passes {
+            let into = if p.on_gpu {
                 &mut self.gpu_ms
             } else {
                 &mut self.cpu_ms
             };
             into.get_or_insert_with(BTreeMap::new)
-                .insert(name.into(), ms);
-            extra += ms;
+                .insert(p.name.into(), p.ms);
         }
+        let extra = frame_ms_of(passes);
         if extra > 0.0 && self.tets_per_s > 0.0 {
             let frame_s = self.tets as f64 / self.tets_per_s + extra / 1e3;
             self.tets_per_s = self.tets as f64 / frame_s;

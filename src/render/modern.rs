@@ -735,7 +735,12 @@ impl<'g> ModernRenderer<'g> {
     /// draws can lie in front of them along a ray they cover); cells the near
     /// pass draws for the interpolation guard keep their place. Returns the
     /// runs of slots the near pass draws.
-    fn write_order(&mut self, view: &crate::camera::View, near: f64) -> Result<Vec<(u32, u32)>> {
+    fn write_order(
+        &mut self,
+        camera: &Camera,
+        view: &crate::camera::View,
+        near: f64,
+    ) -> Result<Vec<(u32, u32)>> {
         let passes = self.cell_passes(view, near);
         let Some((ord, _)) = &mut self.ordering else {
             return Ok(Vec::new());
@@ -749,7 +754,7 @@ impl<'g> ModernRenderer<'g> {
         if ord.run_on_device(self.gpu, view, self.origin, allowed)? {
             return Ok(Vec::new());
         }
-        let mut order = ord.order(view);
+        let mut order = ord.order(camera, view);
         let t0 = Instant::now();
         let near_slots = match &passes {
             Some(p) => {
@@ -781,7 +786,7 @@ impl RenderPath for ModernRenderer<'_> {
         let persp = !view.is_ortho();
         let (push, near) = self.push_for(&view);
         let near_ranges = match self.ordering {
-            Some(_) => self.write_order(&view, near)?,
+            Some(_) => self.write_order(camera, &view, near)?,
             None => self
                 .cell_passes(&view, near)
                 .map(|p| runs(p.iter().map(|&c| c != CellPass::Main)))
@@ -868,15 +873,29 @@ impl RenderPath for ModernRenderer<'_> {
             }
             next = first + count;
         }
-        self.gpu.draw(&self.target, clear_for(self.model), &draws)
+        // The next frame's sort, where it is planned, while this one draws.
+        let next = (self.ordering.as_mut())
+            .and_then(|(o, _)| o.take_planned())
+            .and_then(|c| c.view(w, h).ok().map(|v| (c, v)));
+        let draw = || self.gpu.draw(&self.target, clear_for(self.model), &draws);
+        let (ms, ahead) = match &self.ordering {
+            Some((ord, _)) => ord.alongside(next, draw),
+            None => (draw(), None),
+        };
+        super::sort::keep_ahead_of(&mut self.ordering, ahead);
+        ms
     }
 
     fn read(&mut self) -> Result<(Image, f64)> {
         read_values(self.gpu, &mut self.target, &self.scales, self.model)
     }
 
-    fn frame_passes(&self) -> Vec<(&'static str, f64, bool)> {
+    fn frame_passes(&self) -> Vec<super::Pass> {
         super::sort::passes_of(&self.ordering)
+    }
+
+    fn plan_next(&mut self, next: Option<&Camera>) {
+        super::sort::plan_of(&mut self.ordering, next);
     }
 
     fn retune(

@@ -21,6 +21,7 @@
 //! - **None**: the drawn order, to show the error.
 
 use super::options::Sort;
+use super::Pass;
 use crate::camera::View;
 use crate::mesh::{tet_planes, TetMesh, BOUNDARY, FACE_VERTS};
 use glam::DVec3;
@@ -43,6 +44,19 @@ pub struct SortInfo {
     pub ms: f64,
     /// Cells drawn out of MPVO order to break a cycle (0 for a DAG).
     pub cycles_broken: usize,
+    /// Sorted ahead, during the previous frame's draw: how long that frame then
+    /// waited for the sort (ms, the part its draw did not hide). `None`: sorted
+    /// in its own frame.
+    pub ahead_wait_ms: Option<f64>,
+}
+
+/// A frame's order sorted ahead: for the camera of the frame after the one
+/// drawing meanwhile, on a thread of its own (frames in flight: the CPU sorts
+/// frame k + 1 while the device draws frame k).
+pub struct Ahead {
+    camera: crate::camera::Camera,
+    order: Vec<u32>,
+    info: SortInfo,
 }
 
 /// The view-independent data of the sorts, built once per scene.
@@ -257,6 +271,7 @@ impl Sorter {
             sort,
             ms: t0.elapsed().as_secs_f64() * 1e3,
             cycles_broken,
+            ahead_wait_ms: None,
         };
         (order, info)
     }
@@ -338,6 +353,11 @@ pub struct Ordering {
     /// Why the last frame fell back to the CPU sort, if it did.
     pub fell_back: Option<&'static str>,
     pub last: Option<SortInfo>,
+    /// The next frame's order, when it was sorted ahead.
+    ahead: Option<Ahead>,
+    /// The camera of the frame after the next draw, where the caller knows it
+    /// (`RenderPath::plan_next`).
+    planned: Option<crate::camera::Camera>,
     /// GPU time of the last frame's order upload (ms; 0 where the buffer is
     /// host-visible and written directly).
     pub upload_ms: f64,
@@ -396,6 +416,8 @@ impl Ordering {
             device_ms: None,
             fell_back: None,
             last: None,
+            ahead: None,
+            planned: None,
             upload_ms: 0.0,
             write_cpu_ms: 0.0,
         }))
@@ -424,6 +446,7 @@ impl Ordering {
             sort: self.sort,
             ms: 0.0,
             cycles_broken: 0,
+            ahead_wait_ms: None,
         });
         self.upload_ms = 0.0;
         self.write_cpu_ms = 0.0;
@@ -438,14 +461,65 @@ impl Ordering {
         }
         self.sort = sort;
         self.asked = true;
+        self.ahead = None;
         Ok(format!("the order only ({})", sort.name()))
     }
 
-    /// The drawn cells' slots back to front for `view` (the CPU sort).
-    pub fn order(&mut self, view: &View) -> Vec<u32> {
+    /// The drawn cells' slots back to front for `camera` (its `view`): the
+    /// order sorted ahead for it, or the CPU sort now.
+    pub fn order(&mut self, camera: &crate::camera::Camera, view: &View) -> Vec<u32> {
+        if let Some(a) = self.ahead.take().filter(|a| a.camera == *camera) {
+            self.last = Some(a.info);
+            return a.order;
+        }
         let (o, info) = self.sorter.order(self.sort, view);
         self.last = Some(info);
         o
+    }
+
+    /// Runs `draw` (this frame's) while another thread sorts the cells for
+    /// `next` (the next frame's camera and view), where the CPU sorts and the
+    /// order is a sort; the next `order` call for that camera takes the result
+    /// (`keep_ahead`). The sort reads only the view-independent face planes,
+    /// so the draw and the sort share nothing but the machine's cores; the
+    /// draw's own timing shows what the sort costs it.
+    pub fn alongside<R>(
+        &self,
+        next: Option<(crate::camera::Camera, View)>,
+        draw: impl FnOnce() -> R,
+    ) -> (R, Option<Ahead>) {
+        let Some((camera, view)) = next.filter(|_| !self.on_gpu && self.sort != Sort::None) else {
+            return (draw(), None);
+        };
+        std::thread::scope(|s| {
+            let (sorter, sort) = (&self.sorter, self.sort);
+            let sorting = s.spawn(move || sorter.order(sort, &view));
+            let r = draw();
+            let t = std::time::Instant::now();
+            let (order, mut info) = sorting
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            info.ahead_wait_ms = Some(t.elapsed().as_secs_f64() * 1e3);
+            (
+                r,
+                Some(Ahead {
+                    camera,
+                    order,
+                    info,
+                }),
+            )
+        })
+    }
+
+    /// Keeps an order sorted ahead for its frame.
+    pub fn keep_ahead(&mut self, ahead: Option<Ahead>) {
+        self.ahead = ahead;
+    }
+
+    /// The camera planned for the frame after the next draw (taken: one draw
+    /// sorts ahead for it).
+    pub fn take_planned(&mut self) -> Option<crate::camera::Camera> {
+        self.planned.take()
     }
 
     pub fn notes(&self) -> Vec<String> {
@@ -473,28 +547,53 @@ impl Ordering {
         v
     }
 
-    /// The last frame's sort and order upload, as report passes (name, ms, on GPU).
-    pub fn passes(&self) -> Vec<(&'static str, f64, bool)> {
+    /// The last frame's sort and order upload, as report passes.
+    pub fn passes(&self) -> Vec<Pass> {
         if let Some(ms) = self.device_ms {
-            return vec![("sort", ms, true)];
+            return vec![Pass::new("sort", ms, true)];
         }
         let Some(i) = self.last else {
             return Vec::new();
         };
-        let mut v = vec![("order", self.write_cpu_ms, false)];
+        let mut v = vec![Pass::new("order", self.write_cpu_ms, false)];
         if i.sort != Sort::None {
-            v.push(("sort", i.ms, false));
+            match i.ahead_wait_ms {
+                None => v.push(Pass::new("sort", i.ms, false)),
+                // Sorted during the previous draw: this frame's part of the
+                // sort is the wait for it.
+                Some(wait) => {
+                    v.push(Pass::new("sort", wait, false));
+                    v.push(Pass {
+                        ahead: true,
+                        ..Pass::new("sort_ahead", i.ms, false)
+                    });
+                }
+            }
         }
         if self.upload_ms > 0.0 {
-            v.push(("order", self.upload_ms, true));
+            v.push(Pass::new("order", self.upload_ms, true));
         }
         v
     }
 }
 
+/// `RenderPath::plan_next` for a path's optional order.
+pub fn plan_of<T>(o: &mut Option<(Ordering, T)>, next: Option<&crate::camera::Camera>) {
+    if let Some((o, _)) = o {
+        o.planned = next.copied();
+    }
+}
+
+/// Keeps the order `Ordering::alongside` sorted ahead in a path's optional order.
+pub fn keep_ahead_of<T>(o: &mut Option<(Ordering, T)>, ahead: Option<Ahead>) {
+    if let Some((o, _)) = o {
+        o.keep_ahead(ahead);
+    }
+}
+
 /// The last frame's sort passes of a path's optional order (with whatever the
 /// path keeps beside it).
-pub fn passes_of<T>(o: &Option<(Ordering, T)>) -> Vec<(&'static str, f64, bool)> {
+pub fn passes_of<T>(o: &Option<(Ordering, T)>) -> Vec<Pass> {
     o.as_ref().map(|(o, _)| o.passes()).unwrap_or_default()
 }
 
