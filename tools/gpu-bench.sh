@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Benchmarks cellproj on an NVIDIA GPU: the Bluntfin tables (512² and 1024²), the
-# emission sweep, sorted volume against emission, the compute path against the
+# emission sweep, sorted volume against emission (with the sort ahead and in the
+# frame), the compute path against the
 # ceiling (with the modern path's gathered variant beside the interpolated one), and the
 # scaling series (all four GPU paths), each step bounded so the whole run ends
 # within about 10 minutes. Results go to OUTDIR (default gpu-results/) as Markdown,
@@ -12,7 +13,7 @@
 #                 cargo when missing)
 #   DATA          the folder holding bluntfinxyz.bin and bluntfinq.bin (default
 #                 ../shared/data; the Bluntfin steps are skipped, and say so, when absent)
-#   STEP_SECONDS  the limit of each of the six steps (default 90: the run ends within 10 minutes)
+#   STEP_SECONDS  the limit of each of the seven steps (default 80: the run ends within 10 minutes)
 #   ALLOW_CPU=1   run on a CPU device too (to try the script itself on lavapipe)
 #   GPU_BENCH_TAR a file to pack OUTDIR into at the end (one file to bring back), also
 #                 when steps stopped
@@ -31,7 +32,7 @@ cd "$(dirname "$0")/.."
 out=${1:-gpu-results}
 mkdir -p "$out"
 out=$(realpath "$out")
-step=${STEP_SECONDS:-90}
+step=${STEP_SECONDS:-80}
 
 # NVIDIA's Vulkan ICD, where a container's driver installs it outside the loader's path.
 if [ -z "${VK_DRIVER_FILES:-}" ]; then
@@ -49,8 +50,10 @@ fi
 bin=$(realpath "$bin")
 
 # The Vulkan loader, which the binary opens at run time.
-if ! ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1' \
-   && ! { lib=${LD_LIBRARY_PATH:-}; [ -n "$lib" ] && ls ${lib//:/ } 2>/dev/null | grep -q 'libvulkan\.so\.1'; }; then
+# (The listings are read whole: under pipefail, `grep -q` leaving a pipe early
+# fails the writer with SIGPIPE, and the check with it.)
+if ! grep -q 'libvulkan\.so\.1' <<< "$(ldconfig -p 2>/dev/null)" \
+   && ! { lib=${LD_LIBRARY_PATH:-}; [ -n "$lib" ] && grep -q 'libvulkan\.so\.1' <<< "$(ls ${lib//:/ } 2>/dev/null)"; }; then
   echo "gpu-bench: no Vulkan loader (libvulkan.so.1) on this machine; install or unpack libvulkan1" >&2
   exit 2
 fi
@@ -96,6 +99,11 @@ if [ -f "$data/bluntfinxyz.bin" ] && [ -f "$data/bluntfinq.bin" ]; then
   (cd "$data" && run volume "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
       --scalar density --models emission,volume --sizes 1024x1024 --frames 10 --warmup 2 \
       --interleave --out "$out/volume.md" --json)
+  # The same with each frame's sort in its own frame: what the sort ahead (the CPU
+  # sorting the next frame during this draw, bench's default) hides on a GPU.
+  (cd "$data" && run volume-inline "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
+      --scalar density --paths legacy-i16,modern --models emission,volume --sizes 1024x1024 \
+      --frames 10 --warmup 2 --interleave --no-sort-ahead --no-ceiling --out "$out/volume-inline.md" --json)
   (cd "$data" && run compute "$bin" bench --mesh bluntfinxyz.bin --solution bluntfinq.bin \
       --scalar density --paths legacy-i16,modern,modern-gathered,compute,compute-group,compute-all --sizes 512x512,1024x1024 \
       --frames 10 --warmup 2 --interleave --out "$out/compute.md" --json)

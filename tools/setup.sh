@@ -14,7 +14,8 @@ pkgs=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
 
 missing=()
 for p in "${pkgs[@]}"; do
-  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+  # Read whole: under pipefail, `grep -q` closing a pipe early can fail its writer.
+  if ! grep -q "install ok installed" <<< "$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null)"; then
     missing+=("$p")
   fi
 done
