@@ -41,6 +41,16 @@ if [ -z "${VK_DRIVER_FILES:-}" ]; then
     if [ -f "$icd" ]; then export VK_DRIVER_FILES="$icd"; break; fi
   done
 fi
+# A container given the driver's libraries without its ICD file: write one for the
+# library that holds NVIDIA's Vulkan driver.
+if [ -z "${VK_DRIVER_FILES:-}" ] && grep -q 'libGLX_nvidia\.so\.0' <<< "$(ldconfig -p 2>/dev/null)"; then
+  printf '{"file_format_version": "1.0.0", "ICD": {"library_path": "libGLX_nvidia.so.0", "api_version": "1.3"}}\n' \
+    > "$out/nvidia_icd.json"
+  export VK_DRIVER_FILES="$out/nvidia_icd.json"
+  echo "gpu-bench: no NVIDIA ICD file; wrote $out/nvidia_icd.json for libGLX_nvidia.so.0"
+fi
+# Loaders before 1.3.234 read the older name.
+[ -n "${VK_DRIVER_FILES:-}" ] && export VK_ICD_FILENAMES="${VK_ICD_FILENAMES:-$VK_DRIVER_FILES}"
 
 bin=${CELLPROJ_BIN:-target/release/cellproj}
 if [ ! -x "$bin" ]; then
