@@ -8,20 +8,27 @@
 //! `(c_k, c_{k+1})`, is shared with the face opposite `c_{k+2}` (slot `k + 2`);
 //! the full fix also needs the face opposite `c_{k+1}` (slot `k + 1`).
 //!
-//! Each attribute is its own vertex array (the paper's "four separate vertex
-//! arrays", §6), all in one device-local buffer, drawn with one call:
+//! The paper's four attributes (§6: "four separate vertex arrays") are two vertex
+//! arrays here, all in one device-local buffer, drawn with one call: the
+//! positions alone, and the ray parameters of each vertex instance interleaved
+//! in one record. In a visibility order (sorted `volume`) the draw jumps from
+//! cell to cell through the records, and each jump costs a cache and TLB miss
+//! per array: with the parameters in one array the sorted draw took 4–5 points
+//! of emission's speed less than with four (docs/results.md), while the unsorted
+//! draws stream either layout alike. The positions stay apart: the ceiling draws
+//! them alone.
 //!
-//! | array (location) | f32 (720 B/tet) | i16 (456 B/tet) |
-//! |---|---|---|
-//! | 0 | position xyz (relative to the mesh centre) + `h` | same, 4 × f32 |
-//! | 1 | `n_0, n_1` (Eq. 4 sign convention), index, `q` = max edge | 4 × snorm16: `n_0, n_1, index/4, q/q_max` |
-//! | 2 | gradient xyz + scalar | 4 × snorm16: `g/g_max`, `(s − s_min)/Δs` |
-//! | 3 | adjacent-face normal xyz | 3 × snorm16 |
-//! | 4 (`full` only) | second adjacent normal | 3 × snorm16 |
+//! | array | location | f32 (720 B/tet) | i16 (456 B/tet) |
+//! |---|---|---|---|
+//! | 0 | 0 | position xyz (relative to the mesh centre) + `h` | same, 4 × f32 |
+//! | 1 | 1 | `n_0, n_1` (Eq. 4 sign convention), index, `q` = max edge | 4 × snorm16: `n_0, n_1, index/4, q/q_max` |
+//! | 1 | 2 | gradient xyz + scalar | 4 × snorm16: `g/g_max`, `(s − s_min)/Δs` |
+//! | 1 | 3 | adjacent-face normal xyz | 3 × snorm16 |
+//! | 1 | 4 (`full` only) | second adjacent normal | 3 × snorm16 |
 //!
-//! Only what the scene needs is built: `thickness` has no scalar, so no array 2
-//! (528 / 336 B/tet); `--edge-fix off` needs no adjacent normal, so no array 3;
-//! `full` adds array 4 (864 / 528 B/tet).
+//! Only what the scene needs is built: `thickness` has no scalar, so no location 2
+//! (528 / 336 B/tet); `--edge-fix off` needs no adjacent normal, so no location 3;
+//! `full` adds location 4 (864 / 528 B/tet).
 //!
 //! `h = a − n·v`, the distance from the vertex to its opposite plane, is what
 //! Eq. 3's numerator is at the vertex itself. It is view-independent, so it is
@@ -81,7 +88,8 @@ pub struct Decode {
     pub s_range: f64,
 }
 
-/// One vertex array: its bytes and how the pipeline reads them.
+/// One vertex array: its bytes and how the pipeline reads them (its
+/// attributes, at their offsets in a vertex's record).
 pub struct Stream {
     pub data: Vec<u8>,
     pub binding: VertexBinding,
@@ -112,7 +120,7 @@ impl LegacyLayout {
     }
 }
 
-/// Which arrays a scene needs: (location, components, is a 4-vector).
+/// Which attributes a scene needs: (location, components).
 fn arrays(with_scalar: bool, fix: EdgeFix) -> Vec<(u32, usize)> {
     let mut v = vec![(0, 4), (1, 4)];
     if with_scalar {
@@ -127,6 +135,25 @@ fn arrays(with_scalar: bool, fix: EdgeFix) -> Vec<(u32, usize)> {
     v
 }
 
+/// The two vertex arrays of the attributes `arrays` (location 0 first): the
+/// positions, and every other attribute of a vertex instance in one record.
+fn two_arrays(format: VertexFormat, arrays: &[(u32, usize)]) -> [VertexBinding; 2] {
+    let mut params = VertexBinding {
+        stride: 0,
+        attrs: Vec::new(),
+    };
+    for &(loc, c) in &arrays[1..] {
+        let one = binding(format, loc, c);
+        params.attrs.push(VertexAttr {
+            offset: params.stride,
+            ..one.attrs[0]
+        });
+        params.stride += one.stride;
+    }
+    [binding(format, 0, 4), params]
+}
+
+/// One attribute alone: its format at offset 0, its size as the stride.
 fn binding(format: VertexFormat, location: u32, comps: usize) -> VertexBinding {
     let (f, size) = match (format, location, comps) {
         (_, 0, _) | (VertexFormat::F32, _, 4) => (AttrFormat::F32x4, 16),
@@ -173,6 +200,7 @@ pub fn build(
     }
     let with_scalar = scalar.is_some();
     let arrays = arrays(with_scalar, fix);
+    let bindings = two_arrays(format, &arrays);
     let origin = mesh.bounding_sphere().0;
     let range = match scalar {
         Some(s) => s.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |r, &v| {
@@ -217,18 +245,14 @@ pub fn build(
             out.extend_from_slice(&snorm(x));
         }
     };
-    // Each block of tets fills its own piece of every array; pieces are then
+    // Each block of tets fills its own piece of both arrays; pieces are then
     // concatenated in order.
     let blocks: Vec<Vec<Vec<u8>>> = kept
         .par_chunks(BLOCK)
         .map(|block| {
-            let mut out: Vec<Vec<u8>> = arrays
+            let mut out: Vec<Vec<u8>> = bindings
                 .iter()
-                .map(|&(loc, c)| {
-                    Vec::with_capacity(
-                        block.len() * VERTICES_PER_TET * binding(format, loc, c).stride as usize,
-                    )
-                })
+                .map(|b| Vec::with_capacity(block.len() * VERTICES_PER_TET * b.stride as usize))
                 .collect();
             for &t in block {
                 let (p, s, planes, g, q) = geo(t);
@@ -245,8 +269,11 @@ pub fn build(
                             h = -h;
                         }
                         let pos = p[v] - origin;
-                        for (slot, &(loc, _)) in arrays.iter().enumerate() {
-                            let o = &mut out[slot];
+                        // The attributes in location order: the positions
+                        // into array 0, the rest one after another into
+                        // this vertex's record of array 1.
+                        for &(loc, _) in &arrays {
+                            let o = &mut out[(loc > 0) as usize];
                             match loc {
                                 0 => [pos.x, pos.y, pos.z, h]
                                     .iter()
@@ -292,15 +319,14 @@ pub fn build(
             out
         })
         .collect();
-    let streams = arrays
-        .iter()
+    let streams = bindings
+        .into_iter()
         .enumerate()
-        .map(|(slot, &(loc, c))| {
-            let binding = binding(format, loc, c);
+        .map(|(array, binding)| {
             let mut data =
                 Vec::with_capacity(kept.len() * VERTICES_PER_TET * binding.stride as usize);
             for b in &blocks {
-                data.extend_from_slice(&b[slot]);
+                data.extend_from_slice(&b[array]);
             }
             Stream { data, binding }
         })
@@ -339,6 +365,23 @@ mod tests {
         .expect("valid tet")
     }
 
+    /// The bytes of attribute `location` of every vertex, out of its array.
+    fn attribute(l: &LegacyLayout, location: u32) -> Vec<u8> {
+        let (s, a) = l
+            .streams
+            .iter()
+            .find_map(|s| {
+                let a = s.binding.attrs.iter().find(|a| a.location == location)?;
+                Some((s, a))
+            })
+            .expect("the attribute is built");
+        let size = binding(l.format, location, if location > 2 { 3 } else { 4 }).stride as usize;
+        s.data
+            .chunks_exact(s.binding.stride as usize)
+            .flat_map(|v| v[a.offset as usize..a.offset as usize + size].to_vec())
+            .collect()
+    }
+
     fn f32s(b: &[u8]) -> Vec<f32> {
         b.chunks_exact(4)
             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
@@ -362,7 +405,24 @@ mod tests {
         let t = build(&m, None, VertexFormat::F32, EdgeFix::Off).unwrap();
         assert_eq!(t.bytes_per_tet(), 384, "thickness: position and plane only");
         let full = build(&m, Some(s), VertexFormat::F32, EdgeFix::Full).unwrap();
-        assert_eq!(full.streams.len(), 5);
+        assert_eq!(full.bytes_per_tet(), 864, "the full fix's second normal");
+        // Two arrays: the positions alone, the rest of each vertex in one record.
+        let locations = |l: &LegacyLayout| -> Vec<Vec<u32>> {
+            l.streams
+                .iter()
+                .map(|s| s.binding.attrs.iter().map(|a| a.location).collect())
+                .collect()
+        };
+        assert_eq!(locations(&full), [vec![0], vec![1, 2, 3, 4]]);
+        assert_eq!(locations(&t), [vec![0], vec![1]]);
+        assert_eq!(i.streams[1].binding.stride, 22, "8 + 8 + 6 bytes");
+        let offsets: Vec<u32> = i.streams[1]
+            .binding
+            .attrs
+            .iter()
+            .map(|a| a.offset)
+            .collect();
+        assert_eq!(offsets, [0, 8, 16]);
     }
 
     #[test]
@@ -377,8 +437,8 @@ mod tests {
         )
         .unwrap();
         let pos = f32s(&l.streams[0].data);
-        let plane = f32s(&l.streams[1].data);
-        let grad = f32s(&l.streams[2].data);
+        let plane = f32s(&attribute(&l, 1));
+        let grad = f32s(&attribute(&l, 2));
         let corners = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z];
         for (f, fv) in FACE_VERTS.iter().enumerate() {
             let mut slots = Vec::new();
@@ -426,8 +486,8 @@ mod tests {
                 .map(|c| i16::from_le_bytes([c[0], c[1]]) as f64 / 32767.0)
                 .collect()
         };
-        let (fp, ip) = (f32s(&f.streams[1].data), snorm(&i.streams[1].data));
-        let (fg, ig) = (f32s(&f.streams[2].data), snorm(&i.streams[2].data));
+        let (fp, ip) = (f32s(&attribute(&f, 1)), snorm(&attribute(&i, 1)));
+        let (fg, ig) = (f32s(&attribute(&f, 2)), snorm(&attribute(&i, 2)));
         let d = i.decode;
         for r in (0..48).step_by(4) {
             assert!((fp[r] as f64 - ip[r]).abs() < 1e-4, "n_0");

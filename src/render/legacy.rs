@@ -1,5 +1,6 @@
 //! The legacy path, faithful to the GeForce3 (§4, ALGORITHM.md §3): the paper's
-//! 12-vertex records as separate vertex arrays in one device-local buffer, the
+//! 12-vertex records (two vertex arrays: positions, and the ray parameters
+//! interleaved) in one device-local buffer, the
 //! vertex program computing per-vertex ray parameters, the 3D minimum texture
 //! and the dependent-lookup chain, one draw call for the whole mesh — unsorted,
 //! or for `volume` indexed through the frame's visibility order (§5), whose
@@ -127,7 +128,7 @@ pub struct LegacyRenderer<'g> {
     pipeline: Option<gpu::Pipeline>,
     /// The benchmark's pass-through pipeline over the same vertices, made on first use.
     ceiling: Option<gpu::Pipeline>,
-    /// The vertex arrays (the paper's separate arrays: positions first).
+    /// The vertex arrays: the positions, then the ray parameters interleaved.
     vertex_bindings: Vec<gpu::VertexBinding>,
     /// The shader variant.
     defines: Vec<(String, String)>,
@@ -190,7 +191,7 @@ impl<'g> LegacyRenderer<'g> {
         if scene.depth_cue > 0.0 {
             parts.push(bytemuck::bytes_of(&fog));
         }
-        // The paper's separate vertex arrays, in the one buffer.
+        // The two vertex arrays, in the one buffer.
         let usage = gpu::BufferUsage::Vertex;
         let (buffer, offsets, upload_ms) = gpu.upload_parts(&parts, usage, opts.memory, NAME)?;
         let bindings: Vec<gpu::VertexBinding> =
