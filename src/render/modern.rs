@@ -187,6 +187,9 @@ pub struct ModernRenderer<'g> {
     stats: GpuStats,
     /// Cells drawn by the near-plane pass in the last frame.
     pub near_cells: usize,
+    /// CPU time of the last frame's split of the cells between the passes
+    /// (ms), where the mesh reaches the near plane or far outside the image.
+    near_split_ms: Option<f64>,
     /// The compute path's pass over a list of cells (projection, pipeline).
     listed: Option<(bool, gpu::Pipeline)>,
     knobs: Knobs,
@@ -439,6 +442,7 @@ impl<'g> ModernRenderer<'g> {
                 ..stats
             },
             near_cells: 0,
+            near_split_ms: None,
             listed: None,
             knobs: knobs.clone(),
             integration,
@@ -719,15 +723,18 @@ impl<'g> ModernRenderer<'g> {
     /// The pass of every drawn cell at view depth `near`, or `None` where the
     /// main pass draws them all (the bounding sphere lies beyond the near plane
     /// and, with interpolated terms, inside the image).
-    fn cell_passes(&self, view: &crate::camera::View, near: f64) -> Option<Vec<CellPass>> {
+    fn cell_passes(&mut self, view: &crate::camera::View, near: f64) -> Option<Vec<CellPass>> {
         let (c, r) = (self.sphere.centre, self.sphere.radius);
         let reaches = view.depth(c) - r <= near
             || (self.interpolated() && view.ndc_bound(c, r) > INTERPOLATION_GUARD_NDC);
-        reaches.then(|| {
+        let t0 = Instant::now();
+        let passes = reaches.then(|| {
             (0..self.tets_cpu.len())
                 .map(|i| self.cell_pass(view, near, i))
                 .collect()
-        })
+        });
+        self.near_split_ms = passes.as_ref().map(|_| t0.elapsed().as_secs_f64() * 1e3);
+        passes
     }
 
     /// Sorted volume: the frame's order written into the buffer, the cells cut
@@ -891,7 +898,12 @@ impl RenderPath for ModernRenderer<'_> {
     }
 
     fn frame_passes(&self) -> Vec<super::Pass> {
-        super::sort::passes_of(&self.ordering)
+        let mut v = super::sort::passes_of(&self.ordering);
+        v.extend(
+            self.near_split_ms
+                .map(|ms| super::Pass::new("near_split", ms, false)),
+        );
+        v
     }
 
     fn plan_next(&mut self, next: Option<&Camera>) {
