@@ -259,7 +259,7 @@ Terms terms_of(uint local, uint tet, ivec2 i0, ivec2 i1) {
     Terms T;
     vec2 size = pc.misc.zw;
     // The tet's planes and field, read once for all its pixels.
-    uint base = local * 4u;
+    uint base = local * PLANE_STRIDE;
     vec4 P0 = planes[base];
     vec4 P1 = planes[base + 1u];
     vec4 P2 = planes[base + 2u];

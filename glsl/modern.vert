@@ -88,8 +88,16 @@ void main() {
 #else
     uint tet = slot;
 #endif
+#if CELL_RECORD
+    // The cell's record: its planes (vertex 0 in the w of planes 1–3), then
+    // vertices 1–3 and its field — one place to read in a depth order.
+    uint base = (tet - floatBitsToUint(pc.cue.y)) * PLANE_STRIDE;
+    vec4 P[4] = vec4[4](planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u]);
+    vec3 X[4] = vec3[4](vec3(P[1].w, P[2].w, P[3].w), planes[base + 4u].xyz, planes[base + 5u].xyz, planes[base + 6u].xyz);
+#else
     uvec4 idx = tets[tet];
     vec3 X[4] = vec3[4](points[idx.x].xyz, points[idx.y].xyz, points[idx.z].xyz, points[idx.w].xyz);
+#endif
 #if HULL
     // The footprint as the convex hull of the four projected vertices, two
     // triangles (corners 0 1 2, 2 1 3), instead of the two or three front
@@ -142,8 +150,10 @@ void main() {
     tet_id = tet;
 #endif
 #if SEGMENT_INTERPOLATED
-    uint base = (tet - floatBitsToUint(pc.cue.y)) * 4u;
+#if !CELL_RECORD
+    uint base = (tet - floatBitsToUint(pc.cue.y)) * PLANE_STRIDE;
     vec4 P[4] = vec4[4](planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u]);
+#endif
     plane_elsewhere = elsewhere_mask(P[0], P[1], P[2], P[3]);
     vec3 v0 = vec3(P[1].w, P[2].w, P[3].w);
     // The ray through the shifted vertex, from r, a point on it near v0 (so
@@ -169,7 +179,11 @@ void main() {
     // The in-plane tolerance on num (image_extent: the same on every path).
     ray_frame = vec2(t_at_r, 2.0e-6 * (abs(P[0].w) + length(r)) + 1.0e-6 * image_extent(t_at_r));
 #if !MODEL_THICKNESS
+#if CELL_RECORD
+    vec4 lin = planes[base + 7u];
+#else
     vec4 lin = linear[tet];
+#endif
     ray_scalar = vec2(dot(lin.xyz, v0 + r) + lin.w, dot(lin.xyz, D));
 #endif
 #endif

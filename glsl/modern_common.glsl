@@ -22,7 +22,12 @@ const int MAX_ISOVALUES = 64;
 
 layout(std430, set = 0, binding = 0) readonly buffer Points { vec4 points[]; };   // xyz, scalar
 layout(std430, set = 0, binding = 1) readonly buffer Tets { uvec4 tets[]; };      // vertex indices
-layout(std430, set = 0, binding = 2) readonly buffer Planes { vec4 planes[]; };   // 4 per tet: n, a
+// PLANE_STRIDE vec4s per tet: its 4 planes (n, a); in cell records (CELL_RECORD,
+// sorted scenes: layout/modern.rs) then vertices 1–3 and the linear field.
+#ifndef PLANE_STRIDE
+#define PLANE_STRIDE 4u
+#endif
+layout(std430, set = 0, binding = 2) readonly buffer Planes { vec4 planes[]; };
 layout(std140, set = 0, binding = 3) uniform Constants {
     vec4 tie_break;                  // xyz: the reference's perturbation direction (src/reference/mod.rs)
     uvec4 counts;                    // x: clip planes; z: isovalues (the TF's point count is the variant's TF_POINTS)

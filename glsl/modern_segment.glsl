@@ -151,6 +151,6 @@ vec2 scalar_ends(uint tet, vec3 o, vec3 d, float t0, float l) {
 // The segment through tet `tet_id`, its planes read from memory (the planes
 // binding holds the chunk of cells from the first one named in pc.cue.y).
 bool tet_segment(uint tet_id, vec3 o, vec3 d, out float t0, out float t1) {
-    uint base = (tet_id - floatBitsToUint(pc.cue.y)) * 4u;
+    uint base = (tet_id - floatBitsToUint(pc.cue.y)) * PLANE_STRIDE;
     return segment_of_planes(planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u], o, d, t0, t1);
 }

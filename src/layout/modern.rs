@@ -11,7 +11,16 @@
 //! | `linear` | tet | 16 | `(g, c)` with `s(x) = g · x + c` (x relative to the centre); not built for `thickness` |
 //!
 //! About 96 B per tet plus 16 B per point (≈ 99 B/tet on a structured split),
-//! against the legacy path's 720. Each tet is drawn as a triangle strip of its
+//! against the legacy path's 720.
+//!
+//! A scene drawn in a visibility order (sorted `volume`) gets **cell records**:
+//! each tet's `planes` entry grows to 128 bytes, its four planes followed by
+//! vertices 1–3 (relative to the centre; vertex 0 is already in the planes) and
+//! its linear field, so the vertex stage reads a cell from one place instead of
+//! its indices, four shared points, its planes and its field from four arrays.
+//! A depth order jumps from cell to cell, and each jump costs a miss in every
+//! array it reads (docs/results.md, "A record per cell"); the mesh order streams
+//! them alike. +64 B per tet, for the sorted scenes only. Each tet is drawn as a triangle strip of its
 //! four faces, 8 vertices with the stitching repeats (`[a a b c d a b b]`),
 //! instead of 12 vertex instances, or (the orthographic main pass) as its
 //! footprint's convex hull, two triangles over the same four corners.
@@ -57,7 +66,11 @@ fn pattern(corners: &[u16]) -> Vec<u8> {
 pub struct ModernLayout {
     pub points: Vec<u8>,
     pub tets: Vec<u8>,
+    /// Per tet, `plane_stride` vec4s: the planes (and, in cell records, the
+    /// corners and the field).
     pub planes: Vec<u8>,
+    /// vec4s per tet in `planes`: 4, or 8 in cell records.
+    pub plane_stride: usize,
     /// Empty when the model needs no scalar.
     pub linear: Vec<u8>,
     /// Mesh tet index of each drawn tet (degenerate ones are skipped).
@@ -80,7 +93,10 @@ fn f32s(v: impl IntoIterator<Item = f64>, out: &mut Vec<u8>) {
     }
 }
 
-pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>) -> Result<ModernLayout> {
+/// The arrays of `mesh`; `cell_records`: each tet's planes, corners and field
+/// together (the sorted scenes).
+pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>, cell_records: bool) -> Result<ModernLayout> {
+    let plane_stride = if cell_records { 8 } else { 4 };
     let drawn: Vec<u32> = (0..mesh.tets.len() as u32)
         .filter(|&t| !mesh.degenerate[t as usize])
         .collect();
@@ -107,7 +123,7 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>) -> Result<ModernLayout> {
         .map(|block| {
             let (mut t, mut pl, mut li) = (
                 Vec::with_capacity(block.len() * 16),
-                Vec::with_capacity(block.len() * 64),
+                Vec::with_capacity(block.len() * 16 * plane_stride),
                 Vec::with_capacity(block.len() * 16),
             );
             for &k in block {
@@ -132,16 +148,25 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>) -> Result<ModernLayout> {
                     };
                     f32s([n.x, n.y, n.z, w], &mut pl);
                 }
-                if let Some(s) = scalar {
+                let field = scalar.map(|s| {
                     let (g, c) = tet_gradient(&p, mesh.tets[k].map(|i| s[i as usize]));
-                    f32s([g.x, g.y, g.z, c], &mut li);
+                    [g.x, g.y, g.z, c]
+                });
+                if let Some(f) = field {
+                    f32s(f, &mut li);
+                }
+                if cell_records {
+                    for x in &p[1..] {
+                        f32s([x.x, x.y, x.z, 0.0], &mut pl);
+                    }
+                    f32s(field.unwrap_or([0.0; 4]), &mut pl);
                 }
             }
             (t, pl, li)
         })
         .collect();
     let mut tets = Vec::with_capacity(drawn.len() * 16);
-    let mut planes = Vec::with_capacity(drawn.len() * 64);
+    let mut planes = Vec::with_capacity(drawn.len() * 16 * plane_stride);
     let mut linear = Vec::with_capacity(drawn.len() * 16);
     for (t, p, l) in per_tet {
         tets.extend_from_slice(&t);
@@ -152,6 +177,7 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>) -> Result<ModernLayout> {
         points,
         tets,
         planes,
+        plane_stride,
         linear,
         drawn,
         origin,
@@ -187,7 +213,7 @@ mod tests {
             }],
         )
         .unwrap();
-        let l = build(&m, Some(&m.scalars[0].values)).unwrap();
+        let l = build(&m, Some(&m.scalars[0].values), false).unwrap();
         assert_eq!(l.drawn, vec![0]);
         assert_eq!(l.bytes(), 4 * 16 + 16 + 64 + 16);
         let pl = f32s(&l.planes);
@@ -213,13 +239,25 @@ mod tests {
                 .flat_map(|v| v.to_le_bytes())
                 .collect::<Vec<_>>()
         );
+        // A cell record: the same planes, then vertices 1–3 and the field.
+        let r = build(&m, Some(&m.scalars[0].values), true).unwrap();
+        assert_eq!(r.plane_stride, 8);
+        assert_eq!(r.bytes(), l.bytes() + 64);
+        let rp = f32s(&r.planes);
+        assert_eq!(rp[..16], pl[..16], "the planes first");
+        for (k, c) in p.iter().enumerate().skip(1) {
+            let at = 16 + 4 * (k - 1);
+            let v = DVec3::new(rp[at] as f64, rp[at + 1] as f64, rp[at + 2] as f64) + r.origin;
+            assert!((v - *c).length() < 1e-2 * 1e-3 * 1e3, "vertex {k}: {v}");
+        }
+        assert_eq!(rp[28..32], li[..4], "the field last");
     }
 
     #[test]
     fn thickness_builds_no_scalar_arrays() {
         let p = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z];
         let m = TetMesh::new("t", p, vec![[0, 1, 2, 3]], vec![]).unwrap();
-        let l = build(&m, None).unwrap();
+        let l = build(&m, None, false).unwrap();
         assert!(l.linear.is_empty());
         assert_eq!(l.bytes_per_tet(), (4 * 16 + 16 + 64) as f64);
     }

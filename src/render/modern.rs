@@ -31,8 +31,9 @@ pub static PATH: PathEntry = PathEntry::gpu("modern", build, advise);
 fn advise(l: &Limit) -> Option<String> {
     match l.limit {
         "maxStorageBufferRange" => Some(format!(
-            "one storage binding holds {} cells' planes (sorted volume and compute-path isosurfaces need every cell's at once) and {} cells' vertex indices; use --path legacy --vertex-format i16",
+            "one storage binding holds {} cells' planes ({} of sorted volume's cell records; sorted volume and compute-path isosurfaces need every cell's at once) and {} cells' vertex indices; use --path legacy --vertex-format i16",
             l.available / 64,
+            l.available / 128,
             l.available / 16
         )),
         _ => super::common::advise(l),
@@ -47,12 +48,13 @@ fn build<'a>(
     Ok(Box::new(ModernRenderer::new(session.gpu()?, scene, prep)?))
 }
 
-/// Cells per chunk of planes: as many as one storage binding holds (64 bytes a
-/// cell), a multiple of the binding offset alignment; `CELLPROJ_PLANES_CHUNK`
+/// Cells per chunk of planes: as many as one storage binding holds
+/// (`cell_bytes` a cell: 64, or 128 in cell records), a multiple of the binding
+/// offset alignment; `CELLPROJ_PLANES_CHUNK`
 /// (cells) makes it smaller, for tests of the chunking on small meshes.
-fn planes_chunk(max_range: u64, align: u64) -> u32 {
-    let step = (align.max(64) / 64).max(1);
-    let fit = (max_range / 64 / step * step).max(step);
+fn planes_chunk(max_range: u64, align: u64, cell_bytes: u64) -> u32 {
+    let step = (align.max(cell_bytes) / cell_bytes).max(1);
+    let fit = (max_range / cell_bytes / step * step).max(step);
     let asked = std::env::var("CELLPROJ_PLANES_CHUNK")
         .ok()
         .and_then(|v| v.parse::<u64>().ok())
@@ -174,6 +176,8 @@ pub struct ModernRenderer<'g> {
     /// Cells per planes chunk, and the chunks (1 where every plane fits one binding).
     chunk: u32,
     chunks: u32,
+    /// Bytes a cell in the planes array (64, or 128 in cell records).
+    cell_bytes: u64,
     defines: Vec<(String, String)>,
     model: Model,
     density: f64,
@@ -269,7 +273,14 @@ impl<'g> ModernRenderer<'g> {
         } else {
             None
         };
-        let lay = layout::build(&prep.mesh, scalar)?;
+        // Sorted scenes read each cell from one record (layout/modern.rs),
+        // where one storage binding holds every cell's (the order spans them
+        // all); else from the plain arrays, as unsorted scenes do.
+        let sorted = super::sort::needs_order(model);
+        let max_range = gpu.caps.limits.max_storage_buffer_range as u64;
+        let records = sorted && prep.mesh.tets.len() as u64 * 128 <= max_range;
+        let lay = layout::build(&prep.mesh, scalar, records)?;
+        let cell_bytes = 16 * lay.plane_stride as u64;
         let consts = constants(scene, prep, lay.origin, integration)?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         // Bindings 0–4 (glsl/modern_common.glsl): points, tets, planes, the
@@ -309,14 +320,18 @@ impl<'g> ModernRenderer<'g> {
         // before anything is uploaded — except the planes (64 bytes a tet), bound
         // a chunk of cells at a time, each chunk drawn with its own binding.
         let max = gpu.caps.limits.max_storage_buffer_range as u64;
-        let chunk = planes_chunk(max, gpu.caps.limits.min_storage_buffer_offset_alignment);
+        let chunk = planes_chunk(
+            max,
+            gpu.caps.limits.min_storage_buffer_offset_alignment,
+            cell_bytes,
+        );
         let chunks = (lay.drawn.len() as u64).div_ceil(chunk as u64) as u32;
         if chunks > 1 && ordering.is_some() {
             return Err(Error::limit(
                 "the sorted cells' planes (the visibility order spans every chunk of them)",
                 "maxStorageBufferRange",
                 lay.planes.len() as u64,
-                64 * chunk as u64,
+                cell_bytes * chunk as u64,
             ));
         }
         if let Some((i, p)) = parts
@@ -409,6 +424,10 @@ impl<'g> ModernRenderer<'g> {
         if ordering.is_some() {
             defines.push(("ORDERED".into(), "1".into()));
         }
+        if cell_bytes != 64 {
+            defines.push(("CELL_RECORD".into(), "1".into()));
+            defines.push(("PLANE_STRIDE".into(), format!("{}u", cell_bytes / 16)));
+        }
         if scene.depth_cue > 0.0 {
             defines.push(("DEPTH_CUE".into(), "1".into()));
         }
@@ -427,6 +446,7 @@ impl<'g> ModernRenderer<'g> {
             pipelines: HashMap::new(),
             chunk,
             chunks,
+            cell_bytes,
             defines,
             model,
             density,
@@ -467,6 +487,11 @@ impl<'g> ModernRenderer<'g> {
         }
         if let Some((o, _)) = &self.ordering {
             v.extend(o.notes());
+            v.push(if self.cell_bytes == 128 {
+                "cell records: each cell's planes, vertices and field in one 128-byte record (read in the visibility order)".into()
+            } else {
+                "no cell records: one storage binding cannot hold 128 bytes a cell for every cell; the cells' indices, points, planes and field are read from their arrays".into()
+            });
         }
         if self.depth_cue > 0.0 {
             v.push(format!(
@@ -670,7 +695,7 @@ impl<'g> ModernRenderer<'g> {
         for (i, &(offset, range)) in self.ranges.iter().enumerate() {
             let buffer = &self.buffer;
             let (offset, range) = if i == 2 {
-                let per = 64 * self.chunk as u64;
+                let per = self.cell_bytes * self.chunk as u64;
                 let start = per * chunk as u64;
                 (offset + start, per.min(range - start))
             } else {
