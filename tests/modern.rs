@@ -87,19 +87,19 @@ fn eye_inside_the_cube_gives_the_distance_to_the_exit() {
         Some(90.0),
         None,
     );
-    assert_note(&s, "near plane");
     // The split of the cells between the passes is CPU work of the frame: timed,
     // and counted in its tets/s.
     let r = render(s.clone()).report;
-    let split = r.cpu_ms.as_ref().and_then(|c| c.get("near_split")).copied();
-    let draw = r
-        .gpu_ms
-        .as_ref()
-        .and_then(|g| g.get("draw"))
-        .copied()
-        .unwrap();
-    assert!(split.is_some_and(|ms| ms > 0.0), "{:?}", r.cpu_ms);
-    let frame_s = (draw + split.unwrap()) / 1e3;
+    assert!(
+        r.notes.iter().any(|n| n.contains("near plane")),
+        "{:?}",
+        r.notes
+    );
+    let cpu = r.cpu_ms.clone().unwrap_or_default();
+    let split = *cpu.get("near_split").unwrap_or_else(|| panic!("{cpu:?}"));
+    let draw = r.gpu_ms.as_ref().map_or(0.0, |g| g["draw"]);
+    assert!(split > 0.0 && draw > 0.0, "{cpu:?}");
+    let frame_s = (draw + split) / 1e3;
     assert!((r.tets_per_s - r.tets as f64 / frame_s).abs() < 1e-6 * r.tets_per_s);
     check_thickness(s, size, DVec3::ZERO, DVec3::ONE, "perspective, eye inside");
     // Orthographic with the eye plane inside: rays start on the eye plane.
