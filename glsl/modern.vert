@@ -88,11 +88,14 @@ void main() {
 #else
     uint tet = slot;
 #endif
-#if CELL_RECORD
-    // The cell's record: its planes (vertex 0 in the w of planes 1–3), then
-    // vertices 1–3 and its field — one place to read in a depth order.
+    // The cell's planes (vertex 0 in the w of planes 1–3) in its chunk's binding.
     uint base = (tet - floatBitsToUint(pc.cue.y)) * PLANE_STRIDE;
+#if CELL_RECORD || SEGMENT_INTERPOLATED
     vec4 P[4] = vec4[4](planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u]);
+#endif
+#if CELL_RECORD
+    // The cell's record: then vertices 1–3 and its field — one place to read
+    // in a depth order.
     vec3 X[4] = vec3[4](vec3(P[1].w, P[2].w, P[3].w), planes[base + 4u].xyz, planes[base + 5u].xyz, planes[base + 6u].xyz);
 #else
     uvec4 idx = tets[tet];
@@ -150,10 +153,6 @@ void main() {
     tet_id = tet;
 #endif
 #if SEGMENT_INTERPOLATED
-#if !CELL_RECORD
-    uint base = (tet - floatBitsToUint(pc.cue.y)) * PLANE_STRIDE;
-    vec4 P[4] = vec4[4](planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u]);
-#endif
     plane_elsewhere = elsewhere_mask(P[0], P[1], P[2], P[3]);
     vec3 v0 = vec3(P[1].w, P[2].w, P[3].w);
     // The ray through the shifted vertex, from r, a point on it near v0 (so

@@ -20,8 +20,9 @@
 //! its indices, four shared points, its planes and its field from four arrays.
 //! A depth order jumps from cell to cell, and each jump costs a miss in every
 //! array it reads (docs/results.md, "A record per cell"); the mesh order streams
-//! them alike. +64 B per tet, for the sorted scenes only. Each tet is drawn as a triangle strip of its
-//! four faces, 8 vertices with the stitching repeats (`[a a b c d a b b]`),
+//! them alike. +64 B per tet, for the sorted scenes only.
+//!
+//! Each tet is drawn as a triangle strip of its four faces, 8 vertices with the stitching repeats (`[a a b c d a b b]`),
 //! instead of 12 vertex instances, or (the orthographic main pass) as its
 //! footprint's convex hull, two triangles over the same four corners.
 

@@ -479,8 +479,7 @@ impl RenderPath for LegacyRenderer<'_> {
         self.write_fog(&view)?;
         self.write_order(camera, &view)?;
         // The next frame's sort, where it is planned, while this one draws.
-        let next = (self.ordering.as_mut())
-            .and_then(|(o, _)| o.take_planned())
+        let next = super::sort::take_planned_of(&mut self.ordering)
             .and_then(|c| self.view_of(&c).ok().map(|v| (c, v)));
         let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.vertex_bindings.len()]
             .iter()
@@ -489,10 +488,7 @@ impl RenderPath for LegacyRenderer<'_> {
         let push = bytemuck::bytes_of(&push);
         let pipeline = self.pipeline()?;
         let draw = || self.draw_all(pipeline, &arrays, clear_for(self.model), push, true);
-        let (ms, ahead) = match &self.ordering {
-            Some((ord, _)) => ord.alongside(next, draw),
-            None => (draw(), None),
-        };
+        let (ms, ahead) = super::sort::alongside_of(&self.ordering, next, draw);
         super::sort::keep_ahead_of(&mut self.ordering, ahead);
         ms
     }

@@ -276,9 +276,8 @@ impl<'g> ModernRenderer<'g> {
         // Sorted scenes read each cell from one record (layout/modern.rs),
         // where one storage binding holds every cell's (the order spans them
         // all); else from the plain arrays, as unsorted scenes do.
-        let sorted = super::sort::needs_order(model);
-        let max_range = gpu.caps.limits.max_storage_buffer_range as u64;
-        let records = sorted && prep.mesh.tets.len() as u64 * 128 <= max_range;
+        let max = gpu.caps.limits.max_storage_buffer_range as u64;
+        let records = super::sort::needs_order(model) && prep.mesh.tets.len() as u64 * 128 <= max;
         let lay = layout::build(&prep.mesh, scalar, records)?;
         let cell_bytes = 16 * lay.plane_stride as u64;
         let consts = constants(scene, prep, lay.origin, integration)?;
@@ -319,7 +318,6 @@ impl<'g> ModernRenderer<'g> {
         // Each array is one storage binding: one that cannot be bound is refused
         // before anything is uploaded — except the planes (64 bytes a tet), bound
         // a chunk of cells at a time, each chunk drawn with its own binding.
-        let max = gpu.caps.limits.max_storage_buffer_range as u64;
         let chunk = planes_chunk(
             max,
             gpu.caps.limits.min_storage_buffer_offset_alignment,
@@ -906,14 +904,10 @@ impl RenderPath for ModernRenderer<'_> {
             next = first + count;
         }
         // The next frame's sort, where it is planned, while this one draws.
-        let next = (self.ordering.as_mut())
-            .and_then(|(o, _)| o.take_planned())
+        let next = super::sort::take_planned_of(&mut self.ordering)
             .and_then(|c| c.view(w, h).ok().map(|v| (c, v)));
         let draw = || self.gpu.draw(&self.target, clear_for(self.model), &draws);
-        let (ms, ahead) = match &self.ordering {
-            Some((ord, _)) => ord.alongside(next, draw),
-            None => (draw(), None),
-        };
+        let (ms, ahead) = super::sort::alongside_of(&self.ordering, next, draw);
         super::sort::keep_ahead_of(&mut self.ordering, ahead);
         ms
     }

@@ -584,6 +584,23 @@ pub fn plan_of<T>(o: &mut Option<(Ordering, T)>, next: Option<&crate::camera::Ca
     }
 }
 
+/// The camera planned for a path's optional order (`Ordering::take_planned`).
+pub fn take_planned_of<T>(o: &mut Option<(Ordering, T)>) -> Option<crate::camera::Camera> {
+    o.as_mut().and_then(|(o, _)| o.take_planned())
+}
+
+/// `Ordering::alongside` for a path's optional order: without one, just `draw`.
+pub fn alongside_of<T, R>(
+    o: &Option<(Ordering, T)>,
+    next: Option<(crate::camera::Camera, View)>,
+    draw: impl FnOnce() -> R,
+) -> (R, Option<Ahead>) {
+    match o {
+        Some((ord, _)) => ord.alongside(next, draw),
+        None => (draw(), None),
+    }
+}
+
 /// Keeps the order `Ordering::alongside` sorted ahead in a path's optional order.
 pub fn keep_ahead_of<T>(o: &mut Option<(Ordering, T)>, ahead: Option<Ahead>) {
     if let Some((o, _)) = o {
