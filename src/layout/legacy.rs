@@ -8,23 +8,28 @@
 //! `(c_k, c_{k+1})`, is shared with the face opposite `c_{k+2}` (slot `k + 2`);
 //! the full fix also needs the face opposite `c_{k+1}` (slot `k + 1`).
 //!
-//! The paper's four attributes (§6: "four separate vertex arrays") are two vertex
-//! arrays here, all in one device-local buffer, drawn with one call: the
-//! positions alone, and the ray parameters of each vertex instance interleaved
-//! in one record. In a visibility order (sorted `volume`) the draw jumps from
-//! cell to cell through the records, and each jump costs a cache and TLB miss
-//! per array: with the parameters in one array the sorted draw took 4–5 points
-//! of emission's speed less than with four (docs/results.md), while the unsorted
-//! draws stream either layout alike. The positions stay apart: the ceiling draws
-//! them alone.
+//! The paper's four attributes (§6: "four separate vertex arrays") are fewer
+//! vertex arrays here, all in one device-local buffer, drawn with one call
+//! (`Arrays`). In mesh order, two: the positions alone (what the ceiling draws)
+//! and the ray parameters of each vertex instance interleaved in one record;
+//! every array streams. In a visibility order (sorted `volume`) the draw jumps
+//! from cell to cell through the records, and each jump costs the vertex stage
+//! a cache miss per array it reads, so a sorted scene gets one array: each
+//! vertex instance's position and parameters in one record, a cell's 12 in a
+//! row (docs/results.md: four arrays → two → one, each a few points of
+//! emission's speed in the sorted draw).
 //!
-//! | array | location | f32 (720 B/tet) | i16 (456 B/tet) |
+//! | `Arrays::Two` array | location | f32 (720 B/tet) | i16 (456 B/tet) |
 //! |---|---|---|---|
 //! | 0 | 0 | position xyz (relative to the mesh centre) + `h` | same, 4 × f32 |
 //! | 1 | 1 | `n_0, n_1` (Eq. 4 sign convention), index, `q` = max edge | 4 × snorm16: `n_0, n_1, index/4, q/q_max` |
 //! | 1 | 2 | gradient xyz + scalar | 4 × snorm16: `g/g_max`, `(s − s_min)/Δs` |
 //! | 1 | 3 | adjacent-face normal xyz | 3 × snorm16 |
 //! | 1 | 4 (`full` only) | second adjacent normal | 3 × snorm16 |
+//!
+//! `Arrays::One` holds the same attributes in the same order in one record; an
+//! i16 record is padded from 38 to 40 bytes (480 B/tet), since the f32 position
+//! of the next record must start on 4 bytes.
 //!
 //! Only what the scene needs is built: `thickness` has no scalar, so no location 2
 //! (528 / 336 B/tet); `--edge-fix off` needs no adjacent normal, so no location 3;
@@ -75,6 +80,17 @@ impl EdgeFix {
 }
 
 pub const VERTICES_PER_TET: usize = 12;
+
+/// How the attributes of a vertex instance are split into vertex arrays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Arrays {
+    /// The positions alone, the rest of each vertex instance in one record:
+    /// for draws in mesh order, where every array streams.
+    Two,
+    /// Everything of a vertex instance in one record: for draws in a
+    /// visibility order, which jump from cell to cell.
+    One,
+}
 
 /// Values the shader needs to decode the records.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -135,22 +151,37 @@ fn arrays(with_scalar: bool, fix: EdgeFix) -> Vec<(u32, usize)> {
     v
 }
 
-/// The two vertex arrays of the attributes `arrays` (location 0 first): the
-/// positions, and every other attribute of a vertex instance in one record.
-fn two_arrays(format: VertexFormat, arrays: &[(u32, usize)]) -> [VertexBinding; 2] {
-    let mut params = VertexBinding {
-        stride: 0,
-        attrs: Vec::new(),
+/// The vertex arrays of the attributes `arrays` (location 0 first): the
+/// positions and one record of every other attribute (`Arrays::Two`), or one
+/// record of them all (`Arrays::One`, its stride a multiple of 4 bytes).
+fn vertex_arrays(
+    format: VertexFormat,
+    arrays: &[(u32, usize)],
+    split: Arrays,
+) -> Vec<VertexBinding> {
+    let record = |attrs: &[(u32, usize)]| {
+        let mut r = VertexBinding {
+            stride: 0,
+            attrs: Vec::new(),
+        };
+        for &(loc, c) in attrs {
+            let one = binding(format, loc, c);
+            r.attrs.push(VertexAttr {
+                offset: r.stride,
+                ..one.attrs[0]
+            });
+            r.stride += one.stride;
+        }
+        r
     };
-    for &(loc, c) in &arrays[1..] {
-        let one = binding(format, loc, c);
-        params.attrs.push(VertexAttr {
-            offset: params.stride,
-            ..one.attrs[0]
-        });
-        params.stride += one.stride;
+    match split {
+        Arrays::Two => vec![binding(format, 0, 4), record(&arrays[1..])],
+        Arrays::One => {
+            let mut r = record(arrays);
+            r.stride = r.stride.div_ceil(4) * 4;
+            vec![r]
+        }
     }
-    [binding(format, 0, 4), params]
 }
 
 /// One attribute alone: its format at offset 0, its size as the stride.
@@ -178,13 +209,14 @@ fn snorm(v: f64) -> [u8; 2] {
 /// Tets per parallel work item.
 const BLOCK: usize = 4096;
 
-/// Builds the records of every non-degenerate tet. `scalar`: per point, or
-/// `None` (thickness), which builds no scalar array.
+/// Builds the records of every non-degenerate tet, in the arrays `split` says.
+/// `scalar`: per point, or `None` (thickness), which builds no scalar array.
 pub fn build(
     mesh: &TetMesh,
     scalar: Option<&[f64]>,
     format: VertexFormat,
     fix: EdgeFix,
+    split: Arrays,
 ) -> Result<LegacyLayout> {
     let kept: Vec<usize> = (0..mesh.tets.len())
         .filter(|&t| !mesh.degenerate[t])
@@ -200,7 +232,12 @@ pub fn build(
     }
     let with_scalar = scalar.is_some();
     let arrays = arrays(with_scalar, fix);
-    let bindings = two_arrays(format, &arrays);
+    let bindings = vertex_arrays(format, &arrays, split);
+    // The array each location is written to.
+    let array_of = |loc: u32| match split {
+        Arrays::Two => (loc > 0) as usize,
+        Arrays::One => 0,
+    };
     let origin = mesh.bounding_sphere().0;
     let range = match scalar {
         Some(s) => s.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |r, &v| {
@@ -269,11 +306,10 @@ pub fn build(
                             h = -h;
                         }
                         let pos = p[v] - origin;
-                        // The attributes in location order: the positions
-                        // into array 0, the rest one after another into
-                        // this vertex's record of array 1.
+                        // The attributes in location order, each into its
+                        // array, one after another in this vertex's record.
                         for &(loc, _) in &arrays {
-                            let o = &mut out[(loc > 0) as usize];
+                            let o = &mut out[array_of(loc)];
                             match loc {
                                 0 => [pos.x, pos.y, pos.z, h]
                                     .iter()
@@ -312,6 +348,10 @@ pub fn build(
                                     .iter()
                                     .for_each(|&x| enc(x, o, false)),
                             }
+                        }
+                        // Each record padded to its stride.
+                        for (o, b) in out.iter_mut().zip(&bindings) {
+                            o.resize(o.len().next_multiple_of(b.stride as usize), 0);
                         }
                     }
                 }
@@ -392,7 +432,7 @@ mod tests {
     fn records_have_the_papers_sizes() {
         let m = corner(DVec3::ZERO);
         let s = &m.scalars[0].values;
-        let f = build(&m, Some(s), VertexFormat::F32, EdgeFix::On).unwrap();
+        let f = build(&m, Some(s), VertexFormat::F32, EdgeFix::On, Arrays::Two).unwrap();
         assert_eq!(
             f.bytes_per_tet(),
             720,
@@ -400,11 +440,11 @@ mod tests {
         );
         assert_eq!(f.bytes(), 720);
         assert_eq!(f.vertex_count(), 12);
-        let i = build(&m, Some(s), VertexFormat::I16, EdgeFix::On).unwrap();
+        let i = build(&m, Some(s), VertexFormat::I16, EdgeFix::On, Arrays::Two).unwrap();
         assert_eq!(i.bytes_per_tet(), 456, "§6: 38 bytes × 12 vertices");
-        let t = build(&m, None, VertexFormat::F32, EdgeFix::Off).unwrap();
+        let t = build(&m, None, VertexFormat::F32, EdgeFix::Off, Arrays::Two).unwrap();
         assert_eq!(t.bytes_per_tet(), 384, "thickness: position and plane only");
-        let full = build(&m, Some(s), VertexFormat::F32, EdgeFix::Full).unwrap();
+        let full = build(&m, Some(s), VertexFormat::F32, EdgeFix::Full, Arrays::Two).unwrap();
         assert_eq!(full.bytes_per_tet(), 864, "the full fix's second normal");
         // Two arrays: the positions alone, the rest of each vertex in one record.
         let locations = |l: &LegacyLayout| -> Vec<Vec<u32>> {
@@ -434,6 +474,7 @@ mod tests {
             Some(&m.scalars[0].values),
             VertexFormat::F32,
             EdgeFix::On,
+            Arrays::Two,
         )
         .unwrap();
         let pos = f32s(&l.streams[0].data);
@@ -478,8 +519,8 @@ mod tests {
     fn i16_records_decode_to_the_f32_ones() {
         let m = corner(DVec3::new(0.3, 0.1, -0.2));
         let s = &m.scalars[0].values;
-        let f = build(&m, Some(s), VertexFormat::F32, EdgeFix::Off).unwrap();
-        let i = build(&m, Some(s), VertexFormat::I16, EdgeFix::Off).unwrap();
+        let f = build(&m, Some(s), VertexFormat::F32, EdgeFix::Off, Arrays::Two).unwrap();
+        let i = build(&m, Some(s), VertexFormat::I16, EdgeFix::Off, Arrays::Two).unwrap();
         assert_eq!(f.streams[0].data, i.streams[0].data, "positions stay f32");
         let snorm = |b: &[u8]| -> Vec<f64> {
             b.chunks_exact(2)
@@ -500,10 +541,47 @@ mod tests {
     }
 
     #[test]
+    fn one_array_holds_the_same_attributes_in_one_record() {
+        let m = corner(DVec3::new(0.3, 0.1, -0.2));
+        let s = &m.scalars[0].values;
+        for (format, stride) in [(VertexFormat::F32, 60), (VertexFormat::I16, 40)] {
+            for fix in [EdgeFix::Off, EdgeFix::On, EdgeFix::Full] {
+                let two = build(&m, Some(s), format, fix, Arrays::Two).unwrap();
+                let one = build(&m, Some(s), format, fix, Arrays::One).unwrap();
+                assert_eq!(one.streams.len(), 1);
+                let b = &one.streams[0].binding;
+                assert_eq!(b.stride % 4, 0, "each record's f32 position on 4 bytes");
+                if fix == EdgeFix::On {
+                    assert_eq!(
+                        b.stride, stride,
+                        "{format:?}: 38 bytes padded to 40 for i16"
+                    );
+                }
+                let locations: Vec<u32> = b.attrs.iter().map(|a| a.location).collect();
+                let want: Vec<u32> = two
+                    .streams
+                    .iter()
+                    .flat_map(|s| s.binding.attrs.iter().map(|a| a.location))
+                    .collect();
+                assert_eq!(locations, want, "every attribute, in location order");
+                for &loc in &locations {
+                    assert_eq!(
+                        attribute(&one, loc),
+                        attribute(&two, loc),
+                        "{format:?} {fix:?}: location {loc}"
+                    );
+                }
+                assert_eq!(one.vertex_count(), two.vertex_count());
+                assert_eq!(one.bytes(), one.bytes_per_tet() * one.tets);
+            }
+        }
+    }
+
+    #[test]
     fn a_mesh_of_degenerate_tets_is_refused() {
         let p = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::new(1.0, 1.0, 0.0)];
         let m = TetMesh::new("flat", p, vec![[0, 1, 2, 3]], vec![]).unwrap();
-        match build(&m, None, VertexFormat::F32, EdgeFix::On) {
+        match build(&m, None, VertexFormat::F32, EdgeFix::On, Arrays::Two) {
             Err(Error::Usage(msg)) => assert!(msg.contains("non-degenerate"), "{msg}"),
             Err(e) => panic!("expected a usage error, got {e}"),
             Ok(_) => panic!("a flat tet has nothing to draw"),

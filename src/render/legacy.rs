@@ -32,7 +32,7 @@ pub static PATH: PathEntry = PathEntry::gpu("legacy", build, advise);
 /// The records' size is what a large mesh runs into.
 fn advise(l: &Limit) -> Option<String> {
     (l.limit == "maxMemoryAllocationSize")
-        .then(|| "the legacy records take 720 bytes per tet (456 with --vertex-format i16); use i16 records or a smaller mesh".to_string())
+        .then(|| "the legacy records take 720 bytes per tet (456 with --vertex-format i16, 480 for sorted volume); use i16 records or a smaller mesh".to_string())
         .or_else(|| super::common::advise(l))
 }
 
@@ -154,11 +154,20 @@ impl<'g> LegacyRenderer<'g> {
         let (model, opts) = (scene.model, &scene.knobs);
         let _step = crate::progress::step("building the legacy records");
         let t0 = Instant::now();
+        // A visibility order written by the CPU reads the records cell by
+        // cell: one array. The device sort reads the positions alone, as one
+        // storage binding: two arrays.
+        let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
+        let split = match &ordering {
+            Some(o) if !o.on_gpu => layout::Arrays::One,
+            _ => layout::Arrays::Two,
+        };
         let lay = layout::build(
             &prep.mesh,
             prep.scalar.as_deref(),
             opts.vertex_format,
             opts.edge_fix,
+            split,
         )?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let mut parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
@@ -170,7 +179,6 @@ impl<'g> LegacyRenderer<'g> {
             parts.push(bytemuck::bytes_of(l));
         }
         // Sorted volume: room for the frame's 12 indices per tet, in the same buffer.
-        let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
         let index_room = match &ordering {
             Some(_) => vec![0u8; lay.vertex_count() as usize * 4],
             None => Vec::new(),
@@ -191,7 +199,7 @@ impl<'g> LegacyRenderer<'g> {
         if scene.depth_cue > 0.0 {
             parts.push(bytemuck::bytes_of(&fog));
         }
-        // The two vertex arrays, in the one buffer.
+        // The vertex arrays, in the one buffer.
         let usage = gpu::BufferUsage::Vertex;
         let (buffer, offsets, upload_ms) = gpu.upload_parts(&parts, usage, opts.memory, NAME)?;
         let bindings: Vec<gpu::VertexBinding> =
@@ -373,6 +381,9 @@ impl<'g> LegacyRenderer<'g> {
         )];
         v.extend(super::common::table_note(self.model, o));
         if let Some((ord, _)) = &self.ordering {
+            if self.vertex_bindings.len() == 1 {
+                v.push("the records as one vertex array: a vertex instance's position and ray parameters together, read cell by cell in the visibility order".into());
+            }
             v.extend(ord.notes());
         }
         if self.depth_cue > 0.0 {
@@ -533,7 +544,17 @@ impl RenderPath for LegacyRenderer<'_> {
             let push = self.push_constants(&self.view_of(camera)?);
             if self.ceiling.is_none() {
                 let (vert, frag) = glsl::compile_pair("ceiling", &[])?;
-                let bindings = [self.vertex_bindings[0].clone()];
+                // The positions alone, out of whichever record holds them.
+                let first = &self.vertex_bindings[0];
+                let bindings = [gpu::VertexBinding {
+                    stride: first.stride,
+                    attrs: first
+                        .attrs
+                        .iter()
+                        .filter(|a| a.location == 0)
+                        .cloned()
+                        .collect(),
+                }];
                 let desc = PipelineDesc {
                     vertex_bindings: &bindings,
                     blend: gpu::Blend::Add,
