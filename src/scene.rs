@@ -177,7 +177,7 @@ settings! {
     /// Framebuffer format: rgba8, rgba16f, rgba32f.
     #[arg(long)]
     framebuffer: Option<String>,
-    /// Legacy vertex format: f32 (720 B/tet), i16 (456 B/tet).
+    /// Legacy vertex format: f32 (720 B/tet), i16 (456 B/tet; 480 for sorted volume).
     #[arg(long)]
     vertex_format: Option<String>,
     /// Edge-artifact fix: off, on (the paper's), full.

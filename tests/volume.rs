@@ -332,9 +332,13 @@ fn bad_sort_and_depth_cue_flags_exit_2() {
 
 #[test]
 fn the_device_centroid_sort_draws_the_cpu_order() {
-    for path in ["legacy", "modern"] {
+    // The legacy path in both record formats: where the CPU sorts, its records
+    // are one vertex array (i16 padded to 40 bytes); where the device sorts,
+    // two arrays. The same order and the same attributes draw the same image.
+    for (path, format) in [("legacy", "f32"), ("legacy", "i16"), ("modern", "f32")] {
         let s = |device: &str| SceneSettings {
             sort_device: Some(device.into()),
+            vertex_format: Some(format.into()),
             ..volume("sphere:8", path, [200.0, -30.0], Some("centroid"))
         };
         let cpu = render(s("cpu"));
@@ -347,8 +351,21 @@ fn the_device_centroid_sort_draws_the_cpu_order() {
         assert!(cpu.report.cpu_ms.as_ref().unwrap().contains_key("sort"));
         assert_eq!(
             cpu.image.data, gpu.image.data,
-            "{path}: the same order, the same image"
+            "{path} {format}: the same order, the same image"
         );
+        if path == "legacy" {
+            let one = |r: &cellproj::render::RenderOutput| {
+                r.report
+                    .notes
+                    .iter()
+                    .any(|n| n.contains("one vertex array"))
+            };
+            assert!(one(&cpu) && !one(&gpu), "{:?}", cpu.report.notes);
+            let bytes = if format == "i16" { 480.0 } else { 720.0 };
+            assert_eq!(cpu.report.bytes_per_tet, bytes, "{format}: one array");
+            let two = if format == "i16" { 456.0 } else { 720.0 };
+            assert_eq!(gpu.report.bytes_per_tet, two, "{format}: two arrays");
+        }
     }
     // MPVO is a topological sort: it does not run on the device.
     let r = run(&[
