@@ -683,12 +683,14 @@ pub(crate) fn frame(
     r.plan_next(next);
     let draw = r.draw(c)?;
     let passes = r.frame_passes();
-    let (now, ahead): (Vec<_>, Vec<_>) = passes.iter().partition(|p| !p.ahead);
-    let sum = |v: &[&render::Pass]| (!v.is_empty()).then(|| v.iter().map(|p| p.ms).sum());
+    let ahead: Vec<f64> = passes.iter().filter(|p| p.ahead).map(|p| p.ms).collect();
     Ok(FrameTimes {
         draw,
-        extra: sum(&now),
-        ahead: sum(&ahead),
+        extra: passes
+            .iter()
+            .any(|p| !p.ahead)
+            .then(|| render::frame_ms_of(&passes)),
+        ahead: (!ahead.is_empty()).then(|| ahead.iter().sum()),
     })
 }
 

@@ -1,6 +1,6 @@
 //! The legacy path, faithful to the GeForce3 (§4, ALGORITHM.md §3): the paper's
-//! 12-vertex records (two vertex arrays: positions, and the ray parameters
-//! interleaved) in one device-local buffer, the
+//! 12-vertex records (two vertex arrays, positions and the ray parameters
+//! interleaved; one array in a visibility order) in one device-local buffer, the
 //! vertex program computing per-vertex ray parameters, the 3D minimum texture
 //! and the dependent-lookup chain, one draw call for the whole mesh — unsorted,
 //! or for `volume` indexed through the frame's visibility order (§5), whose
@@ -128,7 +128,8 @@ pub struct LegacyRenderer<'g> {
     pipeline: Option<gpu::Pipeline>,
     /// The benchmark's pass-through pipeline over the same vertices, made on first use.
     ceiling: Option<gpu::Pipeline>,
-    /// The vertex arrays: the positions, then the ray parameters interleaved.
+    /// The vertex arrays (`layout::Arrays`): the positions, then the ray
+    /// parameters interleaved; or one array of both (sorted on the CPU).
     vertex_bindings: Vec<gpu::VertexBinding>,
     /// The shader variant.
     defines: Vec<(String, String)>,
@@ -152,8 +153,6 @@ pub struct LegacyRenderer<'g> {
 impl<'g> LegacyRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared) -> Result<LegacyRenderer<'g>> {
         let (model, opts) = (scene.model, &scene.knobs);
-        let _step = crate::progress::step("building the legacy records");
-        let t0 = Instant::now();
         // A visibility order written by the CPU reads the records cell by
         // cell: one array. The device sort reads the positions alone, as one
         // storage binding: two arrays.
@@ -162,6 +161,8 @@ impl<'g> LegacyRenderer<'g> {
             Some(o) if !o.on_gpu => layout::Arrays::One,
             _ => layout::Arrays::Two,
         };
+        let _step = crate::progress::step("building the legacy records");
+        let t0 = Instant::now();
         let lay = layout::build(
             &prep.mesh,
             prep.scalar.as_deref(),
