@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Installs every system package cellproj needs on Debian 12 (idempotent).
 #   Vulkan: loader, lavapipe (Mesa's CPU driver), validation layers, vulkaninfo
-#   shaderc's source build: cmake, python3, g++ (plus git, ninja for speed)
+#   shaderc: Debian's static libraries (libshaderc-dev 2023.2 with glslang-dev and
+#   spirv-tools), which build.rs links, so no C++ source build is needed; g++ for the
+#   C++ runtime they link against. (Without them the build compiles shaderc from
+#   source, about 9 minutes, and needs cmake and python3 as well.)
 #   fonts-dejavu-core: the font of plot and heat-map legends
 #   the viewer's window: X11 client libraries (winit loads them at run time),
 #   and xvfb + xauth, a headless X server for its test, xdotool to drive its mouse
@@ -9,7 +12,7 @@
 set -euo pipefail
 
 pkgs=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
-      cmake python3 g++ make pkg-config ninja-build git fonts-dejavu-core
+      libshaderc-dev glslang-dev spirv-tools python3 g++ make pkg-config git fonts-dejavu-core
       libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 xvfb xauth xdotool)
 
 missing=()
