@@ -38,7 +38,12 @@ const PACKAGES: &str = "libshaderc-dev glslang-dev spirv-tools";
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
-    for var in ["SHADERC_LIB_DIR", "VULKAN_SDK", "SHADERC_NO_PKG_CONFIG", "PKG_CONFIG_PATH"] {
+    for var in [
+        "SHADERC_LIB_DIR",
+        "VULKAN_SDK",
+        "SHADERC_NO_PKG_CONFIG",
+        "PKG_CONFIG_PATH",
+    ] {
         println!("cargo:rerun-if-env-changed={var}");
     }
     let from_source = format!(
@@ -72,7 +77,10 @@ fn main() {
             dir.display()
         );
     } else {
-        println!("cargo:warning=shaderc: no library in {}; {from_source}", dir.display());
+        println!(
+            "cargo:warning=shaderc: no library in {}; {from_source}",
+            dir.display()
+        );
     }
 }
 
@@ -89,7 +97,11 @@ fn link_system_combined(dir: &Path) {
             "shaderc: {} has libshaderc_combined.a but not the static libraries it needs: {}. \
              Install {PACKAGES} (tools/setup.sh)",
             dir.display(),
-            missing.iter().map(|l| format!("lib{l}.a")).collect::<Vec<_>>().join(", ")
+            missing
+                .iter()
+                .map(|l| format!("lib{l}.a"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     // The shaderc crate bundles libshaderc_combined.a into its rlib; link arguments come
@@ -124,7 +136,9 @@ enum Search {
 /// set, the multiarch directory.
 fn search() -> Search {
     if let Some(dir) = env::var_os("SHADERC_LIB_DIR") {
-        return PathBuf::from(dir).canonicalize().map_or(Search::Nothing, Search::Dir);
+        return PathBuf::from(dir)
+            .canonicalize()
+            .map_or(Search::Nothing, Search::Dir);
     }
     if let Some(sdk) = env::var_os("VULKAN_SDK") {
         return Search::Dir(PathBuf::from(sdk).join("lib"));
@@ -137,7 +151,10 @@ fn search() -> Search {
     if env::var("CARGO_CFG_TARGET_OS").as_deref() != Ok("linux") {
         return Search::Nothing;
     }
-    let arch = match env::var("CARGO_CFG_TARGET_ARCH").unwrap_or_default().as_str() {
+    let arch = match env::var("CARGO_CFG_TARGET_ARCH")
+        .unwrap_or_default()
+        .as_str()
+    {
         "x86" => "i386".to_string(),
         arch => arch.to_string(),
     };

@@ -78,6 +78,17 @@ impl std::fmt::Display for Limit {
     }
 }
 
+/// A number as a message shows it: as Rust prints it where that is short, in
+/// scientific notation where it is not (1e308 is `1e308`, not 309 digits).
+pub fn short(x: f64) -> String {
+    let plain = format!("{x}");
+    if plain.len() <= 12 {
+        plain
+    } else {
+        format!("{x:e}")
+    }
+}
+
 impl Error {
     pub fn input(file: &Path, location: Location, message: impl Into<String>) -> Self {
         Error::Input {

@@ -73,18 +73,7 @@ impl Image {
         let bad = |m: String| Error::input(path, Location::Whole, m);
         let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false)
             .map_err(|e| bad(format!("not an OpenEXR file: {e}")))?;
-        let header = meta
-            .headers
-            .first()
-            .ok_or_else(|| bad("no image in the file".into()))?;
-        let size = header.layer_size;
-        let max = crate::scene::MAX_SIZE;
-        if size.0 > max || size.1 > max {
-            return Err(bad(format!(
-                "{}×{} pixels, more than {max} on a side",
-                size.0, size.1
-            )));
-        }
+        check_exr_claims(path, &meta, bytes.len() as u64)?;
         let img = read::read()
             .no_deep_data()
             .largest_resolution_level()
@@ -156,6 +145,8 @@ impl Image {
                 ))
             }
         };
+        check_size(&format!("shape {shape:?}"), w as u64, h as u64)
+            .map_err(|m| Error::input(path, Location::Byte(0), m))?;
         let n = h
             .checked_mul(w)
             .and_then(|x| x.checked_mul(c))
@@ -273,6 +264,76 @@ pub fn write_png_with_text(
     let mut w = enc.write_header().map_err(io)?;
     w.write_image_data(rgb).map_err(io)?;
     w.finish().map_err(io)
+}
+
+/// The largest side of an image cellproj reads or renders.
+pub const MAX_SIZE: usize = 16384;
+
+/// An error unless a `width × height` image is one cellproj can hold: each side in
+/// `1..=MAX_SIZE`, and its f32 RGBA pixels within the memory this process may still
+/// take (checked before anything is allocated).
+pub fn check_size(what: &str, width: u64, height: u64) -> std::result::Result<(), String> {
+    let max = MAX_SIZE as u64;
+    if width == 0 || height == 0 {
+        return Err(format!(
+            "{what} is {width}×{height}: an image needs at least one pixel"
+        ));
+    }
+    if width > max || height > max {
+        return Err(format!(
+            "{what} is {width}×{height}, more than {max} on a side"
+        ));
+    }
+    crate::mem::check(
+        &format!("{what} ({width}×{height})"),
+        (width * height * 16) as f64,
+    )
+    .map_err(|e| match e {
+        Error::Usage(m) => m,
+        other => other.to_string(),
+    })
+}
+
+/// An OpenEXR header's claims against the file: every part's size, the chunk offset
+/// tables the file must hold (8 bytes a chunk), and, where the pixels are stored
+/// uncompressed, their bytes — so a header of a few hundred bytes that claims
+/// 16384² or a multipart file of 16 TB is refused before anything is allocated.
+fn check_exr_claims(path: &Path, meta: &exr::meta::MetaData, file_len: u64) -> Result<()> {
+    let bad = |m: String| Error::input(path, Location::Whole, m);
+    if meta.headers.is_empty() {
+        return Err(bad("no image in the file".into()));
+    }
+    let mut chunks: u64 = 0;
+    for (k, h) in meta.headers.iter().enumerate() {
+        let part = if meta.headers.len() > 1 {
+            format!("part {}", k + 1)
+        } else {
+            "the image".to_string()
+        };
+        if h.deep {
+            return Err(bad(format!(
+                "{part} holds deep data, which cellproj does not read"
+            )));
+        }
+        let (w, hgt) = (h.layer_size.0 as u64, h.layer_size.1 as u64);
+        check_size(&part, w, hgt).map_err(bad)?;
+        chunks = chunks.saturating_add(h.chunk_count as u64);
+        if h.compression == exr::compression::Compression::Uncompressed {
+            let pixel_bytes = h.total_pixel_bytes() as u64;
+            if pixel_bytes > file_len {
+                return Err(bad(format!(
+                    "{part}: {w}×{hgt} uncompressed pixels need {pixel_bytes} bytes, the file has {file_len}"
+                )));
+            }
+        }
+    }
+    if chunks.saturating_mul(8) > file_len {
+        return Err(bad(format!(
+            "the header claims {chunks} chunks, whose offset tables alone need {} bytes; the file has {file_len}",
+            chunks.saturating_mul(8)
+        )));
+    }
+    Ok(())
 }
 
 fn is_exr(path: &Path) -> bool {

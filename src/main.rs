@@ -58,11 +58,11 @@ struct BenchArgs {
     /// Image sizes WxH.
     #[arg(long, value_delimiter = ',', default_value = "512x512")]
     sizes: Vec<String>,
-    /// Timed frames per configuration (medians are over these).
-    #[arg(long, default_value_t = 10)]
+    /// Timed frames per configuration (medians are over these; 1 to 10000).
+    #[arg(long, default_value_t = 10, value_parser = timed_frames)]
     frames: usize,
-    /// Untimed frames first.
-    #[arg(long, default_value_t = 2)]
+    /// Untimed frames first (0 to 1000).
+    #[arg(long, default_value_t = 2, value_parser = warmup_frames)]
     warmup: usize,
     /// Where the vertex data lives: device (device-local), host (host-visible), both.
     #[arg(long, default_value = "device")]
@@ -110,11 +110,13 @@ struct SweepArgs {
     #[arg(long, default_value = "256x256")]
     size: String,
     /// Default camera turned by AZ,EL degrees (the compared view).
-    #[arg(long, value_parser = parse2, default_value = "30,25")]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse2, default_value = "30,25")]
     view: [f64; 2],
-    #[arg(long, default_value_t = 5)]
+    /// Timed frames per configuration (1 to 10000).
+    #[arg(long, default_value_t = 5, value_parser = timed_frames)]
     frames: usize,
-    #[arg(long, default_value_t = 1)]
+    /// Untimed frames first (0 to 1000).
+    #[arg(long, default_value_t = 1, value_parser = warmup_frames)]
     warmup: usize,
     /// Write CSV here.
     #[arg(long)]
@@ -146,8 +148,8 @@ struct ViewArgs {
     scene: Option<PathBuf>,
     #[command(flatten)]
     settings: SceneSettings,
-    /// Draw this many frames, then exit (scripted use, tests, figures).
-    #[arg(long)]
+    /// Draw this many frames, then exit (scripted use, tests, figures; 1 to 10000).
+    #[arg(long, value_parser = timed_frames)]
     frames: Option<usize>,
     /// After the frames, save the last swapchain image as a PNG.
     #[arg(long)]
@@ -157,8 +159,26 @@ struct ViewArgs {
     keys: String,
 }
 
+/// A count of frames within `lo..=hi`: a count is run, and timings kept, per frame,
+/// so an absurd one is refused rather than allocated or waited for.
+fn frame_count(s: &str, lo: usize, hi: usize) -> std::result::Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if (lo..=hi).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "'{s}': expected a whole number of frames from {lo} to {hi}"
+        )),
+    }
+}
+fn timed_frames(s: &str) -> std::result::Result<usize, String> {
+    frame_count(s, 1, cellproj::bench::MAX_FRAMES)
+}
+fn warmup_frames(s: &str) -> std::result::Result<usize, String> {
+    frame_count(s, 0, cellproj::bench::MAX_WARMUP)
+}
+
 fn view(a: ViewArgs) -> Result<()> {
     let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings)?;
+    let origin = scene.clone();
     cellproj::viewer::run(
         scene,
         cellproj::viewer::ViewArgs {
@@ -166,7 +186,8 @@ fn view(a: ViewArgs) -> Result<()> {
             screenshot: a.screenshot,
             keys: a.keys,
         },
-    )?;
+    )
+    .map_err(|e| origin.attribute(e))?;
     Ok(())
 }
 
@@ -194,7 +215,7 @@ struct CompareArgs {
 
 fn render(a: RenderArgs) -> Result<()> {
     let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings)?;
-    let out = cellproj::render::render(&scene)?;
+    let out = cellproj::render::render(&scene).map_err(|e| scene.attribute(e))?;
     let mut text = out.report.text();
     for line in out.write_outputs(&scene)? {
         text += &format!("\n{line}");
@@ -297,7 +318,7 @@ fn bench(a: &BenchArgs) -> Result<()> {
         sizes: a
             .sizes
             .iter()
-            .map(|s| cellproj::scene::parse_size(s))
+            .map(|s| cellproj::scene::parse_size("--sizes", s))
             .collect::<cellproj::Result<_>>()?,
         memories,
         frames: a.frames,

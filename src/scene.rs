@@ -20,7 +20,7 @@
 //! ```
 
 use crate::camera::{Camera, Projection};
-use crate::error::{Error, Location, Result};
+use crate::error::{short, Error, Location, Result};
 use crate::mesh::{self, Format, LoadOptions, TetMesh};
 use crate::optics::tf::TransferFunction;
 use crate::optics::{Isovalue, Light, Model};
@@ -30,12 +30,53 @@ use glam::DVec3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-/// A TF in a scene file: a spec string (as `--tf`) or a list of `[s, r, g, b, a]`.
+/// A TF in a scene file: a spec string (as `--tf`) or a list of `[s, r, g, b, a]`
+/// (each row's length is checked when the scene is resolved).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(untagged)]
 pub enum TfSetting {
     Spec(String),
-    Points(Vec<[f64; 5]>),
+    Points(Vec<Vec<f64>>),
+}
+
+/// A scene file's fixed-length numeric arrays (`eye = [x, y, z]`, `clip = [[a, b, c, d], …]`),
+/// read whole: serde's own arrays stop after N values and drop the rest silently, so a
+/// row longer than its shape is refused like a shorter one.
+mod shape {
+    use serde::de::{Deserialize, Deserializer, Error};
+
+    fn exact<E: Error, const N: usize>(v: Vec<f64>, row: Option<usize>) -> Result<[f64; N], E> {
+        <[f64; N]>::try_from(v.as_slice()).map_err(|_| {
+            let expected = format!("an array of length {N}");
+            match row {
+                None => E::invalid_length(v.len(), &expected.as_str()),
+                Some(i) => E::custom(format!(
+                    "row {}: invalid length {}, expected {expected}",
+                    i + 1,
+                    v.len()
+                )),
+            }
+        })
+    }
+
+    /// `[f64; N]`, exactly N values.
+    pub fn array<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<Option<[f64; N]>, D::Error> {
+        exact(Vec::<f64>::deserialize(d)?, None).map(Some)
+    }
+
+    /// Rows of `[f64; N]`, each exactly N values.
+    pub fn rows<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<Option<Vec<[f64; N]>>, D::Error> {
+        Vec::<Vec<f64>>::deserialize(d)?
+            .into_iter()
+            .enumerate()
+            .map(|(i, r)| exact(r, Some(i)))
+            .collect::<Result<Vec<_>, _>>()
+            .map(Some)
+    }
 }
 
 fn numbers<const N: usize>(s: &str) -> std::result::Result<[f64; N], String> {
@@ -130,31 +171,36 @@ settings! {
     #[arg(long)]
     path: Option<String>,
     /// Transfer function: preset (gray, cool-to-warm, viridis, unit), ParaView JSON, or "s,r,g,b,a;…".
-    #[arg(long, value_parser = parse_tf)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_tf)]
     tf: Option<TfSetting>,
     /// Rescale the TF to MIN,MAX.
-    #[arg(long, value_parser = parse2)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse2)]
+    #[serde(default, deserialize_with = "shape::array")]
     tf_range: Option<[f64; 2]>,
     /// Density scale k.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     density: Option<f64>,
     /// Image size WxH.
     #[arg(long)]
     size: Option<String>,
-    #[arg(long, value_parser = parse3)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse3)]
+    #[serde(default, deserialize_with = "shape::array")]
     eye: Option<[f64; 3]>,
-    #[arg(long, value_parser = parse3)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse3)]
+    #[serde(default, deserialize_with = "shape::array")]
     target: Option<[f64; 3]>,
-    #[arg(long, value_parser = parse3)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse3)]
+    #[serde(default, deserialize_with = "shape::array")]
     up: Option<[f64; 3]>,
     /// Orthographic image height (world units).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     ortho_height: Option<f64>,
     /// Perspective vertical field of view (degrees).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     fov: Option<f64>,
     /// Default camera turned by AZ,EL degrees.
-    #[arg(long, value_parser = parse2)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse2)]
+    #[serde(default, deserialize_with = "shape::array")]
     view: Option<[f64; 2]>,
     /// Vulkan device whose name contains this text.
     #[arg(long)]
@@ -184,7 +230,7 @@ settings! {
     #[arg(long)]
     edge_fix: Option<String>,
     /// The "large value" for entering faces, in units of the tet's max edge.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     big_value: Option<f64>,
     /// How the vertex program selects the r/s/t component: slt, arl.
     #[arg(long)]
@@ -193,21 +239,24 @@ settings! {
     #[arg(long)]
     integration: Option<String>,
     /// Clip plane A,B,C,D keeping A·x+B·y+C·z+D ≥ 0 (repeatable).
-    #[arg(long, value_parser = parse4)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse4)]
+    #[serde(default, deserialize_with = "shape::rows")]
     clip: Option<Vec<[f64; 4]>>,
     /// GeForce3 formats everywhere (the paper's 128³ r8 minimum texture, rgba8 tables and framebuffer).
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true")]
     faithful: Option<bool>,
     /// Isovalue V[:R,G,B] in data units with its material colour (repeatable).
     #[serde(alias = "iso")]
-    #[arg(long = "iso", value_parser = parse_iso)]
+    #[arg(long = "iso", allow_hyphen_values = true, value_parser = parse_iso)]
+    #[serde(default, deserialize_with = "shape::rows")]
     isovalues: Option<Vec<[f64; 4]>>,
     /// Directional light DX,DY,DZ[:R,G,B] towards which the vector points (repeatable).
     #[serde(alias = "light")]
-    #[arg(long = "light", value_parser = parse_light)]
+    #[arg(long = "light", allow_hyphen_values = true, value_parser = parse_light)]
+    #[serde(default, deserialize_with = "shape::rows")]
     lights: Option<Vec<[f64; 6]>>,
     /// Legacy isosurfaces: widen the table's opaque band by this many texels (§5.2).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     iso_thicken: Option<f64>,
     /// Visibility order of the cells for `volume`: mpvo, centroid, none.
     #[arg(long)]
@@ -216,7 +265,7 @@ settings! {
     #[arg(long)]
     sort_device: Option<String>,
     /// Depth cueing: weight every contribution by exp(−C·z), z the distance from the eye.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     depth_cue: Option<f64>,
     /// Compute path: fixed (integer atomics, the same bytes every run) or float atomics.
     #[arg(long)]
@@ -234,7 +283,7 @@ settings! {
     #[arg(long)]
     large_tets: Option<String>,
     /// Reference: quadrature tolerance of the volume model.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     tolerance: Option<f64>,
     /// Write the image people look at.
     #[arg(long)]
@@ -386,10 +435,12 @@ pub struct Scene {
     pub knobs: Knobs,
     pub out: Option<PathBuf>,
     pub raw: Option<PathBuf>,
+    /// The scene file, when one gave settings.
+    pub origin: Option<SceneFile>,
 }
 
 pub const DEFAULT_SIZE: (usize, usize) = (512, 512);
-pub const MAX_SIZE: usize = 16384;
+pub use crate::image::MAX_SIZE;
 pub const DEFAULT_TOLERANCE: f64 = 1e-9;
 /// The smallest quadrature tolerance of the reference `volume` model.
 pub const MIN_TOLERANCE: f64 = 1e-14;
@@ -397,10 +448,11 @@ pub const MIN_TOLERANCE: f64 = 1e-14;
 /// mesh of unit size has.
 pub const MAX_DEPTH_CUE: f64 = 1e6;
 
-pub fn parse_size(s: &str) -> Result<(usize, usize)> {
+/// `WxH` as `flag` (`--size`, bench's `--sizes`) takes it.
+pub fn parse_size(flag: &str, s: &str) -> Result<(usize, usize)> {
     let bad = || {
         Error::usage(format!(
-            "--size '{s}': expected WxH, e.g. 512x512 (each 1..={MAX_SIZE})"
+            "{flag} '{s}': expected WxH, e.g. 512x512 (each 1..={MAX_SIZE})"
         ))
     };
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
@@ -440,41 +492,85 @@ fn key_of(message: &str) -> Option<String> {
         .map(|(_, k)| k.to_string())
 }
 
+/// Where a scene's settings came from, when a scene file gave some: an error about a
+/// setting the file gave (and the command line did not) names the file, its key and
+/// line, not a flag the user never typed.
+#[derive(Debug, Clone)]
+pub struct SceneFile {
+    pub path: PathBuf,
+    file: SceneSettings,
+    cli: SceneSettings,
+}
+
+impl SceneFile {
+    /// `e` re-addressed to the file where it is about a setting only the file gave.
+    pub fn attribute(&self, e: Error) -> Error {
+        let Error::Usage(m) = e else {
+            return e;
+        };
+        // The first setting the message names that only the file gave ("--eye,
+        // --target and --up go together" is the file's when it gave `up` alone).
+        let only_file = |k: &String| self.file.given(k) && !self.cli.given(k);
+        let key = key_of(&m).filter(only_file).or_else(|| {
+            m.match_indices("--")
+                .filter_map(|(i, _)| key_of(&m[i..]))
+                .find(only_file)
+        });
+        match key {
+            Some(key) => {
+                let text = crate::mesh::reader::read_text(&self.path).unwrap_or_default();
+                let line = text
+                    .lines()
+                    .position(|l| l.trim_start().starts_with(&key))
+                    .map(|i| i + 1)
+                    .unwrap_or(0);
+                // The flag the user never gave is replaced by the file's key.
+                let said = match m
+                    .strip_prefix("--")
+                    .filter(|_| key_of(&m) == Some(key.clone()))
+                {
+                    Some(rest) => {
+                        let flag_len = rest
+                            .find(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+                            .unwrap_or(rest.len());
+                        format!("{key}{}", &rest[flag_len..])
+                    }
+                    None => format!("{key}: {m}"),
+                };
+                Error::input(&self.path, Location::Line(line), said)
+            }
+            _ => Error::Usage(m),
+        }
+    }
+}
+
 impl Scene {
     /// The scene of an optional scene file and the command line's settings (which
     /// win). A bad value that came from the file is reported as the file's, with
-    /// its key and line, not as a flag the user never gave.
+    /// its key and line, not as a flag the user never gave; so is an error found
+    /// later, through [`Scene::attribute`].
     pub fn from_file_and_flags(file: Option<&Path>, cli: SceneSettings) -> Result<Scene> {
         let Some(path) = file else {
             return Scene::resolve(cli);
         };
-        let from_file = SceneSettings::from_file(path)?;
-        let merged = from_file.clone().merge(cli.clone());
-        Scene::resolve(merged).map_err(|e| match e {
-            Error::Usage(m) => match key_of(&m) {
-                Some(key) if from_file.given(&key) && !cli.given(&key) => {
-                    let text = crate::mesh::reader::read_text(path).unwrap_or_default();
-                    let line = text
-                        .lines()
-                        .position(|l| l.trim_start().starts_with(&key))
-                        .map(|i| i + 1)
-                        .unwrap_or(0);
-                    // The flag the user never gave is replaced by the file's key.
-                    let said = match m.strip_prefix("--") {
-                        Some(rest) => {
-                            let flag_len = rest
-                                .find(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
-                                .unwrap_or(rest.len());
-                            format!("{key}{}", &rest[flag_len..])
-                        }
-                        None => format!("{key}: {m}"),
-                    };
-                    Error::input(path, Location::Line(line), said)
-                }
-                _ => Error::Usage(m),
-            },
-            other => other,
-        })
+        let origin = SceneFile {
+            path: path.to_path_buf(),
+            file: SceneSettings::from_file(path)?,
+            cli: cli.clone(),
+        };
+        let merged = origin.file.clone().merge(cli);
+        let mut scene = Scene::resolve(merged).map_err(|e| origin.attribute(e))?;
+        scene.origin = Some(origin);
+        Ok(scene)
+    }
+
+    /// An error of rendering this scene, addressed to the scene file where it is
+    /// about a setting the file gave (a GPU path's limit on lights, say).
+    pub fn attribute(&self, e: Error) -> Error {
+        match &self.origin {
+            Some(o) => o.attribute(e),
+            None => e,
+        }
     }
 }
 
@@ -486,6 +582,23 @@ pub fn widened(lo: f64, hi: f64) -> Option<(f64, f64)> {
     }
     let h = 0.5 * lo.abs().max(1.0);
     Some((lo - h, lo + h))
+}
+
+/// The largest component of an isosurface's material colour (a reflectance).
+pub const MAX_MATERIAL: f64 = 1.0;
+/// The largest component of a light's colour: 16 lights this bright on a white
+/// material still fit a 16-bit float framebuffer (65504).
+pub const MAX_LIGHT: f64 = 1000.0;
+
+/// An error unless each colour component lies in `[0, max]`.
+fn colour_in(flag: &str, of: &str, rgb: [f64; 3], max: f64, why: &str) -> Result<()> {
+    match rgb.iter().find(|c| !(0.0..=max).contains(*c)) {
+        Some(c) => Err(Error::usage(format!(
+            "{flag} {of}: colour component {} must be in [0, {max}] ({why})",
+            short(*c)
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// An error unless every value is finite (TOML reads `nan` and `inf`).
@@ -534,7 +647,17 @@ impl Scene {
             Some(TfSetting::Spec(spec)) => TransferFunction::parse_spec(spec)?,
             Some(TfSetting::Points(p)) => (
                 TransferFunction::new(
-                    p.iter().map(|q| (q[0], [q[1], q[2], q[3], q[4]])).collect(),
+                    p.iter()
+                        .enumerate()
+                        .map(|(i, q)| match q.as_slice() {
+                            &[s, r, g, b, a] => Ok((s, [r, g, b, a])),
+                            _ => Err(Error::usage(format!(
+                                "transfer function: point {} has {} values, expected 5 (s, r, g, b, a)",
+                                i + 1,
+                                q.len()
+                            ))),
+                        })
+                        .collect::<Result<_>>()?,
                 )?,
                 Spec {
                     stretch: Stretch::Never,
@@ -545,25 +668,30 @@ impl Scene {
         if let Some([lo, hi]) = s.tf_range {
             if lo.abs().max(hi.abs()) > crate::optics::tf::LIMIT {
                 return Err(Error::usage(format!(
-                    "--tf-range {lo},{hi}: must lie within ±{:e}",
+                    "--tf-range {},{}: must lie within ±{:e}",
+                    short(lo),
+                    short(hi),
                     crate::optics::tf::LIMIT
                 )));
             }
             if !(hi >= lo) {
                 return Err(Error::usage(format!(
-                    "--tf-range {lo},{hi}: need MIN ≤ MAX"
+                    "--tf-range {},{}: need MIN ≤ MAX",
+                    short(lo),
+                    short(hi)
                 )));
             }
         }
         let density = s.density.unwrap_or(1.0);
         if !(0.0..=crate::optics::tf::LIMIT).contains(&density) {
             return Err(Error::usage(format!(
-                "--density {density}: must be a number in [0, {:e}]",
+                "--density {}: must be a number in [0, {:e}]",
+                short(density),
                 crate::optics::tf::LIMIT
             )));
         }
         let (width, height) = match &s.size {
-            Some(sz) => parse_size(sz)?,
+            Some(sz) => parse_size("--size", sz)?,
             None => DEFAULT_SIZE,
         };
         let camera = match (s.eye, s.target, s.up) {
@@ -609,11 +737,21 @@ impl Scene {
             .clone()
             .unwrap_or_default()
             .into_iter()
-            .map(|v| Isovalue {
-                value: v[0],
-                color: [v[1], v[2], v[3]],
+            .map(|v| {
+                colour_in(
+                    "--iso",
+                    &short(v[0]),
+                    [v[1], v[2], v[3]],
+                    MAX_MATERIAL,
+                    "a material reflects at most all the light",
+                )?;
+                Ok(Isovalue {
+                    value: v[0],
+                    color: [v[1], v[2], v[3]],
+                })
             })
-            .collect();
+            .collect::<Result<_>>()?;
+        model.require_isovalues(s.isovalues.as_ref().map_or(0, |v| v.len()))?;
         let mut lights = Vec::new();
         for l in s
             .lights
@@ -621,31 +759,46 @@ impl Scene {
             .unwrap_or_else(|| vec![[0.3, 0.5, 1.0, 0.8, 0.8, 0.8]])
         {
             let d = DVec3::new(l[0], l[1], l[2]);
-            if !(d.length() > 0.0) {
+            // Scaled by its largest component first, so that a length past f64's
+            // range (1e308 in each) still normalizes.
+            let largest = d.abs().max_element();
+            if !(largest > 0.0) {
                 return Err(Error::usage(format!(
                     "--light {},{},{}: the direction must not be zero",
-                    l[0], l[1], l[2]
+                    short(l[0]),
+                    short(l[1]),
+                    short(l[2])
                 )));
             }
+            colour_in(
+                "--light",
+                &format!("{},{},{}", short(l[0]), short(l[1]), short(l[2])),
+                [l[3], l[4], l[5]],
+                MAX_LIGHT,
+                "brighter lights overflow a 16-bit float framebuffer",
+            )?;
             lights.push(Light {
-                direction: d.normalize().to_array(),
+                direction: (d / largest).normalize().to_array(),
                 color: [l[3], l[4], l[5]],
             });
         }
         let tolerance = s.tolerance.unwrap_or(DEFAULT_TOLERANCE);
         if !(MIN_TOLERANCE..=1.0).contains(&tolerance) {
             return Err(Error::usage(format!(
-                "--tolerance {tolerance}: must be in [{MIN_TOLERANCE:e}, 1] (below it f64 rounding, not the quadrature, decides the error, and the quadrature would not end)"
+                "--tolerance {}: must be in [{MIN_TOLERANCE:e}, 1] (below it f64 rounding, not the quadrature, decides the error, and the quadrature would not end)",
+                short(tolerance)
             )));
         }
         let depth_cue = s.depth_cue.unwrap_or(0.0);
         if !(0.0..=MAX_DEPTH_CUE).contains(&depth_cue) {
             return Err(Error::usage(format!(
-                "--depth-cue {depth_cue}: must be in [0, {MAX_DEPTH_CUE:e}] (per world unit of depth)"
+                "--depth-cue {}: must be in [0, {MAX_DEPTH_CUE:e}] (per world unit of depth)",
+                short(depth_cue)
             )));
         }
         check_output_kinds(s.out.as_deref(), s.raw.as_deref())?;
         let knobs = Knobs::from_settings(&s)?;
+        check_image_memory(width, height, path, &knobs)?;
         Ok(Scene {
             source,
             scalar: s.scalar.clone(),
@@ -664,6 +817,7 @@ impl Scene {
             knobs,
             out: s.out.clone(),
             raw: s.raw.clone(),
+            origin: None,
         })
     }
 
@@ -707,6 +861,26 @@ impl Scene {
         };
         (tf, notes)
     }
+}
+
+/// The memory an image of `width × height` takes, checked up front against what
+/// this process may still have (on lavapipe the device's memory is the host's):
+/// the path's render target and its read-back copy (the framebuffer format's bytes
+/// each, a depth buffer, 16 bytes for the compute path's accumulation, counted for
+/// every GPU path), the f32 RGBA image and
+/// its 8-bit PNG. A size the machine cannot hold is an error naming `--size`, not
+/// an abort in the middle of a frame.
+fn check_image_memory(width: usize, height: usize, path: &PathEntry, knobs: &Knobs) -> Result<()> {
+    let target = if path.gpu {
+        2 * knobs.framebuffer.bytes_per_texel() + 4 + 16
+    } else {
+        0
+    };
+    let per_pixel = (target + 16 + 3) as f64;
+    crate::mem::check(
+        &format!("--size {width}x{height} ({} path)", path.name),
+        per_pixel * width as f64 * height as f64,
+    )
 }
 
 /// `--out` writes a PNG and `--raw` linear values (`.npy`, or `.exr`): a file

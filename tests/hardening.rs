@@ -547,3 +547,557 @@ fn sizes_the_machine_cannot_hold_are_refused_up_front() {
     );
     bad(&r, &["GB of memory"]);
 }
+
+// ---- The second adversarial round (issue 27) ----
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+#[test]
+fn numeric_flags_take_a_leading_minus() {
+    let d = tmp();
+    let raw = d.path().join("neg.npy");
+    let r = run_within(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--size",
+            "16x16",
+            "--eye",
+            "-3,2,4",
+            "--target",
+            "0,0,0",
+            "--up",
+            "0,1,0",
+            "--ortho-height",
+            "3",
+            "--tf-range",
+            "-1,7",
+            "--model",
+            "iso",
+            "--iso",
+            "-0.5:1,0.5,0.2",
+            "--iso",
+            "0.5",
+            "--light",
+            "-1,0,1",
+            "--raw",
+            s(&raw),
+        ],
+        60,
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let r = run_within(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--size",
+            "16x16",
+            "--view",
+            "-30,-20",
+            "--path",
+            "modern",
+            "--clip",
+            "-1,0,0,0.5",
+            "--depth-cue",
+            "0.1",
+        ],
+        60,
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    // A negative value where none has a meaning is the value's error, not clap's.
+    let r = run_within(
+        &["render", "--synthetic", "sphere:4", "--density", "-1"],
+        20,
+    );
+    bad(&r, &["--density -1", "[0, 1e30]"]);
+}
+
+#[test]
+fn scene_arrays_longer_than_their_shape_are_refused_with_key_and_line() {
+    let d = tmp();
+    for (body, key) in [
+        (
+            "eye = [0, 0, 3, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\northo_height = 2",
+            "length 3",
+        ),
+        ("tf_range = [0, 1, 99]", "length 2"),
+        ("view = [30, 20, 1e308]", "length 2"),
+        ("clip = [[1, 0, 0, 0, 5]]", "row 1"),
+        (
+            "model = 'iso'\nisovalues = [[0.5, 1, 1, 1], [0.6, 1, 1, 1, 1]]",
+            "row 2",
+        ),
+        ("lights = [[0, 0, 1, 1, 1, 1, 1]]", "row 1"),
+        ("tf = [[0, 1, 1, 1, 1], [1, 1, 1, 1, 1, 1]]", "point 2"),
+    ] {
+        let p = write(
+            d.path(),
+            "long.toml",
+            format!("synthetic = 'sphere:4'\nsize = '8x8'\n{body}\n"),
+        );
+        let r = run_within(&["render", s(&p)], 20);
+        bad(&r, &["long.toml", "line", key]);
+    }
+}
+
+/// A 2×2 OpenEXR written by cellproj, its windows patched to claim `side`², and its
+/// compression byte set to `compression` (0 none, 3 ZIP).
+fn claiming_exr(d: &Path, name: &str, side: i32, compression: u8) -> std::path::PathBuf {
+    let small = d.join("small.exr");
+    let r = run(&[
+        "render",
+        "--synthetic",
+        "sphere:4",
+        "--size",
+        "2x2",
+        "--raw",
+        s(&small),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let mut b = std::fs::read(&small).unwrap();
+    let find = |b: &[u8], key: &[u8]| {
+        b.windows(key.len())
+            .position(|w| w == key)
+            .expect("attribute")
+            + key.len()
+            + 4
+    };
+    for key in [&b"dataWindow\0box2i\0"[..], b"displayWindow\0box2i\0"] {
+        let at = find(&b, key);
+        for (k, v) in [0i32, 0, side - 1, side - 1].iter().enumerate() {
+            b[at + 4 * k..at + 4 * k + 4].copy_from_slice(&v.to_le_bytes());
+        }
+    }
+    let at = find(&b, b"compression\0compression\0");
+    b[at] = compression;
+    write(d, name, b)
+}
+
+#[test]
+fn image_headers_that_claim_more_than_the_file_holds_are_refused() {
+    let d = tmp();
+    for (name, side, compression) in [
+        ("plain.exr", 16384, 0u8),
+        ("zip.exr", 16384, 3),
+        ("wide.exr", 20000, 3),
+    ] {
+        let p = claiming_exr(d.path(), name, side, compression);
+        // Under 1 GB (the size alone would ask for 4 GB) and without a limit.
+        bad(&run_limited(&["compare", s(&p), s(&p)], 1_000_000), &[name]);
+        bad(&run_within(&["compare", s(&p), s(&p)], 20), &[name]);
+    }
+    // An .npy of no pixels whose other side is huge: nothing to allocate a heat map by.
+    for shape in ["(0, 1000000000)", "(1000000000, 0)", "(0, 1000000000, 4)"] {
+        let mut hdr = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape}, }}");
+        while (hdr.len() + 11) % 64 != 0 {
+            hdr.push(' ');
+        }
+        hdr.push('\n');
+        let mut b = b"\x93NUMPY\x01\x00".to_vec();
+        b.extend((hdr.len() as u16).to_le_bytes());
+        b.extend(hdr.as_bytes());
+        let p = write(d.path(), "empty.npy", b);
+        let h = d.path().join("h.png");
+        bad(
+            &run_within(&["compare", s(&p), s(&p), "--heatmap", s(&h)], 20),
+            &["empty.npy", "at least one pixel"],
+        );
+    }
+}
+
+#[test]
+fn image_sizes_are_checked_against_memory_and_counts_are_bounded() {
+    for args in [
+        &["render", "--synthetic", "sphere:4", "--size", "8192x8192"][..],
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--size",
+            "8192x8192",
+            "--path",
+            "modern",
+            "--model",
+            "volume",
+        ],
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--size",
+            "16384x16384",
+            "--framebuffer",
+            "rgba8",
+        ],
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--size",
+            "16384x16384",
+            "--path",
+            "reference",
+        ],
+    ] {
+        bad(&run_limited(args, 4_000_000), &["--size", "GB of memory"]);
+    }
+    for (flag, value) in [
+        ("--frames", "18446744073709551615"),
+        ("--frames", "100000000"),
+        ("--frames", "0"),
+        ("--warmup", "4294967296"),
+    ] {
+        let r = run_within(&["bench", "--synthetic", "sphere:4", flag, value], 20);
+        assert_refused(&r, flag, value);
+    }
+    assert_refused(
+        &run_within(&["sweep", "--frames", "0"], 20),
+        "--frames",
+        "sweep",
+    );
+    assert_refused(
+        &run_within(&["view", "--frames", "0"], 20),
+        "--frames",
+        "view",
+    );
+}
+
+#[test]
+fn colour_maps_of_100000_points_are_read_and_tabled_in_linear_time() {
+    let d = tmp();
+    let n = 100_000;
+    let mut rgb = Vec::with_capacity(4 * n);
+    let mut opacity = Vec::with_capacity(4 * n);
+    for i in 0..n {
+        let x = i as f64 / (n - 1) as f64;
+        rgb.extend([x, (i % 7) as f64 / 6.0, 0.5, 1.0 - (i % 5) as f64 / 4.0]);
+        opacity.extend([x, (i % 3) as f64 / 2.0, 0.5, 0.0]);
+    }
+    let map = serde_json::json!([{"Name": "big", "RGBPoints": rgb, "Points": opacity}]);
+    let p = write(d.path(), "big.json", map.to_string());
+    // A hang is what is tested: each ran 20 s to minutes before.
+    for path in ["legacy", "modern", "reference"] {
+        for model in ["emission", "absorption", "mip", "volume"] {
+            if path == "reference" && model == "volume" {
+                continue; // exact over 100,000 pieces a segment: the reference's own cost
+            }
+            let r = run_within(
+                &[
+                    "render",
+                    "--synthetic",
+                    "sphere:4",
+                    "--size",
+                    "16x16",
+                    "--tf",
+                    s(&p),
+                    "--path",
+                    path,
+                    "--model",
+                    model,
+                ],
+                60,
+            );
+            assert_eq!(r.code, 0, "{path} {model}: {}", r.stderr);
+            if model == "volume" {
+                assert!(
+                    r.stdout.contains("100000 points are sampled"),
+                    "{}",
+                    r.stdout
+                );
+            }
+        }
+    }
+    // Inline points and a scene file's rows of that size too.
+    // (One argument holds at most 128 KiB on Linux: 5,000 points.)
+    let inline: Vec<String> = (0..5_000)
+        .map(|i| format!("{:.6},1,1,1,{}", i as f64 / 4999.0, (i % 3) as f64 / 2.0))
+        .collect();
+    let inline = inline.join(";");
+    let r = run_within(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--size",
+            "16x16",
+            "--tf",
+            &inline,
+        ],
+        60,
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let rows: Vec<String> = (0..20_000)
+        .map(|i| {
+            format!(
+                "[{}, 1, 1, 1, {}]",
+                i as f64 / 19999.0,
+                (i % 3) as f64 / 2.0
+            )
+        })
+        .collect();
+    let scene = write(
+        d.path(),
+        "big.toml",
+        format!(
+            "synthetic = 'sphere:4'\nsize = '16x16'\ntf = [{}]\n",
+            rows.join(", ")
+        ),
+    );
+    let r = run_within(&["render", s(&scene)], 60);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+#[test]
+fn colours_and_opacities_that_have_no_finite_image_are_refused() {
+    let d = tmp();
+    let base = [
+        "render",
+        "--synthetic",
+        "sphere:4",
+        "--size",
+        "8x8",
+        "--model",
+        "iso",
+    ];
+    for path in ["legacy", "modern", "compute", "reference"] {
+        let mut a = base.to_vec();
+        a.extend(["--path", path, "--iso", "0.5:1e308,1,1"]);
+        bad(&run_within(&a, 20), &["--iso 0.5", "1e308", "[0, 1]"]);
+        let mut a = base.to_vec();
+        a.extend(["--path", path, "--iso", "0.5", "--light=0,0,1:1e308,1,1"]);
+        bad(&run_within(&a, 20), &["--light 0,0,1", "1e308"]);
+    }
+    let p = write(
+        d.path(),
+        "bright.toml",
+        "synthetic = 'sphere:4'\nmodel = 'iso'\nisovalues = [[0.5, 1, 1, 1]]\nlights = [[0, 0, 1, 1e308, 1, 1]]\n",
+    );
+    bad(
+        &run_within(&["render", s(&p)], 20),
+        &["bright.toml", "line 4", "lights"],
+    );
+    let p = write(
+        d.path(),
+        "shiny.toml",
+        "synthetic = 'sphere:4'\nmodel = 'iso'\nisovalues = [[0.5, 2e300, 1, 1]]\n",
+    );
+    bad(
+        &run_within(&["render", s(&p)], 20),
+        &["shiny.toml", "line 3", "isovalues"],
+    );
+    // A negative opacity, in every form a TF takes.
+    let r = run_within(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--tf",
+            "0,1,1,1,-1;6,1,1,1,-2",
+            "--density",
+            "1e20",
+        ],
+        20,
+    );
+    bad(&r, &["s = 0", "opacity -1", "negative"]);
+    let j = write(
+        d.path(),
+        "neg.json",
+        r#"{"RGBPoints": [0, 1, 1, 1, 1, 1, 1, 1], "Points": [0, 0.5, 0.5, 0, 1, -0.1, 0.5, 0]}"#,
+    );
+    bad(
+        &run_within(&["render", "--synthetic", "sphere:4", "--tf", s(&j)], 20),
+        &["neg.json", "negative"],
+    );
+}
+
+#[test]
+fn huge_and_tiny_values_give_the_right_image() {
+    let d = tmp();
+    // A light of length past f64's range: the same light as (1, 1, 1).
+    let render_light = |light: &str, name: &str| {
+        let raw = d.path().join(name);
+        let r = run_within(
+            &[
+                "render",
+                "--synthetic",
+                "sphere:4",
+                "--size",
+                "16x16",
+                "--model",
+                "iso",
+                "--iso",
+                "0.5",
+                "--path",
+                "reference",
+                &format!("--light={light}"),
+                "--raw",
+                s(&raw),
+            ],
+            30,
+        );
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        std::fs::read(raw).unwrap()
+    };
+    assert_eq!(
+        render_light("1e308,1e308,1e308", "huge.npy"),
+        render_light("1,1,1", "unit.npy")
+    );
+    // Emission at --density 1e-8 is 1e-8 times the image at density 1 on every GPU
+    // path (the table is scaled into rgba16f's range instead of underflowing to 0).
+    for path in ["legacy", "modern", "compute"] {
+        let img = |density: &str| {
+            let raw = d.path().join(format!("{path}_{density}.npy"));
+            let r = run_within(
+                &[
+                    "render",
+                    "--synthetic",
+                    "sphere:6",
+                    "--size",
+                    "32x32",
+                    "--path",
+                    path,
+                    "--density",
+                    density,
+                    "--raw",
+                    s(&raw),
+                ],
+                30,
+            );
+            assert_eq!(r.code, 0, "{}", r.stderr);
+            finite_npy(&raw)
+        };
+        let (tiny, unit) = (img("1e-8"), img("1"));
+        let peak = unit.data.iter().map(|p| p[0]).fold(0.0f32, f32::max) as f64;
+        assert!(peak > 0.0);
+        let worst = tiny
+            .data
+            .iter()
+            .zip(&unit.data)
+            .map(|(a, b)| (a[0] as f64 - 1e-8 * b[0] as f64).abs() / (1e-8 * peak))
+            .fold(0.0, f64::max);
+        assert!(worst < 2e-3, "{path}: worst error {worst} of the peak");
+    }
+}
+
+#[test]
+fn silently_wrong_inputs_now_say_so() {
+    let d = tmp();
+    let j = write(
+        d.path(),
+        "unsorted.json",
+        r#"{"RGBPoints": [0, 1, 0, 0, 1, 0, 1, 0, 0.5, 0, 0, 1]}"#,
+    );
+    bad(
+        &run_within(&["render", "--synthetic", "sphere:4", "--tf", s(&j)], 20),
+        &["unsorted.json", "'RGBPoints' point 3", "x = 0.5"],
+    );
+    for flag in ["--plot", "--plot-footprint"] {
+        let r = run_within(
+            &[
+                "bench",
+                "--synthetic",
+                "sphere:4",
+                "--sizes",
+                "16x16",
+                "--frames",
+                "1",
+                "--warmup",
+                "0",
+                "--paths",
+                "modern",
+                "--no-ceiling",
+                flag,
+                "/dev/full",
+            ],
+            60,
+        );
+        assert_refused(&r, "/dev/full", flag);
+    }
+}
+
+#[test]
+fn messages_point_at_what_the_user_gave() {
+    let d = tmp();
+    // The image size, not the mesh, is what the compute path's binding limit is about.
+    let r = run_within(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--path",
+            "compute",
+            "--size",
+            "4096x4096",
+        ],
+        30,
+    );
+    bad(&r, &["--size"]);
+    assert!(!r.stderr.contains("vertex-format"), "{}", r.stderr);
+    bad(
+        &run_within(&["bench", "--sizes", "0x1"], 20),
+        &["--sizes '0x1'"],
+    );
+    // Values from a scene file: the file, its key and line, not a flag never typed.
+    let lights = vec!["[0, 0, 1, 1, 1, 1]"; 20].join(", ");
+    let p = write(d.path(), "lights.toml", format!("synthetic = 'sphere:4'\nsize = '8x8'\nmodel = 'iso'\nisovalues = [[0.5, 1, 1, 1]]\nlights = [{lights}]\n"));
+    let r = run_within(&["render", s(&p)], 30);
+    bad(&r, &["lights.toml", "line 5", "lights"]);
+    assert!(!r.stderr.contains("--light"), "{}", r.stderr);
+    let p = write(d.path(), "sort.toml", "synthetic = 'sphere:4'\nsize = '8x8'\nmodel = 'volume'\nsort = 'mpvo'\nsort_device = 'gpu'\n");
+    let r = run_within(&["render", s(&p)], 30);
+    bad(&r, &["sort.toml", "line 5", "sort_device"]);
+    let p = write(
+        d.path(),
+        "iso.toml",
+        "synthetic = 'sphere:4'\nmodel = 'iso'\nisovalues = []\n",
+    );
+    bad(
+        &run_within(&["render", s(&p)], 20),
+        &["iso.toml", "line 3", "isovalues"],
+    );
+    // A map whose opacity reaches 1e30 is the map's doing, not the default density's.
+    let j = write(
+        d.path(),
+        "opaque30.json",
+        r#"{"RGBPoints": [0, 1, 1, 1, 1, 1, 1, 1], "Points": [0, 1e30, 0.5, 0, 1, 1e30, 0.5, 0]}"#,
+    );
+    let r = run_within(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--size",
+            "8x8",
+            "--tf",
+            s(&j),
+        ],
+        20,
+    );
+    bad(
+        &r,
+        &[
+            "transfer function's opacity:",
+            "lower the transfer function's opacity",
+        ],
+    );
+    // Large numbers are printed short.
+    for args in [
+        &["render", "--synthetic", "sphere:4", "--density", "1e308"][..],
+        &["render", "--synthetic", "sphere:4", "--big-value", "1e308"],
+        &[
+            "render",
+            "--synthetic",
+            "sphere:4",
+            "--tf-range",
+            "1e308,1.5e308",
+        ],
+    ] {
+        let r = run_within(args, 20);
+        bad(&r, &["e308"]);
+        assert!(!r.stderr.contains("0000000000"), "{}", r.stderr);
+    }
+}

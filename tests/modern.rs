@@ -255,9 +255,8 @@ fn less_data_per_tet_in_one_device_local_buffer() {
         "thickness builds no scalar arrays: {}",
         t.report.bytes_per_tet
     );
-    let scene =
-        cellproj::scene::Scene::resolve(synth("cube:2", "modern", "iso", 32, [0.0, 0.0])).unwrap();
-    match cellproj::render::render(&scene) {
+    // An iso scene without isovalues is refused when it is resolved, before any upload.
+    match cellproj::scene::Scene::resolve(synth("cube:2", "modern", "iso", 32, [0.0, 0.0])) {
         Err(cellproj::Error::Usage(m)) => assert!(m.contains("iso"), "{m}"),
         Err(e) => panic!("expected a usage error, got {e}"),
         Ok(_) => panic!("iso without isovalues must fail"),

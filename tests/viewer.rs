@@ -322,17 +322,11 @@ fn isovalue_keys_retune_the_surface() {
         let scene = cellproj::scene::Scene::resolve(cellproj::scene::SceneSettings {
             synthetic: Some("sphere:8".into()),
             model: Some("iso".into()),
+            isovalues: Some(vec![[0.5, 1.0, 1.0, 1.0]]),
             ..Default::default()
         })
         .unwrap();
-        let prep = cellproj::render::prepare(&cellproj::scene::Scene {
-            isovalues: vec![cellproj::optics::Isovalue {
-                value: 0.5,
-                color: [1.0; 3],
-            }],
-            ..scene
-        })
-        .unwrap();
+        let prep = cellproj::render::prepare(&scene).unwrap();
         let [lo, hi] = prep.scalar_range;
         let mut v: f64 = 0.5;
         for _ in 0..2 {

@@ -10,6 +10,12 @@ pub mod stats;
 pub mod sweep;
 pub mod table;
 
+/// The most timed frames a configuration takes (`--frames`): ten thousand frames of
+/// even a small scene are minutes; the timings are kept per frame.
+pub const MAX_FRAMES: usize = 10_000;
+/// The most untimed frames first (`--warmup`).
+pub const MAX_WARMUP: usize = 1_000;
+
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::gpu::MemoryKind;

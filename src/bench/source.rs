@@ -21,15 +21,15 @@ pub struct Source {
     #[arg(long)]
     pub scalar: Option<String>,
     /// Transfer function (as for render).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub tf: Option<String>,
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub density: Option<f64>,
     /// Isovalue V[:R,G,B] of the iso model (repeatable).
-    #[arg(long = "iso", value_parser = crate::scene::parse_iso)]
+    #[arg(long = "iso", allow_hyphen_values = true, value_parser = crate::scene::parse_iso)]
     pub iso: Vec<[f64; 4]>,
     /// Directional light DX,DY,DZ[:R,G,B] of the iso model (repeatable).
-    #[arg(long = "light", value_parser = crate::scene::parse_light)]
+    #[arg(long = "light", allow_hyphen_values = true, value_parser = crate::scene::parse_light)]
     pub light: Vec<[f64; 6]>,
     /// Visibility sort of the volume model: mpvo, centroid, none.
     #[arg(long)]
@@ -38,7 +38,7 @@ pub struct Source {
     #[arg(long)]
     pub sort_device: Option<String>,
     /// Depth cueing C for every model.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub depth_cue: Option<f64>,
     /// Compute path: fixed or float atomics.
     #[arg(long)]

@@ -79,6 +79,16 @@ impl TexelFormat {
             TexelFormat::R32f | TexelFormat::Rgba32f => 1e37,
         }
     }
+    /// Below this a float format loses precision to subnormals (f16's normals
+    /// start at 2⁻¹⁴; a factor 2¹⁰ more keeps a table's largest value at full
+    /// precision); 0 for normalized formats.
+    pub fn precise_above(self) -> f64 {
+        match self {
+            TexelFormat::R8 | TexelFormat::R16 | TexelFormat::Rgba8 => 0.0,
+            TexelFormat::Rgba16f => 2f64.powi(-14 + 10),
+            TexelFormat::R32f | TexelFormat::Rgba32f => 2f64.powi(-126 + 10),
+        }
+    }
     /// Whether values are clamped to [0, 1] (normalized integer formats).
     pub fn is_unorm(self) -> bool {
         matches!(

@@ -48,6 +48,15 @@ impl Model {
             Model::Iso => "iso",
         }
     }
+    /// An error where the `iso` model has no isovalue to draw.
+    pub fn require_isovalues(self, isovalues: usize) -> crate::error::Result<()> {
+        if self == Model::Iso && isovalues == 0 {
+            return Err(crate::error::Error::usage(
+                "--iso: the iso model needs isovalues (--iso V[:R,G,B]; scene file: isovalues = [[value, r, g, b], …])",
+            ));
+        }
+        Ok(())
+    }
     /// Whether the model needs a scalar field and a transfer function.
     pub fn uses_scalar(self) -> bool {
         self != Model::Thickness

@@ -81,6 +81,73 @@ pub fn mean_emission(tf: &TransferFunction, sf: f64, sb: f64) -> [f64; 4] {
     acc
 }
 
+/// The antiderivative `F(s) = ∫ (a·r, a·g, a·b, a) ds` of a TF, from its first
+/// knot: on each piece the integrand is quadratic, so Simpson's rule gives each
+/// piece's integral exactly, and `F` at any `s` is a prefix sum plus one partial
+/// piece. [`mean_emission`] over a segment is then `(F(s_b) − F(s_f))/(s_b − s_f)`
+/// in O(log knots) instead of a sum over every knot between: a table of a map with
+/// 100,000 points costs O(texels · log points + points), not O(texels · points).
+pub struct EmissionPrefix<'a> {
+    tf: &'a TransferFunction,
+    /// `F` at each knot.
+    at_knot: Vec<[f64; 4]>,
+}
+
+fn emission_density(c: [f64; 4]) -> [f64; 4] {
+    [c[3] * c[0], c[3] * c[1], c[3] * c[2], c[3]]
+}
+
+/// `∫ f` over `[s0, s1]` where the TF is linear (Simpson, exact for the quadratic).
+fn simpson_piece(tf: &TransferFunction, s0: f64, s1: f64) -> [f64; 4] {
+    let (c0, c1) = (tf.eval(s0), tf.eval(s1));
+    let (f0, fm, f1) = (
+        emission_density(c0),
+        emission_density(lerp4(c0, c1, 0.5)),
+        emission_density(c1),
+    );
+    std::array::from_fn(|i| (s1 - s0) / 6.0 * (f0[i] + 4.0 * fm[i] + f1[i]))
+}
+
+impl<'a> EmissionPrefix<'a> {
+    pub fn new(tf: &'a TransferFunction) -> Self {
+        let mut at_knot = Vec::with_capacity(tf.points.len());
+        let mut acc = [0.0; 4];
+        at_knot.push(acc);
+        for w in tf.points.windows(2) {
+            let piece = simpson_piece(tf, w[0].0, w[1].0);
+            for i in 0..4 {
+                acc[i] += piece[i];
+            }
+            at_knot.push(acc);
+        }
+        EmissionPrefix { tf, at_knot }
+    }
+
+    /// `F(s)`; constant TF beyond the ends, so `F` runs on linearly there.
+    fn at(&self, s: f64) -> [f64; 4] {
+        let p = &self.tf.points;
+        let k = p.partition_point(|q| q.0 <= s).max(1) - 1;
+        let (sk, ck) = p[k];
+        let (base, part) = if s <= p[0].0 {
+            ([0.0; 4], emission_density(ck).map(|f| f * (s - sk)))
+        } else if k + 1 == p.len() {
+            (self.at_knot[k], emission_density(ck).map(|f| f * (s - sk)))
+        } else {
+            (self.at_knot[k], simpson_piece(self.tf, sk, s))
+        };
+        std::array::from_fn(|i| base[i] + part[i])
+    }
+
+    /// [`mean_emission`] over `[s_f, s_b]`, to rounding.
+    pub fn mean(&self, sf: f64, sb: f64) -> [f64; 4] {
+        if sf == sb {
+            return emission_density(self.tf.eval(sf));
+        }
+        let (a, b) = (self.at(sf), self.at(sb));
+        std::array::from_fn(|i| (b[i] - a[i]) / (sb - sf))
+    }
+}
+
 /// Emission only: `(∫ k·a·rgb dx, ∫ k·a dx)` over the segment (GUIDE.md §4).
 pub fn emission(tf: &TransferFunction, k: f64, sf: f64, sb: f64, l: f64) -> [f64; 4] {
     mean_emission(tf, sf, sb).map(|m| m * k * l)

@@ -24,6 +24,38 @@ pub struct Table {
     pub l_max: f64,
 }
 
+/// The range a table's storage holds well: values up to `max` (1 for normalized
+/// formats), and, for float formats, full precision only above `small` (f16's
+/// normals start at 6.1e-5). A table is scaled to fit (its `scale`): down where its
+/// largest value passes `max`, up to 1 where it lies below `small` (a density of
+/// 1e-8 would otherwise underflow rgba16f to zero). `small` is 0 for normalized
+/// formats, which keep the paper's fixed scaling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fit {
+    pub max: f64,
+    pub small: f64,
+}
+
+impl From<f64> for Fit {
+    /// Only an upper bound.
+    fn from(max: f64) -> Fit {
+        Fit { max, small: 0.0 }
+    }
+}
+
+impl Fit {
+    /// The factor that brings a table whose largest value is `largest` into range.
+    fn scale(self, largest: f64) -> f64 {
+        if largest > self.max {
+            self.max / largest
+        } else if largest > 0.0 && largest < self.small {
+            1.0 / largest
+        } else {
+            1.0
+        }
+    }
+}
+
 /// Affine map `value ↦ a·value + b` to a texture coordinate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CoordMap {
@@ -79,9 +111,9 @@ impl Table {
     }
 
     /// Builds the table of `model` with `n` texels per scalar axis (and `n` on the
-    /// length axis for 3D tables). `limit`: the largest value the storage format
-    /// holds (1 for normalized formats); larger tables are scaled by `limit/max`
-    /// (recorded in `scale`) so that none clamps or overflows. `cue`: the depth
+    /// length axis for 3D tables). `limit`: the range the storage format holds
+    /// ([`Fit`]); a table outside it is scaled (recorded in `scale`) so that none
+    /// clamps, overflows or underflows. `cue`: the depth
     /// cue `C` folded into the `volume` table as `exp(−C·x)` along the segment
     /// (the renderers weight by `exp(−C·z)` at the entry); 0 for none.
     #[allow(clippy::too_many_arguments)]
@@ -92,9 +124,10 @@ impl Table {
         range: [f64; 2],
         l_max: f64,
         n: u32,
-        limit: f64,
+        limit: impl Into<Fit>,
         cue: f64,
     ) -> Option<Table> {
+        let limit = limit.into();
         let dims = Self::dims_for(model)?;
         let n = n.max(2);
         let nl = if dims == 3 { n } else { 0 };
@@ -103,15 +136,28 @@ impl Table {
         }
         let s_range = span(range);
         let s_at = scalar_at(range, n);
+        // A map with more knots than the table has texels: each texel's mean from
+        // the TF's antiderivative, so the build stays O(texels + knots); smaller
+        // maps sum the knots between, as the reference does.
+        let prefix = (tf.points.len() > n as usize).then(|| segment::EmissionPrefix::new(tf));
+        let mean = |sf: f64, sb: f64| match &prefix {
+            Some(p) => p.mean(sf, sb),
+            None => segment::mean_emission(tf, sf, sb),
+        };
+        let mip = (model == Model::Mip && prefix.is_some()).then(|| max_tf_grid(tf, s_at, n));
         let texel = |i: u32, j: u32, kz: u32| -> [f64; 4] {
             let (sf, sb) = (s_at(i), s_at(j));
             match model {
+                Model::Mip if mip.is_some() => {
+                    mip.as_ref().map_or([0.0; 4], |g| g[(j * n + i) as usize])
+                }
                 // Mean of (k·a·rgb, k·a) over [s_f, s_b]; the renderer multiplies by l.
-                Model::Emission => segment::mean_emission(tf, sf, sb).map(|v| v * density),
+                Model::Emission => mean(sf, sb).map(|v| v * density),
                 Model::Mip => segment::max_tf(tf, sf, sb),
                 Model::Absorption => {
                     let l = kz as f64 / (nl - 1).max(1) as f64 * l_max;
-                    let t = (-segment::optical_depth(tf, density, sf, sb, l)).exp();
+                    // τ = k·l·mean(a), as segment::optical_depth computes it.
+                    let t = (-(mean(sf, sb)[3] * density * l)).exp();
                     [t, t, t, t]
                 }
                 _ => [0.0; 4],
@@ -127,7 +173,7 @@ impl Table {
             .iter()
             .flat_map(|v| v.iter().copied())
             .fold(0.0f64, f64::max);
-        let scale = if max > limit { limit / max } else { 1.0 };
+        let scale = limit.scale(max);
         let values = raw
             .iter()
             .flat_map(|v| v.map(|x| (x * scale) as f32))
@@ -143,6 +189,49 @@ impl Table {
     }
 }
 
+/// [`segment::max_tf`] over every pair of the table's scalars `s_i`, `s_j`, in
+/// O(n² + knots): the TF's maximum on each cell between neighbouring scalars, then
+/// a running maximum outwards from each `s_i`. The same values as `max_tf` (a
+/// maximum of the same knots and ends), for maps too large to scan per texel.
+fn max_tf_grid(tf: &TransferFunction, s_at: impl Fn(u32) -> f64, n: u32) -> Vec<[f64; 4]> {
+    let max4 = |a: [f64; 4], b: [f64; 4]| -> [f64; 4] { std::array::from_fn(|c| a[c].max(b[c])) };
+    let at: Vec<[f64; 4]> = (0..n).map(|m| tf.eval(s_at(m))).collect();
+    let cell: Vec<[f64; 4]> = (0..n - 1)
+        .map(|c| {
+            tf.knots_between(s_at(c), s_at(c + 1))
+                .map(|k| tf.eval(k))
+                .fold(at[c as usize], max4)
+        })
+        .collect();
+    let n = n as usize;
+    let mut grid = vec![[0.0; 4]; n * n];
+    for i in 0..n {
+        let mut running = at[i];
+        grid[i * n + i] = running;
+        for j in i + 1..n {
+            running = max4(max4(running, cell[j - 1]), at[j]);
+            grid[j * n + i] = running;
+            grid[i * n + j] = running;
+        }
+    }
+    grid
+}
+
+/// The knots a `volume` table integrates exactly. Its cost grows with the knots a
+/// segment crosses (each is a piece of the quadrature, for every length), so a map
+/// with more knots than the table has texels per scalar axis is sampled at the
+/// table's own scalars first: the table interpolates between those, and detail finer
+/// than a texel is not what it can show. The build stays O(texels); smaller maps are
+/// integrated exactly, as they are.
+pub fn volume_knots(tf: &TransferFunction, range: [f64; 2], n: u32) -> Option<TransferFunction> {
+    if tf.points.len() <= n as usize {
+        return None;
+    }
+    let s_at = scalar_at(range, n);
+    let points = (0..n).map(|m| (s_at(m), tf.eval(s_at(m)))).collect();
+    TransferFunction::new(points).ok()
+}
+
 impl Table {
     /// The `volume` table: texel `(i, j, k)` holds `(C_rgb, 1 − T)` of the
     /// segment from `s_i` to `s_j` of length `l_k` (front to back, with the
@@ -154,12 +243,14 @@ impl Table {
         range: [f64; 2],
         l_max: f64,
         n: u32,
-        limit: f64,
+        limit: Fit,
         cue: f64,
     ) -> Table {
         let s_range = span(range);
         let s_at = scalar_at(range, n);
         let dl = l_max / (n - 1) as f64;
+        let sampled = volume_knots(tf, range, n);
+        let tf = sampled.as_ref().unwrap_or(tf);
         let columns: Vec<Vec<[f64; 4]>> = (0..n * n)
             .into_par_iter()
             .map(|ij| {
@@ -181,7 +272,7 @@ impl Table {
             .flatten()
             .flat_map(|v| v[..3].iter().copied())
             .fold(0.0f64, f64::max);
-        let scale = if max > limit { limit / max } else { 1.0 };
+        let scale = limit.scale(max);
         let plane = (n * n) as usize;
         let mut values = vec![0.0f32; plane * n as usize * 4];
         for (ij, col) in columns.iter().enumerate() {
@@ -338,6 +429,33 @@ mod tests {
         let want = (-segment::optical_depth(&tf, 1.0, 1.0, 1.0, 3.0)).exp();
         assert!((last(4, 4) - want).abs() < 1e-6, "{} vs {want}", last(4, 4));
         assert!(last(0, 0) > 0.999, "a = 0 at s = 0 absorbs nothing");
+    }
+
+    #[test]
+    fn the_prefix_mean_of_a_large_map_is_the_sum_over_its_knots() {
+        // 300 knots of a jagged map: the antiderivative's mean against the sum.
+        let pts = (0..300)
+            .map(|i| {
+                let x = i as f64 / 299.0;
+                let w = ((i * 37) % 11) as f64 / 10.0;
+                (x, [w, 1.0 - w, 0.5, ((i * 13) % 7) as f64 / 6.0])
+            })
+            .collect();
+        let tf = TransferFunction::new(pts).unwrap();
+        let prefix = segment::EmissionPrefix::new(&tf);
+        for (sf, sb) in [
+            (0.0, 1.0),
+            (0.3, 0.31),
+            (0.9, 0.2),
+            (-0.5, 0.4),
+            (0.7, 1.5),
+            (0.5, 0.5),
+        ] {
+            let (a, b) = (prefix.mean(sf, sb), segment::mean_emission(&tf, sf, sb));
+            for i in 0..4 {
+                assert!((a[i] - b[i]).abs() < 1e-12, "{sf}..{sb}: {a:?} vs {b:?}");
+            }
+        }
     }
 
     #[test]

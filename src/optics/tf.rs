@@ -2,7 +2,7 @@
 //! points in data values, constant beyond the ends. Presets are defined on [0, 1]
 //! and stretched over the scalar's range (or `--tf-range`).
 
-use crate::error::{Error, Location, Result};
+use crate::error::{short, Error, Location, Result};
 use std::path::Path;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -51,12 +51,21 @@ impl TransferFunction {
         for (s, c) in &points {
             if !s.is_finite() || c.iter().any(|v| !v.is_finite()) {
                 return Err(Error::usage(format!(
-                    "transfer function point at s = {s} is not finite"
+                    "transfer function point at s = {} is not finite",
+                    short(*s)
                 )));
             }
             if s.abs() > LIMIT || c.iter().any(|v| v.abs() > LIMIT) {
                 return Err(Error::usage(format!(
-                    "transfer function point at s = {s}: values beyond ±{LIMIT:e} overflow the GPU paths' f32"
+                    "transfer function point at s = {}: values beyond ±{LIMIT:e} overflow the GPU paths' f32",
+                    short(*s)
+                )));
+            }
+            if c[3] < 0.0 {
+                return Err(Error::usage(format!(
+                    "transfer function point at s = {}: opacity {} is negative (an opacity has no meaning below 0)",
+                    short(*s),
+                    short(c[3])
                 )));
             }
         }
@@ -235,12 +244,34 @@ impl TransferFunction {
                 ));
             }
         }
+        // ParaView requires increasing positions; a map out of order is refused at
+        // the first point that goes back, rather than drawn as some other map.
+        for (key, values) in [("RGBPoints", Some(&rgb)), ("Points", opacity.as_ref())] {
+            let Some(values) = values else { continue };
+            if let Some(k) = (1..values.len() / 4).find(|&k| values[4 * k] < values[4 * (k - 1)]) {
+                return Err(Error::input(
+                    path,
+                    Location::Whole,
+                    format!(
+                        "'{key}' point {} at x = {} comes before the previous point's x = {} (positions must not decrease)",
+                        k + 1,
+                        short(values[4 * k]),
+                        short(values[4 * (k - 1)])
+                    ),
+                ));
+            }
+        }
+        // Each channel's points, built once: evaluating them is a binary search, so
+        // the map is read in O(points · log points).
+        let rgb_points: Vec<(f64, [f64; 4])> = rgb
+            .chunks(4)
+            .map(|c| (c[0], [c[1], c[2], c[3], 0.0]))
+            .collect();
+        let alpha_points: Option<Vec<(f64, [f64; 4])>> = opacity
+            .as_ref()
+            .map(|o| o.chunks(4).map(|c| (c[0], [c[1], 0.0, 0.0, 0.0])).collect());
         let colour = |s: f64| -> [f64; 3] {
-            let pts: Vec<(f64, [f64; 4])> = rgb
-                .chunks(4)
-                .map(|c| (c[0], [c[1], c[2], c[3], 0.0]))
-                .collect();
-            let c = eval_points(&pts, s);
+            let c = eval_points(&rgb_points, s);
             [c[0], c[1], c[2]]
         };
         // ParaView's default opacity when a map has none: a ramp from 0 to 1
@@ -251,12 +282,8 @@ impl TransferFunction {
                 (a.min(c[0]), b.max(c[0]))
             });
         let alpha = |s: f64| -> f64 {
-            match &opacity {
-                Some(o) => {
-                    let pts: Vec<(f64, [f64; 4])> =
-                        o.chunks(4).map(|c| (c[0], [c[1], 0.0, 0.0, 0.0])).collect();
-                    eval_points(&pts, s)[0]
-                }
+            match &alpha_points {
+                Some(pts) => eval_points(pts, s)[0],
                 None if x1 > x0 => ((s - x0) / (x1 - x0)).clamp(0.0, 1.0),
                 None => 1.0,
             }
@@ -317,12 +344,12 @@ impl TransferFunction {
         eval_points(&self.points, s)
     }
 
-    /// Control-point positions strictly between `lo` and `hi`.
+    /// Control-point positions strictly between `lo` and `hi`, found by binary
+    /// search (a map of 100,000 points costs a segment only the knots it crosses).
     pub fn knots_between(&self, lo: f64, hi: f64) -> impl Iterator<Item = f64> + '_ {
-        self.points
-            .iter()
-            .map(|p| p.0)
-            .filter(move |&s| s > lo && s < hi)
+        let first = self.points.partition_point(|p| p.0 <= lo);
+        let last = self.points.partition_point(|p| p.0 < hi).max(first);
+        self.points[first..last].iter().map(|p| p.0)
     }
 
     /// The largest emission density of the TF per unit of density `k`: the

@@ -386,7 +386,10 @@ pub fn table_texture(
             prep.scalar_range,
             prep.mesh.max_edge_length(),
             opts.table,
-            opts.table_format.max_value(),
+            crate::optics::tables::Fit {
+                max: opts.table_format.max_value(),
+                small: opts.table_format.precise_above(),
+            },
             scene.depth_cue,
         ),
     };

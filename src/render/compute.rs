@@ -31,7 +31,17 @@ use bytemuck::{Pod, Zeroable};
 pub static PATH: PathEntry = PathEntry::gpu("compute", build, advise);
 
 /// The data are the modern path's, so are the limits they meet.
+/// What a limit error about the image's accumulation words begins with.
+const ACCUMULATION: &str = "the compute path's accumulation";
+
 fn advise(l: &Limit) -> Option<String> {
+    if l.what.starts_with(ACCUMULATION) {
+        let side = ((l.available / 16) as f64).sqrt() as u64;
+        return Some(format!(
+            "use a smaller --size (one binding holds {} pixels, {side}x{side}), or --path modern",
+            l.available / 16
+        ));
+    }
     (super::modern::PATH.advise)(l)
 }
 
@@ -179,9 +189,16 @@ impl<'g> ComputeRenderer<'g> {
         if model == Model::Absorption {
             inner.model = Model::Emission;
         }
-        let modern = ModernRenderer::new(gpu, &inner, prep)?;
         let (w, h) = (scene.width as u32, scene.height as u32);
         let pixels = w as u64 * h as u64;
+        // The accumulation words are one storage binding: the image size decides it.
+        Gpu::within(
+            || format!("{ACCUMULATION} of a {w}×{h} image (16 bytes a pixel)"),
+            "maxStorageBufferRange",
+            pixels * 16,
+            gpu.caps.limits.max_storage_buffer_range as u64,
+        )?;
+        let modern = ModernRenderer::new(gpu, &inner, prep)?;
         let cells = modern.stats().tets as u32;
         let acc_bytes = pixels * 16;
         let list_bytes = LIST_HEADER + 4 * cells as u64;

@@ -391,11 +391,8 @@ pub struct Prepared {
 }
 
 pub fn prepare(scene: &Scene) -> Result<Prepared> {
-    if scene.model == crate::optics::Model::Iso && scene.isovalues.is_empty() {
-        return Err(Error::usage(
-            "the iso model needs isovalues (--iso V[:R,G,B]; scene file: isovalues = [[value, r, g, b], …])",
-        ));
-    }
+    // Checked when the scene is resolved too; the viewer's model key comes here.
+    scene.model.require_isovalues(scene.isovalues.len())?;
     let t0 = Instant::now();
     let mesh = scene.source.load()?;
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -419,6 +416,19 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
         _ => scalar_range,
     };
     check_optical_range(scene, &mesh, &tf)?;
+    let analytic = scene.knobs.integration == Some(crate::render::options::Integration::Analytic);
+    if scene.model == crate::optics::Model::Volume
+        && scene.path.gpu
+        && !analytic
+        && crate::optics::tables::volume_knots(&tf, scalar_range, scene.knobs.table).is_some()
+    {
+        notes.push(format!(
+            "the transfer function's {} points are sampled at the volume table's {} scalars (a map of at most {} points is integrated exactly; --table raises it)",
+            tf.points.len(),
+            scene.knobs.table,
+            scene.knobs.table
+        ));
+    }
     let camera = scene.camera.resolve(&mesh);
     Ok(Prepared {
         mesh,
@@ -446,9 +456,16 @@ fn check_optical_range(scene: &Scene, mesh: &TetMesh, tf: &TransferFunction) -> 
     let strongest = tf.peak_emission();
     let reach = diameter * scene.density * strongest;
     if !(reach <= MAX_OPTICAL) {
+        // The larger of the two factors is named first: a map whose opacity reaches
+        // 1e30 is the map's fault, not the default density's.
+        let (first, second) = if strongest > scene.density {
+            ("the transfer function's opacity", "--density")
+        } else {
+            ("--density", "the transfer function's opacity")
+        };
         return Err(Error::usage(format!(
-            "--density {}: with this TF (opacity × colour up to {strongest:e}) a ray through the mesh (diameter {diameter:e}) gathers up to {reach:e}, beyond {MAX_OPTICAL:e}; lower --density",
-            scene.density
+            "{first}: with --density {} and the transfer function's opacity × colour up to {strongest:e}, a ray through the mesh (diameter {diameter:e}) gathers up to {reach:e}, beyond {MAX_OPTICAL:e}; lower {first} or {second}",
+            crate::error::short(scene.density)
         )));
     }
     Ok(())

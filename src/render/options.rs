@@ -245,8 +245,13 @@ fn within<T: PartialOrd + std::fmt::Display + Copy>(
     if range.contains(&v) {
         Ok(v)
     } else {
+        let shown = format!("{v}");
+        let shown = match shown.parse::<f64>() {
+            Ok(x) => crate::error::short(x),
+            Err(_) => shown,
+        };
         Err(Error::usage(format!(
-            "{flag} {v}: must be in [{}, {}]{unit}",
+            "{flag} {shown}: must be in [{}, {}]{unit}",
             range.start(),
             range.end()
         )))

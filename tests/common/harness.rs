@@ -200,6 +200,8 @@ pub enum Kind {
     Tf,
     /// An image of linear values (`.npy` or `.exr`, by its name).
     Image,
+    /// `render`'s flags (file 0, one a line), parsed as the command line parses them.
+    Flags,
 }
 
 /// A fuzzing target: its seed files and which one is mutated.
@@ -209,6 +211,223 @@ pub struct Target {
     /// (file name, seed bytes); `mutated` indexes the one a case changes.
     pub files: Vec<(&'static str, Vec<u8>)>,
     pub mutated: usize,
+    /// How a case changes it: [`mutate`], or a generator aimed at one class of input.
+    pub mutator: fn(&[u8], &mut Rng) -> Vec<u8>,
+}
+
+/// Values a hostile header or flag holds where a size or a coordinate should be.
+const HUGE: &[f64] = &[
+    0.0,
+    -1.0,
+    1.0,
+    2.0,
+    16383.0,
+    16384.0,
+    16385.0,
+    20000.0,
+    65535.0,
+    1e6,
+    1e9,
+    2147483647.0,
+    4294967296.0,
+    -2147483648.0,
+    1e30,
+    1e38,
+    -1e308,
+    1e308,
+    1e-300,
+    -0.5,
+];
+
+/// An OpenEXR seed with one header field set to a hostile value: a window corner,
+/// the compression, or a byte of the attribute sizes, and then perhaps one more
+/// generic mutation.
+pub fn mutate_exr_header(data: &[u8], rng: &mut Rng) -> Vec<u8> {
+    let mut b = data.to_vec();
+    let field = |b: &[u8], key: &[u8]| {
+        b.windows(key.len())
+            .position(|w| w == key)
+            .map(|i| i + key.len() + 4)
+    };
+    let keys: [&[u8]; 3] = [
+        b"dataWindow\0box2i\0",
+        b"displayWindow\0box2i\0",
+        b"compression\0compression\0",
+    ];
+    for _ in 0..1 + rng.below(3) {
+        let k = rng.below(keys.len());
+        let Some(at) = field(&b, keys[k]) else {
+            continue;
+        };
+        if k == 2 {
+            b[at] = rng.below(12) as u8;
+        } else {
+            let v = HUGE[rng.below(HUGE.len())].clamp(i32::MIN as f64, i32::MAX as f64) as i32;
+            let slot = at + 4 * rng.below(4);
+            b[slot..slot + 4].copy_from_slice(&v.to_le_bytes());
+        }
+    }
+    if rng.below(3) == 0 {
+        b = mutate(&b, rng);
+    }
+    b
+}
+
+/// An `.npy` whose header claims a shape of hostile sides (0, 16385, 10⁹, 2⁶⁴−1 …)
+/// over the seed's few bytes of data.
+pub fn mutate_npy_shape(data: &[u8], rng: &mut Rng) -> Vec<u8> {
+    let sides = [
+        "0",
+        "1",
+        "4",
+        "5",
+        "16384",
+        "16385",
+        "1000000000",
+        "4294967296",
+        "18446744073709551615",
+    ];
+    let dims = 1 + rng.below(4);
+    let shape: Vec<&str> = (0..dims).map(|_| sides[rng.below(sides.len())]).collect();
+    let header = format!(
+        "{{'descr': '<f4', 'fortran_order': False, 'shape': ({},), }}",
+        shape.join(", ")
+    );
+    let mut b = b"\x93NUMPY\x01\x00".to_vec();
+    b.extend(((header.len() + 1) as u16).to_le_bytes());
+    b.extend(header.as_bytes());
+    b.push(b'\n');
+    // The seed's pixels, whatever the shape says.
+    let body = data.len().saturating_sub(128).min(data.len());
+    b.extend(&data[data.len() - body..]);
+    b
+}
+
+/// A ParaView colour map of a hostile size (0 to 100,000 points), its positions
+/// sometimes out of order, its opacities sometimes negative or huge.
+pub fn mutate_tf_size(_: &[u8], rng: &mut Rng) -> Vec<u8> {
+    let n = [0, 1, 2, 3, 17, 1000, 100_000][rng.below(7)];
+    let shuffled = rng.below(4) == 0;
+    let wild = rng.below(4) == 0;
+    let mut rgb = Vec::with_capacity(4 * n);
+    let mut opacity = Vec::with_capacity(4 * n);
+    for i in 0..n {
+        let x = if shuffled {
+            rng.below(n) as f64
+        } else {
+            i as f64
+        } / n.max(1) as f64;
+        rgb.extend([x, (i % 7) as f64 / 6.0, 0.5, 0.25]);
+        let a = if wild && rng.below(50) == 0 {
+            HUGE[rng.below(HUGE.len())]
+        } else {
+            (i % 3) as f64 / 2.0
+        };
+        opacity.extend([x, a, 0.5, 0.0]);
+    }
+    serde_json::json!([{"Name": "n", "RGBPoints": rgb, "Points": opacity}])
+        .to_string()
+        .into_bytes()
+}
+
+/// A TOML row of numbers, `len` long or of any length up to 7, some huge.
+fn hostile_row(rng: &mut Rng, len: usize) -> String {
+    let n = if rng.below(2) == 0 { len } else { rng.below(8) };
+    let v: Vec<String> = (0..n)
+        .map(|_| {
+            if rng.below(3) == 0 {
+                format!("{:e}", HUGE[rng.below(HUGE.len())])
+            } else {
+                format!("{}", rng.below(3))
+            }
+        })
+        .collect();
+    format!("[{}]", v.join(", "))
+}
+
+/// A scene file (naming the seed mesh) with one array key given a hostile shape:
+/// rows too short or too long, empty, or holding huge and negative values.
+pub fn mutate_scene_shape(data: &[u8], rng: &mut Rng) -> Vec<u8> {
+    let keys = [
+        ("eye", 3, false),
+        ("target", 3, false),
+        ("up", 3, false),
+        ("view", 2, false),
+        ("tf_range", 2, false),
+        ("clip", 4, true),
+        ("isovalues", 4, true),
+        ("lights", 6, true),
+        ("tf", 5, true),
+    ];
+    let mut text = String::from_utf8_lossy(data).into_owned();
+    for _ in 0..1 + rng.below(2) {
+        let (key, len, rows) = keys[rng.below(keys.len())];
+        let value = if rows {
+            let r: Vec<String> = (0..rng.below(4)).map(|_| hostile_row(rng, len)).collect();
+            format!("[{}]", r.join(", "))
+        } else {
+            hostile_row(rng, len)
+        };
+        // The key replaced where the seed has it, else added.
+        let mut lines: Vec<String> = text
+            .lines()
+            .filter(|l| !l.starts_with(&format!("{key} ")) && !l.starts_with(&format!("{key}=")))
+            .map(str::to_string)
+            .collect();
+        lines.push(format!("{key} = {value}"));
+        text = lines.join("\n") + "\n";
+    }
+    text.into_bytes()
+}
+
+/// Command-line flags of `render`, one a line, numeric ones given negative and huge
+/// values (a leading minus included).
+pub fn mutate_flags(_: &[u8], rng: &mut Rng) -> Vec<u8> {
+    let flags = [
+        ("--eye", 3),
+        ("--target", 3),
+        ("--up", 3),
+        ("--view", 2),
+        ("--tf-range", 2),
+        ("--clip", 4),
+        ("--light", 3),
+        ("--density", 1),
+        ("--ortho-height", 1),
+        ("--fov", 1),
+        ("--big-value", 1),
+        ("--iso-thicken", 1),
+        ("--depth-cue", 1),
+        ("--tolerance", 1),
+    ];
+    let mut args = vec![
+        "--synthetic".to_string(),
+        "sphere:3".into(),
+        "--size".into(),
+        "6x6".into(),
+        "--path".into(),
+        "reference".into(),
+    ];
+    for _ in 0..1 + rng.below(3) {
+        let (flag, n) = flags[rng.below(flags.len())];
+        let v: Vec<String> = (0..n)
+            .map(|_| match rng.below(3) {
+                0 => format!("{:e}", HUGE[rng.below(HUGE.len())]),
+                1 => format!("-{}", rng.below(5)),
+                _ => format!("{}", rng.below(4)),
+            })
+            .collect();
+        args.push(flag.into());
+        args.push(v.join(","));
+    }
+    if rng.below(3) == 0 {
+        args.extend([
+            "--model".into(),
+            "iso".into(),
+            "--iso".into(),
+            format!("-{}:1,1,1", rng.below(2)),
+        ]);
+    }
+    (args.join("\n") + "\n").into_bytes()
 }
 
 /// A 32-bit float OpenEXR image as `--raw FILE.exr` writes it.
@@ -234,6 +453,7 @@ pub fn targets() -> Vec<Target> {
         kind: Kind::Mesh { solution },
         files,
         mutated,
+        mutator: mutate,
     };
     let mut v = vec![
         mesh("vtk-ascii", vec![("m.vtk", vtk.clone())], 0, false),
@@ -304,26 +524,71 @@ pub fn targets() -> Vec<Target> {
         Target {
             name: "scene",
             kind: Kind::Scene,
-            files: vec![("s.toml", scene_toml("m.vtk").into_bytes()), ("m.vtk", vtk)],
+            files: vec![
+                ("s.toml", scene_toml("m.vtk").into_bytes()),
+                ("m.vtk", vtk.clone()),
+            ],
             mutated: 0,
+            mutator: mutate,
         },
         Target {
             name: "tf-paraview",
             kind: Kind::Tf,
             files: vec![("tf.json", paraview_tf().into_bytes())],
             mutated: 0,
+            mutator: mutate,
         },
         Target {
             name: "npy",
             kind: Kind::Image,
             files: vec![("a.npy", npy_image(5, 4))],
             mutated: 0,
+            mutator: mutate,
         },
         Target {
             name: "exr",
             kind: Kind::Image,
             files: vec![("a.exr", exr_image(5, 4))],
             mutated: 0,
+            mutator: mutate,
+        },
+        Target {
+            name: "exr-header",
+            kind: Kind::Image,
+            files: vec![("a.exr", exr_image(5, 4))],
+            mutated: 0,
+            mutator: mutate_exr_header,
+        },
+        Target {
+            name: "npy-shape",
+            kind: Kind::Image,
+            files: vec![("a.npy", npy_image(5, 4))],
+            mutated: 0,
+            mutator: mutate_npy_shape,
+        },
+        Target {
+            name: "tf-size",
+            kind: Kind::Tf,
+            files: vec![("tf.json", paraview_tf().into_bytes())],
+            mutated: 0,
+            mutator: mutate_tf_size,
+        },
+        Target {
+            name: "scene-shape",
+            kind: Kind::Scene,
+            files: vec![
+                ("s.toml", scene_toml("m.vtk").into_bytes()),
+                ("m.vtk", vtk.clone()),
+            ],
+            mutated: 0,
+            mutator: mutate_scene_shape,
+        },
+        Target {
+            name: "flags",
+            kind: Kind::Flags,
+            files: vec![("args", Vec::new())],
+            mutated: 0,
+            mutator: mutate_flags,
         },
     ]);
     v
@@ -408,7 +673,7 @@ pub fn fuzz(t: &Target, cases: usize, seed: u64, budget: Option<Duration>, dir: 
         if budget.is_some_and(|b| start.elapsed() > b) {
             break;
         }
-        let input = mutate(&t.files[t.mutated].1, &mut rng);
+        let input = (t.mutator)(&t.files[t.mutated].1, &mut rng);
         let paths: Vec<PathBuf> = t
             .files
             .iter()
@@ -509,9 +774,10 @@ fn finite_image(img: &cellproj::image::Image, what: &str) -> Result<(), CaseErro
 fn render_reference(mut scene: cellproj::scene::Scene, files: &[PathBuf]) -> Result<(), CaseError> {
     scene.path = &cellproj::render::reference::PATH;
     (scene.width, scene.height) = (scene.width.min(6), scene.height.min(6));
+    // As `cellproj render` reports it: an error about a scene file's setting names the file.
     match cellproj::render::render(&scene) {
         Ok(out) => finite_image(&out.image, "reference image"),
-        Err(e) => Err(refused(e, files)),
+        Err(e) => Err(refused(scene.attribute(e), files)),
     }
 }
 
@@ -578,6 +844,27 @@ fn run_case(kind: Kind, files: &[PathBuf]) -> Result<(), CaseError> {
                     Err(Bad("an accepted TF gives a non-finite table".into()))
                 }
                 _ => Ok(()),
+            }
+        }
+        Kind::Flags => {
+            use clap::{Args, FromArgMatches};
+            let text = std::fs::read_to_string(&files[0]).unwrap_or_default();
+            let cmd =
+                SceneSettings::augment_args(clap::Command::new("render").no_binary_name(true));
+            // clap's own refusal (a malformed number) is exit 2 with the flag named.
+            let Ok(m) = cmd.try_get_matches_from(text.lines()) else {
+                return Err(Refused);
+            };
+            let settings = SceneSettings::from_arg_matches(&m).map_err(|_| Refused)?;
+            // The flags' errors name a flag, not a file: exit 2 is what is asked.
+            let usage = |e: cellproj::Error| match e.exit_code() {
+                2 => Refused,
+                code => Bad(format!("exit {code} for bad flags: {e}")),
+            };
+            let scene = Scene::resolve(settings).map_err(usage)?;
+            match cellproj::render::render(&scene) {
+                Ok(out) => finite_image(&out.image, "reference image"),
+                Err(e) => Err(usage(e)),
             }
         }
         Kind::Image => {
