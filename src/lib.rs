@@ -10,6 +10,7 @@ pub mod bench;
 pub mod camera;
 pub mod error;
 pub mod gpu;
+pub mod host;
 pub mod image;
 pub mod info;
 pub mod layout;

@@ -75,6 +75,13 @@ struct BenchArgs {
     /// seconds of a noisy machine; every configuration of the group is built first.
     #[arg(long)]
     interleave: bool,
+    /// Run every group N times, interleaved (implies --interleave; 1 to 1000): each row
+    /// gives the medians over the repetitions, and each ratio (of the ceiling, of
+    /// emission for sorted volume, of the peer) its median with a 95% interval
+    /// (`of_ceiling_lo`/`_hi`…; from six repetitions, below which the interval is the
+    /// range and `interval_coverage` says how likely it holds the median).
+    #[arg(long, default_value_t = 1, value_parser = repetitions, allow_hyphen_values = true)]
+    repeat: usize,
     /// Sort each frame's cells (sorted `volume`) in its own frame, after the
     /// previous draw; by default the CPU sorts them during the previous frame's
     /// draw (frames in flight), and the frame counts only the wait for that sort.
@@ -161,19 +168,22 @@ struct ViewArgs {
 
 /// A count of frames within `lo..=hi`: a count is run, and timings kept, per frame,
 /// so an absurd one is refused rather than allocated or waited for.
-fn frame_count(s: &str, lo: usize, hi: usize) -> std::result::Result<usize, String> {
+fn count(s: &str, what: &str, lo: usize, hi: usize) -> std::result::Result<usize, String> {
     match s.trim().parse::<usize>() {
         Ok(n) if (lo..=hi).contains(&n) => Ok(n),
         _ => Err(format!(
-            "'{s}': expected a whole number of frames from {lo} to {hi}"
+            "'{s}': expected a whole number of {what} from {lo} to {hi}"
         )),
     }
 }
 fn timed_frames(s: &str) -> std::result::Result<usize, String> {
-    frame_count(s, 1, cellproj::bench::MAX_FRAMES)
+    count(s, "frames", 1, cellproj::bench::MAX_FRAMES)
 }
 fn warmup_frames(s: &str) -> std::result::Result<usize, String> {
-    frame_count(s, 0, cellproj::bench::MAX_WARMUP)
+    count(s, "frames", 0, cellproj::bench::MAX_WARMUP)
+}
+fn repetitions(s: &str) -> std::result::Result<usize, String> {
+    count(s, "repetitions", 1, cellproj::bench::MAX_REPEAT)
 }
 
 fn view(a: ViewArgs) -> Result<()> {
@@ -334,8 +344,9 @@ fn bench(a: &BenchArgs) -> Result<()> {
                 )
             }
         },
-        interleave: a.interleave,
+        interleave: a.interleave || a.repeat > 1,
         sort_ahead: !a.no_sort_ahead,
+        repeat: a.repeat,
     };
     let mut partial = PartialOut::new(a.out.as_deref());
     let report = with_progress(|p| {

@@ -34,6 +34,27 @@ fn statistics() {
     assert_eq!(stats::min(&[3.0, 1.0]), 1.0);
     assert_eq!(stats::max(&[3.0, 1.0]), 3.0);
     assert!(stats::peak_rss_mb().unwrap() > 1.0);
+    // The median's interval: the whole range below six values, with its coverage.
+    assert_eq!(
+        stats::median_interval(&[3.0, 1.0, 2.0]),
+        Some((1.0, 3.0, 0.75))
+    );
+    let (lo, hi, c) = stats::median_interval(&[5.0, 1.0, 4.0, 2.0, 6.0, 3.0]).unwrap();
+    assert_eq!((lo, hi), (1.0, 6.0));
+    assert!((c - (1.0 - 2.0 / 64.0)).abs() < 1e-12);
+    // Nine values: the second and eighth (coverage 1 − 2·10/512 ≈ 0.961).
+    let v: Vec<f64> = (1..=9).map(f64::from).collect();
+    let (lo, hi, c) = stats::median_interval(&v).unwrap();
+    assert_eq!((lo, hi), (2.0, 8.0));
+    assert!((c - (1.0 - 20.0 / 512.0)).abs() < 1e-12 && c >= 0.95);
+    // A hundred: an interval about the median, each side within a few values of it.
+    let v: Vec<f64> = (0..100).map(f64::from).collect();
+    let (lo, hi, c) = stats::median_interval(&v).unwrap();
+    assert!(
+        lo < 49.5 && hi > 49.5 && hi - lo < 25.0 && c >= 0.95,
+        "{lo} {hi} {c}"
+    );
+    assert_eq!(stats::median_interval(&[f64::NAN]), None);
 }
 
 #[test]
@@ -154,6 +175,7 @@ fn tiny_spec(
         peer_vtk: false,
         interleave: false,
         sort_ahead: true,
+        repeat: 1,
     }
 }
 
@@ -221,6 +243,7 @@ fn tiny_bench_run_reports_every_configuration() {
     }
     let md = r.markdown();
     assert!(md.contains("tets/sec") && md.contains("legacy-i16") && md.contains("LP_NUM_THREADS"));
+    assert!(md.contains(&format!("host: {}", r.host.line())), "{md}");
     assert_eq!(r.csv().lines().count(), 17);
 }
 
@@ -246,11 +269,21 @@ fn a_bench_of_several_configurations_opens_the_device_once() {
         &[("CELLPROJ_DEBUG", "1")],
     );
     assert_eq!(r.code, 0, "{}", r.stderr);
-    let rows = serde_json::from_str::<serde_json::Value>(&r.stdout).unwrap()["rows"]
-        .as_array()
-        .unwrap()
-        .len();
-    assert_eq!(rows, 2 * 2 * 4, "2 models × 2 sizes × (3 paths + ceiling)");
+    let report = serde_json::from_str::<serde_json::Value>(&r.stdout).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    assert_eq!(
+        rows.len(),
+        2 * 2 * 4,
+        "2 models × 2 sizes × (3 paths + ceiling)"
+    );
+    // Every row names the machine that measured it, beside the device.
+    common::assert_host_sane(&report);
+    for row in rows {
+        common::assert_host_sane(row);
+        assert_eq!(row["host"], report["host"]);
+        assert_eq!(row["device"], report["device"], "{row}");
+        assert!(!row["driver"].as_str().unwrap().is_empty(), "{row}");
+    }
     let opened = r.stderr.matches("debug: opened Vulkan device").count();
     assert_eq!(opened, 1, "{}", r.stderr);
     // The reference path opens none.
@@ -313,6 +346,12 @@ fn tiny_sweep_compares_with_the_reference() {
         vec![1, 2, 3]
     );
     assert_eq!(r.rows.len(), 4);
+    let json = serde_json::to_value(&r).unwrap();
+    common::assert_host_sane(&json);
+    for row in json["rows"].as_array().unwrap() {
+        common::assert_host_sane(row);
+    }
+    assert!(r.markdown().contains(&format!("host: {}", r.host.line())));
     let by = |l: &str| r.rows.iter().find(|x| x.config == l).unwrap();
     assert!(
         by("modern analytic").rel_rmse < 1e-5,
@@ -538,5 +577,60 @@ fn a_long_bench_reports_its_rows_as_it_goes() {
         assert_eq!(r.rows.len(), 12);
         let final_keys: Vec<_> = r.rows.iter().map(|x| (x.path.clone(), x.size)).collect();
         assert_eq!(final_keys, last);
+    }
+}
+
+#[test]
+fn repeated_runs_give_each_ratio_an_interval_about_its_median() {
+    let r = common::run(&[
+        "bench",
+        "--synthetic",
+        "cube:2",
+        "--paths",
+        "legacy-i16,modern",
+        "--models",
+        "emission,volume",
+        "--sizes",
+        "24x24",
+        "--frames",
+        "2",
+        "--warmup",
+        "0",
+        "--repeat",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    // 2 models × (2 paths + ceiling): one row each, however many repetitions.
+    assert_eq!(rows.len(), 6, "{}", r.stderr);
+    let num = |row: &serde_json::Value, k: &str| row[k].as_f64();
+    for row in rows {
+        assert_eq!(row["repeats"], 3, "{row}");
+        assert_eq!(row["frames"], 6, "2 frames × 3 repetitions: {row}");
+        let (x, lo, hi) = (
+            num(row, "of_ceiling").unwrap(),
+            num(row, "of_ceiling_lo").unwrap(),
+            num(row, "of_ceiling_hi").unwrap(),
+        );
+        assert!(lo <= x && x <= hi && lo > 0.0, "{row}");
+        // Three values: the interval is their range, which holds the median with 75%.
+        assert_eq!(num(row, "interval_coverage"), Some(0.75), "{row}");
+        if row["model"] == "volume" {
+            let (x, lo, hi) = (
+                num(row, "of_emission").expect("of_emission on sorted volume"),
+                num(row, "of_emission_lo").unwrap(),
+                num(row, "of_emission_hi").unwrap(),
+            );
+            assert!(lo <= x && x <= hi && x > 0.0, "{row}");
+        } else {
+            assert!(row["of_emission"].is_null(), "{row}");
+        }
+    }
+    assert!(r.stderr.contains("of emission"), "{}", r.stderr);
+    for value in ["0", "-1", "x", "1001"] {
+        let r = common::run(&["bench", "--synthetic", "cube:2", "--repeat", value]);
+        common::assert_refused(&r, "--repeat", value);
     }
 }

@@ -5,6 +5,7 @@
 pub mod pareto;
 pub mod peer;
 pub mod plot;
+pub mod repeat;
 pub mod source;
 pub mod stats;
 pub mod sweep;
@@ -15,6 +16,8 @@ pub mod table;
 pub const MAX_FRAMES: usize = 10_000;
 /// The most untimed frames first (`--warmup`).
 pub const MAX_WARMUP: usize = 1_000;
+/// The most `--repeat` takes.
+pub const MAX_REPEAT: usize = 1_000;
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
@@ -131,6 +134,9 @@ pub struct BenchSpec {
     /// flight: the turning camera is known ahead), as a renderer would; else
     /// in its own frame, after the previous draw.
     pub sort_ahead: bool,
+    /// Interleaved repetitions of every group (`--repeat`, at least 1): each row the
+    /// medians over them, each ratio with an interval (`repeat::merge`).
+    pub repeat: usize,
 }
 
 /// One configuration's measurements.
@@ -138,6 +144,10 @@ pub struct BenchSpec {
 pub struct BenchRow {
     pub scene: String,
     pub path: String,
+    pub device: String,
+    pub driver: String,
+    /// The machine that measured the row (GUIDE §7 `host`).
+    pub host: crate::host::Host,
     pub model: String,
     pub size: [usize; 2],
     pub vertex_memory: String,
@@ -158,8 +168,28 @@ pub struct BenchRow {
     pub preprocess_ms: f64,
     pub preprocess_tets_per_s: f64,
     pub peak_rss_mb: f64,
-    /// tets/s as a fraction of the ceiling's, measured in the same run.
+    /// tets/s as a fraction of the ceiling's, measured in the same run (with
+    /// `--repeat`, the median of the repetitions' ratios).
     pub of_ceiling: Option<f64>,
+    /// Repetitions measured (`--repeat`; 1 without it).
+    pub repeats: usize,
+    /// With `--repeat`: an interval of `of_ceiling`'s median over the repetitions
+    /// (`stats::median_interval`; its coverage in `interval_coverage`).
+    pub of_ceiling_lo: Option<f64>,
+    pub of_ceiling_hi: Option<f64>,
+    /// Sorted volume: tets/s as a fraction of emission's on the same path, scene,
+    /// size and memory, measured in the same run; its interval with `--repeat`.
+    pub of_emission: Option<f64>,
+    pub of_emission_lo: Option<f64>,
+    pub of_emission_hi: Option<f64>,
+    /// Where the peer ran: tets/s as a multiple of the peer's at the same scene and
+    /// size (1 on the peer's own row); its interval with `--repeat`.
+    pub of_peer: Option<f64>,
+    pub of_peer_lo: Option<f64>,
+    pub of_peer_hi: Option<f64>,
+    /// The probability that each `_lo`–`_hi` interval holds the true median (at least
+    /// 0.95 from six repetitions; the whole range, with less, below).
+    pub interval_coverage: Option<f64>,
     /// Fragment-shader invocations per tet (median frame), from a
     /// pipeline-statistics query where the device counts them.
     pub fragments_per_tet: Option<f64>,
@@ -185,6 +215,7 @@ pub struct BenchRow {
 pub struct BenchReport {
     pub device: String,
     pub driver: String,
+    pub host: crate::host::Host,
     pub lp_num_threads: Option<String>,
     pub cpus: usize,
     /// Whether the device has host memory that is not device-local.
@@ -254,6 +285,9 @@ fn row(
     BenchRow {
         scene: scene.source.describe(),
         path: path.to_string(),
+        device: stats.device.name.clone(),
+        driver: stats.device.driver.clone(),
+        host: crate::host::Host::this().clone(),
         model: scene.model.name().to_string(),
         size: [scene.width, scene.height],
         vertex_memory: memory.name().into(),
@@ -274,6 +308,16 @@ fn row(
         preprocess_tets_per_s: stats.tets as f64 / (preprocess_ms / 1e3),
         peak_rss_mb: stats::peak_rss_mb().unwrap_or(f64::NAN),
         of_ceiling: None,
+        repeats: 1,
+        of_ceiling_lo: None,
+        of_ceiling_hi: None,
+        of_emission: None,
+        of_emission_lo: None,
+        of_emission_hi: None,
+        of_peer: None,
+        of_peer_lo: None,
+        of_peer_hi: None,
+        interval_coverage: None,
         fragments_per_tet: frags.map(|f| f / stats.tets.max(1) as f64),
         fragments_per_s: frags.map(|f| f / (med / 1e3)),
         sort_ms_median: sort,
@@ -420,7 +464,7 @@ fn relative_to_ceiling(rows: &mut [BenchRow], asked: bool) {
         None if asked => {
             for r in rows
                 .iter_mut()
-                .filter(|r| r.error.is_none() && r.path != "vtk-pt")
+                .filter(|r| r.error.is_none() && r.path != repeat::PEER)
             {
                 r.note = Some(match r.note.take() {
                     Some(n) => format!("{n}; {NO_CEILING}"),
@@ -615,30 +659,43 @@ fn run_interleaved(
     let name = base.source.describe();
     for &size in &spec.sizes {
         for &memory in &spec.memories {
-            progress(
-                *done,
-                total,
-                &format!("{name} {}×{} (interleaved)", size.0, size.1),
-            );
-            let groups = interleaved_groups(session, spec, &models, size, memory)?;
-            for (m, mut group) in groups.into_iter().enumerate() {
-                *done += group.len();
-                // The peer once per scene and size, after the first model, its
-                // ratio to that model's ceiling (as blocked).
-                if spec.peer_vtk && m == 0 && memory == spec.memories[0] {
-                    let mut scene = models[0].0.clone();
-                    (scene.width, scene.height) = size;
-                    progress(
-                        *done,
-                        total,
-                        &format!("{name} peer vtk {}×{}", size.0, size.1),
-                    );
-                    group.push(peer_row(&scene, &models[0].1, spec.warmup, spec.frames));
+            let mut reps = Vec::with_capacity(spec.repeat);
+            for rep in 0..spec.repeat {
+                let of = if spec.repeat > 1 {
+                    format!(", repetition {}/{}", rep + 1, spec.repeat)
+                } else {
+                    String::new()
+                };
+                progress(
+                    *done,
+                    total,
+                    &format!("{name} {}×{} (interleaved{of})", size.0, size.1),
+                );
+                let groups = interleaved_groups(session, spec, &models, size, memory)?;
+                let mut rep_rows = Vec::new();
+                for (m, mut group) in groups.into_iter().enumerate() {
+                    // The peer once per scene and size, after the first model, its
+                    // ratio to that model's ceiling (as blocked).
+                    if spec.peer_vtk && m == 0 && memory == spec.memories[0] {
+                        let mut scene = models[0].0.clone();
+                        (scene.width, scene.height) = size;
+                        progress(
+                            *done,
+                            total,
+                            &format!("{name} peer vtk {}×{}{of}", size.0, size.1),
+                        );
+                        group.push(peer_row(&scene, &models[0].1, spec.warmup, spec.frames));
+                    }
+                    relative_to_ceiling(&mut group, spec.ceiling);
+                    rep_rows.extend(group);
                 }
-                relative_to_ceiling(&mut group, spec.ceiling);
-                rows.extend(group);
-                partial(rows);
+                repeat::relate(&mut rep_rows);
+                reps.push(rep_rows);
             }
+            let merged = repeat::merge(reps);
+            *done += merged.iter().filter(|r| r.path != repeat::PEER).count();
+            rows.extend(merged);
+            partial(rows);
         }
     }
     Ok(())
@@ -727,7 +784,7 @@ fn peer_row(scene: &Scene, prep: &render::Prepared, warmup: usize, frames: usize
                 wall: p.ms,
                 ..Default::default()
             };
-            let mut x = row(scene, "vtk-pt", MemoryKind::Device, &stats, &f);
+            let mut x = row(scene, repeat::PEER, MemoryKind::Device, &stats, &f);
             x.model = "volume (VTK PT)".into();
             x.vertex_memory = "–".into();
             x.preprocess_ms = 0.0;
@@ -742,7 +799,7 @@ fn peer_row(scene: &Scene, prep: &render::Prepared, warmup: usize, frames: usize
                 Error::Device(m) => m,
                 other => other.to_string(),
             };
-            let mut x = failed_row(scene, "vtk-pt", MemoryKind::Device, tets, why);
+            let mut x = failed_row(scene, repeat::PEER, MemoryKind::Device, tets, why);
             x.model = "volume (VTK PT)".into();
             x
         }
@@ -794,6 +851,11 @@ pub fn run_reporting(
     if spec.frames == 0 {
         return Err(Error::usage("--frames must be at least 1"));
     }
+    if spec.repeat == 0 {
+        return Err(Error::usage("--repeat must be at least 1"));
+    }
+    // Repetitions are interleaved: each ratio is taken within one.
+    let interleave = spec.interleave || spec.repeat > 1;
     let session = Session::new(spec.device.clone());
     let total = spec.scenes.len()
         * spec.models.len()
@@ -804,7 +866,7 @@ pub fn run_reporting(
     let mut rows = Vec::new();
     let mut partial_rows = |rows: &[BenchRow]| partial(&report(&session, rows.to_vec()));
     for base in &spec.scenes {
-        if spec.interleave {
+        if interleave {
             run_interleaved(
                 &session,
                 spec,
@@ -936,6 +998,9 @@ pub fn run_reporting(
             }
         }
     }
+    if !interleave {
+        repeat::relate(&mut rows);
+    }
     Ok(report(&session, rows))
 }
 
@@ -945,6 +1010,7 @@ fn report(session: &Session, rows: Vec<BenchRow>) -> BenchReport {
     BenchReport {
         device: info.as_ref().map(|i| i.name.clone()).unwrap_or_default(),
         driver: info.map(|i| i.driver).unwrap_or_default(),
+        host: crate::host::Host::this().clone(),
         lp_num_threads: std::env::var("LP_NUM_THREADS").ok(),
         cpus: std::thread::available_parallelism()
             .map(|n| n.get())
@@ -956,7 +1022,7 @@ fn report(session: &Session, rows: Vec<BenchRow>) -> BenchReport {
     }
 }
 
-pub const HEADER: [&str; 17] = [
+pub const HEADER: [&str; 18] = [
     "scene",
     "cells",
     "path",
@@ -970,6 +1036,7 @@ pub const HEADER: [&str; 17] = [
     "draw ms (median, min–max)",
     "sort ms (share)",
     "of ceiling",
+    "of emission / of peer",
     "frags/tet",
     "preprocess tets/s",
     "peak MB",
@@ -1002,7 +1069,7 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                 }
             };
             let measured = if x.error.is_some() {
-                vec!["–".to_string(); 10]
+                vec!["–".to_string(); 11]
             } else {
                 vec![
                     format!("{:.2}", x.fps),
@@ -1022,9 +1089,18 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                         },
                         _ => "–".into(),
                     },
-                    x.of_ceiling
-                        .map(|c| format!("{:.0}%", 100.0 * c))
-                        .unwrap_or_else(|| "–".into()),
+                    ratio(x.of_ceiling, x.of_ceiling_lo, x.of_ceiling_hi, "%"),
+                    match (x.of_emission, x.of_peer) {
+                        (Some(e), _) => format!(
+                            "{} of emission",
+                            ratio(Some(e), x.of_emission_lo, x.of_emission_hi, "%")
+                        ),
+                        (None, Some(p)) if x.path != repeat::PEER => format!(
+                            "{} of peer",
+                            ratio(Some(p), x.of_peer_lo, x.of_peer_hi, "×")
+                        ),
+                        _ => "–".into(),
+                    },
                     x.fragments_per_tet
                         .map(|f| format!("{f:.1}"))
                         .unwrap_or_else(|| "–".into()),
@@ -1049,13 +1125,27 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// A ratio as a percentage (`unit` "%") or a multiple ("×"), with its interval over the
+/// repetitions where there is one: "48% (46–50)".
+fn ratio(x: Option<f64>, lo: Option<f64>, hi: Option<f64>, unit: &str) -> String {
+    let show = |v: f64| match unit {
+        "%" => format!("{:.0}", 100.0 * v),
+        _ => format!("{v:.2}"),
+    };
+    match (x, lo, hi) {
+        (Some(x), Some(lo), Some(hi)) => format!("{}{unit} ({}–{})", show(x), show(lo), show(hi)),
+        (Some(x), _, _) => format!("{}{unit}", show(x)),
+        _ => "–".into(),
+    }
+}
+
 impl BenchReport {
     pub fn markdown(&self) -> String {
         format!(
-            "device: {} ({}), {} CPUs, LP_NUM_THREADS={}\n\n{}",
+            "device: {} ({}); host: {}; LP_NUM_THREADS={}\n\n{}",
             self.device,
             self.driver,
-            self.cpus,
+            self.host.line(),
             self.lp_num_threads.as_deref().unwrap_or("unset"),
             table::markdown(&HEADER, &rows_as_cells(self))
         )
@@ -1142,6 +1232,7 @@ mod tests {
         let report = BenchReport {
             device: String::new(),
             driver: String::new(),
+            host: crate::host::Host::default(),
             lp_num_threads: None,
             cpus: 1,
             host_only_memory: false,

@@ -316,6 +316,10 @@ pub fn grid() -> Vec<Config> {
 #[derive(Debug, Clone, Serialize)]
 pub struct SweepRow {
     pub config: String,
+    pub device: String,
+    pub driver: String,
+    /// The machine that measured the row (GUIDE §7 `host`).
+    pub host: crate::host::Host,
     pub knobs: String,
     pub tets_per_s: f64,
     pub draw_ms_median: f64,
@@ -340,6 +344,7 @@ pub struct SweepReport {
     pub size: [usize; 2],
     pub device: String,
     pub driver: String,
+    pub host: crate::host::Host,
     pub reference_ms: f64,
     pub rows: Vec<SweepRow>,
 }
@@ -410,6 +415,9 @@ pub fn run_reporting(
         let st = r.stats();
         rows.push(SweepRow {
             config: c.label.clone(),
+            device: st.device.name.clone(),
+            driver: st.device.driver.clone(),
+            host: crate::host::Host::this().clone(),
             knobs: c.flags(),
             tets_per_s: st.tets as f64 / (med / 1e3),
             draw_ms_median: med,
@@ -453,6 +461,7 @@ fn report(
         size: [reference.width, reference.height],
         device: info.as_ref().map(|i| i.name.clone()).unwrap_or_default(),
         driver: info.map(|i| i.driver).unwrap_or_default(),
+        host: crate::host::Host::this().clone(),
         reference_ms,
         rows,
     }
@@ -500,13 +509,14 @@ impl SweepReport {
     }
     pub fn markdown(&self) -> String {
         format!(
-            "{}, {}, {}×{}; device: {} ({}); reference {:.0} ms\n\n{}",
+            "{}, {}, {}×{}; device: {} ({}); host: {}; reference {:.0} ms\n\n{}",
             self.scene,
             self.model,
             self.size[0],
             self.size[1],
             self.device,
             self.driver,
+            self.host.line(),
             self.reference_ms,
             table::markdown(&HEADER, &self.cells())
         )

@@ -336,13 +336,19 @@ impl Gpu {
     ) -> Result<f64> {
         let align = align.max(1) as u64;
         let chunk = ((bytes.len() as u64).min(STAGING_BYTES.max(align)) / align * align).max(align);
-        let mut staging = self.create_buffer(
-            chunk,
-            BufferUsage::Staging,
-            MemoryLocation::CpuToGpu,
-            None,
-            "staging",
-        )?;
+        // The last copy's staging buffer where it is large enough (one allocation for
+        // every frame's order, not one a frame), else a new one, kept in its place.
+        let kept = self.staging.borrow_mut().take().filter(|b| b.size >= chunk);
+        let mut staging = match kept {
+            Some(b) => b,
+            None => self.create_buffer(
+                chunk,
+                BufferUsage::Staging,
+                MemoryLocation::CpuToGpu,
+                None,
+                "staging",
+            )?,
+        };
         let mut total = 0.0;
         let mut off = 0usize;
         while off < bytes.len() {
@@ -360,6 +366,8 @@ impl Gpu {
             total += t.iter().sum::<f64>();
             off += len;
         }
+        // submit_timed waited for the copies: the buffer is free for the next.
+        *self.staging.borrow_mut() = Some(staging);
         Ok(total)
     }
 }

@@ -161,6 +161,9 @@ pub struct Gpu {
     /// counts them (pipeline-statistics queries).
     pub(crate) fragment_queries: Option<vk::QueryPool>,
     pub(crate) last_fragments: std::cell::Cell<Option<u64>>,
+    /// The staging buffer of the last staged copy, kept for the next (a frame's order
+    /// is written through it every frame); at most `STAGING_BYTES`.
+    pub(crate) staging: std::cell::RefCell<Option<super::Buffer>>,
     timestamp_period_ns: f64,
     timestamp_mask: u64,
     pub caps: Capabilities,
@@ -657,6 +660,7 @@ impl Gpu {
                 queries,
                 fragment_queries,
                 last_fragments: std::cell::Cell::new(None),
+                staging: std::cell::RefCell::new(None),
                 timestamp_period_ns: props.limits.timestamp_period as f64,
                 timestamp_mask: if ts_bits >= 64 {
                     u64::MAX

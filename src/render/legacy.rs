@@ -429,7 +429,7 @@ impl<'g> LegacyRenderer<'g> {
         let t0 = Instant::now();
         let per = layout::VERTICES_PER_TET;
         // The 12 vertex indices of each cell, written in place (in parallel).
-        ord.upload_ms =
+        let upload_ms =
             self.gpu
                 .fill_buffer(&mut self.buffer, *offset, order.len() * per * 4, |bytes| {
                     bytes
@@ -441,7 +441,7 @@ impl<'g> LegacyRenderer<'g> {
                             }
                         })
                 })?;
-        ord.write_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+        ord.wrote(t0, upload_ms);
         Ok(())
     }
 

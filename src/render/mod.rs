@@ -254,6 +254,8 @@ impl Session {
 pub struct Report {
     pub device: String,
     pub driver: String,
+    /// The machine (under lavapipe, the processor that is the device).
+    pub host: crate::host::Host,
     pub path: String,
     pub model: String,
     pub mesh: String,
@@ -306,7 +308,7 @@ impl Report {
 
     pub fn text(&self) -> String {
         let mut s = format!(
-            "{} path, {} model, {} ({} tets), {}×{}\ndevice: {} ({})\n",
+            "{} path, {} model, {} ({} tets), {}×{}\ndevice: {} ({})\nhost: {}\n",
             self.path,
             self.model,
             self.mesh,
@@ -314,7 +316,8 @@ impl Report {
             self.size[0],
             self.size[1],
             self.device,
-            self.driver
+            self.driver,
+            self.host.line()
         );
         if let Some(c) = &self.camera {
             s += &format!("camera: {}\n", c.describe());
@@ -564,6 +567,7 @@ pub fn report(
     Report {
         device: stats.device.name.clone(),
         driver: stats.device.driver.clone(),
+        host: crate::host::Host::this().clone(),
         path: scene.path.name.into(),
         model: scene.model.name().into(),
         mesh: scene.source.describe(),

@@ -803,8 +803,7 @@ impl<'g> ModernRenderer<'g> {
         let gpu_ms =
             self.gpu
                 .write_buffer(&mut self.buffer, *offset, bytemuck::cast_slice(&order))?;
-        ord.upload_ms = gpu_ms;
-        ord.write_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+        ord.wrote(t0, gpu_ms);
         Ok(near_slots)
     }
 }

@@ -361,7 +361,8 @@ pub struct Ordering {
     /// GPU time of the last frame's order upload (ms; 0 where the buffer is
     /// host-visible and written directly).
     pub upload_ms: f64,
-    /// CPU time of writing the last frame's order (expanding it, the write).
+    /// CPU time of writing the last frame's order (expanding it, the write), not
+    /// counting the GPU copy it waited for (in `upload_ms`).
     pub write_cpu_ms: f64,
 }
 
@@ -545,6 +546,15 @@ impl Ordering {
             ));
         }
         v
+    }
+
+    /// Records the frame's order write, begun at `started`: `upload_ms` of GPU copy
+    /// (0 where the buffer is host-mapped), and the CPU's own part of the write —
+    /// its wall time less the copy it waited for, so that a frame does not count
+    /// the copy twice.
+    pub fn wrote(&mut self, started: std::time::Instant, upload_ms: f64) {
+        self.upload_ms = upload_ms;
+        self.write_cpu_ms = (started.elapsed().as_secs_f64() * 1e3 - upload_ms).max(0.0);
     }
 
     /// The last frame's sort and order upload, as report passes.

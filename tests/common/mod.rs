@@ -200,3 +200,39 @@ pub fn bluntfin() -> Option<(PathBuf, PathBuf)> {
     eprintln!("skipping: no Bluntfin data at {}", g.display());
     None
 }
+
+/// Checks a JSON `host` object (GUIDE §7): the processor named, this process's logical
+/// processors, SIMD features from the known list, the memory and the kernel.
+#[allow(dead_code)]
+pub fn assert_host_sane(v: &serde_json::Value) {
+    let host = &v["host"];
+    let text = |k: &str| host[k].as_str().unwrap_or_default().to_string();
+    assert!(!text("cpu").is_empty(), "host.cpu in {v}");
+    assert!(!text("kernel").is_empty(), "host.kernel in {v}");
+    let cores = host["cores"].as_u64().expect("host.cores");
+    assert_eq!(
+        cores as usize,
+        std::thread::available_parallelism().unwrap().get(),
+        "{host}"
+    );
+    let memory = host["memory_bytes"].as_u64().expect("host.memory_bytes");
+    assert!(memory > 256 << 20, "{host}");
+    let isa: Vec<&str> = host["isa"]
+        .as_array()
+        .expect("host.isa")
+        .iter()
+        .map(|x| x.as_str().unwrap())
+        .collect();
+    if cfg!(target_arch = "x86_64") {
+        // Every x86-64 processor that runs lavapipe's AVX code has SSE4.2.
+        assert!(isa.contains(&"sse4.2"), "{host}");
+    }
+    assert_eq!(
+        isa.contains(&"avx2"),
+        std::fs::read_to_string("/proc/cpuinfo")
+            .unwrap_or_default()
+            .split_whitespace()
+            .any(|f| f == "avx2"),
+        "{host}"
+    );
+}
