@@ -67,6 +67,10 @@ layout(std430, set = 0, binding = OUT_BINDING) buffer Out { vec4 out_px[]; };
 
 uint cells() { return floatBitsToUint(pc.compute.x); }
 uint max_px() { return floatBitsToUint(pc.compute.y); }
+// The frame's geometry alone (bench --breakdown): every tet projected, split and set
+// up as in a whole frame, its pixels clipped to the corner one, as the raster
+// passes' one-pixel scissor clips theirs.
+bool geometry_only() { return pc.compute.w > 0.5; }
 uint width() { return uint(pc.misc.z); }
 uint height() { return uint(pc.misc.w); }
 
@@ -408,6 +412,7 @@ void main() {
         Footprint fp;
         if (!footprint_of(tet, fp)) continue;
         Terms T = terms_of(tet, tet, fp.i0, fp.i1);
+        if (geometry_only()) fp.i1 = min(fp.i1, ivec2(0));
         uint visited = 0u;
         for (int y = fp.i0.y; y <= fp.i1.y; y++) {
             int x0, x1;
@@ -438,6 +443,7 @@ void main() {
     }
 #endif
     Terms T = terms_of(local, tet, i0, i1);
+    if (geometry_only()) i1 = min(i1, ivec2(0));
     uint visited = 0u;
     for (int y = i0.y; y <= i1.y; y++) {
         int x0, x1;

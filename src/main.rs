@@ -82,6 +82,11 @@ struct BenchArgs {
     /// range and `interval_coverage` says how likely it holds the median).
     #[arg(long, default_value_t = 1, value_parser = repetitions, allow_hyphen_values = true)]
     repeat: usize,
+    /// Split each row's draw into its geometry and the rest: every timed frame is
+    /// drawn again with next to no rasterization (a one-pixel scissor; compute
+    /// footprints clipped to one pixel), giving geometry_ms and fragment_ms.
+    #[arg(long)]
+    breakdown: bool,
     /// Sort each frame's cells (sorted `volume`) in its own frame, after the
     /// previous draw; by default the CPU sorts them during the previous frame's
     /// draw (frames in flight), and the frame counts only the wait for that sort.
@@ -347,6 +352,7 @@ fn bench(a: &BenchArgs) -> Result<()> {
         interleave: a.interleave || a.repeat > 1,
         sort_ahead: !a.no_sort_ahead,
         repeat: a.repeat,
+        breakdown: a.breakdown,
     };
     let mut partial = PartialOut::new(a.out.as_deref());
     let report = with_progress(|p| {

@@ -176,6 +176,7 @@ fn tiny_spec(
         interleave: false,
         sort_ahead: true,
         repeat: 1,
+        breakdown: false,
     }
 }
 
@@ -633,4 +634,75 @@ fn repeated_runs_give_each_ratio_an_interval_about_its_median() {
         let r = common::run(&["bench", "--synthetic", "cube:2", "--repeat", value]);
         common::assert_refused(&r, "--repeat", value);
     }
+}
+
+#[test]
+fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
+    let bench = |extra: &[&str]| {
+        let mut args = vec![
+            "bench",
+            "--synthetic",
+            "cube:3",
+            "--paths",
+            "legacy-i16,modern,compute",
+            "--sizes",
+            "64x48",
+            "--frames",
+            "3",
+            "--warmup",
+            "1",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let r = common::run(&args);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        (v, r.stderr)
+    };
+    let (report, md) = bench(&["--breakdown"]);
+    assert!(
+        report["breakdown"]
+            .as_str()
+            .unwrap()
+            .contains("one-pixel scissor"),
+        "{report}"
+    );
+    assert!(md.contains("breakdown: geometry_ms"), "{md}");
+    let rows = report["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4, "3 paths and the ceiling");
+    for row in rows {
+        let f = |k: &str| row[k].as_f64().unwrap_or_else(|| panic!("{k} in {row}"));
+        let (draw, geometry, fragment) = (f("draw_ms_median"), f("geometry_ms"), f("fragment_ms"));
+        assert!(geometry > 0.0 && geometry.is_finite(), "{row}");
+        // The parts are medians of their own: they sum to the draw within 5%.
+        assert!(
+            (geometry + fragment - draw).abs() <= 0.05 * draw,
+            "{geometry} + {fragment} against {draw}: {row}"
+        );
+        let tets = f("tets");
+        let (vertices, primitives) = (f("vertex_invocations"), f("primitives"));
+        match row["path"].as_str().unwrap() {
+            // Twelve vertices and four triangles per tet; the hull's strip of four
+            // corners (two triangles).
+            "legacy-i16" | "ceiling" => {
+                assert_eq!((vertices, primitives), (12.0 * tets, 4.0 * tets), "{row}")
+            }
+            "modern" => assert_eq!(primitives, 2.0 * tets, "{row}"),
+            // Every tet of cube:3 at 64×48 is small enough for compute: nothing rasterized.
+            "compute" => assert_eq!((vertices, primitives), (0.0, 0.0), "{row}"),
+            p => panic!("{p}"),
+        }
+    }
+    // Without --breakdown: the device's counts, no split.
+    let (report, _) = bench(&[]);
+    for row in report["rows"].as_array().unwrap() {
+        assert!(
+            row["geometry_ms"].is_null() && row["fragment_ms"].is_null(),
+            "{row}"
+        );
+        assert!(row["primitives"].as_f64().unwrap() >= 0.0, "{row}");
+    }
+    assert!(report.get("breakdown").is_none());
+    let r = common::run(&["bench", "--synthetic", "cube:2", "--breakdown=1"]);
+    common::assert_refused(&r, "--breakdown", "--breakdown=1");
 }

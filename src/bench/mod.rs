@@ -137,7 +137,13 @@ pub struct BenchSpec {
     /// Interleaved repetitions of every group (`--repeat`, at least 1): each row the
     /// medians over them, each ratio with an interval (`repeat::merge`).
     pub repeat: usize,
+    /// After each timed frame, the same frame again for its geometry alone
+    /// (`Gpu::set_geometry_only`): `geometry_ms` and `fragment_ms` per row.
+    pub breakdown: bool,
 }
+
+/// How `--breakdown` measures a frame's geometry (the report states it).
+pub const BREAKDOWN_METHOD: &str = "geometry_ms: each timed frame drawn again at the same camera with a one-pixel scissor (raster passes: every vertex shaded, every primitive clipped, set up and culled by its bounds) and footprints clipped to one pixel (compute passes: every tet projected, split and set up); fragment_ms: the median of each frame's draw less its geometry";
 
 /// One configuration's measurements.
 #[derive(Debug, Clone, Serialize)]
@@ -195,6 +201,14 @@ pub struct BenchRow {
     pub fragments_per_tet: Option<f64>,
     /// Fragment-shader invocations per second of draw time (median frame).
     pub fragments_per_s: Option<f64>,
+    /// Vertex-shader invocations and clipping primitives of the median frame
+    /// (pipeline statistics, where the device counts them).
+    pub vertex_invocations: Option<f64>,
+    pub primitives: Option<f64>,
+    /// `--breakdown`: the draw's geometry (the same frame with next to no
+    /// rasterization, `BREAKDOWN_METHOD`) and the rest of it (median ms).
+    pub geometry_ms: Option<f64>,
+    pub fragment_ms: Option<f64>,
     /// The frame's passes besides the draw (visibility sort, order upload),
     /// median ms; counted in `tets_per_s`.
     pub sort_ms_median: Option<f64>,
@@ -216,6 +230,9 @@ pub struct BenchReport {
     pub device: String,
     pub driver: String,
     pub host: crate::host::Host,
+    /// With `--breakdown`: how `geometry_ms` was measured.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub breakdown: Option<String>,
     pub lp_num_threads: Option<String>,
     pub cpus: usize,
     /// Whether the device has host memory that is not device-local.
@@ -320,12 +337,28 @@ fn row(
         interval_coverage: None,
         fragments_per_tet: frags.map(|f| f / stats.tets.max(1) as f64),
         fragments_per_s: frags.map(|f| f / (med / 1e3)),
+        vertex_invocations: median_of(&frames.vertices),
+        primitives: median_of(&frames.primitives),
+        geometry_ms: median_of(&frames.geometry),
+        fragment_ms: (!frames.geometry.is_empty()).then(|| {
+            let rest: Vec<f64> = gpu
+                .iter()
+                .zip(&frames.geometry)
+                .map(|(d, g)| d - g)
+                .collect();
+            stats::median(&rest)
+        }),
         sort_ms_median: sort,
         sort_share: sort.map(|x| x / frame_ms),
         sort_ahead_ms_median: ahead,
         error: None,
         note: timing_gap(frame_ms, wmed),
     }
+}
+
+/// The median of `v`, `None` where it is empty.
+fn median_of(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| stats::median(v))
 }
 
 /// A note where the GPU timestamps (and the CPU sort) account for much less of
@@ -349,6 +382,10 @@ struct Frames {
     draw: Vec<f64>,
     wall: Vec<f64>,
     fragments: Vec<f64>,
+    vertices: Vec<f64>,
+    primitives: Vec<f64>,
+    /// `--breakdown`: each timed frame's draw again, for its geometry alone.
+    geometry: Vec<f64>,
     extra: Vec<f64>,
     ahead: Vec<f64>,
 }
@@ -379,18 +416,29 @@ fn measure(
     session: &Session,
     draw: &mut FrameFn,
     bounds: [f64; 6],
+    sched: Schedule,
+) -> Result<Frames> {
+    let mut one = take_frames(session, 1, &mut |_, c, n| draw(c, n), bounds, sched)?;
+    Ok(one.pop().unwrap_or_default())
+}
+
+/// The frames each configuration takes: untimed, timed, and whether each timed
+/// frame is drawn again for its geometry.
+#[derive(Debug, Clone, Copy)]
+struct Schedule {
     warmup: usize,
     frames: usize,
-) -> Result<Frames> {
-    let mut one = take_frames(
-        session,
-        1,
-        &mut |_, c, n| draw(c, n),
-        bounds,
-        warmup,
-        frames,
-    )?;
-    Ok(one.pop().unwrap_or_default())
+    breakdown: bool,
+}
+
+impl BenchSpec {
+    fn schedule(&self) -> Schedule {
+        Schedule {
+            warmup: self.warmup,
+            frames: self.frames,
+            breakdown: self.breakdown,
+        }
+    }
 }
 
 /// The frames of `slots` configurations taken in turn: each warm-up frame and
@@ -402,11 +450,11 @@ fn take_frames(
     slots: usize,
     draw: &mut SlotFrameFn,
     bounds: [f64; 6],
-    warmup: usize,
-    frames: usize,
+    sched: Schedule,
 ) -> Result<Vec<Frames>> {
+    let breakdown = sched.breakdown;
     let mut out: Vec<Frames> = (0..slots).map(|_| Frames::default()).collect();
-    for (timed, cam, next) in frame_cameras(bounds, warmup, frames) {
+    for (timed, cam, next) in frame_cameras(bounds, sched.warmup, sched.frames) {
         for (slot, f) in out.iter_mut().enumerate() {
             let t = Instant::now();
             let times = draw(slot, &cam, next.as_ref())?;
@@ -418,8 +466,20 @@ fn take_frames(
             if let Some(n) = session.opened().and_then(|g| g.last_fragments()) {
                 f.fragments.push(n as f64);
             }
+            if let Some(g) = session.opened().and_then(|g| g.last_geometry()) {
+                f.vertices.push(g.vertex_invocations as f64);
+                f.primitives.push(g.primitives as f64);
+            }
             f.extra.extend(times.extra);
             f.ahead.extend(times.ahead);
+            if let (true, Some(gpu)) = (breakdown, session.opened()) {
+                // The same frame for its geometry: the next frame's order is
+                // planned again, as the frame above planned it.
+                gpu.set_geometry_only(true);
+                let geometry = draw(slot, &cam, next.as_ref());
+                gpu.set_geometry_only(false);
+                f.geometry.push(geometry?.draw);
+            }
         }
     }
     Ok(out)
@@ -597,8 +657,7 @@ fn interleaved_groups(
             Err(owner) => ceiling_frame(built[owner].r.as_mut(), cam),
         },
         bounds,
-        spec.warmup,
-        spec.frames,
+        spec.schedule(),
     )?;
     session.check_validation()?;
     let slot_of = |s: std::result::Result<usize, usize>| slots.iter().position(|x| *x == s);
@@ -864,7 +923,7 @@ pub fn run_reporting(
         * (spec.paths.len() + spec.ceiling as usize);
     let mut done = 0;
     let mut rows = Vec::new();
-    let mut partial_rows = |rows: &[BenchRow]| partial(&report(&session, rows.to_vec()));
+    let mut partial_rows = |rows: &[BenchRow]| partial(&report(&session, spec, rows.to_vec()));
     for base in &spec.scenes {
         if interleave {
             run_interleaved(
@@ -908,8 +967,7 @@ pub fn run_reporting(
                                 &session,
                                 &mut |c, n| frame(r.as_mut(), c, n.filter(|_| spec.sort_ahead)),
                                 bounds,
-                                spec.warmup,
-                                spec.frames,
+                                spec.schedule(),
                             )?;
                             session.check_validation()?;
                             let x = row(&scene, path.name(), memory, &r.stats(), &frames);
@@ -948,8 +1006,7 @@ pub fn run_reporting(
                         if ceiling(&prep.camera, None).is_err() {
                             continue; // a path without a ceiling pass: the next may have one
                         }
-                        let frames =
-                            measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)?;
+                        let frames = measure(&session, &mut ceiling, bounds, spec.schedule())?;
                         rows.push(ceiling_row(&scene, memory, r.stats(), &frames));
                         have_ceiling = true;
                         done += 1;
@@ -966,7 +1023,7 @@ pub fn run_reporting(
                         {
                             let mut ceiling =
                                 |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
-                            match measure(&session, &mut ceiling, bounds, spec.warmup, spec.frames)
+                            match measure(&session, &mut ceiling, bounds, spec.schedule())
                                 .and_then(|f| session.check_validation().map(|()| f))
                             {
                                 Ok(frames) => {
@@ -1001,16 +1058,17 @@ pub fn run_reporting(
     if !interleave {
         repeat::relate(&mut rows);
     }
-    Ok(report(&session, rows))
+    Ok(report(&session, spec, rows))
 }
 
 /// The report of `rows`, with the device the session opened.
-fn report(session: &Session, rows: Vec<BenchRow>) -> BenchReport {
+fn report(session: &Session, spec: &BenchSpec, rows: Vec<BenchRow>) -> BenchReport {
     let info = session.opened().map(|g| g.info.clone());
     BenchReport {
         device: info.as_ref().map(|i| i.name.clone()).unwrap_or_default(),
         driver: info.map(|i| i.driver).unwrap_or_default(),
         host: crate::host::Host::this().clone(),
+        breakdown: spec.breakdown.then(|| BREAKDOWN_METHOD.to_string()),
         lp_num_threads: std::env::var("LP_NUM_THREADS").ok(),
         cpus: std::thread::available_parallelism()
             .map(|n| n.get())
@@ -1022,7 +1080,7 @@ fn report(session: &Session, rows: Vec<BenchRow>) -> BenchReport {
     }
 }
 
-pub const HEADER: [&str; 18] = [
+pub const HEADER: [&str; 19] = [
     "scene",
     "cells",
     "path",
@@ -1034,6 +1092,7 @@ pub const HEADER: [&str; 18] = [
     "MB/sec",
     "B/tet",
     "draw ms (median, min–max)",
+    "geometry + fragment ms",
     "sort ms (share)",
     "of ceiling",
     "of emission / of peer",
@@ -1069,7 +1128,7 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                 }
             };
             let measured = if x.error.is_some() {
-                vec!["–".to_string(); 11]
+                vec!["–".to_string(); 12]
             } else {
                 vec![
                     format!("{:.2}", x.fps),
@@ -1080,6 +1139,10 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                         "{:.1} ({:.1}–{:.1})",
                         x.draw_ms_median, x.draw_ms_min, x.draw_ms_max
                     ),
+                    match (x.geometry_ms, x.fragment_ms) {
+                        (Some(g), Some(f)) => format!("{g:.1} + {f:.1}"),
+                        _ => "–".into(),
+                    },
                     match (x.sort_ms_median, x.sort_share) {
                         // The sort run during the previous draw: its wait is
                         // in the frame, its own time beside it.
@@ -1142,11 +1205,15 @@ fn ratio(x: Option<f64>, lo: Option<f64>, hi: Option<f64>, unit: &str) -> String
 impl BenchReport {
     pub fn markdown(&self) -> String {
         format!(
-            "device: {} ({}); host: {}; LP_NUM_THREADS={}\n\n{}",
+            "device: {} ({}); host: {}; LP_NUM_THREADS={}\n\n{}{}",
             self.device,
             self.driver,
             self.host.line(),
             self.lp_num_threads.as_deref().unwrap_or("unset"),
+            self.breakdown
+                .as_ref()
+                .map(|b| format!("breakdown: {b}\n\n"))
+                .unwrap_or_default(),
             table::markdown(&HEADER, &rows_as_cells(self))
         )
     }
@@ -1233,6 +1300,7 @@ mod tests {
             device: String::new(),
             driver: String::new(),
             host: crate::host::Host::default(),
+            breakdown: None,
             lp_num_threads: None,
             cpus: 1,
             host_only_memory: false,

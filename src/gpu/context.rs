@@ -161,6 +161,12 @@ pub struct Gpu {
     /// counts them (pipeline-statistics queries).
     pub(crate) fragment_queries: Option<vk::QueryPool>,
     pub(crate) last_fragments: std::cell::Cell<Option<u64>>,
+    /// Vertex-shader invocations and clipping primitives of the last draw pass,
+    /// with the fragments (same queries).
+    pub(crate) last_geometry: std::cell::Cell<Option<Geometry>>,
+    /// Draw frames with next to no rasterization: raster passes under a one-pixel
+    /// scissor, compute footprints clipped to one pixel (`bench --breakdown`).
+    geometry_only: std::cell::Cell<bool>,
     /// The staging buffer of the last staged copy, kept for the next (a frame's order
     /// is written through it every frame); at most `STAGING_BYTES`.
     pub(crate) staging: std::cell::RefCell<Option<super::Buffer>>,
@@ -184,6 +190,24 @@ impl Drop for Gpu {
             d.destroy_command_pool(self.pool, None);
         }
     }
+}
+
+/// What the pipeline-statistics query counts, in the order of its results (by bit).
+const PIPELINE_STATISTICS: vk::QueryPipelineStatisticFlags =
+    vk::QueryPipelineStatisticFlags::from_raw(
+        vk::QueryPipelineStatisticFlags::VERTEX_SHADER_INVOCATIONS.as_raw()
+            | vk::QueryPipelineStatisticFlags::CLIPPING_PRIMITIVES.as_raw()
+            | vk::QueryPipelineStatisticFlags::FRAGMENT_SHADER_INVOCATIONS.as_raw(),
+    );
+/// How many values one statistics query returns.
+pub(crate) const STATISTICS: usize = 3;
+
+/// A draw pass's geometry, counted by the device.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Geometry {
+    pub vertex_invocations: u64,
+    /// Primitives out of the clipping stage (Vulkan's clipping primitives).
+    pub primitives: u64,
 }
 
 /// Timestamps inside one submission: `mark` after each pass.
@@ -640,9 +664,7 @@ impl Gpu {
                         &vk::QueryPoolCreateInfo::default()
                             .query_type(vk::QueryType::PIPELINE_STATISTICS)
                             .query_count(1)
-                            .pipeline_statistics(
-                                vk::QueryPipelineStatisticFlags::FRAGMENT_SHADER_INVOCATIONS,
-                            ),
+                            .pipeline_statistics(PIPELINE_STATISTICS),
                         None,
                     )
                     .map_err(vkerr("vkCreateQueryPool"))?,
@@ -660,6 +682,8 @@ impl Gpu {
                 queries,
                 fragment_queries,
                 last_fragments: std::cell::Cell::new(None),
+                last_geometry: std::cell::Cell::new(None),
+                geometry_only: std::cell::Cell::new(false),
                 staging: std::cell::RefCell::new(None),
                 timestamp_period_ns: props.limits.timestamp_period as f64,
                 timestamp_mask: if ts_bits >= 64 {
@@ -774,6 +798,47 @@ impl Gpu {
     /// `None` where the device cannot count them.
     pub fn last_fragments(&self) -> Option<u64> {
         self.last_fragments.get()
+    }
+
+    /// The last draw pass's vertex-shader invocations and clipping primitives,
+    /// `None` where the device cannot count them.
+    pub fn last_geometry(&self) -> Option<Geometry> {
+        self.last_geometry.get()
+    }
+
+    /// Records the geometry of a frame whose draw passes are not all counted by
+    /// the statistics query (the compute path: its raster part's, or none).
+    pub fn record_geometry(&self, g: Option<Geometry>) {
+        self.last_geometry.set(g);
+    }
+
+    /// Whether frames are drawn for their geometry alone (`set_geometry_only`).
+    pub fn geometry_only(&self) -> bool {
+        self.geometry_only.get()
+    }
+
+    /// Draws the following frames with next to no rasterization (`on`), or
+    /// whole: raster passes get a one-pixel scissor at the image's corner, so the
+    /// device shades every vertex, clips and sets up every primitive and culls it
+    /// by its bounds against the scissor; compute passes project every tet and
+    /// clip its footprint to that pixel. What is left of a frame's time is its
+    /// geometry; the rest is its per-pixel work.
+    pub fn set_geometry_only(&self, on: bool) {
+        self.geometry_only.set(on);
+    }
+
+    /// The scissor of a draw into a `width`×`height` target: all of it, or its
+    /// corner pixel while [`Gpu::set_geometry_only`] is on.
+    pub(crate) fn scissor(&self, width: u32, height: u32) -> vk::Rect2D {
+        let (width, height) = if self.geometry_only() {
+            (1, 1)
+        } else {
+            (width, height)
+        };
+        vk::Rect2D {
+            offset: vk::Offset2D { x: 0, y: 0 },
+            extent: vk::Extent2D { width, height },
+        }
     }
 
     /// Records the work of a frame whose fragments are not all the

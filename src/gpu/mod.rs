@@ -20,7 +20,7 @@ pub mod texture;
 
 pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
 pub use compute::{ComputeDesc, ComputePipeline, Dispatch, Groups};
-pub use context::{Capabilities, DeviceInfo, Gpu, WindowHandles};
+pub use context::{Capabilities, DeviceInfo, Geometry, Gpu, WindowHandles};
 pub use descriptors::{Binding, BindingKind};
 pub use pipeline::{
     AttrFormat, Blend, Cull, Depth, Pipeline, PipelineDesc, VertexAttr, VertexBinding,

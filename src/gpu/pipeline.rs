@@ -379,8 +379,13 @@ impl Gpu {
                 .depth_test_enable(on)
                 .depth_write_enable(on)
                 .depth_compare_op(vk::CompareOp::LESS);
+            // The scissor is set per draw (`Gpu::scissor`): the whole target, or one
+            // pixel for a frame's geometry alone (`bench --breakdown`).
+            let dynamic = [vk::DynamicState::SCISSOR];
+            let dyn_state = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic);
             let ci = [vk::GraphicsPipelineCreateInfo::default()
                 .stages(&stages_ci)
+                .dynamic_state(&dyn_state)
                 .vertex_input_state(&vi)
                 .input_assembly_state(&ia)
                 .viewport_state(&vp)

@@ -380,8 +380,10 @@ impl Gpu {
                     d.cmd_begin_query(cmd, q, 0, vk::QueryControlFlags::empty());
                 }
                 d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
+                let scissor = [self.scissor(target.width, target.height)];
                 for dr in draws {
                     dr.pipeline.bind(cmd, dr.push);
+                    d.cmd_set_scissor(cmd, 0, &scissor);
                     if !dr.vertex_buffers.is_empty() {
                         let bufs: Vec<vk::Buffer> =
                             dr.vertex_buffers.iter().map(|(b, _)| b.raw).collect();
@@ -432,9 +434,11 @@ impl Gpu {
             }
             timer.mark(cmd);
         })?;
-        let fragments = match self.fragment_queries {
+        let counts = match self.fragment_queries {
             Some(q) => {
-                let mut v = [0u64; 1];
+                // One query, its values together: ash reads as many queries as
+                // the slice has elements.
+                let mut v = [[0u64; super::context::STATISTICS]; 1];
                 // SAFETY: the submission finished (submit_timed waits); one query.
                 unsafe {
                     self.device().get_query_pool_results(
@@ -449,7 +453,12 @@ impl Gpu {
             }
             None => None,
         };
-        self.last_fragments.set(fragments);
+        // In the order of the query's bits: vertices, clipping primitives, fragments.
+        self.last_fragments.set(counts.map(|v| v[2]));
+        self.last_geometry.set(counts.map(|v| super::Geometry {
+            vertex_invocations: v[0],
+            primitives: v[1],
+        }));
         Ok(t.iter().sum())
     }
 

@@ -405,7 +405,8 @@ impl<'g> ComputeRenderer<'g> {
                 f32::from_bits(self.cells),
                 f32::from_bits(self.knobs.compute_max_px),
                 self.fixed_scale as f32,
-                0.0,
+                // Footprints clipped to one pixel: the frame's geometry alone.
+                if self.gpu.geometry_only() { 1.0 } else { 0.0 },
             ],
         })
     }
@@ -463,6 +464,8 @@ impl RenderPath for ComputeRenderer<'_> {
             dispatches.push(resolve);
             let times = self.gpu.dispatch_each(&dispatches)?;
             self.raster_fragments = Some(0);
+            self.gpu
+                .record_geometry(Some(crate::gpu::Geometry::default()));
             let n = times.len();
             (
                 times[..per_tet.min(n)].iter().sum(),
@@ -472,6 +475,7 @@ impl RenderPath for ComputeRenderer<'_> {
             )
         } else {
             let compute_ms = self.gpu.dispatch(&dispatches)?;
+            let mut raster_geometry = Some(crate::gpu::Geometry::default());
             // The raster pass always runs where the split is on (an empty
             // indirect draw clears its target).
             let raster_ms = if self.hybrid() {
@@ -480,12 +484,15 @@ impl RenderPath for ComputeRenderer<'_> {
                     self.modern
                         .draw_listed(camera, &self.target, ids, self.list.0 + DRAW_ARGS)?;
                 self.raster_fragments = self.gpu.last_fragments();
+                raster_geometry = self.gpu.last_geometry();
                 ms
             } else {
                 self.raster_fragments = Some(0);
                 0.0
             };
             let resolve_ms = self.gpu.dispatch(&[resolve])?;
+            // The vertices and primitives of the frame are its raster part's.
+            self.gpu.record_geometry(raster_geometry);
             (compute_ms, 0.0, resolve_ms, raster_ms)
         };
         let header = self.gpu.read_buffer(&self.target, self.list.0, 12)?;
