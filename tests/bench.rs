@@ -706,3 +706,47 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
     let r = common::run(&["bench", "--synthetic", "cube:2", "--breakdown=1"]);
     common::assert_refused(&r, "--breakdown", "--breakdown=1");
 }
+
+#[test]
+fn covered_pixels_are_counted_apart_from_the_devices_lanes() {
+    let r = common::run(&[
+        "bench",
+        "--synthetic",
+        "cube:4",
+        "--paths",
+        "legacy-i16,modern,compute",
+        "--sizes",
+        "96x80",
+        "--frames",
+        "2",
+        "--warmup",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    let covered = rows[0]["covered_px_per_tet"]
+        .as_f64()
+        .expect("covered_px_per_tet");
+    assert!(covered > 1.0, "{covered}");
+    for row in rows {
+        // One scene, one size, the same cameras: one count for every row.
+        assert_eq!(row["covered_px_per_tet"].as_f64(), Some(covered), "{row}");
+        let lanes = row["fragments_per_tet"].as_f64().unwrap();
+        match row["path"].as_str().unwrap() {
+            // The compute pass counts the pixels it visits in each footprint's rows
+            // (with a rounding margin): the same pixels within a few per cent.
+            "compute" => assert!(
+                (lanes - covered).abs() <= 0.1 * covered,
+                "{lanes} visited against {covered} covered"
+            ),
+            // lavapipe counts 16 per 4×4 block a triangle touches: never fewer
+            // than the pixels covered.
+            _ => assert!(
+                lanes >= covered,
+                "{lanes} invocations against {covered}: {row}"
+            ),
+        }
+    }
+}

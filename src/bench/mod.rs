@@ -2,6 +2,7 @@
 //! shape of the paper's Tables 1–3, with the device's rasterization ceiling
 //! measured in the same run.
 
+pub mod coverage;
 pub mod pareto;
 pub mod peer;
 pub mod plot;
@@ -205,6 +206,10 @@ pub struct BenchRow {
     /// (pipeline statistics, where the device counts them).
     pub vertex_invocations: Option<f64>,
     pub primitives: Option<f64>,
+    /// Pixel centres covered by the tets' front faces per tet, counted exactly on
+    /// the CPU at the row's cameras (`coverage`): what the frame's per-pixel work
+    /// is per, beside the device's `fragments_per_tet` (on lavapipe, shaded lanes).
+    pub covered_px_per_tet: Option<f64>,
     /// `--breakdown`: the draw's geometry (the same frame with next to no
     /// rasterization, `BREAKDOWN_METHOD`) and the rest of it (median ms).
     pub geometry_ms: Option<f64>,
@@ -337,6 +342,7 @@ fn row(
         interval_coverage: None,
         fragments_per_tet: frags.map(|f| f / stats.tets.max(1) as f64),
         fragments_per_s: frags.map(|f| f / (med / 1e3)),
+        covered_px_per_tet: None,
         vertex_invocations: median_of(&frames.vertices),
         primitives: median_of(&frames.primitives),
         geometry_ms: median_of(&frames.geometry),
@@ -354,6 +360,16 @@ fn row(
         error: None,
         note: timing_gap(frame_ms, wmed),
     }
+}
+
+/// Covered pixel centres per tet of `prep`'s mesh at the timed frames' cameras.
+fn covered_at(spec: &BenchSpec, prep: &render::Prepared, size: (usize, usize)) -> Option<f64> {
+    let cameras: Vec<Camera> = frame_cameras(prep.mesh.bounds(), spec.warmup, spec.frames)
+        .into_iter()
+        .filter(|c| c.0)
+        .map(|c| c.1)
+        .collect();
+    coverage::per_tet(&prep.mesh, &cameras, size.0, size.1)
 }
 
 /// The median of `v`, `None` where it is empty.
@@ -718,6 +734,7 @@ fn run_interleaved(
     let name = base.source.describe();
     for &size in &spec.sizes {
         for &memory in &spec.memories {
+            let covered = covered_at(spec, &models[0].1, size);
             let mut reps = Vec::with_capacity(spec.repeat);
             for rep in 0..spec.repeat {
                 let of = if spec.repeat > 1 {
@@ -746,6 +763,9 @@ fn run_interleaved(
                         group.push(peer_row(&scene, &models[0].1, spec.warmup, spec.frames));
                     }
                     relative_to_ceiling(&mut group, spec.ceiling);
+                    for r in &mut group {
+                        r.covered_px_per_tet = covered;
+                    }
                     rep_rows.extend(group);
                 }
                 repeat::relate(&mut rep_rows);
@@ -1050,6 +1070,10 @@ pub fn run_reporting(
                         rows.push(peer_row(&scene, &prep, spec.warmup, spec.frames));
                     }
                     relative_to_ceiling(&mut rows[first..], spec.ceiling);
+                    let covered = covered_at(spec, &prep, size);
+                    for r in &mut rows[first..] {
+                        r.covered_px_per_tet = covered;
+                    }
                     partial_rows(&rows);
                 }
             }
@@ -1096,7 +1120,7 @@ pub const HEADER: [&str; 19] = [
     "sort ms (share)",
     "of ceiling",
     "of emission / of peer",
-    "frags/tet",
+    "frags/tet (covered px)",
     "preprocess tets/s",
     "peak MB",
     "note",
@@ -1164,9 +1188,12 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                         ),
                         _ => "–".into(),
                     },
-                    x.fragments_per_tet
-                        .map(|f| format!("{f:.1}"))
-                        .unwrap_or_else(|| "–".into()),
+                    match (x.fragments_per_tet, x.covered_px_per_tet) {
+                        (Some(f), Some(c)) => format!("{f:.1} ({c:.1} px)"),
+                        (Some(f), None) => format!("{f:.1}"),
+                        (None, Some(c)) => format!("– ({c:.1} px)"),
+                        (None, None) => "–".into(),
+                    },
                     if x.preprocess_ms > 0.0 {
                         table::thousands(x.preprocess_tets_per_s)
                     } else {
