@@ -138,6 +138,9 @@ void accumulate(uint p, uint tet, float t0, float l, float s_f, float s_b) {
 #else
     vec4 seg = mean_emission(lo, hi) * pc.misc.y;  // × k: the table's texels hold k·mean
 #endif
+#elif PROBE_COMPUTE_NO_TABLE
+    // Bound probe: the per-pixel work without the table fetch.
+    vec4 seg = vec4(s_f, s_b, l, 1.0) * (1.0 / 64.0);
 #else
     vec4 seg = texture(preintegration_table, vec2(pc.coords.x * s_f + pc.coords.y, pc.coords.x * s_b + pc.coords.y));
     seg *= pc.misc.x;  // undo the table's storage scale

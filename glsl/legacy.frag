@@ -39,6 +39,25 @@ void main() {
     // Stage 0: projective 3D fetch of the minimum texture at (r, s, t) / q.
     // The texture holds min(r, s, t) = l / q in red; alpha is 1.
     vec2 L1 = textureProj(min_texture, tc0).ra;
+#if PROBE_LEGACY_3D
+    // Bound probe: the chain's 3D fetch alone. The other interpolants are read
+    // (a multiply-add each) so that the rasterizer interpolates what the chain
+    // reads, and nothing is left unconsumed.
+    color = vec4(L1.x, L1.x, L1.x, L1.y) * (1.0 / 64.0);
+#if !MODEL_THICKNESS
+    color += vec4(tc1, tc2) * 1.0e-30;
+#endif
+#if !MODEL_MIP && !MODEL_ISO
+    color.xy += tc3 * 1.0e-30;
+#endif
+#if MODEL_ISO
+    color.xyz += light * 1.0e-30;
+#endif
+#if DEPTH_CUE
+    color.x += fog_z * 1.0e-30;
+#endif
+    return;
+#endif
 
 #if !MODEL_THICKNESS
     // Stage 1: dot product of texcoord 1 with (L, 1): s_b.

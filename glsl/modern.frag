@@ -43,7 +43,44 @@ layout(location = 0) out vec4 color;
 
 #include "modern_tf.glsl"
 
+#if PROBE_HULL_CONSTANT || PROBE_HULL_TABLE
+// The probes read every interpolant (a multiply-add each), so that the rasterizer
+// interpolates what the path's own shader reads, and nothing is left unconsumed.
+vec4 interpolants() {
+    vec4 v = vec4(0.0);
+#if NEEDS_TET_ID
+    v.x += float(tet_id);
+#endif
+#if SEGMENT_INTERPOLATED
+    v += plane_num + plane_den + vec4(ray_frame, 0.0, float(plane_elsewhere));
+#if !MODEL_THICKNESS
+    v.zw += ray_scalar;
+#endif
+#endif
+    return v * 1.0e-30;
+}
+#endif
+
 void main() {
+#if PROBE_HULL_CONSTANT
+    // Bound probe: the hull's geometry and rasterization with a constant fragment.
+    color = vec4(1.0 / 64.0) + interpolants();
+    return;
+#elif PROBE_HULL_TABLE
+    {
+        // Bound probe: the table fetch alone, s_f and s_b from the interpolated
+        // scalar terms (Eq. 1 at s = 0 and 1), no segment.
+        float uf = pc.coords.x * ray_scalar.x + pc.coords.y;
+        float ub = pc.coords.x * (ray_scalar.x + ray_scalar.y) + pc.coords.y;
+#if MODEL_ABSORPTION || MODEL_VOLUME
+        color = texture(preintegration_table, vec3(uf, ub, pc.coords.w));
+#else
+        color = texture(preintegration_table, vec2(uf, ub)) * pc.misc.x;
+#endif
+        color += interpolants();
+        return;
+    }
+#endif
     // The segment [t0, t1] along the pixel's own unit ray (GUIDE.md §3), from
     // its centre: it does not depend on where the rasterizer snapped the vertices.
     float t0, t1;

@@ -46,6 +46,11 @@ struct BenchArgs {
     /// Paths: legacy-f32, legacy-i16, modern, modern-gathered (the fragment stage reads
     /// the planes from memory), compute, compute-all (every tet in compute, one
     /// invocation each), compute-group (the large tets in compute work groups).
+    /// Bound probes, never a default (rows marked "probe": true; shader variants in
+    /// glsl/): probe-hull-constant (the modern hull, a constant fragment),
+    /// probe-hull-table (the hull with its table fetch alone, no segment),
+    /// probe-legacy-3d (the legacy chain with its 3D fetch alone),
+    /// probe-compute-no-table (the compute pass without its table fetch).
     #[arg(
         long,
         value_delimiter = ',',

@@ -750,3 +750,80 @@ fn covered_pixels_are_counted_apart_from_the_devices_lanes() {
         }
     }
 }
+
+#[test]
+fn bound_probes_run_on_request_and_never_by_default() {
+    let names = [
+        "probe-hull-constant",
+        "probe-hull-table",
+        "probe-legacy-3d",
+        "probe-compute-no-table",
+    ];
+    let r = common::run(&[
+        "bench",
+        "--synthetic",
+        "cube:2",
+        "--paths",
+        &names.join(","),
+        "--models",
+        "emission,absorption",
+        "--sizes",
+        "32x32",
+        "--frames",
+        "1",
+        "--warmup",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    // 2 models × (4 probes + the ceiling), each measured.
+    assert_eq!(rows.len(), 10);
+    for row in rows {
+        assert!(row["error"].is_null(), "{row}");
+        assert!(row["tets_per_s"].as_f64().unwrap() > 0.0, "{row}");
+        let path = row["path"].as_str().unwrap();
+        assert_eq!(row["probe"], path.starts_with("probe-"), "{row}");
+    }
+    // Listed by --help, absent from the default set and the sweep's grid.
+    let help = common::run(&["bench", "--help"]);
+    for n in names {
+        assert!(help.stdout.contains(n), "{n} in bench --help");
+    }
+    let r = common::run(&[
+        "bench",
+        "--synthetic",
+        "cube:2",
+        "--sizes",
+        "16x16",
+        "--frames",
+        "1",
+        "--warmup",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    for row in report["rows"].as_array().unwrap() {
+        assert_eq!(row["probe"], false, "{row}");
+    }
+    assert!(sweep::grid().iter().all(|c| !c.flags().contains("probe")));
+    // A probe of a table the model does not have, and a name that is none.
+    let r = common::run(&[
+        "bench",
+        "--synthetic",
+        "cube:2",
+        "--paths",
+        "probe-hull-table",
+        "--models",
+        "thickness",
+    ]);
+    common::assert_refused(
+        &r,
+        "probe-hull-table leaves out the table fetch",
+        "thickness",
+    );
+    let r = common::run(&["bench", "--synthetic", "cube:2", "--paths", "probe-nothing"]);
+    common::assert_refused(&r, "--paths", "probe-nothing");
+}

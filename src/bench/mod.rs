@@ -49,8 +49,27 @@ pub enum BenchPath {
     #[serde(rename = "compute-all")]
     ComputeAll,
     /// The compute path with the tets over the limit in work groups (`--large-tets group`).
+    #[serde(rename = "compute-group")]
     ComputeGroup,
+    /// A bound probe: a path's shader with part of its work left out (`probe-…`).
+    #[serde(serialize_with = "probe_name")]
+    Probe(render::options::Probe),
 }
+
+fn probe_name<S: serde::Serializer>(
+    p: &render::options::Probe,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_str(p.name())
+}
+
+/// The bound probes, as `bench --paths` names them (never in a default set).
+pub const PROBES: [render::options::Probe; 4] = [
+    render::options::Probe::HullConstant,
+    render::options::Probe::HullTable,
+    render::options::Probe::Legacy3d,
+    render::options::Probe::ComputeNoTable,
+];
 
 impl BenchPath {
     pub fn parse(s: &str) -> Result<BenchPath> {
@@ -62,9 +81,13 @@ impl BenchPath {
             "compute" => Ok(BenchPath::Compute),
             "compute-all" => Ok(BenchPath::ComputeAll),
             "compute-group" => Ok(BenchPath::ComputeGroup),
-            other => Err(Error::usage(format!(
-                "bench path '{other}': expected legacy-f32, legacy-i16, modern, modern-gathered, compute, compute-all or compute-group"
-            ))),
+            other => match PROBES.iter().find(|p| p.name() == other) {
+                Some(&p) => Ok(BenchPath::Probe(p)),
+                None => Err(Error::usage(format!(
+                    "--paths: bench path '{other}': expected legacy-f32, legacy-i16, modern, modern-gathered, compute, compute-all, compute-group or a probe ({})",
+                    PROBES.map(|p| p.name()).join(", ")
+                ))),
+            },
         }
     }
     pub fn name(self) -> &'static str {
@@ -76,6 +99,7 @@ impl BenchPath {
             BenchPath::Compute => "compute",
             BenchPath::ComputeAll => "compute-all",
             BenchPath::ComputeGroup => "compute-group",
+            BenchPath::Probe(p) => p.name(),
         }
     }
     /// The scene on this path (typed: the path and its record format).
@@ -102,6 +126,19 @@ impl BenchPath {
             BenchPath::ComputeGroup => {
                 s.path = &render::compute::PATH;
                 s.knobs.large_tets = render::options::LargeTets::Group;
+            }
+            BenchPath::Probe(p) => {
+                use render::options::Probe;
+                match p {
+                    Probe::HullConstant | Probe::HullTable => s.path = &render::modern::PATH,
+                    // The chain of the default record format.
+                    Probe::Legacy3d => {
+                        s.path = &render::legacy::PATH;
+                        s.knobs.vertex_format = VertexFormat::I16;
+                    }
+                    Probe::ComputeNoTable => s.path = &render::compute::PATH,
+                }
+                s.knobs.probe = Some(p);
             }
         }
     }
@@ -151,6 +188,9 @@ pub const BREAKDOWN_METHOD: &str = "geometry_ms: each timed frame drawn again at
 pub struct BenchRow {
     pub scene: String,
     pub path: String,
+    /// A bound probe's row (`probe-…`): a shader with part of its work left out,
+    /// not an image.
+    pub probe: bool,
     pub device: String,
     pub driver: String,
     /// The machine that measured the row (GUIDE §7 `host`).
@@ -307,6 +347,7 @@ fn row(
     BenchRow {
         scene: scene.source.describe(),
         path: path.to_string(),
+        probe: scene.knobs.probe.is_some(),
         device: stats.device.name.clone(),
         driver: stats.device.driver.clone(),
         host: crate::host::Host::this().clone(),
@@ -564,6 +605,8 @@ fn ceiling_row(
     stats.buffer_bytes = stats.tets as u64 * 16 * 12;
     stats.preprocess.clear();
     let mut c = row(scene, "ceiling", memory, &stats, frames);
+    // Drawn by a probe's renderer too: its own shaders, no probe.
+    c.probe = false;
     c.model = "pass-through".into();
     c.preprocess_ms = 0.0;
     c.of_ceiling = Some(1.0);

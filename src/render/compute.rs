@@ -18,7 +18,7 @@
 
 use super::common::{check_model, Sphere};
 use super::modern::{ModernRenderer, Push};
-use super::options::{Accumulate, Integration, Knobs, LargeTets};
+use super::options::{Accumulate, Integration, Knobs, LargeTets, Probe};
 use super::{PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
@@ -295,6 +295,12 @@ impl<'g> ComputeRenderer<'g> {
         if scene.depth_cue > 0.0 {
             defines.push(("DEPTH_CUE".into(), "1".into()));
         }
+        defines.extend(Probe::define_for(
+            scene.knobs.probe,
+            "compute",
+            scene.model,
+            &scene.knobs,
+        )?);
         if !prep.camera.is_ortho() {
             defines.push(("PERSPECTIVE".into(), "1".into()));
         }

@@ -11,7 +11,7 @@ use super::common::{
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
-use super::options::{ComponentSelect, Knobs};
+use super::options::{ComponentSelect, Knobs, Probe};
 use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::{Camera, View};
@@ -256,6 +256,7 @@ impl<'g> LegacyRenderer<'g> {
         if opts.component_select == ComponentSelect::Slt {
             defines.push(("COMPONENT_SELECT_SLT".into(), "1".into()));
         }
+        defines.extend(Probe::define_for(opts.probe, "legacy", model, opts)?);
         if scene.depth_cue > 0.0 {
             // The fog block follows the textures and lights.
             let binding = 1 + table.texture.is_some() as usize + lights_at.is_some() as usize;

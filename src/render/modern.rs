@@ -9,7 +9,7 @@ use super::common::{
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
-use super::options::{Integration, Knobs, Segment};
+use super::options::{Integration, Knobs, Probe, Segment};
 use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::Camera;
@@ -429,6 +429,7 @@ impl<'g> ModernRenderer<'g> {
         if scene.depth_cue > 0.0 {
             defines.push(("DEPTH_CUE".into(), "1".into()));
         }
+        defines.extend(Probe::define_for(knobs.probe, "modern", model, knobs)?);
         let (table_tex, table_gpu_ms, table_cpu_ms) = match table {
             Some(t) => (t.texture, t.gpu_ms, t.cpu_ms),
             None => (None, 0.0, 0.0),

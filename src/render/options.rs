@@ -138,6 +138,96 @@ pub struct Knobs {
     pub segment: Segment,
     /// Compute path: tets whose footprint exceeds this many pixels are rasterized.
     pub compute_max_px: u32,
+    /// A bound probe (`bench --paths probe-…`): the path's shader with part of its
+    /// per-pixel work left out. Never set by a scene.
+    pub probe: Option<Probe>,
+}
+
+/// A bound probe: a shader variant in glsl/ (`PROBE_…`) that leaves out part of a
+/// path's per-fragment work, so that the docs' bounds are measured by a committed
+/// command. Each is a bench path (`bench --paths probe-…`), never a default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Probe {
+    /// The modern path's hull (its vertex stage whole) with a constant fragment:
+    /// what its geometry and rasterization cost (also the `ceiling-hull` row).
+    HullConstant,
+    /// The modern path's hull with its table fetch alone: s_f and s_b from the
+    /// interpolated scalar terms, no segment (Eq. 3) computed.
+    HullTable,
+    /// The legacy chain with its 3D minimum-texture fetch alone (the dot products
+    /// and the dependent table fetch left out).
+    Legacy3d,
+    /// The compute path's per-pixel work without the table fetch (a constant
+    /// segment colour).
+    ComputeNoTable,
+}
+
+impl Probe {
+    /// The shader define that selects the variant.
+    pub fn define(self) -> (String, String) {
+        let name = match self {
+            Probe::HullConstant => "PROBE_HULL_CONSTANT",
+            Probe::HullTable => "PROBE_HULL_TABLE",
+            Probe::Legacy3d => "PROBE_LEGACY_3D",
+            Probe::ComputeNoTable => "PROBE_COMPUTE_NO_TABLE",
+        };
+        (name.into(), "1".into())
+    }
+
+    /// The bench path's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Probe::HullConstant => "probe-hull-constant",
+            Probe::HullTable => "probe-hull-table",
+            Probe::Legacy3d => "probe-legacy-3d",
+            Probe::ComputeNoTable => "probe-compute-no-table",
+        }
+    }
+
+    /// The path whose shader the variant is of (the compute path's raster part, a
+    /// modern renderer, leaves the compute probe out).
+    pub fn path(self) -> &'static str {
+        match self {
+            Probe::HullConstant | Probe::HullTable => "modern",
+            Probe::Legacy3d => "legacy",
+            Probe::ComputeNoTable => "compute",
+        }
+    }
+
+    /// The variant's define where `path` is the probe's, after checking that it
+    /// exists for `model` with `knobs`: the table probes need a model with a table,
+    /// read with table integration (and, on the hull, the interpolated segment
+    /// terms). `None` on another path.
+    pub fn define_for(
+        probe: Option<Probe>,
+        path: &str,
+        model: crate::optics::Model,
+        knobs: &Knobs,
+    ) -> Result<Option<(String, String)>> {
+        match probe {
+            Some(p) if p.path() == path => p.check(model, knobs).map(|()| Some(p.define())),
+            _ => Ok(None),
+        }
+    }
+
+    fn check(self, model: crate::optics::Model, knobs: &Knobs) -> Result<()> {
+        use crate::optics::Model;
+        let table = matches!(self, Probe::HullTable | Probe::ComputeNoTable);
+        let has_table = !matches!(model, Model::Thickness | Model::Iso)
+            && knobs.integration != Some(Integration::Analytic)
+            && !(self == Probe::HullTable && knobs.segment == Segment::Gathered)
+            && !(self == Probe::ComputeNoTable && model == Model::Volume);
+        if table && !has_table {
+            return Err(Error::usage(format!(
+                "{} leaves out the table fetch of a model that has one (emission, absorption, mip{}), with table integration{}; not {} with these knobs",
+                self.name(),
+                if self == Probe::HullTable { ", volume" } else { "" },
+                if self == Probe::HullTable { " and interpolated segments" } else { "" },
+                model.name()
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// Defaults (docs/legacy.md explains them): a 64³ 16-bit minimum texture (the
@@ -367,6 +457,7 @@ impl Knobs {
                 1..=MAX_COMPUTE_MAX_PX,
                 " pixels",
             )?,
+            probe: None,
         })
     }
 
