@@ -8,7 +8,10 @@
 #   CELLPROJ_BIN   the binary to check (default: target/release/cellproj)
 #
 # Every path, every model it draws, and the knobs that change its arithmetic, on small
-# synthetic meshes at 96×96 (about a minute on 2 cores with lavapipe).
+# synthetic meshes at 96×96 (15–20 s on 2 cores with lavapipe). One line is not
+# repeatable: compute-float (--accumulate float) adds with float atomics in whatever
+# order the threads run, so its image differs from run to run of one binary (relative
+# RMSE ~1e-8, `cellproj compare`); every other line is byte-identical between runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${CELLPROJ_BIN:-${CARGO_TARGET_DIR:-target}/release/cellproj}
