@@ -674,9 +674,9 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
         let f = |k: &str| row[k].as_f64().unwrap_or_else(|| panic!("{k} in {row}"));
         let (draw, geometry, fragment) = (f("draw_ms_median"), f("geometry_ms"), f("fragment_ms"));
         assert!(geometry > 0.0 && geometry.is_finite(), "{row}");
-        // The parts are medians of their own: they sum to the draw within 5%.
+        // The parts add up to the draw (the rest is never negative).
         assert!(
-            (geometry + fragment - draw).abs() <= 0.05 * draw,
+            (geometry + fragment - draw).abs() <= 0.05 * draw && fragment >= 0.0,
             "{geometry} + {fragment} against {draw}: {row}"
         );
         let tets = f("tets");
@@ -691,6 +691,38 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
             // Every tet of cube:3 at 64×48 is small enough for compute: nothing rasterized.
             "compute" => assert_eq!((vertices, primitives), (0.0, 0.0), "{row}"),
             p => panic!("{p}"),
+        }
+    }
+    // Where the split lies: at 8×8 a draw is next to all geometry; at 256² the
+    // legacy path's 162 large tets spend most of their draw on their pixels.
+    for (size, geometry_most) in [("8x8", true), ("256x256", false)] {
+        let r = common::run(&[
+            "bench",
+            "--synthetic",
+            "cube:3",
+            "--paths",
+            "legacy-i16",
+            "--no-ceiling",
+            "--sizes",
+            size,
+            "--frames",
+            "5",
+            "--warmup",
+            "1",
+            "--breakdown",
+            "--json",
+        ]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        let row = &v["rows"][0];
+        let (g, f) = (
+            row["geometry_ms"].as_f64().unwrap(),
+            row["fragment_ms"].as_f64().unwrap(),
+        );
+        if geometry_most {
+            assert!(g >= 0.3 * (g + f), "{size}: {row}");
+        } else {
+            assert!(f > g, "{size}: {row}");
         }
     }
     // Without --breakdown: the device's counts, no split.

@@ -181,7 +181,7 @@ pub struct BenchSpec {
 }
 
 /// How `--breakdown` measures a frame's geometry (the report states it).
-pub const BREAKDOWN_METHOD: &str = "geometry_ms: each timed frame drawn again at the same camera with a one-pixel scissor (raster passes: every vertex shaded, every primitive clipped, set up and culled by its bounds) and footprints clipped to one pixel (compute passes: every tet projected, split and set up); fragment_ms: the median of each frame's draw less its geometry";
+pub const BREAKDOWN_METHOD: &str = "geometry_ms: each timed frame drawn again at the same camera with a one-pixel scissor (raster passes: every vertex shaded, every primitive clipped, set up and culled by its bounds) and footprints clipped to one pixel (compute passes: every tet projected, split and set up); fragment_ms: the draw's median less geometry_ms (at least 0)";
 
 /// One configuration's measurements.
 #[derive(Debug, Clone, Serialize)]
@@ -387,14 +387,9 @@ fn row(
         vertex_invocations: median_of(&frames.vertices),
         primitives: median_of(&frames.primitives),
         geometry_ms: median_of(&frames.geometry),
-        fragment_ms: (!frames.geometry.is_empty()).then(|| {
-            let rest: Vec<f64> = gpu
-                .iter()
-                .zip(&frames.geometry)
-                .map(|(d, g)| d - g)
-                .collect();
-            stats::median(&rest)
-        }),
+        // The parts add up to the draw's median (a geometry timed above it, in a
+        // noisy frame, leaves no rest).
+        fragment_ms: median_of(&frames.geometry).map(|g| (med - g).max(0.0)),
         sort_ms_median: sort,
         sort_share: sort.map(|x| x / frame_ms),
         sort_ahead_ms_median: ahead,
