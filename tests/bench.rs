@@ -581,31 +581,39 @@ fn a_long_bench_reports_its_rows_as_it_goes() {
     }
 }
 
+/// `bench --synthetic SCENE ARGS… --json` (validation on), which must succeed: its
+/// report, and what it printed on stderr (the Markdown table).
+fn bench_json(scene: &str, args: &[&str]) -> (serde_json::Value, String) {
+    let mut all = vec!["bench", "--synthetic", scene];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let r = common::run(&all);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    (serde_json::from_str(&r.stdout).unwrap(), r.stderr)
+}
+
 #[test]
 fn repeated_runs_give_each_ratio_an_interval_about_its_median() {
-    let r = common::run(&[
-        "bench",
-        "--synthetic",
+    let (report, md) = bench_json(
         "cube:2",
-        "--paths",
-        "legacy-i16,modern",
-        "--models",
-        "emission,volume",
-        "--sizes",
-        "24x24",
-        "--frames",
-        "2",
-        "--warmup",
-        "0",
-        "--repeat",
-        "3",
-        "--json",
-    ]);
-    assert_eq!(r.code, 0, "{}", r.stderr);
-    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        &[
+            "--paths",
+            "legacy-i16,modern",
+            "--models",
+            "emission,volume",
+            "--sizes",
+            "24x24",
+            "--frames",
+            "2",
+            "--warmup",
+            "0",
+            "--repeat",
+            "3",
+        ],
+    );
     let rows = report["rows"].as_array().unwrap();
     // 2 models × (2 paths + ceiling): one row each, however many repetitions.
-    assert_eq!(rows.len(), 6, "{}", r.stderr);
+    assert_eq!(rows.len(), 6, "{md}");
     let num = |row: &serde_json::Value, k: &str| row[k].as_f64();
     for row in rows {
         assert_eq!(row["repeats"], 3, "{row}");
@@ -629,7 +637,7 @@ fn repeated_runs_give_each_ratio_an_interval_about_its_median() {
             assert!(row["of_emission"].is_null(), "{row}");
         }
     }
-    assert!(r.stderr.contains("of emission"), "{}", r.stderr);
+    assert!(md.contains("of emission"), "{md}");
     for value in ["0", "-1", "x", "1001"] {
         let r = common::run(&["bench", "--synthetic", "cube:2", "--repeat", value]);
         common::assert_refused(&r, "--repeat", value);
@@ -640,9 +648,6 @@ fn repeated_runs_give_each_ratio_an_interval_about_its_median() {
 fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
     let bench = |extra: &[&str]| {
         let mut args = vec![
-            "bench",
-            "--synthetic",
-            "cube:3",
             "--paths",
             "legacy-i16,modern,compute",
             "--sizes",
@@ -651,13 +656,9 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
             "3",
             "--warmup",
             "1",
-            "--json",
         ];
         args.extend_from_slice(extra);
-        let r = common::run(&args);
-        assert_eq!(r.code, 0, "{}", r.stderr);
-        let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
-        (v, r.stderr)
+        bench_json("cube:3", &args)
     };
     let (report, md) = bench(&["--breakdown"]);
     assert!(
@@ -696,24 +697,21 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
     // Where the split lies: at 8×8 a draw is next to all geometry; at 256² the
     // legacy path's 162 large tets spend most of their draw on their pixels.
     for (size, geometry_most) in [("8x8", true), ("256x256", false)] {
-        let r = common::run(&[
-            "bench",
-            "--synthetic",
+        let (v, _) = bench_json(
             "cube:3",
-            "--paths",
-            "legacy-i16",
-            "--no-ceiling",
-            "--sizes",
-            size,
-            "--frames",
-            "5",
-            "--warmup",
-            "1",
-            "--breakdown",
-            "--json",
-        ]);
-        assert_eq!(r.code, 0, "{}", r.stderr);
-        let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+            &[
+                "--paths",
+                "legacy-i16",
+                "--no-ceiling",
+                "--sizes",
+                size,
+                "--frames",
+                "5",
+                "--warmup",
+                "1",
+                "--breakdown",
+            ],
+        );
         let row = &v["rows"][0];
         let (g, f) = (
             row["geometry_ms"].as_f64().unwrap(),
@@ -741,22 +739,19 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
 
 #[test]
 fn covered_pixels_are_counted_apart_from_the_devices_lanes() {
-    let r = common::run(&[
-        "bench",
-        "--synthetic",
+    let (report, _) = bench_json(
         "cube:4",
-        "--paths",
-        "legacy-i16,modern,compute",
-        "--sizes",
-        "96x80",
-        "--frames",
-        "2",
-        "--warmup",
-        "0",
-        "--json",
-    ]);
-    assert_eq!(r.code, 0, "{}", r.stderr);
-    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        &[
+            "--paths",
+            "legacy-i16,modern,compute",
+            "--sizes",
+            "96x80",
+            "--frames",
+            "2",
+            "--warmup",
+            "0",
+        ],
+    );
     let rows = report["rows"].as_array().unwrap();
     let covered = rows[0]["covered_px_per_tet"]
         .as_f64()
@@ -791,24 +786,21 @@ fn bound_probes_run_on_request_and_never_by_default() {
         "probe-legacy-3d",
         "probe-compute-no-table",
     ];
-    let r = common::run(&[
-        "bench",
-        "--synthetic",
+    let (report, _) = bench_json(
         "cube:2",
-        "--paths",
-        &names.join(","),
-        "--models",
-        "emission,absorption",
-        "--sizes",
-        "32x32",
-        "--frames",
-        "1",
-        "--warmup",
-        "0",
-        "--json",
-    ]);
-    assert_eq!(r.code, 0, "{}", r.stderr);
-    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        &[
+            "--paths",
+            &names.join(","),
+            "--models",
+            "emission,absorption",
+            "--sizes",
+            "32x32",
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+        ],
+    );
     let rows = report["rows"].as_array().unwrap();
     // 2 models × (4 probes + the ceiling), each measured.
     assert_eq!(rows.len(), 10);
@@ -823,20 +815,10 @@ fn bound_probes_run_on_request_and_never_by_default() {
     for n in names {
         assert!(help.stdout.contains(n), "{n} in bench --help");
     }
-    let r = common::run(&[
-        "bench",
-        "--synthetic",
+    let (report, _) = bench_json(
         "cube:2",
-        "--sizes",
-        "16x16",
-        "--frames",
-        "1",
-        "--warmup",
-        "0",
-        "--json",
-    ]);
-    assert_eq!(r.code, 0, "{}", r.stderr);
-    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        &["--sizes", "16x16", "--frames", "1", "--warmup", "0"],
+    );
     for row in report["rows"].as_array().unwrap() {
         assert_eq!(row["probe"], false, "{row}");
     }
