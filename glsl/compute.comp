@@ -58,7 +58,7 @@ layout(std430, set = 0, binding = LIST_BINDING) buffer List {
     uint raster_cells;
     uint pixels;       // footprint pixels visited in compute (the pass's work)
     uint large_pixels; // footprint pixels the large-tet pass visited (LARGE_TETS)
-    uint pad1;
+    uint wrapped;      // fixed-point additions that overflowed their 32-bit word this frame
     uvec4 draw_args;   // VkDrawIndirectCommand: vertexCount, instanceCount, firstVertex, firstInstance
     uvec4 group_args;  // VkDispatchIndirectCommand (x, y, z) of the large-tet pass: a work group per listed tet, at most 65535
     uint ids[];
@@ -82,7 +82,11 @@ void add(uint i, float v) {
 #if FLOAT_ATOMICS
     atomicAdd(accf[i], v);
 #else
-    atomicAdd(acc[i], uint(max(v, 0.0) * pc.compute.z + 0.5));
+    // The scale keeps a valid mesh's sums below 2³¹ (render/compute.rs: the rays
+    // through disjoint cells are no longer than the mesh's bounding sphere); an
+    // addition past 2³² — overlapping cells, say — is counted, never silent.
+    uint u = uint(max(v, 0.0) * pc.compute.z + 0.5);
+    if (atomicAdd(acc[i], u) > ~u) atomicAdd(wrapped, 1u);
 #endif
 }
 
@@ -91,7 +95,9 @@ void add(uint i, float v) {
 void add_pair(uint i, float a, float b) {
 #if PACKED_ATOMICS
     uvec2 w = uvec2(max(vec2(a, b), 0.0) * pc.compute.z + 0.5);
-    atomicAdd(accp[i >> 1], uint64_t(w.x) | (uint64_t(w.y) << 32));
+    uint64_t old = atomicAdd(accp[i >> 1], uint64_t(w.x) | (uint64_t(w.y) << 32));
+    // A low word past 2³² would carry into the high one: counted, as in add().
+    if (uint(old) > ~w.x || uint(old >> 32) > ~w.y) atomicAdd(wrapped, 1u);
 #else
     add(i, a);
     add(i + 1u, b);
@@ -350,6 +356,7 @@ void main() {
         raster_cells = 0u;
         pixels = 0u;
         large_pixels = 0u;
+        wrapped = 0u;
         draw_args = uvec4(0u, 1u, 0u, 0u);
         group_args = uvec4(0u, 1u, 1u, 0u);
     }

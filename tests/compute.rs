@@ -287,3 +287,54 @@ fn planes_in_several_chunks_draw_the_same_image() {
     );
     assert_refused(&r, "maxStorageBufferRange", "iso in chunks");
 }
+
+#[test]
+fn fixed_point_sums_that_overflow_are_reported() {
+    // The fixed-point scale assumes that no ray meets more cells than fit in the
+    // mesh's bounding sphere (cells do not overlap). Ten copies of one tet, each with
+    // points of its own (so no face is shared and the reader takes them), break
+    // that: along the view their chords add up to ten times the tet's, past 2³² in
+    // the pixels near its long edge, and the frame must say so. One copy is silent.
+    let d = tmp();
+    let corners = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    for (copies, wraps) in [(1, false), (10, true)] {
+        let pts: Vec<[f64; 3]> = (0..copies).flat_map(|_| corners).collect();
+        let tets: Vec<[u32; 4]> = (0..copies as u32)
+            .map(|c| [4 * c, 4 * c + 1, 4 * c + 2, 4 * c + 3])
+            .collect();
+        let scalars: Vec<f64> = (0..pts.len()).map(|i| (i % 4) as f64).collect();
+        let p = write(
+            d.path(),
+            &format!("stack{copies}.vtk"),
+            ascii_vtk_tets(&pts, &tets, &scalars),
+        );
+        let r = run(&[
+            "render",
+            "--mesh",
+            p.to_str().unwrap(),
+            "--path",
+            "compute",
+            "--model",
+            "thickness",
+            "--view",
+            "0,0",
+            "--size",
+            "32x32",
+            // Every tet in compute (each covers about half the image).
+            "--compute-max-px",
+            "100000",
+        ]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let all = format!("{}{}", r.stdout, r.stderr);
+        assert_eq!(
+            all.contains("fixed-point additions overflowed"),
+            wraps,
+            "{copies} copies: {all}"
+        );
+    }
+}

@@ -159,6 +159,9 @@ struct Split {
     visited: u32,
     /// Footprint pixels the large-tet pass visited.
     large_pixels: u32,
+    /// Fixed-point additions that overflowed their word (0 for a valid mesh:
+    /// `pixel_bound`).
+    wrapped: u32,
 }
 
 /// The largest value a pixel can gather for the model: the bound of its sums,
@@ -501,10 +504,10 @@ impl RenderPath for ComputeRenderer<'_> {
             self.gpu.record_geometry(raster_geometry);
             (compute_ms, 0.0, resolve_ms, raster_ms)
         };
-        let header = self.gpu.read_buffer(&self.target, self.list.0, 12)?;
+        let header = self.gpu.read_buffer(&self.target, self.list.0, 16)?;
         let word =
             |i: usize| u32::from_le_bytes([header[i], header[i + 1], header[i + 2], header[i + 3]]);
-        let (listed, visited, large_pixels) = (word(0), word(4), word(8));
+        let (listed, visited, large_pixels, wrapped) = (word(0), word(4), word(8), word(12));
         self.gpu.record_fragments(
             self.raster_fragments
                 .map(|f| f + visited as u64 + large_pixels as u64),
@@ -517,6 +520,7 @@ impl RenderPath for ComputeRenderer<'_> {
             listed,
             visited,
             large_pixels,
+            wrapped,
         });
         Ok(compute_ms + large_ms + raster_ms + resolve_ms)
     }
@@ -631,6 +635,12 @@ impl RenderPath for ComputeRenderer<'_> {
                 l.visited,
                 l.resolve_ms
             ));
+            if l.wrapped > 0 {
+                s.notes.push(format!(
+                    "compute: {} fixed-point additions overflowed their 32-bit sums in the last frame, so pixels there are wrong: the scale assumes no ray meets more than the mesh's bounding sphere of cells (overlapping cells break that); --accumulate float does not wrap",
+                    l.wrapped
+                ));
+            }
         }
         s
     }
