@@ -198,9 +198,9 @@ fn tiny_bench_run_reports_every_configuration() {
     };
     let mut calls = 0;
     let r = cellproj::bench::run(&spec, |_, _, _| calls += 1).unwrap();
-    // 2 models × 2 memories × (3 paths + ceiling)
-    assert_eq!(r.rows.len(), 16);
-    assert_eq!(calls, 16);
+    // 2 models × 2 memories × (3 paths + ceiling + ceiling-hull, for modern's hulls)
+    assert_eq!(r.rows.len(), 20);
+    assert_eq!(calls, 20);
     for row in &r.rows {
         assert_eq!(row.frames, 2);
         assert!(
@@ -235,6 +235,20 @@ fn tiny_bench_run_reports_every_configuration() {
     let ceiling: Vec<_> = r.rows.iter().filter(|x| x.path == "ceiling").collect();
     assert_eq!(ceiling.len(), 4);
     assert!(ceiling.iter().all(|c| c.of_ceiling == Some(1.0)));
+    // The second ceiling: the hull with a constant fragment, its own ceiling's 1,
+    // and the modern rows' own ratio to it; the legacy rows have none.
+    let hull: Vec<_> = r.rows.iter().filter(|x| x.path == "ceiling-hull").collect();
+    assert_eq!(hull.len(), 4);
+    assert!(hull
+        .iter()
+        .all(|c| c.of_ceiling_hull == Some(1.0) && !c.probe && c.model == "pass-through (hull)"));
+    for row in &r.rows {
+        assert_eq!(
+            row.of_ceiling_hull.is_some(),
+            row.path == "modern" || row.path == "ceiling-hull",
+            "{row:?}"
+        );
+    }
     for cells in cellproj::bench::rows_as_cells(&r) {
         assert_eq!(
             cells.len(),
@@ -245,7 +259,7 @@ fn tiny_bench_run_reports_every_configuration() {
     let md = r.markdown();
     assert!(md.contains("tets/sec") && md.contains("legacy-i16") && md.contains("LP_NUM_THREADS"));
     assert!(md.contains(&format!("host: {}", r.host.line())), "{md}");
-    assert_eq!(r.csv().lines().count(), 17);
+    assert_eq!(r.csv().lines().count(), 21);
 }
 
 #[test]
@@ -274,8 +288,8 @@ fn a_bench_of_several_configurations_opens_the_device_once() {
     let rows = report["rows"].as_array().unwrap();
     assert_eq!(
         rows.len(),
-        2 * 2 * 4,
-        "2 models × 2 sizes × (3 paths + ceiling)"
+        2 * 2 * 5,
+        "2 models × 2 sizes × (3 paths + ceiling + ceiling-hull)"
     );
     // Every row names the machine that measured it, beside the device.
     common::assert_host_sane(&report);
@@ -464,7 +478,8 @@ fn an_interleaved_bench_measures_the_same_configurations_at_the_same_cameras() {
         let key = |r: &cellproj::bench::BenchRow| (r.path.clone(), r.model.clone(), r.frames);
         let keys: Vec<_> = inter.rows.iter().map(key).collect();
         assert_eq!(blocked.rows.iter().map(key).collect::<Vec<_>>(), keys);
-        assert_eq!(keys.len(), models.len() * (paths.len() + 1), "{keys:?}");
+        // Each path, the ceiling, and ceiling-hull (modern draws hulls).
+        assert_eq!(keys.len(), models.len() * (paths.len() + 2), "{keys:?}");
         for (a, b) in blocked.rows.iter().zip(&inter.rows) {
             assert_eq!(
                 a.fragments_per_tet, b.fragments_per_tet,
@@ -510,14 +525,22 @@ fn a_bench_without_a_legacy_path_still_measures_the_ceiling() {
         let without =
             cellproj::bench::run(&spec(vec![Modern, Compute], true), |_, _, _| {}).unwrap();
         let paths: Vec<&str> = without.rows.iter().map(|r| r.path.as_str()).collect();
-        assert_eq!(paths, ["modern", "compute", "ceiling"], "{interleave}");
+        assert_eq!(
+            paths,
+            ["modern", "compute", "ceiling-hull", "ceiling"],
+            "{interleave}"
+        );
         assert!(without.rows.iter().all(|r| r.of_ceiling.is_some()));
-        assert!(added(&without.rows[2]) && without.rows[2].of_ceiling == Some(1.0));
-        assert!(!added(&without.rows[0]) && !added(&without.rows[1]));
-        ceilings.push(without.rows[2].fragments_per_tet);
+        assert!(added(&without.rows[3]) && without.rows[3].of_ceiling == Some(1.0));
+        assert!((0..3).all(|i| !added(&without.rows[i])));
+        ceilings.push(without.rows[3].fragments_per_tet);
         let with =
             cellproj::bench::run(&spec(vec![Modern, LegacyI16], true), |_, _, _| {}).unwrap();
-        assert_eq!(with.rows.len(), 3);
+        assert_eq!(
+            with.rows.len(),
+            4,
+            "modern, legacy-i16, the ceiling, ceiling-hull"
+        );
         assert!(with
             .rows
             .iter()
@@ -573,9 +596,9 @@ fn a_long_bench_reports_its_rows_as_it_goes() {
             },
         )
         .unwrap();
-        // 2 scenes × 2 sizes, 3 rows each (two paths and the ceiling).
-        assert_eq!(seen, vec![3, 6, 9, 12], "interleave {interleave}");
-        assert_eq!(r.rows.len(), 12);
+        // 2 scenes × 2 sizes, 4 rows each (two paths and both ceilings).
+        assert_eq!(seen, vec![4, 8, 12, 16], "interleave {interleave}");
+        assert_eq!(r.rows.len(), 16);
         let final_keys: Vec<_> = r.rows.iter().map(|x| (x.path.clone(), x.size)).collect();
         assert_eq!(final_keys, last);
     }
@@ -612,8 +635,8 @@ fn repeated_runs_give_each_ratio_an_interval_about_its_median() {
         ],
     );
     let rows = report["rows"].as_array().unwrap();
-    // 2 models × (2 paths + ceiling): one row each, however many repetitions.
-    assert_eq!(rows.len(), 6, "{md}");
+    // 2 models × (2 paths + both ceilings): one row each, however many repetitions.
+    assert_eq!(rows.len(), 8, "{md}");
     let num = |row: &serde_json::Value, k: &str| row[k].as_f64();
     for row in rows {
         assert_eq!(row["repeats"], 3, "{row}");
@@ -670,7 +693,7 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
     );
     assert!(md.contains("breakdown: geometry_ms"), "{md}");
     let rows = report["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 4, "3 paths and the ceiling");
+    assert_eq!(rows.len(), 5, "3 paths, the ceiling and ceiling-hull");
     for row in rows {
         let f = |k: &str| row[k].as_f64().unwrap_or_else(|| panic!("{k} in {row}"));
         let (draw, geometry, fragment) = (f("draw_ms_median"), f("geometry_ms"), f("fragment_ms"));
@@ -688,7 +711,7 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
             "legacy-i16" | "ceiling" => {
                 assert_eq!((vertices, primitives), (12.0 * tets, 4.0 * tets), "{row}")
             }
-            "modern" => assert_eq!(primitives, 2.0 * tets, "{row}"),
+            "modern" | "ceiling-hull" => assert_eq!(primitives, 2.0 * tets, "{row}"),
             // Every tet of cube:3 at 64×48 is small enough for compute: nothing rasterized.
             "compute" => assert_eq!((vertices, primitives), (0.0, 0.0), "{row}"),
             p => panic!("{p}"),
@@ -802,13 +825,16 @@ fn bound_probes_run_on_request_and_never_by_default() {
         ],
     );
     let rows = report["rows"].as_array().unwrap();
-    // 2 models × (4 probes + the ceiling), each measured.
-    assert_eq!(rows.len(), 10);
+    // 2 models × (4 probes + the ceiling + ceiling-hull), each measured.
+    assert_eq!(rows.len(), 12);
     for row in rows {
         assert!(row["error"].is_null(), "{row}");
         assert!(row["tets_per_s"].as_f64().unwrap() > 0.0, "{row}");
         let path = row["path"].as_str().unwrap();
         assert_eq!(row["probe"], path.starts_with("probe-"), "{row}");
+        if path.starts_with("probe-hull") || path == "probe-compute-no-table" {
+            assert!(row["of_ceiling_hull"].as_f64().is_some(), "{row}");
+        }
     }
     // Listed by --help, absent from the default set and the sweep's grid.
     let help = common::run(&["bench", "--help"]);

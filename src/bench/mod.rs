@@ -54,6 +54,11 @@ pub enum BenchPath {
     /// A bound probe: a path's shader with part of its work left out (`probe-…`).
     #[serde(serialize_with = "probe_name")]
     Probe(render::options::Probe),
+    /// The second ceiling (`ceiling-hull`): the modern/compute footprint geometry
+    /// (the hull) with a constant fragment, added beside `ceiling` wherever a path
+    /// draws hulls.
+    #[serde(rename = "ceiling-hull")]
+    CeilingHull,
 }
 
 fn probe_name<S: serde::Serializer>(
@@ -61,6 +66,41 @@ fn probe_name<S: serde::Serializer>(
     s: S,
 ) -> std::result::Result<S::Ok, S::Error> {
     s.serialize_str(p.name())
+}
+
+/// The second ceiling's path name.
+pub const CEILING_HULL: &str = "ceiling-hull";
+
+impl BenchPath {
+    /// Whether the path draws the modern path's footprint hulls (its own or the
+    /// compute path's raster part), so that `ceiling-hull` is its own ceiling.
+    pub fn draws_hulls(self) -> bool {
+        use render::options::Probe;
+        matches!(
+            self,
+            BenchPath::Modern
+                | BenchPath::ModernGathered
+                | BenchPath::Compute
+                | BenchPath::ComputeAll
+                | BenchPath::ComputeGroup
+                | BenchPath::Probe(Probe::HullConstant | Probe::HullTable | Probe::ComputeNoTable)
+        )
+    }
+}
+
+impl BenchSpec {
+    /// The spec as run: with the ceiling asked and a path that draws hulls,
+    /// `ceiling-hull` follows the paths.
+    fn with_hull_ceiling(&self) -> BenchSpec {
+        let mut s = self.clone();
+        if s.ceiling
+            && s.paths.iter().any(|p| p.draws_hulls())
+            && !s.paths.contains(&BenchPath::CeilingHull)
+        {
+            s.paths.push(BenchPath::CeilingHull);
+        }
+        s
+    }
 }
 
 /// The bound probes, as `bench --paths` names them (never in a default set).
@@ -81,6 +121,7 @@ impl BenchPath {
             "compute" => Ok(BenchPath::Compute),
             "compute-all" => Ok(BenchPath::ComputeAll),
             "compute-group" => Ok(BenchPath::ComputeGroup),
+            CEILING_HULL => Ok(BenchPath::CeilingHull),
             other => match PROBES.iter().find(|p| p.name() == other) {
                 Some(&p) => Ok(BenchPath::Probe(p)),
                 None => Err(Error::usage(format!(
@@ -100,6 +141,7 @@ impl BenchPath {
             BenchPath::ComputeAll => "compute-all",
             BenchPath::ComputeGroup => "compute-group",
             BenchPath::Probe(p) => p.name(),
+            BenchPath::CeilingHull => CEILING_HULL,
         }
     }
     /// The scene on this path (typed: the path and its record format).
@@ -126,6 +168,11 @@ impl BenchPath {
             BenchPath::ComputeGroup => {
                 s.path = &render::compute::PATH;
                 s.knobs.large_tets = render::options::LargeTets::Group;
+            }
+            BenchPath::CeilingHull => {
+                BenchPath::Probe(render::options::Probe::HullConstant).apply(s);
+                // A ceiling draws in any order: no sort in its frame.
+                s.knobs.sort = Some(render::options::Sort::None);
             }
             BenchPath::Probe(p) => {
                 use render::options::Probe;
@@ -218,6 +265,9 @@ pub struct BenchRow {
     /// tets/s as a fraction of the ceiling's, measured in the same run (with
     /// `--repeat`, the median of the repetitions' ratios).
     pub of_ceiling: Option<f64>,
+    /// tets/s as a fraction of `ceiling-hull`'s (the hull with a constant fragment),
+    /// for the paths that draw hulls: each compared with its own triangles.
+    pub of_ceiling_hull: Option<f64>,
     /// Repetitions measured (`--repeat`; 1 without it).
     pub repeats: usize,
     /// With `--repeat`: an interval of `of_ceiling`'s median over the repetitions
@@ -344,14 +394,20 @@ fn row(
     let frags = (!fragments.is_empty()).then(|| stats::median(fragments));
     let wmed = stats::median(wall);
     let preprocess_ms = stats.preprocess_ms();
+    let model = if path == CEILING_HULL {
+        "pass-through (hull)".to_string()
+    } else {
+        scene.model.name().to_string()
+    };
     BenchRow {
         scene: scene.source.describe(),
         path: path.to_string(),
-        probe: scene.knobs.probe.is_some(),
+        // The hull ceiling is drawn by a probe's shader, but it is a ceiling.
+        probe: scene.knobs.probe.is_some() && path != CEILING_HULL,
         device: stats.device.name.clone(),
         driver: stats.device.driver.clone(),
         host: crate::host::Host::this().clone(),
-        model: scene.model.name().to_string(),
+        model,
         size: [scene.width, scene.height],
         vertex_memory: memory.name().into(),
         tets: stats.tets,
@@ -371,6 +427,7 @@ fn row(
         preprocess_tets_per_s: stats.tets as f64 / (preprocess_ms / 1e3),
         peak_rss_mb: stats::peak_rss_mb().unwrap_or(f64::NAN),
         of_ceiling: None,
+        of_ceiling_hull: None,
         repeats: 1,
         of_ceiling_lo: None,
         of_ceiling_hi: None,
@@ -563,6 +620,20 @@ pub const NO_CEILING: &str = "no ceiling: the legacy path that draws it could no
 /// Each row's tets/s as a fraction of the group's ceiling row, where it has one;
 /// where `asked` and it has none, each measured row says why.
 fn relative_to_ceiling(rows: &mut [BenchRow], asked: bool) {
+    // The hull paths against their own triangles too.
+    if let Some(rate) = rows
+        .iter()
+        .find(|r| r.path == CEILING_HULL)
+        .map(|r| r.tets_per_s)
+    {
+        for r in rows.iter_mut() {
+            let hull =
+                BenchPath::parse(&r.path).is_ok_and(|p| p.draws_hulls()) || r.path == CEILING_HULL;
+            if hull {
+                r.of_ceiling_hull = Some(r.tets_per_s / rate);
+            }
+        }
+    }
     match rows
         .iter()
         .find(|r| r.path == "ceiling")
@@ -973,6 +1044,7 @@ pub fn run_reporting(
     }
     // Repetitions are interleaved: each ratio is taken within one.
     let interleave = spec.interleave || spec.repeat > 1;
+    let spec = &spec.with_hull_ceiling();
     let session = Session::new(spec.device.clone());
     let total = spec.scenes.len()
         * spec.models.len()
@@ -1214,7 +1286,14 @@ pub fn rows_as_cells(r: &BenchReport) -> Vec<Vec<String>> {
                         },
                         _ => "–".into(),
                     },
-                    ratio(x.of_ceiling, x.of_ceiling_lo, x.of_ceiling_hi, "%"),
+                    match x.of_ceiling_hull.filter(|_| x.path != CEILING_HULL) {
+                        Some(h) => format!(
+                            "{}; {:.0}% of ceiling-hull",
+                            ratio(x.of_ceiling, x.of_ceiling_lo, x.of_ceiling_hi, "%"),
+                            100.0 * h
+                        ),
+                        None => ratio(x.of_ceiling, x.of_ceiling_lo, x.of_ceiling_hi, "%"),
+                    },
                     match (x.of_emission, x.of_peer) {
                         (Some(e), _) => format!(
                             "{} of emission",

@@ -110,6 +110,7 @@ fn merged(row: &BenchRow, series: &[&BenchRow]) -> BenchRow {
     m.sort_ms_median = opt_med(|r| r.sort_ms_median);
     m.sort_share = opt_med(|r| r.sort_share);
     m.sort_ahead_ms_median = opt_med(|r| r.sort_ahead_ms_median);
+    m.of_ceiling_hull = opt_med(|r| r.of_ceiling_hull);
     let mut coverage = None;
     let mut interval = |f: fn(&BenchRow) -> Option<f64>| {
         let v: Vec<f64> = series.iter().filter_map(|r| f(r)).collect();
