@@ -698,9 +698,10 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
         let f = |k: &str| row[k].as_f64().unwrap_or_else(|| panic!("{k} in {row}"));
         let (draw, geometry, fragment) = (f("draw_ms_median"), f("geometry_ms"), f("fragment_ms"));
         assert!(geometry > 0.0 && geometry.is_finite(), "{row}");
-        // The parts add up to the draw (the rest is never negative).
+        // The parts add up to the draw, the rest never negative: a geometry timed
+        // above a sub-millisecond draw (noise) leaves no rest.
         assert!(
-            (geometry + fragment - draw).abs() <= 0.05 * draw && fragment >= 0.0,
+            fragment >= 0.0 && (geometry + fragment - draw.max(geometry)).abs() <= 1e-9 * draw,
             "{geometry} + {fragment} against {draw}: {row}"
         );
         let tets = f("tets");

@@ -80,6 +80,35 @@ impl Gpu {
     /// [`Gpu::dispatch`], the GPU time of each dispatch (ms); of all of them
     /// in one, where there are more than the timestamp queries hold.
     pub fn dispatch_each(&self, dispatches: &[Dispatch]) -> Result<Vec<f64>> {
+        self.dispatch_each_then_copy(dispatches, None)
+    }
+
+    /// [`Gpu::dispatch_each`], then, in the same submission, a copy of what the
+    /// dispatches wrote: `len` bytes at `offset` of `src` to the start of `dst`, a
+    /// host-visible read-back buffer the caller keeps (so a frame's counters come
+    /// back without a submission or an allocation of their own).
+    pub fn dispatch_each_then_read(
+        &self,
+        dispatches: &[Dispatch],
+        src: &Buffer,
+        offset: u64,
+        len: u64,
+        dst: &Buffer,
+    ) -> Result<Vec<f64>> {
+        if offset + len > src.size || len > dst.size || dst.mapped_ref().is_none() {
+            return Err(Error::Device(format!(
+                "a read-back of {len} bytes at {offset} from a buffer of {} into one of {}",
+                src.size, dst.size
+            )));
+        }
+        self.dispatch_each_then_copy(dispatches, Some((src.raw, offset, len, dst.raw)))
+    }
+
+    fn dispatch_each_then_copy(
+        &self,
+        dispatches: &[Dispatch],
+        copy: Option<(vk::Buffer, u64, u64, vk::Buffer)>,
+    ) -> Result<Vec<f64>> {
         let each = dispatches.len() < super::context::MAX_TIMESTAMPS as usize;
         let max = self.caps.limits.max_compute_work_group_count;
         for ds in dispatches {
@@ -144,6 +173,16 @@ impl Gpu {
                     if each || i + 1 == dispatches.len() {
                         timer.mark(cmd);
                     }
+                }
+                if let Some((src, offset, len, dst)) = copy {
+                    let region = [vk::BufferCopy {
+                        src_offset: offset,
+                        dst_offset: 0,
+                        size: len,
+                    }];
+                    // The barrier above made the dispatches' writes visible to transfers.
+                    d.cmd_copy_buffer(cmd, src, dst, &region);
+                    super::buffer::host_read_barrier(&d, cmd);
                 }
             }
         })?;

@@ -58,6 +58,9 @@ const GROUP: u32 = 64;
 /// The list region's header: counts, the indirect draw and the large-tet
 /// pass's indirect dispatch (bytes).
 const LIST_HEADER: u64 = 48;
+/// The counters at the head of the list region that a frame reads back: listed
+/// tets, footprint pixels (per-tet and large-tet passes), overflowed additions.
+const HEADER_READ: u64 = 16;
 /// Where in the header the raster pass's `VkDrawIndirectCommand` is.
 const DRAW_ARGS: u64 = 16;
 /// Where in the header the large-tet pass's `VkDispatchIndirectCommand` is.
@@ -113,6 +116,8 @@ pub struct ComputeRenderer<'g> {
     modern: ModernRenderer<'g>,
     /// The frame's target: accumulation words, the raster list, the resolved values.
     target: gpu::Buffer,
+    /// The list header's counters, copied back in the frame's last submission.
+    header: gpu::Buffer,
     list: (u64, u64),
     out: (u64, u64),
     clear: gpu::Pipeline,
@@ -376,6 +381,13 @@ impl<'g> ComputeRenderer<'g> {
             cells,
             fixed_scale,
             out_scale,
+            header: gpu.create_buffer(
+                HEADER_READ,
+                gpu::BufferUsage::Readback,
+                gpu::MemoryLocation::GpuToCpu,
+                None,
+                "compute counters read-back",
+            )?,
             knobs: scene.knobs.clone(),
             split_off,
             packed,
@@ -471,7 +483,13 @@ impl RenderPath for ComputeRenderer<'_> {
                 push: p,
             });
             dispatches.push(resolve);
-            let times = self.gpu.dispatch_each(&dispatches)?;
+            let times = self.gpu.dispatch_each_then_read(
+                &dispatches,
+                &self.target,
+                self.list.0,
+                HEADER_READ,
+                &self.header,
+            )?;
             self.raster_fragments = Some(0);
             self.gpu
                 .record_geometry(Some(crate::gpu::Geometry::default()));
@@ -499,12 +517,26 @@ impl RenderPath for ComputeRenderer<'_> {
                 self.raster_fragments = Some(0);
                 0.0
             };
-            let resolve_ms = self.gpu.dispatch(&[resolve])?;
+            let resolve_ms = self
+                .gpu
+                .dispatch_each_then_read(
+                    &[resolve],
+                    &self.target,
+                    self.list.0,
+                    HEADER_READ,
+                    &self.header,
+                )?
+                .iter()
+                .sum();
             // The vertices and primitives of the frame are its raster part's.
             self.gpu.record_geometry(raster_geometry);
             (compute_ms, 0.0, resolve_ms, raster_ms)
         };
-        let header = self.gpu.read_buffer(&self.target, self.list.0, 16)?;
+        // The counters came back with the resolve: no submission of their own.
+        let header = self
+            .header
+            .mapped_ref()
+            .ok_or_else(|| Error::Device("the counters' read-back is not host-mapped".into()))?;
         let word =
             |i: usize| u32::from_le_bytes([header[i], header[i + 1], header[i + 2], header[i + 3]]);
         let (listed, visited, large_pixels, wrapped) = (word(0), word(4), word(8), word(12));
