@@ -217,6 +217,12 @@ fn max_tf_grid(tf: &TransferFunction, s_at: impl Fn(u32) -> f64, n: u32) -> Vec<
     grid
 }
 
+/// Whether a `volume` table of `n` texels per scalar axis samples `tf` at its own
+/// scalars ([`volume_knots`]) rather than integrating its knots exactly.
+pub fn volume_samples(tf: &TransferFunction, n: u32) -> bool {
+    tf.points.len() > n as usize
+}
+
 /// The knots a `volume` table integrates exactly. Its cost grows with the knots a
 /// segment crosses (each is a piece of the quadrature, for every length), so a map
 /// with more knots than the table has texels per scalar axis is sampled at the
@@ -224,7 +230,7 @@ fn max_tf_grid(tf: &TransferFunction, s_at: impl Fn(u32) -> f64, n: u32) -> Vec<
 /// than a texel is not what it can show. The build stays O(texels); smaller maps are
 /// integrated exactly, as they are.
 pub fn volume_knots(tf: &TransferFunction, range: [f64; 2], n: u32) -> Option<TransferFunction> {
-    if tf.points.len() <= n as usize {
+    if !volume_samples(tf, n) {
         return None;
     }
     let s_at = scalar_at(range, n);

@@ -423,7 +423,7 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     if scene.model == crate::optics::Model::Volume
         && scene.path.gpu
         && !analytic
-        && crate::optics::tables::volume_knots(&tf, scalar_range, scene.knobs.table).is_some()
+        && crate::optics::tables::volume_samples(&tf, scene.knobs.table)
     {
         notes.push(format!(
             "the transfer function's {} points are sampled at the volume table's {} scalars (a map of at most {} points is integrated exactly; --table raises it)",
