@@ -235,6 +235,11 @@ fn tiny_bench_run_reports_every_configuration() {
     let ceiling: Vec<_> = r.rows.iter().filter(|x| x.path == "ceiling").collect();
     assert_eq!(ceiling.len(), 4);
     assert!(ceiling.iter().all(|c| c.of_ceiling == Some(1.0)));
+    // The ceiling reads the positions out of the path's own records: 12 vertices of
+    // an f32x4 position (both record formats keep positions in f32).
+    assert!(ceiling
+        .iter()
+        .all(|c| c.bytes_per_tet == 192.0 && c.buffer_bytes == 48 * 192));
     // The second ceiling: the hull with a constant fragment, its own ceiling's 1,
     // and the modern rows' own ratio to it; the legacy rows have none.
     let hull: Vec<_> = r.rows.iter().filter(|x| x.path == "ceiling-hull").collect();

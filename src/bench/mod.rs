@@ -663,12 +663,14 @@ fn relative_to_ceiling(rows: &mut [BenchRow], asked: bool) {
 fn ceiling_row(
     scene: &Scene,
     memory: MemoryKind,
-    mut stats: PathStats,
+    r: &dyn render::RenderPath,
     frames: &Frames,
 ) -> BenchRow {
-    // The ceiling reads the positions only: 16 bytes per vertex.
-    stats.bytes_per_tet = 16.0 * 12.0;
-    stats.buffer_bytes = stats.tets as u64 * 16 * 12;
+    let mut stats = r.stats();
+    let bytes_per_tet = r.ceiling_bytes_per_tet().unwrap_or(f64::NAN);
+    // The ceiling reads the positions only, in the path's own record format.
+    stats.bytes_per_tet = bytes_per_tet;
+    stats.buffer_bytes = (stats.tets as f64 * bytes_per_tet) as u64;
     stats.preprocess.clear();
     let mut c = row(scene, "ceiling", memory, &stats, frames);
     // Drawn by a probe's renderer too: its own shaders, no probe.
@@ -805,7 +807,7 @@ fn interleaved_groups(
                             ));
                         }
                         if let Some(c) = slot_of(Err(i)) {
-                            let mut c = ceiling_row(&b.scene, memory, b.r.stats(), &frames[c]);
+                            let mut c = ceiling_row(&b.scene, memory, b.r.as_ref(), &frames[c]);
                             if b.ceiling_only {
                                 c.note = Some(CEILING_ADDED.into());
                             }
@@ -1137,7 +1139,7 @@ pub fn run_reporting(
                             continue; // a path without a ceiling pass: the next may have one
                         }
                         let frames = measure(&session, &mut ceiling, bounds, spec.schedule())?;
-                        rows.push(ceiling_row(&scene, memory, r.stats(), &frames));
+                        rows.push(ceiling_row(&scene, memory, r.as_ref(), &frames));
                         have_ceiling = true;
                         done += 1;
                     }
@@ -1157,7 +1159,7 @@ pub fn run_reporting(
                                 .and_then(|f| session.check_validation().map(|()| f))
                             {
                                 Ok(frames) => {
-                                    let mut c = ceiling_row(&scene, memory, r.stats(), &frames);
+                                    let mut c = ceiling_row(&scene, memory, r.as_ref(), &frames);
                                     c.note = Some(CEILING_ADDED.into());
                                     rows.push(c);
                                 }

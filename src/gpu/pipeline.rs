@@ -32,6 +32,19 @@ impl AttrFormat {
         AttrFormat::Snorm16x4,
         AttrFormat::U32x1,
     ];
+    /// The bytes one attribute of this format occupies.
+    pub fn bytes(self) -> u32 {
+        match self {
+            AttrFormat::F32x1 | AttrFormat::U32x1 => 4,
+            AttrFormat::F32x2 => 8,
+            AttrFormat::F32x3 => 12,
+            AttrFormat::F32x4 => 16,
+            AttrFormat::Snorm16x2 => 4,
+            AttrFormat::Snorm16x3 => 6,
+            AttrFormat::Snorm16x4 => 8,
+        }
+    }
+
     pub(crate) fn vk(self) -> vk::Format {
         match self {
             AttrFormat::F32x1 => vk::Format::R32_SFLOAT,

@@ -541,6 +541,18 @@ impl RenderPath for LegacyRenderer<'_> {
 
     /// Draws the same vertices and triangles with a pass-through shader and no
     /// texture fetch: the rasterization ceiling of this device (GPU ms).
+    /// The positions alone, in the format the path's records hold them: 12
+    /// vertices a tet.
+    fn ceiling_bytes_per_tet(&self) -> Option<f64> {
+        let position = self
+            .vertex_bindings
+            .first()?
+            .attrs
+            .iter()
+            .find(|a| a.location == 0)?;
+        Some((layout::VERTICES_PER_TET as u32 * position.format.bytes()) as f64)
+    }
+
     fn draw_ceiling(&mut self, camera: &Camera) -> Option<Result<f64>> {
         Some((|| {
             let push = self.push_constants(&self.view_of(camera)?);

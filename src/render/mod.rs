@@ -104,6 +104,10 @@ pub trait RenderPath {
     fn draw_ceiling(&mut self, _camera: &Camera) -> Option<Result<f64>> {
         None
     }
+    /// The vertex data the ceiling reads per tet (bytes), where the path has one.
+    fn ceiling_bytes_per_tet(&self) -> Option<f64> {
+        None
+    }
     /// The last frame's passes besides the draw (a visibility sort, an order
     /// upload).
     fn frame_passes(&self) -> Vec<Pass> {
