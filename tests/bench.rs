@@ -873,3 +873,85 @@ fn bound_probes_run_on_request_and_never_by_default() {
     let r = common::run(&["bench", "--synthetic", "cube:2", "--paths", "probe-nothing"]);
     common::assert_refused(&r, "--paths", "probe-nothing");
 }
+
+#[test]
+fn the_peer_runs_beside_our_paths_and_lights_pixels() {
+    // VTK's projected tetrahedra (tools/setup.sh installs VTK into the virtual
+    // environment the program looks for): its row is measured, says how many pixels
+    // it lit, and every row of ours states its multiple of the peer's rate.
+    let (report, md) = bench_json(
+        "cube:4",
+        &[
+            "--models",
+            "volume",
+            "--paths",
+            "modern",
+            "--no-ceiling",
+            "--sizes",
+            "48x48",
+            "--frames",
+            "2",
+            "--warmup",
+            "0",
+            "--peer",
+            "vtk",
+        ],
+    );
+    let rows = report["rows"].as_array().unwrap();
+    let peer = rows
+        .iter()
+        .find(|r| r["path"] == "vtk-pt")
+        .unwrap_or_else(|| panic!("a peer row: {md}"));
+    assert!(
+        peer["error"].is_null(),
+        "the peer must run (tools/setup.sh installs VTK): {peer}"
+    );
+    assert!(peer["tets_per_s"].as_f64().unwrap() > 0.0, "{peer}");
+    assert_eq!(peer["of_peer"].as_f64(), Some(1.0), "{peer}");
+    let note = peer["note"].as_str().unwrap();
+    let lit: u64 = note
+        .split(" pixels lit")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("lit pixels in the note: {note}"));
+    assert!(lit > 0 && lit <= 48 * 48, "{note}");
+    assert!(note.contains("density 1, no multisampling"), "{note}");
+    let ours = rows.iter().find(|r| r["path"] == "modern").unwrap();
+    assert!(ours["of_peer"].as_f64().is_some_and(|x| x > 0.0), "{ours}");
+    // A transparent map: VTK draws nothing, and its row is an error, not a rate.
+    let (report, _) = bench_json(
+        "cube:4",
+        &[
+            "--models",
+            "volume",
+            "--paths",
+            "modern",
+            "--no-ceiling",
+            "--sizes",
+            "32x32",
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+            "--peer",
+            "vtk",
+            "--tf",
+            "0,1,1,1,0;6,1,1,1,0",
+        ],
+    );
+    let peer = report["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["path"] == "vtk-pt")
+        .unwrap()
+        .clone();
+    assert!(
+        peer["error"]
+            .as_str()
+            .is_some_and(|e| e.contains("VTK drew nothing")),
+        "{peer}"
+    );
+    assert!(report["rows"][0]["of_peer"].is_null());
+}

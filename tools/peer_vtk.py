@@ -6,9 +6,12 @@ cellproj's bench draws, at the same size, with the same turning cameras.
     python3 tools/peer_vtk.py JOB.json        (what `cellproj bench --peer vtk` runs)
 
 JOB.json: {"mesh": "FILE.vtk", "scalar": "NAME", "size": [W, H], "warmup": N,
-           "tf": [[s, r, g, b, a], ...],
+           "density": K, "tf": [[s, r, g, b, a], ...],
            "cameras": [{"eye": [x,y,z], "target": [...], "up": [...], "ortho_height": h}, ...]}
-Prints one JSON object: the OpenGL renderer and driver, and the ms of each timed frame.
+Prints one JSON object: the OpenGL renderer and driver, the ms of each timed frame, and
+the lit pixels of the last frame (a peer that drew nothing must not count as fast).
+The opacity is per 1/K of length, as cellproj's density K scales it; multisampling is
+off, as in cellproj's single-sample targets.
 Needs the `vtk` package (pip install vtk); its off-screen OpenGL context needs no
 display with recent wheels (9.4 and later fall back to EGL/OSMesa), an X display
 (Xvfb works) with older ones.
@@ -38,6 +41,8 @@ def main():
     prop = vtk.vtkVolumeProperty()
     prop.SetColor(color)
     prop.SetScalarOpacity(opacity)
+    # cellproj's extinction is K·a per unit length: VTK's opacity is per unit distance.
+    prop.SetScalarOpacityUnitDistance(1.0 / max(float(job.get("density", 1.0)), 1e-12))
     mapper = vtk.vtkProjectedTetrahedraMapper()
     mapper.SetInputData(grid)
     volume = vtk.vtkVolume()
@@ -47,6 +52,7 @@ def main():
     ren.AddVolume(volume)
     win = vtk.vtkRenderWindow()
     win.SetOffScreenRendering(1)
+    win.SetMultiSamples(0)
     win.AddRenderer(ren)
     w, h = job["size"]
     win.SetSize(w, h)
@@ -69,10 +75,17 @@ def main():
     for k in range(job.get("warmup", 1)):
         frame(cams[k % len(cams)])
     ms = [frame(c) for c in cams]
+    # The last frame's lit pixels (the background is black).
+    grab = vtk.vtkWindowToImageFilter()
+    grab.SetInput(win)
+    grab.ReadFrontBufferOff()
+    grab.Update()
+    pixels = grab.GetOutput().GetPointData().GetScalars()
+    lit = sum(1 for i in range(pixels.GetNumberOfTuples()) if any(pixels.GetTuple(i)[:3]))
     info = win.ReportCapabilities() or ""
     renderer = next((l.split(":", 1)[1].strip() for l in info.splitlines() if "renderer string" in l), "unknown")
     version = next((l.split(":", 1)[1].strip() for l in info.splitlines() if "version string" in l and "OpenGL" in l), "")
-    print(json.dumps({"renderer": renderer, "version": version, "cells": grid.GetNumberOfCells(), "ms": ms}))
+    print(json.dumps({"renderer": renderer, "version": version, "cells": grid.GetNumberOfCells(), "ms": ms, "lit": lit}))
     return 0
 
 

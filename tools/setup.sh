@@ -8,11 +8,13 @@
 #   fonts-dejavu-core: the font of plot and heat-map legends
 #   the viewer's window: X11 client libraries (winit loads them at run time),
 #   and xvfb + xauth, a headless X server for its test, xdotool to drive its mouse
+#   the peer (`bench --peer vtk`, and its test): VTK from PyPI in a virtual environment,
+#   $CELLPROJ_VTK_VENV (default /var/tmp/cellproj-vtk), which the program looks for
 # Says what it did and what is still missing (it never installs Rust itself).
 set -euo pipefail
 
 pkgs=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
-      libshaderc-dev glslang-dev spirv-tools python3 g++ make pkg-config git fonts-dejavu-core
+      libshaderc-dev glslang-dev spirv-tools python3 python3-venv g++ make pkg-config git fonts-dejavu-core
       libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 xvfb xauth xdotool)
 
 missing=()
@@ -36,6 +38,17 @@ else
   $SUDO apt-get update -qq
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
   echo "setup: installed ${missing[*]}"
+fi
+
+# The peer's VTK, in a virtual environment of its own (pip's wheel, about 100 MB).
+venv=${CELLPROJ_VTK_VENV:-/var/tmp/cellproj-vtk}
+if "$venv/bin/python3" -c 'import vtk' >/dev/null 2>&1; then
+  echo "setup: VTK present in $venv ($("$venv/bin/python3" -c 'import vtk; print(vtk.vtkVersion.GetVTKVersion())'))"
+else
+  echo "setup: installing VTK into $venv (pip install vtk)"
+  /usr/bin/python3 -m venv "$venv"
+  "$venv/bin/pip" install -q --disable-pip-version-check vtk
+  echo "setup: installed VTK $("$venv/bin/python3" -c 'import vtk; print(vtk.vtkVersion.GetVTKVersion())') into $venv"
 fi
 
 # Report what a build needs but this script does not install.

@@ -979,8 +979,8 @@ fn peer_row(scene: &Scene, prep: &render::Prepared, warmup: usize, frames: usize
             x.vertex_memory = "–".into();
             x.preprocess_ms = 0.0;
             x.note = Some(format!(
-                "VTK vtkProjectedTetrahedraMapper on {} (frames timed on the CPU: its centroid sort and OpenGL draw, to completion)",
-                p.device
+                "VTK vtkProjectedTetrahedraMapper on {} (frames timed on the CPU: its centroid sort and OpenGL draw, to completion; density {}, no multisampling; {} pixels lit)",
+                p.device, scene.density, p.lit
             ));
             x
         }

@@ -21,6 +21,8 @@ pub struct PeerRun {
     pub cells: usize,
     /// Per timed frame (ms).
     pub ms: Vec<f64>,
+    /// Pixels its last frame lit (never 0: a blank peer is an error).
+    pub lit: u64,
 }
 
 /// A folder of the peer's files under the system's temporary folder, removed
@@ -91,6 +93,24 @@ fn vtk_text(prep: &Prepared) -> String {
     s
 }
 
+/// The Python that runs the peer: `CELLPROJ_PYTHON` if set, else the virtual
+/// environment that tools/setup.sh makes (`CELLPROJ_VTK_VENV`, default
+/// /var/tmp/cellproj-vtk) where it exists, else `python3` on the PATH.
+fn python() -> std::ffi::OsString {
+    if let Some(p) = std::env::var_os("CELLPROJ_PYTHON") {
+        return p;
+    }
+    let venv = std::env::var_os("CELLPROJ_VTK_VENV")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| "/var/tmp/cellproj-vtk".into());
+    let p = venv.join("bin").join("python3");
+    if p.exists() {
+        p.into_os_string()
+    } else {
+        "python3".into()
+    }
+}
+
 /// Times the peer on `prep` at `scene`'s size: `frames` turning cameras after
 /// `warmup`. An error says what is missing (Python, `vtk`, a display).
 pub fn run_vtk(scene: &Scene, prep: &Prepared, warmup: usize, frames: usize) -> Result<PeerRun> {
@@ -119,11 +139,11 @@ pub fn run_vtk(scene: &Scene, prep: &Prepared, warmup: usize, frames: usize) -> 
         .collect();
     let job = serde_json::json!({
         "mesh": mesh, "scalar": "s", "size": [scene.width, scene.height],
-        "warmup": warmup.max(1), "tf": tf, "cameras": cameras,
+        "warmup": warmup.max(1), "density": scene.density, "tf": tf, "cameras": cameras,
     });
     let job_path = dir.path().join("job.json");
     std::fs::write(&job_path, job.to_string()).map_err(io)?;
-    let out = Command::new("python3")
+    let out = Command::new(python())
         .arg(&script)
         .arg(&job_path)
         .output()
@@ -151,6 +171,16 @@ pub fn run_vtk(scene: &Scene, prep: &Prepared, warmup: usize, frames: usize) -> 
     if ms.is_empty() {
         return Err(Error::Device("peer vtk: no frame timed".into()));
     }
+    // A peer that drew nothing is not a fast peer.
+    let lit = v["lit"].as_u64().unwrap_or(0);
+    if lit == 0 {
+        return Err(Error::Device(format!(
+            "peer vtk: VTK drew nothing (0 lit pixels of {}×{} in its last frame; renderer {})",
+            scene.width,
+            scene.height,
+            v["renderer"].as_str().unwrap_or("?")
+        )));
+    }
     Ok(PeerRun {
         device: format!(
             "{} ({})",
@@ -159,5 +189,6 @@ pub fn run_vtk(scene: &Scene, prep: &Prepared, warmup: usize, frames: usize) -> 
         ),
         cells: v["cells"].as_u64().unwrap_or(0) as usize,
         ms,
+        lit,
     })
 }
