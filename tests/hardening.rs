@@ -554,6 +554,15 @@ fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
 
+/// Writes scene file `name` with `text` into `dir`, renders it (killed after `secs`),
+/// and checks that it was refused as bad input saying each of `says`.
+fn refused_scene(dir: &Path, name: &str, text: impl AsRef<[u8]>, secs: u64, says: &[&str]) -> Run {
+    let p = write(dir, name, text);
+    let r = run_within(&["render", s(&p)], secs);
+    bad(&r, says);
+    r
+}
+
 #[test]
 fn numeric_flags_take_a_leading_minus() {
     let d = tmp();
@@ -634,13 +643,13 @@ fn scene_arrays_longer_than_their_shape_are_refused_with_key_and_line() {
         ("lights = [[0, 0, 1, 1, 1, 1, 1]]", "row 1"),
         ("tf = [[0, 1, 1, 1, 1], [1, 1, 1, 1, 1, 1]]", "point 2"),
     ] {
-        let p = write(
+        refused_scene(
             d.path(),
             "long.toml",
             format!("synthetic = 'sphere:4'\nsize = '8x8'\n{body}\n"),
+            20,
+            &["long.toml", "line", key],
         );
-        let r = run_within(&["render", s(&p)], 20);
-        bad(&r, &["long.toml", "line", key]);
     }
 }
 
@@ -871,22 +880,18 @@ fn colours_and_opacities_that_have_no_finite_image_are_refused() {
         a.extend(["--path", path, "--iso", "0.5", "--light=0,0,1:1e308,1,1"]);
         bad(&run_within(&a, 20), &["--light 0,0,1", "1e308"]);
     }
-    let p = write(
+    refused_scene(
         d.path(),
         "bright.toml",
         "synthetic = 'sphere:4'\nmodel = 'iso'\nisovalues = [[0.5, 1, 1, 1]]\nlights = [[0, 0, 1, 1e308, 1, 1]]\n",
-    );
-    bad(
-        &run_within(&["render", s(&p)], 20),
+        20,
         &["bright.toml", "line 4", "lights"],
     );
-    let p = write(
+    refused_scene(
         d.path(),
         "shiny.toml",
         "synthetic = 'sphere:4'\nmodel = 'iso'\nisovalues = [[0.5, 2e300, 1, 1]]\n",
-    );
-    bad(
-        &run_within(&["render", s(&p)], 20),
+        20,
         &["shiny.toml", "line 3", "isovalues"],
     );
     // A negative opacity, in every form a TF takes.
@@ -1043,20 +1048,14 @@ fn messages_point_at_what_the_user_gave() {
     );
     // Values from a scene file: the file, its key and line, not a flag never typed.
     let lights = vec!["[0, 0, 1, 1, 1, 1]"; 20].join(", ");
-    let p = write(d.path(), "lights.toml", format!("synthetic = 'sphere:4'\nsize = '8x8'\nmodel = 'iso'\nisovalues = [[0.5, 1, 1, 1]]\nlights = [{lights}]\n"));
-    let r = run_within(&["render", s(&p)], 30);
-    bad(&r, &["lights.toml", "line 5", "lights"]);
+    let r = refused_scene(d.path(), "lights.toml", format!("synthetic = 'sphere:4'\nsize = '8x8'\nmodel = 'iso'\nisovalues = [[0.5, 1, 1, 1]]\nlights = [{lights}]\n"), 30, &["lights.toml", "line 5", "lights"]);
     assert!(!r.stderr.contains("--light"), "{}", r.stderr);
-    let p = write(d.path(), "sort.toml", "synthetic = 'sphere:4'\nsize = '8x8'\nmodel = 'volume'\nsort = 'mpvo'\nsort_device = 'gpu'\n");
-    let r = run_within(&["render", s(&p)], 30);
-    bad(&r, &["sort.toml", "line 5", "sort_device"]);
-    let p = write(
+    refused_scene(d.path(), "sort.toml", "synthetic = 'sphere:4'\nsize = '8x8'\nmodel = 'volume'\nsort = 'mpvo'\nsort_device = 'gpu'\n", 30, &["sort.toml", "line 5", "sort_device"]);
+    refused_scene(
         d.path(),
         "iso.toml",
         "synthetic = 'sphere:4'\nmodel = 'iso'\nisovalues = []\n",
-    );
-    bad(
-        &run_within(&["render", s(&p)], 20),
+        20,
         &["iso.toml", "line 3", "isovalues"],
     );
     // A map whose opacity reaches 1e30 is the map's doing, not the default density's.
