@@ -455,14 +455,28 @@ fn row(
     }
 }
 
-/// Covered pixel centres per tet of `prep`'s mesh at the timed frames' cameras.
-fn covered_at(spec: &BenchSpec, prep: &render::Prepared, size: (usize, usize)) -> Option<f64> {
-    let cameras: Vec<Camera> = frame_cameras(prep.mesh.bounds(), spec.warmup, spec.frames)
-        .into_iter()
-        .filter(|c| c.0)
-        .map(|c| c.1)
-        .collect();
-    coverage::per_tet(&prep.mesh, &cameras, size.0, size.1)
+/// Covered pixel centres per tet of one scene's mesh at the timed frames' cameras,
+/// counted once per image size (every model and memory kind of the scene shares
+/// the mesh and the cameras).
+#[derive(Default)]
+struct Covered(std::collections::BTreeMap<(usize, usize), Option<f64>>);
+
+impl Covered {
+    fn at(
+        &mut self,
+        spec: &BenchSpec,
+        prep: &render::Prepared,
+        size: (usize, usize),
+    ) -> Option<f64> {
+        *self.0.entry(size).or_insert_with(|| {
+            let cameras: Vec<Camera> = frame_cameras(prep.mesh.bounds(), spec.warmup, spec.frames)
+                .into_iter()
+                .filter(|c| c.0)
+                .map(|c| c.1)
+                .collect();
+            coverage::per_tet(&prep.mesh, &cameras, size.0, size.1)
+        })
+    }
 }
 
 /// The median of `v`, `None` where it is empty.
@@ -843,9 +857,10 @@ fn run_interleaved(
         })
         .collect::<Result<_>>()?;
     let name = base.source.describe();
+    let mut covered_at = Covered::default();
     for &size in &spec.sizes {
         for &memory in &spec.memories {
-            let covered = covered_at(spec, &models[0].1, size);
+            let covered = covered_at.at(spec, &models[0].1, size);
             let mut reps = Vec::with_capacity(spec.repeat);
             for rep in 0..spec.repeat {
                 let of = if spec.repeat > 1 {
@@ -1069,6 +1084,7 @@ pub fn run_reporting(
             )?;
             continue;
         }
+        let mut covered_at = Covered::default();
         for &model in &spec.models {
             // One load per scene and model.
             let mut scene0 = base.clone();
@@ -1182,7 +1198,7 @@ pub fn run_reporting(
                         rows.push(peer_row(&scene, &prep, spec.warmup, spec.frames));
                     }
                     relative_to_ceiling(&mut rows[first..], spec.ceiling);
-                    let covered = covered_at(spec, &prep, size);
+                    let covered = covered_at.at(spec, &prep, size);
                     for r in &mut rows[first..] {
                         r.covered_px_per_tet = covered;
                     }
