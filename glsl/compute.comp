@@ -15,9 +15,10 @@
 // Variants (#define): MODEL_*, PERSPECTIVE, CLIP, DEPTH_CUE, INTEGRATION_ANALYTIC,
 // FLOAT_ATOMICS (else fixed-point: deterministic), PACKED_ATOMICS (fixed-point
 // words added in pairs by 64-bit atomics), HYBRID, LARGE_TETS (LARGE_GROUP
-// invocations a group), RESOLVE, CLEAR; binding
-// numbers TABLE_BINDING, ACC_BINDING, ACCF_BINDING, ACCP_BINDING, LIST_BINDING,
-// OUT_BINDING.
+// invocations a group), RESOLVE, CLEAR; RASTER_RGBA32F / RASTER_RGBA16F /
+// RASTER_RGBA8 (the raster part's texels, which the resolve adds in, scaled by
+// RASTER_SCALE); binding numbers TABLE_BINDING, ACC_BINDING, ACCF_BINDING,
+// ACCP_BINDING, LIST_BINDING, OUT_BINDING, RASTER_BINDING.
 
 #if FLOAT_ATOMICS && !RESOLVE && !CLEAR
 #extension GL_EXT_shader_atomic_float : require
@@ -64,6 +65,24 @@ layout(std430, set = 0, binding = LIST_BINDING) buffer List {
     uint ids[];
 };
 layout(std430, set = 0, binding = OUT_BINDING) buffer Out { vec4 out_px[]; };
+#if RASTER_BINDING_ON
+// The raster pass's image of the listed tets, copied in before the resolve.
+layout(std430, set = 0, binding = RASTER_BINDING) readonly buffer Raster { uint raster_words[]; };
+
+// Pixel p of the raster part, in the model's values (the framebuffer's
+// storage scale undone, as the modern path's read-back does).
+vec4 raster_px(uint p) {
+#if RASTER_RGBA32F
+    vec4 t = uintBitsToFloat(uvec4(raster_words[4u * p], raster_words[4u * p + 1u],
+                                   raster_words[4u * p + 2u], raster_words[4u * p + 3u]));
+#elif RASTER_RGBA16F
+    vec4 t = vec4(unpackHalf2x16(raster_words[2u * p]), unpackHalf2x16(raster_words[2u * p + 1u]));
+#else
+    vec4 t = unpackUnorm4x8(raster_words[p]);
+#endif
+    return t * RASTER_SCALE;
+}
+#endif
 
 uint cells() { return floatBitsToUint(pc.compute.x); }
 uint max_px() { return floatBitsToUint(pc.compute.y); }
@@ -396,7 +415,11 @@ void main() {
 #else
     uint i = 4u * p;
 #if MODEL_MIP
-    out_px[p] = uintBitsToFloat(uvec4(acc[i], acc[i + 1u], acc[i + 2u], acc[i + 3u]));
+    vec4 m = uintBitsToFloat(uvec4(acc[i], acc[i + 1u], acc[i + 2u], acc[i + 3u]));
+#if RASTER_BINDING_ON
+    m = max(m, raster_px(p));
+#endif
+    out_px[p] = m;
 #else
 #if FLOAT_ATOMICS
     vec4 v = vec4(accf[i], accf[i + 1u], accf[i + 2u], accf[i + 3u]);
@@ -406,8 +429,23 @@ void main() {
 #if MODEL_THICKNESS
     v = vec4(v.r, v.r, v.r, uintBitsToFloat(acc[i + 3u]));
 #endif
-    // Absorption stays optical depth here: exp(−τ) is applied after the raster
-    // part's τ is added (the path's resolve on read-back).
+#if RASTER_BINDING_ON
+    // The raster part: sums add, coverage and maxima take the larger;
+    // absorption's raster part is emission-like, its alpha the optical depth.
+    vec4 r = raster_px(p);
+#if MODEL_THICKNESS
+    v = vec4(v.rgb + r.rgb, max(v.a, r.a));
+#elif MODEL_ABSORPTION
+    v += vec4(r.a);
+#else
+    v += r;
+#endif
+#endif
+#if MODEL_ABSORPTION
+    // Transmittance exp(−τ) of the whole optical depth (cued τ in RGB), alpha 1 − T:
+    // exact, unlike multiplicative blending.
+    v = vec4(exp(-v.rgb), 1.0 - exp(-v.a));
+#endif
     out_px[p] = v;
 #endif
 #endif

@@ -155,6 +155,60 @@ fn every_commutative_model_follows_the_modern_path() {
 }
 
 #[test]
+fn the_raster_part_is_combined_on_the_device_for_every_model() {
+    // Nearly every tet over the footprint limit: the raster pass draws them and
+    // the resolve adds its image in (and takes absorption's exp(−τ)) on the
+    // device. The finished image must be the modern path's and the reference's,
+    // in every framebuffer format the raster part can have.
+    for (model, fb) in [
+        ("thickness", "rgba32f"),
+        ("emission", "rgba32f"),
+        ("emission", "rgba16f"),
+        ("absorption", "rgba32f"),
+        ("mip", "rgba32f"),
+        ("mip", "rgba8"),
+    ] {
+        let s = |path: &str| SceneSettings {
+            density: Some(2.0),
+            framebuffer: (path != "reference").then(|| fb.into()),
+            ..synth("sphere:6", path, model, 64, [30.0, 20.0])
+        };
+        let modern = render(s("modern"));
+        let reference = render(s("reference"));
+        let out = render(SceneSettings {
+            compute_max_px: Some(2),
+            ..s("compute")
+        });
+        let listed = out
+            .report
+            .notes
+            .iter()
+            .find(|n| n.starts_with("compute ") && n.contains("raster "))
+            .unwrap_or_else(|| panic!("{model} {fb}: {:?}", out.report.notes));
+        assert!(!listed.contains("raster 0.00 ms (0 tets"), "{listed}");
+        // In 8 or 16 bits the raster part is quantised as the modern path's
+        // whole image is: no further from the reference than that.
+        let bound = 1e-4 + rel_rmse(&modern.image, &reference.image);
+        for (against, img) in [("modern", &modern.image), ("reference", &reference.image)] {
+            let e = rel_rmse(&out.image, img);
+            eprintln!("{model} {fb}: rel RMSE against {against} {e:.2e} (bound {bound:.2e})");
+            assert!(e < bound, "{model} {fb}: rel RMSE against {against} {e}");
+        }
+        // Absorption's opacity (alpha: 1 − T) follows too.
+        if model == "absorption" {
+            let worst = out
+                .image
+                .data
+                .iter()
+                .zip(&reference.image.data)
+                .map(|(p, q)| (p[3] - q[3]).abs())
+                .fold(0.0f32, f32::max);
+            assert!(worst < 1e-4, "absorption alpha off by {worst}");
+        }
+    }
+}
+
+#[test]
 fn fixed_point_accumulation_gives_the_same_bytes_every_run() {
     // All in compute, one invocation a tet; and the split with the large tets
     // in work groups (every tet in fixed point: no raster part, whose float

@@ -6,6 +6,7 @@ use super::buffer::Buffer;
 use super::context::Gpu;
 use super::descriptors::{Binding, BindingKind};
 use super::pipeline::Pipeline;
+use super::target::Target;
 use super::vkerr;
 use crate::error::{Error, Result};
 use ash::vk;
@@ -35,6 +36,14 @@ pub enum Groups<'a> {
     /// offset of the buffer (made with `BufferUsage::Indirect`), its counts within
     /// `maxComputeWorkGroupCount` by the writer's own bound.
     Indirect(&'a Buffer, u64),
+}
+
+/// A render target's image that a submission's dispatches read: copied first
+/// into `buffer` at `offset` (a storage range of [`Target::image_bytes`]).
+pub struct ImageIn<'a> {
+    pub target: &'a Target,
+    pub buffer: &'a Buffer,
+    pub offset: u64,
 }
 
 impl Gpu {
@@ -80,15 +89,17 @@ impl Gpu {
     /// [`Gpu::dispatch`], the GPU time of each dispatch (ms); of all of them
     /// in one, where there are more than the timestamp queries hold.
     pub fn dispatch_each(&self, dispatches: &[Dispatch]) -> Result<Vec<f64>> {
-        self.dispatch_each_then_copy(dispatches, None)
+        self.dispatch_each_then_copy(None, dispatches, None)
     }
 
     /// [`Gpu::dispatch_each`], then, in the same submission, a copy of what the
     /// dispatches wrote: `len` bytes at `offset` of `src` to the start of `dst`, a
     /// host-visible read-back buffer the caller keeps (so a frame's counters come
-    /// back without a submission or an allocation of their own).
+    /// back without a submission or an allocation of their own). With `image_in`,
+    /// that image is copied to its buffer first (in the first dispatch's time).
     pub fn dispatch_each_then_read(
         &self,
+        image_in: Option<ImageIn>,
         dispatches: &[Dispatch],
         src: &Buffer,
         offset: u64,
@@ -101,11 +112,22 @@ impl Gpu {
                 src.size, dst.size
             )));
         }
-        self.dispatch_each_then_copy(dispatches, Some((src.raw, offset, len, dst.raw)))
+        if let Some(i) = &image_in {
+            if i.offset % 16 != 0 || i.offset + i.target.image_bytes() > i.buffer.size {
+                return Err(Error::Device(format!(
+                    "an image of {} bytes copied at {} into a buffer of {}",
+                    i.target.image_bytes(),
+                    i.offset,
+                    i.buffer.size
+                )));
+            }
+        }
+        self.dispatch_each_then_copy(image_in, dispatches, Some((src.raw, offset, len, dst.raw)))
     }
 
     fn dispatch_each_then_copy(
         &self,
+        image_in: Option<ImageIn>,
         dispatches: &[Dispatch],
         copy: Option<(vk::Buffer, u64, u64, vk::Buffer)>,
     ) -> Result<Vec<f64>> {
@@ -140,6 +162,21 @@ impl Gpu {
             // SAFETY: every handle belongs to this device and outlives the
             // (synchronous) submission; push sizes and group counts were checked.
             unsafe {
+                if let Some(i) = &image_in {
+                    i.target.record_copy_to(&d, cmd, i.buffer.raw, i.offset);
+                    let mb = [vk::MemoryBarrier::default()
+                        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                        .dst_access_mask(vk::AccessFlags::SHADER_READ)];
+                    d.cmd_pipeline_barrier(
+                        cmd,
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::DependencyFlags::empty(),
+                        &mb,
+                        &[],
+                        &[],
+                    );
+                }
                 for (i, ds) in dispatches.iter().enumerate() {
                     ds.pipeline.bind(cmd, ds.push);
                     match ds.groups {

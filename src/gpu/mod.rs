@@ -19,7 +19,7 @@ pub mod target;
 pub mod texture;
 
 pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
-pub use compute::{ComputeDesc, ComputePipeline, Dispatch, Groups};
+pub use compute::{ComputeDesc, ComputePipeline, Dispatch, Groups, ImageIn};
 pub use context::{Capabilities, DeviceInfo, Geometry, Gpu, WindowHandles};
 pub use descriptors::{Binding, BindingKind};
 pub use pipeline::{

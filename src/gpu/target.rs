@@ -70,6 +70,46 @@ impl Target {
     pub fn has_depth(&self) -> bool {
         self.depth.is_some()
     }
+
+    /// The colour image's bytes, packed texel after texel, row 0 first.
+    pub fn image_bytes(&self) -> u64 {
+        self.width as u64 * self.height as u64 * self.format.bytes_per_texel() as u64
+    }
+
+    /// Records a copy of the colour image into `buf` at `offset` (packed, row 0
+    /// first: [`Target::image_bytes`] of them), after the last pass that drew it.
+    pub(crate) fn record_copy_to(
+        &self,
+        d: &ash::Device,
+        cmd: vk::CommandBuffer,
+        buf: vk::Buffer,
+        offset: u64,
+    ) {
+        let region = [vk::BufferImageCopy::default()
+            .buffer_offset(offset)
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                mip_level: 0,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D {
+                width: self.width,
+                height: self.height,
+                depth: 1,
+            })];
+        // SAFETY: the image is in TRANSFER_SRC_OPTIMAL (the render pass's final
+        // layout); the caller's buffer holds `image_bytes` from `offset`.
+        unsafe {
+            d.cmd_copy_image_to_buffer(
+                cmd,
+                self.image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buf,
+                &region,
+            );
+        }
+    }
 }
 
 /// How a draw takes its vertices.
@@ -466,36 +506,9 @@ impl Gpu {
     /// and the GPU copy time (ms).
     pub fn readback(&self, target: &mut Target) -> Result<(Vec<[f32; 4]>, f64)> {
         let d = self.device().clone();
-        let (image, buf, w, h) = (
-            target.image,
-            target.readback.raw,
-            target.width,
-            target.height,
-        );
+        let (buf, w, h) = (target.readback.raw, target.width, target.height);
         let t = self.submit_timed(|cmd, timer| {
-            let region = [vk::BufferImageCopy::default()
-                .image_subresource(vk::ImageSubresourceLayers {
-                    aspect_mask: vk::ImageAspectFlags::COLOR,
-                    mip_level: 0,
-                    base_array_layer: 0,
-                    layer_count: 1,
-                })
-                .image_extent(vk::Extent3D {
-                    width: w,
-                    height: h,
-                    depth: 1,
-                })];
-            // SAFETY: the image is in TRANSFER_SRC_OPTIMAL (the render pass's final
-            // layout) and the buffer holds exactly one image.
-            unsafe {
-                d.cmd_copy_image_to_buffer(
-                    cmd,
-                    image,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    buf,
-                    &region,
-                );
-            }
+            target.record_copy_to(&d, cmd, buf, 0);
             super::buffer::host_read_barrier(&d, cmd);
             timer.mark(cmd);
         })?;

@@ -10,9 +10,12 @@
 //!    count the compute pass wrote), into its own target — or, with
 //!    `--large-tets group`, a compute pass of a work group per listed tet (an
 //!    indirect dispatch of that count) accumulates them into the same words;
-//! 4. resolve: the words to values (fixed point decoded, isosurfaces shaded),
-//!    read back, combined with the raster part (sums, products, maxima), and
-//!    absorption's `exp(−τ)` applied — exact, unlike multiplicative blending.
+//! 4. resolve, on the device in the frame's last timed submission: the raster
+//!    part's image copied into the target, the words to values (fixed point
+//!    decoded, isosurfaces shaded), combined with the raster part (sums,
+//!    maxima), and absorption's `exp(−τ)` applied — exact, unlike
+//!    multiplicative blending. The frame ends with the finished image in
+//!    device memory; `read` only copies it back.
 //!
 //! Commutative models only: sorted `volume` needs the legacy or modern path.
 
@@ -22,7 +25,10 @@ use super::options::{Accumulate, Integration, Knobs, LargeTets, Probe};
 use super::{PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
-use crate::gpu::{self, Binding, BindingKind, ComputeDesc, Dispatch, Gpu, Groups, MemoryKind};
+use crate::gpu::{
+    self, Binding, BindingKind, ComputeDesc, Dispatch, Gpu, Groups, ImageIn, MemoryKind,
+    TexelFormat,
+};
 use crate::image::Image;
 use crate::optics::Model;
 use crate::scene::Scene;
@@ -120,13 +126,14 @@ pub struct ComputeRenderer<'g> {
     header: gpu::Buffer,
     list: (u64, u64),
     out: (u64, u64),
+    /// Where the raster part's image is copied for the resolve, when there is one.
+    raster: Option<u64>,
     clear: gpu::Pipeline,
     /// The per-tet pass, one per chunk of planes.
     kernels: Vec<gpu::Pipeline>,
     resolve: gpu::Pipeline,
     /// Cells per chunk of planes.
     chunk: u32,
-    model: Model,
     width: u32,
     height: u32,
     cells: u32,
@@ -215,13 +222,6 @@ impl<'g> ComputeRenderer<'g> {
         let acc = (0, acc_bytes);
         let list = (align(acc_bytes), list_bytes);
         let out = (list.0 + align(list_bytes), out_bytes);
-        let target = gpu.create_buffer(
-            out.0 + out.1,
-            gpu::BufferUsage::Indirect,
-            gpu::MemoryLocation::GpuOnly,
-            Some(MemoryKind::Device),
-            "compute target",
-        )?;
         let sphere = Sphere::of_bounds(prep.mesh.bounds());
         let bound = pixel_bound(scene, prep, &sphere);
         // Sums stay below 2³¹ with the rounding of every contribution to spare.
@@ -249,6 +249,21 @@ impl<'g> ComputeRenderer<'g> {
             None
         };
         let hybrid = split_off.is_none();
+        // The raster part's texels (at most 16 bytes a pixel), after the values,
+        // where the listed tets go to the raster pass.
+        let raster = (hybrid && scene.knobs.large_tets == LargeTets::Raster).then(|| {
+            (
+                out.0 + align(out_bytes),
+                modern.listed_target().0.image_bytes(),
+            )
+        });
+        let target = gpu.create_buffer(
+            raster.map_or(out.0 + out.1, |r| r.0 + r.1),
+            gpu::BufferUsage::Indirect,
+            gpu::MemoryLocation::GpuOnly,
+            Some(MemoryKind::Device),
+            "compute target",
+        )?;
         let out_scale = 1.0 / modern.table_scale();
         // Bindings: the modern data (0–4) and its table (5, where the model has
         // one), then the target's.
@@ -285,6 +300,31 @@ impl<'g> ComputeRenderer<'g> {
             named.push(("ACCP_BINDING", acc)); // the same words, in pairs
         }
         named.extend([("LIST_BINDING", list), ("OUT_BINDING", out)]);
+        if let Some(r) = raster {
+            named.push(("RASTER_BINDING", r));
+            let (t, scale) = modern.listed_target();
+            let format = match t.format {
+                TexelFormat::Rgba32f => "RASTER_RGBA32F",
+                TexelFormat::Rgba16f => "RASTER_RGBA16F",
+                TexelFormat::Rgba8 => "RASTER_RGBA8",
+                f => {
+                    return Err(Error::Device(format!(
+                        "the compute path's resolve reads no {} raster part",
+                        f.name()
+                    )))
+                }
+            };
+            // The multipliers exactly, as their bits.
+            let bits = scale.map(|x| format!("{:#x}u", x.to_bits())).join(", ");
+            defines.extend([
+                ("RASTER_BINDING_ON".to_string(), "1".to_string()),
+                (format.to_string(), "1".to_string()),
+                (
+                    "RASTER_SCALE".to_string(),
+                    format!("uintBitsToFloat(uvec4({bits}))"),
+                ),
+            ]);
+        }
         for (name, (offset, range)) in named {
             defines.push((name.to_string(), b.kinds.len().to_string()));
             b.push(Binding::Storage {
@@ -371,11 +411,11 @@ impl<'g> ComputeRenderer<'g> {
             target,
             list,
             out,
+            raster: raster.map(|r| r.0),
             clear,
             kernels,
             resolve,
             chunk,
-            model,
             width: w,
             height: h,
             cells,
@@ -402,11 +442,6 @@ impl<'g> ComputeRenderer<'g> {
     /// Whether tets over the footprint limit are listed (the split is on).
     fn hybrid(&self) -> bool {
         self.split_off.is_none()
-    }
-
-    /// Whether the listed tets go to the raster pass.
-    fn rasters_large(&self) -> bool {
-        self.hybrid() && self.large.is_none()
     }
 
     /// Work groups for `n` invocations, spread over x and y within the limits.
@@ -484,6 +519,7 @@ impl RenderPath for ComputeRenderer<'_> {
             });
             dispatches.push(resolve);
             let times = self.gpu.dispatch_each_then_read(
+                None,
                 &dispatches,
                 &self.target,
                 self.list.0,
@@ -517,9 +553,16 @@ impl RenderPath for ComputeRenderer<'_> {
                 self.raster_fragments = Some(0);
                 0.0
             };
+            // The raster part's image in, then the resolve: one timed submission.
+            let image_in = self.raster.map(|offset| ImageIn {
+                target: self.modern.listed_target().0,
+                buffer: &self.target,
+                offset,
+            });
             let resolve_ms = self
                 .gpu
                 .dispatch_each_then_read(
+                    image_in,
                     &[resolve],
                     &self.target,
                     self.list.0,
@@ -557,64 +600,22 @@ impl RenderPath for ComputeRenderer<'_> {
         Ok(compute_ms + large_ms + raster_ms + resolve_ms)
     }
 
+    /// The finished image, as the frame's resolve left it on the device.
     fn read(&mut self) -> Result<(Image, f64)> {
         let (bytes, ms) = self
             .gpu
             .read_buffer_timed(&self.target, self.out.0, self.out.1)?;
         let vals: &[f32] = bytemuck::cast_slice(&bytes);
-        let (w, h) = (self.width as usize, self.height as usize);
-        let mut data: Vec<[f32; 4]> = vals
-            .chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect();
-        let mut read_ms = ms;
-        // The raster part's values, combined per model.
-        let listed = self.last.map(|l| l.listed).unwrap_or(0);
-        if self.rasters_large() && listed > 0 {
-            let (img, rms) = self.modern.read()?;
-            read_ms += rms;
-            for (d, r) in data.iter_mut().zip(&img.data) {
-                match self.model {
-                    Model::Mip => {
-                        for c in 0..4 {
-                            d[c] = d[c].max(r[c]);
-                        }
-                    }
-                    Model::Thickness => {
-                        for c in 0..3 {
-                            d[c] += r[c];
-                        }
-                        d[3] = d[3].max(r[3]);
-                    }
-                    // Emission; absorption's raster part is emission-like: its
-                    // alpha is the optical depth.
-                    Model::Absorption => {
-                        for x in d.iter_mut() {
-                            *x += r[3];
-                        }
-                    }
-                    _ => {
-                        for c in 0..4 {
-                            d[c] += r[c];
-                        }
-                    }
-                }
-            }
-        }
-        if self.model == Model::Absorption {
-            // The resolve: transmittance exp(−τ) (cued τ in RGB), alpha 1 − T.
-            for d in &mut data {
-                let t = (-d[3]).exp();
-                *d = [(-d[0]).exp(), (-d[1]).exp(), (-d[2]).exp(), 1.0 - t];
-            }
-        }
         Ok((
             Image {
-                width: w,
-                height: h,
-                data,
+                width: self.width as usize,
+                height: self.height as usize,
+                data: vals
+                    .chunks_exact(4)
+                    .map(|c| [c[0], c[1], c[2], c[3]])
+                    .collect(),
             },
-            read_ms,
+            ms,
         ))
     }
 
