@@ -879,9 +879,12 @@ fn the_peer_runs_beside_our_paths_and_lights_pixels() {
     // VTK's projected tetrahedra (tools/setup.sh installs VTK into the virtual
     // environment the program looks for): its row is measured, says how many pixels
     // it lit, and every row of ours states its multiple of the peer's rate.
-    let (report, md) = bench_json(
-        "cube:4",
-        &[
+    // On its own, then with its frames in turn with the paths' (--interleave).
+    for (extra, says) in [
+        (None, "its frames in a block of their own"),
+        (Some("--interleave"), "its frames in turn with the paths'"),
+    ] {
+        let mut args = vec![
             "--models",
             "volume",
             "--paths",
@@ -895,30 +898,33 @@ fn the_peer_runs_beside_our_paths_and_lights_pixels() {
             "0",
             "--peer",
             "vtk",
-        ],
-    );
-    let rows = report["rows"].as_array().unwrap();
-    let peer = rows
-        .iter()
-        .find(|r| r["path"] == "vtk-pt")
-        .unwrap_or_else(|| panic!("a peer row: {md}"));
-    assert!(
-        peer["error"].is_null(),
-        "the peer must run (tools/setup.sh installs VTK): {peer}"
-    );
-    assert!(peer["tets_per_s"].as_f64().unwrap() > 0.0, "{peer}");
-    assert_eq!(peer["of_peer"].as_f64(), Some(1.0), "{peer}");
-    let note = peer["note"].as_str().unwrap();
-    let lit: u64 = note
-        .split(" pixels lit")
-        .next()
-        .and_then(|s| s.rsplit(' ').next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("lit pixels in the note: {note}"));
-    assert!(lit > 0 && lit <= 48 * 48, "{note}");
-    assert!(note.contains("density 1, no multisampling"), "{note}");
-    let ours = rows.iter().find(|r| r["path"] == "modern").unwrap();
-    assert!(ours["of_peer"].as_f64().is_some_and(|x| x > 0.0), "{ours}");
+        ];
+        args.extend(extra);
+        let (report, md) = bench_json("cube:4", &args);
+        let rows = report["rows"].as_array().unwrap();
+        let peer = rows
+            .iter()
+            .find(|r| r["path"] == "vtk-pt")
+            .unwrap_or_else(|| panic!("a peer row: {md}"));
+        assert!(
+            peer["error"].is_null(),
+            "the peer must run (tools/setup.sh installs VTK): {peer}"
+        );
+        assert!(peer["tets_per_s"].as_f64().unwrap() > 0.0, "{peer}");
+        assert_eq!(peer["of_peer"].as_f64(), Some(1.0), "{peer}");
+        let note = peer["note"].as_str().unwrap();
+        let lit: u64 = note
+            .split(" pixels lit")
+            .next()
+            .and_then(|s| s.rsplit(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("lit pixels in the note: {note}"));
+        assert!(lit > 0 && lit <= 48 * 48, "{note}");
+        assert!(note.contains("density 1, no multisampling"), "{note}");
+        let ours = rows.iter().find(|r| r["path"] == "modern").unwrap();
+        assert!(ours["of_peer"].as_f64().is_some_and(|x| x > 0.0), "{ours}");
+        assert!(note.contains(says), "{note}");
+    }
     // A transparent map: VTK draws nothing, and its row is an error, not a rate.
     let (report, _) = bench_json(
         "cube:4",

@@ -1,17 +1,23 @@
 #!/usr/bin/env python3
 """The peer in the same run: VTK's vtkProjectedTetrahedraMapper (CPU visibility
 sort by centroid every frame, projected tetrahedra on OpenGL) timed on the mesh
-cellproj's bench draws, at the same size, with the same turning cameras.
+cellproj's bench draws, at the same size, with the same turning cameras, a frame at a
+time when cellproj asks for it (so under `bench --interleave` its frames take their
+turn among cellproj's paths).
 
     python3 tools/peer_vtk.py JOB.json        (what `cellproj bench --peer vtk` runs)
 
-JOB.json: {"mesh": "FILE.vtk", "scalar": "NAME", "size": [W, H], "warmup": N,
-           "density": K, "tf": [[s, r, g, b, a], ...],
-           "cameras": [{"eye": [x,y,z], "target": [...], "up": [...], "ortho_height": h}, ...]}
-Prints one JSON object: the OpenGL renderer and driver, the ms of each timed frame, and
-the lit pixels of the last frame (a peer that drew nothing must not count as fast).
-The opacity is per 1/K of length, as cellproj's density K scales it; multisampling is
-off, as in cellproj's single-sample targets.
+JOB.json: {"mesh": "FILE.vtk", "scalar": "NAME", "size": [W, H], "density": K,
+           "tf": [[s, r, g, b, a], ...]}
+Then one JSON object a line on stdin, one answer a line on stdout:
+  {"camera": {"eye": [x,y,z], "target": [...], "up": [...], "ortho_height": h}}
+      -> {"ms": T}   the frame drawn and finished (its centroid sort and draw), in ms
+  {"finish": true}
+      -> {"renderer": ..., "version": ..., "cells": N, "lit": P}   and the script exits
+The first line it prints is {"ready": true} once the mesh is read, or {"error": ...}.
+"lit" counts the last frame's lit pixels (a peer that drew nothing must not count as
+fast). The opacity is per 1/K of length, as cellproj's density K scales it;
+multisampling is off, as in cellproj's single-sample targets.
 Needs the `vtk` package (pip install vtk); its off-screen OpenGL context needs no
 display with recent wheels (9.4 and later fall back to EGL/OSMesa), an X display
 (Xvfb works) with older ones.
@@ -26,7 +32,7 @@ def main():
     try:
         import vtk
     except ImportError as e:
-        print(json.dumps({"error": f"the vtk package is not installed ({e}); pip install vtk"}))
+        print(json.dumps({"error": f"the vtk package is not installed ({e}); pip install vtk"}), flush=True)
         return 2
     reader = vtk.vtkUnstructuredGridReader()
     reader.SetFileName(job["mesh"])
@@ -71,21 +77,27 @@ def main():
         win.WaitForCompletion()
         return (time.perf_counter() - t) * 1e3
 
-    cams = job["cameras"]
-    for k in range(job.get("warmup", 1)):
-        frame(cams[k % len(cams)])
-    ms = [frame(c) for c in cams]
-    # The last frame's lit pixels (the background is black).
-    grab = vtk.vtkWindowToImageFilter()
-    grab.SetInput(win)
-    grab.ReadFrontBufferOff()
-    grab.Update()
-    pixels = grab.GetOutput().GetPointData().GetScalars()
-    lit = sum(1 for i in range(pixels.GetNumberOfTuples()) if any(pixels.GetTuple(i)[:3]))
-    info = win.ReportCapabilities() or ""
-    renderer = next((l.split(":", 1)[1].strip() for l in info.splitlines() if "renderer string" in l), "unknown")
-    version = next((l.split(":", 1)[1].strip() for l in info.splitlines() if "version string" in l and "OpenGL" in l), "")
-    print(json.dumps({"renderer": renderer, "version": version, "cells": grid.GetNumberOfCells(), "ms": ms, "lit": lit}))
+    def say(obj):
+        print(json.dumps(obj), flush=True)
+
+    say({"ready": True})
+    for line in sys.stdin:
+        ask = json.loads(line)
+        if "camera" in ask:
+            say({"ms": frame(ask["camera"])})
+            continue
+        # The last frame's lit pixels (the background is black).
+        grab = vtk.vtkWindowToImageFilter()
+        grab.SetInput(win)
+        grab.ReadFrontBufferOff()
+        grab.Update()
+        pixels = grab.GetOutput().GetPointData().GetScalars()
+        lit = sum(1 for i in range(pixels.GetNumberOfTuples()) if any(pixels.GetTuple(i)[:3]))
+        info = win.ReportCapabilities() or ""
+        renderer = next((l.split(":", 1)[1].strip() for l in info.splitlines() if "renderer string" in l), "unknown")
+        version = next((l.split(":", 1)[1].strip() for l in info.splitlines() if "version string" in l and "OpenGL" in l), "")
+        say({"renderer": renderer, "version": version, "cells": grid.GetNumberOfCells(), "lit": lit})
+        break
     return 0
 
 

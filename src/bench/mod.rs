@@ -520,6 +520,9 @@ pub(crate) struct FrameTimes {
     pub draw: f64,
     pub extra: Option<f64>,
     pub ahead: Option<f64>,
+    /// Timed on the host by a program of its own (the peer): no device
+    /// counters, no geometry pass.
+    pub host: bool,
 }
 
 impl FrameTimes {
@@ -586,6 +589,9 @@ fn take_frames(
             }
             f.wall.push(t.elapsed().as_secs_f64() * 1e3);
             f.draw.push(times.draw);
+            if times.host {
+                continue;
+            }
             if let Some(n) = session.opened().and_then(|g| g.last_fragments()) {
                 f.fragments.push(n as f64);
             }
@@ -784,25 +790,64 @@ fn interleaved_groups(
             }
         }
     }
-    // Slots: each configuration with a row (`Ok`), then each model's ceiling (`Err`: its owner).
-    let slots: Vec<std::result::Result<usize, usize>> = (0..built.len())
+    // The peer beside them, once per scene and size: the first model's scene.
+    let mut peer = None;
+    let mut peer_failed = None;
+    let peer_scene = spec.peer_vtk && memory == spec.memories[0];
+    let peer_scene = peer_scene.then(|| {
+        let mut scene = models[0].0.clone();
+        (scene.width, scene.height) = size;
+        scene
+    });
+    if let Some(scene) = &peer_scene {
+        match peer::Peer::start(scene, &models[0].1) {
+            Ok(p) => peer = Some(p),
+            Err(e) => peer_failed = Some(peer_row(scene, &models[0].1, Err(e), true)),
+        }
+    }
+    // Slots: each configuration with a row, each model's ceiling, the peer.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Slot {
+        Row(usize),
+        /// A model's ceiling, drawn by its owner's renderer.
+        Ceiling(usize),
+        Peer,
+    }
+    let slots: Vec<Slot> = (0..built.len())
         .filter(|&i| !built[i].ceiling_only)
-        .map(Ok)
-        .chain(ceiling_of.iter().flatten().map(|&i| Err(i)))
+        .map(Slot::Row)
+        .chain(ceiling_of.iter().flatten().map(|&i| Slot::Ceiling(i)))
+        .chain(peer.is_some().then_some(Slot::Peer))
         .collect();
     let frames = take_frames(
         session,
         slots.len(),
         &mut |slot, cam, next| match slots[slot] {
-            Ok(i) => frame(built[i].r.as_mut(), cam, next.filter(|_| spec.sort_ahead)),
-            Err(owner) => ceiling_frame(built[owner].r.as_mut(), cam),
+            Slot::Row(i) => frame(built[i].r.as_mut(), cam, next.filter(|_| spec.sort_ahead)),
+            Slot::Ceiling(owner) => ceiling_frame(built[owner].r.as_mut(), cam),
+            Slot::Peer => match peer.as_mut() {
+                Some(p) => p.frame(cam).map(|draw| FrameTimes {
+                    draw,
+                    host: true,
+                    ..Default::default()
+                }),
+                None => Err(Error::Device("peer vtk: not started".into())),
+            },
         },
         bounds,
         spec.schedule(),
     )?;
+    let peer_row = match (peer, &peer_scene) {
+        (Some(p), Some(scene)) => {
+            let at = slots.iter().position(|s| *s == Slot::Peer);
+            let ms = at.map(|k| frames[k].draw.clone()).unwrap_or_default();
+            Some(peer_row(scene, &models[0].1, p.finish(ms), true))
+        }
+        _ => peer_failed,
+    };
     session.check_validation()?;
-    let slot_of = |s: std::result::Result<usize, usize>| slots.iter().position(|x| *x == s);
-    Ok(order
+    let slot_of = |s: Slot| slots.iter().position(|x| *x == s);
+    let mut groups: Vec<Vec<BenchRow>> = order
         .into_iter()
         .map(|rows| {
             let mut out = Vec::with_capacity(rows.len() + 1);
@@ -811,7 +856,7 @@ fn interleaved_groups(
                     Err(failed) => out.push(failed),
                     Ok(i) => {
                         let b = &built[i];
-                        if let Some(own) = slot_of(Ok(i)) {
+                        if let Some(own) = slot_of(Slot::Row(i)) {
                             out.push(row(
                                 &b.scene,
                                 b.path.name(),
@@ -820,7 +865,7 @@ fn interleaved_groups(
                                 &frames[own],
                             ));
                         }
-                        if let Some(c) = slot_of(Err(i)) {
+                        if let Some(c) = slot_of(Slot::Ceiling(i)) {
                             let mut c = ceiling_row(&b.scene, memory, b.r.as_ref(), &frames[c]);
                             if b.ceiling_only {
                                 c.note = Some(CEILING_ADDED.into());
@@ -832,7 +877,12 @@ fn interleaved_groups(
             }
             out
         })
-        .collect())
+        .collect();
+    // The peer's row beside the first model's, for its ratio to that ceiling (as blocked).
+    if let (Some(r), Some(first)) = (peer_row, groups.first_mut()) {
+        first.push(r);
+    }
+    Ok(groups)
 }
 
 /// `spec`'s rows for scene `base` with `interleaved_groups`: every model's
@@ -875,19 +925,7 @@ fn run_interleaved(
                 );
                 let groups = interleaved_groups(session, spec, &models, size, memory)?;
                 let mut rep_rows = Vec::new();
-                for (m, mut group) in groups.into_iter().enumerate() {
-                    // The peer once per scene and size, after the first model, its
-                    // ratio to that model's ceiling (as blocked).
-                    if spec.peer_vtk && m == 0 && memory == spec.memories[0] {
-                        let mut scene = models[0].0.clone();
-                        (scene.width, scene.height) = size;
-                        progress(
-                            *done,
-                            total,
-                            &format!("{name} peer vtk {}×{}{of}", size.0, size.1),
-                        );
-                        group.push(peer_row(&scene, &models[0].1, spec.warmup, spec.frames));
-                    }
+                for mut group in groups {
                     relative_to_ceiling(&mut group, spec.ceiling);
                     for r in &mut group {
                         r.covered_px_per_tet = covered;
@@ -959,14 +997,21 @@ pub(crate) fn frame(
             .any(|p| !p.ahead)
             .then(|| render::frame_ms_of(&passes)),
         ahead: (!ahead.is_empty()).then(|| ahead.iter().sum()),
+        host: false,
     })
 }
 
 /// The peer's row: VTK's projected tetrahedra on the same mesh, size and
 /// cameras (its own emission–absorption model), or why it could not run.
-fn peer_row(scene: &Scene, prep: &render::Prepared, warmup: usize, frames: usize) -> BenchRow {
+/// `interleaved`: its frames took their turn among the paths' (else a block of their own).
+fn peer_row(
+    scene: &Scene,
+    prep: &render::Prepared,
+    run: Result<peer::PeerRun>,
+    interleaved: bool,
+) -> BenchRow {
     let tets = prep.mesh.tets.len() - prep.mesh.report.degenerate;
-    match peer::run_vtk(scene, prep, warmup, frames) {
+    match run {
         Ok(p) => {
             let stats = PathStats {
                 device: crate::gpu::DeviceInfo {
@@ -994,8 +1039,15 @@ fn peer_row(scene: &Scene, prep: &render::Prepared, warmup: usize, frames: usize
             x.vertex_memory = "–".into();
             x.preprocess_ms = 0.0;
             x.note = Some(format!(
-                "VTK vtkProjectedTetrahedraMapper on {} (frames timed on the CPU: its centroid sort and OpenGL draw, to completion; density {}, no multisampling; {} pixels lit)",
-                p.device, scene.density, p.lit
+                "VTK vtkProjectedTetrahedraMapper on {} (frames timed on the CPU: its centroid sort and OpenGL draw, to completion; density {}, no multisampling; {} pixels lit; {})",
+                p.device,
+                scene.density,
+                p.lit,
+                if interleaved {
+                    "its frames in turn with the paths'"
+                } else {
+                    "its frames in a block of their own"
+                }
             ));
             x
         }
@@ -1195,7 +1247,12 @@ pub fn run_reporting(
                             total,
                             &format!("{name} peer vtk {}×{}", size.0, size.1),
                         );
-                        rows.push(peer_row(&scene, &prep, spec.warmup, spec.frames));
+                        rows.push(peer_row(
+                            &scene,
+                            &prep,
+                            peer::run_vtk(&scene, &prep, spec.warmup, spec.frames),
+                            false,
+                        ));
                     }
                     relative_to_ceiling(&mut rows[first..], spec.ceiling);
                     let covered = covered_at.at(spec, &prep, size);

@@ -4,12 +4,14 @@
 //! at its size, with its turning cameras. Python and the `vtk` package are
 //! optional: without them the row says so.
 
-use super::turning_camera;
+use super::frame_cameras;
+use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::render::Prepared;
 use crate::scene::Scene;
 use std::fmt::Write as _;
-use std::process::Command;
+use std::io::{BufRead, BufReader, Write as _};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 
 /// The script, embedded so the bench finds it wherever it runs.
 const SCRIPT: &str = include_str!("../../tools/peer_vtk.py");
@@ -111,84 +113,160 @@ fn python() -> std::ffi::OsString {
     }
 }
 
-/// Times the peer on `prep` at `scene`'s size: `frames` turning cameras after
-/// `warmup`. An error says what is missing (Python, `vtk`, a display).
-pub fn run_vtk(scene: &Scene, prep: &Prepared, warmup: usize, frames: usize) -> Result<PeerRun> {
-    let dir = Scratch::new()?;
-    let io = |e: std::io::Error| Error::Device(format!("peer vtk: {e}"));
-    let mesh = dir.path().join("mesh.vtk");
-    std::fs::write(&mesh, vtk_text(prep)).map_err(io)?;
-    let script = dir.path().join("peer_vtk.py");
-    std::fs::write(&script, SCRIPT).map_err(io)?;
-    let bounds = prep.mesh.bounds();
-    let cameras: Vec<serde_json::Value> = (0..frames)
-        .map(|k| {
-            let c = turning_camera(bounds, k, frames);
-            let h = match c.projection {
-                crate::camera::Projection::Ortho { height } => height,
-                crate::camera::Projection::Perspective { .. } => 1.0,
-            };
-            serde_json::json!({"eye": c.eye, "target": c.target, "up": c.up, "ortho_height": h})
+/// The peer's process, between frames: a frame is drawn when asked, so its
+/// frames can take their turn among the bench's paths (`--interleave`).
+pub struct Peer {
+    child: Child,
+    stdin: ChildStdin,
+    stdout: BufReader<ChildStdout>,
+    size: (usize, usize),
+    /// Holds the mesh, the job and the script's error output.
+    dir: Scratch,
+}
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A camera as the script takes it.
+fn camera_json(c: &Camera) -> serde_json::Value {
+    let h = match c.projection {
+        crate::camera::Projection::Ortho { height } => height,
+        crate::camera::Projection::Perspective { .. } => 1.0,
+    };
+    serde_json::json!({"eye": c.eye, "target": c.target, "up": c.up, "ortho_height": h})
+}
+
+impl Peer {
+    /// Starts the peer on `prep` at `scene`'s size: the mesh written, VTK's
+    /// pipeline set up. An error says what is missing (Python, `vtk`, a display).
+    pub fn start(scene: &Scene, prep: &Prepared) -> Result<Peer> {
+        let dir = Scratch::new()?;
+        let io = |e: std::io::Error| Error::Device(format!("peer vtk: {e}"));
+        let mesh = dir.path().join("mesh.vtk");
+        std::fs::write(&mesh, vtk_text(prep)).map_err(io)?;
+        let script = dir.path().join("peer_vtk.py");
+        std::fs::write(&script, SCRIPT).map_err(io)?;
+        let tf: Vec<[f64; 5]> = prep
+            .tf
+            .points
+            .iter()
+            .map(|(s, c)| [*s, c[0], c[1], c[2], c[3]])
+            .collect();
+        let job = serde_json::json!({
+            "mesh": mesh, "scalar": "s", "size": [scene.width, scene.height],
+            "density": scene.density, "tf": tf,
+        });
+        let job_path = dir.path().join("job.json");
+        std::fs::write(&job_path, job.to_string()).map_err(io)?;
+        let errors = std::fs::File::create(dir.path().join("stderr.txt")).map_err(io)?;
+        let mut child = Command::new(python())
+            .arg(&script)
+            .arg(&job_path)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(errors)
+            .spawn()
+            .map_err(|e| {
+                Error::Device(format!(
+                    "peer vtk: python3 did not run ({e}); install Python 3 and `pip install vtk`"
+                ))
+            })?;
+        let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
+            return Err(Error::Device("peer vtk: no pipes to the script".into()));
+        };
+        let mut peer = Peer {
+            child,
+            stdin,
+            stdout: BufReader::new(stdout),
+            size: (scene.width, scene.height),
+            dir,
+        };
+        peer.answer()?;
+        Ok(peer)
+    }
+
+    /// The script's next line, or what went wrong.
+    fn answer(&mut self) -> Result<serde_json::Value> {
+        let mut line = String::new();
+        let read = self.stdout.read_line(&mut line);
+        let v: Option<serde_json::Value> = match read {
+            Ok(n) if n > 0 => serde_json::from_str(&line).ok(),
+            _ => None,
+        };
+        let Some(v) = v else {
+            let _ = self.child.wait();
+            let err =
+                std::fs::read_to_string(self.dir.path().join("stderr.txt")).unwrap_or_default();
+            let last = err.lines().last().unwrap_or("no output");
+            return Err(Error::Device(format!(
+                "peer vtk: the script failed ({last}); it needs `pip install vtk` (older VTK wheels also an X display: DISPLAY, e.g. Xvfb)"
+            )));
+        };
+        if let Some(e) = v.get("error").and_then(|e| e.as_str()) {
+            return Err(Error::Device(format!("peer vtk: {e}")));
+        }
+        Ok(v)
+    }
+
+    fn ask(&mut self, what: serde_json::Value) -> Result<serde_json::Value> {
+        writeln!(self.stdin, "{what}")
+            .and_then(|_| self.stdin.flush())
+            .map_err(|e| Error::Device(format!("peer vtk: the script stopped reading ({e})")))?;
+        self.answer()
+    }
+
+    /// One frame at camera `c`, drawn and finished: its ms, timed by the script.
+    pub fn frame(&mut self, c: &Camera) -> Result<f64> {
+        let v = self.ask(serde_json::json!({ "camera": camera_json(c) }))?;
+        v["ms"]
+            .as_f64()
+            .ok_or_else(|| Error::Device(format!("peer vtk: a frame without its time ({v})")))
+    }
+
+    /// The run's end: the renderer, the cells and the last frame's lit pixels,
+    /// with `ms` the timed frames. A peer that drew nothing is an error.
+    pub fn finish(mut self, ms: Vec<f64>) -> Result<PeerRun> {
+        let v = self.ask(serde_json::json!({ "finish": true }))?;
+        if ms.is_empty() {
+            return Err(Error::Device("peer vtk: no frame timed".into()));
+        }
+        // A peer that drew nothing is not a fast peer.
+        let lit = v["lit"].as_u64().unwrap_or(0);
+        if lit == 0 {
+            return Err(Error::Device(format!(
+                "peer vtk: VTK drew nothing (0 lit pixels of {}×{} in its last frame; renderer {})",
+                self.size.0,
+                self.size.1,
+                v["renderer"].as_str().unwrap_or("?")
+            )));
+        }
+        Ok(PeerRun {
+            device: format!(
+                "{} ({})",
+                v["renderer"].as_str().unwrap_or("?"),
+                v["version"].as_str().unwrap_or("")
+            ),
+            cells: v["cells"].as_u64().unwrap_or(0) as usize,
+            ms,
+            lit,
         })
-        .collect();
-    let tf: Vec<[f64; 5]> = prep
-        .tf
-        .points
-        .iter()
-        .map(|(s, c)| [*s, c[0], c[1], c[2], c[3]])
-        .collect();
-    let job = serde_json::json!({
-        "mesh": mesh, "scalar": "s", "size": [scene.width, scene.height],
-        "warmup": warmup.max(1), "density": scene.density, "tf": tf, "cameras": cameras,
-    });
-    let job_path = dir.path().join("job.json");
-    std::fs::write(&job_path, job.to_string()).map_err(io)?;
-    let out = Command::new(python())
-        .arg(&script)
-        .arg(&job_path)
-        .output()
-        .map_err(|e| {
-            Error::Device(format!(
-                "peer vtk: python3 did not run ({e}); install Python 3 and `pip install vtk`"
-            ))
-        })?;
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = stdout.lines().last().unwrap_or_default();
-    let v: serde_json::Value = serde_json::from_str(line).map_err(|_| {
-        let err = String::from_utf8_lossy(&out.stderr);
-        let last = err.lines().last().unwrap_or("no output");
-        Error::Device(format!(
-            "peer vtk: the script failed ({last}); it needs `pip install vtk` (older VTK wheels also an X display: DISPLAY, e.g. Xvfb)"
-        ))
-    })?;
-    if let Some(e) = v.get("error").and_then(|e| e.as_str()) {
-        return Err(Error::Device(format!("peer vtk: {e}")));
     }
-    let ms: Vec<f64> = v["ms"]
-        .as_array()
-        .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-        .unwrap_or_default();
-    if ms.is_empty() {
-        return Err(Error::Device("peer vtk: no frame timed".into()));
+}
+
+/// Times the peer on `prep` at `scene`'s size on its own: `frames` turning
+/// cameras after `warmup`, the bench's cameras.
+pub fn run_vtk(scene: &Scene, prep: &Prepared, warmup: usize, frames: usize) -> Result<PeerRun> {
+    let mut peer = Peer::start(scene, prep)?;
+    let mut ms = Vec::with_capacity(frames);
+    for (timed, cam, _) in frame_cameras(prep.mesh.bounds(), warmup.max(1), frames) {
+        let t = peer.frame(&cam)?;
+        if timed {
+            ms.push(t);
+        }
     }
-    // A peer that drew nothing is not a fast peer.
-    let lit = v["lit"].as_u64().unwrap_or(0);
-    if lit == 0 {
-        return Err(Error::Device(format!(
-            "peer vtk: VTK drew nothing (0 lit pixels of {}×{} in its last frame; renderer {})",
-            scene.width,
-            scene.height,
-            v["renderer"].as_str().unwrap_or("?")
-        )));
-    }
-    Ok(PeerRun {
-        device: format!(
-            "{} ({})",
-            v["renderer"].as_str().unwrap_or("?"),
-            v["version"].as_str().unwrap_or("")
-        ),
-        cells: v["cells"].as_u64().unwrap_or(0) as usize,
-        ms,
-        lit,
-    })
+    peer.finish(ms)
 }
