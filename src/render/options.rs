@@ -215,8 +215,8 @@ impl Probe {
         let table = matches!(self, Probe::HullTable | Probe::ComputeNoTable);
         let has_table = !matches!(model, Model::Thickness | Model::Iso)
             && knobs.integration != Some(Integration::Analytic)
-            && !(self == Probe::HullTable && knobs.segment == Segment::Gathered)
-            && !(self == Probe::ComputeNoTable && model == Model::Volume);
+            && (self != Probe::HullTable || knobs.segment != Segment::Gathered)
+            && (self != Probe::ComputeNoTable || model != Model::Volume);
         if table && !has_table {
             return Err(Error::usage(format!(
                 "{} leaves out the table fetch of a model that has one (emission, absorption, mip{}), with table integration{}; not {} with these knobs",
