@@ -1,0 +1,164 @@
+#!/usr/bin/env bash
+# Regenerates every table and plot of docs/results.md: one bounded step a section, each
+# writing its raw rows (JSON or CSV, every row with `device`, `driver` and `host`) beside
+# the table as cellproj prints it (its machine line first) into OUTDIR.
+#
+#   tools/reproduce.sh [OUTDIR]          (from anywhere; OUTDIR default docs/results)
+#   STEPS="breakdown tables"             only these steps (default: all, in this order)
+#   CELLPROJ_BIN   the binary (default: $CARGO_TARGET_DIR or target, release/cellproj)
+#   DATA           the folder holding bluntfinxyz.bin and bluntfinq.bin (../shared/data)
+#   DEVICE_NAME    the files' device name (default lavapipe)
+#   SCALE          multiplies every step's time limit (default 1)
+#
+# Steps, their sections and their limits (on 2 cores with lavapipe the whole takes about
+# 40 minutes; each step stops at its limit, keeping the rows it has, and says so):
+#   breakdown       "Where the frame goes"                      10 min
+#   volume-share    "Sorted volume's share"                      6 min
+#   tables          "Tables 1-3"                                 7 min
+#   vertex-memory   "Device-local against host-visible"          3 min
+#   scaling         "Scaling"                                    8 min
+#   sweep           "The speed-accuracy sweep"                   6 min
+#   iso             "Isosurfaces"                                5 min
+#   sorts           "The visibility sorts"                       8 min
+#   depth-cue       "Depth cueing"                               4 min
+#   crossover       "The compute path's crossover"               6 min
+#   peer            "The peer in the same run"                   6 min
+# A failed or stopped step does not stop the others; the script exits 1 if any did.
+set -uo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+bin=$(realpath -m "${CELLPROJ_BIN:-${CARGO_TARGET_DIR:-$root/target}/release/cellproj}")
+out=$(realpath -m "${1:-$root/docs/results}")
+data=$(realpath -m "${DATA:-$root/../shared/data}")
+dev=${DEVICE_NAME:-lavapipe}
+scale=${SCALE:-1}
+steps=${STEPS:-breakdown volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer}
+[[ -x $bin ]] || { echo "reproduce: no binary at $bin (cargo build --release, or set CELLPROJ_BIN)" >&2; exit 2; }
+for f in bluntfinxyz.bin bluntfinq.bin; do
+  [[ -f $data/$f ]] || { echo "reproduce: $data/$f not found (set DATA)" >&2; exit 2; }
+done
+mkdir -p "$out"
+log=$out/reproduce_$dev.log
+bluntfin=(--mesh bluntfinxyz.bin --solution bluntfinq.bin --scalar density)
+failed=0
+
+# run NAME LIMIT_S ARGS...: one cellproj command from the data's folder (so that reports
+# name the data by file name), bounded, its time and outcome logged.
+run() {
+  local name=$1 limit=$2
+  shift 2
+  limit=$(python3 -c "print(int($limit * $scale))")
+  local t0=$SECONDS rc
+  echo "reproduce: $name (limit ${limit}s)" >&2
+  (cd "$data" && timeout "$limit" "$bin" "$@")
+  rc=$?
+  local took=$((SECONDS - t0))
+  case $rc in
+    0) echo "$name: ${took}s" >>"$log" ;;
+    124) echo "$name: STOPPED at its limit of ${limit}s (the rows so far are kept)" >>"$log"; failed=1 ;;
+    *) echo "$name: FAILED (exit $rc) after ${took}s" >>"$log"; failed=1 ;;
+  esac
+}
+
+step_breakdown() {
+  run breakdown 600 bench "${bluntfin[@]}" --models emission \
+    --paths legacy-i16,modern,compute,probe-legacy-3d,probe-hull-constant,probe-hull-table,probe-compute-no-table \
+    --sizes 16x16,512x512 --frames 5 --warmup 1 --repeat 3 --breakdown \
+    --out "$out/breakdown_$dev.md" --json >"$out/breakdown_$dev.json"
+}
+step_volume_share() {
+  run volume-share 360 bench "${bluntfin[@]}" --models emission,volume --paths legacy-i16,modern \
+    --sizes 512x512 --frames 7 --warmup 1 --repeat 6 \
+    --out "$out/volume_share_$dev.md" --json >"$out/volume_share_$dev.json"
+}
+step_tables() {
+  run tables 420 bench "${bluntfin[@]}" --synthetic sphere,orbital --models emission \
+    --paths legacy-f32,legacy-i16,modern,compute --sizes 512x512 --frames 5 --warmup 1 --repeat 3 \
+    --out "$out/tables_$dev.md" --json >"$out/tables_$dev.json"
+}
+step_vertex_memory() {
+  run vertex-memory 180 bench "${bluntfin[@]}" --models emission --paths legacy-i16,modern \
+    --vertex-memory both --no-ceiling --sizes 512x512 --frames 5 --warmup 1 --interleave \
+    --out "$out/memory_$dev.md" --json >"$out/memory_$dev.json"
+}
+step_scaling() {
+  run scaling 480 bench --scaling --paths legacy-i16,modern,compute --frames 3 --warmup 1 \
+    --out "$out/scaling_$dev.md" --plot "$out/scaling_$dev.svg" --csv >"$out/scaling_$dev.csv"
+}
+step_sweep() {
+  run sweep 360 sweep "${bluntfin[@]}" --model emission --size 512x512 --frames 3 --warmup 1 \
+    --csv "$out/sweep_bluntfin.csv" --out "$out/sweep_bluntfin.md" --plot "$out/sweep_bluntfin.svg"
+}
+step_iso() {
+  local iso=(--model iso --iso 0.8:0.9,0.6,0.3 --iso 1.2:0.3,0.6,0.9)
+  run iso 240 sweep "${bluntfin[@]}" "${iso[@]}" --size 256x256 --frames 3 --warmup 1 \
+    --csv "$out/sweep_iso_bluntfin.csv" --out "$out/sweep_iso_bluntfin.md" --plot "$out/sweep_iso_bluntfin.svg"
+  # The figure: the legacy table's gaps, closed by half a texel, and the exact surface.
+  run iso-legacy-thicken0 30 render "${bluntfin[@]}" "${iso[@]}" --size 384x384 --path legacy \
+    --iso-thicken 0 --out "$out/iso_legacy_thicken0.png"
+  run iso-legacy-thicken05 30 render "${bluntfin[@]}" "${iso[@]}" --size 384x384 --path legacy \
+    --iso-thicken 0.5 --out "$out/iso_legacy_thicken05.png"
+  run iso-modern 30 render "${bluntfin[@]}" "${iso[@]}" --size 384x384 --path modern \
+    --out "$out/iso_modern.png"
+}
+step_sorts() {
+  local hs=(--synthetic heatsink:16 --model volume --density 8 --view 200,-30 --size 256x256)
+  run sorts 240 sweep "${hs[@]}" --frames 3 --warmup 1 \
+    --csv "$out/sweep_volume_heatsink.csv" --out "$out/sweep_volume_heatsink.md"
+  # The figure: the heat sink from behind, exact, in MPVO's order, unsorted.
+  run sorts-reference 60 render "${hs[@]}" --path reference --out "$out/sorts_reference.png"
+  run sorts-mpvo 30 render "${hs[@]}" --path modern --sort mpvo --out "$out/sorts_mpvo.png"
+  run sorts-none 30 render "${hs[@]}" --path modern --sort none --out "$out/sorts_none.png"
+  # Where the centroid sort runs: the CPU, then the device (Bluntfin 512², sorted volume).
+  local d
+  for d in cpu gpu; do
+    run sort-device-$d 120 bench "${bluntfin[@]}" --models volume --paths legacy-i16,modern \
+      --sort centroid --sort-device $d --sizes 512x512 --frames 3 --warmup 1 --no-ceiling \
+      --out "$out/sort_device_${d}_$dev.md" --json >"$out/sort_device_${d}_$dev.json"
+  done
+}
+step_depth_cue() {
+  local t0=$SECONDS
+  echo "reproduce: depth-cue" >&2
+  if (CELLPROJ_BIN=$bin DATA=$data timeout $(python3 -c "print(int(240 * $scale))") \
+      "$root/tools/depth-cue-study.sh" 0.1 256x256 >"$out/depth_cue_bluntfin.md"); then
+    echo "depth-cue: $((SECONDS - t0))s" >>"$log"
+  else
+    echo "depth-cue: FAILED or STOPPED after $((SECONDS - t0))s" >>"$log"
+    failed=1
+  fi
+}
+step_crossover() {
+  run crossover 360 bench --synthetic cube:6,cube:12,cube:24,cube:40,cube:56 \
+    --paths legacy-i16,modern,compute,compute-all --sizes 512x512 --frames 3 --warmup 1 --interleave \
+    --out "$out/compute_crossover.md" --plot-footprint "$out/compute_crossover.svg" --csv >"$out/compute_crossover.csv"
+}
+step_peer() {
+  run peer 360 bench "${bluntfin[@]}" --models volume --paths legacy-i16,modern --no-ceiling \
+    --sizes 512x512 --frames 3 --warmup 1 --repeat 3 --peer vtk \
+    --out "$out/peer_vtk_$dev.md" --json >"$out/peer_vtk_$dev.json"
+}
+
+# A run of some steps adds to the log of the whole; a whole run starts it anew.
+[[ -n ${STEPS:-} && -f $log ]] && exec 3>>"$log" || exec 3>"$log"
+{
+  echo "# tools/reproduce.sh${STEPS:+ (STEPS=\"$STEPS\")}, $(date -u +%Y-%m-%dT%H:%MZ)"
+  echo "binary: $bin (git $(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown))"
+  echo "host: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | xargs)," \
+    "family $(grep -m1 'cpu family' /proc/cpuinfo | cut -d: -f2- | xargs)" \
+    "model $(grep -m1 '^model[[:space:]]' /proc/cpuinfo | cut -d: -f2- | xargs), $(nproc) cores," \
+    "$(grep MemTotal /proc/meminfo | awk '{printf "%.0f GiB", $2 / 1048576}'), kernel $(uname -r)"
+  echo "(each table's own machine line names the device and driver)"
+} >&3
+exec 3>&-
+t_all=$SECONDS
+for s in $steps; do
+  fn=step_${s//-/_}
+  if ! declare -F "$fn" >/dev/null; then
+    echo "reproduce: unknown step '$s'" >&2
+    exit 2
+  fi
+  "$fn"
+done
+echo "all: $((SECONDS - t_all))s" >>"$log"
+cat "$log" >&2
+exit $failed
