@@ -204,10 +204,10 @@ fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
             Change::Rebuild
         }
         "g" => {
-            kn.segment = match kn.segment {
+            kn.segment = Some(match kn.segment_for(!prep.camera.is_ortho()).0 {
                 Segment::Interpolated => Segment::Gathered,
                 Segment::Gathered => Segment::Interpolated,
-            };
+            });
             Change::Rebuild
         }
         "a" => {
@@ -274,7 +274,10 @@ fn configuration(scene: &Scene) -> String {
         );
     }
     if scene.path.name != "legacy" {
-        s += &format!(", segment {}", k.segment.name());
+        s += &format!(
+            ", segment {}",
+            k.segment.map_or("by the projection", |x| x.name())
+        );
         if !matches!(scene.model, Model::Thickness | Model::Iso) {
             s += &format!(
                 ", integration {}",

@@ -387,3 +387,43 @@ fn one_tets_footprint_hull_covers_each_pixel_once() {
         assert_eq!(wrong, 0, "{what}: every pixel once");
     }
 }
+
+#[test]
+fn under_perspective_the_default_segment_keeps_the_thickness_bar() {
+    // cube:16's small cells seen from afar, 256², fov 30: there the interpolated
+    // terms lose accuracy (2.6e-4, 3.9e-4, 1.5e-4 max relative at these three
+    // eyes), so with --segment not given the projection chooses the gathered
+    // planes (5.0e-5, 6.1e-5, 2.7e-5), and the note says so; orthographic views
+    // keep the interpolated terms. (The camera inside:
+    // eye_inside_the_cube_gives_the_distance_to_the_exit, both sources.)
+    let size = 256;
+    for (fov, height) in [(Some(30.0), None), (None, Some(1.9))] {
+        for eye in [[2.2, 1.6, 2.8], [3.5, 2.5, 4.5], [1.6, 1.3, 2.0]] {
+            let s = cube_seen(
+                "cube:16",
+                size,
+                [eye, [0.5, 0.5, 0.5], [0.0, 1.0, 0.0]],
+                fov,
+                height,
+            );
+            let out = render(s);
+            let note = &out.report.notes[0];
+            if fov.is_none() {
+                assert!(note.contains("segment terms interpolated,"), "{note}");
+                continue;
+            }
+            assert!(
+                note.contains("segment terms gathered (chosen for the perspective projection"),
+                "{note}"
+            );
+            let cam = out.report.camera.unwrap();
+            let truth = box_thickness(&cam, size, size, DVec3::ZERO, DVec3::ONE);
+            let (median, max) = rel_errors(&out.image, &truth, 0.01);
+            eprintln!("perspective {eye:?}: median {median:.2e}, max {max:.2e}");
+            assert!(
+                max <= 1e-4,
+                "perspective {eye:?}, default knobs: max relative error {max}"
+            );
+        }
+    }
+}

@@ -158,7 +158,7 @@ impl BenchPath {
             BenchPath::Modern => s.path = &render::modern::PATH,
             BenchPath::ModernGathered => {
                 s.path = &render::modern::PATH;
-                s.knobs.segment = render::options::Segment::Gathered;
+                s.knobs.segment = Some(render::options::Segment::Gathered);
             }
             BenchPath::Compute => s.path = &render::compute::PATH,
             BenchPath::ComputeAll => {

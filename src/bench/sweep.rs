@@ -76,7 +76,7 @@ impl Knob {
             Knob::Faithful => k.set_faithful(),
             Knob::IsoThicken(t) => k.iso_thicken = t,
             Knob::Sort(x) => k.sort = Some(x),
-            Knob::Segment(x) => k.segment = x,
+            Knob::Segment(x) => k.segment = Some(x),
             Knob::Accumulate(x) => k.accumulate = x,
             Knob::ComputeMaxPx(n) => k.compute_max_px = n,
             Knob::LargeTets(x) => k.large_tets = x,

@@ -196,7 +196,10 @@ pub struct ModernRenderer<'g> {
     near_split_ms: Option<f64>,
     /// The compute path's pass over a list of cells (projection, pipeline).
     listed: Option<(bool, gpu::Pipeline)>,
+    /// The knobs, the segment's source resolved (`Some`).
     knobs: Knobs,
+    /// Why the projection chose the segment's source, where `--segment` was not given.
+    segment_why: Option<&'static str>,
     integration: Integration,
     /// Sorted volume: the visibility order and its range in the buffer (bound after the data and the table).
     ordering: Option<(Ordering, (u64, u64))>,
@@ -258,7 +261,13 @@ fn constants(
 
 impl<'g> ModernRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ModernRenderer<'g>> {
-        let (model, density, knobs) = (scene.model, scene.density, &scene.knobs);
+        let (model, density) = (scene.model, scene.density);
+        // The segment's terms as given, or as the projection chooses them.
+        let (segment, segment_why) = scene.knobs.segment_for(!prep.camera.is_ortho());
+        let knobs = &Knobs {
+            segment: Some(segment),
+            ..scene.knobs.clone()
+        };
         check_model("modern", model)?;
         let integration = knobs.integration.unwrap_or(Integration::Table);
         if model == Model::Volume && integration == Integration::Analytic {
@@ -464,6 +473,7 @@ impl<'g> ModernRenderer<'g> {
             near_split_ms: None,
             listed: None,
             knobs: knobs.clone(),
+            segment_why,
             integration,
             ordering,
             depth_cue: scene.depth_cue,
@@ -473,8 +483,11 @@ impl<'g> ModernRenderer<'g> {
     /// What a report should say about this configuration and the last frame.
     fn notes(&self) -> Vec<String> {
         let mut v = vec![format!(
-            "modern: segment terms {}, integration {}, {} clip planes, framebuffer {}",
-            self.knobs.segment.name(),
+            "modern: segment terms {}{}, integration {}, {} clip planes, framebuffer {}",
+            self.knobs.segment.map_or("interpolated", |s| s.name()),
+            self.segment_why
+                .map(|w| format!(" ({w})"))
+                .unwrap_or_default(),
             self.integration.name(),
             self.knobs.clip.len(),
             self.knobs.framebuffer.name()
@@ -728,7 +741,7 @@ impl<'g> ModernRenderer<'g> {
 
     /// Whether the main pass interpolates Eq. 3's terms.
     fn interpolated(&self) -> bool {
-        self.knobs.segment == Segment::Interpolated
+        self.knobs.segment != Some(Segment::Gathered)
     }
 
     /// Which pass draws drawn cell `i` at view depth `near`.

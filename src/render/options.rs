@@ -134,8 +134,9 @@ pub struct Knobs {
     pub sort_device: SortDevice,
     pub accumulate: Accumulate,
     pub large_tets: LargeTets,
-    /// Modern path: where the fragment stage gets the segment's terms.
-    pub segment: Segment,
+    /// Modern path: where the fragment stage gets the segment's terms; `None`
+    /// = not given: the projection chooses ([`Knobs::segment_for`]).
+    pub segment: Option<Segment>,
     /// Compute path: tets whose footprint exceeds this many pixels are rasterized.
     pub compute_max_px: u32,
     /// A bound probe (`bench --paths probe-…`): the path's shader with part of its
@@ -215,7 +216,7 @@ impl Probe {
         let table = matches!(self, Probe::HullTable | Probe::ComputeNoTable);
         let has_table = !matches!(model, Model::Thickness | Model::Iso)
             && knobs.integration != Some(Integration::Analytic)
-            && (self != Probe::HullTable || knobs.segment != Segment::Gathered)
+            && (self != Probe::HullTable || knobs.segment != Some(Segment::Gathered))
             && (self != Probe::ComputeNoTable || model != Model::Volume);
         if table && !has_table {
             return Err(Error::usage(format!(
@@ -449,7 +450,7 @@ impl Knobs {
             sort_device: given(&s.sort_device, SortDevice::Auto)?,
             accumulate: given(&s.accumulate, Accumulate::Fixed)?,
             large_tets: given(&s.large_tets, LargeTets::Raster)?,
-            segment: given(&s.segment, Segment::Interpolated)?,
+            segment: s.segment.as_deref().map(Segment::parse).transpose()?,
             compute_max_px: within(
                 "--compute-max-px",
                 s.compute_max_px,
@@ -459,6 +460,21 @@ impl Knobs {
             )?,
             probe: None,
         })
+    }
+
+    /// The modern path's segment terms under a projection, and why, where the
+    /// projection chose them (`--segment` not given): interpolated where they
+    /// keep the thickness bar (1e-4), the planes gathered per fragment under
+    /// perspective, where the interpolated terms do not.
+    pub fn segment_for(&self, perspective: bool) -> (Segment, Option<&'static str>) {
+        match self.segment {
+            Some(s) => (s, None),
+            None if perspective => (
+                Segment::Gathered,
+                Some("chosen for the perspective projection: its interpolated terms lose up to 5e-4 of a thickness (bar 1e-4), the planes gathered per fragment keep it; --segment interpolated is faster"),
+            ),
+            None => (Segment::Interpolated, None),
+        }
     }
 
     /// The GeForce3 formats everywhere and the paper's minimum texture (`--faithful`).
