@@ -420,17 +420,23 @@ impl Gpu {
     }
 }
 
-/// Makes transfer writes visible to the host (after a copy for read-back).
-pub(crate) fn host_read_barrier(d: &ash::Device, cmd: vk::CommandBuffer) {
+/// A global memory barrier: the writes of `src` (its stages, its accesses)
+/// made visible to the accesses of `dst` in its stages.
+pub(crate) fn memory_barrier(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    src: (vk::PipelineStageFlags, vk::AccessFlags),
+    dst: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
     let mb = [vk::MemoryBarrier::default()
-        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-        .dst_access_mask(vk::AccessFlags::HOST_READ)];
+        .src_access_mask(src.1)
+        .dst_access_mask(dst.1)];
     // SAFETY: a global memory barrier in a command buffer being recorded.
     unsafe {
         d.cmd_pipeline_barrier(
             cmd,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::PipelineStageFlags::HOST,
+            src.0,
+            dst.0,
             vk::DependencyFlags::empty(),
             &mb,
             &[],
@@ -439,24 +445,34 @@ pub(crate) fn host_read_barrier(d: &ash::Device, cmd: vk::CommandBuffer) {
     };
 }
 
+/// Makes transfer writes visible to the host (after a copy for read-back).
+pub(crate) fn host_read_barrier(d: &ash::Device, cmd: vk::CommandBuffer) {
+    memory_barrier(
+        d,
+        cmd,
+        (
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_WRITE,
+        ),
+        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+    );
+}
+
 /// Makes transfer writes visible to every later read on the queue (later
 /// submissions included: barriers order work in submission order).
 pub(crate) fn transfer_barrier(d: &ash::Device, cmd: vk::CommandBuffer) {
-    let mb = [vk::MemoryBarrier::default()
-        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-        .dst_access_mask(vk::AccessFlags::MEMORY_READ)];
-    // SAFETY: a global memory barrier in a command buffer being recorded.
-    unsafe {
-        d.cmd_pipeline_barrier(
-            cmd,
+    memory_barrier(
+        d,
+        cmd,
+        (
             vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_WRITE,
+        ),
+        (
             vk::PipelineStageFlags::ALL_COMMANDS,
-            vk::DependencyFlags::empty(),
-            &mb,
-            &[],
-            &[],
-        )
-    };
+            vk::AccessFlags::MEMORY_READ,
+        ),
+    );
 }
 
 /// A write of `len` bytes at `offset` must end inside `buffer`.

@@ -2,7 +2,7 @@
 //! push constants; dispatches in one submission, each made visible to the next
 //! (and to later draws and copies) by a barrier.
 
-use super::buffer::Buffer;
+use super::buffer::{memory_barrier, Buffer};
 use super::context::Gpu;
 use super::descriptors::{Binding, BindingKind};
 use super::pipeline::Pipeline;
@@ -164,17 +164,17 @@ impl Gpu {
             unsafe {
                 if let Some(i) = &image_in {
                     i.target.record_copy_to(&d, cmd, i.buffer.raw, i.offset);
-                    let mb = [vk::MemoryBarrier::default()
-                        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                        .dst_access_mask(vk::AccessFlags::SHADER_READ)];
-                    d.cmd_pipeline_barrier(
+                    memory_barrier(
+                        &d,
                         cmd,
-                        vk::PipelineStageFlags::TRANSFER,
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::DependencyFlags::empty(),
-                        &mb,
-                        &[],
-                        &[],
+                        (
+                            vk::PipelineStageFlags::TRANSFER,
+                            vk::AccessFlags::TRANSFER_WRITE,
+                        ),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_READ,
+                        ),
                     );
                 }
                 for (i, ds) in dispatches.iter().enumerate() {
@@ -183,29 +183,28 @@ impl Gpu {
                         Groups::Direct([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
                         Groups::Indirect(b, offset) => d.cmd_dispatch_indirect(cmd, b.raw, offset),
                     }
-                    let mb = [vk::MemoryBarrier::default()
-                        .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-                        .dst_access_mask(
+                    // The pass's writes to every later reader: passes, draws, copies.
+                    memory_barrier(
+                        &d,
+                        cmd,
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_WRITE,
+                        ),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER
+                                | vk::PipelineStageFlags::DRAW_INDIRECT
+                                | vk::PipelineStageFlags::VERTEX_INPUT
+                                | vk::PipelineStageFlags::VERTEX_SHADER
+                                | vk::PipelineStageFlags::FRAGMENT_SHADER
+                                | vk::PipelineStageFlags::TRANSFER,
                             vk::AccessFlags::SHADER_READ
                                 | vk::AccessFlags::SHADER_WRITE
                                 | vk::AccessFlags::INDIRECT_COMMAND_READ
                                 | vk::AccessFlags::INDEX_READ
                                 | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
                                 | vk::AccessFlags::TRANSFER_READ,
-                        )];
-                    d.cmd_pipeline_barrier(
-                        cmd,
-                        vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::PipelineStageFlags::COMPUTE_SHADER
-                            | vk::PipelineStageFlags::DRAW_INDIRECT
-                            | vk::PipelineStageFlags::VERTEX_INPUT
-                            | vk::PipelineStageFlags::VERTEX_SHADER
-                            | vk::PipelineStageFlags::FRAGMENT_SHADER
-                            | vk::PipelineStageFlags::TRANSFER,
-                        vk::DependencyFlags::empty(),
-                        &mb,
-                        &[],
-                        &[],
+                        ),
                     );
                     if each || i + 1 == dispatches.len() {
                         timer.mark(cmd);
