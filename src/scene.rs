@@ -797,7 +797,7 @@ impl Scene {
             )));
         }
         check_output_kinds(s.out.as_deref(), s.raw.as_deref())?;
-        let knobs = Knobs::from_settings(&s)?;
+        let knobs = Knobs::from_settings(&s, model)?;
         check_image_memory(width, height, path, &knobs)?;
         Ok(Scene {
             source,

@@ -317,3 +317,46 @@ fn an_isovalue_through_mesh_vertices_leaves_no_holes() {
         }
     }
 }
+
+#[test]
+fn the_legacy_defaults_keep_the_surface_within_one_percent() {
+    // With --table not given an isosurface gets a 1024-texel table: at 128 the
+    // filtered table widens these surfaces by 2.3–3.5% of their pixels (the
+    // field staying within a texel of an isovalue); the bar is 1%.
+    for (name, iso, view) in [
+        (
+            "heatsink:12",
+            vec![[0.4, 0.9, 0.6, 0.3], [0.8, 0.3, 0.6, 0.9]],
+            [30.0, 25.0],
+        ),
+        (
+            "heatsink:8",
+            vec![[0.45, 0.9, 0.6, 0.3], [0.7, 0.3, 0.6, 0.9]],
+            [200.0, -30.0],
+        ),
+        ("orbital:8", vec![[0.2, 0.9, 0.6, 0.3]], [30.0, 25.0]),
+    ] {
+        let s = |path: &str| SceneSettings {
+            isovalues: Some(iso.clone()),
+            ..synth(name, path, "iso", 256, view)
+        };
+        let reference = render(s("reference"));
+        let out = render(s("legacy"));
+        let e = iso_errors(&out.image, &reference.image, 0.05).unwrap();
+        eprintln!("{name}: {}", e.text());
+        assert!(e.covered > 5000, "{name}: {}", e.text());
+        assert!(
+            e.coverage_wrong * 100 <= e.covered,
+            "{name}, default knobs: {}",
+            e.text()
+        );
+        assert!(
+            out.report
+                .notes
+                .iter()
+                .any(|n| n.contains("1024 texels per axis (chosen for isosurfaces")),
+            "{:?}",
+            out.report.notes
+        );
+    }
+}

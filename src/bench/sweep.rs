@@ -67,7 +67,7 @@ impl Knob {
             Knob::Path(p) => s.path = p,
             Knob::MinTexture(n) => k.min_texture = n,
             Knob::MinFormat(f) => k.min_format = f,
-            Knob::Table(n) => k.table = n,
+            Knob::Table(n) => (k.table, k.table_why) = (n, None),
             Knob::TableFormat(f) => k.table_format = f,
             Knob::Framebuffer(f) => k.framebuffer = f,
             Knob::VertexFormat(f) => k.vertex_format = f,

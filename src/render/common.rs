@@ -347,8 +347,11 @@ pub fn table_note(model: Model, opts: &Knobs) -> Option<String> {
             "pre-integration table".to_string()
         };
         format!(
-            "{what} {d}D, {} texels per axis, {}",
+            "{what} {d}D, {} texels per axis{}, {}",
             opts.table,
+            opts.table_why
+                .map(|w| format!(" ({w})"))
+                .unwrap_or_default(),
             opts.table_format.name()
         )
     })

@@ -4,6 +4,7 @@
 use crate::error::{Error, Result};
 use crate::gpu::{Filter, MemoryKind, TexelFormat};
 use crate::layout::legacy::{EdgeFix, VertexFormat};
+use crate::optics::Model;
 use crate::scene::SceneSettings;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -113,6 +114,8 @@ pub struct Knobs {
     pub min_format: TexelFormat,
     pub min_filter: Filter,
     pub table: u32,
+    /// Why the model chose the table's size, where `--table` was not given.
+    pub table_why: Option<&'static str>,
     pub table_format: TexelFormat,
     pub framebuffer: TexelFormat,
     pub vertex_format: VertexFormat,
@@ -202,7 +205,7 @@ impl Probe {
     pub fn define_for(
         probe: Option<Probe>,
         path: &str,
-        model: crate::optics::Model,
+        model: Model,
         knobs: &Knobs,
     ) -> Result<Option<(String, String)>> {
         match probe {
@@ -211,8 +214,7 @@ impl Probe {
         }
     }
 
-    fn check(self, model: crate::optics::Model, knobs: &Knobs) -> Result<()> {
-        use crate::optics::Model;
+    fn check(self, model: Model, knobs: &Knobs) -> Result<()> {
         let table = matches!(self, Probe::HullTable | Probe::ComputeNoTable);
         let has_table = !matches!(model, Model::Thickness | Model::Iso)
             && knobs.integration != Some(Integration::Analytic)
@@ -239,6 +241,13 @@ pub const DEFAULT_MIN_TEXTURE: u32 = 64;
 /// The paper's minimum texture (§4.1), the default with `--faithful`.
 pub const FAITHFUL_MIN_TEXTURE: u32 = 128;
 pub const DEFAULT_TABLE: u32 = 128;
+/// The legacy isosurface table's size when `--table` is not given: 128 texels
+/// widen a surface by up to 3.7% of its pixels where the field stays within a
+/// texel of an isovalue; 1024 keep that under the 1% bar on the measured scenes
+/// (docs/legacy.md), for 8 MB and ~50 ms of table building once.
+pub const ISO_TABLE: u32 = 1024;
+/// Why [`ISO_TABLE`] was chosen, as the report's note says it.
+const ISO_TABLE_WHY: &str = "chosen for isosurfaces: 128 texels widen the surface by up to 3.7% of its pixels, 1024 keep it under 1%; --table sets it";
 pub const DEFAULT_BIG_VALUE: f64 = 1000.0;
 /// The isosurface table's thickening in texels (docs/results.md measures it).
 pub const DEFAULT_ISO_THICKEN: f64 = 0.5;
@@ -384,7 +393,9 @@ fn given<T: Named>(v: &Option<String>, default: T) -> Result<T> {
 }
 
 impl Knobs {
-    pub fn from_settings(s: &SceneSettings) -> Result<Knobs> {
+    /// The knobs of settings `s` for `model` (which chooses defaults the
+    /// user did not set: the isosurface table's size).
+    pub fn from_settings(s: &SceneSettings, model: Model) -> Result<Knobs> {
         let faithful = s.faithful.unwrap_or(false);
         let fmt = |v: &Option<String>, flag: &str, allowed: &[TexelFormat], default| {
             v.as_deref()
@@ -397,7 +408,13 @@ impl Knobs {
         let table_format = fmt(&s.table_format, "--table-format", &RGBA, d.table_format)?;
         let framebuffer = fmt(&s.framebuffer, "--framebuffer", &RGBA, d.framebuffer)?;
         let min_texture = within("--min-texture", s.min_texture, d.min_texture, 2..=512, "")?;
-        let table = within("--table", s.table, DEFAULT_TABLE, 2..=4096, "")?;
+        let iso_default = model == Model::Iso && s.table.is_none();
+        let table_default = if iso_default {
+            ISO_TABLE
+        } else {
+            DEFAULT_TABLE
+        };
+        let table = within("--table", s.table, table_default, 2..=4096, "")?;
         let big_value = within(
             "--big-value",
             s.big_value,
@@ -431,6 +448,7 @@ impl Knobs {
             min_format,
             min_filter: given(&s.min_filter, Filter::Linear)?,
             table,
+            table_why: iso_default.then_some(ISO_TABLE_WHY),
             table_format,
             framebuffer,
             vertex_format: given(&s.vertex_format, VertexFormat::F32)?,
