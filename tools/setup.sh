@@ -41,14 +41,25 @@ else
 fi
 
 # The peer's VTK, in a virtual environment of its own (pip's wheel, about 100 MB).
+# Only the peer needs it (`bench --peer vtk` and its test), so it installs in the
+# background while the build runs: $venv.installing holds the installer's process id
+# until it ends, and the peer waits for it; the log is $venv.log.
 venv=${CELLPROJ_VTK_VENV:-/var/tmp/cellproj-vtk}
 if "$venv/bin/python3" -c 'import vtk' >/dev/null 2>&1; then
   echo "setup: VTK present in $venv ($("$venv/bin/python3" -c 'import vtk; print(vtk.vtkVersion.GetVTKVersion())'))"
+elif [ -f "$venv.installing" ] && kill -0 "$(cat "$venv.installing")" 2>/dev/null; then
+  echo "setup: VTK is being installed into $venv (log $venv.log)"
 else
-  echo "setup: installing VTK into $venv (pip install vtk)"
-  /usr/bin/python3 -m venv "$venv"
-  "$venv/bin/pip" install -q --disable-pip-version-check vtk
-  echo "setup: installed VTK $("$venv/bin/python3" -c 'import vtk; print(vtk.vtkVersion.GetVTKVersion())') into $venv"
+  echo "setup: installing VTK into $venv in the background (pip install vtk; log $venv.log; the peer waits for it)"
+  mkdir -p "$(dirname "$venv")"
+  setsid nohup bash -c '
+    trap "rm -f \"$1.installing\"" EXIT
+    echo $$ > "$1.installing"
+    /usr/bin/python3 -m venv "$1" && "$1/bin/pip" install -q --disable-pip-version-check vtk \
+      && echo "installed VTK $("$1/bin/python3" -c "import vtk; print(vtk.vtkVersion.GetVTKVersion())")"
+  ' vtk-install "$venv" > "$venv.log" 2>&1 < /dev/null &
+  # The marker exists before this script ends, so a peer started next waits.
+  for _ in $(seq 50); do [ -f "$venv.installing" ] && break; sleep 0.1; done
 fi
 
 # Report what a build needs but this script does not install.

@@ -95,17 +95,63 @@ fn vtk_text(prep: &Prepared) -> String {
     s
 }
 
+/// The virtual environment tools/setup.sh installs VTK into
+/// (`CELLPROJ_VTK_VENV`, default /var/tmp/cellproj-vtk).
+fn venv() -> std::path::PathBuf {
+    std::env::var_os("CELLPROJ_VTK_VENV")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| "/var/tmp/cellproj-vtk".into())
+}
+
+/// The longest wait for tools/setup.sh's background install of VTK.
+const INSTALL_WAIT: std::time::Duration = std::time::Duration::from_secs(900);
+
+/// Waits while tools/setup.sh installs VTK in the background (its marker,
+/// `VENV.installing`, names a live process whose command line is the
+/// installer's, `vtk-install`), saying so once; returns at once when no
+/// install runs.
+fn await_vtk_install() -> Result<()> {
+    let v = venv();
+    let marker = std::path::PathBuf::from(format!("{}.installing", v.display()));
+    let running = || {
+        std::fs::read_to_string(&marker)
+            .ok()
+            .and_then(|pid| pid.trim().parse::<u32>().ok())
+            .and_then(|pid| std::fs::read(format!("/proc/{pid}/cmdline")).ok())
+            .is_some_and(|cmd| cmd.windows(11).any(|w| w == b"vtk-install"))
+    };
+    let start = std::time::Instant::now();
+    let mut said = false;
+    while running() {
+        if !said {
+            eprintln!(
+                "peer vtk: waiting for tools/setup.sh's install of VTK into {} (log {}.log)",
+                v.display(),
+                v.display()
+            );
+            said = true;
+        }
+        if start.elapsed() > INSTALL_WAIT {
+            return Err(Error::Device(format!(
+                "peer vtk: tools/setup.sh's install of VTK into {} has run {} s; see {}.log",
+                v.display(),
+                INSTALL_WAIT.as_secs(),
+                v.display()
+            )));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(250));
+    }
+    Ok(())
+}
+
 /// The Python that runs the peer: `CELLPROJ_PYTHON` if set, else the virtual
-/// environment that tools/setup.sh makes (`CELLPROJ_VTK_VENV`, default
-/// /var/tmp/cellproj-vtk) where it exists, else `python3` on the PATH.
+/// environment that tools/setup.sh makes ([`venv`]) where it exists, else
+/// `python3` on the PATH.
 fn python() -> std::ffi::OsString {
     if let Some(p) = std::env::var_os("CELLPROJ_PYTHON") {
         return p;
     }
-    let venv = std::env::var_os("CELLPROJ_VTK_VENV")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| "/var/tmp/cellproj-vtk".into());
-    let p = venv.join("bin").join("python3");
+    let p = venv().join("bin").join("python3");
     if p.exists() {
         p.into_os_string()
     } else {
@@ -144,6 +190,9 @@ impl Peer {
     /// Starts the peer on `prep` at `scene`'s size: the mesh written, VTK's
     /// pipeline set up. An error says what is missing (Python, `vtk`, a display).
     pub fn start(scene: &Scene, prep: &Prepared) -> Result<Peer> {
+        if std::env::var_os("CELLPROJ_PYTHON").is_none() {
+            await_vtk_install()?;
+        }
         let dir = Scratch::new()?;
         let io = |e: std::io::Error| Error::Device(format!("peer vtk: {e}"));
         let mesh = dir.path().join("mesh.vtk");
