@@ -162,7 +162,7 @@ pub fn iso_grid() -> Vec<Config> {
             knobs: vec![legacy, IsoThicken(t)],
         });
     }
-    for n in [32, 64, 256] {
+    for n in [32, 64, 128, 256] {
         out.push(Config {
             label: format!("legacy iso table {n}"),
             knobs: vec![legacy, Table(n)],
