@@ -43,6 +43,9 @@ struct BenchArgs {
     /// The paper's scaling series instead: cube:12 … cube:88 (≈10K … 4.1M tets).
     #[arg(long)]
     scaling: bool,
+    /// With --scaling: only its meshes of at most N cells (cube:n has 6·n³).
+    #[arg(long, value_name = "N", value_parser = cells, allow_hyphen_values = true)]
+    max_cells: Option<u64>,
     /// Paths: legacy-f32, legacy-i16, modern, modern-gathered (the fragment stage reads
     /// the planes from memory), compute, compute-all (every tet in compute, one
     /// invocation each), compute-group (the large tets in compute work groups).
@@ -195,6 +198,9 @@ fn warmup_frames(s: &str) -> std::result::Result<usize, String> {
 fn repetitions(s: &str) -> std::result::Result<usize, String> {
     count(s, "repetitions", 1, cellproj::bench::MAX_REPEAT)
 }
+fn cells(s: &str) -> std::result::Result<u64, String> {
+    count(s, "cells", 1, usize::MAX).map(|n| n as u64)
+}
 
 fn view(a: ViewArgs) -> Result<()> {
     let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings)?;
@@ -304,7 +310,12 @@ fn bench(a: &BenchArgs) -> Result<()> {
     use cellproj::gpu::MemoryKind;
     let mut scenes = a.source.settings();
     if a.scaling {
-        scenes = bench::scaling_series(a.source.scalar.clone());
+        scenes = bench::scaling_series(a.source.scalar.clone(), a.max_cells)?;
+    } else if a.max_cells.is_some() {
+        return Err(cellproj::Error::usage(
+            "--max-cells bounds the --scaling series; give --scaling",
+        )
+        .into());
     }
     if scenes.is_empty() {
         scenes.push(SceneSettings::default());

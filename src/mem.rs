@@ -8,6 +8,13 @@ fn field_kb(text: &str, key: &str) -> Option<u64> {
     line[key.len()..].split_whitespace().next()?.parse().ok()
 }
 
+/// The peak resident memory of this process so far (bytes), from
+/// `/proc/self/status` (VmHWM); `None` where it cannot be read.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    field_kb(&status, "VmHWM:").map(|kb| kb * 1024)
+}
+
 /// Bytes this process can still allocate: the system's available memory, and
 /// the address-space limit (`ulimit -v`) less what is mapped now, whichever is
 /// smaller. `None` where neither can be read.

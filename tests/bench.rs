@@ -300,6 +300,7 @@ fn a_bench_of_several_configurations_opens_the_device_once() {
     common::assert_host_sane(&report);
     for row in rows {
         common::assert_host_sane(row);
+        common::assert_peak_sane(row);
         assert_eq!(row["host"], report["host"]);
         assert_eq!(row["device"], report["device"], "{row}");
         assert!(!row["driver"].as_str().unwrap().is_empty(), "{row}");
@@ -960,4 +961,48 @@ fn the_peer_runs_beside_our_paths_and_lights_pixels() {
         "{peer}"
     );
     assert!(report["rows"][0]["of_peer"].is_null());
+}
+
+#[test]
+fn max_cells_bounds_the_scaling_series() {
+    // cube:12 (10,368 cells) and cube:16 (24,576) are at most 30,000; cube:24 is not.
+    let r = common::run(&[
+        "bench",
+        "--scaling",
+        "--max-cells",
+        "30000",
+        "--paths",
+        "compute",
+        "--no-ceiling",
+        "--sizes",
+        "16x16",
+        "--frames",
+        "1",
+        "--warmup",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let scenes: Vec<&str> = report["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|row| row["scene"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        scenes,
+        ["synthetic cube:12", "synthetic cube:16"],
+        "{scenes:?}"
+    );
+    for (args, says) in [
+        (vec!["--scaling", "--max-cells", "100"], "--max-cells 100"),
+        (vec!["--max-cells", "30000"], "--max-cells"),
+        (vec!["--scaling", "--max-cells", "x"], "--max-cells"),
+        (vec!["--scaling", "--max-cells", "-5"], "--max-cells"),
+    ] {
+        let mut a = vec!["bench", "--paths", "compute"];
+        a.extend(args.iter());
+        common::assert_refused(&common::run(&a), says, &format!("{args:?}"));
+    }
 }

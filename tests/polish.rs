@@ -222,6 +222,7 @@ fn data_is_named_by_its_file_name() {
     assert_eq!(j["mesh"], "named.vtk", "no machine path in reports");
     // The machine is named beside the device, in the JSON and the text.
     assert_host_sane(&j);
+    assert_peak_sane(&j);
     let cpu = j["host"]["cpu"].as_str().unwrap();
     assert!(r.stderr.contains(&format!("host: {cpu}")), "{}", r.stderr);
     // --json: stdout is one JSON object, stderr the human text without progress.

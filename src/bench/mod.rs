@@ -262,6 +262,9 @@ pub struct BenchRow {
     pub preprocess_ms: f64,
     pub preprocess_tets_per_s: f64,
     pub peak_rss_mb: f64,
+    /// The same peak in bytes (the whole bench process so far: it keeps its
+    /// peak across configurations).
+    pub peak_rss_bytes: Option<u64>,
     /// tets/s as a fraction of the ceiling's, measured in the same run (with
     /// `--repeat`, the median of the repetitions' ratios).
     pub of_ceiling: Option<f64>,
@@ -426,6 +429,7 @@ fn row(
         preprocess_ms,
         preprocess_tets_per_s: stats.tets as f64 / (preprocess_ms / 1e3),
         peak_rss_mb: stats::peak_rss_mb().unwrap_or(f64::NAN),
+        peak_rss_bytes: crate::mem::peak_rss_bytes(),
         of_ceiling: None,
         of_ceiling_hull: None,
         repeats: 1,

@@ -105,6 +105,7 @@ fn merged(row: &BenchRow, series: &[&BenchRow]) -> BenchRow {
         .iter()
         .map(|r| r.peak_rss_mb)
         .fold(f64::NAN, f64::max);
+    m.peak_rss_bytes = series.iter().filter_map(|r| r.peak_rss_bytes).max();
     m.fragments_per_tet = opt_med(|r| r.fragments_per_tet);
     m.fragments_per_s = opt_med(|r| r.fragments_per_s);
     m.sort_ms_median = opt_med(|r| r.sort_ms_median);

@@ -1,5 +1,6 @@
 //! The scenes a `bench` or `sweep` run measures, as its flags give them.
 
+use crate::error::{Error, Result};
 use crate::scene::{SceneSettings, TfSetting};
 use std::path::PathBuf;
 
@@ -105,13 +106,30 @@ impl Source {
 }
 
 /// The paper's scaling series: cube:12 … cube:88 (≈10K … 4.1M tets).
-pub fn scaling_series(scalar: Option<String>) -> Vec<SceneSettings> {
-    [12, 16, 24, 32, 44, 56, 70, 88]
+/// With `max_cells`, only the meshes of at most that many cells (`cube:n` has
+/// 6·n³); none is a usage error naming the flag.
+pub fn scaling_series(
+    scalar: Option<String>,
+    max_cells: Option<u64>,
+) -> Result<Vec<SceneSettings>> {
+    const SERIES: [u64; 8] = [12, 16, 24, 32, 44, 56, 70, 88];
+    let cells = |n: u64| 6 * n * n * n;
+    let kept: Vec<SceneSettings> = SERIES
         .iter()
+        .filter(|&&n| max_cells.is_none_or(|m| cells(n) <= m))
         .map(|n| SceneSettings {
             synthetic: Some(format!("cube:{n}")),
             scalar: scalar.clone(),
             ..Default::default()
         })
-        .collect()
+        .collect();
+    if kept.is_empty() {
+        return Err(Error::usage(format!(
+            "--max-cells {}: the smallest mesh of the --scaling series, cube:{}, has {} cells",
+            max_cells.unwrap_or(0),
+            SERIES[0],
+            cells(SERIES[0])
+        )));
+    }
+    Ok(kept)
 }

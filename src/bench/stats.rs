@@ -23,12 +23,9 @@ pub fn max(v: &[f64]) -> f64 {
     v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// Peak resident memory of this process (MB), from `/proc/self/status` (VmHWM).
+/// Peak resident memory of this process (MB, of 2²⁰ bytes), from `/proc/self/status` (VmHWM).
 pub fn peak_rss_mb() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
+    crate::mem::peak_rss_bytes().map(|b| b as f64 / (1024.0 * 1024.0))
 }
 
 /// A distribution-free interval for the median of `v`: the order statistics

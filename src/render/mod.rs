@@ -286,6 +286,9 @@ pub struct Report {
     pub fragments: Option<u64>,
     /// Whether the Vulkan validation layer was on (and reported nothing).
     pub validation: bool,
+    /// The process's peak resident memory when the frame was read back (bytes;
+    /// on lavapipe the device's memory is host memory, so it counts too).
+    pub peak_rss_bytes: Option<u64>,
     /// Anything the user should know (a knob that does not apply, a limitation).
     pub notes: Vec<String>,
 }
@@ -588,6 +591,7 @@ pub fn report(
         memory_flags: stats.memory_flags.clone(),
         fragments: None,
         validation: stats.device.validation,
+        peak_rss_bytes: crate::mem::peak_rss_bytes(),
         notes,
     }
 }

@@ -201,6 +201,20 @@ pub fn bluntfin() -> Option<(PathBuf, PathBuf)> {
     None
 }
 
+/// `v` (a render report or a bench row) states the process's peak resident
+/// memory: more than the megabyte any process holds, less than the machine has.
+#[allow(dead_code)]
+pub fn assert_peak_sane(v: &serde_json::Value) {
+    let peak = v["peak_rss_bytes"].as_u64().expect("peak_rss_bytes");
+    let memory = v["host"]["memory_bytes"]
+        .as_u64()
+        .expect("host.memory_bytes");
+    assert!(
+        peak > 1 << 20 && peak < memory,
+        "peak_rss_bytes {peak} in {v}"
+    );
+}
+
 /// Checks a JSON `host` object (GUIDE §7): the processor named, this process's logical
 /// processors, SIMD features from the known list, the memory and the kernel.
 #[allow(dead_code)]
