@@ -52,5 +52,22 @@ pub fn compile(
     let art = compiler
         .compile_into_spirv(&text, kind, name, "main", Some(&opts))
         .map_err(|e| Error::Device(format!("compiling {name}: {e}")))?;
-    Ok(art.as_binary().to_vec())
+    let words = art.as_binary().to_vec();
+    dump(name, defines, &words);
+    Ok(words)
+}
+
+/// With `CELLPROJ_SPIRV_DIR` set, each compiled variant is also written there as
+/// `NAME.HASH.spv` (HASH of its defines), for inspection and for the test that
+/// checks the host's block layouts against the shaders'. A failed write is ignored.
+fn dump(name: &str, defines: &[(String, String)], words: &[u32]) {
+    let Some(dir) = std::env::var_os("CELLPROJ_SPIRV_DIR") else {
+        return;
+    };
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    defines.hash(&mut h);
+    let path = std::path::Path::new(&dir).join(format!("{name}.{:016x}.spv", h.finish()));
+    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+    let _ = std::fs::write(path, bytes);
 }

@@ -221,7 +221,37 @@ pub struct Lighting {
     pub col: [[f32; 4]; MAX_LIGHTS],
 }
 
+/// A `#[repr(C)]` struct the host writes for a GLSL block: the compiled
+/// shaders whose variants declare the block, its type name there, and the byte
+/// offset of each of its members in order, as the host lays them out. The test
+/// `tests/layouts.rs` reads the same offsets from the compiled SPIR-V.
+#[derive(Debug, Clone)]
+pub struct BlockLayout {
+    pub shaders: &'static [&'static str],
+    pub block: &'static str,
+    pub offsets: Vec<u32>,
+}
+
+/// Offsets of the `n` consecutive 16-byte rows of a field at byte `at`.
+pub fn rows(at: usize, n: usize) -> impl Iterator<Item = u32> {
+    (0..n).map(move |i| (at + 16 * i) as u32)
+}
+
 impl Lighting {
+    /// Its layout: `Lighting` of glsl/lighting.glsl.
+    pub fn layout() -> BlockLayout {
+        use std::mem::offset_of;
+        BlockLayout {
+            shaders: &["modern.vert", "modern.frag", "legacy.vert", "compute.comp"],
+            block: "Lighting",
+            offsets: vec![
+                offset_of!(Lighting, ambient_count) as u32,
+                offset_of!(Lighting, dir) as u32,
+                offset_of!(Lighting, col) as u32,
+            ],
+        }
+    }
+
     pub fn of(scene: &crate::scene::Scene) -> crate::error::Result<Lighting> {
         let lights = &scene.lights;
         if lights.len() > MAX_LIGHTS {

@@ -81,6 +81,17 @@ struct ComputePush {
     compute: [f32; 4],
 }
 
+/// The host's layout of compute.comp's `Push`: the modern path's members, then `compute`.
+pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
+    let mut offsets = super::modern::push_offsets();
+    offsets.push(std::mem::offset_of!(ComputePush, compute) as u32);
+    vec![super::common::BlockLayout {
+        shaders: &["compute.comp"],
+        block: "Push",
+        offsets,
+    }]
+}
+
 /// What the compute path refuses, as the user's sentence, before anything is built.
 fn check(gpu: &Gpu, scene: &Scene) -> Result<()> {
     check_model("compute", scene.model)?;

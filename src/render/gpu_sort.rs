@@ -38,6 +38,34 @@ struct StepPush {
     j: u32,
 }
 
+/// The host's layouts of the sort passes' `Push` blocks.
+pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
+    use std::mem::offset_of;
+    vec![
+        super::common::BlockLayout {
+            shaders: &["sort_keys.comp"],
+            block: "Push",
+            offsets: vec![
+                offset_of!(KeyPush, eye_ortho) as u32,
+                offset_of!(KeyPush, w_count) as u32,
+            ],
+        },
+        super::common::BlockLayout {
+            shaders: &["bitonic.comp"],
+            block: "Push",
+            offsets: vec![
+                offset_of!(StepPush, k) as u32,
+                offset_of!(StepPush, j) as u32,
+            ],
+        },
+        super::common::BlockLayout {
+            shaders: &["sort_expand.comp"],
+            block: "Push",
+            offsets: vec![0],
+        },
+    ]
+}
+
 pub struct GpuSort {
     keys: ComputePipeline,
     bitonic: ComputePipeline,

@@ -115,6 +115,31 @@ struct Push {
     misc: glam::Vec4,
 }
 
+/// The host's layouts of glsl/legacy_push.glsl's `Push` and `Fog`.
+pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
+    use std::mem::offset_of;
+    vec![
+        super::common::BlockLayout {
+            shaders: &["legacy.vert", "legacy.frag"],
+            block: "Push",
+            offsets: [
+                offset_of!(Push, clip_from_world),
+                offset_of!(Push, view_dir_big),
+                offset_of!(Push, coords),
+                offset_of!(Push, decode),
+                offset_of!(Push, misc),
+            ]
+            .map(|o| o as u32)
+            .to_vec(),
+        },
+        super::common::BlockLayout {
+            shaders: &["legacy.vert", "legacy.frag"],
+            block: "Fog",
+            offsets: vec![offset_of!(Fog, cz) as u32],
+        },
+    ]
+}
+
 /// Everything built once per scene; a frame only changes push constants.
 pub struct LegacyRenderer<'g> {
     gpu: &'g Gpu,

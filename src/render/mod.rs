@@ -16,6 +16,18 @@ pub mod options;
 pub mod reference;
 pub mod sort;
 
+/// Every `#[repr(C)]` struct the host writes into a GLSL push-constant or
+/// uniform block, with its layout (checked against the compiled shaders by
+/// tests/layouts.rs).
+pub fn block_layouts() -> Vec<common::BlockLayout> {
+    let mut v = modern::layouts();
+    v.extend(compute::layouts());
+    v.extend(legacy::layouts());
+    v.extend(gpu_sort::layouts());
+    v.push(common::Lighting::layout());
+    v
+}
+
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{DeviceInfo, Gpu};

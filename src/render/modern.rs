@@ -149,6 +149,58 @@ struct Constants {
     lighting: Lighting,
 }
 
+/// The host's layouts of the modern shaders' blocks: `Push` and `Constants`
+/// (glsl/modern_common.glsl).
+pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
+    use super::common::{rows, BlockLayout};
+    use std::mem::offset_of;
+    vec![
+        BlockLayout {
+            shaders: &["modern.vert", "modern.frag"],
+            block: "Push",
+            offsets: push_offsets(),
+        },
+        BlockLayout {
+            shaders: &["modern.vert", "modern.frag", "compute.comp"],
+            block: "Constants",
+            offsets: [
+                offset_of!(Constants, tie_break),
+                offset_of!(Constants, counts),
+            ]
+            .into_iter()
+            .map(|o| o as u32)
+            .chain(
+                [
+                    offset_of!(Constants, clip),
+                    offset_of!(Constants, tf_s),
+                    offset_of!(Constants, tf_c),
+                    offset_of!(Constants, iso),
+                    offset_of!(Constants, lighting),
+                ]
+                .into_iter()
+                .flat_map(|o| rows(o, 1)),
+            )
+            .collect(),
+        },
+    ]
+}
+
+/// The members of `Push` in order: the frame's four rows (eye_near, u_sx, v_sy,
+/// w_far), coords, misc, cue.
+pub(super) fn push_offsets() -> Vec<u32> {
+    use std::mem::offset_of;
+    super::common::rows(offset_of!(Push, frame), 4)
+        .chain(
+            [
+                offset_of!(Push, coords),
+                offset_of!(Push, misc),
+                offset_of!(Push, cue),
+            ]
+            .map(|o| o as u32),
+        )
+        .collect()
+}
+
 /// Whether a pass draws each cell's footprint hull (two triangles, the hull
 /// pattern) instead of its faces: the orthographic main pass, but for
 /// isosurfaces. Fewer triangles, the same pixels each covered once
