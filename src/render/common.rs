@@ -232,24 +232,34 @@ pub struct BlockLayout {
     pub offsets: Vec<u32>,
 }
 
-/// Offsets of the `n` consecutive 16-byte rows of a field at byte `at`.
-pub fn rows(at: usize, n: usize) -> impl Iterator<Item = u32> {
-    (0..n).map(move |i| (at + 16 * i) as u32)
+impl BlockLayout {
+    /// Block `block` of `shaders`, its members at these byte offsets (`offset_of!`).
+    pub fn new(
+        shaders: &'static [&'static str],
+        block: &'static str,
+        offsets: impl IntoIterator<Item = usize>,
+    ) -> BlockLayout {
+        BlockLayout {
+            shaders,
+            block,
+            offsets: offsets.into_iter().map(|o| o as u32).collect(),
+        }
+    }
 }
 
 impl Lighting {
     /// Its layout: `Lighting` of glsl/lighting.glsl.
     pub fn layout() -> BlockLayout {
         use std::mem::offset_of;
-        BlockLayout {
-            shaders: &["modern.vert", "modern.frag", "legacy.vert", "compute.comp"],
-            block: "Lighting",
-            offsets: vec![
-                offset_of!(Lighting, ambient_count) as u32,
-                offset_of!(Lighting, dir) as u32,
-                offset_of!(Lighting, col) as u32,
+        BlockLayout::new(
+            &["modern.vert", "modern.frag", "legacy.vert", "compute.comp"],
+            "Lighting",
+            [
+                offset_of!(Lighting, ambient_count),
+                offset_of!(Lighting, dir),
+                offset_of!(Lighting, col),
             ],
-        }
+        )
     }
 
     pub fn of(scene: &crate::scene::Scene) -> crate::error::Result<Lighting> {

@@ -84,12 +84,12 @@ struct ComputePush {
 /// The host's layout of compute.comp's `Push`: the modern path's members, then `compute`.
 pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
     let mut offsets = super::modern::push_offsets();
-    offsets.push(std::mem::offset_of!(ComputePush, compute) as u32);
-    vec![super::common::BlockLayout {
-        shaders: &["compute.comp"],
-        block: "Push",
+    offsets.push(std::mem::offset_of!(ComputePush, compute));
+    vec![super::common::BlockLayout::new(
+        &["compute.comp"],
+        "Push",
         offsets,
-    }]
+    )]
 }
 
 /// What the compute path refuses, as the user's sentence, before anything is built.

@@ -38,31 +38,23 @@ struct StepPush {
     j: u32,
 }
 
-/// The host's layouts of the sort passes' `Push` blocks.
+/// The host's layouts of the sort passes' `Push` blocks (sort_expand.comp's
+/// is one u32, its cell count).
 pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
+    use super::common::BlockLayout;
     use std::mem::offset_of;
     vec![
-        super::common::BlockLayout {
-            shaders: &["sort_keys.comp"],
-            block: "Push",
-            offsets: vec![
-                offset_of!(KeyPush, eye_ortho) as u32,
-                offset_of!(KeyPush, w_count) as u32,
-            ],
-        },
-        super::common::BlockLayout {
-            shaders: &["bitonic.comp"],
-            block: "Push",
-            offsets: vec![
-                offset_of!(StepPush, k) as u32,
-                offset_of!(StepPush, j) as u32,
-            ],
-        },
-        super::common::BlockLayout {
-            shaders: &["sort_expand.comp"],
-            block: "Push",
-            offsets: vec![0],
-        },
+        BlockLayout::new(
+            &["sort_keys.comp"],
+            "Push",
+            [offset_of!(KeyPush, eye_ortho), offset_of!(KeyPush, w_count)],
+        ),
+        BlockLayout::new(
+            &["bitonic.comp"],
+            "Push",
+            [offset_of!(StepPush, k), offset_of!(StepPush, j)],
+        ),
+        BlockLayout::new(&["sort_expand.comp"], "Push", [0]),
     ]
 }
 

@@ -117,26 +117,22 @@ struct Push {
 
 /// The host's layouts of glsl/legacy_push.glsl's `Push` and `Fog`.
 pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
+    use super::common::BlockLayout;
     use std::mem::offset_of;
+    const SHADERS: &[&str] = &["legacy.vert", "legacy.frag"];
     vec![
-        super::common::BlockLayout {
-            shaders: &["legacy.vert", "legacy.frag"],
-            block: "Push",
-            offsets: [
+        BlockLayout::new(
+            SHADERS,
+            "Push",
+            [
                 offset_of!(Push, clip_from_world),
                 offset_of!(Push, view_dir_big),
                 offset_of!(Push, coords),
                 offset_of!(Push, decode),
                 offset_of!(Push, misc),
-            ]
-            .map(|o| o as u32)
-            .to_vec(),
-        },
-        super::common::BlockLayout {
-            shaders: &["legacy.vert", "legacy.frag"],
-            block: "Fog",
-            offsets: vec![offset_of!(Fog, cz) as u32],
-        },
+            ],
+        ),
+        BlockLayout::new(SHADERS, "Fog", [offset_of!(Fog, cz)]),
     ]
 }
 

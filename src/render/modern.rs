@@ -152,52 +152,39 @@ struct Constants {
 /// The host's layouts of the modern shaders' blocks: `Push` and `Constants`
 /// (glsl/modern_common.glsl).
 pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
-    use super::common::{rows, BlockLayout};
+    use super::common::BlockLayout;
     use std::mem::offset_of;
     vec![
-        BlockLayout {
-            shaders: &["modern.vert", "modern.frag"],
-            block: "Push",
-            offsets: push_offsets(),
-        },
-        BlockLayout {
-            shaders: &["modern.vert", "modern.frag", "compute.comp"],
-            block: "Constants",
-            offsets: [
+        BlockLayout::new(&["modern.vert", "modern.frag"], "Push", push_offsets()),
+        BlockLayout::new(
+            &["modern.vert", "modern.frag", "compute.comp"],
+            "Constants",
+            [
                 offset_of!(Constants, tie_break),
                 offset_of!(Constants, counts),
-            ]
-            .into_iter()
-            .map(|o| o as u32)
-            .chain(
-                [
-                    offset_of!(Constants, clip),
-                    offset_of!(Constants, tf_s),
-                    offset_of!(Constants, tf_c),
-                    offset_of!(Constants, iso),
-                    offset_of!(Constants, lighting),
-                ]
-                .into_iter()
-                .flat_map(|o| rows(o, 1)),
-            )
-            .collect(),
-        },
+                offset_of!(Constants, clip),
+                offset_of!(Constants, tf_s),
+                offset_of!(Constants, tf_c),
+                offset_of!(Constants, iso),
+                offset_of!(Constants, lighting),
+            ],
+        ),
     ]
 }
 
 /// The members of `Push` in order: the frame's four rows (eye_near, u_sx, v_sy,
 /// w_far), coords, misc, cue.
-pub(super) fn push_offsets() -> Vec<u32> {
+pub(super) fn push_offsets() -> Vec<usize> {
     use std::mem::offset_of;
-    super::common::rows(offset_of!(Push, frame), 4)
-        .chain(
-            [
-                offset_of!(Push, coords),
-                offset_of!(Push, misc),
-                offset_of!(Push, cue),
-            ]
-            .map(|o| o as u32),
-        )
+    let frame = offset_of!(Push, frame);
+    let row = std::mem::size_of::<[f32; 4]>();
+    (0..4)
+        .map(|i| frame + i * row)
+        .chain([
+            offset_of!(Push, coords),
+            offset_of!(Push, misc),
+            offset_of!(Push, cue),
+        ])
         .collect()
 }
 
