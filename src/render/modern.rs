@@ -235,10 +235,11 @@ pub struct ModernRenderer<'g> {
     near_split_ms: Option<f64>,
     /// The compute path's pass over a list of cells (projection, pipeline).
     listed: Option<(bool, gpu::Pipeline)>,
-    /// The knobs, the segment's source resolved (`Some`).
+    /// The knobs as given (the segment's source resolved is `segment`).
     knobs: Knobs,
-    /// Why the projection chose the segment's source, where `--segment` was not given.
-    segment_why: Option<&'static str>,
+    /// Where the main pass gets Eq. 3's terms, and why the projection chose
+    /// it, where `--segment` was not given.
+    segment: (Segment, Option<&'static str>),
     integration: Integration,
     /// Sorted volume: the visibility order and its range in the buffer (bound after the data and the table).
     ordering: Option<(Ordering, (u64, u64))>,
@@ -302,9 +303,9 @@ impl<'g> ModernRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ModernRenderer<'g>> {
         let (model, density) = (scene.model, scene.density);
         // The segment's terms as given, or as the projection chooses them.
-        let (segment, segment_why) = scene.knobs.segment_for(!prep.camera.is_ortho());
+        let segment = scene.knobs.segment_for(!prep.camera.is_ortho());
         let knobs = &Knobs {
-            segment: Some(segment),
+            segment: Some(segment.0),
             ..scene.knobs.clone()
         };
         check_model("modern", model)?;
@@ -511,8 +512,8 @@ impl<'g> ModernRenderer<'g> {
             near_cells: 0,
             near_split_ms: None,
             listed: None,
-            knobs: knobs.clone(),
-            segment_why,
+            knobs: scene.knobs.clone(),
+            segment,
             integration,
             ordering,
             depth_cue: scene.depth_cue,
@@ -523,8 +524,9 @@ impl<'g> ModernRenderer<'g> {
     fn notes(&self) -> Vec<String> {
         let mut v = vec![format!(
             "modern: segment terms {}{}, integration {}, {} clip planes, framebuffer {}",
-            self.knobs.segment.map_or("interpolated", |s| s.name()),
-            self.segment_why
+            self.segment.0.name(),
+            self.segment
+                .1
                 .map(|w| format!(" ({w})"))
                 .unwrap_or_default(),
             self.integration.name(),
@@ -780,7 +782,7 @@ impl<'g> ModernRenderer<'g> {
 
     /// Whether the main pass interpolates Eq. 3's terms.
     fn interpolated(&self) -> bool {
-        self.knobs.segment != Some(Segment::Gathered)
+        self.segment.0 == Segment::Interpolated
     }
 
     /// Which pass draws drawn cell `i` at view depth `near`.
