@@ -1006,3 +1006,58 @@ fn max_cells_bounds_the_scaling_series() {
         common::assert_refused(&common::run(&a), says, &format!("{args:?}"));
     }
 }
+
+#[test]
+fn a_peer_that_dies_between_frames_is_its_rows_error_not_the_runs() {
+    // A stand-in for Python that starts, draws its warm-up frame and one more,
+    // then exits: in either order the paths are measured and the peer's row says
+    // why it has no rate, from the script's error output.
+    let d = common::tmp();
+    let fake = d.path().join("python");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\necho '{\"ready\": true}'\nread a; echo '{\"ms\": 5.0}'\nread b; echo '{\"ms\": 5.0}'\necho 'stand-in peer: gone after two frames' >&2\nexit 3\n",
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    for order in [None, Some("--interleave")] {
+        let mut args = vec![
+            "bench",
+            "--synthetic",
+            "cube:4",
+            "--models",
+            "volume",
+            "--paths",
+            "modern",
+            "--no-ceiling",
+            "--sizes",
+            "24x24",
+            "--frames",
+            "3",
+            "--warmup",
+            "0",
+            "--peer",
+            "vtk",
+            "--json",
+        ];
+        args.extend(order);
+        let r = common::run_env(&args, &[("CELLPROJ_PYTHON", fake.to_str().unwrap())]);
+        assert_eq!(r.code, 0, "{order:?}: {}", r.stderr);
+        let report: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        let rows = report["rows"].as_array().unwrap();
+        let ours = rows.iter().find(|r| r["path"] == "modern").unwrap();
+        assert!(
+            ours["tets_per_s"].as_f64().is_some_and(|x| x > 0.0),
+            "{ours}"
+        );
+        let peer = rows.iter().find(|r| r["path"] == "vtk-pt").unwrap();
+        let error = peer["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{order:?}: {peer}"));
+        assert!(
+            error.contains("gone after two frames"),
+            "{order:?}: {error}"
+        );
+    }
+}

@@ -795,20 +795,15 @@ fn interleaved_groups(
         }
     }
     // The peer beside them, once per scene and size: the first model's scene.
-    let mut peer = None;
-    let mut peer_failed = None;
-    let peer_scene = spec.peer_vtk && memory == spec.memories[0];
-    let peer_scene = peer_scene.then(|| {
+    // Where it fails to start or in a frame, its row says why; the paths go on.
+    let peer_scene = (spec.peer_vtk && memory == spec.memories[0]).then(|| {
         let mut scene = models[0].0.clone();
         (scene.width, scene.height) = size;
         scene
     });
-    if let Some(scene) = &peer_scene {
-        match peer::Peer::start(scene, &models[0].1) {
-            Ok(p) => peer = Some(p),
-            Err(e) => peer_failed = Some(peer_row(scene, &models[0].1, Err(e), true)),
-        }
-    }
+    let mut peer = peer_scene
+        .as_ref()
+        .map(|scene| peer::Peer::start(scene, &models[0].1));
     // Slots: each configuration with a row, each model's ceiling, the peer.
     #[derive(Clone, Copy, PartialEq)]
     enum Slot {
@@ -821,7 +816,7 @@ fn interleaved_groups(
         .filter(|&i| !built[i].ceiling_only)
         .map(Slot::Row)
         .chain(ceiling_of.iter().flatten().map(|&i| Slot::Ceiling(i)))
-        .chain(peer.is_some().then_some(Slot::Peer))
+        .chain(matches!(peer, Some(Ok(_))).then_some(Slot::Peer))
         .collect();
     let frames = take_frames(
         session,
@@ -829,26 +824,30 @@ fn interleaved_groups(
         &mut |slot, cam, next| match slots[slot] {
             Slot::Row(i) => frame(built[i].r.as_mut(), cam, next.filter(|_| spec.sort_ahead)),
             Slot::Ceiling(owner) => ceiling_frame(built[owner].r.as_mut(), cam),
-            Slot::Peer => match peer.as_mut() {
-                Some(p) => p.frame(cam).map(|draw| FrameTimes {
+            // After a failed frame the peer draws no more; its times are not used.
+            Slot::Peer => {
+                let draw = match &mut peer {
+                    Some(Ok(p)) => p.frame(cam).unwrap_or_else(|e| {
+                        peer = Some(Err(e));
+                        f64::NAN
+                    }),
+                    _ => f64::NAN,
+                };
+                Ok(FrameTimes {
                     draw,
                     host: true,
                     ..Default::default()
-                }),
-                None => Err(Error::Device("peer vtk: not started".into())),
-            },
+                })
+            }
         },
         bounds,
         spec.schedule(),
     )?;
-    let peer_row = match (peer, &peer_scene) {
-        (Some(p), Some(scene)) => {
-            let at = slots.iter().position(|s| *s == Slot::Peer);
-            let ms = at.map(|k| frames[k].draw.clone()).unwrap_or_default();
-            Some(peer_row(scene, &models[0].1, p.finish(ms), true))
-        }
-        _ => peer_failed,
-    };
+    let peer_row = peer.zip(peer_scene.as_ref()).map(|(run, scene)| {
+        let at = slots.iter().position(|s| *s == Slot::Peer);
+        let ms = at.map(|k| frames[k].draw.clone()).unwrap_or_default();
+        peer_row(scene, &models[0].1, run.and_then(|p| p.finish(ms)), true)
+    });
     session.check_validation()?;
     let slot_of = |s: Slot| slots.iter().position(|x| *x == s);
     let mut groups: Vec<Vec<BenchRow>> = order

@@ -4,7 +4,7 @@
 //! at its size, with its turning cameras. Python and the `vtk` package are
 //! optional: without them the row says so.
 
-use super::frame_cameras;
+use super::{frame_cameras, turning_camera};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::render::Prepared;
@@ -188,7 +188,10 @@ fn camera_json(c: &Camera) -> serde_json::Value {
 
 impl Peer {
     /// Starts the peer on `prep` at `scene`'s size: the mesh written, VTK's
-    /// pipeline set up. An error says what is missing (Python, `vtk`, a display).
+    /// pipeline set up and one untimed frame drawn (its OpenGL context and the
+    /// mesh's first upload, which any first frame pays), so that no order of
+    /// the bench times it, whatever `--warmup`. An error says what is missing
+    /// (Python, `vtk`, a display).
     pub fn start(scene: &Scene, prep: &Prepared) -> Result<Peer> {
         if std::env::var_os("CELLPROJ_PYTHON").is_none() {
             await_vtk_install()?;
@@ -235,6 +238,7 @@ impl Peer {
             dir,
         };
         peer.answer()?;
+        peer.frame(&turning_camera(prep.mesh.bounds(), 0, 1))?;
         Ok(peer)
     }
 
@@ -261,10 +265,16 @@ impl Peer {
         Ok(v)
     }
 
+    /// Sends `what` and reads the answer. A script that no longer reads has
+    /// ended or is ending: it is stopped, and the answer says why from its
+    /// error output.
     fn ask(&mut self, what: serde_json::Value) -> Result<serde_json::Value> {
-        writeln!(self.stdin, "{what}")
+        if writeln!(self.stdin, "{what}")
             .and_then(|_| self.stdin.flush())
-            .map_err(|e| Error::Device(format!("peer vtk: the script stopped reading ({e})")))?;
+            .is_err()
+        {
+            let _ = self.child.kill();
+        }
         self.answer()
     }
 
@@ -311,7 +321,7 @@ impl Peer {
 pub fn run_vtk(scene: &Scene, prep: &Prepared, warmup: usize, frames: usize) -> Result<PeerRun> {
     let mut peer = Peer::start(scene, prep)?;
     let mut ms = Vec::with_capacity(frames);
-    for (timed, cam, _) in frame_cameras(prep.mesh.bounds(), warmup.max(1), frames) {
+    for (timed, cam, _) in frame_cameras(prep.mesh.bounds(), warmup, frames) {
         let t = peer.frame(&cam)?;
         if timed {
             ms.push(t);
