@@ -41,15 +41,15 @@ log=$out/reproduce_$dev.log
 bluntfin=(--mesh bluntfinxyz.bin --solution bluntfinq.bin --scalar density)
 failed=0
 
-# run NAME LIMIT_S ARGS...: one cellproj command from the data's folder (so that reports
+# run_cmd NAME LIMIT_S COMMAND...: one command from the data's folder (so that reports
 # name the data by file name), bounded, its time and outcome logged.
-run() {
+run_cmd() {
   local name=$1 limit=$2
   shift 2
   limit=$(python3 -c "print(int($limit * $scale))")
   local t0=$SECONDS rc
   echo "reproduce: $name (limit ${limit}s)" >&2
-  (cd "$data" && timeout "$limit" "$bin" "$@")
+  (cd "$data" && timeout "$limit" "$@")
   rc=$?
   local took=$((SECONDS - t0))
   case $rc in
@@ -57,6 +57,12 @@ run() {
     124) echo "$name: STOPPED at its limit of ${limit}s (the rows so far are kept)" >>"$log"; failed=1 ;;
     *) echo "$name: FAILED (exit $rc) after ${took}s" >>"$log"; failed=1 ;;
   esac
+}
+# run NAME LIMIT_S ARGS...: run_cmd of cellproj ARGS.
+run() {
+  local name=$1 limit=$2
+  shift 2
+  run_cmd "$name" "$limit" "$bin" "$@"
 }
 
 step_breakdown() {
@@ -117,15 +123,8 @@ step_sorts() {
   done
 }
 step_depth_cue() {
-  local t0=$SECONDS
-  echo "reproduce: depth-cue" >&2
-  if (CELLPROJ_BIN=$bin DATA=$data timeout $(python3 -c "print(int(240 * $scale))") \
-      "$root/tools/depth-cue-study.sh" 0.1 256x256 >"$out/depth_cue_bluntfin.md"); then
-    echo "depth-cue: $((SECONDS - t0))s" >>"$log"
-  else
-    echo "depth-cue: FAILED or STOPPED after $((SECONDS - t0))s" >>"$log"
-    failed=1
-  fi
+  CELLPROJ_BIN=$bin DATA=$data run_cmd depth-cue 240 \
+    "$root/tools/depth-cue-study.sh" 0.1 256x256 >"$out/depth_cue_bluntfin.md"
 }
 step_crossover() {
   run crossover 360 bench --synthetic cube:6,cube:12,cube:24,cube:40,cube:56 \
