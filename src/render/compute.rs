@@ -265,7 +265,7 @@ impl<'g> ComputeRenderer<'g> {
         let raster = (hybrid && scene.knobs.large_tets == LargeTets::Raster).then(|| {
             (
                 out.0 + align(out_bytes),
-                modern.listed_target().0.image_bytes(),
+                modern.listed_target().image_bytes(),
             )
         });
         let target = gpu.create_buffer(
@@ -313,7 +313,7 @@ impl<'g> ComputeRenderer<'g> {
         named.extend([("LIST_BINDING", list), ("OUT_BINDING", out)]);
         if let Some(r) = raster {
             named.push(("RASTER_BINDING", r));
-            let (t, scale) = modern.listed_target();
+            let (t, scale) = (modern.listed_target(), modern.listed_scale());
             let format = match t.format {
                 TexelFormat::Rgba32f => "RASTER_RGBA32F",
                 TexelFormat::Rgba16f => "RASTER_RGBA16F",
@@ -566,7 +566,7 @@ impl RenderPath for ComputeRenderer<'_> {
             };
             // The raster part's image in, then the resolve: one timed submission.
             let image_in = self.raster.map(|offset| ImageIn {
-                target: self.modern.listed_target().0,
+                target: self.modern.listed_target(),
                 buffer: &self.target,
                 offset,
             });

@@ -726,12 +726,16 @@ impl<'g> ModernRenderer<'g> {
         self.gpu.draw(&self.target, clear_for(self.model), &[draw])
     }
 
-    /// The target `draw_listed` draws into, and the multipliers that turn its
-    /// texels into the model's values (its read-back's scales, which are linear
-    /// for every model the compute path rasters).
-    pub(super) fn listed_target(&self) -> (&Target, [f32; 4]) {
-        let ones = self.scales.to_values(self.model, vec![[1.0; 4]], 1, 1);
-        (&self.target, ones.data[0])
+    /// The target `draw_listed` draws into.
+    pub(super) fn listed_target(&self) -> &Target {
+        &self.target
+    }
+
+    /// The multipliers that turn `listed_target`'s texels into the model's
+    /// values (its read-back's scales, which are linear for every model the
+    /// compute path rasters).
+    pub(super) fn listed_scale(&self) -> [f32; 4] {
+        self.scales.to_values(self.model, vec![[1.0; 4]], 1, 1).data[0]
     }
 
     /// Vertices a listed cell takes in `draw_listed`'s draw (its hull's 6 or
