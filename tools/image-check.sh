@@ -7,8 +7,9 @@
 #   tools/image-check.sh [OUTDIR]      (images stay in OUTDIR, default: a temporary one)
 #   CELLPROJ_BIN   the binary to check (default: target/release/cellproj)
 #
-# Every path, every model it draws, and the knobs that change its arithmetic, on small
-# synthetic meshes at 96×96 (15–20 s on 2 cores with lavapipe). One line is not
+# Every path, every model it draws, the knobs that change its arithmetic, perspective,
+# the eye inside the mesh and clip planes, on small synthetic meshes at 96×96 (44
+# scenes, ~35 s on 2 cores with lavapipe). One line is not
 # repeatable: compute-float (--accumulate float) adds with float atomics in whatever
 # order the threads run, so its image differs from run to run of one binary (relative
 # RMSE ~1e-8, `cellproj compare`); every other line is byte-identical between runs.
@@ -18,6 +19,8 @@ bin=${CELLPROJ_BIN:-${CARGO_TARGET_DIR:-target}/release/cellproj}
 out=${1:-$(mktemp -d)}
 mkdir -p "$out"
 persp="--eye 0.3,0.4,2.6 --target 0,0,0 --up 0,1,0 --fov 40"
+# The eye inside the mesh (the near plane cuts cells).
+inside="--eye 0.05,0.1,0.2 --target 0,0,-1 --up 0,1,0 --fov 60"
 scenes=(
   "legacy-emission|--path legacy --model emission --synthetic sphere:8"
   "legacy-i16|--path legacy --vertex-format i16 --synthetic sphere:8"
@@ -44,6 +47,9 @@ scenes=(
   "modern-volume|--path modern --model volume --density 4 --synthetic heatsink:4"
   "modern-volume-gpu-sort|--path modern --model volume --sort centroid --sort-device gpu --synthetic heatsink:4"
   "modern-volume-perspective|--path modern --model volume $persp --synthetic cube:6"
+  "modern-inside|--path modern $inside --synthetic sphere:8"
+  "modern-volume-inside|--path modern --model volume $inside --synthetic sphere:8"
+  "modern-table-formats|--path modern --table 64 --table-format rgba8 --framebuffer rgba16f --synthetic sphere:8"
   "compute-emission|--path compute --synthetic sphere:8"
   "compute-float|--path compute --accumulate float --synthetic sphere:8"
   "compute-group|--path compute --large-tets group --compute-max-px 2 --synthetic sphere:8"
@@ -51,7 +57,15 @@ scenes=(
   "compute-absorption|--path compute --model absorption --synthetic sphere:8"
   "compute-mip|--path compute --model mip --synthetic orbital:6"
   "compute-iso|--path compute --model iso --iso 0.5 --synthetic sphere:8"
+  "compute-perspective|--path compute --model thickness $persp --synthetic cube:6"
+  "compute-inside|--path compute $inside --synthetic sphere:8"
+  "compute-clip|--path compute --clip 1,0,0,0.1 --synthetic sphere:8"
+  "legacy-min-texture|--path legacy --min-texture 16 --min-format r8 --min-filter nearest --synthetic sphere:8"
   "reference-emission|--path reference --synthetic sphere:6"
+  "reference-thickness|--path reference --model thickness $persp --synthetic cube:4"
+  "reference-volume|--path reference --model volume --synthetic heatsink:4"
+  "reference-iso|--path reference --model iso --iso 0.5 --synthetic sphere:6"
+  "reference-inside-clip|--path reference $inside --clip 1,0,0,0.1 --synthetic sphere:6"
 )
 for s in "${scenes[@]}"; do
   name=${s%%|*}
