@@ -215,8 +215,8 @@ impl Image {
     /// The 8-bit RGB a person looks at (what `write_png` writes and the viewer
     /// shows), and the display scale applied.
     pub fn display_rgb(&self, model: Model) -> (Vec<u8>, f32) {
-        let scale = match model {
-            Model::Thickness | Model::Emission => {
+        let scale = match model.spec().display {
+            crate::optics::Display::ToMax => {
                 let m = self
                     .data
                     .iter()
@@ -229,7 +229,7 @@ impl Image {
                     1.0
                 }
             }
-            _ => 1.0,
+            crate::optics::Display::Unit => 1.0,
         };
         let rgb: Vec<u8> = self
             .data

@@ -344,7 +344,7 @@ fn bench(a: &BenchArgs) -> Result<()> {
         models: a
             .models
             .iter()
-            .map(|m| cellproj::optics::Model::parse(m))
+            .map(|m| m.parse::<cellproj::optics::Model>())
             .collect::<cellproj::Result<_>>()?,
         sizes: a
             .sizes

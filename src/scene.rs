@@ -639,7 +639,7 @@ impl Scene {
             (None, Some(n)) => MeshSource::Synthetic(n.clone()),
             (None, None) => MeshSource::Synthetic(crate::synth::DEFAULT_SCENE.to_string()),
         };
-        let model = Model::parse(s.model.as_deref().unwrap_or("emission"))?;
+        let model: Model = s.model.as_deref().unwrap_or("emission").parse()?;
         let path = crate::render::path_entry(s.path.as_deref().unwrap_or("legacy"))?;
         use crate::optics::tf::{Spec, Stretch};
         let tf = match &s.tf {

@@ -176,17 +176,10 @@ fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
             Change::Rebuild
         }
         "m" => {
-            let order = [
-                Model::Thickness,
-                Model::Emission,
-                Model::Absorption,
-                Model::Mip,
-                Model::Volume,
-                Model::Iso,
-            ];
+            let order: Vec<Model> = crate::optics::MODELS.iter().map(|s| s.model).collect();
             let i = order.iter().position(|&m| m == scene.model).unwrap_or(0);
             scene.model = order[(i + 1) % order.len()];
-            if scene.model == Model::Iso && scene.isovalues.is_empty() {
+            if scene.model.spec().isosurfaces && scene.isovalues.is_empty() {
                 let [lo, hi] = prep.scalar_range;
                 scene.isovalues.push(Isovalue {
                     value: 0.5 * (lo + hi),
@@ -278,7 +271,7 @@ fn configuration(scene: &Scene) -> String {
             ", segment {}",
             k.segment.map_or("by the projection", |x| x.name())
         );
-        if !matches!(scene.model, Model::Thickness | Model::Iso) {
+        if scene.model.spec().integrates() {
             s += &format!(
                 ", integration {}",
                 k.integration.unwrap_or(Integration::Table).name()
@@ -288,10 +281,10 @@ fn configuration(scene: &Scene) -> String {
     if scene.path.name == "compute" {
         s += &format!(", large tets {}", k.large_tets.name());
     }
-    if scene.model == Model::Volume {
+    if scene.model.needs_order() {
         s += &format!(", sort {}", k.sort.unwrap_or(Sort::Mpvo).name());
     }
-    if scene.model == Model::Iso {
+    if scene.model.spec().isosurfaces {
         let v: Vec<String> = scene
             .isovalues
             .iter()

@@ -20,7 +20,12 @@ pub fn relate(rows: &mut [BenchRow]) {
     let emission: Vec<Option<f64>> = rows
         .iter()
         .map(|v| {
-            if v.model != "volume" {
+            // Only rows of a model drawn in visibility order have a share.
+            if !v
+                .model
+                .parse::<crate::optics::Model>()
+                .is_ok_and(|m| m.needs_order())
+            {
                 return None;
             }
             rows.iter()

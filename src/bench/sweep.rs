@@ -107,10 +107,12 @@ impl Config {
 
 /// The grid for a model: isosurfaces and sorted volume have their own.
 pub fn grid_for(model: crate::optics::Model) -> Vec<Config> {
-    match model {
-        crate::optics::Model::Iso => iso_grid(),
-        crate::optics::Model::Volume => volume_grid(),
-        _ => grid(),
+    if model.spec().isosurfaces {
+        iso_grid()
+    } else if model.needs_order() {
+        volume_grid()
+    } else {
+        grid()
     }
 }
 
@@ -381,11 +383,7 @@ pub fn run_reporting(
     let t = std::time::Instant::now();
     let exact = render::render_with(&session, &reference_scene, &prep)?;
     let reference_ms = t.elapsed().as_secs_f64() * 1e3;
-    let channel = if reference_scene.model == crate::optics::Model::Absorption {
-        'a'
-    } else {
-        'r'
-    };
+    let channel = reference_scene.model.spec().channel;
     let bounds = prep.mesh.bounds();
     let mut rows = Vec::new();
     for (i, c) in configs.iter().enumerate() {
@@ -408,7 +406,10 @@ pub fn run_reporting(
         let (img, _) = r.read()?;
         session.check_validation()?;
         let m = metrics::compare(&img, &exact.image, channel, 0.05)?;
-        let iso = (scene.model == crate::optics::Model::Iso)
+        let iso = scene
+            .model
+            .spec()
+            .isosurfaces
             .then(|| metrics::iso_errors(&img, &exact.image, 0.05))
             .transpose()?;
         let med = stats::median(&gpu);

@@ -8,7 +8,7 @@
 
 use super::segment;
 use super::tf::TransferFunction;
-use super::{Isovalue, Model};
+use super::{Isovalue, Model, TableKind};
 use rayon::prelude::*;
 
 #[derive(Debug, Clone)]
@@ -95,11 +95,7 @@ impl Table {
     /// 2D for emission and MIP, 3D over `(s_f, s_b, l)` for absorption and
     /// emission–absorption (`volume`).
     pub fn dims_for(model: Model) -> Option<usize> {
-        match model {
-            Model::Thickness => None,
-            Model::Emission | Model::Mip | Model::Iso => Some(2),
-            Model::Absorption | Model::Volume => Some(3),
-        }
+        model.spec().table.dims()
     }
 
     pub fn s_coord(&self) -> CoordMap {
@@ -128,10 +124,11 @@ impl Table {
         cue: f64,
     ) -> Option<Table> {
         let limit = limit.into();
-        let dims = Self::dims_for(model)?;
+        let kind = model.spec().table;
+        let dims = kind.dims()?;
         let n = n.max(2);
         let nl = if dims == 3 { n } else { 0 };
-        if model == Model::Volume {
+        if kind == TableKind::EmissionAbsorption {
             return Some(Self::volume(tf, density, range, l_max, n, limit, cue));
         }
         let s_range = span(range);
@@ -144,17 +141,17 @@ impl Table {
             Some(p) => p.mean(sf, sb),
             None => segment::mean_emission(tf, sf, sb),
         };
-        let mip = (model == Model::Mip && prefix.is_some()).then(|| max_tf_grid(tf, s_at, n));
+        let mip = (kind == TableKind::MaxTf && prefix.is_some()).then(|| max_tf_grid(tf, s_at, n));
         let texel = |i: u32, j: u32, kz: u32| -> [f64; 4] {
             let (sf, sb) = (s_at(i), s_at(j));
-            match model {
-                Model::Mip if mip.is_some() => {
+            match kind {
+                TableKind::MaxTf if mip.is_some() => {
                     mip.as_ref().map_or([0.0; 4], |g| g[(j * n + i) as usize])
                 }
                 // Mean of (k·a·rgb, k·a) over [s_f, s_b]; the renderer multiplies by l.
-                Model::Emission => mean(sf, sb).map(|v| v * density),
-                Model::Mip => segment::max_tf(tf, sf, sb),
-                Model::Absorption => {
+                TableKind::MeanEmission => mean(sf, sb).map(|v| v * density),
+                TableKind::MaxTf => segment::max_tf(tf, sf, sb),
+                TableKind::Transmittance => {
                     let l = kz as f64 / (nl - 1).max(1) as f64 * l_max;
                     // τ = k·l·mean(a), as segment::optical_depth computes it.
                     let t = (-(mean(sf, sb)[3] * density * l)).exp();

@@ -9,50 +9,33 @@ use crate::error::Limit;
 use crate::gpu::{Blend, Buffer, Gpu, MemoryKind};
 use crate::image::Image;
 use crate::optics::tf::TransferFunction;
-use crate::optics::Model;
+use crate::optics::{Bound, Composite, Model, Stored, TableKind};
 use glam::DVec3;
 
-/// The models a GPU path draws: every model, `volume` in visibility order.
-pub fn gpu_model(model: Model) -> bool {
-    matches!(
-        model,
-        Model::Thickness
-            | Model::Emission
-            | Model::Absorption
-            | Model::Mip
-            | Model::Iso
-            | Model::Volume
-    )
-}
-
-/// What the GPU paths cannot draw, as the user's sentence.
+/// What `path` cannot draw, as the user's sentence: the model's spec says.
 pub fn check_model(path: &str, model: Model) -> crate::error::Result<()> {
-    if gpu_model(model) {
-        Ok(())
-    } else {
-        Err(crate::error::Error::usage(format!(
-            "the {path} path cannot render '{}'; use the reference path",
-            model.name()
-        )))
+    match model.refusal(path) {
+        None => Ok(()),
+        Some(why) => Err(crate::error::Error::usage(why)),
     }
 }
 
-/// Framebuffer blending per model (§5): the commutative ones blend, the
-/// isosurface replaces (the depth test keeps the nearest hit).
+/// Framebuffer blending for a model's compositing (§5): the commutative ones
+/// blend, the isosurface replaces (the depth test keeps the nearest hit).
 pub fn blend_for(model: Model) -> Blend {
-    match model {
-        Model::Thickness => Blend::AddColorMaxAlpha,
-        Model::Emission => Blend::Add,
-        Model::Absorption => Blend::Multiply,
-        Model::Iso => Blend::Replace,
-        Model::Volume => Blend::Over,
-        _ => Blend::Max,
+    match model.spec().composite {
+        Composite::SumColorMaxAlpha => Blend::AddColorMaxAlpha,
+        Composite::Sum => Blend::Add,
+        Composite::Product => Blend::Multiply,
+        Composite::Nearest => Blend::Replace,
+        Composite::Over => Blend::Over,
+        Composite::Max => Blend::Max,
     }
 }
 
-/// The depth test per model: only opaque isosurfaces need one.
+/// The depth test per model: only the nearest hit (opaque isosurfaces) needs one.
 pub fn depth_for(model: Model) -> crate::gpu::Depth {
-    if model == Model::Iso {
+    if model.spec().composite == Composite::Nearest {
         crate::gpu::Depth::Nearest
     } else {
         crate::gpu::Depth::Off
@@ -105,10 +88,10 @@ impl Scales {
         let (model, density) = (scene.model, scene.density);
         let framebuffer_max = scene.knobs.framebuffer.max_value();
         // A bound on a pixel's value: no ray is longer inside than the sphere's diameter.
-        let bound = match model {
-            Model::Thickness => 2.0 * sphere.radius,
-            Model::Emission => 2.0 * sphere.radius * density * tf.peak_emission(),
-            _ => 1.0,
+        let bound = match model.spec().bound {
+            Bound::Chord => 2.0 * sphere.radius,
+            Bound::Emission => 2.0 * sphere.radius * density * tf.peak_emission(),
+            Bound::Unit => 1.0,
         };
         // Unit-range framebuffers hold every pixel scaled into [0, 1] (as
         // before); float ones only when the pixel's bound would overflow them.
@@ -132,15 +115,15 @@ impl Scales {
     pub fn to_values(&self, model: Model, px: Vec<[f32; 4]>, width: usize, height: usize) -> Image {
         let inv = (1.0 / self.fb) as f32;
         let tinv = (1.0 / self.table) as f32;
+        let stored = model.spec().stored;
         let data = px
             .into_iter()
-            .map(|p| match model {
-                Model::Thickness => [p[0] * inv, p[1] * inv, p[2] * inv, p[3]],
-                Model::Emission => p.map(|x| x * inv),
-                Model::Absorption => [p[0], p[1], p[2], 1.0 - p[3]],
-                // Premultiplied colour (stored × the table's scale) over opacity 1 − T.
-                Model::Volume => [p[0] * tinv, p[1] * tinv, p[2] * tinv, p[3]],
-                _ => p.map(|x| x * tinv),
+            .map(|p| match stored {
+                Stored::FbColor => [p[0] * inv, p[1] * inv, p[2] * inv, p[3]],
+                Stored::Fb => p.map(|x| x * inv),
+                Stored::Transmittance => [p[0], p[1], p[2], 1.0 - p[3]],
+                Stored::TableColor => [p[0] * tinv, p[1] * tinv, p[2] * tinv, p[3]],
+                Stored::Table => p.map(|x| x * tinv),
             })
             .collect();
         Image {
@@ -153,10 +136,7 @@ impl Scales {
 
 /// The clear colour of the framebuffer per model.
 pub fn clear_for(model: Model) -> [f32; 4] {
-    match model {
-        Model::Absorption => [1.0; 4], // transmittance 1 everywhere, alpha stores T too
-        _ => [0.0; 4],
-    }
+    model.spec().clear
 }
 
 /// What a GPU path built: sizes and the one-time passes' times.
@@ -380,8 +360,8 @@ pub fn advise(l: &Limit) -> Option<String> {
 
 /// The note naming the table a model uses, if any.
 pub fn table_note(model: Model, opts: &Knobs) -> Option<String> {
-    crate::optics::tables::Table::dims_for(model).map(|d| {
-        let what = if model == Model::Iso {
+    model.spec().table.dims().map(|d| {
+        let what = if model.spec().table == TableKind::Iso {
             format!("isosurface table, thickened by {} texels", opts.iso_thicken)
         } else {
             "pre-integration table".to_string()
@@ -415,15 +395,15 @@ pub fn table_texture(
     use crate::optics::tables::{coord_map, Table};
     let opts = &scene.knobs;
     let t0 = std::time::Instant::now();
-    let table = match scene.model {
-        Model::Iso => Some(Table::iso(
+    let table = match scene.model.spec().table {
+        TableKind::Iso => Some(Table::iso(
             &scene.isovalues,
             prep.scalar_range,
             opts.table,
             opts.iso_thicken,
         )),
-        model => Table::build(
-            model,
+        _ => Table::build(
+            scene.model,
             &prep.tf,
             scene.density,
             prep.scalar_range,

@@ -30,7 +30,7 @@ use crate::gpu::{
     TexelFormat,
 };
 use crate::image::Image;
-use crate::optics::Model;
+use crate::optics::{Bound, Composite, Model};
 use crate::scene::Scene;
 use bytemuck::{Pod, Zeroable};
 
@@ -95,11 +95,6 @@ pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
 /// What the compute path refuses, as the user's sentence, before anything is built.
 fn check(gpu: &Gpu, scene: &Scene) -> Result<()> {
     check_model("compute", scene.model)?;
-    if scene.model == Model::Volume {
-        return Err(Error::usage(
-            "the compute path accumulates in any order (atomics), so it draws the commutative models and iso; sorted volume needs --path modern or legacy",
-        ));
-    }
     let need = |has: bool, feature: &str, why: &str| {
         if has {
             Ok(())
@@ -110,14 +105,15 @@ fn check(gpu: &Gpu, scene: &Scene) -> Result<()> {
             )))
         }
     };
-    if scene.model == Model::Iso {
+    let composite = scene.model.spec().composite;
+    if composite == Composite::Nearest {
         need(
             gpu.caps.int64_atomics,
             "shaderInt64 and shaderBufferInt64Atomics",
             "isosurfaces (a 64-bit atomic min of depth and tet)",
         )?;
     }
-    if scene.knobs.accumulate == Accumulate::Float && scene.model != Model::Mip {
+    if scene.knobs.accumulate == Accumulate::Float && composite != Composite::Max {
         need(
             gpu.caps.float_atomic_add,
             "shaderBufferFloat32AtomicAdd (VK_EXT_shader_atomic_float)",
@@ -197,8 +193,8 @@ fn pixel_bound(scene: &Scene, prep: &Prepared, sphere: &Sphere) -> f64 {
         .iter()
         .map(|p| p.1[0].max(p.1[1]).max(p.1[2]))
         .fold(1.0f64, f64::max);
-    match scene.model {
-        Model::Thickness => diameter,
+    match scene.model.spec().bound {
+        Bound::Chord => diameter,
         _ => diameter * scene.density * tf.max_alpha() * rgb_max,
     }
     .max(1e-30)
@@ -208,11 +204,13 @@ impl<'g> ComputeRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ComputeRenderer<'g>> {
         check(gpu, scene)?;
         let model = scene.model;
-        // The data are the modern path's; absorption reads the emission table,
-        // whose alpha is k·mean(a): the segment's optical depth over l.
+        let composite = model.spec().composite;
+        // The data are the modern path's; a product of transmittances is summed
+        // as optical depths, read from the emission table, whose alpha is
+        // k·mean(a): the segment's optical depth over l.
         let mut inner = scene.clone();
         inner.path = &super::modern::PATH;
-        if model == Model::Absorption {
+        if composite == Composite::Product {
             inner.model = Model::Emission;
         }
         let (w, h) = (scene.width as u32, scene.height as u32);
@@ -241,7 +239,7 @@ impl<'g> ComputeRenderer<'g> {
         // More cells than one planes binding holds: a dispatch per chunk, and
         // every tet in compute (the raster list would span the chunks).
         let (chunk, chunks) = modern.chunking();
-        if chunks > 1 && model == Model::Iso {
+        if chunks > 1 && composite == Composite::Nearest {
             return Err(Error::limit(
                 "isosurfaces on the compute path (their resolve reads any cell's planes)",
                 "maxStorageBufferRange",
@@ -250,9 +248,9 @@ impl<'g> ComputeRenderer<'g> {
             ));
         }
         // Why every tet stays in compute, where the split is off.
-        let split_off = if model == Model::Iso {
+        let split_off = if composite == Composite::Nearest {
             Some("isosurfaces take the nearest crossing by one atomic min over all tets")
-        } else if model == Model::Absorption && scene.depth_cue > 0.0 {
+        } else if composite == Composite::Product && scene.depth_cue > 0.0 {
             Some("a raster part of depth-cued absorption would not combine exactly")
         } else if chunks > 1 {
             Some("the planes span several bindings, which one raster list cannot")
@@ -288,8 +286,7 @@ impl<'g> ComputeRenderer<'g> {
             defines.push(("TABLE_BINDING".into(), (data_count - 1).to_string()));
         }
         let float = scene.knobs.accumulate == Accumulate::Float
-            && model != Model::Mip
-            && model != Model::Iso;
+            && !matches!(composite, Composite::Max | Composite::Nearest);
         if float {
             defines.push(("FLOAT_ATOMICS".into(), "1".into()));
         }
@@ -298,7 +295,7 @@ impl<'g> ComputeRenderer<'g> {
         // stays below 2³¹, so no carry crosses into its neighbour: the same bits).
         let packed = !float
             && gpu.caps.int64_atomics
-            && matches!(model, Model::Emission | Model::Absorption);
+            && matches!(composite, Composite::Sum | Composite::Product);
         if packed {
             defines.push(("PACKED_ATOMICS".into(), "1".into()));
         }

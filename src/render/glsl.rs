@@ -71,5 +71,5 @@ pub fn compile_compute(name: &str, defines: &[(String, String)]) -> crate::error
 
 /// The `MODEL_…` define selecting a model's variant.
 pub fn model_define(model: crate::optics::Model) -> (String, String) {
-    (format!("MODEL_{}", model.name().to_uppercase()), "1".into())
+    (model.spec().define.into(), "1".into())
 }

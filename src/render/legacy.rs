@@ -20,7 +20,7 @@ use crate::gpu::{self, Binding, Draw, DrawCall, Gpu, PipelineDesc, Target, Textu
 use crate::image::Image;
 use crate::layout::legacy::{self as layout, EdgeFix, VertexFormat};
 use crate::optics::tables;
-use crate::optics::Model;
+use crate::optics::{Cue, Model};
 use crate::scene::Scene;
 use bytemuck::{Pod, Zeroable};
 use glam::DMat4;
@@ -194,7 +194,9 @@ impl<'g> LegacyRenderer<'g> {
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let mut parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
         // Isosurfaces: the lights, as a uniform block in the same buffer.
-        let lighting = (model == Model::Iso)
+        let lighting = model
+            .spec()
+            .isosurfaces
             .then(|| Lighting::of(scene))
             .transpose()?;
         if let Some(l) = &lighting {
@@ -226,7 +228,7 @@ impl<'g> LegacyRenderer<'g> {
         let (buffer, offsets, upload_ms) = gpu.upload_parts(&parts, usage, opts.memory, NAME)?;
         let bindings: Vec<gpu::VertexBinding> =
             lay.streams.iter().map(|s| s.binding.clone()).collect();
-        let lights_at = (model == Model::Iso).then(|| offsets[lay.streams.len()]);
+        let lights_at = model.spec().isosurfaces.then(|| offsets[lay.streams.len()]);
         let fog_at = (scene.depth_cue > 0.0).then(|| offsets[offsets.len() - 1]);
         let index_at =
             offsets.len() - 1 - fog_at.is_some() as usize - (!scratch.is_empty()) as usize;
@@ -413,7 +415,7 @@ impl<'g> LegacyRenderer<'g> {
             v.push(format!(
                 "depth cue {}: the fixed-function fog per fragment, exp(−C·z) at the entry face{}",
                 self.depth_cue,
-                if self.model == Model::Volume {
+                if self.model.spec().cue == Cue::InTable {
                     " (the table holds exp(−C·x) along the segment: exact)"
                 } else {
                     " (an approximation: docs/results.md measures it)"
@@ -550,7 +552,7 @@ impl RenderPath for LegacyRenderer<'_> {
                 self.pipeline = Some(self.make_pipeline()?);
                 format!("the minimum texture ({n}³) and the pipeline")
             }
-            Retune::Isovalues if self.model == Model::Iso => {
+            Retune::Isovalues if self.model.spec().isosurfaces => {
                 self.table = table_texture(self.gpu, scene, prep)?.texture;
                 self.pipeline = Some(self.make_pipeline()?);
                 "the isosurface table and the pipeline".into()
@@ -593,10 +595,11 @@ impl RenderPath for LegacyRenderer<'_> {
                 let desc = PipelineDesc {
                     vertex_bindings: &bindings,
                     blend: gpu::Blend::Add,
+                    depth: gpu::Depth::Off,
                     ..pass_desc(
                         &vert,
                         &frag,
-                        Model::Emission,
+                        self.model,
                         &[],
                         std::mem::size_of_val(&push.clip_from_world),
                     )

@@ -439,7 +439,7 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     };
     check_optical_range(scene, &mesh, &tf)?;
     let analytic = scene.knobs.integration == Some(crate::render::options::Integration::Analytic);
-    if scene.model == crate::optics::Model::Volume
+    if scene.model.spec().table == crate::optics::TableKind::EmissionAbsorption
         && scene.path.gpu
         && !analytic
         && crate::optics::tables::volume_samples(&tf, scene.knobs.table)
@@ -470,8 +470,7 @@ pub const MAX_OPTICAL: f64 = 1e30;
 /// Refuses a density and TF whose emission or optical depth along a ray through
 /// this mesh could overflow (a finite image is promised, not an inf or NaN).
 fn check_optical_range(scene: &Scene, mesh: &TetMesh, tf: &TransferFunction) -> Result<()> {
-    use crate::optics::Model;
-    if matches!(scene.model, Model::Thickness | Model::Mip | Model::Iso) {
+    if !scene.model.spec().uses_density {
         return Ok(());
     }
     let diameter = 2.0 * mesh.bounding_sphere().1;
@@ -549,7 +548,7 @@ pub fn report(
     }
     let mut notes = prep.notes.clone();
     notes.extend(stats.notes.iter().cloned());
-    if scene.model == crate::optics::Model::Iso {
+    if scene.model.spec().isosurfaces {
         let [lo, hi] = prep.scalar_range;
         for iv in scene
             .isovalues

@@ -19,7 +19,7 @@ use crate::image::Image;
 use crate::layout::modern::{
     self as layout, HULL_INDICES_PER_TET, STRIP_BATCH, STRIP_VERTICES_PER_TET,
 };
-use crate::optics::Model;
+use crate::optics::{Cue, Model};
 use crate::scene::Scene;
 use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
@@ -196,7 +196,7 @@ pub(super) fn push_offsets() -> Vec<usize> {
 /// closed-form bound, and isosurfaces on shared faces flipped a tie
 /// (docs/modern.md), so those keep the faces.
 fn draws_hull(model: Model, perspective: bool, near_pass: bool) -> bool {
-    !perspective && !near_pass && model != Model::Iso
+    !perspective && !near_pass && !model.spec().isosurfaces
 }
 
 pub struct ModernRenderer<'g> {
@@ -278,7 +278,7 @@ fn constants(
         }
     }
     // Isovalues and lights only where the model draws them.
-    let iso: &[_] = if scene.model == Model::Iso {
+    let iso: &[_] = if scene.model.spec().isosurfaces {
         &scene.isovalues
     } else {
         &[]
@@ -292,7 +292,7 @@ fn constants(
     for (dst, v) in c.iso.iter_mut().zip(iso) {
         *dst = [v.value, v.color[0], v.color[1], v.color[2]].map(|x| x as f32);
     }
-    if scene.model == Model::Iso {
+    if scene.model.spec().isosurfaces {
         c.lighting = Lighting::of(scene)?;
     }
     c.counts = [clip.len() as u32, 0, iso.len() as u32, 0];
@@ -310,10 +310,11 @@ impl<'g> ModernRenderer<'g> {
         };
         check_model("modern", model)?;
         let integration = knobs.integration.unwrap_or(Integration::Table);
-        if model == Model::Volume && integration == Integration::Analytic {
-            return Err(Error::usage(
-                "--integration analytic: the volume model's in-segment attenuation has no closed form here; use --integration table (its 3D table is exact to the texel)",
-            ));
+        if !model.spec().analytic && integration == Integration::Analytic {
+            return Err(Error::usage(format!(
+                "--integration analytic: the {} model's in-segment attenuation has no closed form here; use --integration table (its 3D table is exact to the texel)",
+                model.name()
+            )));
         }
         let _step = crate::progress::step("building the modern per-tet arrays");
         let t0 = Instant::now();
@@ -449,7 +450,7 @@ impl<'g> ModernRenderer<'g> {
         drop(lay);
 
         // Isosurfaces need no table: the crossing is exact per fragment.
-        let table = if integration == Integration::Table && model != Model::Iso {
+        let table = if integration == Integration::Table && !model.spec().isosurfaces {
             Some(table_texture(gpu, scene, prep)?)
         } else {
             None
@@ -533,7 +534,7 @@ impl<'g> ModernRenderer<'g> {
             self.knobs.clip.len(),
             self.knobs.framebuffer.name()
         )];
-        if self.model == Model::Iso {
+        if self.model.spec().isosurfaces {
             v.push("iso: the exact first crossing per fragment, no table".into());
         } else if self.integration == Integration::Table {
             v.extend(super::common::table_note(self.model, &self.knobs));
@@ -550,13 +551,13 @@ impl<'g> ModernRenderer<'g> {
             v.push(format!(
                 "depth cue {}: per segment, {}",
                 self.depth_cue,
-                match self.model {
-                    Model::Volume =>
+                match self.model.spec().cue {
+                    Cue::InTable =>
                         "the table holds exp(−C·x) along the segment, weighted at the entry: exact",
-                    Model::Thickness | Model::Iso => "exact",
-                    Model::Mip =>
+                    Cue::Exact => "exact",
+                    Cue::AtEntry =>
                         "weighted at the entry (an upper bound; docs/results.md measures it)",
-                    _ => "weighted at the midpoint (docs/results.md measures it)",
+                    Cue::AtMidpoint => "weighted at the midpoint (docs/results.md measures it)",
                 }
             ));
         }

@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use crate::gpu::{Filter, MemoryKind, TexelFormat};
 use crate::layout::legacy::{EdgeFix, VertexFormat};
-use crate::optics::Model;
+use crate::optics::{Model, TableKind};
 use crate::scene::SceneSettings;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -216,10 +216,10 @@ impl Probe {
 
     fn check(self, model: Model, knobs: &Knobs) -> Result<()> {
         let table = matches!(self, Probe::HullTable | Probe::ComputeNoTable);
-        let has_table = !matches!(model, Model::Thickness | Model::Iso)
+        let has_table = model.spec().integrates()
             && knobs.integration != Some(Integration::Analytic)
             && (self != Probe::HullTable || knobs.segment != Some(Segment::Gathered))
-            && (self != Probe::ComputeNoTable || model != Model::Volume);
+            && model.refusal(self.path()).is_none();
         if table && !has_table {
             return Err(Error::usage(format!(
                 "{} leaves out the table fetch of a model that has one (emission, absorption, mip{}), with table integration{}; not {} with these knobs",
@@ -408,7 +408,7 @@ impl Knobs {
         let table_format = fmt(&s.table_format, "--table-format", &RGBA, d.table_format)?;
         let framebuffer = fmt(&s.framebuffer, "--framebuffer", &RGBA, d.framebuffer)?;
         let min_texture = within("--min-texture", s.min_texture, d.min_texture, 2..=512, "")?;
-        let iso_default = model == Model::Iso && s.table.is_none();
+        let iso_default = model.spec().table == TableKind::Iso && s.table.is_none();
         let table_default = if iso_default {
             ISO_TABLE
         } else {

@@ -334,7 +334,7 @@ impl Sorter {
 /// Which models need a visibility order: only emission–absorption composites
 /// non-commutatively.
 pub fn needs_order(model: crate::optics::Model) -> bool {
-    model == crate::optics::Model::Volume
+    model.needs_order()
 }
 
 /// A GPU path's per-frame cell order: the sort chosen for the scene, its data,
