@@ -69,7 +69,7 @@ impl Image {
     /// a missing alpha reads as 1). Its size is checked before pixels are allocated.
     pub fn read_exr(path: &Path) -> Result<Image> {
         use exr::prelude::{read, ReadChannels, ReadLayers};
-        let bytes = crate::mesh::reader::read_file(path)?;
+        let bytes = crate::mesh::cursor::read_file(path)?;
         let bad = |m: String| Error::input(path, Location::Whole, m);
         let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes[..]), false)
             .map_err(|e| bad(format!("not an OpenEXR file: {e}")))?;
@@ -110,7 +110,7 @@ impl Image {
 
     /// Reads an `.npy` of shape `(H, W, 4)` (or `(H, W)`, as the R channel), `<f4` or `<f8`.
     pub fn read_npy(path: &Path) -> Result<Image> {
-        let bytes = crate::mesh::reader::read_file(path)?;
+        let bytes = crate::mesh::cursor::read_file(path)?;
         let len = bytes.len() as u64;
         // The header's length field is checked against the file before the
         // header is parsed (a claim of 4 GB is not allocated).

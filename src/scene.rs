@@ -295,7 +295,7 @@ settings! {
 
 impl SceneSettings {
     pub fn from_file(path: &Path) -> Result<SceneSettings> {
-        let text = crate::mesh::reader::read_text(path)?;
+        let text = crate::mesh::cursor::read_text(path)?;
         let mut s: SceneSettings = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
@@ -518,7 +518,7 @@ impl SceneFile {
         });
         match key {
             Some(key) => {
-                let text = crate::mesh::reader::read_text(&self.path).unwrap_or_default();
+                let text = crate::mesh::cursor::read_text(&self.path).unwrap_or_default();
                 let line = text
                     .lines()
                     .position(|l| l.trim_start().starts_with(&key))

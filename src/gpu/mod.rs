@@ -5,14 +5,15 @@
 //!
 //! One Vulkan concept per file: `context` (instance, device, capabilities,
 //! validation, submission, timestamps), `buffer`, `texture`, `shader`,
-//! `descriptors`, `pipeline` (graphics), `compute`, `target` (render target,
-//! draws and read-back).
+//! `descriptors`, `pipeline` (graphics), `compute`, `render_pass`, `target`
+//! (render target, draws and read-back).
 
 pub mod buffer;
 pub mod compute;
 pub mod context;
 pub mod descriptors;
 pub mod pipeline;
+pub mod render_pass;
 pub mod shader;
 pub mod swapchain;
 pub mod target;
@@ -25,6 +26,7 @@ pub use descriptors::{Binding, BindingKind};
 pub use pipeline::{
     AttrFormat, Blend, Cull, Depth, Pipeline, PipelineDesc, VertexAttr, VertexBinding,
 };
+pub use render_pass::RenderPass;
 pub use shader::{ShaderSource, Stage};
 pub use swapchain::{Presented, Swapchain};
 pub use target::{Draw, DrawCall, Target, TargetDesc};

@@ -3,7 +3,7 @@
 
 use super::context::{Gpu, Shared};
 use super::descriptors::{Binding, BindingKind, DescriptorSet};
-use super::target::Target;
+use super::render_pass::RenderPass;
 use super::vkerr;
 use crate::error::{Error, Result};
 use ash::vk;
@@ -204,13 +204,14 @@ impl Gpu {
         })
     }
 
-    /// Builds a pipeline for `target`'s render pass and binds `resources`.
+    /// Builds a pipeline for a render pass (a target's) and binds `resources`.
     pub fn create_pipeline(
         &self,
         desc: &PipelineDesc,
-        target: &Target,
+        pass: &impl AsRef<RenderPass>,
         resources: &[Binding],
     ) -> Result<Pipeline> {
+        let pass = pass.as_ref();
         for a in desc.vertex_bindings.iter().flat_map(|b| b.attrs.iter()) {
             let f = self.caps.format(a.format.vk()).buffer_features;
             if !f.contains(vk::FormatFeatureFlags::VERTEX_BUFFER) {
@@ -222,7 +223,7 @@ impl Gpu {
                 ));
             }
         }
-        if desc.depth != Depth::Off && !target.has_depth() {
+        if desc.depth != Depth::Off && !pass.depth {
             return Err(Error::Device(
                 "a depth-tested pipeline needs a target with a depth attachment".into(),
             ));
@@ -293,16 +294,16 @@ impl Gpu {
             let viewports = [vk::Viewport {
                 x: 0.0,
                 y: 0.0,
-                width: target.width as f32,
-                height: target.height as f32,
+                width: pass.width as f32,
+                height: pass.height as f32,
                 min_depth: 0.0,
                 max_depth: 1.0,
             }];
             let scissors = [vk::Rect2D {
                 offset: vk::Offset2D { x: 0, y: 0 },
                 extent: vk::Extent2D {
-                    width: target.width,
-                    height: target.height,
+                    width: pass.width,
+                    height: pass.height,
                 },
             }];
             let vp = vk::PipelineViewportStateCreateInfo::default()
@@ -407,7 +408,7 @@ impl Gpu {
                 .color_blend_state(&cb)
                 .depth_stencil_state(&ds)
                 .layout(layout)
-                .render_pass(target.render_pass)
+                .render_pass(pass.raw)
                 .subpass(0)];
             let res = d.create_graphics_pipelines(vk::PipelineCache::null(), &ci, None);
             d.destroy_shader_module(vs, None);

@@ -4,6 +4,7 @@
 use super::buffer::Buffer;
 use super::context::{Gpu, Shared};
 use super::pipeline::Pipeline;
+use super::render_pass::{RenderPass, DEPTH_FORMAT};
 use super::texture::TexelFormat;
 use super::vkerr;
 use crate::error::{Error, Result};
@@ -11,9 +12,6 @@ use ash::vk;
 use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 use std::rc::Rc;
-
-/// The depth attachment's format (every Vulkan device supports it for depth).
-const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
 /// What a render target holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,7 +34,8 @@ pub struct Target {
     image: vk::Image,
     view: vk::ImageView,
     depth: Option<DepthImage>,
-    pub(crate) render_pass: vk::RenderPass,
+    /// Its render pass, which pipelines drawing into it are built for.
+    pub pass: RenderPass,
     framebuffer: vk::Framebuffer,
     alloc: Option<Allocation>,
     readback: Buffer,
@@ -51,7 +50,6 @@ impl Drop for Target {
         unsafe {
             let d = &self.shared.device;
             d.destroy_framebuffer(self.framebuffer, None);
-            d.destroy_render_pass(self.render_pass, None);
             d.destroy_image_view(self.view, None);
             d.destroy_image(self.image, None);
             if let Some(z) = &self.depth {
@@ -63,6 +61,12 @@ impl Drop for Target {
         if let Some(mut z) = self.depth.take() {
             self.shared.free(z.alloc.take());
         }
+    }
+}
+
+impl AsRef<RenderPass> for Target {
+    fn as_ref(&self) -> &RenderPass {
+        &self.pass
     }
 }
 
@@ -226,7 +230,7 @@ impl Gpu {
                 image,
                 view,
                 depth: None,
-                render_pass: vk::RenderPass::null(),
+                pass: RenderPass::null(&self.shared),
                 framebuffer: vk::Framebuffer::null(),
                 alloc: Some(alloc),
                 readback,
@@ -250,90 +254,7 @@ impl Gpu {
                     alloc: Some(z.alloc),
                 });
             }
-            let mut att = vec![vk::AttachmentDescription::default()
-                .format(vf)
-                .samples(vk::SampleCountFlags::TYPE_1)
-                .load_op(vk::AttachmentLoadOp::CLEAR)
-                .store_op(vk::AttachmentStoreOp::STORE)
-                .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
-                .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
-                .initial_layout(vk::ImageLayout::UNDEFINED)
-                .final_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)];
-            if depth {
-                att.push(
-                    vk::AttachmentDescription::default()
-                        .format(DEPTH_FORMAT)
-                        .samples(vk::SampleCountFlags::TYPE_1)
-                        .load_op(vk::AttachmentLoadOp::CLEAR)
-                        .store_op(vk::AttachmentStoreOp::DONT_CARE)
-                        .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
-                        .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
-                        .initial_layout(vk::ImageLayout::UNDEFINED)
-                        .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
-                );
-            }
-            let refs = [vk::AttachmentReference {
-                attachment: 0,
-                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            }];
-            let zref = vk::AttachmentReference {
-                attachment: 1,
-                layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-            };
-            let mut sub0 = vk::SubpassDescription::default()
-                .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
-                .color_attachments(&refs);
-            if depth {
-                sub0 = sub0.depth_stencil_attachment(&zref);
-            }
-            let sub = [sub0];
-            let deps = [
-                vk::SubpassDependency::default()
-                    .src_subpass(vk::SUBPASS_EXTERNAL)
-                    .dst_subpass(0)
-                    .src_stage_mask(
-                        vk::PipelineStageFlags::TRANSFER
-                            | vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
-                            | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS,
-                    )
-                    .dst_stage_mask(
-                        vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT
-                            | vk::PipelineStageFlags::VERTEX_INPUT
-                            | vk::PipelineStageFlags::VERTEX_SHADER
-                            | vk::PipelineStageFlags::FRAGMENT_SHADER
-                            | vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS
-                            | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS,
-                    )
-                    .src_access_mask(
-                        vk::AccessFlags::TRANSFER_WRITE
-                            | vk::AccessFlags::TRANSFER_READ
-                            | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
-                    )
-                    .dst_access_mask(
-                        vk::AccessFlags::COLOR_ATTACHMENT_WRITE
-                            | vk::AccessFlags::COLOR_ATTACHMENT_READ
-                            | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
-                            | vk::AccessFlags::SHADER_READ
-                            | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ
-                            | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
-                    ),
-                vk::SubpassDependency::default()
-                    .src_subpass(0)
-                    .dst_subpass(vk::SUBPASS_EXTERNAL)
-                    .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
-                    .dst_stage_mask(vk::PipelineStageFlags::TRANSFER)
-                    .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
-                    .dst_access_mask(vk::AccessFlags::TRANSFER_READ),
-            ];
-            target.render_pass = d
-                .create_render_pass(
-                    &vk::RenderPassCreateInfo::default()
-                        .attachments(&att)
-                        .subpasses(&sub)
-                        .dependencies(&deps),
-                    None,
-                )
-                .map_err(vkerr("vkCreateRenderPass"))?;
+            target.pass = self.create_render_pass(format, width, height, depth)?;
             let mut views = vec![view];
             if let Some(z) = &target.depth {
                 views.push(z.view);
@@ -341,7 +262,7 @@ impl Gpu {
             target.framebuffer = d
                 .create_framebuffer(
                     &vk::FramebufferCreateInfo::default()
-                        .render_pass(target.render_pass)
+                        .render_pass(target.pass.raw)
                         .attachments(&views)
                         .width(width)
                         .height(height)
@@ -400,7 +321,7 @@ impl Gpu {
             ];
             let cv = &cv[..1 + target.depth.is_some() as usize];
             let rp = vk::RenderPassBeginInfo::default()
-                .render_pass(target.render_pass)
+                .render_pass(target.pass.raw)
                 .framebuffer(target.framebuffer)
                 .render_area(vk::Rect2D {
                     offset: vk::Offset2D { x: 0, y: 0 },

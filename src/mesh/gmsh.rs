@@ -3,7 +3,7 @@
 //! (non-tets split as in `cells.rs`); points, lines and surface elements are skipped.
 
 use super::cells::CellSplitter;
-use super::reader::{finish_mesh, read_file, Cursor};
+use super::cursor::{finish_mesh, read_file, Cursor};
 use super::{ScalarField, TetMesh};
 use crate::error::{Error, Location, Result};
 use glam::DVec3;

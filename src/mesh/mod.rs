@@ -6,6 +6,7 @@
 //! `(p1 − p0) · ((p2 − p0) × (p3 − p0)) > 0`.
 
 pub mod cells;
+pub mod cursor;
 pub mod gmsh;
 pub mod plot3d;
 pub mod reader;

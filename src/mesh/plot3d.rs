@@ -8,7 +8,7 @@
 //! `pressure` = (γ − 1)(e − ½ρ|u|²) with γ = 1.4.
 
 use super::cells::structured_grid_tets;
-use super::reader::{finish_mesh, read_file, Cursor};
+use super::cursor::{finish_mesh, read_file, Cursor};
 use super::{ScalarField, TetMesh};
 use crate::error::{Error, Location, Result};
 use glam::DVec3;

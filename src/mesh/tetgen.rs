@@ -2,7 +2,7 @@
 //! (same stem). Node attributes become point scalars `attr0`, `attr1`, …
 //! Comments start with `#`. Index base (0 or 1) is taken from the first node.
 
-use super::reader::{check_index, finish_mesh, plausible_count, read_file, Cursor};
+use super::cursor::{check_index, finish_mesh, plausible_count, read_file, Cursor};
 use super::{ScalarField, TetMesh};
 use crate::error::{Error, Location, Result};
 use glam::DVec3;

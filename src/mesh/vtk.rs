@@ -3,7 +3,7 @@
 //! `STRUCTURED_GRID`; `POINT_DATA` `SCALARS` and one-component `FIELD` arrays.
 
 use super::cells::{structured_grid_tets, CellSplitter};
-use super::reader::{check_index, finish_mesh, plausible_count, read_file, Cursor};
+use super::cursor::{check_index, finish_mesh, plausible_count, read_file, Cursor};
 use super::{ScalarField, TetMesh};
 use crate::error::Result;
 use glam::DVec3;

@@ -4,7 +4,7 @@
 //! `roxmltree`, base64 by `base64`, zlib by `flate2`; see docs/formats.md.
 
 use super::cells::CellSplitter;
-use super::reader::{check_index, finish_mesh, parse_f64, read_file};
+use super::cursor::{check_index, finish_mesh, parse_f64, read_file};
 use super::{ScalarField, TetMesh};
 use crate::error::{Error, Location, Result};
 use base64::Engine;

@@ -144,7 +144,7 @@ impl TransferFunction {
     /// range when the data are not in [0, 1] (as ParaView applies presets); one
     /// without opacity points gets ParaView's default ramp, 0 to 1 over the map.
     pub fn from_paraview(path: &Path, name: Option<&str>) -> Result<(Self, Spec)> {
-        let text = crate::mesh::reader::read_text(path)?;
+        let text = crate::mesh::cursor::read_text(path)?;
         let v: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| Error::input(path, Location::Line(e.line()), format!("JSON: {e}")))?;
         let file = path
