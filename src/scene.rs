@@ -21,11 +21,11 @@
 
 use crate::camera::{Camera, Projection};
 use crate::error::{short, Error, Location, Result};
+use crate::knobs::Knobs;
 use crate::mesh::{self, Format, LoadOptions, TetMesh};
 use crate::optics::tf::TransferFunction;
 use crate::optics::{Isovalue, Light, Model};
-use crate::render::options::Knobs;
-use crate::render::PathEntry;
+use crate::paths::PathKind;
 use glam::DVec3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -416,8 +416,8 @@ pub struct Scene {
     pub source: MeshSource,
     pub scalar: Option<String>,
     pub model: Model,
-    /// The render path, from the registry (`render::PATHS`).
-    pub path: &'static PathEntry,
+    /// The render path (`crate::paths`; the registry builds it).
+    pub path: &'static PathKind,
     /// The TF and how it meets the data (stretched or not; notes).
     pub tf: (TransferFunction, crate::optics::tf::Spec),
     pub tf_range: Option<[f64; 2]>,
@@ -640,7 +640,7 @@ impl Scene {
             (None, None) => MeshSource::Synthetic(crate::synth::DEFAULT_SCENE.to_string()),
         };
         let model: Model = s.model.as_deref().unwrap_or("emission").parse()?;
-        let path = crate::render::path_entry(s.path.as_deref().unwrap_or("legacy"))?;
+        let path = crate::paths::parse(s.path.as_deref().unwrap_or("legacy"))?;
         use crate::optics::tf::{Spec, Stretch};
         let tf = match &s.tf {
             None => TransferFunction::parse_spec("cool-to-warm")?,
@@ -797,7 +797,7 @@ impl Scene {
             )));
         }
         check_output_kinds(s.out.as_deref(), s.raw.as_deref())?;
-        let knobs = Knobs::from_settings(&s, model)?;
+        let knobs = knobs_of(&s, model)?;
         check_image_memory(width, height, path, &knobs)?;
         Ok(Scene {
             source,
@@ -863,6 +863,96 @@ impl Scene {
     }
 }
 
+/// The knobs of settings `s` for `model` (which chooses defaults the user did
+/// not set: the isosurface table's size), each checked, its error naming its flag.
+fn knobs_of(s: &SceneSettings, model: Model) -> Result<Knobs> {
+    use crate::gpu::{Filter, MemoryKind, TexelFormat};
+    use crate::knobs::*;
+    use crate::layout::legacy::{EdgeFix, VertexFormat};
+    let faithful = s.faithful.unwrap_or(false);
+    let fmt = |v: &Option<String>, flag: &str, allowed: &[TexelFormat], default| {
+        v.as_deref()
+            .map(|x| texel_format(flag, x, allowed))
+            .transpose()
+            .map(|f| f.unwrap_or(default))
+    };
+    let d = StorageDefaults::of(faithful);
+    let min_format = fmt(&s.min_format, "--min-format", &SINGLE_CHANNEL, d.min_format)?;
+    let table_format = fmt(&s.table_format, "--table-format", &RGBA, d.table_format)?;
+    let framebuffer = fmt(&s.framebuffer, "--framebuffer", &RGBA, d.framebuffer)?;
+    let min_texture = within("--min-texture", s.min_texture, d.min_texture, 2..=512, "")?;
+    let iso_default = model.spec().table == crate::optics::TableKind::Iso && s.table.is_none();
+    let table_default = if iso_default {
+        ISO_TABLE
+    } else {
+        DEFAULT_TABLE
+    };
+    let table = within("--table", s.table, table_default, 2..=4096, "")?;
+    let big_value = within(
+        "--big-value",
+        s.big_value,
+        DEFAULT_BIG_VALUE,
+        1.0..=1e6,
+        " (units of the tet's max edge)",
+    )?;
+    let iso_thicken = within(
+        "--iso-thicken",
+        s.iso_thicken,
+        DEFAULT_ISO_THICKEN,
+        0.0..=16.0,
+        " texels",
+    )?;
+    let clip = s.clip.clone().unwrap_or_default();
+    if clip.len() > MAX_CLIP_PLANES {
+        return Err(Error::usage(format!(
+            "--clip: at most {MAX_CLIP_PLANES} clip planes, {} given",
+            clip.len()
+        )));
+    }
+    if let Some(c) = clip.iter().find(|c| !(c[0].hypot(c[1]).hypot(c[2]) > 0.0)) {
+        return Err(Error::usage(format!(
+            "--clip {},{},{},{}: the normal A,B,C must not be zero",
+            c[0], c[1], c[2], c[3]
+        )));
+    }
+    Ok(Knobs {
+        device: s.device.clone(),
+        min_texture,
+        min_format,
+        min_filter: given(&s.min_filter, Filter::Linear)?,
+        table,
+        table_why: iso_default.then_some(ISO_TABLE_WHY),
+        table_format,
+        framebuffer,
+        vertex_format: given(&s.vertex_format, VertexFormat::F32)?,
+        edge_fix: given(&s.edge_fix, EdgeFix::On)?,
+        big_value,
+        component_select: given(&s.component_select, ComponentSelect::Slt)?,
+        integration: s
+            .integration
+            .as_deref()
+            .map(Integration::parse)
+            .transpose()?,
+        clip,
+        faithful,
+        iso_thicken,
+        memory: MemoryKind::Device,
+        sort: s.sort.as_deref().map(Sort::parse).transpose()?,
+        sort_device: given(&s.sort_device, SortDevice::Auto)?,
+        accumulate: given(&s.accumulate, Accumulate::Fixed)?,
+        large_tets: given(&s.large_tets, LargeTets::Raster)?,
+        segment: s.segment.as_deref().map(Segment::parse).transpose()?,
+        compute_max_px: within(
+            "--compute-max-px",
+            s.compute_max_px,
+            DEFAULT_COMPUTE_MAX_PX,
+            1..=MAX_COMPUTE_MAX_PX,
+            " pixels",
+        )?,
+        probe: None,
+    })
+}
+
 /// The memory an image of `width × height` takes, checked up front against what
 /// this process may still have (on lavapipe the device's memory is the host's):
 /// the path's render target and its read-back copy (the framebuffer format's bytes
@@ -870,7 +960,7 @@ impl Scene {
 /// every GPU path), the f32 RGBA image and
 /// its 8-bit PNG. A size the machine cannot hold is an error naming `--size`, not
 /// an abort in the middle of a frame.
-fn check_image_memory(width: usize, height: usize, path: &PathEntry, knobs: &Knobs) -> Result<()> {
+fn check_image_memory(width: usize, height: usize, path: &PathKind, knobs: &Knobs) -> Result<()> {
     let target = if path.gpu {
         2 * knobs.framebuffer.bytes_per_texel() + 4 + 16
     } else {

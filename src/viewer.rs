@@ -12,9 +12,9 @@
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 use crate::gpu::{Presented, WindowHandles};
+use crate::knobs::{Integration, LargeTets, Segment, Sort};
 use crate::layout::legacy::{EdgeFix, VertexFormat};
 use crate::optics::{Isovalue, Model};
-use crate::render::options::{Integration, LargeTets, Segment, Sort};
 use crate::render::{self, Prepared, Retune, Session};
 use crate::scene::Scene;
 use glam::DVec3;
@@ -169,9 +169,9 @@ fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
         "." => Change::Turn(0.0, 0.0, 1.25),
         "p" => {
             scene.path = match scene.path.name {
-                "legacy" => &render::modern::PATH,
-                "modern" => &render::compute::PATH,
-                _ => &render::legacy::PATH,
+                "legacy" => &crate::paths::MODERN,
+                "modern" => &crate::paths::COMPUTE,
+                _ => &crate::paths::LEGACY,
             };
             Change::Rebuild
         }
@@ -564,7 +564,7 @@ fn frames(
                 },
                 Change::Reference => {
                     let mut rs = scene.clone();
-                    rs.path = &render::reference::PATH;
+                    rs.path = &crate::paths::REFERENCE;
                     window.set_title(
                         "cellproj — the reference of this view (progress on the terminal)",
                     );

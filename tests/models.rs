@@ -33,7 +33,7 @@ fn every_path_renders_every_model_as_the_reference_or_refuses_it_as_its_spec_say
     let mut walked = 0;
     for spec in MODELS.iter() {
         let exact = render(scene("reference", spec.name));
-        for entry in PATHS.iter() {
+        for entry in PATHS.iter().map(|e| e.kind) {
             let what = format!("{} on {}", spec.name, entry.name);
             let s = scene(entry.name, spec.name);
             if let Some(why) = spec.model.refusal(entry.name) {
@@ -83,4 +83,17 @@ fn every_path_renders_every_model_as_the_reference_or_refuses_it_as_its_spec_say
         }
     }
     assert_eq!(walked, MODELS.len() * PATHS.len());
+}
+
+#[test]
+fn every_path_kind_has_one_builder_in_the_registry_in_its_order() {
+    let kinds: Vec<&str> = cellproj::paths::ALL.iter().map(|k| k.name).collect();
+    let built: Vec<&str> = PATHS.iter().map(|e| e.kind.name).collect();
+    assert_eq!(kinds, built);
+    for k in cellproj::paths::ALL.iter() {
+        assert!(std::ptr::eq(cellproj::render::entry(k).kind, *k), "{}", k.name);
+        assert_eq!(cellproj::paths::parse(k.name).unwrap(), *k);
+    }
+    let e = cellproj::paths::parse("vtk").unwrap_err().to_string();
+    assert!(e.contains("unknown path 'vtk' (legacy, modern, compute, reference)"), "{e}");
 }

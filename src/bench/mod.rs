@@ -53,7 +53,7 @@ pub enum BenchPath {
     ComputeGroup,
     /// A bound probe: a path's shader with part of its work left out (`probe-…`).
     #[serde(serialize_with = "probe_name")]
-    Probe(render::options::Probe),
+    Probe(crate::knobs::Probe),
     /// The second ceiling (`ceiling-hull`): the modern/compute footprint geometry
     /// (the hull) with a constant fragment, added beside `ceiling` wherever a path
     /// draws hulls.
@@ -62,7 +62,7 @@ pub enum BenchPath {
 }
 
 fn probe_name<S: serde::Serializer>(
-    p: &render::options::Probe,
+    p: &crate::knobs::Probe,
     s: S,
 ) -> std::result::Result<S::Ok, S::Error> {
     s.serialize_str(p.name())
@@ -75,7 +75,7 @@ impl BenchPath {
     /// Whether the path draws the modern path's footprint hulls (its own or the
     /// compute path's raster part), so that `ceiling-hull` is its own ceiling.
     pub fn draws_hulls(self) -> bool {
-        use render::options::Probe;
+        use crate::knobs::Probe;
         matches!(
             self,
             BenchPath::Modern
@@ -104,11 +104,11 @@ impl BenchSpec {
 }
 
 /// The bound probes, as `bench --paths` names them (never in a default set).
-pub const PROBES: [render::options::Probe; 4] = [
-    render::options::Probe::HullConstant,
-    render::options::Probe::HullTable,
-    render::options::Probe::Legacy3d,
-    render::options::Probe::ComputeNoTable,
+pub const PROBES: [crate::knobs::Probe; 4] = [
+    crate::knobs::Probe::HullConstant,
+    crate::knobs::Probe::HullTable,
+    crate::knobs::Probe::Legacy3d,
+    crate::knobs::Probe::ComputeNoTable,
 ];
 
 impl BenchPath {
@@ -148,42 +148,42 @@ impl BenchPath {
     pub fn apply(self, s: &mut Scene) {
         match self {
             BenchPath::LegacyF32 | BenchPath::LegacyI16 => {
-                s.path = &render::legacy::PATH;
+                s.path = &crate::paths::LEGACY;
                 s.knobs.vertex_format = if self == BenchPath::LegacyI16 {
                     VertexFormat::I16
                 } else {
                     VertexFormat::F32
                 };
             }
-            BenchPath::Modern => s.path = &render::modern::PATH,
+            BenchPath::Modern => s.path = &crate::paths::MODERN,
             BenchPath::ModernGathered => {
-                s.path = &render::modern::PATH;
-                s.knobs.segment = Some(render::options::Segment::Gathered);
+                s.path = &crate::paths::MODERN;
+                s.knobs.segment = Some(crate::knobs::Segment::Gathered);
             }
-            BenchPath::Compute => s.path = &render::compute::PATH,
+            BenchPath::Compute => s.path = &crate::paths::COMPUTE,
             BenchPath::ComputeAll => {
-                s.path = &render::compute::PATH;
-                s.knobs.compute_max_px = render::options::MAX_COMPUTE_MAX_PX;
+                s.path = &crate::paths::COMPUTE;
+                s.knobs.compute_max_px = crate::knobs::MAX_COMPUTE_MAX_PX;
             }
             BenchPath::ComputeGroup => {
-                s.path = &render::compute::PATH;
-                s.knobs.large_tets = render::options::LargeTets::Group;
+                s.path = &crate::paths::COMPUTE;
+                s.knobs.large_tets = crate::knobs::LargeTets::Group;
             }
             BenchPath::CeilingHull => {
-                BenchPath::Probe(render::options::Probe::HullConstant).apply(s);
+                BenchPath::Probe(crate::knobs::Probe::HullConstant).apply(s);
                 // A ceiling draws in any order: no sort in its frame.
-                s.knobs.sort = Some(render::options::Sort::None);
+                s.knobs.sort = Some(crate::knobs::Sort::None);
             }
             BenchPath::Probe(p) => {
-                use render::options::Probe;
+                use crate::knobs::Probe;
                 match p {
-                    Probe::HullConstant | Probe::HullTable => s.path = &render::modern::PATH,
+                    Probe::HullConstant | Probe::HullTable => s.path = &crate::paths::MODERN,
                     // The chain of the default record format.
                     Probe::Legacy3d => {
-                        s.path = &render::legacy::PATH;
+                        s.path = &crate::paths::LEGACY;
                         s.knobs.vertex_format = VertexFormat::I16;
                     }
-                    Probe::ComputeNoTable => s.path = &render::compute::PATH,
+                    Probe::ComputeNoTable => s.path = &crate::paths::COMPUTE,
                 }
                 s.knobs.probe = Some(p);
             }

@@ -4,16 +4,18 @@
 use super::{pareto, stats, table, time_frames};
 use crate::error::Result;
 use crate::gpu::TexelFormat;
+use crate::knobs::Integration;
 use crate::layout::legacy::{EdgeFix, VertexFormat};
 use crate::metrics;
-use crate::render::{self, options::Integration, PathEntry, Session};
+use crate::paths::PathKind;
+use crate::render::{self, Session};
 use crate::scene::Scene;
 use serde::Serialize;
 
 /// One knob of the grid, typed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Knob {
-    Path(&'static PathEntry),
+    Path(&'static PathKind),
     MinTexture(u32),
     MinFormat(TexelFormat),
     Table(u32),
@@ -27,15 +29,15 @@ pub enum Knob {
     /// The isosurface table's thickening, texels.
     IsoThicken(f64),
     /// The visibility sort of `volume`.
-    Sort(crate::render::options::Sort),
+    Sort(crate::knobs::Sort),
     /// Where the modern path's fragment stage gets the segment's terms.
-    Segment(crate::render::options::Segment),
+    Segment(crate::knobs::Segment),
     /// How the compute path accumulates.
-    Accumulate(crate::render::options::Accumulate),
+    Accumulate(crate::knobs::Accumulate),
     /// The compute path's footprint limit, pixels.
     ComputeMaxPx(u32),
     /// Where the compute path sends the tets over the limit.
-    LargeTets(crate::render::options::LargeTets),
+    LargeTets(crate::knobs::LargeTets),
 }
 
 impl Knob {
@@ -119,12 +121,12 @@ pub fn grid_for(model: crate::optics::Model) -> Vec<Config> {
 /// The sorted-volume grid: each sort on each path, then the 3D table's
 /// resolution and the minimum texture's with the default sort.
 pub fn volume_grid() -> Vec<Config> {
-    use crate::render::options::Sort as S;
+    use crate::knobs::Sort as S;
     use Knob::*;
     let mut out = Vec::new();
     for (name, p) in [
-        ("legacy", &render::legacy::PATH),
-        ("modern", &render::modern::PATH),
+        ("legacy", &crate::paths::LEGACY),
+        ("modern", &crate::paths::MODERN),
     ] {
         for sort in [S::Mpvo, S::Centroid, S::None] {
             out.push(Config {
@@ -142,7 +144,7 @@ pub fn volume_grid() -> Vec<Config> {
     for n in [64, 256] {
         out.push(Config {
             label: format!("legacy mpvo min-texture {n}"),
-            knobs: vec![Path(&render::legacy::PATH), Sort(S::Mpvo), MinTexture(n)],
+            knobs: vec![Path(&crate::paths::LEGACY), Sort(S::Mpvo), MinTexture(n)],
         });
     }
     out
@@ -153,7 +155,7 @@ pub fn volume_grid() -> Vec<Config> {
 pub fn iso_grid() -> Vec<Config> {
     use crate::gpu::TexelFormat::{Rgba32f, Rgba8};
     use Knob::*;
-    let legacy = Path(&render::legacy::PATH);
+    let legacy = Path(&crate::paths::LEGACY);
     let mut out = vec![Config {
         label: "legacy iso defaults".into(),
         knobs: vec![legacy],
@@ -185,11 +187,11 @@ pub fn iso_grid() -> Vec<Config> {
     });
     out.push(Config {
         label: "modern iso (exact crossing)".into(),
-        knobs: vec![Path(&render::modern::PATH)],
+        knobs: vec![Path(&crate::paths::MODERN)],
     });
     out.push(Config {
         label: "compute iso (exact crossing, 64-bit atomic min)".into(),
-        knobs: vec![Path(&render::compute::PATH)],
+        knobs: vec![Path(&crate::paths::COMPUTE)],
     });
     out
 }
@@ -199,11 +201,11 @@ pub fn iso_grid() -> Vec<Config> {
 /// framebuffer, vertex format, edge fix), the GeForce3's formats together, and
 /// the modern path with tables or closed forms. Duplicates are dropped.
 pub fn grid() -> Vec<Config> {
+    use crate::knobs as opt;
     use crate::layout::legacy as lay;
-    use crate::render::options as opt;
     use Knob::*;
     use TexelFormat::{R32f, Rgba16f, Rgba32f, Rgba8, R16, R8};
-    let (legacy_path, modern_path) = (&render::legacy::PATH, &render::modern::PATH);
+    let (legacy_path, modern_path) = (&crate::paths::LEGACY, &crate::paths::MODERN);
     let legacy = |knobs: Vec<Knob>| {
         let mut k = vec![Path(legacy_path)];
         k.extend(knobs);
@@ -294,7 +296,7 @@ pub fn grid() -> Vec<Config> {
     );
     // The compute path: its defaults (the large tets rastered), float atomics,
     // every tet in compute, the large tets in work groups, and the closed form.
-    let compute = Path(&render::compute::PATH);
+    let compute = Path(&crate::paths::COMPUTE);
     push("compute".into(), vec![compute]);
     push(
         "compute float atomics".into(),
@@ -376,7 +378,7 @@ pub fn run_reporting(
     mut partial: impl FnMut(&SweepReport),
 ) -> Result<SweepReport> {
     let mut reference_scene = base.clone();
-    reference_scene.path = &render::reference::PATH;
+    reference_scene.path = &crate::paths::REFERENCE;
     let prep = render::prepare(&reference_scene)?;
     let session = Session::new(base.knobs.device.clone());
     progress(0, configs.len() + 1, "reference");

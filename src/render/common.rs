@@ -2,12 +2,12 @@
 //! unit-range formats and their undoing on read-back, the depth range, the
 //! pre-integration table, the stats of a GPU path and the words for device limits.
 
-use super::options::Knobs;
 use super::PathStats;
 use crate::camera::Frame;
 use crate::error::Limit;
 use crate::gpu::{Blend, Buffer, Gpu, MemoryKind};
 use crate::image::Image;
+use crate::knobs::Knobs;
 use crate::optics::tf::TransferFunction;
 use crate::optics::{Bound, Composite, Model, Stored, TableKind};
 use glam::DVec3;

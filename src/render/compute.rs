@@ -21,7 +21,6 @@
 
 use super::common::{check_model, Sphere};
 use super::modern::{ModernRenderer, Push};
-use super::options::{Accumulate, Integration, Knobs, LargeTets, Probe};
 use super::{PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
@@ -30,11 +29,16 @@ use crate::gpu::{
     TexelFormat,
 };
 use crate::image::Image;
+use crate::knobs::{Accumulate, Integration, Knobs, LargeTets, Probe};
 use crate::optics::{Bound, Composite, Model};
 use crate::scene::Scene;
 use bytemuck::{Pod, Zeroable};
 
-pub static PATH: PathEntry = PathEntry::gpu("compute", build, advise);
+pub static PATH: PathEntry = PathEntry {
+    kind: &crate::paths::COMPUTE,
+    build,
+    advise,
+};
 
 /// The data are the modern path's, so are the limits they meet.
 /// What a limit error about the image's accumulation words begins with.
@@ -209,7 +213,7 @@ impl<'g> ComputeRenderer<'g> {
         // as optical depths, read from the emission table, whose alpha is
         // k·mean(a): the segment's optical depth over l.
         let mut inner = scene.clone();
-        inner.path = &super::modern::PATH;
+        inner.path = &crate::paths::MODERN;
         if composite == Composite::Product {
             inner.model = Model::Emission;
         }

@@ -11,13 +11,13 @@ use super::common::{
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
-use super::options::{ComponentSelect, Knobs, Probe};
 use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::{Camera, View};
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{self, Binding, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture, TextureDesc};
 use crate::image::Image;
+use crate::knobs::{ComponentSelect, Knobs, Probe};
 use crate::layout::legacy::{self as layout, EdgeFix, VertexFormat};
 use crate::optics::tables;
 use crate::optics::{Cue, Model};
@@ -27,7 +27,11 @@ use glam::DMat4;
 use rayon::prelude::*;
 use std::time::Instant;
 
-pub static PATH: PathEntry = PathEntry::gpu("legacy", build, advise);
+pub static PATH: PathEntry = PathEntry {
+    kind: &crate::paths::LEGACY,
+    build,
+    advise,
+};
 
 /// The records' size is what a large mesh runs into.
 fn advise(l: &Limit) -> Option<String> {

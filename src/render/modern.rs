@@ -9,13 +9,13 @@ use super::common::{
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
-use super::options::{Integration, Knobs, Probe, Segment};
 use super::sort::Ordering;
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{self, Binding, Cull, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture};
 use crate::image::Image;
+use crate::knobs::{Integration, Knobs, Probe, Segment};
 use crate::layout::modern::{
     self as layout, HULL_INDICES_PER_TET, STRIP_BATCH, STRIP_VERTICES_PER_TET,
 };
@@ -26,7 +26,11 @@ use glam::DVec3;
 use std::collections::HashMap;
 use std::time::Instant;
 
-pub static PATH: PathEntry = PathEntry::gpu("modern", build, advise);
+pub static PATH: PathEntry = PathEntry {
+    kind: &crate::paths::MODERN,
+    build,
+    advise,
+};
 
 fn advise(l: &Limit) -> Option<String> {
     match l.limit {
@@ -139,7 +143,7 @@ struct Constants {
     /// x: clip planes; z: isovalues (y unused: the TF's point count is compiled in).
     counts: [u32; 4],
     /// Clip planes relative to the layout origin, unit normals.
-    clip: [[f32; 4]; super::options::MAX_CLIP_PLANES],
+    clip: [[f32; 4]; crate::knobs::MAX_CLIP_PLANES],
     /// TF positions, four to a vec4.
     tf_s: [[f32; 4]; MAX_TF_POINTS / 4],
     /// TF colours (r, g, b, a).

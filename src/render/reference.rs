@@ -12,8 +12,7 @@ use crate::scene::Scene;
 use std::time::Instant;
 
 pub static PATH: PathEntry = PathEntry {
-    name: "reference",
-    gpu: false,
+    kind: &crate::paths::REFERENCE,
     build,
     advise: |_| None,
 };

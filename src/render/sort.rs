@@ -20,9 +20,9 @@
 //!   first (what VTK's projected-tetrahedra mapper does each frame).
 //! - **None**: the drawn order, to show the error.
 
-use super::options::Sort;
 use super::Pass;
 use crate::camera::View;
+use crate::knobs::Sort;
 use crate::mesh::{tet_planes, TetMesh, BOUNDARY, FACE_VERTS};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -374,7 +374,7 @@ impl Ordering {
         mesh: &TetMesh,
         device_type: &str,
     ) -> crate::error::Result<Option<Ordering>> {
-        use super::options::SortDevice;
+        use crate::knobs::SortDevice;
         if !needs_order(scene.model) {
             return Ok(None);
         }

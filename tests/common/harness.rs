@@ -772,7 +772,7 @@ fn finite_image(img: &cellproj::image::Image, what: &str) -> Result<(), CaseErro
 
 /// Renders an accepted mesh or scene on the reference path, tiny.
 fn render_reference(mut scene: cellproj::scene::Scene, files: &[PathBuf]) -> Result<(), CaseError> {
-    scene.path = &cellproj::render::reference::PATH;
+    scene.path = &cellproj::paths::REFERENCE;
     (scene.width, scene.height) = (scene.width.min(6), scene.height.min(6));
     // As `cellproj render` reports it: an error about a scene file's setting names the file.
     match cellproj::render::render(&scene) {

@@ -4,8 +4,7 @@
 use crate::error::{Error, Result};
 use crate::gpu::{Filter, MemoryKind, TexelFormat};
 use crate::layout::legacy::{EdgeFix, VertexFormat};
-use crate::optics::{Model, TableKind};
-use crate::scene::SceneSettings;
+use crate::optics::Model;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ComponentSelect {
@@ -247,7 +246,7 @@ pub const DEFAULT_TABLE: u32 = 128;
 /// (docs/legacy.md), for 8 MB and ~50 ms of table building once.
 pub const ISO_TABLE: u32 = 1024;
 /// Why [`ISO_TABLE`] was chosen, as the report's note says it.
-const ISO_TABLE_WHY: &str = "chosen for isosurfaces: 128 texels widen the surface by up to 3.7% of its pixels, 1024 keep it under 1%; --table sets it";
+pub const ISO_TABLE_WHY: &str = "chosen for isosurfaces: 128 texels widen the surface by up to 3.7% of its pixels, 1024 keep it under 1%; --table sets it";
 pub const DEFAULT_BIG_VALUE: f64 = 1000.0;
 /// The isosurface table's thickening in texels (docs/results.md measures it).
 pub const DEFAULT_ISO_THICKEN: f64 = 0.5;
@@ -334,7 +333,7 @@ pub fn name_of<T: Named + PartialEq>(v: T) -> &'static str {
 }
 
 /// A given number, else the default, within `range` (NaN is not).
-fn within<T: PartialOrd + std::fmt::Display + Copy>(
+pub fn within<T: PartialOrd + std::fmt::Display + Copy>(
     flag: &str,
     v: Option<T>,
     default: T,
@@ -360,15 +359,15 @@ fn within<T: PartialOrd + std::fmt::Display + Copy>(
 
 /// The minimum texture's size and the formats a scene gets unless it names
 /// them: the defaults, or the paper's GeForce3 ones (`--faithful`).
-struct StorageDefaults {
-    min_texture: u32,
-    min_format: TexelFormat,
-    table_format: TexelFormat,
-    framebuffer: TexelFormat,
+pub struct StorageDefaults {
+    pub min_texture: u32,
+    pub min_format: TexelFormat,
+    pub table_format: TexelFormat,
+    pub framebuffer: TexelFormat,
 }
 
 impl StorageDefaults {
-    fn of(faithful: bool) -> StorageDefaults {
+    pub fn of(faithful: bool) -> StorageDefaults {
         if faithful {
             StorageDefaults {
                 min_texture: FAITHFUL_MIN_TEXTURE,
@@ -388,98 +387,11 @@ impl StorageDefaults {
 }
 
 /// A given setting parsed, else the default.
-fn given<T: Named>(v: &Option<String>, default: T) -> Result<T> {
+pub fn given<T: Named>(v: &Option<String>, default: T) -> Result<T> {
     Ok(v.as_deref().map(T::parse).transpose()?.unwrap_or(default))
 }
 
 impl Knobs {
-    /// The knobs of settings `s` for `model` (which chooses defaults the
-    /// user did not set: the isosurface table's size).
-    pub fn from_settings(s: &SceneSettings, model: Model) -> Result<Knobs> {
-        let faithful = s.faithful.unwrap_or(false);
-        let fmt = |v: &Option<String>, flag: &str, allowed: &[TexelFormat], default| {
-            v.as_deref()
-                .map(|x| texel_format(flag, x, allowed))
-                .transpose()
-                .map(|f| f.unwrap_or(default))
-        };
-        let d = StorageDefaults::of(faithful);
-        let min_format = fmt(&s.min_format, "--min-format", &SINGLE_CHANNEL, d.min_format)?;
-        let table_format = fmt(&s.table_format, "--table-format", &RGBA, d.table_format)?;
-        let framebuffer = fmt(&s.framebuffer, "--framebuffer", &RGBA, d.framebuffer)?;
-        let min_texture = within("--min-texture", s.min_texture, d.min_texture, 2..=512, "")?;
-        let iso_default = model.spec().table == TableKind::Iso && s.table.is_none();
-        let table_default = if iso_default {
-            ISO_TABLE
-        } else {
-            DEFAULT_TABLE
-        };
-        let table = within("--table", s.table, table_default, 2..=4096, "")?;
-        let big_value = within(
-            "--big-value",
-            s.big_value,
-            DEFAULT_BIG_VALUE,
-            1.0..=1e6,
-            " (units of the tet's max edge)",
-        )?;
-        let iso_thicken = within(
-            "--iso-thicken",
-            s.iso_thicken,
-            DEFAULT_ISO_THICKEN,
-            0.0..=16.0,
-            " texels",
-        )?;
-        let clip = s.clip.clone().unwrap_or_default();
-        if clip.len() > MAX_CLIP_PLANES {
-            return Err(Error::usage(format!(
-                "--clip: at most {MAX_CLIP_PLANES} clip planes, {} given",
-                clip.len()
-            )));
-        }
-        if let Some(c) = clip.iter().find(|c| !(c[0].hypot(c[1]).hypot(c[2]) > 0.0)) {
-            return Err(Error::usage(format!(
-                "--clip {},{},{},{}: the normal A,B,C must not be zero",
-                c[0], c[1], c[2], c[3]
-            )));
-        }
-        Ok(Knobs {
-            device: s.device.clone(),
-            min_texture,
-            min_format,
-            min_filter: given(&s.min_filter, Filter::Linear)?,
-            table,
-            table_why: iso_default.then_some(ISO_TABLE_WHY),
-            table_format,
-            framebuffer,
-            vertex_format: given(&s.vertex_format, VertexFormat::F32)?,
-            edge_fix: given(&s.edge_fix, EdgeFix::On)?,
-            big_value,
-            component_select: given(&s.component_select, ComponentSelect::Slt)?,
-            integration: s
-                .integration
-                .as_deref()
-                .map(Integration::parse)
-                .transpose()?,
-            clip,
-            faithful,
-            iso_thicken,
-            memory: MemoryKind::Device,
-            sort: s.sort.as_deref().map(Sort::parse).transpose()?,
-            sort_device: given(&s.sort_device, SortDevice::Auto)?,
-            accumulate: given(&s.accumulate, Accumulate::Fixed)?,
-            large_tets: given(&s.large_tets, LargeTets::Raster)?,
-            segment: s.segment.as_deref().map(Segment::parse).transpose()?,
-            compute_max_px: within(
-                "--compute-max-px",
-                s.compute_max_px,
-                DEFAULT_COMPUTE_MAX_PX,
-                1..=MAX_COMPUTE_MAX_PX,
-                " pixels",
-            )?,
-            probe: None,
-        })
-    }
-
     /// The modern path's segment terms under a projection, and why, where the
     /// projection chose them (`--segment` not given): interpolated where they
     /// keep the thickness bar (1e-4), the planes gathered per fragment under

@@ -1,0 +1,101 @@
+//! A scene's data loaded and resolved for a path: the mesh, its scalar and TF in
+//! data values, the camera.
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::mesh::TetMesh;
+use crate::optics::tf::TransferFunction;
+use crate::scene::Scene;
+use std::time::Instant;
+
+/// The mesh, its scalar and TF, and the camera of a scene, loaded and resolved.
+pub struct Prepared {
+    pub mesh: TetMesh,
+    pub scalar: Option<Vec<f64>>,
+    pub scalar_range: [f64; 2],
+    pub tf: TransferFunction,
+    pub camera: Camera,
+    pub load_ms: f64,
+    /// What the report should say about the data and the TF.
+    pub notes: Vec<String>,
+}
+
+pub fn prepare(scene: &Scene) -> Result<Prepared> {
+    // Checked when the scene is resolved too; the viewer's model key comes here.
+    scene.model.require_isovalues(scene.isovalues.len())?;
+    let t0 = Instant::now();
+    let mesh = scene.source.load()?;
+    let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+    mesh.check_drawable()?;
+    let (scalar, scalar_range, name) = if scene.model.uses_scalar() {
+        let f = mesh.scalar_or_default(scene.scalar.as_deref())?;
+        (Some(f.values.clone()), f.range(), f.name.clone())
+    } else {
+        (None, [0.0, 1.0], String::new())
+    };
+    let (tf, mut notes) = scene.transfer_function(scalar_range);
+    // A constant field: its tables span a range about the constant, like its TF.
+    let scalar_range = match crate::scene::widened(scalar_range[0], scalar_range[1]) {
+        Some((a, b)) if scene.model.uses_scalar() => {
+            notes.push(format!(
+                "'{name}' is constant ({}) over the mesh",
+                scalar_range[0]
+            ));
+            [a, b]
+        }
+        _ => scalar_range,
+    };
+    check_optical_range(scene, &mesh, &tf)?;
+    let analytic = scene.knobs.integration == Some(crate::knobs::Integration::Analytic);
+    if scene.model.spec().table == crate::optics::TableKind::EmissionAbsorption
+        && scene.path.gpu
+        && !analytic
+        && crate::optics::tables::volume_samples(&tf, scene.knobs.table)
+    {
+        notes.push(format!(
+            "the transfer function's {} points are sampled at the volume table's {} scalars (a map of at most {} points is integrated exactly; --table raises it)",
+            tf.points.len(),
+            scene.knobs.table,
+            scene.knobs.table
+        ));
+    }
+    let camera = scene.camera.resolve(&mesh);
+    Ok(Prepared {
+        mesh,
+        scalar,
+        scalar_range,
+        tf,
+        camera,
+        load_ms,
+        notes,
+    })
+}
+
+/// The largest emission or optical depth a ray may gather: beyond it an image
+/// value (f32) or an integral would overflow.
+pub const MAX_OPTICAL: f64 = 1e30;
+
+/// Refuses a density and TF whose emission or optical depth along a ray through
+/// this mesh could overflow (a finite image is promised, not an inf or NaN).
+fn check_optical_range(scene: &Scene, mesh: &TetMesh, tf: &TransferFunction) -> Result<()> {
+    if !scene.model.spec().uses_density {
+        return Ok(());
+    }
+    let diameter = 2.0 * mesh.bounding_sphere().1;
+    let strongest = tf.peak_emission();
+    let reach = diameter * scene.density * strongest;
+    if !(reach <= MAX_OPTICAL) {
+        // The larger of the two factors is named first: a map whose opacity reaches
+        // 1e30 is the map's fault, not the default density's.
+        let (first, second) = if strongest > scene.density {
+            ("the transfer function's opacity", "--density")
+        } else {
+            ("--density", "the transfer function's opacity")
+        };
+        return Err(Error::usage(format!(
+            "{first}: with --density {} and the transfer function's opacity × colour up to {strongest:e}, a ray through the mesh (diameter {diameter:e}) gathers up to {reach:e}, beyond {MAX_OPTICAL:e}; lower {first} or {second}",
+            crate::error::short(scene.density)
+        )));
+    }
+    Ok(())
+}
