@@ -91,9 +91,16 @@ fn every_path_kind_has_one_builder_in_the_registry_in_its_order() {
     let built: Vec<&str> = PATHS.iter().map(|e| e.kind.name).collect();
     assert_eq!(kinds, built);
     for k in cellproj::paths::ALL.iter() {
-        assert!(std::ptr::eq(cellproj::render::entry(k).kind, *k), "{}", k.name);
+        assert!(
+            std::ptr::eq(cellproj::render::entry(k).kind, *k),
+            "{}",
+            k.name
+        );
         assert_eq!(cellproj::paths::parse(k.name).unwrap(), *k);
     }
     let e = cellproj::paths::parse("vtk").unwrap_err().to_string();
-    assert!(e.contains("unknown path 'vtk' (legacy, modern, compute, reference)"), "{e}");
+    assert!(
+        e.contains("unknown path 'vtk' (legacy, modern, compute, reference)"),
+        "{e}"
+    );
 }

@@ -4,10 +4,14 @@
 //! at its size, with its turning cameras. Python and the `vtk` package are
 //! optional: without them the row says so.
 
-use super::{frame_cameras, turning_camera};
+use super::frames::{frame_cameras, turning_camera, Frames};
+use super::repeat;
+use super::row::{failed_row, row, BenchRow};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
+use crate::gpu::MemoryKind;
 use crate::render::Prepared;
+use crate::render::{self, PathStats};
 use crate::scene::Scene;
 use std::fmt::Write as _;
 use std::io::{BufRead, BufReader, Write as _};
@@ -328,4 +332,66 @@ pub fn run_vtk(scene: &Scene, prep: &Prepared, warmup: usize, frames: usize) -> 
         }
     }
     peer.finish(ms)
+}
+
+/// The peer's row: VTK's projected tetrahedra on the same mesh, size and
+/// cameras (its own emission–absorption model), or why it could not run.
+/// `interleaved`: its frames took their turn among the paths' (else a block of their own).
+pub(crate) fn peer_row(
+    scene: &Scene,
+    prep: &render::Prepared,
+    run: Result<PeerRun>,
+    interleaved: bool,
+) -> BenchRow {
+    let tets = prep.mesh.tets.len() - prep.mesh.report.degenerate;
+    match run {
+        Ok(p) => {
+            let stats = PathStats {
+                device: crate::gpu::DeviceInfo {
+                    name: p.device.clone(),
+                    driver: String::new(),
+                    api_version: String::new(),
+                    validation: false,
+                    device_type: String::new(),
+                },
+                tets: p.cells.max(1),
+                bytes_per_tet: f64::NAN,
+                buffer_bytes: 0,
+                device_local: false,
+                memory_flags: String::new(),
+                preprocess: Vec::new(),
+                notes: Vec::new(),
+            };
+            let f = Frames {
+                draw: p.ms.clone(),
+                wall: p.ms,
+                ..Default::default()
+            };
+            let mut x = row(scene, repeat::PEER, MemoryKind::Device, &stats, &f);
+            x.model = "volume (VTK PT)".into();
+            x.vertex_memory = "–".into();
+            x.preprocess_ms = 0.0;
+            x.note = Some(format!(
+                "VTK vtkProjectedTetrahedraMapper on {} (frames timed on the CPU: its centroid sort and OpenGL draw, to completion; density {}, no multisampling; {} pixels lit; {})",
+                p.device,
+                scene.density,
+                p.lit,
+                if interleaved {
+                    "its frames in turn with the paths'"
+                } else {
+                    "its frames in a block of their own"
+                }
+            ));
+            x
+        }
+        Err(e) => {
+            let why = match e {
+                Error::Device(m) => m,
+                other => other.to_string(),
+            };
+            let mut x = failed_row(scene, repeat::PEER, MemoryKind::Device, tets, why);
+            x.model = "volume (VTK PT)".into();
+            x
+        }
+    }
 }

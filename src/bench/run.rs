@@ -1,0 +1,214 @@
+//! Running a benchmark: each scene, size and configuration measured (in blocks or
+//! interleaved), the ceiling and the peer beside them, rows reported as they come.
+
+use super::ceiling::{
+    ceiling_frame, ceiling_renderer, ceiling_row, relative_to_ceiling, CEILING_ADDED,
+};
+use super::frames::{frame, measure};
+use super::interleave::run_interleaved;
+use super::path::configured;
+use super::peer::peer_row;
+use super::row::{failed_row, row, BenchReport, BenchRow, Covered, BREAKDOWN_METHOD};
+use super::spec::BenchSpec;
+use super::{peer, repeat};
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::render::{self, Session};
+
+/// Runs the benchmark on one device, opened once for every configuration;
+/// `progress(done, total, label)` is called per configuration.
+pub fn run(spec: &BenchSpec, progress: impl FnMut(usize, usize, &str)) -> Result<BenchReport> {
+    run_reporting(spec, progress, |_| {})
+}
+
+/// [`run`], and `partial(report)` with the rows measured so far after each
+/// group of configurations (a scene's paths and ceiling at one size and
+/// memory kind): what a long run has to show if it is stopped.
+pub fn run_reporting(
+    spec: &BenchSpec,
+    mut progress: impl FnMut(usize, usize, &str),
+    mut partial: impl FnMut(&BenchReport),
+) -> Result<BenchReport> {
+    if spec.frames == 0 {
+        return Err(Error::usage("--frames must be at least 1"));
+    }
+    if spec.repeat == 0 {
+        return Err(Error::usage("--repeat must be at least 1"));
+    }
+    // Repetitions are interleaved: each ratio is taken within one.
+    let interleave = spec.interleave || spec.repeat > 1;
+    let spec = &spec.with_hull_ceiling();
+    let session = Session::new(spec.device.clone());
+    let total = spec.scenes.len()
+        * spec.models.len()
+        * spec.sizes.len()
+        * spec.memories.len()
+        * (spec.paths.len() + spec.ceiling as usize);
+    let mut done = 0;
+    let mut rows = Vec::new();
+    let mut partial_rows = |rows: &[BenchRow]| partial(&report(&session, spec, rows.to_vec()));
+    for base in &spec.scenes {
+        if interleave {
+            run_interleaved(
+                &session,
+                spec,
+                base,
+                &mut rows,
+                (&mut done, total),
+                &mut progress,
+                &mut partial_rows,
+            )?;
+            continue;
+        }
+        let mut covered_at = Covered::default();
+        for &model in &spec.models {
+            // One load per scene and model.
+            let mut scene0 = base.clone();
+            scene0.model = model;
+            let prep = render::prepare(&scene0)?;
+            let bounds = prep.mesh.bounds();
+            let name = scene0.source.describe();
+            for &size in &spec.sizes {
+                for &memory in &spec.memories {
+                    let mut have_ceiling = false;
+                    let first = rows.len();
+                    for &path in &spec.paths {
+                        let scene = configured(&scene0, path, size, memory);
+                        progress(
+                            done,
+                            total,
+                            &format!(
+                                "{name} {} {} {}×{}",
+                                path.name(),
+                                model.name(),
+                                size.0,
+                                size.1
+                            ),
+                        );
+                        let measured = (|| {
+                            let mut r = render::build(&session, &scene, &prep)?;
+                            let frames = measure(
+                                &session,
+                                &mut |c, n| frame(r.as_mut(), c, n.filter(|_| spec.sort_ahead)),
+                                bounds,
+                                spec.schedule(),
+                            )?;
+                            session.check_validation()?;
+                            let x = row(&scene, path.name(), memory, &r.stats(), &frames);
+                            Ok::<_, Error>((r, x))
+                        })();
+                        let mut r = match measured {
+                            Ok((r, x)) => {
+                                rows.push(x);
+                                r
+                            }
+                            // A device that cannot hold this configuration: say so in its row, go on.
+                            Err(e) if e.is_device_limit() => {
+                                rows.push(failed_row(
+                                    &scene,
+                                    path.name(),
+                                    memory,
+                                    prep.mesh.tets.len(),
+                                    e.to_string(),
+                                ));
+                                done += 1;
+                                continue;
+                            }
+                            Err(e) => return Err(e),
+                        };
+                        done += 1;
+                        if !spec.ceiling || have_ceiling {
+                            continue;
+                        }
+                        progress(
+                            done,
+                            total,
+                            &format!("{name} ceiling {}×{}", size.0, size.1),
+                        );
+                        let mut ceiling =
+                            |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
+                        if ceiling(&prep.camera, None).is_err() {
+                            continue; // a path without a ceiling pass: the next may have one
+                        }
+                        let frames = measure(&session, &mut ceiling, bounds, spec.schedule())?;
+                        rows.push(ceiling_row(&scene, memory, r.as_ref(), &frames));
+                        have_ceiling = true;
+                        done += 1;
+                    }
+                    // None of the paths draws the ceiling: CEILING_PATH, built for it alone.
+                    if spec.ceiling && !have_ceiling {
+                        progress(
+                            done,
+                            total,
+                            &format!("{name} ceiling {}×{}", size.0, size.1),
+                        );
+                        if let Some((scene, mut r)) =
+                            ceiling_renderer(&session, &scene0, &prep, size, memory)?
+                        {
+                            let mut ceiling =
+                                |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
+                            match measure(&session, &mut ceiling, bounds, spec.schedule())
+                                .and_then(|f| session.check_validation().map(|()| f))
+                            {
+                                Ok(frames) => {
+                                    let mut c = ceiling_row(&scene, memory, r.as_ref(), &frames);
+                                    c.note = Some(CEILING_ADDED.into());
+                                    rows.push(c);
+                                }
+                                Err(e) if e.is_device_limit() => {}
+                                Err(e) => return Err(e),
+                            }
+                        }
+                        done += 1;
+                    }
+                    // The peer once per scene and size (its own volume model,
+                    // whatever --models asks), on the first memory kind.
+                    if spec.peer_vtk && model == spec.models[0] && memory == spec.memories[0] {
+                        let mut scene = scene0.clone();
+                        (scene.width, scene.height) = size;
+                        progress(
+                            done,
+                            total,
+                            &format!("{name} peer vtk {}×{}", size.0, size.1),
+                        );
+                        rows.push(peer_row(
+                            &scene,
+                            &prep,
+                            peer::run_vtk(&scene, &prep, spec.warmup, spec.frames),
+                            false,
+                        ));
+                    }
+                    relative_to_ceiling(&mut rows[first..], spec.ceiling);
+                    let covered = covered_at.at(spec, &prep, size);
+                    for r in &mut rows[first..] {
+                        r.covered_px_per_tet = covered;
+                    }
+                    partial_rows(&rows);
+                }
+            }
+        }
+    }
+    if !interleave {
+        repeat::relate(&mut rows);
+    }
+    Ok(report(&session, spec, rows))
+}
+
+/// The report of `rows`, with the device the session opened.
+pub(crate) fn report(session: &Session, spec: &BenchSpec, rows: Vec<BenchRow>) -> BenchReport {
+    let info = session.opened().map(|g| g.info.clone());
+    BenchReport {
+        device: info.as_ref().map(|i| i.name.clone()).unwrap_or_default(),
+        driver: info.map(|i| i.driver).unwrap_or_default(),
+        host: crate::host::Host::this().clone(),
+        breakdown: spec.breakdown.then(|| BREAKDOWN_METHOD.to_string()),
+        lp_num_threads: std::env::var("LP_NUM_THREADS").ok(),
+        cpus: std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+        host_only_memory: session
+            .opened()
+            .is_some_and(|g| g.caps.host_only_memory_types != 0),
+        rows,
+    }
+}
