@@ -34,7 +34,7 @@ impl MeshInfo {
     }
 
     pub fn new(source: String, mesh: &TetMesh, load_ms: f64) -> MeshInfo {
-        let convexity = crate::render::sort::convexity(mesh);
+        let convexity = crate::visibility::convexity(mesh);
         MeshInfo {
             source,
             tets: mesh.tets.len(),

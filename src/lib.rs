@@ -27,5 +27,6 @@ pub mod render;
 pub mod scene;
 pub mod synth;
 pub mod viewer;
+pub mod visibility;
 
 pub use error::{Error, Result};

@@ -11,7 +11,7 @@ use super::common::{
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
-use super::sort::Ordering;
+use super::ordering::{FrameOrder, Ordering};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::{Camera, View};
 use crate::error::{Error, Limit, Result};
@@ -519,7 +519,9 @@ impl RenderPath for LegacyRenderer<'_> {
         self.write_fog(&view)?;
         self.write_order(camera, &view)?;
         // The next frame's sort, where it is planned, while this one draws.
-        let next = super::sort::take_planned_of(&mut self.ordering)
+        let next = self
+            .ordering
+            .take_planned()
             .and_then(|c| self.view_of(&c).ok().map(|v| (c, v)));
         let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.vertex_bindings.len()]
             .iter()
@@ -528,17 +530,17 @@ impl RenderPath for LegacyRenderer<'_> {
         let push = bytemuck::bytes_of(&push);
         let pipeline = self.pipeline()?;
         let draw = || self.draw_all(pipeline, &arrays, clear_for(self.model), push, true);
-        let (ms, ahead) = super::sort::alongside_of(&self.ordering, next, draw);
-        super::sort::keep_ahead_of(&mut self.ordering, ahead);
+        let (ms, ahead) = self.ordering.alongside(next, draw);
+        self.ordering.keep_ahead(ahead);
         ms
     }
 
     fn frame_passes(&self) -> Vec<super::Pass> {
-        super::sort::passes_of(&self.ordering)
+        self.ordering.passes()
     }
 
     fn plan_next(&mut self, next: Option<&Camera>) {
-        super::sort::plan_of(&mut self.ordering, next);
+        self.ordering.plan(next);
     }
 
     fn retune(
@@ -548,7 +550,7 @@ impl RenderPath for LegacyRenderer<'_> {
         change: &Retune,
     ) -> Result<Option<String>> {
         let what = match change {
-            Retune::Sort(sort) => super::sort::retune_sort(&mut self.ordering, *sort)?,
+            Retune::Sort(sort) => self.ordering.retune_sort(*sort)?,
             Retune::MinTexture(n) => {
                 self.knobs.min_texture = *n;
                 let (tex, _, _) = min_texture(self.gpu, &self.knobs)?;

@@ -13,13 +13,13 @@ pub mod glsl;
 pub mod gpu_sort;
 pub mod legacy;
 pub mod modern;
+pub mod ordering;
 pub mod path;
 pub mod prepare;
 pub mod reference;
 pub mod registry;
 pub mod report;
 pub mod session;
-pub mod sort;
 
 pub use path::{frame_ms_of, Pass, PathEntry, PathStats, RenderPath, Retune};
 pub use prepare::{prepare, Prepared, MAX_OPTICAL};

@@ -9,7 +9,7 @@ use super::common::{
     GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
-use super::sort::Ordering;
+use super::ordering::{FrameOrder, Ordering};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
@@ -331,7 +331,7 @@ impl<'g> ModernRenderer<'g> {
         // where one storage binding holds every cell's (the order spans them
         // all); else from the plain arrays, as unsorted scenes do.
         let max = gpu.caps.limits.max_storage_buffer_range as u64;
-        let records = super::sort::needs_order(model) && prep.mesh.tets.len() as u64 * 128 <= max;
+        let records = model.needs_order() && prep.mesh.tets.len() as u64 * 128 <= max;
         let lay = layout::build(&prep.mesh, scalar, records)?;
         let cell_bytes = 16 * lay.plane_stride as u64;
         let consts = constants(scene, prep, lay.origin, integration)?;
@@ -975,11 +975,13 @@ impl RenderPath for ModernRenderer<'_> {
             next = first + count;
         }
         // The next frame's sort, where it is planned, while this one draws.
-        let next = super::sort::take_planned_of(&mut self.ordering)
+        let next = self
+            .ordering
+            .take_planned()
             .and_then(|c| c.view(w, h).ok().map(|v| (c, v)));
         let draw = || self.gpu.draw(&self.target, clear_for(self.model), &draws);
-        let (ms, ahead) = super::sort::alongside_of(&self.ordering, next, draw);
-        super::sort::keep_ahead_of(&mut self.ordering, ahead);
+        let (ms, ahead) = self.ordering.alongside(next, draw);
+        self.ordering.keep_ahead(ahead);
         ms
     }
 
@@ -988,7 +990,7 @@ impl RenderPath for ModernRenderer<'_> {
     }
 
     fn frame_passes(&self) -> Vec<super::Pass> {
-        let mut v = super::sort::passes_of(&self.ordering);
+        let mut v = self.ordering.passes();
         v.extend(
             self.near_split_ms
                 .map(|ms| super::Pass::new("near_split", ms, false)),
@@ -997,7 +999,7 @@ impl RenderPath for ModernRenderer<'_> {
     }
 
     fn plan_next(&mut self, next: Option<&Camera>) {
-        super::sort::plan_of(&mut self.ordering, next);
+        self.ordering.plan(next);
     }
 
     fn retune(
@@ -1007,7 +1009,7 @@ impl RenderPath for ModernRenderer<'_> {
         change: &Retune,
     ) -> Result<Option<String>> {
         let what = match change {
-            Retune::Sort(sort) => super::sort::retune_sort(&mut self.ordering, *sort)?,
+            Retune::Sort(sort) => self.ordering.retune_sort(*sort)?,
             Retune::MinTexture(_) => "nothing (the modern path has no minimum texture)".into(),
             Retune::Isovalues => {
                 // The isovalues are values in the constants block: rewritten in place.

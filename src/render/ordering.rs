@@ -1,0 +1,326 @@
+//! A GPU path's per-frame cell order (`volume`): the sort chosen for the scene
+//! (`crate::visibility`), where it runs, the order sorted ahead for the next
+//! frame during this one's draw, and the passes a frame reports for it.
+
+use super::Pass;
+use crate::camera::View;
+use crate::knobs::Sort;
+use crate::mesh::TetMesh;
+use crate::visibility::{SortInfo, Sorter};
+use glam::DVec3;
+
+/// A frame's order sorted ahead: for the camera of the frame after the one
+/// drawing meanwhile, on a thread of its own (frames in flight: the CPU sorts
+/// frame k + 1 while the device draws frame k).
+pub struct Ahead {
+    camera: crate::camera::Camera,
+    order: Vec<u32>,
+    info: SortInfo,
+}
+
+/// A GPU path's per-frame cell order: the sort chosen for the scene, its data,
+/// where it runs, and what the last frame's sort did.
+pub struct Ordering {
+    pub sorter: Sorter,
+    pub sort: Sort,
+    asked: bool,
+    /// Whether the centroid sort runs on the device (`gpu_sort.rs`).
+    pub on_gpu: bool,
+    why_device: String,
+    /// The device sort, once the path has built it.
+    pub device_sort: Option<super::gpu_sort::GpuSort>,
+    /// GPU time of the last frame's device sort (ms), when it ran.
+    pub device_ms: Option<f64>,
+    /// Why the last frame fell back to the CPU sort, if it did.
+    pub fell_back: Option<&'static str>,
+    pub last: Option<SortInfo>,
+    /// The next frame's order, when it was sorted ahead.
+    ahead: Option<Ahead>,
+    /// The camera of the frame after the next draw, where the caller knows it
+    /// (`RenderPath::plan_next`).
+    planned: Option<crate::camera::Camera>,
+    /// GPU time of the last frame's order upload (ms; 0 where the buffer is
+    /// host-visible and written directly).
+    pub upload_ms: f64,
+    /// CPU time of writing the last frame's order (expanding it, the write), not
+    /// counting the GPU copy it waited for (in `upload_ms`).
+    pub write_cpu_ms: f64,
+}
+
+impl Ordering {
+    /// The order of a scene whose model needs one, else `None`; `device_type`
+    /// (Vulkan's, e.g. "CPU") decides where `--sort-device auto` sorts.
+    pub fn of_scene(
+        scene: &crate::scene::Scene,
+        mesh: &TetMesh,
+        device_type: &str,
+    ) -> crate::error::Result<Option<Ordering>> {
+        use crate::knobs::SortDevice;
+        if !scene.model.needs_order() {
+            return Ok(None);
+        }
+        let _step = crate::progress::step("building the visibility sort's face planes");
+        let sorter = Sorter::new(mesh);
+        let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
+        let (on_gpu, why_device) = match (scene.knobs.sort_device, sort) {
+            (SortDevice::Gpu, Sort::Centroid) => (true, "asked for".to_string()),
+            (SortDevice::Gpu, other) => {
+                return Err(crate::error::Error::usage(format!(
+                "--sort-device gpu: only the centroid sort runs on the device (--sort {} is {})",
+                other.name(),
+                if other == Sort::Mpvo {
+                    "a topological sort, on the CPU"
+                } else {
+                    "no sort"
+                }
+            )))
+            }
+            (SortDevice::Cpu, _) => (false, "asked for".to_string()),
+            (SortDevice::Auto, Sort::Centroid) => {
+                let gpu = device_type != "CPU";
+                (
+                    gpu,
+                    format!(
+                        "auto: the faster on a {} device (docs/results.md)",
+                        if gpu { "GPU" } else { "CPU" }
+                    ),
+                )
+            }
+            (SortDevice::Auto, _) => (false, "auto".to_string()),
+        };
+        Ok(Some(Ordering {
+            sorter,
+            sort,
+            asked: scene.knobs.sort.is_some(),
+            on_gpu,
+            why_device,
+            device_sort: None,
+            device_ms: None,
+            fell_back: None,
+            last: None,
+            ahead: None,
+            planned: None,
+            upload_ms: 0.0,
+            write_cpu_ms: 0.0,
+        }))
+    }
+
+    /// Sorts on the device when it is set up to and `allowed` (else the
+    /// caller sorts on the CPU); `Ok(true)` when the device wrote the order.
+    pub fn run_on_device(
+        &mut self,
+        gpu: &crate::gpu::Gpu,
+        view: &View,
+        origin: DVec3,
+        allowed: Result<(), &'static str>,
+    ) -> crate::error::Result<bool> {
+        self.device_ms = None;
+        self.fell_back = None;
+        let Some(ds) = self.device_sort.as_ref().filter(|_| self.on_gpu) else {
+            return Ok(false);
+        };
+        if let Err(why) = allowed {
+            self.fell_back = Some(why);
+            return Ok(false);
+        }
+        self.device_ms = Some(ds.run(gpu, view, origin)?);
+        self.last = Some(SortInfo {
+            sort: self.sort,
+            ms: 0.0,
+            cycles_broken: 0,
+            ahead_wait_ms: None,
+        });
+        self.upload_ms = 0.0;
+        self.write_cpu_ms = 0.0;
+        Ok(true)
+    }
+
+    /// Another sort for the next frames (the face planes stay).
+    pub fn set_sort(&mut self, sort: Sort) -> crate::error::Result<String> {
+        if self.on_gpu && sort != Sort::Centroid {
+            self.on_gpu = false;
+            self.why_device = "the device sorts by centroid only".into();
+        }
+        self.sort = sort;
+        self.asked = true;
+        self.ahead = None;
+        Ok(format!("the order only ({})", sort.name()))
+    }
+
+    /// The drawn cells' slots back to front for `camera` (its `view`): the
+    /// order sorted ahead for it, or the CPU sort now.
+    pub fn order(&mut self, camera: &crate::camera::Camera, view: &View) -> Vec<u32> {
+        if let Some(a) = self.ahead.take().filter(|a| a.camera == *camera) {
+            self.last = Some(a.info);
+            return a.order;
+        }
+        let (o, info) = self.sorter.order(self.sort, view);
+        self.last = Some(info);
+        o
+    }
+
+    /// Runs `draw` (this frame's) while another thread sorts the cells for
+    /// `next` (the next frame's camera and view), where the CPU sorts and the
+    /// order is a sort; the next `order` call for that camera takes the result
+    /// (`keep_ahead`). The sort reads only the view-independent face planes,
+    /// so the draw and the sort share nothing but the machine's cores; the
+    /// draw's own timing shows what the sort costs it.
+    pub fn alongside<R>(
+        &self,
+        next: Option<(crate::camera::Camera, View)>,
+        draw: impl FnOnce() -> R,
+    ) -> (R, Option<Ahead>) {
+        let Some((camera, view)) = next.filter(|_| !self.on_gpu && self.sort != Sort::None) else {
+            return (draw(), None);
+        };
+        std::thread::scope(|s| {
+            let (sorter, sort) = (&self.sorter, self.sort);
+            let sorting = s.spawn(move || sorter.order(sort, &view));
+            let r = draw();
+            let t = std::time::Instant::now();
+            let (order, mut info) = sorting
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            info.ahead_wait_ms = Some(t.elapsed().as_secs_f64() * 1e3);
+            (
+                r,
+                Some(Ahead {
+                    camera,
+                    order,
+                    info,
+                }),
+            )
+        })
+    }
+
+    /// Keeps an order sorted ahead for its frame.
+    pub fn keep_ahead(&mut self, ahead: Option<Ahead>) {
+        self.ahead = ahead;
+    }
+
+    /// The camera planned for the frame after the next draw (taken: one draw
+    /// sorts ahead for it).
+    pub fn take_planned(&mut self) -> Option<crate::camera::Camera> {
+        self.planned.take()
+    }
+
+    pub fn notes(&self) -> Vec<String> {
+        let mut v = vec![self.sorter.note(self.sort, self.asked)];
+        if self.sort != Sort::None {
+            v.push(format!(
+                "the sort runs on the {} ({})",
+                if self.on_gpu {
+                    "device: keys, a bitonic network, the order in the buffer"
+                } else {
+                    "CPU"
+                },
+                self.why_device
+            ));
+        }
+        if let Some(why) = self.fell_back {
+            v.push(format!("this frame was sorted on the CPU: {why}"));
+        }
+        if let Some(i) = self.last.filter(|i| i.cycles_broken > 0) {
+            v.push(format!(
+                "sort mpvo: the face order had cycles for this view; {} cells drawn early (farthest first) to break them",
+                i.cycles_broken
+            ));
+        }
+        v
+    }
+
+    /// Records the frame's order write, begun at `started`: `upload_ms` of GPU copy
+    /// (0 where the buffer is host-mapped), and the CPU's own part of the write —
+    /// its wall time less the copy it waited for, so that a frame does not count
+    /// the copy twice.
+    pub fn wrote(&mut self, started: std::time::Instant, upload_ms: f64) {
+        self.upload_ms = upload_ms;
+        self.write_cpu_ms = (started.elapsed().as_secs_f64() * 1e3 - upload_ms).max(0.0);
+    }
+
+    /// The last frame's sort and order upload, as report passes.
+    pub fn passes(&self) -> Vec<Pass> {
+        if let Some(ms) = self.device_ms {
+            return vec![Pass::new("sort", ms, true)];
+        }
+        let Some(i) = self.last else {
+            return Vec::new();
+        };
+        let mut v = vec![Pass::new("order", self.write_cpu_ms, false)];
+        if i.sort != Sort::None {
+            match i.ahead_wait_ms {
+                None => v.push(Pass::new("sort", i.ms, false)),
+                // Sorted during the previous draw: this frame's part of the
+                // sort is the wait for it.
+                Some(wait) => {
+                    v.push(Pass::new("sort", wait, false));
+                    v.push(Pass {
+                        ahead: true,
+                        ..Pass::new("sort_ahead", i.ms, false)
+                    });
+                }
+            }
+        }
+        if self.upload_ms > 0.0 {
+            v.push(Pass::new("order", self.upload_ms, true));
+        }
+        v
+    }
+}
+
+/// What a path that may draw in visibility order does with its order, kept as
+/// `Option<(Ordering, T)>` (`T`: what the path keeps beside it, e.g. its
+/// uploads): each call is a no-op for a path whose model needs no order.
+pub trait FrameOrder {
+    /// `RenderPath::plan_next`: the camera of the frame after the next draw.
+    fn plan(&mut self, next: Option<&crate::camera::Camera>);
+    /// The camera planned ([`Ordering::take_planned`]).
+    fn take_planned(&mut self) -> Option<crate::camera::Camera>;
+    /// [`Ordering::alongside`]: without an order, just `draw`.
+    fn alongside<R>(
+        &self,
+        next: Option<(crate::camera::Camera, View)>,
+        draw: impl FnOnce() -> R,
+    ) -> (R, Option<Ahead>);
+    /// Keeps the order [`FrameOrder::alongside`] sorted ahead.
+    fn keep_ahead(&mut self, ahead: Option<Ahead>);
+    /// The last frame's sort passes.
+    fn passes(&self) -> Vec<Pass>;
+    /// Another sort: what changed, for the viewer.
+    fn retune_sort(&mut self, sort: Sort) -> crate::error::Result<String>;
+}
+
+impl<T> FrameOrder for Option<(Ordering, T)> {
+    fn plan(&mut self, next: Option<&crate::camera::Camera>) {
+        if let Some((o, _)) = self {
+            o.planned = next.copied();
+        }
+    }
+    fn take_planned(&mut self) -> Option<crate::camera::Camera> {
+        self.as_mut().and_then(|(o, _)| o.take_planned())
+    }
+    fn alongside<R>(
+        &self,
+        next: Option<(crate::camera::Camera, View)>,
+        draw: impl FnOnce() -> R,
+    ) -> (R, Option<Ahead>) {
+        match self {
+            Some((ord, _)) => ord.alongside(next, draw),
+            None => (draw(), None),
+        }
+    }
+    fn keep_ahead(&mut self, ahead: Option<Ahead>) {
+        if let Some((o, _)) = self {
+            o.keep_ahead(ahead);
+        }
+    }
+    fn passes(&self) -> Vec<Pass> {
+        self.as_ref().map(|(o, _)| o.passes()).unwrap_or_default()
+    }
+    fn retune_sort(&mut self, sort: Sort) -> crate::error::Result<String> {
+        match self {
+            Some((o, _)) => o.set_sort(sort),
+            None => Ok("nothing (the model needs no order)".into()),
+        }
+    }
+}
