@@ -20,7 +20,8 @@
 //! Commutative models only: sorted `volume` needs the legacy or modern path.
 
 use super::common::{check_model, Sphere};
-use super::modern::{ModernRenderer, Push};
+use super::modern::RasterPass;
+use super::tet_data::{self, Push, TetData};
 use super::{PathEntry, PathStats, Prepared, RenderPath, Session};
 use crate::camera::Camera;
 use crate::error::{Error, Limit, Result};
@@ -87,7 +88,7 @@ struct ComputePush {
 
 /// The host's layout of compute.comp's `Push`: the modern path's members, then `compute`.
 pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
-    let mut offsets = super::modern::push_offsets();
+    let mut offsets = tet_data::push_offsets();
     offsets.push(std::mem::offset_of!(ComputePush, compute));
     vec![super::common::BlockLayout::new(
         &["compute.comp"],
@@ -129,8 +130,10 @@ fn check(gpu: &Gpu, scene: &Scene) -> Result<()> {
 
 pub struct ComputeRenderer<'g> {
     gpu: &'g Gpu,
-    /// The per-tet data, the table and the raster pass for large tets.
-    modern: ModernRenderer<'g>,
+    /// The per-tet data and the table, which the kernels and the raster pass read.
+    data: TetData<'g>,
+    /// The modern raster pass, for the tets over the footprint limit.
+    pass: RasterPass<'g>,
     /// The frame's target: accumulation words, the raster list, the resolved values.
     target: gpu::Buffer,
     /// The list header's counters, copied back in the frame's last submission.
@@ -226,8 +229,9 @@ impl<'g> ComputeRenderer<'g> {
             pixels * 16,
             gpu.caps.limits.max_storage_buffer_range as u64,
         )?;
-        let modern = ModernRenderer::new(gpu, &inner, prep)?;
-        let cells = modern.stats().tets as u32;
+        let data = TetData::new(gpu, &inner, prep)?;
+        let pass = RasterPass::new(gpu, &inner, prep, &data)?;
+        let cells = data.stats.tets as u32;
         let acc_bytes = pixels * 16;
         let list_bytes = LIST_HEADER + 4 * cells as u64;
         let out_bytes = pixels * 16;
@@ -242,7 +246,7 @@ impl<'g> ComputeRenderer<'g> {
         let integration = scene.knobs.integration.unwrap_or(Integration::Table);
         // More cells than one planes binding holds: a dispatch per chunk, and
         // every tet in compute (the raster list would span the chunks).
-        let (chunk, chunks) = modern.chunking();
+        let (chunk, chunks) = data.chunking();
         if chunks > 1 && composite == Composite::Nearest {
             return Err(Error::limit(
                 "isosurfaces on the compute path (their resolve reads any cell's planes)",
@@ -264,12 +268,8 @@ impl<'g> ComputeRenderer<'g> {
         let hybrid = split_off.is_none();
         // The raster part's texels (at most 16 bytes a pixel), after the values,
         // where the listed tets go to the raster pass.
-        let raster = (hybrid && scene.knobs.large_tets == LargeTets::Raster).then(|| {
-            (
-                out.0 + align(out_bytes),
-                modern.listed_target().image_bytes(),
-            )
-        });
+        let raster = (hybrid && scene.knobs.large_tets == LargeTets::Raster)
+            .then(|| (out.0 + align(out_bytes), pass.listed_target().image_bytes()));
         let target = gpu.create_buffer(
             raster.map_or(out.0 + out.1, |r| r.0 + r.1),
             gpu::BufferUsage::Indirect,
@@ -277,10 +277,10 @@ impl<'g> ComputeRenderer<'g> {
             Some(MemoryKind::Device),
             "compute target",
         )?;
-        let out_scale = 1.0 / modern.table_scale();
+        let out_scale = 1.0 / data.table_scale();
         // Bindings: the modern data (0–4) and its table (5, where the model has
         // one), then the target's.
-        let mut b = modern.chunk_bindings(0);
+        let mut b = data.chunk_bindings(0);
         let data_count = b.kinds.len();
         let mut defines = vec![
             super::glsl::model_define(model),
@@ -314,7 +314,7 @@ impl<'g> ComputeRenderer<'g> {
         named.extend([("LIST_BINDING", list), ("OUT_BINDING", out)]);
         if let Some(r) = raster {
             named.push(("RASTER_BINDING", r));
-            let (t, scale) = (modern.listed_target(), modern.listed_scale());
+            let (t, scale) = (pass.listed_target(), pass.listed_scale(&data));
             let format = match t.format {
                 TexelFormat::Rgba32f => "RASTER_RGBA32F",
                 TexelFormat::Rgba16f => "RASTER_RGBA16F",
@@ -347,7 +347,7 @@ impl<'g> ComputeRenderer<'g> {
         }
         let (kinds, res) = (b.kinds, b.resources);
         if integration == Integration::Analytic {
-            defines.extend(super::modern::analytic_defines(prep));
+            defines.extend(tet_data::analytic_defines(prep));
         }
         if !scene.knobs.clip.is_empty() {
             defines.push(("CLIP".into(), "1".into()));
@@ -376,7 +376,8 @@ impl<'g> ComputeRenderer<'g> {
             // The vertices each listed cell adds to the raster pass's draw.
             defines.push((
                 "LISTED_VERTICES".into(),
-                modern.listed_vertices(!prep.camera.is_ortho()).to_string(),
+                pass.listed_vertices(&data, !prep.camera.is_ortho())
+                    .to_string(),
             ));
             // Cells projecting beyond the raster pass's interpolation guard stay in compute.
             defines.push((
@@ -406,7 +407,7 @@ impl<'g> ComputeRenderer<'g> {
         // The per-tet pass, one per chunk: the chunk's planes, the same target.
         let kernels = (0..chunks)
             .map(|c| {
-                let mut r = modern.chunk_bindings(c).resources;
+                let mut r = data.chunk_bindings(c).resources;
                 r.extend_from_slice(&res[data_count..]);
                 pipeline(None, &r)
             })
@@ -419,7 +420,8 @@ impl<'g> ComputeRenderer<'g> {
         drop(res);
         Ok(ComputeRenderer {
             gpu,
-            modern,
+            data,
+            pass,
             target,
             list,
             out,
@@ -465,7 +467,7 @@ impl<'g> ComputeRenderer<'g> {
 
     fn push(&self, camera: &Camera) -> Result<ComputePush> {
         let view = camera.view(self.width as usize, self.height as usize)?;
-        let (mut base, _) = self.modern.push_for(&view);
+        let (mut base, _) = self.data.push_for(&view);
         base.misc[0] = self.out_scale as f32;
         Ok(ComputePush {
             base,
@@ -555,9 +557,13 @@ impl RenderPath for ComputeRenderer<'_> {
             // indirect draw clears its target).
             let raster_ms = if self.hybrid() {
                 let ids = (self.list.0 + LIST_HEADER, self.list.1 - LIST_HEADER);
-                let ms =
-                    self.modern
-                        .draw_listed(camera, &self.target, ids, self.list.0 + DRAW_ARGS)?;
+                let ms = self.pass.draw_listed(
+                    &self.data,
+                    camera,
+                    &self.target,
+                    ids,
+                    self.list.0 + DRAW_ARGS,
+                )?;
                 self.raster_fragments = self.gpu.last_fragments();
                 raster_geometry = self.gpu.last_geometry();
                 ms
@@ -567,7 +573,7 @@ impl RenderPath for ComputeRenderer<'_> {
             };
             // The raster part's image in, then the resolve: one timed submission.
             let image_in = self.raster.map(|offset| ImageIn {
-                target: self.modern.listed_target(),
+                target: self.pass.listed_target(),
                 buffer: &self.target,
                 offset,
             });
@@ -632,33 +638,30 @@ impl RenderPath for ComputeRenderer<'_> {
     }
 
     fn stats(&self) -> PathStats {
-        let mut s = self.modern.stats();
-        s.notes.retain(|n| !n.starts_with("modern:"));
-        s.notes.insert(
-            0,
-            format!(
-                "compute: {} accumulation{}, footprints over {} px {}",
-                self.knobs.accumulate.name(),
-                if self.packed {
-                    " (integer atomics, 64-bit in pairs of words: the same bytes every run)"
-                } else if self.knobs.accumulate == Accumulate::Fixed {
-                    " (integer atomics: the same bytes every run)"
-                } else {
-                    " (f32 atomics: the sum's rounding depends on the order)"
-                },
-                self.knobs.compute_max_px,
-                if let Some(why) = self.split_off {
-                    format!("stay in compute too: {why}")
-                } else if self.large.is_some() {
-                    format!(
-                        "to a compute work group each ({} invocations, --large-tets group)",
-                        self.large_group
-                    )
-                } else {
-                    "to the raster pass (its float blending follows the list's order, so the pixels it draws can differ in their last bits from run to run)".to_string()
-                }
-            ),
-        );
+        let mut notes = vec![format!(
+            "compute: {} accumulation{}, footprints over {} px {}",
+            self.knobs.accumulate.name(),
+            if self.packed {
+                " (integer atomics, 64-bit in pairs of words: the same bytes every run)"
+            } else if self.knobs.accumulate == Accumulate::Fixed {
+                " (integer atomics: the same bytes every run)"
+            } else {
+                " (f32 atomics: the sum's rounding depends on the order)"
+            },
+            self.knobs.compute_max_px,
+            if let Some(why) = self.split_off {
+                format!("stay in compute too: {why}")
+            } else if self.large.is_some() {
+                format!(
+                    "to a compute work group each ({} invocations, --large-tets group)",
+                    self.large_group
+                )
+            } else {
+                "to the raster pass (its float blending follows the list's order, so the pixels it draws can differ in their last bits from run to run)".to_string()
+            }
+        )];
+        notes.extend(self.data.notes());
+        let mut s = self.data.path_stats(notes);
         if let Some(l) = self.last {
             let large = if self.large.is_some() {
                 format!(

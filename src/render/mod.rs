@@ -20,6 +20,7 @@ pub mod reference;
 pub mod registry;
 pub mod report;
 pub mod session;
+pub mod tet_data;
 
 pub use path::{frame_ms_of, Pass, PathEntry, PathStats, RenderPath, Retune};
 pub use prepare::{prepare, Prepared, MAX_OPTICAL};

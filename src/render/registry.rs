@@ -33,7 +33,7 @@ pub fn entry(kind: &PathKind) -> &'static PathEntry {
 /// uniform block, with its layout (checked against the compiled shaders by
 /// tests/layouts.rs).
 pub fn block_layouts() -> Vec<common::BlockLayout> {
-    let mut v = modern::layouts();
+    let mut v = super::tet_data::layouts();
     v.extend(compute::layouts());
     v.extend(legacy::layouts());
     v.extend(gpu_sort::layouts());

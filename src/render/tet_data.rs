@@ -1,0 +1,548 @@
+//! The tet data every per-fragment path reads (the modern path's raster passes
+//! and the compute path's kernels): the per-tet arrays of `layout::modern` in
+//! one buffer, bound a chunk of planes at a time; the per-scene constants; the
+//! pre-integration table and the storage scales; the push constants of a view;
+//! the visibility order where the model needs one; the shader variant's
+//! defines the data decides. No pass is drawn here.
+
+use super::common::{table_texture, Bindings, GpuStats, Lighting, Scales, Sphere};
+use super::gpu_sort;
+use super::ordering::Ordering;
+use super::{glsl, PathStats, Prepared};
+use crate::error::{Error, Result};
+use crate::gpu::{self, Binding, Gpu, Texture};
+use crate::knobs::{Integration, Knobs, Probe};
+use crate::layout::modern as layout;
+use crate::optics::{Cue, Model};
+use crate::scene::Scene;
+use bytemuck::{Pod, Zeroable};
+use glam::DVec3;
+use std::time::Instant;
+
+/// Cells per chunk of planes: as many as one storage binding holds
+/// (`cell_bytes` a cell: 64, or 128 in cell records), a multiple of the binding
+/// offset alignment; `CELLPROJ_PLANES_CHUNK`
+/// (cells) makes it smaller, for tests of the chunking on small meshes.
+pub fn planes_chunk(max_range: u64, align: u64, cell_bytes: u64) -> u32 {
+    let step = (align.max(cell_bytes) / cell_bytes).max(1);
+    let fit = (max_range / cell_bytes / step * step).max(step);
+    let asked = std::env::var("CELLPROJ_PLANES_CHUNK")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+        .map(|c| (c / step * step).max(step));
+    asked.unwrap_or(fit).min(fit).min(u32::MAX as u64) as u32
+}
+
+/// Near-plane depth of perspective views, as a fraction of the bounding radius.
+pub const PERSPECTIVE_NEAR: f64 = 1e-4;
+/// The closed-form integration's variant: its TF's point count is a
+/// compile-time constant (the loops over the pieces unroll).
+pub fn analytic_defines(prep: &Prepared) -> [(String, String); 2] {
+    [
+        ("INTEGRATION_ANALYTIC".into(), "1".into()),
+        ("TF_POINTS".into(), prep.tf.points.len().max(1).to_string()),
+    ]
+}
+
+/// The most TF points the analytic integration's uniform block holds.
+pub const MAX_TF_POINTS: usize = 256;
+/// The most isovalues the uniform block holds.
+pub const MAX_ISOVALUES: usize = 64;
+
+/// Push constants, mirrored by `Push` in glsl/modern_common.glsl: the camera
+/// frame of GUIDE.md §3 relative to the layout origin, each axis with the
+/// view's clip scale or a depth in w — the eye E with the near-plane depth, u
+/// with sx, v with sy, w (the camera looks along −w) with the far-plane depth;
+/// then the table coordinates (scalar a, b; length a, b), `misc`: output
+/// scale, density k, image width and height; and the depth cue.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct Push {
+    frame: [[f32; 4]; 4],
+    coords: [f32; 4],
+    /// x: output scale; y: density; z, w: image width and height.
+    pub(super) misc: [f32; 4],
+    /// x: the depth cue C; y: the first cell of the planes binding (u32 bits);
+    /// z: the image's extent (width plus height, world units; per unit of view
+    /// depth for perspective).
+    pub(super) cue: [f32; 4],
+}
+
+/// The per-scene constants (std140), mirrored by `SceneConstants` in
+/// glsl/modern_common.glsl: values, never `#define`s.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Constants {
+    /// The reference's tie-break direction for rays in a shared face (xyz).
+    tie_break: [f32; 4],
+    /// x: clip planes; z: isovalues (y unused: the TF's point count is compiled in).
+    counts: [u32; 4],
+    /// Clip planes relative to the layout origin, unit normals.
+    clip: [[f32; 4]; crate::knobs::MAX_CLIP_PLANES],
+    /// TF positions, four to a vec4.
+    tf_s: [[f32; 4]; MAX_TF_POINTS / 4],
+    /// TF colours (r, g, b, a).
+    tf_c: [[f32; 4]; MAX_TF_POINTS],
+    /// Isovalues and their material colours.
+    iso: [[f32; 4]; MAX_ISOVALUES],
+    lighting: Lighting,
+}
+
+/// The host's layouts of the modern shaders' blocks: `Push` and `Constants`
+/// (glsl/modern_common.glsl).
+pub fn layouts() -> Vec<super::common::BlockLayout> {
+    use super::common::BlockLayout;
+    use std::mem::offset_of;
+    vec![
+        BlockLayout::new(&["modern.vert", "modern.frag"], "Push", push_offsets()),
+        BlockLayout::new(
+            &["modern.vert", "modern.frag", "compute.comp"],
+            "Constants",
+            [
+                offset_of!(Constants, tie_break),
+                offset_of!(Constants, counts),
+                offset_of!(Constants, clip),
+                offset_of!(Constants, tf_s),
+                offset_of!(Constants, tf_c),
+                offset_of!(Constants, iso),
+                offset_of!(Constants, lighting),
+            ],
+        ),
+    ]
+}
+
+/// The members of `Push` in order: the frame's four rows (eye_near, u_sx, v_sy,
+/// w_far), coords, misc, cue.
+pub fn push_offsets() -> Vec<usize> {
+    use std::mem::offset_of;
+    let frame = offset_of!(Push, frame);
+    let row = std::mem::size_of::<[f32; 4]>();
+    (0..4)
+        .map(|i| frame + i * row)
+        .chain([
+            offset_of!(Push, coords),
+            offset_of!(Push, misc),
+            offset_of!(Push, cue),
+        ])
+        .collect()
+}
+
+/// The per-scene constants of a scene (clip planes relative to `origin`).
+fn constants(
+    scene: &Scene,
+    prep: &Prepared,
+    origin: DVec3,
+    integration: Integration,
+) -> Result<Constants> {
+    let mut c = Constants::zeroed();
+    let tb = crate::reference::TIE_BREAK;
+    c.tie_break = [tb.x as f32, tb.y as f32, tb.z as f32, 0.0];
+    let clip = &scene.knobs.clip;
+    for (dst, p) in c.clip.iter_mut().zip(clip) {
+        // Relative to the layout origin: A·(x' + o) + D = A·x' + (A·o + D).
+        let a = DVec3::new(p[0], p[1], p[2]);
+        let len = a.length().max(1e-300);
+        let d = a.dot(origin) + p[3];
+        *dst = [p[0] / len, p[1] / len, p[2] / len, d / len].map(|x| x as f32);
+    }
+    let tf = &prep.tf.points;
+    if integration == Integration::Analytic {
+        if tf.len() > MAX_TF_POINTS {
+            return Err(Error::usage(format!(
+                "--integration analytic holds at most {MAX_TF_POINTS} transfer-function points, this one has {}; use --integration table",
+                tf.len()
+            )));
+        }
+        for (i, (s, col)) in tf.iter().enumerate() {
+            c.tf_s[i / 4][i % 4] = *s as f32;
+            c.tf_c[i] = col.map(|x| x as f32);
+        }
+    }
+    // Isovalues and lights only where the model draws them.
+    let iso: &[_] = if scene.model.spec().isosurfaces {
+        &scene.isovalues
+    } else {
+        &[]
+    };
+    if iso.len() > MAX_ISOVALUES {
+        return Err(Error::usage(format!(
+            "--iso: the modern path takes at most {MAX_ISOVALUES} isovalues, {} given",
+            iso.len()
+        )));
+    }
+    for (dst, v) in c.iso.iter_mut().zip(iso) {
+        *dst = [v.value, v.color[0], v.color[1], v.color[2]].map(|x| x as f32);
+    }
+    if scene.model.spec().isosurfaces {
+        c.lighting = Lighting::of(scene)?;
+    }
+    c.counts = [clip.len() as u32, 0, iso.len() as u32, 0];
+    Ok(c)
+}
+
+/// A scene's tet data on the device, built once.
+pub struct TetData<'g> {
+    pub gpu: &'g Gpu,
+    pub buffer: gpu::Buffer,
+    /// (offset, size) of the points, tets, planes, linear arrays and constants.
+    pub ranges: Vec<(u64, u64)>,
+    pub table: Option<Texture>,
+    /// Byte offset of the strip's u16 index pattern (`layout::strip_indices`).
+    pub strips: u64,
+    /// Byte offset of the hull pattern (`layout::hull_indices`).
+    pub hulls: u64,
+    /// Cells per planes chunk, and the chunks (1 where every plane fits one binding).
+    pub chunk: u32,
+    pub chunks: u32,
+    /// Bytes a cell in the planes array (64, or 128 in cell records).
+    pub cell_bytes: u64,
+    /// The variant's defines the data decides (model, integration, clip, order,
+    /// cell records, depth cue, probe).
+    pub defines: Vec<(String, String)>,
+    pub model: Model,
+    pub density: f64,
+    pub origin: DVec3,
+    pub coords: [f64; 4],
+    pub scales: Scales,
+    pub sphere: Sphere,
+    pub stats: GpuStats,
+    /// The knobs as given.
+    pub knobs: Knobs,
+    pub integration: Integration,
+    /// Sorted volume: the visibility order and its range in the buffer (bound after the data and the table).
+    pub ordering: Option<(Ordering, (u64, u64))>,
+    pub depth_cue: f64,
+    /// The mesh tet of each drawn slot.
+    pub drawn: Vec<u32>,
+}
+
+impl<'g> TetData<'g> {
+    /// Builds and uploads a scene's data; `path` names the path the probes belong to.
+    pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared) -> Result<TetData<'g>> {
+        let (model, density) = (scene.model, scene.density);
+        // The segment's terms as given, or as the projection chooses them
+        // (the probes check them).
+        let segment = scene.knobs.segment_for(!prep.camera.is_ortho());
+        let knobs = &Knobs {
+            segment: Some(segment.0),
+            ..scene.knobs.clone()
+        };
+        let integration = knobs.integration.unwrap_or(Integration::Table);
+        if !model.spec().analytic && integration == Integration::Analytic {
+            return Err(Error::usage(format!(
+                "--integration analytic: the {} model's in-segment attenuation has no closed form here; use --integration table (its 3D table is exact to the texel)",
+                model.name()
+            )));
+        }
+        let _step = crate::progress::step("building the modern per-tet arrays");
+        let t0 = Instant::now();
+        let scalar = if model.uses_scalar() {
+            prep.scalar.as_deref()
+        } else {
+            None
+        };
+        // Sorted scenes read each cell from one record (layout/modern.rs),
+        // where one storage binding holds every cell's (the order spans them
+        // all); else from the plain arrays, as unsorted scenes do.
+        let max = gpu.caps.limits.max_storage_buffer_range as u64;
+        let records = model.needs_order() && prep.mesh.tets.len() as u64 * 128 <= max;
+        let lay = layout::build(&prep.mesh, scalar, records)?;
+        let cell_bytes = 16 * lay.plane_stride as u64;
+        let consts = constants(scene, prep, lay.origin, integration)?;
+        let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+        // Bindings 0–4 (glsl/modern_common.glsl): points, tets, planes, the
+        // constants, and the linear fields where the model uses a scalar.
+        let mut parts: Vec<&[u8]> = vec![
+            &lay.points,
+            &lay.tets,
+            &lay.planes,
+            bytemuck::bytes_of(&consts),
+        ];
+        if !lay.linear.is_empty() {
+            parts.push(&lay.linear);
+        }
+        // Sorted volume: room for the frame's order (a cell id per drawn slot).
+        let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
+        let order_room = match &ordering {
+            Some(_) => vec![0u8; lay.drawn.len() * 4],
+            None => Vec::new(),
+        };
+        let scratch = match &ordering {
+            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(lay.drawn.len()) as usize],
+            _ => Vec::new(),
+        };
+        // The device sort's pairs first, then the order (the last part).
+        if !scratch.is_empty() {
+            parts.push(&scratch);
+        }
+        if ordering.is_some() {
+            parts.push(&order_room);
+        }
+        // Last, the index patterns, the strips' then the hulls' (drawn from, never bound).
+        let mut pattern = layout::strip_indices();
+        let hull_at = pattern.len() as u64;
+        pattern.extend(layout::hull_indices());
+        parts.push(&pattern);
+        // Each array is one storage binding: one that cannot be bound is refused
+        // before anything is uploaded — except the planes (64 bytes a tet), bound
+        // a chunk of cells at a time, each chunk drawn with its own binding.
+        let chunk = planes_chunk(
+            max,
+            gpu.caps.limits.min_storage_buffer_offset_alignment,
+            cell_bytes,
+        );
+        let chunks = (lay.drawn.len() as u64).div_ceil(chunk as u64) as u32;
+        if chunks > 1 && ordering.is_some() {
+            return Err(Error::limit(
+                "the sorted cells' planes (the visibility order spans every chunk of them)",
+                "maxStorageBufferRange",
+                lay.planes.len() as u64,
+                cell_bytes * chunk as u64,
+            ));
+        }
+        if let Some((i, p)) = parts
+            .iter()
+            .enumerate()
+            .find(|&(i, p)| i != 2 && p.len() as u64 > max)
+        {
+            return Err(Error::limit(
+                format!("storage binding {i}"),
+                "maxStorageBufferRange",
+                p.len() as u64,
+                max,
+            ));
+        }
+        let (buffer, offsets, upload_ms) = gpu.upload_parts(
+            &parts,
+            gpu::BufferUsage::Storage,
+            knobs.memory,
+            "modern per-tet arrays",
+        )?;
+        let mut ranges: Vec<(u64, u64)> = offsets
+            .iter()
+            .zip(&parts)
+            .map(|(&o, p)| (o, p.len() as u64))
+            .collect();
+        let strips = ranges
+            .pop()
+            .ok_or_else(|| Error::Device("no strip pattern range".into()))?
+            .0;
+        let mut ordering = match ordering {
+            Some(o) => ranges.pop().map(|r| (o, r)),
+            None => None,
+        };
+        let scratch_range = (!scratch.is_empty()).then(|| ranges.pop()).flatten();
+        if let (Some((o, order_range)), Some(pairs)) = (ordering.as_mut(), scratch_range) {
+            let storage = |(offset, range): (u64, u64)| Binding::Storage {
+                buffer: &buffer,
+                offset,
+                range,
+            };
+            o.device_sort = Some(gpu_sort::GpuSort::new(
+                gpu,
+                gpu_sort::KeySource::ModernPointsTets(storage(ranges[0]), storage(ranges[1])),
+                &buffer,
+                pairs,
+                *order_range,
+                lay.drawn.len(),
+                1,
+            )?);
+        }
+        drop(order_room);
+        drop(scratch);
+        let drawn_tets: Vec<u32> = lay.drawn.clone();
+        let stats = GpuStats {
+            tets: lay.drawn.len(),
+            bytes_per_tet: lay.bytes_per_tet(),
+            buffer_bytes: lay.bytes() as u64,
+            upload_ms,
+            build_ms: 0.0,
+            layout_cpu_ms,
+            tables_cpu_ms: 0.0,
+        };
+        let origin = lay.origin;
+        drop(lay);
+
+        // Isosurfaces need no table: the crossing is exact per fragment.
+        let table = if integration == Integration::Table && !model.spec().isosurfaces {
+            Some(table_texture(gpu, scene, prep)?)
+        } else {
+            None
+        };
+        let sphere = Sphere::of_bounds(prep.mesh.bounds());
+        let table_scale = table.as_ref().map(|t| t.scale).unwrap_or(1.0);
+        let scales = Scales::new(scene, &prep.tf, &sphere, table_scale);
+        let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
+        // Variants only: the model, the integration, whether clip planes exist.
+        let mut defines = vec![glsl::model_define(model)];
+        if integration == Integration::Analytic {
+            defines.extend(analytic_defines(prep));
+        }
+        if !knobs.clip.is_empty() {
+            defines.push(("CLIP".into(), "1".into()));
+        }
+        if ordering.is_some() {
+            defines.push(("ORDERED".into(), "1".into()));
+        }
+        if cell_bytes != 64 {
+            defines.push(("CELL_RECORD".into(), "1".into()));
+            defines.push(("PLANE_STRIDE".into(), format!("{}u", cell_bytes / 16)));
+        }
+        if scene.depth_cue > 0.0 {
+            defines.push(("DEPTH_CUE".into(), "1".into()));
+        }
+        defines.extend(Probe::define_for(knobs.probe, "modern", model, knobs)?);
+        let (table_tex, table_gpu_ms, table_cpu_ms) = match table {
+            Some(t) => (t.texture, t.gpu_ms, t.cpu_ms),
+            None => (None, 0.0, 0.0),
+        };
+        Ok(TetData {
+            gpu,
+            buffer,
+            ranges,
+            table: table_tex,
+            strips,
+            hulls: strips + hull_at,
+            chunk,
+            chunks,
+            cell_bytes,
+            defines,
+            model,
+            density,
+            origin,
+            coords,
+            scales,
+            sphere,
+            stats: GpuStats {
+                build_ms: table_gpu_ms,
+                tables_cpu_ms: table_cpu_ms,
+                ..stats
+            },
+            knobs: scene.knobs.clone(),
+            integration,
+            ordering,
+            depth_cue: scene.depth_cue,
+            drawn: drawn_tets,
+        })
+    }
+
+    /// The push constants of a view (the camera frame with its near and far
+    /// depths, table coordinates, scales, depth cue) and the near depth.
+    pub fn push_for(&self, view: &crate::camera::View) -> (Push, f64) {
+        let (w, h) = (view.width, view.height);
+        let f = view.frame;
+        let near_min = if view.is_ortho() {
+            0.0
+        } else {
+            PERSPECTIVE_NEAR * self.sphere.radius
+        };
+        let (near, far) = self.sphere.depth_range(&f, near_min);
+        let [sx, sy] = view.scale;
+        let eye = f.eye - self.origin;
+        let f32x4 = |v: [f64; 4]| v.map(|x| x as f32);
+        let push = Push {
+            frame: [
+                f32x4([eye.x, eye.y, eye.z, near]),
+                f32x4([f.u.x, f.u.y, f.u.z, sx]),
+                f32x4([f.v.x, f.v.y, f.v.z, sy]),
+                f32x4([f.w.x, f.w.y, f.w.z, far]),
+            ],
+            coords: f32x4(self.coords),
+            misc: f32x4([self.scales.out_scale(), self.density, w as f64, h as f64]),
+            // z: the image's width plus height in world units (orthographic) or
+            // per unit of view depth (perspective): image_extent in GLSL.
+            cue: f32x4([self.depth_cue, 0.0, 2.0 / sx + 2.0 / sy, 0.0]),
+        };
+        (push, near)
+    }
+
+    /// The table's storage scale (values come out of it multiplied by this).
+    pub fn table_scale(&self) -> f64 {
+        self.scales.table
+    }
+
+    /// The chunks of the planes: cells per chunk and how many.
+    pub fn chunking(&self) -> (u32, u32) {
+        (self.chunk, self.chunks)
+    }
+
+    /// Bindings 0–5: the storage ranges (the constants as a uniform) and the
+    /// table, with the planes of chunk `chunk` only (cells `chunk·C …`, C cells a chunk).
+    pub fn chunk_bindings(&self, chunk: u32) -> Bindings<'_> {
+        let mut b = Bindings::default();
+        for (i, &(offset, range)) in self.ranges.iter().enumerate() {
+            let buffer = &self.buffer;
+            let (offset, range) = if i == 2 {
+                let per = self.cell_bytes * self.chunk as u64;
+                let start = per * chunk as u64;
+                (offset + start, per.min(range - start))
+            } else {
+                (offset, range)
+            };
+            b.push(if i == 3 {
+                Binding::Uniform {
+                    buffer,
+                    offset,
+                    range,
+                }
+            } else {
+                Binding::Storage {
+                    buffer,
+                    offset,
+                    range,
+                }
+            });
+        }
+        b.table(self.table.as_ref());
+        b
+    }
+
+    /// What a report says of the data: the table (or the isosurfaces' exact
+    /// crossing), the order, the cell records, the depth cue.
+    pub fn notes(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if self.model.spec().isosurfaces {
+            v.push("iso: the exact first crossing per fragment, no table".into());
+        } else if self.integration == Integration::Table {
+            v.extend(super::common::table_note(self.model, &self.knobs));
+        }
+        if let Some((o, _)) = &self.ordering {
+            v.extend(o.notes());
+            v.push(if self.cell_bytes == 128 {
+                "cell records: each cell's planes, vertices and field in one 128-byte record (read in the visibility order)".into()
+            } else {
+                "no cell records: one storage binding cannot hold 128 bytes a cell for every cell; the cells' indices, points, planes and field are read from their arrays".into()
+            });
+        }
+        if self.depth_cue > 0.0 {
+            v.push(format!(
+                "depth cue {}: per segment, {}",
+                self.depth_cue,
+                match self.model.spec().cue {
+                    Cue::InTable =>
+                        "the table holds exp(−C·x) along the segment, weighted at the entry: exact",
+                    Cue::Exact => "exact",
+                    Cue::AtEntry =>
+                        "weighted at the entry (an upper bound; docs/results.md measures it)",
+                    Cue::AtMidpoint => "weighted at the midpoint (docs/results.md measures it)",
+                }
+            ));
+        }
+        v
+    }
+
+    /// The stats of a path drawing this data, with the path's `notes`.
+    pub fn path_stats(&self, notes: Vec<String>) -> PathStats {
+        self.stats
+            .path_stats(self.gpu, &self.buffer, self.knobs.memory, notes)
+    }
+
+    /// Rewrites the constants block in place (the isovalues changed).
+    pub fn rewrite_constants(&mut self, scene: &Scene, prep: &Prepared) -> Result<()> {
+        let c = constants(scene, prep, self.origin, self.integration)?;
+        let at = self.ranges[3].0;
+        self.gpu
+            .write_buffer(&mut self.buffer, at, bytemuck::bytes_of(&c))?;
+        Ok(())
+    }
+}
