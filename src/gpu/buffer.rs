@@ -1,7 +1,7 @@
 //! Buffers in `gpu-allocator` memory, and the one staging helper every upload
 //! goes through.
 
-use super::context::{Gpu, Shared};
+use super::context::{Gpu, KeptBuffer, Shared};
 use super::vkerr;
 use crate::error::{Error, Result};
 use ash::vk;
@@ -108,6 +108,30 @@ impl Drop for Buffer {
 }
 
 impl Buffer {
+    /// The buffer's raw parts, to keep for a later use; the `Buffer` is gone.
+    pub(crate) fn into_kept(mut self) -> Option<KeptBuffer> {
+        let raw = std::mem::replace(&mut self.raw, vk::Buffer::null());
+        // Dropping `self` now destroys a null handle (a no-op) and frees nothing.
+        self.alloc.take().map(|alloc| KeptBuffer {
+            raw,
+            alloc,
+            size: self.size,
+        })
+    }
+
+    /// A kept buffer in use again.
+    pub(crate) fn from_kept(shared: &Rc<Shared>, k: KeptBuffer) -> Buffer {
+        let memory_flags = k.alloc.memory_properties();
+        Buffer {
+            shared: shared.clone(),
+            raw: k.raw,
+            device_local: memory_flags.contains(vk::MemoryPropertyFlags::DEVICE_LOCAL),
+            memory_flags,
+            alloc: Some(k.alloc),
+            size: k.size,
+        }
+    }
+
     pub(crate) fn mapped(&mut self) -> Option<&mut [u8]> {
         self.alloc.as_mut().and_then(|a| a.mapped_slice_mut())
     }
@@ -338,8 +362,9 @@ impl Gpu {
         let chunk = ((bytes.len() as u64).min(STAGING_BYTES.max(align)) / align * align).max(align);
         // The last copy's staging buffer where it is large enough (one allocation for
         // every frame's order, not one a frame), else a new one, kept in its place.
-        let kept = self.staging.borrow_mut().take().filter(|b| b.size >= chunk);
-        let mut staging = match kept {
+        let kept = self.staging.borrow_mut().take();
+        let kept = kept.map(|k| Buffer::from_kept(&self.shared, k));
+        let mut staging = match kept.filter(|b| b.size >= chunk) {
             Some(b) => b,
             None => self.create_buffer(
                 chunk,
@@ -367,7 +392,7 @@ impl Gpu {
             off += len;
         }
         // submit_timed waited for the copies: the buffer is free for the next.
-        *self.staging.borrow_mut() = Some(staging);
+        *self.staging.borrow_mut() = staging.into_kept();
         Ok(total)
     }
 }

@@ -169,11 +169,20 @@ pub struct Gpu {
     geometry_only: std::cell::Cell<bool>,
     /// The staging buffer of the last staged copy, kept for the next (a frame's order
     /// is written through it every frame); at most `STAGING_BYTES`.
-    pub(crate) staging: std::cell::RefCell<Option<super::Buffer>>,
+    pub(crate) staging: std::cell::RefCell<Option<KeptBuffer>>,
     timestamp_period_ns: f64,
     timestamp_mask: u64,
     pub caps: Capabilities,
     pub info: DeviceInfo,
+}
+
+/// A buffer kept between uses (the staging buffer), as its raw parts:
+/// `buffer.rs` makes a `Buffer` of them again, and the `Gpu` frees what it
+/// still keeps when it closes.
+pub(crate) struct KeptBuffer {
+    pub raw: vk::Buffer,
+    pub alloc: gpu_allocator::vulkan::Allocation,
+    pub size: u64,
 }
 
 impl Drop for Gpu {
@@ -182,6 +191,10 @@ impl Drop for Gpu {
         unsafe {
             let d = &self.shared.device;
             let _ = d.device_wait_idle();
+            if let Some(k) = self.staging.get_mut().take() {
+                d.destroy_buffer(k.raw, None);
+                self.shared.free(Some(k.alloc));
+            }
             d.destroy_query_pool(self.queries, None);
             if let Some(q) = self.fragment_queries {
                 d.destroy_query_pool(q, None);
