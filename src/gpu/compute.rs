@@ -4,7 +4,7 @@
 
 use super::buffer::{memory_barrier, Buffer};
 use super::context::Gpu;
-use super::descriptors::{Binding, BindingKind};
+use super::descriptors::{Binding, BindingKind, BindingSet};
 use super::pipeline::Pipeline;
 use super::target::Target;
 use super::vkerr;
@@ -24,6 +24,8 @@ pub type ComputePipeline = Pipeline;
 /// One dispatch of a compute pipeline.
 pub struct Dispatch<'a> {
     pub pipeline: &'a ComputePipeline,
+    /// The resources bound: the pipeline's own set where `None`.
+    pub set: Option<&'a BindingSet>,
     pub groups: Groups<'a>,
     pub push: &'a [u8],
 }
@@ -139,6 +141,11 @@ impl Gpu {
                     "a graphics pipeline given to dispatch".into(),
                 ));
             }
+            if ds.set.is_some_and(|s| !ds.pipeline.accepts(s)) {
+                return Err(Error::Device(
+                    "a binding set of another pipeline's layout".into(),
+                ));
+            }
             if ds.push.len() as u32 != ds.pipeline.push_bytes {
                 return Err(Error::Device(format!(
                     "push constants: {} bytes given, pipeline takes {}",
@@ -178,7 +185,7 @@ impl Gpu {
                     );
                 }
                 for (i, ds) in dispatches.iter().enumerate() {
-                    ds.pipeline.bind(cmd, ds.push);
+                    ds.pipeline.bind(cmd, ds.set, ds.push);
                     match ds.groups {
                         Groups::Direct([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
                         Groups::Indirect(b, offset) => d.cmd_dispatch_indirect(cmd, b.raw, offset),

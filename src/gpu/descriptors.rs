@@ -1,6 +1,8 @@
-//! Descriptor sets: a layout from a list of binding kinds, a pool sized from that
-//! layout (one set, exactly the descriptors it holds), and the writes binding
-//! the resources. Graphics and compute pipelines each own one.
+//! Descriptor sets, apart from the pipelines that read them: a set layout from a
+//! list of binding kinds (a pipeline owns one), and binding sets of it — each a
+//! pool sized from the layout (one set, exactly the descriptors it holds) and the
+//! writes binding the resources. One pipeline draws with many binding sets (a
+//! chunked draw binds each chunk's ranges).
 
 use super::buffer::Buffer;
 use super::context::{Gpu, Shared};
@@ -56,24 +58,39 @@ impl Binding<'_> {
     }
 }
 
-/// One descriptor set with its layout and pool.
-pub(crate) struct DescriptorSet {
+/// A descriptor set layout: the binding kinds, visible to `stages`.
+pub(crate) struct SetLayout {
     shared: Rc<Shared>,
-    pub(crate) layout: vk::DescriptorSetLayout,
+    pub(crate) raw: vk::DescriptorSetLayout,
+    kinds: Vec<BindingKind>,
+}
+
+impl Drop for SetLayout {
+    fn drop(&mut self) {
+        // SAFETY: not in use (submissions are synchronous); an object of this device.
+        unsafe {
+            self.shared
+                .device
+                .destroy_descriptor_set_layout(self.raw, None)
+        };
+    }
+}
+
+/// Resources bound for a pipeline: one descriptor set of its layout, with its pool.
+pub struct BindingSet {
+    shared: Rc<Shared>,
     pool: vk::DescriptorPool,
     /// None when the layout has no bindings.
     pub(crate) set: Option<vk::DescriptorSet>,
+    /// The layout it was allocated from (a pipeline binds only sets of its own).
+    pub(crate) layout: vk::DescriptorSetLayout,
 }
 
-impl Drop for DescriptorSet {
+impl Drop for BindingSet {
     fn drop(&mut self) {
-        // SAFETY: not in use (submissions are synchronous); objects of this device.
-        unsafe {
-            let d = &self.shared.device;
-            if self.pool != vk::DescriptorPool::null() {
-                d.destroy_descriptor_pool(self.pool, None);
-            }
-            d.destroy_descriptor_set_layout(self.layout, None);
+        if self.pool != vk::DescriptorPool::null() {
+            // SAFETY: not in use (submissions are synchronous); an object of this device.
+            unsafe { self.shared.device.destroy_descriptor_pool(self.pool, None) };
         }
     }
 }
@@ -115,15 +132,12 @@ impl Gpu {
         Ok(())
     }
 
-    /// Creates the set layout, a pool sized from it, the set, and binds `resources`.
-    pub(crate) fn create_descriptor_set(
+    /// The set layout of `kinds`, visible to `stages`.
+    pub(crate) fn create_set_layout(
         &self,
         kinds: &[BindingKind],
-        resources: &[Binding],
         stages: vk::ShaderStageFlags,
-    ) -> Result<DescriptorSet> {
-        self.check_bindings(kinds, resources)?;
-        let d = self.device();
+    ) -> Result<SetLayout> {
         let lb: Vec<vk::DescriptorSetLayoutBinding> = kinds
             .iter()
             .enumerate()
@@ -135,25 +149,45 @@ impl Gpu {
                     .descriptor_type(k.vk())
             })
             .collect();
+        // SAFETY: object creation on a valid device with a create info pointing at
+        // locals; owned by the returned SetLayout.
+        let raw = unsafe {
+            self.device().create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&lb),
+                None,
+            )
+        }
+        .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
+        Ok(SetLayout {
+            shared: self.shared.clone(),
+            raw,
+            kinds: kinds.to_vec(),
+        })
+    }
+
+    /// A binding set of `layout`: a pool sized from it, the set, and `resources`
+    /// written into it (checked against the layout's kinds and the device's ranges).
+    pub(crate) fn create_binding_set(
+        &self,
+        layout: &SetLayout,
+        resources: &[Binding],
+    ) -> Result<BindingSet> {
+        let kinds = &layout.kinds;
+        self.check_bindings(kinds, resources)?;
+        let d = self.device();
+        let mut ds = BindingSet {
+            shared: self.shared.clone(),
+            pool: vk::DescriptorPool::null(),
+            set: None,
+            layout: layout.raw,
+        };
+        if kinds.is_empty() {
+            return Ok(ds);
+        }
         // SAFETY: object creation on a valid device with create infos pointing at
-        // locals; the objects are owned by the returned DescriptorSet (its Drop
-        // destroys them on the error paths too).
+        // locals; the pool is owned by the returned BindingSet (its Drop destroys
+        // it on the error paths too).
         unsafe {
-            let layout = d
-                .create_descriptor_set_layout(
-                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&lb),
-                    None,
-                )
-                .map_err(vkerr("vkCreateDescriptorSetLayout"))?;
-            let mut ds = DescriptorSet {
-                shared: self.shared.clone(),
-                layout,
-                pool: vk::DescriptorPool::null(),
-                set: None,
-            };
-            if kinds.is_empty() {
-                return Ok(ds);
-            }
             // The pool holds exactly what the layout needs.
             let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
             for k in kinds {
@@ -173,7 +207,7 @@ impl Gpu {
                     None,
                 )
                 .map_err(vkerr("vkCreateDescriptorPool"))?;
-            let layouts = [layout];
+            let layouts = [layout.raw];
             let set = d
                 .allocate_descriptor_sets(
                     &vk::DescriptorSetAllocateInfo::default()
@@ -235,7 +269,7 @@ impl Gpu {
     /// A pipeline layout of one set and `push_bytes` of push constants.
     pub(crate) fn create_pipeline_layout(
         &self,
-        set: &DescriptorSet,
+        set: &SetLayout,
         push_bytes: u32,
         stages: vk::ShaderStageFlags,
     ) -> Result<vk::PipelineLayout> {
@@ -250,7 +284,7 @@ impl Gpu {
             offset: 0,
             size: push_bytes,
         }];
-        let set_layouts = [set.layout];
+        let set_layouts = [set.raw];
         let mut lci = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
         if push_bytes > 0 {
             lci = lci.push_constant_ranges(&pcr);

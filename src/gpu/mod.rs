@@ -22,7 +22,7 @@ pub mod texture;
 pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
 pub use compute::{ComputeDesc, ComputePipeline, Dispatch, Groups, ImageIn};
 pub use context::{Capabilities, DeviceInfo, Geometry, Gpu, WindowHandles};
-pub use descriptors::{Binding, BindingKind};
+pub use descriptors::{Binding, BindingKind, BindingSet};
 pub use pipeline::{
     AttrFormat, Blend, Cull, Depth, Pipeline, PipelineDesc, VertexAttr, VertexBinding,
 };

@@ -2,7 +2,7 @@
 //! culling, blending, the depth test, descriptor bindings and push constants.
 
 use super::context::{Gpu, Shared};
-use super::descriptors::{Binding, BindingKind, DescriptorSet};
+use super::descriptors::{Binding, BindingKind, BindingSet, SetLayout};
 use super::render_pass::RenderPass;
 use super::vkerr;
 use crate::error::{Error, Result};
@@ -123,12 +123,17 @@ pub struct PipelineDesc<'a> {
     pub push_constant_bytes: u32,
 }
 
-/// A graphics or compute pipeline with its layout and descriptor set.
+/// A graphics or compute pipeline with its layout, and the binding set it was
+/// built with; [`Gpu::bind_set`] makes more sets of its layout, which a draw or
+/// dispatch names instead.
 pub struct Pipeline {
     pub(crate) shared: Rc<Shared>,
     pub(crate) raw: vk::Pipeline,
     pub(crate) layout: vk::PipelineLayout,
-    pub(crate) descriptors: DescriptorSet,
+    /// Its own set (dropped first: fields drop in order, after `Drop` destroyed
+    /// the pipeline and its layout), then the set layout.
+    pub(crate) own_set: BindingSet,
+    pub(crate) set_layout: SetLayout,
     pub(crate) push_bytes: u32,
     pub(crate) vertex_bindings: usize,
     pub(crate) bind_point: vk::PipelineBindPoint,
@@ -137,16 +142,29 @@ pub struct Pipeline {
 }
 
 impl Pipeline {
-    /// Records the binding of the pipeline, its descriptor set and `push`.
+    /// Whether `set` was made for this pipeline's layout.
+    pub(crate) fn accepts(&self, set: &BindingSet) -> bool {
+        set.layout == self.set_layout.raw
+    }
+
+    /// Records the binding of the pipeline, a binding set (its own where `set`
+    /// is `None`) and `push`.
     ///
-    /// SAFETY (for callers): `cmd` is recording on this pipeline's device, and
-    /// `push` has the pipeline's push-constant size (checked by the callers).
-    pub(crate) unsafe fn bind(&self, cmd: vk::CommandBuffer, push: &[u8]) {
+    /// SAFETY (for callers): `cmd` is recording on this pipeline's device, `set`
+    /// is one of this pipeline's (`accepts`), and `push` has the pipeline's
+    /// push-constant size (checked by the callers).
+    pub(crate) unsafe fn bind(
+        &self,
+        cmd: vk::CommandBuffer,
+        set: Option<&BindingSet>,
+        push: &[u8],
+    ) {
         let d = &self.shared.device;
+        let set = set.unwrap_or(&self.own_set);
         // SAFETY: see the function comment; the handles belong to this device.
         unsafe {
             d.cmd_bind_pipeline(cmd, self.bind_point, self.raw);
-            if let Some(set) = self.descriptors.set {
+            if let Some(set) = set.set {
                 d.cmd_bind_descriptor_sets(cmd, self.bind_point, self.layout, 0, &[set], &[]);
             }
             if !push.is_empty() {
@@ -166,6 +184,14 @@ impl Drop for Pipeline {
             }
             d.destroy_pipeline_layout(self.layout, None);
         }
+    }
+}
+
+impl Gpu {
+    /// Another binding set of `pipeline`'s layout: `resources` of the same kinds
+    /// (one pipeline, many binding sets: each chunk of a chunked draw its own).
+    pub fn bind_set(&self, pipeline: &Pipeline, resources: &[Binding]) -> Result<BindingSet> {
+        self.create_binding_set(&pipeline.set_layout, resources)
     }
 }
 
@@ -190,13 +216,15 @@ impl Gpu {
         } else {
             GRAPHICS_STAGES
         };
-        let descriptors = self.create_descriptor_set(kinds, resources, stages)?;
-        let layout = self.create_pipeline_layout(&descriptors, push_bytes, stages)?;
+        let set_layout = self.create_set_layout(kinds, stages)?;
+        let own_set = self.create_binding_set(&set_layout, resources)?;
+        let layout = self.create_pipeline_layout(&set_layout, push_bytes, stages)?;
         Ok(Pipeline {
             shared: self.shared.clone(),
             raw: vk::Pipeline::null(),
             layout,
-            descriptors,
+            own_set,
+            set_layout,
             push_bytes,
             vertex_bindings: 0,
             bind_point,

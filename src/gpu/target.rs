@@ -3,6 +3,7 @@
 
 use super::buffer::Buffer;
 use super::context::{Gpu, Shared};
+use super::descriptors::BindingSet;
 use super::pipeline::Pipeline;
 use super::render_pass::{RenderPass, DEPTH_FORMAT};
 use super::texture::TexelFormat;
@@ -148,6 +149,8 @@ pub enum DrawCall<'a> {
 /// One draw of a pass.
 pub struct Draw<'a> {
     pub pipeline: &'a Pipeline,
+    /// The resources bound: the pipeline's own set where `None`.
+    pub set: Option<&'a BindingSet>,
     /// One (buffer, offset) per vertex binding of the pipeline.
     pub vertex_buffers: &'a [(&'a Buffer, u64)],
     pub call: DrawCall<'a>,
@@ -281,6 +284,11 @@ impl Gpu {
             if dr.pipeline.bind_point != vk::PipelineBindPoint::GRAPHICS {
                 return Err(Error::Device("a compute pipeline given to draw".into()));
             }
+            if dr.set.is_some_and(|s| !dr.pipeline.accepts(s)) {
+                return Err(Error::Device(
+                    "a binding set of another pipeline's layout".into(),
+                ));
+            }
             if dr.push.len() as u32 != dr.pipeline.push_bytes {
                 return Err(Error::Device(format!(
                     "push constants: {} bytes given, pipeline takes {}",
@@ -343,7 +351,7 @@ impl Gpu {
                 d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
                 let scissor = [self.scissor(target.width, target.height)];
                 for dr in draws {
-                    dr.pipeline.bind(cmd, dr.push);
+                    dr.pipeline.bind(cmd, dr.set, dr.push);
                     d.cmd_set_scissor(cmd, 0, &scissor);
                     if !dr.vertex_buffers.is_empty() {
                         let bufs: Vec<vk::Buffer> =

@@ -144,7 +144,9 @@ pub struct ComputeRenderer<'g> {
     raster: Option<u64>,
     clear: gpu::Pipeline,
     /// The per-tet pass, one per chunk of planes.
-    kernels: Vec<gpu::Pipeline>,
+    /// The per-tet pass, and the binding sets of the planes chunks after the first.
+    kernel: gpu::Pipeline,
+    chunk_sets: Vec<gpu::BindingSet>,
     resolve: gpu::Pipeline,
     /// Cells per chunk of planes.
     chunk: u32,
@@ -404,12 +406,14 @@ impl<'g> ComputeRenderer<'g> {
             pipeline(Some("CLEAR"), &res)?,
             pipeline(Some("RESOLVE"), &res)?,
         );
-        // The per-tet pass, one per chunk: the chunk's planes, the same target.
-        let kernels = (0..chunks)
+        // The per-tet pass: one pipeline, a binding set per further chunk of
+        // planes (the chunk's planes, the same target).
+        let kernel = pipeline(None, &res)?;
+        let chunk_sets = (1..chunks)
             .map(|c| {
                 let mut r = data.chunk_bindings(c).resources;
                 r.extend_from_slice(&res[data_count..]);
-                pipeline(None, &r)
+                gpu.bind_set(&kernel, &r)
             })
             .collect::<Result<Vec<_>>>()?;
         let large = if hybrid && scene.knobs.large_tets == LargeTets::Group {
@@ -427,7 +431,8 @@ impl<'g> ComputeRenderer<'g> {
             out,
             raster: raster.map(|r| r.0),
             clear,
-            kernels,
+            kernel,
+            chunk_sets,
             resolve,
             chunk,
             width: w,
@@ -493,7 +498,7 @@ impl RenderPath for ComputeRenderer<'_> {
         let p = bytemuck::bytes_of(&push);
         let pixels = self.width * self.height;
         // One dispatch per chunk of planes: its cells, from its first.
-        let per_chunk: Vec<ComputePush> = (0..self.kernels.len() as u32)
+        let per_chunk: Vec<ComputePush> = (0..1 + self.chunk_sets.len() as u32)
             .map(|c| {
                 let first = c * self.chunk;
                 let mut q = push;
@@ -504,12 +509,14 @@ impl RenderPath for ComputeRenderer<'_> {
             .collect();
         let mut dispatches = vec![Dispatch {
             pipeline: &self.clear,
+            set: None,
             groups: Groups::Direct(self.groups(pixels)),
             push: p,
         }];
-        for (k, q) in self.kernels.iter().zip(&per_chunk) {
+        for (c, q) in per_chunk.iter().enumerate() {
             dispatches.push(Dispatch {
-                pipeline: k,
+                pipeline: &self.kernel,
+                set: c.checked_sub(1).map(|k| &self.chunk_sets[k]),
                 groups: Groups::Direct(self.groups(self.chunk.min(self.cells))),
                 push: bytemuck::bytes_of(q),
             });
@@ -517,6 +524,7 @@ impl RenderPath for ComputeRenderer<'_> {
         let per_tet = dispatches.len();
         let resolve = Dispatch {
             pipeline: &self.resolve,
+            set: None,
             groups: Groups::Direct(self.groups(pixels)),
             push: p,
         };
@@ -528,6 +536,7 @@ impl RenderPath for ComputeRenderer<'_> {
         let (compute_ms, large_ms, resolve_ms, raster_ms) = if let Some(large) = &self.large {
             dispatches.push(Dispatch {
                 pipeline: large,
+                set: None,
                 groups: Groups::Indirect(&self.target, self.list.0 + GROUP_ARGS),
                 push: p,
             });

@@ -183,16 +183,19 @@ impl GpuSort {
         let count = self.cells.to_le_bytes();
         let mut dispatches = vec![Dispatch {
             pipeline: &self.keys,
+            set: None,
             groups: Groups::Direct(groups(self.size)),
             push: bytemuck::bytes_of(&kp),
         }];
         dispatches.extend(steps.iter().map(|s| Dispatch {
             pipeline: &self.bitonic,
+            set: None,
             groups: Groups::Direct(groups(self.size / 2)),
             push: bytemuck::bytes_of(s),
         }));
         dispatches.push(Dispatch {
             pipeline: &self.expand,
+            set: None,
             groups: Groups::Direct(groups(self.cells)),
             push: &count,
         });

@@ -503,6 +503,7 @@ impl<'g> LegacyRenderer<'g> {
         };
         let draw = Draw {
             pipeline,
+            set: None,
             vertex_buffers: arrays,
             call,
             push,

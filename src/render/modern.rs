@@ -78,6 +78,24 @@ fn runs(flags: impl Iterator<Item = bool>) -> Vec<(u32, u32)> {
     out
 }
 
+/// A pass's bindings over planes chunk `chunk`: the data's (0–5), then the
+/// cells' order (a buffer range of cell ids) where given.
+fn bindings<'a>(
+    data: &'a TetData,
+    chunk: u32,
+    order: Option<(&'a gpu::Buffer, (u64, u64))>,
+) -> super::common::Bindings<'a> {
+    let mut b = data.chunk_bindings(chunk);
+    if let Some((buffer, (offset, range))) = order {
+        b.push(Binding::Storage {
+            buffer,
+            offset,
+            range,
+        });
+    }
+    b
+}
+
 /// Whether a pass draws each cell's footprint hull (two triangles, the hull
 /// pattern) instead of its faces: the orthographic main pass, but for
 /// isosurfaces. Fewer triangles, the same pixels each covered once
@@ -102,8 +120,11 @@ pub struct ModernRenderer<'g> {
 pub struct RasterPass<'g> {
     gpu: &'g Gpu,
     target: Target,
-    /// Pipelines by (perspective, near pass, planes chunk).
-    pipelines: HashMap<(bool, bool, u32), gpu::Pipeline>,
+    /// Pipelines by (perspective, near pass), built with the first chunk's planes.
+    pipelines: HashMap<(bool, bool), gpu::Pipeline>,
+    /// The other chunks' binding sets, by (perspective, near pass, chunk): one
+    /// pipeline draws every chunk, each with its own planes range.
+    chunk_sets: HashMap<(bool, bool, u32), gpu::BindingSet>,
     /// For choosing the cells the near plane cuts: drawn tets' vertex indices and points.
     tets_cpu: Vec<[u32; 4]>,
     points: &'g [DVec3],
@@ -215,6 +236,7 @@ impl<'g> RasterPass<'g> {
             gpu,
             target: color_target(gpu, scene)?,
             pipelines: HashMap::new(),
+            chunk_sets: HashMap::new(),
             tets_cpu,
             points: &prep.mesh.points,
             near_cells: 0,
@@ -232,20 +254,26 @@ impl<'g> RasterPass<'g> {
         near_pass: bool,
         chunk: u32,
     ) -> Result<()> {
-        if self
-            .pipelines
-            .contains_key(&(perspective, near_pass, chunk))
-        {
-            return Ok(());
-        }
         // Bindings 0–4: points, tets, planes (storage), the constants (uniform),
         // the linear fields (storage); 5: the table; then the order.
         let order = data
             .ordering
             .as_ref()
             .map(|(_, (offset, range))| (&data.buffer, (*offset, *range)));
-        let p = self.strip_pipeline(data, perspective, near_pass, true, chunk, order)?;
-        self.pipelines.insert((perspective, near_pass, chunk), p);
+        let key = (perspective, near_pass);
+        if !self.pipelines.contains_key(&key) {
+            let p = self.strip_pipeline(data, perspective, near_pass, true, 0, order)?;
+            self.pipelines.insert(key, p);
+        }
+        if chunk > 0
+            && !self
+                .chunk_sets
+                .contains_key(&(perspective, near_pass, chunk))
+        {
+            let b = bindings(data, chunk, order);
+            let set = self.gpu.bind_set(&self.pipelines[&key], &b.resources)?;
+            self.chunk_sets.insert((perspective, near_pass, chunk), set);
+        }
         Ok(())
     }
 
@@ -284,16 +312,12 @@ impl<'g> RasterPass<'g> {
         if order.is_some() && !defines.iter().any(|d| d.0 == "ORDERED") {
             defines.push(("ORDERED".into(), "1".into()));
         }
-        let mut b = data.chunk_bindings(chunk);
-        defines.push(("ORDER_BINDING".into(), b.kinds.len().to_string()));
+        defines.push((
+            "ORDER_BINDING".into(),
+            data.chunk_bindings(chunk).kinds.len().to_string(),
+        ));
         let (vert, frag) = glsl::compile_pair("modern", &defines)?;
-        if let Some((buffer, (offset, range))) = order {
-            b.push(Binding::Storage {
-                buffer,
-                offset,
-                range,
-            });
-        }
+        let b = bindings(data, chunk, order);
         let desc = PipelineDesc {
             cull: if near_pass {
                 Cull::Front
@@ -343,6 +367,7 @@ impl<'g> RasterPass<'g> {
         }
         let draw = Draw {
             pipeline,
+            set: None,
             vertex_buffers: &[],
             call: DrawCall::Indirect {
                 args: list,
@@ -501,10 +526,17 @@ impl RenderPath for ModernRenderer<'_> {
             for (c, a, n) in split(first, count) {
                 let pipeline = pass
                     .pipelines
-                    .get(&(persp, near, c))
-                    .ok_or_else(|| Error::Device("no modern pipeline for a chunk".into()))?;
+                    .get(&(persp, near))
+                    .ok_or_else(|| Error::Device("no modern pipeline for a pass".into()))?;
+                let set = match c {
+                    0 => None,
+                    c => Some(pass.chunk_sets.get(&(persp, near, c)).ok_or_else(|| {
+                        Error::Device("no binding set for a chunk of planes".into())
+                    })?),
+                };
                 draws.push(Draw {
                     pipeline,
+                    set,
                     vertex_buffers: &[],
                     call: strip(near, a, n),
                     push: bytemuck::bytes_of(&pushes[c as usize]),
