@@ -17,7 +17,7 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/gpu/context.rs", "open_device", 316),
     ("src/viewer.rs", "frames", 274),
     ("src/mesh/vtk.rs", "read", 266),
-    ("src/render/compute.rs", "new", 245),
+    ("src/render/compute/build.rs", "new", 243),
     ("src/gpu/texture.rs", "upload_texture", 233),
     ("src/mesh/gmsh.rs", "read", 229),
     ("src/gpu/pipeline.rs", "create_pipeline", 212),
@@ -30,12 +30,11 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/layout/legacy.rs", "build", 168),
     ("src/render/legacy.rs", "new", 149),
     ("src/synth/mod.rs", "build", 146),
-    ("src/gpu/target.rs", "draw", 146),
-    ("src/render/compute.rs", "draw", 134),
+    ("src/render/compute/mod.rs", "draw", 129),
 ];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[
     ("src/scene.rs", 993),
-    ("src/gpu/context.rs", 880),
+    ("src/gpu/context.rs", 877),
     ("src/main.rs", 580),
 ];
 

@@ -120,6 +120,7 @@ fn compute_fills_a_buffer_writes_an_indirect_draw_and_runs_an_indirect_dispatch(
     let ms = g
         .dispatch(&[Dispatch {
             pipeline: &p,
+            set: None,
             groups: Groups::Direct([(n / 64) as u32, 1, 1]),
             push: &7u32.to_le_bytes(),
         }])
@@ -148,6 +149,7 @@ fn compute_fills_a_buffer_writes_an_indirect_draw_and_runs_an_indirect_dispatch(
         .unwrap();
     g.dispatch(&[Dispatch {
         pipeline: &p,
+        set: None,
         groups: Groups::Indirect(&gargs, 0),
         push: &100u32.to_le_bytes(),
     }])
@@ -161,6 +163,82 @@ fn compute_fills_a_buffer_writes_an_indirect_draw_and_runs_an_indirect_dispatch(
             "element {i} after the indirect dispatch"
         );
     }
+
+    // One pipeline, another binding set: the same shader into a second buffer,
+    // the first untouched; a set of another pipeline's layout is refused.
+    let (out2, _) = g
+        .upload_buffer(
+            &vec![0u8; 4 * n],
+            BufferUsage::Storage,
+            MemoryKind::Device,
+            "out2",
+        )
+        .unwrap();
+    fn three<'a>(
+        out: &'a cellproj::gpu::Buffer,
+        uni: &'a cellproj::gpu::Buffer,
+        args: &'a cellproj::gpu::Buffer,
+        n: usize,
+    ) -> [Binding<'a>; 3] {
+        [
+            Binding::Storage {
+                buffer: out,
+                offset: 0,
+                range: 4 * n as u64,
+            },
+            Binding::Uniform {
+                buffer: uni,
+                offset: 0,
+                range: 16,
+            },
+            Binding::Storage {
+                buffer: args,
+                offset: 0,
+                range: 16,
+            },
+        ]
+    }
+    let bind = |out| three(out, &uni, &args, n);
+    let set2 = g.bind_set(&p, &bind(&out2)).unwrap();
+    g.dispatch(&[Dispatch {
+        pipeline: &p,
+        set: Some(&set2),
+        groups: Groups::Direct([(n / 64) as u32, 1, 1]),
+        push: &5u32.to_le_bytes(),
+    }])
+    .unwrap();
+    let v2 = u32s(&g.read_buffer(&out2, 0, 4 * n as u64).unwrap());
+    assert!(
+        v2.iter().enumerate().all(|(i, x)| *x == 3 * i as u32 + 5),
+        "{v2:?}"
+    );
+    assert_eq!(u32s(&g.read_buffer(&out, 0, 4 * n as u64).unwrap()), v);
+    let other = g
+        .create_compute_pipeline(
+            &ComputeDesc {
+                shader: &cs,
+                bindings: &[
+                    BindingKind::Storage,
+                    BindingKind::Uniform,
+                    BindingKind::Storage,
+                ],
+                push_constant_bytes: 4,
+            },
+            &bind(&out2),
+        )
+        .unwrap();
+    let foreign = g.bind_set(&other, &bind(&out2)).unwrap();
+    let e = g
+        .dispatch(&[Dispatch {
+            pipeline: &p,
+            set: Some(&foreign),
+            groups: Groups::Direct([1, 1, 1]),
+            push: &5u32.to_le_bytes(),
+        }])
+        .unwrap_err();
+    assert!(e.to_string().contains("another pipeline's layout"), "{e}");
+    // A set whose resources do not fit the layout is refused when it is made.
+    assert!(g.bind_set(&p, &bind(&out2)[..2]).is_err());
 
     // The draw the compute pass wrote: one full-screen triangle.
     let mut t = g
@@ -201,6 +279,7 @@ fn compute_fills_a_buffer_writes_an_indirect_draw_and_runs_an_indirect_dispatch(
         [0.0; 4],
         &[Draw {
             pipeline: &pipe,
+            set: None,
             vertex_buffers: &[],
             call: DrawCall::Indirect {
                 args: &args,
@@ -296,12 +375,14 @@ fn indexed_draws_keep_the_nearest_fragment_with_the_depth_test() {
             &[
                 Draw {
                     pipeline: &p,
+                    set: None,
                     vertex_buffers: &[],
                     call: call(0),
                     push: &green,
                 },
                 Draw {
                     pipeline: &p,
+                    set: None,
                     vertex_buffers: &[],
                     call: call(3),
                     push: &red,

@@ -136,23 +136,8 @@ impl Gpu {
         let each = dispatches.len() < super::context::MAX_TIMESTAMPS as usize;
         let max = self.caps.limits.max_compute_work_group_count;
         for ds in dispatches {
-            if ds.pipeline.bind_point != vk::PipelineBindPoint::COMPUTE {
-                return Err(Error::Device(
-                    "a graphics pipeline given to dispatch".into(),
-                ));
-            }
-            if ds.set.is_some_and(|s| !ds.pipeline.accepts(s)) {
-                return Err(Error::Device(
-                    "a binding set of another pipeline's layout".into(),
-                ));
-            }
-            if ds.push.len() as u32 != ds.pipeline.push_bytes {
-                return Err(Error::Device(format!(
-                    "push constants: {} bytes given, pipeline takes {}",
-                    ds.push.len(),
-                    ds.pipeline.push_bytes
-                )));
-            }
+            ds.pipeline
+                .check_call(vk::PipelineBindPoint::COMPUTE, ds.set, ds.push)?;
             if let Groups::Direct(groups) = ds.groups {
                 for (g, m) in groups.iter().zip(max) {
                     Gpu::within(

@@ -142,17 +142,40 @@ pub struct Pipeline {
 }
 
 impl Pipeline {
-    /// Whether `set` was made for this pipeline's layout.
-    pub(crate) fn accepts(&self, set: &BindingSet) -> bool {
-        set.layout == self.set_layout.raw
+    /// What a draw or dispatch must agree with: the bind point it is recorded
+    /// at, a binding set of this pipeline's layout, push constants of its size.
+    pub(crate) fn check_call(
+        &self,
+        at: vk::PipelineBindPoint,
+        set: Option<&BindingSet>,
+        push: &[u8],
+    ) -> Result<()> {
+        if self.bind_point != at {
+            return Err(Error::Device(format!(
+                "a pipeline of the {:?} bind point recorded at {at:?}",
+                self.bind_point
+            )));
+        }
+        if set.is_some_and(|s| s.layout != self.set_layout.raw) {
+            return Err(Error::Device(
+                "a binding set of another pipeline's layout".into(),
+            ));
+        }
+        if push.len() as u32 != self.push_bytes {
+            return Err(Error::Device(format!(
+                "push constants: {} bytes given, pipeline takes {}",
+                push.len(),
+                self.push_bytes
+            )));
+        }
+        Ok(())
     }
 
     /// Records the binding of the pipeline, a binding set (its own where `set`
     /// is `None`) and `push`.
     ///
-    /// SAFETY (for callers): `cmd` is recording on this pipeline's device, `set`
-    /// is one of this pipeline's (`accepts`), and `push` has the pipeline's
-    /// push-constant size (checked by the callers).
+    /// SAFETY (for callers): `cmd` is recording on this pipeline's device, and
+    /// `set` and `push` passed `check_call`.
     pub(crate) unsafe fn bind(
         &self,
         cmd: vk::CommandBuffer,

@@ -277,42 +277,36 @@ impl Gpu {
         }
     }
 
+    /// What a draw must agree with: its pipeline's bind point, binding set and
+    /// push constants, the device's indirect draws, the vertex arrays read.
+    fn check_draw(&self, dr: &Draw) -> Result<()> {
+        dr.pipeline
+            .check_call(vk::PipelineBindPoint::GRAPHICS, dr.set, dr.push)?;
+        if let DrawCall::Indirect { draws, .. } = dr.call {
+            if draws > 1 && !self.caps.multi_draw_indirect {
+                return Err(Error::limit(
+                    "several draws in one indirect call",
+                    "multiDrawIndirect",
+                    draws as u64,
+                    1,
+                ));
+            }
+        }
+        if dr.pipeline.vertex_bindings != dr.vertex_buffers.len() {
+            return Err(Error::Device(format!(
+                "{} vertex buffers given, the pipeline reads {}",
+                dr.vertex_buffers.len(),
+                dr.pipeline.vertex_bindings
+            )));
+        }
+        Ok(())
+    }
+
     /// Clears the target to `clear` and records `draws` in one render pass;
     /// returns the GPU time of the pass (ms) from timestamps.
     pub fn draw(&self, target: &Target, clear: [f32; 4], draws: &[Draw]) -> Result<f64> {
         for dr in draws {
-            if dr.pipeline.bind_point != vk::PipelineBindPoint::GRAPHICS {
-                return Err(Error::Device("a compute pipeline given to draw".into()));
-            }
-            if dr.set.is_some_and(|s| !dr.pipeline.accepts(s)) {
-                return Err(Error::Device(
-                    "a binding set of another pipeline's layout".into(),
-                ));
-            }
-            if dr.push.len() as u32 != dr.pipeline.push_bytes {
-                return Err(Error::Device(format!(
-                    "push constants: {} bytes given, pipeline takes {}",
-                    dr.push.len(),
-                    dr.pipeline.push_bytes
-                )));
-            }
-            if let DrawCall::Indirect { draws, .. } = dr.call {
-                if draws > 1 && !self.caps.multi_draw_indirect {
-                    return Err(Error::limit(
-                        "several draws in one indirect call",
-                        "multiDrawIndirect",
-                        draws as u64,
-                        1,
-                    ));
-                }
-            }
-            if dr.pipeline.vertex_bindings != dr.vertex_buffers.len() {
-                return Err(Error::Device(format!(
-                    "{} vertex buffers given, the pipeline reads {}",
-                    dr.vertex_buffers.len(),
-                    dr.pipeline.vertex_bindings
-                )));
-            }
+            self.check_draw(dr)?;
         }
         let d = self.device().clone();
         let t = self.submit_timed(|cmd, timer| {
