@@ -14,14 +14,12 @@ const MAX_MODEL_FILES: usize = 6;
 /// with the size it may not grow past. The list only shrinks: an entry that
 /// now fits the rule fails the test until it is removed.
 const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
-    ("src/gpu/context.rs", "open_device", 316),
     ("src/viewer.rs", "frames", 274),
     ("src/mesh/vtk.rs", "read", 266),
     ("src/render/compute/build.rs", "new", 243),
     ("src/gpu/texture.rs", "upload_texture", 233),
     ("src/mesh/gmsh.rs", "read", 229),
     ("src/gpu/pipeline.rs", "create_pipeline", 212),
-    ("src/scene.rs", "resolve", 210),
     ("src/mesh/vtu.rs", "read", 187),
     ("src/render/tet_data.rs", "new", 207),
     ("src/optics/tf.rs", "from_paraview", 174),
@@ -32,11 +30,7 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/synth/mod.rs", "build", 146),
     ("src/render/compute/mod.rs", "draw", 129),
 ];
-const KNOWN_LONG_FILES: &[(&str, usize)] = &[
-    ("src/scene.rs", 993),
-    ("src/gpu/context.rs", 877),
-    ("src/main.rs", 580),
-];
+const KNOWN_LONG_FILES: &[(&str, usize)] = &[("src/main.rs", 580)];
 
 fn sources() -> Vec<(PathBuf, String)> {
     fn walk(dir: &Path, out: &mut Vec<(PathBuf, String)>) {

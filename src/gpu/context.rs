@@ -2,65 +2,19 @@
 //! validation layer and its messages, the queue, one-shot submissions and GPU
 //! timestamp queries around every pass.
 
+use super::capabilities::{choose_device, query, Capabilities, Chosen, DeviceInfo};
+use super::validation::{debug_callback, Sink, VALIDATION_LAYER};
 use super::vkerr;
 use crate::error::{Error, Result};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use std::cell::RefCell;
-use std::ffi::{c_void, CStr};
+use std::ffi::c_void;
 use std::rc::Rc;
 use std::sync::{Arc, Mutex};
 
-const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 /// Timestamps one submission may write.
 pub(crate) const MAX_TIMESTAMPS: u32 = 16;
-
-/// The messages one instance's validation layer reported (warnings and errors):
-/// each `Gpu` has its own, so tests running in parallel cannot blame each other.
-type Sink = Arc<Mutex<Vec<String>>>;
-
-/// Called by the validation layer with the instance's sink as user data.
-///
-/// SAFETY (of the body): the layer passes a valid callback-data pointer whose
-/// `p_message` is a NUL-terminated string for the duration of the call, and
-/// `user` is the `Mutex` of the sink that `Shared` keeps alive until after the
-/// messenger is destroyed.
-unsafe extern "system" fn debug_callback(
-    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
-    _ty: vk::DebugUtilsMessageTypeFlagsEXT,
-    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
-    user: *mut c_void,
-) -> vk::Bool32 {
-    // SAFETY: see the function comment; a null pointer is checked.
-    let msg = unsafe {
-        if data.is_null() || (*data).p_message.is_null() {
-            "(no message)".to_string()
-        } else {
-            CStr::from_ptr((*data).p_message)
-                .to_string_lossy()
-                .into_owned()
-        }
-    };
-    if user.is_null() {
-        return vk::FALSE;
-    }
-    // SAFETY: see the function comment.
-    let sink = unsafe { &*(user as *const Mutex<Vec<String>>) };
-    if let Ok(mut v) = sink.lock() {
-        v.push(format!("{severity:?}: {msg}"));
-    }
-    vk::FALSE
-}
-
-/// The device and driver, as printed and written into reports.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct DeviceInfo {
-    pub name: String,
-    pub driver: String,
-    pub api_version: String,
-    pub validation: bool,
-    pub device_type: String,
-}
 
 /// State shared by the context and every resource, destroyed last.
 /// A window to present to, by its platform handles (raw-window-handle 0.6).
@@ -107,45 +61,6 @@ impl Drop for Shared {
             }
             self.instance.destroy_instance(None);
         }
-    }
-}
-
-/// What the device can do, queried once when it is opened (as wgpu-hal does):
-/// every later check reads these instead of asking the driver again.
-#[derive(Debug, Clone)]
-pub struct Capabilities {
-    pub limits: vk::PhysicalDeviceLimits,
-    /// The largest single allocation (Vulkan 1.1 maintenance3).
-    pub max_allocation: u64,
-    /// Property flags of each memory type.
-    pub memory_types: Vec<vk::MemoryPropertyFlags>,
-    /// Memory types that are host-visible and coherent but not device-local (a
-    /// discrete GPU's system memory); 0 where the device has none (lavapipe).
-    pub host_only_memory_types: u32,
-    /// Pipeline-statistics queries (fragment-shader invocations).
-    pub pipeline_statistics: bool,
-    /// More than one draw per indirect call.
-    pub multi_draw_indirect: bool,
-    /// `atomicAdd` on f32 in storage buffers (VK_EXT_shader_atomic_float).
-    pub float_atomic_add: bool,
-    /// 64-bit integers and their atomics in storage buffers (shaderInt64,
-    /// Vulkan 1.2's shaderBufferInt64Atomics).
-    pub int64_atomics: bool,
-    /// Invocations a subgroup runs in lockstep (Vulkan 1.1): the compute
-    /// path's work group for a large tet.
-    pub subgroup_size: u32,
-    /// Format properties of every format `gpu/` uses.
-    pub formats: Vec<(vk::Format, vk::FormatProperties)>,
-}
-
-impl Capabilities {
-    /// The properties of `format` (queried at open; empty if never listed).
-    pub fn format(&self, format: vk::Format) -> vk::FormatProperties {
-        self.formats
-            .iter()
-            .find(|(f, _)| *f == format)
-            .map(|(_, p)| *p)
-            .unwrap_or_default()
     }
 }
 
@@ -247,14 +162,115 @@ impl Timer<'_> {
     }
 }
 
-fn device_type_name(t: vk::PhysicalDeviceType) -> &'static str {
-    match t {
-        vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
-        vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated GPU",
-        vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual GPU",
-        vk::PhysicalDeviceType::CPU => "CPU",
-        _ => "other",
+/// The queue and what each submission uses: the command pool and its one
+/// buffer, the fence, the timestamp queries, the pipeline-statistics query.
+struct QueueObjects {
+    queue: vk::Queue,
+    pool: vk::CommandPool,
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    queries: vk::QueryPool,
+    fragment_queries: Option<vk::QueryPool>,
+}
+
+/// The queue objects of family `qfi` (destroyed in `Gpu::drop`).
+fn queue_objects(d: &ash::Device, qfi: u32, caps: &Capabilities) -> Result<QueueObjects> {
+    // SAFETY: straightforward object creation on a valid device; the handles
+    // are destroyed in Gpu::drop.
+    unsafe {
+        let queue = d.get_device_queue(qfi, 0);
+        let pool = d
+            .create_command_pool(
+                &vk::CommandPoolCreateInfo::default()
+                    .queue_family_index(qfi)
+                    .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+                None,
+            )
+            .map_err(vkerr("vkCreateCommandPool"))?;
+        let cmd = d
+            .allocate_command_buffers(
+                &vk::CommandBufferAllocateInfo::default()
+                    .command_pool(pool)
+                    .command_buffer_count(1)
+                    .level(vk::CommandBufferLevel::PRIMARY),
+            )
+            .map_err(vkerr("vkAllocateCommandBuffers"))?[0];
+        let fence = d
+            .create_fence(&vk::FenceCreateInfo::default(), None)
+            .map_err(vkerr("vkCreateFence"))?;
+        let queries = d
+            .create_query_pool(
+                &vk::QueryPoolCreateInfo::default()
+                    .query_type(vk::QueryType::TIMESTAMP)
+                    .query_count(MAX_TIMESTAMPS),
+                None,
+            )
+            .map_err(vkerr("vkCreateQueryPool"))?;
+        let fragment_queries = if caps.pipeline_statistics {
+            Some(
+                d.create_query_pool(
+                    &vk::QueryPoolCreateInfo::default()
+                        .query_type(vk::QueryType::PIPELINE_STATISTICS)
+                        .query_count(1)
+                        .pipeline_statistics(PIPELINE_STATISTICS),
+                    None,
+                )
+                .map_err(vkerr("vkCreateQueryPool"))?,
+            )
+        } else {
+            None
+        };
+        Ok(QueueObjects {
+            queue,
+            pool,
+            cmd,
+            fence,
+            queries,
+            fragment_queries,
+        })
     }
+}
+
+/// The logical device: one queue of family `qfi`, the features and extensions
+/// the capabilities found (64-bit and float atomics, pipeline statistics,
+/// multi-draw indirect), and the swapchain's where it presents.
+fn create_device(
+    instance: &ash::Instance,
+    pdev: vk::PhysicalDevice,
+    qfi: u32,
+    caps: &Capabilities,
+    presents: bool,
+) -> Result<ash::Device> {
+    let enabled = vk::PhysicalDeviceFeatures::default()
+        .shader_int64(caps.int64_atomics)
+        .pipeline_statistics_query(caps.pipeline_statistics)
+        .multi_draw_indirect(caps.multi_draw_indirect);
+    let prio = [1.0f32];
+    let qci = [vk::DeviceQueueCreateInfo::default()
+        .queue_family_index(qfi)
+        .queue_priorities(&prio)];
+    let mut device_exts: Vec<*const i8> = if presents {
+        vec![ash::khr::swapchain::NAME.as_ptr()]
+    } else {
+        vec![]
+    };
+    if caps.float_atomic_add {
+        device_exts.push(ash::ext::shader_atomic_float::NAME.as_ptr());
+    }
+    let mut af_on = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default()
+        .shader_buffer_float32_atomic_add(caps.float_atomic_add);
+    let mut v12_on = vk::PhysicalDeviceVulkan12Features::default()
+        .shader_buffer_int64_atomics(caps.int64_atomics);
+    let mut dci = vk::DeviceCreateInfo::default()
+        .queue_create_infos(&qci)
+        .enabled_extension_names(&device_exts)
+        .enabled_features(&enabled)
+        .push_next(&mut v12_on);
+    if caps.float_atomic_add {
+        dci = dci.push_next(&mut af_on);
+    }
+    // SAFETY: create info points at locals; the one place a device is created.
+    unsafe { instance.create_device(pdev, &dci, None) }.map_err(vkerr("vkCreateDevice"))
 }
 
 impl Gpu {
@@ -419,206 +435,21 @@ impl Gpu {
                 }
                 e
             };
-        // SAFETY: enumeration on a valid instance.
-        let pdevs = match unsafe { instance.enumerate_physical_devices() } {
-            Ok(p) => p,
-            Err(e) => {
-                return Err(fail(
-                    &instance,
-                    &debug,
-                    vkerr("vkEnumeratePhysicalDevices")(e),
-                ))
-            }
+        let chosen = match choose_device(&instance, filter, surface.as_ref()) {
+            Ok(c) => c,
+            Err(e) => return Err(fail(&instance, &debug, e)),
         };
-        let mut candidates = Vec::new();
-        let mut all_names = Vec::new();
-        for pd in pdevs {
-            // SAFETY: pd comes from this instance.
-            let props = unsafe { instance.get_physical_device_properties(pd) };
-            let name = props
-                .device_name_as_c_str()
-                .map(|c| c.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            all_names.push(name.clone());
-            if props.api_version < vk::API_VERSION_1_2 {
-                continue;
-            }
-            if let Some(f) = filter {
-                if !name.to_lowercase().contains(&f.to_lowercase()) {
-                    continue;
-                }
-            }
-            // SAFETY: as above.
-            let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
-            let presents = |i: usize| match &surface {
-                // SAFETY: the surface and pd belong to this instance.
-                Some((l, sf)) => unsafe {
-                    l.get_physical_device_surface_support(pd, i as u32, *sf)
-                        .unwrap_or(false)
-                },
-                None => true,
-            };
-            let Some(qfi) = families.iter().enumerate().position(|(i, q)| {
-                q.queue_flags
-                    .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE)
-                    && q.timestamp_valid_bits > 0
-                    && presents(i)
-            }) else {
-                continue;
-            };
-            let rank = match props.device_type {
-                vk::PhysicalDeviceType::DISCRETE_GPU => 0,
-                vk::PhysicalDeviceType::INTEGRATED_GPU => 1,
-                vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
-                vk::PhysicalDeviceType::CPU => 3,
-                _ => 4,
-            };
-            candidates.push((
-                rank,
-                pd,
-                qfi as u32,
-                props,
-                name,
-                families[qfi].timestamp_valid_bits,
-            ));
-        }
-        candidates.sort_by_key(|c| c.0);
-        let Some((_, pdev, qfi, props, name, ts_bits)) = candidates.into_iter().next() else {
-            let e = match filter {
-                // A name the user chose that matches no device: their input (exit 2).
-                Some(f) if !all_names.is_empty() => Error::usage(format!(
-                    "no Vulkan 1.2 device whose name contains '{f}' (devices: {})",
-                    all_names.join(", ")
-                )),
-                _ => Error::Device("no Vulkan 1.2 device with graphics, compute and timestamps; is mesa-vulkan-drivers (lavapipe) installed? run tools/setup.sh".into()),
-            };
-            return Err(fail(&instance, &debug, e));
-        };
-        let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
-        let mut m3 = vk::PhysicalDeviceMaintenance3Properties::default();
-        let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
-        let mut props2 = vk::PhysicalDeviceProperties2::default()
-            .push_next(&mut driver_props)
-            .push_next(&mut m3)
-            .push_next(&mut subgroup);
-        // SAFETY: Vulkan 1.2 device; the chain points at a local.
-        unsafe { instance.get_physical_device_properties2(pdev, &mut props2) };
-        let driver = format!(
-            "{} {}",
-            driver_props
-                .driver_name_as_c_str()
-                .map(|c| c.to_string_lossy().into_owned())
-                .unwrap_or_default(),
-            driver_props
-                .driver_info_as_c_str()
-                .map(|c| c.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        );
-        let v = props.api_version;
-        let info = DeviceInfo {
-            name: name.clone(),
-            driver: driver.trim().to_string(),
-            api_version: format!(
-                "{}.{}.{}",
-                vk::api_version_major(v),
-                vk::api_version_minor(v),
-                vk::api_version_patch(v)
-            ),
-            validation,
-            device_type: device_type_name(props.device_type).to_string(),
-        };
-        // Capabilities, once.
-        // SAFETY: queries on a physical device of this instance.
-        let (features, memory, formats) = unsafe {
-            (
-                instance.get_physical_device_features(pdev),
-                instance.get_physical_device_memory_properties(pdev),
-                super::KNOWN_FORMATS
-                    .iter()
-                    .map(|&f| (f, instance.get_physical_device_format_properties(pdev, f)))
-                    .collect::<Vec<_>>(),
-            )
-        };
-        let memory_types: Vec<vk::MemoryPropertyFlags> = memory.memory_types
-            [..memory.memory_type_count as usize]
-            .iter()
-            .map(|t| t.property_flags)
-            .collect();
-        let host = vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT;
-        let host_only_memory_types = memory_types
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| f.contains(host) && !f.contains(vk::MemoryPropertyFlags::DEVICE_LOCAL))
-            .fold(0u32, |m, (i, _)| m | (1 << i));
-        // Atomics of the compute path: asked once, enabled where present.
-        // SAFETY: enumeration on a physical device of this instance.
-        let exts =
-            unsafe { instance.enumerate_device_extension_properties(pdev) }.unwrap_or_default();
-        let has_ext = |name: &std::ffi::CStr| {
-            exts.iter().any(|e| {
-                e.extension_name_as_c_str()
-                    .map(|n| n == name)
-                    .unwrap_or(false)
-            })
-        };
-        let atomic_float_ext = has_ext(ash::ext::shader_atomic_float::NAME);
-        let mut af = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default();
-        let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
-        {
-            let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut v12);
-            if atomic_float_ext {
-                f2 = f2.push_next(&mut af);
-            }
-            // SAFETY: Vulkan 1.2 device; the chain points at locals.
-            unsafe { instance.get_physical_device_features2(pdev, &mut f2) };
-        }
-        let float_atomic_add = atomic_float_ext && af.shader_buffer_float32_atomic_add == vk::TRUE;
-        let int64_atomics =
-            v12.shader_buffer_int64_atomics == vk::TRUE && features.shader_int64 == vk::TRUE;
-        let caps = Capabilities {
-            float_atomic_add,
-            int64_atomics,
-            limits: props.limits,
-            max_allocation: m3.max_memory_allocation_size,
-            memory_types,
-            host_only_memory_types,
-            pipeline_statistics: features.pipeline_statistics_query == vk::TRUE,
-            multi_draw_indirect: features.multi_draw_indirect == vk::TRUE,
-            subgroup_size: subgroup.subgroup_size.max(1),
-            formats,
-        };
-        let enabled = vk::PhysicalDeviceFeatures::default()
-            .shader_int64(caps.int64_atomics)
-            .pipeline_statistics_query(caps.pipeline_statistics)
-            .multi_draw_indirect(caps.multi_draw_indirect);
-        let prio = [1.0f32];
-        let qci = [vk::DeviceQueueCreateInfo::default()
-            .queue_family_index(qfi)
-            .queue_priorities(&prio)];
-        let mut device_exts: Vec<*const i8> = if surface.is_some() {
-            vec![ash::khr::swapchain::NAME.as_ptr()]
-        } else {
-            vec![]
-        };
-        if caps.float_atomic_add {
-            device_exts.push(ash::ext::shader_atomic_float::NAME.as_ptr());
-        }
-        let mut af_on = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default()
-            .shader_buffer_float32_atomic_add(caps.float_atomic_add);
-        let mut v12_on = vk::PhysicalDeviceVulkan12Features::default()
-            .shader_buffer_int64_atomics(caps.int64_atomics);
-        let mut dci = vk::DeviceCreateInfo::default()
-            .queue_create_infos(&qci)
-            .enabled_extension_names(&device_exts)
-            .enabled_features(&enabled)
-            .push_next(&mut v12_on);
-        if caps.float_atomic_add {
-            dci = dci.push_next(&mut af_on);
-        }
-        // SAFETY: create info points at locals; the one place a device is created.
-        let device = match unsafe { instance.create_device(pdev, &dci, None) } {
+        let Chosen {
+            pdev,
+            qfi,
+            props,
+            timestamp_bits: ts_bits,
+            ..
+        } = chosen;
+        let (info, caps) = query(&instance, &chosen, validation);
+        let device = match create_device(&instance, pdev, qfi, &caps, surface.is_some()) {
             Ok(d) => d,
-            Err(e) => return Err(fail(&instance, &debug, vkerr("vkCreateDevice")(e))),
+            Err(e) => return Err(fail(&instance, &debug, e)),
         };
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
@@ -640,74 +471,36 @@ impl Gpu {
         let allocator = allocator.map_err(|e| Error::Device(format!("gpu-allocator: {e}")))?;
         *shared.allocator.borrow_mut() = Some(allocator);
         let d = &shared.device;
-        // SAFETY: straightforward object creation on a valid device; the handles
-        // are destroyed in Gpu::drop.
-        unsafe {
-            let queue = d.get_device_queue(qfi, 0);
-            let pool = d
-                .create_command_pool(
-                    &vk::CommandPoolCreateInfo::default()
-                        .queue_family_index(qfi)
-                        .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
-                    None,
-                )
-                .map_err(vkerr("vkCreateCommandPool"))?;
-            let cmd = d
-                .allocate_command_buffers(
-                    &vk::CommandBufferAllocateInfo::default()
-                        .command_pool(pool)
-                        .command_buffer_count(1)
-                        .level(vk::CommandBufferLevel::PRIMARY),
-                )
-                .map_err(vkerr("vkAllocateCommandBuffers"))?[0];
-            let fence = d
-                .create_fence(&vk::FenceCreateInfo::default(), None)
-                .map_err(vkerr("vkCreateFence"))?;
-            let queries = d
-                .create_query_pool(
-                    &vk::QueryPoolCreateInfo::default()
-                        .query_type(vk::QueryType::TIMESTAMP)
-                        .query_count(MAX_TIMESTAMPS),
-                    None,
-                )
-                .map_err(vkerr("vkCreateQueryPool"))?;
-            let fragment_queries = if caps.pipeline_statistics {
-                Some(
-                    d.create_query_pool(
-                        &vk::QueryPoolCreateInfo::default()
-                            .query_type(vk::QueryType::PIPELINE_STATISTICS)
-                            .query_count(1)
-                            .pipeline_statistics(PIPELINE_STATISTICS),
-                        None,
-                    )
-                    .map_err(vkerr("vkCreateQueryPool"))?,
-                )
+        let QueueObjects {
+            queue,
+            pool,
+            cmd,
+            fence,
+            queries,
+            fragment_queries,
+        } = queue_objects(d, qfi, &caps)?;
+        Ok(Gpu {
+            shared: shared.clone(),
+            physical_device: pdev,
+            queue,
+            pool,
+            cmd,
+            fence,
+            queries,
+            fragment_queries,
+            last_fragments: std::cell::Cell::new(None),
+            last_geometry: std::cell::Cell::new(None),
+            geometry_only: std::cell::Cell::new(false),
+            staging: std::cell::RefCell::new(None),
+            timestamp_period_ns: props.limits.timestamp_period as f64,
+            timestamp_mask: if ts_bits >= 64 {
+                u64::MAX
             } else {
-                None
-            };
-            Ok(Gpu {
-                shared: shared.clone(),
-                physical_device: pdev,
-                queue,
-                pool,
-                cmd,
-                fence,
-                queries,
-                fragment_queries,
-                last_fragments: std::cell::Cell::new(None),
-                last_geometry: std::cell::Cell::new(None),
-                geometry_only: std::cell::Cell::new(false),
-                staging: std::cell::RefCell::new(None),
-                timestamp_period_ns: props.limits.timestamp_period as f64,
-                timestamp_mask: if ts_bits >= 64 {
-                    u64::MAX
-                } else {
-                    (1u64 << ts_bits) - 1
-                },
-                caps,
-                info,
-            })
-        }
+                (1u64 << ts_bits) - 1
+            },
+            caps,
+            info,
+        })
     }
 
     /// Records commands into the one command buffer, submits, waits, and returns

@@ -3,12 +3,14 @@
 //! speak Vulkan only (a limit that does not fit is `Error::Limit`, naming the
 //! limit); `render/` words them for the user.
 //!
-//! One Vulkan concept per file: `context` (instance, device, capabilities,
-//! validation, submission, timestamps), `buffer`, `texture`, `shader`,
+//! One Vulkan concept per file: `capabilities` (the device chosen and what it
+//! can do, queried once), `context` (instance, device, validation, submission,
+//! timestamps), `buffer`, `texture`, `shader`,
 //! `descriptors`, `pipeline` (graphics), `compute`, `render_pass`, `target`
-//! (render target, draws and read-back).
+//! (render target, draws and read-back), `validation` (the layer's messages).
 
 pub mod buffer;
+pub mod capabilities;
 pub mod compute;
 pub mod context;
 pub mod descriptors;
@@ -18,10 +20,12 @@ pub mod shader;
 pub mod swapchain;
 pub mod target;
 pub mod texture;
+pub mod validation;
 
 pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
+pub use capabilities::{Capabilities, DeviceInfo};
 pub use compute::{ComputeDesc, ComputePipeline, Dispatch, Groups, ImageIn};
-pub use context::{Capabilities, DeviceInfo, Geometry, Gpu, WindowHandles};
+pub use context::{Geometry, Gpu, WindowHandles};
 pub use descriptors::{Binding, BindingKind, BindingSet};
 pub use pipeline::{
     AttrFormat, Blend, Cull, Depth, Pipeline, PipelineDesc, VertexAttr, VertexBinding,
