@@ -30,7 +30,7 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/synth/mod.rs", "build", 146),
     ("src/render/compute/mod.rs", "draw", 129),
 ];
-const KNOWN_LONG_FILES: &[(&str, usize)] = &[("src/main.rs", 580)];
+const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 
 fn sources() -> Vec<(PathBuf, String)> {
     fn walk(dir: &Path, out: &mut Vec<(PathBuf, String)>) {

@@ -1,0 +1,182 @@
+//! `cellproj bench`: its flags and the run, printed and written.
+
+use super::counts::{cells, repetitions, timed_frames, warmup_frames};
+use super::{with_progress, write_text, PartialOut};
+use anyhow::Result;
+use cellproj::scene::{Scene, SceneSettings};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub source: cellproj::bench::Source,
+    /// The paper's scaling series instead: cube:12 … cube:88 (≈10K … 4.1M tets).
+    #[arg(long)]
+    pub scaling: bool,
+    /// With --scaling: only its meshes of at most N cells (cube:n has 6·n³).
+    #[arg(long, value_name = "N", value_parser = cells, allow_hyphen_values = true)]
+    pub max_cells: Option<u64>,
+    /// Paths: legacy-f32, legacy-i16, modern, modern-gathered (the fragment stage reads
+    /// the planes from memory), compute, compute-all (every tet in compute, one
+    /// invocation each), compute-group (the large tets in compute work groups).
+    /// Bound probes, never a default (rows marked "probe": true; shader variants in
+    /// glsl/): probe-hull-constant (the modern hull, a constant fragment),
+    /// probe-hull-table (the hull with its table fetch alone, no segment),
+    /// probe-legacy-3d (the legacy chain with its 3D fetch alone),
+    /// probe-compute-no-table (the compute pass without its table fetch).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "legacy-f32,legacy-i16,modern"
+    )]
+    pub paths: Vec<String>,
+    /// Optical models.
+    #[arg(long, value_delimiter = ',', default_value = "emission")]
+    pub models: Vec<String>,
+    /// Image sizes WxH.
+    #[arg(long, value_delimiter = ',', default_value = "512x512")]
+    pub sizes: Vec<String>,
+    /// Timed frames per configuration (medians are over these; 1 to 10000).
+    #[arg(long, default_value_t = 10, value_parser = timed_frames)]
+    pub frames: usize,
+    /// Untimed frames first (0 to 1000).
+    #[arg(long, default_value_t = 2, value_parser = warmup_frames)]
+    pub warmup: usize,
+    /// Where the vertex data lives: device (device-local), host (host-visible), both.
+    #[arg(long, default_value = "device")]
+    pub vertex_memory: String,
+    /// Skip the rasterization-ceiling measurement.
+    #[arg(long)]
+    pub no_ceiling: bool,
+    /// Take the frames of each scene/model/size's paths and ceiling in turn (one
+    /// frame of each, then the next), so that their ratios compare the same
+    /// seconds of a noisy machine; every configuration of the group is built first.
+    #[arg(long)]
+    pub interleave: bool,
+    /// Run every group N times, interleaved (implies --interleave; 1 to 1000): each row
+    /// gives the medians over the repetitions, and each ratio (of the ceiling, of
+    /// emission for sorted volume, of the peer) its median with a 95% interval
+    /// (`of_ceiling_lo`/`_hi`…; from six repetitions, below which the interval is the
+    /// range and `interval_coverage` says how likely it holds the median).
+    #[arg(long, default_value_t = 1, value_parser = repetitions, allow_hyphen_values = true)]
+    pub repeat: usize,
+    /// Split each row's draw into its geometry and the rest: every timed frame is
+    /// drawn again with next to no rasterization (a one-pixel scissor; compute
+    /// footprints clipped to one pixel), giving geometry_ms and fragment_ms.
+    #[arg(long)]
+    pub breakdown: bool,
+    /// Sort each frame's cells (sorted `volume`) in its own frame, after the
+    /// previous draw; by default the CPU sorts them during the previous frame's
+    /// draw (frames in flight), and the frame counts only the wait for that sort.
+    #[arg(long)]
+    pub no_sort_ahead: bool,
+    /// Time a peer in the same run: vtk (VTK's projected-tetrahedra mapper, through
+    /// tools/peer_vtk.py; needs Python 3, `pip install vtk` and an X display).
+    #[arg(long)]
+    pub peer: Option<String>,
+    /// Also write the Markdown table here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Plot tets/s against tets per path (SVG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Plot tets/s against pixels per tet per path (SVG): the compute/raster crossover.
+    #[arg(long)]
+    pub plot_footprint: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+    #[arg(long)]
+    pub csv: bool,
+}
+
+pub fn bench(a: &BenchArgs) -> Result<()> {
+    use cellproj::bench::{self, BenchPath, BenchSpec};
+    use cellproj::gpu::MemoryKind;
+    let mut scenes = a.source.settings();
+    if a.scaling {
+        scenes = bench::scaling_series(a.source.scalar.clone(), a.max_cells)?;
+    } else if a.max_cells.is_some() {
+        return Err(cellproj::Error::usage(
+            "--max-cells bounds the --scaling series; give --scaling",
+        )
+        .into());
+    }
+    if scenes.is_empty() {
+        scenes.push(SceneSettings::default());
+    }
+    let memories = match a.vertex_memory.as_str() {
+        "device" => vec![MemoryKind::Device],
+        "host" => vec![MemoryKind::Host],
+        "both" => vec![MemoryKind::Device, MemoryKind::Host],
+        other => {
+            return Err(cellproj::Error::usage(format!(
+                "--vertex-memory '{other}': expected device, host or both"
+            ))
+            .into())
+        }
+    };
+    let spec = BenchSpec {
+        scenes: scenes
+            .into_iter()
+            .map(Scene::resolve)
+            .collect::<cellproj::Result<_>>()?,
+        paths: a
+            .paths
+            .iter()
+            .map(|p| BenchPath::parse(p))
+            .collect::<cellproj::Result<_>>()?,
+        models: a
+            .models
+            .iter()
+            .map(|m| m.parse::<cellproj::optics::Model>())
+            .collect::<cellproj::Result<_>>()?,
+        sizes: a
+            .sizes
+            .iter()
+            .map(|s| cellproj::scene::parse_size("--sizes", s))
+            .collect::<cellproj::Result<_>>()?,
+        memories,
+        frames: a.frames,
+        warmup: a.warmup,
+        ceiling: !a.no_ceiling,
+        device: a.source.device.clone(),
+        peer_vtk: match a.peer.as_deref() {
+            None => false,
+            Some("vtk") => true,
+            Some(other) => {
+                return Err(
+                    cellproj::Error::usage(format!("--peer '{other}': expected vtk")).into(),
+                )
+            }
+        },
+        interleave: a.interleave || a.repeat > 1,
+        sort_ahead: !a.no_sort_ahead,
+        repeat: a.repeat,
+        breakdown: a.breakdown,
+    };
+    let mut partial = PartialOut::new(a.out.as_deref());
+    let report = with_progress(|p| {
+        bench::run_reporting(&spec, p, |so_far| partial.write(|| so_far.markdown()))
+    })?;
+    let md = report.markdown();
+    if let Some(p) = &a.out {
+        write_text(p, &md)?;
+    }
+    if let Some(p) = &a.plot {
+        report.plot(p)?;
+    }
+    if let Some(p) = &a.plot_footprint {
+        report.plot_footprint(p)?;
+    }
+    if a.json {
+        eprintln!("{md}");
+        println!("{}", serde_json::to_string(&report)?);
+    } else if a.csv {
+        eprintln!("{md}");
+        print!("{}", report.csv());
+    } else {
+        println!("{md}");
+    }
+    Ok(())
+}
