@@ -45,3 +45,29 @@ pub fn parse(name: &str) -> Result<&'static PathKind> {
         Error::usage(format!("unknown path '{name}' ({})", names.join(", ")))
     })
 }
+
+/// The GPU paths, in [`ALL`]'s order.
+pub fn gpu() -> impl Iterator<Item = &'static PathKind> {
+    ALL.iter().copied().filter(|p| p.gpu)
+}
+
+/// The GPU path after `path` in [`ALL`]'s order, the first after the last (the
+/// viewer's `p` key).
+pub fn next_gpu(path: &PathKind) -> &'static PathKind {
+    let gpu: Vec<&'static PathKind> = gpu().collect();
+    let at = gpu.iter().position(|p| *p == path);
+    gpu[at.map_or(0, |i| (i + 1) % gpu.len())]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gpu_paths_cycle_in_their_order() {
+        assert_eq!(next_gpu(&LEGACY), &MODERN);
+        assert_eq!(next_gpu(&MODERN), &COMPUTE);
+        assert_eq!(next_gpu(&COMPUTE), &LEGACY);
+        assert_eq!(next_gpu(&REFERENCE), &LEGACY);
+    }
+}

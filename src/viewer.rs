@@ -168,11 +168,7 @@ fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
         "," => Change::Turn(0.0, 0.0, 0.8),
         "." => Change::Turn(0.0, 0.0, 1.25),
         "p" => {
-            scene.path = match scene.path.name {
-                "legacy" => &crate::paths::MODERN,
-                "modern" => &crate::paths::COMPUTE,
-                _ => &crate::paths::LEGACY,
-            };
+            scene.path = crate::paths::next_gpu(scene.path);
             Change::Rebuild
         }
         "m" => {

@@ -112,7 +112,7 @@ pub fn grid_for(model: crate::optics::Model) -> Vec<Config> {
     if model.spec().isosurfaces {
         iso_grid()
     } else if model.needs_order() {
-        volume_grid()
+        volume_grid(model)
     } else {
         grid()
     }
@@ -120,14 +120,14 @@ pub fn grid_for(model: crate::optics::Model) -> Vec<Config> {
 
 /// The sorted-volume grid: each sort on each path, then the 3D table's
 /// resolution and the minimum texture's with the default sort.
-pub fn volume_grid() -> Vec<Config> {
+pub fn volume_grid(model: crate::optics::Model) -> Vec<Config> {
     use crate::knobs::Sort as S;
     use Knob::*;
     let mut out = Vec::new();
-    for (name, p) in [
-        ("legacy", &crate::paths::LEGACY),
-        ("modern", &crate::paths::MODERN),
-    ] {
+    // Every GPU path that draws in visibility order.
+    let sorted = crate::paths::gpu().filter(|p| model.refusal(p.name).is_none());
+    for p in sorted {
+        let name = p.name;
         for sort in [S::Mpvo, S::Centroid, S::None] {
             out.push(Config {
                 label: format!("{name} sort {}", sort.name()),
