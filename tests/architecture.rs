@@ -19,7 +19,6 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/render/compute/build.rs", "new", 243),
     ("src/gpu/texture.rs", "upload_texture", 233),
     ("src/mesh/gmsh.rs", "read", 229),
-    ("src/gpu/pipeline.rs", "create_pipeline", 212),
     ("src/mesh/vtu.rs", "read", 187),
     ("src/render/tet_data.rs", "new", 207),
     ("src/optics/tf.rs", "from_paraview", 174),
@@ -28,7 +27,6 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/layout/legacy.rs", "build", 168),
     ("src/render/legacy.rs", "new", 149),
     ("src/synth/mod.rs", "build", 146),
-    ("src/render/compute/mod.rs", "draw", 129),
 ];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 

@@ -309,31 +309,7 @@ impl Gpu {
                     .module(fs)
                     .name(c"main"),
             ];
-            let vb: Vec<vk::VertexInputBindingDescription> = desc
-                .vertex_bindings
-                .iter()
-                .enumerate()
-                .map(|(i, b)| vk::VertexInputBindingDescription {
-                    binding: i as u32,
-                    stride: b.stride,
-                    input_rate: vk::VertexInputRate::VERTEX,
-                })
-                .collect();
-            let va: Vec<vk::VertexInputAttributeDescription> = desc
-                .vertex_bindings
-                .iter()
-                .enumerate()
-                .flat_map(|(i, b)| {
-                    b.attrs
-                        .iter()
-                        .map(move |a| vk::VertexInputAttributeDescription {
-                            location: a.location,
-                            binding: i as u32,
-                            format: a.format.vk(),
-                            offset: a.offset,
-                        })
-                })
-                .collect();
+            let (vb, va) = vertex_input(desc.vertex_bindings);
             let vi = vk::PipelineVertexInputStateCreateInfo::default()
                 .vertex_binding_descriptions(&vb)
                 .vertex_attribute_descriptions(&va);
@@ -342,21 +318,7 @@ impl Gpu {
             } else {
                 vk::PrimitiveTopology::TRIANGLE_LIST
             });
-            let viewports = [vk::Viewport {
-                x: 0.0,
-                y: 0.0,
-                width: pass.width as f32,
-                height: pass.height as f32,
-                min_depth: 0.0,
-                max_depth: 1.0,
-            }];
-            let scissors = [vk::Rect2D {
-                offset: vk::Offset2D { x: 0, y: 0 },
-                extent: vk::Extent2D {
-                    width: pass.width,
-                    height: pass.height,
-                },
-            }];
+            let (viewports, scissors) = whole(pass);
             let vp = vk::PipelineViewportStateCreateInfo::default()
                 .viewports(&viewports)
                 .scissors(&scissors);
@@ -371,73 +333,7 @@ impl Gpu {
                 .line_width(1.0);
             let ms = vk::PipelineMultisampleStateCreateInfo::default()
                 .rasterization_samples(vk::SampleCountFlags::TYPE_1);
-            let (cop, aop, sc, dc, sa, da) = match desc.blend {
-                Blend::Replace => (
-                    vk::BlendOp::ADD,
-                    vk::BlendOp::ADD,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ZERO,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ZERO,
-                ),
-                Blend::Add => (
-                    vk::BlendOp::ADD,
-                    vk::BlendOp::ADD,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                ),
-                Blend::AddColorMaxAlpha => (
-                    vk::BlendOp::ADD,
-                    vk::BlendOp::MAX,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                ),
-                Blend::Multiply => (
-                    vk::BlendOp::ADD,
-                    vk::BlendOp::ADD,
-                    vk::BlendFactor::ZERO,
-                    vk::BlendFactor::SRC_COLOR,
-                    vk::BlendFactor::ZERO,
-                    vk::BlendFactor::SRC_ALPHA,
-                ),
-                Blend::Max => (
-                    vk::BlendOp::MAX,
-                    vk::BlendOp::MAX,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE,
-                ),
-                Blend::Over => (
-                    vk::BlendOp::ADD,
-                    vk::BlendOp::ADD,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
-                ),
-                Blend::Under => (
-                    vk::BlendOp::ADD,
-                    vk::BlendOp::ADD,
-                    vk::BlendFactor::ONE_MINUS_DST_ALPHA,
-                    vk::BlendFactor::ONE,
-                    vk::BlendFactor::ONE_MINUS_DST_ALPHA,
-                    vk::BlendFactor::ONE,
-                ),
-            };
-            let att = [vk::PipelineColorBlendAttachmentState::default()
-                .blend_enable(desc.blend != Blend::Replace)
-                .color_blend_op(cop)
-                .alpha_blend_op(aop)
-                .src_color_blend_factor(sc)
-                .dst_color_blend_factor(dc)
-                .src_alpha_blend_factor(sa)
-                .dst_alpha_blend_factor(da)
-                .color_write_mask(vk::ColorComponentFlags::RGBA)];
+            let att = [blend_attachment(desc.blend)];
             let cb = vk::PipelineColorBlendStateCreateInfo::default().attachments(&att);
             let on = desc.depth == Depth::Nearest;
             let ds = vk::PipelineDepthStencilStateCreateInfo::default()
@@ -468,6 +364,132 @@ impl Gpu {
             Ok(p)
         }
     }
+}
+
+/// The viewport and scissor covering a pass's whole target.
+fn whole(pass: &RenderPass) -> ([vk::Viewport; 1], [vk::Rect2D; 1]) {
+    let viewports = [vk::Viewport {
+        x: 0.0,
+        y: 0.0,
+        width: pass.width as f32,
+        height: pass.height as f32,
+        min_depth: 0.0,
+        max_depth: 1.0,
+    }];
+    let scissors = [vk::Rect2D {
+        offset: vk::Offset2D { x: 0, y: 0 },
+        extent: vk::Extent2D {
+            width: pass.width,
+            height: pass.height,
+        },
+    }];
+    (viewports, scissors)
+}
+
+/// The colour attachment's blend state of a [`Blend`]: (colour op, alpha op,
+/// source and destination factors of colour, then of alpha).
+fn blend_attachment(blend: Blend) -> vk::PipelineColorBlendAttachmentState {
+    let (cop, aop, sc, dc, sa, da) = match blend {
+        Blend::Replace => (
+            vk::BlendOp::ADD,
+            vk::BlendOp::ADD,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ZERO,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ZERO,
+        ),
+        Blend::Add => (
+            vk::BlendOp::ADD,
+            vk::BlendOp::ADD,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+        ),
+        Blend::AddColorMaxAlpha => (
+            vk::BlendOp::ADD,
+            vk::BlendOp::MAX,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+        ),
+        Blend::Multiply => (
+            vk::BlendOp::ADD,
+            vk::BlendOp::ADD,
+            vk::BlendFactor::ZERO,
+            vk::BlendFactor::SRC_COLOR,
+            vk::BlendFactor::ZERO,
+            vk::BlendFactor::SRC_ALPHA,
+        ),
+        Blend::Max => (
+            vk::BlendOp::MAX,
+            vk::BlendOp::MAX,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE,
+        ),
+        Blend::Over => (
+            vk::BlendOp::ADD,
+            vk::BlendOp::ADD,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
+        ),
+        Blend::Under => (
+            vk::BlendOp::ADD,
+            vk::BlendOp::ADD,
+            vk::BlendFactor::ONE_MINUS_DST_ALPHA,
+            vk::BlendFactor::ONE,
+            vk::BlendFactor::ONE_MINUS_DST_ALPHA,
+            vk::BlendFactor::ONE,
+        ),
+    };
+    vk::PipelineColorBlendAttachmentState::default()
+        .blend_enable(blend != Blend::Replace)
+        .color_blend_op(cop)
+        .alpha_blend_op(aop)
+        .src_color_blend_factor(sc)
+        .dst_color_blend_factor(dc)
+        .src_alpha_blend_factor(sa)
+        .dst_alpha_blend_factor(da)
+        .color_write_mask(vk::ColorComponentFlags::RGBA)
+}
+
+/// The vertex input state's bindings and attributes of `bindings` (binding i
+/// the i-th array, per vertex).
+fn vertex_input(
+    bindings: &[VertexBinding],
+) -> (
+    Vec<vk::VertexInputBindingDescription>,
+    Vec<vk::VertexInputAttributeDescription>,
+) {
+    let vb: Vec<vk::VertexInputBindingDescription> = bindings
+        .iter()
+        .enumerate()
+        .map(|(i, b)| vk::VertexInputBindingDescription {
+            binding: i as u32,
+            stride: b.stride,
+            input_rate: vk::VertexInputRate::VERTEX,
+        })
+        .collect();
+    let va: Vec<vk::VertexInputAttributeDescription> = bindings
+        .iter()
+        .enumerate()
+        .flat_map(|(i, b)| {
+            b.attrs
+                .iter()
+                .map(move |a| vk::VertexInputAttributeDescription {
+                    location: a.location,
+                    binding: i as u32,
+                    format: a.format.vk(),
+                    offset: a.offset,
+                })
+        })
+        .collect();
+    (vb, va)
 }
 
 /// Faces are listed counter-clockwise seen from outside (`mesh::FACE_VERTS`).

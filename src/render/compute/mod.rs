@@ -232,6 +232,48 @@ impl ComputeRenderer<'_> {
 }
 
 impl ComputeRenderer<'_> {
+    /// The resolve over every pixel, with the frame's push constants `p`.
+    fn resolve_dispatch<'a>(&'a self, p: &'a [u8]) -> Dispatch<'a> {
+        Dispatch {
+            pipeline: &self.resolve,
+            set: None,
+            groups: Groups::Direct(self.groups(self.width * self.height)),
+            push: p,
+        }
+    }
+
+    /// The raster part: its ms and geometry counts. It always runs where the
+    /// split is on (an empty indirect draw clears its target).
+    fn draw_raster(&mut self, camera: &Camera) -> Result<(f64, Option<crate::gpu::Geometry>)> {
+        if !self.hybrid() {
+            self.raster_fragments = Some(0);
+            return Ok((0.0, Some(crate::gpu::Geometry::default())));
+        }
+        let ids = (self.list.0 + LIST_HEADER, self.list.1 - LIST_HEADER);
+        let ms = self.pass.draw_listed(
+            &self.data,
+            camera,
+            &self.target,
+            ids,
+            self.list.0 + DRAW_ARGS,
+        )?;
+        self.raster_fragments = self.gpu.last_fragments();
+        Ok((ms, self.gpu.last_geometry()))
+    }
+
+    /// The frame's counters (listed tets, footprint pixels visited, large tets'
+    /// pixels, wrapped sums), which came back with the resolve: no submission
+    /// of their own.
+    fn counters(&self) -> Result<[u32; 4]> {
+        let header = self
+            .header
+            .mapped_ref()
+            .ok_or_else(|| Error::Device("the counters' read-back is not host-mapped".into()))?;
+        let word =
+            |i: usize| u32::from_le_bytes([header[i], header[i + 1], header[i + 2], header[i + 3]]);
+        Ok([word(0), word(4), word(8), word(12)])
+    }
+
     /// One dispatch per chunk of planes: the push constants naming its cells,
     /// from its first.
     fn chunk_pushes(&self, push: ComputePush) -> Vec<ComputePush> {
@@ -273,12 +315,6 @@ impl RenderPath for ComputeRenderer<'_> {
             });
         }
         let per_tet = dispatches.len();
-        let resolve = Dispatch {
-            pipeline: &self.resolve,
-            set: None,
-            groups: Groups::Direct(self.groups(pixels)),
-            push: p,
-        };
         // Without a raster pass the frame is one submission: the listed tets
         // (a work group each, as many as the per-tet pass wrote, after its
         // barrier), then the resolve. (On lavapipe a compute pass submitted on
@@ -291,7 +327,7 @@ impl RenderPath for ComputeRenderer<'_> {
                 groups: Groups::Indirect(&self.target, self.list.0 + GROUP_ARGS),
                 push: p,
             });
-            dispatches.push(resolve);
+            dispatches.push(self.resolve_dispatch(p));
             let times = self.gpu.dispatch_each_then_read(
                 None,
                 &dispatches,
@@ -312,25 +348,7 @@ impl RenderPath for ComputeRenderer<'_> {
             )
         } else {
             let compute_ms = self.gpu.dispatch(&dispatches)?;
-            let mut raster_geometry = Some(crate::gpu::Geometry::default());
-            // The raster pass always runs where the split is on (an empty
-            // indirect draw clears its target).
-            let raster_ms = if self.hybrid() {
-                let ids = (self.list.0 + LIST_HEADER, self.list.1 - LIST_HEADER);
-                let ms = self.pass.draw_listed(
-                    &self.data,
-                    camera,
-                    &self.target,
-                    ids,
-                    self.list.0 + DRAW_ARGS,
-                )?;
-                self.raster_fragments = self.gpu.last_fragments();
-                raster_geometry = self.gpu.last_geometry();
-                ms
-            } else {
-                self.raster_fragments = Some(0);
-                0.0
-            };
+            let (raster_ms, raster_geometry) = self.draw_raster(camera)?;
             // The raster part's image in, then the resolve: one timed submission.
             let image_in = self.raster.map(|offset| ImageIn {
                 target: self.pass.listed_target(),
@@ -341,7 +359,7 @@ impl RenderPath for ComputeRenderer<'_> {
                 .gpu
                 .dispatch_each_then_read(
                     image_in,
-                    &[resolve],
+                    &[self.resolve_dispatch(p)],
                     &self.target,
                     self.list.0,
                     HEADER_READ,
@@ -353,14 +371,7 @@ impl RenderPath for ComputeRenderer<'_> {
             self.gpu.record_geometry(raster_geometry);
             (compute_ms, 0.0, resolve_ms, raster_ms)
         };
-        // The counters came back with the resolve: no submission of their own.
-        let header = self
-            .header
-            .mapped_ref()
-            .ok_or_else(|| Error::Device("the counters' read-back is not host-mapped".into()))?;
-        let word =
-            |i: usize| u32::from_le_bytes([header[i], header[i + 1], header[i + 2], header[i + 3]]);
-        let (listed, visited, large_pixels, wrapped) = (word(0), word(4), word(8), word(12));
+        let [listed, visited, large_pixels, wrapped] = self.counters()?;
         self.gpu.record_fragments(
             self.raster_fragments
                 .map(|f| f + visited as u64 + large_pixels as u64),
