@@ -20,7 +20,6 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/gpu/texture.rs", "upload_texture", 233),
     ("src/mesh/gmsh.rs", "read", 229),
     ("src/mesh/vtu.rs", "read", 187),
-    ("src/render/tet_data.rs", "new", 207),
     ("src/optics/tf.rs", "from_paraview", 174),
     ("src/bench/interleave.rs", "interleaved_groups", 173),
     ("src/bench/run.rs", "run_reporting", 169),

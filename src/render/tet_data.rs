@@ -180,6 +180,178 @@ fn constants(
     Ok(c)
 }
 
+/// The integration asked (tables unless `--integration` says), where the
+/// model has closed forms for it.
+fn integration_for(model: Model, knobs: &Knobs) -> Result<Integration> {
+    let integration = knobs.integration.unwrap_or(Integration::Table);
+    if !model.spec().analytic && integration == Integration::Analytic {
+        return Err(Error::usage(format!(
+            "--integration analytic: the {} model's in-segment attenuation has no closed form here; use --integration table (its 3D table is exact to the texel)",
+            model.name()
+        )));
+    }
+    Ok(integration)
+}
+
+/// The buffer's parts after the data: the device sort's pairs, room for the
+/// frame's order (a cell id per drawn slot) where the model is sorted, and
+/// last the index patterns, the strips' then the hulls' (drawn from, never bound).
+struct Extra {
+    scratch: Vec<u8>,
+    order_room: Vec<u8>,
+    pattern: Vec<u8>,
+    /// Byte offset of the hull pattern within `pattern`.
+    hull_at: u64,
+}
+
+impl Extra {
+    fn new(ordering: Option<&Ordering>, drawn: usize) -> Extra {
+        let scratch = match ordering {
+            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(drawn) as usize],
+            _ => Vec::new(),
+        };
+        let order_room = vec![0u8; if ordering.is_some() { drawn * 4 } else { 0 }];
+        let mut pattern = layout::strip_indices();
+        let hull_at = pattern.len() as u64;
+        pattern.extend(layout::hull_indices());
+        Extra {
+            scratch,
+            order_room,
+            pattern,
+            hull_at,
+        }
+    }
+
+    /// Appends the parts that exist: pairs first, then the order, then the patterns.
+    fn append<'a>(&'a self, parts: &mut Vec<&'a [u8]>) {
+        if !self.scratch.is_empty() {
+            parts.push(&self.scratch);
+        }
+        if !self.order_room.is_empty() {
+            parts.push(&self.order_room);
+        }
+        parts.push(&self.pattern);
+    }
+}
+
+/// Cells per chunk of planes and the chunks: the planes (64 bytes a tet, or a
+/// 128-byte record) are bound a chunk of cells at a time, each chunk drawn with
+/// its own binding set; a sorted draw's order spans them all, so it takes one.
+fn chunks_of(gpu: &Gpu, cells: usize, cell_bytes: u64, sorted: bool) -> Result<(u32, u32)> {
+    let max = gpu.caps.limits.max_storage_buffer_range as u64;
+    let align = gpu.caps.limits.min_storage_buffer_offset_alignment;
+    let chunk = planes_chunk(max, align, cell_bytes);
+    let chunks = (cells as u64).div_ceil(chunk as u64) as u32;
+    if chunks > 1 && sorted {
+        return Err(Error::limit(
+            "the sorted cells' planes (the visibility order spans every chunk of them)",
+            "maxStorageBufferRange",
+            cells as u64 * cell_bytes,
+            cell_bytes * chunk as u64,
+        ));
+    }
+    Ok((chunk, chunks))
+}
+
+/// Each array is one storage binding: one that cannot be bound is refused
+/// before anything is uploaded — except the planes (part 2, bound a chunk of
+/// cells at a time).
+fn refuse_unbindable(parts: &[&[u8]], max: u64) -> Result<()> {
+    match parts
+        .iter()
+        .enumerate()
+        .find(|&(i, p)| i != 2 && p.len() as u64 > max)
+    {
+        Some((i, p)) => Err(Error::limit(
+            format!("storage binding {i}"),
+            "maxStorageBufferRange",
+            p.len() as u64,
+            max,
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The order's range (the last part before the patterns, which `ranges` no
+/// longer holds) and, where it sorts on the device, the pairs' range before it
+/// and the device sort built on them.
+fn order_ranges(
+    gpu: &Gpu,
+    buffer: &gpu::Buffer,
+    ranges: &mut Vec<(u64, u64)>,
+    ordering: Option<Ordering>,
+    scratch: bool,
+    cells: usize,
+) -> Result<Option<(Ordering, (u64, u64))>> {
+    let Some(mut o) = ordering else {
+        return Ok(None);
+    };
+    let order = ranges
+        .pop()
+        .ok_or_else(|| Error::Device("no order range".into()))?;
+    if let Some(pairs) = scratch.then(|| ranges.pop()).flatten() {
+        o.device_sort = Some(device_sort(gpu, buffer, ranges, pairs, order, cells)?);
+    }
+    Ok(Some((o, order)))
+}
+
+/// The centroid sort on the device, its keys from the points and tets
+/// (`ranges` 0 and 1), its pairs and order in the buffer.
+fn device_sort(
+    gpu: &Gpu,
+    buffer: &gpu::Buffer,
+    ranges: &[(u64, u64)],
+    pairs: (u64, u64),
+    order: (u64, u64),
+    cells: usize,
+) -> Result<gpu_sort::GpuSort> {
+    let storage = |(offset, range): (u64, u64)| Binding::Storage {
+        buffer,
+        offset,
+        range,
+    };
+    gpu_sort::GpuSort::new(
+        gpu,
+        gpu_sort::KeySource::ModernPointsTets(storage(ranges[0]), storage(ranges[1])),
+        buffer,
+        pairs,
+        order,
+        cells,
+        1,
+    )
+}
+
+/// The variant's defines the data decides: the model, the integration, clip
+/// planes, the order, cell records, the depth cue, a probe.
+fn variant_defines(
+    scene: &Scene,
+    prep: &Prepared,
+    knobs: &Knobs,
+    ordered: bool,
+    cell_bytes: u64,
+) -> Result<Vec<(String, String)>> {
+    let model = scene.model;
+    let mut defines = vec![glsl::model_define(model)];
+    if knobs.integration == Some(Integration::Analytic) {
+        defines.extend(analytic_defines(prep));
+    }
+    if !knobs.clip.is_empty() {
+        defines.push(("CLIP".into(), "1".into()));
+    }
+    if ordered {
+        defines.push(("ORDERED".into(), "1".into()));
+    }
+    if cell_bytes != 64 {
+        defines.push(("CELL_RECORD".into(), "1".into()));
+        defines.push(("PLANE_STRIDE".into(), format!("{}u", cell_bytes / 16)));
+    }
+    if scene.depth_cue > 0.0 {
+        defines.push(("DEPTH_CUE".into(), "1".into()));
+    }
+    defines.extend(Probe::define_for(knobs.probe, "modern", model, knobs)?);
+    Ok(defines)
+}
+
 /// A scene's tet data on the device, built once.
 pub struct TetData<'g> {
     pub gpu: &'g Gpu,
@@ -227,20 +399,10 @@ impl<'g> TetData<'g> {
             segment: Some(segment.0),
             ..scene.knobs.clone()
         };
-        let integration = knobs.integration.unwrap_or(Integration::Table);
-        if !model.spec().analytic && integration == Integration::Analytic {
-            return Err(Error::usage(format!(
-                "--integration analytic: the {} model's in-segment attenuation has no closed form here; use --integration table (its 3D table is exact to the texel)",
-                model.name()
-            )));
-        }
+        let integration = integration_for(model, knobs)?;
         let _step = crate::progress::step("building the modern per-tet arrays");
         let t0 = Instant::now();
-        let scalar = if model.uses_scalar() {
-            prep.scalar.as_deref()
-        } else {
-            None
-        };
+        let scalar = prep.scalar.as_deref().filter(|_| model.uses_scalar());
         // Sorted scenes read each cell from one record (layout/modern.rs),
         // where one storage binding holds every cell's (the order spans them
         // all); else from the plain arrays, as unsorted scenes do.
@@ -261,95 +423,37 @@ impl<'g> TetData<'g> {
         if !lay.linear.is_empty() {
             parts.push(&lay.linear);
         }
-        // Sorted volume: room for the frame's order (a cell id per drawn slot).
         let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
-        let order_room = match &ordering {
-            Some(_) => vec![0u8; lay.drawn.len() * 4],
-            None => Vec::new(),
-        };
-        let scratch = match &ordering {
-            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(lay.drawn.len()) as usize],
-            _ => Vec::new(),
-        };
-        // The device sort's pairs first, then the order (the last part).
-        if !scratch.is_empty() {
-            parts.push(&scratch);
-        }
-        if ordering.is_some() {
-            parts.push(&order_room);
-        }
-        // Last, the index patterns, the strips' then the hulls' (drawn from, never bound).
-        let mut pattern = layout::strip_indices();
-        let hull_at = pattern.len() as u64;
-        pattern.extend(layout::hull_indices());
-        parts.push(&pattern);
+        let extra = Extra::new(ordering.as_ref(), lay.drawn.len());
+        extra.append(&mut parts);
         // Each array is one storage binding: one that cannot be bound is refused
         // before anything is uploaded — except the planes (64 bytes a tet), bound
         // a chunk of cells at a time, each chunk drawn with its own binding.
-        let chunk = planes_chunk(
-            max,
-            gpu.caps.limits.min_storage_buffer_offset_alignment,
-            cell_bytes,
-        );
-        let chunks = (lay.drawn.len() as u64).div_ceil(chunk as u64) as u32;
-        if chunks > 1 && ordering.is_some() {
-            return Err(Error::limit(
-                "the sorted cells' planes (the visibility order spans every chunk of them)",
-                "maxStorageBufferRange",
-                lay.planes.len() as u64,
-                cell_bytes * chunk as u64,
-            ));
-        }
-        if let Some((i, p)) = parts
-            .iter()
-            .enumerate()
-            .find(|&(i, p)| i != 2 && p.len() as u64 > max)
-        {
-            return Err(Error::limit(
-                format!("storage binding {i}"),
-                "maxStorageBufferRange",
-                p.len() as u64,
-                max,
-            ));
-        }
+        let (chunk, chunks) = chunks_of(gpu, lay.drawn.len(), cell_bytes, ordering.is_some())?;
+        refuse_unbindable(&parts, max)?;
         let (buffer, offsets, upload_ms) = gpu.upload_parts(
             &parts,
             gpu::BufferUsage::Storage,
             knobs.memory,
             "modern per-tet arrays",
         )?;
-        let mut ranges: Vec<(u64, u64)> = offsets
-            .iter()
-            .zip(&parts)
+        let mut ranges: Vec<(u64, u64)> = (offsets.iter().zip(&parts))
             .map(|(&o, p)| (o, p.len() as u64))
             .collect();
         let strips = ranges
             .pop()
             .ok_or_else(|| Error::Device("no strip pattern range".into()))?
             .0;
-        let mut ordering = match ordering {
-            Some(o) => ranges.pop().map(|r| (o, r)),
-            None => None,
-        };
-        let scratch_range = (!scratch.is_empty()).then(|| ranges.pop()).flatten();
-        if let (Some((o, order_range)), Some(pairs)) = (ordering.as_mut(), scratch_range) {
-            let storage = |(offset, range): (u64, u64)| Binding::Storage {
-                buffer: &buffer,
-                offset,
-                range,
-            };
-            o.device_sort = Some(gpu_sort::GpuSort::new(
-                gpu,
-                gpu_sort::KeySource::ModernPointsTets(storage(ranges[0]), storage(ranges[1])),
-                &buffer,
-                pairs,
-                *order_range,
-                lay.drawn.len(),
-                1,
-            )?);
-        }
-        drop(order_room);
-        drop(scratch);
+        let ordering = order_ranges(
+            gpu,
+            &buffer,
+            &mut ranges,
+            ordering,
+            !extra.scratch.is_empty(),
+            lay.drawn.len(),
+        )?;
+        let hull_at = extra.hull_at;
+        drop(extra);
         let drawn_tets: Vec<u32> = lay.drawn.clone();
         let stats = GpuStats {
             tets: lay.drawn.len(),
@@ -364,38 +468,16 @@ impl<'g> TetData<'g> {
         drop(lay);
 
         // Isosurfaces need no table: the crossing is exact per fragment.
-        let table = if integration == Integration::Table && !model.spec().isosurfaces {
-            Some(table_texture(gpu, scene, prep)?)
-        } else {
-            None
-        };
+        let table = (integration == Integration::Table && !model.spec().isosurfaces)
+            .then(|| table_texture(gpu, scene, prep))
+            .transpose()?;
         let sphere = Sphere::of_bounds(prep.mesh.bounds());
         let table_scale = table.as_ref().map(|t| t.scale).unwrap_or(1.0);
         let scales = Scales::new(scene, &prep.tf, &sphere, table_scale);
         let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
-        // Variants only: the model, the integration, whether clip planes exist.
-        let mut defines = vec![glsl::model_define(model)];
-        if integration == Integration::Analytic {
-            defines.extend(analytic_defines(prep));
-        }
-        if !knobs.clip.is_empty() {
-            defines.push(("CLIP".into(), "1".into()));
-        }
-        if ordering.is_some() {
-            defines.push(("ORDERED".into(), "1".into()));
-        }
-        if cell_bytes != 64 {
-            defines.push(("CELL_RECORD".into(), "1".into()));
-            defines.push(("PLANE_STRIDE".into(), format!("{}u", cell_bytes / 16)));
-        }
-        if scene.depth_cue > 0.0 {
-            defines.push(("DEPTH_CUE".into(), "1".into()));
-        }
-        defines.extend(Probe::define_for(knobs.probe, "modern", model, knobs)?);
-        let (table_tex, table_gpu_ms, table_cpu_ms) = match table {
-            Some(t) => (t.texture, t.gpu_ms, t.cpu_ms),
-            None => (None, 0.0, 0.0),
-        };
+        let defines = variant_defines(scene, prep, knobs, ordering.is_some(), cell_bytes)?;
+        let (table_tex, table_gpu_ms, table_cpu_ms) =
+            table.map_or((None, 0.0, 0.0), |t| (t.texture, t.gpu_ms, t.cpu_ms));
         Ok(TetData {
             gpu,
             buffer,
