@@ -127,6 +127,14 @@ fn check(gpu: &Gpu, scene: &Scene) -> Result<()> {
             "--accumulate float",
         )?;
     }
+    // The accumulation words are one storage binding: the image size decides it.
+    let (w, h) = (scene.width, scene.height);
+    Gpu::within(
+        || format!("{ACCUMULATION} of a {w}×{h} image (16 bytes a pixel)"),
+        "maxStorageBufferRange",
+        w as u64 * h as u64 * 16,
+        gpu.caps.limits.max_storage_buffer_range as u64,
+    )?;
     Ok(())
 }
 
