@@ -175,6 +175,56 @@ pub struct LegacyRenderer<'g> {
     fog_at: Option<u64>,
 }
 
+/// The chain's variant: the model, the record format, the edge fix, the
+/// component select, a probe, the depth cue's fog block at `fog_binding`.
+fn variant_defines(scene: &Scene, fog_binding: usize) -> Result<Vec<(String, String)>> {
+    let opts = &scene.knobs;
+    let mut defines = vec![glsl::model_define(scene.model)];
+    if opts.vertex_format == VertexFormat::I16 {
+        defines.push(("VERTEX_I16".into(), "1".into()));
+    }
+    match opts.edge_fix {
+        EdgeFix::On => defines.push(("EDGE_FIX_ON".into(), "1".into())),
+        EdgeFix::Full => defines.push(("EDGE_FIX_FULL".into(), "1".into())),
+        EdgeFix::Off => {}
+    }
+    if opts.component_select == ComponentSelect::Slt {
+        defines.push(("COMPONENT_SELECT_SLT".into(), "1".into()));
+    }
+    defines.extend(Probe::define_for(opts.probe, "legacy", scene.model, opts)?);
+    if scene.depth_cue > 0.0 {
+        defines.push(("DEPTH_CUE".into(), "1".into()));
+        defines.push(("FOG_BINDING".into(), fog_binding.to_string()));
+    }
+    Ok(defines)
+}
+
+/// The centroid sort on the device: its keys from the records' positions, its
+/// pairs and the frame's 12 indices a tet in the buffer (offset, length each).
+fn device_sort(
+    gpu: &Gpu,
+    buffer: &gpu::Buffer,
+    (offset, range): (u64, u64),
+    pairs: (u64, u64),
+    order: (u64, u64),
+    tets: usize,
+) -> Result<gpu_sort::GpuSort> {
+    let positions = gpu::Binding::Storage {
+        buffer,
+        offset,
+        range,
+    };
+    gpu_sort::GpuSort::new(
+        gpu,
+        gpu_sort::KeySource::LegacyPositions(positions),
+        buffer,
+        pairs,
+        order,
+        tets,
+        layout::VERTICES_PER_TET as u32,
+    )
+}
+
 impl<'g> LegacyRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared) -> Result<LegacyRenderer<'g>> {
         let (model, opts) = (scene.model, &scene.knobs);
@@ -182,35 +232,28 @@ impl<'g> LegacyRenderer<'g> {
         // cell: one array. The device sort reads the positions alone, as one
         // storage binding: two arrays.
         let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
-        let split = match &ordering {
-            Some(o) if !o.on_gpu => layout::Arrays::One,
-            _ => layout::Arrays::Two,
-        };
+        let cpu_sorted = ordering.as_ref().is_some_and(|o| !o.on_gpu);
+        use layout::Arrays::{One, Two};
+        let split = if cpu_sorted { One } else { Two };
         let _step = crate::progress::step("building the legacy records");
         let t0 = Instant::now();
-        let lay = layout::build(
-            &prep.mesh,
-            prep.scalar.as_deref(),
-            opts.vertex_format,
-            opts.edge_fix,
-            split,
-        )?;
+        let (format, fix) = (opts.vertex_format, opts.edge_fix);
+        let lay = layout::build(&prep.mesh, prep.scalar.as_deref(), format, fix, split)?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let mut parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
         // Isosurfaces: the lights, as a uniform block in the same buffer.
-        let lighting = model
-            .spec()
-            .isosurfaces
-            .then(|| Lighting::of(scene))
-            .transpose()?;
+        let lighting = model.spec().isosurfaces.then(|| Lighting::of(scene));
+        let lighting = lighting.transpose()?;
         if let Some(l) = &lighting {
             parts.push(bytemuck::bytes_of(l));
         }
         // Sorted volume: room for the frame's 12 indices per tet, in the same buffer.
-        let index_room = match &ordering {
-            Some(_) => vec![0u8; lay.vertex_count() as usize * 4],
-            None => Vec::new(),
-        };
+        let index_room = vec![
+            0u8;
+            ordering
+                .as_ref()
+                .map_or(0, |_| lay.vertex_count() as usize * 4)
+        ];
         // The device sort's pairs, when it sorts there.
         let scratch = match &ordering {
             Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(lay.tets) as usize],
@@ -238,19 +281,11 @@ impl<'g> LegacyRenderer<'g> {
             offsets.len() - 1 - fog_at.is_some() as usize - (!scratch.is_empty()) as usize;
         let mut ordering = ordering.map(|o| (o, offsets[index_at]));
         if let Some((o, index_offset)) = ordering.as_mut().filter(|(o, _)| o.on_gpu) {
-            let positions = gpu::Binding::Storage {
-                buffer: &buffer,
-                offset: offsets[0],
-                range: lay.streams[0].data.len() as u64,
-            };
-            o.device_sort = Some(gpu_sort::GpuSort::new(
-                gpu,
-                gpu_sort::KeySource::LegacyPositions(positions),
-                &buffer,
-                (offsets[index_at + 1], scratch.len() as u64),
-                (*index_offset, index_room.len() as u64),
-                lay.tets,
-                layout::VERTICES_PER_TET as u32,
+            let positions = (offsets[0], lay.streams[0].data.len() as u64);
+            let pairs = (offsets[index_at + 1], scratch.len() as u64);
+            let order = (*index_offset, index_room.len() as u64);
+            o.device_sort = Some(device_sort(
+                gpu, &buffer, positions, pairs, order, lay.tets,
             )?);
         }
         drop(index_room);
@@ -271,25 +306,9 @@ impl<'g> LegacyRenderer<'g> {
         let scales = Scales::new(scene, &prep.tf, &sphere, table.scale);
 
         let target = color_target(gpu, scene)?;
-        let mut defines = vec![glsl::model_define(model)];
-        if opts.vertex_format == VertexFormat::I16 {
-            defines.push(("VERTEX_I16".into(), "1".into()));
-        }
-        match opts.edge_fix {
-            EdgeFix::On => defines.push(("EDGE_FIX_ON".into(), "1".into())),
-            EdgeFix::Full => defines.push(("EDGE_FIX_FULL".into(), "1".into())),
-            EdgeFix::Off => {}
-        }
-        if opts.component_select == ComponentSelect::Slt {
-            defines.push(("COMPONENT_SELECT_SLT".into(), "1".into()));
-        }
-        defines.extend(Probe::define_for(opts.probe, "legacy", model, opts)?);
-        if scene.depth_cue > 0.0 {
-            // The fog block follows the textures and lights.
-            let binding = 1 + table.texture.is_some() as usize + lights_at.is_some() as usize;
-            defines.push(("DEPTH_CUE".into(), "1".into()));
-            defines.push(("FOG_BINDING".into(), binding.to_string()));
-        }
+        // The fog block follows the textures and lights.
+        let fog_binding = 1 + table.texture.is_some() as usize + lights_at.is_some() as usize;
+        let defines = variant_defines(scene, fog_binding)?;
         let mut r = LegacyRenderer {
             gpu,
             buffer,
