@@ -198,16 +198,13 @@ impl Drop for Texture {
 impl Gpu {
     /// Creates a sampled texture and uploads `bytes` (already in `desc.format`);
     /// returns it with the GPU upload time (ms).
-    pub fn upload_texture(
-        &self,
-        desc: TextureDesc,
-        bytes: &[u8],
-        name: &str,
-    ) -> Result<(Texture, f64)> {
-        if bytes.len() != desc.bytes() {
+    /// What a texture must agree with: its bytes, its format's sampling and
+    /// filtering, the device's largest image.
+    fn check_texture(&self, desc: &TextureDesc, len: usize, name: &str) -> Result<()> {
+        if len != desc.bytes() {
             return Err(Error::Device(format!(
                 "texture '{name}': {} bytes for {} expected",
-                bytes.len(),
+                len,
                 desc.bytes()
             )));
         }
@@ -249,31 +246,39 @@ impl Gpu {
             largest as u64,
             max as u64,
         )?;
-        let (ty, view_ty, extent) = if desc.is_3d() {
-            (
-                vk::ImageType::TYPE_3D,
-                vk::ImageViewType::TYPE_3D,
-                vk::Extent3D {
-                    width: desc.extent[0],
-                    height: desc.extent[1],
-                    depth: desc.extent[2],
-                },
-            )
+        Ok(())
+    }
+
+    /// A sampler clamping to the edge, with `filter` (no mipmaps).
+    fn create_sampler(&self, filter: Filter) -> Result<vk::Sampler> {
+        let f = if filter == Filter::Linear {
+            vk::Filter::LINEAR
         } else {
-            (
-                vk::ImageType::TYPE_2D,
-                vk::ImageViewType::TYPE_2D,
-                vk::Extent3D {
-                    width: desc.extent[0],
-                    height: desc.extent[1],
-                    depth: 1,
-                },
-            )
+            vk::Filter::NEAREST
         };
-        let d = self.device();
+        let si = vk::SamplerCreateInfo::default()
+            .mag_filter(f)
+            .min_filter(f)
+            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .max_lod(0.0);
+        // SAFETY: valid device and create info.
+        unsafe { self.device().create_sampler(&si, None) }.map_err(vkerr("vkCreateSampler"))
+    }
+
+    pub fn upload_texture(
+        &self,
+        desc: TextureDesc,
+        bytes: &[u8],
+        name: &str,
+    ) -> Result<(Texture, f64)> {
+        self.check_texture(&desc, bytes.len(), name)?;
+        let (ty, view_ty, extent) = image_kind(&desc);
         let ci = vk::ImageCreateInfo::default()
             .image_type(ty)
-            .format(format)
+            .format(desc.format.vk())
             .extent(extent)
             .mip_levels(1)
             .array_layers(1)
@@ -290,21 +295,7 @@ impl Gpu {
             base_array_layer: 0,
             layer_count: 1,
         };
-        let f = if desc.filter == Filter::Linear {
-            vk::Filter::LINEAR
-        } else {
-            vk::Filter::NEAREST
-        };
-        let si = vk::SamplerCreateInfo::default()
-            .mag_filter(f)
-            .min_filter(f)
-            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
-            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .max_lod(0.0);
-        // SAFETY: valid device and create info.
-        let sampler = unsafe { d.create_sampler(&si, None) }.map_err(vkerr("vkCreateSampler"))?;
+        let sampler = self.create_sampler(desc.filter)?;
         let tex = Texture {
             shared: self.shared.clone(),
             image,
@@ -320,35 +311,10 @@ impl Gpu {
             desc.extent[0] as usize
         } * desc.format.bytes_per_texel();
         let total = bytes.len() as u64;
-        let barrier =
-            |d: &ash::Device, cmd, old, new, src_access, dst_access, src_stage, dst_stage| {
-                let b = [vk::ImageMemoryBarrier::default()
-                    .old_layout(old)
-                    .new_layout(new)
-                    .src_access_mask(src_access)
-                    .dst_access_mask(dst_access)
-                    .image(image)
-                    .subresource_range(range)
-                    .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                    .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)];
-                // SAFETY: barrier on an image of this device in a recording command buffer.
-                unsafe {
-                    d.cmd_pipeline_barrier(
-                        cmd,
-                        src_stage,
-                        dst_stage,
-                        vk::DependencyFlags::empty(),
-                        &[],
-                        &[],
-                        &b,
-                    )
-                };
-            };
         let ms = self.staged_copy(bytes, slice, |cmd, d, staging, off, len| {
             if off == 0 {
-                barrier(
-                    d,
-                    cmd,
+                layout_barrier(
+                    (d, cmd, image, range),
                     vk::ImageLayout::UNDEFINED,
                     vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                     vk::AccessFlags::empty(),
@@ -357,9 +323,8 @@ impl Gpu {
                     vk::PipelineStageFlags::TRANSFER,
                 );
             } else {
-                barrier(
-                    d,
-                    cmd,
+                layout_barrier(
+                    (d, cmd, image, range),
                     vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                     vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                     vk::AccessFlags::TRANSFER_WRITE,
@@ -369,33 +334,7 @@ impl Gpu {
                 );
             }
             let (first, count) = ((off as usize / slice) as u32, (len as usize / slice) as u32);
-            let (offset, ext) = if desc.is_3d() {
-                (
-                    vk::Offset3D {
-                        x: 0,
-                        y: 0,
-                        z: first as i32,
-                    },
-                    vk::Extent3D {
-                        width: extent.width,
-                        height: extent.height,
-                        depth: count,
-                    },
-                )
-            } else {
-                (
-                    vk::Offset3D {
-                        x: 0,
-                        y: first as i32,
-                        z: 0,
-                    },
-                    vk::Extent3D {
-                        width: extent.width,
-                        height: count,
-                        depth: 1,
-                    },
-                )
-            };
+            let (offset, ext) = slab(&desc, extent, first, count);
             let region = [vk::BufferImageCopy::default()
                 .image_subresource(vk::ImageSubresourceLayers {
                     aspect_mask: vk::ImageAspectFlags::COLOR,
@@ -416,9 +355,8 @@ impl Gpu {
                 )
             };
             if off + len == total {
-                barrier(
-                    d,
-                    cmd,
+                layout_barrier(
+                    (d, cmd, image, range),
                     vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                     vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
                     vk::AccessFlags::TRANSFER_WRITE,
@@ -514,4 +452,103 @@ impl Gpu {
             }
         }
     }
+}
+
+/// The image and view types of a texture, and its extent (depth 1 in 2D).
+fn image_kind(desc: &TextureDesc) -> (vk::ImageType, vk::ImageViewType, vk::Extent3D) {
+    if desc.is_3d() {
+        (
+            vk::ImageType::TYPE_3D,
+            vk::ImageViewType::TYPE_3D,
+            vk::Extent3D {
+                width: desc.extent[0],
+                height: desc.extent[1],
+                depth: desc.extent[2],
+            },
+        )
+    } else {
+        (
+            vk::ImageType::TYPE_2D,
+            vk::ImageViewType::TYPE_2D,
+            vk::Extent3D {
+                width: desc.extent[0],
+                height: desc.extent[1],
+                depth: 1,
+            },
+        )
+    }
+}
+
+/// The region of slices `first..first + count` (z-slices in 3D, rows in 2D).
+fn slab(
+    desc: &TextureDesc,
+    extent: vk::Extent3D,
+    first: u32,
+    count: u32,
+) -> (vk::Offset3D, vk::Extent3D) {
+    if desc.is_3d() {
+        (
+            vk::Offset3D {
+                x: 0,
+                y: 0,
+                z: first as i32,
+            },
+            vk::Extent3D {
+                width: extent.width,
+                height: extent.height,
+                depth: count,
+            },
+        )
+    } else {
+        (
+            vk::Offset3D {
+                x: 0,
+                y: first as i32,
+                z: 0,
+            },
+            vk::Extent3D {
+                width: extent.width,
+                height: count,
+                depth: 1,
+            },
+        )
+    }
+}
+
+/// A layout transition of `image`'s colour `range` in `cmd`, with its accesses and stages.
+fn layout_barrier(
+    (d, cmd, image, range): (
+        &ash::Device,
+        vk::CommandBuffer,
+        vk::Image,
+        vk::ImageSubresourceRange,
+    ),
+    old: vk::ImageLayout,
+    new: vk::ImageLayout,
+    src_access: vk::AccessFlags,
+    dst_access: vk::AccessFlags,
+    src_stage: vk::PipelineStageFlags,
+    dst_stage: vk::PipelineStageFlags,
+) {
+    let b = [vk::ImageMemoryBarrier::default()
+        .old_layout(old)
+        .new_layout(new)
+        .src_access_mask(src_access)
+        .dst_access_mask(dst_access)
+        .image(image)
+        .subresource_range(range)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)];
+    // SAFETY: barrier on an image of this device in a recording command buffer.
+    unsafe {
+        d.cmd_pipeline_barrier(
+            cmd,
+            src_stage,
+            dst_stage,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &b,
+        )
+    };
 }
