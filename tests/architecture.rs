@@ -22,7 +22,6 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/bench/interleave.rs", "interleaved_groups", 173),
     ("src/bench/run.rs", "run_reporting", 169),
     ("src/layout/legacy.rs", "build", 168),
-    ("src/synth/mod.rs", "build", 146),
 ];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 

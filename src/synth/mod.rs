@@ -98,95 +98,10 @@ pub fn build(spec: &str) -> Result<TetMesh> {
             .collect();
     }
     let (points, scalars) = match name {
-        "cube" => {
-            let p = grid(n, 0.0, 1.0);
-            let lin = p.iter().map(|p| p.x + 2.0 * p.y + 3.0 * p.z).collect();
-            let one = vec![1.0; p.len()];
-            (
-                p,
-                vec![
-                    ScalarField {
-                        name: "lin".into(),
-                        values: lin,
-                    },
-                    ScalarField {
-                        name: "one".into(),
-                        values: one,
-                    },
-                ],
-            )
-        }
-        "sphere" => {
-            let p: Vec<DVec3> = grid(n, -1.0, 1.0)
-                .into_iter()
-                .map(|p| {
-                    let l = p.length();
-                    if l == 0.0 {
-                        p
-                    } else {
-                        p * (p.abs().max_element() / l)
-                    }
-                })
-                .collect();
-            let radius: Vec<f64> = p.iter().map(|p| p.length()).collect();
-            let shell = radius
-                .iter()
-                .map(|r| (-((r - 0.6) / 0.15).powi(2)).exp())
-                .collect();
-            (
-                p,
-                vec![
-                    ScalarField {
-                        name: "radius".into(),
-                        values: radius,
-                    },
-                    ScalarField {
-                        name: "shell".into(),
-                        values: shell,
-                    },
-                ],
-            )
-        }
-        "orbital" => {
-            let p = grid(n, -1.0, 1.0);
-            let raw: Vec<f64> = p
-                .iter()
-                .map(|p| (3.0 * p.z * p.z - p.length_squared()) * (-p.length() / 0.3).exp())
-                .collect();
-            let norm = raw
-                .iter()
-                .fold(0.0f64, |m, v| m.max(v.abs()))
-                .max(f64::MIN_POSITIVE);
-            let psi: Vec<f64> = raw.iter().map(|v| v / norm).collect();
-            let density = psi.iter().map(|v| v * v).collect();
-            (
-                p,
-                vec![
-                    ScalarField {
-                        name: "density".into(),
-                        values: density,
-                    },
-                    ScalarField {
-                        name: "psi".into(),
-                        values: psi,
-                    },
-                ],
-            )
-        }
-        "heatsink" => {
-            let p = grid(n, 0.0, 1.0);
-            let t = p
-                .iter()
-                .map(|p| 1.0 - 0.6 * p.z - 0.3 * (p.x - 0.5).abs())
-                .collect();
-            (
-                p,
-                vec![ScalarField {
-                    name: "temperature".into(),
-                    values: t,
-                }],
-            )
-        }
+        "cube" => cube_field(n),
+        "sphere" => sphere_field(n),
+        "orbital" => orbital_field(n),
+        "heatsink" => heatsink_field(n),
         other => {
             return Err(Error::usage(format!(
                 "unknown synthetic scene '{other}' (known: {NAMES})"
@@ -194,4 +109,67 @@ pub fn build(spec: &str) -> Result<TetMesh> {
         }
     };
     TetMesh::new(&format!("synthetic {name}:{n}"), points, tets, scalars)
+}
+
+/// The unit cube, with the linear field `lin` = x + 2y + 3z and the constant `one`.
+fn cube_field(n: usize) -> (Vec<DVec3>, Vec<ScalarField>) {
+    let p = grid(n, 0.0, 1.0);
+    let lin = p.iter().map(|p| p.x + 2.0 * p.y + 3.0 * p.z).collect();
+    let one = vec![1.0; p.len()];
+    (p, vec![field("lin", lin), field("one", one)])
+}
+
+/// The cube [−1, 1]³ pushed out to the unit ball, with `radius` and a Gaussian `shell` at 0.6.
+fn sphere_field(n: usize) -> (Vec<DVec3>, Vec<ScalarField>) {
+    let p: Vec<DVec3> = grid(n, -1.0, 1.0)
+        .into_iter()
+        .map(|p| {
+            let l = p.length();
+            if l == 0.0 {
+                p
+            } else {
+                p * (p.abs().max_element() / l)
+            }
+        })
+        .collect();
+    let radius: Vec<f64> = p.iter().map(|p| p.length()).collect();
+    let shell = radius
+        .iter()
+        .map(|r| (-((r - 0.6) / 0.15).powi(2)).exp())
+        .collect();
+    (p, vec![field("radius", radius), field("shell", shell)])
+}
+
+/// A d-orbital-like field on [−1, 1]³: `psi` (normalized to ±1) and its square `density`.
+fn orbital_field(n: usize) -> (Vec<DVec3>, Vec<ScalarField>) {
+    let p = grid(n, -1.0, 1.0);
+    let raw: Vec<f64> = p
+        .iter()
+        .map(|p| (3.0 * p.z * p.z - p.length_squared()) * (-p.length() / 0.3).exp())
+        .collect();
+    let norm = raw
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    let psi: Vec<f64> = raw.iter().map(|v| v / norm).collect();
+    let density = psi.iter().map(|v| v * v).collect();
+    (p, vec![field("density", density), field("psi", psi)])
+}
+
+/// The heat sink's points (its fins are the kept tets): `temperature`, falling along z and away from x = 0.5.
+fn heatsink_field(n: usize) -> (Vec<DVec3>, Vec<ScalarField>) {
+    let p = grid(n, 0.0, 1.0);
+    let t = p
+        .iter()
+        .map(|p| 1.0 - 0.6 * p.z - 0.3 * (p.x - 0.5).abs())
+        .collect();
+    (p, vec![field("temperature", t)])
+}
+
+/// A named point field.
+fn field(name: &str, values: Vec<f64>) -> ScalarField {
+    ScalarField {
+        name: name.into(),
+        values,
+    }
 }
