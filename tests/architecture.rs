@@ -18,7 +18,6 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/mesh/vtk.rs", "read", 266),
     ("src/mesh/gmsh.rs", "read", 229),
     ("src/mesh/vtu.rs", "read", 187),
-    ("src/optics/tf.rs", "from_paraview", 174),
     ("src/bench/interleave.rs", "interleaved_groups", 173),
     ("src/bench/run.rs", "run_reporting", 169),
     ("src/layout/legacy.rs", "build", 168),

@@ -152,72 +152,8 @@ impl TransferFunction {
             .and_then(|f| f.to_str())
             .unwrap_or("the map");
         let mut notes = Vec::new();
-        let name_of = |m: &serde_json::Value| {
-            m.get("Name")
-                .and_then(|n| n.as_str())
-                .unwrap_or("(unnamed)")
-                .to_string()
-        };
-        let map = match (&v, name) {
-            (serde_json::Value::Array(a), Some(want)) => a
-                .iter()
-                .find(|m| name_of(m) == want)
-                .cloned()
-                .ok_or_else(|| {
-                    let names: Vec<String> = a.iter().map(name_of).collect();
-                    Error::input(
-                        path,
-                        Location::Whole,
-                        format!(
-                            "no preset named '{want}'; the file has: {}",
-                            names.join(", ")
-                        ),
-                    )
-                })?,
-            (serde_json::Value::Array(a), None) => {
-                let m = a.first().cloned().unwrap_or(serde_json::Value::Null);
-                if a.len() > 1 {
-                    notes.push(format!(
-                        "{file} holds {} presets; took the first, '{}' (choose one with --tf {file}:NAME)",
-                        a.len(),
-                        name_of(&m)
-                    ));
-                }
-                m
-            }
-            (other, Some(want)) if name_of(other) != want => {
-                return Err(Error::input(
-                    path,
-                    Location::Whole,
-                    format!("no preset named '{want}'; the file has: {}", name_of(other)),
-                ))
-            }
-            (other, _) => other.clone(),
-        };
-        let nums = |key: &str| -> Result<Option<Vec<f64>>> {
-            match map.get(key) {
-                None => Ok(None),
-                Some(serde_json::Value::Array(a)) => a
-                    .iter()
-                    .map(|x| {
-                        x.as_f64().ok_or_else(|| {
-                            Error::input(
-                                path,
-                                Location::Whole,
-                                format!("'{key}' holds a non-number"),
-                            )
-                        })
-                    })
-                    .collect::<Result<Vec<f64>>>()
-                    .map(Some),
-                Some(_) => Err(Error::input(
-                    path,
-                    Location::Whole,
-                    format!("'{key}' is not an array"),
-                )),
-            }
-        };
-        let rgb = nums("RGBPoints")?.ok_or_else(|| {
+        let map = choose_preset(&v, name, path, file, &mut notes)?;
+        let rgb = numbers_at(&map, "RGBPoints", path)?.ok_or_else(|| {
             Error::input(
                 path,
                 Location::Whole,
@@ -234,7 +170,7 @@ impl TransferFunction {
                 ),
             ));
         }
-        let opacity = nums("Points")?;
+        let opacity = numbers_at(&map, "Points", path)?;
         if let Some(o) = &opacity {
             if o.len() < 4 || o.len() % 4 != 0 {
                 return Err(Error::input(
@@ -244,23 +180,7 @@ impl TransferFunction {
                 ));
             }
         }
-        // ParaView requires increasing positions; a map out of order is refused at
-        // the first point that goes back, rather than drawn as some other map.
-        for (key, values) in [("RGBPoints", Some(&rgb)), ("Points", opacity.as_ref())] {
-            let Some(values) = values else { continue };
-            if let Some(k) = (1..values.len() / 4).find(|&k| values[4 * k] < values[4 * (k - 1)]) {
-                return Err(Error::input(
-                    path,
-                    Location::Whole,
-                    format!(
-                        "'{key}' point {} at x = {} comes before the previous point's x = {} (positions must not decrease)",
-                        k + 1,
-                        short(values[4 * k]),
-                        short(values[4 * (k - 1)])
-                    ),
-                ));
-            }
-        }
+        refuse_decreasing(path, &rgb, opacity.as_ref())?;
         // Each channel's points, built once: evaluating them is a binary search, so
         // the map is read in O(points · log points).
         let rgb_points: Vec<(f64, [f64; 4])> = rgb
@@ -381,4 +301,102 @@ fn eval_points(p: &[(f64, [f64; 4])], s: f64) -> [f64; 4] {
     let (s1, c1) = p[k];
     let t = if s1 > s0 { (s - s0) / (s1 - s0) } else { 0.0 };
     std::array::from_fn(|i| c0[i] + t * (c1[i] - c0[i]))
+}
+
+/// The preset of a ParaView JSON file: the one named `name`, else the first
+/// (with a note when the file holds several).
+fn choose_preset(
+    v: &serde_json::Value,
+    name: Option<&str>,
+    path: &Path,
+    file: &str,
+    notes: &mut Vec<String>,
+) -> Result<serde_json::Value> {
+    let name_of = |m: &serde_json::Value| {
+        m.get("Name")
+            .and_then(|n| n.as_str())
+            .unwrap_or("(unnamed)")
+            .to_string()
+    };
+    Ok(match (v, name) {
+        (serde_json::Value::Array(a), Some(want)) => a
+            .iter()
+            .find(|m| name_of(m) == want)
+            .cloned()
+            .ok_or_else(|| {
+                let names: Vec<String> = a.iter().map(name_of).collect();
+                Error::input(
+                    path,
+                    Location::Whole,
+                    format!(
+                        "no preset named '{want}'; the file has: {}",
+                        names.join(", ")
+                    ),
+                )
+            })?,
+        (serde_json::Value::Array(a), None) => {
+            let m = a.first().cloned().unwrap_or(serde_json::Value::Null);
+            if a.len() > 1 {
+                notes.push(format!(
+                    "{file} holds {} presets; took the first, '{}' (choose one with --tf {file}:NAME)",
+                    a.len(),
+                    name_of(&m)
+                ));
+            }
+            m
+        }
+        (other, Some(want)) if name_of(other) != want => {
+            return Err(Error::input(
+                path,
+                Location::Whole,
+                format!("no preset named '{want}'; the file has: {}", name_of(other)),
+            ))
+        }
+        (other, _) => other.clone(),
+    })
+}
+
+/// The numbers of `key` in a preset, if it has them.
+fn numbers_at(map: &serde_json::Value, key: &str, path: &Path) -> Result<Option<Vec<f64>>> {
+    match map.get(key) {
+        None => Ok(None),
+        Some(serde_json::Value::Array(a)) => a
+            .iter()
+            .map(|x| {
+                x.as_f64().ok_or_else(|| {
+                    Error::input(path, Location::Whole, format!("'{key}' holds a non-number"))
+                })
+            })
+            .collect::<Result<Vec<f64>>>()
+            .map(Some),
+        Some(_) => Err(Error::input(
+            path,
+            Location::Whole,
+            format!("'{key}' is not an array"),
+        )),
+    }
+}
+
+/// ParaView requires increasing positions; a map out of order is refused at
+/// the first point that goes back, rather than drawn as some other map.
+fn refuse_decreasing(path: &Path, rgb: &[f64], opacity: Option<&Vec<f64>>) -> Result<()> {
+    for (key, values) in [
+        ("RGBPoints", Some(rgb)),
+        ("Points", opacity.map(|o| o.as_slice())),
+    ] {
+        let Some(values) = values else { continue };
+        if let Some(k) = (1..values.len() / 4).find(|&k| values[4 * k] < values[4 * (k - 1)]) {
+            return Err(Error::input(
+                path,
+                Location::Whole,
+                format!(
+                    "'{key}' point {} at x = {} comes before the previous point's x = {} (positions must not decrease)",
+                    k + 1,
+                    short(values[4 * k]),
+                    short(values[4 * (k - 1)])
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
