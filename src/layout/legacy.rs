@@ -230,57 +230,13 @@ pub fn build(
             kept.len()
         )));
     }
-    let with_scalar = scalar.is_some();
-    let arrays = arrays(with_scalar, fix);
+    let arrays = arrays(scalar.is_some(), fix);
     let bindings = vertex_arrays(format, &arrays, split);
-    // The array each location is written to.
-    let array_of = |loc: u32| match split {
-        Arrays::Two => (loc > 0) as usize,
-        Arrays::One => 0,
-    };
-    let origin = mesh.bounding_sphere().0;
-    let range = match scalar {
-        Some(s) => s.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |r, &v| {
-            [r[0].min(v), r[1].max(v)]
-        }),
-        None => [0.0, 0.0],
-    };
-    let s_range = crate::optics::tables::span(range);
-    let scalars_of = |t: usize| {
-        scalar
-            .map(|v| mesh.tets[t].map(|i| v[i as usize]))
-            .unwrap_or([0.0; 4])
-    };
-    let geo = |t: usize| {
-        let p = mesh.tet_points(t);
-        let s = scalars_of(t);
-        (p, s, tet_planes(&p), tet_gradient(&p, s).0, max_edge(&p))
-    };
-    let (q_max, g_max) = kept
-        .par_iter()
-        .map(|&t| {
-            // Only what the i16 scales need; the planes are computed once, below.
-            let p = mesh.tet_points(t);
-            (
-                max_edge(&p),
-                tet_gradient(&p, scalars_of(t)).0.abs().max_element(),
-            )
-        })
-        .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
-    let g_max = if g_max > 0.0 { g_max } else { 1.0 };
-    let decode = Decode {
-        origin,
-        q_max,
-        g_max,
-        s_min: range[0],
-        s_range,
-    };
-    let enc = |x: f64, out: &mut Vec<u8>, full_float: bool| {
-        if full_float || format == VertexFormat::F32 {
-            out.extend_from_slice(&(x as f32).to_le_bytes());
-        } else {
-            out.extend_from_slice(&snorm(x));
-        }
+    let w = Writer {
+        format,
+        decode: decode_of(mesh, scalar, &kept),
+        arrays: &arrays,
+        split,
     };
     // Each block of tets fills its own piece of both arrays; pieces are then
     // concatenated in order.
@@ -292,63 +248,10 @@ pub fn build(
                 .map(|b| Vec::with_capacity(block.len() * VERTICES_PER_TET * b.stride as usize))
                 .collect();
             for &t in block {
-                let (p, s, planes, g, q) = geo(t);
+                let geo = TetGeometry::of(mesh, scalar, t);
                 for fv in FACE_VERTS {
                     for k in 0..3 {
-                        let v = fv[k];
-                        let (mut n, a) = planes[v];
-                        // Eq. 3's numerator at the vertex itself: its height above the opposite plane.
-                        let mut h = a - n.dot(p[v]);
-                        // Eq. 4 sign convention: send the plane with n_2 >= 0; negating the
-                        // whole plane leaves t unchanged (h is negated with it).
-                        if n.z < 0.0 {
-                            n = -n;
-                            h = -h;
-                        }
-                        let pos = p[v] - origin;
-                        // The attributes in location order, each into its
-                        // array, one after another in this vertex's record.
-                        for &(loc, _) in &arrays {
-                            let o = &mut out[array_of(loc)];
-                            match loc {
-                                0 => [pos.x, pos.y, pos.z, h]
-                                    .iter()
-                                    .for_each(|&x| enc(x, o, true)),
-                                1 => match format {
-                                    VertexFormat::F32 => [n.x, n.y, k as f64, q]
-                                        .iter()
-                                        .for_each(|&x| enc(x, o, false)),
-                                    VertexFormat::I16 => [n.x, n.y, k as f64 / 4.0, q / q_max]
-                                        .iter()
-                                        .for_each(|&x| enc(x, o, false)),
-                                },
-                                2 => match format {
-                                    VertexFormat::F32 => {
-                                        [g.x, g.y, g.z, s[v]].iter().for_each(|&x| enc(x, o, false))
-                                    }
-                                    VertexFormat::I16 => [
-                                        g.x / g_max,
-                                        g.y / g_max,
-                                        g.z / g_max,
-                                        (s[v] - range[0]) / s_range,
-                                    ]
-                                    .iter()
-                                    .for_each(|&x| enc(x, o, false)),
-                                },
-                                // §4.3: the face across the edge this vertex starts (slot k + 2) …
-                                3 => planes[fv[(k + 2) % 3]]
-                                    .0
-                                    .to_array()
-                                    .iter()
-                                    .for_each(|&x| enc(x, o, false)),
-                                // … and, for the full fix, the other neighbouring face (slot k + 1).
-                                _ => planes[fv[(k + 1) % 3]]
-                                    .0
-                                    .to_array()
-                                    .iter()
-                                    .for_each(|&x| enc(x, o, false)),
-                            }
-                        }
+                        w.vertex(&mut out, &geo, fv, k);
                         // Each record padded to its stride.
                         for (o, b) in out.iter_mut().zip(&bindings) {
                             o.resize(o.len().next_multiple_of(b.stride as usize), 0);
@@ -374,10 +277,145 @@ pub fn build(
     Ok(LegacyLayout {
         streams,
         tets: kept.len(),
-        decode,
+        decode: w.decode,
         format,
         edge_fix: fix,
     })
+}
+
+/// One tet's view-independent data: its points and scalars, its four face
+/// planes, the gradient of its linear field and its longest edge.
+struct TetGeometry {
+    p: [DVec3; 4],
+    s: [f64; 4],
+    planes: [(DVec3, f64); 4],
+    g: DVec3,
+    q: f64,
+}
+
+impl TetGeometry {
+    fn of(mesh: &TetMesh, scalar: Option<&[f64]>, t: usize) -> TetGeometry {
+        let p = mesh.tet_points(t);
+        let s = scalars_of(mesh, scalar, t);
+        TetGeometry {
+            p,
+            s,
+            planes: tet_planes(&p),
+            g: tet_gradient(&p, s).0,
+            q: max_edge(&p),
+        }
+    }
+}
+
+/// A tet's scalars at its vertices (zeros without a field).
+fn scalars_of(mesh: &TetMesh, scalar: Option<&[f64]>, t: usize) -> [f64; 4] {
+    scalar
+        .map(|v| mesh.tets[t].map(|i| v[i as usize]))
+        .unwrap_or([0.0; 4])
+}
+
+/// The origin and the i16 records' scales: the longest edge, the steepest
+/// gradient component and the scalar range over the drawn tets.
+fn decode_of(mesh: &TetMesh, scalar: Option<&[f64]>, kept: &[usize]) -> Decode {
+    let range = match scalar {
+        Some(s) => s.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |r, &v| {
+            [r[0].min(v), r[1].max(v)]
+        }),
+        None => [0.0, 0.0],
+    };
+    let (q_max, g_max) = kept
+        .par_iter()
+        .map(|&t| {
+            // Only what the i16 scales need; the planes are computed once, per record.
+            let p = mesh.tet_points(t);
+            let g = tet_gradient(&p, scalars_of(mesh, scalar, t)).0;
+            (max_edge(&p), g.abs().max_element())
+        })
+        .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    Decode {
+        origin: mesh.bounding_sphere().0,
+        q_max,
+        g_max: if g_max > 0.0 { g_max } else { 1.0 },
+        s_min: range[0],
+        s_range: crate::optics::tables::span(range),
+    }
+}
+
+/// A face normal for the edge fix's attributes: three components (the fourth
+/// is not written).
+fn normal(n: DVec3) -> [f64; 4] {
+    [n.x, n.y, n.z, 0.0]
+}
+
+/// How a vertex's record is written: the format (f32, or i16 by the decode
+/// scales), its attributes by location, and the array each location goes to.
+struct Writer<'a> {
+    format: VertexFormat,
+    decode: Decode,
+    arrays: &'a [(u32, usize)],
+    split: Arrays,
+}
+
+impl Writer<'_> {
+    /// `x` in the record's format: always f32 where `full_float`.
+    fn enc(&self, x: f64, out: &mut Vec<u8>, full_float: bool) {
+        if full_float || self.format == VertexFormat::F32 {
+            out.extend_from_slice(&(x as f32).to_le_bytes());
+        } else {
+            out.extend_from_slice(&snorm(x));
+        }
+    }
+
+    /// The record of vertex `k` of face `fv`: its attributes in location order,
+    /// each into its array, one after another.
+    fn vertex(&self, out: &mut [Vec<u8>], geo: &TetGeometry, fv: [usize; 3], k: usize) {
+        let TetGeometry { p, s, planes, g, q } = geo;
+        let d = &self.decode;
+        let v = fv[k];
+        let (mut n, a) = planes[v];
+        // Eq. 3's numerator at the vertex itself: its height above the opposite plane.
+        let mut h = a - n.dot(p[v]);
+        // Eq. 4 sign convention: send the plane with n_2 >= 0; negating the
+        // whole plane leaves t unchanged (h is negated with it).
+        if n.z < 0.0 {
+            n = -n;
+            h = -h;
+        }
+        let pos = p[v] - d.origin;
+        let i16 = self.format == VertexFormat::I16;
+        for &(loc, _) in self.arrays {
+            let values: [f64; 4] = match loc {
+                0 => [pos.x, pos.y, pos.z, h],
+                1 if i16 => [n.x, n.y, k as f64 / 4.0, q / d.q_max],
+                1 => [n.x, n.y, k as f64, *q],
+                2 if i16 => [
+                    g.x / d.g_max,
+                    g.y / d.g_max,
+                    g.z / d.g_max,
+                    (s[v] - d.s_min) / d.s_range,
+                ],
+                2 => [g.x, g.y, g.z, s[v]],
+                // §4.3: the face across the edge this vertex starts (slot k + 2) …
+                3 => normal(planes[fv[(k + 2) % 3]].0),
+                // … and, for the full fix, the other neighbouring face (slot k + 1).
+                _ => normal(planes[fv[(k + 1) % 3]].0),
+            };
+            // The edge fix's normals have three components (`normal`).
+            let count = if loc >= 3 { 3 } else { 4 };
+            let o = &mut out[self.array_of(loc)];
+            for &x in &values[..count] {
+                self.enc(x, o, loc == 0);
+            }
+        }
+    }
+
+    /// The array each location is written to.
+    fn array_of(&self, loc: u32) -> usize {
+        match self.split {
+            Arrays::Two => (loc > 0) as usize,
+            Arrays::One => 0,
+        }
+    }
 }
 
 #[cfg(test)]
