@@ -19,7 +19,6 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/mesh/gmsh.rs", "read", 229),
     ("src/mesh/vtu.rs", "read", 187),
     ("src/bench/interleave.rs", "interleaved_groups", 173),
-    ("src/bench/run.rs", "run_reporting", 169),
 ];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 

@@ -12,8 +12,9 @@ use super::row::{failed_row, row, BenchReport, BenchRow, Covered, BREAKDOWN_METH
 use super::spec::BenchSpec;
 use super::{peer, repeat};
 use crate::camera::Camera;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::render::{self, Session};
+use crate::scene::Scene;
 
 /// Runs the benchmark on one device, opened once for every configuration;
 /// `progress(done, total, label)` is called per configuration.
@@ -29,12 +30,7 @@ pub fn run_reporting(
     mut progress: impl FnMut(usize, usize, &str),
     mut partial: impl FnMut(&BenchReport),
 ) -> Result<BenchReport> {
-    if spec.frames == 0 {
-        return Err(Error::usage("--frames must be at least 1"));
-    }
-    if spec.repeat == 0 {
-        return Err(Error::usage("--repeat must be at least 1"));
-    }
+    spec.check()?;
     // Repetitions are interleaved: each ratio is taken within one.
     let interleave = spec.interleave || spec.repeat > 1;
     let spec = &spec.with_hull_ceiling();
@@ -66,7 +62,6 @@ pub fn run_reporting(
             let mut scene0 = base.clone();
             scene0.model = model;
             let prep = render::prepare(&scene0)?;
-            let bounds = prep.mesh.bounds();
             let name = scene0.source.describe();
             for &size in &spec.sizes {
                 for &memory in &spec.memories {
@@ -74,41 +69,22 @@ pub fn run_reporting(
                     let first = rows.len();
                     for &path in &spec.paths {
                         let scene = configured(&scene0, path, size, memory);
-                        progress(
-                            done,
-                            total,
-                            &format!(
-                                "{name} {} {} {}×{}",
-                                path.name(),
-                                model.name(),
-                                size.0,
-                                size.1
-                            ),
-                        );
-                        let measured = (|| {
-                            let mut r = render::build(&session, &scene, &prep)?;
-                            let frames = measure(
-                                &session,
-                                &mut |c, n| frame(r.as_mut(), c, n.filter(|_| spec.sort_ahead)),
-                                bounds,
-                                spec.schedule(),
-                            )?;
-                            session.check_validation()?;
-                            let x = row(&scene, path.name(), memory, &r.stats(), &frames);
-                            Ok::<_, Error>((r, x))
-                        })();
-                        let mut r = match measured {
+                        let (w, h) = size;
+                        let label = format!("{name} {} {} {w}×{h}", path.name(), model.name());
+                        progress(done, total, &label);
+                        let mut r = match measured_path(&session, spec, &scene, &prep, path) {
                             Ok((r, x)) => {
                                 rows.push(x);
                                 r
                             }
                             // A device that cannot hold this configuration: say so in its row, go on.
                             Err(e) if e.is_device_limit() => {
+                                let tets = prep.mesh.tets.len();
                                 rows.push(failed_row(
                                     &scene,
                                     path.name(),
                                     memory,
-                                    prep.mesh.tets.len(),
+                                    tets,
                                     e.to_string(),
                                 ));
                                 done += 1;
@@ -125,15 +101,12 @@ pub fn run_reporting(
                             total,
                             &format!("{name} ceiling {}×{}", size.0, size.1),
                         );
-                        let mut ceiling =
-                            |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
-                        if ceiling(&prep.camera, None).is_err() {
-                            continue; // a path without a ceiling pass: the next may have one
+                        // A path without a ceiling pass: the next may have one.
+                        if let Some(c) = path_ceiling(&session, spec, &scene, &prep, r.as_mut())? {
+                            rows.push(c);
+                            have_ceiling = true;
+                            done += 1;
                         }
-                        let frames = measure(&session, &mut ceiling, bounds, spec.schedule())?;
-                        rows.push(ceiling_row(&scene, memory, r.as_ref(), &frames));
-                        have_ceiling = true;
-                        done += 1;
                     }
                     // None of the paths draws the ceiling: CEILING_PATH, built for it alone.
                     if spec.ceiling && !have_ceiling {
@@ -142,47 +115,24 @@ pub fn run_reporting(
                             total,
                             &format!("{name} ceiling {}×{}", size.0, size.1),
                         );
-                        if let Some((scene, mut r)) =
-                            ceiling_renderer(&session, &scene0, &prep, size, memory)?
-                        {
-                            let mut ceiling =
-                                |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
-                            match measure(&session, &mut ceiling, bounds, spec.schedule())
-                                .and_then(|f| session.check_validation().map(|()| f))
-                            {
-                                Ok(frames) => {
-                                    let mut c = ceiling_row(&scene, memory, r.as_ref(), &frames);
-                                    c.note = Some(CEILING_ADDED.into());
-                                    rows.push(c);
-                                }
-                                Err(e) if e.is_device_limit() => {}
-                                Err(e) => return Err(e),
-                            }
-                        }
+                        rows.extend(added_ceiling(&session, spec, &scene0, &prep, size, memory)?);
                         done += 1;
                     }
                     // The peer once per scene and size (its own volume model,
                     // whatever --models asks), on the first memory kind.
                     if spec.peer_vtk && model == spec.models[0] && memory == spec.memories[0] {
-                        let mut scene = scene0.clone();
-                        (scene.width, scene.height) = size;
                         progress(
                             done,
                             total,
                             &format!("{name} peer vtk {}×{}", size.0, size.1),
                         );
-                        rows.push(peer_row(
-                            &scene,
-                            &prep,
-                            peer::run_vtk(&scene, &prep, spec.warmup, spec.frames),
-                            false,
-                        ));
+                        rows.push(peer_block_row(spec, &scene0, &prep, size));
                     }
                     relative_to_ceiling(&mut rows[first..], spec.ceiling);
                     let covered = covered_at.at(spec, &prep, size);
-                    for r in &mut rows[first..] {
-                        r.covered_px_per_tet = covered;
-                    }
+                    rows[first..]
+                        .iter_mut()
+                        .for_each(|r| r.covered_px_per_tet = covered);
                     partial_rows(&rows);
                 }
             }
@@ -211,4 +161,82 @@ pub(crate) fn report(session: &Session, spec: &BenchSpec, rows: Vec<BenchRow>) -
             .is_some_and(|g| g.caps.host_only_memory_types != 0),
         rows,
     }
+}
+
+/// One configuration's row in a block of its own frames, and its renderer
+/// (which may draw the ceiling next).
+fn measured_path<'a>(
+    session: &'a Session,
+    spec: &BenchSpec,
+    scene: &Scene,
+    prep: &'a render::Prepared,
+    path: super::path::BenchPath,
+) -> Result<(Box<dyn render::RenderPath + 'a>, BenchRow)> {
+    let mut r = render::build(session, scene, prep)?;
+    let frames = measure(
+        session,
+        &mut |c, n| frame(r.as_mut(), c, n.filter(|_| spec.sort_ahead)),
+        prep.mesh.bounds(),
+        spec.schedule(),
+    )?;
+    session.check_validation()?;
+    let x = row(scene, path.name(), scene.knobs.memory, &r.stats(), &frames);
+    Ok((r, x))
+}
+
+/// The ceiling drawn by `CEILING_PATH`, built for it alone, where none of the
+/// paths drew it; nothing where the device cannot hold it.
+fn added_ceiling(
+    session: &Session,
+    spec: &BenchSpec,
+    scene0: &Scene,
+    prep: &render::Prepared,
+    size: (usize, usize),
+    memory: crate::gpu::MemoryKind,
+) -> Result<Option<BenchRow>> {
+    let Some((scene, mut r)) = ceiling_renderer(session, scene0, prep, size, memory)? else {
+        return Ok(None);
+    };
+    let mut ceiling = |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
+    match measure(session, &mut ceiling, prep.mesh.bounds(), spec.schedule())
+        .and_then(|f| session.check_validation().map(|()| f))
+    {
+        Ok(frames) => {
+            let mut c = ceiling_row(&scene, memory, r.as_ref(), &frames);
+            c.note = Some(CEILING_ADDED.into());
+            Ok(Some(c))
+        }
+        Err(e) if e.is_device_limit() => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// The peer's row at a size, its frames in a block of their own (its own
+/// volume model, whatever --models asks).
+fn peer_block_row(
+    spec: &BenchSpec,
+    scene0: &Scene,
+    prep: &render::Prepared,
+    size: (usize, usize),
+) -> BenchRow {
+    let mut scene = scene0.clone();
+    (scene.width, scene.height) = size;
+    let run = peer::run_vtk(&scene, prep, spec.warmup, spec.frames);
+    peer_row(&scene, prep, run, false)
+}
+
+/// The ceiling drawn by a built path's renderer, where it has a ceiling pass.
+fn path_ceiling(
+    session: &Session,
+    spec: &BenchSpec,
+    scene: &Scene,
+    prep: &render::Prepared,
+    r: &mut dyn render::RenderPath,
+) -> Result<Option<BenchRow>> {
+    if ceiling_frame(r, &prep.camera).is_err() {
+        return Ok(None);
+    }
+    let mut ceiling = |c: &Camera, _: Option<&Camera>| ceiling_frame(r, c);
+    let frames = measure(session, &mut ceiling, prep.mesh.bounds(), spec.schedule())?;
+    Ok(Some(ceiling_row(scene, scene.knobs.memory, r, &frames)))
 }

@@ -1,6 +1,7 @@
 //! What a benchmark run measures (`BenchSpec`) and the frames each configuration takes.
 
 use super::path::BenchPath;
+use crate::error::{Error, Result};
 use crate::gpu::MemoryKind;
 use crate::optics::Model;
 use crate::scene::Scene;
@@ -12,6 +13,19 @@ pub const MAX_FRAMES: usize = 10_000;
 pub const MAX_WARMUP: usize = 1_000;
 /// The most `--repeat` takes.
 pub const MAX_REPEAT: usize = 1_000;
+
+impl BenchSpec {
+    /// A spec that runs: at least one timed frame and one repetition.
+    pub fn check(&self) -> Result<()> {
+        if self.frames == 0 {
+            return Err(Error::usage("--frames must be at least 1"));
+        }
+        if self.repeat == 0 {
+            return Err(Error::usage("--repeat must be at least 1"));
+        }
+        Ok(())
+    }
+}
 
 impl BenchSpec {
     /// The spec as run: with the ceiling asked and a path that draws hulls,
