@@ -18,7 +18,6 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/mesh/vtk.rs", "read", 266),
     ("src/mesh/gmsh.rs", "read", 229),
     ("src/mesh/vtu.rs", "read", 187),
-    ("src/bench/interleave.rs", "interleaved_groups", 173),
 ];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 

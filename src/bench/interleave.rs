@@ -34,76 +34,15 @@ pub(crate) fn interleaved_groups(
     let Some(bounds) = models.first().map(|m| m.1.mesh.bounds()) else {
         return Ok(Vec::new());
     };
-    // Every configuration, built; a device limit is its row's error.
-    struct Built<'g> {
-        model: usize,
-        path: BenchPath,
-        scene: Scene,
-        r: Box<dyn render::RenderPath + 'g>,
-        /// Built to draw the ceiling only (CEILING_PATH): no row, no frames of its own.
-        ceiling_only: bool,
-    }
-    let mut built: Vec<Built> = Vec::new();
-    // Per model: its rows in order, a built configuration's index or a failed row.
-    let mut order: Vec<Vec<std::result::Result<usize, BenchRow>>> = Vec::new();
-    for (m, (scene0, prep)) in models.iter().enumerate() {
-        let mut rows = Vec::new();
-        for &path in &spec.paths {
-            let scene = configured(scene0, path, size, memory);
-            match render::build(session, &scene, prep) {
-                Ok(r) => {
-                    rows.push(Ok(built.len()));
-                    built.push(Built {
-                        model: m,
-                        path,
-                        scene,
-                        r,
-                        ceiling_only: false,
-                    });
-                }
-                Err(e) if e.is_device_limit() => rows.push(Err(failed_row(
-                    &scene,
-                    path.name(),
-                    memory,
-                    prep.mesh.tets.len(),
-                    e.to_string(),
-                ))),
-                Err(e) => return Err(e),
-            }
-        }
-        order.push(rows);
-    }
-    // Per model, the configuration whose renderer also draws the ceiling; where
-    // none of the asked paths can, CEILING_PATH is built for it (its row last).
-    let mut ceiling_of: Vec<Option<usize>> = vec![None; models.len()];
-    if spec.ceiling {
-        for (i, b) in built.iter_mut().enumerate() {
-            let m = b.model;
-            if ceiling_of[m].is_none()
-                && b.r
-                    .draw_ceiling(&models[m].1.camera)
-                    .is_some_and(|r| r.is_ok())
-            {
-                ceiling_of[m] = Some(i);
-            }
-        }
-        for (m, (scene0, prep)) in models.iter().enumerate() {
-            if ceiling_of[m].is_some() {
-                continue;
-            }
-            if let Some((scene, r)) = ceiling_renderer(session, scene0, prep, size, memory)? {
-                ceiling_of[m] = Some(built.len());
-                order[m].push(Ok(built.len()));
-                built.push(Built {
-                    model: m,
-                    path: CEILING_PATH,
-                    scene,
-                    r,
-                    ceiling_only: true,
-                });
-            }
-        }
-    }
+    let (mut built, mut order) = build_all(session, spec, models, size, memory)?;
+    let ceiling_of = ceilings(
+        session,
+        spec,
+        models,
+        (size, memory),
+        &mut built,
+        &mut order,
+    )?;
     // The peer beside them, once per scene and size: the first model's scene.
     // Where it fails to start or in a frame, its row says why; the paths go on.
     let peer_scene = (spec.peer_vtk && memory == spec.memories[0]).then(|| {
@@ -114,14 +53,6 @@ pub(crate) fn interleaved_groups(
     let mut peer = peer_scene
         .as_ref()
         .map(|scene| peer::Peer::start(scene, &models[0].1));
-    // Slots: each configuration with a row, each model's ceiling, the peer.
-    #[derive(Clone, Copy, PartialEq)]
-    enum Slot {
-        Row(usize),
-        /// A model's ceiling, drawn by its owner's renderer.
-        Ceiling(usize),
-        Peer,
-    }
     let slots: Vec<Slot> = (0..built.len())
         .filter(|&i| !built[i].ceiling_only)
         .map(Slot::Row)
@@ -159,8 +90,132 @@ pub(crate) fn interleaved_groups(
         peer_row(scene, &models[0].1, run.and_then(|p| p.finish(ms)), true)
     });
     session.check_validation()?;
+    let mut groups = groups_of(order, &built, &slots, &frames, memory);
+    // The peer's row beside the first model's, for its ratio to that ceiling (as blocked).
+    if let (Some(r), Some(first)) = (peer_row, groups.first_mut()) {
+        first.push(r);
+    }
+    Ok(groups)
+}
+
+/// Per model: its rows in order, each a built configuration's index or a failed row.
+type RowOrder = Vec<Vec<std::result::Result<usize, BenchRow>>>;
+
+/// A configuration built for the interleaved frames.
+struct Built<'g> {
+    model: usize,
+    path: BenchPath,
+    scene: Scene,
+    r: Box<dyn render::RenderPath + 'g>,
+    /// Built to draw the ceiling only (CEILING_PATH): no row, no frames of its own.
+    ceiling_only: bool,
+}
+
+/// A slot of the interleaved frames: each configuration with a row, each
+/// model's ceiling, the peer.
+#[derive(Clone, Copy, PartialEq)]
+enum Slot {
+    Row(usize),
+    /// A model's ceiling, drawn by its owner's renderer.
+    Ceiling(usize),
+    Peer,
+}
+
+/// Every configuration of every model, built (a device limit is its row's
+/// error), and per model its rows in order: a built configuration's index or
+/// a failed row.
+fn build_all<'g>(
+    session: &'g Session,
+    spec: &BenchSpec,
+    models: &'g [(Scene, render::Prepared)],
+    size: (usize, usize),
+    memory: MemoryKind,
+) -> Result<(Vec<Built<'g>>, RowOrder)> {
+    let mut built: Vec<Built> = Vec::new();
+    let mut order: RowOrder = Vec::new();
+    for (m, (scene0, prep)) in models.iter().enumerate() {
+        let mut rows = Vec::new();
+        for &path in &spec.paths {
+            let scene = configured(scene0, path, size, memory);
+            match render::build(session, &scene, prep) {
+                Ok(r) => {
+                    rows.push(Ok(built.len()));
+                    built.push(Built {
+                        model: m,
+                        path,
+                        scene,
+                        r,
+                        ceiling_only: false,
+                    });
+                }
+                Err(e) if e.is_device_limit() => rows.push(Err(failed_row(
+                    &scene,
+                    path.name(),
+                    memory,
+                    prep.mesh.tets.len(),
+                    e.to_string(),
+                ))),
+                Err(e) => return Err(e),
+            }
+        }
+        order.push(rows);
+    }
+    Ok((built, order))
+}
+
+/// Per model, the configuration whose renderer also draws the ceiling; where
+/// none of the asked paths can, CEILING_PATH is built for it (its row last).
+fn ceilings<'g>(
+    session: &'g Session,
+    spec: &BenchSpec,
+    models: &'g [(Scene, render::Prepared)],
+    (size, memory): ((usize, usize), MemoryKind),
+    built: &mut Vec<Built<'g>>,
+    order: &mut RowOrder,
+) -> Result<Vec<Option<usize>>> {
+    let mut ceiling_of: Vec<Option<usize>> = vec![None; models.len()];
+    if spec.ceiling {
+        for (i, b) in built.iter_mut().enumerate() {
+            let m = b.model;
+            if ceiling_of[m].is_none()
+                && b.r
+                    .draw_ceiling(&models[m].1.camera)
+                    .is_some_and(|r| r.is_ok())
+            {
+                ceiling_of[m] = Some(i);
+            }
+        }
+        for (m, (scene0, prep)) in models.iter().enumerate() {
+            if ceiling_of[m].is_some() {
+                continue;
+            }
+            if let Some((scene, r)) = ceiling_renderer(session, scene0, prep, size, memory)? {
+                ceiling_of[m] = Some(built.len());
+                order[m].push(Ok(built.len()));
+                built.push(Built {
+                    model: m,
+                    path: CEILING_PATH,
+                    scene,
+                    r,
+                    ceiling_only: true,
+                });
+            }
+        }
+    }
+    Ok(ceiling_of)
+}
+
+/// Each model's rows from the interleaved frames: its configurations' and
+/// ceiling's in order, failed rows in their place.
+fn groups_of(
+    order: RowOrder,
+    built: &[Built],
+    slots: &[Slot],
+    frames: &[super::frames::Frames],
+    memory: MemoryKind,
+) -> Vec<Vec<BenchRow>> {
     let slot_of = |s: Slot| slots.iter().position(|x| *x == s);
-    let mut groups: Vec<Vec<BenchRow>> = order
+    order
         .into_iter()
         .map(|rows| {
             let mut out = Vec::with_capacity(rows.len() + 1);
@@ -190,12 +245,7 @@ pub(crate) fn interleaved_groups(
             }
             out
         })
-        .collect();
-    // The peer's row beside the first model's, for its ratio to that ceiling (as blocked).
-    if let (Some(r), Some(first)) = (peer_row, groups.first_mut()) {
-        first.push(r);
-    }
-    Ok(groups)
+        .collect()
 }
 
 /// `spec`'s rows for scene `base` with `interleaved_groups`: every model's
