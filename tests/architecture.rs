@@ -17,7 +17,6 @@ const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/viewer.rs", "frames", 274),
     ("src/mesh/vtk.rs", "read", 266),
     ("src/mesh/gmsh.rs", "read", 229),
-    ("src/mesh/vtu.rs", "read", 187),
 ];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 

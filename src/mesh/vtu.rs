@@ -340,35 +340,7 @@ fn attr_usize(ctx: &Ctx, node: roxmltree::Node, name: &str) -> Result<usize> {
 
 pub fn read(path: &Path) -> Result<TetMesh> {
     let data = read_file(path)?;
-    // Appended raw data is not XML: cut it off and parse the rest.
-    type Split<'a> = (std::borrow::Cow<'a, [u8]>, Option<(&'a [u8], usize)>);
-    let (xml_bytes, appended): Split = match find(&data, b"<AppendedData") {
-        Some(a) => {
-            let gt = find(&data[a..], b">").map(|g| a + g + 1).ok_or_else(|| {
-                Error::input(
-                    path,
-                    Location::Byte(a as u64),
-                    "unterminated <AppendedData> tag",
-                )
-            })?;
-            let tag = String::from_utf8_lossy(&data[a..gt]).to_string();
-            if tag.contains("\"raw\"") {
-                let us = find(&data[gt..], b"_").map(|u| gt + u).ok_or_else(|| {
-                    Error::input(
-                        path,
-                        Location::Byte(gt as u64),
-                        "AppendedData without the '_' marker",
-                    )
-                })?;
-                let mut x = data[..gt].to_vec();
-                x.extend_from_slice(b"</AppendedData></VTKFile>");
-                (std::borrow::Cow::Owned(x), Some((&data[us + 1..], us + 1)))
-            } else {
-                (std::borrow::Cow::Borrowed(&data[..]), None)
-            }
-        }
-        None => (std::borrow::Cow::Borrowed(&data[..]), None),
-    };
+    let (xml_bytes, appended) = split_appended(path, &data)?;
     let text = std::str::from_utf8(&xml_bytes).map_err(|e| {
         Error::input(
             path,
@@ -381,61 +353,8 @@ pub fn read(path: &Path) -> Result<TetMesh> {
         Error::input(path, Location::Line(p.row as usize), format!("XML: {e}"))
     })?;
     let root = doc.root_element();
-    if root.tag_name().name() != "VTKFile" {
-        return Err(Error::input(
-            path,
-            Location::Line(1),
-            "not a VTK XML file (no <VTKFile>)",
-        ));
-    }
-    if root.attribute("type") != Some("UnstructuredGrid") {
-        return Err(Error::input(
-            path,
-            Location::Line(1),
-            format!(
-                "VTK XML type '{}' is not UnstructuredGrid",
-                root.attribute("type").unwrap_or("?")
-            ),
-        ));
-    }
-    let appended_b64 = if appended.is_none() {
-        root.children()
-            .find(|n| n.has_tag_name("AppendedData"))
-            .map(|n| {
-                let t = n.text().unwrap_or("").trim();
-                t.strip_prefix('_')
-                    .unwrap_or(t)
-                    .chars()
-                    .filter(|c| !c.is_whitespace())
-                    .collect::<String>()
-            })
-    } else {
-        None
-    };
-    let ctx = Ctx {
-        path,
-        big_endian: root.attribute("byte_order") == Some("BigEndian"),
-        header_u64: root.attribute("header_type") == Some("UInt64"),
-        compressed: match root.attribute("compressor") {
-            None | Some("") => false,
-            Some("vtkZLibDataCompressor") => true,
-            Some(other) => {
-                return Err(Error::input(
-                    path,
-                    Location::Line(1),
-                    format!("compressor '{other}' is not supported (vtkZLibDataCompressor only)"),
-                ))
-            }
-        },
-        appended_raw: appended,
-        appended_b64,
-        appended_offsets: root
-            .descendants()
-            .filter(|n| n.has_tag_name("DataArray") && n.attribute("format") == Some("appended"))
-            .filter_map(|n| n.attribute("offset").and_then(|o| o.trim().parse().ok()))
-            .collect(),
-        xml_text: text,
-    };
+    check_root(path, root)?;
+    let ctx = Ctx::of(path, root, appended, text)?;
     let grid = root
         .children()
         .find(|n| n.has_tag_name("UnstructuredGrid"))
@@ -478,6 +397,123 @@ pub fn read(path: &Path) -> Result<TetMesh> {
     let conn = data_array(&ctx, conn_node, conn_len as usize)?;
     let types_node = named("types").ok_or_else(|| ctx.err_at(cells, "no 'types' DataArray"))?;
     let types = data_array(&ctx, types_node, nc)?;
+    let mut scalars = point_data(&ctx, piece, np)?;
+    let sp = split_cells(path, np, &offsets, &conn, &types)?;
+    let tets = sp.finish(&mut points, &mut scalars);
+    finish_mesh(path, points, tets, scalars)
+}
+
+/// A file's XML and its appended raw data: appended raw data is not XML, so it
+/// is cut off (the XML closed after it) and returned with its file offset.
+type Split<'a> = (std::borrow::Cow<'a, [u8]>, Option<(&'a [u8], usize)>);
+
+fn split_appended<'a>(path: &Path, data: &'a [u8]) -> Result<Split<'a>> {
+    Ok(match find(data, b"<AppendedData") {
+        Some(a) => {
+            let gt = find(&data[a..], b">").map(|g| a + g + 1).ok_or_else(|| {
+                Error::input(
+                    path,
+                    Location::Byte(a as u64),
+                    "unterminated <AppendedData> tag",
+                )
+            })?;
+            let tag = String::from_utf8_lossy(&data[a..gt]).to_string();
+            if tag.contains("\"raw\"") {
+                let us = find(&data[gt..], b"_").map(|u| gt + u).ok_or_else(|| {
+                    Error::input(
+                        path,
+                        Location::Byte(gt as u64),
+                        "AppendedData without the '_' marker",
+                    )
+                })?;
+                let mut x = data[..gt].to_vec();
+                x.extend_from_slice(b"</AppendedData></VTKFile>");
+                (std::borrow::Cow::Owned(x), Some((&data[us + 1..], us + 1)))
+            } else {
+                (std::borrow::Cow::Borrowed(data), None)
+            }
+        }
+        None => (std::borrow::Cow::Borrowed(data), None),
+    })
+}
+
+/// An unstructured grid's VTK XML root.
+fn check_root(path: &Path, root: roxmltree::Node) -> Result<()> {
+    if root.tag_name().name() != "VTKFile" {
+        return Err(Error::input(
+            path,
+            Location::Line(1),
+            "not a VTK XML file (no <VTKFile>)",
+        ));
+    }
+    if root.attribute("type") != Some("UnstructuredGrid") {
+        return Err(Error::input(
+            path,
+            Location::Line(1),
+            format!(
+                "VTK XML type '{}' is not UnstructuredGrid",
+                root.attribute("type").unwrap_or("?")
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl<'a> Ctx<'a> {
+    /// The encoding of a file's arrays, from its root's attributes.
+    fn of(
+        path: &'a Path,
+        root: roxmltree::Node,
+        appended: Option<(&'a [u8], usize)>,
+        text: &'a str,
+    ) -> Result<Ctx<'a>> {
+        let appended_b64 = if appended.is_none() {
+            root.children()
+                .find(|n| n.has_tag_name("AppendedData"))
+                .map(|n| {
+                    let t = n.text().unwrap_or("").trim();
+                    t.strip_prefix('_')
+                        .unwrap_or(t)
+                        .chars()
+                        .filter(|c| !c.is_whitespace())
+                        .collect::<String>()
+                })
+        } else {
+            None
+        };
+        Ok(Ctx {
+            path,
+            big_endian: root.attribute("byte_order") == Some("BigEndian"),
+            header_u64: root.attribute("header_type") == Some("UInt64"),
+            compressed: match root.attribute("compressor") {
+                None | Some("") => false,
+                Some("vtkZLibDataCompressor") => true,
+                Some(other) => {
+                    return Err(Error::input(
+                        path,
+                        Location::Line(1),
+                        format!(
+                            "compressor '{other}' is not supported (vtkZLibDataCompressor only)"
+                        ),
+                    ))
+                }
+            },
+            appended_raw: appended,
+            appended_b64,
+            appended_offsets: root
+                .descendants()
+                .filter(|n| {
+                    n.has_tag_name("DataArray") && n.attribute("format") == Some("appended")
+                })
+                .filter_map(|n| n.attribute("offset").and_then(|o| o.trim().parse().ok()))
+                .collect(),
+            xml_text: text,
+        })
+    }
+}
+
+/// The point data's arrays, a field per component.
+fn point_data(ctx: &Ctx, piece: roxmltree::Node, np: usize) -> Result<Vec<ScalarField>> {
     let mut scalars = Vec::new();
     if let Some(pd) = find_child(piece, "PointData") {
         for arr in pd.children().filter(|n| n.has_tag_name("DataArray")) {
@@ -489,7 +525,7 @@ pub fn read(path: &Path) -> Result<TetMesh> {
                 return Err(ctx.err_at(arr, format!("NumberOfComponents {ncomp} out of range")));
             }
             let name = arr.attribute("Name").unwrap_or("scalar").to_string();
-            let v = data_array(&ctx, arr, np * ncomp)?;
+            let v = data_array(ctx, arr, np * ncomp)?;
             for k in 0..ncomp {
                 let nm = if ncomp == 1 {
                     name.clone()
@@ -503,9 +539,20 @@ pub fn read(path: &Path) -> Result<TetMesh> {
             }
         }
     }
+    Ok(scalars)
+}
+
+/// The cells, from their offsets, connectivity and types, split into tets.
+fn split_cells(
+    path: &Path,
+    np: usize,
+    offsets: &[f64],
+    conn: &[f64],
+    types: &[f64],
+) -> Result<CellSplitter> {
     let mut sp = CellSplitter::new(np);
     let mut start = 0usize;
-    for cell in 0..nc {
+    for cell in 0..offsets.len() {
         let end = offsets[cell];
         if end.fract() != 0.0 || end < start as f64 || end > conn.len() as f64 {
             return Err(Error::input(
@@ -522,8 +569,7 @@ pub fn read(path: &Path) -> Result<TetMesh> {
         start = end;
         super::vtk::add_cell(path, &mut sp, cell, types[cell] as i64, &ids)?;
     }
-    let tets = sp.finish(&mut points, &mut scalars);
-    finish_mesh(path, points, tets, scalars)
+    Ok(sp)
 }
 
 fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
