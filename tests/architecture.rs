@@ -16,7 +16,6 @@ const MAX_MODEL_FILES: usize = 6;
 const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/viewer.rs", "frames", 274),
     ("src/mesh/vtk.rs", "read", 266),
-    ("src/mesh/gmsh.rs", "read", 229),
 ];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 
