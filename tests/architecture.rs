@@ -15,7 +15,6 @@ const MAX_MODEL_FILES: usize = 6;
 /// now fits the rule fails the test until it is removed.
 const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[
     ("src/viewer.rs", "frames", 274),
-    ("src/mesh/vtk.rs", "read", 266),
 ];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 

@@ -106,10 +106,10 @@ pub fn read(path: &Path) -> Result<TetMesh> {
     let kind = c.expect_token("dataset type")?.to_ascii_uppercase();
     let mut dims: Option<[usize; 3]> = None;
     let mut points: Vec<DVec3> = Vec::new();
-    let mut conn: Vec<Vec<f64>> = Vec::new(); // per-cell vertex lists
+    let mut conn: CellList = Vec::new();
     let mut cell_types: Vec<i64> = Vec::new();
     let mut scalars: Vec<ScalarField> = Vec::new();
-    let mut section_count: Option<(bool, usize)> = None; // (is point data, count)
+    let mut section_count: Section = None;
     if kind != "UNSTRUCTURED_GRID" && kind != "STRUCTURED_GRID" {
         return Err(c.err_line(format!(
             "dataset type '{kind}' is not supported (UNSTRUCTURED_GRID or STRUCTURED_GRID)"
@@ -148,44 +148,7 @@ pub fn read(path: &Path) -> Result<TetMesh> {
                     }
                 }
             }
-            "CELLS" => {
-                let a = c.expect_usize("cell count")?;
-                let b = c.expect_usize("cell list size")?;
-                let save = (c.pos, c.line);
-                let next = c.token();
-                if next.map(|t| t.eq_ignore_ascii_case("OFFSETS")) == Some(true) {
-                    // 5.x: a = number of offsets (cells + 1), b = connectivity length.
-                    let ty = c.expect_token("offset type")?;
-                    let offsets = read_values(&mut c, binary, ty, a, "cell offsets")?;
-                    expect_keyword(&mut c, "CONNECTIVITY")?;
-                    let ty = c.expect_token("connectivity type")?;
-                    let flat = read_values(&mut c, binary, ty, b, "cell connectivity")?;
-                    for w in offsets.windows(2) {
-                        let (s, e) = (to_index(&c, w[0], "offset")?, to_index(&c, w[1], "offset")?);
-                        if s < 0 || e < s || e as usize > flat.len() {
-                            return Err(c.err_line(format!("cell offsets {s}..{e} are out of order or past the connectivity ({} entries)", flat.len())));
-                        }
-                        conn.push(flat[s as usize..e as usize].to_vec());
-                    }
-                } else {
-                    (c.pos, c.line) = save;
-                    let flat = read_values(&mut c, binary, "int", b, "cell list")?;
-                    let mut i = 0;
-                    for cell in 0..a {
-                        let k = flat.get(i).copied().ok_or_else(|| {
-                            c.err_line(format!("cell list ends before cell {cell} of {a}"))
-                        })?;
-                        let k = to_index(&c, k, "cell size")?;
-                        if k < 0 || i + 1 + k as usize > flat.len() {
-                            return Err(c.err_line(format!(
-                                "cell {cell}: size {k} runs past the cell list"
-                            )));
-                        }
-                        conn.push(flat[i + 1..i + 1 + k as usize].to_vec());
-                        i += 1 + k as usize;
-                    }
-                }
-            }
+            "CELLS" => conn.extend(read_cells(&mut c, binary)?),
             "CELL_TYPES" => {
                 let n = c.expect_usize("cell type count")?;
                 let v = read_values(&mut c, binary, "int", n, "cell types")?;
@@ -195,108 +158,12 @@ pub fn read(path: &Path) -> Result<TetMesh> {
                 let n = c.expect_usize("data count")?;
                 section_count = Some((kw == "POINT_DATA", n));
             }
-            "SCALARS" => {
-                let name = c.expect_token("scalar name")?.to_string();
-                let ty = c.expect_token("scalar type")?;
-                let rest = c.rest_of_line().trim().to_string();
-                let ncomp = if rest.is_empty() {
-                    1
-                } else {
-                    rest.parse::<usize>()
-                        .map_err(|_| c.err_line(format!("bad component count '{rest}'")))?
-                };
-                if !rest.is_empty() && !(1..=4).contains(&ncomp) {
-                    return Err(
-                        c.err_line(format!("SCALARS component count {ncomp} (must be 1..4)"))
-                    );
-                }
-                // LOOKUP_TABLE line (optional in practice).
-                let save = (c.pos, c.line);
-                if c.token().map(|t| t.eq_ignore_ascii_case("LOOKUP_TABLE")) == Some(true) {
-                    c.expect_token("lookup table name")?;
-                } else {
-                    // No LOOKUP_TABLE line: data starts here. Step back onto the
-                    // previous newline so the binary reader's line skip lands here.
-                    (c.pos, c.line) = (save.0 - 1, save.1 - 1);
-                }
-                let (is_point, n) = section_count
-                    .ok_or_else(|| c.err_line("SCALARS outside POINT_DATA/CELL_DATA"))?;
-                let v = read_values(&mut c, binary, ty, n.saturating_mul(ncomp), "scalar values")?;
-                if is_point {
-                    for k in 0..ncomp {
-                        let nm = if ncomp == 1 {
-                            name.clone()
-                        } else {
-                            format!("{name}_{k}")
-                        };
-                        scalars.push(ScalarField {
-                            name: nm,
-                            values: v.iter().skip(k).step_by(ncomp).copied().collect(),
-                        });
-                    }
-                }
-            }
-            "LOOKUP_TABLE" => {
-                c.expect_token("lookup table name")?;
-                let n = c.expect_usize("lookup table size")?;
-                if binary {
-                    read_values(
-                        &mut c,
-                        true,
-                        "unsigned_char",
-                        n.saturating_mul(4),
-                        "lookup table",
-                    )?;
-                } else {
-                    read_values(&mut c, false, "float", n.saturating_mul(4), "lookup table")?;
-                }
-            }
+            "SCALARS" => scalars.extend(read_scalars(&mut c, binary, section_count)?),
+            "LOOKUP_TABLE" => skip_lookup_table(&mut c, binary)?,
             "VECTORS" | "NORMALS" | "TENSORS" | "TEXTURE_COORDINATES" | "COLOR_SCALARS" => {
-                c.expect_token("array name")?;
-                let (_, n) = section_count
-                    .ok_or_else(|| c.err_line(format!("{kw} outside POINT_DATA/CELL_DATA")))?;
-                let (ncomp, ty) = match kw.as_str() {
-                    "VECTORS" | "NORMALS" => (3, c.expect_token("type")?.to_string()),
-                    "TENSORS" => (9, c.expect_token("type")?.to_string()),
-                    "TEXTURE_COORDINATES" => {
-                        let d = c.expect_usize("dimension")?;
-                        (d, c.expect_token("type")?.to_string())
-                    }
-                    _ => {
-                        let d = c.expect_usize("component count")?;
-                        (
-                            d,
-                            if binary {
-                                "unsigned_char".into()
-                            } else {
-                                "float".into()
-                            },
-                        )
-                    }
-                };
-                read_values(&mut c, binary, &ty, n.saturating_mul(ncomp), "array values")?;
+                skip_attribute(&mut c, binary, &kw, section_count)?
             }
-            "FIELD" => {
-                c.expect_token("field name")?;
-                let narrays = c.expect_usize("array count")?;
-                for _ in 0..narrays {
-                    let name = c.expect_token("array name")?.to_string();
-                    let ncomp = c.expect_usize("component count")?;
-                    let ntuples = c.expect_usize("tuple count")?;
-                    let ty = c.expect_token("array type")?;
-                    let v = read_values(
-                        &mut c,
-                        binary,
-                        ty,
-                        ncomp.saturating_mul(ntuples),
-                        "field values",
-                    )?;
-                    let is_point = section_count.map(|s| s.0).unwrap_or(false);
-                    if is_point && ncomp == 1 && ntuples == points.len() {
-                        scalars.push(ScalarField { name, values: v });
-                    }
-                }
-            }
+            "FIELD" => scalars.extend(read_field(&mut c, binary, section_count, points.len())?),
             _ => return Err(c.err_line(format!("unknown keyword '{tok}'"))),
         }
     }
@@ -325,30 +192,204 @@ pub fn read(path: &Path) -> Result<TetMesh> {
         }
         structured_grid_tets(d[0], d[1], d[2])
     } else {
-        if cell_types.len() != conn.len() {
-            return Err(c.err_line(format!(
-                "{} CELL_TYPES for {} CELLS",
-                cell_types.len(),
-                conn.len()
-            )));
-        }
-        let np = points.len();
-        let mut sp = CellSplitter::new(np);
-        for (cell, (vs, &ty)) in conn.iter().zip(&cell_types).enumerate() {
-            let mut ids = Vec::with_capacity(vs.len());
-            for &v in vs {
-                ids.push(check_index(
-                    path,
-                    cell,
-                    to_index(&c, v, "vertex index")?,
-                    np,
-                )?);
-            }
-            add_cell(path, &mut sp, cell, ty, &ids)?;
-        }
+        let sp = split_cells(path, &c, &conn, &cell_types, points.len())?;
         sp.finish(&mut points, &mut scalars)
     };
     finish_mesh(path, points, tets, scalars)
+}
+
+/// A cell's vertex list, as read (indices checked when the cells are split).
+type CellList = Vec<Vec<f64>>;
+/// The data section a keyword is in: (point data or not, its count).
+type Section = Option<(bool, usize)>;
+
+/// `CELLS`: legacy 4.x lists (a count before each cell's vertices) or 5.x
+/// `OFFSETS` and `CONNECTIVITY`.
+fn read_cells(c: &mut Cursor, binary: bool) -> Result<CellList> {
+    let mut conn = Vec::new();
+    let a = c.expect_usize("cell count")?;
+    let b = c.expect_usize("cell list size")?;
+    let save = (c.pos, c.line);
+    let next = c.token();
+    if next.map(|t| t.eq_ignore_ascii_case("OFFSETS")) == Some(true) {
+        // 5.x: a = number of offsets (cells + 1), b = connectivity length.
+        let ty = c.expect_token("offset type")?;
+        let offsets = read_values(c, binary, ty, a, "cell offsets")?;
+        expect_keyword(c, "CONNECTIVITY")?;
+        let ty = c.expect_token("connectivity type")?;
+        let flat = read_values(c, binary, ty, b, "cell connectivity")?;
+        for w in offsets.windows(2) {
+            let (s, e) = (to_index(c, w[0], "offset")?, to_index(c, w[1], "offset")?);
+            if s < 0 || e < s || e as usize > flat.len() {
+                return Err(c.err_line(format!(
+                    "cell offsets {s}..{e} are out of order or past the connectivity ({} entries)",
+                    flat.len()
+                )));
+            }
+            conn.push(flat[s as usize..e as usize].to_vec());
+        }
+    } else {
+        (c.pos, c.line) = save;
+        let flat = read_values(c, binary, "int", b, "cell list")?;
+        let mut i = 0;
+        for cell in 0..a {
+            let k = flat
+                .get(i)
+                .copied()
+                .ok_or_else(|| c.err_line(format!("cell list ends before cell {cell} of {a}")))?;
+            let k = to_index(c, k, "cell size")?;
+            if k < 0 || i + 1 + k as usize > flat.len() {
+                return Err(c.err_line(format!("cell {cell}: size {k} runs past the cell list")));
+            }
+            conn.push(flat[i + 1..i + 1 + k as usize].to_vec());
+            i += 1 + k as usize;
+        }
+    }
+    Ok(conn)
+}
+
+/// `SCALARS`: a point field per component (cell data is read past).
+fn read_scalars(c: &mut Cursor, binary: bool, section_count: Section) -> Result<Vec<ScalarField>> {
+    let mut scalars = Vec::new();
+    let name = c.expect_token("scalar name")?.to_string();
+    let ty = c.expect_token("scalar type")?;
+    let rest = c.rest_of_line().trim().to_string();
+    let ncomp = if rest.is_empty() {
+        1
+    } else {
+        rest.parse::<usize>()
+            .map_err(|_| c.err_line(format!("bad component count '{rest}'")))?
+    };
+    if !rest.is_empty() && !(1..=4).contains(&ncomp) {
+        return Err(c.err_line(format!("SCALARS component count {ncomp} (must be 1..4)")));
+    }
+    // LOOKUP_TABLE line (optional in practice).
+    let save = (c.pos, c.line);
+    if c.token().map(|t| t.eq_ignore_ascii_case("LOOKUP_TABLE")) == Some(true) {
+        c.expect_token("lookup table name")?;
+    } else {
+        // No LOOKUP_TABLE line: data starts here. Step back onto the
+        // previous newline so the binary reader's line skip lands here.
+        (c.pos, c.line) = (save.0 - 1, save.1 - 1);
+    }
+    let (is_point, n) =
+        section_count.ok_or_else(|| c.err_line("SCALARS outside POINT_DATA/CELL_DATA"))?;
+    let v = read_values(c, binary, ty, n.saturating_mul(ncomp), "scalar values")?;
+    if is_point {
+        for k in 0..ncomp {
+            let nm = if ncomp == 1 {
+                name.clone()
+            } else {
+                format!("{name}_{k}")
+            };
+            scalars.push(ScalarField {
+                name: nm,
+                values: v.iter().skip(k).step_by(ncomp).copied().collect(),
+            });
+        }
+    }
+    Ok(scalars)
+}
+
+/// `LOOKUP_TABLE`: read past (colours of no use here).
+fn skip_lookup_table(c: &mut Cursor, binary: bool) -> Result<()> {
+    c.expect_token("lookup table name")?;
+    let n = c.expect_usize("lookup table size")?;
+    if binary {
+        read_values(
+            c,
+            true,
+            "unsigned_char",
+            n.saturating_mul(4),
+            "lookup table",
+        )?;
+    } else {
+        read_values(c, false, "float", n.saturating_mul(4), "lookup table")?;
+    }
+    Ok(())
+}
+
+/// Vectors, normals, tensors, texture coordinates and colour scalars: read past.
+fn skip_attribute(c: &mut Cursor, binary: bool, kw: &str, section_count: Section) -> Result<()> {
+    c.expect_token("array name")?;
+    let (_, n) =
+        section_count.ok_or_else(|| c.err_line(format!("{kw} outside POINT_DATA/CELL_DATA")))?;
+    let (ncomp, ty) = match kw {
+        "VECTORS" | "NORMALS" => (3, c.expect_token("type")?.to_string()),
+        "TENSORS" => (9, c.expect_token("type")?.to_string()),
+        "TEXTURE_COORDINATES" => {
+            let d = c.expect_usize("dimension")?;
+            (d, c.expect_token("type")?.to_string())
+        }
+        _ => {
+            let d = c.expect_usize("component count")?;
+            (
+                d,
+                if binary {
+                    "unsigned_char".into()
+                } else {
+                    "float".into()
+                },
+            )
+        }
+    };
+    read_values(c, binary, &ty, n.saturating_mul(ncomp), "array values")?;
+    Ok(())
+}
+
+/// `FIELD`: its one-component point arrays as fields (others read past).
+fn read_field(
+    c: &mut Cursor,
+    binary: bool,
+    section_count: Section,
+    points: usize,
+) -> Result<Vec<ScalarField>> {
+    let mut scalars = Vec::new();
+    c.expect_token("field name")?;
+    let narrays = c.expect_usize("array count")?;
+    for _ in 0..narrays {
+        let name = c.expect_token("array name")?.to_string();
+        let ncomp = c.expect_usize("component count")?;
+        let ntuples = c.expect_usize("tuple count")?;
+        let ty = c.expect_token("array type")?;
+        let v = read_values(c, binary, ty, ncomp.saturating_mul(ntuples), "field values")?;
+        let is_point = section_count.map(|s| s.0).unwrap_or(false);
+        if is_point && ncomp == 1 && ntuples == points {
+            scalars.push(ScalarField { name, values: v });
+        }
+    }
+    Ok(scalars)
+}
+
+/// An unstructured grid's cells by their checked vertex indices, split into tets.
+fn split_cells(
+    path: &Path,
+    c: &Cursor,
+    conn: &CellList,
+    cell_types: &[i64],
+    np: usize,
+) -> Result<CellSplitter> {
+    if cell_types.len() != conn.len() {
+        return Err(c.err_line(format!(
+            "{} CELL_TYPES for {} CELLS",
+            cell_types.len(),
+            conn.len()
+        )));
+    }
+    let mut sp = CellSplitter::new(np);
+    for (cell, (vs, &ty)) in conn.iter().zip(cell_types).enumerate() {
+        let mut ids = Vec::with_capacity(vs.len());
+        for &v in vs {
+            ids.push(check_index(
+                path,
+                cell,
+                to_index(c, v, "vertex index")?,
+                np,
+            )?);
+        }
+        add_cell(path, &mut sp, cell, ty, &ids)?;
+    }
+    Ok(sp)
 }
 
 pub fn vtk_type_name(t: i64) -> &'static str {
