@@ -9,44 +9,23 @@
 //! isosurface table or constants) or, where the records themselves depend on it
 //! (path, model, edge fix, record format), the path.
 
-use crate::camera::{Camera, Projection};
+use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::gpu::{Presented, WindowHandles};
-use crate::knobs::{Integration, LargeTets, Segment, Sort};
-use crate::layout::legacy::{EdgeFix, VertexFormat};
-use crate::optics::{Isovalue, Model};
-use crate::render::{self, Prepared, Retune, Session};
+use crate::render::{self, Prepared, Session};
 use crate::scene::Scene;
-use glam::DVec3;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use winit::application::ApplicationHandler;
-use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event::{ElementState, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, EventLoop};
-use winit::keyboard::{Key, NamedKey};
 use winit::platform::pump_events::{EventLoopExtPumpEvents, PumpStatus};
 use winit::raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use winit::window::{Window, WindowId};
 
-/// The keys, as `h` prints them.
-pub const KEYS: &str = "\
-mouse: left drag orbits about the target, right drag pans, wheel zooms
-j l      turn left / right 15° (azimuth)
-i k      turn up / down 15° (elevation)
-, .      zoom in / out
-p        path: legacy → modern → compute
-m        model: thickness → emission → absorption → mip → volume → iso
-e        edge fix: off → on → full (legacy)
-[  ]     minimum texture: half / double (legacy)
-f        records: f32 ↔ i16 (legacy)
-g        segment terms: interpolated ↔ gathered (modern, compute's raster part)
-a        integration: table ↔ analytic (modern, compute)
-t        large tets: raster pass ↔ compute work groups (compute)
-s        sort: mpvo → centroid → none (volume)
-+  -     isovalue up / down (iso)
-r        the exact reference of this view (a still, with a progress bar)
-h        these keys
-q, Esc   quit";
+mod input;
+pub use input::KEYS;
+use input::{configuration, key, key_name, Change, Mouse, Orbit};
 
 /// What `view` was asked for besides the scene.
 pub struct ViewArgs {
@@ -82,213 +61,6 @@ impl ApplicationHandler for Collector {
 
 fn no_display(why: &str) -> Error {
     Error::usage(format!("no display ({why}); use `cellproj render`"))
-}
-
-/// The camera as an orbit about its target: azimuth about +y, elevation, distance.
-#[derive(Debug, Clone, Copy)]
-struct Orbit {
-    target: DVec3,
-    dist: f64,
-    az: f64,
-    el: f64,
-    projection: Projection,
-}
-
-impl Orbit {
-    fn of(c: &Camera) -> Orbit {
-        let (e, t) = (DVec3::from_array(c.eye), DVec3::from_array(c.target));
-        let d = e - t;
-        let dist = d.length().max(1e-300);
-        let n = d / dist;
-        Orbit {
-            target: t,
-            dist,
-            az: n.x.atan2(n.z),
-            el: n.y.clamp(-1.0, 1.0).asin(),
-            projection: c.projection,
-        }
-    }
-    fn camera(&self) -> Result<Camera> {
-        let (az, el) = (self.az, self.el);
-        let dir = DVec3::new(az.sin() * el.cos(), el.sin(), az.cos() * el.cos());
-        let up = DVec3::new(-az.sin() * el.sin(), el.cos(), -az.cos() * el.sin());
-        Camera::new(
-            self.target + dir * self.dist,
-            self.target,
-            up,
-            self.projection,
-        )
-    }
-    /// Zooms by `f` (< 1: closer): the orthographic height, or the distance.
-    fn zoom(&mut self, f: f64) {
-        match &mut self.projection {
-            Projection::Ortho { height } => *height *= f,
-            Projection::Perspective { .. } => self.dist *= f,
-        }
-    }
-    /// The world length of one pixel at the target, for panning.
-    fn pixel(&self, height: u32) -> f64 {
-        match self.projection {
-            Projection::Ortho { height: h } => h / height as f64,
-            Projection::Perspective { fov_deg } => {
-                2.0 * self.dist * (fov_deg.to_radians() * 0.5).tan() / height as f64
-            }
-        }
-    }
-}
-
-/// What a key asks for.
-enum Change {
-    /// Retune the built path in place where it can.
-    Retune(Retune),
-    /// Build the path anew (the records depend on the knob).
-    Rebuild,
-    /// Prepare the scene anew (the model decides the scalar and TF) and build.
-    Reprepare,
-    Reference,
-    Help,
-    Quit,
-    /// Turn the camera: azimuth and elevation (degrees), zoom factor.
-    Turn(f64, f64, f64),
-    None,
-}
-
-/// Applies a key to the scene; says what must be rebuilt.
-fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
-    let kn = &mut scene.knobs;
-    match k {
-        "q" => Change::Quit,
-        "h" => Change::Help,
-        "r" => Change::Reference,
-        // The camera from the keyboard, in the mouse's steps.
-        "j" => Change::Turn(-15.0, 0.0, 1.0),
-        "l" => Change::Turn(15.0, 0.0, 1.0),
-        "i" => Change::Turn(0.0, 15.0, 1.0),
-        "k" => Change::Turn(0.0, -15.0, 1.0),
-        "," => Change::Turn(0.0, 0.0, 0.8),
-        "." => Change::Turn(0.0, 0.0, 1.25),
-        "p" => {
-            scene.path = crate::paths::next_gpu(scene.path);
-            Change::Rebuild
-        }
-        "m" => {
-            let order: Vec<Model> = crate::optics::MODELS.iter().map(|s| s.model).collect();
-            let i = order.iter().position(|&m| m == scene.model).unwrap_or(0);
-            scene.model = order[(i + 1) % order.len()];
-            if scene.model.spec().isosurfaces && scene.isovalues.is_empty() {
-                let [lo, hi] = prep.scalar_range;
-                scene.isovalues.push(Isovalue {
-                    value: 0.5 * (lo + hi),
-                    color: [0.9, 0.6, 0.3],
-                });
-            }
-            Change::Reprepare
-        }
-        "e" => {
-            kn.edge_fix = match kn.edge_fix {
-                EdgeFix::Off => EdgeFix::On,
-                EdgeFix::On => EdgeFix::Full,
-                EdgeFix::Full => EdgeFix::Off,
-            };
-            Change::Rebuild
-        }
-        "g" => {
-            kn.segment = Some(match kn.segment_for(!prep.camera.is_ortho()).0 {
-                Segment::Interpolated => Segment::Gathered,
-                Segment::Gathered => Segment::Interpolated,
-            });
-            Change::Rebuild
-        }
-        "a" => {
-            kn.integration = Some(match kn.integration.unwrap_or(Integration::Table) {
-                Integration::Table => Integration::Analytic,
-                Integration::Analytic => Integration::Table,
-            });
-            Change::Rebuild
-        }
-        "t" => {
-            kn.large_tets = match kn.large_tets {
-                LargeTets::Raster => LargeTets::Group,
-                LargeTets::Group => LargeTets::Raster,
-            };
-            Change::Rebuild
-        }
-        "f" => {
-            kn.vertex_format = match kn.vertex_format {
-                VertexFormat::F32 => VertexFormat::I16,
-                VertexFormat::I16 => VertexFormat::F32,
-            };
-            Change::Rebuild
-        }
-        "[" | "]" => {
-            let n = if k == "]" {
-                kn.min_texture * 2
-            } else {
-                kn.min_texture / 2
-            };
-            kn.min_texture = n.clamp(16, 512);
-            Change::Retune(Retune::MinTexture(kn.min_texture))
-        }
-        "s" => {
-            let next = match kn.sort.unwrap_or(Sort::Mpvo) {
-                Sort::Mpvo => Sort::Centroid,
-                Sort::Centroid => Sort::None,
-                Sort::None => Sort::Mpvo,
-            };
-            kn.sort = Some(next);
-            Change::Retune(Retune::Sort(next))
-        }
-        "+" | "=" | "-" => {
-            let [lo, hi] = prep.scalar_range;
-            let step = 0.02 * (hi - lo) * if k == "-" { -1.0 } else { 1.0 };
-            for iv in &mut scene.isovalues {
-                iv.value = (iv.value + step).clamp(lo, hi);
-            }
-            Change::Retune(Retune::Isovalues)
-        }
-        _ => Change::None,
-    }
-}
-
-/// The active configuration, for the title.
-fn configuration(scene: &Scene) -> String {
-    let k = &scene.knobs;
-    let mut s = format!("{} {}", scene.path.name, scene.model.name());
-    if scene.path.name == "legacy" {
-        s += &format!(
-            ", {} records, edge fix {}, min {}³",
-            k.vertex_format.name(),
-            k.edge_fix.name(),
-            k.min_texture
-        );
-    }
-    if scene.path.name != "legacy" {
-        s += &format!(
-            ", segment {}",
-            k.segment.map_or("by the projection", |x| x.name())
-        );
-        if scene.model.spec().integrates() {
-            s += &format!(
-                ", integration {}",
-                k.integration.unwrap_or(Integration::Table).name()
-            );
-        }
-    }
-    if scene.path.name == "compute" {
-        s += &format!(", large tets {}", k.large_tets.name());
-    }
-    if scene.model.needs_order() {
-        s += &format!(", sort {}", k.sort.unwrap_or(Sort::Mpvo).name());
-    }
-    if scene.model.spec().isosurfaces {
-        let v: Vec<String> = scene
-            .isovalues
-            .iter()
-            .map(|i| format!("{:.4}", i.value))
-            .collect();
-        s += &format!(", iso {}", v.join(" "));
-    }
-    s
 }
 
 /// Runs the viewer on `scene` until the window closes (or `frames` are drawn).
@@ -371,6 +143,79 @@ pub fn run(mut scene: Scene, args: ViewArgs) -> Result<()> {
     result
 }
 
+/// An image as shown: 8-bit RGB, width, height.
+type Shown = (Vec<u8>, usize, usize);
+
+/// The reference's image of this view, as shown, and the ms it took.
+fn reference_still(
+    session: &Session,
+    scene: &Scene,
+    prep: &Prepared,
+    camera: &Camera,
+) -> Result<(Shown, f64)> {
+    let mut rs = scene.clone();
+    rs.path = &crate::paths::REFERENCE;
+    let mut r = render::build(session, &rs, prep)?;
+    let ms = r.draw(camera)?;
+    let (img, _) = r.read()?;
+    Ok(((img.display_rgb(scene.model).0, img.width, img.height), ms))
+}
+
+/// A frame of the built path: drawn, read back and converted for display, with
+/// its title (the configuration, each pass's ms, tets/s, the status).
+fn drawn_frame(
+    path: &mut dyn crate::render::RenderPath,
+    scene: &Scene,
+    camera: &Camera,
+    status: &str,
+) -> Result<(Vec<u8>, usize, usize, String)> {
+    let draw_ms = path.draw(camera)?;
+    let passes = path.frame_passes();
+    let (img, read_ms) = path.read()?;
+    let extra = crate::render::frame_ms_of(&passes);
+    let tets = path.stats().tets as f64;
+    let mut times = format!("draw {draw_ms:.1} ms");
+    for p in &passes {
+        let on = if p.on_gpu { "" } else { " (CPU)" };
+        times += &format!(", {} {:.1} ms{on}", p.name, p.ms);
+    }
+    times += &format!(", readback {read_ms:.1} ms");
+    let rate = tets / ((draw_ms + extra) / 1e3).max(1e-9);
+    let (rgb, _) = img.display_rgb(scene.model);
+    let status = if status.is_empty() {
+        String::new()
+    } else {
+        format!(" | {status}")
+    };
+    let title = format!(
+        "{} | {times} | {:.2} M tets/s{status}",
+        configuration(scene),
+        rate / 1e6
+    );
+    Ok((rgb, img.width, img.height, title))
+}
+
+/// The presented image, read back once, as a PNG with the view's camera, path
+/// and model in its text chunks.
+fn screenshot(
+    gpu: &crate::gpu::Gpu,
+    swap: &crate::gpu::Swapchain,
+    p: &std::path::Path,
+    camera: &Camera,
+    scene: &Scene,
+) -> Result<()> {
+    let shot = gpu.read_presented(swap)?;
+    let meta = [
+        ("cellproj-camera", camera.describe()),
+        ("cellproj-path", scene.path.name.to_string()),
+        ("cellproj-model", scene.model.name().to_string()),
+    ];
+    let (w, h) = (swap.width as usize, swap.height as usize);
+    crate::image::write_png_with_text(p, w, h, &shot, &meta)?;
+    eprintln!("wrote screenshot to {}", p.display());
+    Ok(())
+}
+
 /// The frame loop: events, then (when something changed) a frame.
 #[allow(clippy::too_many_arguments)]
 fn frames(
@@ -390,10 +235,9 @@ fn frames(
     let mut camera = prep.camera;
     let mut orbit = Orbit::of(&camera);
     let mut drawn = 0usize;
-    let (mut dragging, mut panning) = (false, false);
-    let mut last_mouse: Option<(f64, f64)> = None;
+    let mut mouse = Mouse::default();
     let mut status = String::new();
-    let mut still: Option<(Vec<u8>, usize, usize)> = None;
+    let mut still: Option<Shown> = None;
     let mut scripted = args.keys.chars();
     // The settings before the last key, restored when its change cannot be
     // drawn (a path that refuses the model or camera, say): the reason shows in
@@ -442,55 +286,17 @@ fn frames(
                     WindowEvent::KeyboardInput { event, .. }
                         if event.state == ElementState::Pressed =>
                     {
-                        let k = match &event.logical_key {
-                            Key::Named(NamedKey::Escape) => "q".to_string(),
-                            Key::Character(c) => c.to_string(),
-                            _ => String::new(),
-                        };
                         before = Some(scene.clone());
-                        change = key(scene, prep_now, &k);
+                        change = key(scene, prep_now, &key_name(&event.logical_key));
                     }
-                    WindowEvent::MouseInput { state, button, .. } => {
-                        let down = state == ElementState::Pressed;
-                        match button {
-                            MouseButton::Left => dragging = down,
-                            MouseButton::Right | MouseButton::Middle => panning = down,
-                            _ => {}
-                        }
-                        if !down {
-                            last_mouse = None;
-                        }
-                    }
-                    WindowEvent::CursorMoved { position, .. } => {
-                        let p = (position.x, position.y);
-                        if let (Some(q), true) = (last_mouse, dragging || panning) {
-                            let (dx, dy) = (p.0 - q.0, p.1 - q.1);
-                            if dragging {
-                                orbit.az -= dx * 0.01;
-                                orbit.el = (orbit.el + dy * 0.01).clamp(-1.55, 1.55);
-                            } else {
-                                let f = camera.frame()?;
-                                let px = orbit.pixel(swap.height);
-                                orbit.target += (-dx * f.u + dy * f.v) * px;
-                            }
+                    WindowEvent::RedrawRequested => dirty = true,
+                    ev => {
+                        if mouse.on(&ev, &mut orbit, &camera, swap.height)? {
                             camera = orbit.camera()?;
                             still = None;
                             dirty = true;
                         }
-                        last_mouse = Some(p);
                     }
-                    WindowEvent::MouseWheel { delta, .. } => {
-                        let lines = match delta {
-                            MouseScrollDelta::LineDelta(_, y) => y as f64,
-                            MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
-                        };
-                        orbit.zoom(0.9f64.powf(lines));
-                        camera = orbit.camera()?;
-                        still = None;
-                        dirty = true;
-                    }
-                    WindowEvent::RedrawRequested => dirty = true,
-                    _ => {}
                 }
             }
             match change {
@@ -559,15 +365,11 @@ fn frames(
                     },
                 },
                 Change::Reference => {
-                    let mut rs = scene.clone();
-                    rs.path = &crate::paths::REFERENCE;
                     window.set_title(
                         "cellproj — the reference of this view (progress on the terminal)",
                     );
-                    let mut r = render::build(session, &rs, prep_now)?;
-                    let ms = r.draw(&camera)?;
-                    let (img, _) = r.read()?;
-                    still = Some((img.display_rgb(scene.model).0, img.width, img.height));
+                    let (shown, ms) = reference_still(session, scene, prep_now, &camera)?;
+                    still = Some(shown);
                     status = format!("reference still, {ms:.0} ms (move to go back)");
                     dirty = true;
                 }
@@ -580,32 +382,7 @@ fn frames(
             let t = Instant::now();
             let (rgb, w, h, title) = match &still {
                 Some((rgb, w, h)) => (rgb.clone(), *w, *h, format!("reference — {status}")),
-                None => {
-                    let draw_ms = path.draw(&camera)?;
-                    let passes = path.frame_passes();
-                    let (img, read_ms) = path.read()?;
-                    let extra = crate::render::frame_ms_of(&passes);
-                    let tets = path.stats().tets as f64;
-                    let mut times = format!("draw {draw_ms:.1} ms");
-                    for p in &passes {
-                        let on = if p.on_gpu { "" } else { " (CPU)" };
-                        times += &format!(", {} {:.1} ms{on}", p.name, p.ms);
-                    }
-                    times += &format!(", readback {read_ms:.1} ms");
-                    let rate = tets / ((draw_ms + extra) / 1e3).max(1e-9);
-                    let (rgb, _) = img.display_rgb(scene.model);
-                    let title = format!(
-                        "{} | {times} | {:.2} M tets/s{}",
-                        configuration(scene),
-                        rate / 1e6,
-                        if status.is_empty() {
-                            String::new()
-                        } else {
-                            format!(" | {status}")
-                        }
-                    );
-                    (rgb, img.width, img.height, title)
-                }
+                None => drawn_frame(path.as_mut(), scene, &camera, &status)?,
             };
             if gpu.present(&mut swap, &rgb, w as u32, h as u32)? == Presented::OutOfDate {
                 let s = window.inner_size();
@@ -626,20 +403,7 @@ fn frames(
                     // Scripted runs have no one reading the title: print it.
                     eprintln!("title: {title}");
                     if let Some(p) = &args.screenshot {
-                        let shot = gpu.read_presented(&swap)?;
-                        let meta = [
-                            ("cellproj-camera", camera.describe()),
-                            ("cellproj-path", scene.path.name.to_string()),
-                            ("cellproj-model", scene.model.name().to_string()),
-                        ];
-                        crate::image::write_png_with_text(
-                            p,
-                            swap.width as usize,
-                            swap.height as usize,
-                            &shot,
-                            &meta,
-                        )?;
-                        eprintln!("wrote screenshot to {}", p.display());
+                        screenshot(gpu, &swap, p, &camera, scene)?;
                     }
                     return Ok(());
                 }
@@ -650,7 +414,10 @@ fn frames(
 
 #[cfg(test)]
 mod tests {
+    use super::input::*;
     use super::*;
+    use crate::camera::Projection;
+    use glam::DVec3;
 
     #[test]
     fn an_orbit_gives_back_the_framing_camera_and_moves_as_asked() {
