@@ -91,30 +91,10 @@ fn compute_fills_a_buffer_writes_an_indirect_draw_and_runs_an_indirect_dispatch(
         .create_compute_pipeline(
             &ComputeDesc {
                 shader: &cs,
-                bindings: &[
-                    BindingKind::Storage,
-                    BindingKind::Uniform,
-                    BindingKind::Storage,
-                ],
+                bindings: &KINDS,
                 push_constant_bytes: 4,
             },
-            &[
-                Binding::Storage {
-                    buffer: &out,
-                    offset: 0,
-                    range: 4 * n as u64,
-                },
-                Binding::Uniform {
-                    buffer: &uni,
-                    offset: 0,
-                    range: 16,
-                },
-                Binding::Storage {
-                    buffer: &args,
-                    offset: 0,
-                    range: 16,
-                },
-            ],
+            &three(&out, &uni, &args, n),
         )
         .unwrap();
     let ms = g
@@ -174,6 +154,12 @@ fn compute_fills_a_buffer_writes_an_indirect_draw_and_runs_an_indirect_dispatch(
             "out2",
         )
         .unwrap();
+    /// The fill shader's bindings: its output, the uniform, the draw's arguments.
+    const KINDS: [BindingKind; 3] = [
+        BindingKind::Storage,
+        BindingKind::Uniform,
+        BindingKind::Storage,
+    ];
     fn three<'a>(
         out: &'a cellproj::gpu::Buffer,
         uni: &'a cellproj::gpu::Buffer,
@@ -217,11 +203,7 @@ fn compute_fills_a_buffer_writes_an_indirect_draw_and_runs_an_indirect_dispatch(
         .create_compute_pipeline(
             &ComputeDesc {
                 shader: &cs,
-                bindings: &[
-                    BindingKind::Storage,
-                    BindingKind::Uniform,
-                    BindingKind::Storage,
-                ],
+                bindings: &KINDS,
                 push_constant_bytes: 4,
             },
             &bind(&out2),

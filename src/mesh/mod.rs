@@ -33,6 +33,23 @@ pub struct ScalarField {
 }
 
 impl ScalarField {
+    /// The fields of an array of `ncomp` interleaved components: `name` itself
+    /// for one, `name_0`, `name_1`, … for more.
+    pub fn components(name: &str, v: &[f64], ncomp: usize) -> Vec<ScalarField> {
+        (0..ncomp)
+            .map(|k| ScalarField {
+                name: if ncomp == 1 {
+                    name.to_string()
+                } else {
+                    format!("{name}_{k}")
+                },
+                values: v.iter().skip(k).step_by(ncomp).copied().collect(),
+            })
+            .collect()
+    }
+}
+
+impl ScalarField {
     pub fn range(&self) -> [f64; 2] {
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;

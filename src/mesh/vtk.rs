@@ -276,17 +276,7 @@ fn read_scalars(c: &mut Cursor, binary: bool, section_count: Section) -> Result<
         section_count.ok_or_else(|| c.err_line("SCALARS outside POINT_DATA/CELL_DATA"))?;
     let v = read_values(c, binary, ty, n.saturating_mul(ncomp), "scalar values")?;
     if is_point {
-        for k in 0..ncomp {
-            let nm = if ncomp == 1 {
-                name.clone()
-            } else {
-                format!("{name}_{k}")
-            };
-            scalars.push(ScalarField {
-                name: nm,
-                values: v.iter().skip(k).step_by(ncomp).copied().collect(),
-            });
-        }
+        scalars.extend(ScalarField::components(&name, &v, ncomp));
     }
     Ok(scalars)
 }

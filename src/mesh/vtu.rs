@@ -526,17 +526,7 @@ fn point_data(ctx: &Ctx, piece: roxmltree::Node, np: usize) -> Result<Vec<Scalar
             }
             let name = arr.attribute("Name").unwrap_or("scalar").to_string();
             let v = data_array(ctx, arr, np * ncomp)?;
-            for k in 0..ncomp {
-                let nm = if ncomp == 1 {
-                    name.clone()
-                } else {
-                    format!("{name}_{k}")
-                };
-                scalars.push(ScalarField {
-                    name: nm,
-                    values: v.iter().skip(k).step_by(ncomp).copied().collect(),
-                });
-            }
+            scalars.extend(ScalarField::components(&name, &v, ncomp));
         }
     }
     Ok(scalars)
