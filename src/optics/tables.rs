@@ -91,13 +91,6 @@ pub fn span(range: [f64; 2]) -> f64 {
 }
 
 impl Table {
-    /// Which table a model needs on the table-based paths: none for thickness,
-    /// 2D for emission and MIP, 3D over `(s_f, s_b, l)` for absorption and
-    /// emission–absorption (`volume`).
-    pub fn dims_for(model: Model) -> Option<usize> {
-        model.spec().table.dims()
-    }
-
     pub fn s_coord(&self) -> CoordMap {
         coord_map(self.s_min, self.s_range, self.extent[0])
     }
@@ -473,9 +466,9 @@ mod tests {
         let hmax = h.values.iter().copied().fold(0.0f32, f32::max);
         assert!((hmax - 32768.0).abs() < 1.0 && (h.scale - 32768.0 / 1e10).abs() < 1e-12);
         assert!(Table::build(Model::Thickness, &tf, 1.0, [0.0, 1.0], 1.0, 4, 1.0, 0.0).is_none());
-        assert_eq!(Table::dims_for(Model::Mip), Some(2));
-        assert_eq!(Table::dims_for(Model::Volume), Some(3));
-        assert_eq!(Table::dims_for(Model::Absorption), Some(3));
+        assert_eq!(Model::Mip.spec().table.dims(), Some(2));
+        assert_eq!(Model::Volume.spec().table.dims(), Some(3));
+        assert_eq!(Model::Absorption.spec().table.dims(), Some(3));
     }
 
     #[test]
@@ -549,7 +542,7 @@ mod tests {
         // 0.75 are equally near; one of them, opaque.
         let thick = Table::iso(&[red, green], [0.0, 1.0], 5, 1.0);
         assert_eq!(thick.values[4 * (2 * 5 + 2) + 3], 1.0);
-        assert_eq!(Table::dims_for(Model::Iso), Some(2));
+        assert_eq!(Model::Iso.spec().table.dims(), Some(2));
     }
 
     #[test]

@@ -198,7 +198,8 @@ fn integration_for(model: Model, knobs: &Knobs) -> Result<Integration> {
 /// last the index patterns, the strips' then the hulls' (drawn from, never bound).
 struct Extra {
     scratch: Vec<u8>,
-    order_room: Vec<u8>,
+    /// Where the model is sorted.
+    order_room: Option<Vec<u8>>,
     pattern: Vec<u8>,
     /// Byte offset of the hull pattern within `pattern`.
     hull_at: u64,
@@ -210,7 +211,7 @@ impl Extra {
             Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(drawn) as usize],
             _ => Vec::new(),
         };
-        let order_room = vec![0u8; if ordering.is_some() { drawn * 4 } else { 0 }];
+        let order_room = ordering.map(|_| vec![0u8; drawn * 4]);
         let mut pattern = layout::strip_indices();
         let hull_at = pattern.len() as u64;
         pattern.extend(layout::hull_indices());
@@ -227,8 +228,8 @@ impl Extra {
         if !self.scratch.is_empty() {
             parts.push(&self.scratch);
         }
-        if !self.order_room.is_empty() {
-            parts.push(&self.order_room);
+        if let Some(room) = &self.order_room {
+            parts.push(room);
         }
         parts.push(&self.pattern);
     }

@@ -121,7 +121,7 @@ pub(super) fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
             Change::Rebuild
         }
         "m" => {
-            let order: Vec<Model> = crate::optics::MODELS.iter().map(|s| s.model).collect();
+            let order: Vec<Model> = Model::all().collect();
             let i = order.iter().position(|&m| m == scene.model).unwrap_or(0);
             scene.model = order[(i + 1) % order.len()];
             if scene.model.spec().isosurfaces && scene.isovalues.is_empty() {

@@ -37,7 +37,6 @@ impl<'g> ComputeRenderer<'g> {
         // Sums stay below 2³¹ with the rounding of every contribution to spare.
         let bound = pixel_bound(scene, prep, &Sphere::of_bounds(prep.mesh.bounds()));
         let fixed_scale = (1u64 << 31) as f64 / (bound * 1.01);
-        let integration = scene.knobs.integration.unwrap_or(Integration::Table);
         // More cells than one planes binding holds: a dispatch per chunk, and
         // every tet in compute (the raster list would span the chunks).
         let (chunk, chunks) = data.chunking();
@@ -83,7 +82,7 @@ impl<'g> ComputeRenderer<'g> {
             b.push(storage(&target, offset, range));
         }
         let (kinds, res) = (b.kinds, b.resources);
-        defines.extend(scene_defines(scene, prep, integration)?);
+        defines.extend(scene_defines(scene, prep, data.integration)?);
         let large_group = large_group(gpu);
         defines.push(("LARGE_GROUP".into(), large_group.to_string()));
         if hybrid {
