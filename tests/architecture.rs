@@ -86,9 +86,9 @@ fn code_of(s: &str) -> String {
             out.push_str("\"\"");
             keep_lines(&mut out, &b[i..j.min(b.len())]);
             i = j + 1;
-        } else if b[i] == b'\'' && char_literal_len(&b[i..]).is_some() {
+        } else if let Some(n) = char_literal_len(&s[i..]) {
             out.push_str("' '");
-            i += char_literal_len(&b[i..]).unwrap();
+            i += n;
         } else {
             let c = s[i..].chars().next().unwrap();
             out.push(c);
@@ -98,22 +98,16 @@ fn code_of(s: &str) -> String {
     out
 }
 
-/// The length of a char literal at the start of `b` (not a lifetime).
-fn char_literal_len(b: &[u8]) -> Option<usize> {
-    if b.len() >= 4 && b[1] == b'\\' {
-        let end = b[2..].iter().position(|&c| c == b'\'')?;
-        return (end < 10).then_some(end + 3);
-    }
-    let s = std::str::from_utf8(&b[1..b.len().min(6)])
-        .ok()
-        .or_else(|| {
-            (2..6)
-                .rev()
-                .find_map(|n| std::str::from_utf8(&b[1..b.len().min(n)]).ok())
-        })?;
-    let c = s.chars().next()?;
-    let n = c.len_utf8();
-    (b.get(1 + n) == Some(&b'\'')).then_some(n + 2)
+/// The length in bytes of a char literal at the start of `s` (not a lifetime):
+/// `'x'`, or an escape such as `'\n'` or `'\u{2192}'`.
+fn char_literal_len(s: &str) -> Option<usize> {
+    let body = s.strip_prefix('\'')?;
+    let len = match body.chars().next()? {
+        // The escaped character, then up to the closing quote (`\u{…}` is longest).
+        '\\' => 2 + body.get(2..)?.find('\'').filter(|&k| k < 10)?,
+        c => c.len_utf8(),
+    };
+    body[len..].starts_with('\'').then_some(len + 2)
 }
 
 /// Every function's name and its length in lines (signature to closing brace).
@@ -226,9 +220,10 @@ fn files_and_functions_stay_small() {
 
 #[test]
 fn the_function_measure_counts_what_it_should() {
-    let src = "fn a() {\n    let s = \"}}\";\n    // }\n    let c = '}';\n}\nfn b(x: [u8; 2]) -> u8 { x[0] }\ntrait T { fn c(&self); }\n";
+    let src = "fn a() {\n    let s = \"}}\";\n    // }\n    let c = '}';\n    let q = '\\'';\n}\nfn b(x: [u8; 2]) -> u8 { x[0] }\ntrait T { fn c(&self); }\nfn d<'a>(x: &'a u8) -> char { '{' }\n";
     let f = functions(&code_of(src));
-    assert_eq!(f, vec![("a".to_string(), 5), ("b".to_string(), 1)]);
+    let names: Vec<(&str, usize)> = f.iter().map(|(n, l)| (n.as_str(), *l)).collect();
+    assert_eq!(names, [("a", 6), ("b", 1), ("d", 1)]);
 }
 
 /// The module file a `crate::…`/`super::…`/child path names, following the
