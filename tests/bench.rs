@@ -725,9 +725,8 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
         }
     }
     // Where the split lies: at 8×8 a draw is next to all geometry; at 256² the
-    // legacy path's 162 large tets spend most of their draw on their pixels. The
-    // geometry's share of the small frame is compared with the large one's (on a
-    // busy 2-core machine the small frame's absolute split is noise-bound).
+    // legacy path's 162 large tets spend most of their draw on their pixels, and
+    // the small frame's geometry share is larger than the large one's.
     let mut shares = Vec::new();
     for (size, geometry_most) in [("8x8", true), ("256x256", false)] {
         let (v, _) = bench_json(
@@ -750,7 +749,9 @@ fn the_breakdown_splits_each_draw_into_geometry_and_the_rest() {
             row["geometry_ms"].as_f64().unwrap(),
             row["fragment_ms"].as_f64().unwrap(),
         );
-        if !geometry_most {
+        if geometry_most {
+            assert!(g >= 0.3 * (g + f), "{size}: {row}");
+        } else {
             assert!(f > g, "{size}: {row}");
         }
         shares.push((g / (g + f).max(1e-9), row.clone()));
