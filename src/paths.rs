@@ -12,27 +12,34 @@ pub struct PathKind {
     pub name: &'static str,
     /// Whether it draws on the GPU (else it never opens a device).
     pub gpu: bool,
+    /// Whether it rasterizes the footprint hulls of the modern path (its own or
+    /// a raster part's), whose ceiling is `ceiling-hull`.
+    pub hulls: bool,
 }
 
 /// GeForce3-faithful: the paper's vertex program and dependent texture chain.
 pub static LEGACY: PathKind = PathKind {
     name: "legacy",
     gpu: true,
+    hulls: false,
 };
 /// The exit point computed per fragment from the tet's planes (Eq. 3).
 pub static MODERN: PathKind = PathKind {
     name: "modern",
     gpu: true,
+    hulls: true,
 };
 /// Small tets integrated by compute threads, large ones by the modern raster pass.
 pub static COMPUTE: PathKind = PathKind {
     name: "compute",
     gpu: true,
+    hulls: true,
 };
 /// The exact f64 CPU ray integrator.
 pub static REFERENCE: PathKind = PathKind {
     name: "reference",
     gpu: false,
+    hulls: false,
 };
 
 /// Every path, in the order tables and cycles list them.

@@ -4,6 +4,11 @@
 
 mod common;
 use cellproj::bench::{pareto, stats, sweep, table, BenchPath, BenchSpec};
+
+/// The bench path of `name`.
+fn bp(name: &str) -> BenchPath {
+    BenchPath::parse(name).unwrap()
+}
 use cellproj::gpu::MemoryKind;
 use cellproj::optics::Model;
 use cellproj::scene::{Scene, SceneSettings};
@@ -89,8 +94,11 @@ fn sweep_grid_covers_every_knob_once() {
         }
     }
     let has = |k: &str, v: &str| {
-        g.iter()
-            .any(|c| c.knobs.iter().any(|x| x.flag() == (k, v.to_string())))
+        g.iter().any(|c| {
+            c.knobs
+                .iter()
+                .any(|x| x.flag() == (k.to_string(), v.to_string()))
+        })
     };
     for n in ["16", "32", "64", "128", "256"] {
         assert!(has("min-texture", n), "min-texture {n}");
@@ -132,7 +140,7 @@ fn sweep_grid_covers_every_knob_once() {
     for c in g.iter().chain(&iso).chain(&volume) {
         let mut typed = Scene::resolve(SceneSettings::default()).unwrap();
         for k in &c.knobs {
-            k.apply(&mut typed);
+            k.apply(&mut typed).unwrap();
         }
         let mut argv = vec!["render".to_string()];
         argv.extend(c.flags().split(' ').map(String::from));
@@ -187,11 +195,7 @@ fn tiny_bench_run_reports_every_configuration() {
         memories: vec![MemoryKind::Device, MemoryKind::Host],
         ..tiny_spec(
             "cube:2",
-            vec![
-                BenchPath::LegacyF32,
-                BenchPath::LegacyI16,
-                BenchPath::Modern,
-            ],
+            vec![bp("legacy-f32"), bp("legacy-i16"), bp("modern")],
             vec![Model::Emission, Model::Thickness],
             (32, 32),
         )
@@ -410,7 +414,7 @@ fn sorted_volume_rows_time_the_sort_as_part_of_the_frame() {
         ceiling: false,
         ..tiny_spec(
             "sphere:6",
-            vec![BenchPath::LegacyI16, BenchPath::Modern],
+            vec![bp("legacy-i16"), bp("modern")],
             vec![Model::Volume, Model::Emission],
             (32, 32),
         )
@@ -457,7 +461,6 @@ fn an_interleaved_bench_measures_the_same_configurations_at_the_same_cameras() {
     // paths and ceilings) in turn; its rows are the blocked run's rows (same
     // order, same frames), each frame at the same camera: the fragment
     // counts, which depend only on the view, are equal.
-    use BenchPath::*;
     let spec = |paths: Vec<BenchPath>, models: Vec<Model>, interleave| BenchSpec {
         frames: 3,
         interleave,
@@ -466,9 +469,12 @@ fn an_interleaved_bench_measures_the_same_configurations_at_the_same_cameras() {
     // The compute path's frame (its passes); emission and sorted volume in
     // one interleaved group (the sort in the frame).
     for (paths, models) in [
-        (vec![LegacyI16, Modern, Compute], vec![Model::Emission]),
         (
-            vec![LegacyI16, Modern],
+            vec![bp("legacy-i16"), bp("modern"), bp("compute")],
+            vec![Model::Emission],
+        ),
+        (
+            vec![bp("legacy-i16"), bp("modern")],
             vec![Model::Emission, Model::Volume],
         ),
     ] {
@@ -518,7 +524,6 @@ fn a_bench_without_a_legacy_path_still_measures_the_ceiling() {
     // no legacy row appears), blocked and interleaved alike, at the same
     // cameras (equal fragment counts). With a legacy path, no such note;
     // --no-ceiling, no ceiling.
-    use BenchPath::*;
     let added =
         |r: &cellproj::bench::BenchRow| r.note.as_deref() == Some(cellproj::bench::CEILING_ADDED);
     let mut ceilings = Vec::new();
@@ -529,7 +534,8 @@ fn a_bench_without_a_legacy_path_still_measures_the_ceiling() {
             ..tiny_spec("cube:2", paths, vec![Model::Emission], (24, 24))
         };
         let without =
-            cellproj::bench::run(&spec(vec![Modern, Compute], true), |_, _, _| {}).unwrap();
+            cellproj::bench::run(&spec(vec![bp("modern"), bp("compute")], true), |_, _, _| {})
+                .unwrap();
         let paths: Vec<&str> = without.rows.iter().map(|r| r.path.as_str()).collect();
         assert_eq!(
             paths,
@@ -540,8 +546,11 @@ fn a_bench_without_a_legacy_path_still_measures_the_ceiling() {
         assert!(added(&without.rows[3]) && without.rows[3].of_ceiling == Some(1.0));
         assert!((0..3).all(|i| !added(&without.rows[i])));
         ceilings.push(without.rows[3].fragments_per_tet);
-        let with =
-            cellproj::bench::run(&spec(vec![Modern, LegacyI16], true), |_, _, _| {}).unwrap();
+        let with = cellproj::bench::run(
+            &spec(vec![bp("modern"), bp("legacy-i16")], true),
+            |_, _, _| {},
+        )
+        .unwrap();
         assert_eq!(
             with.rows.len(),
             4,
@@ -551,7 +560,8 @@ fn a_bench_without_a_legacy_path_still_measures_the_ceiling() {
             .rows
             .iter()
             .all(|r| r.of_ceiling.is_some() && !added(r)));
-        let not_asked = cellproj::bench::run(&spec(vec![Modern], false), |_, _, _| {}).unwrap();
+        let not_asked =
+            cellproj::bench::run(&spec(vec![bp("modern")], false), |_, _, _| {}).unwrap();
         assert_eq!(not_asked.rows.len(), 1);
         assert!(not_asked.rows[0].of_ceiling.is_none());
     }
@@ -565,14 +575,13 @@ fn a_long_bench_reports_its_rows_as_it_goes() {
     // scene's paths and ceiling at one size), blocked and interleaved alike:
     // what `bench --out` writes while the run goes on, so a run stopped early
     // keeps them. Each partial report extends the last; the last is the result.
-    use BenchPath::*;
     for interleave in [false, true] {
         let mut spec = BenchSpec {
             interleave,
             sizes: vec![(16, 16), (24, 16)],
             ..tiny_spec(
                 "cube:2",
-                vec![LegacyI16, Modern],
+                vec![bp("legacy-i16"), bp("modern")],
                 vec![Model::Emission],
                 (16, 16),
             )

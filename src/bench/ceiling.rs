@@ -11,9 +11,14 @@ use crate::gpu::MemoryKind;
 use crate::render::{self, Session};
 use crate::scene::Scene;
 
-/// The path whose renderer draws the ceiling of a group whose paths cannot
+/// The bench path whose renderer draws the ceiling of a group whose paths cannot
 /// (only the legacy path draws it): built for the ceiling alone.
-pub const CEILING_PATH: BenchPath = BenchPath::LegacyI16;
+pub const CEILING_PATH: &str = "legacy-i16";
+
+/// [`CEILING_PATH`] as a bench path.
+pub fn ceiling_path() -> BenchPath {
+    BenchPath::parse(CEILING_PATH).expect("the ceiling's path is a bench path")
+}
 
 /// The ceiling row's note when it was drawn by [`CEILING_PATH`], not one of `--paths`.
 pub const CEILING_ADDED: &str = "drawn with legacy-i16's triangles (not among --paths)";
@@ -95,7 +100,7 @@ pub(crate) fn ceiling_renderer<'g>(
     size: (usize, usize),
     memory: MemoryKind,
 ) -> Result<Option<(Scene, Box<dyn render::RenderPath + 'g>)>> {
-    let scene = configured(scene0, CEILING_PATH, size, memory);
+    let scene = configured(scene0, ceiling_path(), size, memory);
     let built = render::build(session, &scene, prep).and_then(|mut r| {
         ceiling_frame(r.as_mut(), &prep.camera)?;
         Ok(r)

@@ -2,7 +2,7 @@
 //! frames taken in turn, so that drift on the machine falls on all of them alike.
 
 use super::ceiling::{
-    ceiling_frame, ceiling_renderer, ceiling_row, relative_to_ceiling, CEILING_ADDED, CEILING_PATH,
+    ceiling_frame, ceiling_renderer, ceiling_row, relative_to_ceiling, CEILING_ADDED,
 };
 use super::frames::{frame, take_frames, FrameTimes};
 use super::path::{configured, BenchPath};
@@ -194,7 +194,7 @@ fn ceilings<'g>(
                 order[m].push(Ok(built.len()));
                 built.push(Built {
                     model: m,
-                    path: CEILING_PATH,
+                    path: super::ceiling::ceiling_path(),
                     scene,
                     r,
                     ceiling_only: true,

@@ -1,69 +1,37 @@
-//! The paths as the benchmark names them (`BenchPath`): the registry's paths, their
-//! benchmark variants, the bound probes and the second ceiling, and the scene
-//! each configures.
+//! The paths as the benchmark names them (`BenchPath`): the registry's paths, the
+//! variants their knobs declare (`knobs::KnobSpec::bench`), the bound probes and
+//! the second ceiling, and the scene each configures.
 
 use crate::error::{Error, Result};
 use crate::gpu::MemoryKind;
+use crate::knobs::{bench_variants, BenchVariant, KnobSpec};
 use crate::layout::legacy::VertexFormat;
+use crate::paths::PathKind;
 use crate::scene::Scene;
 use serde::Serialize;
 
 /// A path as the benchmark names it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BenchPath {
-    #[serde(rename = "legacy-f32")]
-    LegacyF32,
-    #[serde(rename = "legacy-i16")]
-    LegacyI16,
-    #[serde(rename = "modern")]
-    Modern,
-    /// The modern path with its fragment stage gathering the planes from memory.
-    #[serde(rename = "modern-gathered")]
-    ModernGathered,
-    #[serde(rename = "compute")]
-    Compute,
-    /// The compute path with every tet in compute (no raster pass).
-    #[serde(rename = "compute-all")]
-    ComputeAll,
-    /// The compute path with the tets over the limit in work groups (`--large-tets group`).
-    #[serde(rename = "compute-group")]
-    ComputeGroup,
+    /// A registered GPU path as it is (`modern`), or with the knob that one of
+    /// its bench variants sets (`legacy-i16`, `modern-gathered`, `compute-all`…).
+    Path(&'static PathKind, Option<&'static BenchVariant>),
     /// A bound probe: a path's shader with part of its work left out (`probe-…`).
-    #[serde(serialize_with = "probe_name")]
     Probe(crate::knobs::Probe),
     /// The second ceiling (`ceiling-hull`): the modern/compute footprint geometry
     /// (the hull) with a constant fragment, added beside `ceiling` wherever a path
     /// draws hulls.
-    #[serde(rename = "ceiling-hull")]
     CeilingHull,
 }
 
-pub(crate) fn probe_name<S: serde::Serializer>(
-    p: &crate::knobs::Probe,
-    s: S,
-) -> std::result::Result<S::Ok, S::Error> {
-    s.serialize_str(p.name())
+impl Serialize for BenchPath {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
 }
 
 /// The second ceiling's path name.
 pub const CEILING_HULL: &str = "ceiling-hull";
-
-impl BenchPath {
-    /// Whether the path draws the modern path's footprint hulls (its own or the
-    /// compute path's raster part), so that `ceiling-hull` is its own ceiling.
-    pub fn draws_hulls(self) -> bool {
-        use crate::knobs::Probe;
-        matches!(
-            self,
-            BenchPath::Modern
-                | BenchPath::ModernGathered
-                | BenchPath::Compute
-                | BenchPath::ComputeAll
-                | BenchPath::ComputeGroup
-                | BenchPath::Probe(Probe::HullConstant | Probe::HullTable | Probe::ComputeNoTable)
-        )
-    }
-}
 
 /// The bound probes, as `bench --paths` names them (never in a default set).
 pub const PROBES: [crate::knobs::Probe; 4] = [
@@ -74,62 +42,85 @@ pub const PROBES: [crate::knobs::Probe; 4] = [
 ];
 
 impl BenchPath {
+    /// The paths the benchmark knows, in the registry's order: each GPU path (by
+    /// its own name unless one of its variants is its default, `legacy-f32`),
+    /// then its variants from the knobs' declarations.
+    pub fn all() -> Vec<BenchPath> {
+        let defaults = crate::knobs::Knobs::defaults();
+        let mut out = Vec::new();
+        for p in crate::paths::gpu() {
+            let variants: Vec<_> = bench_variants().filter(|(_, b)| b.path == p.name).collect();
+            let is_default =
+                |(k, b): &(&KnobSpec, &BenchVariant)| k.now(&defaults, false) == b.value;
+            if !variants.iter().any(is_default) {
+                out.push(BenchPath::Path(p, None));
+            }
+            out.extend(
+                variants
+                    .into_iter()
+                    .map(|(_, b)| BenchPath::Path(p, Some(b))),
+            );
+        }
+        out
+    }
+
+    /// Whether the path draws the modern path's footprint hulls (its own or the
+    /// compute path's raster part), so that `ceiling-hull` is its own ceiling.
+    pub fn draws_hulls(self) -> bool {
+        use crate::knobs::Probe;
+        match self {
+            BenchPath::Path(p, _) => p.hulls,
+            BenchPath::Probe(p) => p != Probe::Legacy3d,
+            BenchPath::CeilingHull => false,
+        }
+    }
+
     pub fn parse(s: &str) -> Result<BenchPath> {
-        match s {
-            "legacy-f32" | "legacy" => Ok(BenchPath::LegacyF32),
-            "legacy-i16" => Ok(BenchPath::LegacyI16),
-            "modern" => Ok(BenchPath::Modern),
-            "modern-gathered" => Ok(BenchPath::ModernGathered),
-            "compute" => Ok(BenchPath::Compute),
-            "compute-all" => Ok(BenchPath::ComputeAll),
-            "compute-group" => Ok(BenchPath::ComputeGroup),
-            CEILING_HULL => Ok(BenchPath::CeilingHull),
-            other => match PROBES.iter().find(|p| p.name() == other) {
-                Some(&p) => Ok(BenchPath::Probe(p)),
-                None => Err(Error::usage(format!(
-                    "--paths: bench path '{other}': expected legacy-f32, legacy-i16, modern, modern-gathered, compute, compute-all, compute-group or a probe ({})",
+        let all = BenchPath::all();
+        if let Some(p) = all.iter().find(|p| p.name() == s) {
+            return Ok(*p);
+        }
+        // A path named only by its variants is also its default variant (`legacy`).
+        let plain = crate::paths::gpu().find(|p| p.name == s);
+        if let Some(p) = all
+            .iter()
+            .find(|b| matches!(b, BenchPath::Path(q, _) if Some(*q) == plain))
+        {
+            return Ok(*p);
+        }
+        if s == CEILING_HULL {
+            return Ok(BenchPath::CeilingHull);
+        }
+        match PROBES.iter().find(|p| p.name() == s) {
+            Some(&p) => Ok(BenchPath::Probe(p)),
+            None => {
+                let names: Vec<&str> = all.iter().map(|p| p.name()).collect();
+                Err(Error::usage(format!(
+                    "--paths: bench path '{s}': expected {} or a probe ({})",
+                    names.join(", "),
                     PROBES.map(|p| p.name()).join(", ")
-                ))),
-            },
+                )))
+            }
         }
     }
     pub fn name(self) -> &'static str {
         match self {
-            BenchPath::LegacyF32 => "legacy-f32",
-            BenchPath::LegacyI16 => "legacy-i16",
-            BenchPath::Modern => "modern",
-            BenchPath::ModernGathered => "modern-gathered",
-            BenchPath::Compute => "compute",
-            BenchPath::ComputeAll => "compute-all",
-            BenchPath::ComputeGroup => "compute-group",
+            BenchPath::Path(p, None) => p.name,
+            BenchPath::Path(_, Some(b)) => b.name,
             BenchPath::Probe(p) => p.name(),
             BenchPath::CeilingHull => CEILING_HULL,
         }
     }
-    /// The scene on this path (typed: the path and its record format).
+    /// The scene on this path (the path, and the knob its variant sets).
     pub fn apply(self, s: &mut Scene) {
         match self {
-            BenchPath::LegacyF32 | BenchPath::LegacyI16 => {
-                s.path = &crate::paths::LEGACY;
-                s.knobs.vertex_format = if self == BenchPath::LegacyI16 {
-                    VertexFormat::I16
-                } else {
-                    VertexFormat::F32
-                };
-            }
-            BenchPath::Modern => s.path = &crate::paths::MODERN,
-            BenchPath::ModernGathered => {
-                s.path = &crate::paths::MODERN;
-                s.knobs.segment = Some(crate::knobs::Segment::Gathered);
-            }
-            BenchPath::Compute => s.path = &crate::paths::COMPUTE,
-            BenchPath::ComputeAll => {
-                s.path = &crate::paths::COMPUTE;
-                s.knobs.compute_max_px = crate::knobs::MAX_COMPUTE_MAX_PX;
-            }
-            BenchPath::ComputeGroup => {
-                s.path = &crate::paths::COMPUTE;
-                s.knobs.large_tets = crate::knobs::LargeTets::Group;
+            BenchPath::Path(p, variant) => {
+                s.path = p;
+                if let Some((k, b)) = variant.and_then(|v| bench_variants().find(|(_, b)| *b == v))
+                {
+                    k.set(&mut s.knobs, Some(b.value), s.model)
+                        .expect("a bench variant's value is one its knob takes (a test sets each)");
+                }
             }
             BenchPath::CeilingHull => {
                 BenchPath::Probe(crate::knobs::Probe::HullConstant).apply(s);
@@ -165,4 +156,51 @@ pub(crate) fn configured(
     (scene.width, scene.height) = size;
     scene.knobs.memory = memory;
     scene
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bench_paths_are_the_registry_s_and_the_knobs_variants() {
+        let names: Vec<&str> = BenchPath::all().iter().map(|p| p.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "legacy-f32",
+                "legacy-i16",
+                "modern",
+                "modern-gathered",
+                "compute",
+                "compute-all",
+                "compute-group"
+            ]
+        );
+        // A path named only by its variants is its default one.
+        assert_eq!(BenchPath::parse("legacy").unwrap().name(), "legacy-f32");
+        for p in BenchPath::all() {
+            assert_eq!(BenchPath::parse(p.name()).unwrap(), p);
+        }
+        let e = BenchPath::parse("modern-fast").unwrap_err().to_string();
+        assert!(
+            e.contains("expected legacy-f32, legacy-i16, modern")
+                && e.contains("probe-hull-constant"),
+            "{e}"
+        );
+        assert!(BenchPath::parse("modern-gathered").unwrap().draws_hulls());
+        assert!(!BenchPath::parse("legacy-i16").unwrap().draws_hulls());
+        // Each variant sets its knob on the scene.
+        let mut s = Scene::resolve(crate::scene::SceneSettings::default()).unwrap();
+        BenchPath::parse("compute-group").unwrap().apply(&mut s);
+        assert_eq!(
+            (s.path.name, s.knobs.large_tets),
+            ("compute", crate::knobs::LargeTets::Group)
+        );
+        BenchPath::parse("legacy-i16").unwrap().apply(&mut s);
+        assert_eq!(
+            (s.path.name, s.knobs.vertex_format),
+            ("legacy", VertexFormat::I16)
+        );
+    }
 }

@@ -1,7 +1,7 @@
 //! The scenes a `bench` or `sweep` run measures, as its flags give them.
 
 use crate::error::{Error, Result};
-use crate::scene::{SceneSettings, TfSetting};
+use crate::scene::{KnobFlags, SceneSettings, TfSetting};
 use std::path::PathBuf;
 
 /// The mesh flags of `bench` and `sweep`: synthetic scenes and/or one mesh file.
@@ -32,27 +32,12 @@ pub struct Source {
     /// Directional light DX,DY,DZ[:R,G,B] of the iso model (repeatable).
     #[arg(long = "light", allow_hyphen_values = true, value_parser = crate::scene::parse_light)]
     pub light: Vec<[f64; 6]>,
-    /// Visibility sort of the volume model: mpvo, centroid, none.
-    #[arg(long)]
-    pub sort: Option<String>,
-    /// Where the centroid sort runs: auto, cpu, gpu.
-    #[arg(long)]
-    pub sort_device: Option<String>,
     /// Depth cueing C for every model.
     #[arg(long, allow_hyphen_values = true)]
     pub depth_cue: Option<f64>,
-    /// Compute path: fixed or float atomics.
-    #[arg(long)]
-    pub accumulate: Option<String>,
-    /// Compute path: footprints over this many pixels go to the raster pass.
-    #[arg(long)]
-    pub compute_max_px: Option<u32>,
-    /// Compute path: where footprints over the limit go: raster or group (the bench path compute-group).
-    #[arg(long)]
-    pub large_tets: Option<String>,
-    /// Modern and compute paths: the pre-integrated table or the closed-form integrals.
-    #[arg(long)]
-    pub integration: Option<String>,
+    /// The paths' knobs, as for render (each bench path sets its own over them).
+    #[command(flatten)]
+    pub knobs: KnobFlags,
     /// Vulkan device whose name contains this text.
     #[arg(long)]
     pub device: Option<String>,
@@ -69,15 +54,10 @@ impl Source {
             device: self.device.clone(),
             isovalues: (!self.iso.is_empty()).then(|| self.iso.clone()),
             lights: (!self.light.is_empty()).then(|| self.light.clone()),
-            sort: self.sort.clone(),
-            sort_device: self.sort_device.clone(),
             depth_cue: self.depth_cue,
-            accumulate: self.accumulate.clone(),
-            compute_max_px: self.compute_max_px,
-            large_tets: self.large_tets.clone(),
-            integration: self.integration.clone(),
             ..Default::default()
-        };
+        }
+        .with_knobs(&self.knobs);
         let lone_synthetic = self.mesh.is_none() && self.synthetic.len() == 1;
         let mut v: Vec<SceneSettings> = self
             .synthetic

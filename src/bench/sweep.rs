@@ -3,94 +3,47 @@
 
 use super::{pareto, stats, table, time_frames};
 use crate::error::Result;
-use crate::gpu::TexelFormat;
-use crate::knobs::Integration;
-use crate::layout::legacy::{EdgeFix, VertexFormat};
+use crate::knobs::{knob, KnobSpec};
 use crate::metrics;
 use crate::paths::PathKind;
 use crate::render::{self, Session};
 use crate::scene::Scene;
 use serde::Serialize;
 
-/// One knob of the grid, typed.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Knob {
+/// One setting of a configuration: the path, or a knob of [`crate::knobs::KNOBS`]
+/// with one of its values.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Setting {
     Path(&'static PathKind),
-    MinTexture(u32),
-    MinFormat(TexelFormat),
-    Table(u32),
-    TableFormat(TexelFormat),
-    Framebuffer(TexelFormat),
-    VertexFormat(VertexFormat),
-    EdgeFix(EdgeFix),
-    Integration(Integration),
-    /// The GeForce3's formats together (`--faithful`).
-    Faithful,
-    /// The isosurface table's thickening, texels.
-    IsoThicken(f64),
-    /// The visibility sort of `volume`.
-    Sort(crate::knobs::Sort),
-    /// Where the modern path's fragment stage gets the segment's terms.
-    Segment(crate::knobs::Segment),
-    /// How the compute path accumulates.
-    Accumulate(crate::knobs::Accumulate),
-    /// The compute path's footprint limit, pixels.
-    ComputeMaxPx(u32),
-    /// Where the compute path sends the tets over the limit.
-    LargeTets(crate::knobs::LargeTets),
+    Knob(&'static KnobSpec, &'static str),
 }
 
-impl Knob {
-    /// The flag and value a user would give for this knob.
-    pub fn flag(&self) -> (&'static str, String) {
-        match *self {
-            Knob::Path(p) => ("path", p.name.into()),
-            Knob::MinTexture(n) => ("min-texture", n.to_string()),
-            Knob::MinFormat(f) => ("min-format", f.name().into()),
-            Knob::Table(n) => ("table", n.to_string()),
-            Knob::TableFormat(f) => ("table-format", f.name().into()),
-            Knob::Framebuffer(f) => ("framebuffer", f.name().into()),
-            Knob::VertexFormat(f) => ("vertex-format", f.name().into()),
-            Knob::EdgeFix(f) => ("edge-fix", f.name().into()),
-            Knob::Integration(i) => ("integration", i.name().into()),
-            Knob::Faithful => ("faithful", String::new()),
-            Knob::IsoThicken(t) => ("iso-thicken", t.to_string()),
-            Knob::Sort(x) => ("sort", x.name().into()),
-            Knob::Segment(x) => ("segment", x.name().into()),
-            Knob::Accumulate(x) => ("accumulate", x.name().into()),
-            Knob::ComputeMaxPx(n) => ("compute-max-px", n.to_string()),
-            Knob::LargeTets(x) => ("large-tets", x.name().into()),
+impl Setting {
+    /// The flag (without its dashes) and value a user would give.
+    pub fn flag(&self) -> (String, String) {
+        match self {
+            Setting::Path(p) => ("path".into(), p.name.into()),
+            Setting::Knob(k, v) if k.switch && *v == "true" => {
+                (k.flag()[2..].into(), String::new())
+            }
+            Setting::Knob(k, v) => (k.flag()[2..].into(), v.to_string()),
         }
     }
-    /// Sets the knob on a scene.
-    pub fn apply(&self, s: &mut Scene) {
-        let k = &mut s.knobs;
-        match *self {
-            Knob::Path(p) => s.path = p,
-            Knob::MinTexture(n) => k.min_texture = n,
-            Knob::MinFormat(f) => k.min_format = f,
-            Knob::Table(n) => (k.table, k.table_why) = (n, None),
-            Knob::TableFormat(f) => k.table_format = f,
-            Knob::Framebuffer(f) => k.framebuffer = f,
-            Knob::VertexFormat(f) => k.vertex_format = f,
-            Knob::EdgeFix(f) => k.edge_fix = f,
-            Knob::Integration(i) => k.integration = Some(i),
-            Knob::Faithful => k.set_faithful(),
-            Knob::IsoThicken(t) => k.iso_thicken = t,
-            Knob::Sort(x) => k.sort = Some(x),
-            Knob::Segment(x) => k.segment = Some(x),
-            Knob::Accumulate(x) => k.accumulate = x,
-            Knob::ComputeMaxPx(n) => k.compute_max_px = n,
-            Knob::LargeTets(x) => k.large_tets = x,
+    /// Sets it on a scene (a knob's value checked as a given flag's is).
+    pub fn apply(&self, s: &mut Scene) -> Result<()> {
+        match self {
+            Setting::Path(p) => s.path = p,
+            Setting::Knob(k, v) => k.set(&mut s.knobs, Some(v), s.model)?,
         }
+        Ok(())
     }
 }
 
-/// One configuration: knob settings applied on top of the base scene.
+/// One configuration: settings applied on top of the base scene.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Config {
     pub label: String,
-    pub knobs: Vec<Knob>,
+    pub knobs: Vec<Setting>,
 }
 
 impl Config {
@@ -105,6 +58,38 @@ impl Config {
             .collect::<Vec<_>>()
             .join(" ")
     }
+    /// `base` with every setting applied.
+    pub fn apply(&self, base: &Scene) -> Result<Scene> {
+        let mut scene = base.clone();
+        for k in &self.knobs {
+            k.apply(&mut scene)?;
+        }
+        Ok(scene)
+    }
+}
+
+/// Knob `key` at `value` (one of its declared values: a test builds every grid).
+fn set(key: &str, value: &'static str) -> Setting {
+    let k = knob(key).unwrap_or_else(|| panic!("the sweep names an undeclared knob {key}"));
+    Setting::Knob(k, value)
+}
+
+/// Knob `key` at each of its sweep values.
+fn each(key: &str) -> impl Iterator<Item = Setting> {
+    let k = knob(key).unwrap_or_else(|| panic!("the sweep names an undeclared knob {key}"));
+    k.sweep.iter().map(move |v| Setting::Knob(k, v))
+}
+
+/// A label for `path` with `settings`, as the flags read (`legacy table 64`).
+fn label_of(path: &PathKind, settings: &[Setting]) -> String {
+    let mut s = path.name.to_string();
+    for x in settings {
+        match x.flag() {
+            (f, v) if v.is_empty() => s += &format!(" {f}"),
+            (f, v) => s += &format!(" {f} {v}"),
+        }
+    }
+    s
 }
 
 /// The grid for a model: isosurfaces and sorted volume have their own.
@@ -118,201 +103,170 @@ pub fn grid_for(model: crate::optics::Model) -> Vec<Config> {
     }
 }
 
-/// The sorted-volume grid: each sort on each path, then the 3D table's
-/// resolution and the minimum texture's with the default sort.
+/// The sorted-volume grid: each sort on each path that draws in visibility order,
+/// then, with MPVO, each of the 3D table's sweep resolutions and (legacy) the
+/// minimum texture's but the default (the sort's row has it).
 pub fn volume_grid(model: crate::optics::Model) -> Vec<Config> {
-    use crate::knobs::Sort as S;
-    use Knob::*;
-    let mut out = Vec::new();
-    // Every GPU path that draws in visibility order.
-    let sorted = crate::paths::gpu().filter(|p| model.refusal(p.name).is_none());
-    for p in sorted {
-        let name = p.name;
-        for sort in [S::Mpvo, S::Centroid, S::None] {
-            out.push(Config {
-                label: format!("{name} sort {}", sort.name()),
-                knobs: vec![Path(p), Sort(sort)],
-            });
-        }
-        for n in [32, 64, 256] {
-            out.push(Config {
-                label: format!("{name} mpvo table {n}"),
-                knobs: vec![Path(p), Sort(S::Mpvo), Table(n)],
-            });
-        }
-    }
-    for n in [64, 256] {
-        out.push(Config {
-            label: format!("legacy mpvo min-texture {n}"),
-            knobs: vec![Path(&crate::paths::LEGACY), Sort(S::Mpvo), MinTexture(n)],
-        });
-    }
-    out
-}
-
-/// The isosurface grid: the legacy path's thickening 0…4 texels, its table's
-/// resolution and format, i16 records, and the modern path's exact crossing.
-pub fn iso_grid() -> Vec<Config> {
-    use crate::gpu::TexelFormat::{Rgba32f, Rgba8};
-    use Knob::*;
-    let legacy = Path(&crate::paths::LEGACY);
-    let mut out = vec![Config {
-        label: "legacy iso defaults".into(),
-        knobs: vec![legacy],
-    }];
-    for t in [0.0, 0.5, 1.0, 2.0, 4.0] {
-        out.push(Config {
-            label: format!("legacy iso-thicken {t}"),
-            knobs: vec![legacy, IsoThicken(t)],
-        });
-    }
-    for n in [32, 64, 128, 256] {
-        out.push(Config {
-            label: format!("legacy iso table {n}"),
-            knobs: vec![legacy, Table(n)],
-        });
-    }
-    for (f, t) in [(Rgba8, 0.0), (Rgba8, 1.0), (Rgba32f, 1.0)] {
-        out.push(Config {
-            label: format!("legacy iso table-format {} iso-thicken {t}", f.name()),
-            knobs: vec![legacy, TableFormat(f), IsoThicken(t)],
-        });
-    }
-    out.push(Config {
-        label: "legacy iso vertex-format i16".into(),
-        knobs: vec![
-            legacy,
-            VertexFormat(crate::layout::legacy::VertexFormat::I16),
-        ],
-    });
-    out.push(Config {
-        label: "modern iso (exact crossing)".into(),
-        knobs: vec![Path(&crate::paths::MODERN)],
-    });
-    out.push(Config {
-        label: "compute iso (exact crossing, 64-bit atomic min)".into(),
-        knobs: vec![Path(&crate::paths::COMPUTE)],
-    });
-    out
-}
-
-/// The grid: the legacy defaults, then one knob at a time over its values
-/// (minimum-texture resolution 16…256 and format, table resolution and format,
-/// framebuffer, vertex format, edge fix), the GeForce3's formats together, and
-/// the modern path with tables or closed forms. Duplicates are dropped.
-pub fn grid() -> Vec<Config> {
-    use crate::knobs as opt;
-    use crate::layout::legacy as lay;
-    use Knob::*;
-    use TexelFormat::{R32f, Rgba16f, Rgba32f, Rgba8, R16, R8};
-    let (legacy_path, modern_path) = (&crate::paths::LEGACY, &crate::paths::MODERN);
-    let legacy = |knobs: Vec<Knob>| {
-        let mut k = vec![Path(legacy_path)];
-        k.extend(knobs);
-        k
+    let defaults = crate::knobs::Knobs::resolve(|_| None, model).expect("the defaults hold");
+    let not_default = |s: &Setting| match s {
+        Setting::Knob(k, v) => k.now(&defaults, false) != *v,
+        Setting::Path(_) => true,
     };
+    let mut out = Vec::new();
+    let mut push = |p: &'static PathKind, label: String, settings: Vec<Setting>| {
+        let mut knobs = vec![Setting::Path(p)];
+        knobs.extend(settings);
+        out.push(Config { label, knobs });
+    };
+    let sorted: Vec<_> = crate::paths::gpu()
+        .filter(|p| model.refusal(p.name).is_none())
+        .collect();
+    for &p in &sorted {
+        for sort in each("sort") {
+            push(p, label_of(p, std::slice::from_ref(&sort)), vec![sort]);
+        }
+        for table in each("table").filter(not_default) {
+            let label = label_of(p, std::slice::from_ref(&table)).replacen(' ', " mpvo ", 1);
+            push(p, label, vec![set("sort", "mpvo"), table]);
+        }
+    }
+    let legacy = &crate::paths::LEGACY;
+    for min in each("min_texture").filter(not_default) {
+        let label = label_of(legacy, std::slice::from_ref(&min)).replacen(' ', " mpvo ", 1);
+        push(legacy, label, vec![set("sort", "mpvo"), min]);
+    }
+    out
+}
+
+/// The isosurface grid: the legacy path's thickening over its sweep values, its
+/// table's resolution, the table format with thickening, i16 records, and the
+/// modern and compute paths' exact crossing.
+pub fn iso_grid() -> Vec<Config> {
+    let legacy = &crate::paths::LEGACY;
+    let with = |p: &'static PathKind, label: String, settings: Vec<Setting>| {
+        let mut knobs = vec![Setting::Path(p)];
+        knobs.extend(settings);
+        Config { label, knobs }
+    };
+    let one = |s: Setting| {
+        let label = label_of(legacy, std::slice::from_ref(&s)).replacen(' ', " iso ", 1);
+        with(legacy, label, vec![s])
+    };
+    let mut out = vec![with(legacy, "legacy iso defaults".into(), vec![])];
+    for s in each("iso_thicken") {
+        out.push(with(
+            legacy,
+            label_of(legacy, std::slice::from_ref(&s)),
+            vec![s],
+        ));
+    }
+    out.extend(each("table").map(one));
+    for (f, t) in [("rgba8", "0"), ("rgba8", "1"), ("rgba32f", "1")] {
+        let s = vec![set("table_format", f), set("iso_thicken", t)];
+        out.push(with(
+            legacy,
+            label_of(legacy, &s).replacen(' ', " iso ", 1),
+            s,
+        ));
+    }
+    out.push(one(set("vertex_format", "i16")));
+    out.push(with(
+        &crate::paths::MODERN,
+        "modern iso (exact crossing)".into(),
+        vec![],
+    ));
+    out.push(with(
+        &crate::paths::COMPUTE,
+        "compute iso (exact crossing, 64-bit atomic min)".into(),
+        vec![],
+    ));
+    out
+}
+
+/// The legacy knobs the grid turns one at a time, each over its sweep values.
+const LEGACY_ONE_AT_A_TIME: [&str; 7] = [
+    "min_texture",
+    "min_format",
+    "table",
+    "table_format",
+    "framebuffer",
+    "vertex_format",
+    "edge_fix",
+];
+
+/// The grid: the legacy defaults, then one knob at a time over its sweep values
+/// (minimum-texture resolution and format, table resolution and format,
+/// framebuffer, vertex format, edge fix), two minimum textures together, the
+/// GeForce3's formats together, the modern path with tables or closed forms and
+/// its gathered segments, and the compute path's variants. Duplicates are dropped.
+pub fn grid() -> Vec<Config> {
+    let (legacy, modern, compute) = (
+        &crate::paths::LEGACY,
+        &crate::paths::MODERN,
+        &crate::paths::COMPUTE,
+    );
     let mut out: Vec<Config> = Vec::new();
-    let mut push = |label: String, knobs: Vec<Knob>| {
+    let mut push = |p: &'static PathKind, label: Option<&str>, settings: Vec<Setting>| {
+        let label = label.map_or_else(|| label_of(p, &settings), String::from);
+        let mut knobs = vec![Setting::Path(p)];
+        knobs.extend(settings);
         if !out.iter().any(|c| c.knobs == knobs) {
             out.push(Config { label, knobs });
         }
     };
-    push("legacy defaults".into(), legacy(vec![]));
-    for n in [16, 32, 64, 128, 256] {
-        push(
-            format!("legacy min-texture {n}"),
-            legacy(vec![MinTexture(n)]),
-        );
-    }
-    for f in [R8, R16, R32f] {
-        push(
-            format!("legacy min-format {}", f.name()),
-            legacy(vec![MinFormat(f)]),
-        );
-    }
-    push(
-        "legacy min 256 r32f".into(),
-        legacy(vec![MinTexture(256), MinFormat(R32f)]),
-    );
-    push(
-        "legacy min 128 r8 (the paper's)".into(),
-        legacy(vec![MinTexture(128), MinFormat(R8)]),
-    );
-    for n in [32, 64, 128, 256] {
-        push(format!("legacy table {n}"), legacy(vec![Table(n)]));
-    }
-    for f in [Rgba8, Rgba16f, Rgba32f] {
-        push(
-            format!("legacy table-format {}", f.name()),
-            legacy(vec![TableFormat(f)]),
-        );
-    }
-    for f in [Rgba8, Rgba16f, Rgba32f] {
-        push(
-            format!("legacy framebuffer {}", f.name()),
-            legacy(vec![Framebuffer(f)]),
-        );
-    }
-    for f in [lay::VertexFormat::F32, lay::VertexFormat::I16] {
-        push(
-            format!("legacy vertex-format {}", f.name()),
-            legacy(vec![VertexFormat(f)]),
-        );
-    }
-    for f in [lay::EdgeFix::Off, lay::EdgeFix::On, lay::EdgeFix::Full] {
-        push(
-            format!("legacy edge-fix {}", f.name()),
-            legacy(vec![EdgeFix(f)]),
-        );
+    push(legacy, Some("legacy defaults"), vec![]);
+    for key in LEGACY_ONE_AT_A_TIME {
+        for s in each(key) {
+            push(legacy, None, vec![s]);
+        }
+        if key == "min_format" {
+            let two = |n, f| vec![set("min_texture", n), set("min_format", f)];
+            push(legacy, Some("legacy min 256 r32f"), two("256", "r32f"));
+            push(
+                legacy,
+                Some("legacy min 128 r8 (the paper's)"),
+                two("128", "r8"),
+            );
+        }
     }
     push(
-        "legacy faithful (GeForce3 formats)".into(),
-        legacy(vec![Faithful]),
+        legacy,
+        Some("legacy faithful (GeForce3 formats)"),
+        vec![set("faithful", "true")],
     );
+    let table = || set("integration", "table");
+    push(modern, Some("modern table"), vec![table()]);
+    let best_table = vec![table(), set("table", "256"), set("table_format", "rgba32f")];
+    push(modern, Some("modern table 256 rgba32f"), best_table);
     push(
-        "modern table".into(),
-        vec![Path(modern_path), Integration(opt::Integration::Table)],
+        modern,
+        Some("modern analytic"),
+        vec![set("integration", "analytic")],
     );
-    push(
-        "modern table 256 rgba32f".into(),
-        vec![
-            Path(modern_path),
-            Integration(opt::Integration::Table),
-            Table(256),
-            TableFormat(Rgba32f),
-        ],
-    );
-    push(
-        "modern analytic".into(),
-        vec![Path(modern_path), Integration(opt::Integration::Analytic)],
-    );
-    push(
-        "modern table segment gathered".into(),
-        vec![
-            Path(modern_path),
-            Integration(opt::Integration::Table),
-            Segment(opt::Segment::Gathered),
-        ],
-    );
+    let gathered = vec![table(), set("segment", "gathered")];
+    push(modern, Some("modern table segment gathered"), gathered);
     // The compute path: its defaults (the large tets rastered), float atomics,
     // every tet in compute, the large tets in work groups, and the closed form.
-    let compute = Path(&crate::paths::COMPUTE);
-    push("compute".into(), vec![compute]);
+    push(compute, Some("compute"), vec![]);
     push(
-        "compute float atomics".into(),
-        vec![compute, Accumulate(opt::Accumulate::Float)],
+        compute,
+        Some("compute float atomics"),
+        vec![set("accumulate", "float")],
     );
     push(
-        "compute all in compute".into(),
-        vec![compute, ComputeMaxPx(opt::MAX_COMPUTE_MAX_PX)],
+        compute,
+        Some("compute all in compute"),
+        vec![set("compute_max_px", "268435456")],
     );
     push(
-        "compute large tets in groups".into(),
-        vec![compute, LargeTets(opt::LargeTets::Group)],
+        compute,
+        Some("compute large tets in groups"),
+        vec![set("large_tets", "group")],
     );
     push(
-        "compute analytic".into(),
-        vec![compute, Integration(opt::Integration::Analytic)],
+        compute,
+        Some("compute analytic"),
+        vec![set("integration", "analytic")],
     );
     out
 }
@@ -390,10 +344,7 @@ pub fn run_reporting(
     let mut rows = Vec::new();
     for (i, c) in configs.iter().enumerate() {
         progress(i + 1, configs.len() + 1, &c.label);
-        let mut scene = base.clone();
-        for k in &c.knobs {
-            k.apply(&mut scene);
-        }
+        let scene = c.apply(base)?;
         let mut r = render::build(&session, &scene, &prep)?;
         // A frame is the draw and its other passes (the visibility sort, run
         // during the previous frame's draw as bench does by default).

@@ -99,14 +99,7 @@ pub fn frame_ms_of(passes: &[Pass]) -> f64 {
     passes.iter().filter(|p| !p.ahead).map(|p| p.ms).sum()
 }
 
-/// A change of a built path's scene that may not need the whole path rebuilt
-/// (the viewer's keys).
-#[derive(Debug, Clone, PartialEq)]
-pub enum Retune {
-    Sort(crate::knobs::Sort),
-    MinTexture(u32),
-    Isovalues,
-}
+pub use crate::knobs::Retune;
 
 /// What a built path reports: sizes, where its data lives, its preprocessing.
 #[derive(Debug, Clone)]

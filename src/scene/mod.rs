@@ -504,42 +504,7 @@ fn lights_of(s: &SceneSettings) -> Result<Vec<Light>> {
 /// The knobs of settings `s` for `model` (which chooses defaults the user did
 /// not set: the isosurface table's size), each checked, its error naming its flag.
 fn knobs_of(s: &SceneSettings, model: Model) -> Result<Knobs> {
-    use crate::gpu::{Filter, MemoryKind, TexelFormat};
-    use crate::knobs::*;
-    use crate::layout::legacy::{EdgeFix, VertexFormat};
-    let faithful = s.faithful.unwrap_or(false);
-    let fmt = |v: &Option<String>, flag: &str, allowed: &[TexelFormat], default| {
-        v.as_deref()
-            .map(|x| texel_format(flag, x, allowed))
-            .transpose()
-            .map(|f| f.unwrap_or(default))
-    };
-    let d = StorageDefaults::of(faithful);
-    let min_format = fmt(&s.min_format, "--min-format", &SINGLE_CHANNEL, d.min_format)?;
-    let table_format = fmt(&s.table_format, "--table-format", &RGBA, d.table_format)?;
-    let framebuffer = fmt(&s.framebuffer, "--framebuffer", &RGBA, d.framebuffer)?;
-    let min_texture = within("--min-texture", s.min_texture, d.min_texture, 2..=512, "")?;
-    let iso_default = model.spec().table == crate::optics::TableKind::Iso && s.table.is_none();
-    let table_default = if iso_default {
-        ISO_TABLE
-    } else {
-        DEFAULT_TABLE
-    };
-    let table = within("--table", s.table, table_default, 2..=4096, "")?;
-    let big_value = within(
-        "--big-value",
-        s.big_value,
-        DEFAULT_BIG_VALUE,
-        1.0..=1e6,
-        " (units of the tet's max edge)",
-    )?;
-    let iso_thicken = within(
-        "--iso-thicken",
-        s.iso_thicken,
-        DEFAULT_ISO_THICKEN,
-        0.0..=16.0,
-        " texels",
-    )?;
+    use crate::knobs::MAX_CLIP_PLANES;
     let clip = s.clip.clone().unwrap_or_default();
     if clip.len() > MAX_CLIP_PLANES {
         return Err(Error::usage(format!(
@@ -553,42 +518,10 @@ fn knobs_of(s: &SceneSettings, model: Model) -> Result<Knobs> {
             c[0], c[1], c[2], c[3]
         )));
     }
-    Ok(Knobs {
-        device: s.device.clone(),
-        min_texture,
-        min_format,
-        min_filter: given(&s.min_filter, Filter::Linear)?,
-        table,
-        table_why: iso_default.then_some(ISO_TABLE_WHY),
-        table_format,
-        framebuffer,
-        vertex_format: given(&s.vertex_format, VertexFormat::F32)?,
-        edge_fix: given(&s.edge_fix, EdgeFix::On)?,
-        big_value,
-        component_select: given(&s.component_select, ComponentSelect::Slt)?,
-        integration: s
-            .integration
-            .as_deref()
-            .map(Integration::parse)
-            .transpose()?,
-        clip,
-        faithful,
-        iso_thicken,
-        memory: MemoryKind::Device,
-        sort: s.sort.as_deref().map(Sort::parse).transpose()?,
-        sort_device: given(&s.sort_device, SortDevice::Auto)?,
-        accumulate: given(&s.accumulate, Accumulate::Fixed)?,
-        large_tets: given(&s.large_tets, LargeTets::Raster)?,
-        segment: s.segment.as_deref().map(Segment::parse).transpose()?,
-        compute_max_px: within(
-            "--compute-max-px",
-            s.compute_max_px,
-            DEFAULT_COMPUTE_MAX_PX,
-            1..=MAX_COMPUTE_MAX_PX,
-            " pixels",
-        )?,
-        probe: None,
-    })
+    let mut knobs = Knobs::resolve(|key| s.knob_text(key), model)?;
+    knobs.device = s.device.clone();
+    knobs.clip = clip;
+    Ok(knobs)
 }
 
 /// The memory an image of `width × height` takes, checked up front against what

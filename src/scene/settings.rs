@@ -99,31 +99,62 @@ pub fn parse_light(s: &str) -> std::result::Result<[f64; 6], String> {
 
 /// Declares [`SceneSettings`] from one list of settings: each is a field of the
 /// scene file (TOML, snake_case), a flag of `cellproj render` (clap, kebab-case)
-/// and a line of the merge, so the list is kept in exactly one place.
+/// and a line of the merge, so the list is kept in exactly one place. The
+/// `knobs` section holds the paths' knobs: each flag's help, default and check
+/// are its entry in [`crate::knobs::KNOBS`] (a test holds the two lists equal),
+/// and [`KnobFlags`] gives the same flags to `bench` and `sweep`.
 macro_rules! settings {
-    ($( $(#[$m:meta])* $f:ident : $t:ty ),* $(,)?) => {
+    (
+        scene { $( $(#[$m:meta])* $f:ident : $t:ty ),* $(,)? }
+        knobs { $( $(#[$km:meta])* $k:ident : $kt:ty ),* $(,)? }
+    ) => {
         /// Every setting a scene can hold; `None` = not given. The scene file and
         /// the command line fill the same struct; [`SceneSettings::merge`] lets the
         /// command line win.
         #[derive(Debug, Clone, Default, Deserialize, PartialEq, clap::Args)]
         #[serde(deny_unknown_fields, rename_all = "snake_case")]
-        pub struct SceneSettings { $( $(#[$m])* pub $f: $t, )* }
+        pub struct SceneSettings {
+            $( $(#[$m])* pub $f: $t, )*
+            $( #[arg(long, help = crate::knobs::about(stringify!($k)))] $(#[$km])* pub $k: $kt, )*
+        }
+        /// The knobs' flags alone (`bench` and `sweep` take them for every scene).
+        #[derive(Debug, Clone, Default, PartialEq, clap::Args)]
+        pub struct KnobFlags {
+            $( #[arg(long, help = crate::knobs::about(stringify!($k)))] $(#[$km])* pub $k: $kt, )*
+        }
         impl SceneSettings {
+            /// The scene-file keys of the knobs' section, in its order.
+            pub const KNOB_KEYS: &'static [&'static str] = &[$(stringify!($k)),*];
             fn take_given(&mut self, over: SceneSettings) {
                 $( if over.$f.is_some() { self.$f = over.$f; } )*
+                $( if over.$k.is_some() { self.$k = over.$k; } )*
             }
             /// Whether the setting of scene-file key `key` is given.
             pub fn given(&self, key: &str) -> bool {
                 match key {
                     $( stringify!($f) => self.$f.is_some(), )*
+                    $( stringify!($k) => self.$k.is_some(), )*
                     _ => false,
                 }
+            }
+            /// The given value of knob `key`, as its flag would take it.
+            pub fn knob_text(&self, key: &str) -> Option<String> {
+                match key {
+                    $( stringify!($k) => self.$k.as_ref().map(|v| v.to_string()), )*
+                    _ => None,
+                }
+            }
+            /// `self` with every knob `flags` gives.
+            pub fn with_knobs(mut self, flags: &KnobFlags) -> SceneSettings {
+                $( if flags.$k.is_some() { self.$k = flags.$k.clone(); } )*
+                self
             }
         }
     };
 }
 
 settings! {
+scene {
     /// Mesh file (.vtk, .vtu, .msh, .node/.ele, PLOT3D grid).
     #[serde(alias = "file")]
     #[arg(long)]
@@ -181,46 +212,10 @@ settings! {
     /// Vulkan device whose name contains this text.
     #[arg(long)]
     device: Option<String>,
-    /// Minimum texture resolution N (N³ texels; default 64, 128 with --faithful).
-    #[arg(long)]
-    min_texture: Option<u32>,
-    /// Minimum texture format: r8, r16, r32f (default r16, r8 with --faithful).
-    #[arg(long)]
-    min_format: Option<String>,
-    /// Minimum texture filter: linear, nearest.
-    #[arg(long)]
-    min_filter: Option<String>,
-    /// Pre-integration table resolution N.
-    #[arg(long)]
-    table: Option<u32>,
-    /// Table format: rgba8, rgba16f, rgba32f.
-    #[arg(long)]
-    table_format: Option<String>,
-    /// Framebuffer format: rgba8, rgba16f, rgba32f.
-    #[arg(long)]
-    framebuffer: Option<String>,
-    /// Legacy vertex format: f32 (720 B/tet), i16 (456 B/tet; 480 for sorted volume).
-    #[arg(long)]
-    vertex_format: Option<String>,
-    /// Edge-artifact fix: off, on (the paper's), full.
-    #[arg(long)]
-    edge_fix: Option<String>,
-    /// The "large value" for entering faces, in units of the tet's max edge.
-    #[arg(long, allow_hyphen_values = true)]
-    big_value: Option<f64>,
-    /// How the vertex program selects the r/s/t component: slt, arl.
-    #[arg(long)]
-    component_select: Option<String>,
-    /// Modern path: table (pre-integrated) or analytic.
-    #[arg(long)]
-    integration: Option<String>,
     /// Clip plane A,B,C,D keeping A·x+B·y+C·z+D ≥ 0 (repeatable).
     #[arg(long, allow_hyphen_values = true, value_parser = parse4)]
     #[serde(default, deserialize_with = "shape::rows")]
     clip: Option<Vec<[f64; 4]>>,
-    /// GeForce3 formats everywhere (the paper's 128³ r8 minimum texture, rgba8 tables and framebuffer).
-    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true")]
-    faithful: Option<bool>,
     /// Isovalue V[:R,G,B] in data units with its material colour (repeatable).
     #[serde(alias = "iso")]
     #[arg(long = "iso", allow_hyphen_values = true, value_parser = parse_iso)]
@@ -231,33 +226,9 @@ settings! {
     #[arg(long = "light", allow_hyphen_values = true, value_parser = parse_light)]
     #[serde(default, deserialize_with = "shape::rows")]
     lights: Option<Vec<[f64; 6]>>,
-    /// Legacy isosurfaces: widen the table's opaque band by this many texels (§5.2).
-    #[arg(long, allow_hyphen_values = true)]
-    iso_thicken: Option<f64>,
-    /// Visibility order of the cells for `volume`: mpvo, centroid, none.
-    #[arg(long)]
-    sort: Option<String>,
-    /// Where the centroid sort runs: auto (the faster for the device), cpu, gpu.
-    #[arg(long)]
-    sort_device: Option<String>,
     /// Depth cueing: weight every contribution by exp(−C·z), z the distance from the eye.
     #[arg(long, allow_hyphen_values = true)]
     depth_cue: Option<f64>,
-    /// Compute path: fixed (integer atomics, the same bytes every run) or float atomics.
-    #[arg(long)]
-    accumulate: Option<String>,
-    /// Modern path: where the fragment stage gets Eq. 3's terms: interpolated
-    /// (by the rasterizer, from the vertex stage) or gathered (the planes from memory).
-    #[arg(long)]
-    segment: Option<String>,
-    /// Compute path: tets covering more pixels than this go to the raster pass.
-    #[arg(long)]
-    compute_max_px: Option<u32>,
-    /// Compute path: where the tets over --compute-max-px go: raster (the modern
-    /// raster pass) or group (a compute work group each, its invocations sharing
-    /// the tet's pixels).
-    #[arg(long)]
-    large_tets: Option<String>,
     /// Reference: quadrature tolerance of the volume model.
     #[arg(long, allow_hyphen_values = true)]
     tolerance: Option<f64>,
@@ -267,6 +238,31 @@ settings! {
     /// Write the linear values (.npy, <f4, (H, W, 4)).
     #[arg(long)]
     raw: Option<PathBuf>,
+}
+knobs {
+    #[arg(num_args = 0..=1, require_equals = true, default_missing_value = "true")]
+    faithful: Option<bool>,
+    min_texture: Option<u32>,
+    min_format: Option<String>,
+    min_filter: Option<String>,
+    table: Option<u32>,
+    table_format: Option<String>,
+    framebuffer: Option<String>,
+    vertex_format: Option<String>,
+    edge_fix: Option<String>,
+    #[arg(allow_hyphen_values = true)]
+    big_value: Option<f64>,
+    component_select: Option<String>,
+    integration: Option<String>,
+    #[arg(allow_hyphen_values = true)]
+    iso_thicken: Option<f64>,
+    sort: Option<String>,
+    sort_device: Option<String>,
+    accumulate: Option<String>,
+    segment: Option<String>,
+    compute_max_px: Option<u32>,
+    large_tets: Option<String>,
+}
 }
 
 impl SceneSettings {
@@ -404,5 +400,59 @@ impl SceneFile {
             }
             _ => Error::Usage(m),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::knobs::KNOBS;
+    use clap::Args;
+
+    #[test]
+    fn the_knobs_section_is_the_knob_table_and_each_flag_prints_its_help() {
+        let keys: Vec<&str> = KNOBS.iter().map(|k| k.key).collect();
+        assert_eq!(SceneSettings::KNOB_KEYS, keys.as_slice());
+        for (name, cmd) in [
+            (
+                "render",
+                SceneSettings::augment_args(clap::Command::new("render")),
+            ),
+            (
+                "bench",
+                KnobFlags::augment_args(clap::Command::new("bench")),
+            ),
+        ] {
+            for spec in &KNOBS {
+                let flag = spec.flag();
+                let arg = cmd
+                    .get_arguments()
+                    .find(|a| a.get_long() == Some(&flag[2..]))
+                    .unwrap_or_else(|| panic!("{name} has no {flag}"));
+                assert_eq!(
+                    arg.get_help().map(|h| h.to_string()),
+                    Some(spec.about.to_string())
+                );
+            }
+        }
+        // A given knob reads back as its flag would take it.
+        let s = SceneSettings {
+            table: Some(64),
+            faithful: Some(true),
+            iso_thicken: Some(0.25),
+            ..Default::default()
+        };
+        assert_eq!(s.knob_text("table").as_deref(), Some("64"));
+        assert_eq!(s.knob_text("faithful").as_deref(), Some("true"));
+        assert_eq!(s.knob_text("iso_thicken").as_deref(), Some("0.25"));
+        assert_eq!(s.knob_text("min_texture"), None);
+        let flags = KnobFlags {
+            sort: Some("none".into()),
+            ..Default::default()
+        };
+        assert_eq!(
+            SceneSettings::default().with_knobs(&flags).sort.as_deref(),
+            Some("none")
+        );
     }
 }

@@ -4,8 +4,7 @@
 
 use crate::camera::{Camera, Projection};
 use crate::error::Result;
-use crate::knobs::{Integration, LargeTets, Segment, Sort};
-use crate::layout::legacy::{EdgeFix, VertexFormat};
+use crate::knobs::{Integration, Sort, KNOBS};
 use crate::optics::{Isovalue, Model};
 use crate::render::{Prepared, Retune};
 use crate::scene::Scene;
@@ -13,25 +12,44 @@ use glam::DVec3;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::keyboard::{Key, NamedKey};
 
-/// The keys, as `h` prints them.
-pub const KEYS: &str = "\
-mouse: left drag orbits about the target, right drag pans, wheel zooms
-j l      turn left / right 15° (azimuth)
-i k      turn up / down 15° (elevation)
-, .      zoom in / out
-p        path: legacy → modern → compute
-m        model: thickness → emission → absorption → mip → volume → iso
-e        edge fix: off → on → full (legacy)
-[  ]     minimum texture: half / double (legacy)
-f        records: f32 ↔ i16 (legacy)
-g        segment terms: interpolated ↔ gathered (modern, compute's raster part)
-a        integration: table ↔ analytic (modern, compute)
-t        large tets: raster pass ↔ compute work groups (compute)
-s        sort: mpvo → centroid → none (volume)
-+  -     isovalue up / down (iso)
-r        the exact reference of this view (a still, with a progress bar)
-h        these keys
-q, Esc   quit";
+/// The keys, as `h` prints them: the camera's, the path's and model's cycles, each
+/// knob's that declares one ([`KNOBS`]), the isovalue and the reference.
+pub fn keys_help() -> String {
+    let cycle = |names: Vec<&str>| names.join(" → ");
+    let paths = cycle(crate::paths::gpu().map(|p| p.name).collect());
+    let models = cycle(Model::all().map(|m| m.name()).collect());
+    let mut lines = vec![
+        "mouse: left drag orbits about the target, right drag pans, wheel zooms".to_string(),
+        "j l      turn left / right 15° (azimuth)".into(),
+        "i k      turn up / down 15° (elevation)".into(),
+        ", .      zoom in / out".into(),
+        format!("p        path: {paths}"),
+        format!("m        model: {models}"),
+    ];
+    for spec in &KNOBS {
+        let Some((keys, values)) = spec.view else {
+            continue;
+        };
+        let (label, scope) = (spec.label, spec.scope);
+        lines.push(match (keys.chars().count(), values) {
+            (1, [a, b]) => format!("{keys:<9}{label}: {a} ↔ {b} ({scope})"),
+            (1, _) => format!("{keys:<9}{label}: {} ({scope})", values.join(" → ")),
+            _ => {
+                let shown: Vec<String> = keys.chars().map(String::from).collect();
+                let (lo, hi) = (values[0], values[values.len() - 1]);
+                let label = format!("{label}: down / up, {lo} … {hi}");
+                format!("{:<9}{label} ({scope})", shown.join("  "))
+            }
+        });
+    }
+    lines.extend([
+        "+  -     isovalue up / down (iso)".to_string(),
+        "r        the exact reference of this view (a still, with a progress bar)".into(),
+        "h        these keys".into(),
+        "q, Esc   quit".into(),
+    ]);
+    lines.join("\n")
+}
 
 /// The camera as an orbit about its target: azimuth about +y, elevation, distance.
 #[derive(Debug, Clone, Copy)]
@@ -104,7 +122,6 @@ pub(super) enum Change {
 
 /// Applies a key to the scene; says what must be rebuilt.
 pub(super) fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
-    let kn = &mut scene.knobs;
     match k {
         "q" => Change::Quit,
         "h" => Change::Help,
@@ -133,60 +150,6 @@ pub(super) fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
             }
             Change::Reprepare
         }
-        "e" => {
-            kn.edge_fix = match kn.edge_fix {
-                EdgeFix::Off => EdgeFix::On,
-                EdgeFix::On => EdgeFix::Full,
-                EdgeFix::Full => EdgeFix::Off,
-            };
-            Change::Rebuild
-        }
-        "g" => {
-            kn.segment = Some(match kn.segment_for(!prep.camera.is_ortho()).0 {
-                Segment::Interpolated => Segment::Gathered,
-                Segment::Gathered => Segment::Interpolated,
-            });
-            Change::Rebuild
-        }
-        "a" => {
-            kn.integration = Some(match kn.integration.unwrap_or(Integration::Table) {
-                Integration::Table => Integration::Analytic,
-                Integration::Analytic => Integration::Table,
-            });
-            Change::Rebuild
-        }
-        "t" => {
-            kn.large_tets = match kn.large_tets {
-                LargeTets::Raster => LargeTets::Group,
-                LargeTets::Group => LargeTets::Raster,
-            };
-            Change::Rebuild
-        }
-        "f" => {
-            kn.vertex_format = match kn.vertex_format {
-                VertexFormat::F32 => VertexFormat::I16,
-                VertexFormat::I16 => VertexFormat::F32,
-            };
-            Change::Rebuild
-        }
-        "[" | "]" => {
-            let n = if k == "]" {
-                kn.min_texture * 2
-            } else {
-                kn.min_texture / 2
-            };
-            kn.min_texture = n.clamp(16, 512);
-            Change::Retune(Retune::MinTexture(kn.min_texture))
-        }
-        "s" => {
-            let next = match kn.sort.unwrap_or(Sort::Mpvo) {
-                Sort::Mpvo => Sort::Centroid,
-                Sort::Centroid => Sort::None,
-                Sort::None => Sort::Mpvo,
-            };
-            kn.sort = Some(next);
-            Change::Retune(Retune::Sort(next))
-        }
         "+" | "=" | "-" => {
             let [lo, hi] = prep.scalar_range;
             let step = 0.02 * (hi - lo) * if k == "-" { -1.0 } else { 1.0 };
@@ -195,7 +158,43 @@ pub(super) fn key(scene: &mut Scene, prep: &Prepared, k: &str) -> Change {
             }
             Change::Retune(Retune::Isovalues)
         }
-        _ => Change::None,
+        _ => knob_key(scene, prep, k).unwrap_or(Change::None),
+    }
+}
+
+/// A knob's key ([`crate::knobs::KnobSpec::view`]): one key turns its value to the
+/// next of its cycle, two step down and up through them (no further than the
+/// ends). `None` when no knob has the key or the step goes past an end.
+fn knob_key(scene: &mut Scene, prep: &Prepared, key: &str) -> Option<Change> {
+    let perspective = !prep.camera.is_ortho();
+    KNOBS.iter().find_map(|spec| {
+        let (keys, values) = spec.view?;
+        let which = keys.chars().position(|c| c.to_string() == key)?;
+        let now = spec.now(&scene.knobs, perspective);
+        let at = values.iter().position(|v| *v == now);
+        let next = if keys.chars().count() == 1 {
+            values[at.map_or(0, |i| (i + 1) % values.len())]
+        } else {
+            step(values, &now, at, which == 1)?
+        };
+        spec.set(&mut scene.knobs, Some(next), scene.model).ok()?;
+        Some(match spec.retune {
+            Some(retune) => Change::Retune(retune(&scene.knobs)),
+            None => Change::Rebuild,
+        })
+    })
+}
+
+/// The value after (`up`) or before `now` among numeric `values` in increasing
+/// order (`at`: where `now` is among them, if it is).
+fn step(values: &[&'static str], now: &str, at: Option<usize>, up: bool) -> Option<&'static str> {
+    let num = |v: &str| v.parse::<f64>().unwrap_or(f64::NAN);
+    let n = num(now);
+    match (at, up) {
+        (Some(i), true) => values.get(i + 1).copied(),
+        (Some(i), false) => i.checked_sub(1).map(|j| values[j]),
+        (None, true) => values.iter().copied().find(|v| num(v) > n),
+        (None, false) => values.iter().rev().copied().find(|v| num(v) < n),
     }
 }
 
@@ -309,5 +308,62 @@ pub(super) fn key_name(key: &Key) -> String {
         Key::Named(NamedKey::Escape) => "q".to_string(),
         Key::Character(c) => c.to_string(),
         _ => String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::SceneSettings;
+
+    #[test]
+    fn every_knob_key_turns_its_knob_through_its_values_and_the_help_names_it() {
+        let settings = SceneSettings {
+            synthetic: Some("cube:2".into()),
+            ..Default::default()
+        };
+        let mut scene = Scene::resolve(settings).unwrap();
+        let prep = crate::render::prepare(&scene).unwrap();
+        let help = keys_help();
+        let mut knob_keys = 0;
+        for spec in &KNOBS {
+            let Some((keys, values)) = spec.view else {
+                continue;
+            };
+            knob_keys += keys.chars().count();
+            assert!(help.contains(spec.label), "{}: {help}", spec.key);
+            let now = |s: &Scene| spec.now(&s.knobs, false);
+            let press = |s: &mut Scene, k: char| key(s, &prep, &k.to_string());
+            let chars: Vec<char> = keys.chars().collect();
+            if let [one] = chars[..] {
+                let start = now(&scene);
+                let mut seen = Vec::new();
+                for _ in values {
+                    assert!(!matches!(press(&mut scene, one), Change::None), "{one}");
+                    seen.push(now(&scene));
+                }
+                assert_eq!(seen.last(), Some(&start), "{one} comes back round");
+                for v in values.iter() {
+                    assert!(seen.contains(&v.to_string()), "{one} reaches {v}");
+                }
+            } else {
+                for _ in values {
+                    press(&mut scene, chars[1]);
+                }
+                assert_eq!(now(&scene), values[values.len() - 1]);
+                assert!(
+                    matches!(press(&mut scene, chars[1]), Change::None),
+                    "no further"
+                );
+                for _ in values {
+                    press(&mut scene, chars[0]);
+                }
+                assert_eq!(now(&scene), values[0]);
+            }
+        }
+        // e f g a t s, and [ ].
+        assert_eq!(knob_keys, 8);
+        let retuned = key(&mut scene, &prep, "s");
+        assert!(matches!(retuned, Change::Retune(Retune::Sort(_))));
     }
 }

@@ -24,7 +24,7 @@ use winit::raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use winit::window::{Window, WindowId};
 
 mod input;
-pub use input::KEYS;
+pub use input::keys_help;
 use input::{configuration, key, key_name, Change, Mouse, Orbit};
 
 /// What `view` was asked for besides the scene.
@@ -302,7 +302,7 @@ fn frames(
             match change {
                 Change::Quit => return Ok(()),
                 Change::Help => {
-                    eprintln!("cellproj view keys:\n{KEYS}");
+                    eprintln!("cellproj view keys:\n{}", keys_help());
                     window.set_title("cellproj — keys printed on the terminal (h)");
                 }
                 Change::Turn(az, el, zoom) => {

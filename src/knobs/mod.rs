@@ -1,5 +1,9 @@
-//! The paths' knobs, typed, parsed from a scene's settings with their defaults
-//! and checks: every flag's error names the flag, before any mesh is read.
+//! The paths' knobs, typed ([`Knobs`]), and their table ([`KNOBS`], spec.rs):
+//! each declared once with its flag, default, check, sweep values, viewer key and
+//! bench paths. Every flag's error names the flag, before any mesh is read.
+
+mod spec;
+pub use spec::{about, bench_variants, knob, BenchVariant, KnobSpec, KNOBS};
 
 use crate::error::{Error, Result};
 use crate::gpu::{Filter, MemoryKind, TexelFormat};
@@ -386,9 +390,14 @@ impl StorageDefaults {
     }
 }
 
-/// A given setting parsed, else the default.
-pub fn given<T: Named>(v: &Option<String>, default: T) -> Result<T> {
-    Ok(v.as_deref().map(T::parse).transpose()?.unwrap_or(default))
+/// A change of a built path's knobs that it may take without being rebuilt (the
+/// viewer's keys; [`KnobSpec::retune`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Retune {
+    Sort(Sort),
+    MinTexture(u32),
+    /// The scene's isovalues moved (not a knob: the viewer's `+` and `-`).
+    Isovalues,
 }
 
 impl Knobs {
