@@ -13,7 +13,7 @@ const MAX_MODEL_FILES: usize = 6;
 /// Functions still over `MAX_FN_LINES` and files over `MAX_FILE_LINES`, each
 /// with the size it may not grow past. The list only shrinks: an entry that
 /// now fits the rule fails the test until it is removed.
-const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[("src/viewer/mod.rs", "frames", 193)];
+const KNOWN_LONG_FNS: &[(&str, &str, usize)] = &[];
 const KNOWN_LONG_FILES: &[(&str, usize)] = &[];
 
 fn sources() -> Vec<(PathBuf, String)> {

@@ -216,6 +216,43 @@ fn screenshot(
     Ok(())
 }
 
+/// The built path the frames draw with.
+type Built<'p> = Box<dyn render::RenderPath + 'p>;
+
+/// What the frame loop does next.
+enum Flow {
+    /// Go on with the built path.
+    Go,
+    /// Build the path anew (the records depend on the change).
+    Rebuild,
+    /// Build the path anew for the scene prepared anew (the model changed).
+    Reprepare(Box<Prepared>),
+    /// The window closed, or the scripted frames are drawn.
+    Done,
+}
+
+/// The frame loop's state: the window's swapchain, the camera and the orbit the
+/// mouse turns, the frames shown, the title's status, a reference still, the
+/// scripted keys, and the settings before the last key, restored when its change
+/// cannot be drawn (a path that refuses the model or camera, say): the reason
+/// shows in the title and the viewer goes on.
+struct Viewing<'a> {
+    session: &'a Session,
+    window: &'a Window,
+    args: &'a ViewArgs,
+    swap: crate::gpu::Swapchain,
+    camera: Camera,
+    orbit: Orbit,
+    drawn: usize,
+    mouse: Mouse,
+    status: String,
+    still: Option<Shown>,
+    scripted: std::str::Chars<'a>,
+    before: Option<Scene>,
+    /// Whether the window needs a frame.
+    dirty: bool,
+}
+
 /// The frame loop: events, then (when something changed) a frame.
 #[allow(clippy::too_many_arguments)]
 fn frames(
@@ -229,186 +266,290 @@ fn frames(
 ) -> Result<()> {
     let gpu = session.gpu()?;
     let size = window.inner_size();
-    let mut swap = gpu.create_swapchain(size.width, size.height, None)?;
+    let swap = gpu.create_swapchain(size.width, size.height, None)?;
     // The render size follows the window.
     (scene.width, scene.height) = (swap.width as usize, swap.height as usize);
-    let mut camera = prep.camera;
-    let mut orbit = Orbit::of(&camera);
-    let mut drawn = 0usize;
-    let mut mouse = Mouse::default();
-    let mut status = String::new();
-    let mut still: Option<Shown> = None;
-    let mut scripted = args.keys.chars();
-    // The settings before the last key, restored when its change cannot be
-    // drawn (a path that refuses the model or camera, say): the reason shows in
-    // the title and the viewer goes on.
-    let mut before: Option<Scene> = None;
-    'prepare: loop {
-        let prep_now: &Prepared = prep;
-        let built = render::build(session, scene, prep_now);
-        if before.is_some() && matches!(&built, Err(e) if e.exit_code() == 2) {
+    let mut v = Viewing {
+        session,
+        window,
+        args,
+        swap,
+        camera: prep.camera,
+        orbit: Orbit::of(&prep.camera),
+        drawn: 0,
+        mouse: Mouse::default(),
+        status: String::new(),
+        still: None,
+        scripted: args.keys.chars(),
+        before: None,
+        dirty: true,
+    };
+    loop {
+        let next = {
+            let prep_now: &Prepared = prep;
+            match v.build(scene, prep_now)? {
+                Some(path) => v.run(path, event_loop, input, scene, prep_now)?,
+                None => Flow::Reprepare(Box::new(render::prepare(scene)?)),
+            }
+        };
+        match next {
+            Flow::Reprepare(p) => *prep = *p,
+            Flow::Go | Flow::Rebuild | Flow::Done => return Ok(()),
+        }
+    }
+}
+
+impl<'a> Viewing<'a> {
+    /// The scene's path, or `None` where the last key's change cannot be drawn:
+    /// the settings before it are restored (the scene then needs preparing anew).
+    fn build<'p>(&mut self, scene: &mut Scene, prep: &'p Prepared) -> Result<Option<Built<'p>>>
+    where
+        'a: 'p,
+    {
+        let built = render::build(self.session, scene, prep);
+        if self.before.is_some() && matches!(&built, Err(e) if e.exit_code() == 2) {
             let why = built.err().map(|e| e.to_string()).unwrap_or_default();
-            if let Some(b) = before.take() {
+            if let Some(b) = self.before.take() {
                 *scene = b;
             }
-            status = format!("not drawn ({why}); kept the previous settings");
-            *prep = render::prepare(scene)?;
-            continue 'prepare;
+            self.status = format!("not drawn ({why}); kept the previous settings");
+            return Ok(None);
         }
-        let mut path = built?;
-        let mut dirty = true;
+        built.map(Some)
+    }
+
+    /// The frames of one built path, until the model changes or the loop ends.
+    fn run<'p>(
+        &mut self,
+        mut path: Built<'p>,
+        event_loop: &mut EventLoop<()>,
+        input: &mut Collector,
+        scene: &mut Scene,
+        prep: &'p Prepared,
+    ) -> Result<Flow>
+    where
+        'a: 'p,
+    {
+        self.dirty = true;
         loop {
-            let timeout = if dirty || args.frames.is_some() {
+            let timeout = if self.dirty || self.args.frames.is_some() {
                 Duration::ZERO
             } else {
                 Duration::from_millis(50)
             };
             if let PumpStatus::Exit(_) = event_loop.pump_app_events(Some(timeout), input) {
-                return Ok(());
+                return Ok(Flow::Done);
             }
-            let mut change = Change::None;
-            // A scripted key per frame, after the first frame.
-            if drawn > 0 {
-                if let Some(c) = scripted.next() {
-                    before = Some(scene.clone());
-                    change = key(scene, prep_now, &c.to_string());
-                }
-            }
-            for ev in input.events.drain(..) {
-                match ev {
-                    WindowEvent::CloseRequested | WindowEvent::Destroyed => return Ok(()),
-                    WindowEvent::Resized(s) if s.width > 0 && s.height > 0 => {
-                        swap = gpu.create_swapchain(s.width, s.height, Some(&swap))?;
-                        (scene.width, scene.height) = (swap.width as usize, swap.height as usize);
-                        before = None;
-                        change = Change::Rebuild;
-                    }
-                    WindowEvent::KeyboardInput { event, .. }
-                        if event.state == ElementState::Pressed =>
-                    {
-                        before = Some(scene.clone());
-                        change = key(scene, prep_now, &key_name(&event.logical_key));
-                    }
-                    WindowEvent::RedrawRequested => dirty = true,
-                    ev => {
-                        if mouse.on(&ev, &mut orbit, &camera, swap.height)? {
-                            camera = orbit.camera()?;
-                            still = None;
-                            dirty = true;
-                        }
-                    }
-                }
-            }
-            match change {
-                Change::Quit => return Ok(()),
-                Change::Help => {
-                    eprintln!("cellproj view keys:\n{}", keys_help());
-                    window.set_title("cellproj — keys printed on the terminal (h)");
-                }
-                Change::Turn(az, el, zoom) => {
-                    orbit.az += az.to_radians();
-                    orbit.el = (orbit.el + el.to_radians()).clamp(-1.55, 1.55);
-                    orbit.zoom(zoom);
-                    camera = orbit.camera()?;
-                    still = None;
-                    dirty = true;
-                }
-                Change::Retune(r) => {
-                    let t = Instant::now();
-                    status = match path.retune(scene, prep_now, &r)? {
-                        Some(what) => {
-                            format!("rebuilt {what}, {:.0} ms", t.elapsed().as_secs_f64() * 1e3)
-                        }
-                        None => {
-                            path = render::build(session, scene, prep_now)?;
-                            "rebuilt the path".into()
-                        }
-                    };
-                    dirty = true;
-                }
-                Change::Rebuild => {
-                    let t = Instant::now();
-                    drop(path);
-                    path = match (render::build(session, scene, prep_now), before.take()) {
-                        (Ok(p), _) => {
-                            status = format!(
-                                "rebuilt the path, {:.0} ms",
-                                t.elapsed().as_secs_f64() * 1e3
-                            );
-                            p
-                        }
-                        (Err(e), Some(b)) if e.exit_code() == 2 => {
-                            *scene = b;
-                            status = format!("not drawn ({e}); kept the previous settings");
-                            render::build(session, scene, prep_now)?
-                        }
-                        (Err(e), _) => return Err(e),
-                    };
-                    still = None;
-                    dirty = true;
-                }
-                Change::Reprepare => match render::prepare(scene) {
-                    Ok(p) => {
-                        drop(path);
-                        *prep = p;
-                        status = "rebuilt the scene (model)".into();
-                        still = None;
-                        continue 'prepare;
-                    }
-                    Err(e) => match before.take() {
-                        Some(b) if e.exit_code() == 2 => {
-                            *scene = b;
-                            status = format!("not drawn ({e}); kept the previous settings");
-                            dirty = true;
-                        }
-                        _ => return Err(e),
-                    },
-                },
-                Change::Reference => {
-                    window.set_title(
-                        "cellproj — the reference of this view (progress on the terminal)",
-                    );
-                    let (shown, ms) = reference_still(session, scene, prep_now, &camera)?;
-                    still = Some(shown);
-                    status = format!("reference still, {ms:.0} ms (move to go back)");
-                    dirty = true;
-                }
-                Change::None => {}
-            }
-            if !dirty && args.frames.is_none() {
-                continue;
-            }
-            // A frame: draw, read back, show.
-            let t = Instant::now();
-            let (rgb, w, h, title) = match &still {
-                Some((rgb, w, h)) => (rgb.clone(), *w, *h, format!("reference — {status}")),
-                None => drawn_frame(path.as_mut(), scene, &camera, &status)?,
+            let Some(change) = self.events(input, scene, prep)? else {
+                return Ok(Flow::Done);
             };
-            if gpu.present(&mut swap, &rgb, w as u32, h as u32)? == Presented::OutOfDate {
-                let s = window.inner_size();
-                swap = gpu.create_swapchain(s.width, s.height, Some(&swap))?;
-                if (swap.width as usize, swap.height as usize) != (scene.width, scene.height) {
-                    (scene.width, scene.height) = (swap.width as usize, swap.height as usize);
-                    path = render::build(session, scene, prep_now)?;
+            match self.apply(change, &mut path, scene, prep)? {
+                Flow::Go => {}
+                Flow::Rebuild => {
+                    // The old path's memory goes before the new one's is taken.
+                    drop(path);
+                    path = self.rebuild(scene, prep)?;
                 }
+                flow @ (Flow::Done | Flow::Reprepare(_)) => return Ok(flow),
+            }
+            if !self.dirty && self.args.frames.is_none() {
                 continue;
             }
-            let fps = 1.0 / t.elapsed().as_secs_f64().max(1e-9);
-            let title = format!("cellproj — {fps:.1} fps | {title}");
-            window.set_title(&title);
-            dirty = false;
-            drawn += 1;
-            if let Some(n) = args.frames {
-                if drawn >= n {
-                    // Scripted runs have no one reading the title: print it.
-                    eprintln!("title: {title}");
-                    if let Some(p) = &args.screenshot {
-                        screenshot(gpu, &swap, p, &camera, scene)?;
+            if let Flow::Done = self.show(&mut path, scene, prep)? {
+                return Ok(Flow::Done);
+            }
+        }
+    }
+
+    /// The change asked since the last frame: a scripted key (one a frame, after
+    /// the first), the window's keys, its resizing and the mouse; `None` when the
+    /// window closed.
+    fn events(
+        &mut self,
+        input: &mut Collector,
+        scene: &mut Scene,
+        prep: &Prepared,
+    ) -> Result<Option<Change>> {
+        let mut change = Change::None;
+        if self.drawn > 0 {
+            if let Some(c) = self.scripted.next() {
+                self.before = Some(scene.clone());
+                change = key(scene, prep, &c.to_string());
+            }
+        }
+        for ev in input.events.drain(..) {
+            match ev {
+                WindowEvent::CloseRequested | WindowEvent::Destroyed => return Ok(None),
+                WindowEvent::Resized(s) if s.width > 0 && s.height > 0 => {
+                    let gpu = self.session.gpu()?;
+                    self.swap = gpu.create_swapchain(s.width, s.height, Some(&self.swap))?;
+                    (scene.width, scene.height) =
+                        (self.swap.width as usize, self.swap.height as usize);
+                    self.before = None;
+                    change = Change::Rebuild;
+                }
+                WindowEvent::KeyboardInput { event, .. }
+                    if event.state == ElementState::Pressed =>
+                {
+                    self.before = Some(scene.clone());
+                    change = key(scene, prep, &key_name(&event.logical_key));
+                }
+                WindowEvent::RedrawRequested => self.dirty = true,
+                ev => {
+                    if self
+                        .mouse
+                        .on(&ev, &mut self.orbit, &self.camera, self.swap.height)?
+                    {
+                        self.moved()?;
                     }
-                    return Ok(());
                 }
             }
         }
+        Ok(Some(change))
+    }
+
+    /// The camera follows the orbit; a reference still gives way to the path.
+    fn moved(&mut self) -> Result<()> {
+        self.camera = self.orbit.camera()?;
+        self.still = None;
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// Makes `change`: the camera turned, the path retuned or rebuilt (the
+    /// previous settings restored where it cannot be drawn), the reference still.
+    fn apply<'p>(
+        &mut self,
+        change: Change,
+        path: &mut Built<'p>,
+        scene: &mut Scene,
+        prep: &'p Prepared,
+    ) -> Result<Flow>
+    where
+        'a: 'p,
+    {
+        match change {
+            Change::Quit => return Ok(Flow::Done),
+            Change::Help => {
+                eprintln!("cellproj view keys:\n{}", keys_help());
+                self.window
+                    .set_title("cellproj — keys printed on the terminal (h)");
+            }
+            Change::Turn(az, el, zoom) => {
+                self.orbit.az += az.to_radians();
+                self.orbit.el = (self.orbit.el + el.to_radians()).clamp(-1.55, 1.55);
+                self.orbit.zoom(zoom);
+                self.moved()?;
+            }
+            Change::Retune(r) => {
+                let t = Instant::now();
+                self.status = match path.retune(scene, prep, &r)? {
+                    Some(what) => {
+                        format!("rebuilt {what}, {:.0} ms", t.elapsed().as_secs_f64() * 1e3)
+                    }
+                    None => {
+                        *path = render::build(self.session, scene, prep)?;
+                        "rebuilt the path".into()
+                    }
+                };
+                self.dirty = true;
+            }
+            Change::Rebuild => return Ok(Flow::Rebuild),
+            Change::Reprepare => match render::prepare(scene) {
+                Ok(p) => {
+                    self.status = "rebuilt the scene (model)".into();
+                    self.still = None;
+                    return Ok(Flow::Reprepare(Box::new(p)));
+                }
+                Err(e) => match self.before.take() {
+                    Some(b) if e.exit_code() == 2 => {
+                        *scene = b;
+                        self.status = format!("not drawn ({e}); kept the previous settings");
+                        self.dirty = true;
+                    }
+                    _ => return Err(e),
+                },
+            },
+            Change::Reference => {
+                self.window
+                    .set_title("cellproj — the reference of this view (progress on the terminal)");
+                let (shown, ms) = reference_still(self.session, scene, prep, &self.camera)?;
+                self.still = Some(shown);
+                self.status = format!("reference still, {ms:.0} ms (move to go back)");
+                self.dirty = true;
+            }
+            Change::None => {}
+        }
+        Ok(Flow::Go)
+    }
+
+    /// The path built anew for the scene, or, where the scene cannot be drawn,
+    /// for the settings before the last key.
+    fn rebuild<'p>(&mut self, scene: &mut Scene, prep: &'p Prepared) -> Result<Built<'p>>
+    where
+        'a: 'p,
+    {
+        let t = Instant::now();
+        let path = match (render::build(self.session, scene, prep), self.before.take()) {
+            (Ok(p), _) => {
+                let ms = t.elapsed().as_secs_f64() * 1e3;
+                self.status = format!("rebuilt the path, {ms:.0} ms");
+                p
+            }
+            (Err(e), Some(b)) if e.exit_code() == 2 => {
+                *scene = b;
+                self.status = format!("not drawn ({e}); kept the previous settings");
+                render::build(self.session, scene, prep)?
+            }
+            (Err(e), _) => return Err(e),
+        };
+        self.still = None;
+        self.dirty = true;
+        Ok(path)
+    }
+
+    /// A frame: drawn, read back and presented (or the reference still), the
+    /// title's fps; the scripted run's last frame prints its title and saves the
+    /// screenshot.
+    fn show<'p>(
+        &mut self,
+        path: &mut Built<'p>,
+        scene: &mut Scene,
+        prep: &'p Prepared,
+    ) -> Result<Flow>
+    where
+        'a: 'p,
+    {
+        let gpu = self.session.gpu()?;
+        let t = Instant::now();
+        let (rgb, w, h, title) = match &self.still {
+            Some((rgb, w, h)) => (rgb.clone(), *w, *h, format!("reference — {}", self.status)),
+            None => drawn_frame(path.as_mut(), scene, &self.camera, &self.status)?,
+        };
+        if gpu.present(&mut self.swap, &rgb, w as u32, h as u32)? == Presented::OutOfDate {
+            let s = self.window.inner_size();
+            self.swap = gpu.create_swapchain(s.width, s.height, Some(&self.swap))?;
+            let size = (self.swap.width as usize, self.swap.height as usize);
+            if size != (scene.width, scene.height) {
+                (scene.width, scene.height) = size;
+                *path = render::build(self.session, scene, prep)?;
+            }
+            return Ok(Flow::Go);
+        }
+        let fps = 1.0 / t.elapsed().as_secs_f64().max(1e-9);
+        let title = format!("cellproj — {fps:.1} fps | {title}");
+        self.window.set_title(&title);
+        self.dirty = false;
+        self.drawn += 1;
+        if self.args.frames.is_some_and(|n| self.drawn >= n) {
+            // Scripted runs have no one reading the title: print it.
+            eprintln!("title: {title}");
+            if let Some(p) = &self.args.screenshot {
+                screenshot(gpu, &self.swap, p, &self.camera, scene)?;
+            }
+            return Ok(Flow::Done);
+        }
+        Ok(Flow::Go)
     }
 }
 
