@@ -35,12 +35,8 @@ pub(crate) fn relative_to_ceiling(rows: &mut [BenchRow], asked: bool) {
         .find(|r| r.path == CEILING_HULL)
         .map(|r| r.tets_per_s)
     {
-        for r in rows.iter_mut() {
-            let hull =
-                BenchPath::parse(&r.path).is_ok_and(|p| p.draws_hulls()) || r.path == CEILING_HULL;
-            if hull {
-                r.of_ceiling_hull = Some(r.tets_per_s / rate);
-            }
+        for r in rows.iter_mut().filter(|r| r.hulls) {
+            r.of_ceiling_hull = Some(r.tets_per_s / rate);
         }
     }
     match rows

@@ -368,6 +368,7 @@ pub(crate) fn peer_row(
                 ..Default::default()
             };
             let mut x = row(scene, repeat::PEER, MemoryKind::Device, &stats, &f);
+            x.hulls = false;
             x.model = "volume (VTK PT)".into();
             x.vertex_memory = "–".into();
             x.preprocess_ms = 0.0;
@@ -390,6 +391,7 @@ pub(crate) fn peer_row(
                 other => other.to_string(),
             };
             let mut x = failed_row(scene, repeat::PEER, MemoryKind::Device, tets, why);
+            x.hulls = false;
             x.model = "volume (VTK PT)".into();
             x
         }

@@ -23,6 +23,10 @@ pub struct BenchRow {
     /// A bound probe's row (`probe-…`): a shader with part of its work left out,
     /// not an image.
     pub probe: bool,
+    /// Whether its path rasterizes the modern path's hulls (`PathKind::hulls`), so
+    /// that `ceiling-hull` is its ceiling too (not in the report).
+    #[serde(skip)]
+    pub hulls: bool,
     pub device: String,
     pub driver: String,
     /// The machine that measured the row (GUIDE §7 `host`).
@@ -149,6 +153,7 @@ pub(crate) fn row(
         path: path.to_string(),
         // The hull ceiling is drawn by a probe's shader, but it is a ceiling.
         probe: scene.knobs.probe.is_some() && path != CEILING_HULL,
+        hulls: scene.path.hulls,
         device: stats.device.name.clone(),
         driver: stats.device.driver.clone(),
         host: crate::host::Host::this().clone(),

@@ -242,7 +242,7 @@ impl<'g> RasterPass<'g> {
             near_cells: 0,
             near_split_ms: None,
             listed: None,
-            segment: scene.knobs.segment_for(!prep.camera.is_ortho()),
+            segment: data.segment,
         })
     }
 

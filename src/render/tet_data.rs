@@ -11,7 +11,7 @@ use super::ordering::Ordering;
 use super::{glsl, PathStats, Prepared};
 use crate::error::{Error, Result};
 use crate::gpu::{self, Binding, Gpu, Texture};
-use crate::knobs::{Integration, Knobs, Probe};
+use crate::knobs::{Integration, Knobs, Probe, Segment};
 use crate::layout::modern as layout;
 use crate::optics::{Cue, Model};
 use crate::scene::Scene;
@@ -382,6 +382,9 @@ pub struct TetData<'g> {
     /// The knobs as given.
     pub knobs: Knobs,
     pub integration: Integration,
+    /// Where the fragment stage gets Eq. 3's terms, and why where the
+    /// projection chose it (`Knobs::segment_for`), resolved once for every pass.
+    pub segment: (Segment, Option<&'static str>),
     /// Sorted volume: the visibility order and its range in the buffer (bound after the data and the table).
     pub ordering: Option<(Ordering, (u64, u64))>,
     pub depth_cue: f64,
@@ -503,6 +506,7 @@ impl<'g> TetData<'g> {
             },
             knobs: scene.knobs.clone(),
             integration,
+            segment,
             ordering,
             depth_cue: scene.depth_cue,
             drawn: drawn_tets,
