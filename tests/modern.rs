@@ -427,3 +427,67 @@ fn under_perspective_the_default_segment_keeps_the_thickness_bar() {
         }
     }
 }
+
+#[test]
+fn the_hull_corners_computed_ahead_are_the_vertex_stage_s_byte_for_byte() {
+    // The pre-pass (glsl/modern_hull.comp) and the vertex stage run the same
+    // corner arithmetic (modern_corner.glsl): every model the hull draws, in
+    // both segment modes, sorted volume through the order, gives the same bytes.
+    for (model, extra) in [
+        ("thickness", vec![]),
+        ("emission", vec![]),
+        ("emission", vec!["gathered"]),
+        ("absorption", vec![]),
+        ("mip", vec![]),
+        ("volume", vec![]),
+    ] {
+        let image = |corners: &str| {
+            let s = SceneSettings {
+                hull_corners: Some(corners.into()),
+                segment: extra.first().map(|x| x.to_string()),
+                density: Some(2.0),
+                ..synth("heatsink:4", "modern", model, 48, [30.0, 20.0])
+            };
+            let out = render(s);
+            let vertex_note = out
+                .report
+                .notes
+                .iter()
+                .any(|n| n.contains("computed in the vertex stage"));
+            assert_eq!(
+                vertex_note,
+                corners == "vertex",
+                "{model}: {:?}",
+                out.report.notes
+            );
+            out.image.data
+        };
+        let (ahead, vertex) = (image("compute"), image("vertex"));
+        assert!(
+            ahead.iter().any(|p| p[0] > 0.0 || p[3] > 0.0),
+            "{model}: an image"
+        );
+        assert!(
+            ahead == vertex,
+            "{model} {extra:?}: the pre-pass's corners must be the vertex stage's"
+        );
+    }
+}
+
+#[test]
+fn a_bad_hull_corners_value_is_refused_naming_the_flag() {
+    for bad in ["fast", "", "1"] {
+        let r = run(&[
+            "render",
+            "--synthetic",
+            "cube:2",
+            "--path",
+            "modern",
+            "--size",
+            "8x8",
+            "--hull-corners",
+            bad,
+        ]);
+        assert_refused(&r, &format!("--hull-corners '{bad}'"), bad);
+    }
+}

@@ -31,7 +31,7 @@ out=$(realpath -m "${1:-$root/docs/results}")
 data=$(realpath -m "${DATA:-$root/../shared/data}")
 dev=${DEVICE_NAME:-lavapipe}
 scale=${SCALE:-1}
-steps=${STEPS:-breakdown volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer}
+steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer}
 [[ -x $bin ]] || { echo "reproduce: no binary at $bin (cargo build --release, or set CELLPROJ_BIN)" >&2; exit 2; }
 for f in bluntfinxyz.bin bluntfinq.bin; do
   [[ -f $data/$f ]] || { echo "reproduce: $data/$f not found (set DATA)" >&2; exit 2; }
@@ -70,6 +70,11 @@ step_breakdown() {
     --paths legacy-i16,modern,compute,probe-legacy-3d,probe-hull-constant,probe-hull-table,probe-compute-no-table \
     --sizes 16x16,512x512 --frames 5 --warmup 1 --repeat 3 --breakdown \
     --out "$out/breakdown_$dev.md" --json >"$out/breakdown_$dev.json"
+}
+step_hull_corners() {
+  run hull-corners 480 bench "${bluntfin[@]}" --models emission \
+    --paths modern,modern-vertex-hulls,compute --sizes 16x16,512x512 --frames 5 --warmup 1 \
+    --repeat 3 --breakdown --out "$out/hull_corners_$dev.md" --json >"$out/hull_corners_$dev.json"
 }
 step_volume_share() {
   run volume-share 360 bench "${bluntfin[@]}" --models emission,volume --paths legacy-i16,modern \

@@ -172,6 +172,7 @@ mod tests {
                 "legacy-i16",
                 "modern",
                 "modern-gathered",
+                "modern-vertex-hulls",
                 "compute",
                 "compute-all",
                 "compute-group"

@@ -18,7 +18,8 @@ pub struct BenchArgs {
     #[arg(long, value_name = "N", value_parser = cells, allow_hyphen_values = true)]
     pub max_cells: Option<u64>,
     /// Paths: legacy-f32, legacy-i16, modern, modern-gathered (the fragment stage reads
-    /// the planes from memory), compute, compute-all (every tet in compute, one
+    /// the planes from memory), modern-vertex-hulls (the hull's corners computed in the
+    /// vertex stage, not by the pre-pass), compute, compute-all (every tet in compute, one
     /// invocation each), compute-group (the large tets in compute work groups).
     /// Bound probes, never a default (rows marked "probe": true; shader variants in
     /// glsl/): probe-hull-constant (the modern hull, a constant fragment),

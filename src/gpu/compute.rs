@@ -4,7 +4,9 @@
 
 use super::buffer::{memory_barrier, Buffer};
 use super::context::Gpu;
-use super::descriptors::{Binding, BindingKind, BindingSet};
+use super::descriptors::{Binding, BindingKind};
+use super::dispatch::record_dispatches;
+pub use super::dispatch::{Dispatch, Groups};
 use super::pipeline::Pipeline;
 use super::target::Target;
 use super::vkerr;
@@ -20,25 +22,6 @@ pub struct ComputeDesc<'a> {
 /// A compute pipeline: the same type as a graphics one, bound at the compute
 /// bind point.
 pub type ComputePipeline = Pipeline;
-
-/// One dispatch of a compute pipeline.
-pub struct Dispatch<'a> {
-    pub pipeline: &'a ComputePipeline,
-    /// The resources bound: the pipeline's own set where `None`.
-    pub set: Option<&'a BindingSet>,
-    pub groups: Groups<'a>,
-    pub push: &'a [u8],
-}
-
-/// How many work groups a dispatch runs.
-pub enum Groups<'a> {
-    /// In x, y, z.
-    Direct([u32; 3]),
-    /// As an earlier pass wrote them: a `VkDispatchIndirectCommand` at this
-    /// offset of the buffer (made with `BufferUsage::Indirect`), its counts within
-    /// `maxComputeWorkGroupCount` by the writer's own bound.
-    Indirect(&'a Buffer, u64),
-}
 
 /// A render target's image that a submission's dispatches read: copied first
 /// into `buffer` at `offset` (a storage range of [`Target::image_bytes`]).
@@ -134,21 +117,7 @@ impl Gpu {
         copy: Option<(vk::Buffer, u64, u64, vk::Buffer)>,
     ) -> Result<Vec<f64>> {
         let each = dispatches.len() < super::context::MAX_TIMESTAMPS as usize;
-        let max = self.caps.limits.max_compute_work_group_count;
-        for ds in dispatches {
-            ds.pipeline
-                .check_call(vk::PipelineBindPoint::COMPUTE, ds.set, ds.push)?;
-            if let Groups::Direct(groups) = ds.groups {
-                for (g, m) in groups.iter().zip(max) {
-                    Gpu::within(
-                        || "a dispatch".to_string(),
-                        "maxComputeWorkGroupCount",
-                        *g as u64,
-                        m as u64,
-                    )?;
-                }
-            }
-        }
+        self.check_dispatches(dispatches)?;
         let d = self.device().clone();
         let t = self.submit_timed(|cmd, timer| {
             // SAFETY: every handle belongs to this device and outlives the
@@ -169,39 +138,7 @@ impl Gpu {
                         ),
                     );
                 }
-                for (i, ds) in dispatches.iter().enumerate() {
-                    ds.pipeline.bind(cmd, ds.set, ds.push);
-                    match ds.groups {
-                        Groups::Direct([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
-                        Groups::Indirect(b, offset) => d.cmd_dispatch_indirect(cmd, b.raw, offset),
-                    }
-                    // The pass's writes to every later reader: passes, draws, copies.
-                    memory_barrier(
-                        &d,
-                        cmd,
-                        (
-                            vk::PipelineStageFlags::COMPUTE_SHADER,
-                            vk::AccessFlags::SHADER_WRITE,
-                        ),
-                        (
-                            vk::PipelineStageFlags::COMPUTE_SHADER
-                                | vk::PipelineStageFlags::DRAW_INDIRECT
-                                | vk::PipelineStageFlags::VERTEX_INPUT
-                                | vk::PipelineStageFlags::VERTEX_SHADER
-                                | vk::PipelineStageFlags::FRAGMENT_SHADER
-                                | vk::PipelineStageFlags::TRANSFER,
-                            vk::AccessFlags::SHADER_READ
-                                | vk::AccessFlags::SHADER_WRITE
-                                | vk::AccessFlags::INDIRECT_COMMAND_READ
-                                | vk::AccessFlags::INDEX_READ
-                                | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
-                                | vk::AccessFlags::TRANSFER_READ,
-                        ),
-                    );
-                    if each || i + 1 == dispatches.len() {
-                        timer.mark(cmd);
-                    }
-                }
+                record_dispatches(&d, cmd, dispatches, timer, each);
                 if let Some((src, offset, len, dst)) = copy {
                     let region = [vk::BufferCopy {
                         src_offset: offset,

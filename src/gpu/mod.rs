@@ -14,6 +14,7 @@ pub mod capabilities;
 pub mod compute;
 pub mod context;
 pub mod descriptors;
+pub mod dispatch;
 pub mod pipeline;
 pub mod render_pass;
 pub mod shader;

@@ -305,11 +305,28 @@ impl Gpu {
     /// Clears the target to `clear` and records `draws` in one render pass;
     /// returns the GPU time of the pass (ms) from timestamps.
     pub fn draw(&self, target: &Target, clear: [f32; 4], draws: &[Draw]) -> Result<f64> {
+        self.draw_after(&[], target, clear, draws)
+    }
+
+    /// [`Gpu::draw`] after `dispatches` in the same submission (a pre-pass whose
+    /// writes the draws read: each dispatch's barrier makes them visible);
+    /// returns the GPU time of both (ms).
+    pub fn draw_after(
+        &self,
+        dispatches: &[super::dispatch::Dispatch],
+        target: &Target,
+        clear: [f32; 4],
+        draws: &[Draw],
+    ) -> Result<f64> {
+        self.check_dispatches(dispatches)?;
         for dr in draws {
             self.check_draw(dr)?;
         }
         let d = self.device().clone();
         let t = self.submit_timed(|cmd, timer| {
+            // SAFETY: the dispatches were checked; their resources outlive the
+            // (synchronous) submission.
+            unsafe { super::dispatch::record_dispatches(&d, cmd, dispatches, timer, false) };
             let cv = [
                 vk::ClearValue {
                     color: vk::ClearColorValue { float32: clear },
@@ -343,53 +360,8 @@ impl Gpu {
                     d.cmd_begin_query(cmd, q, 0, vk::QueryControlFlags::empty());
                 }
                 d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
-                let scissor = [self.scissor(target.width, target.height)];
-                for dr in draws {
-                    dr.pipeline.bind(cmd, dr.set, dr.push);
-                    d.cmd_set_scissor(cmd, 0, &scissor);
-                    if !dr.vertex_buffers.is_empty() {
-                        let bufs: Vec<vk::Buffer> =
-                            dr.vertex_buffers.iter().map(|(b, _)| b.raw).collect();
-                        let offs: Vec<u64> = dr.vertex_buffers.iter().map(|(_, o)| *o).collect();
-                        d.cmd_bind_vertex_buffers(cmd, 0, &bufs, &offs);
-                    }
-                    match &dr.call {
-                        DrawCall::Vertices {
-                            count,
-                            first,
-                            instances,
-                            first_instance,
-                        } => d.cmd_draw(cmd, *count, *instances, *first, *first_instance),
-                        DrawCall::Indexed {
-                            indices,
-                            offset,
-                            short,
-                            count,
-                            first,
-                            vertex_offset,
-                            instances,
-                        } => {
-                            let kind = if *short {
-                                vk::IndexType::UINT16
-                            } else {
-                                vk::IndexType::UINT32
-                            };
-                            d.cmd_bind_index_buffer(cmd, indices.raw, *offset, kind);
-                            d.cmd_draw_indexed(cmd, *count, *instances, *first, *vertex_offset, 0);
-                        }
-                        DrawCall::Indirect {
-                            args,
-                            offset,
-                            draws,
-                        } => d.cmd_draw_indirect(
-                            cmd,
-                            args.raw,
-                            *offset,
-                            *draws,
-                            std::mem::size_of::<vk::DrawIndirectCommand>() as u32,
-                        ),
-                    }
-                }
+                let scissor = self.scissor(target.width, target.height);
+                record_draws(&d, cmd, draws, scissor);
                 d.cmd_end_render_pass(cmd);
                 if let Some(q) = frags {
                     d.cmd_end_query(cmd, q, 0);
@@ -448,5 +420,63 @@ impl Gpu {
                 .collect(),
             t.iter().sum(),
         ))
+    }
+}
+
+/// Records `draws` in the render pass begun on `cmd`, each with `scissor`.
+///
+/// # Safety
+/// `cmd` is recording a render pass on `d`'s device; the draws were checked
+/// (`Gpu::check_draw`) and their resources outlive the submission.
+unsafe fn record_draws(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    draws: &[Draw],
+    scissor: vk::Rect2D,
+) {
+    for dr in draws {
+        dr.pipeline.bind(cmd, dr.set, dr.push);
+        d.cmd_set_scissor(cmd, 0, &[scissor]);
+        if !dr.vertex_buffers.is_empty() {
+            let bufs: Vec<vk::Buffer> = dr.vertex_buffers.iter().map(|(b, _)| b.raw).collect();
+            let offs: Vec<u64> = dr.vertex_buffers.iter().map(|(_, o)| *o).collect();
+            d.cmd_bind_vertex_buffers(cmd, 0, &bufs, &offs);
+        }
+        match &dr.call {
+            DrawCall::Vertices {
+                count,
+                first,
+                instances,
+                first_instance,
+            } => d.cmd_draw(cmd, *count, *instances, *first, *first_instance),
+            DrawCall::Indexed {
+                indices,
+                offset,
+                short,
+                count,
+                first,
+                vertex_offset,
+                instances,
+            } => {
+                let kind = if *short {
+                    vk::IndexType::UINT16
+                } else {
+                    vk::IndexType::UINT32
+                };
+                d.cmd_bind_index_buffer(cmd, indices.raw, *offset, kind);
+                d.cmd_draw_indexed(cmd, *count, *instances, *first, *vertex_offset, 0);
+            }
+            DrawCall::Indirect {
+                args,
+                offset,
+                draws,
+            } => d.cmd_draw_indirect(
+                cmd,
+                args.raw,
+                *offset,
+                *draws,
+                std::mem::size_of::<vk::DrawIndirectCommand>() as u32,
+            ),
+        }
     }
 }

@@ -104,6 +104,24 @@ impl Segment {
     }
 }
 
+/// Where the modern path's orthographic hull pass gets each cell's footprint
+/// corners (`--hull-corners`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HullCorners {
+    /// A compute pre-pass computes a cell's four corners once, on every thread;
+    /// the vertex stage streams them.
+    Compute,
+    /// The vertex stage computes each corner (loading and projecting the cell
+    /// for each of its four corners).
+    Vertex,
+}
+
+impl HullCorners {
+    pub fn name(self) -> &'static str {
+        name_of(self)
+    }
+}
+
 /// The compute path's default footprint limit, pixels (docs/results.md measures it).
 pub const DEFAULT_COMPUTE_MAX_PX: u32 = 256;
 /// The largest footprint limit: every tet in compute.
@@ -145,6 +163,8 @@ pub struct Knobs {
     pub segment: Option<Segment>,
     /// Compute path: tets whose footprint exceeds this many pixels are rasterized.
     pub compute_max_px: u32,
+    /// Modern path: where the hull pass's corners are computed.
+    pub hull_corners: HullCorners,
     /// A bound probe (`bench --paths probe-…`): the path's shader with part of its
     /// per-pixel work left out. Never set by a scene.
     pub probe: Option<Probe>,
@@ -313,6 +333,7 @@ named! {
     Accumulate, "--accumulate": "fixed" => Accumulate::Fixed, "float" => Accumulate::Float;
     Segment, "--segment": "interpolated" => Segment::Interpolated, "gathered" => Segment::Gathered;
     LargeTets, "--large-tets": "raster" => LargeTets::Raster, "group" => LargeTets::Group;
+    HullCorners, "--hull-corners": "compute" => HullCorners::Compute, "vertex" => HullCorners::Vertex;
 }
 
 impl Sort {

@@ -133,7 +133,7 @@ const FORMATS_RGBA: &[&str] = &["rgba8", "rgba16f", "rgba32f"];
 
 /// The knobs, in the order a scene sets them (`--faithful` first: it changes
 /// the storage defaults of those after it).
-pub static KNOBS: [KnobSpec; 19] = [
+pub static KNOBS: [KnobSpec; 20] = [
     KnobSpec {
         key: "faithful",
         about: "GeForce3 formats everywhere (the paper's 128³ r8 minimum texture, rgba8 tables and framebuffer)",
@@ -477,6 +477,26 @@ pub static KNOBS: [KnobSpec; 19] = [
             value: "group",
         }],
     },
+    KnobSpec {
+        key: "hull_corners",
+        about: "Modern path, orthographic hull pass: where each cell's footprint corners are computed: compute (a pre-pass, once a cell, on every thread; the vertex stage streams them) or vertex (the vertex stage, for each corner)",
+        label: "hull corners",
+        scope: "modern",
+        switch: false,
+        set: |k, v, _| {
+            k.hull_corners = named(v, HullCorners::Compute)?;
+            Ok(())
+        },
+        now: |k, _| k.hull_corners.name().into(),
+        sweep: &["compute", "vertex"],
+        view: None,
+        retune: None,
+        bench: &[BenchVariant {
+            name: "modern-vertex-hulls",
+            path: "modern",
+            value: "vertex",
+        }],
+    },
 ];
 
 impl Knobs {
@@ -524,6 +544,7 @@ impl Knobs {
             large_tets: LargeTets::Raster,
             segment: None,
             compute_max_px: 0,
+            hull_corners: HullCorners::Compute,
             probe: None,
         }
     }

@@ -18,6 +18,14 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../../glsl/modern_segment.glsl"),
     ),
     ("modern_tf.glsl", include_str!("../../glsl/modern_tf.glsl")),
+    (
+        "modern_corner.glsl",
+        include_str!("../../glsl/modern_corner.glsl"),
+    ),
+    (
+        "modern_hull.comp",
+        include_str!("../../glsl/modern_hull.comp"),
+    ),
     ("modern.vert", include_str!("../../glsl/modern.vert")),
     ("modern.frag", include_str!("../../glsl/modern.frag")),
     ("ceiling.vert", include_str!("../../glsl/ceiling.vert")),

@@ -11,6 +11,8 @@ pub mod common;
 pub mod compute;
 pub mod glsl;
 pub mod gpu_sort;
+pub mod hull_corners;
+pub mod hull_prepass;
 pub mod legacy;
 pub mod modern;
 pub mod ordering;

@@ -5,6 +5,7 @@
 //! or closed-form integration.
 
 use super::common::{check_model, clear_for, color_target, pass_desc, read_values};
+use super::hull_prepass::{corner_defines, Prepass};
 use super::ordering::FrameOrder;
 use super::tet_data::{Push, TetData};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
@@ -79,14 +80,22 @@ fn runs(flags: impl Iterator<Item = bool>) -> Vec<(u32, u32)> {
 }
 
 /// A pass's bindings over planes chunk `chunk`: the data's (0–5), then the
-/// cells' order (a buffer range of cell ids) where given.
+/// cells' order (a buffer range of cell ids) where given, then the hull
+/// pre-pass's corners where the pass reads or writes them.
 fn bindings<'a>(
     data: &'a TetData,
     chunk: u32,
     order: Option<(&'a gpu::Buffer, (u64, u64))>,
+    corners: bool,
 ) -> super::common::Bindings<'a> {
     let mut b = data.chunk_bindings(chunk);
-    if let Some((buffer, (offset, range))) = order {
+    let ranges = order.into_iter().chain(
+        corners
+            .then(|| data.corners.room())
+            .flatten()
+            .map(|(r, _)| (&data.buffer, r)),
+    );
+    for (buffer, (offset, range)) in ranges {
         b.push(Binding::Storage {
             buffer,
             offset,
@@ -105,6 +114,13 @@ fn bindings<'a>(
 /// (docs/modern.md), so those keep the faces.
 fn draws_hull(model: Model, perspective: bool, near_pass: bool) -> bool {
     !perspective && !near_pass && !model.spec().isosurfaces
+}
+
+/// Whether a pass streams the corners the hull pre-pass computed: the hull pass
+/// drawn through the index pattern (the modern main pass, not the compute
+/// path's listed cells), where the data has their room.
+fn streams_corners(data: &TetData, perspective: bool, near_pass: bool, indexed: bool) -> bool {
+    indexed && draws_hull(data.model, perspective, near_pass) && data.corners.room().is_some()
 }
 
 pub struct ModernRenderer<'g> {
@@ -135,6 +151,9 @@ pub struct RasterPass<'g> {
     near_split_ms: Option<f64>,
     /// The compute path's pass over a list of cells (projection, pipeline).
     listed: Option<(bool, gpu::Pipeline)>,
+    /// The hull pre-pass (glsl/modern_hull.comp), made on the first frame
+    /// that draws hulls from computed corners.
+    prepass: Option<Prepass>,
     /// Where the main pass gets Eq. 3's terms, and why the projection chose
     /// it, where `--segment` was not given.
     segment: (Segment, Option<&'static str>),
@@ -143,7 +162,7 @@ pub struct RasterPass<'g> {
 impl<'g> ModernRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ModernRenderer<'g>> {
         check_model("modern", scene.model)?;
-        let data = TetData::new(gpu, scene, prep)?;
+        let data = TetData::new(gpu, scene, prep, true)?;
         let pass = RasterPass::new(gpu, scene, prep, &data)?;
         Ok(ModernRenderer { data, pass })
     }
@@ -160,6 +179,7 @@ impl<'g> ModernRenderer<'g> {
             d.knobs.framebuffer.name()
         )];
         v.extend(d.notes());
+        v.extend(d.corners.note());
         if p.near_cells > 0 {
             v.push(format!(
                 "{} cells cut by the near plane or projecting far outside the image drawn by the near pass (back faces, gathered planes, from the ray origin)",
@@ -242,6 +262,7 @@ impl<'g> RasterPass<'g> {
             near_cells: 0,
             near_split_ms: None,
             listed: None,
+            prepass: None,
             segment: data.segment,
         })
     }
@@ -270,11 +291,31 @@ impl<'g> RasterPass<'g> {
                 .chunk_sets
                 .contains_key(&(perspective, near_pass, chunk))
         {
-            let b = bindings(data, chunk, order);
+            let corners = streams_corners(data, perspective, near_pass, true);
+            let b = bindings(data, chunk, order, corners);
             let set = self.gpu.bind_set(&self.pipelines[&key], &b.resources)?;
             self.chunk_sets.insert((perspective, near_pass, chunk), set);
         }
         Ok(())
+    }
+
+    /// The pipelines of a frame's passes over every chunk (the near pass's where
+    /// it draws) and, where the main pass streams its corners, the pre-pass;
+    /// whether it does.
+    fn make_passes(&mut self, data: &TetData, perspective: bool, near: bool) -> Result<bool> {
+        for c in 0..data.chunks {
+            self.pipeline(data, perspective, false, c)?;
+            if near {
+                self.pipeline(data, perspective, true, c)?;
+            }
+        }
+        let streams = streams_corners(data, perspective, false, true);
+        if streams && self.prepass.is_none() {
+            let order = data.ordering.as_ref().map(|(_, r)| (&data.buffer, *r));
+            let b = |c, corners| bindings(data, c, order, corners);
+            self.prepass = Some(Prepass::new(self.gpu, data, self.interpolated(), b)?);
+        }
+        Ok(streams)
     }
 
     /// A pipeline drawing tets as strips: main pass (back faces culled, or the
@@ -316,8 +357,13 @@ impl<'g> RasterPass<'g> {
             "ORDER_BINDING".into(),
             data.chunk_bindings(chunk).kinds.len().to_string(),
         ));
+        let corners = streams_corners(data, perspective, near_pass, indexed);
+        if corners {
+            let before = bindings(data, chunk, order, false).kinds.len();
+            defines.extend(corner_defines(data, before, "readonly"));
+        }
         let (vert, frag) = glsl::compile_pair("modern", &defines)?;
-        let b = bindings(data, chunk, order);
+        let b = bindings(data, chunk, order, corners);
         let desc = PipelineDesc {
             cull: if near_pass {
                 Cull::Front
@@ -469,12 +515,7 @@ impl RenderPath for ModernRenderer<'_> {
         };
         let (data, pass) = (&mut self.data, &mut self.pass);
         pass.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
-        for c in 0..data.chunks {
-            pass.pipeline(data, persp, false, c)?;
-            if !near_ranges.is_empty() {
-                pass.pipeline(data, persp, true, c)?;
-            }
-        }
+        let streams = pass.make_passes(data, persp, !near_ranges.is_empty())?;
         // Per chunk of planes, the push constants name its first cell.
         let pushes: Vec<Push> = (0..data.chunks)
             .map(|c| {
@@ -484,6 +525,9 @@ impl RenderPath for ModernRenderer<'_> {
             })
             .collect();
         let chunk = data.chunk;
+        // The hull pass's corners computed ahead, a dispatch a planes chunk.
+        let prepass = pass.prepass.as_ref().filter(|_| streams);
+        let dispatches = prepass.map_or(Vec::new(), |p| p.dispatches(data, &pushes));
         // A range of slots split at the chunks' bounds and into batches of the
         // index pattern: (chunk, first, count), one draw each.
         let split = |first: u32, count: u32| {
@@ -561,7 +605,10 @@ impl RenderPath for ModernRenderer<'_> {
             .ordering
             .take_planned()
             .and_then(|c| c.view(w, h).ok().map(|v| (c, v)));
-        let draw = || pass.gpu.draw(&pass.target, clear_for(model), &draws);
+        let draw = || {
+            pass.gpu
+                .draw_after(&dispatches, &pass.target, clear_for(model), &draws)
+        };
         let (ms, ahead) = data.ordering.alongside(next, draw);
         data.ordering.keep_ahead(ahead);
         ms

@@ -7,6 +7,7 @@
 
 use super::common::{table_texture, Bindings, GpuStats, Lighting, Scales, Sphere};
 use super::gpu_sort;
+use super::hull_corners::HullCornerRoom;
 use super::ordering::Ordering;
 use super::{glsl, PathStats, Prepared};
 use crate::error::{Error, Result};
@@ -200,13 +201,15 @@ struct Extra {
     scratch: Vec<u8>,
     /// Where the model is sorted.
     order_room: Option<Vec<u8>>,
+    /// Where the hull pass's corners are computed ahead (`HullCorners::Compute`).
+    corner_room: Option<Vec<u8>>,
     pattern: Vec<u8>,
     /// Byte offset of the hull pattern within `pattern`.
     hull_at: u64,
 }
 
 impl Extra {
-    fn new(ordering: Option<&Ordering>, drawn: usize) -> Extra {
+    fn new(ordering: Option<&Ordering>, drawn: usize, corner_bytes: Option<u64>) -> Extra {
         let scratch = match ordering {
             Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(drawn) as usize],
             _ => Vec::new(),
@@ -218,17 +221,22 @@ impl Extra {
         Extra {
             scratch,
             order_room,
+            corner_room: corner_bytes.map(|n| vec![0u8; n as usize]),
             pattern,
             hull_at,
         }
     }
 
-    /// Appends the parts that exist: pairs first, then the order, then the patterns.
+    /// Appends the parts that exist: pairs first, then the order, the corners,
+    /// then the patterns.
     fn append<'a>(&'a self, parts: &mut Vec<&'a [u8]>) {
         if !self.scratch.is_empty() {
             parts.push(&self.scratch);
         }
         if let Some(room) = &self.order_room {
+            parts.push(room);
+        }
+        if let Some(room) = &self.corner_room {
             parts.push(room);
         }
         parts.push(&self.pattern);
@@ -385,6 +393,9 @@ pub struct TetData<'g> {
     /// Where the fragment stage gets Eq. 3's terms, and why where the
     /// projection chose it (`Knobs::segment_for`), resolved once for every pass.
     pub segment: (Segment, Option<&'static str>),
+    /// Where the hull pass's corners are computed ahead: their room in the buffer
+    /// and vec4s a corner, or why not (`HullCorners::Vertex`, or too large to bind).
+    pub corners: HullCornerRoom,
     /// Sorted volume: the visibility order and its range in the buffer (bound after the data and the table).
     pub ordering: Option<(Ordering, (u64, u64))>,
     pub depth_cue: f64,
@@ -393,8 +404,9 @@ pub struct TetData<'g> {
 }
 
 impl<'g> TetData<'g> {
-    /// Builds and uploads a scene's data; `path` names the path the probes belong to.
-    pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared) -> Result<TetData<'g>> {
+    /// Builds and uploads a scene's data; `hull`: its path draws the orthographic
+    /// hull main pass (and so may compute the hulls' corners ahead).
+    pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared, hull: bool) -> Result<TetData<'g>> {
         let (model, density) = (scene.model, scene.density);
         // The segment's terms as given, or as the projection chooses them
         // (the probes check them).
@@ -428,7 +440,8 @@ impl<'g> TetData<'g> {
             parts.push(&lay.linear);
         }
         let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
-        let extra = Extra::new(ordering.as_ref(), lay.drawn.len());
+        let corners = HullCornerRoom::of(hull, knobs, model, segment.0, lay.drawn.len(), max);
+        let extra = Extra::new(ordering.as_ref(), lay.drawn.len(), corners.bytes());
         extra.append(&mut parts);
         // Each array is one storage binding: one that cannot be bound is refused
         // before anything is uploaded — except the planes (64 bytes a tet), bound
@@ -444,10 +457,9 @@ impl<'g> TetData<'g> {
         let mut ranges: Vec<(u64, u64)> = (offsets.iter().zip(&parts))
             .map(|(&o, p)| (o, p.len() as u64))
             .collect();
-        let strips = ranges
-            .pop()
-            .ok_or_else(|| Error::Device("no strip pattern range".into()))?
-            .0;
+        let strips = ranges.pop().map(|r| r.0);
+        let strips = strips.ok_or_else(|| Error::Device("no strip pattern range".into()))?;
+        let corners = corners.placed(&mut ranges)?;
         let ordering = order_ranges(
             gpu,
             &buffer,
@@ -507,6 +519,7 @@ impl<'g> TetData<'g> {
             knobs: scene.knobs.clone(),
             integration,
             segment,
+            corners,
             ordering,
             depth_cue: scene.depth_cue,
             drawn: drawn_tets,

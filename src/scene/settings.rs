@@ -262,6 +262,7 @@ knobs {
     segment: Option<String>,
     compute_max_px: Option<u32>,
     large_tets: Option<String>,
+    hull_corners: Option<String>,
 }
 }
 

@@ -30,7 +30,7 @@ impl<'g> ComputeRenderer<'g> {
         let inner = data_scene(scene);
         let (w, h) = (scene.width as u32, scene.height as u32);
         let pixels = w as u64 * h as u64;
-        let data = TetData::new(gpu, &inner, prep)?;
+        let data = TetData::new(gpu, &inner, prep, false)?;
         let pass = RasterPass::new(gpu, &inner, prep, &data)?;
         let cells = data.stats.tets as u32;
         let (acc, list, out) = target_ranges(pixels, cells);

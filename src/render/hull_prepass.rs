@@ -1,0 +1,90 @@
+//! The modern path's hull pre-pass (glsl/modern_hull.comp): a compute dispatch a
+//! planes chunk, one invocation a cell, computing each cell's four footprint
+//! corners once for the orthographic hull pass, whose vertex stage streams them
+//! (`HullCorners::Compute`). Its pipeline is made on the first frame that needs it.
+
+use super::common::Bindings;
+use super::glsl;
+use super::tet_data::{Push, TetData};
+use crate::error::Result;
+use crate::gpu::{self, Gpu};
+use std::collections::HashMap;
+
+/// Invocations a work group (`local_size_x` in modern_hull.comp).
+const GROUP: u32 = 64;
+
+/// The defines of a pass over the pre-pass's corners (`access`: how the pass
+/// uses them: `readonly` draws, `writeonly` the pre-pass), the corners bound
+/// after `before` bindings.
+pub fn corner_defines(data: &TetData, before: usize, access: &str) -> Vec<(String, String)> {
+    let vec4s = data.corners.room().map_or(0, |(_, n)| n);
+    vec![
+        ("HULL_PREPASS".into(), "1".into()),
+        ("CORNER_VEC4S".into(), format!("{vec4s}u")),
+        ("CORNER_BINDING".into(), before.to_string()),
+        ("CORNER_ACCESS".into(), access.into()),
+    ]
+}
+
+/// The pre-pass: its compute pipeline (over the first planes chunk) and the other
+/// chunks' binding sets.
+pub struct Prepass {
+    pipeline: gpu::Pipeline,
+    sets: HashMap<u32, gpu::BindingSet>,
+}
+
+impl Prepass {
+    /// The pre-pass of `data`'s hull pass, its segment terms interpolated or not;
+    /// `bindings(chunk, corners)`: the draw's bindings over a planes chunk (the
+    /// order after the data where sorted, so that the corners' binding is where
+    /// the draw has it), with the corners or without.
+    pub fn new<'a>(
+        gpu: &Gpu,
+        data: &'a TetData,
+        interpolated: bool,
+        bindings: impl Fn(u32, bool) -> Bindings<'a>,
+    ) -> Result<Prepass> {
+        let mut defines = data.defines.clone();
+        if interpolated {
+            defines.push(("SEGMENT_INTERPOLATED".into(), "1".into()));
+        }
+        defines.push(("HULL".into(), "1".into()));
+        if data.ordering.is_some() && !defines.iter().any(|d| d.0 == "ORDERED") {
+            defines.push(("ORDERED".into(), "1".into()));
+        }
+        let order_at = data.chunk_bindings(0).kinds.len();
+        defines.push(("ORDER_BINDING".into(), order_at.to_string()));
+        defines.extend(corner_defines(
+            data,
+            bindings(0, false).kinds.len(),
+            "writeonly",
+        ));
+        let shader = glsl::compile_compute("modern_hull.comp", &defines)?;
+        let b = bindings(0, true);
+        let desc = gpu::ComputeDesc {
+            shader: &shader,
+            bindings: &b.kinds,
+            push_constant_bytes: std::mem::size_of::<Push>() as u32,
+        };
+        let pipeline = gpu.create_compute_pipeline(&desc, &b.resources)?;
+        let mut sets = HashMap::new();
+        for c in 1..data.chunks {
+            sets.insert(c, gpu.bind_set(&pipeline, &bindings(c, true).resources)?);
+        }
+        Ok(Prepass { pipeline, sets })
+    }
+
+    /// A dispatch a planes chunk over `data`'s cells, with each chunk's push
+    /// constants (`pushes`, naming its first cell).
+    pub fn dispatches<'s>(&'s self, data: &TetData, pushes: &'s [Push]) -> Vec<gpu::Dispatch<'s>> {
+        let (chunk, cells) = (data.chunk, data.stats.tets as u32);
+        (0..data.chunks)
+            .map(|c| gpu::Dispatch {
+                pipeline: &self.pipeline,
+                set: self.sets.get(&c),
+                groups: gpu::Groups::Direct([chunk.min(cells - c * chunk).div_ceil(GROUP), 1, 1]),
+                push: bytemuck::bytes_of(&pushes[c as usize]),
+            })
+            .collect()
+    }
+}
