@@ -92,8 +92,10 @@ void main() {
     cell_of(tet, base, P, X);
 #if HULL
     vec4 Q[4] = vec4[4](project(X[0]), project(X[1]), project(X[2]), project(X[3]));
-    int v = hull_vertices(Q)[corner];
-    Corner k = corner_at(tet, base, P, X[v], Q[v], hull_centre(Q));
+    vec3 x;
+    vec4 q;
+    vertex_of(X, Q, hull_vertices(Q)[corner], x, q);
+    Corner k = corner_at(tet, base, P, x, q, hull_centre(Q));
 #else
     vec3 x = X[corner];
     Corner k = corner_at(tet, base, P, x, project(x), project(0.25 * (X[0] + X[1] + X[2] + X[3])));

@@ -60,6 +60,14 @@ ivec4 hull_vertices(vec4 Q[4]) {
     return v;
 }
 
+// Vertex `i` of X and its projection of Q, selected rather than indexed: no
+// dynamic index into a local array, which SIMD compilers (lavapipe's) may turn
+// into memory traffic per lane.
+void vertex_of(vec3 X[4], vec4 Q[4], int i, out vec3 x, out vec4 q) {
+    x = i == 0 ? X[0] : i == 1 ? X[1] : i == 2 ? X[2] : X[3];
+    q = i == 0 ? Q[0] : i == 1 ? Q[1] : i == 2 ? Q[2] : Q[3];
+}
+
 // The footprint's centre, clip coordinates: the mean of the projected vertices.
 vec4 hull_centre(vec4 Q[4]) {
     vec2 p0 = Q[0].xy / Q[0].w, p1 = Q[1].xy / Q[1].w, p2 = Q[2].xy / Q[2].w, p3 = Q[3].xy / Q[3].w;

@@ -28,7 +28,10 @@ void main() {
     ivec4 v = hull_vertices(Q);
     vec4 c = hull_centre(Q);
     for (int corner = 0; corner < 4; corner++) {
-        Corner k = corner_at(tet, base, P, X[v[corner]], Q[v[corner]], c);
+        vec3 x;
+        vec4 q;
+        vertex_of(X, Q, v[corner], x, q);
+        Corner k = corner_at(tet, base, P, x, q, c);
         uint at = (4u * tet + uint(corner)) * CORNER_VEC4S;
 #if SEGMENT_INTERPOLATED
         corners[at] = vec4(k.position.xyz, float(k.elsewhere));
