@@ -72,7 +72,7 @@ void main() {
 #endif
 #if HULL_PREPASS
     // The corner as the pre-pass computed it (modern_hull.comp): streamed.
-    uint at = (4u * tet + uint(corner)) * CORNER_VEC4S;
+    uint at = (4u * (tet - floatBitsToUint(pc.cue.y)) + uint(corner)) * CORNER_VEC4S;
     vec4 head = corners[at];
     Corner k;
     k.position = vec4(head.xyz, 1.0);

@@ -32,7 +32,7 @@ void main() {
         vec4 q;
         vertex_of(X, Q, v[corner], x, q);
         Corner k = corner_at(tet, base, P, x, q, c);
-        uint at = (4u * tet + uint(corner)) * CORNER_VEC4S;
+        uint at = (4u * local + uint(corner)) * CORNER_VEC4S;
 #if SEGMENT_INTERPOLATED
         corners[at] = vec4(k.position.xyz, float(k.elsewhere));
         corners[at + 1u] = k.num;

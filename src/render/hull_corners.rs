@@ -7,6 +7,18 @@ use crate::error::{Error, Result};
 use crate::knobs::{HullCorners, Knobs, Segment};
 use crate::optics::Model;
 
+/// Bytes of corners a cell, `vec4s` a corner.
+pub fn per_cell(vec4s: u32) -> u64 {
+    4 * vec4s as u64 * 16
+}
+
+/// The device's limits a room must keep: one allocation, one storage binding.
+#[derive(Debug, Clone, Copy)]
+pub struct RoomLimits {
+    pub allocation: u64,
+    pub binding: u64,
+}
+
 /// Where the hull pass's corners are computed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum HullCornerRoom {
@@ -23,15 +35,16 @@ pub enum HullCornerRoom {
 
 impl HullCornerRoom {
     /// The room for `cells` where the path draws the hull pass (`hull_pass`) and
-    /// the model draws hulls, the corners are asked ahead and fit one binding of
-    /// `max` bytes; else why not.
+    /// the model draws hulls, the corners are asked ahead and fit: the buffer's
+    /// other `others` bytes and the room within `limits`, and, for a sorted draw
+    /// (bound as one chunk), the room within one binding; else why not.
     pub fn of(
         hull_pass: bool,
         knobs: &Knobs,
-        model: Model,
-        segment: Segment,
+        (model, segment, sorted): (Model, Segment, bool),
         cells: usize,
-        max: u64,
+        others: u64,
+        limits: RoomLimits,
     ) -> HullCornerRoom {
         if !hull_pass || model.spec().isosurfaces {
             return HullCornerRoom::Vertex(None);
@@ -46,13 +59,21 @@ impl HullCornerRoom {
         } else {
             1
         };
-        let bytes = cells as u64 * 4 * vec4s as u64 * 16;
-        if bytes > max {
-            return HullCornerRoom::Vertex(Some(format!(
-                "hull corners: computed in the vertex stage: the pre-pass's {} MB of corners exceed one storage binding (maxStorageBufferRange {} MB)",
+        let bytes = cells as u64 * per_cell(vec4s);
+        let why = |limit: &str, what: u64, max: u64| {
+            HullCornerRoom::Vertex(Some(format!(
+                "hull corners: computed in the vertex stage: the pre-pass's {} MB of corners would take {} MB of {limit}'s {} MB",
                 bytes >> 20,
+                what >> 20,
                 max >> 20
-            )));
+            )))
+        };
+        if others + bytes > limits.allocation {
+            return why("maxMemoryAllocationSize", others + bytes, limits.allocation);
+        }
+        if sorted && bytes > limits.binding {
+            let limit = "maxStorageBufferRange (a sorted draw binds them whole)";
+            return why(limit, bytes, limits.binding);
         }
         HullCornerRoom::Room {
             vec4s,
@@ -84,6 +105,22 @@ impl HullCornerRoom {
             }
             other => other,
         })
+    }
+
+    /// Bytes a cell the room binds per planes chunk (0 without a room).
+    pub fn cell_bytes(&self) -> u64 {
+        match self {
+            HullCornerRoom::Room { vec4s, .. } => per_cell(*vec4s),
+            HullCornerRoom::Vertex(_) => 0,
+        }
+    }
+
+    /// The room's range over planes chunk `chunk` of `per` cells: (offset, range).
+    pub fn chunk_range(&self, chunk: u32, per: u32) -> Option<(u64, u64)> {
+        let ((offset, range), vec4s) = self.room()?;
+        let bytes = per as u64 * per_cell(vec4s);
+        let start = bytes * chunk as u64;
+        Some((offset + start, bytes.min(range - start)))
     }
 
     /// The room's range and vec4s a corner, where the pre-pass computes them.

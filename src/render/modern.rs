@@ -89,12 +89,10 @@ fn bindings<'a>(
     corners: bool,
 ) -> super::common::Bindings<'a> {
     let mut b = data.chunk_bindings(chunk);
-    let ranges = order.into_iter().chain(
-        corners
-            .then(|| data.corners.room())
-            .flatten()
-            .map(|(r, _)| (&data.buffer, r)),
-    );
+    let corner_range = corners.then(|| data.corners.chunk_range(chunk, data.chunk));
+    let ranges = order
+        .into_iter()
+        .chain(corner_range.flatten().map(|r| (&data.buffer, r)));
     for (buffer, (offset, range)) in ranges {
         b.push(Binding::Storage {
             buffer,

@@ -7,7 +7,7 @@
 
 use super::common::{table_texture, Bindings, GpuStats, Lighting, Scales, Sphere};
 use super::gpu_sort;
-use super::hull_corners::HullCornerRoom;
+use super::hull_corners::{HullCornerRoom, RoomLimits};
 use super::ordering::Ordering;
 use super::{glsl, PathStats, Prepared};
 use crate::error::{Error, Result};
@@ -209,7 +209,7 @@ struct Extra {
 }
 
 impl Extra {
-    fn new(ordering: Option<&Ordering>, drawn: usize, corner_bytes: Option<u64>) -> Extra {
+    fn new(ordering: Option<&Ordering>, drawn: usize) -> Extra {
         let scratch = match ordering {
             Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(drawn) as usize],
             _ => Vec::new(),
@@ -221,10 +221,39 @@ impl Extra {
         Extra {
             scratch,
             order_room,
-            corner_room: corner_bytes.map(|n| vec![0u8; n as usize]),
+            corner_room: None,
             pattern,
             hull_at,
         }
+    }
+
+    /// The hull pre-pass's room for `cells` (`HullCornerRoom::of`: `hull`, the
+    /// knobs, and the model, segment and sortedness), kept within the device's
+    /// limits with the buffer's other parts (`parts` and these).
+    fn corner_room_for(
+        &mut self,
+        gpu: &Gpu,
+        (hull, knobs, how): (bool, &Knobs, (Model, Segment, bool)),
+        cells: usize,
+        parts: &[&[u8]],
+    ) -> HullCornerRoom {
+        let limits = RoomLimits {
+            allocation: gpu.caps.max_allocation,
+            binding: gpu.caps.limits.max_storage_buffer_range as u64,
+        };
+        let others = parts.iter().map(|p| p.len() as u64).sum::<u64>() + self.bytes();
+        let room = HullCornerRoom::of(hull, knobs, how, cells, others, limits);
+        self.corner_room = room.bytes().map(|n| vec![0u8; n as usize]);
+        room
+    }
+
+    /// The bytes of the parts that exist.
+    fn bytes(&self) -> u64 {
+        let room = |r: &Option<Vec<u8>>| r.as_ref().map_or(0, |v| v.len() as u64);
+        self.scratch.len() as u64
+            + room(&self.order_room)
+            + room(&self.corner_room)
+            + self.pattern.len() as u64
     }
 
     /// Appends the parts that exist: pairs first, then the order, the corners,
@@ -246,10 +275,25 @@ impl Extra {
 /// Cells per chunk of planes and the chunks: the planes (64 bytes a tet, or a
 /// 128-byte record) are bound a chunk of cells at a time, each chunk drawn with
 /// its own binding set; a sorted draw's order spans them all, so it takes one.
-fn chunks_of(gpu: &Gpu, cells: usize, cell_bytes: u64, sorted: bool) -> Result<(u32, u32)> {
+fn chunks_of(gpu: &Gpu, cells: usize, bound: [u64; 2], sorted: bool) -> Result<(u32, u32)> {
     let max = gpu.caps.limits.max_storage_buffer_range as u64;
     let align = gpu.caps.limits.min_storage_buffer_offset_alignment;
-    let chunk = planes_chunk(max, align, cell_bytes);
+    let cell_bytes = bound[0];
+    // Every array bound a chunk at a time (the planes, the hull's corners) fits
+    // a binding and starts aligned: the smaller chunk, a multiple of each step.
+    let chunks_for = |b: u64| (b > 0).then(|| planes_chunk(max, align, b) as u64);
+    let step = bound
+        .iter()
+        .filter(|&&b| b > 0)
+        .map(|&b| (align.max(b) / b).max(1))
+        .max()
+        .unwrap_or(1);
+    let fit = bound
+        .iter()
+        .filter_map(|&b| chunks_for(b))
+        .min()
+        .unwrap_or(1);
+    let chunk = ((fit / step) * step).max(step).min(u32::MAX as u64) as u32;
     let chunks = (cells as u64).div_ceil(chunk as u64) as u32;
     if chunks > 1 && sorted {
         return Err(Error::limit(
@@ -263,13 +307,13 @@ fn chunks_of(gpu: &Gpu, cells: usize, cell_bytes: u64, sorted: bool) -> Result<(
 }
 
 /// Each array is one storage binding: one that cannot be bound is refused
-/// before anything is uploaded — except the planes (part 2, bound a chunk of
-/// cells at a time).
-fn refuse_unbindable(parts: &[&[u8]], max: u64) -> Result<()> {
+/// before anything is uploaded — except the planes (part 2) and the hull's corners
+/// (part `corners`), bound a chunk of cells at a time.
+fn refuse_unbindable(parts: &[&[u8]], max: u64, corners: Option<usize>) -> Result<()> {
     match parts
         .iter()
         .enumerate()
-        .find(|&(i, p)| i != 2 && p.len() as u64 > max)
+        .find(|&(i, p)| i != 2 && Some(i) != corners && p.len() as u64 > max)
     {
         Some((i, p)) => Err(Error::limit(
             format!("storage binding {i}"),
@@ -440,14 +484,15 @@ impl<'g> TetData<'g> {
             parts.push(&lay.linear);
         }
         let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
-        let corners = HullCornerRoom::of(hull, knobs, model, segment.0, lay.drawn.len(), max);
-        let extra = Extra::new(ordering.as_ref(), lay.drawn.len(), corners.bytes());
+        let mut extra = Extra::new(ordering.as_ref(), lay.drawn.len());
+        let how = (hull, knobs, (model, segment.0, ordering.is_some()));
+        let corners = extra.corner_room_for(gpu, how, lay.drawn.len(), &parts);
         extra.append(&mut parts);
-        // Each array is one storage binding: one that cannot be bound is refused
-        // before anything is uploaded — except the planes (64 bytes a tet), bound
-        // a chunk of cells at a time, each chunk drawn with its own binding.
-        let (chunk, chunks) = chunks_of(gpu, lay.drawn.len(), cell_bytes, ordering.is_some())?;
-        refuse_unbindable(&parts, max)?;
+        // Each array is one binding, refused before any upload where it cannot be
+        // bound — but the planes and the corners, bound a chunk of cells at a time.
+        let bound = [cell_bytes, corners.cell_bytes()];
+        let (chunk, chunks) = chunks_of(gpu, lay.drawn.len(), bound, ordering.is_some())?;
+        refuse_unbindable(&parts, max, corners.bytes().map(|_| parts.len() - 2))?;
         let (buffer, offsets, upload_ms) = gpu.upload_parts(
             &parts,
             gpu::BufferUsage::Storage,
