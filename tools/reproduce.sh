@@ -13,6 +13,7 @@
 # Steps, their sections and their limits (on 2 cores with lavapipe the whole takes about
 # 40 minutes; each step stops at its limit, keeping the rows it has, and says so):
 #   breakdown       "Where the frame goes"                      10 min
+#   hull-corners    "The hull's corners"                  8 + 10 min
 #   volume-share    "Sorted volume's share"                      6 min
 #   tables          "Tables 1-3"                                 7 min
 #   vertex-memory   "Device-local against host-visible"          3 min
@@ -75,6 +76,9 @@ step_hull_corners() {
   run hull-corners 480 bench "${bluntfin[@]}" --models emission \
     --paths modern,modern-vertex-hulls,compute --sizes 16x16,512x512 --frames 5 --warmup 1 \
     --repeat 3 --breakdown --out "$out/hull_corners_$dev.md" --json >"$out/hull_corners_$dev.json"
+  run hull-corners-cube88 600 bench --synthetic cube:88 --models emission \
+    --paths modern,modern-vertex-hulls --sizes 16x16,512x512 --frames 3 --warmup 1 --interleave \
+    --out "$out/hull_corners_cube88_$dev.md" --json >"$out/hull_corners_cube88_$dev.json"
 }
 step_volume_share() {
   run volume-share 360 bench "${bluntfin[@]}" --models emission,volume --paths legacy-i16,modern \
