@@ -22,7 +22,11 @@ layout(location = 0) flat in uint tet_id;
 #if SEGMENT_INTERPOLATED
 // Eq. 3's terms for this pixel's ray, interpolated (modern.vert): x = v0 + r + s·D.
 layout(location = 1) noperspective in vec4 plane_num;
+#if HULL
+layout(location = 2) flat in vec4 plane_den;
+#else
 layout(location = 2) noperspective in vec4 plane_den;
+#endif
 layout(location = 3) flat in vec2 ray_frame;  // x: s0 with t = (s + s0)·|D| (the ray origin at s = −s0); y: the in-plane tolerance on num
 #if !MODEL_THICKNESS
 layout(location = 4) noperspective in vec2 ray_scalar;  // s(v0 + r), g·D

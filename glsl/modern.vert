@@ -41,7 +41,11 @@ layout(location = 0) flat out uint tet_id;
 #if SEGMENT_INTERPOLATED
 layout(location = 5) flat out uint plane_elsewhere;  // bit i: face i leaves a ray in its plane to the neighbour
 layout(location = 1) noperspective out vec4 plane_num;
+#if HULL
+layout(location = 2) flat out vec4 plane_den;  // orthographic: the same at every corner
+#else
 layout(location = 2) noperspective out vec4 plane_den;
+#endif
 layout(location = 3) flat out vec2 ray_frame;  // x: s0 with t = (s + s0)·|D| (the ray origin at s = −s0); y: the in-plane tolerance on num
 #if !MODEL_THICKNESS
 layout(location = 4) noperspective out vec2 ray_scalar;  // s(v0 + r), g·D
