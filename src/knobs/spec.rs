@@ -82,14 +82,6 @@ impl KnobSpec {
     pub fn now(&self, k: &Knobs, perspective: bool) -> String {
         (self.now)(k, perspective)
     }
-    /// The flag and value a user types for `value` (a switch alone when true).
-    pub fn typed(&self, value: &str) -> String {
-        match (self.switch, value) {
-            (true, "true") => self.flag(),
-            (true, v) => format!("{}={v}", self.flag()),
-            (false, v) => format!("{} {v}", self.flag()),
-        }
-    }
 }
 
 /// The knob of scene-file key `key`.
