@@ -15,7 +15,7 @@ use serde::Serialize;
 pub enum BenchPath {
     /// A registered GPU path as it is (`modern`), or with the knob that one of
     /// its bench variants sets (`legacy-i16`, `modern-gathered`, `compute-all`…).
-    Path(&'static PathKind, Option<&'static BenchVariant>),
+    Path(&'static PathKind, Option<Variant>),
     /// A bound probe: a path's shader with part of its work left out (`probe-…`).
     Probe(crate::knobs::Probe),
     /// The second ceiling (`ceiling-hull`): the modern/compute footprint geometry
@@ -23,6 +23,9 @@ pub enum BenchPath {
     /// draws hulls.
     CeilingHull,
 }
+
+/// A bench variant with the knob that declares it.
+pub type Variant = (&'static KnobSpec, &'static BenchVariant);
 
 impl Serialize for BenchPath {
     fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
@@ -50,16 +53,11 @@ impl BenchPath {
         let mut out = Vec::new();
         for p in crate::paths::gpu() {
             let variants: Vec<_> = bench_variants().filter(|(_, b)| b.path == p.name).collect();
-            let is_default =
-                |(k, b): &(&KnobSpec, &BenchVariant)| k.now(&defaults, false) == b.value;
+            let is_default = |(k, b): &Variant| k.now(&defaults, false) == b.value;
             if !variants.iter().any(is_default) {
                 out.push(BenchPath::Path(p, None));
             }
-            out.extend(
-                variants
-                    .into_iter()
-                    .map(|(_, b)| BenchPath::Path(p, Some(b))),
-            );
+            out.extend(variants.into_iter().map(|v| BenchPath::Path(p, Some(v))));
         }
         out
     }
@@ -106,7 +104,7 @@ impl BenchPath {
     pub fn name(self) -> &'static str {
         match self {
             BenchPath::Path(p, None) => p.name,
-            BenchPath::Path(_, Some(b)) => b.name,
+            BenchPath::Path(_, Some((_, b))) => b.name,
             BenchPath::Probe(p) => p.name(),
             BenchPath::CeilingHull => CEILING_HULL,
         }
@@ -116,8 +114,7 @@ impl BenchPath {
         match self {
             BenchPath::Path(p, variant) => {
                 s.path = p;
-                if let Some((k, b)) = variant.and_then(|v| bench_variants().find(|(_, b)| *b == v))
-                {
+                if let Some((k, b)) = variant {
                     k.set(&mut s.knobs, Some(b.value), s.model)
                         .expect("a bench variant's value is one its knob takes (a test sets each)");
                 }

@@ -62,6 +62,8 @@ impl PartialEq for KnobSpec {
     }
 }
 
+impl Eq for KnobSpec {}
+
 impl std::fmt::Debug for KnobSpec {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(&self.flag())

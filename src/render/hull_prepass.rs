@@ -34,31 +34,19 @@ pub struct Prepass {
 }
 
 impl Prepass {
-    /// The pre-pass of `data`'s hull pass, its segment terms interpolated or not;
-    /// `bindings(chunk, corners)`: the draw's bindings over a planes chunk (the
-    /// order after the data where sorted, so that the corners' binding is where
-    /// the draw has it), with the corners or without.
+    /// The pre-pass of `data`'s hull pass, compiled with the draw's `defines`
+    /// (its projection, segment terms and order); `bindings(chunk, corners)`: the
+    /// draw's bindings over a planes chunk (the order after the data where
+    /// sorted, so that the corners' binding is where the draw has it), with the
+    /// corners or without.
     pub fn new<'a>(
         gpu: &Gpu,
         data: &'a TetData,
-        interpolated: bool,
+        mut defines: Vec<(String, String)>,
         bindings: impl Fn(u32, bool) -> Bindings<'a>,
     ) -> Result<Prepass> {
-        let mut defines = data.defines.clone();
-        if interpolated {
-            defines.push(("SEGMENT_INTERPOLATED".into(), "1".into()));
-        }
-        defines.push(("HULL".into(), "1".into()));
-        if data.ordering.is_some() && !defines.iter().any(|d| d.0 == "ORDERED") {
-            defines.push(("ORDERED".into(), "1".into()));
-        }
-        let order_at = data.chunk_bindings(0).kinds.len();
-        defines.push(("ORDER_BINDING".into(), order_at.to_string()));
-        defines.extend(corner_defines(
-            data,
-            bindings(0, false).kinds.len(),
-            "writeonly",
-        ));
+        let before = bindings(0, false).kinds.len();
+        defines.extend(corner_defines(data, before, "writeonly"));
         let shader = glsl::compile_compute("modern_hull.comp", &defines)?;
         let b = bindings(0, true);
         let desc = gpu::ComputeDesc {

@@ -310,10 +310,41 @@ impl<'g> RasterPass<'g> {
         let streams = streams_corners(data, perspective, false, true);
         if streams && self.prepass.is_none() {
             let order = data.ordering.as_ref().map(|(_, r)| (&data.buffer, *r));
+            let defines = self.pass_defines(data, perspective, false, true, 0, order);
             let b = |c, corners| bindings(data, c, order, corners);
-            self.prepass = Some(Prepass::new(self.gpu, data, self.interpolated(), b)?);
+            self.prepass = Some(Prepass::new(self.gpu, data, defines, b)?);
         }
         Ok(streams)
+    }
+
+    /// The defines of a pass over the data: the projection, the segment terms
+    /// (interpolated in the main pass where asked; the near pass always gathers
+    /// them, its cells reaching behind the eye or outside the image, where the
+    /// interpolated terms are not to be trusted), the hull, the index pattern, the
+    /// order and its binding after planes chunk `chunk`'s.
+    fn pass_defines(
+        &self,
+        data: &TetData,
+        perspective: bool,
+        near_pass: bool,
+        indexed: bool,
+        chunk: u32,
+        order: Option<(&gpu::Buffer, (u64, u64))>,
+    ) -> Vec<(String, String)> {
+        let mut defines = data.defines.clone();
+        let mut on = |name: &str, set: bool| {
+            if set && !defines.iter().any(|d| d.0 == name) {
+                defines.push((name.into(), "1".into()));
+            }
+        };
+        on("PERSPECTIVE", perspective);
+        on("SEGMENT_INTERPOLATED", !near_pass && self.interpolated());
+        on("HULL", draws_hull(data.model, perspective, near_pass));
+        on("STRIP_INDEXED", indexed);
+        on("ORDERED", order.is_some());
+        let order_at = data.chunk_bindings(chunk).kinds.len();
+        defines.push(("ORDER_BINDING".into(), order_at.to_string()));
+        defines
     }
 
     /// A pipeline drawing tets as strips: main pass (back faces culled, or the
@@ -331,35 +362,13 @@ impl<'g> RasterPass<'g> {
         chunk: u32,
         order: Option<(&gpu::Buffer, (u64, u64))>,
     ) -> Result<gpu::Pipeline> {
-        let mut defines = data.defines.clone();
-        if perspective {
-            defines.push(("PERSPECTIVE".into(), "1".into()));
-        }
-        // The main pass takes Eq. 3's terms interpolated where asked; the near
-        // pass always gathers them (its cells reach behind the eye or outside
-        // the image, where the interpolated terms are not to be trusted).
-        if !near_pass && self.interpolated() {
-            defines.push(("SEGMENT_INTERPOLATED".into(), "1".into()));
-        }
-        let hull = draws_hull(data.model, perspective, near_pass);
-        if hull {
-            defines.push(("HULL".into(), "1".into()));
-        }
-        if indexed {
-            defines.push(("STRIP_INDEXED".into(), "1".into()));
-        }
-        if order.is_some() && !defines.iter().any(|d| d.0 == "ORDERED") {
-            defines.push(("ORDERED".into(), "1".into()));
-        }
-        defines.push((
-            "ORDER_BINDING".into(),
-            data.chunk_bindings(chunk).kinds.len().to_string(),
-        ));
+        let mut defines = self.pass_defines(data, perspective, near_pass, indexed, chunk, order);
         let corners = streams_corners(data, perspective, near_pass, indexed);
         if corners {
             let before = bindings(data, chunk, order, false).kinds.len();
             defines.extend(corner_defines(data, before, "readonly"));
         }
+        let hull = draws_hull(data.model, perspective, near_pass);
         let (vert, frag) = glsl::compile_pair("modern", &defines)?;
         let b = bindings(data, chunk, order, corners);
         let desc = PipelineDesc {
