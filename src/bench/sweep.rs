@@ -68,21 +68,33 @@ impl Config {
     }
 }
 
+/// The knob of `key` (a grid names declared knobs only: a test builds every grid).
+fn spec(key: &str) -> &'static KnobSpec {
+    knob(key).unwrap_or_else(|| panic!("the sweep names an undeclared knob {key}"))
+}
+
 /// Knob `key` at `value` (one of its declared values: a test builds every grid).
 fn set(key: &str, value: &'static str) -> Setting {
-    let k = knob(key).unwrap_or_else(|| panic!("the sweep names an undeclared knob {key}"));
-    Setting::Knob(k, value)
+    Setting::Knob(spec(key), value)
 }
 
 /// Knob `key` at each of its sweep values.
 fn each(key: &str) -> impl Iterator<Item = Setting> {
-    let k = knob(key).unwrap_or_else(|| panic!("the sweep names an undeclared knob {key}"));
+    let k = spec(key);
     k.sweep.iter().map(move |v| Setting::Knob(k, v))
 }
 
-/// A label for `path` with `settings`, as the flags read (`legacy table 64`).
-fn label_of(path: &PathKind, settings: &[Setting]) -> String {
-    let mut s = path.name.to_string();
+/// The configuration of `path` with `settings`.
+fn config(path: &'static PathKind, label: String, settings: Vec<Setting>) -> Config {
+    let mut knobs = vec![Setting::Path(path)];
+    knobs.extend(settings);
+    Config { label, knobs }
+}
+
+/// A label for `path` with `settings`, as the flags read after `infix`
+/// (`legacy table 64`, `legacy mpvo table 64`).
+fn label_of(path: &PathKind, infix: &str, settings: &[Setting]) -> String {
+    let mut s = format!("{}{infix}", path.name);
     for x in settings {
         match x.flag() {
             (f, v) if v.is_empty() => s += &format!(" {f}"),
@@ -113,27 +125,26 @@ pub fn volume_grid(model: crate::optics::Model) -> Vec<Config> {
         Setting::Path(_) => true,
     };
     let mut out = Vec::new();
-    let mut push = |p: &'static PathKind, label: String, settings: Vec<Setting>| {
-        let mut knobs = vec![Setting::Path(p)];
-        knobs.extend(settings);
-        out.push(Config { label, knobs });
-    };
     let sorted: Vec<_> = crate::paths::gpu()
         .filter(|p| model.refusal(p.name).is_none())
         .collect();
     for &p in &sorted {
         for sort in each("sort") {
-            push(p, label_of(p, std::slice::from_ref(&sort)), vec![sort]);
+            out.push(config(
+                p,
+                label_of(p, "", std::slice::from_ref(&sort)),
+                vec![sort],
+            ));
         }
         for table in each("table").filter(not_default) {
-            let label = label_of(p, std::slice::from_ref(&table)).replacen(' ', " mpvo ", 1);
-            push(p, label, vec![set("sort", "mpvo"), table]);
+            let label = label_of(p, " mpvo", std::slice::from_ref(&table));
+            out.push(config(p, label, vec![set("sort", "mpvo"), table]));
         }
     }
     let legacy = &crate::paths::LEGACY;
     for min in each("min_texture").filter(not_default) {
-        let label = label_of(legacy, std::slice::from_ref(&min)).replacen(' ', " mpvo ", 1);
-        push(legacy, label, vec![set("sort", "mpvo"), min]);
+        let label = label_of(legacy, " mpvo", std::slice::from_ref(&min));
+        out.push(config(legacy, label, vec![set("sort", "mpvo"), min]));
     }
     out
 }
@@ -143,43 +154,25 @@ pub fn volume_grid(model: crate::optics::Model) -> Vec<Config> {
 /// modern and compute paths' exact crossing.
 pub fn iso_grid() -> Vec<Config> {
     let legacy = &crate::paths::LEGACY;
-    let with = |p: &'static PathKind, label: String, settings: Vec<Setting>| {
-        let mut knobs = vec![Setting::Path(p)];
-        knobs.extend(settings);
-        Config { label, knobs }
-    };
-    let one = |s: Setting| {
-        let label = label_of(legacy, std::slice::from_ref(&s)).replacen(' ', " iso ", 1);
-        with(legacy, label, vec![s])
-    };
-    let mut out = vec![with(legacy, "legacy iso defaults".into(), vec![])];
+    let one = |s: Vec<Setting>| config(legacy, label_of(legacy, " iso", &s), s);
+    let mut out = vec![config(legacy, "legacy iso defaults".into(), vec![])];
     for s in each("iso_thicken") {
-        out.push(with(
-            legacy,
-            label_of(legacy, std::slice::from_ref(&s)),
-            vec![s],
-        ));
+        let label = label_of(legacy, "", std::slice::from_ref(&s));
+        out.push(config(legacy, label, vec![s]));
     }
-    out.extend(each("table").map(one));
+    out.extend(each("table").map(|s| one(vec![s])));
     for (f, t) in [("rgba8", "0"), ("rgba8", "1"), ("rgba32f", "1")] {
-        let s = vec![set("table_format", f), set("iso_thicken", t)];
-        out.push(with(
-            legacy,
-            label_of(legacy, &s).replacen(' ', " iso ", 1),
-            s,
-        ));
+        out.push(one(vec![set("table_format", f), set("iso_thicken", t)]));
     }
-    out.push(one(set("vertex_format", "i16")));
-    out.push(with(
-        &crate::paths::MODERN,
-        "modern iso (exact crossing)".into(),
-        vec![],
-    ));
-    out.push(with(
-        &crate::paths::COMPUTE,
-        "compute iso (exact crossing, 64-bit atomic min)".into(),
-        vec![],
-    ));
+    out.push(one(vec![set("vertex_format", "i16")]));
+    let exact = [
+        (&crate::paths::MODERN, "modern iso (exact crossing)"),
+        (
+            &crate::paths::COMPUTE,
+            "compute iso (exact crossing, 64-bit atomic min)",
+        ),
+    ];
+    out.extend(exact.map(|(p, label)| config(p, label.into(), vec![])));
     out
 }
 
@@ -207,11 +200,10 @@ pub fn grid() -> Vec<Config> {
     );
     let mut out: Vec<Config> = Vec::new();
     let mut push = |p: &'static PathKind, label: Option<&str>, settings: Vec<Setting>| {
-        let label = label.map_or_else(|| label_of(p, &settings), String::from);
-        let mut knobs = vec![Setting::Path(p)];
-        knobs.extend(settings);
-        if !out.iter().any(|c| c.knobs == knobs) {
-            out.push(Config { label, knobs });
+        let label = label.map_or_else(|| label_of(p, "", &settings), String::from);
+        let c = config(p, label, settings);
+        if !out.iter().any(|o| o.knobs == c.knobs) {
+            out.push(c);
         }
     };
     push(legacy, Some("legacy defaults"), vec![]);
