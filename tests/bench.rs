@@ -185,6 +185,7 @@ fn tiny_spec(
         sort_ahead: true,
         repeat: 1,
         breakdown: false,
+        in_flight: cellproj::gpu::FRAMES_IN_FLIGHT,
     }
 }
 

@@ -98,7 +98,7 @@ pub(crate) fn ceiling_renderer<'g>(
 ) -> Result<Option<(Scene, Box<dyn render::RenderPath + 'g>)>> {
     let scene = configured(scene0, ceiling_path(), size, memory);
     let built = render::build(session, &scene, prep).and_then(|mut r| {
-        ceiling_frame(r.as_mut(), &prep.camera)?;
+        ceiling_frame(session, r.as_mut(), &prep.camera)?;
         Ok(r)
     });
     match built {
@@ -110,11 +110,12 @@ pub(crate) fn ceiling_renderer<'g>(
 
 /// A frame of the ceiling on a path's renderer (no other passes), or an error
 /// where the path has no ceiling pass.
-pub(crate) fn ceiling_frame(r: &mut dyn render::RenderPath, c: &Camera) -> Result<FrameTimes> {
+pub(crate) fn ceiling_frame(
+    session: &Session,
+    r: &mut dyn render::RenderPath,
+    c: &Camera,
+) -> Result<FrameTimes> {
     r.draw_ceiling(c)
         .unwrap_or_else(|| Err(Error::usage("this path has no ceiling")))
-        .map(|draw| FrameTimes {
-            draw,
-            ..Default::default()
-        })
+        .map(|draw| FrameTimes::counted(session, draw))
 }

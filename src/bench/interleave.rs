@@ -4,7 +4,7 @@
 use super::ceiling::{
     ceiling_frame, ceiling_renderer, ceiling_row, relative_to_ceiling, CEILING_ADDED,
 };
-use super::frames::{frame, take_frames, FrameTimes};
+use super::frames::{frame, take_frames, Drawn, FrameTimes, Step};
 use super::path::{configured, BenchPath};
 use super::peer::peer_row;
 use super::row::{failed_row, row, BenchRow, Covered};
@@ -59,14 +59,25 @@ pub(crate) fn interleaved_groups(
         .chain(ceiling_of.iter().flatten().map(|&i| Slot::Ceiling(i)))
         .chain(matches!(peer, Some(Ok(_))).then_some(Slot::Peer))
         .collect();
+    // The ceilings and the peer draw and wait in their submit step.
+    let mut drawn: Vec<Drawn> = (0..slots.len()).map(|_| Drawn::default()).collect();
+    let synchronous: Vec<bool> = slots.iter().map(|s| !matches!(s, Slot::Row(_))).collect();
     let frames = take_frames(
         session,
-        slots.len(),
-        &mut |slot, cam, next| match slots[slot] {
-            Slot::Row(i) => frame(built[i].r.as_mut(), cam, next.filter(|_| spec.sort_ahead)),
-            Slot::Ceiling(owner) => ceiling_frame(built[owner].r.as_mut(), cam),
+        &synchronous,
+        &mut |slot, step| match slots[slot] {
+            Slot::Row(i) => {
+                let step = match step {
+                    Step::Submit(c, next) => Step::Submit(c, next.filter(|_| spec.sort_ahead)),
+                    s => s,
+                };
+                frame(session, built[i].r.as_mut(), step)
+            }
+            Slot::Ceiling(owner) => drawn[slot].step(step, |cam| {
+                ceiling_frame(session, built[owner].r.as_mut(), cam)
+            }),
             // After a failed frame the peer draws no more; its times are not used.
-            Slot::Peer => {
+            Slot::Peer => drawn[slot].step(step, |cam| {
                 let draw = match &mut peer {
                     Some(Ok(p)) => p.frame(cam).unwrap_or_else(|e| {
                         peer = Some(Err(e));
@@ -79,7 +90,7 @@ pub(crate) fn interleaved_groups(
                     host: true,
                     ..Default::default()
                 })
-            }
+            }),
         },
         bounds,
         spec.schedule(),

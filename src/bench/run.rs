@@ -4,14 +4,13 @@
 use super::ceiling::{
     ceiling_frame, ceiling_renderer, ceiling_row, relative_to_ceiling, CEILING_ADDED,
 };
-use super::frames::{frame, measure};
+use super::frames::{frame, measure, Drawn, Step};
 use super::interleave::run_interleaved;
 use super::path::configured;
 use super::peer::peer_row;
 use super::row::{failed_row, row, BenchReport, BenchRow, Covered, BREAKDOWN_METHOD};
 use super::spec::BenchSpec;
 use super::{peer, repeat};
-use crate::camera::Camera;
 use crate::error::Result;
 use crate::render::{self, Session};
 use crate::scene::Scene;
@@ -175,7 +174,14 @@ fn measured_path<'a>(
     let mut r = render::build(session, scene, prep)?;
     let frames = measure(
         session,
-        &mut |c, n| frame(r.as_mut(), c, n.filter(|_| spec.sort_ahead)),
+        &mut |step| {
+            let step = match step {
+                Step::Submit(c, next) => Step::Submit(c, next.filter(|_| spec.sort_ahead)),
+                s => s,
+            };
+            frame(session, r.as_mut(), step)
+        },
+        false,
         prep.mesh.bounds(),
         spec.schedule(),
     )?;
@@ -197,9 +203,16 @@ fn added_ceiling(
     let Some((scene, mut r)) = ceiling_renderer(session, scene0, prep, size, memory)? else {
         return Ok(None);
     };
-    let mut ceiling = |c: &Camera, _: Option<&Camera>| ceiling_frame(r.as_mut(), c);
-    match measure(session, &mut ceiling, prep.mesh.bounds(), spec.schedule())
-        .and_then(|f| session.check_validation().map(|()| f))
+    let mut drawn = Drawn::default();
+    let mut ceiling = |step: Step| drawn.step(step, |c| ceiling_frame(session, r.as_mut(), c));
+    match measure(
+        session,
+        &mut ceiling,
+        true,
+        prep.mesh.bounds(),
+        spec.schedule(),
+    )
+    .and_then(|f| session.check_validation().map(|()| f))
     {
         Ok(frames) => {
             let mut c = ceiling_row(&scene, memory, r.as_ref(), &frames);
@@ -233,10 +246,17 @@ fn path_ceiling(
     prep: &render::Prepared,
     r: &mut dyn render::RenderPath,
 ) -> Result<Option<BenchRow>> {
-    if ceiling_frame(r, &prep.camera).is_err() {
+    if ceiling_frame(session, r, &prep.camera).is_err() {
         return Ok(None);
     }
-    let mut ceiling = |c: &Camera, _: Option<&Camera>| ceiling_frame(r, c);
-    let frames = measure(session, &mut ceiling, prep.mesh.bounds(), spec.schedule())?;
+    let mut drawn = Drawn::default();
+    let mut ceiling = |step: Step| drawn.step(step, |c| ceiling_frame(session, r, c));
+    let frames = measure(
+        session,
+        &mut ceiling,
+        true,
+        prep.mesh.bounds(),
+        spec.schedule(),
+    )?;
     Ok(Some(ceiling_row(scene, scene.knobs.memory, r, &frames)))
 }

@@ -76,6 +76,9 @@ pub struct BenchSpec {
     /// After each timed frame, the same frame again for its geometry alone
     /// (`Gpu::set_geometry_only`): `geometry_ms` and `fragment_ms` per row.
     pub breakdown: bool,
+    /// Frames recorded and submitted before the oldest is waited for
+    /// (`--frames-in-flight`; 1: one at a time).
+    pub in_flight: usize,
 }
 
 /// The frames each configuration takes: untimed, timed, and whether each timed
@@ -85,6 +88,7 @@ pub(crate) struct Schedule {
     pub(crate) warmup: usize,
     pub(crate) frames: usize,
     pub(crate) breakdown: bool,
+    pub(crate) in_flight: usize,
 }
 
 impl BenchSpec {
@@ -93,6 +97,7 @@ impl BenchSpec {
             warmup: self.warmup,
             frames: self.frames,
             breakdown: self.breakdown,
+            in_flight: self.in_flight,
         }
     }
 }

@@ -341,10 +341,11 @@ pub fn run_reporting(
         // A frame is the draw and its other passes (the visibility sort, run
         // during the previous frame's draw as bench does by default).
         let (gpu, _) = time_frames(
-            &mut |cam, next| super::frame(r.as_mut(), cam, next).map(|f| f.total()),
+            &mut |step| Ok(super::frame(&session, r.as_mut(), step)?.map(|f| f.total())),
             bounds,
             warmup,
             frames,
+            crate::gpu::FRAMES_IN_FLIGHT,
         )?;
         // The compared image is of the scene's own camera.
         r.draw(&prep.camera)?;

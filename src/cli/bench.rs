@@ -1,6 +1,6 @@
 //! `cellproj bench`: its flags and the run, printed and written.
 
-use super::counts::{cells, repetitions, timed_frames, warmup_frames};
+use super::counts::{cells, in_flight, repetitions, timed_frames, warmup_frames};
 use super::{with_progress, write_text, PartialOut};
 use anyhow::Result;
 use cellproj::scene::{Scene, SceneSettings};
@@ -72,6 +72,14 @@ pub struct BenchArgs {
     /// draw (frames in flight), and the frame counts only the wait for that sort.
     #[arg(long)]
     pub no_sort_ahead: bool,
+    /// Frames recorded and submitted before the oldest is waited for (1 or 2):
+    /// 1 waits for each frame before recording the next. A frame's wall time is
+    /// the time since the frame before it finished. Configurations taken in turn
+    /// (--interleave, --repeat) and --breakdown take one frame at a time: frames
+    /// of different configurations in flight together would share their time.
+    #[arg(long, value_name = "N", default_value_t = cellproj::gpu::FRAMES_IN_FLIGHT,
+          value_parser = in_flight, allow_hyphen_values = true)]
+    pub frames_in_flight: usize,
     /// Time a peer in the same run: vtk (VTK's projected-tetrahedra mapper, through
     /// tools/peer_vtk.py; needs Python 3, `pip install vtk` and an X display).
     #[arg(long)]
@@ -155,6 +163,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         sort_ahead: !a.no_sort_ahead,
         repeat: a.repeat,
         breakdown: a.breakdown,
+        in_flight: a.frames_in_flight,
     };
     let mut partial = PartialOut::new(a.out.as_deref());
     let report = with_progress(|p| {

@@ -16,6 +16,9 @@ pub fn timed_frames(s: &str) -> std::result::Result<usize, String> {
 pub fn warmup_frames(s: &str) -> std::result::Result<usize, String> {
     count(s, "frames", 0, cellproj::bench::MAX_WARMUP)
 }
+pub fn in_flight(s: &str) -> std::result::Result<usize, String> {
+    count(s, "frames", 1, cellproj::gpu::FRAMES_IN_FLIGHT)
+}
 pub fn repetitions(s: &str) -> std::result::Result<usize, String> {
     count(s, "repetitions", 1, cellproj::bench::MAX_REPEAT)
 }

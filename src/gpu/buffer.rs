@@ -100,8 +100,9 @@ pub struct Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
-        // SAFETY: callers wait for the queue before dropping resources (every
-        // submission is synchronous), so the buffer is not in use.
+        self.shared.quiesce();
+        // SAFETY: the device finished every submission in flight (quiesce),
+        // so the buffer is not in use.
         unsafe { self.shared.device.destroy_buffer(self.raw, None) };
         self.shared.free(self.alloc.take());
     }

@@ -74,7 +74,13 @@ impl Gpu {
     /// [`Gpu::dispatch`], the GPU time of each dispatch (ms); of all of them
     /// in one, where there are more than the timestamp queries hold.
     pub fn dispatch_each(&self, dispatches: &[Dispatch]) -> Result<Vec<f64>> {
-        self.dispatch_each_then_copy(None, dispatches, None)
+        let t = self.submit_dispatches(None, dispatches, None)?;
+        Ok(self.wait(t)?.ms)
+    }
+
+    /// [`Gpu::dispatch_each`] without waiting: a frame's pass in flight.
+    pub fn submit_dispatch_each(&self, dispatches: &[Dispatch]) -> Result<super::Ticket> {
+        self.submit_dispatches(None, dispatches, None)
     }
 
     /// [`Gpu::dispatch_each`], then, in the same submission, a copy of what the
@@ -91,6 +97,21 @@ impl Gpu {
         len: u64,
         dst: &Buffer,
     ) -> Result<Vec<f64>> {
+        let t = self.submit_dispatch_each_then_read(image_in, dispatches, src, offset, len, dst)?;
+        Ok(self.wait(t)?.ms)
+    }
+
+    /// [`Gpu::dispatch_each_then_read`] without waiting: `dst` holds the copy
+    /// once the submission completed.
+    pub fn submit_dispatch_each_then_read(
+        &self,
+        image_in: Option<ImageIn>,
+        dispatches: &[Dispatch],
+        src: &Buffer,
+        offset: u64,
+        len: u64,
+        dst: &Buffer,
+    ) -> Result<super::Ticket> {
         if offset + len > src.size || len > dst.size || dst.mapped_ref().is_none() {
             return Err(Error::Device(format!(
                 "a read-back of {len} bytes at {offset} from a buffer of {} into one of {}",
@@ -107,21 +128,22 @@ impl Gpu {
                 )));
             }
         }
-        self.dispatch_each_then_copy(image_in, dispatches, Some((src.raw, offset, len, dst.raw)))
+        self.submit_dispatches(image_in, dispatches, Some((src.raw, offset, len, dst.raw)))
     }
 
-    fn dispatch_each_then_copy(
+    fn submit_dispatches(
         &self,
         image_in: Option<ImageIn>,
         dispatches: &[Dispatch],
         copy: Option<(vk::Buffer, u64, u64, vk::Buffer)>,
-    ) -> Result<Vec<f64>> {
-        let each = dispatches.len() < super::context::MAX_TIMESTAMPS as usize;
+    ) -> Result<super::Ticket> {
+        let each = dispatches.len() < super::ring::MAX_TIMESTAMPS as usize;
         self.check_dispatches(dispatches)?;
         let d = self.device().clone();
-        let t = self.submit_timed(|cmd, timer| {
+        let record = |cmd, timer: &mut super::ring::Timer| {
             // SAFETY: every handle belongs to this device and outlives the
-            // (synchronous) submission; push sizes and group counts were checked.
+            // submission (a resource's drop waits for the device); push sizes
+            // and group counts were checked.
             unsafe {
                 if let Some(i) = &image_in {
                     i.target.record_copy_to(&d, cmd, i.buffer.raw, i.offset);
@@ -150,7 +172,7 @@ impl Gpu {
                     super::buffer::host_read_barrier(&d, cmd);
                 }
             }
-        })?;
-        Ok(t)
+        };
+        self.submit_async(record, &[], &[])
     }
 }

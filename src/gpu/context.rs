@@ -13,9 +13,6 @@ use std::ffi::c_void;
 use std::rc::Rc;
 use std::sync::{Arc, Mutex};
 
-/// Timestamps one submission may write.
-pub(crate) const MAX_TIMESTAMPS: u32 = 16;
-
 /// State shared by the context and every resource, destroyed last.
 /// A window to present to, by its platform handles (raw-window-handle 0.6).
 #[derive(Debug, Clone, Copy)]
@@ -34,9 +31,31 @@ pub(crate) struct Shared {
     sink: Sink,
     /// The window surface of a presenting device (the viewer), with its loader.
     pub(crate) surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
+    /// Serials: one past the last submitted, one past the last known complete
+    /// (a fence signals after all earlier work on the queue).
+    submitted: std::cell::Cell<u64>,
+    done_upto: std::cell::Cell<u64>,
 }
 
 impl Shared {
+    pub(crate) fn submitted(&self, serial: u64) {
+        self.submitted.set(self.submitted.get().max(serial + 1));
+    }
+
+    pub(crate) fn completed(&self, serial: u64) {
+        self.done_upto.set(self.done_upto.get().max(serial + 1));
+    }
+
+    /// Waits for the device to finish every submission in flight, if any: a
+    /// resource is destroyed only after the frames that use it (in its `Drop`).
+    pub(crate) fn quiesce(&self) {
+        if self.done_upto.get() < self.submitted.get() {
+            // SAFETY: waiting for the device has no preconditions.
+            let _ = unsafe { self.device.device_wait_idle() };
+            self.done_upto.set(self.submitted.get());
+        }
+    }
+
     /// Returns a resource's memory to the allocator (in a resource's `Drop`).
     pub(crate) fn free(&self, alloc: Option<gpu_allocator::vulkan::Allocation>) {
         if let (Some(a), Some(al)) = (alloc, self.allocator.borrow_mut().as_mut()) {
@@ -68,13 +87,10 @@ pub struct Gpu {
     pub(crate) shared: Rc<Shared>,
     pub(crate) physical_device: vk::PhysicalDevice,
     pub(crate) queue: vk::Queue,
-    pool: vk::CommandPool,
-    pub(crate) cmd: vk::CommandBuffer,
-    fence: vk::Fence,
-    queries: vk::QueryPool,
+    /// The command buffers, fences and queries of submissions in flight.
+    pub(crate) ring: super::ring::Ring,
     /// Fragment-shader invocations of the last draw pass, where the device
     /// counts them (pipeline-statistics queries).
-    pub(crate) fragment_queries: Option<vk::QueryPool>,
     pub(crate) last_fragments: std::cell::Cell<Option<u64>>,
     /// Vertex-shader invocations and clipping primitives of the last draw pass,
     /// with the fragments (same queries).
@@ -110,25 +126,10 @@ impl Drop for Gpu {
                 d.destroy_buffer(k.raw, None);
                 self.shared.free(Some(k.alloc));
             }
-            d.destroy_query_pool(self.queries, None);
-            if let Some(q) = self.fragment_queries {
-                d.destroy_query_pool(q, None);
-            }
-            d.destroy_fence(self.fence, None);
-            d.destroy_command_pool(self.pool, None);
+            self.ring.destroy(d);
         }
     }
 }
-
-/// What the pipeline-statistics query counts, in the order of its results (by bit).
-const PIPELINE_STATISTICS: vk::QueryPipelineStatisticFlags =
-    vk::QueryPipelineStatisticFlags::from_raw(
-        vk::QueryPipelineStatisticFlags::VERTEX_SHADER_INVOCATIONS.as_raw()
-            | vk::QueryPipelineStatisticFlags::CLIPPING_PRIMITIVES.as_raw()
-            | vk::QueryPipelineStatisticFlags::FRAGMENT_SHADER_INVOCATIONS.as_raw(),
-    );
-/// How many values one statistics query returns.
-pub(crate) const STATISTICS: usize = 3;
 
 /// A draw pass's geometry, counted by the device.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -136,99 +137,6 @@ pub struct Geometry {
     pub vertex_invocations: u64,
     /// Primitives out of the clipping stage (Vulkan's clipping primitives).
     pub primitives: u64,
-}
-
-/// Timestamps inside one submission: `mark` after each pass.
-pub struct Timer<'a> {
-    gpu: &'a Gpu,
-    next: u32,
-}
-
-impl Timer<'_> {
-    pub(crate) fn mark(&mut self, cmd: vk::CommandBuffer) {
-        if self.next < MAX_TIMESTAMPS {
-            // SAFETY: the query index is within the pool, which was reset at the
-            // start of this command buffer.
-            unsafe {
-                self.gpu.shared.device.cmd_write_timestamp(
-                    cmd,
-                    vk::PipelineStageFlags::BOTTOM_OF_PIPE,
-                    self.gpu.queries,
-                    self.next,
-                );
-            }
-            self.next += 1;
-        }
-    }
-}
-
-/// The queue and what each submission uses: the command pool and its one
-/// buffer, the fence, the timestamp queries, the pipeline-statistics query.
-struct QueueObjects {
-    queue: vk::Queue,
-    pool: vk::CommandPool,
-    cmd: vk::CommandBuffer,
-    fence: vk::Fence,
-    queries: vk::QueryPool,
-    fragment_queries: Option<vk::QueryPool>,
-}
-
-/// The queue objects of family `qfi` (destroyed in `Gpu::drop`).
-fn queue_objects(d: &ash::Device, qfi: u32, caps: &Capabilities) -> Result<QueueObjects> {
-    // SAFETY: straightforward object creation on a valid device; the handles
-    // are destroyed in Gpu::drop.
-    unsafe {
-        let queue = d.get_device_queue(qfi, 0);
-        let pool = d
-            .create_command_pool(
-                &vk::CommandPoolCreateInfo::default()
-                    .queue_family_index(qfi)
-                    .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
-                None,
-            )
-            .map_err(vkerr("vkCreateCommandPool"))?;
-        let cmd = d
-            .allocate_command_buffers(
-                &vk::CommandBufferAllocateInfo::default()
-                    .command_pool(pool)
-                    .command_buffer_count(1)
-                    .level(vk::CommandBufferLevel::PRIMARY),
-            )
-            .map_err(vkerr("vkAllocateCommandBuffers"))?[0];
-        let fence = d
-            .create_fence(&vk::FenceCreateInfo::default(), None)
-            .map_err(vkerr("vkCreateFence"))?;
-        let queries = d
-            .create_query_pool(
-                &vk::QueryPoolCreateInfo::default()
-                    .query_type(vk::QueryType::TIMESTAMP)
-                    .query_count(MAX_TIMESTAMPS),
-                None,
-            )
-            .map_err(vkerr("vkCreateQueryPool"))?;
-        let fragment_queries = if caps.pipeline_statistics {
-            Some(
-                d.create_query_pool(
-                    &vk::QueryPoolCreateInfo::default()
-                        .query_type(vk::QueryType::PIPELINE_STATISTICS)
-                        .query_count(1)
-                        .pipeline_statistics(PIPELINE_STATISTICS),
-                    None,
-                )
-                .map_err(vkerr("vkCreateQueryPool"))?,
-            )
-        } else {
-            None
-        };
-        Ok(QueueObjects {
-            queue,
-            pool,
-            cmd,
-            fence,
-            queries,
-            fragment_queries,
-        })
-    }
 }
 
 /// The logical device: one queue of family `qfi`, the features and extensions
@@ -467,27 +375,20 @@ impl Gpu {
             debug,
             sink,
             surface,
+            submitted: std::cell::Cell::new(0),
+            done_upto: std::cell::Cell::new(0),
         });
         let allocator = allocator.map_err(|e| Error::Device(format!("gpu-allocator: {e}")))?;
         *shared.allocator.borrow_mut() = Some(allocator);
         let d = &shared.device;
-        let QueueObjects {
-            queue,
-            pool,
-            cmd,
-            fence,
-            queries,
-            fragment_queries,
-        } = queue_objects(d, qfi, &caps)?;
+        // SAFETY: the device's queue family `qfi` has one queue.
+        let queue = unsafe { d.get_device_queue(qfi, 0) };
+        let ring = super::ring::Ring::new(d, qfi, caps.pipeline_statistics)?;
         Ok(Gpu {
             shared: shared.clone(),
             physical_device: pdev,
             queue,
-            pool,
-            cmd,
-            fence,
-            queries,
-            fragment_queries,
+            ring,
             last_fragments: std::cell::Cell::new(None),
             last_geometry: std::cell::Cell::new(None),
             geometry_only: std::cell::Cell::new(false),
@@ -503,74 +404,15 @@ impl Gpu {
         })
     }
 
-    /// Records commands into the one command buffer, submits, waits, and returns
-    /// the GPU time between consecutive `Timer::mark`s (ms) from timestamp queries.
-    pub(crate) fn submit_timed(
-        &self,
-        record: impl FnOnce(vk::CommandBuffer, &mut Timer),
-    ) -> Result<Vec<f64>> {
-        self.submit_timed_with(record, &[], &[])
-    }
-
-    /// [`Gpu::submit_timed`] waiting on `waits` (semaphore, stage) and
-    /// signalling `signals` (a swapchain image's acquire and present).
-    pub(crate) fn submit_timed_with(
-        &self,
-        record: impl FnOnce(vk::CommandBuffer, &mut Timer),
-        waits: &[(vk::Semaphore, vk::PipelineStageFlags)],
-        signals: &[vk::Semaphore],
-    ) -> Result<Vec<f64>> {
-        let d = &self.shared.device;
-        let cmd = self.cmd;
-        let mut timer = Timer { gpu: self, next: 0 };
-        // SAFETY: the command buffer is idle (every submission waits on the fence
-        // before returning); the query pool and fence belong to this device.
-        unsafe {
-            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
-                .map_err(vkerr("vkResetCommandBuffer"))?;
-            d.begin_command_buffer(
-                cmd,
-                &vk::CommandBufferBeginInfo::default()
-                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-            )
-            .map_err(vkerr("vkBeginCommandBuffer"))?;
-            d.cmd_reset_query_pool(cmd, self.queries, 0, MAX_TIMESTAMPS);
-            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, self.queries, 0);
-            timer.next = 1;
-            record(cmd, &mut timer);
-            d.end_command_buffer(cmd)
-                .map_err(vkerr("vkEndCommandBuffer"))?;
-            let cmds = [cmd];
-            let (wait_sems, wait_stages): (Vec<_>, Vec<_>) = waits.iter().copied().unzip();
-            let submit = [vk::SubmitInfo::default()
-                .command_buffers(&cmds)
-                .wait_semaphores(&wait_sems)
-                .wait_dst_stage_mask(&wait_stages)
-                .signal_semaphores(signals)];
-            d.queue_submit(self.queue, &submit, self.fence)
-                .map_err(vkerr("vkQueueSubmit"))?;
-            d.wait_for_fences(&[self.fence], true, u64::MAX)
-                .map_err(vkerr("vkWaitForFences"))?;
-            d.reset_fences(&[self.fence])
-                .map_err(vkerr("vkResetFences"))?;
-            let n = timer.next as usize;
-            let mut ts = vec![0u64; n];
-            d.get_query_pool_results(
-                self.queries,
-                0,
-                &mut ts,
-                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
-            )
-            .map_err(vkerr("vkGetQueryPoolResults"))?;
-            Ok(ts
-                .windows(2)
-                .map(|w| {
-                    (w[1].wrapping_sub(w[0]) & self.timestamp_mask) as f64
-                        * self.timestamp_period_ns
-                        * 1e-6
-                })
-                .collect())
-        }
+    /// The ms between consecutive timestamps `ts` (device ticks).
+    pub(crate) fn intervals_ms(&self, ts: &[u64]) -> Vec<f64> {
+        ts.windows(2)
+            .map(|w| {
+                (w[1].wrapping_sub(w[0]) & self.timestamp_mask) as f64
+                    * self.timestamp_period_ns
+                    * 1e-6
+            })
+            .collect()
     }
 
     /// Messages this device's validation layer reported since the last call.

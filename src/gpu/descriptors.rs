@@ -67,7 +67,8 @@ pub(crate) struct SetLayout {
 
 impl Drop for SetLayout {
     fn drop(&mut self) {
-        // SAFETY: not in use (submissions are synchronous); an object of this device.
+        self.shared.quiesce();
+        // SAFETY: not in use (the device finished every submission in flight); an object of this device.
         unsafe {
             self.shared
                 .device
@@ -88,8 +89,9 @@ pub struct BindingSet {
 
 impl Drop for BindingSet {
     fn drop(&mut self) {
+        self.shared.quiesce();
         if self.pool != vk::DescriptorPool::null() {
-            // SAFETY: not in use (submissions are synchronous); an object of this device.
+            // SAFETY: not in use (the device finished every submission in flight); an object of this device.
             unsafe { self.shared.device.destroy_descriptor_pool(self.pool, None) };
         }
     }

@@ -5,9 +5,10 @@
 //! (`target.rs`) record them.
 
 use super::buffer::{memory_barrier, Buffer};
-use super::context::{Gpu, Timer};
+use super::context::Gpu;
 use super::descriptors::BindingSet;
 use super::pipeline::Pipeline;
+use super::ring::Timer;
 use crate::error::Result;
 use ash::vk;
 

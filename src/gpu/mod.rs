@@ -4,8 +4,9 @@
 //! limit); `render/` words them for the user.
 //!
 //! One Vulkan concept per file: `capabilities` (the device chosen and what it
-//! can do, queried once), `context` (instance, device, validation, submission,
-//! timestamps), `buffer`, `texture`, `shader`,
+//! can do, queried once), `context` (instance, device, validation, timestamps), `ring` (command
+//! buffers, fences, queries), `submit` (submissions: frames in flight), `upload` (a frame's own
+//! uploads), `buffer`, `texture`, `shader`,
 //! `descriptors`, `pipeline` (graphics), `compute`, `render_pass`, `target`
 //! (render target, draws and read-back), `validation` (the layer's messages).
 
@@ -17,10 +18,13 @@ pub mod descriptors;
 pub mod dispatch;
 pub mod pipeline;
 pub mod render_pass;
+pub mod ring;
 pub mod shader;
+pub mod submit;
 pub mod swapchain;
 pub mod target;
 pub mod texture;
+pub mod upload;
 pub mod validation;
 
 pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
@@ -32,10 +36,12 @@ pub use pipeline::{
     AttrFormat, Blend, Cull, Depth, Pipeline, PipelineDesc, VertexAttr, VertexBinding,
 };
 pub use render_pass::RenderPass;
+pub use ring::{Done, Ticket, FRAMES_IN_FLIGHT};
 pub use shader::{ShaderSource, Stage};
 pub use swapchain::{Presented, Swapchain};
 pub use target::{Draw, DrawCall, Target, TargetDesc};
 pub use texture::{Filter, TexelFormat, Texture, TextureDesc};
+pub use upload::{FrameStaging, Upload};
 
 use crate::error::Error;
 use ash::vk;

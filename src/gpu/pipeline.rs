@@ -199,7 +199,8 @@ impl Pipeline {
 
 impl Drop for Pipeline {
     fn drop(&mut self) {
-        // SAFETY: not in use (submissions are synchronous); objects of this device.
+        self.shared.quiesce();
+        // SAFETY: not in use (the device finished every submission in flight); objects of this device.
         unsafe {
             let d = &self.shared.device;
             if self.raw != vk::Pipeline::null() {

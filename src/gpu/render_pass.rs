@@ -24,8 +24,9 @@ pub struct RenderPass {
 
 impl Drop for RenderPass {
     fn drop(&mut self) {
+        self.shared.quiesce();
         if self.raw != vk::RenderPass::null() {
-            // SAFETY: not in use (submissions are synchronous); an object of this device.
+            // SAFETY: not in use (the device finished every submission in flight); an object of this device.
             unsafe { self.shared.device.destroy_render_pass(self.raw, None) };
         }
     }

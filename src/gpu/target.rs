@@ -47,7 +47,8 @@ pub struct Target {
 
 impl Drop for Target {
     fn drop(&mut self) {
-        // SAFETY: not in use (submissions are synchronous); objects of this device.
+        self.shared.quiesce();
+        // SAFETY: not in use (the device finished every submission in flight); objects of this device.
         unsafe {
             let d = &self.shared.device;
             d.destroy_framebuffer(self.framebuffer, None);
@@ -318,83 +319,98 @@ impl Gpu {
         clear: [f32; 4],
         draws: &[Draw],
     ) -> Result<f64> {
+        let t = self.submit_draw(&[], dispatches, target, clear, draws)?;
+        self.finish_draw(t)
+    }
+
+    /// Records and submits a frame's draw without waiting for it: `uploads`
+    /// (staged copies, [`super::upload::Upload`]), then `dispatches`, then
+    /// the render pass of `draws` into `target`, counted by the statistics
+    /// query. Its times come from [`Gpu::finish_draw`].
+    pub fn submit_draw(
+        &self,
+        uploads: &[super::upload::Upload],
+        dispatches: &[super::dispatch::Dispatch],
+        target: &Target,
+        clear: [f32; 4],
+        draws: &[Draw],
+    ) -> Result<super::Ticket> {
+        super::upload::check_uploads(uploads)?;
         self.check_dispatches(dispatches)?;
         for dr in draws {
             self.check_draw(dr)?;
         }
         let d = self.device().clone();
-        let t = self.submit_timed(|cmd, timer| {
-            // SAFETY: the dispatches were checked; their resources outlive the
-            // (synchronous) submission.
-            unsafe { super::dispatch::record_dispatches(&d, cmd, dispatches, timer, false) };
-            let cv = [
-                vk::ClearValue {
-                    color: vk::ClearColorValue { float32: clear },
-                },
-                vk::ClearValue {
-                    depth_stencil: vk::ClearDepthStencilValue {
-                        depth: 1.0,
-                        stencil: 0,
-                    },
-                },
-            ];
-            let cv = &cv[..1 + target.depth.is_some() as usize];
-            let rp = vk::RenderPassBeginInfo::default()
-                .render_pass(target.pass.raw)
-                .framebuffer(target.framebuffer)
-                .render_area(vk::Rect2D {
-                    offset: vk::Offset2D { x: 0, y: 0 },
-                    extent: vk::Extent2D {
-                        width: target.width,
-                        height: target.height,
-                    },
-                })
-                .clear_values(cv);
-            let frags = self.fragment_queries;
-            // SAFETY: every handle belongs to this device and outlives the
-            // (synchronous) submission; push sizes and vertex input were checked;
-            // the statistics query is reset outside the render pass it counts.
-            unsafe {
-                if let Some(q) = frags {
-                    d.cmd_reset_query_pool(cmd, q, 0, 1);
-                    d.cmd_begin_query(cmd, q, 0, vk::QueryControlFlags::empty());
-                }
-                d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
-                let scissor = self.scissor(target.width, target.height);
-                record_draws(&d, cmd, draws, scissor);
-                d.cmd_end_render_pass(cmd);
-                if let Some(q) = frags {
-                    d.cmd_end_query(cmd, q, 0);
-                }
-            }
-            timer.mark(cmd);
-        })?;
-        let counts = match self.fragment_queries {
-            Some(q) => {
-                // One query, its values together: ash reads as many queries as
-                // the slice has elements.
-                let mut v = [[0u64; super::context::STATISTICS]; 1];
-                // SAFETY: the submission finished (submit_timed waits); one query.
+        self.submit_async(
+            |cmd, timer| {
+                // SAFETY: the uploads' staging holds their bytes and they lie in
+                // their buffers; the dispatches were checked; every resource
+                // outlives the submission (a resource's drop waits for the device).
                 unsafe {
-                    self.device().get_query_pool_results(
-                        q,
-                        0,
-                        &mut v,
-                        vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
-                    )
+                    super::upload::record_uploads(&d, cmd, uploads);
+                    if !uploads.is_empty() {
+                        timer.mark(cmd);
+                    }
+                    super::dispatch::record_dispatches(&d, cmd, dispatches, timer, false)
+                };
+                let cv = [
+                    vk::ClearValue {
+                        color: vk::ClearColorValue { float32: clear },
+                    },
+                    vk::ClearValue {
+                        depth_stencil: vk::ClearDepthStencilValue {
+                            depth: 1.0,
+                            stencil: 0,
+                        },
+                    },
+                ];
+                let cv = &cv[..1 + target.depth.is_some() as usize];
+                let rp = vk::RenderPassBeginInfo::default()
+                    .render_pass(target.pass.raw)
+                    .framebuffer(target.framebuffer)
+                    .render_area(vk::Rect2D {
+                        offset: vk::Offset2D { x: 0, y: 0 },
+                        extent: vk::Extent2D {
+                            width: target.width,
+                            height: target.height,
+                        },
+                    })
+                    .clear_values(cv);
+                timer.begin_statistics(cmd);
+                // SAFETY: every handle belongs to this device and outlives the
+                // submission; push sizes and vertex input were checked; the
+                // statistics query was reset outside the render pass it counts.
+                unsafe {
+                    d.cmd_begin_render_pass(cmd, &rp, vk::SubpassContents::INLINE);
+                    let scissor = self.scissor(target.width, target.height);
+                    record_draws(&d, cmd, draws, scissor);
+                    d.cmd_end_render_pass(cmd);
                 }
-                .map_err(super::vkerr("vkGetQueryPoolResults"))?;
-                Some(v[0])
-            }
-            None => None,
-        };
+                timer.end_statistics(cmd);
+                timer.mark(cmd);
+            },
+            &[],
+            &[],
+        )
+    }
+
+    /// Waits for a draw [`Gpu::submit_draw`] submitted: its GPU time (ms), its
+    /// counts kept as the last draw's (`last_fragments`, `last_geometry`).
+    pub fn finish_draw(&self, ticket: super::Ticket) -> Result<f64> {
+        let done = self.wait(ticket)?;
+        self.count_draw(&done);
+        Ok(done.total_ms())
+    }
+
+    /// Keeps a completed draw's counts as the last draw's.
+    pub fn count_draw(&self, done: &super::Done) {
         // In the order of the query's bits: vertices, clipping primitives, fragments.
+        let counts = done.statistics;
         self.last_fragments.set(counts.map(|v| v[2]));
         self.last_geometry.set(counts.map(|v| super::Geometry {
             vertex_invocations: v[0],
             primitives: v[1],
         }));
-        Ok(t.iter().sum())
     }
 
     /// Copies the target to host memory: RGBA f32 per pixel, row 0 at the top,

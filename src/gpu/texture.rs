@@ -184,7 +184,8 @@ pub struct Texture {
 
 impl Drop for Texture {
     fn drop(&mut self) {
-        // SAFETY: not in use (submissions are synchronous); objects of this device.
+        self.shared.quiesce();
+        // SAFETY: not in use (the device finished every submission in flight); objects of this device.
         unsafe {
             let d = &self.shared.device;
             d.destroy_sampler(self.sampler, None);

@@ -446,3 +446,18 @@ pub fn table_texture(
         cpu_ms,
     })
 }
+
+/// Where a raster path's frame leaves its values: its `target`, drawn with
+/// `scales` for `model` (the viewer's display pass reads them there).
+pub fn target_display<'a>(
+    target: &'a crate::gpu::Target,
+    scales: &Scales,
+    model: Model,
+) -> super::DisplaySource<'a> {
+    let one = scales.to_values(model, vec![[1.0; 4]], 1, 1).data[0];
+    super::DisplaySource {
+        values: super::DisplayValues::Image(target),
+        mul: [one[0], one[1], one[2]],
+        to_max: model.spec().display == crate::optics::Display::ToMax,
+    }
+}

@@ -38,6 +38,7 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../../glsl/sort_expand.comp"),
     ),
     ("compute.comp", include_str!("../../glsl/compute.comp")),
+    ("display.comp", include_str!("../../glsl/display.comp")),
 ];
 
 /// The source of `name`, from `CELLPROJ_GLSL_DIR` if set, else the embedded copy.

@@ -7,8 +7,8 @@
 //! indices live in the same buffer.
 
 use super::common::{
-    check_model, clear_for, color_target, pass_desc, read_values, table_texture, Bindings,
-    GpuStats, Lighting, Scales, Sphere,
+    check_model, clear_for, color_target, pass_desc, read_values, table_texture, target_display,
+    Bindings, GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
 use super::ordering::{FrameOrder, Ordering};
@@ -173,6 +173,9 @@ pub struct LegacyRenderer<'g> {
     depth_cue: f64,
     /// Offset of the fog constants in the buffer (depth cueing).
     fog_at: Option<u64>,
+    /// The frames' order, staged per frame in flight.
+    staging: gpu::FrameStaging,
+    in_flight: super::in_flight::InFlight,
 }
 
 /// The chain's variant: the model, the record format, the edge fix, the
@@ -331,6 +334,8 @@ impl<'g> LegacyRenderer<'g> {
             ordering,
             depth_cue: scene.depth_cue,
             fog_at,
+            staging: gpu::FrameStaging::default(),
+            in_flight: Default::default(),
             stats: GpuStats {
                 tets,
                 bytes_per_tet: bytes_per_tet as f64,
@@ -448,60 +453,61 @@ impl<'g> LegacyRenderer<'g> {
         v
     }
 
-    /// Depth cueing: the frame's fog constants written into the buffer.
-    fn write_fog(&mut self, view: &View) -> Result<()> {
-        let Some(offset) = self.fog_at else {
-            return Ok(());
-        };
+    /// Depth cueing: the frame's fog constants, written by its own submission.
+    fn fog_upload(&self, view: &View) -> Option<gpu::Upload<'_>> {
+        let offset = self.fog_at?;
         let d = -view.frame.w;
         let z0 = (self.decode.origin - view.frame.eye).dot(d);
         let fog = Fog {
             cz: glam::Vec4::new(self.depth_cue as f32, z0 as f32, 0.0, 0.0),
         };
-        self.gpu
-            .write_buffer(&mut self.buffer, offset, bytemuck::bytes_of(&fog))?;
-        Ok(())
+        Some(gpu::Upload::Inline {
+            dst: &self.buffer,
+            offset,
+            bytes: bytemuck::bytes_of(&fog).to_vec(),
+        })
     }
 
-    /// Sorts the cells for `camera` (its `view`) and writes their 12 vertex
-    /// indices each, back to front, into the buffer: the frame's index buffer.
-    fn write_order(&mut self, camera: &Camera, view: &View) -> Result<()> {
-        let Some((ord, offset)) = &mut self.ordering else {
-            return Ok(());
+    /// Sorts the cells for `camera` (its `view`) and stages their 12 vertex
+    /// indices each, back to front: the frame's index buffer, copied by its own
+    /// submission. The staging buffer's index and the bytes, where the CPU sorted.
+    fn stage_order(&mut self, camera: &Camera, view: &View) -> Result<Option<(usize, usize)>> {
+        let (Some((ord, _)), staging) = (&mut self.ordering, &mut self.staging) else {
+            return Ok(None);
         };
         if ord.run_on_device(self.gpu, view, self.decode.origin, Ok(()))? {
-            return Ok(());
+            return Ok(None);
         }
         let order = ord.order(camera, view);
         let t0 = Instant::now();
         let per = layout::VERTICES_PER_TET;
-        // The 12 vertex indices of each cell, written in place (in parallel).
-        let upload_ms =
-            self.gpu
-                .fill_buffer(&mut self.buffer, *offset, order.len() * per * 4, |bytes| {
-                    bytes
-                        .par_chunks_mut(per * 4)
-                        .zip(order.par_iter())
-                        .for_each(|(cell, &slot)| {
-                            for (k, word) in cell.chunks_exact_mut(4).enumerate() {
-                                word.copy_from_slice(&(slot * per as u32 + k as u32).to_le_bytes());
-                            }
-                        })
-                })?;
-        ord.wrote(t0, upload_ms);
-        Ok(())
+        let len = order.len() * per * 4;
+        // The 12 vertex indices of each cell (in parallel).
+        let i = staging.stage(self.gpu, len, |bytes| {
+            bytes
+                .par_chunks_mut(per * 4)
+                .zip(order.par_iter())
+                .for_each(|(cell, &slot)| {
+                    for (k, word) in cell.chunks_exact_mut(4).enumerate() {
+                        word.copy_from_slice(&(slot * per as u32 + k as u32).to_le_bytes());
+                    }
+                })
+        })?;
+        ord.wrote(t0);
+        Ok(Some((i, len)))
     }
 
     /// One draw of every vertex of the mesh from `arrays` (through the frame's
     /// order when `ordered` and the model has one).
-    fn draw_all(
+    fn submit_all(
         &self,
+        uploads: &[gpu::Upload],
         pipeline: &gpu::Pipeline,
         arrays: &[(&gpu::Buffer, u64)],
         clear: [f32; 4],
         push: &[u8],
         ordered: bool,
-    ) -> Result<f64> {
+    ) -> Result<gpu::Ticket> {
         let call = match &self.ordering {
             // Sorted: the same vertices, through the frame's order.
             Some((_, offset)) if ordered => DrawCall::Indexed {
@@ -527,17 +533,18 @@ impl<'g> LegacyRenderer<'g> {
             call,
             push,
         };
-        self.gpu.draw(&self.target, clear, &[draw])
+        self.gpu
+            .submit_draw(uploads, &[], &self.target, clear, &[draw])
     }
 }
 
 impl RenderPath for LegacyRenderer<'_> {
-    /// Draws one frame for `camera` (orthographic only); returns the GPU draw time (ms).
-    fn draw(&mut self, camera: &Camera) -> Result<f64> {
+    /// Submits one frame for `camera` (orthographic only): its order and fog
+    /// uploads, then its one draw.
+    fn submit(&mut self, camera: &Camera) -> Result<()> {
         let view = self.view_of(camera)?;
         let push = self.push_constants(&view);
-        self.write_fog(&view)?;
-        self.write_order(camera, &view)?;
+        let staged = self.stage_order(camera, &view)?;
         // The next frame's sort, where it is planned, while this one draws.
         let next = self
             .ordering
@@ -549,14 +556,38 @@ impl RenderPath for LegacyRenderer<'_> {
             .collect();
         let push = bytemuck::bytes_of(&push);
         let pipeline = self.pipeline()?;
-        let draw = || self.draw_all(pipeline, &arrays, clear_for(self.model), push, true);
-        let (ms, ahead) = self.ordering.alongside(next, draw);
+        let mut uploads: Vec<gpu::Upload> = self.fog_upload(&view).into_iter().collect();
+        if let (Some((i, len)), Some((_, offset))) = (staged, &self.ordering) {
+            uploads.push(self.staging.upload(i, &self.buffer, *offset, len));
+        }
+        let submit = || {
+            self.submit_all(
+                &uploads,
+                pipeline,
+                &arrays,
+                clear_for(self.model),
+                push,
+                true,
+            )
+        };
+        let (ticket, ahead) = self.ordering.alongside(next, submit);
+        let ticket = ticket?;
+        drop(uploads);
         self.ordering.keep_ahead(ahead);
-        ms
+        if let Some((i, _)) = staged {
+            self.staging.used_by(i, ticket);
+        }
+        let passes = self.ordering.passes();
+        self.in_flight.push(ticket, staged.is_some(), passes);
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<Option<f64>> {
+        self.in_flight.finish(self.gpu)
     }
 
     fn frame_passes(&self) -> Vec<super::Pass> {
-        self.ordering.passes()
+        self.in_flight.passes()
     }
 
     fn plan_next(&mut self, next: Option<&Camera>) {
@@ -569,6 +600,8 @@ impl RenderPath for LegacyRenderer<'_> {
         prep: &Prepared,
         change: &Retune,
     ) -> Result<Option<String>> {
+        // Nothing in flight reads what changes.
+        self.settle()?;
         let what = match change {
             Retune::Sort(sort) => self.ordering.retune_sort(*sort)?,
             Retune::MinTexture(n) => {
@@ -637,17 +670,24 @@ impl RenderPath for LegacyRenderer<'_> {
                 .as_ref()
                 .ok_or_else(|| Error::Device("no ceiling pipeline".into()))?;
             let arrays = [(&self.buffer, self.offsets[0])];
-            self.draw_all(
+            let t = self.submit_all(
+                &[],
                 pipeline,
                 &arrays,
                 [0.0; 4],
                 bytemuck::bytes_of(&push.clip_from_world),
                 false,
-            )
+            )?;
+            self.gpu.finish_draw(t)
         })())
     }
 
+    fn display_source(&self) -> Option<super::DisplaySource<'_>> {
+        Some(target_display(&self.target, &self.scales, self.model))
+    }
+
     fn read(&mut self) -> Result<(Image, f64)> {
+        self.settle()?;
         read_values(self.gpu, &mut self.target, &self.scales, self.model)
     }
 

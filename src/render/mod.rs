@@ -13,8 +13,10 @@ pub mod glsl;
 pub mod gpu_sort;
 pub mod hull_corners;
 pub mod hull_prepass;
+pub mod in_flight;
 pub mod legacy;
 pub mod modern;
+pub mod near_pass;
 pub mod ordering;
 pub mod path;
 pub mod prepare;
@@ -24,7 +26,9 @@ pub mod report;
 pub mod session;
 pub mod tet_data;
 
-pub use path::{frame_ms_of, Pass, PathEntry, PathStats, RenderPath, Retune};
+pub use path::{
+    frame_ms_of, DisplaySource, DisplayValues, Pass, PathEntry, PathStats, RenderPath, Retune,
+};
 pub use prepare::{prepare, Prepared, MAX_OPTICAL};
 pub use registry::{block_layouts, build, entry, render, render_with, PATHS};
 pub use report::{report, RenderOutput, Report};

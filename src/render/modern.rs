@@ -6,10 +6,11 @@
 
 use super::common::{check_model, clear_for, color_target, pass_desc, read_values};
 use super::hull_prepass::{corner_defines, Prepass};
+use super::near_pass::{runs, CellPass, NearSplit};
 use super::ordering::FrameOrder;
 use super::tet_data::{Push, TetData};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
-use crate::camera::Camera;
+use crate::camera::{Camera, View};
 use crate::error::{Error, Limit, Result};
 use crate::gpu::{self, Binding, Cull, Draw, DrawCall, Gpu, PipelineDesc, Target};
 use crate::image::Image;
@@ -17,7 +18,6 @@ use crate::knobs::Segment;
 use crate::layout::modern::{HULL_INDICES_PER_TET, STRIP_BATCH, STRIP_VERTICES_PER_TET};
 use crate::optics::Model;
 use crate::scene::Scene;
-use glam::DVec3;
 use std::collections::HashMap;
 use std::time::Instant;
 
@@ -45,38 +45,6 @@ fn build<'a>(
     prep: &'a Prepared,
 ) -> Result<Box<dyn RenderPath + 'a>> {
     Ok(Box::new(ModernRenderer::new(session.gpu()?, scene, prep)?))
-}
-
-/// How far out (in NDC, where the image spans −1…1) a cell's vertices may
-/// project for the main pass's interpolated terms: the image itself. A
-/// triangle reaching outside may be clipped, and the clipper's noperspective
-/// interpolation (on lavapipe: NaNs from 2× the image out, measured) or f32
-/// extrapolation from vertex values that dwarf the pixel's lose the segment.
-/// Such cells — in views zoomed in, or very close to a perspective eye — are
-/// drawn by the near pass, which gathers the planes; a framed mesh has none.
-pub const INTERPOLATION_GUARD_NDC: f64 = 1.0;
-
-/// Which pass draws a cell in a frame.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum CellPass {
-    /// Front faces, the terms interpolated or gathered as asked.
-    Main,
-    /// The near pass: the cell straddles the near plane.
-    NearCut,
-    /// The near pass: a vertex projects outside the image (interpolated terms).
-    Outside,
-}
-
-/// Runs `(first, count)` of the slots whose flag is set.
-fn runs(flags: impl Iterator<Item = bool>) -> Vec<(u32, u32)> {
-    let mut out: Vec<(u32, u32)> = Vec::new();
-    for (k, _) in flags.enumerate().filter(|&(_, f)| f) {
-        match out.last_mut() {
-            Some(r) if r.0 + r.1 == k as u32 => r.1 += 1,
-            _ => out.push((k as u32, 1)),
-        }
-    }
-    out
 }
 
 /// A pass's bindings over planes chunk `chunk`: the data's (0–5), then the
@@ -126,6 +94,9 @@ pub struct ModernRenderer<'g> {
     pub data: TetData<'g>,
     /// The raster passes over it.
     pub pass: RasterPass<'g>,
+    /// The frames' order, staged per frame in flight.
+    staging: gpu::FrameStaging,
+    in_flight: super::in_flight::InFlight,
 }
 
 /// The modern path's raster passes over a scene's [`TetData`]: the target, the
@@ -139,9 +110,8 @@ pub struct RasterPass<'g> {
     /// The other chunks' binding sets, by (perspective, near pass, chunk): one
     /// pipeline draws every chunk, each with its own planes range.
     chunk_sets: HashMap<(bool, bool, u32), gpu::BindingSet>,
-    /// For choosing the cells the near plane cuts: drawn tets' vertex indices and points.
-    tets_cpu: Vec<[u32; 4]>,
-    points: &'g [DVec3],
+    /// For choosing the cells the near pass draws.
+    near_split: NearSplit<'g>,
     /// Cells drawn by the near-plane pass in the last frame.
     pub near_cells: usize,
     /// CPU time of the last frame's split of the cells between the passes
@@ -157,12 +127,22 @@ pub struct RasterPass<'g> {
     segment: (Segment, Option<&'static str>),
 }
 
+/// A frame's order staged: the staging buffer's index and the bytes.
+type Staged = (usize, usize);
+/// Runs of slots `(first, count)`.
+type Runs = Vec<(u32, u32)>;
+
 impl<'g> ModernRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ModernRenderer<'g>> {
         check_model("modern", scene.model)?;
         let data = TetData::new(gpu, scene, prep, true)?;
         let pass = RasterPass::new(gpu, scene, prep, &data)?;
-        Ok(ModernRenderer { data, pass })
+        Ok(ModernRenderer {
+            data,
+            pass,
+            staging: gpu::FrameStaging::default(),
+            in_flight: Default::default(),
+        })
     }
 
     /// What a report should say about this configuration and the last frame.
@@ -192,16 +172,19 @@ impl<'g> ModernRenderer<'g> {
     /// draws can lie in front of them along a ray they cover); cells the near
     /// pass draws for the interpolation guard keep their place. Returns the
     /// runs of slots the near pass draws.
-    fn write_order(
+    /// Sorts the cells for `camera` and stages the order (near-pass cells
+    /// last) for the frame's submission to copy: the near pass's runs of
+    /// slots, and the staging buffer's index and bytes where the CPU sorted.
+    fn stage_order(
         &mut self,
         camera: &Camera,
         view: &crate::camera::View,
         near: f64,
-    ) -> Result<Vec<(u32, u32)>> {
+    ) -> Result<(Runs, Option<Staged>)> {
         let passes = self.pass.cell_passes(&self.data, view, near);
         let d = &mut self.data;
         let Some((ord, _)) = &mut d.ordering else {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), None));
         };
         // The device sorts unless some cells are the near pass's (their split
         // off the order is made on the CPU).
@@ -210,7 +193,7 @@ impl<'g> ModernRenderer<'g> {
             None => Ok(()),
         };
         if ord.run_on_device(d.gpu, view, d.origin, allowed)? {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), None));
         }
         let mut order = ord.order(camera, view);
         let t0 = Instant::now();
@@ -225,14 +208,14 @@ impl<'g> ModernRenderer<'g> {
             }
             None => Vec::new(),
         };
-        let Some((ord, (offset, _))) = &mut d.ordering else {
-            return Ok(Vec::new());
-        };
-        let gpu_ms = d
-            .gpu
-            .write_buffer(&mut d.buffer, *offset, bytemuck::cast_slice(&order))?;
-        ord.wrote(t0, gpu_ms);
-        Ok(near_slots)
+        let bytes: &[u8] = bytemuck::cast_slice(&order);
+        let i = self
+            .staging
+            .stage(d.gpu, bytes.len(), |m| m.copy_from_slice(bytes))?;
+        if let Some((ord, _)) = &mut d.ordering {
+            ord.wrote(t0);
+        }
+        Ok((near_slots, Some((i, bytes.len()))))
     }
 }
 
@@ -255,8 +238,11 @@ impl<'g> RasterPass<'g> {
             target: color_target(gpu, scene)?,
             pipelines: HashMap::new(),
             chunk_sets: HashMap::new(),
-            tets_cpu,
-            points: &prep.mesh.points,
+            near_split: NearSplit {
+                tets: tets_cpu,
+                points: &prep.mesh.points,
+                interpolated: data.segment.0 == Segment::Interpolated,
+            },
             near_cells: 0,
             near_split_ms: None,
             listed: None,
@@ -391,18 +377,18 @@ impl<'g> RasterPass<'g> {
         self.gpu.create_pipeline(&desc, &self.target, &b.resources)
     }
 
-    /// Draws the cells listed in `ids` (a cell id per strip slot) with the
-    /// count in the indirect arguments at `args` — both written on the device
-    /// (the compute path's large cells); returns the GPU ms. The pipeline (the
-    /// main pass, reading the list after the data and the table) is made on first use.
-    pub(super) fn draw_listed(
+    /// Submits a draw of the cells listed in `ids` (a cell id per strip slot)
+    /// with the count in the indirect arguments at `args` — both written on
+    /// the device (the compute path's large cells). The pipeline (the main
+    /// pass, reading the list after the data and the table) is made on first use.
+    pub(super) fn submit_listed(
         &mut self,
         data: &TetData,
         camera: &Camera,
         list: &gpu::Buffer,
         ids: (u64, u64),
         args: u64,
-    ) -> Result<f64> {
+    ) -> Result<gpu::Ticket> {
         let view = camera.view(self.target.width as usize, self.target.height as usize)?;
         let persp = !view.is_ortho();
         if self.listed.is_none() {
@@ -429,7 +415,8 @@ impl<'g> RasterPass<'g> {
             },
             push: bytemuck::bytes_of(&push),
         };
-        self.gpu.draw(&self.target, clear_for(data.model), &[draw])
+        self.gpu
+            .submit_draw(&[], &[], &self.target, clear_for(data.model), &[draw])
     }
 
     /// The target `draw_listed` draws into.
@@ -454,87 +441,17 @@ impl<'g> RasterPass<'g> {
         }
     }
 
-    /// Whether the main pass interpolates Eq. 3's terms.
-    fn interpolated(&self) -> bool {
-        self.segment.0 == Segment::Interpolated
-    }
-
-    /// Which pass draws drawn cell `i` at view depth `near`.
-    fn cell_pass(&self, view: &crate::camera::View, near: f64, i: usize) -> CellPass {
-        let z = self.tets_cpu[i].map(|v| view.depth(self.points[v as usize]));
-        let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if hi < near {
-            CellPass::Main // wholly before the near plane: clipped away by either pass
-        } else if lo < near {
-            CellPass::NearCut
-        } else if self.interpolated()
-            && self.tets_cpu[i].iter().any(|&v| {
-                let [a, b] = view.ndc(self.points[v as usize]);
-                a.abs().max(b.abs()) > INTERPOLATION_GUARD_NDC
-            })
-        {
-            CellPass::Outside
-        } else {
-            CellPass::Main
-        }
-    }
-
-    /// The pass of every drawn cell at view depth `near`, or `None` where the
-    /// main pass draws them all (the bounding sphere lies beyond the near plane
-    /// and, with interpolated terms, inside the image).
-    fn cell_passes(
-        &mut self,
-        data: &TetData,
-        view: &crate::camera::View,
-        near: f64,
-    ) -> Option<Vec<CellPass>> {
-        let (c, r) = (data.sphere.centre, data.sphere.radius);
-        let reaches = view.depth(c) - r <= near
-            || (self.interpolated() && view.ndc_bound(c, r) > INTERPOLATION_GUARD_NDC);
-        let t0 = Instant::now();
-        let passes = reaches.then(|| {
-            (0..self.tets_cpu.len())
-                .map(|i| self.cell_pass(view, near, i))
-                .collect()
-        });
-        self.near_split_ms = passes.as_ref().map(|_| t0.elapsed().as_secs_f64() * 1e3);
-        passes
-    }
-}
-
-impl RenderPath for ModernRenderer<'_> {
-    fn draw(&mut self, camera: &Camera) -> Result<f64> {
-        let (w, h) = (
-            self.pass.target.width as usize,
-            self.pass.target.height as usize,
-        );
-        let view = camera.view(w, h)?;
-        let persp = !view.is_ortho();
-        let (push, near) = self.data.push_for(&view);
-        let near_ranges = match self.data.ordering {
-            Some(_) => self.write_order(camera, &view, near)?,
-            None => self
-                .pass
-                .cell_passes(&self.data, &view, near)
-                .map(|p| runs(p.iter().map(|&c| c != CellPass::Main)))
-                .unwrap_or_default(),
-        };
-        let (data, pass) = (&mut self.data, &mut self.pass);
-        pass.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
-        let streams = pass.make_passes(data, persp, !near_ranges.is_empty())?;
-        // Per chunk of planes, the push constants name its first cell.
-        let pushes: Vec<Push> = (0..data.chunks)
-            .map(|c| {
-                let mut p = push;
-                p.cue[1] = f32::from_bits(c * data.chunk);
-                p
-            })
-            .collect();
+    /// The frame's draws: the main pass's runs of slots and the near pass's
+    /// (`near_ranges`), in slot order, each split at the planes chunks' bounds
+    /// and into batches of the index pattern, with its chunk's push constants.
+    fn frame_draws<'a>(
+        &'a self,
+        data: &'a TetData,
+        persp: bool,
+        near_ranges: &[(u32, u32)],
+        pushes: &'a [Push],
+    ) -> Result<Vec<Draw<'a>>> {
         let chunk = data.chunk;
-        // The hull pass's corners computed ahead, a dispatch a planes chunk.
-        let prepass = pass.prepass.as_ref().filter(|_| streams);
-        let dispatches = prepass.map_or(Vec::new(), |p| p.dispatches(data, &pushes));
         // A range of slots split at the chunks' bounds and into batches of the
         // index pattern: (chunk, first, count), one draw each.
         let split = |first: u32, count: u32| {
@@ -575,13 +492,13 @@ impl RenderPath for ModernRenderer<'_> {
         let mut next = 0u32;
         let mut add = |near: bool, first: u32, count: u32| -> Result<()> {
             for (c, a, n) in split(first, count) {
-                let pipeline = pass
+                let pipeline = self
                     .pipelines
                     .get(&(persp, near))
                     .ok_or_else(|| Error::Device("no modern pipeline for a pass".into()))?;
                 let set = match c {
                     0 => None,
-                    c => Some(pass.chunk_sets.get(&(persp, near, c)).ok_or_else(|| {
+                    c => Some(self.chunk_sets.get(&(persp, near, c)).ok_or_else(|| {
                         Error::Device("no binding set for a chunk of planes".into())
                     })?),
                 };
@@ -607,21 +524,109 @@ impl RenderPath for ModernRenderer<'_> {
             }
             next = first + count;
         }
+        Ok(draws)
+    }
+
+    /// Whether the main pass interpolates Eq. 3's terms.
+    fn interpolated(&self) -> bool {
+        self.segment.0 == Segment::Interpolated
+    }
+
+    /// The pass of every drawn cell at view depth `near` (`NearSplit`), its
+    /// CPU time kept for the frame's report.
+    fn cell_passes(&mut self, data: &TetData, view: &View, near: f64) -> Option<Vec<CellPass>> {
+        let sphere = (data.sphere.centre, data.sphere.radius);
+        let (passes, ms) = self.near_split.cell_passes(sphere, view, near);
+        self.near_split_ms = ms;
+        passes
+    }
+}
+
+impl RenderPath for ModernRenderer<'_> {
+    fn submit(&mut self, camera: &Camera) -> Result<()> {
+        let (w, h) = (
+            self.pass.target.width as usize,
+            self.pass.target.height as usize,
+        );
+        let view = camera.view(w, h)?;
+        let persp = !view.is_ortho();
+        let (push, near) = self.data.push_for(&view);
+        let (near_ranges, staged) = match self.data.ordering {
+            Some(_) => self.stage_order(camera, &view, near)?,
+            None => (
+                self.pass
+                    .cell_passes(&self.data, &view, near)
+                    .map(|p| runs(p.iter().map(|&c| c != CellPass::Main)))
+                    .unwrap_or_default(),
+                None,
+            ),
+        };
+        let (data, pass) = (&mut self.data, &mut self.pass);
+        pass.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
+        let streams = pass.make_passes(data, persp, !near_ranges.is_empty())?;
+        // Per chunk of planes, the push constants name its first cell.
+        let pushes: Vec<Push> = (0..data.chunks)
+            .map(|c| {
+                let mut p = push;
+                p.cue[1] = f32::from_bits(c * data.chunk);
+                p
+            })
+            .collect();
+        // The hull pass's corners computed ahead, a dispatch a planes chunk.
+        let prepass = pass.prepass.as_ref().filter(|_| streams);
+        let dispatches = prepass.map_or(Vec::new(), |p| p.dispatches(data, &pushes));
         // The next frame's sort, where it is planned, while this one draws.
         let next = data
             .ordering
             .take_planned()
             .and_then(|c| c.view(w, h).ok().map(|v| (c, v)));
-        let draw = || {
-            pass.gpu
-                .draw_after(&dispatches, &pass.target, clear_for(model), &draws)
+        let draws = pass.frame_draws(data, persp, &near_ranges, &pushes)?;
+        let model = data.model;
+        let uploads: Vec<gpu::Upload> = match (staged, &data.ordering) {
+            (Some((i, len)), Some((_, (offset, _)))) => {
+                vec![self.staging.upload(i, &data.buffer, *offset, len)]
+            }
+            _ => Vec::new(),
         };
-        let (ms, ahead) = data.ordering.alongside(next, draw);
+        let submit = || {
+            pass.gpu.submit_draw(
+                &uploads,
+                &dispatches,
+                &pass.target,
+                clear_for(model),
+                &draws,
+            )
+        };
+        let (ticket, ahead) = data.ordering.alongside(next, submit);
+        let ticket = ticket?;
+        drop(uploads);
         data.ordering.keep_ahead(ahead);
-        ms
+        if let Some((i, _)) = staged {
+            self.staging.used_by(i, ticket);
+        }
+        let mut passes = data.ordering.passes();
+        passes.extend(
+            pass.near_split_ms
+                .map(|ms| super::Pass::new("near_split", ms, false)),
+        );
+        self.in_flight.push(ticket, staged.is_some(), passes);
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<Option<f64>> {
+        self.in_flight.finish(self.pass.gpu)
+    }
+
+    fn display_source(&self) -> Option<super::DisplaySource<'_>> {
+        Some(super::common::target_display(
+            &self.pass.target,
+            &self.data.scales,
+            self.data.model,
+        ))
     }
 
     fn read(&mut self) -> Result<(Image, f64)> {
+        self.settle()?;
         read_values(
             self.pass.gpu,
             &mut self.pass.target,
@@ -631,13 +636,7 @@ impl RenderPath for ModernRenderer<'_> {
     }
 
     fn frame_passes(&self) -> Vec<super::Pass> {
-        let mut v = self.data.ordering.passes();
-        v.extend(
-            self.pass
-                .near_split_ms
-                .map(|ms| super::Pass::new("near_split", ms, false)),
-        );
-        v
+        self.in_flight.passes()
     }
 
     fn plan_next(&mut self, next: Option<&Camera>) {
@@ -650,6 +649,8 @@ impl RenderPath for ModernRenderer<'_> {
         prep: &Prepared,
         change: &Retune,
     ) -> Result<Option<String>> {
+        // Nothing in flight reads what changes.
+        self.settle()?;
         let what = match change {
             Retune::Sort(sort) => self.data.ordering.retune_sort(*sort)?,
             Retune::MinTexture(_) => "nothing (the modern path has no minimum texture)".into(),

@@ -39,11 +39,8 @@ pub struct Ordering {
     /// The camera of the frame after the next draw, where the caller knows it
     /// (`RenderPath::plan_next`).
     planned: Option<crate::camera::Camera>,
-    /// GPU time of the last frame's order upload (ms; 0 where the buffer is
-    /// host-visible and written directly).
-    pub upload_ms: f64,
-    /// CPU time of writing the last frame's order (expanding it, the write), not
-    /// counting the GPU copy it waited for (in `upload_ms`).
+    /// CPU time of staging the last frame's order (expanding it, the write);
+    /// the frame's submission copies it (its `order` pass on the GPU).
     pub write_cpu_ms: f64,
 }
 
@@ -100,7 +97,6 @@ impl Ordering {
             last: None,
             ahead: None,
             planned: None,
-            upload_ms: 0.0,
             write_cpu_ms: 0.0,
         }))
     }
@@ -130,7 +126,6 @@ impl Ordering {
             cycles_broken: 0,
             ahead_wait_ms: None,
         });
-        self.upload_ms = 0.0;
         self.write_cpu_ms = 0.0;
         Ok(true)
     }
@@ -229,16 +224,13 @@ impl Ordering {
         v
     }
 
-    /// Records the frame's order write, begun at `started`: `upload_ms` of GPU copy
-    /// (0 where the buffer is host-mapped), and the CPU's own part of the write —
-    /// its wall time less the copy it waited for, so that a frame does not count
-    /// the copy twice.
-    pub fn wrote(&mut self, started: std::time::Instant, upload_ms: f64) {
-        self.upload_ms = upload_ms;
-        self.write_cpu_ms = (started.elapsed().as_secs_f64() * 1e3 - upload_ms).max(0.0);
+    /// Records the frame's order staged, begun at `started`: the CPU's part.
+    pub fn wrote(&mut self, started: std::time::Instant) {
+        self.write_cpu_ms = started.elapsed().as_secs_f64() * 1e3;
     }
 
-    /// The last frame's sort and order upload, as report passes.
+    /// The last frame's sort and its CPU part of the order write, as report
+    /// passes (the copy on the GPU is the frame's own, `InFlight` reports it).
     pub fn passes(&self) -> Vec<Pass> {
         if let Some(ms) = self.device_ms {
             return vec![Pass::new("sort", ms, true)];
@@ -260,9 +252,6 @@ impl Ordering {
                     });
                 }
             }
-        }
-        if self.upload_ms > 0.0 {
-            v.push(Pass::new("order", self.upload_ms, true));
         }
         v
     }

@@ -30,9 +30,28 @@ impl std::fmt::Debug for PathEntry {
 
 /// A path built for one scene: draws frames for any camera.
 pub trait RenderPath {
-    /// Draws one frame for `camera`; returns the draw pass's time (GPU ms from
-    /// timestamps; CPU ms for a CPU path).
-    fn draw(&mut self, camera: &Camera) -> Result<f64>;
+    /// Records and submits one frame for `camera` without waiting for it
+    /// (frames in flight: the caller submits the next before it finishes this
+    /// one; a CPU path draws it here).
+    fn submit(&mut self, camera: &Camera) -> Result<()>;
+    /// Waits for the oldest frame submitted and not yet finished: its draw
+    /// pass's time (GPU ms from timestamps; CPU ms for a CPU path). From then
+    /// on `frame_passes` and the device's last counts are that frame's.
+    /// `None` where no frame is in flight.
+    fn finish(&mut self) -> Result<Option<f64>>;
+    /// Draws one frame for `camera` and waits for it: its draw pass's time (ms).
+    fn draw(&mut self, camera: &Camera) -> Result<f64> {
+        while self.finish()?.is_some() {}
+        self.submit(camera)?;
+        self.finish()?.ok_or_else(|| {
+            crate::error::Error::Device("a frame was finished that was never submitted".into())
+        })
+    }
+    /// Finishes every frame in flight (before the path is changed or read).
+    fn settle(&mut self) -> Result<()> {
+        while self.finish()?.is_some() {}
+        Ok(())
+    }
     /// The last frame in GUIDE.md §4 values, and the read-back time (ms).
     fn read(&mut self) -> Result<(Image, f64)>;
     /// What the path built and what a report should say about it.
@@ -42,12 +61,17 @@ pub trait RenderPath {
     fn draw_ceiling(&mut self, _camera: &Camera) -> Option<Result<f64>> {
         None
     }
+    /// Where the last frame submitted leaves its finished values on the
+    /// device, for the viewer's display pass (`None`: read back instead).
+    fn display_source(&self) -> Option<DisplaySource<'_>> {
+        None
+    }
     /// The vertex data the ceiling reads per tet (bytes), where the path has one.
     fn ceiling_bytes_per_tet(&self) -> Option<f64> {
         None
     }
-    /// The last frame's passes besides the draw (a visibility sort, an order
-    /// upload).
+    /// The last finished frame's passes besides the draw (a visibility sort,
+    /// an order upload).
     fn frame_passes(&self) -> Vec<Pass> {
         Vec::new()
     }
@@ -121,5 +145,37 @@ impl PathStats {
     /// All preprocessing (CPU and GPU stages), ms.
     pub fn preprocess_ms(&self) -> f64 {
         self.preprocess.iter().map(|p| p.1).sum()
+    }
+}
+
+/// A frame's finished values on the device, as the viewer's display pass reads
+/// them: in a render target's texels (copied out first) or a buffer of f32
+/// RGBA values; each RGB value times `mul` is the model's (GUIDE.md §4), shown
+/// scaled to the image's largest where `to_max` (`Image::display_rgb`).
+pub struct DisplaySource<'a> {
+    pub values: DisplayValues<'a>,
+    pub mul: [f32; 3],
+    pub to_max: bool,
+}
+
+/// Where a frame's values are.
+pub enum DisplayValues<'a> {
+    Image(&'a crate::gpu::Target),
+    /// `width × height` f32 RGBA values at byte `offset` of the buffer.
+    Buffer {
+        buffer: &'a crate::gpu::Buffer,
+        offset: u64,
+        width: u32,
+        height: u32,
+    },
+}
+
+impl DisplaySource<'_> {
+    /// The image's size.
+    pub fn size(&self) -> (u32, u32) {
+        match &self.values {
+            DisplayValues::Image(t) => (t.width, t.height),
+            DisplayValues::Buffer { width, height, .. } => (*width, *height),
+        }
     }
 }

@@ -38,6 +38,8 @@ struct ReferencePath {
     tets: usize,
     build_ms: f64,
     image: Option<Image>,
+    /// The ms of the frame rendered and not yet finished.
+    rendered_ms: Option<f64>,
 }
 
 fn build<'a>(
@@ -60,15 +62,22 @@ fn build<'a>(
         tets: prep.mesh.tets.len(),
         build_ms: t0.elapsed().as_secs_f64() * 1e3,
         image: None,
+        rendered_ms: None,
     }))
 }
 
 impl RenderPath for ReferencePath {
-    fn draw(&mut self, camera: &Camera) -> Result<f64> {
+    /// Renders the frame here, on the CPU (nothing is in flight after it).
+    fn submit(&mut self, camera: &Camera) -> Result<()> {
         let t = Instant::now();
         let (w, h) = self.size;
         self.image = Some(self.reference.render(camera, w, h, &self.params)?);
-        Ok(t.elapsed().as_secs_f64() * 1e3)
+        self.rendered_ms = Some(t.elapsed().as_secs_f64() * 1e3);
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<Option<f64>> {
+        Ok(self.rendered_ms.take())
     }
 
     fn read(&mut self) -> Result<(Image, f64)> {

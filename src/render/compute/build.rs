@@ -103,13 +103,7 @@ impl<'g> ComputeRenderer<'g> {
             hybrid && scene.knobs.large_tets == LargeTets::Group,
         )?;
         drop(res);
-        let header = gpu.create_buffer(
-            HEADER_READ,
-            gpu::BufferUsage::Readback,
-            gpu::MemoryLocation::GpuToCpu,
-            None,
-            "compute counters read-back",
-        )?;
+        let headers = counter_readbacks(gpu)?;
         Ok(ComputeRenderer {
             gpu,
             data,
@@ -128,7 +122,9 @@ impl<'g> ComputeRenderer<'g> {
             cells,
             fixed_scale,
             out_scale,
-            header,
+            headers,
+            submitted: 0,
+            in_flight: Default::default(),
             knobs: scene.knobs.clone(),
             split_off,
             packed,
@@ -325,7 +321,7 @@ fn hybrid_defines(pass: &RasterPass, data: &TetData, perspective: bool) -> Vec<(
         ),
         (
             "INTERPOLATION_GUARD_NDC".into(),
-            format!("{:.1}", crate::render::modern::INTERPOLATION_GUARD_NDC),
+            format!("{:.1}", crate::render::near_pass::INTERPOLATION_GUARD_NDC),
         ),
     ]
 }
@@ -379,4 +375,19 @@ fn base_defines(
         defines.push(("PACKED_ATOMICS".into(), "1".into()));
     }
     defines
+}
+
+/// The read-backs of the frames' counters, one per frame in flight.
+fn counter_readbacks(gpu: &Gpu) -> Result<Vec<gpu::Buffer>> {
+    (0..gpu::FRAMES_IN_FLIGHT)
+        .map(|_| {
+            gpu.create_buffer(
+                HEADER_READ,
+                gpu::BufferUsage::Readback,
+                gpu::MemoryLocation::GpuToCpu,
+                None,
+                "compute counters read-back",
+            )
+        })
+        .collect()
 }

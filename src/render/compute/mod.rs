@@ -153,8 +153,13 @@ pub struct ComputeRenderer<'g> {
     pass: RasterPass<'g>,
     /// The frame's target: accumulation words, the raster list, the resolved values.
     target: gpu::Buffer,
-    /// The list header's counters, copied back in the frame's last submission.
-    header: gpu::Buffer,
+    /// The list header's counters, copied back in the frame's last
+    /// submission: one read-back per frame in flight.
+    headers: Vec<gpu::Buffer>,
+    /// Frames submitted (which read-back the next one takes).
+    submitted: usize,
+    /// The frames in flight, oldest first.
+    in_flight: std::collections::VecDeque<InFlight>,
     list: (u64, u64),
     out: (u64, u64),
     /// Where the raster part's image is copied for the resolve, when there is one.
@@ -189,6 +194,35 @@ pub struct ComputeRenderer<'g> {
     raster_fragments: Option<u64>,
     /// The projection the kernel was compiled for.
     ortho: bool,
+}
+
+/// A frame's submissions: all in one (the large-tet pass), or the per-tet
+/// pass, the raster part (where the split is on) and the resolve.
+enum Parts {
+    One(gpu::Ticket),
+    Three {
+        compute: gpu::Ticket,
+        raster: Option<gpu::Ticket>,
+        resolve: gpu::Ticket,
+    },
+}
+
+impl Parts {
+    /// The frame's last submission (it completes after the others).
+    fn last(&self) -> gpu::Ticket {
+        match self {
+            Parts::One(t) | Parts::Three { resolve: t, .. } => *t,
+        }
+    }
+}
+
+/// A compute frame in flight: its submissions, the read-back its counters
+/// come back in (and the counters, once read), its per-tet dispatches.
+struct InFlight {
+    parts: Parts,
+    header: usize,
+    counters: Option<[u32; 4]>,
+    per_tet: usize,
 }
 
 /// One frame's passes: their GPU times and what each did.
@@ -250,36 +284,48 @@ impl ComputeRenderer<'_> {
         }
     }
 
-    /// The raster part: its ms and geometry counts. It always runs where the
-    /// split is on (an empty indirect draw clears its target).
-    fn draw_raster(&mut self, camera: &Camera) -> Result<(f64, Option<crate::gpu::Geometry>)> {
+    /// Submits the raster part, where the split is on: it always runs then
+    /// (an empty indirect draw clears its target).
+    fn submit_raster(&mut self, camera: &Camera) -> Result<Option<gpu::Ticket>> {
         if !self.hybrid() {
-            self.raster_fragments = Some(0);
-            return Ok((0.0, Some(crate::gpu::Geometry::default())));
+            return Ok(None);
         }
         let ids = (self.list.0 + LIST_HEADER, self.list.1 - LIST_HEADER);
-        let ms = self.pass.draw_listed(
-            &self.data,
-            camera,
-            &self.target,
-            ids,
-            self.list.0 + DRAW_ARGS,
-        )?;
-        self.raster_fragments = self.gpu.last_fragments();
-        Ok((ms, self.gpu.last_geometry()))
+        self.pass
+            .submit_listed(
+                &self.data,
+                camera,
+                &self.target,
+                ids,
+                self.list.0 + DRAW_ARGS,
+            )
+            .map(Some)
     }
 
-    /// The frame's counters (listed tets, footprint pixels visited, large tets'
-    /// pixels, wrapped sums), which came back with the resolve: no submission
-    /// of their own.
-    fn counters(&self) -> Result<[u32; 4]> {
-        let header = self
-            .header
+    /// The counters of the frame whose read-back is `header` (listed tets,
+    /// footprint pixels visited, large tets' pixels, wrapped sums), which came
+    /// back with its resolve: no submission of their own.
+    fn counters(&self, header: usize) -> Result<[u32; 4]> {
+        let header = self.headers[header]
             .mapped_ref()
             .ok_or_else(|| Error::Device("the counters' read-back is not host-mapped".into()))?;
         let word =
             |i: usize| u32::from_le_bytes([header[i], header[i + 1], header[i + 2], header[i + 3]]);
         Ok([word(0), word(4), word(8), word(12)])
+    }
+
+    /// Read-back `header` for the next frame: a frame in flight that copies
+    /// its counters there has them read first (after it completed).
+    fn claim_header(&mut self, header: usize) -> Result<()> {
+        for i in 0..self.in_flight.len() {
+            let f = &self.in_flight[i];
+            if f.header == header && f.counters.is_none() {
+                self.gpu.sync(f.parts.last())?;
+                let c = self.counters(header)?;
+                self.in_flight[i].counters = Some(c);
+            }
+        }
+        Ok(())
     }
 
     /// One dispatch per chunk of planes: the push constants naming its cells,
@@ -298,12 +344,15 @@ impl ComputeRenderer<'_> {
 }
 
 impl RenderPath for ComputeRenderer<'_> {
-    fn draw(&mut self, camera: &Camera) -> Result<f64> {
+    fn submit(&mut self, camera: &Camera) -> Result<()> {
         if camera.is_ortho() != self.ortho {
             return Err(Error::usage(
                 "the compute path's variant is built for the scene's projection; build it again for another",
             ));
         }
+        let header = self.submitted % gpu::FRAMES_IN_FLIGHT;
+        self.submitted += 1;
+        self.claim_header(header)?;
         let push = self.push(camera)?;
         let p = bytemuck::bytes_of(&push);
         let pixels = self.width * self.height;
@@ -323,12 +372,13 @@ impl RenderPath for ComputeRenderer<'_> {
             });
         }
         let per_tet = dispatches.len();
+        let readback = &self.headers[header];
         // Without a raster pass the frame is one submission: the listed tets
         // (a work group each, as many as the per-tet pass wrote, after its
         // barrier), then the resolve. (On lavapipe a compute pass submitted on
         // its own after a raster pass has run can be timed short; one
         // submission's total stays the frame's.)
-        let (compute_ms, large_ms, resolve_ms, raster_ms) = if let Some(large) = &self.large {
+        let parts = if let Some(large) = &self.large {
             dispatches.push(Dispatch {
                 pipeline: large,
                 set: None,
@@ -336,50 +386,92 @@ impl RenderPath for ComputeRenderer<'_> {
                 push: p,
             });
             dispatches.push(self.resolve_dispatch(p));
-            let times = self.gpu.dispatch_each_then_read(
+            Parts::One(self.gpu.submit_dispatch_each_then_read(
                 None,
                 &dispatches,
                 &self.target,
                 self.list.0,
                 HEADER_READ,
-                &self.header,
-            )?;
-            self.raster_fragments = Some(0);
-            self.gpu
-                .record_geometry(Some(crate::gpu::Geometry::default()));
-            let n = times.len();
-            (
-                times[..per_tet.min(n)].iter().sum(),
-                times.get(per_tet).copied().unwrap_or(0.0),
-                times.get(per_tet + 1).copied().unwrap_or(0.0),
-                0.0,
-            )
+                readback,
+            )?)
         } else {
-            let compute_ms = self.gpu.dispatch(&dispatches)?;
-            let (raster_ms, raster_geometry) = self.draw_raster(camera)?;
-            // The raster part's image in, then the resolve: one timed submission.
+            let compute = self.gpu.submit_dispatch_each(&dispatches)?;
+            let raster = self.submit_raster(camera)?;
+            // The raster part's image in, then the resolve.
             let image_in = self.raster.map(|offset| ImageIn {
                 target: self.pass.listed_target(),
                 buffer: &self.target,
                 offset,
             });
-            let resolve_ms = self
-                .gpu
-                .dispatch_each_then_read(
-                    image_in,
-                    &[self.resolve_dispatch(p)],
-                    &self.target,
-                    self.list.0,
-                    HEADER_READ,
-                    &self.header,
-                )?
-                .iter()
-                .sum();
-            // The vertices and primitives of the frame are its raster part's.
-            self.gpu.record_geometry(raster_geometry);
-            (compute_ms, 0.0, resolve_ms, raster_ms)
+            let resolve = self.gpu.submit_dispatch_each_then_read(
+                image_in,
+                &[self.resolve_dispatch(p)],
+                &self.target,
+                self.list.0,
+                HEADER_READ,
+                &self.headers[header],
+            )?;
+            Parts::Three {
+                compute,
+                raster,
+                resolve,
+            }
         };
-        let [listed, visited, large_pixels, wrapped] = self.counters()?;
+        self.in_flight.push_back(InFlight {
+            parts,
+            header,
+            counters: None,
+            per_tet,
+        });
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<Option<f64>> {
+        let Some(f) = self.in_flight.pop_front() else {
+            return Ok(None);
+        };
+        let (compute_ms, large_ms, resolve_ms, raster_ms) = match f.parts {
+            Parts::One(t) => {
+                let times = self.gpu.wait(t)?.ms;
+                self.raster_fragments = Some(0);
+                self.gpu
+                    .record_geometry(Some(crate::gpu::Geometry::default()));
+                let n = times.len();
+                (
+                    times[..f.per_tet.min(n)].iter().sum(),
+                    times.get(f.per_tet).copied().unwrap_or(0.0),
+                    times.get(f.per_tet + 1).copied().unwrap_or(0.0),
+                    0.0,
+                )
+            }
+            Parts::Three {
+                compute,
+                raster,
+                resolve,
+            } => {
+                let compute_ms = self.gpu.wait(compute)?.total_ms();
+                // The vertices and primitives of the frame are its raster part's.
+                let raster_ms = match raster {
+                    Some(t) => {
+                        let ms = self.gpu.finish_draw(t)?;
+                        self.raster_fragments = self.gpu.last_fragments();
+                        ms
+                    }
+                    None => {
+                        self.raster_fragments = Some(0);
+                        self.gpu
+                            .record_geometry(Some(crate::gpu::Geometry::default()));
+                        0.0
+                    }
+                };
+                let resolve_ms = self.gpu.wait(resolve)?.total_ms();
+                (compute_ms, 0.0, resolve_ms, raster_ms)
+            }
+        };
+        let [listed, visited, large_pixels, wrapped] = match f.counters {
+            Some(c) => c,
+            None => self.counters(f.header)?,
+        };
         self.gpu.record_fragments(
             self.raster_fragments
                 .map(|f| f + visited as u64 + large_pixels as u64),
@@ -394,11 +486,26 @@ impl RenderPath for ComputeRenderer<'_> {
             large_pixels,
             wrapped,
         });
-        Ok(compute_ms + large_ms + raster_ms + resolve_ms)
+        Ok(Some(compute_ms + large_ms + raster_ms + resolve_ms))
+    }
+
+    /// The resolved values, unscaled (the resolve applied the table's scale).
+    fn display_source(&self) -> Option<super::DisplaySource<'_>> {
+        Some(super::DisplaySource {
+            values: super::DisplayValues::Buffer {
+                buffer: &self.target,
+                offset: self.out.0,
+                width: self.width,
+                height: self.height,
+            },
+            mul: [1.0; 3],
+            to_max: self.data.model.spec().display == crate::optics::Display::ToMax,
+        })
     }
 
     /// The finished image, as the frame's resolve left it on the device.
     fn read(&mut self) -> Result<(Image, f64)> {
+        self.settle()?;
         let (bytes, ms) = self
             .gpu
             .read_buffer_timed(&self.target, self.out.0, self.out.1)?;
