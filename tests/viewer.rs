@@ -66,7 +66,9 @@ impl Xvfb {
 impl Xvfb {
     /// Runs xdotool on this display; its standard output.
     fn xdo(&self, args: &[&str]) -> String {
-        let out = Command::new("xdotool")
+        let out = Command::new("timeout")
+            .arg("60")
+            .arg("xdotool")
             .args(args)
             .env("DISPLAY", &self.display)
             .output()
@@ -74,7 +76,8 @@ impl Xvfb {
         String::from_utf8_lossy(&out.stdout).trim().to_string()
     }
 
-    /// The viewer's window, once it is there.
+    /// The viewer's window, once it is there (at most 60 s: a viewer that
+    /// failed to start fails the test, it does not hang it).
     fn viewer_window(&self) -> String {
         let found = self.xdo(&["search", "--sync", "--name", "cellproj"]);
         let win = found.lines().next().unwrap_or_default().to_string();
@@ -274,6 +277,48 @@ fn the_viewer_shows_what_render_writes_and_keys_switch_live() {
         &rendered(dir, "reference", &["--path", "reference"]),
         "key r",
     );
+}
+
+#[test]
+fn the_display_pass_shows_every_model_and_framebuffer_as_render_writes_it() {
+    // The window's bytes are computed on the device (glsl/display.comp): for
+    // models shown scaled to their maximum and shown as they are, and for each
+    // framebuffer format's texels, the screenshot is render's PNG.
+    let x = Xvfb::start();
+    let d = tmp();
+    let dir = d.path();
+    for (name, flags) in [
+        (
+            "thickness16f",
+            &[
+                "--model",
+                "thickness",
+                "--path",
+                "modern",
+                "--framebuffer",
+                "rgba16f",
+            ][..],
+        ),
+        (
+            "absorption8",
+            &["--model", "absorption", "--framebuffer", "rgba8"],
+        ),
+        ("mip", &["--model", "mip", "--path", "compute"]),
+        (
+            "iso",
+            &["--model", "iso", "--path", "modern", "--iso", "0.5"],
+        ),
+        (
+            "thickness_compute",
+            &["--model", "thickness", "--path", "compute"],
+        ),
+    ] {
+        same_image(
+            &view(&x, dir, name, flags, ""),
+            &rendered(dir, name, flags),
+            name,
+        );
+    }
 }
 
 #[test]

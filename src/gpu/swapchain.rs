@@ -1,6 +1,8 @@
 //! A window's swapchain: images the viewer fills with a frame's display bytes
-//! (copied from a staging buffer) and presents, and reads back for
-//! `--screenshot`.
+//! — computed on the device by its display pass, or copied from the host (a
+//! still) — and presents, and reads back for `--screenshot`. Frames in
+//! flight: an acquire semaphore per frame in flight, a semaphore per image
+//! for its presentation.
 
 use super::buffer::{BufferUsage, MemoryLocation};
 use super::context::{Gpu, Shared};
@@ -17,8 +19,12 @@ pub struct Swapchain {
     pub format: vk::Format,
     pub width: u32,
     pub height: u32,
-    acquired: vk::Semaphore,
-    copied: vk::Semaphore,
+    /// Acquire semaphores, one per frame in flight, each with the submission
+    /// that last waited on it; the next to use.
+    acquired: Vec<(vk::Semaphore, Option<super::Ticket>)>,
+    next_acquire: usize,
+    /// Per image: signalled when its copy is done, waited on by its present.
+    copied: Vec<vk::Semaphore>,
     /// The image presented last (for the screenshot).
     last: Option<u32>,
 }
@@ -29,8 +35,12 @@ impl Drop for Swapchain {
         unsafe {
             let _ = self.shared.device.device_wait_idle();
             self.loader.destroy_swapchain(self.raw, None);
-            self.shared.device.destroy_semaphore(self.acquired, None);
-            self.shared.device.destroy_semaphore(self.copied, None);
+            for (s, _) in &self.acquired {
+                self.shared.device.destroy_semaphore(*s, None);
+            }
+            for s in &self.copied {
+                self.shared.device.destroy_semaphore(*s, None);
+            }
         }
     }
 }
@@ -188,6 +198,10 @@ impl Gpu {
                     .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
                     .map_err(vkerr("vkCreateSemaphore"))
             };
+            let acquired = (0..super::FRAMES_IN_FLIGHT)
+                .map(|_| sem().map(|s| (s, None)))
+                .collect::<Result<Vec<_>>>()?;
+            let copied = images.iter().map(|_| sem()).collect::<Result<Vec<_>>>()?;
             Ok(Swapchain {
                 shared: self.shared.clone(),
                 loader,
@@ -196,8 +210,9 @@ impl Gpu {
                 format: format.format,
                 width: extent.width,
                 height: extent.height,
-                acquired: sem()?,
-                copied: sem()?,
+                acquired,
+                next_acquire: 0,
+                copied,
                 last: None,
             })
         }
@@ -235,20 +250,97 @@ impl Gpu {
             "frame staging",
         )?;
         staging.write(0, &bytes)?;
+        let src = staging.raw;
+        // The copy waits for the staging buffer (it is dropped after).
+        let shown = self.present_with(sc, |_, _| {}, src)?;
+        self.settle()?;
+        Ok(shown)
+    }
+
+    /// Shows the window's pixels the device computed, in one submission that
+    /// nothing waits for (frames in flight): `image_in` copied to its buffer,
+    /// `zero` (a buffer range) cleared, `dispatches` in order (each followed by
+    /// a barrier) writing `pixels` (packed 8-bit in the swapchain's channel
+    /// order, the window's `width × height`), then the copy into the next image
+    /// and its presentation.
+    pub fn present_computed(
+        &self,
+        sc: &mut Swapchain,
+        image_in: Option<super::ImageIn>,
+        zero: (&super::Buffer, u64, u64),
+        dispatches: &[super::Dispatch],
+        pixels: &super::Buffer,
+    ) -> Result<Presented> {
+        let need = sc.width as u64 * sc.height as u64 * 4;
+        if pixels.size < need || zero.1 + zero.2 > zero.0.size {
+            return Err(Error::Device(format!(
+                "{} bytes of pixels for a {}×{} window",
+                pixels.size, sc.width, sc.height
+            )));
+        }
+        if let Some(i) = &image_in {
+            if i.offset + i.target.image_bytes() > i.buffer.size {
+                return Err(Error::Device("a display image past its buffer".into()));
+            }
+        }
+        self.check_dispatches(dispatches)?;
+        let d = self.shared.device.clone();
+        let prepare = |cmd, timer: &mut super::ring::Timer| {
+            // SAFETY: the ranges were checked above and the dispatches by
+            // check_dispatches; every resource outlives the submission (a
+            // resource's drop waits for the device).
+            unsafe {
+                if let Some(i) = &image_in {
+                    i.target.record_copy_to(&d, cmd, i.buffer.raw, i.offset);
+                }
+                d.cmd_fill_buffer(cmd, zero.0.raw, zero.1, zero.2, 0);
+                super::buffer::memory_barrier(
+                    &d,
+                    cmd,
+                    (
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::AccessFlags::TRANSFER_WRITE,
+                    ),
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                    ),
+                );
+                super::dispatch::record_dispatches(&d, cmd, dispatches, timer, false);
+            }
+        };
+        self.present_with(sc, prepare, pixels.raw)
+    }
+
+    fn present_with(
+        &self,
+        sc: &mut Swapchain,
+        prepare: impl FnOnce(vk::CommandBuffer, &mut super::ring::Timer),
+        src: vk::Buffer,
+    ) -> Result<Presented> {
+        let (w, h) = (sc.width, sc.height);
+        // The semaphore of the frame before last is free once its frame is done.
+        let slot = sc.next_acquire % sc.acquired.len();
+        sc.next_acquire += 1;
+        if let Some(t) = sc.acquired[slot].1.take() {
+            self.sync(t)?;
+        }
+        let acquired = sc.acquired[slot].0;
         // SAFETY: the swapchain and semaphore are this device's.
         let index = match unsafe {
             sc.loader
-                .acquire_next_image(sc.raw, u64::MAX, sc.acquired, vk::Fence::null())
+                .acquire_next_image(sc.raw, u64::MAX, acquired, vk::Fence::null())
         } {
             Ok((i, _)) => i,
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => return Ok(Presented::OutOfDate),
             Err(e) => return Err(vkerr("vkAcquireNextImageKHR")(e)),
         };
         let image = sc.images[index as usize];
+        let copied = sc.copied[index as usize];
         let d = self.shared.device.clone();
-        let src = staging.raw;
-        self.submit_timed_with(
-            |cmd, _| {
+        let ticket = self.submit_async(
+            |cmd, timer| {
+                prepare(cmd, timer);
                 barrier(
                     &d,
                     cmd,
@@ -259,7 +351,7 @@ impl Gpu {
                     ),
                     (vk::AccessFlags::empty(), vk::AccessFlags::TRANSFER_WRITE),
                 );
-                // SAFETY: the staging buffer holds w·h texels; the image is in
+                // SAFETY: the source buffer holds w·h texels; the image is in
                 // TRANSFER_DST layout.
                 unsafe {
                     d.cmd_copy_buffer_to_image(
@@ -284,27 +376,24 @@ impl Gpu {
                     ),
                 );
             },
-            &[(sc.acquired, vk::PipelineStageFlags::TRANSFER)],
-            &[sc.copied],
+            &[(acquired, vk::PipelineStageFlags::TRANSFER)],
+            &[copied],
         )?;
-        let waits = [sc.copied];
+        sc.acquired[slot].1 = Some(ticket);
+        let waits = [copied];
         let chains = [sc.raw];
         let indices = [index];
         let info = vk::PresentInfoKHR::default()
             .wait_semaphores(&waits)
             .swapchains(&chains)
             .image_indices(&indices);
-        // SAFETY: the image was acquired and written; the queue presents.
-        match unsafe { sc.loader.queue_present(self.queue, &info) } {
-            Ok(false) => {}
-            Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => {
-                sc.last = Some(index);
-                return Ok(Presented::OutOfDate);
-            }
-            Err(e) => return Err(vkerr("vkQueuePresentKHR")(e)),
-        }
         sc.last = Some(index);
-        Ok(Presented::Shown)
+        // SAFETY: the image was acquired and its copy submitted; the queue presents.
+        match unsafe { sc.loader.queue_present(self.queue, &info) } {
+            Ok(false) => Ok(Presented::Shown),
+            Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(Presented::OutOfDate),
+            Err(e) => Err(vkerr("vkQueuePresentKHR")(e)),
+        }
     }
 
     /// The last presented image as 8-bit RGB, row 0 at the top.

@@ -2,9 +2,10 @@
 //! switched with keys, the speed of every pass in the title.
 //!
 //! One device (a `Session` that also presents to the window), one built path;
-//! a frame draws, reads the values back and shows exactly the bytes `render`
-//! writes to its PNG (`Image::display_rgb`), so a screenshot is comparable to
-//! `render --out`. Turning the camera changes push constants only; a key rebuilds
+//! a frame draws, and its display pass (`display.rs`) turns its values into
+//! exactly the bytes `render` writes to its PNG (`Image::display_rgb`) on the
+//! device and presents them — nothing read back, nothing uploaded, two frames
+//! in flight — so a screenshot is comparable to `render --out`. Turning the camera changes push constants only; a key rebuilds
 //! what its knob feeds (`RenderPath::retune`: the sort, the minimum texture, the
 //! isosurface table or constants) or, where the records themselves depend on it
 //! (path, model, edge fix, record format), the path.
@@ -23,6 +24,7 @@ use winit::platform::pump_events::{EventLoopExtPumpEvents, PumpStatus};
 use winit::raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use winit::window::{Window, WindowId};
 
+mod display;
 mod input;
 pub use input::keys_help;
 use input::{configuration, key, key_name, Change, Mouse, Orbit};
@@ -161,17 +163,15 @@ fn reference_still(
     Ok(((img.display_rgb(scene.model).0, img.width, img.height), ms))
 }
 
-/// A frame of the built path: drawn, read back and converted for display, with
-/// its title (the configuration, each pass's ms, tets/s, the status).
-fn drawn_frame(
-    path: &mut dyn crate::render::RenderPath,
+/// The title of a frame the path finished in `draw_ms`: the configuration,
+/// each pass's ms, tets/s, the status.
+fn frame_title(
+    path: &dyn crate::render::RenderPath,
     scene: &Scene,
-    camera: &Camera,
+    draw_ms: f64,
     status: &str,
-) -> Result<(Vec<u8>, usize, usize, String)> {
-    let draw_ms = path.draw(camera)?;
+) -> String {
     let passes = path.frame_passes();
-    let (img, read_ms) = path.read()?;
     let extra = crate::render::frame_ms_of(&passes);
     let tets = path.stats().tets as f64;
     let mut times = format!("draw {draw_ms:.1} ms");
@@ -179,21 +179,21 @@ fn drawn_frame(
         let on = if p.on_gpu { "" } else { " (CPU)" };
         times += &format!(", {} {:.1} ms{on}", p.name, p.ms);
     }
-    times += &format!(", readback {read_ms:.1} ms");
     let rate = tets / ((draw_ms + extra) / 1e3).max(1e-9);
-    let (rgb, _) = img.display_rgb(scene.model);
     let status = if status.is_empty() {
         String::new()
     } else {
         format!(" | {status}")
     };
-    let title = format!(
+    format!(
         "{} | {times} | {:.2} M tets/s{status}",
         configuration(scene),
         rate / 1e6
-    );
-    Ok((rgb, img.width, img.height, title))
+    )
 }
+
+/// Presented frames the title's fps is counted over, at most.
+const FPS_WINDOW: usize = 16;
 
 /// The presented image, read back once, as a PNG with the view's camera, path
 /// and model in its text chunks.
@@ -251,6 +251,14 @@ struct Viewing<'a> {
     before: Option<Scene>,
     /// Whether the window needs a frame.
     dirty: bool,
+    display: display::DisplayPass,
+    /// Frames of the path submitted and not yet finished.
+    in_flight: usize,
+    /// The last finished frame's title.
+    frame_title: String,
+    /// When the last frames were presented (the title's fps).
+    presents: std::collections::VecDeque<Instant>,
+    title: String,
 }
 
 /// The frame loop: events, then (when something changed) a frame.
@@ -283,6 +291,11 @@ fn frames(
         scripted: args.keys.chars(),
         before: None,
         dirty: true,
+        display: display::DisplayPass::new()?,
+        in_flight: 0,
+        frame_title: String::new(),
+        presents: Default::default(),
+        title: String::new(),
     };
     loop {
         let next = {
@@ -343,6 +356,11 @@ impl<'a> Viewing<'a> {
             let Some(change) = self.events(input, scene, prep)? else {
                 return Ok(Flow::Done);
             };
+            if !matches!(change, Change::None | Change::Turn(..) | Change::Help) {
+                // What the change rebuilds is not in use by a frame in flight.
+                self.settle(path.as_mut(), scene)?;
+                self.display.forget();
+            }
             match self.apply(change, &mut path, scene, prep)? {
                 Flow::Go => {}
                 Flow::Rebuild => {
@@ -353,6 +371,11 @@ impl<'a> Viewing<'a> {
                 flow @ (Flow::Done | Flow::Reprepare(_)) => return Ok(flow),
             }
             if !self.dirty && self.args.frames.is_none() {
+                // Idle: the frames in flight finish, the title shows the last.
+                if self.in_flight > 0 {
+                    self.settle(path.as_mut(), scene)?;
+                    self.set_title();
+                }
                 continue;
             }
             if let Flow::Done = self.show(&mut path, scene, prep)? {
@@ -508,9 +531,70 @@ impl<'a> Viewing<'a> {
         Ok(path)
     }
 
-    /// A frame: drawn, read back and presented (or the reference still), the
-    /// title's fps; the scripted run's last frame prints its title and saves the
-    /// screenshot.
+    /// Finishes the frames in flight; the title shows the last.
+    fn settle(&mut self, path: &mut dyn render::RenderPath, scene: &Scene) -> Result<()> {
+        while self.in_flight > 0 {
+            self.finish_one(path, scene)?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the oldest frame in flight, for the title.
+    fn finish_one(&mut self, path: &mut dyn render::RenderPath, scene: &Scene) -> Result<()> {
+        if let Some(ms) = path.finish()? {
+            self.frame_title = frame_title(path, scene, ms, &self.status);
+        }
+        self.in_flight = self.in_flight.saturating_sub(1);
+        Ok(())
+    }
+
+    /// Submits a frame of the path and presents it from the device (the
+    /// display pass), keeping at most `FRAMES_IN_FLIGHT` in flight.
+    fn present_frame(
+        &mut self,
+        path: &mut dyn render::RenderPath,
+        scene: &Scene,
+    ) -> Result<Presented> {
+        let gpu = self.session.gpu()?;
+        path.plan_next(None);
+        path.submit(&self.camera)?;
+        self.in_flight += 1;
+        let shown = match path.display_source() {
+            Some(src) => self.display.present(gpu, &mut self.swap, &src)?,
+            None => {
+                // A path with no values on the device: read back, converted here.
+                self.settle(path, scene)?;
+                let (img, _) = path.read()?;
+                let (rgb, _) = img.display_rgb(scene.model);
+                gpu.present(&mut self.swap, &rgb, img.width as u32, img.height as u32)?
+            }
+        };
+        while self.in_flight >= crate::gpu::FRAMES_IN_FLIGHT {
+            self.finish_one(path, scene)?;
+        }
+        Ok(shown)
+    }
+
+    /// The title: frames presented per second over the last few, and the last
+    /// finished frame's report (or the still's).
+    fn set_title(&mut self) {
+        let fps = match (self.presents.front(), self.presents.back()) {
+            (Some(a), Some(b)) if self.presents.len() > 1 => {
+                (self.presents.len() - 1) as f64 / (*b - *a).as_secs_f64().max(1e-9)
+            }
+            _ => 0.0,
+        };
+        let what = match &self.still {
+            Some(_) => format!("reference — {}", self.status),
+            None => self.frame_title.clone(),
+        };
+        self.title = format!("cellproj — {fps:.1} fps | {what}");
+        self.window.set_title(&self.title);
+    }
+
+    /// A frame: submitted and presented from the device (or the reference
+    /// still, uploaded), the title's fps of presented frames; the scripted
+    /// run's last frame finishes, prints its title and saves the screenshot.
     fn show<'p>(
         &mut self,
         path: &mut Built<'p>,
@@ -521,12 +605,17 @@ impl<'a> Viewing<'a> {
         'a: 'p,
     {
         let gpu = self.session.gpu()?;
-        let t = Instant::now();
-        let (rgb, w, h, title) = match &self.still {
-            Some((rgb, w, h)) => (rgb.clone(), *w, *h, format!("reference — {}", self.status)),
-            None => drawn_frame(path.as_mut(), scene, &self.camera, &self.status)?,
+        let shown = match &self.still {
+            Some((rgb, w, h)) => {
+                let (rgb, w, h) = (rgb.clone(), *w as u32, *h as u32);
+                self.settle(path.as_mut(), scene)?;
+                gpu.present(&mut self.swap, &rgb, w, h)?
+            }
+            None => self.present_frame(path.as_mut(), scene)?,
         };
-        if gpu.present(&mut self.swap, &rgb, w as u32, h as u32)? == Presented::OutOfDate {
+        if shown == Presented::OutOfDate {
+            self.settle(path.as_mut(), scene)?;
+            self.display.forget();
             let s = self.window.inner_size();
             self.swap = gpu.create_swapchain(s.width, s.height, Some(&self.swap))?;
             let size = (self.swap.width as usize, self.swap.height as usize);
@@ -536,14 +625,20 @@ impl<'a> Viewing<'a> {
             }
             return Ok(Flow::Go);
         }
-        let fps = 1.0 / t.elapsed().as_secs_f64().max(1e-9);
-        let title = format!("cellproj — {fps:.1} fps | {title}");
-        self.window.set_title(&title);
+        self.presents.push_back(Instant::now());
+        while self.presents.len() > FPS_WINDOW {
+            self.presents.pop_front();
+        }
         self.dirty = false;
         self.drawn += 1;
-        if self.args.frames.is_some_and(|n| self.drawn >= n) {
+        let last = self.args.frames.is_some_and(|n| self.drawn >= n);
+        if last {
+            self.settle(path.as_mut(), scene)?;
+        }
+        self.set_title();
+        if last {
             // Scripted runs have no one reading the title: print it.
-            eprintln!("title: {title}");
+            eprintln!("title: {}", self.title);
             if let Some(p) = &self.args.screenshot {
                 screenshot(gpu, &self.swap, p, &self.camera, scene)?;
             }
