@@ -169,6 +169,13 @@ void main() {
 #elif MODEL_ABSORPTION
     float T = exp(-k * l * mean_emission(lo, hi).a);
     color = vec4(T);
+#elif MODEL_VOLUME
+    // Front to back from s_f, the depth cue inside the segment (as the table's).
+#if DEPTH_CUE
+    color = volume_segment(s_f, s_b, l, k, cue);
+#else
+    color = volume_segment(s_f, s_b, l, k, 0.0);
+#endif
 #else
     color = max_tf(lo, hi);
 #endif

@@ -60,6 +60,86 @@ vec4 max_tf(float lo, float hi) {
     }
     return m;
 }
+
+#if MODEL_VOLUME
+// The TF on region p of the scalar axis at s: p = −1 below the first point,
+// TF_N − 1 above the last (constant there), else the linear piece from point p.
+vec4 tf_region(int p, float s) {
+    if (p < 0) return tf_c[0];
+    if (p >= TF_N - 1) return tf_c[TF_N - 1];
+    float w = tf_s(p + 1) - tf_s(p);
+    return w > 0.0 ? mix(tf_c[p], tf_c[p + 1], clamp((s - tf_s(p)) / w, 0.0, 1.0)) : tf_c[p + 1];
+}
+
+// Optical depth a step of the volume integration takes at most: each step's
+// emission is integrated by 4-point Gauss–Legendre, whose error on
+// exp(−x)·(linear) over x ≤ 1/2 is far below f32's.
+const float VOLUME_STEP_DEPTH = 0.5;
+// Past this transmittance the rest of a segment adds nothing f32 can hold.
+const float VOLUME_OPAQUE = 1.0e-8;
+// Steps a segment takes at most (a guard; VOLUME_OPAQUE ends opaque segments first).
+const int VOLUME_MAX_STEPS = 512;
+
+// Emission–absorption over a segment of length l whose scalar runs linearly
+// from s_f (entry) to s_b, density k, the emission weighted in the segment by
+// exp(−cue·x) (x from the entry; cue = 0: none): (C, 1 − T) with
+// C = ∫ k·a·rgb·T(x)·exp(−cue·x) dx and T(x) the attenuation from the entry,
+// premultiplied as the 3D table holds it. The TF regions are taken front to
+// back; on each, a, rgb are linear in x, so T is the exponential of a
+// quadratic (exact per step), and C is summed over steps of optical depth at
+// most VOLUME_STEP_DEPTH.
+vec4 volume_segment(float s_f, float s_b, float l, float k, float cue) {
+    const float xi[4] = float[4](-0.8611363116, -0.3399810436, 0.3399810436, 0.8611363116);
+    const float wt[4] = float[4](0.3478548451, 0.6521451549, 0.6521451549, 0.3478548451);
+    float ds = s_b - s_f;
+    bool flat_s = abs(ds) <= 1.0e-7 * max(1.0, abs(s_f) + abs(s_b));
+    vec3 c = vec3(0.0);
+    float T = 1.0;
+    int steps = 0;
+    for (int j = 0; j <= TF_N; j++) {
+        // Regions in the order the segment meets them.
+        int p = ds >= 0.0 ? j - 1 : TF_N - 1 - j;
+        float r_lo = p < 0 ? -3.0e38 : tf_s(p);
+        float r_hi = p >= TF_N - 1 ? 3.0e38 : tf_s(p + 1);
+        float u0, u1;
+        if (flat_s) {
+            bool inside = s_f >= r_lo && (s_f < r_hi || p >= TF_N - 1);
+            u0 = 0.0;
+            u1 = inside ? 1.0 : 0.0;
+        } else {
+            float ua = (r_lo - s_f) / ds;
+            float ub = (r_hi - s_f) / ds;
+            u0 = clamp(min(ua, ub), 0.0, 1.0);
+            u1 = clamp(max(ua, ub), 0.0, 1.0);
+        }
+        if (!(u1 > u0)) continue;
+        vec4 e0 = tf_region(p, s_f + ds * u0);
+        vec4 e1 = tf_region(p, s_f + ds * u1);
+        float kl = k * l;
+        float amax = max(e0.a, e1.a);
+        float step_u = amax > 0.0 ? VOLUME_STEP_DEPTH / (kl * amax) : (u1 - u0);
+        float v = u0;
+        while (v < u1 && T > VOLUME_OPAQUE && steps < VOLUME_MAX_STEPS) {
+            float h = min(step_u, u1 - v);
+            vec4 ea = mix(e0, e1, (v - u0) / (u1 - u0));
+            vec4 eb = mix(e0, e1, (v + h - u0) / (u1 - u0));
+            vec3 acc = vec3(0.0);
+            for (int q = 0; q < 4; q++) {
+                float t = 0.5 * (1.0 + xi[q]);
+                float x = t * h;
+                vec4 e = mix(ea, eb, t);
+                float depth = kl * x * (ea.a + 0.5 * (eb.a - ea.a) * t);
+                acc += wt[q] * (kl * e.a) * e.rgb * exp(-depth - cue * l * (v + x));
+            }
+            c += T * (0.5 * h) * acc;
+            T *= exp(-kl * h * 0.5 * (ea.a + eb.a));
+            v += h;
+            steps++;
+        }
+    }
+    return vec4(c, 1.0 - T);
+}
+#endif
 #endif
 
 #if MODEL_ISO

@@ -291,6 +291,81 @@ fn depth_cue_on_every_model_follows_the_reference() {
     }
 }
 
+/// Relative RMSE of the RGB of `a` against `b` over the pixels either covers.
+fn covered_rel_rmse(a: &Image, b: &Image) -> f64 {
+    let (mut se, mut ss) = (0.0f64, 0.0f64);
+    for (p, q) in a.data.iter().zip(&b.data) {
+        if p[..3].iter().chain(&q[..3]).all(|v| *v == 0.0) {
+            continue;
+        }
+        for i in 0..3 {
+            se += (p[i] as f64 - q[i] as f64).powi(2);
+            ss += (q[i] as f64).powi(2);
+        }
+    }
+    (se / ss.max(1e-300)).sqrt()
+}
+
+#[test]
+fn analytic_volume_meets_1e_4_on_a_steep_tf_where_the_table_cannot() {
+    // A TF with an opaque band a seventy-sixth of the scalar range wide (the
+    // heat sink's 0.1 in 7.6): the 3D table's texels cannot resolve it; the
+    // per-piece integration can, on a convex mesh and a non-convex one (MPVO),
+    // with and without the depth cue.
+    for (mesh, view, cue) in [
+        ("sphere:10", [30.0, 20.0], None),
+        ("heatsink:8", [200.0, -30.0], None),
+        ("sphere:10", [120.0, 10.0], Some(0.5)),
+    ] {
+        let base = volume(mesh, "reference", view, Some("mpvo"));
+        let scene = cellproj::scene::Scene::resolve(base.clone()).unwrap();
+        let [lo, hi] = cellproj::render::prepare(&scene).unwrap().scalar_range;
+        let at = |f: f64| lo + f * (hi - lo);
+        let w = (hi - lo) / 76.0;
+        let tf = format!(
+            "{},0.2,0.4,1,0.02;{},1,0.8,0.2,0.02;{},1,0.5,0.1,1;{},1,0.5,0.1,1;{},0.9,0.1,0.1,0.02;{},0.2,0.4,1,0.02",
+            at(0.0),
+            at(0.45) - 0.5 * w,
+            at(0.45),
+            at(0.45) + w,
+            at(0.45) + 1.5 * w,
+            at(1.0)
+        );
+        let with = |path: &str, integration: Option<&str>| SceneSettings {
+            tf: Some(cellproj::scene::TfSetting::Spec(tf.clone())),
+            depth_cue: cue,
+            integration: integration.map(String::from),
+            tolerance: Some(1e-7),
+            ..volume(mesh, path, view, Some("mpvo"))
+        };
+        let exact = render(with("reference", None));
+        let analytic = render(with("modern", Some("analytic")));
+        let table = render(with("modern", None));
+        let (ea, et) = (
+            covered_rel_rmse(&analytic.image, &exact.image),
+            covered_rel_rmse(&table.image, &exact.image),
+        );
+        assert!(
+            ea <= 1e-4,
+            "{mesh} {cue:?}: analytic rel RMSE {ea} (table {et})"
+        );
+        // The table's error on the same scene: the test can tell the two apart.
+        assert!(
+            et > 10.0 * ea.max(1e-6),
+            "{mesh} {cue:?}: table {et}, analytic {ea}"
+        );
+        assert!(
+            analytic
+                .report
+                .notes
+                .iter()
+                .any(|n| n.contains("Gauss–Legendre")),
+            "{:?}",
+            analytic.report.notes
+        );
+    }
+}
+
 #[test]
 fn bad_sort_and_depth_cue_flags_exit_2() {
     for (args, says) in [
@@ -299,8 +374,8 @@ fn bad_sort_and_depth_cue_flags_exit_2() {
         (vec!["--depth-cue=-1"], "--depth-cue -1"),
         (vec!["--depth-cue", "nan"], "--depth-cue"),
         (
-            vec!["--path", "modern", "--integration", "analytic"],
-            "volume",
+            vec!["--path", "legacy", "--integration", "analytic"],
+            "--integration applies to the modern path",
         ),
     ] {
         let mut a = vec![

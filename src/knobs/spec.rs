@@ -330,7 +330,7 @@ pub static KNOBS: [KnobSpec; 20] = [
     },
     KnobSpec {
         key: "integration",
-        about: "Modern and compute paths: table (pre-integrated) or analytic (closed forms per TF piece)",
+        about: "Modern and compute paths: table (pre-integrated) or analytic (per TF piece: closed forms; for volume the attenuation in closed form and the emission by Gauss–Legendre steps of optical depth at most 1/2)",
         label: "integration",
         scope: "modern, compute",
         switch: false,

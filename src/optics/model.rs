@@ -147,7 +147,8 @@ pub struct ModelSpec {
     /// The channel an error metric compares (`metrics::compare`).
     pub channel: char,
     pub cue: Cue,
-    /// Whether `--integration analytic` has closed forms per TF piece for it.
+    /// Whether `--integration analytic` integrates it per TF piece without a
+    /// table (closed forms; for volume's emission, quadrature to f32).
     pub analytic: bool,
     /// The GLSL define selecting its shader blocks (`#if MODEL_…`).
     pub define: &'static str,
@@ -213,7 +214,7 @@ pub const MODELS: [ModelSpec; 6] = [
         composite: Composite::Over,
         background: [0.0; 4], clear: [0.0; 4],
         table: TableKind::EmissionAbsorption, stored: Stored::TableColor, bound: Bound::Unit,
-        display: Display::Unit, channel: 'r', cue: Cue::InTable, analytic: false, define: "MODEL_VOLUME",
+        display: Display::Unit, channel: 'r', cue: Cue::InTable, analytic: true, define: "MODEL_VOLUME",
         refused_by: &[(
             "compute",
             "the compute path accumulates in any order (atomics), so it draws the commutative models and iso; sorted volume needs --path modern or legacy",

@@ -650,6 +650,8 @@ impl<'g> TetData<'g> {
             v.push("iso: the exact first crossing per fragment, no table".into());
         } else if self.integration == Integration::Table {
             v.extend(super::common::table_note(self.model, &self.knobs));
+        } else if self.model.spec().table == crate::optics::TableKind::EmissionAbsorption {
+            v.push("integration analytic, no table: on each TF piece a segment crosses the attenuation is exact (the exponential of a quadratic) and the emission a 4-point Gauss–Legendre sum over steps of optical depth at most 1/2".into());
         }
         if let Some((o, _)) = &self.ordering {
             v.extend(o.notes());
