@@ -15,8 +15,8 @@ for f in glob.glob(f"{out}/bench_*_*_*_*.json"):
         host = host or x.get("host")
         dev = x.get("device")
         t.setdefault((x["path"], model, size), {}).setdefault(int(depth), []).append(x["wall_ms_median"])
-cpu = host["cpu"] if host else "?"
-print(f"Machine: {cpu}, {host['cores'] if host else '?'} cores; device {dev}.")
+cpu = f"{host['cpu']} ({host['cpu_id']}), {host['cores']} cores" if host else "?"
+print(f"Machine: {cpu}; device {dev}.")
 print()
 print("| path | model | size | wall ms, 1 at a time | wall ms, 2 in flight | saved ms a frame | ratio |")
 print("|---|---|---|---|---|---|---|")

@@ -24,6 +24,8 @@
 #   depth-cue       "Depth cueing"                               4 min
 #   crossover       "The compute path's crossover"               6 min
 #   peer            "The peer in the same run"                   6 min
+#   in-flight       "Frames in flight"                          25 min
+#   steep-volume    "Sorted volume on a steep TF"                2 min
 # A failed or stopped step does not stop the others; the script exits 1 if any did.
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -32,7 +34,7 @@ out=$(realpath -m "${1:-$root/docs/results}")
 data=$(realpath -m "${DATA:-$root/../shared/data}")
 dev=${DEVICE_NAME:-lavapipe}
 scale=${SCALE:-1}
-steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer}
+steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume}
 [[ -x $bin ]] || { echo "reproduce: no binary at $bin (cargo build --release, or set CELLPROJ_BIN)" >&2; exit 2; }
 for f in bluntfinxyz.bin bluntfinq.bin; do
   [[ -f $data/$f ]] || { echo "reproduce: $data/$f not found (set DATA)" >&2; exit 2; }
@@ -144,6 +146,41 @@ step_peer() {
   run peer 360 bench "${bluntfin[@]}" --models volume --paths legacy-i16,modern --no-ceiling \
     --sizes 512x512 --frames 3 --warmup 1 --repeat 3 --peer vtk \
     --out "$out/peer_vtk_$dev.md" --json >"$out/peer_vtk_$dev.json"
+}
+step_in_flight() {
+  CELLPROJ_BIN=$bin DATA=$data run_cmd in-flight 1500 \
+    "$root/tools/in-flight-study.sh" 3 "$out/in_flight" >"$out/in_flight_$dev.md"
+}
+step_steep_volume() {
+  # An opaque band 1/75 of the heat sink's temperature range wide: the 3D table
+  # against the per-piece integration, both against the reference.
+  local tf="0.25,0.2,0.4,1,0.02;0.5875,1,0.8,0.2,0.02;0.5925,1,0.5,0.1,1;0.6025,1,0.5,0.1,1;0.6075,0.9,0.1,0.1,0.02;1,0.2,0.4,1,0.02"
+  local hs=(--synthetic heatsink:16 --model volume --density 8 --view 200,-30 --size 256x256 --tf "$tf")
+  run steep-reference 120 render "${hs[@]}" --path reference --tolerance 1e-7 \
+    --raw "$out/steep_reference.npy" --out "$out/steep_reference.png"
+  local c
+  for c in "modern table" "modern analytic" "legacy table"; do
+    set -- $c
+    local extra=()
+    [[ $2 == analytic ]] && extra=(--integration analytic)
+    run "steep-$1-$2" 60 render "${hs[@]}" --path "$1" "${extra[@]}" --raw "$out/steep_$1_$2.npy" \
+      --json >"$out/steep_$1_$2.json"
+    run "steep-$1-$2-compare" 30 compare "$out/steep_$1_$2.npy" "$out/steep_reference.npy" \
+      --json >"$out/steep_$1_$2_compare.json"
+  done
+  python3 - "$out" >"$out/steep_volume.md" <<'PY'
+import json, sys
+out = sys.argv[1]
+print("| path | integration | draw ms | rel RMSE | max abs |")
+print("|---|---|---|---|---|")
+for c in ["modern table", "modern analytic", "legacy table"]:
+    p, i = c.split()
+    r = json.load(open(f"{out}/steep_{p}_{i}.json"))
+    m = json.load(open(f"{out}/steep_{p}_{i}_compare.json"))
+    print(f"| {p} | {i} | {r['gpu_ms']['draw']:.1f} | {m['rel_rmse']:.2e} | {m['max_abs']:.2e} |")
+print()
+print(f"device: {r['device']} ({r['driver']}); host: {r['host']['cpu']}, {r['host']['cores']} cores")
+PY
 }
 
 # A run of some steps adds to the log of the whole; a whole run starts it anew.
