@@ -83,26 +83,13 @@ impl Gpu {
         self.submit_dispatches(None, dispatches, None)
     }
 
-    /// [`Gpu::dispatch_each`], then, in the same submission, a copy of what the
-    /// dispatches wrote: `len` bytes at `offset` of `src` to the start of `dst`, a
-    /// host-visible read-back buffer the caller keeps (so a frame's counters come
-    /// back without a submission or an allocation of their own). With `image_in`,
-    /// that image is copied to its buffer first (in the first dispatch's time).
-    pub fn dispatch_each_then_read(
-        &self,
-        image_in: Option<ImageIn>,
-        dispatches: &[Dispatch],
-        src: &Buffer,
-        offset: u64,
-        len: u64,
-        dst: &Buffer,
-    ) -> Result<Vec<f64>> {
-        let t = self.submit_dispatch_each_then_read(image_in, dispatches, src, offset, len, dst)?;
-        Ok(self.wait(t)?.ms)
-    }
-
-    /// [`Gpu::dispatch_each_then_read`] without waiting: `dst` holds the copy
-    /// once the submission completed.
+    /// [`Gpu::submit_dispatch_each`], then, in the same submission, a copy of
+    /// what the dispatches wrote: `len` bytes at `offset` of `src` to the start of
+    /// `dst`, a host-visible read-back buffer the caller keeps (so a frame's
+    /// counters come back without a submission or an allocation of their own).
+    /// With `image_in`, that image is copied to its buffer first (in the first
+    /// dispatch's time). Nothing waits: `dst` holds the copy once the
+    /// submission completed.
     pub fn submit_dispatch_each_then_read(
         &self,
         image_in: Option<ImageIn>,

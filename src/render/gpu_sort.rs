@@ -150,9 +150,10 @@ impl GpuSort {
         })
     }
 
-    /// Sorts the cells far to near for `view` (points relative to `origin`)
-    /// and writes the order; returns the GPU time (ms).
-    pub fn run(&self, gpu: &Gpu, view: &View, origin: DVec3) -> Result<f64> {
+    /// Submits the sort of the cells far to near for `view` (points relative
+    /// to `origin`), which writes the order; nothing waits for it (the frame's
+    /// draw follows it on the queue).
+    pub fn submit(&self, gpu: &Gpu, view: &View, origin: DVec3) -> Result<crate::gpu::Ticket> {
         let f = view.frame;
         let eye = f.eye - origin;
         let kp = KeyPush {
@@ -199,6 +200,6 @@ impl GpuSort {
             groups: Groups::Direct(groups(self.cells)),
             push: &count,
         });
-        gpu.dispatch(&dispatches)
+        gpu.submit_dispatch_each(&dispatches)
     }
 }

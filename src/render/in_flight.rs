@@ -15,6 +15,8 @@ struct Submitted {
     uploaded: bool,
     /// The frame's passes run on the CPU before it was submitted.
     passes: Vec<Pass>,
+    /// The frame's sort on the device, submitted before its draw.
+    sorted: Option<Ticket>,
 }
 
 /// A path's frames in flight, oldest first, and the last finished frame's passes.
@@ -26,12 +28,19 @@ pub struct InFlight {
 
 impl InFlight {
     /// A frame submitted as `ticket` (its first timed part an order upload where
-    /// `uploaded`), with the CPU passes run for it.
-    pub fn push(&mut self, ticket: Ticket, uploaded: bool, passes: Vec<Pass>) {
+    /// `uploaded`), with the CPU passes run for it and its device sort, if any.
+    pub fn push(
+        &mut self,
+        ticket: Ticket,
+        uploaded: bool,
+        passes: Vec<Pass>,
+        sorted: Option<Ticket>,
+    ) {
         self.frames.push_back(Submitted {
             ticket,
             uploaded,
             passes,
+            sorted,
         });
     }
 
@@ -42,9 +51,12 @@ impl InFlight {
         let Some(f) = self.frames.pop_front() else {
             return Ok(None);
         };
+        let mut passes = f.passes;
+        if let Some(t) = f.sorted {
+            passes.push(Pass::new("sort", gpu.wait(t)?.total_ms(), true));
+        }
         let done = gpu.wait(f.ticket)?;
         gpu.count_draw(&done);
-        let mut passes = f.passes;
         let upload = if f.uploaded {
             let ms = done.ms.first().copied().unwrap_or(0.0);
             passes.push(Pass::new("order", ms, true));

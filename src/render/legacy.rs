@@ -578,7 +578,12 @@ impl RenderPath for LegacyRenderer<'_> {
             self.staging.used_by(i, ticket);
         }
         let passes = self.ordering.passes();
-        self.in_flight.push(ticket, staged.is_some(), passes);
+        let sorted = self
+            .ordering
+            .as_mut()
+            .and_then(|(o, _)| o.device_sorted.take());
+        self.in_flight
+            .push(ticket, staged.is_some(), passes, sorted);
         Ok(())
     }
 

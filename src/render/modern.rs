@@ -609,7 +609,12 @@ impl RenderPath for ModernRenderer<'_> {
             pass.near_split_ms
                 .map(|ms| super::Pass::new("near_split", ms, false)),
         );
-        self.in_flight.push(ticket, staged.is_some(), passes);
+        let sorted = data
+            .ordering
+            .as_mut()
+            .and_then(|(o, _)| o.device_sorted.take());
+        self.in_flight
+            .push(ticket, staged.is_some(), passes, sorted);
         Ok(())
     }
 

@@ -29,8 +29,9 @@ pub struct Ordering {
     why_device: String,
     /// The device sort, once the path has built it.
     pub device_sort: Option<super::gpu_sort::GpuSort>,
-    /// GPU time of the last frame's device sort (ms), when it ran.
-    pub device_ms: Option<f64>,
+    /// The submission of the frame's device sort, when it ran (taken by the
+    /// frame in flight, which reads its time when it finishes).
+    pub device_sorted: Option<crate::gpu::Ticket>,
     /// Why the last frame fell back to the CPU sort, if it did.
     pub fell_back: Option<&'static str>,
     pub last: Option<SortInfo>,
@@ -92,7 +93,7 @@ impl Ordering {
             on_gpu,
             why_device,
             device_sort: None,
-            device_ms: None,
+            device_sorted: None,
             fell_back: None,
             last: None,
             ahead: None,
@@ -110,7 +111,7 @@ impl Ordering {
         origin: DVec3,
         allowed: Result<(), &'static str>,
     ) -> crate::error::Result<bool> {
-        self.device_ms = None;
+        self.device_sorted = None;
         self.fell_back = None;
         let Some(ds) = self.device_sort.as_ref().filter(|_| self.on_gpu) else {
             return Ok(false);
@@ -119,7 +120,7 @@ impl Ordering {
             self.fell_back = Some(why);
             return Ok(false);
         }
-        self.device_ms = Some(ds.run(gpu, view, origin)?);
+        self.device_sorted = Some(ds.submit(gpu, view, origin)?);
         self.last = Some(SortInfo {
             sort: self.sort,
             ms: 0.0,
@@ -232,8 +233,9 @@ impl Ordering {
     /// The last frame's sort and its CPU part of the order write, as report
     /// passes (the copy on the GPU is the frame's own, `InFlight` reports it).
     pub fn passes(&self) -> Vec<Pass> {
-        if let Some(ms) = self.device_ms {
-            return vec![Pass::new("sort", ms, true)];
+        if self.device_sorted.is_some() {
+            // The device's sort is the frame's own pass (`InFlight`).
+            return Vec::new();
         }
         let Some(i) = self.last else {
             return Vec::new();
