@@ -560,16 +560,8 @@ impl RenderPath for LegacyRenderer<'_> {
         if let (Some((i, len)), Some((_, offset))) = (staged, &self.ordering) {
             uploads.push(self.staging.upload(i, &self.buffer, *offset, len));
         }
-        let submit = || {
-            self.submit_all(
-                &uploads,
-                pipeline,
-                &arrays,
-                clear_for(self.model),
-                push,
-                true,
-            )
-        };
+        let clear = clear_for(self.model);
+        let submit = || self.submit_all(&uploads, pipeline, &arrays, clear, push, true);
         let (ticket, ahead) = self.ordering.alongside(next, submit);
         let ticket = ticket?;
         drop(uploads);
