@@ -392,3 +392,120 @@ fn fixed_point_sums_that_overflow_are_reported() {
         );
     }
 }
+
+#[test]
+fn the_split_measured_on_this_device_sets_the_footprint_limit() {
+    // bench --calibrate-split measures compute-all against modern on small
+    // meshes and writes the crossover; --split-profile makes it the compute
+    // path's default, says so, and an explicit --compute-max-px still wins.
+    let d = tmp();
+    let file = d.path().join("split.toml");
+    let f = file.to_str().unwrap();
+    let r = run(&[
+        "bench",
+        "--synthetic",
+        "cube:2,cube:4",
+        "--sizes",
+        "48x48",
+        "--frames",
+        "1",
+        "--warmup",
+        "0",
+        "--calibrate-split",
+        f,
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("wrote the split measured on this device"),
+        "{}",
+        r.stderr
+    );
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let paths: Vec<&str> = v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["path"].as_str().unwrap())
+        .collect();
+    assert!(
+        paths.contains(&"compute-all") && paths.contains(&"modern"),
+        "{paths:?}"
+    );
+    let profile = cellproj::knobs::SplitProfile::read(&file).unwrap();
+    assert_eq!(profile.measured.len(), 2, "{profile:?}");
+    let render = |extra: &[&str]| {
+        let mut a = vec![
+            "render",
+            "--synthetic",
+            "cube:3",
+            "--path",
+            "compute",
+            "--size",
+            "32x32",
+            "--json",
+            "--split-profile",
+            f,
+        ];
+        a.extend(extra);
+        let r = run(&a);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        serde_json::from_str::<serde_json::Value>(&r.stdout).unwrap()
+    };
+    let notes = |v: &serde_json::Value| v["notes"].to_string();
+    let measured = render(&[]);
+    let want = format!(
+        "footprints over {} px (the split measured on this device",
+        profile.compute_max_px
+    );
+    assert!(notes(&measured).contains(&want), "{}", notes(&measured));
+    let asked = render(&["--compute-max-px", "7"]);
+    assert!(
+        notes(&asked).contains("footprints over 7 px to"),
+        "{}",
+        notes(&asked)
+    );
+}
+
+#[test]
+fn a_bad_split_profile_is_refused_naming_the_flag_and_the_file() {
+    let d = tmp();
+    let good = "device = \"x\"\ndriver = \"y\"\nhost = \"z\"\ncompute_max_px = 100\nhow = \"w\"\nmeasured = []\n";
+    let cases = [
+        ("missing.toml", None, "No such file"),
+        ("dir", Some(""), "not a file"),
+        ("garbage.toml", Some("compute_max_px = [1, 2"), "line 1"),
+        (
+            "zero.toml",
+            Some(&good.replace("= 100", "= 0")[..]),
+            "out of 1 to",
+        ),
+        (
+            "other.toml",
+            Some(good),
+            "measured on x (y), this device is",
+        ),
+    ];
+    for (name, text, says) in cases {
+        let p = d.path().join(name);
+        match text {
+            Some("") => std::fs::create_dir(&p).unwrap(),
+            Some(t) => std::fs::write(&p, t).unwrap(),
+            None => {}
+        }
+        let ps = p.to_str().unwrap();
+        let r = run(&[
+            "render",
+            "--synthetic",
+            "cube:2",
+            "--path",
+            "compute",
+            "--size",
+            "8x8",
+            "--split-profile",
+            ps,
+        ]);
+        assert_refused(&r, &format!("--split-profile {ps}"), name);
+        assert!(r.stderr.contains(says), "{name}: {}", r.stderr);
+    }
+}

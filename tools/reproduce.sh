@@ -26,6 +26,7 @@
 #   peer            "The peer in the same run"                   6 min
 #   in-flight       "Frames in flight"                          25 min
 #   steep-volume    "Sorted volume on a steep TF"                2 min
+#   split           "The split measured on this device"          10 min
 # A failed or stopped step does not stop the others; the script exits 1 if any did.
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -34,7 +35,7 @@ out=$(realpath -m "${1:-$root/docs/results}")
 data=$(realpath -m "${DATA:-$root/../shared/data}")
 dev=${DEVICE_NAME:-lavapipe}
 scale=${SCALE:-1}
-steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume}
+steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume split}
 [[ -x $bin ]] || { echo "reproduce: no binary at $bin (cargo build --release, or set CELLPROJ_BIN)" >&2; exit 2; }
 for f in bluntfinxyz.bin bluntfinq.bin; do
   [[ -f $data/$f ]] || { echo "reproduce: $data/$f not found (set DATA)" >&2; exit 2; }
@@ -181,6 +182,21 @@ for c in ["modern table", "modern analytic", "legacy table"]:
 print()
 print(f"device: {r['device']} ({r['driver']}); host: {r['host']['cpu']}, {r['host']['cores']} cores")
 PY
+}
+step_split() {
+  # The crossover measured on this device, then Bluntfin's compute path with it and
+  # with the fixed default, alternated (the ceiling in each run).
+  run split-calibrate 240 bench --calibrate-split "$out/split_$dev.toml" --sizes 512x512 \
+    --frames 3 --warmup 1 --out "$out/split_calibration_$dev.md" --json >"$out/split_calibration_$dev.json"
+  local r
+  for r in 1 2; do
+    run split-default-$r 180 bench "${bluntfin[@]}" --models emission --paths compute \
+      --sizes 16x16,512x512 --frames 5 --warmup 1 --repeat 3 \
+      --out "$out/split_default_${r}_$dev.md" --json >"$out/split_default_${r}_$dev.json"
+    run split-measured-$r 180 bench "${bluntfin[@]}" --models emission --paths compute \
+      --sizes 16x16,512x512 --frames 5 --warmup 1 --repeat 3 --split-profile "$out/split_$dev.toml" \
+      --out "$out/split_measured_${r}_$dev.md" --json >"$out/split_measured_${r}_$dev.json"
+  done
 }
 
 # A run of some steps adds to the log of the whole; a whole run starts it anew.

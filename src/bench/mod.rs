@@ -20,6 +20,7 @@ pub mod row;
 pub mod run;
 pub mod source;
 pub mod spec;
+pub mod split;
 pub mod stats;
 pub mod sweep;
 pub mod table;

@@ -84,6 +84,12 @@ pub struct BenchArgs {
     /// tools/peer_vtk.py; needs Python 3, `pip install vtk` and an X display).
     #[arg(long)]
     pub peer: Option<String>,
+    /// Measure where this device's compute path should hand a tet to the raster
+    /// pass (every tet in compute against every tet rasterized, on the given meshes
+    /// or cube:6 … cube:56, emission, interleaved) and write it to FILE, for
+    /// `--split-profile FILE`.
+    #[arg(long, value_name = "FILE")]
+    pub calibrate_split: Option<PathBuf>,
     /// Also write the Markdown table here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -110,6 +116,15 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
             "--max-cells bounds the --scaling series; give --scaling",
         )
         .into());
+    }
+    if scenes.is_empty() && a.calibrate_split.is_some() {
+        scenes = bench::split::SPLIT_SERIES
+            .iter()
+            .map(|s| SceneSettings {
+                synthetic: Some(s.to_string()),
+                ..Default::default()
+            })
+            .collect();
     }
     if scenes.is_empty() {
         scenes.push(SceneSettings::default());
@@ -165,11 +180,31 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         breakdown: a.breakdown,
         in_flight: a.frames_in_flight,
     };
+    let spec = match &a.calibrate_split {
+        None => spec,
+        Some(_) => BenchSpec {
+            paths: bench::split::split_paths()?,
+            models: vec![bench::split::SPLIT_MODEL.parse()?],
+            ceiling: false,
+            interleave: true,
+            ..spec
+        },
+    };
     let mut partial = PartialOut::new(a.out.as_deref());
     let report = with_progress(|p| {
         bench::run_reporting(&spec, p, |so_far| partial.write(|| so_far.markdown()))
     })?;
     let md = report.markdown();
+    if let Some(file) = &a.calibrate_split {
+        let profile = bench::split::split_profile(&report)?;
+        profile.write(file)?;
+        eprintln!(
+            "wrote the split measured on this device to {}: --compute-max-px {} ({})",
+            file.display(),
+            profile.compute_max_px,
+            profile.how
+        );
+    }
     if let Some(p) = &a.out {
         write_text(p, &md)?;
     }

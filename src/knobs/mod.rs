@@ -3,7 +3,9 @@
 //! bench paths. Every flag's error names the flag, before any mesh is read.
 
 mod spec;
+mod split;
 pub use spec::{about, bench_variants, knob, BenchVariant, KnobSpec, KNOBS};
+pub use split::{SplitPoint, SplitProfile};
 
 use crate::error::{Error, Result};
 use crate::gpu::{Filter, MemoryKind, TexelFormat};
@@ -161,6 +163,9 @@ pub struct Knobs {
     /// Modern path: where the fragment stage gets the segment's terms; `None`
     /// = not given: the projection chooses ([`Knobs::segment_for`]).
     pub segment: Option<Segment>,
+    /// Compute path: the split measured on a device (`--split-profile`: the
+    /// file as given, its contents), whose threshold is `compute_max_px`'s default.
+    pub split: Option<(String, SplitProfile)>,
     /// Compute path: tets whose footprint exceeds this many pixels are rasterized.
     pub compute_max_px: u32,
     /// Modern path: where the hull pass's corners are computed.

@@ -127,7 +127,7 @@ const FORMATS_RGBA: &[&str] = &["rgba8", "rgba16f", "rgba32f"];
 
 /// The knobs, in the order a scene sets them (`--faithful` first: it changes
 /// the storage defaults of those after it).
-pub static KNOBS: [KnobSpec; 20] = [
+pub static KNOBS: [KnobSpec; 21] = [
     KnobSpec {
         key: "faithful",
         about: "GeForce3 formats everywhere (the paper's 128³ r8 minimum texture, rgba8 tables and framebuffer)",
@@ -430,6 +430,24 @@ pub static KNOBS: [KnobSpec; 20] = [
         }],
     },
     KnobSpec {
+        key: "split_profile",
+        about: "Compute path: the split between compute and the raster pass measured on this device (a file `bench --calibrate-split FILE` wrote): its threshold becomes --compute-max-px's default",
+        label: "split profile",
+        scope: "compute",
+        switch: false,
+        set: |k, v, _| {
+            k.split = v
+                .map(|f| SplitProfile::read(std::path::Path::new(f)).map(|p| (f.to_string(), p)))
+                .transpose()?;
+            Ok(())
+        },
+        now: |k, _| k.split.as_ref().map_or("none".into(), |s| s.0.clone()),
+        sweep: &[],
+        view: None,
+        retune: None,
+        bench: &[],
+    },
+    KnobSpec {
         key: "compute_max_px",
         about: "Compute path: tets covering more pixels than this go to the raster pass",
         label: "compute footprint limit",
@@ -437,7 +455,12 @@ pub static KNOBS: [KnobSpec; 20] = [
         switch: false,
         set: |k, v, _| {
             let given = number("--compute-max-px", v)?;
-            let (d, range) = (DEFAULT_COMPUTE_MAX_PX, 1..=MAX_COMPUTE_MAX_PX);
+            // The default: the threshold measured on the device, where given.
+            let d = k
+                .split
+                .as_ref()
+                .map_or(DEFAULT_COMPUTE_MAX_PX, |s| s.1.compute_max_px);
+            let range = 1..=MAX_COMPUTE_MAX_PX;
             k.compute_max_px = within("--compute-max-px", given, d, range, " pixels")?;
             Ok(())
         },
@@ -537,6 +560,7 @@ impl Knobs {
             accumulate: Accumulate::Fixed,
             large_tets: LargeTets::Raster,
             segment: None,
+            split: None,
             compute_max_px: 0,
             hull_corners: HullCorners::Compute,
             probe: None,

@@ -260,6 +260,7 @@ knobs {
     sort_device: Option<String>,
     accumulate: Option<String>,
     segment: Option<String>,
+    split_profile: Option<String>,
     compute_max_px: Option<u32>,
     large_tets: Option<String>,
     hull_corners: Option<String>,

@@ -102,6 +102,9 @@ pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
 /// What the compute path refuses, as the user's sentence, before anything is built.
 fn check(gpu: &Gpu, scene: &Scene) -> Result<()> {
     check_model("compute", scene.model)?;
+    if let Some((file, p)) = &scene.knobs.split {
+        p.check_device(file, &gpu.info.name, &gpu.info.driver)?;
+    }
     let need = |has: bool, feature: &str, why: &str| {
         if has {
             Ok(())
@@ -525,7 +528,7 @@ impl RenderPath for ComputeRenderer<'_> {
 
     fn stats(&self) -> PathStats {
         let mut notes = vec![format!(
-            "compute: {} accumulation{}, footprints over {} px {}",
+            "compute: {} accumulation{}, footprints over {} px{} {}",
             self.knobs.accumulate.name(),
             if self.packed {
                 " (integer atomics, 64-bit in pairs of words: the same bytes every run)"
@@ -535,6 +538,11 @@ impl RenderPath for ComputeRenderer<'_> {
                 " (f32 atomics: the sum's rounding depends on the order)"
             },
             self.knobs.compute_max_px,
+            match &self.knobs.split {
+                Some((file, p)) if p.compute_max_px == self.knobs.compute_max_px =>
+                    format!(" (the split measured on this device, {file}: {})", p.how),
+                _ => String::new(),
+            },
             if let Some(why) = self.split_off {
                 format!("stay in compute too: {why}")
             } else if self.large.is_some() {
