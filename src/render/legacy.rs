@@ -569,11 +569,7 @@ impl RenderPath for LegacyRenderer<'_> {
         if let Some((i, _)) = staged {
             self.staging.used_by(i, ticket);
         }
-        let passes = self.ordering.passes();
-        let sorted = self
-            .ordering
-            .as_mut()
-            .and_then(|(o, _)| o.device_sorted.take());
+        let (passes, sorted) = self.ordering.submitted();
         self.in_flight
             .push(ticket, staged.is_some(), passes, sorted);
         Ok(())

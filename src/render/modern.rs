@@ -604,15 +604,11 @@ impl RenderPath for ModernRenderer<'_> {
         if let Some((i, _)) = staged {
             self.staging.used_by(i, ticket);
         }
-        let mut passes = data.ordering.passes();
+        let (mut passes, sorted) = data.ordering.submitted();
         passes.extend(
             pass.near_split_ms
                 .map(|ms| super::Pass::new("near_split", ms, false)),
         );
-        let sorted = data
-            .ordering
-            .as_mut()
-            .and_then(|(o, _)| o.device_sorted.take());
         self.in_flight
             .push(ticket, staged.is_some(), passes, sorted);
         Ok(())

@@ -277,6 +277,9 @@ pub trait FrameOrder {
     fn keep_ahead(&mut self, ahead: Option<Ahead>);
     /// The last frame's sort passes.
     fn passes(&self) -> Vec<Pass>;
+    /// The frame just submitted: its CPU sort passes and its device sort's
+    /// submission (taken), for the frame in flight to report.
+    fn submitted(&mut self) -> (Vec<Pass>, Option<crate::gpu::Ticket>);
     /// Another sort: what changed, for the viewer.
     fn retune_sort(&mut self, sort: Sort) -> crate::error::Result<String>;
 }
@@ -307,6 +310,13 @@ impl<T> FrameOrder for Option<(Ordering, T)> {
     }
     fn passes(&self) -> Vec<Pass> {
         self.as_ref().map(|(o, _)| o.passes()).unwrap_or_default()
+    }
+    fn submitted(&mut self) -> (Vec<Pass>, Option<crate::gpu::Ticket>) {
+        let passes = self.passes();
+        (
+            passes,
+            self.as_mut().and_then(|(o, _)| o.device_sorted.take()),
+        )
     }
     fn retune_sort(&mut self, sort: Sort) -> crate::error::Result<String> {
         match self {
