@@ -77,45 +77,6 @@ impl<T> Stream<T> {
     }
 }
 
-/// Runs `frames` timed frames (after `warmup`) with a turning camera, each
-/// given the next frame's camera, `depth` in flight; returns per-frame times
-/// (ms) and wall times (ms).
-pub fn time_frames(
-    r: &mut dyn FnMut(Step) -> Result<Option<f64>>,
-    bounds: [f64; 6],
-    warmup: usize,
-    frames: usize,
-    depth: usize,
-) -> Result<(Vec<f64>, Vec<f64>)> {
-    let (mut gpu, mut wall) = (Vec::with_capacity(frames), Vec::with_capacity(frames));
-    let mut stream = Stream::new(depth);
-    let mut finish = |r: &mut dyn FnMut(Step) -> Result<Option<f64>>,
-                      timed: bool,
-                      at: Instant,
-                      stream: &mut Stream<bool>|
-     -> Result<()> {
-        let ms = r(Step::Finish)?
-            .ok_or_else(|| crate::error::Error::Device("a frame in flight had no result".into()))?;
-        let w = stream.finished(at);
-        if timed {
-            gpu.push(ms);
-            wall.push(w);
-        }
-        Ok(())
-    };
-    for (timed, cam, next) in frame_cameras(bounds, warmup, frames) {
-        let at = Instant::now();
-        r(Step::Submit(&cam, next.as_ref()))?;
-        if let Some((t, at)) = stream.submitted(timed, at) {
-            finish(r, t, at, &mut stream)?;
-        }
-    }
-    while let Some((t, at)) = stream.drain() {
-        finish(r, t, at, &mut stream)?;
-    }
-    Ok((gpu, wall))
-}
-
 /// The median of `v`, `None` where it is empty.
 pub(crate) fn median_of(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| stats::median(v))

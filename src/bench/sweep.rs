@@ -1,7 +1,7 @@
 //! `cellproj sweep`: a grid over the speed/accuracy knobs for one scene, each
 //! configuration timed and compared with the exact reference.
 
-use super::{pareto, stats, table, time_frames};
+use super::{pareto, stats, table};
 use crate::error::Result;
 use crate::knobs::{knob, KnobSpec};
 use crate::metrics;
@@ -340,13 +340,24 @@ pub fn run_reporting(
         let mut r = render::build(&session, &scene, &prep)?;
         // A frame is the draw and its other passes (the visibility sort, run
         // during the previous frame's draw as bench does by default).
-        let (gpu, _) = time_frames(
-            &mut |step| Ok(super::frame(&session, r.as_mut(), step)?.map(|f| f.total())),
-            bounds,
+        let sched = super::spec::Schedule {
             warmup,
             frames,
-            crate::gpu::FRAMES_IN_FLIGHT,
-        )?;
+            breakdown: false,
+            in_flight: crate::gpu::FRAMES_IN_FLIGHT,
+        };
+        let total = |f: super::FrameTimes| super::FrameTimes {
+            draw: f.total(),
+            ..f
+        };
+        let gpu = super::frames::measure(
+            &session,
+            &mut |step| Ok(super::frame(&session, r.as_mut(), step)?.map(total)),
+            false,
+            bounds,
+            sched,
+        )?
+        .draw;
         // The compared image is of the scene's own camera.
         r.draw(&prep.camera)?;
         let (img, _) = r.read()?;
