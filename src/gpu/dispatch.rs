@@ -32,6 +32,15 @@ pub enum Groups<'a> {
 }
 
 impl Gpu {
+    /// The work groups of `group` invocations each that cover `n`
+    /// invocations, spread over x and y within the device's limits (a shader
+    /// takes its index as `x + y · gl_NumWorkGroups.x · group`).
+    pub fn groups_covering(&self, n: u32, group: u32) -> Groups<'static> {
+        let g = n.div_ceil(group).max(1);
+        let max = self.caps.limits.max_compute_work_group_count[0].min(65535);
+        Groups::Direct([g.min(max), g.div_ceil(max), 1])
+    }
+
     /// Each dispatch's pipeline, set, push constants and group counts checked
     /// against the device before anything is recorded.
     pub(super) fn check_dispatches(&self, dispatches: &[Dispatch]) -> Result<()> {

@@ -73,8 +73,8 @@ impl Gpu {
 
     /// Records commands into the ring's next command buffer and submits them,
     /// waiting on `waits` (semaphore, stage) and signalling `signals`;
-    /// returns at once. `counted`: the recording begins and ends the slot's
-    /// statistics query (`Timer::statistics`).
+    /// returns at once. A recording that counts its pass brackets it with
+    /// `Timer::begin_statistics` and `end_statistics`.
     pub(crate) fn submit_async(
         &self,
         record: impl FnOnce(vk::CommandBuffer, &mut Timer),
@@ -144,10 +144,7 @@ impl Gpu {
     /// Waits for the submission of `ticket` and returns its results (once: a
     /// second wait for the same ticket is an error).
     pub fn wait(&self, ticket: Ticket) -> Result<Done> {
-        let slot = self.slot_of(ticket.0);
-        if slot.pending.get().map(|p| p.serial) == Some(ticket.0) {
-            self.retire(slot)?;
-        }
+        self.sync(ticket)?;
         self.ring
             .done
             .borrow_mut()

@@ -272,10 +272,16 @@ impl Gpu {
         pixels: &super::Buffer,
     ) -> Result<Presented> {
         let need = sc.width as u64 * sc.height as u64 * 4;
-        if pixels.size < need || zero.1 + zero.2 > zero.0.size {
+        if pixels.size < need {
             return Err(Error::Device(format!(
                 "{} bytes of pixels for a {}×{} window",
                 pixels.size, sc.width, sc.height
+            )));
+        }
+        if zero.1 + zero.2 > zero.0.size {
+            return Err(Error::Device(format!(
+                "a clear of {} bytes at {} past a buffer of {}",
+                zero.2, zero.1, zero.0.size
             )));
         }
         if let Some(i) = &image_in {

@@ -117,17 +117,16 @@ impl FrameStaging {
     /// Fills `len` bytes of the next frame's staging buffer by `fill` (after
     /// the frame that last copied from it completed); returns its index.
     pub fn stage(&mut self, gpu: &Gpu, len: usize, fill: impl FnOnce(&mut [u8])) -> Result<usize> {
+        // The buffers fill in turn, so `i` is at most their count.
         let i = self.next % FRAMES_IN_FLIGHT;
         self.next += 1;
-        if let Some((b, used)) = self.buffers.get_mut(i) {
+        if let Some((_, used)) = self.buffers.get_mut(i) {
             if let Some(t) = used.take() {
                 gpu.sync(t)?;
             }
-            if b.size < len as u64 {
-                self.buffers.truncate(i);
-            }
         }
-        if self.buffers.len() <= i {
+        if self.buffers.get(i).is_none_or(|(b, _)| b.size < len as u64) {
+            // A larger one in its place (the other frame's buffer stays).
             let b = gpu.create_buffer(
                 (len as u64).max(4),
                 BufferUsage::Staging,
@@ -135,7 +134,10 @@ impl FrameStaging {
                 None,
                 "frame staging",
             )?;
-            self.buffers.push((b, None));
+            match self.buffers.get_mut(i) {
+                Some(slot) => *slot = (b, None),
+                None => self.buffers.push((b, None)),
+            }
         }
         let m = self.buffers[i]
             .0

@@ -5,7 +5,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{
-    self, Binding, BindingKind, ComputeDesc, Dispatch, Gpu, Groups, ImageIn, Presented, Swapchain,
+    self, Binding, BindingKind, ComputeDesc, Dispatch, Gpu, ImageIn, Presented, Swapchain,
     TexelFormat,
 };
 use crate::render::{glsl, DisplaySource, DisplayValues};
@@ -104,23 +104,19 @@ impl DisplayPass {
             ],
         };
         let p = bytemuck::bytes_of(&push);
-        let groups = |n: u32| {
-            let g = n.div_ceil(GROUP).max(1);
-            Groups::Direct([g.min(65535), g.div_ceil(65535), 1])
-        };
         let mut dispatches = Vec::with_capacity(2);
         if src.to_max {
             dispatches.push(Dispatch {
                 pipeline: &b.max,
                 set: None,
-                groups: groups(iw * ih),
+                groups: gpu.groups_covering(iw * ih, GROUP),
                 push: p,
             });
         }
         dispatches.push(Dispatch {
             pipeline: &b.convert,
             set: None,
-            groups: groups(sc.width * sc.height),
+            groups: gpu.groups_covering(sc.width * sc.height, GROUP),
             push: p,
         });
         let image_in = match (&src.values, &b.texels) {

@@ -252,13 +252,6 @@ impl ComputeRenderer<'_> {
         self.split_off.is_none()
     }
 
-    /// Work groups for `n` invocations, spread over x and y within the limits.
-    fn groups(&self, n: u32) -> [u32; 3] {
-        let g = n.div_ceil(GROUP).max(1);
-        let max = self.gpu.caps.limits.max_compute_work_group_count[0].min(65535);
-        [g.min(max), g.div_ceil(max), 1]
-    }
-
     fn push(&self, camera: &Camera) -> Result<ComputePush> {
         let view = camera.view(self.width as usize, self.height as usize)?;
         let (mut base, _) = self.data.push_for(&view);
@@ -282,7 +275,7 @@ impl ComputeRenderer<'_> {
         Dispatch {
             pipeline: &self.resolve,
             set: None,
-            groups: Groups::Direct(self.groups(self.width * self.height)),
+            groups: self.gpu.groups_covering(self.width * self.height, GROUP),
             push: p,
         }
     }
@@ -363,14 +356,14 @@ impl RenderPath for ComputeRenderer<'_> {
         let mut dispatches = vec![Dispatch {
             pipeline: &self.clear,
             set: None,
-            groups: Groups::Direct(self.groups(pixels)),
+            groups: self.gpu.groups_covering(pixels, GROUP),
             push: p,
         }];
         for (c, q) in per_chunk.iter().enumerate() {
             dispatches.push(Dispatch {
                 pipeline: &self.kernel,
                 set: c.checked_sub(1).map(|k| &self.chunk_sets[k]),
-                groups: Groups::Direct(self.groups(self.chunk.min(self.cells))),
+                groups: self.gpu.groups_covering(self.chunk.min(self.cells), GROUP),
                 push: bytemuck::bytes_of(q),
             });
         }
