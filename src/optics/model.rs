@@ -147,9 +147,6 @@ pub struct ModelSpec {
     /// The channel an error metric compares (`metrics::compare`).
     pub channel: char,
     pub cue: Cue,
-    /// Whether `--integration analytic` integrates it per TF piece without a
-    /// table (closed forms; for volume's emission, quadrature to f32).
-    pub analytic: bool,
     /// The GLSL define selecting its shader blocks (`#if MODEL_…`).
     pub define: &'static str,
     /// The paths that refuse it, each with the user's sentence.
@@ -174,7 +171,7 @@ pub const MODELS: [ModelSpec; 6] = [
         composite: Composite::SumColorMaxAlpha,
         background: [0.0; 4], clear: [0.0; 4],
         table: TableKind::None, stored: Stored::FbColor, bound: Bound::Chord,
-        display: Display::ToMax, channel: 'r', cue: Cue::Exact, analytic: true, define: "MODEL_THICKNESS",
+        display: Display::ToMax, channel: 'r', cue: Cue::Exact, define: "MODEL_THICKNESS",
         refused_by: &[],
     },
     ModelSpec {
@@ -184,7 +181,7 @@ pub const MODELS: [ModelSpec; 6] = [
         composite: Composite::Sum,
         background: [0.0; 4], clear: [0.0; 4],
         table: TableKind::MeanEmission, stored: Stored::Fb, bound: Bound::Emission,
-        display: Display::ToMax, channel: 'r', cue: Cue::AtMidpoint, analytic: true, define: "MODEL_EMISSION",
+        display: Display::ToMax, channel: 'r', cue: Cue::AtMidpoint, define: "MODEL_EMISSION",
         refused_by: &[],
     },
     ModelSpec {
@@ -194,7 +191,7 @@ pub const MODELS: [ModelSpec; 6] = [
         composite: Composite::Product,
         background: [1.0, 1.0, 1.0, 0.0], clear: [1.0; 4],
         table: TableKind::Transmittance, stored: Stored::Transmittance, bound: Bound::Unit,
-        display: Display::Unit, channel: 'a', cue: Cue::AtMidpoint, analytic: true, define: "MODEL_ABSORPTION",
+        display: Display::Unit, channel: 'a', cue: Cue::AtMidpoint, define: "MODEL_ABSORPTION",
         refused_by: &[],
     },
     ModelSpec {
@@ -204,7 +201,7 @@ pub const MODELS: [ModelSpec; 6] = [
         composite: Composite::Max,
         background: [0.0; 4], clear: [0.0; 4],
         table: TableKind::MaxTf, stored: Stored::Table, bound: Bound::Unit,
-        display: Display::Unit, channel: 'r', cue: Cue::AtEntry, analytic: true, define: "MODEL_MIP",
+        display: Display::Unit, channel: 'r', cue: Cue::AtEntry, define: "MODEL_MIP",
         refused_by: &[],
     },
     ModelSpec {
@@ -214,7 +211,7 @@ pub const MODELS: [ModelSpec; 6] = [
         composite: Composite::Over,
         background: [0.0; 4], clear: [0.0; 4],
         table: TableKind::EmissionAbsorption, stored: Stored::TableColor, bound: Bound::Unit,
-        display: Display::Unit, channel: 'r', cue: Cue::InTable, analytic: true, define: "MODEL_VOLUME",
+        display: Display::Unit, channel: 'r', cue: Cue::InTable, define: "MODEL_VOLUME",
         refused_by: &[(
             "compute",
             "the compute path accumulates in any order (atomics), so it draws the commutative models and iso; sorted volume needs --path modern or legacy",
@@ -227,7 +224,7 @@ pub const MODELS: [ModelSpec; 6] = [
         composite: Composite::Nearest,
         background: [0.0; 4], clear: [0.0; 4],
         table: TableKind::Iso, stored: Stored::Table, bound: Bound::Unit,
-        display: Display::Unit, channel: 'r', cue: Cue::Exact, analytic: true, define: "MODEL_ISO",
+        display: Display::Unit, channel: 'r', cue: Cue::Exact, define: "MODEL_ISO",
         refused_by: &[],
     },
 ];

@@ -181,19 +181,6 @@ fn constants(
     Ok(c)
 }
 
-/// The integration asked (tables unless `--integration` says), where the
-/// model has closed forms for it.
-fn integration_for(model: Model, knobs: &Knobs) -> Result<Integration> {
-    let integration = knobs.integration.unwrap_or(Integration::Table);
-    if !model.spec().analytic && integration == Integration::Analytic {
-        return Err(Error::usage(format!(
-            "--integration analytic: the {} model's in-segment attenuation has no closed form here; use --integration table (its 3D table is exact to the texel)",
-            model.name()
-        )));
-    }
-    Ok(integration)
-}
-
 /// The buffer's parts after the data: the device sort's pairs, room for the
 /// frame's order (a cell id per drawn slot) where the model is sorted, and
 /// last the index patterns, the strips' then the hulls' (drawn from, never bound).
@@ -459,7 +446,7 @@ impl<'g> TetData<'g> {
             segment: Some(segment.0),
             ..scene.knobs.clone()
         };
-        let integration = integration_for(model, knobs)?;
+        let integration = knobs.integration.unwrap_or(Integration::Table);
         let _step = crate::progress::step("building the modern per-tet arrays");
         let t0 = Instant::now();
         let scalar = prep.scalar.as_deref().filter(|_| model.uses_scalar());
