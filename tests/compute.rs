@@ -509,3 +509,28 @@ fn a_bad_split_profile_is_refused_naming_the_flag_and_the_file() {
         assert!(r.stderr.contains(says), "{name}: {}", r.stderr);
     }
 }
+
+#[test]
+fn a_calibration_file_that_cannot_be_written_is_refused_before_the_run() {
+    let d = tmp();
+    let dir = d.path().to_str().unwrap().to_string();
+    let missing = d.path().join("no/such/folder/split.toml");
+    // An empty name clap refuses itself, naming the flag.
+    for (bad, says) in [
+        ("", "a value is required for '--calibrate-split"),
+        (dir.as_str(), "a directory"),
+        (missing.to_str().unwrap(), "its folder does not exist"),
+    ] {
+        let r = run(&[
+            "bench",
+            "--synthetic",
+            "cube:2",
+            "--sizes",
+            "8x8",
+            "--calibrate-split",
+            bad,
+        ]);
+        assert_refused(&r, "--calibrate-split", bad);
+        assert!(r.stderr.contains(says), "{bad}: {}", r.stderr);
+    }
+}

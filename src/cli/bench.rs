@@ -108,6 +108,9 @@ pub struct BenchArgs {
 pub fn bench(a: &BenchArgs) -> Result<()> {
     use cellproj::bench::{self, BenchPath, BenchSpec};
     use cellproj::gpu::MemoryKind;
+    if let Some(f) = &a.calibrate_split {
+        writable(f)?;
+    }
     let mut scenes = a.source.settings();
     if a.scaling {
         scenes = bench::scaling_series(a.source.scalar.clone(), a.max_cells)?;
@@ -118,13 +121,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         .into());
     }
     if scenes.is_empty() && a.calibrate_split.is_some() {
-        scenes = bench::split::SPLIT_SERIES
-            .iter()
-            .map(|s| SceneSettings {
-                synthetic: Some(s.to_string()),
-                ..Default::default()
-            })
-            .collect();
+        scenes = split_series();
     }
     if scenes.is_empty() {
         scenes.push(SceneSettings::default());
@@ -224,4 +221,32 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         println!("{md}");
     }
     Ok(())
+}
+
+/// `--calibrate-split FILE` checked before the run: a file that cannot be
+/// written would lose it.
+fn writable(f: &std::path::Path) -> cellproj::Result<()> {
+    let folder = f.parent().filter(|p| !p.as_os_str().is_empty());
+    let why = if f.is_dir() {
+        "a directory, not a file"
+    } else if folder.is_some_and(|p| !p.is_dir()) {
+        "its folder does not exist"
+    } else {
+        return Ok(());
+    };
+    Err(cellproj::Error::usage(format!(
+        "--calibrate-split '{}': {why}",
+        f.display()
+    )))
+}
+
+/// The calibration's meshes when none are given (`bench::split::SPLIT_SERIES`).
+fn split_series() -> Vec<SceneSettings> {
+    cellproj::bench::split::SPLIT_SERIES
+        .iter()
+        .map(|s| SceneSettings {
+            synthetic: Some(s.to_string()),
+            ..Default::default()
+        })
+        .collect()
 }
