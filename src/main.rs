@@ -50,6 +50,10 @@ struct RenderArgs {
     /// Print one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Render the exact image too and report the measured relative RMSE
+    /// (`measured_error`), e.g. of the configuration --target-error chose.
+    #[arg(long)]
+    verify: bool,
 }
 
 #[derive(Args, Default)]
@@ -71,6 +75,7 @@ struct ViewArgs {
 
 fn view(a: ViewArgs) -> Result<()> {
     let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings)?;
+    let scene = cellproj::dial::chosen_scene(&scene).map_err(|e| scene.attribute(e))?;
     let origin = scene.clone();
     cellproj::viewer::run(
         scene,
@@ -108,7 +113,7 @@ struct CompareArgs {
 
 fn render(a: RenderArgs) -> Result<()> {
     let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings)?;
-    let out = cellproj::render::render(&scene).map_err(|e| scene.attribute(e))?;
+    let out = cellproj::dial::render(&scene, a.verify).map_err(|e| scene.attribute(e))?;
     let mut text = out.report.text();
     for line in out.write_outputs(&scene)? {
         text += &format!("\n{line}");

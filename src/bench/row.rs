@@ -110,6 +110,13 @@ pub struct BenchRow {
     /// What the row is, where the path alone does not say (the peer's renderer).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// `--target-error`: the relative RMSE predicted for the row's configuration,
+    /// which the dial chose (`crate::dial`), and that configuration (knob name as
+    /// its flag without dashes → value).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub predicted_error: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<std::collections::BTreeMap<String, String>>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -203,6 +210,8 @@ pub(crate) fn row(
         sort_ahead_ms_median: ahead,
         error: None,
         note: timing_gap(frame_ms, wmed),
+        predicted_error: None,
+        chosen: None,
     }
 }
 

@@ -141,6 +141,13 @@ pub fn volume_grid(model: crate::optics::Model) -> Vec<Config> {
             out.push(config(p, label, vec![set("sort", "mpvo"), table]));
         }
     }
+    // The modern path's per-piece integration, no table (docs/volume.md).
+    let modern = &crate::paths::MODERN;
+    if sorted.contains(&modern) {
+        let analytic = set("integration", "analytic");
+        let label = label_of(modern, " mpvo", std::slice::from_ref(&analytic));
+        out.push(config(modern, label, vec![set("sort", "mpvo"), analytic]));
+    }
     let legacy = &crate::paths::LEGACY;
     for min in each("min_texture").filter(not_default) {
         let label = label_of(legacy, " mpvo", std::slice::from_ref(&min));
@@ -338,26 +345,7 @@ pub fn run_reporting(
         progress(i + 1, configs.len() + 1, &c.label);
         let scene = c.apply(base)?;
         let mut r = render::build(&session, &scene, &prep)?;
-        // A frame is the draw and its other passes (the visibility sort, run
-        // during the previous frame's draw as bench does by default).
-        let sched = super::spec::Schedule {
-            warmup,
-            frames,
-            breakdown: false,
-            in_flight: crate::gpu::FRAMES_IN_FLIGHT,
-        };
-        let total = |f: super::FrameTimes| super::FrameTimes {
-            draw: f.total(),
-            ..f
-        };
-        let gpu = super::frames::measure(
-            &session,
-            &mut |step| Ok(super::frame(&session, r.as_mut(), step)?.map(total)),
-            false,
-            bounds,
-            sched,
-        )?
-        .draw;
+        let gpu = frame_times(&session, r.as_mut(), bounds, frames, warmup)?;
         // The compared image is of the scene's own camera.
         r.draw(&prep.camera)?;
         let (img, _) = r.read()?;
@@ -398,6 +386,36 @@ pub fn run_reporting(
         }
     }
     Ok(report(&session, &reference_scene, reference_ms, rows))
+}
+
+/// The times of `frames` frames of a built configuration after `warmup`, ms: a
+/// frame is the draw and its other passes (the visibility sort, run during the
+/// previous frame's draw as bench does by default), over `bounds`' orbit.
+pub fn frame_times(
+    session: &Session,
+    r: &mut dyn render::RenderPath,
+    bounds: [f64; 6],
+    frames: usize,
+    warmup: usize,
+) -> Result<Vec<f64>> {
+    let sched = super::spec::Schedule {
+        warmup,
+        frames,
+        breakdown: false,
+        in_flight: crate::gpu::FRAMES_IN_FLIGHT,
+    };
+    let total = |f: super::FrameTimes| super::FrameTimes {
+        draw: f.total(),
+        ..f
+    };
+    Ok(super::frames::measure(
+        session,
+        &mut |step| Ok(super::frame(session, r, step)?.map(total)),
+        false,
+        bounds,
+        sched,
+    )?
+    .draw)
 }
 
 /// The report of `rows` (their Pareto front marked), with the device the

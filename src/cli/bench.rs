@@ -90,6 +90,11 @@ pub struct BenchArgs {
     /// `--split-profile FILE`.
     #[arg(long, value_name = "FILE")]
     pub calibrate_split: Option<PathBuf>,
+    /// For each scene, model and size, benchmark the cheapest configuration of the
+    /// --paths' paths predicted to meet this relative RMSE against the exact image
+    /// (in (0, 1]; as render's --target-error); rows gain predicted_error and chosen.
+    #[arg(long, value_name = "E", allow_hyphen_values = true)]
+    pub target_error: Option<f64>,
     /// Also write the Markdown table here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -188,9 +193,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         },
     };
     let mut partial = PartialOut::new(a.out.as_deref());
-    let report = with_progress(|p| {
-        bench::run_reporting(&spec, p, |so_far| partial.write(|| so_far.markdown()))
-    })?;
+    let report = with_progress(|p| run(&spec, a.target_error, p, &mut partial))?;
     let md = report.markdown();
     if let Some(file) = &a.calibrate_split {
         let profile = bench::split::split_profile(&report)?;
@@ -221,6 +224,22 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         println!("{md}");
     }
     Ok(())
+}
+
+/// The run: `spec` as it is, or the configuration `--target-error` chooses.
+fn run(
+    spec: &cellproj::bench::BenchSpec,
+    target_error: Option<f64>,
+    progress: &mut dyn FnMut(usize, usize, &str),
+    partial: &mut PartialOut,
+) -> cellproj::Result<cellproj::bench::BenchReport> {
+    let partial = |so_far: &cellproj::bench::BenchReport| partial.write(|| so_far.markdown());
+    match target_error {
+        Some(e) => {
+            cellproj::dial::bench(spec, cellproj::scene::target_error(e)?, progress, partial)
+        }
+        None => cellproj::bench::run_reporting(spec, progress, partial),
+    }
 }
 
 /// `--calibrate-split FILE` checked before the run: a file that cannot be

@@ -367,6 +367,32 @@ impl Reference {
     }
 }
 
+impl Reference {
+    /// The values of the pixels `pixels` (column, row) of a `width`×`height`
+    /// image, exactly as [`Reference::render`] gives them (the same rays),
+    /// multi-threaded.
+    pub fn render_pixels(
+        &self,
+        camera: &Camera,
+        width: usize,
+        height: usize,
+        p: &Params,
+        pixels: &[(usize, usize)],
+    ) -> Result<Vec<[f32; 4]>> {
+        let view = camera.view(width, height)?;
+        let mut out = vec![[0.0; 4]; pixels.len()];
+        out.par_chunks_mut(256)
+            .zip(pixels.par_chunks(256))
+            .for_each_init(Vec::new, |segs, (vals, pxs)| {
+                for (v, &(i, j)) in vals.iter_mut().zip(pxs) {
+                    let (o, d) = view.ray(i, j);
+                    *v = self.integrate(o, d, p, segs).map(|x| x as f32);
+                }
+            });
+        Ok(out)
+    }
+}
+
 /// The first isosurface crossing along the ray: its segment, the distance into
 /// the segment and the isovalue (the nearest crossing of any isovalue).
 fn first_hit<'a>(

@@ -45,6 +45,17 @@ pub struct Report {
     /// The process's peak resident memory when the frame was read back (bytes;
     /// on lavapipe the device's memory is host memory, so it counts too).
     pub peak_rss_bytes: Option<u64>,
+    /// `--target-error`: the relative RMSE predicted for the chosen configuration.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub predicted_error: Option<f64>,
+    /// `--verify`: the relative RMSE measured against the exact image; null with
+    /// `--target-error` alone, absent with neither.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub measured_error: Option<Option<f64>>,
+    /// `--target-error`: the chosen configuration, knob name (its flag without
+    /// dashes, `path` among them) → value.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<BTreeMap<String, String>>,
     /// Anything the user should know (a knob that does not apply, a limitation).
     pub notes: Vec<String>,
 }
@@ -221,6 +232,9 @@ pub fn report(
         device_local: stats.device_local,
         memory_flags: stats.memory_flags.clone(),
         fragments: None,
+        predicted_error: None,
+        measured_error: None,
+        chosen: None,
         validation: stats.device.validation,
         peak_rss_bytes: crate::mem::peak_rss_bytes(),
         notes,

@@ -118,7 +118,21 @@ pub struct Scene {
     pub raw: Option<PathBuf>,
     /// The scene file, when one gave settings.
     pub origin: Option<SceneFile>,
+    /// `--target-error`: the configuration is chosen to meet it (`crate::dial`).
+    pub target: Option<Target>,
 }
+
+/// What `--target-error` asks of a scene's configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// The relative RMSE against the exact image to meet.
+    pub error: f64,
+    /// `--path auto`: the path is chosen too (else only the given path's knobs).
+    pub any_path: bool,
+}
+
+/// The name `--path` takes to let `--target-error` choose the path.
+pub const AUTO_PATH: &str = "auto";
 
 pub const DEFAULT_SIZE: (usize, usize) = (512, 512);
 pub use crate::image::MAX_SIZE;
@@ -215,7 +229,7 @@ impl Scene {
         check_finite(&s)?;
         let source = mesh_source(&s)?;
         let model: Model = s.model.as_deref().unwrap_or("emission").parse()?;
-        let path = crate::paths::parse(s.path.as_deref().unwrap_or("legacy"))?;
+        let (path, target) = path_and_target(&s)?;
         let tf = tf_of(&s)?;
         check_tf_range(s.tf_range)?;
         let density = s.density.unwrap_or(1.0);
@@ -270,6 +284,7 @@ impl Scene {
             out: s.out.clone(),
             raw: s.raw.clone(),
             origin: None,
+            target,
         })
     }
 
@@ -332,6 +347,45 @@ fn check_finite(s: &SceneSettings) -> Result<()> {
         finite(flag, v.as_deref().unwrap_or_default())?;
     }
     Ok(())
+}
+
+/// The path and what `--target-error` asks: `--path auto` needs a target (it is
+/// what chooses the path) and stands for the legacy path until the choice; the
+/// target is a relative RMSE in (0, 1], and the reference, exact, has none.
+fn path_and_target(s: &SceneSettings) -> Result<(&'static PathKind, Option<Target>)> {
+    let any_path = s.path.as_deref() == Some(AUTO_PATH);
+    let path = match s.path.as_deref() {
+        Some(AUTO_PATH) => &crate::paths::LEGACY,
+        given => crate::paths::parse(given.unwrap_or("legacy"))?,
+    };
+    let Some(error) = s.target_error else {
+        if any_path {
+            return Err(Error::usage(
+                "--path auto: the path is chosen to meet --target-error E; give it (e.g. --target-error 1e-3)",
+            ));
+        }
+        return Ok((path, None));
+    };
+    let error = target_error(error)?;
+    if !path.gpu {
+        return Err(Error::usage(format!(
+            "--target-error chooses a GPU path's knobs; the {} path is exact (give --path legacy, modern, compute or auto)",
+            path.name
+        )));
+    }
+    Ok((path, Some(Target { error, any_path })))
+}
+
+/// `--target-error E` checked: a relative RMSE in (0, 1].
+pub fn target_error(error: f64) -> Result<f64> {
+    if error > 0.0 && error <= 1.0 {
+        Ok(error)
+    } else {
+        Err(Error::usage(format!(
+            "--target-error {}: must be a relative RMSE in (0, 1] (e.g. 1e-3)",
+            short(error)
+        )))
+    }
 }
 
 /// Where the mesh comes from: a file (with its solution and format) or a synthetic scene.

@@ -174,9 +174,13 @@ scene {
     /// Optical model: thickness, emission, absorption, mip, volume, iso.
     #[arg(long)]
     model: Option<String>,
-    /// legacy | modern | compute | reference.
+    /// legacy | modern | compute | reference, or auto (the path chosen by --target-error).
     #[arg(long)]
     path: Option<String>,
+    /// The cheapest configuration of the path's knobs predicted to meet this relative
+    /// RMSE against the exact image (e.g. 1e-3; in (0, 1]); with --path auto, the path too.
+    #[arg(long, allow_hyphen_values = true)]
+    target_error: Option<f64>,
     /// Transfer function: preset (gray, cool-to-warm, viridis, unit), ParaView JSON, or "s,r,g,b,a;…".
     #[arg(long, allow_hyphen_values = true, value_parser = parse_tf)]
     tf: Option<TfSetting>,
