@@ -444,7 +444,10 @@ void main() {
 #if MODEL_ABSORPTION
     // Transmittance exp(−τ) of the whole optical depth (cued τ in RGB), alpha 1 − T:
     // exact, unlike multiplicative blending.
-    v = vec4(exp(-v.rgb), 1.0 - exp(-v.a));
+    // 1 − e^{−τ} by its series where τ is small: 1 − exp(−τ) in f32 loses it
+    // below the ulp of 1 (6e-8; a mesh a micrometre across at density 1).
+    float alpha = v.a < 1e-3 ? v.a * (1.0 - v.a * (0.5 - v.a / 6.0)) : 1.0 - exp(-v.a);
+    v = vec4(exp(-v.rgb), alpha);
 #endif
     out_px[p] = v;
 #endif

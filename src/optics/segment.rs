@@ -25,6 +25,7 @@ fn pieces(tf: &TransferFunction, sf: f64, sb: f64) -> Vec<f64> {
 
 /// One TF piece of a segment of length `l`: it starts `x0` from the entry, is
 /// `h > 0` long, and the TF is `e0` at its start and `e1` at its end (linear between).
+#[derive(Debug, Clone, Copy)]
 struct Piece {
     x0: f64,
     h: f64,
@@ -215,13 +216,44 @@ pub fn volume_cued(
             let tr = (-(tau0 + k * (a0 * y + 0.5 * a1 * y * y))).exp() * cue(x0 + y);
             std::array::from_fn(|i| k * a * (e0[i] + t * (e1[i] - e0[i])) * tr)
         };
-        let piece = adaptive_simpson3(&f, 0.0, h, tol, 48);
-        for i in 0..3 {
-            c[i] += piece[i];
+        // Steps of unit optical depth: an adaptive rule sampling a piece whose
+        // light is spent within a sliver of it (an opaque cell whose opacity starts
+        // at 0) would see nothing but zeros and stop. Past a depth of 80 no light
+        // is left (e^{−80} < 1e-34).
+        let mut y0 = 0.0;
+        for end in depth_steps(k * a0, k * a1, h, tau0, 80.0, 1.0) {
+            let piece = adaptive_simpson3(&f, y0, end, tol * (end - y0) / h, 48);
+            for i in 0..3 {
+                c[i] += piece[i];
+            }
+            y0 = end;
         }
         tau0 += k * h * 0.5 * (e0[3] + e1[3]);
     }
     (c, (-tau0).exp())
+}
+
+/// The ends of the steps of a stretch `h` long (`y` from its start, the last
+/// `h`) at which its optical depth `τ(y) = p·y + q·y²/2` passes each multiple of
+/// `step`, up to the point where `τ0 + τ(y)` reaches `stop` (the stretch ends
+/// there: no light is left).
+fn depth_steps(p: f64, q: f64, h: f64, tau0: f64, stop: f64, step: f64) -> Vec<f64> {
+    let total = p * h + 0.5 * q * h * h;
+    let mut ends = Vec::new();
+    let mut j = step;
+    while j < total {
+        // τ(y) = j, the root in [0, h] in its stable form.
+        let y = 2.0 * j / (p + (p * p + 2.0 * q * j).max(0.0).sqrt());
+        if y.is_finite() && y > ends.last().copied().unwrap_or(0.0) && y < h {
+            ends.push(y);
+        }
+        if tau0 + j >= stop {
+            return ends;
+        }
+        j += step;
+    }
+    ends.push(h);
+    ends
 }
 
 /// `(∫ k·a·rgb·cue(x) dx, ∫ k·a·cue(x) dx)` over the segment: emission (and,
@@ -297,10 +329,15 @@ pub fn cued_length(l: f64, c: f64) -> f64 {
 /// Emission–absorption of a segment for every length of `lengths` at once:
 /// for each, `(C_rgb, 1 − T)` with `C = ∫₀ˡ k·a·rgb·T(x)·exp(−cue·x) dx` — the
 /// texels of one `(s_f, s_b)` column of the 3D `volume` table. The segment's
-/// scalar depends on `u = x/l` only, so with composite Simpson nodes `u_j` on
-/// each TF piece (`per_piece` intervals), `A(u) = ∫₀ᵘ a` exact at the nodes, and
-/// `β_j = k·A(u_j) + cue·u_j`, the integral is `Σ w_j·l·k·a_j·rgb_j·exp(−l·β_j)`;
-/// the lengths are equally spaced, so `exp(−l·β_j)` is a running product.
+/// scalar depends on `u = x/l` only. Each TF piece is cut into `2·per_piece`
+/// intervals in `u`, on which the emission `e = k·a·rgb` and the exponent
+/// `β = k·A(u) + cue·u` (`A(u) = ∫₀ᵘ a`) are exact. An interval whose optical
+/// depth at length `l` is small (`l·Δβ ≤` [`SIMPSON_DEPTH`]) is integrated by
+/// Simpson's rule, `exp(−l·β)` at its nodes a running product over the equally
+/// spaced lengths; a steeper one — an opaque cell, whose attenuation falls
+/// within `1/(l·k·a)` of the segment, closer than any fixed node spacing — by
+/// 4-point Gauss–Legendre steps of optical depth at most [`GAUSS_DEPTH`], until
+/// the light left is below 1e-30.
 #[allow(clippy::too_many_arguments)]
 pub fn volume_by_length(
     tf: &TransferFunction,
@@ -312,56 +349,132 @@ pub fn volume_by_length(
     cue: f64,
     per_piece: usize,
 ) -> Vec<[f64; 4]> {
-    let m = per_piece.max(1);
-    // Nodes: (weight in u, k·a·rgb, β).
-    let mut nodes: Vec<(f64, [f64; 3], f64)> = Vec::new();
+    let m = 2 * per_piece.max(1);
+    let mut spans: Vec<Span> = Vec::new();
     let mut a_total = 0.0; // ∫ a du before the piece
                            // The pieces in units of the segment's length (u = x/l).
-    for Piece {
-        x0: u0,
-        h,
-        e0: c0,
-        e1: c1,
-    } in segment_pieces(tf, sf, sb, 1.0)
-    {
-        let step = h / (2 * m) as f64;
-        for j in 0..=2 * m {
-            let y = j as f64 * step;
-            let c = lerp4(c0, c1, y / h);
-            // a is linear on the piece: ∫₀ʸ a = y·(a0 + a(y))/2, exact.
-            let a_cum = a_total + y * 0.5 * (c0[3] + c[3]);
-            let simpson = if j == 0 || j == 2 * m {
-                1.0
-            } else if j % 2 == 1 {
-                4.0
-            } else {
-                2.0
-            };
-            let wgt = simpson * step / 3.0;
-            let e = [k * c[3] * c[0], k * c[3] * c[1], k * c[3] * c[2]];
-            nodes.push((wgt, e, k * a_cum + cue * (u0 + y)));
-        }
-        a_total += h * 0.5 * (c0[3] + c1[3]);
+    for piece in segment_pieces(tf, sf, sb, 1.0) {
+        let step = piece.h / m as f64;
+        spans.extend((0..m).map(|j| Span {
+            piece,
+            a_before: a_total,
+            y0: j as f64 * step,
+            h: step,
+        }));
+        a_total += piece.h * 0.5 * (piece.e0[3] + piece.e1[3]);
     }
-    let ratio: Vec<f64> = nodes.iter().map(|n| (-dl * n.2).exp()).collect();
-    let mut running: Vec<f64> = vec![1.0; nodes.len()];
+    // Per interval, (e, β) at its start, middle and end.
+    let nodes: Vec<[([f64; 3], f64); 3]> = spans
+        .iter()
+        .map(|sp| [0.0, 0.5, 1.0].map(|t| sp.at(t, k, cue)))
+        .collect();
+    let ratio: Vec<[f64; 3]> = nodes
+        .iter()
+        .map(|n| n.map(|(_, b)| (-dl * b).exp()))
+        .collect();
+    let mut running: Vec<[f64; 3]> = vec![[1.0; 3]; spans.len()];
     let tau_unit = k * a_total; // optical depth per unit length
     (0..count)
         .map(|kz| {
             let l = kz as f64 * dl;
             let mut c = [0.0; 3];
-            for (j, n) in nodes.iter().enumerate() {
+            for (j, (sp, n)) in spans.iter().zip(&nodes).enumerate() {
                 if kz > 0 {
-                    running[j] *= ratio[j];
+                    for i in 0..3 {
+                        running[j][i] *= ratio[j][i];
+                    }
                 }
-                let f = n.0 * l * running[j];
-                for (ci, e) in c.iter_mut().zip(n.1) {
-                    *ci += f * e;
+                let r = running[j];
+                if l * (n[2].1 - n[0].1) <= SIMPSON_DEPTH {
+                    let w = l * sp.h / 6.0;
+                    for (i, ci) in c.iter_mut().enumerate() {
+                        *ci += w * (n[0].0[i] * r[0] + 4.0 * n[1].0[i] * r[1] + n[2].0[i] * r[2]);
+                    }
+                } else if r[0] > 1e-30 {
+                    sp.add_steep(l, k, cue, &mut c);
+                } else {
+                    // β only grows: every later interval is darker still.
+                    break;
                 }
             }
             [c[0], c[1], c[2], -(-tau_unit * l).exp_m1()]
         })
         .collect()
+}
+
+/// The optical depth up to which an interval of a `volume` texel is integrated
+/// by Simpson's rule (its relative error about depth⁴/2880: 1.4e-6).
+pub const SIMPSON_DEPTH: f64 = 0.25;
+/// The optical depth of a Gauss–Legendre step in a steep interval (4 points:
+/// relative error below 1e-7 on an exponential).
+pub const GAUSS_DEPTH: f64 = 1.0;
+
+/// One interval of a TF piece, in units of the segment's length.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    piece: Piece,
+    /// `∫ a du` before the piece.
+    a_before: f64,
+    /// Where the interval starts in the piece, and its width.
+    y0: f64,
+    h: f64,
+}
+
+impl Span {
+    /// `(e, β)` at `t ∈ [0, 1]` across the interval: exact (a and rgb linear
+    /// on the piece, `A` their exact integral).
+    fn at(&self, t: f64, k: f64, cue: f64) -> ([f64; 3], f64) {
+        let p = &self.piece;
+        let y = self.y0 + t * self.h;
+        let c = lerp4(p.e0, p.e1, y / p.h);
+        let a_cum = self.a_before + y * 0.5 * (p.e0[3] + c[3]);
+        (
+            [k * c[3] * c[0], k * c[3] * c[1], k * c[3] * c[2]],
+            k * a_cum + cue * (p.x0 + y),
+        )
+    }
+
+    /// The TF's opacity at `t ∈ [0, 1]` across the interval.
+    fn alpha(&self, t: f64) -> f64 {
+        let p = &self.piece;
+        let y = self.y0 + t * self.h;
+        p.e0[3] + (p.e1[3] - p.e0[3]) * (y / p.h)
+    }
+
+    /// `∫ l·e·exp(−l·β) du` over the interval, in 4-point Gauss–Legendre steps
+    /// of optical depth [`GAUSS_DEPTH`] ([`depth_steps`]), stopped once no light
+    /// is left (a depth of 80).
+    fn add_steep(&self, l: f64, k: f64, cue: f64, c: &mut [f64; 3]) {
+        const X: [f64; 4] = [
+            -0.861_136_311_594_052_6,
+            -0.339_981_043_584_856_3,
+            0.339_981_043_584_856_3,
+            0.861_136_311_594_052_6,
+        ];
+        const W: [f64; 4] = [
+            0.347_854_845_137_453_9,
+            0.652_145_154_862_546_1,
+            0.652_145_154_862_546_1,
+            0.347_854_845_137_453_9,
+        ];
+        let p = &self.piece;
+        // The depth across the interval: l·(k·a + cue) at its start, a linear in y.
+        let slope = l * (k * self.alpha(0.0) + cue);
+        let curve = l * k * (p.e1[3] - p.e0[3]) / p.h;
+        let (_, b0) = self.at(0.0, k, cue);
+        let mut y0 = 0.0;
+        for end in depth_steps(slope, curve, self.h, l * b0, 80.0, GAUSS_DEPTH) {
+            let half = 0.5 * (end - y0);
+            for (x, w) in X.iter().zip(W) {
+                let (e, b) = self.at((y0 + half * (1.0 + x)) / self.h, k, cue);
+                let f = l * half * w * (-l * b).exp();
+                for i in 0..3 {
+                    c[i] += f * e[i];
+                }
+            }
+            y0 = end;
+        }
+    }
 }
 
 fn simpson3(fa: [f64; 3], fm: [f64; 3], fb: [f64; 3], h: f64) -> [f64; 3] {

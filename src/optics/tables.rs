@@ -291,8 +291,9 @@ impl Table {
     }
 }
 
-/// Composite-Simpson intervals per TF piece of a `volume` texel (tests bound
-/// the error against the adaptive reference integral).
+/// Half the intervals per TF piece of a `volume` texel, on each of which the
+/// attenuation is integrated in closed form (tests bound the error against the
+/// adaptive reference integral).
 pub const VOLUME_NODES_PER_PIECE: usize = 12;
 
 impl Table {
@@ -494,6 +495,52 @@ mod tests {
                     );
                 }
                 assert!((t.values[at + 3] as f64 - (1.0 - tr)).abs() < 1e-6);
+            }
+        }
+    }
+
+    /// An opaque cell (optical depth up to 2·10⁴ along a texel's length): the
+    /// attenuation falls within 1/10⁴ of the segment, far closer than any
+    /// fixed node spacing; the closed form per interval keeps the colour.
+    #[test]
+    fn volume_table_holds_opaque_cells() {
+        let tf = TransferFunction::preset("cool-to-warm").expect("preset");
+        let n = 9;
+        let t = Table::build(Model::Volume, &tf, 1e4, [0.0, 1.0], 2.0, n, f64::MAX, 0.0).unwrap();
+        let n = n as usize;
+        for (i, j, kz) in [(0, 8, 8), (8, 0, 4), (3, 5, 1), (4, 4, 8), (6, 1, 2)] {
+            let (sf, sb, l) = (i as f64 / 8.0, j as f64 / 8.0, kz as f64 / 8.0 * 2.0);
+            let (c, _) = segment::volume_cued(&tf, 1e4, sf, sb, l, 1e-12, &|_| 1.0);
+            let at = 4 * ((kz * n + j) * n + i);
+            for (ch, want) in c.iter().enumerate() {
+                let got = t.values[at + ch] as f64;
+                assert!(
+                    (got - want).abs() < 1e-4 * want.max(1e-3),
+                    "({i},{j},{kz}) ch {ch}: {got} vs {want}"
+                );
+            }
+        }
+        // A constant TF: C = c·(1 − e^{−τ}), to Simpson's error (depth⁴/2880 of
+        // an interval) and Gauss–Legendre's, from transparent to opaque.
+        let unit = TransferFunction::new(vec![
+            (0.0, [0.3, 0.6, 0.9, 0.5]),
+            (1.0, [0.3, 0.6, 0.9, 0.5]),
+        ])
+        .unwrap();
+        for k in [1e-6, 1.0, 1e3, 1e6] {
+            let col = segment::volume_by_length(&unit, k, 0.2, 0.7, 0.25, 5, 0.0, 12);
+            for (kz, v) in col.iter().enumerate() {
+                let tau = k * 0.5 * kz as f64 * 0.25;
+                let want = -(-tau).exp_m1();
+                for (c, rgb) in [0.3, 0.6, 0.9].iter().enumerate() {
+                    let rel = (v[c] - rgb * want).abs() / (rgb * want).max(1e-300);
+                    assert!(
+                        kz == 0 || rel < 2e-6,
+                        "k {k} l {kz}: {} vs {}",
+                        v[c],
+                        rgb * want
+                    );
+                }
             }
         }
     }
