@@ -12,6 +12,7 @@ use std::process::ExitCode;
 mod cli;
 use cli::bench::{bench, BenchArgs};
 use cli::counts::timed_frames;
+use cli::stability::{stability, StabilityArgs};
 use cli::sweep::{sweep, SweepArgs};
 
 #[derive(Parser)]
@@ -39,6 +40,9 @@ enum Command {
     Bench(BenchArgs),
     /// Sweep the speed/accuracy knobs for one scene against the exact reference.
     Sweep(SweepArgs),
+    /// The extremes: every case on every GPU path and model against the exact
+    /// reference, each against its bar (docs/stability.md).
+    Stability(StabilityArgs),
 }
 
 #[derive(Args, Default)]
@@ -212,6 +216,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Compare(a)) => a.json,
         Some(Command::Bench(a)) => a.json,
         Some(Command::Sweep(a)) => a.json,
+        Some(Command::Stability(a)) => a.json,
         None => false,
     };
     cellproj::progress::hide(json);
@@ -222,6 +227,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Compare(a)) => compare(&a),
         Some(Command::Bench(a)) => bench(&a),
         Some(Command::Sweep(a)) => sweep(&a),
+        Some(Command::Stability(a)) => stability(&a),
         // The main job: render the built-in scene to a PNG.
         None => render(RenderArgs {
             settings: SceneSettings {

@@ -196,3 +196,104 @@ fn slivers() {
             .all(|p| p.iter().all(|v| v.is_finite())));
     }
 }
+
+/// One case of the extremes suite (`cellproj stability`, docs/stability.md) on
+/// every GPU path and model it names: each passes its model's bar, or passes
+/// with the fix the case names, or is refused as the model's spec says.
+fn holds(name: &str) {
+    let case = cellproj::stability::cases::all()
+        .into_iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("no case {name}"));
+    let session = cellproj::render::Session::new(None);
+    let cells = cellproj::stability::run_case(&session, &case, cellproj::stability::SIZE)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    assert!(!cells.is_empty());
+    for c in &cells {
+        eprintln!(
+            "{name} {} {}: {:?} (bar {:e}) fix {:?} → {:?}",
+            c.model, c.path, c.error, c.bar, c.fix, c.fixed_error
+        );
+        // A refusal is the model's own, or the path's of the scene, saying
+        // what to use instead (a device's failure ends run_case with an error).
+        if let (None, Some(why)) = (c.error, &c.refused) {
+            let model: cellproj::optics::Model = c.model.parse().unwrap();
+            assert!(
+                model.refusal(&c.path) == Some(why.as_str()) || why.contains("use --path"),
+                "{name} {} on {}: refused: {why}",
+                c.model,
+                c.path
+            );
+        }
+        assert!(c.holds(), "{name} {} on {}: {c:?}", c.model, c.path);
+    }
+}
+
+macro_rules! extremes {
+    ($($test:ident => $case:literal),+ $(,)?) => {
+        $(#[test] fn $test() { holds($case); })+
+        /// Every case of the suite has its test here.
+        const TESTED: &[&str] = &[$($case),+];
+    };
+}
+
+extremes! {
+    offset_1e6 => "offset-1e6",
+    offset_1e6_perspective => "offset-1e6-perspective",
+    tiny_cells_every_model => "tiny-cells",
+    grazing_every_model => "grazing",
+    sliver_every_model => "sliver",
+    squashed_1000 => "squashed-1000",
+    near_plane => "near-plane",
+    constant_field_every_model => "constant-field",
+    depth_10k => "depth-10k",
+    depth_10k_rgba16f => "depth-10k-rgba16f",
+    depth_10k_rgba8 => "depth-10k-rgba8",
+    opaque_cell => "opaque-cell",
+    faint => "faint",
+    tf_step_in_cell => "tf-step-in-cell",
+    iso_at_vertex => "iso-at-vertex",
+    iso_at_face => "iso-at-face",
+    scalars_1e30 => "scalars-1e30",
+    range_1e_30 => "range-1e-30",
+}
+
+#[test]
+fn the_suite_covers_every_model_and_path_with_a_test_a_case() {
+    let cases = cellproj::stability::cases::all();
+    assert!(cases.len() >= 12, "{} cases", cases.len());
+    let names: Vec<&str> = cases.iter().map(|c| c.name).collect();
+    assert_eq!(names, TESTED, "every case has its test, in order");
+    for m in cellproj::optics::MODELS.iter() {
+        let n = cases.iter().filter(|c| c.models.contains(&m.name)).count();
+        assert!(n >= 8, "{}: in {n} cases", m.name);
+    }
+}
+
+/// The depth case is what it says: a ray down the column crosses more than 10⁴
+/// cells (the reference's own segments).
+#[test]
+fn the_depth_column_puts_ten_thousand_cells_on_a_ray() {
+    let d = tmp();
+    let case = cellproj::stability::cases::all()
+        .into_iter()
+        .find(|c| c.name == "depth-10k")
+        .unwrap();
+    let s = (case.scene)(d.path()).unwrap();
+    let scene = cellproj::scene::Scene::resolve(SceneSettings {
+        path: Some("reference".into()),
+        ..s
+    })
+    .unwrap();
+    let prep = cellproj::render::prepare(&scene).unwrap();
+    let r = cellproj::reference::Reference::new(&prep.mesh, prep.scalar.as_deref());
+    let view = prep.camera.view(64, 64).unwrap();
+    let (o, dir) = view.ray(32, 32);
+    let mut segs = Vec::new();
+    r.segments(o, dir, &[], &mut segs);
+    assert!(
+        segs.len() > 10_000,
+        "{} cells on the central ray",
+        segs.len()
+    );
+}

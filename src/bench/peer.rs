@@ -13,7 +13,6 @@ use crate::gpu::MemoryKind;
 use crate::render::Prepared;
 use crate::render::{self, PathStats};
 use crate::scene::Scene;
-use std::fmt::Write as _;
 use std::io::{BufRead, BufReader, Write as _};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 
@@ -63,40 +62,16 @@ impl Drop for Scratch {
 /// the scalar `s`).
 fn vtk_text(prep: &Prepared) -> String {
     let m = &prep.mesh;
-    let drawn: Vec<&[u32; 4]> = m
+    let drawn: Vec<[u32; 4]> = m
         .tets
         .iter()
         .enumerate()
         .filter(|(t, _)| !m.degenerate[*t])
-        .map(|(_, c)| c)
+        .map(|(_, c)| *c)
         .collect();
-    let mut s = String::with_capacity(64 * (m.points.len() + drawn.len()));
-    let _ = writeln!(
-        s,
-        "# vtk DataFile Version 3.0\ncellproj bench peer\nASCII\nDATASET UNSTRUCTURED_GRID"
-    );
-    let _ = writeln!(s, "POINTS {} double", m.points.len());
-    for p in &m.points {
-        let _ = writeln!(s, "{} {} {}", p.x, p.y, p.z);
-    }
-    let _ = writeln!(s, "CELLS {} {}", drawn.len(), 5 * drawn.len());
-    for c in &drawn {
-        let _ = writeln!(s, "4 {} {} {} {}", c[0], c[1], c[2], c[3]);
-    }
-    let _ = writeln!(s, "CELL_TYPES {}", drawn.len());
-    for _ in &drawn {
-        s.push_str("10\n");
-    }
-    let _ = writeln!(
-        s,
-        "POINT_DATA {}\nSCALARS s double 1\nLOOKUP_TABLE default",
-        m.points.len()
-    );
     let zeros = vec![0.0; m.points.len()];
-    for v in prep.scalar.as_deref().unwrap_or(&zeros) {
-        let _ = writeln!(s, "{v}");
-    }
-    s
+    let values = prep.scalar.as_deref().unwrap_or(&zeros);
+    crate::mesh::vtk::ascii_text("cellproj bench peer", &m.points, &drawn, ("s", values))
 }
 
 /// The virtual environment tools/setup.sh installs VTK into

@@ -1,8 +1,9 @@
 //! The subcommands' flags and runs that are more than a call and a print:
-//! `bench` and `sweep` (main.rs keeps the rest).
+//! `bench`, `sweep` and `stability` (main.rs keeps the rest).
 
 pub mod bench;
 pub mod counts;
+pub mod stability;
 pub mod sweep;
 
 /// Runs `f` with a progress callback `(done, total, label)` drawn as a bar on stderr.

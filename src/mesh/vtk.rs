@@ -440,3 +440,42 @@ pub fn add_cell(
     }
     Ok(())
 }
+
+/// A tet mesh as VTK's legacy ASCII unstructured grid, with one point scalar
+/// (`name`, `values`): what the readers here read back (the peer's and the
+/// stability suite's meshes).
+pub fn ascii_text(
+    title: &str,
+    points: &[DVec3],
+    tets: &[[u32; 4]],
+    scalar: (&str, &[f64]),
+) -> String {
+    use std::fmt::Write;
+    let mut s = String::with_capacity(64 * (points.len() + tets.len()));
+    let _ = writeln!(
+        s,
+        "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET UNSTRUCTURED_GRID"
+    );
+    let _ = writeln!(s, "POINTS {} double", points.len());
+    for p in points {
+        let _ = writeln!(s, "{:e} {:e} {:e}", p.x, p.y, p.z);
+    }
+    let _ = writeln!(s, "CELLS {} {}", tets.len(), 5 * tets.len());
+    for c in tets {
+        let _ = writeln!(s, "4 {} {} {} {}", c[0], c[1], c[2], c[3]);
+    }
+    let _ = writeln!(s, "CELL_TYPES {}", tets.len());
+    for _ in tets {
+        s.push_str("10\n");
+    }
+    let (name, values) = scalar;
+    let _ = writeln!(
+        s,
+        "POINT_DATA {}\nSCALARS {name} double 1\nLOOKUP_TABLE default",
+        points.len()
+    );
+    for v in values {
+        let _ = writeln!(s, "{v:e}");
+    }
+    s
+}
