@@ -10,8 +10,9 @@
 //! mean squared error plus two of its standard errors (a one-sided 97.5% bound
 //! of the whole image's), over the sample's largest reference value (at most the
 //! image's, so the bound only grows). Where the sample is the whole image the
-//! prediction is the error itself. The candidates predicted to meet `E` are timed as `sweep` times them,
-//! and the fastest is the choice.
+//! prediction is the error itself. The candidates predicted to meet `E` are
+//! timed as `sweep` times them; the three fastest are built together and timed
+//! again in turn, and the fastest of those is the choice.
 
 use crate::bench::sweep::{self, Config, Setting};
 use crate::bench::{BenchPath, BenchReport, BenchSpec};
@@ -249,16 +250,10 @@ pub fn choose(
         });
     }
     bar.finish_and_clear();
-    let best = tried
-        .iter()
-        .filter_map(|t| t.frame_ms.map(|ms| (t, ms)))
-        .min_by(|a, b| {
-            a.1.total_cmp(&b.1)
-                .then(a.0.predicted.total_cmp(&b.0.predicted))
-        });
-    let Some((t, frame_ms)) = best else {
+    if !tried.iter().any(|t| t.frame_ms.is_some()) {
         return Err(unreachable(target, paths, &tried));
-    };
+    }
+    let (t, frame_ms) = fastest(session, prep, &tried)?;
     Ok(Choice {
         scene: Scene {
             target: None,
@@ -275,6 +270,49 @@ pub fn choose(
         choose_ms: t0.elapsed().as_secs_f64() * 1e3,
     })
 }
+
+/// The fastest of the candidates that meet the target: the [`FINALISTS`]
+/// fastest by their first frames, built together and timed again in turn
+/// ([`FINAL_ROUNDS`] rounds of two frames each), so that a noisy second of the
+/// machine does not decide between close ones; the median of those frames.
+fn fastest<'t>(session: &Session, prep: &Prepared, tried: &'t [Tried]) -> Result<(&'t Tried, f64)> {
+    let mut met: Vec<(&Tried, f64)> = tried
+        .iter()
+        .filter_map(|t| t.frame_ms.map(|ms| (t, ms)))
+        .collect();
+    met.sort_by(|a, b| {
+        a.1.total_cmp(&b.1)
+            .then(a.0.predicted.total_cmp(&b.0.predicted))
+    });
+    met.truncate(FINALISTS);
+    if met.len() == 1 {
+        return Ok(met[0]);
+    }
+    let bounds = prep.mesh.bounds();
+    let mut built = met
+        .iter()
+        .map(|(t, _)| render::build(session, &t.scene, prep))
+        .collect::<Result<Vec<_>>>()?;
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); met.len()];
+    for _ in 0..FINAL_ROUNDS {
+        for (r, ts) in built.iter_mut().zip(&mut times) {
+            ts.extend(sweep::frame_times(session, r.as_mut(), bounds, 2, 0)?);
+        }
+    }
+    let medians: Vec<f64> = times
+        .iter()
+        .map(|t| crate::bench::stats::median(t))
+        .collect();
+    let best = (0..met.len())
+        .min_by(|&a, &b| medians[a].total_cmp(&medians[b]))
+        .expect("two finalists or more");
+    Ok((met[best].0, medians[best]))
+}
+
+/// How many of the candidates that meet the target are timed again together.
+pub const FINALISTS: usize = 3;
+/// Rounds of the finalists' timing in turn.
+pub const FINAL_ROUNDS: usize = 5;
 
 /// No configuration is predicted to meet the target: the best reachable, and
 /// where more could be tried.

@@ -27,6 +27,7 @@
 #   in-flight       "Frames in flight"                          25 min
 #   steep-volume    "Sorted volume on a steep TF"                2 min
 #   split           "The split measured on this device"          10 min
+#   target-error    "The speed–accuracy dial"                    40 min
 # A failed or stopped step does not stop the others; the script exits 1 if any did.
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -35,7 +36,7 @@ out=$(realpath -m "${1:-$root/docs/results}")
 data=$(realpath -m "${DATA:-$root/../shared/data}")
 dev=${DEVICE_NAME:-lavapipe}
 scale=${SCALE:-1}
-steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume split}
+steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume split target-error}
 [[ -x $bin ]] || { echo "reproduce: no binary at $bin (cargo build --release, or set CELLPROJ_BIN)" >&2; exit 2; }
 for f in bluntfinxyz.bin bluntfinq.bin; do
   [[ -f $data/$f ]] || { echo "reproduce: $data/$f not found (set DATA)" >&2; exit 2; }
@@ -182,6 +183,10 @@ for c in ["modern table", "modern analytic", "legacy table"]:
 print()
 print(f"device: {r['device']} ({r['driver']}); host: {r['host']['cpu']}, {r['host']['cores']} cores")
 PY
+}
+step_target_error() {
+  CELLPROJ_BIN=$bin DATA=$data run_cmd target-error 2400 \
+    "$root/tools/target-error-study.sh" "$out/target_error" >"$out/target_error_$dev.md"
 }
 step_split() {
   # The crossover measured on this device, then Bluntfin's compute path with it and
