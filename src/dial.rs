@@ -358,22 +358,10 @@ pub fn render(scene: &Scene, verify: bool) -> Result<RenderOutput> {
     }
     let prep = render::prepare(scene)?;
     let session = Session::new(scene.knobs.device.clone());
-    let reference = {
-        let _p = crate::progress::step("building the reference's planes and BVH");
-        Reference::new(&prep.mesh, prep.scalar.as_deref())
-    };
+    let reference = reference_of(&prep);
     let choice = scene
         .target
-        .map(|t| {
-            choose(
-                &session,
-                scene,
-                &prep,
-                &reference,
-                t.error,
-                &paths_of(scene, t),
-            )
-        })
+        .map(|t| choose_for(&session, scene, &prep, &reference, t))
         .transpose()?;
     let chosen = choice.as_ref().map_or(scene, |c| &c.scene);
     let mut out = render::render_with(&session, chosen, &prep)?;
@@ -410,17 +398,33 @@ pub fn chosen_scene(scene: &Scene) -> Result<Scene> {
     };
     let prep = render::prepare(scene)?;
     let session = Session::new(scene.knobs.device.clone());
-    let reference = Reference::new(&prep.mesh, prep.scalar.as_deref());
-    let c = choose(
-        &session,
-        scene,
-        &prep,
-        &reference,
-        t.error,
-        &paths_of(scene, t),
-    )?;
+    let c = choose_for(&session, scene, &prep, &reference_of(&prep), t)?;
     eprintln!("{}", c.note(t.error));
     Ok(c.scene)
+}
+
+/// [`choose`] for a scene's own target, on the paths it allows.
+fn choose_for(
+    session: &Session,
+    scene: &Scene,
+    prep: &Prepared,
+    reference: &Reference,
+    t: Target,
+) -> Result<Choice> {
+    choose(
+        session,
+        scene,
+        prep,
+        reference,
+        t.error,
+        &paths_of(scene, t),
+    )
+}
+
+/// The exact reference of a prepared mesh, its progress shown.
+fn reference_of(prep: &Prepared) -> Reference {
+    let _p = crate::progress::step("building the reference's planes and BVH");
+    Reference::new(&prep.mesh, prep.scalar.as_deref())
 }
 
 /// `bench --target-error E`: for each of `spec`'s scenes, models and sizes, the
@@ -455,8 +459,14 @@ pub fn bench(
                 (scene.model, scene.width, scene.height) = (model, w, h);
                 let prep = render::prepare(&scene)?;
                 let session = Session::new(spec.device.clone());
-                let reference = Reference::new(&prep.mesh, prep.scalar.as_deref());
-                let c = choose(&session, &scene, &prep, &reference, target, &paths)?;
+                let c = choose(
+                    &session,
+                    &scene,
+                    &prep,
+                    &reference_of(&prep),
+                    target,
+                    &paths,
+                )?;
                 drop(session);
                 eprintln!("{}", c.note(target));
                 let chosen = BenchPath::Path(c.scene.path, None);

@@ -73,32 +73,24 @@ fn the_chosen_configuration_meets_1e_2_and_1e_3_by_verify() {
     }
 }
 
+/// `cellproj CMD` on a small cube at 32², with `extra`.
+fn small<'a>(cmd: &'a str, extra: &[&'a str]) -> Run {
+    let mut args = vec![cmd, "--synthetic", "cube:2", "--size", "32x32"];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
 #[test]
 fn without_verify_the_measured_error_is_null_and_without_a_target_absent() {
-    let r = run(&[
+    let r = small(
         "render",
-        "--json",
-        "--synthetic",
-        "cube:2",
-        "--size",
-        "32x32",
-        "--path",
-        "modern",
-        "--target-error",
-        "1e-2",
-    ]);
+        &["--json", "--path", "modern", "--target-error", "1e-2"],
+    );
     assert_eq!(r.code, 0, "{}", r.stderr);
     let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
     assert!(j["measured_error"].is_null() && j.get("measured_error").is_some());
     assert!(j["predicted_error"].as_f64().is_some_and(|p| p <= 1e-2));
-    let plain = run(&[
-        "render",
-        "--json",
-        "--synthetic",
-        "cube:2",
-        "--size",
-        "32x32",
-    ]);
+    let plain = small("render", &["--json"]);
     let j: serde_json::Value = serde_json::from_str(&plain.stdout).unwrap();
     for k in ["predicted_error", "measured_error", "chosen"] {
         assert!(j.get(k).is_none(), "{k} without --target-error: {j}");
@@ -112,17 +104,7 @@ fn without_verify_the_measured_error_is_null_and_without_a_target_absent() {
 
 #[test]
 fn a_target_no_configuration_meets_is_refused_with_the_best_reachable() {
-    let r = run(&[
-        "render",
-        "--synthetic",
-        "cube:2",
-        "--size",
-        "32x32",
-        "--path",
-        "modern",
-        "--target-error",
-        "1e-30",
-    ]);
+    let r = small("render", &["--path", "modern", "--target-error", "1e-30"]);
     assert_refused(&r, "--target-error 1e-30", "an unreachable target");
     assert!(r.stderr.contains("the best reachable is"), "{}", r.stderr);
     assert!(
@@ -164,44 +146,25 @@ fn bench_rows_carry_the_choice() {
 
 #[test]
 fn bad_targets_are_refused_naming_the_flag() {
-    let scene = ["--synthetic", "cube:2", "--size", "16x16"];
     for bad in ["0", "-1", "nan", "2", "inf"] {
         for cmd in ["render", "view"] {
-            let mut args = vec![cmd];
-            args.extend(scene);
-            args.extend(["--path", "modern", "--target-error", bad]);
-            assert_refused(&run(&args), "--target-error", &format!("{cmd} {bad}"));
+            let r = small(cmd, &["--path", "modern", "--target-error", bad]);
+            assert_refused(&r, "--target-error", &format!("{cmd} {bad}"));
         }
-        let r = run(&[
-            "bench",
-            "--synthetic",
-            "cube:2",
-            "--sizes",
-            "16x16",
-            "--target-error",
-            bad,
-        ]);
+        let r = run(&["bench", "--synthetic", "cube:2", "--target-error", bad]);
         assert_refused(&r, "--target-error", &format!("bench {bad}"));
     }
-    let mut auto = vec!["render"];
-    auto.extend(scene);
-    auto.extend(["--path", "auto"]);
-    assert_refused(&run(&auto), "--path auto", "auto without a target");
-    assert!(run(&auto).stderr.contains("--target-error"));
-    let mut exact = vec!["render"];
-    exact.extend(scene);
-    exact.extend(["--path", "reference", "--target-error", "1e-3"]);
-    assert_refused(&run(&exact), "--target-error", "a target on the reference");
-    let mut verify = vec!["render", "--verify"];
-    verify.extend(scene);
-    verify.extend(["--path", "reference"]);
-    assert_refused(&run(&verify), "--verify", "--verify of the reference");
+    let auto = small("render", &["--path", "auto"]);
+    assert_refused(&auto, "--path auto", "auto without a target");
+    assert!(auto.stderr.contains("--target-error"), "{}", auto.stderr);
+    let exact = small("render", &["--path", "reference", "--target-error", "1e-3"]);
+    assert_refused(&exact, "--target-error", "a target on the reference");
+    let verify = small("render", &["--verify", "--path", "reference"]);
+    assert_refused(&verify, "--verify", "--verify of the reference");
     let r = run(&[
         "bench",
         "--synthetic",
         "cube:2",
-        "--sizes",
-        "16x16",
         "--paths",
         "probe-hull-constant",
         "--target-error",

@@ -8,9 +8,10 @@
 #
 #   tools/target-error-study.sh [OUTDIR]     (raw JSON in OUTDIR; Markdown on stdout)
 #   CELLPROJ_BIN, DATA as for tools/reproduce.sh
-# Scenes: Bluntfin emission (the suite's data, 256²), a sphere's thickness, and the
-# non-convex heat sink with a steep TF (an opaque band 1/75 of its range wide) in
-# emission and sorted volume, and its isosurfaces (192²). About 30 minutes on 2 cores.
+# Scenes: the suite's (Tables 1-3: Bluntfin emission at 256², a sphere's thickness,
+# the orbital in emission), and the non-convex heat sink with a steep TF (an opaque
+# band 1/75 of its range wide) in emission and sorted volume, and its isosurfaces
+# (192²). About 15 minutes on 2 cores.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=$(realpath -m "${CELLPROJ_BIN:-${CARGO_TARGET_DIR:-$root/target}/release/cellproj}")
@@ -22,6 +23,7 @@ steep="0.25,0.2,0.4,1,0.02;0.5875,1,0.8,0.2,0.02;0.5925,1,0.5,0.1,1;0.6025,1,0.5
 scenes=(
   "bluntfin-emission|256x256|emission|--mesh bluntfinxyz.bin --solution bluntfinq.bin --scalar density"
   "sphere-thickness|192x192|thickness|--synthetic sphere"
+  "orbital-emission|192x192|emission|--synthetic orbital"
   "heatsink-steep-emission|192x192|emission|--synthetic heatsink:16 --density 8 --tf $steep"
   "heatsink-steep-volume|192x192|volume|--synthetic heatsink:16 --density 8 --tf $steep"
   "heatsink-iso|192x192|iso|--synthetic heatsink:16 --iso 0.45:0.9,0.6,0.3 --iso 0.7:0.3,0.6,0.9"
