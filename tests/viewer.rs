@@ -499,3 +499,36 @@ fn without_a_display_the_viewer_says_so() {
     );
     assert_refused(&r, "--frames", "--screenshot without --frames");
 }
+
+/// `view --target-error` starts with the configuration the dial chose, as its
+/// note says: the screenshot is render's PNG with the chosen flags.
+#[test]
+fn the_viewer_starts_with_the_configuration_the_dial_chose() {
+    let x = Xvfb::start();
+    let d = tmp();
+    let dir = d.path();
+    let shot = dir.join("dial.png");
+    let shot_s = shot.display().to_string();
+    let mut args = vec!["view"];
+    args.extend(SCENE);
+    args.extend(["--path", "auto", "--target-error", "1e-2"]);
+    args.extend(["--frames", "2", "--screenshot", &shot_s]);
+    let r = run_env(
+        &args,
+        &[("DISPLAY", &x.display), ("CELLPROJ_VALIDATION", "1")],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let note = r
+        .stderr
+        .lines()
+        .find(|l| l.starts_with("--target-error 0.01: chose"))
+        .unwrap_or_else(|| panic!("no choice in: {}", r.stderr));
+    let flags = note
+        .split_once("' (")
+        .and_then(|(_, rest)| rest.split_once(')'))
+        .map(|(f, _)| f)
+        .unwrap_or_else(|| panic!("no flags in: {note}"));
+    let chosen: Vec<&str> = flags.split_whitespace().collect();
+    assert!(chosen.contains(&"--path"), "{note}");
+    same_image(&shot, &rendered(dir, "dial", &chosen), note);
+}
