@@ -26,6 +26,7 @@ pub mod progress;
 pub mod reference;
 pub mod render;
 pub mod scene;
+pub mod scratch;
 pub mod stability;
 pub mod synth;
 pub mod viewer;

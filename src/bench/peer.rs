@@ -13,6 +13,7 @@ use crate::gpu::MemoryKind;
 use crate::render::Prepared;
 use crate::render::{self, PathStats};
 use crate::scene::Scene;
+use crate::scratch::Scratch;
 use std::io::{BufRead, BufReader, Write as _};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 
@@ -28,34 +29,6 @@ pub struct PeerRun {
     pub ms: Vec<f64>,
     /// Pixels its last frame lit (never 0: a blank peer is an error).
     pub lit: u64,
-}
-
-/// A folder of the peer's files under the system's temporary folder, removed
-/// when dropped.
-struct Scratch(std::path::PathBuf);
-
-impl Scratch {
-    fn new() -> Result<Scratch> {
-        use std::sync::atomic::{AtomicUsize, Ordering};
-        static NEXT: AtomicUsize = AtomicUsize::new(0);
-        let p = std::env::temp_dir().join(format!(
-            "cellproj-peer-{}-{}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        ));
-        std::fs::create_dir_all(&p)
-            .map_err(|e| Error::Device(format!("peer vtk: a temporary folder: {e}")))?;
-        Ok(Scratch(p))
-    }
-    fn path(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 /// The prepared mesh as VTK's legacy ASCII unstructured grid (the drawn tets and
@@ -175,7 +148,8 @@ impl Peer {
         if std::env::var_os("CELLPROJ_PYTHON").is_none() {
             await_vtk_install()?;
         }
-        let dir = Scratch::new()?;
+        let dir = Scratch::new("peer")
+            .map_err(|e| Error::Device(format!("peer vtk: a temporary folder: {e}")))?;
         let io = |e: std::io::Error| Error::Device(format!("peer vtk: {e}"));
         let mesh = dir.path().join("mesh.vtk");
         std::fs::write(&mesh, vtk_text(prep)).map_err(io)?;

@@ -13,8 +13,9 @@ use crate::metrics;
 use crate::optics::Model;
 use crate::render::{self, Session};
 use crate::scene::{Scene, SceneSettings};
+use crate::scratch::Scratch;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The bar of a model's image against the reference: relative RMSE, or for
 /// isosurfaces the share of the surface's pixels covered wrongly.
@@ -60,26 +61,6 @@ impl Cell {
     }
 }
 
-/// A folder of the suite's meshes, removed when dropped.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    /// A folder of its own (cases run in parallel in one process: tests).
-    fn new() -> Result<Scratch> {
-        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let p = std::env::temp_dir().join(format!("cellproj-stability-{}-{n}", std::process::id()));
-        std::fs::create_dir_all(&p).map_err(|e| Error::io(&p, e))?;
-        Ok(Scratch(p))
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// The image error of `img` against the reference's `exact` for `model`.
 fn error_of(model: Model, img: &crate::image::Image, exact: &crate::image::Image) -> Result<f64> {
     if img.data.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
@@ -113,8 +94,8 @@ fn scene_on(settings: &SceneSettings, path: &str, knobs: &[(&str, &'static str)]
 
 /// Every path and model of `case`, at `size`² pixels.
 pub fn run_case(session: &Session, case: &Case, size: usize) -> Result<Vec<Cell>> {
-    let dir = Scratch::new()?;
-    let base = (case.scene)(&dir.0)?;
+    let dir = Scratch::new("stability").map_err(|e| Error::io(&std::env::temp_dir(), e))?;
+    let base = (case.scene)(dir.path())?;
     let mut cells = Vec::new();
     for &name in case.models {
         let model: Model = name.parse()?;
