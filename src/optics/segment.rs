@@ -218,20 +218,25 @@ pub fn volume_cued(
         };
         // Steps of unit optical depth: an adaptive rule sampling a piece whose
         // light is spent within a sliver of it (an opaque cell whose opacity starts
-        // at 0) would see nothing but zeros and stop. Past a depth of 80 no light
-        // is left (e^{−80} < 1e-34).
-        let mut y0 = 0.0;
-        for end in depth_steps(k * a0, k * a1, h, tau0, 80.0, 1.0) {
-            let piece = adaptive_simpson3(&f, y0, end, tol * (end - y0) / h, 48);
-            for i in 0..3 {
-                c[i] += piece[i];
+        // at 0) would see nothing but zeros and stop. Past NO_LIGHT_DEPTH nothing
+        // is left to integrate, in this piece or a later one.
+        if tau0 < NO_LIGHT_DEPTH {
+            let mut y0 = 0.0;
+            for end in depth_steps(k * a0, k * a1, h, tau0, NO_LIGHT_DEPTH, 1.0) {
+                let piece = adaptive_simpson3(&f, y0, end, tol * (end - y0) / h, 48);
+                for i in 0..3 {
+                    c[i] += piece[i];
+                }
+                y0 = end;
             }
-            y0 = end;
         }
         tau0 += k * h * 0.5 * (e0[3] + e1[3]);
     }
     (c, (-tau0).exp())
 }
+
+/// The optical depth past which no light is left to integrate (e^{−80} < 1e-34).
+pub const NO_LIGHT_DEPTH: f64 = 80.0;
 
 /// The ends of the steps of a stretch `h` long (`y` from its start, the last
 /// `h`) at which its optical depth `τ(y) = p·y + q·y²/2` passes each multiple of
@@ -337,7 +342,7 @@ pub fn cued_length(l: f64, c: f64) -> f64 {
 /// spaced lengths; a steeper one — an opaque cell, whose attenuation falls
 /// within `1/(l·k·a)` of the segment, closer than any fixed node spacing — by
 /// 4-point Gauss–Legendre steps of optical depth at most [`GAUSS_DEPTH`], until
-/// the light left is below 1e-30.
+/// no light is left ([`NO_LIGHT_DEPTH`]).
 #[allow(clippy::too_many_arguments)]
 pub fn volume_by_length(
     tf: &TransferFunction,
@@ -374,6 +379,7 @@ pub fn volume_by_length(
         .collect();
     let mut running: Vec<[f64; 3]> = vec![[1.0; 3]; spans.len()];
     let tau_unit = k * a_total; // optical depth per unit length
+    let no_light = (-NO_LIGHT_DEPTH).exp();
     (0..count)
         .map(|kz| {
             let l = kz as f64 * dl;
@@ -390,7 +396,7 @@ pub fn volume_by_length(
                     for (i, ci) in c.iter_mut().enumerate() {
                         *ci += w * (n[0].0[i] * r[0] + 4.0 * n[1].0[i] * r[1] + n[2].0[i] * r[2]);
                     }
-                } else if r[0] > 1e-30 {
+                } else if r[0] > no_light {
                     sp.add_steep(l, k, cue, &mut c);
                 } else {
                     // β only grows: every later interval is darker still.
@@ -434,16 +440,9 @@ impl Span {
         )
     }
 
-    /// The TF's opacity at `t ∈ [0, 1]` across the interval.
-    fn alpha(&self, t: f64) -> f64 {
-        let p = &self.piece;
-        let y = self.y0 + t * self.h;
-        p.e0[3] + (p.e1[3] - p.e0[3]) * (y / p.h)
-    }
-
     /// `∫ l·e·exp(−l·β) du` over the interval, in 4-point Gauss–Legendre steps
     /// of optical depth [`GAUSS_DEPTH`] ([`depth_steps`]), stopped once no light
-    /// is left (a depth of 80).
+    /// is left ([`NO_LIGHT_DEPTH`]).
     fn add_steep(&self, l: f64, k: f64, cue: f64, c: &mut [f64; 3]) {
         const X: [f64; 4] = [
             -0.861_136_311_594_052_6,
@@ -459,11 +458,12 @@ impl Span {
         ];
         let p = &self.piece;
         // The depth across the interval: l·(k·a + cue) at its start, a linear in y.
-        let slope = l * (k * self.alpha(0.0) + cue);
+        let alpha = lerp4(p.e0, p.e1, self.y0 / p.h)[3];
+        let slope = l * (k * alpha + cue);
         let curve = l * k * (p.e1[3] - p.e0[3]) / p.h;
         let (_, b0) = self.at(0.0, k, cue);
         let mut y0 = 0.0;
-        for end in depth_steps(slope, curve, self.h, l * b0, 80.0, GAUSS_DEPTH) {
+        for end in depth_steps(slope, curve, self.h, l * b0, NO_LIGHT_DEPTH, GAUSS_DEPTH) {
             let half = 0.5 * (end - y0);
             for (x, w) in X.iter().zip(W) {
                 let (e, b) = self.at((y0 + half * (1.0 + x)) / self.h, k, cue);

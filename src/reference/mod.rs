@@ -365,9 +365,7 @@ impl Reference {
         bar.finish_and_clear();
         Ok(img)
     }
-}
 
-impl Reference {
     /// The values of the pixels `pixels` (column, row) of a `width`×`height`
     /// image, exactly as [`Reference::render`] gives them (the same rays),
     /// multi-threaded.
