@@ -11,8 +11,8 @@
 //! of the whole image's), over the sample's largest reference value (at most the
 //! image's, so the bound only grows). Where the sample is the whole image the
 //! prediction is the error itself. The candidates predicted to meet `E` are
-//! timed as `sweep` times them; the three fastest are built together and timed
-//! again in turn, and the fastest of those is the choice.
+//! timed as `sweep` times them; the three fastest, kept built, are timed again
+//! in turn, and the fastest of those is the choice.
 
 use crate::bench::sweep::{self, Config, Setting};
 use crate::bench::{BenchPath, BenchReport, BenchSpec};
@@ -190,21 +190,46 @@ pub fn paths_of(scene: &Scene, target: Target) -> Vec<&'static PathKind> {
     }
 }
 
-/// A candidate measured: its predicted error, and its frame if it meets the target.
-struct Tried {
+/// A candidate measured: its predicted error, its frame if it meets the target,
+/// and its built path while it is among the [`FINALISTS`] fastest so far.
+struct Tried<'a> {
     config: Config,
     scene: Scene,
     predicted: f64,
     frame_ms: Option<f64>,
+    built: Option<Box<dyn render::RenderPath + 'a>>,
+}
+
+impl Tried<'_> {
+    /// The order of the candidates that meet the target: faster first, then
+    /// the more accurate.
+    fn rank(&self, other: &Tried) -> std::cmp::Ordering {
+        let ms = |t: &Tried| t.frame_ms.unwrap_or(f64::INFINITY);
+        ms(self)
+            .total_cmp(&ms(other))
+            .then(self.predicted.total_cmp(&other.predicted))
+    }
+}
+
+/// Keeps the built paths of the [`FINALISTS`] fastest candidates that meet the
+/// target, and drops the others' (their device memory).
+fn keep_finalists(tried: &mut [Tried]) {
+    let mut order: Vec<usize> = (0..tried.len())
+        .filter(|&i| tried[i].frame_ms.is_some())
+        .collect();
+    order.sort_by(|&a, &b| tried[a].rank(&tried[b]));
+    for &i in order.iter().skip(FINALISTS) {
+        tried[i].built = None;
+    }
 }
 
 /// The cheapest configuration of `scene` on `paths` predicted to meet a relative
 /// RMSE of `target`, with `reference` built for `prep`'s mesh. None predicted to
 /// meet it is a usage error (exit 2) naming the best reachable.
-pub fn choose(
-    session: &Session,
+pub fn choose<'a>(
+    session: &'a Session,
     scene: &Scene,
-    prep: &Prepared,
+    prep: &'a Prepared,
     reference: &Reference,
     target: f64,
     paths: &[&'static PathKind],
@@ -246,14 +271,17 @@ pub fn choose(
             config,
             scene: cand,
             predicted,
+            built: frame_ms.map(|_| r),
             frame_ms,
         });
+        keep_finalists(&mut tried);
     }
     bar.finish_and_clear();
     if !tried.iter().any(|t| t.frame_ms.is_some()) {
         return Err(unreachable(target, paths, &tried));
     }
-    let (t, frame_ms) = fastest(session, prep, &tried)?;
+    let (best, frame_ms) = fastest(session, prep, &mut tried)?;
+    let t = &tried[best];
     Ok(Choice {
         scene: Scene {
             target: None,
@@ -271,31 +299,23 @@ pub fn choose(
     })
 }
 
-/// The fastest of the candidates that meet the target: the [`FINALISTS`]
-/// fastest by their first frames, built together and timed again in turn
+/// The fastest of the candidates that meet the target (its index): the
+/// [`FINALISTS`] fastest by their first frames, still built, timed again in turn
 /// ([`FINAL_ROUNDS`] rounds of two frames each), so that a noisy second of the
 /// machine does not decide between close ones; the median of those frames.
-fn fastest<'t>(session: &Session, prep: &Prepared, tried: &'t [Tried]) -> Result<(&'t Tried, f64)> {
-    let mut met: Vec<(&Tried, f64)> = tried
-        .iter()
-        .filter_map(|t| t.frame_ms.map(|ms| (t, ms)))
+fn fastest(session: &Session, prep: &Prepared, tried: &mut [Tried]) -> Result<(usize, f64)> {
+    let mut finalists: Vec<usize> = (0..tried.len())
+        .filter(|&i| tried[i].built.is_some())
         .collect();
-    met.sort_by(|a, b| {
-        a.1.total_cmp(&b.1)
-            .then(a.0.predicted.total_cmp(&b.0.predicted))
-    });
-    met.truncate(FINALISTS);
-    if met.len() == 1 {
-        return Ok(met[0]);
+    finalists.sort_by(|&a, &b| tried[a].rank(&tried[b]));
+    if let [one] = finalists[..] {
+        return Ok((one, tried[one].frame_ms.expect("a finalist met the target")));
     }
     let bounds = prep.mesh.bounds();
-    let mut built = met
-        .iter()
-        .map(|(t, _)| render::build(session, &t.scene, prep))
-        .collect::<Result<Vec<_>>>()?;
-    let mut times: Vec<Vec<f64>> = vec![Vec::new(); met.len()];
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); finalists.len()];
     for _ in 0..FINAL_ROUNDS {
-        for (r, ts) in built.iter_mut().zip(&mut times) {
+        for (&i, ts) in finalists.iter().zip(&mut times) {
+            let r = tried[i].built.as_mut().expect("a finalist is built");
             ts.extend(sweep::frame_times(session, r.as_mut(), bounds, 2, 0)?);
         }
     }
@@ -303,10 +323,10 @@ fn fastest<'t>(session: &Session, prep: &Prepared, tried: &'t [Tried]) -> Result
         .iter()
         .map(|t| crate::bench::stats::median(t))
         .collect();
-    let best = (0..met.len())
+    let best = (0..finalists.len())
         .min_by(|&a, &b| medians[a].total_cmp(&medians[b]))
         .expect("two finalists or more");
-    Ok((met[best].0, medians[best]))
+    Ok((finalists[best], medians[best]))
 }
 
 /// How many of the candidates that meet the target are timed again together.
