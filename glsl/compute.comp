@@ -216,7 +216,7 @@ struct Footprint {
 
 // False when no pixel centre lies in the box.
 bool footprint_of(uint tet, out Footprint fp) {
-    uvec4 idx = tets[tet];
+    uvec4 idx = tets[in_chunk(tet)];
     vec2 size = pc.misc.zw;
     fp.lo = vec2(3.0e38);
     fp.hi = vec2(-3.0e38);
@@ -299,7 +299,7 @@ Terms terms_of(uint local, uint tet, ivec2 i0, ivec2 i1) {
 #if MODEL_THICKNESS
     vec4 lin = vec4(0.0);
 #else
-    vec4 lin = linear[tet];
+    vec4 lin = linear[in_chunk(tet)];
 #endif
     vec3 v0 = vec3(P1.w, P2.w, P3.w);
     vec3 A0 = across_of(ndc_of(vec2(i0) + 0.5));
@@ -407,7 +407,7 @@ void main() {
     tet_segment(tet, o, d, t0, t1);
     vec3 material;
     float best = first_crossing(tet, o, d, t0, t1 - t0, material);
-    vec3 c = material * shade_light(consts.lighting, linear[tet].xyz, d);
+    vec3 c = material * shade_light(consts.lighting, linear[in_chunk(tet)].xyz, d);
 #if DEPTH_CUE
     c *= exp(-pc.cue.x * (t0 + best));
 #endif

@@ -76,7 +76,7 @@ void main() {
 #endif
 #if HULL_PREPASS
     // The corner as the pre-pass computed it (modern_hull.comp): streamed.
-    uint at = (4u * (tet - floatBitsToUint(pc.cue.y)) + uint(corner)) * CORNER_VEC4S;
+    uint at = (4u * in_chunk(tet) + uint(corner)) * CORNER_VEC4S;
     vec4 head = corners[at];
     Corner k;
     k.position = vec4(head.xyz, 1.0);
@@ -90,7 +90,7 @@ void main() {
 #endif
 #else
     // The cell's planes and vertices, in its chunk's binding.
-    uint base = (tet - floatBitsToUint(pc.cue.y)) * PLANE_STRIDE;
+    uint base = in_chunk(tet) * PLANE_STRIDE;
     vec4 P[4];
     vec3 X[4];
     cell_of(tet, base, P, X);

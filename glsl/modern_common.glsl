@@ -15,6 +15,11 @@ layout(push_constant) uniform Push {
 #endif
 } pc;
 
+// A cell's index in its chunk: a chunk's bindings (its cells' indices, planes,
+// linear fields and hull corners) hold the cells from the first one named in
+// pc.cue.y (0 where one binding holds every cell).
+uint in_chunk(uint tet) { return tet - floatBitsToUint(pc.cue.y); }
+
 #include "lighting.glsl"
 const int MAX_CLIP_PLANES = 16;
 const int MAX_TF_POINTS = 256;

@@ -129,7 +129,7 @@ Corner corner_at(uint tet, uint base, vec4 P[4], vec3 x, vec4 q, vec4 c) {
 #if CELL_RECORD
     vec4 lin = planes[base + 7u];
 #else
-    vec4 lin = linear[tet];
+    vec4 lin = linear[in_chunk(tet)];
 #endif
     k.scalar = vec2(dot(lin.xyz, v0 + r) + lin.w, dot(lin.xyz, D));
 #endif
@@ -145,7 +145,7 @@ void cell_of(uint tet, uint base, out vec4 P[4], out vec3 X[4]) {
 #if CELL_RECORD
     X = vec3[4](vec3(P[1].w, P[2].w, P[3].w), planes[base + 4u].xyz, planes[base + 5u].xyz, planes[base + 6u].xyz);
 #else
-    uvec4 idx = tets[tet];
+    uvec4 idx = tets[in_chunk(tet)];
     X = vec3[4](points[idx.x].xyz, points[idx.y].xyz, points[idx.z].xyz, points[idx.w].xyz);
 #endif
 }

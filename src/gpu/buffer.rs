@@ -350,7 +350,7 @@ impl Gpu {
     }
 
     /// The staging helper: copies `bytes` through one host-visible buffer of at
-    /// most [`STAGING_BYTES`] (chunks a multiple of `align` bytes), calling
+    /// most [`STAGING_BYTES`] or one allocation (chunks a multiple of `align` bytes), calling
     /// `record(cmd, device, staging, offset, len)` for each chunk; returns the
     /// summed GPU copy time (ms) from timestamps.
     pub(crate) fn staged_copy(
@@ -360,7 +360,8 @@ impl Gpu {
         record: impl Fn(vk::CommandBuffer, &ash::Device, vk::Buffer, u64, u64),
     ) -> Result<f64> {
         let align = align.max(1) as u64;
-        let chunk = ((bytes.len() as u64).min(STAGING_BYTES.max(align)) / align * align).max(align);
+        let most = STAGING_BYTES.min(self.caps.max_allocation).max(align);
+        let chunk = ((bytes.len() as u64).min(most) / align * align).max(align);
         // The last copy's staging buffer where it is large enough (one allocation for
         // every frame's order, not one a frame), else a new one, kept in its place.
         let kept = self.staging.borrow_mut().take();

@@ -44,7 +44,42 @@ pub struct Capabilities {
     pub formats: Vec<(vk::Format, vk::FormatProperties)>,
 }
 
+/// The test setting that lowers the device's buffer limits, so that small
+/// meshes split as large ones do on a real device:
+/// `CELLPROJ_LIMITS=storage-range=BYTES,allocation=BYTES` (either or both;
+/// a limit is only ever lowered). docs/testing.md describes it.
+pub const LIMITS_VAR: &str = "CELLPROJ_LIMITS";
+
 impl Capabilities {
+    /// Lowers `maxStorageBufferRange` and `maxMemoryAllocationSize` as
+    /// [`LIMITS_VAR`] asks; a value it cannot read is a usage error naming it.
+    pub(crate) fn lower_to_test_limits(&mut self) -> Result<()> {
+        let Ok(spec) = std::env::var(LIMITS_VAR) else {
+            return Ok(());
+        };
+        for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let bad = || {
+                Error::usage(format!(
+                    "{LIMITS_VAR}: '{item}' is not storage-range=BYTES or allocation=BYTES (BYTES at least 256)"
+                ))
+            };
+            let (key, value) = item.split_once('=').ok_or_else(bad)?;
+            let bytes: u64 = value.trim().parse().map_err(|_| bad())?;
+            if bytes < 256 {
+                return Err(bad());
+            }
+            match key.trim() {
+                "storage-range" => {
+                    let r = &mut self.limits.max_storage_buffer_range;
+                    *r = (*r as u64).min(bytes) as u32;
+                }
+                "allocation" => self.max_allocation = self.max_allocation.min(bytes),
+                _ => return Err(bad()),
+            }
+        }
+        Ok(())
+    }
+
     /// The properties of `format` (queried at open; empty if never listed).
     pub fn format(&self, format: vk::Format) -> vk::FormatProperties {
         self.formats

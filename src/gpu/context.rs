@@ -354,7 +354,10 @@ impl Gpu {
             timestamp_bits: ts_bits,
             ..
         } = chosen;
-        let (info, caps) = query(&instance, &chosen, validation);
+        let (info, mut caps) = query(&instance, &chosen, validation);
+        if let Err(e) = caps.lower_to_test_limits() {
+            return Err(fail(&instance, &debug, e));
+        }
         let device = match create_device(&instance, pdev, qfi, &caps, surface.is_some()) {
             Ok(d) => d,
             Err(e) => return Err(fail(&instance, &debug, e)),

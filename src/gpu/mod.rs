@@ -6,11 +6,13 @@
 //! One Vulkan concept per file: `capabilities` (the device chosen and what it
 //! can do, queried once), `context` (instance, device, validation, timestamps), `ring` (command
 //! buffers, fences, queries), `submit` (submissions: frames in flight), `upload` (a frame's own
-//! uploads), `buffer`, `texture`, `shader`,
+//! uploads), `buffer`, `buffer_set` (a path's data split at the allocation
+//! limit), `texture`, `shader`,
 //! `descriptors`, `pipeline` (graphics), `compute`, `render_pass`, `target`
 //! (render target, draws and read-back), `validation` (the layer's messages).
 
 pub mod buffer;
+pub mod buffer_set;
 pub mod capabilities;
 pub mod compute;
 pub mod context;
@@ -28,6 +30,7 @@ pub mod upload;
 pub mod validation;
 
 pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
+pub use buffer_set::Place;
 pub use capabilities::{Capabilities, DeviceInfo};
 pub use compute::{ComputeDesc, ComputePipeline, Dispatch, Groups, ImageIn};
 pub use context::{Geometry, Gpu, WindowHandles};

@@ -1,9 +1,10 @@
-//! The room of the hull pre-pass's corners in the modern path's buffer
+//! The room of the hull pre-pass's corners in the modern path's buffers
 //! (glsl/modern_corner.glsl): whether a scene gets one, and how large. 4 corners a
 //! cell; 4 vec4s a corner with interpolated terms (its position and in-plane mask,
 //! the faces' numerators and denominators, the ray frame and scalar), 1 without.
 
 use crate::error::{Error, Result};
+use crate::gpu::Place;
 use crate::knobs::{HullCorners, Knobs, Segment};
 use crate::optics::Model;
 
@@ -12,21 +13,15 @@ pub fn per_cell(vec4s: u32) -> u64 {
     4 * vec4s as u64 * 16
 }
 
-/// The device's limits a room must keep: one allocation, one storage binding.
-#[derive(Debug, Clone, Copy)]
-pub struct RoomLimits {
-    pub allocation: u64,
-    pub binding: u64,
-}
-
 /// Where the hull pass's corners are computed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum HullCornerRoom {
-    /// Ahead, by the pre-pass, into one storage range: (offset, range) once placed.
+    /// Ahead, by the pre-pass, into a storage range a chunk of cells: their
+    /// places once uploaded (one a chunk).
     Room {
         vec4s: u32,
         bytes: u64,
-        range: Option<(u64, u64)>,
+        places: Vec<Place>,
     },
     /// In the vertex stage, and why (the report's note), where the path draws
     /// hulls at all.
@@ -35,16 +30,15 @@ pub enum HullCornerRoom {
 
 impl HullCornerRoom {
     /// The room for `cells` where the path draws the hull pass (`hull_pass`) and
-    /// the model draws hulls, the corners are asked ahead and fit: the buffer's
-    /// other `others` bytes and the room within `limits`, and, for a sorted draw
-    /// (bound as one chunk), the room within one binding; else why not.
+    /// the model draws hulls, the corners are asked ahead and, for a sorted draw
+    /// (bound as one chunk), fit one storage binding of `binding` bytes; else
+    /// why not. A chunked draw binds them a chunk at a time, like the planes.
     pub fn of(
         hull_pass: bool,
         knobs: &Knobs,
         (model, segment, sorted): (Model, Segment, bool),
         cells: usize,
-        others: u64,
-        limits: RoomLimits,
+        binding: u64,
     ) -> HullCornerRoom {
         if !hull_pass || model.spec().isosurfaces {
             return HullCornerRoom::Vertex(None);
@@ -60,25 +54,17 @@ impl HullCornerRoom {
             1
         };
         let bytes = cells as u64 * per_cell(vec4s);
-        let why = |limit: &str, what: u64, max: u64| {
-            HullCornerRoom::Vertex(Some(format!(
-                "hull corners: computed in the vertex stage: the pre-pass's {} MB of corners would take {} MB of {limit}'s {} MB",
+        if sorted && bytes > binding {
+            return HullCornerRoom::Vertex(Some(format!(
+                "hull corners: computed in the vertex stage: the pre-pass's {} MB of corners would pass maxStorageBufferRange's {} MB (a sorted draw binds them whole)",
                 bytes >> 20,
-                what >> 20,
-                max >> 20
-            )))
-        };
-        if others + bytes > limits.allocation {
-            return why("maxMemoryAllocationSize", others + bytes, limits.allocation);
-        }
-        if sorted && bytes > limits.binding {
-            let limit = "maxStorageBufferRange (a sorted draw binds them whole)";
-            return why(limit, bytes, limits.binding);
+                binding >> 20
+            )));
         }
         HullCornerRoom::Room {
             vec4s,
             bytes,
-            range: None,
+            places: Vec::new(),
         }
     }
 
@@ -90,24 +76,24 @@ impl HullCornerRoom {
         }
     }
 
-    /// The room placed at the last of `ranges` (after the order, before the patterns).
-    pub fn placed(self, ranges: &mut Vec<(u64, u64)>) -> Result<HullCornerRoom> {
+    /// The room at its uploaded `places`, one a chunk of cells.
+    pub fn placed(self, at: Vec<Place>) -> Result<HullCornerRoom> {
         Ok(match self {
             HullCornerRoom::Room { vec4s, bytes, .. } => {
-                let range = ranges
-                    .pop()
-                    .ok_or_else(|| Error::Device("no corner range".into()))?;
+                if at.is_empty() {
+                    return Err(Error::Device("no corner range".into()));
+                }
                 HullCornerRoom::Room {
                     vec4s,
                     bytes,
-                    range: Some(range),
+                    places: at,
                 }
             }
             other => other,
         })
     }
 
-    /// Bytes a cell the room binds per planes chunk (0 without a room).
+    /// Bytes a cell the room binds per chunk (0 without a room).
     pub fn cell_bytes(&self) -> u64 {
         match self {
             HullCornerRoom::Room { vec4s, .. } => per_cell(*vec4s),
@@ -115,22 +101,18 @@ impl HullCornerRoom {
         }
     }
 
-    /// The room's range over planes chunk `chunk` of `per` cells: (offset, range).
-    pub fn chunk_range(&self, chunk: u32, per: u32) -> Option<(u64, u64)> {
-        let ((offset, range), vec4s) = self.room()?;
-        let bytes = per as u64 * per_cell(vec4s);
-        let start = bytes * chunk as u64;
-        Some((offset + start, bytes.min(range - start)))
+    /// The room's place over chunk `chunk` of cells.
+    pub fn chunk_place(&self, chunk: u32) -> Option<Place> {
+        match self {
+            HullCornerRoom::Room { places, .. } => places.get(chunk as usize).copied(),
+            HullCornerRoom::Vertex(_) => None,
+        }
     }
 
-    /// The room's range and vec4s a corner, where the pre-pass computes them.
-    pub fn room(&self) -> Option<((u64, u64), u32)> {
+    /// Vec4s a corner, where the pre-pass computes them (and the room is placed).
+    pub fn vec4s(&self) -> Option<u32> {
         match self {
-            HullCornerRoom::Room {
-                vec4s,
-                range: Some(r),
-                ..
-            } => Some((*r, *vec4s)),
+            HullCornerRoom::Room { vec4s, places, .. } if !places.is_empty() => Some(*vec4s),
             _ => None,
         }
     }

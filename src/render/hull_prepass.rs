@@ -17,7 +17,7 @@ const GROUP: u32 = 64;
 /// uses them: `readonly` draws, `writeonly` the pre-pass), the corners bound
 /// after `before` bindings.
 pub fn corner_defines(data: &TetData, before: usize, access: &str) -> Vec<(String, String)> {
-    let vec4s = data.corners.room().map_or(0, |(_, n)| n);
+    let vec4s = data.corners.vec4s().unwrap_or(0);
     vec![
         ("HULL_PREPASS".into(), "1".into()),
         ("CORNER_VEC4S".into(), format!("{vec4s}u")),

@@ -24,6 +24,7 @@ pub mod reference;
 pub mod registry;
 pub mod report;
 pub mod session;
+pub mod tet_chunks;
 pub mod tet_data;
 
 pub use path::{

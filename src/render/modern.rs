@@ -57,16 +57,15 @@ fn bindings<'a>(
     corners: bool,
 ) -> super::common::Bindings<'a> {
     let mut b = data.chunk_bindings(chunk);
-    let corner_range = corners.then(|| data.corners.chunk_range(chunk, data.chunk));
-    let ranges = order
-        .into_iter()
-        .chain(corner_range.flatten().map(|r| (&data.buffer, r)));
-    for (buffer, (offset, range)) in ranges {
+    if let Some((buffer, (offset, range))) = order {
         b.push(Binding::Storage {
             buffer,
             offset,
             range,
         });
+    }
+    if let Some(p) = corners.then(|| data.corners.chunk_place(chunk)).flatten() {
+        b.push(data.storage(p));
     }
     b
 }
@@ -86,7 +85,7 @@ fn draws_hull(model: Model, perspective: bool, near_pass: bool) -> bool {
 /// drawn through the index pattern (the modern main pass, not the compute
 /// path's listed cells), where the data has their room.
 fn streams_corners(data: &TetData, perspective: bool, near_pass: bool, indexed: bool) -> bool {
-    indexed && draws_hull(data.model, perspective, near_pass) && data.corners.room().is_some()
+    indexed && draws_hull(data.model, perspective, near_pass) && data.corners.vec4s().is_some()
 }
 
 pub struct ModernRenderer<'g> {
@@ -264,7 +263,7 @@ impl<'g> RasterPass<'g> {
         let order = data
             .ordering
             .as_ref()
-            .map(|(_, (offset, range))| (&data.buffer, (*offset, *range)));
+            .map(|(_, (offset, range))| (data.main_buffer(), (*offset, *range)));
         let key = (perspective, near_pass);
         if !self.pipelines.contains_key(&key) {
             let p = self.strip_pipeline(data, perspective, near_pass, true, 0, order)?;
@@ -295,7 +294,10 @@ impl<'g> RasterPass<'g> {
         }
         let streams = streams_corners(data, perspective, false, true);
         if streams && self.prepass.is_none() {
-            let order = data.ordering.as_ref().map(|(_, r)| (&data.buffer, *r));
+            let order = data
+                .ordering
+                .as_ref()
+                .map(|(_, r)| (data.main_buffer(), *r));
             let defines = self.pass_defines(data, perspective, false, true, 0, order);
             let b = |c, corners| bindings(data, c, order, corners);
             self.prepass = Some(Prepass::new(self.gpu, data, defines, b)?);
@@ -471,7 +473,8 @@ impl<'g> RasterPass<'g> {
         // every other cell by the main pass: each cell is counted exactly once,
         // and the runs are drawn in slot order (the visibility order, sorted).
         // Through the index pattern, a batch of cells a draw.
-        let (buffer, strips, hulls, model) = (&data.buffer, data.strips, data.hulls, data.model);
+        let (buffer, strips, hulls, model) =
+            (data.main_buffer(), data.strips, data.hulls, data.model);
         let strip = |near: bool, first: u32, count: u32| {
             let (offset, per_cell) = if draws_hull(model, persp, near) {
                 (hulls, HULL_INDICES_PER_TET)
@@ -584,7 +587,7 @@ impl RenderPath for ModernRenderer<'_> {
         let model = data.model;
         let uploads: Vec<gpu::Upload> = match (staged, &data.ordering) {
             (Some((i, len)), Some((_, (offset, _)))) => {
-                vec![self.staging.upload(i, &data.buffer, *offset, len)]
+                vec![self.staging.upload(i, data.main_buffer(), *offset, len)]
             }
             _ => Vec::new(),
         };

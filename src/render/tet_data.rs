@@ -6,9 +6,9 @@
 //! defines the data decides. No pass is drawn here.
 
 use super::common::{table_texture, Bindings, GpuStats, Lighting, Scales, Sphere};
-use super::gpu_sort;
-use super::hull_corners::{HullCornerRoom, RoomLimits};
+use super::hull_corners::HullCornerRoom;
 use super::ordering::Ordering;
+use super::tet_chunks::{self, chunks_of, Bound, Extra};
 use super::{glsl, PathStats, Prepared};
 use crate::error::{Error, Result};
 use crate::gpu::{self, Binding, Gpu, Texture};
@@ -19,20 +19,6 @@ use crate::scene::Scene;
 use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 use std::time::Instant;
-
-/// Cells per chunk of planes: as many as one storage binding holds
-/// (`cell_bytes` a cell: 64, or 128 in cell records), a multiple of the binding
-/// offset alignment; `CELLPROJ_PLANES_CHUNK`
-/// (cells) makes it smaller, for tests of the chunking on small meshes.
-pub fn planes_chunk(max_range: u64, align: u64, cell_bytes: u64) -> u32 {
-    let step = (align.max(cell_bytes) / cell_bytes).max(1);
-    let fit = (max_range / cell_bytes / step * step).max(step);
-    let asked = std::env::var("CELLPROJ_PLANES_CHUNK")
-        .ok()
-        .and_then(|v| v.parse::<u64>().ok())
-        .map(|c| (c / step * step).max(step));
-    asked.unwrap_or(fit).min(fit).min(u32::MAX as u64) as u32
-}
 
 /// Near-plane depth of perspective views, as a fraction of the bounding radius.
 pub const PERSPECTIVE_NEAR: f64 = 1e-4;
@@ -181,186 +167,6 @@ fn constants(
     Ok(c)
 }
 
-/// The buffer's parts after the data: the device sort's pairs, room for the
-/// frame's order (a cell id per drawn slot) where the model is sorted, and
-/// last the index patterns, the strips' then the hulls' (drawn from, never bound).
-struct Extra {
-    scratch: Vec<u8>,
-    /// Where the model is sorted.
-    order_room: Option<Vec<u8>>,
-    /// Where the hull pass's corners are computed ahead (`HullCorners::Compute`).
-    corner_room: Option<Vec<u8>>,
-    pattern: Vec<u8>,
-    /// Byte offset of the hull pattern within `pattern`.
-    hull_at: u64,
-}
-
-impl Extra {
-    fn new(ordering: Option<&Ordering>, drawn: usize) -> Extra {
-        let scratch = match ordering {
-            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(drawn) as usize],
-            _ => Vec::new(),
-        };
-        let order_room = ordering.map(|_| vec![0u8; drawn * 4]);
-        let mut pattern = layout::strip_indices();
-        let hull_at = pattern.len() as u64;
-        pattern.extend(layout::hull_indices());
-        Extra {
-            scratch,
-            order_room,
-            corner_room: None,
-            pattern,
-            hull_at,
-        }
-    }
-
-    /// The hull pre-pass's room for `cells` (`HullCornerRoom::of`: `hull`, the
-    /// knobs, and the model, segment and sortedness), kept within the device's
-    /// limits with the buffer's other parts (`parts` and these).
-    fn corner_room_for(
-        &mut self,
-        gpu: &Gpu,
-        (hull, knobs, how): (bool, &Knobs, (Model, Segment, bool)),
-        cells: usize,
-        parts: &[&[u8]],
-    ) -> HullCornerRoom {
-        let limits = RoomLimits {
-            allocation: gpu.caps.max_allocation,
-            binding: gpu.caps.limits.max_storage_buffer_range as u64,
-        };
-        let others = parts.iter().map(|p| p.len() as u64).sum::<u64>() + self.bytes();
-        let room = HullCornerRoom::of(hull, knobs, how, cells, others, limits);
-        self.corner_room = room.bytes().map(|n| vec![0u8; n as usize]);
-        room
-    }
-
-    /// The bytes of the parts that exist.
-    fn bytes(&self) -> u64 {
-        let room = |r: &Option<Vec<u8>>| r.as_ref().map_or(0, |v| v.len() as u64);
-        self.scratch.len() as u64
-            + room(&self.order_room)
-            + room(&self.corner_room)
-            + self.pattern.len() as u64
-    }
-
-    /// Appends the parts that exist: pairs first, then the order, the corners,
-    /// then the patterns.
-    fn append<'a>(&'a self, parts: &mut Vec<&'a [u8]>) {
-        if !self.scratch.is_empty() {
-            parts.push(&self.scratch);
-        }
-        if let Some(room) = &self.order_room {
-            parts.push(room);
-        }
-        if let Some(room) = &self.corner_room {
-            parts.push(room);
-        }
-        parts.push(&self.pattern);
-    }
-}
-
-/// Cells per chunk of planes and the chunks: the planes (64 bytes a tet, or a
-/// 128-byte record) are bound a chunk of cells at a time, each chunk drawn with
-/// its own binding set; a sorted draw's order spans them all, so it takes one.
-fn chunks_of(gpu: &Gpu, cells: usize, bound: [u64; 2], sorted: bool) -> Result<(u32, u32)> {
-    let max = gpu.caps.limits.max_storage_buffer_range as u64;
-    let align = gpu.caps.limits.min_storage_buffer_offset_alignment;
-    let cell_bytes = bound[0];
-    // Every array bound a chunk at a time (the planes, the hull's corners) fits
-    // a binding and starts aligned: the smaller chunk, a multiple of each step.
-    let chunks_for = |b: u64| (b > 0).then(|| planes_chunk(max, align, b) as u64);
-    let step = bound
-        .iter()
-        .filter(|&&b| b > 0)
-        .map(|&b| (align.max(b) / b).max(1))
-        .max()
-        .unwrap_or(1);
-    let fit = bound
-        .iter()
-        .filter_map(|&b| chunks_for(b))
-        .min()
-        .unwrap_or(1);
-    let chunk = ((fit / step) * step).max(step).min(u32::MAX as u64) as u32;
-    let chunks = (cells as u64).div_ceil(chunk as u64) as u32;
-    if chunks > 1 && sorted {
-        return Err(Error::limit(
-            "the sorted cells' planes (the visibility order spans every chunk of them)",
-            "maxStorageBufferRange",
-            cells as u64 * cell_bytes,
-            cell_bytes * chunk as u64,
-        ));
-    }
-    Ok((chunk, chunks))
-}
-
-/// Each array is one storage binding: one that cannot be bound is refused
-/// before anything is uploaded — except the planes (part 2) and the hull's corners
-/// (part `corners`), bound a chunk of cells at a time.
-fn refuse_unbindable(parts: &[&[u8]], max: u64, corners: Option<usize>) -> Result<()> {
-    match parts
-        .iter()
-        .enumerate()
-        .find(|&(i, p)| i != 2 && Some(i) != corners && p.len() as u64 > max)
-    {
-        Some((i, p)) => Err(Error::limit(
-            format!("storage binding {i}"),
-            "maxStorageBufferRange",
-            p.len() as u64,
-            max,
-        )),
-        None => Ok(()),
-    }
-}
-
-/// The order's range (the last part before the patterns, which `ranges` no
-/// longer holds) and, where it sorts on the device, the pairs' range before it
-/// and the device sort built on them.
-fn order_ranges(
-    gpu: &Gpu,
-    buffer: &gpu::Buffer,
-    ranges: &mut Vec<(u64, u64)>,
-    ordering: Option<Ordering>,
-    scratch: bool,
-    cells: usize,
-) -> Result<Option<(Ordering, (u64, u64))>> {
-    let Some(mut o) = ordering else {
-        return Ok(None);
-    };
-    let order = ranges
-        .pop()
-        .ok_or_else(|| Error::Device("no order range".into()))?;
-    if let Some(pairs) = scratch.then(|| ranges.pop()).flatten() {
-        o.device_sort = Some(device_sort(gpu, buffer, ranges, pairs, order, cells)?);
-    }
-    Ok(Some((o, order)))
-}
-
-/// The centroid sort on the device, its keys from the points and tets
-/// (`ranges` 0 and 1), its pairs and order in the buffer.
-fn device_sort(
-    gpu: &Gpu,
-    buffer: &gpu::Buffer,
-    ranges: &[(u64, u64)],
-    pairs: (u64, u64),
-    order: (u64, u64),
-    cells: usize,
-) -> Result<gpu_sort::GpuSort> {
-    let storage = |(offset, range): (u64, u64)| Binding::Storage {
-        buffer,
-        offset,
-        range,
-    };
-    gpu_sort::GpuSort::new(
-        gpu,
-        gpu_sort::KeySource::ModernPointsTets(storage(ranges[0]), storage(ranges[1])),
-        buffer,
-        pairs,
-        order,
-        cells,
-        1,
-    )
-}
-
 /// The variant's defines the data decides: the model, the integration, clip
 /// planes, the order, cell records, the depth cue, a probe.
 fn variant_defines(
@@ -395,15 +201,18 @@ fn variant_defines(
 /// A scene's tet data on the device, built once.
 pub struct TetData<'g> {
     pub gpu: &'g Gpu,
-    pub buffer: gpu::Buffer,
-    /// (offset, size) of the points, tets, planes, linear arrays and constants.
-    pub ranges: Vec<(u64, u64)>,
+    /// One buffer where everything fits one allocation; else the shared parts
+    /// (points, constants, order, patterns) in the first, the chunks' arrays after.
+    pub buffers: Vec<gpu::Buffer>,
+    /// Where bindings 0–4 lie: points, tets, planes, constants, linear arrays.
+    bound: Vec<Bound>,
     pub table: Option<Texture>,
-    /// Byte offset of the strip's u16 index pattern (`layout::strip_indices`).
+    /// Byte offset of the strip's u16 index pattern (`layout::strip_indices`), main buffer.
     pub strips: u64,
-    /// Byte offset of the hull pattern (`layout::hull_indices`).
+    /// Byte offset of the hull pattern (`layout::hull_indices`), main buffer.
     pub hulls: u64,
-    /// Cells per planes chunk, and the chunks (1 where every plane fits one binding).
+    /// Cells per chunk of the per-cell arrays, and the chunks (1 where every
+    /// array fits one binding).
     pub chunk: u32,
     pub chunks: u32,
     /// Bytes a cell in the planes array (64, or 128 in cell records).
@@ -424,10 +233,11 @@ pub struct TetData<'g> {
     /// Where the fragment stage gets Eq. 3's terms, and why where the
     /// projection chose it (`Knobs::segment_for`), resolved once for every pass.
     pub segment: (Segment, Option<&'static str>),
-    /// Where the hull pass's corners are computed ahead: their room in the buffer
-    /// and vec4s a corner, or why not (`HullCorners::Vertex`, or too large to bind).
+    /// Where the hull pass's corners are computed ahead: their room, a place a
+    /// chunk, and vec4s a corner, or why not (`HullCorners::Vertex`).
     pub corners: HullCornerRoom,
-    /// Sorted volume: the visibility order and its range in the buffer (bound after the data and the table).
+    /// Sorted volume: the visibility order and its range in the main buffer
+    /// (bound after the data and the table).
     pub ordering: Option<(Ordering, (u64, u64))>,
     pub depth_cue: f64,
     /// The mesh tet of each drawn slot.
@@ -454,57 +264,51 @@ impl<'g> TetData<'g> {
         // where one storage binding holds every cell's (the order spans them
         // all); else from the plain arrays, as unsorted scenes do.
         let max = gpu.caps.limits.max_storage_buffer_range as u64;
-        let records = model.needs_order() && prep.mesh.tets.len() as u64 * 128 <= max;
+        let fits = |bytes: u64| bytes <= max.min(gpu.caps.max_allocation);
+        let records = model.needs_order() && fits(prep.mesh.tets.len() as u64 * 128);
         let lay = layout::build(&prep.mesh, scalar, records)?;
         let cell_bytes = 16 * lay.plane_stride as u64;
         let consts = constants(scene, prep, lay.origin, integration)?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        // Bindings 0–4 (glsl/modern_common.glsl): points, tets, planes, the
-        // constants, and the linear fields where the model uses a scalar.
-        let mut parts: Vec<&[u8]> = vec![
-            &lay.points,
-            &lay.tets,
-            &lay.planes,
-            bytemuck::bytes_of(&consts),
-        ];
-        if !lay.linear.is_empty() {
-            parts.push(&lay.linear);
-        }
+        let cells = lay.drawn.len();
         let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
-        let mut extra = Extra::new(ordering.as_ref(), lay.drawn.len());
-        let how = (hull, knobs, (model, segment.0, ordering.is_some()));
-        let corners = extra.corner_room_for(gpu, how, lay.drawn.len(), &parts);
-        extra.append(&mut parts);
-        // Each array is one binding, refused before any upload where it cannot be
-        // bound — but the planes and the corners, bound a chunk of cells at a time.
-        let bound = [cell_bytes, corners.cell_bytes()];
-        let (chunk, chunks) = chunks_of(gpu, lay.drawn.len(), bound, ordering.is_some())?;
-        refuse_unbindable(&parts, max, corners.bytes().map(|_| parts.len() - 2))?;
-        let (buffer, offsets, upload_ms) = gpu.upload_parts(
-            &parts,
-            gpu::BufferUsage::Storage,
-            knobs.memory,
-            "modern per-tet arrays",
-        )?;
-        let mut ranges: Vec<(u64, u64)> = (offsets.iter().zip(&parts))
-            .map(|(&o, p)| (o, p.len() as u64))
-            .collect();
-        let strips = ranges.pop().map(|r| r.0);
-        let strips = strips.ok_or_else(|| Error::Device("no strip pattern range".into()))?;
-        let corners = corners.placed(&mut ranges)?;
-        let ordering = order_ranges(
+        let extra = Extra::new(ordering.as_ref(), cells);
+        let how = (model, segment.0, ordering.is_some());
+        let corners = HullCornerRoom::of(hull, knobs, how, cells, max);
+        let corner_bytes = corners.cell_bytes();
+        // The per-cell arrays are bound a chunk of cells at a time.
+        let linear = if lay.linear.is_empty() { 0 } else { 16 };
+        let strides = [16, cell_bytes, linear, corner_bytes];
+        let (chunk, chunks) = chunks_of(gpu, cells, &strides, ordering.is_some())?;
+        let placed = tet_chunks::upload(
             gpu,
-            &buffer,
-            &mut ranges,
-            ordering,
-            !extra.scratch.is_empty(),
-            lay.drawn.len(),
+            (&lay, bytemuck::bytes_of(&consts), &extra),
+            (chunk, chunks, cell_bytes),
+            corners,
+            knobs.memory,
         )?;
+        let tet_chunks::Placed {
+            buffers,
+            bound,
+            strips,
+            corners,
+            upload_ms,
+            ..
+        } = placed;
+        let ordering = match (ordering, placed.order_at) {
+            (Some(mut o), Some(order)) => {
+                if let Some(pairs) = placed.pairs_at {
+                    let data = (&buffers[..], &bound[0], &bound[1]);
+                    o.device_sort = Some(tet_chunks::device_sort(data, pairs, order, gpu, cells)?);
+                }
+                Some((o, (order.offset, order.len)))
+            }
+            _ => None,
+        };
         let hull_at = extra.hull_at;
         drop(extra);
-        let drawn_tets: Vec<u32> = lay.drawn.clone();
         let stats = GpuStats {
-            tets: lay.drawn.len(),
+            tets: cells,
             bytes_per_tet: lay.bytes_per_tet(),
             buffer_bytes: lay.bytes() as u64,
             upload_ms,
@@ -512,7 +316,7 @@ impl<'g> TetData<'g> {
             layout_cpu_ms,
             tables_cpu_ms: 0.0,
         };
-        let origin = lay.origin;
+        let (origin, drawn) = (lay.origin, lay.drawn.clone());
         drop(lay);
 
         // Isosurfaces need no table: the crossing is exact per fragment.
@@ -528,8 +332,8 @@ impl<'g> TetData<'g> {
             table.map_or((None, 0.0, 0.0), |t| (t.texture, t.gpu_ms, t.cpu_ms));
         Ok(TetData {
             gpu,
-            buffer,
-            ranges,
+            buffers,
+            bound,
             table: table_tex,
             strips,
             hulls: strips + hull_at,
@@ -554,8 +358,22 @@ impl<'g> TetData<'g> {
             corners,
             ordering,
             depth_cue: scene.depth_cue,
-            drawn: drawn_tets,
+            drawn,
         })
+    }
+
+    /// The buffer of the shared parts: the points, constants, order and patterns.
+    pub fn main_buffer(&self) -> &gpu::Buffer {
+        &self.buffers[0]
+    }
+
+    /// A storage binding of the part at `p`.
+    pub fn storage(&self, p: gpu::Place) -> Binding<'_> {
+        Binding::Storage {
+            buffer: &self.buffers[p.buffer],
+            offset: p.offset,
+            range: p.len,
+        }
     }
 
     /// The push constants of a view (the camera frame with its near and far
@@ -599,30 +417,20 @@ impl<'g> TetData<'g> {
     }
 
     /// Bindings 0–5: the storage ranges (the constants as a uniform) and the
-    /// table, with the planes of chunk `chunk` only (cells `chunk·C …`, C cells a chunk).
+    /// table, with the per-cell arrays of chunk `chunk` only (cells `chunk·C …`,
+    /// C cells a chunk).
     pub fn chunk_bindings(&self, chunk: u32) -> Bindings<'_> {
         let mut b = Bindings::default();
-        for (i, &(offset, range)) in self.ranges.iter().enumerate() {
-            let buffer = &self.buffer;
-            let (offset, range) = if i == 2 {
-                let per = self.cell_bytes * self.chunk as u64;
-                let start = per * chunk as u64;
-                (offset + start, per.min(range - start))
-            } else {
-                (offset, range)
-            };
+        for (i, bound) in self.bound.iter().enumerate() {
+            let p = bound.at(chunk);
             b.push(if i == 3 {
                 Binding::Uniform {
-                    buffer,
-                    offset,
-                    range,
+                    buffer: &self.buffers[p.buffer],
+                    offset: p.offset,
+                    range: p.len,
                 }
             } else {
-                Binding::Storage {
-                    buffer,
-                    offset,
-                    range,
-                }
+                self.storage(p)
             });
         }
         b.table(self.table.as_ref());
@@ -633,6 +441,17 @@ impl<'g> TetData<'g> {
     /// crossing), the order, the cell records, the depth cue.
     pub fn notes(&self) -> Vec<String> {
         let mut v = Vec::new();
+        if self.chunks > 1 || self.buffers.len() > 1 {
+            v.push(format!(
+                "the per-cell arrays in {} chunks of {} cells, each bound on its own (maxStorageBufferRange {} bytes), in {} buffer{} (maxMemoryAllocationSize {} bytes)",
+                self.chunks,
+                self.chunk,
+                self.gpu.caps.limits.max_storage_buffer_range,
+                self.buffers.len(),
+                if self.buffers.len() == 1 { "" } else { "s" },
+                self.gpu.caps.max_allocation
+            ));
+        }
         if self.model.spec().isosurfaces {
             v.push("iso: the exact first crossing per fragment, no table".into());
         } else if self.integration == Integration::Table {
@@ -668,15 +487,18 @@ impl<'g> TetData<'g> {
     /// The stats of a path drawing this data, with the path's `notes`.
     pub fn path_stats(&self, notes: Vec<String>) -> PathStats {
         self.stats
-            .path_stats(self.gpu, &self.buffer, self.knobs.memory, notes)
+            .path_stats(self.gpu, &self.buffers[0], self.knobs.memory, notes)
     }
 
     /// Rewrites the constants block in place (the isovalues changed).
     pub fn rewrite_constants(&mut self, scene: &Scene, prep: &Prepared) -> Result<()> {
         let c = constants(scene, prep, self.origin, self.integration)?;
-        let at = self.ranges[3].0;
-        self.gpu
-            .write_buffer(&mut self.buffer, at, bytemuck::bytes_of(&c))?;
+        let at = self.bound[3].at(0);
+        self.gpu.write_buffer(
+            &mut self.buffers[at.buffer],
+            at.offset,
+            bytemuck::bytes_of(&c),
+        )?;
         Ok(())
     }
 }

@@ -1,0 +1,146 @@
+//! A path's data in as few buffers as the device's largest allocation
+//! (`maxMemoryAllocationSize`) allows: one buffer where everything fits, as the
+//! paper's one vertex array range; else the parts placed in order, each wholly
+//! inside one buffer, a new buffer begun where the next part would pass the
+//! limit. A part larger than one allocation is refused before anything is
+//! created or uploaded: the caller splits such arrays into chunks first.
+
+use super::buffer::{Buffer, BufferUsage, MemoryKind};
+use super::context::Gpu;
+use crate::error::{Error, Result};
+
+/// Where a part lies: its buffer in the set, its byte offset there, its length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Place {
+    pub buffer: usize,
+    pub offset: u64,
+    pub len: u64,
+}
+
+/// Parts start at multiples of this (every binding-offset alignment divides it).
+pub const PART_ALIGN: u64 = 256;
+
+/// The placement of parts of `lens` bytes, in order, into buffers of at most
+/// `max` bytes each, each part wholly in one; the first `together` parts in the
+/// first buffer. Returns each part's place and each buffer's size.
+pub fn place(lens: &[u64], max: u64, together: usize) -> Result<(Vec<Place>, Vec<u64>)> {
+    let mut places = Vec::with_capacity(lens.len());
+    let mut sizes = vec![0u64];
+    for (i, &len) in lens.iter().enumerate() {
+        if len > max {
+            return Err(Error::limit(
+                format!("part {i} of the buffer ({len} bytes)"),
+                "maxMemoryAllocationSize",
+                len,
+                max,
+            ));
+        }
+        let last = sizes.len() - 1;
+        let mut offset = sizes[last].div_ceil(PART_ALIGN) * PART_ALIGN;
+        if offset + len > max && sizes[last] > 0 {
+            if i < together {
+                let asked = lens[..together]
+                    .iter()
+                    .map(|l| l.div_ceil(PART_ALIGN))
+                    .sum::<u64>()
+                    * PART_ALIGN;
+                return Err(Error::limit(
+                    "the buffer's shared parts (bound by every chunk)",
+                    "maxMemoryAllocationSize",
+                    asked,
+                    max,
+                ));
+            }
+            sizes.push(0);
+            offset = 0;
+        }
+        let buffer = sizes.len() - 1;
+        places.push(Place {
+            buffer,
+            offset,
+            len,
+        });
+        sizes[buffer] = offset + len;
+    }
+    Ok((places, sizes))
+}
+
+impl Gpu {
+    /// Uploads `parts` into as few buffers as `maxMemoryAllocationSize` allows
+    /// (see [`place`]; the first `together` parts in the first buffer); returns
+    /// the buffers, each part's place and the GPU copy time (ms). Where every
+    /// part fits one allocation this is [`Gpu::upload_parts`]: one buffer.
+    pub fn upload_set(
+        &self,
+        parts: &[&[u8]],
+        together: usize,
+        usage: BufferUsage,
+        kind: MemoryKind,
+        name: &str,
+    ) -> Result<(Vec<Buffer>, Vec<Place>, f64)> {
+        let lens: Vec<u64> = parts.iter().map(|p| p.len() as u64).collect();
+        let (places, sizes) = place(&lens, self.caps.max_allocation, together)?;
+        let mut buffers = Vec::with_capacity(sizes.len());
+        let mut ms = 0.0;
+        let mut placed = Vec::with_capacity(places.len());
+        for b in 0..sizes.len() {
+            let which: Vec<usize> = (0..parts.len())
+                .filter(|&i| places[i].buffer == b)
+                .collect();
+            let mine: Vec<&[u8]> = which.iter().map(|&i| parts[i]).collect();
+            let label = if sizes.len() == 1 {
+                name.to_string()
+            } else {
+                format!("{name} ({} of {})", b + 1, sizes.len())
+            };
+            let (buffer, offsets, t) = self.upload_parts(&mine, usage, kind, &label)?;
+            ms += t;
+            buffers.push(buffer);
+            placed.extend(which.into_iter().zip(offsets));
+        }
+        placed.sort_by_key(|&(i, _)| i);
+        let places = placed
+            .into_iter()
+            .map(|(i, offset)| Place {
+                offset,
+                ..places[i]
+            })
+            .collect();
+        Ok((buffers, places, ms))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn everything_that_fits_goes_in_one_buffer() {
+        let (p, sizes) = place(&[100, 300, 5], 4096, 1).unwrap();
+        assert_eq!(sizes.len(), 1);
+        assert_eq!(
+            p.iter().map(|p| p.offset).collect::<Vec<_>>(),
+            [0, 256, 768]
+        );
+    }
+
+    #[test]
+    fn parts_past_the_limit_begin_a_new_buffer_and_none_straddles() {
+        let lens = [600, 600, 600, 100, 1000];
+        let (p, sizes) = place(&lens, 1024, 1).unwrap();
+        assert_eq!(sizes.len(), 4);
+        for (pl, &len) in p.iter().zip(&lens) {
+            assert!(pl.offset + len <= 1024 && pl.offset % PART_ALIGN == 0);
+        }
+        assert_eq!(p[3].buffer, p[2].buffer);
+        assert!(sizes.iter().all(|&s| s <= 1024));
+    }
+
+    #[test]
+    fn a_part_larger_than_one_allocation_is_refused() {
+        let e = place(&[10, 2000], 1024, 1).unwrap_err().to_string();
+        assert!(e.contains("maxMemoryAllocationSize"), "{e}");
+        let e = place(&[600, 600, 10], 1024, 2).unwrap_err().to_string();
+        assert!(e.contains("shared parts"), "{e}");
+    }
+}

@@ -1,0 +1,277 @@
+//! The modern path's tet data in chunks and buffers: which parts every chunk
+//! binds whole (points, constants, order, index patterns) and which a chunk of
+//! cells at a time (indices, planes, linear fields, hull corners); how many
+//! cells a chunk holds so that each fits one binding and one allocation; and
+//! the upload that places them (`gpu::upload_set`) and says where each went.
+
+use super::gpu_sort;
+use super::hull_corners::HullCornerRoom;
+use super::ordering::Ordering;
+use crate::error::{Error, Result};
+use crate::gpu::{self, Binding, Gpu, MemoryKind};
+use crate::layout::modern as layout;
+
+/// Cells per chunk of an array of `cell_bytes` a cell: as many as `max_range`
+/// bytes hold, a multiple of the binding offset alignment. (Tests make the
+/// limits small with `CELLPROJ_LIMITS`: `gpu::capabilities::LIMITS_VAR`.)
+pub fn planes_chunk(max_range: u64, align: u64, cell_bytes: u64) -> u32 {
+    let step = (align.max(cell_bytes) / cell_bytes).max(1);
+    let fit = (max_range / cell_bytes / step * step).max(step);
+    fit.min(u32::MAX as u64) as u32
+}
+
+/// The buffer's shared parts after the points and constants: the device
+/// sort's pairs, room for the frame's order (a cell id per drawn slot) where
+/// the model is sorted, and last the index patterns, the strips' then the
+/// hulls' (drawn from, never bound).
+pub(super) struct Extra {
+    pub(super) scratch: Vec<u8>,
+    /// Where the model is sorted.
+    pub(super) order_room: Option<Vec<u8>>,
+    pattern: Vec<u8>,
+    /// Byte offset of the hull pattern within `pattern`.
+    pub(super) hull_at: u64,
+}
+
+impl Extra {
+    pub(super) fn new(ordering: Option<&Ordering>, drawn: usize) -> Extra {
+        let scratch = match ordering {
+            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(drawn) as usize],
+            _ => Vec::new(),
+        };
+        let order_room = ordering.map(|_| vec![0u8; drawn * 4]);
+        let mut pattern = layout::strip_indices();
+        let hull_at = pattern.len() as u64;
+        pattern.extend(layout::hull_indices());
+        Extra {
+            scratch,
+            order_room,
+            pattern,
+            hull_at,
+        }
+    }
+
+    /// Appends the parts that exist: pairs first, then the order, then the patterns.
+    fn append<'a>(&'a self, parts: &mut Vec<&'a [u8]>) {
+        if !self.scratch.is_empty() {
+            parts.push(&self.scratch);
+        }
+        if let Some(room) = &self.order_room {
+            parts.push(room);
+        }
+        parts.push(&self.pattern);
+    }
+}
+
+/// Where a binding's data lies: one range every chunk binds (the points, the
+/// constants), or a range per chunk of cells (the cells' indices, planes and
+/// linear fields).
+#[derive(Debug, Clone)]
+pub(super) enum Bound {
+    Whole(gpu::Place),
+    PerChunk(Vec<gpu::Place>),
+}
+
+impl Bound {
+    pub(super) fn at(&self, chunk: u32) -> gpu::Place {
+        match self {
+            Bound::Whole(p) => *p,
+            Bound::PerChunk(v) => v[chunk as usize],
+        }
+    }
+}
+
+/// Cells per chunk and the chunks: every per-cell array (`strides`: its bytes a
+/// cell; the indices, the planes — 64 bytes a tet, or a 128-byte record — the
+/// linear fields, the hull's corners) is bound a chunk of cells at a time, each
+/// chunk drawn with its own binding set and in an allocation of its own where
+/// the whole would pass one; a sorted draw's order spans them all, so it takes one.
+pub(super) fn chunks_of(
+    gpu: &Gpu,
+    cells: usize,
+    strides: &[u64],
+    sorted: bool,
+) -> Result<(u32, u32)> {
+    let range = gpu.caps.limits.max_storage_buffer_range as u64;
+    let max = range.min(gpu.caps.max_allocation);
+    let align = gpu.caps.limits.min_storage_buffer_offset_alignment;
+    let bound = || strides.iter().copied().filter(|&b| b > 0);
+    // Every chunk of every array fits a binding and starts aligned: the smaller
+    // chunk, a multiple of each step.
+    let step = bound()
+        .map(|b| (align.max(b) / b).max(1))
+        .max()
+        .unwrap_or(1);
+    let fit = bound()
+        .map(|b| planes_chunk(max, align, b) as u64)
+        .min()
+        .unwrap_or(1);
+    let chunk = ((fit / step) * step).max(step).min(u32::MAX as u64) as u32;
+    let chunks = (cells as u64).div_ceil(chunk as u64).max(1) as u32;
+    if chunks > 1 && sorted {
+        let cell_bytes = strides.iter().copied().max().unwrap_or(64);
+        return Err(Error::limit(
+            "the sorted cells' planes (the visibility order spans every chunk of them)",
+            "maxStorageBufferRange",
+            cells as u64 * cell_bytes,
+            cell_bytes * chunk as u64,
+        ));
+    }
+    Ok((chunk, chunks))
+}
+
+/// The shared parts (the points, the constants, the order and the device
+/// sort's pairs) are each one storage binding: one that cannot be bound is
+/// refused before anything is uploaded. The patterns (the last part) are never bound.
+fn refuse_unbindable(shared: &[&[u8]], max: u64) -> Result<()> {
+    let names = ["the points", "the constants"];
+    match shared[..shared.len() - 1]
+        .iter()
+        .enumerate()
+        .find(|&(_, p)| p.len() as u64 > max)
+    {
+        Some((i, p)) => Err(Error::limit(
+            names
+                .get(i)
+                .map_or(format!("storage binding {i}"), |n| n.to_string()),
+            "maxStorageBufferRange",
+            p.len() as u64,
+            max,
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The per-cell arrays of chunk `c` of `chunk` cells, in binding order (the
+/// indices, the planes, the linear fields where the model has them) and then
+/// the hull's corners where the pre-pass computes them (`corners`: their bytes
+/// a cell, `zeros` a chunk's room).
+fn chunk_parts<'a>(
+    lay: &'a layout::ModernLayout,
+    (c, chunk, cells): (u32, u32, usize),
+    (cell_bytes, corners): (u64, u64),
+    zeros: &'a [u8],
+) -> Vec<&'a [u8]> {
+    let first = c as usize * chunk as usize;
+    let n = (chunk as usize).min(cells - first);
+    let slice = |v: &'a [u8], stride: usize| &v[first * stride..(first + n) * stride];
+    let mut v = vec![
+        slice(&lay.tets, 16),
+        slice(&lay.planes, cell_bytes as usize),
+    ];
+    if !lay.linear.is_empty() {
+        v.push(slice(&lay.linear, 16));
+    }
+    if corners > 0 {
+        v.push(&zeros[..n * corners as usize]);
+    }
+    v
+}
+
+/// The centroid sort on the device, its keys from the points and tets
+/// (bindings 0 and 1, one chunk), its pairs and order in the main buffer.
+pub(super) fn device_sort(
+    data: (&[gpu::Buffer], &Bound, &Bound),
+    pairs: gpu::Place,
+    order: gpu::Place,
+    gpu: &Gpu,
+    cells: usize,
+) -> Result<gpu_sort::GpuSort> {
+    let (buffers, points, tets) = data;
+    let storage = |p: gpu::Place| Binding::Storage {
+        buffer: &buffers[p.buffer],
+        offset: p.offset,
+        range: p.len,
+    };
+    gpu_sort::GpuSort::new(
+        gpu,
+        gpu_sort::KeySource::ModernPointsTets(storage(points.at(0)), storage(tets.at(0))),
+        &buffers[0],
+        (pairs.offset, pairs.len),
+        (order.offset, order.len),
+        cells,
+        1,
+    )
+}
+
+/// The data uploaded: its buffers, where bindings 0–4 lie, the sort's pairs and
+/// the order (main buffer), the patterns' offset, the corners placed, and the
+/// GPU copy time (ms).
+pub(super) struct Placed {
+    pub buffers: Vec<gpu::Buffer>,
+    pub bound: Vec<Bound>,
+    pub pairs_at: Option<gpu::Place>,
+    pub order_at: Option<gpu::Place>,
+    pub strips: u64,
+    pub corners: HullCornerRoom,
+    pub upload_ms: f64,
+}
+
+/// Uploads the layout's arrays, the constants and `extra`: the shared parts
+/// first (refused before any upload where one cannot be bound), then each
+/// chunk's arrays of `chunk` cells (the indices, planes of `cell_bytes` a
+/// cell, linear fields, and the corners' room where `corners` has one).
+pub(super) fn upload(
+    gpu: &Gpu,
+    (lay, consts, extra): (&layout::ModernLayout, &[u8], &Extra),
+    (chunk, chunks, cell_bytes): (u32, u32, u64),
+    corners: HullCornerRoom,
+    memory: MemoryKind,
+) -> Result<Placed> {
+    let max = gpu.caps.limits.max_storage_buffer_range as u64;
+    let cells = lay.drawn.len();
+    let corner_bytes = corners.cell_bytes();
+    // The shared parts, bound whole by every chunk: points and constants
+    // (bindings 0 and 3), the sort's pairs, the order; then the patterns.
+    let mut parts: Vec<&[u8]> = vec![&lay.points, consts];
+    extra.append(&mut parts);
+    refuse_unbindable(&parts, max)?;
+    let shared = parts.len();
+    // Then each chunk's arrays: tets, planes, linear (bindings 1, 2, 4) and
+    // the hull's corners.
+    let zeros = vec![0u8; (chunk as usize).min(cells) * corner_bytes as usize];
+    for c in 0..chunks {
+        let at = (c, chunk, cells);
+        parts.extend(chunk_parts(lay, at, (cell_bytes, corner_bytes), &zeros));
+    }
+    let usage = gpu::BufferUsage::Storage;
+    let name = "modern per-tet arrays";
+    let (buffers, places, upload_ms) = gpu.upload_set(&parts, shared, usage, memory, name)?;
+    drop(zeros);
+    // Where each part went: the shared ones in order, then per chunk.
+    let mut shared_at = places[..shared].iter().copied();
+    let mut next = || {
+        shared_at
+            .next()
+            .ok_or_else(|| Error::Device("a shared part was not placed".into()))
+    };
+    let (points_at, consts_at) = (next()?, next()?);
+    let pairs_at = (!extra.scratch.is_empty()).then(&mut next).transpose()?;
+    let order_at = extra.order_room.as_ref().map(|_| next()).transpose()?;
+    let strips = next()?.offset;
+    let per_chunk = places[shared..].chunks(places[shared..].len() / chunks as usize);
+    let column = |k: usize| per_chunk.clone().map(|c| c[k]).collect::<Vec<_>>();
+    let linear = !lay.linear.is_empty();
+    let mut bound = vec![
+        Bound::Whole(points_at),
+        Bound::PerChunk(column(0)),
+        Bound::PerChunk(column(1)),
+        Bound::Whole(consts_at),
+    ];
+    if linear {
+        bound.push(Bound::PerChunk(column(2)));
+    }
+    let corners = match corner_bytes {
+        0 => corners,
+        _ => corners.placed(column(2 + linear as usize))?,
+    };
+    Ok(Placed {
+        buffers,
+        bound,
+        pairs_at,
+        order_at,
+        strips,
+        corners,
+        upload_ms,
+    })
+}

@@ -1,0 +1,167 @@
+//! Meshes past the device's buffer limits (issue 32): `CELLPROJ_LIMITS` lowers
+//! maxStorageBufferRange and maxMemoryAllocationSize so that a small mesh splits
+//! into many chunks and buffers, as a large one does on a real device. The
+//! image must not change, on every path and model; what splitting cannot meet
+//! is refused up front naming the bytes and the limit.
+
+mod common;
+use common::*;
+
+/// 64 KiB bindings (1024 cells' planes) and 1 MiB allocations: sphere:10's
+/// 6000 cells take 6 to 24 chunks and several buffers.
+const TINY: &str = "storage-range=65536,allocation=1048576";
+
+fn render_raw(
+    dir: &std::path::Path,
+    name: &str,
+    args: &[&str],
+    limits: Option<&str>,
+) -> (Vec<u8>, String) {
+    // The report (stdout) and the image.
+    let p = dir.join(name);
+    let mut a = vec!["render", "--synthetic", "sphere:10", "--size", "48x48"];
+    a.extend(args);
+    a.extend(["--raw", p.to_str().unwrap()]);
+    let env: Vec<(&str, &str)> = limits
+        .map(|l| vec![("CELLPROJ_LIMITS", l)])
+        .unwrap_or_default();
+    let r = run_env(&a, &env);
+    assert_eq!(r.code, 0, "{args:?} {limits:?}: {}", r.stderr);
+    (std::fs::read(p).unwrap(), r.stdout)
+}
+
+fn assert_split_unchanged(args: &[&str]) {
+    let d = tmp();
+    let (whole, _) = render_raw(d.path(), "whole.npy", args, None);
+    let (split, said) = render_raw(d.path(), "split.npy", args, Some(TINY));
+    assert!(
+        said.contains("chunks of"),
+        "{args:?}: no chunking reported: {said}"
+    );
+    assert!(whole == split, "{args:?}: splitting changed the image");
+}
+
+const INSIDE: [&str; 10] = [
+    "--eye",
+    "0.1,0.05,0.2",
+    "--target",
+    "0,0,0",
+    "--up",
+    "0,1,0",
+    "--fov",
+    "70",
+    "--clip",
+    "1,0.2,0,0.1",
+];
+
+#[test]
+fn the_modern_path_split_draws_the_same_image_for_every_unsorted_model() {
+    for args in [
+        &["--path", "modern", "--model", "emission", "--view", "30,20"][..],
+        &[
+            "--path",
+            "modern",
+            "--model",
+            "thickness",
+            "--view",
+            "30,20",
+            "--segment",
+            "gathered",
+        ],
+        &["--path", "modern", "--model", "mip", "--view", "200,-30"],
+        &[
+            "--path", "modern", "--model", "iso", "--iso", "0.5", "--view", "30,20",
+        ],
+        &[
+            "--path",
+            "modern",
+            "--model",
+            "absorption",
+            "--hull-corners",
+            "vertex",
+        ],
+    ] {
+        assert_split_unchanged(args);
+    }
+    // Perspective from inside the mesh, a clip plane: the near pass over the chunks.
+    let mut inside = vec!["--path", "modern", "--model", "absorption"];
+    inside.extend(INSIDE);
+    assert_split_unchanged(&inside);
+}
+
+#[test]
+fn the_compute_path_split_draws_the_same_image_for_every_model_it_sums() {
+    for args in [
+        &[
+            "--path", "compute", "--model", "emission", "--view", "30,20",
+        ][..],
+        &[
+            "--path",
+            "compute",
+            "--model",
+            "absorption",
+            "--view",
+            "30,20",
+        ],
+        &[
+            "--path",
+            "compute",
+            "--model",
+            "thickness",
+            "--view",
+            "200,-30",
+        ],
+        &["--path", "compute", "--model", "mip", "--view", "30,20"],
+    ] {
+        assert_split_unchanged(args);
+    }
+}
+
+#[test]
+fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
+    // The points are bound whole by every chunk: a binding too small for them.
+    let r = run_env(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:10",
+            "--size",
+            "16x16",
+            "--path",
+            "modern",
+        ],
+        &[("CELLPROJ_LIMITS", "storage-range=4096")],
+    );
+    assert_refused(&r, "maxStorageBufferRange", "points past one binding");
+    assert!(r.stderr.contains("the points needs"), "{}", r.stderr);
+    // Sorted volume reads its cells in the visibility order, across the chunks.
+    let r = run_env(
+        &[
+            "render",
+            "--synthetic",
+            "sphere:10",
+            "--size",
+            "16x16",
+            "--path",
+            "modern",
+            "--model",
+            "volume",
+        ],
+        &[("CELLPROJ_LIMITS", TINY)],
+    );
+    assert_refused(&r, "maxStorageBufferRange", "sorted volume in chunks");
+    assert!(r.stderr.contains("needs 384000"), "{}", r.stderr);
+    // A value of the setting it cannot read names it.
+    for bad in [
+        "storage-range=abc",
+        "allocation=12",
+        "bogus=4096",
+        "storage-range",
+    ] {
+        let r = run_env(
+            &["render", "--synthetic", "cube:2", "--size", "8x8"],
+            &[("CELLPROJ_LIMITS", bad)],
+        );
+        assert_refused(&r, "CELLPROJ_LIMITS", bad);
+    }
+}
