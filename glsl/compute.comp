@@ -216,7 +216,7 @@ struct Footprint {
 
 // False when no pixel centre lies in the box.
 bool footprint_of(uint tet, out Footprint fp) {
-    uvec4 idx = tets[in_chunk(tet)];
+    uvec4 idx = indices_at(tet);
     vec2 size = pc.misc.zw;
     fp.lo = vec2(3.0e38);
     fp.hi = vec2(-3.0e38);
@@ -286,20 +286,18 @@ struct Terms {
     vec2 Gxy;   // its steps
 };
 
-// `local`: the tet's index in the dispatch's chunk of planes.
-Terms terms_of(uint local, uint tet, ivec2 i0, ivec2 i1) {
+Terms terms_of(uint tet, ivec2 i0, ivec2 i1) {
     Terms T;
     vec2 size = pc.misc.zw;
     // The tet's planes and field, read once for all its pixels.
-    uint base = local * PLANE_STRIDE;
-    vec4 P0 = planes[base];
-    vec4 P1 = planes[base + 1u];
-    vec4 P2 = planes[base + 2u];
-    vec4 P3 = planes[base + 3u];
+    vec4 P0 = plane_at(tet, 0u);
+    vec4 P1 = plane_at(tet, 1u);
+    vec4 P2 = plane_at(tet, 2u);
+    vec4 P3 = plane_at(tet, 3u);
 #if MODEL_THICKNESS
     vec4 lin = vec4(0.0);
 #else
-    vec4 lin = linear[in_chunk(tet)];
+    vec4 lin = linear_at(tet);
 #endif
     vec3 v0 = vec3(P1.w, P2.w, P3.w);
     vec3 A0 = across_of(ndc_of(vec2(i0) + 0.5));
@@ -407,7 +405,7 @@ void main() {
     tet_segment(tet, o, d, t0, t1);
     vec3 material;
     float best = first_crossing(tet, o, d, t0, t1 - t0, material);
-    vec3 c = material * shade_light(consts.lighting, linear[in_chunk(tet)].xyz, d);
+    vec3 c = material * shade_light(consts.lighting, linear_at(tet).xyz, d);
 #if DEPTH_CUE
     c *= exp(-pc.cue.x * (t0 + best));
 #endif
@@ -462,7 +460,7 @@ void main() {
         uint tet = ids[k];
         Footprint fp;
         if (!footprint_of(tet, fp)) continue;
-        Terms T = terms_of(tet, tet, fp.i0, fp.i1);
+        Terms T = terms_of(tet, fp.i0, fp.i1);
         if (geometry_only()) fp.i1 = min(fp.i1, ivec2(0));
         uint visited = 0u;
         for (int y = fp.i0.y; y <= fp.i1.y; y++) {
@@ -493,7 +491,7 @@ void main() {
         return;
     }
 #endif
-    Terms T = terms_of(local, tet, i0, i1);
+    Terms T = terms_of(tet, i0, i1);
     if (geometry_only()) i1 = min(i1, ivec2(0));
     uint visited = 0u;
     for (int y = i0.y; y <= i1.y; y++) {

@@ -155,7 +155,7 @@ void main() {
 #else
     gl_FragDepth = clamp((dist - near) / (far - near), 0.0, 1.0);
 #endif
-    color = vec4(material * shade_light(consts.lighting, linear[in_chunk(tet_id)].xyz, d), 1.0);
+    color = vec4(material * shade_light(consts.lighting, linear_at(tet_id).xyz, d), 1.0);
 #if DEPTH_CUE
     color.rgb *= exp(-cue * (t0 + best));
 #endif

@@ -70,7 +70,7 @@ void main() {
     int corner = strip[gl_VertexIndex % 8];
 #endif
 #if ORDERED
-    uint tet = order[slot];
+    uint tet = order_at(slot);
 #else
     uint tet = slot;
 #endif
@@ -90,19 +90,18 @@ void main() {
 #endif
 #else
     // The cell's planes and vertices, in its chunk's binding.
-    uint base = in_chunk(tet) * PLANE_STRIDE;
     vec4 P[4];
     vec3 X[4];
-    cell_of(tet, base, P, X);
+    cell_of(tet, P, X);
 #if HULL
     vec4 Q[4] = vec4[4](project(X[0]), project(X[1]), project(X[2]), project(X[3]));
     vec3 x;
     vec4 q;
     vertex_of(X, Q, hull_vertices(Q)[corner], x, q);
-    Corner k = corner_at(tet, base, P, x, q, hull_centre(Q));
+    Corner k = corner_at(tet, P, x, q, hull_centre(Q));
 #else
     vec3 x = X[corner];
-    Corner k = corner_at(tet, base, P, x, project(x), project(0.25 * (X[0] + X[1] + X[2] + X[3])));
+    Corner k = corner_at(tet, P, x, project(x), project(0.25 * (X[0] + X[1] + X[2] + X[3])));
 #endif
 #endif
     gl_Position = k.position;

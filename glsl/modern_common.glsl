@@ -2,6 +2,10 @@
 // GUIDE.md §3, relative to the layout origin; mirrored by `Push` in
 // src/render/modern.rs), the per-scene constants (`Constants` there) and the
 // mesh arrays, all ranges of the one device-local buffer.
+#if CELLS_BY_ADDRESS
+#extension GL_EXT_buffer_reference : require
+#extension GL_EXT_buffer_reference_uvec2 : require
+#endif
 layout(push_constant) uniform Push {
     vec4 eye_near;  // xyz: eye E; w: near-plane depth
     vec4 u_sx;      // xyz: u; w: x scale (orthographic 2/(h·W/H), perspective 1/(tan(φ/2)·W/H))
@@ -24,6 +28,7 @@ uint in_chunk(uint tet) { return tet - floatBitsToUint(pc.cue.y); }
 const int MAX_CLIP_PLANES = 16;
 const int MAX_TF_POINTS = 256;
 const int MAX_ISOVALUES = 64;
+const int MAX_ADDRESSED_CHUNKS = 256;
 
 layout(std430, set = 0, binding = 0) readonly buffer Points { vec4 points[]; };   // xyz, scalar
 layout(std430, set = 0, binding = 1) readonly buffer Tets { uvec4 tets[]; };      // vertex indices
@@ -41,6 +46,8 @@ layout(std140, set = 0, binding = 3) uniform Constants {
     vec4 tf_c[MAX_TF_POINTS];        // TF colours
     vec4 iso[MAX_ISOVALUES];         // isovalue, material colour
     Lighting lighting;               // flat isosurface shading
+    uvec4 chunk_addr[2 * MAX_ADDRESSED_CHUNKS];  // CELLS_BY_ADDRESS, per chunk: (planes, linear), (indices, unused) device addresses
+    uvec4 order_addr;                // CELLS_BY_ADDRESS: xy the order's device address
 } consts;
 #if !MODEL_THICKNESS
 layout(std430, set = 0, binding = 4) readonly buffer Linear { vec4 linear[]; };   // g, c: s = g.x + c
@@ -48,6 +55,39 @@ layout(std430, set = 0, binding = 4) readonly buffer Linear { vec4 linear[]; }; 
 // Whether modern.vert passes the cell's id to modern.frag: the gathered
 // variant reads the cell's planes through it, isosurfaces its gradient.
 #define NEEDS_TET_ID (!SEGMENT_INTERPOLATED || MODEL_ISO)
-#if ORDERED
+#if ORDERED && !CELLS_BY_ADDRESS
 layout(std430, set = 0, binding = ORDER_BINDING) readonly buffer Order { uint order[]; };  // the frame's cells, back to front
+#endif
+
+// A cell's arrays. A pass reads its chunk's bindings (in_chunk); past one
+// binding, a pass that reads any cell (a sorted draw's visibility order, the
+// compute path's isosurface resolve) reads every chunk of CHUNK_CELLS cells
+// through its device addresses instead (CELLS_BY_ADDRESS), and the order too.
+#if CELLS_BY_ADDRESS
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Vec4s { vec4 v[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UVec4s { uvec4 v[]; };
+layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer Uints { uint v[]; };
+vec4 plane_at(uint tet, uint k) {
+    return Vec4s(consts.chunk_addr[2u * (tet / CHUNK_CELLS)].xy).v[(tet % CHUNK_CELLS) * PLANE_STRIDE + k];
+}
+uvec4 indices_at(uint tet) {
+    return UVec4s(consts.chunk_addr[2u * (tet / CHUNK_CELLS) + 1u].xy).v[tet % CHUNK_CELLS];
+}
+#if !MODEL_THICKNESS
+vec4 linear_at(uint tet) {
+    return Vec4s(consts.chunk_addr[2u * (tet / CHUNK_CELLS)].zw).v[tet % CHUNK_CELLS];
+}
+#endif
+#if ORDERED
+uint order_at(uint slot) { return Uints(consts.order_addr.xy).v[slot]; }
+#endif
+#else
+vec4 plane_at(uint tet, uint k) { return planes[in_chunk(tet) * PLANE_STRIDE + k]; }
+uvec4 indices_at(uint tet) { return tets[in_chunk(tet)]; }
+#if !MODEL_THICKNESS
+vec4 linear_at(uint tet) { return linear[in_chunk(tet)]; }
+#endif
+#if ORDERED
+uint order_at(uint slot) { return order[slot]; }
+#endif
 #endif

@@ -86,11 +86,10 @@ struct Corner {
     vec2 scalar;
 };
 
-// Corner at vertex `x` of cell `tet` (planes P, its record at `base` of the
-// planes binding), projected to `q`, with the footprint's centre at clip `c`:
+// Corner at vertex `x` of cell `tet` (planes P), projected to `q`, with the footprint's centre at clip `c`:
 // moved away from the centre by DILATE_PX pixels, and the terms of the ray
 // through the moved vertex.
-Corner corner_at(uint tet, uint base, vec4 P[4], vec3 x, vec4 q, vec4 c) {
+Corner corner_at(uint tet, vec4 P[4], vec3 x, vec4 q, vec4 c) {
     Corner k;
     // Move the vertex away from the projected centroid by DILATE_PX pixels
     // (in clip space: scaled by w, for perspective).
@@ -127,9 +126,9 @@ Corner corner_at(uint tet, uint base, vec4 P[4], vec3 x, vec4 q, vec4 c) {
     k.frame = vec2(t_at_r, 2.0e-6 * (abs(P[0].w) + length(r)) + 1.0e-6 * image_extent(t_at_r));
 #if !MODEL_THICKNESS
 #if CELL_RECORD
-    vec4 lin = planes[base + 7u];
+    vec4 lin = plane_at(tet, 7u);
 #else
-    vec4 lin = linear[in_chunk(tet)];
+    vec4 lin = linear_at(tet);
 #endif
     k.scalar = vec2(dot(lin.xyz, v0 + r) + lin.w, dot(lin.xyz, D));
 #endif
@@ -140,12 +139,12 @@ Corner corner_at(uint tet, uint base, vec4 P[4], vec3 x, vec4 q, vec4 c) {
 // A cell's planes (vertex 0 in the w of planes 1–3) from its chunk's binding,
 // and its vertices: from its record (CELL_RECORD: one place to read in a depth
 // order) or through its vertex indices.
-void cell_of(uint tet, uint base, out vec4 P[4], out vec3 X[4]) {
-    P = vec4[4](planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u]);
+void cell_of(uint tet, out vec4 P[4], out vec3 X[4]) {
+    P = vec4[4](plane_at(tet, 0u), plane_at(tet, 1u), plane_at(tet, 2u), plane_at(tet, 3u));
 #if CELL_RECORD
-    X = vec3[4](vec3(P[1].w, P[2].w, P[3].w), planes[base + 4u].xyz, planes[base + 5u].xyz, planes[base + 6u].xyz);
+    X = vec3[4](vec3(P[1].w, P[2].w, P[3].w), plane_at(tet, 4u).xyz, plane_at(tet, 5u).xyz, plane_at(tet, 6u).xyz);
 #else
-    uvec4 idx = tets[in_chunk(tet)];
+    uvec4 idx = indices_at(tet);
     X = vec3[4](points[idx.x].xyz, points[idx.y].xyz, points[idx.z].xyz, points[idx.w].xyz);
 #endif
 }

@@ -20,10 +20,9 @@ void main() {
         return;
     }
     uint tet = floatBitsToUint(pc.cue.y) + local;
-    uint base = local * PLANE_STRIDE;
     vec4 P[4];
     vec3 X[4];
-    cell_of(tet, base, P, X);
+    cell_of(tet, P, X);
     vec4 Q[4] = vec4[4](project(X[0]), project(X[1]), project(X[2]), project(X[3]));
     ivec4 v = hull_vertices(Q);
     vec4 c = hull_centre(Q);
@@ -31,7 +30,7 @@ void main() {
         vec3 x;
         vec4 q;
         vertex_of(X, Q, v[corner], x, q);
-        Corner k = corner_at(tet, base, P, x, q, c);
+        Corner k = corner_at(tet, P, x, q, c);
         uint at = (4u * local + uint(corner)) * CORNER_VEC4S;
 #if SEGMENT_INTERPOLATED
         corners[at] = vec4(k.position.xyz, float(k.elsewhere));

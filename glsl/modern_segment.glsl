@@ -142,15 +142,14 @@ bool segment_of_planes(vec4 P0, vec4 P1, vec4 P2, vec4 P3, vec3 o, vec3 d, out f
 // Eq. 1 along the segment [t0, t0 + l] of ray o + t·d through tet `tet`: the
 // scalar at its entry (exact) and at its exit, from the tet's linear field.
 vec2 scalar_ends(uint tet, vec3 o, vec3 d, float t0, float l) {
-    vec4 lin = linear[in_chunk(tet)];
+    vec4 lin = linear_at(tet);
     float s_f = dot(lin.xyz, o + t0 * d) + lin.w;
     return vec2(s_f, s_f + dot(lin.xyz, d) * l);
 }
 #endif
 
-// The segment through tet `tet_id`, its planes read from memory (the planes
-// binding holds the chunk of cells from the first one named in pc.cue.y).
+// The segment through tet `tet_id`, its planes read from memory (plane_at:
+// its chunk's binding, or its address).
 bool tet_segment(uint tet_id, vec3 o, vec3 d, out float t0, out float t1) {
-    uint base = in_chunk(tet_id) * PLANE_STRIDE;
-    return segment_of_planes(planes[base], planes[base + 1u], planes[base + 2u], planes[base + 3u], o, d, t0, t1);
+    return segment_of_planes(plane_at(tet_id, 0u), plane_at(tet_id, 1u), plane_at(tet_id, 2u), plane_at(tet_id, 3u), o, d, t0, t1);
 }

@@ -118,6 +118,43 @@ fn the_compute_path_split_draws_the_same_image_for_every_model_it_sums() {
 }
 
 #[test]
+fn passes_that_read_any_cell_read_every_chunk_by_address_and_draw_the_same_image() {
+    // Sorted volume draws its cells in the visibility order, across the chunks;
+    // the compute path's isosurface resolve reads the nearest hit's cell.
+    let mut inside = vec!["--path", "modern", "--model", "volume"];
+    inside.extend(INSIDE);
+    for args in [
+        &["--path", "modern", "--model", "volume", "--view", "30,20"][..],
+        &[
+            "--path",
+            "modern",
+            "--model",
+            "volume",
+            "--integration",
+            "analytic",
+            "--sort",
+            "centroid",
+        ],
+        &inside,
+        &[
+            "--path", "compute", "--model", "iso", "--iso", "0.5", "--view", "30,20",
+        ],
+    ] {
+        let d = tmp();
+        let (whole, _) = render_raw(d.path(), "whole.npy", args, None);
+        let (split, said) = render_raw(d.path(), "split.npy", args, Some(TINY));
+        assert!(
+            said.contains("read by their device addresses"),
+            "{args:?}: {said}"
+        );
+        assert!(
+            whole == split,
+            "{args:?}: reading by address changed the image"
+        );
+    }
+}
+
+#[test]
 fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
     // The points are bound whole by every chunk: a binding too small for them.
     let r = run_env(
@@ -134,7 +171,7 @@ fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
     );
     assert_refused(&r, "maxStorageBufferRange", "points past one binding");
     assert!(r.stderr.contains("the points needs"), "{}", r.stderr);
-    // Sorted volume reads its cells in the visibility order, across the chunks.
+    // The device sort reads one binding of the cells: asked for past one, it says so.
     let r = run_env(
         &[
             "render",
@@ -146,11 +183,14 @@ fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
             "modern",
             "--model",
             "volume",
+            "--sort",
+            "centroid",
+            "--sort-device",
+            "gpu",
         ],
         &[("CELLPROJ_LIMITS", TINY)],
     );
-    assert_refused(&r, "maxStorageBufferRange", "sorted volume in chunks");
-    assert!(r.stderr.contains("needs 384000"), "{}", r.stderr);
+    assert_refused(&r, "--sort-device", "the device sort across chunks");
     // A value of the setting it cannot read names it.
     for bad in [
         "storage-range=abc",

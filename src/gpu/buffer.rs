@@ -180,7 +180,10 @@ impl Gpu {
             size,
             self.caps.max_allocation,
         )?;
-        let flags = usage.flags();
+        let mut flags = usage.flags();
+        if self.caps.buffer_device_address && flags.contains(vk::BufferUsageFlags::STORAGE_BUFFER) {
+            flags |= vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS;
+        }
         let d = self.device();
         // SAFETY: valid device; the buffer is bound to memory below or destroyed.
         let raw = unsafe {
@@ -241,6 +244,19 @@ impl Gpu {
         };
         bound.map_err(vkerr("vkBindBufferMemory"))?;
         Ok(buf)
+    }
+
+    /// The device address of byte `offset` of `buffer`, for shaders that read
+    /// it through a pointer (`Capabilities::buffer_device_address`).
+    pub fn device_address(&self, buffer: &Buffer, offset: u64) -> Result<u64> {
+        if !self.caps.buffer_device_address {
+            return Err(Error::Device("bufferDeviceAddress is not enabled".into()));
+        }
+        let info = vk::BufferDeviceAddressInfo::default().buffer(buffer.raw);
+        // SAFETY: a storage buffer of this device, created with
+        // SHADER_DEVICE_ADDRESS and bound to memory allocated with the address flag.
+        let base = unsafe { self.device().get_buffer_device_address(&info) };
+        Ok(base + offset)
     }
 
     /// Uploads `bytes` into a new buffer: device-local through staging (GPU copy

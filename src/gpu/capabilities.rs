@@ -37,6 +37,10 @@ pub struct Capabilities {
     /// 64-bit integers and their atomics in storage buffers (shaderInt64,
     /// Vulkan 1.2's shaderBufferInt64Atomics).
     pub int64_atomics: bool,
+    /// Shaders read buffers through their device addresses (Vulkan 1.2's
+    /// bufferDeviceAddress): how a pass reads any cell of a mesh whose arrays
+    /// span several bindings.
+    pub buffer_device_address: bool,
     /// Invocations a subgroup runs in lockstep (Vulkan 1.1): the compute
     /// path's work group for a large tet.
     pub subgroup_size: u32,
@@ -284,6 +288,8 @@ pub(crate) fn query(
     let int64_atomics =
         v12.shader_buffer_int64_atomics == vk::TRUE && features.shader_int64 == vk::TRUE;
     let caps = Capabilities {
+        buffer_device_address: v12.buffer_device_address == vk::TRUE
+            && features.shader_int64 == vk::TRUE,
         float_atomic_add,
         int64_atomics,
         limits: props.limits,

@@ -150,7 +150,7 @@ fn create_device(
     presents: bool,
 ) -> Result<ash::Device> {
     let enabled = vk::PhysicalDeviceFeatures::default()
-        .shader_int64(caps.int64_atomics)
+        .shader_int64(caps.int64_atomics || caps.buffer_device_address)
         .pipeline_statistics_query(caps.pipeline_statistics)
         .multi_draw_indirect(caps.multi_draw_indirect);
     let prio = [1.0f32];
@@ -168,7 +168,8 @@ fn create_device(
     let mut af_on = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default()
         .shader_buffer_float32_atomic_add(caps.float_atomic_add);
     let mut v12_on = vk::PhysicalDeviceVulkan12Features::default()
-        .shader_buffer_int64_atomics(caps.int64_atomics);
+        .shader_buffer_int64_atomics(caps.int64_atomics)
+        .buffer_device_address(caps.buffer_device_address);
     let mut dci = vk::DeviceCreateInfo::default()
         .queue_create_infos(&qci)
         .enabled_extension_names(&device_exts)
@@ -367,7 +368,7 @@ impl Gpu {
             device: device.clone(),
             physical_device: pdev,
             debug_settings: Default::default(),
-            buffer_device_address: false,
+            buffer_device_address: caps.buffer_device_address,
             allocation_sizes: Default::default(),
         });
         let shared = Rc::new(Shared {

@@ -68,6 +68,17 @@ impl HullCornerRoom {
         }
     }
 
+    /// In the vertex stage where the cells are read by address across
+    /// `chunks` chunks (the pre-pass's corners are bound a chunk at a time).
+    pub fn read_by_address(self, chunks: u32) -> HullCornerRoom {
+        match self {
+            HullCornerRoom::Room { .. } => HullCornerRoom::Vertex(Some(format!(
+                "hull corners: computed in the vertex stage: the cells are read by address across {chunks} chunks"
+            ))),
+            other => other,
+        }
+    }
+
     /// The room's bytes, where there is one (zeros in the uploaded buffer).
     pub fn bytes(&self) -> Option<u64> {
         match self {

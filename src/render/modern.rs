@@ -134,7 +134,7 @@ type Runs = Vec<(u32, u32)>;
 impl<'g> ModernRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ModernRenderer<'g>> {
         check_model("modern", scene.model)?;
-        let data = TetData::new(gpu, scene, prep, true)?;
+        let data = TetData::new(gpu, scene, prep, (true, false))?;
         let pass = RasterPass::new(gpu, scene, prep, &data)?;
         Ok(ModernRenderer {
             data,
@@ -260,10 +260,7 @@ impl<'g> RasterPass<'g> {
     ) -> Result<()> {
         // Bindings 0–4: points, tets, planes (storage), the constants (uniform),
         // the linear fields (storage); 5: the table; then the order.
-        let order = data
-            .ordering
-            .as_ref()
-            .map(|(_, (offset, range))| (data.main_buffer(), (*offset, *range)));
+        let order = data.order_binding();
         let key = (perspective, near_pass);
         if !self.pipelines.contains_key(&key) {
             let p = self.strip_pipeline(data, perspective, near_pass, true, 0, order)?;
@@ -294,10 +291,7 @@ impl<'g> RasterPass<'g> {
         }
         let streams = streams_corners(data, perspective, false, true);
         if streams && self.prepass.is_none() {
-            let order = data
-                .ordering
-                .as_ref()
-                .map(|(_, r)| (data.main_buffer(), *r));
+            let order = data.order_binding();
             let defines = self.pass_defines(data, perspective, false, true, 0, order);
             let b = |c, corners| bindings(data, c, order, corners);
             self.prepass = Some(Prepass::new(self.gpu, data, defines, b)?);

@@ -102,6 +102,28 @@ impl Ordering {
         }))
     }
 
+    /// The sort on the CPU where the cells are read by address across
+    /// `chunks` chunks (the device sort's key pass reads one binding of them);
+    /// `--sort-device gpu` there is refused naming the flag.
+    pub fn sort_on_cpu(
+        &mut self,
+        asked: crate::knobs::SortDevice,
+        chunks: u32,
+    ) -> crate::error::Result<()> {
+        if !self.on_gpu {
+            return Ok(());
+        }
+        if asked == crate::knobs::SortDevice::Gpu {
+            return Err(crate::error::Error::usage(format!(
+                "--sort-device gpu: the cells span {chunks} chunks, and the device sort reads one binding of them; use --sort-device cpu"
+            )));
+        }
+        self.on_gpu = false;
+        self.why_device =
+            format!("auto: the cells span {chunks} chunks, which the device sort does not read");
+        Ok(())
+    }
+
     /// Sorts on the device when it is set up to and `allowed` (else the
     /// caller sorts on the CPU); `Ok(true)` when the device wrote the order.
     pub fn run_on_device(

@@ -10,6 +10,7 @@ use super::ordering::Ordering;
 use crate::error::{Error, Result};
 use crate::gpu::{self, Binding, Gpu, MemoryKind};
 use crate::layout::modern as layout;
+use bytemuck::{Pod, Zeroable};
 
 /// Cells per chunk of an array of `cell_bytes` a cell: as many as `max_range`
 /// bytes hold, a multiple of the binding offset alignment. (Tests make the
@@ -85,13 +86,8 @@ impl Bound {
 /// cell; the indices, the planes — 64 bytes a tet, or a 128-byte record — the
 /// linear fields, the hull's corners) is bound a chunk of cells at a time, each
 /// chunk drawn with its own binding set and in an allocation of its own where
-/// the whole would pass one; a sorted draw's order spans them all, so it takes one.
-pub(super) fn chunks_of(
-    gpu: &Gpu,
-    cells: usize,
-    strides: &[u64],
-    sorted: bool,
-) -> Result<(u32, u32)> {
+/// the whole would pass one.
+pub(super) fn chunks_of(gpu: &Gpu, cells: usize, strides: &[u64]) -> (u32, u32) {
     let range = gpu.caps.limits.max_storage_buffer_range as u64;
     let max = range.min(gpu.caps.max_allocation);
     let align = gpu.caps.limits.min_storage_buffer_offset_alignment;
@@ -108,24 +104,143 @@ pub(super) fn chunks_of(
         .unwrap_or(1);
     let chunk = ((fit / step) * step).max(step).min(u32::MAX as u64) as u32;
     let chunks = (cells as u64).div_ceil(chunk as u64).max(1) as u32;
-    if chunks > 1 && sorted {
-        let cell_bytes = strides.iter().copied().max().unwrap_or(64);
+    (chunk, chunks)
+}
+
+/// The most chunks whose device addresses the uniform block holds.
+pub const MAX_ADDRESSED_CHUNKS: usize = 256;
+
+/// The device addresses of every chunk's arrays (std140, in the constants),
+/// where a pass reads any cell across chunks (`CELLS_BY_ADDRESS`): per chunk
+/// (planes, linear fields) then (indices, 0), each address as two u32s; and
+/// the order's.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct Addresses {
+    chunks: [[u32; 4]; 2 * MAX_ADDRESSED_CHUNKS],
+    pub(super) order: [u32; 4],
+}
+
+/// How a scene's cells are stored and read: cells a chunk and chunks, and
+/// whether its passes read every chunk by address (one draw across them all).
+#[derive(Debug, Clone, Copy)]
+pub struct Chunking {
+    pub chunk: u32,
+    pub chunks: u32,
+    pub addressed: bool,
+}
+
+/// The chunking of `cells` whose arrays take `strides` bytes a cell;
+/// `any_cell`: a pass reads any cell (a sorted draw's order, the compute path's
+/// isosurface resolve), which past one chunk reads every chunk by address —
+/// refused, naming the limit, where the device cannot.
+pub(super) fn chunking(
+    gpu: &Gpu,
+    cells: usize,
+    strides: &[u64],
+    any_cell: bool,
+) -> Result<Chunking> {
+    let (chunk, chunks) = chunks_of(gpu, cells, strides);
+    let addressed = chunks > 1 && any_cell;
+    let cell_bytes = strides.iter().copied().max().unwrap_or(64);
+    if addressed && !gpu.caps.buffer_device_address {
         return Err(Error::limit(
-            "the sorted cells' planes (the visibility order spans every chunk of them)",
+            "the cells' planes, read in any order across their chunks, on a device without bufferDeviceAddress,",
             "maxStorageBufferRange",
             cells as u64 * cell_bytes,
             cell_bytes * chunk as u64,
         ));
     }
-    Ok((chunk, chunks))
+    if addressed && chunks as usize > MAX_ADDRESSED_CHUNKS {
+        return Err(Error::limit(
+            format!("the cells' planes, read by address in at most {MAX_ADDRESSED_CHUNKS} chunks,"),
+            "maxStorageBufferRange",
+            cells as u64 * cell_bytes,
+            cell_bytes * chunk as u64 * MAX_ADDRESSED_CHUNKS as u64,
+        ));
+    }
+    Ok(Chunking {
+        chunk,
+        chunks,
+        addressed,
+    })
+}
+
+/// The chunking of `cells` whose arrays take `strides` bytes a cell, with the
+/// hull's `corners` where they fit; past one chunk, where a pass reads any cell
+/// (`any_cell`, or a sorted draw), every chunk is read by address: the corners
+/// are then computed in the vertex stage and the order sorted on the CPU
+/// (`sort_device` gpu there is refused).
+pub(super) fn plan(
+    gpu: &Gpu,
+    (cells, strides): (usize, [u64; 3]),
+    corners: HullCornerRoom,
+    (ordering, sort_device): (&mut Option<Ordering>, crate::knobs::SortDevice),
+    any_cell: bool,
+) -> Result<(Chunking, HullCornerRoom)> {
+    let any_cell = any_cell || ordering.is_some();
+    let [a, b, c] = strides;
+    let with_corners = [a, b, c, corners.cell_bytes()];
+    let plan = chunking(gpu, cells, &with_corners, any_cell)?;
+    if !plan.addressed {
+        return Ok((plan, corners));
+    }
+    let plan = chunking(gpu, cells, &strides, any_cell)?;
+    if let Some(o) = ordering.as_mut() {
+        o.sort_on_cpu(sort_device, plan.chunks)?;
+    }
+    Ok((plan, corners.read_by_address(plan.chunks)))
+}
+
+/// The order placed: its range in the main buffer and, where it sorts on the
+/// device, the device sort on the pairs (`at`: the pairs' and the order's places).
+pub(super) fn ordering_placed(
+    gpu: &Gpu,
+    ordering: Option<Ordering>,
+    (buffers, bound): (&[gpu::Buffer], &[Bound]),
+    at: (Option<gpu::Place>, Option<gpu::Place>),
+    cells: usize,
+) -> Result<Option<(Ordering, (u64, u64))>> {
+    let (Some(mut o), Some(order)) = (ordering, at.1) else {
+        return Ok(None);
+    };
+    if let Some(pairs) = at.0 {
+        let data = (buffers, &bound[0], &bound[1]);
+        o.device_sort = Some(device_sort(data, pairs, order, gpu, cells)?);
+    }
+    Ok(Some((o, (order.offset, order.len))))
+}
+
+/// The device addresses of `placed`'s chunks (`chunks` of them) and order.
+pub(super) fn addresses(gpu: &Gpu, placed: &Placed, chunks: u32) -> Result<Addresses> {
+    let mut a = Addresses::zeroed();
+    let at = |p: gpu::Place| -> Result<[u32; 2]> {
+        let v = gpu.device_address(&placed.buffers[p.buffer], p.offset)?;
+        Ok([v as u32, (v >> 32) as u32])
+    };
+    let b = &placed.bound;
+    for c in 0..chunks {
+        let planes = at(b[2].at(c))?;
+        let linear = b.get(4).map(|l| at(l.at(c))).transpose()?.unwrap_or([0; 2]);
+        let tets = at(b[1].at(c))?;
+        a.chunks[2 * c as usize] = [planes[0], planes[1], linear[0], linear[1]];
+        a.chunks[2 * c as usize + 1] = [tets[0], tets[1], 0, 0];
+    }
+    if let Some(o) = placed.order_at {
+        let o = at(o)?;
+        a.order = [o[0], o[1], 0, 0];
+    }
+    Ok(a)
 }
 
 /// The shared parts (the points, the constants, the order and the device
 /// sort's pairs) are each one storage binding: one that cannot be bound is
 /// refused before anything is uploaded. The patterns (the last part) are never bound.
-fn refuse_unbindable(shared: &[&[u8]], max: u64) -> Result<()> {
+fn refuse_unbindable(shared: &[&[u8]], max: u64, addressed: bool) -> Result<()> {
     let names = ["the points", "the constants"];
-    match shared[..shared.len() - 1]
+    // Read by address, the order is not bound (it is the last before the patterns).
+    let bound = shared.len() - 1 - addressed as usize;
+    match shared[..bound.max(2)]
         .iter()
         .enumerate()
         .find(|&(_, p)| p.len() as u64 > max)
@@ -214,10 +329,15 @@ pub(super) struct Placed {
 pub(super) fn upload(
     gpu: &Gpu,
     (lay, consts, extra): (&layout::ModernLayout, &[u8], &Extra),
-    (chunk, chunks, cell_bytes): (u32, u32, u64),
+    (plan, cell_bytes): (Chunking, u64),
     corners: HullCornerRoom,
     memory: MemoryKind,
 ) -> Result<Placed> {
+    let Chunking {
+        chunk,
+        chunks,
+        addressed,
+    } = plan;
     let max = gpu.caps.limits.max_storage_buffer_range as u64;
     let cells = lay.drawn.len();
     let corner_bytes = corners.cell_bytes();
@@ -225,7 +345,7 @@ pub(super) fn upload(
     // (bindings 0 and 3), the sort's pairs, the order; then the patterns.
     let mut parts: Vec<&[u8]> = vec![&lay.points, consts];
     extra.append(&mut parts);
-    refuse_unbindable(&parts, max)?;
+    refuse_unbindable(&parts, max, addressed && extra.order_room.is_some())?;
     let shared = parts.len();
     // Then each chunk's arrays: tets, planes, linear (bindings 1, 2, 4) and
     // the hull's corners.

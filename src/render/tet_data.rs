@@ -8,7 +8,7 @@
 use super::common::{table_texture, Bindings, GpuStats, Lighting, Scales, Sphere};
 use super::hull_corners::HullCornerRoom;
 use super::ordering::Ordering;
-use super::tet_chunks::{self, chunks_of, Bound, Extra};
+use super::tet_chunks::{self, Addresses, Bound, Chunking, Extra};
 use super::{glsl, PathStats, Prepared};
 use crate::error::{Error, Result};
 use crate::gpu::{self, Binding, Gpu, Texture};
@@ -35,7 +35,6 @@ pub fn analytic_defines(prep: &Prepared) -> [(String, String); 2] {
 pub const MAX_TF_POINTS: usize = 256;
 /// The most isovalues the uniform block holds.
 pub const MAX_ISOVALUES: usize = 64;
-
 /// Push constants, mirrored by `Push` in glsl/modern_common.glsl: the camera
 /// frame of GUIDE.md §3 relative to the layout origin, each axis with the
 /// view's clip scale or a depth in w — the eye E with the near-plane depth, u
@@ -73,6 +72,7 @@ struct Constants {
     /// Isovalues and their material colours.
     iso: [[f32; 4]; MAX_ISOVALUES],
     lighting: Lighting,
+    addresses: Addresses,
 }
 
 /// The host's layouts of the modern shaders' blocks: `Push` and `Constants`
@@ -93,6 +93,8 @@ pub fn layouts() -> Vec<super::common::BlockLayout> {
                 offset_of!(Constants, tf_c),
                 offset_of!(Constants, iso),
                 offset_of!(Constants, lighting),
+                offset_of!(Constants, addresses),
+                offset_of!(Constants, addresses) + offset_of!(Addresses, order),
             ],
         ),
     ]
@@ -114,14 +116,17 @@ pub fn push_offsets() -> Vec<usize> {
         .collect()
 }
 
-/// The per-scene constants of a scene (clip planes relative to `origin`).
+/// The per-scene constants of a scene (clip planes relative to `origin`), with
+/// the arrays' device `addresses`.
 fn constants(
     scene: &Scene,
     prep: &Prepared,
     origin: DVec3,
     integration: Integration,
+    addresses: &Addresses,
 ) -> Result<Constants> {
     let mut c = Constants::zeroed();
+    c.addresses = *addresses;
     let tb = crate::reference::TIE_BREAK;
     c.tie_break = [tb.x as f32, tb.y as f32, tb.z as f32, 0.0];
     let clip = &scene.knobs.clip;
@@ -167,13 +172,25 @@ fn constants(
     Ok(c)
 }
 
+/// The defines of passes that read the cells by address, `by_address` cells a
+/// chunk (glsl/modern_common.glsl's `CELLS_BY_ADDRESS`); none where they do not.
+pub fn address_defines(by_address: Option<u32>) -> Vec<(String, String)> {
+    by_address.map_or(Vec::new(), |cells| {
+        vec![
+            ("CELLS_BY_ADDRESS".into(), "1".into()),
+            ("CHUNK_CELLS".into(), format!("{cells}u")),
+        ]
+    })
+}
+
 /// The variant's defines the data decides: the model, the integration, clip
-/// planes, the order, cell records, the depth cue, a probe.
+/// planes, the order, the cells read by address (`by_address`: cells a chunk),
+/// cell records, the depth cue, a probe.
 fn variant_defines(
     scene: &Scene,
     prep: &Prepared,
     knobs: &Knobs,
-    ordered: bool,
+    (ordered, by_address): (bool, Option<u32>),
     cell_bytes: u64,
 ) -> Result<Vec<(String, String)>> {
     let model = scene.model;
@@ -187,6 +204,7 @@ fn variant_defines(
     if ordered {
         defines.push(("ORDERED".into(), "1".into()));
     }
+    defines.extend(address_defines(by_address));
     if cell_bytes != 64 {
         defines.push(("CELL_RECORD".into(), "1".into()));
         defines.push(("PLANE_STRIDE".into(), format!("{}u", cell_bytes / 16)));
@@ -196,6 +214,38 @@ fn variant_defines(
     }
     defines.extend(Probe::define_for(knobs.probe, "modern", model, knobs)?);
     Ok(defines)
+}
+
+/// The per-cell arrays of a scene (layout/modern.rs). Sorted scenes read each
+/// cell from one record, where one storage binding holds every cell's or the
+/// records are read by address (the order spans them all); else from the plain
+/// arrays, as unsorted scenes do.
+fn layout_of(gpu: &Gpu, model: Model, prep: &Prepared) -> Result<layout::ModernLayout> {
+    let _step = crate::progress::step("building the modern per-tet arrays");
+    let scalar = prep.scalar.as_deref().filter(|_| model.uses_scalar());
+    let max = gpu.caps.limits.max_storage_buffer_range as u64;
+    let fits = |bytes: u64| bytes <= max.min(gpu.caps.max_allocation);
+    let records = model.needs_order()
+        && (fits(prep.mesh.tets.len() as u64 * 128) || gpu.caps.buffer_device_address);
+    layout::build(&prep.mesh, scalar, records)
+}
+
+/// The table a scene's model needs (none for isosurfaces: the crossing is
+/// exact per fragment, or for the closed-form integration), the mesh's
+/// bounding sphere and the storage scales.
+fn table_and_scales(
+    gpu: &Gpu,
+    scene: &Scene,
+    prep: &Prepared,
+    integration: Integration,
+) -> Result<(Option<super::common::TableTexture>, Sphere, Scales)> {
+    let table = (integration == Integration::Table && !scene.model.spec().isosurfaces)
+        .then(|| table_texture(gpu, scene, prep))
+        .transpose()?;
+    let sphere = Sphere::of_bounds(prep.mesh.bounds());
+    let table_scale = table.as_ref().map(|t| t.scale).unwrap_or(1.0);
+    let scales = Scales::new(scene, &prep.tf, &sphere, table_scale);
+    Ok((table, sphere, scales))
 }
 
 /// A scene's tet data on the device, built once.
@@ -211,10 +261,15 @@ pub struct TetData<'g> {
     pub strips: u64,
     /// Byte offset of the hull pattern (`layout::hull_indices`), main buffer.
     pub hulls: u64,
-    /// Cells per chunk of the per-cell arrays, and the chunks (1 where every
-    /// array fits one binding).
+    /// Cells per drawn chunk and the chunks a pass draws or dispatches, each
+    /// with its own bindings: the stored chunks, or one where the passes read
+    /// every chunk by address.
     pub chunk: u32,
     pub chunks: u32,
+    /// How the cells are stored: cells a chunk, chunks, and read by address.
+    pub stored: Chunking,
+    /// The chunks' device addresses, where read by address (in the constants).
+    addresses: Addresses,
     /// Bytes a cell in the planes array (64, or 128 in cell records).
     pub cell_bytes: u64,
     /// The variant's defines the data decides (model, integration, clip, order,
@@ -246,8 +301,14 @@ pub struct TetData<'g> {
 
 impl<'g> TetData<'g> {
     /// Builds and uploads a scene's data; `hull`: its path draws the orthographic
-    /// hull main pass (and so may compute the hulls' corners ahead).
-    pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared, hull: bool) -> Result<TetData<'g>> {
+    /// hull main pass (and so may compute the hulls' corners ahead); `any_cell`:
+    /// a pass reads any cell, not only its chunk's (sorted draws do too).
+    pub fn new(
+        gpu: &'g Gpu,
+        scene: &Scene,
+        prep: &Prepared,
+        (hull, any_cell): (bool, bool),
+    ) -> Result<TetData<'g>> {
         let (model, density) = (scene.model, scene.density);
         // The segment's terms as given, or as the projection chooses them
         // (the probes check them).
@@ -257,36 +318,41 @@ impl<'g> TetData<'g> {
             ..scene.knobs.clone()
         };
         let integration = knobs.integration.unwrap_or(Integration::Table);
-        let _step = crate::progress::step("building the modern per-tet arrays");
         let t0 = Instant::now();
-        let scalar = prep.scalar.as_deref().filter(|_| model.uses_scalar());
-        // Sorted scenes read each cell from one record (layout/modern.rs),
-        // where one storage binding holds every cell's (the order spans them
-        // all); else from the plain arrays, as unsorted scenes do.
+        let lay = layout_of(gpu, model, prep)?;
         let max = gpu.caps.limits.max_storage_buffer_range as u64;
-        let fits = |bytes: u64| bytes <= max.min(gpu.caps.max_allocation);
-        let records = model.needs_order() && fits(prep.mesh.tets.len() as u64 * 128);
-        let lay = layout::build(&prep.mesh, scalar, records)?;
         let cell_bytes = 16 * lay.plane_stride as u64;
-        let consts = constants(scene, prep, lay.origin, integration)?;
+        let no_addresses = Addresses::zeroed();
+        let consts = constants(scene, prep, lay.origin, integration, &no_addresses)?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
         let cells = lay.drawn.len();
-        let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
-        let extra = Extra::new(ordering.as_ref(), cells);
+        let mut ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
         let how = (model, segment.0, ordering.is_some());
         let corners = HullCornerRoom::of(hull, knobs, how, cells, max);
-        let corner_bytes = corners.cell_bytes();
-        // The per-cell arrays are bound a chunk of cells at a time.
         let linear = if lay.linear.is_empty() { 0 } else { 16 };
-        let strides = [16, cell_bytes, linear, corner_bytes];
-        let (chunk, chunks) = chunks_of(gpu, cells, &strides, ordering.is_some())?;
+        let strides = [16, cell_bytes, linear];
+        let sort_device = scene.knobs.sort_device;
+        let (plan, corners) = tet_chunks::plan(
+            gpu,
+            (cells, strides),
+            corners,
+            (&mut ordering, sort_device),
+            any_cell,
+        )?;
+        let extra = Extra::new(ordering.as_ref(), cells);
+        let consts_bytes = bytemuck::bytes_of(&consts);
         let placed = tet_chunks::upload(
             gpu,
-            (&lay, bytemuck::bytes_of(&consts), &extra),
-            (chunk, chunks, cell_bytes),
+            (&lay, consts_bytes, &extra),
+            (plan, cell_bytes),
             corners,
             knobs.memory,
         )?;
+        let addresses = match plan.addressed {
+            true => tet_chunks::addresses(gpu, &placed, plan.chunks)?,
+            false => no_addresses,
+        };
+        let at = (placed.pairs_at, placed.order_at);
         let tet_chunks::Placed {
             buffers,
             bound,
@@ -295,42 +361,26 @@ impl<'g> TetData<'g> {
             upload_ms,
             ..
         } = placed;
-        let ordering = match (ordering, placed.order_at) {
-            (Some(mut o), Some(order)) => {
-                if let Some(pairs) = placed.pairs_at {
-                    let data = (&buffers[..], &bound[0], &bound[1]);
-                    o.device_sort = Some(tet_chunks::device_sort(data, pairs, order, gpu, cells)?);
-                }
-                Some((o, (order.offset, order.len)))
-            }
-            _ => None,
-        };
+        let ordering = tet_chunks::ordering_placed(gpu, ordering, (&buffers, &bound), at, cells)?;
         let hull_at = extra.hull_at;
         drop(extra);
-        let stats = GpuStats {
-            tets: cells,
-            bytes_per_tet: lay.bytes_per_tet(),
-            buffer_bytes: lay.bytes() as u64,
-            upload_ms,
-            build_ms: 0.0,
-            layout_cpu_ms,
-            tables_cpu_ms: 0.0,
-        };
+        let (bytes_per_tet, buffer_bytes) = (lay.bytes_per_tet(), lay.bytes() as u64);
         let (origin, drawn) = (lay.origin, lay.drawn.clone());
         drop(lay);
 
-        // Isosurfaces need no table: the crossing is exact per fragment.
-        let table = (integration == Integration::Table && !model.spec().isosurfaces)
-            .then(|| table_texture(gpu, scene, prep))
-            .transpose()?;
-        let sphere = Sphere::of_bounds(prep.mesh.bounds());
-        let table_scale = table.as_ref().map(|t| t.scale).unwrap_or(1.0);
-        let scales = Scales::new(scene, &prep.tf, &sphere, table_scale);
+        let (table, sphere, scales) = table_and_scales(gpu, scene, prep, integration)?;
         let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
-        let defines = variant_defines(scene, prep, knobs, ordering.is_some(), cell_bytes)?;
+        let by_address = plan.addressed.then_some(plan.chunk);
+        let ordered = ordering.is_some();
+        let defines = variant_defines(scene, prep, knobs, (ordered, by_address), cell_bytes)?;
+        // Read by address, every pass draws the cells as one chunk.
+        let (chunk, chunks) = match plan.addressed {
+            true => ((cells as u32).max(1), 1),
+            false => (plan.chunk, plan.chunks),
+        };
         let (table_tex, table_gpu_ms, table_cpu_ms) =
             table.map_or((None, 0.0, 0.0), |t| (t.texture, t.gpu_ms, t.cpu_ms));
-        Ok(TetData {
+        let mut data = TetData {
             gpu,
             buffers,
             bound,
@@ -339,6 +389,8 @@ impl<'g> TetData<'g> {
             hulls: strips + hull_at,
             chunk,
             chunks,
+            stored: plan,
+            addresses,
             cell_bytes,
             defines,
             model,
@@ -348,9 +400,13 @@ impl<'g> TetData<'g> {
             scales,
             sphere,
             stats: GpuStats {
+                tets: cells,
+                bytes_per_tet,
+                buffer_bytes,
+                upload_ms,
                 build_ms: table_gpu_ms,
+                layout_cpu_ms,
                 tables_cpu_ms: table_cpu_ms,
-                ..stats
             },
             knobs: scene.knobs.clone(),
             integration,
@@ -359,7 +415,19 @@ impl<'g> TetData<'g> {
             ordering,
             depth_cue: scene.depth_cue,
             drawn,
-        })
+        };
+        // The chunks' addresses, known once uploaded, into the constants.
+        if plan.addressed {
+            data.rewrite_constants(scene, prep)?;
+        }
+        Ok(data)
+    }
+
+    /// The order's storage binding, where a pass binds it (not where the
+    /// cells and the order are read by address).
+    pub fn order_binding(&self) -> Option<(&gpu::Buffer, (u64, u64))> {
+        let range = self.ordering.as_ref().map(|(_, r)| *r)?;
+        (!self.stored.addressed).then(|| (self.main_buffer(), range))
     }
 
     /// The buffer of the shared parts: the points, constants, order and patterns.
@@ -441,11 +509,17 @@ impl<'g> TetData<'g> {
     /// crossing), the order, the cell records, the depth cue.
     pub fn notes(&self) -> Vec<String> {
         let mut v = Vec::new();
-        if self.chunks > 1 || self.buffers.len() > 1 {
+        let stored = self.stored;
+        if stored.chunks > 1 || self.buffers.len() > 1 {
             v.push(format!(
-                "the per-cell arrays in {} chunks of {} cells, each bound on its own (maxStorageBufferRange {} bytes), in {} buffer{} (maxMemoryAllocationSize {} bytes)",
-                self.chunks,
-                self.chunk,
+                "the per-cell arrays in {} chunks of {} cells, {} (maxStorageBufferRange {} bytes), in {} buffer{} (maxMemoryAllocationSize {} bytes)",
+                stored.chunks,
+                stored.chunk,
+                if stored.addressed {
+                    "read by their device addresses across the chunks (a pass reads any cell)"
+                } else {
+                    "each bound and drawn on its own"
+                },
                 self.gpu.caps.limits.max_storage_buffer_range,
                 self.buffers.len(),
                 if self.buffers.len() == 1 { "" } else { "s" },
@@ -492,7 +566,7 @@ impl<'g> TetData<'g> {
 
     /// Rewrites the constants block in place (the isovalues changed).
     pub fn rewrite_constants(&mut self, scene: &Scene, prep: &Prepared) -> Result<()> {
-        let c = constants(scene, prep, self.origin, self.integration)?;
+        let c = constants(scene, prep, self.origin, self.integration, &self.addresses)?;
         let at = self.bound[3].at(0);
         self.gpu.write_buffer(
             &mut self.buffers[at.buffer],

@@ -30,7 +30,9 @@ impl<'g> ComputeRenderer<'g> {
         let inner = data_scene(scene);
         let (w, h) = (scene.width as u32, scene.height as u32);
         let pixels = w as u64 * h as u64;
-        let data = TetData::new(gpu, &inner, prep, false)?;
+        // The isosurface resolve reads any cell's planes and field.
+        let any_cell = composite == Composite::Nearest;
+        let data = TetData::new(gpu, &inner, prep, (false, any_cell))?;
         let pass = RasterPass::new(gpu, &inner, prep, &data)?;
         let cells = data.stats.tets as u32;
         let (acc, list, out) = target_ranges(pixels, cells);
@@ -40,7 +42,6 @@ impl<'g> ComputeRenderer<'g> {
         // More cells than one planes binding holds: a dispatch per chunk, and
         // every tet in compute (the raster list would span the chunks).
         let (chunk, chunks) = data.chunking();
-        refuse_chunked_nearest(composite, cells, chunk, chunks)?;
         let split_off = split_off(composite, scene.depth_cue, chunks);
         let hybrid = split_off.is_none();
         // The raster part's texels (at most 16 bytes a pixel), after the values,
@@ -83,6 +84,10 @@ impl<'g> ComputeRenderer<'g> {
         }
         let (kinds, res) = (b.kinds, b.resources);
         defines.extend(scene_defines(scene, prep, data.integration)?);
+        let stored = data.stored;
+        defines.extend(tet_data::address_defines(
+            stored.addressed.then_some(stored.chunk),
+        ));
         let large_group = large_group(gpu);
         defines.push(("LARGE_GROUP".into(), large_group.to_string()));
         if hybrid {
@@ -341,18 +346,6 @@ fn data_scene(scene: &Scene) -> Scene {
 /// More cells than one planes binding holds: a dispatch per chunk, and every
 /// tet in compute (the raster list would span the chunks) — but the nearest
 /// hit's resolve reads any cell's planes.
-fn refuse_chunked_nearest(composite: Composite, cells: u32, chunk: u32, chunks: u32) -> Result<()> {
-    if chunks > 1 && composite == Composite::Nearest {
-        return Err(Error::limit(
-            "isosurfaces on the compute path (their resolve reads any cell's planes)",
-            "maxStorageBufferRange",
-            64 * cells as u64,
-            64 * chunk as u64,
-        ));
-    }
-    Ok(())
-}
-
 /// The model's variant of compute.comp, the table's binding where it has one,
 /// and how it accumulates.
 fn base_defines(
