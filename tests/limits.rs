@@ -118,6 +118,39 @@ fn the_compute_path_split_draws_the_same_image_for_every_model_it_sums() {
 }
 
 #[test]
+fn the_legacy_records_split_draw_the_same_image_in_mesh_and_visibility_order() {
+    // Chunks of whole tets in buffers of their own; sorted volume draws its
+    // order run by run, each run from its chunk's arrays.
+    for args in [
+        &["--path", "legacy", "--model", "emission", "--view", "30,20"][..],
+        &["--path", "legacy", "--model", "iso", "--iso", "0.5"],
+        &[
+            "--path",
+            "legacy",
+            "--model",
+            "thickness",
+            "--vertex-format",
+            "i16",
+            "--depth-cue",
+            "0.5",
+        ],
+        &["--path", "legacy", "--model", "volume", "--view", "30,20"],
+        &[
+            "--path",
+            "legacy",
+            "--model",
+            "volume",
+            "--sort",
+            "centroid",
+            "--depth-cue",
+            "0.3",
+        ],
+    ] {
+        assert_split_unchanged(args);
+    }
+}
+
+#[test]
 fn passes_that_read_any_cell_read_every_chunk_by_address_and_draw_the_same_image() {
     // Sorted volume draws its cells in the visibility order, across the chunks;
     // the compute path's isosurface resolve reads the nearest hit's cell.

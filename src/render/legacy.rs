@@ -11,11 +11,12 @@ use super::common::{
     Bindings, GpuStats, Lighting, Scales, Sphere,
 };
 use super::gpu_sort;
+use super::legacy_chunks::{self, Run};
 use super::ordering::{FrameOrder, Ordering};
 use super::{glsl, PathEntry, PathStats, Prepared, RenderPath, Retune, Session};
 use crate::camera::{Camera, View};
 use crate::error::{Error, Limit, Result};
-use crate::gpu::{self, Binding, Draw, DrawCall, Gpu, PipelineDesc, Target, Texture, TextureDesc};
+use crate::gpu::{self, Binding, Draw, Gpu, PipelineDesc, Target, Texture, TextureDesc};
 use crate::image::Image;
 use crate::knobs::{ComponentSelect, Knobs, Probe};
 use crate::layout::legacy::{self as layout, EdgeFix, VertexFormat};
@@ -39,6 +40,9 @@ fn advise(l: &Limit) -> Option<String> {
         .then(|| "the legacy records take 720 bytes per tet (456 with --vertex-format i16, 480 for sorted volume); use i16 records or a smaller mesh".to_string())
         .or_else(|| super::common::advise(l))
 }
+
+/// A frame's order as staged: the staging buffer's index, the bytes, the runs.
+type StagedOrder = (usize, usize, Vec<Run>);
 
 /// The one buffer's name (in allocation errors and debuggers).
 const NAME: &str = "legacy vertex arrays";
@@ -143,9 +147,8 @@ pub(super) fn layouts() -> Vec<super::common::BlockLayout> {
 /// Everything built once per scene; a frame only changes push constants.
 pub struct LegacyRenderer<'g> {
     gpu: &'g Gpu,
-    buffer: gpu::Buffer,
-    /// Offset of each vertex array in the one buffer.
-    offsets: Vec<u64>,
+    /// The records: one buffer where they fit one allocation, else in chunks.
+    records: legacy_chunks::Records,
     min_texture: Texture,
     table: Option<Texture>,
     target: Target,
@@ -165,7 +168,6 @@ pub struct LegacyRenderer<'g> {
     coords: [f64; 4],
     scales: Scales,
     sphere: Sphere,
-    vertex_count: u32,
     stats: GpuStats,
     knobs: Knobs,
     /// The visibility order of `volume` and the offset of its indices in the buffer.
@@ -228,79 +230,97 @@ fn device_sort(
     )
 }
 
+/// The records of a scene and the tets a chunk of them. A visibility order
+/// written by the CPU reads the records cell by cell: one array. The device
+/// sort reads the positions alone, as one storage binding: two arrays. Past
+/// one allocation the records are drawn in chunks, and in a visibility order
+/// run by run: sorted on the CPU, one array.
+fn records_layout(
+    gpu: &Gpu,
+    scene: &Scene,
+    prep: &Prepared,
+    ordering: &mut Option<Ordering>,
+) -> Result<(layout::LegacyLayout, u32)> {
+    let _step = crate::progress::step("building the legacy records");
+    let opts = &scene.knobs;
+    let (format, fix) = (opts.vertex_format, opts.edge_fix);
+    let build = |ordering: &Option<Ordering>| {
+        let cpu_sorted = ordering.as_ref().is_some_and(|o| !o.on_gpu);
+        let split = [layout::Arrays::Two, layout::Arrays::One][cpu_sorted as usize];
+        layout::build(&prep.mesh, prep.scalar.as_deref(), format, fix, split)
+    };
+    let lay = build(ordering)?;
+    let max = gpu.caps.max_allocation;
+    let chunk = legacy_chunks::chunk_tets(&lay, 0, max);
+    match ordering.as_mut().filter(|o| o.on_gpu) {
+        Some(o) if (chunk as usize) < lay.tets => {
+            o.sort_on_cpu(opts.sort_device, lay.tets.div_ceil(chunk as usize) as u32)?;
+            let lay = build(ordering)?;
+            let chunk = legacy_chunks::chunk_tets(&lay, 0, max);
+            Ok((lay, chunk))
+        }
+        _ => Ok((lay, chunk)),
+    }
+}
+
 impl<'g> LegacyRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &Prepared) -> Result<LegacyRenderer<'g>> {
         let (model, opts) = (scene.model, &scene.knobs);
-        // A visibility order written by the CPU reads the records cell by
-        // cell: one array. The device sort reads the positions alone, as one
-        // storage binding: two arrays.
-        let ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
-        let cpu_sorted = ordering.as_ref().is_some_and(|o| !o.on_gpu);
-        use layout::Arrays::{One, Two};
-        let split = if cpu_sorted { One } else { Two };
-        let _step = crate::progress::step("building the legacy records");
+        let mut ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
         let t0 = Instant::now();
-        let (format, fix) = (opts.vertex_format, opts.edge_fix);
-        let lay = layout::build(&prep.mesh, prep.scalar.as_deref(), format, fix, split)?;
+        let (lay, chunk) = records_layout(gpu, scene, prep, &mut ordering)?;
         let layout_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let mut parts: Vec<&[u8]> = lay.streams.iter().map(|s| s.data.as_slice()).collect();
-        // Isosurfaces: the lights, as a uniform block in the same buffer.
+        // The shared parts, in the first buffer: the lights (isosurfaces, a
+        // uniform block), room for the frame's 12 indices per tet (sorted
+        // volume), the device sort's pairs, the fog constants (depth cueing).
+        let mut parts: Vec<&[u8]> = Vec::new();
         let lighting = model.spec().isosurfaces.then(|| Lighting::of(scene));
         let lighting = lighting.transpose()?;
         if let Some(l) = &lighting {
             parts.push(bytemuck::bytes_of(l));
         }
-        // Sorted volume: room for the frame's 12 indices per tet, in the same buffer.
-        let index_room = vec![
-            0u8;
-            ordering
-                .as_ref()
-                .map_or(0, |_| lay.vertex_count() as usize * 4)
-        ];
-        // The device sort's pairs, when it sorts there.
-        let scratch = match &ordering {
-            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(lay.tets) as usize],
-            _ => Vec::new(),
-        };
-        if ordering.is_some() {
-            parts.push(&index_room);
+        let indices = ordering
+            .as_ref()
+            .map_or(0, |_| lay.vertex_count() as usize * 4);
+        let index_room = vec![0u8; indices];
+        let on_gpu = ordering.as_ref().is_some_and(|o| o.on_gpu);
+        let scratch = vec![0u8; on_gpu as usize * gpu_sort::scratch_bytes(lay.tets) as usize];
+        for room in [&index_room, &scratch] {
+            if !room.is_empty() {
+                parts.push(room);
+            }
         }
-        if !scratch.is_empty() {
-            parts.push(&scratch);
-        }
-        // Depth cueing: the fog constants, a uniform in the same buffer.
         let fog = Fog::zeroed();
         if scene.depth_cue > 0.0 {
             parts.push(bytemuck::bytes_of(&fog));
         }
-        // The vertex arrays, in the one buffer.
-        let usage = gpu::BufferUsage::Vertex;
-        let (buffer, offsets, upload_ms) = gpu.upload_parts(&parts, usage, opts.memory, NAME)?;
+        let records = legacy_chunks::upload(gpu, &lay, &parts, chunk, (opts.memory, NAME))?;
         let bindings: Vec<gpu::VertexBinding> =
             lay.streams.iter().map(|s| s.binding.clone()).collect();
-        let lights_at = model.spec().isosurfaces.then(|| offsets[lay.streams.len()]);
-        let fog_at = (scene.depth_cue > 0.0).then(|| offsets[offsets.len() - 1]);
-        let index_at =
-            offsets.len() - 1 - fog_at.is_some() as usize - (!scratch.is_empty()) as usize;
-        let mut ordering = ordering.map(|o| (o, offsets[index_at]));
+        let mut shared = records.shared.iter().map(|p| p.offset);
+        let lights_at = lighting.is_some().then(|| shared.next()).flatten();
+        let index_at = ordering.is_some().then(|| shared.next()).flatten();
+        let pairs_at = (!scratch.is_empty()).then(|| shared.next()).flatten();
+        let fog_at = (scene.depth_cue > 0.0).then(|| shared.next()).flatten();
+        let mut ordering = ordering.zip(index_at);
         if let Some((o, index_offset)) = ordering.as_mut().filter(|(o, _)| o.on_gpu) {
-            let positions = (offsets[0], lay.streams[0].data.len() as u64);
-            let pairs = (offsets[index_at + 1], scratch.len() as u64);
+            let p = records.chunks[0].1[0];
+            let positions = (p.offset, p.len);
+            let pairs = (pairs_at.unwrap_or(0), scratch.len() as u64);
             let order = (*index_offset, index_room.len() as u64);
-            o.device_sort = Some(device_sort(
-                gpu, &buffer, positions, pairs, order, lay.tets,
-            )?);
+            let on = &records.buffers[p.buffer];
+            o.device_sort = Some(device_sort(gpu, on, positions, pairs, order, lay.tets)?);
         }
         drop(index_room);
         drop(scratch);
-        let (buffer_bytes, vertex_count, bytes_per_tet, tets, decode) = (
+        let (buffer_bytes, bytes_per_tet, tets, decode) = (
             lay.bytes() as u64,
-            lay.vertex_count(),
             lay.bytes_per_tet(),
             lay.tets,
             lay.decode,
         );
         drop(lay);
+        let upload_ms = records.upload_ms;
 
         // The minimum texture, and the table only if the model needs one.
         let (min_texture, min_ms, min_cpu_ms) = min_texture(gpu, opts)?;
@@ -314,8 +334,7 @@ impl<'g> LegacyRenderer<'g> {
         let defines = variant_defines(scene, fog_binding)?;
         let mut r = LegacyRenderer {
             gpu,
-            buffer,
-            offsets,
+            records,
             min_texture,
             table: table.texture,
             target,
@@ -330,7 +349,6 @@ impl<'g> LegacyRenderer<'g> {
             scales,
             knobs: opts.clone(),
             sphere,
-            vertex_count,
             ordering,
             depth_cue: scene.depth_cue,
             fog_at,
@@ -362,7 +380,7 @@ impl<'g> LegacyRenderer<'g> {
         ] {
             if let Some(offset) = at {
                 b.push(Binding::Uniform {
-                    buffer: &self.buffer,
+                    buffer: self.records.main(),
                     offset,
                     range: range as u64,
                 });
@@ -433,6 +451,8 @@ impl<'g> LegacyRenderer<'g> {
             o.framebuffer.name()
         )];
         v.extend(super::common::table_note(self.model, o));
+        let max = self.gpu.caps.max_allocation;
+        v.extend(self.records.note(max, self.ordering.is_some()));
         if let Some((ord, _)) = &self.ordering {
             if self.vertex_bindings.len() == 1 {
                 v.push("the records as one vertex array: a vertex instance's position and ray parameters together, read cell by cell in the visibility order".into());
@@ -462,7 +482,7 @@ impl<'g> LegacyRenderer<'g> {
             cz: glam::Vec4::new(self.depth_cue as f32, z0 as f32, 0.0, 0.0),
         };
         Some(gpu::Upload::Inline {
-            dst: &self.buffer,
+            dst: self.records.main(),
             offset,
             bytes: bytemuck::bytes_of(&fog).to_vec(),
         })
@@ -470,8 +490,9 @@ impl<'g> LegacyRenderer<'g> {
 
     /// Sorts the cells for `camera` (its `view`) and stages their 12 vertex
     /// indices each, back to front: the frame's index buffer, copied by its own
-    /// submission. The staging buffer's index and the bytes, where the CPU sorted.
-    fn stage_order(&mut self, camera: &Camera, view: &View) -> Result<Option<(usize, usize)>> {
+    /// submission. The staging buffer's index, the bytes and the order's runs
+    /// by chunk (`legacy_chunks::runs`), where the CPU sorted.
+    fn stage_order(&mut self, camera: &Camera, view: &View) -> Result<Option<StagedOrder>> {
         let (Some((ord, _)), staging) = (&mut self.ordering, &mut self.staging) else {
             return Ok(None);
         };
@@ -493,48 +514,37 @@ impl<'g> LegacyRenderer<'g> {
                     }
                 })
         })?;
+        let runs = legacy_chunks::runs(&order, self.records.chunk_tets);
         ord.wrote(t0);
-        Ok(Some((i, len)))
+        Ok(Some((i, len, runs)))
     }
 
-    /// One draw of every vertex of the mesh from `arrays` (through the frame's
-    /// order when `ordered` and the model has one).
+    /// The draws of every vertex of the mesh from `arrays` (each chunk's), in
+    /// mesh order or through the frame's order when `ordered` and the model
+    /// has one (`Records::calls`).
     fn submit_all(
         &self,
         uploads: &[gpu::Upload],
         pipeline: &gpu::Pipeline,
-        arrays: &[(&gpu::Buffer, u64)],
+        arrays: &[Vec<(&gpu::Buffer, u64)>],
         clear: [f32; 4],
-        push: &[u8],
-        ordered: bool,
+        (push, ordered, runs): (&[u8], bool, Option<&[Run]>),
     ) -> Result<gpu::Ticket> {
-        let call = match &self.ordering {
-            // Sorted: the same vertices, through the frame's order.
-            Some((_, offset)) if ordered => DrawCall::Indexed {
-                indices: &self.buffer,
-                offset: *offset,
-                short: false,
-                count: self.vertex_count,
-                first: 0,
-                vertex_offset: 0,
-                instances: 1,
-            },
-            _ => DrawCall::Vertices {
-                count: self.vertex_count,
-                first: 0,
-                instances: 1,
-                first_instance: 0,
-            },
+        let order = match &self.ordering {
+            Some((_, offset)) if ordered => Some((*offset, runs)),
+            _ => None,
         };
-        let draw = Draw {
-            pipeline,
-            set: None,
-            vertex_buffers: arrays,
-            call,
-            push,
-        };
+        let draws: Vec<Draw> = (self.records.calls(order).into_iter())
+            .map(|(c, call)| Draw {
+                pipeline,
+                set: None,
+                vertex_buffers: &arrays[c],
+                call,
+                push,
+            })
+            .collect();
         self.gpu
-            .submit_draw(uploads, &[], &self.target, clear, &[draw])
+            .submit_draw(uploads, &[], &self.target, clear, &draws)
     }
 }
 
@@ -550,23 +560,21 @@ impl RenderPath for LegacyRenderer<'_> {
             .ordering
             .take_planned()
             .and_then(|c| self.view_of(&c).ok().map(|v| (c, v)));
-        let arrays: Vec<(&gpu::Buffer, u64)> = self.offsets[..self.vertex_bindings.len()]
-            .iter()
-            .map(|&o| (&self.buffer, o))
-            .collect();
+        let arrays = self.records.all_arrays();
         let push = bytemuck::bytes_of(&push);
         let pipeline = self.pipeline()?;
         let mut uploads: Vec<gpu::Upload> = self.fog_upload(&view).into_iter().collect();
-        if let (Some((i, len)), Some((_, offset))) = (staged, &self.ordering) {
-            uploads.push(self.staging.upload(i, &self.buffer, *offset, len));
+        if let (Some((i, len, _)), Some((_, offset))) = (&staged, &self.ordering) {
+            uploads.push(self.staging.upload(*i, self.records.main(), *offset, *len));
         }
         let clear = clear_for(self.model);
-        let submit = || self.submit_all(&uploads, pipeline, &arrays, clear, push, true);
+        let runs = staged.as_ref().map(|s| s.2.as_slice());
+        let submit = || self.submit_all(&uploads, pipeline, &arrays, clear, (push, true, runs));
         let (ticket, ahead) = self.ordering.alongside(next, submit);
         let ticket = ticket?;
         drop(uploads);
         self.ordering.keep_ahead(ahead);
-        if let Some((i, _)) = staged {
+        if let Some((i, _, _)) = staged {
             self.staging.used_by(i, ticket);
         }
         let (passes, sorted) = self.ordering.submitted();
@@ -662,15 +670,12 @@ impl RenderPath for LegacyRenderer<'_> {
                 .ceiling
                 .as_ref()
                 .ok_or_else(|| Error::Device("no ceiling pipeline".into()))?;
-            let arrays = [(&self.buffer, self.offsets[0])];
-            let t = self.submit_all(
-                &[],
-                pipeline,
-                &arrays,
-                [0.0; 4],
-                bytemuck::bytes_of(&push.clip_from_world),
-                false,
-            )?;
+            // The positions alone, chunk by chunk.
+            let arrays: Vec<Vec<_>> = (self.records.all_arrays().into_iter())
+                .map(|a| a.into_iter().take(1).collect())
+                .collect();
+            let push = bytemuck::bytes_of(&push.clip_from_world);
+            let t = self.submit_all(&[], pipeline, &arrays, [0.0; 4], (push, false, None))?;
             self.gpu.finish_draw(t)
         })())
     }
@@ -685,7 +690,11 @@ impl RenderPath for LegacyRenderer<'_> {
     }
 
     fn stats(&self) -> PathStats {
-        self.stats
-            .path_stats(self.gpu, &self.buffer, self.knobs.memory, self.notes())
+        self.stats.path_stats(
+            self.gpu,
+            self.records.main(),
+            self.knobs.memory,
+            self.notes(),
+        )
     }
 }

@@ -15,6 +15,7 @@ pub mod hull_corners;
 pub mod hull_prepass;
 pub mod in_flight;
 pub mod legacy;
+pub mod legacy_chunks;
 pub mod modern;
 pub mod near_pass;
 pub mod ordering;
