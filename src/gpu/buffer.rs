@@ -160,6 +160,28 @@ impl Buffer {
     }
 }
 
+/// A part of a buffer being uploaded: bytes, or room of that many bytes that
+/// no upload writes (its contents undefined until a pass writes them: a frame's
+/// order, the device sort's pairs, the hull pre-pass's corners).
+#[derive(Debug, Clone, Copy)]
+pub enum Part<'a> {
+    Data(&'a [u8]),
+    Room(u64),
+}
+
+impl Part<'_> {
+    pub fn len(&self) -> u64 {
+        match self {
+            Part::Data(d) => d.len() as u64,
+            Part::Room(n) => *n,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
 impl Gpu {
     /// A buffer of `size` bytes in `location`; `kind` = `Some(Host)` restricts
     /// host memory to types that are not device-local where the device has them.
@@ -268,16 +290,16 @@ impl Gpu {
         kind: MemoryKind,
         name: &str,
     ) -> Result<(Buffer, f64)> {
-        let (b, _, ms) = self.upload_parts(&[bytes], usage, kind, name)?;
+        let (b, _, ms) = self.upload_parts(&[Part::Data(bytes)], usage, kind, name)?;
         Ok((b, ms))
     }
 
-    /// Uploads several arrays into one device-local (or host-visible) buffer, each
-    /// at an offset aligned to 256 bytes; returns the buffer, the offsets and the
+    /// Uploads several arrays (and rooms, left unwritten) into one device-local
+    /// (or host-visible) buffer, each at an offset aligned to 256 bytes; returns the buffer, the offsets and the
     /// GPU copy time (ms). This is how one buffer holds all of a path's arrays.
     pub fn upload_parts(
         &self,
-        parts: &[&[u8]],
+        parts: &[Part],
         usage: BufferUsage,
         kind: MemoryKind,
         name: &str,
@@ -286,8 +308,13 @@ impl Gpu {
         let mut size = 0u64;
         for p in parts {
             offsets.push(size);
-            size = (size + p.len() as u64).div_ceil(256) * 256;
+            size = (size + p.len()).div_ceil(256) * 256;
         }
+        // Rooms are allocated, never written here.
+        let written = parts.iter().zip(&offsets).filter_map(|(p, &o)| match p {
+            Part::Data(d) => Some((*d, o)),
+            Part::Room(_) => None,
+        });
         let location = match kind {
             MemoryKind::Device => MemoryLocation::GpuOnly,
             MemoryKind::Host => MemoryLocation::CpuToGpu,
@@ -299,12 +326,12 @@ impl Gpu {
                 let m = dst
                     .mapped()
                     .ok_or_else(|| Error::Device(format!("'{name}' is not host-mapped")))?;
-                for (p, &o) in parts.iter().zip(&offsets) {
+                for (p, o) in written {
                     m[o as usize..o as usize + p.len()].copy_from_slice(p);
                 }
             }
             MemoryKind::Device => {
-                for (p, &o) in parts.iter().zip(&offsets) {
+                for (p, o) in written {
                     ms += self.staged_write(dst.raw, o, p, 1)?;
                 }
             }

@@ -5,7 +5,7 @@
 //! limit. A part larger than one allocation is refused before anything is
 //! created or uploaded: the caller splits such arrays into chunks first.
 
-use super::buffer::{Buffer, BufferUsage, MemoryKind};
+use super::buffer::{Buffer, BufferUsage, MemoryKind, Part};
 use super::context::Gpu;
 use crate::error::{Error, Result};
 
@@ -72,13 +72,13 @@ impl Gpu {
     /// part fits one allocation this is [`Gpu::upload_parts`]: one buffer.
     pub fn upload_set(
         &self,
-        parts: &[&[u8]],
+        parts: &[Part],
         together: usize,
         usage: BufferUsage,
         kind: MemoryKind,
         name: &str,
     ) -> Result<(Vec<Buffer>, Vec<Place>, f64)> {
-        let lens: Vec<u64> = parts.iter().map(|p| p.len() as u64).collect();
+        let lens: Vec<u64> = parts.iter().map(Part::len).collect();
         let (places, sizes) = place(&lens, self.caps.max_allocation, together)?;
         let mut buffers = Vec::with_capacity(sizes.len());
         let mut ms = 0.0;
@@ -87,7 +87,7 @@ impl Gpu {
             let which: Vec<usize> = (0..parts.len())
                 .filter(|&i| places[i].buffer == b)
                 .collect();
-            let mine: Vec<&[u8]> = which.iter().map(|&i| parts[i]).collect();
+            let mine: Vec<Part> = which.iter().map(|&i| parts[i]).collect();
             let label = if sizes.len() == 1 {
                 name.to_string()
             } else {

@@ -29,7 +29,7 @@ pub mod texture;
 pub mod upload;
 pub mod validation;
 
-pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation};
+pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation, Part};
 pub use buffer_set::Place;
 pub use capabilities::{Capabilities, DeviceInfo};
 pub use compute::{ComputeDesc, ComputePipeline, Dispatch, Groups, ImageIn};

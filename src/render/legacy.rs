@@ -273,26 +273,25 @@ impl<'g> LegacyRenderer<'g> {
         // The shared parts, in the first buffer: the lights (isosurfaces, a
         // uniform block), room for the frame's 12 indices per tet (sorted
         // volume), the device sort's pairs, the fog constants (depth cueing).
-        let mut parts: Vec<&[u8]> = Vec::new();
+        let mut parts: Vec<gpu::Part> = Vec::new();
         let lighting = model.spec().isosurfaces.then(|| Lighting::of(scene));
         let lighting = lighting.transpose()?;
         if let Some(l) = &lighting {
-            parts.push(bytemuck::bytes_of(l));
+            parts.push(gpu::Part::Data(bytemuck::bytes_of(l)));
         }
         let indices = ordering
             .as_ref()
             .map_or(0, |_| lay.vertex_count() as usize * 4);
-        let index_room = vec![0u8; indices];
         let on_gpu = ordering.as_ref().is_some_and(|o| o.on_gpu);
-        let scratch = vec![0u8; on_gpu as usize * gpu_sort::scratch_bytes(lay.tets) as usize];
-        for room in [&index_room, &scratch] {
-            if !room.is_empty() {
-                parts.push(room);
+        let scratch = on_gpu as u64 * gpu_sort::scratch_bytes(lay.tets);
+        for room in [indices as u64, scratch] {
+            if room > 0 {
+                parts.push(gpu::Part::Room(room));
             }
         }
         let fog = Fog::zeroed();
         if scene.depth_cue > 0.0 {
-            parts.push(bytemuck::bytes_of(&fog));
+            parts.push(gpu::Part::Data(bytemuck::bytes_of(&fog)));
         }
         let records = legacy_chunks::upload(gpu, &lay, &parts, chunk, (opts.memory, NAME))?;
         let bindings: Vec<gpu::VertexBinding> =
@@ -300,19 +299,17 @@ impl<'g> LegacyRenderer<'g> {
         let mut shared = records.shared.iter().map(|p| p.offset);
         let lights_at = lighting.is_some().then(|| shared.next()).flatten();
         let index_at = ordering.is_some().then(|| shared.next()).flatten();
-        let pairs_at = (!scratch.is_empty()).then(|| shared.next()).flatten();
+        let pairs_at = (scratch > 0).then(|| shared.next()).flatten();
         let fog_at = (scene.depth_cue > 0.0).then(|| shared.next()).flatten();
         let mut ordering = ordering.zip(index_at);
         if let Some((o, index_offset)) = ordering.as_mut().filter(|(o, _)| o.on_gpu) {
             let p = records.chunks[0].1[0];
             let positions = (p.offset, p.len);
-            let pairs = (pairs_at.unwrap_or(0), scratch.len() as u64);
-            let order = (*index_offset, index_room.len() as u64);
+            let pairs = (pairs_at.unwrap_or(0), scratch);
+            let order = (*index_offset, indices as u64);
             let on = &records.buffers[p.buffer];
             o.device_sort = Some(device_sort(gpu, on, positions, pairs, order, lay.tets)?);
         }
-        drop(index_room);
-        drop(scratch);
         let (buffer_bytes, bytes_per_tet, tets, decode) = (
             lay.bytes() as u64,
             lay.bytes_per_tet(),

@@ -8,7 +8,7 @@
 //! allocation this is one buffer, one chunk and one draw, as the paper's.
 
 use crate::error::Result;
-use crate::gpu::{self, DrawCall, Gpu, MemoryKind, Place};
+use crate::gpu::{self, DrawCall, Gpu, MemoryKind, Part, Place};
 use crate::layout::legacy::{LegacyLayout, VERTICES_PER_TET};
 
 /// The records on the device.
@@ -48,12 +48,12 @@ pub fn chunk_tets(lay: &LegacyLayout, shared: u64, max: u64) -> u32 {
 pub fn upload(
     gpu: &Gpu,
     lay: &LegacyLayout,
-    shared: &[&[u8]],
+    shared: &[Part],
     chunk: u32,
     (memory, name): (MemoryKind, &str),
 ) -> Result<Records> {
     let chunks = lay.tets.div_ceil(chunk as usize).max(1);
-    let mut parts: Vec<&[u8]> = shared.to_vec();
+    let mut parts: Vec<Part> = shared.to_vec();
     let mut tets = Vec::with_capacity(chunks);
     for c in 0..chunks {
         let first = c * chunk as usize;
@@ -61,7 +61,7 @@ pub fn upload(
         tets.push(n as u32);
         for s in &lay.streams {
             let per = s.binding.stride as usize * VERTICES_PER_TET;
-            parts.push(&s.data[first * per..(first + n) * per]);
+            parts.push(Part::Data(&s.data[first * per..(first + n) * per]));
         }
     }
     let usage = gpu::BufferUsage::Vertex;

@@ -8,7 +8,7 @@ use super::gpu_sort;
 use super::hull_corners::HullCornerRoom;
 use super::ordering::Ordering;
 use crate::error::{Error, Result};
-use crate::gpu::{self, Binding, Gpu, MemoryKind};
+use crate::gpu::{self, Binding, Gpu, MemoryKind, Part};
 use crate::layout::modern as layout;
 use bytemuck::{Pod, Zeroable};
 
@@ -26,9 +26,9 @@ pub fn planes_chunk(max_range: u64, align: u64, cell_bytes: u64) -> u32 {
 /// the model is sorted, and last the index patterns, the strips' then the
 /// hulls' (drawn from, never bound).
 pub(super) struct Extra {
-    pub(super) scratch: Vec<u8>,
+    pub(super) scratch: u64,
     /// Where the model is sorted.
-    pub(super) order_room: Option<Vec<u8>>,
+    pub(super) order_room: Option<u64>,
     pattern: Vec<u8>,
     /// Byte offset of the hull pattern within `pattern`.
     pub(super) hull_at: u64,
@@ -37,10 +37,10 @@ pub(super) struct Extra {
 impl Extra {
     pub(super) fn new(ordering: Option<&Ordering>, drawn: usize) -> Extra {
         let scratch = match ordering {
-            Some(o) if o.on_gpu => vec![0u8; gpu_sort::scratch_bytes(drawn) as usize],
-            _ => Vec::new(),
+            Some(o) if o.on_gpu => gpu_sort::scratch_bytes(drawn),
+            _ => 0,
         };
-        let order_room = ordering.map(|_| vec![0u8; drawn * 4]);
+        let order_room = ordering.map(|_| drawn as u64 * 4);
         let mut pattern = layout::strip_indices();
         let hull_at = pattern.len() as u64;
         pattern.extend(layout::hull_indices());
@@ -53,14 +53,14 @@ impl Extra {
     }
 
     /// Appends the parts that exist: pairs first, then the order, then the patterns.
-    fn append<'a>(&'a self, parts: &mut Vec<&'a [u8]>) {
-        if !self.scratch.is_empty() {
-            parts.push(&self.scratch);
+    fn append<'a>(&'a self, parts: &mut Vec<Part<'a>>) {
+        if self.scratch > 0 {
+            parts.push(Part::Room(self.scratch));
         }
-        if let Some(room) = &self.order_room {
-            parts.push(room);
+        if let Some(room) = self.order_room {
+            parts.push(Part::Room(room));
         }
-        parts.push(&self.pattern);
+        parts.push(Part::Data(&self.pattern));
     }
 }
 
@@ -236,21 +236,21 @@ pub(super) fn addresses(gpu: &Gpu, placed: &Placed, chunks: u32) -> Result<Addre
 /// The shared parts (the points, the constants, the order and the device
 /// sort's pairs) are each one storage binding: one that cannot be bound is
 /// refused before anything is uploaded. The patterns (the last part) are never bound.
-fn refuse_unbindable(shared: &[&[u8]], max: u64, addressed: bool) -> Result<()> {
+fn refuse_unbindable(shared: &[Part], max: u64, addressed: bool) -> Result<()> {
     let names = ["the points", "the constants"];
     // Read by address, the order is not bound (it is the last before the patterns).
     let bound = shared.len() - 1 - addressed as usize;
     match shared[..bound.max(2)]
         .iter()
         .enumerate()
-        .find(|&(_, p)| p.len() as u64 > max)
+        .find(|&(_, p)| p.len() > max)
     {
         Some((i, p)) => Err(Error::limit(
             names
                 .get(i)
                 .map_or(format!("storage binding {i}"), |n| n.to_string()),
             "maxStorageBufferRange",
-            p.len() as u64,
+            p.len(),
             max,
         )),
         None => Ok(()),
@@ -260,25 +260,24 @@ fn refuse_unbindable(shared: &[&[u8]], max: u64, addressed: bool) -> Result<()> 
 /// The per-cell arrays of chunk `c` of `chunk` cells, in binding order (the
 /// indices, the planes, the linear fields where the model has them) and then
 /// the hull's corners where the pre-pass computes them (`corners`: their bytes
-/// a cell, `zeros` a chunk's room).
+/// a cell: room the pre-pass writes).
 fn chunk_parts<'a>(
     lay: &'a layout::ModernLayout,
     (c, chunk, cells): (u32, u32, usize),
     (cell_bytes, corners): (u64, u64),
-    zeros: &'a [u8],
-) -> Vec<&'a [u8]> {
+) -> Vec<Part<'a>> {
     let first = c as usize * chunk as usize;
     let n = (chunk as usize).min(cells - first);
     let slice = |v: &'a [u8], stride: usize| &v[first * stride..(first + n) * stride];
     let mut v = vec![
-        slice(&lay.tets, 16),
-        slice(&lay.planes, cell_bytes as usize),
+        Part::Data(slice(&lay.tets, 16)),
+        Part::Data(slice(&lay.planes, cell_bytes as usize)),
     ];
     if !lay.linear.is_empty() {
-        v.push(slice(&lay.linear, 16));
+        v.push(Part::Data(slice(&lay.linear, 16)));
     }
     if corners > 0 {
-        v.push(&zeros[..n * corners as usize]);
+        v.push(Part::Room(n as u64 * corners));
     }
     v
 }
@@ -343,21 +342,19 @@ pub(super) fn upload(
     let corner_bytes = corners.cell_bytes();
     // The shared parts, bound whole by every chunk: points and constants
     // (bindings 0 and 3), the sort's pairs, the order; then the patterns.
-    let mut parts: Vec<&[u8]> = vec![&lay.points, consts];
+    let mut parts: Vec<Part> = vec![Part::Data(&lay.points), Part::Data(consts)];
     extra.append(&mut parts);
     refuse_unbindable(&parts, max, addressed && extra.order_room.is_some())?;
     let shared = parts.len();
     // Then each chunk's arrays: tets, planes, linear (bindings 1, 2, 4) and
     // the hull's corners.
-    let zeros = vec![0u8; (chunk as usize).min(cells) * corner_bytes as usize];
     for c in 0..chunks {
         let at = (c, chunk, cells);
-        parts.extend(chunk_parts(lay, at, (cell_bytes, corner_bytes), &zeros));
+        parts.extend(chunk_parts(lay, at, (cell_bytes, corner_bytes)));
     }
     let usage = gpu::BufferUsage::Storage;
     let name = "modern per-tet arrays";
     let (buffers, places, upload_ms) = gpu.upload_set(&parts, shared, usage, memory, name)?;
-    drop(zeros);
     // Where each part went: the shared ones in order, then per chunk.
     let mut shared_at = places[..shared].iter().copied();
     let mut next = || {
@@ -366,7 +363,7 @@ pub(super) fn upload(
             .ok_or_else(|| Error::Device("a shared part was not placed".into()))
     };
     let (points_at, consts_at) = (next()?, next()?);
-    let pairs_at = (!extra.scratch.is_empty()).then(&mut next).transpose()?;
+    let pairs_at = (extra.scratch > 0).then(&mut next).transpose()?;
     let order_at = extra.order_room.as_ref().map(|_| next()).transpose()?;
     let strips = next()?.offset;
     let per_chunk = places[shared..].chunks(places[shared..].len() / chunks as usize);

@@ -22,8 +22,10 @@ use glam::DVec3;
 
 pub const DEFAULT_N: usize = 29;
 pub const CUBE_DEFAULT_N: usize = 8;
-/// The largest N accepted (6·N³ tets): 6·160³ ≈ 24.6M tets.
-pub const MAX_N: usize = 160;
+/// The largest N accepted (6·N³ tets): 6·200³ = 48M tets (cube:180, 35M, is
+/// the size of the Agulhas ocean mesh); what the machine cannot hold is refused
+/// up front by the memory check.
+pub const MAX_N: usize = 200;
 pub const NAMES: &str = "cube[:N], sphere[:N], orbital[:N], heatsink[:N]";
 pub const HEATSINK_DEFAULT_N: usize = 16;
 
