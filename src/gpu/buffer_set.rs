@@ -110,6 +110,61 @@ impl Gpu {
     }
 }
 
+impl Gpu {
+    /// Fills the parts at `places` of `buffers` (rooms uploaded empty) by
+    /// `fill`, which gets one slice per place, in order: in place where every
+    /// buffer is host-mapped (lavapipe's device memory; no copy of its own),
+    /// else in host memory of their size, then copied in through staging.
+    /// Returns the GPU copy time (ms; 0 when mapped).
+    pub fn fill_places(
+        &self,
+        buffers: &mut [Buffer],
+        places: &[Place],
+        fill: impl FnOnce(&mut [&mut [u8]]),
+    ) -> Result<f64> {
+        let mapped = places
+            .iter()
+            .all(|p| buffers[p.buffer].mapped_ref().is_some());
+        if !mapped {
+            let mut owned: Vec<Vec<u8>> =
+                places.iter().map(|p| vec![0u8; p.len as usize]).collect();
+            let mut slices: Vec<&mut [u8]> = owned.iter_mut().map(|v| v.as_mut_slice()).collect();
+            fill(&mut slices);
+            let mut ms = 0.0;
+            for (p, bytes) in places.iter().zip(&owned) {
+                ms += self.write_buffer(&mut buffers[p.buffer], p.offset, bytes)?;
+            }
+            return Ok(ms);
+        }
+        // Each buffer's mapped bytes, carved into the places in offset order.
+        let mut order: Vec<usize> = (0..places.len()).collect();
+        order.sort_by_key(|&i| (places[i].buffer, places[i].offset));
+        let mut maps: Vec<Option<(u64, &mut [u8])>> = buffers
+            .iter_mut()
+            .map(|b| b.mapped().map(|m| (0, m)))
+            .collect();
+        let mut carved: Vec<Option<&mut [u8]>> = (0..places.len()).map(|_| None).collect();
+        for i in order {
+            let p = places[i];
+            let (at, rest) = maps[p.buffer]
+                .take()
+                .ok_or_else(|| Error::Device("a place's buffer is not mapped".into()))?;
+            let rest = rest
+                .get_mut((p.offset - at) as usize..)
+                .ok_or_else(|| Error::Device("places overlap or lie past their buffer".into()))?;
+            if (p.len as usize) > rest.len() {
+                return Err(Error::Device("a place lies past its buffer".into()));
+            }
+            let (mine, after) = rest.split_at_mut(p.len as usize);
+            carved[i] = Some(mine);
+            maps[p.buffer] = Some((p.offset + p.len, after));
+        }
+        let mut slices: Vec<&mut [u8]> = carved.into_iter().flatten().collect();
+        fill(&mut slices);
+        Ok(0.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -104,23 +104,82 @@ pub struct Decode {
     pub s_range: f64,
 }
 
-/// One vertex array: its bytes and how the pipeline reads them (its
-/// attributes, at their offsets in a vertex's record).
+/// One vertex array: how the pipeline reads it (its attributes, at their
+/// offsets in a vertex's record).
 pub struct Stream {
-    pub data: Vec<u8>,
     pub binding: VertexBinding,
 }
 
-pub struct LegacyLayout {
+/// The records of a mesh's drawn tets, written on demand (`fill`) straight
+/// into the memory they are drawn from: a mesh never has its records in host
+/// memory twice.
+pub struct LegacyLayout<'m> {
     pub streams: Vec<Stream>,
     /// Tets in the buffer (degenerate ones are skipped).
     pub tets: usize,
     pub decode: Decode,
     pub format: VertexFormat,
     pub edge_fix: EdgeFix,
+    mesh: &'m TetMesh,
+    scalar: Option<&'m [f64]>,
+    /// The mesh tet of each drawn tet.
+    kept: Vec<u32>,
+    arrays: Vec<(u32, usize)>,
+    split: Arrays,
 }
 
-impl LegacyLayout {
+impl LegacyLayout<'_> {
+    /// Bytes of array `a` a tet (its 12 records).
+    pub fn tet_bytes(&self, a: usize) -> usize {
+        self.streams[a].binding.stride as usize * VERTICES_PER_TET
+    }
+
+    /// Writes the records of the drawn tets from `first` into `dst`: one slice
+    /// per array, each a whole number of tets long (the same number), in
+    /// parallel blocks.
+    pub fn fill(&self, first: usize, dst: &mut [&mut [u8]]) {
+        let per: Vec<usize> = (0..self.streams.len()).map(|a| self.tet_bytes(a)).collect();
+        let n = dst.first().map_or(0, |d| d.len() / per[0]);
+        let kept = &self.kept[first..first + n];
+        let w = Writer {
+            format: self.format,
+            decode: self.decode,
+            arrays: &self.arrays,
+            split: self.split,
+        };
+        // Each block of tets fills its own piece of every array.
+        let mut blocks: Vec<Vec<&mut [u8]>> = (0..n.div_ceil(BLOCK)).map(|_| Vec::new()).collect();
+        for (a, d) in dst.iter_mut().enumerate() {
+            for (b, piece) in d.chunks_mut(BLOCK * per[a]).enumerate() {
+                blocks[b].push(piece);
+            }
+        }
+        let bindings: Vec<&VertexBinding> = self.streams.iter().map(|s| &s.binding).collect();
+        blocks
+            .into_par_iter()
+            .zip(kept.par_chunks(BLOCK))
+            .for_each(|(mut pieces, block)| {
+                let mut out: Vec<Vec<u8>> = (per.iter())
+                    .map(|p| Vec::with_capacity(block.len() * p))
+                    .collect();
+                for &t in block {
+                    let geo = TetGeometry::of(self.mesh, self.scalar, t as usize);
+                    for fv in FACE_VERTS {
+                        for k in 0..3 {
+                            w.vertex(&mut out, &geo, fv, k);
+                            // Each record padded to its stride.
+                            for (o, b) in out.iter_mut().zip(&bindings) {
+                                o.resize(o.len().next_multiple_of(b.stride as usize), 0);
+                            }
+                        }
+                    }
+                }
+                for (piece, o) in pieces.iter_mut().zip(&out) {
+                    piece.copy_from_slice(o);
+                }
+            });
+    }
+
     pub fn bytes_per_tet(&self) -> usize {
         self.streams
             .iter()
@@ -132,7 +191,7 @@ impl LegacyLayout {
         (self.tets * VERTICES_PER_TET) as u32
     }
     pub fn bytes(&self) -> usize {
-        self.streams.iter().map(|s| s.data.len()).sum()
+        self.bytes_per_tet() * self.tets
     }
 }
 
@@ -209,15 +268,16 @@ fn snorm(v: f64) -> [u8; 2] {
 /// Tets per parallel work item.
 const BLOCK: usize = 4096;
 
-/// Builds the records of every non-degenerate tet, in the arrays `split` says.
-/// `scalar`: per point, or `None` (thickness), which builds no scalar array.
-pub fn build(
-    mesh: &TetMesh,
-    scalar: Option<&[f64]>,
+/// The records of every non-degenerate tet, in the arrays `split` says (their
+/// bytes written by `LegacyLayout::fill`). `scalar`: per point, or `None`
+/// (thickness), which builds no scalar array.
+pub fn build<'m>(
+    mesh: &'m TetMesh,
+    scalar: Option<&'m [f64]>,
     format: VertexFormat,
     fix: EdgeFix,
     split: Arrays,
-) -> Result<LegacyLayout> {
+) -> Result<LegacyLayout<'m>> {
     let kept: Vec<usize> = (0..mesh.tets.len())
         .filter(|&t| !mesh.degenerate[t])
         .collect();
@@ -231,55 +291,21 @@ pub fn build(
         )));
     }
     let arrays = arrays(scalar.is_some(), fix);
-    let bindings = vertex_arrays(format, &arrays, split);
-    let w = Writer {
-        format,
-        decode: decode_of(mesh, scalar, &kept),
-        arrays: &arrays,
-        split,
-    };
-    // Each block of tets fills its own piece of both arrays; pieces are then
-    // concatenated in order.
-    let blocks: Vec<Vec<Vec<u8>>> = kept
-        .par_chunks(BLOCK)
-        .map(|block| {
-            let mut out: Vec<Vec<u8>> = bindings
-                .iter()
-                .map(|b| Vec::with_capacity(block.len() * VERTICES_PER_TET * b.stride as usize))
-                .collect();
-            for &t in block {
-                let geo = TetGeometry::of(mesh, scalar, t);
-                for fv in FACE_VERTS {
-                    for k in 0..3 {
-                        w.vertex(&mut out, &geo, fv, k);
-                        // Each record padded to its stride.
-                        for (o, b) in out.iter_mut().zip(&bindings) {
-                            o.resize(o.len().next_multiple_of(b.stride as usize), 0);
-                        }
-                    }
-                }
-            }
-            out
-        })
-        .collect();
-    let streams = bindings
+    let streams = vertex_arrays(format, &arrays, split)
         .into_iter()
-        .enumerate()
-        .map(|(array, binding)| {
-            let mut data =
-                Vec::with_capacity(kept.len() * VERTICES_PER_TET * binding.stride as usize);
-            for b in &blocks {
-                data.extend_from_slice(&b[array]);
-            }
-            Stream { data, binding }
-        })
+        .map(|binding| Stream { binding })
         .collect();
     Ok(LegacyLayout {
         streams,
         tets: kept.len(),
-        decode: w.decode,
+        decode: decode_of(mesh, scalar, &kept),
         format,
         edge_fix: fix,
+        mesh,
+        scalar,
+        kept: kept.into_iter().map(|t| t as u32).collect(),
+        arrays,
+        split,
     })
 }
 
@@ -443,18 +469,30 @@ mod tests {
         .expect("valid tet")
     }
 
+    /// Every array's bytes, filled into host memory.
+    fn arrays_of(l: &LegacyLayout) -> Vec<Vec<u8>> {
+        let mut v: Vec<Vec<u8>> = (0..l.streams.len())
+            .map(|a| vec![0u8; l.tets * l.tet_bytes(a)])
+            .collect();
+        let mut dst: Vec<&mut [u8]> = v.iter_mut().map(|d| d.as_mut_slice()).collect();
+        l.fill(0, &mut dst);
+        v
+    }
+
     /// The bytes of attribute `location` of every vertex, out of its array.
     fn attribute(l: &LegacyLayout, location: u32) -> Vec<u8> {
-        let (s, a) = l
+        let (i, a) = l
             .streams
             .iter()
-            .find_map(|s| {
+            .enumerate()
+            .find_map(|(i, s)| {
                 let a = s.binding.attrs.iter().find(|a| a.location == location)?;
-                Some((s, a))
+                Some((i, a))
             })
             .expect("the attribute is built");
+        let s = &l.streams[i];
         let size = binding(l.format, location, if location > 2 { 3 } else { 4 }).stride as usize;
-        s.data
+        arrays_of(l)[i]
             .chunks_exact(s.binding.stride as usize)
             .flat_map(|v| v[a.offset as usize..a.offset as usize + size].to_vec())
             .collect()
@@ -515,7 +553,7 @@ mod tests {
             Arrays::Two,
         )
         .unwrap();
-        let pos = f32s(&l.streams[0].data);
+        let pos = f32s(&arrays_of(&l)[0]);
         let plane = f32s(&attribute(&l, 1));
         let grad = f32s(&attribute(&l, 2));
         let corners = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z];
@@ -559,7 +597,7 @@ mod tests {
         let s = &m.scalars[0].values;
         let f = build(&m, Some(s), VertexFormat::F32, EdgeFix::Off, Arrays::Two).unwrap();
         let i = build(&m, Some(s), VertexFormat::I16, EdgeFix::Off, Arrays::Two).unwrap();
-        assert_eq!(f.streams[0].data, i.streams[0].data, "positions stay f32");
+        assert_eq!(arrays_of(&f)[0], arrays_of(&i)[0], "positions stay f32");
         let snorm = |b: &[u8]| -> Vec<f64> {
             b.chunks_exact(2)
                 .map(|c| i16::from_le_bytes([c[0], c[1]]) as f64 / 32767.0)

@@ -235,12 +235,12 @@ fn device_sort(
 /// sort reads the positions alone, as one storage binding: two arrays. Past
 /// one allocation the records are drawn in chunks, and in a visibility order
 /// run by run: sorted on the CPU, one array.
-fn records_layout(
+fn records_layout<'p>(
     gpu: &Gpu,
     scene: &Scene,
-    prep: &Prepared,
+    prep: &'p Prepared,
     ordering: &mut Option<Ordering>,
-) -> Result<(layout::LegacyLayout, u32)> {
+) -> Result<(layout::LegacyLayout<'p>, u32)> {
     let _step = crate::progress::step("building the legacy records");
     let opts = &scene.knobs;
     let (format, fix) = (opts.vertex_format, opts.edge_fix);

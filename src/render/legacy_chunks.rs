@@ -47,7 +47,7 @@ pub fn chunk_tets(lay: &LegacyLayout, shared: u64, max: u64) -> u32 {
 /// `chunk` tets.
 pub fn upload(
     gpu: &Gpu,
-    lay: &LegacyLayout,
+    lay: &LegacyLayout<'_>,
     shared: &[Part],
     chunk: u32,
     (memory, name): (MemoryKind, &str),
@@ -59,14 +59,22 @@ pub fn upload(
         let first = c * chunk as usize;
         let n = (chunk as usize).min(lay.tets - first);
         tets.push(n as u32);
-        for s in &lay.streams {
-            let per = s.binding.stride as usize * VERTICES_PER_TET;
-            parts.push(Part::Data(&s.data[first * per..(first + n) * per]));
+        for a in 0..lay.streams.len() {
+            parts.push(Part::Room((n * lay.tet_bytes(a)) as u64));
         }
     }
     let usage = gpu::BufferUsage::Vertex;
-    let (buffers, places, upload_ms) = gpu.upload_set(&parts, shared.len(), usage, memory, name)?;
+    let (mut buffers, places, mut upload_ms) =
+        gpu.upload_set(&parts, shared.len(), usage, memory, name)?;
     let per_chunk = lay.streams.len();
+    // Each chunk's records written where they are drawn from, chunk by chunk.
+    let _step = crate::progress::step("writing the legacy records");
+    for c in 0..tets.len() {
+        let at = shared.len() + c * per_chunk;
+        let first = c * chunk as usize;
+        let mine = &places[at..at + per_chunk];
+        upload_ms += gpu.fill_places(&mut buffers, mine, |dst| lay.fill(first, dst))?;
+    }
     let chunks = tets
         .into_iter()
         .enumerate()
