@@ -318,6 +318,7 @@ impl<'g> LegacyRenderer<'g> {
         );
         drop(lay);
         let upload_ms = records.upload_ms;
+        let layout_cpu_ms = layout_cpu_ms + records.fill_cpu_ms;
 
         // The minimum texture, and the table only if the model needs one.
         let (min_texture, min_ms, min_cpu_ms) = min_texture(gpu, opts)?;

@@ -22,6 +22,8 @@ pub struct Records {
     /// The shared parts' places, in the order given (all in the first buffer).
     pub shared: Vec<Place>,
     pub upload_ms: f64,
+    /// CPU time of writing the records (part of the layout's).
+    pub fill_cpu_ms: f64,
 }
 
 /// Tets a chunk: every tet where the arrays and the `shared` bytes fit one
@@ -69,6 +71,7 @@ pub fn upload(
     let per_chunk = lay.streams.len();
     // Each chunk's records written where they are drawn from, chunk by chunk.
     let _step = crate::progress::step("writing the legacy records");
+    let t0 = std::time::Instant::now();
     for c in 0..tets.len() {
         let at = shared.len() + c * per_chunk;
         let first = c * chunk as usize;
@@ -89,6 +92,7 @@ pub fn upload(
         chunk_tets: chunk,
         shared: places[..shared.len()].to_vec(),
         upload_ms,
+        fill_cpu_ms: t0.elapsed().as_secs_f64() * 1e3,
     })
 }
 
