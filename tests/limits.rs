@@ -224,6 +224,23 @@ fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
         &[("CELLPROJ_LIMITS", TINY)],
     );
     assert_refused(&r, "--sort-device", "the device sort across chunks");
+    // What no split meets, the device's memory, is refused before any upload,
+    // naming the bytes, the limit and the flags to change.
+    for path in [
+        &["--path", "legacy"][..],
+        &["--path", "modern"],
+        &["--path", "compute"],
+    ] {
+        let mut a = vec!["render", "--synthetic", "sphere:10", "--size", "16x16"];
+        a.extend(path);
+        let r = run_env(&a, &[("CELLPROJ_LIMITS", "heap=100000")]);
+        assert_refused(&r, "memoryHeapSize is 100000", "past the heap");
+        assert!(
+            r.stderr.contains("needs") && r.stderr.contains("--vertex-format i16"),
+            "{}",
+            r.stderr
+        );
+    }
     // A value of the setting it cannot read names it.
     for bad in [
         "storage-range=abc",

@@ -306,6 +306,7 @@ pub(crate) fn peer_row(
                 tets: p.cells.max(1),
                 bytes_per_tet: f64::NAN,
                 buffer_bytes: 0,
+                device_bytes: 0,
                 device_local: false,
                 memory_flags: String::new(),
                 preprocess: Vec::new(),

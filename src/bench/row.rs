@@ -262,6 +262,7 @@ pub(crate) fn failed_row(
         tets,
         bytes_per_tet: f64::NAN,
         buffer_bytes: 0,
+        device_bytes: 0,
         device_local: false,
         memory_flags: String::new(),
         preprocess: vec![("none", f64::NAN, false)],

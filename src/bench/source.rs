@@ -85,18 +85,20 @@ impl Source {
     }
 }
 
-/// The paper's scaling series: cube:12 … cube:88 (≈10K … 4.1M tets).
-/// With `max_cells`, only the meshes of at most that many cells (`cube:n` has
-/// 6·n³); none is a usage error naming the flag.
+/// The paper's scaling series, cube:12 … cube:88 (≈10K … 4.1M tets), on to
+/// cube:180 (35M, the size of the Agulhas ocean mesh): the meshes of at most
+/// `max_cells` cells (`cube:n` has 6·n³; by default cube:88's); none is a
+/// usage error naming the flag.
 pub fn scaling_series(
     scalar: Option<String>,
     max_cells: Option<u64>,
 ) -> Result<Vec<SceneSettings>> {
-    const SERIES: [u64; 8] = [12, 16, 24, 32, 44, 56, 70, 88];
+    const SERIES: [u64; 11] = [12, 16, 24, 32, 44, 56, 70, 88, 120, 150, 180];
     let cells = |n: u64| 6 * n * n * n;
+    let max_cells = max_cells.unwrap_or(cells(88));
     let kept: Vec<SceneSettings> = SERIES
         .iter()
-        .filter(|&&n| max_cells.is_none_or(|m| cells(n) <= m))
+        .filter(|&&n| cells(n) <= max_cells)
         .map(|n| SceneSettings {
             synthetic: Some(format!("cube:{n}")),
             scalar: scalar.clone(),
@@ -106,10 +108,32 @@ pub fn scaling_series(
     if kept.is_empty() {
         return Err(Error::usage(format!(
             "--max-cells {}: the smallest mesh of the --scaling series, cube:{}, has {} cells",
-            max_cells.unwrap_or(0),
+            max_cells,
             SERIES[0],
             cells(SERIES[0])
         )));
     }
     Ok(kept)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(max: Option<u64>) -> Vec<String> {
+        scaling_series(None, max)
+            .unwrap()
+            .into_iter()
+            .map(|s| s.synthetic.unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn the_scaling_series_stops_at_cube_88_unless_max_cells_reaches_further() {
+        assert_eq!(names(None).last().unwrap(), "cube:88");
+        assert_eq!(names(None).len(), 8);
+        assert_eq!(names(Some(6 * 180 * 180 * 180)).last().unwrap(), "cube:180");
+        assert_eq!(names(Some(6 * 150 * 150 * 150)).last().unwrap(), "cube:150");
+        assert!(scaling_series(None, Some(10)).is_err());
+    }
 }

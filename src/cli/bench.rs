@@ -11,10 +11,12 @@ use std::path::PathBuf;
 pub struct BenchArgs {
     #[command(flatten)]
     pub source: cellproj::bench::Source,
-    /// The paper's scaling series instead: cube:12 … cube:88 (≈10K … 4.1M tets).
+    /// The paper's scaling series instead: cube:12 … cube:88 (≈10K … 4.1M tets),
+    /// and with --max-cells on to cube:120, cube:150 and cube:180 (35M tets).
     #[arg(long)]
     pub scaling: bool,
-    /// With --scaling: only its meshes of at most N cells (cube:n has 6·n³).
+    /// With --scaling: its meshes of at most N cells (cube:n has 6·n³; default
+    /// 4,088,832, cube:88; 34992000 reaches cube:180).
     #[arg(long, value_name = "N", value_parser = cells, allow_hyphen_values = true)]
     pub max_cells: Option<u64>,
     /// Paths: legacy-f32, legacy-i16, modern, modern-gathered (the fragment stage reads

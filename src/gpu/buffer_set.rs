@@ -80,6 +80,8 @@ impl Gpu {
     ) -> Result<(Vec<Buffer>, Vec<Place>, f64)> {
         let lens: Vec<u64> = parts.iter().map(Part::len).collect();
         let (places, sizes) = place(&lens, self.caps.max_allocation, together)?;
+        self.refuse_past_memory(name, sizes.iter().sum())?;
+        let _step = crate::progress::step(&format!("uploading the {name}"));
         let mut buffers = Vec::with_capacity(sizes.len());
         let mut ms = 0.0;
         let mut placed = Vec::with_capacity(places.len());
@@ -111,6 +113,18 @@ impl Gpu {
 }
 
 impl Gpu {
+    /// Refuses `bytes` of buffers in all, before any is created, where they
+    /// pass the device's largest device-local heap or, where the device's
+    /// memory is the host's, what the host has available.
+    pub fn refuse_past_memory(&self, name: &str, bytes: u64) -> Result<()> {
+        let what = || format!("the path's data ('{name}')");
+        Gpu::within(what, "memoryHeapSize", bytes, self.caps.device_heap_bytes)?;
+        match crate::mem::available().filter(|_| self.caps.memory_is_host) {
+            Some(avail) => Gpu::within(what, "host memory available", bytes, avail),
+            None => Ok(()),
+        }
+    }
+
     /// Fills the parts at `places` of `buffers` (rooms uploaded empty) by
     /// `fill`, which gets one slice per place, in order: in place where every
     /// buffer is host-mapped (lavapipe's device memory; no copy of its own),

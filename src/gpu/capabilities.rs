@@ -25,6 +25,12 @@ pub struct Capabilities {
     pub max_allocation: u64,
     /// Property flags of each memory type.
     pub memory_types: Vec<vk::MemoryPropertyFlags>,
+    /// Bytes of the largest device-local memory heap: what a path's buffers
+    /// may take in all.
+    pub device_heap_bytes: u64,
+    /// Whether the device's memory is the host's (a CPU device: lavapipe), so
+    /// that what the host has left bounds it too.
+    pub memory_is_host: bool,
     /// Memory types that are host-visible and coherent but not device-local (a
     /// discrete GPU's system memory); 0 where the device has none (lavapipe).
     pub host_only_memory_types: u32,
@@ -50,8 +56,8 @@ pub struct Capabilities {
 
 /// The test setting that lowers the device's buffer limits, so that small
 /// meshes split as large ones do on a real device:
-/// `CELLPROJ_LIMITS=storage-range=BYTES,allocation=BYTES` (either or both;
-/// a limit is only ever lowered). docs/testing.md describes it.
+/// `CELLPROJ_LIMITS=storage-range=BYTES,allocation=BYTES,heap=BYTES` (any of
+/// them; a limit is only ever lowered). docs/testing.md describes it.
 pub const LIMITS_VAR: &str = "CELLPROJ_LIMITS";
 
 impl Capabilities {
@@ -64,7 +70,7 @@ impl Capabilities {
         for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let bad = || {
                 Error::usage(format!(
-                    "{LIMITS_VAR}: '{item}' is not storage-range=BYTES or allocation=BYTES (BYTES at least 256)"
+                    "{LIMITS_VAR}: '{item}' is not storage-range=BYTES, allocation=BYTES or heap=BYTES (BYTES at least 256)"
                 ))
             };
             let (key, value) = item.split_once('=').ok_or_else(bad)?;
@@ -78,6 +84,7 @@ impl Capabilities {
                     *r = (*r as u64).min(bytes) as u32;
                 }
                 "allocation" => self.max_allocation = self.max_allocation.min(bytes),
+                "heap" => self.device_heap_bytes = self.device_heap_bytes.min(bytes),
                 _ => return Err(bad()),
             }
         }
@@ -287,7 +294,15 @@ pub(crate) fn query(
     let float_atomic_add = atomic_float_ext && af.shader_buffer_float32_atomic_add == vk::TRUE;
     let int64_atomics =
         v12.shader_buffer_int64_atomics == vk::TRUE && features.shader_int64 == vk::TRUE;
+    let device_heap_bytes = memory.memory_heaps[..memory.memory_heap_count as usize]
+        .iter()
+        .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+        .map(|h| h.size)
+        .max()
+        .unwrap_or(u64::MAX);
     let caps = Capabilities {
+        device_heap_bytes,
+        memory_is_host: props.device_type == vk::PhysicalDeviceType::CPU,
         buffer_device_address: v12.buffer_device_address == vk::TRUE
             && features.shader_int64 == vk::TRUE,
         float_atomic_add,

@@ -94,6 +94,20 @@ pub const MAX_COORDINATE: f64 = 1e30;
 pub const FACE_VERTS: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
 
 impl TetMesh {
+    /// Bytes the mesh holds in host memory: its points (f64), cells and
+    /// neighbours (u32), degenerate flags and scalar fields (f64 a point).
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.points.len() * size_of::<DVec3>()
+            + (self.tets.len() + self.neighbors.len()) * size_of::<[u32; 4]>()
+            + self.degenerate.len()
+            + self
+                .scalars
+                .iter()
+                .map(|f| f.values.len() * 8)
+                .sum::<usize>()
+    }
+
     /// Validates and builds a mesh. `source_name` names the file (or synthetic scene)
     /// in error messages.
     pub fn new(

@@ -154,14 +154,16 @@ pub struct GpuStats {
 }
 
 impl GpuStats {
-    /// The stats of a path whose one buffer is `buffer`, asked for in `memory`.
+    /// The stats of a path whose data lies in `buffers` (the first holding its
+    /// shared parts), asked for in `memory`.
     pub fn path_stats(
         &self,
         gpu: &Gpu,
-        buffer: &Buffer,
+        buffers: &[Buffer],
         memory: MemoryKind,
         notes: Vec<String>,
     ) -> PathStats {
+        let buffer = &buffers[0];
         let mut notes = notes;
         if memory == MemoryKind::Host && gpu.caps.host_only_memory_types == 0 {
             notes.push(format!(
@@ -174,6 +176,7 @@ impl GpuStats {
             tets: self.tets,
             bytes_per_tet: self.bytes_per_tet,
             buffer_bytes: self.buffer_bytes,
+            device_bytes: buffers.iter().map(|b| b.size).sum(),
             device_local: buffer.device_local,
             memory_flags: buffer.memory_flags_name(),
             preprocess: vec![
@@ -347,6 +350,9 @@ pub fn advise(l: &Limit) -> Option<String> {
             }
             "maxMemoryAllocationSize" => {
                 "use a smaller mesh, or --vertex-format i16 on the legacy path"
+            }
+            "memoryHeapSize" | "host memory available" => {
+                "use a smaller mesh; on the legacy path --vertex-format i16 (456 bytes a tet, 720 in f32); on the modern path --hull-corners vertex (no room of 64-256 bytes a cell for the corners)"
             }
             "VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT" => {
                 "choose another --min-format, --table-format or --min-filter nearest"

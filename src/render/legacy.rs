@@ -690,7 +690,7 @@ impl RenderPath for LegacyRenderer<'_> {
     fn stats(&self) -> PathStats {
         self.stats.path_stats(
             self.gpu,
-            self.records.main(),
+            &self.records.buffers,
             self.knobs.memory,
             self.notes(),
         )

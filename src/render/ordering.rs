@@ -172,6 +172,7 @@ impl Ordering {
             self.last = Some(a.info);
             return a.order;
         }
+        let _step = crate::progress::step(&format!("sorting the cells ({})", self.sort.name()));
         let (o, info) = self.sorter.order(self.sort, view);
         self.last = Some(info);
         o

@@ -133,6 +133,9 @@ pub struct PathStats {
     pub tets: usize,
     pub bytes_per_tet: f64,
     pub buffer_bytes: u64,
+    /// Bytes of every buffer the path's data took (its arrays, the rooms its
+    /// passes write, every chunk's buffer); 0 for CPU paths.
+    pub device_bytes: u64,
     pub device_local: bool,
     /// The buffer's memory-type flags (`DEVICE_LOCAL|HOST_VISIBLE…`), empty for CPU paths.
     pub memory_flags: String,

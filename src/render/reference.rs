@@ -101,6 +101,7 @@ impl RenderPath for ReferencePath {
             tets: self.tets,
             bytes_per_tet: 0.0,
             buffer_bytes: 0,
+            device_bytes: 0,
             device_local: false,
             memory_flags: String::new(),
             preprocess: vec![("build", self.build_ms, false)],

@@ -31,6 +31,11 @@ pub struct Report {
     pub tets_per_s: f64,
     pub bytes_per_tet: f64,
     pub buffer_bytes: u64,
+    /// Bytes of every buffer the path's data took (`buffer_bytes` and the rooms
+    /// its passes write, in every chunk's buffer).
+    pub device_bytes: u64,
+    /// Bytes the mesh takes in host memory (points, cells, neighbours, fields).
+    pub mesh_bytes: u64,
     /// Vertex/storage data read per frame / draw time.
     pub mb_per_s: f64,
     pub device_local: bool,
@@ -115,6 +120,19 @@ impl Report {
                 },
                 self.mb_per_s
             );
+        }
+        s += &format!(
+            "\nmemory: mesh {:.2} MB on the host",
+            self.mesh_bytes as f64 / 1e6
+        );
+        if self.device_bytes > 0 {
+            s += &format!(
+                ", {:.2} MB of device buffers",
+                self.device_bytes as f64 / 1e6
+            );
+        }
+        if let Some(peak) = self.peak_rss_bytes {
+            s += &format!(", peak resident {:.2} MB", peak as f64 / 1e6);
         }
         for n in &self.notes {
             s += &format!("\nnote: {n}");
@@ -228,6 +246,8 @@ pub fn report(
         tets_per_s: stats.tets as f64 / draw_s,
         bytes_per_tet: stats.bytes_per_tet,
         buffer_bytes: stats.buffer_bytes,
+        device_bytes: stats.device_bytes,
+        mesh_bytes: prep.mesh.bytes() as u64,
         mb_per_s: stats.buffer_bytes as f64 / 1e6 / draw_s,
         device_local: stats.device_local,
         memory_flags: stats.memory_flags.clone(),

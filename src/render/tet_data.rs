@@ -561,7 +561,7 @@ impl<'g> TetData<'g> {
     /// The stats of a path drawing this data, with the path's `notes`.
     pub fn path_stats(&self, notes: Vec<String>) -> PathStats {
         self.stats
-            .path_stats(self.gpu, &self.buffers[0], self.knobs.memory, notes)
+            .path_stats(self.gpu, &self.buffers, self.knobs.memory, notes)
     }
 
     /// Rewrites the constants block in place (the isovalues changed).
