@@ -10,8 +10,8 @@
 #   DEVICE_NAME    the files' device name (default lavapipe)
 #   SCALE          multiplies every step's time limit (default 1)
 #
-# Steps, their sections and their limits (on 2 cores with lavapipe the whole takes about
-# 40 minutes; each step stops at its limit, keeping the rows it has, and says so):
+# Steps, their sections and their limits (3.3 hours in all; most steps take well under
+# theirs; each step stops at its limit, keeping the rows it has, and says so):
 #   breakdown       "Where the frame goes"                      10 min
 #   hull-corners    "The hull's corners"                  8 + 10 min
 #   volume-share    "Sorted volume's share"                      6 min
@@ -28,6 +28,7 @@
 #   steep-volume    "Sorted volume on a steep TF"                2 min
 #   split           "The split measured on this device"          10 min
 #   target-error    "The speed–accuracy dial"                    40 min
+#   big-mesh        "Any mesh the machine can hold"              35 min
 # A failed or stopped step does not stop the others; the script exits 1 if any did.
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -36,7 +37,7 @@ out=$(realpath -m "${1:-$root/docs/results}")
 data=$(realpath -m "${DATA:-$root/../shared/data}")
 dev=${DEVICE_NAME:-lavapipe}
 scale=${SCALE:-1}
-steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume split target-error}
+steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume split target-error big-mesh}
 [[ -x $bin ]] || { echo "reproduce: no binary at $bin (cargo build --release, or set CELLPROJ_BIN)" >&2; exit 2; }
 for f in bluntfinxyz.bin bluntfinq.bin; do
   [[ -f $data/$f ]] || { echo "reproduce: $data/$f not found (set DATA)" >&2; exit 2; }
@@ -187,6 +188,10 @@ PY
 step_target_error() {
   CELLPROJ_BIN=$bin DATA=$data run_cmd target-error 2400 \
     "$root/tools/target-error-study.sh" "$out/target_error" >"$out/target_error_$dev.md"
+}
+step_big_mesh() {
+  CELLPROJ_BIN=$bin run_cmd big-mesh 2100 \
+    "$root/tools/big-mesh-study.sh" "$out/big_mesh" >"$out/big_mesh_$dev.md"
 }
 step_split() {
   # The crossover measured on this device, then Bluntfin's compute path with it and

@@ -115,10 +115,14 @@ impl Gpu {
 impl Gpu {
     /// Refuses `bytes` of buffers in all, before any is created, where they
     /// pass the device's largest device-local heap or, where the device's
-    /// memory is the host's, what the host has available.
+    /// memory is the host's (lavapipe, whose heap size is a nominal 2 GiB that
+    /// allocations pass), what the host has available.
     pub fn refuse_past_memory(&self, name: &str, bytes: u64) -> Result<()> {
         let what = || format!("the path's data ('{name}')");
-        Gpu::within(what, "memoryHeapSize", bytes, self.caps.device_heap_bytes)?;
+        let heap = self.caps.device_heap_bytes;
+        if heap < self.caps.reported_heap_bytes || !self.caps.memory_is_host {
+            Gpu::within(what, "memoryHeapSize", bytes, heap)?;
+        }
         match crate::mem::available().filter(|_| self.caps.memory_is_host) {
             Some(avail) => Gpu::within(what, "host memory available", bytes, avail),
             None => Ok(()),

@@ -26,8 +26,10 @@ pub struct Capabilities {
     /// Property flags of each memory type.
     pub memory_types: Vec<vk::MemoryPropertyFlags>,
     /// Bytes of the largest device-local memory heap: what a path's buffers
-    /// may take in all.
+    /// may take in all (`CELLPROJ_LIMITS` may lower it).
     pub device_heap_bytes: u64,
+    /// The heap's size as the device reported it.
+    pub reported_heap_bytes: u64,
     /// Whether the device's memory is the host's (a CPU device: lavapipe), so
     /// that what the host has left bounds it too.
     pub memory_is_host: bool,
@@ -302,6 +304,7 @@ pub(crate) fn query(
         .unwrap_or(u64::MAX);
     let caps = Capabilities {
         device_heap_bytes,
+        reported_heap_bytes: device_heap_bytes,
         memory_is_host: props.device_type == vk::PhysicalDeviceType::CPU,
         buffer_device_address: v12.buffer_device_address == vk::TRUE
             && features.shader_int64 == vk::TRUE,
