@@ -30,15 +30,28 @@ fn render_raw(
     (std::fs::read(p).unwrap(), r.stdout)
 }
 
-fn assert_split_unchanged(args: &[&str]) {
+/// Renders `args` whole and under the tiny limits: the report must say `says`
+/// (how the data was split) and the image must be the same bytes.
+fn assert_split_says_and_unchanged(args: &[&str], says: &str) {
     let d = tmp();
     let (whole, _) = render_raw(d.path(), "whole.npy", args, None);
     let (split, said) = render_raw(d.path(), "split.npy", args, Some(TINY));
     assert!(
-        said.contains("chunks of"),
-        "{args:?}: no chunking reported: {said}"
+        said.contains(says),
+        "{args:?}: not reported ({says}): {said}"
     );
     assert!(whole == split, "{args:?}: splitting changed the image");
+}
+
+fn assert_split_unchanged(args: &[&str]) {
+    assert_split_says_and_unchanged(args, "chunks of");
+}
+
+/// A 16² render of sphere:10 with `args` under `limits`.
+fn small(args: &[&str], limits: &str) -> Run {
+    let mut a = vec!["render", "--synthetic", "sphere:10", "--size", "16x16"];
+    a.extend(args);
+    run_env(&a, &[("CELLPROJ_LIMITS", limits)])
 }
 
 const INSIDE: [&str; 10] = [
@@ -173,56 +186,26 @@ fn passes_that_read_any_cell_read_every_chunk_by_address_and_draw_the_same_image
             "--path", "compute", "--model", "iso", "--iso", "0.5", "--view", "30,20",
         ],
     ] {
-        let d = tmp();
-        let (whole, _) = render_raw(d.path(), "whole.npy", args, None);
-        let (split, said) = render_raw(d.path(), "split.npy", args, Some(TINY));
-        assert!(
-            said.contains("read by their device addresses"),
-            "{args:?}: {said}"
-        );
-        assert!(
-            whole == split,
-            "{args:?}: reading by address changed the image"
-        );
+        assert_split_says_and_unchanged(args, "read by their device addresses");
     }
 }
 
 #[test]
 fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
     // The points are bound whole by every chunk: a binding too small for them.
-    let r = run_env(
-        &[
-            "render",
-            "--synthetic",
-            "sphere:10",
-            "--size",
-            "16x16",
-            "--path",
-            "modern",
-        ],
-        &[("CELLPROJ_LIMITS", "storage-range=4096")],
-    );
+    let r = small(&["--path", "modern"], "storage-range=4096");
     assert_refused(&r, "maxStorageBufferRange", "points past one binding");
     assert!(r.stderr.contains("the points needs"), "{}", r.stderr);
     // The device sort reads one binding of the cells: asked for past one, it says so.
-    let r = run_env(
-        &[
-            "render",
-            "--synthetic",
-            "sphere:10",
-            "--size",
-            "16x16",
-            "--path",
-            "modern",
-            "--model",
-            "volume",
-            "--sort",
-            "centroid",
-            "--sort-device",
-            "gpu",
-        ],
-        &[("CELLPROJ_LIMITS", TINY)],
-    );
+    let sorted = [
+        "--model",
+        "volume",
+        "--sort",
+        "centroid",
+        "--sort-device",
+        "gpu",
+    ];
+    let r = small(&[&["--path", "modern"][..], &sorted].concat(), TINY);
     assert_refused(&r, "--sort-device", "the device sort across chunks");
     // What no split meets, the device's memory, is refused before any upload,
     // naming the bytes, the limit and the flags to change.
@@ -231,9 +214,7 @@ fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
         &["--path", "modern"],
         &["--path", "compute"],
     ] {
-        let mut a = vec!["render", "--synthetic", "sphere:10", "--size", "16x16"];
-        a.extend(path);
-        let r = run_env(&a, &[("CELLPROJ_LIMITS", "heap=100000")]);
+        let r = small(path, "heap=100000");
         assert_refused(&r, "memoryHeapSize is 100000", "past the heap");
         assert!(
             r.stderr.contains("needs") && r.stderr.contains("--vertex-format i16"),
@@ -247,6 +228,7 @@ fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
         "allocation=12",
         "bogus=4096",
         "storage-range",
+        "heap=-5",
     ] {
         let r = run_env(
             &["render", "--synthetic", "cube:2", "--size", "8x8"],

@@ -119,9 +119,24 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>, cell_records: bool) -> Resu
             &mut points,
         );
     }
-    let per_tet: Vec<(Vec<u8>, Vec<u8>, Vec<u8>)> = drawn
-        .par_chunks(4096)
-        .map(|block| {
+    // Each block of tets writes its own piece of every array, in place: the
+    // arrays are never in memory twice.
+    const BLOCK: usize = 4096;
+    let linear_bytes = if scalar.is_some() { 16 } else { 0 };
+    let mut tets = vec![0u8; drawn.len() * 16];
+    let mut planes = vec![0u8; drawn.len() * 16 * plane_stride];
+    let mut linear = vec![0u8; drawn.len() * linear_bytes];
+    let mut linear_pieces: Vec<&mut [u8]> = match linear_bytes {
+        0 => (0..drawn.len().div_ceil(BLOCK))
+            .map(|_| &mut [][..])
+            .collect(),
+        n => linear.chunks_mut(BLOCK * n).collect(),
+    };
+    tets.par_chunks_mut(BLOCK * 16)
+        .zip(planes.par_chunks_mut(BLOCK * 16 * plane_stride))
+        .zip(linear_pieces.par_iter_mut())
+        .zip(drawn.par_chunks(BLOCK))
+        .for_each(|(((t_out, pl_out), li_out), block)| {
             let (mut t, mut pl, mut li) = (
                 Vec::with_capacity(block.len() * 16),
                 Vec::with_capacity(block.len() * 16 * plane_stride),
@@ -163,17 +178,11 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>, cell_records: bool) -> Resu
                     f32s(field.unwrap_or([0.0; 4]), &mut pl);
                 }
             }
-            (t, pl, li)
-        })
-        .collect();
-    let mut tets = Vec::with_capacity(drawn.len() * 16);
-    let mut planes = Vec::with_capacity(drawn.len() * 16 * plane_stride);
-    let mut linear = Vec::with_capacity(drawn.len() * 16);
-    for (t, p, l) in per_tet {
-        tets.extend_from_slice(&t);
-        planes.extend_from_slice(&p);
-        linear.extend_from_slice(&l);
-    }
+            t_out.copy_from_slice(&t);
+            pl_out.copy_from_slice(&pl);
+            li_out.copy_from_slice(&li);
+        });
+    drop(linear_pieces);
     Ok(ModernLayout {
         points,
         tets,

@@ -688,11 +688,13 @@ impl RenderPath for LegacyRenderer<'_> {
     }
 
     fn stats(&self) -> PathStats {
-        self.stats.path_stats(
-            self.gpu,
-            &self.records.buffers,
-            self.knobs.memory,
-            self.notes(),
-        )
+        let (buffers, memory) = (&self.records.buffers, self.knobs.memory);
+        let mut s = self
+            .stats
+            .path_stats(self.gpu, buffers, memory, self.notes());
+        if let Some((o, _)) = &self.ordering {
+            s.preprocess.push(("faces", o.setup_ms, false));
+        }
+        s
     }
 }

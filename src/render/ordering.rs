@@ -40,6 +40,9 @@ pub struct Ordering {
     /// The camera of the frame after the next draw, where the caller knows it
     /// (`RenderPath::plan_next`).
     planned: Option<crate::camera::Camera>,
+    /// CPU time of building the sort's face planes and testing convexity
+    /// (once; the report's `faces` stage).
+    pub setup_ms: f64,
     /// CPU time of staging the last frame's order (expanding it, the write);
     /// the frame's submission copies it (its `order` pass on the GPU).
     pub write_cpu_ms: f64,
@@ -58,7 +61,9 @@ impl Ordering {
             return Ok(None);
         }
         let _step = crate::progress::step("building the visibility sort's face planes");
+        let t0 = std::time::Instant::now();
         let sorter = Sorter::new(mesh);
+        let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
         let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
         let (on_gpu, why_device) = match (scene.knobs.sort_device, sort) {
             (SortDevice::Gpu, Sort::Centroid) => (true, "asked for".to_string()),
@@ -98,6 +103,7 @@ impl Ordering {
             last: None,
             ahead: None,
             planned: None,
+            setup_ms,
             write_cpu_ms: 0.0,
         }))
     }

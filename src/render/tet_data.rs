@@ -560,8 +560,13 @@ impl<'g> TetData<'g> {
 
     /// The stats of a path drawing this data, with the path's `notes`.
     pub fn path_stats(&self, notes: Vec<String>) -> PathStats {
-        self.stats
-            .path_stats(self.gpu, &self.buffers, self.knobs.memory, notes)
+        let mut s = self
+            .stats
+            .path_stats(self.gpu, &self.buffers, self.knobs.memory, notes);
+        if let Some((o, _)) = &self.ordering {
+            s.preprocess.push(("faces", o.setup_ms, false));
+        }
+        s
     }
 
     /// Rewrites the constants block in place (the isovalues changed).

@@ -35,7 +35,6 @@ impl<'g> ComputeRenderer<'g> {
         let data = TetData::new(gpu, &inner, prep, (false, any_cell))?;
         let pass = RasterPass::new(gpu, &inner, prep, &data)?;
         let cells = data.stats.tets as u32;
-        let (acc, list, out) = target_ranges(pixels, cells);
         // Sums stay below 2³¹ with the rounding of every contribution to spare.
         let bound = pixel_bound(scene, prep, &Sphere::of_bounds(prep.mesh.bounds()));
         let fixed_scale = (1u64 << 31) as f64 / (bound * 1.01);
@@ -44,6 +43,8 @@ impl<'g> ComputeRenderer<'g> {
         let (chunk, chunks) = data.chunking();
         let split_off = split_off(composite, scene.depth_cue, chunks);
         let hybrid = split_off.is_none();
+        // The raster list holds a cell id a listed cell, where the split is on.
+        let (acc, list, out) = target_ranges(pixels, if hybrid { cells } else { 0 });
         // The raster part's texels (at most 16 bytes a pixel), after the values,
         // where the listed tets go to the raster pass.
         let raster = (hybrid && scene.knobs.large_tets == LargeTets::Raster).then(|| {
