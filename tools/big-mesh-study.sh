@@ -8,7 +8,8 @@
 # tools/big_mesh_summary.py makes the table.
 #
 #   tools/big-mesh-study.sh [OUTDIR]     (raw JSON in OUTDIR; Markdown on stdout)
-#   CELLPROJ_BIN as for tools/reproduce.sh; CUBE=N the mesh (default 180)
+#   CELLPROJ_BIN as for tools/reproduce.sh; CUBE=N the mesh (default 180);
+#   ONLY="modern-iso modern-volume" only these runs (the table keeps OUTDIR's others)
 # About 20 minutes on 2 cores with lavapipe, 24 GiB.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -34,6 +35,7 @@ runs=(
 )
 for r in "${runs[@]}"; do
   IFS='|' read -r name path model flags <<<"$r"
+  [[ -z ${ONLY:-} || " $ONLY " == *" $name "* ]] || continue
   read -ra f <<<"$flags"
   echo "big-mesh: cube:$n $name" >&2
   t0=$(date +%s.%N)

@@ -64,25 +64,105 @@ fn pattern(corners: &[u16]) -> Vec<u8> {
         .collect()
 }
 
-pub struct ModernLayout {
+/// The modern arrays of a mesh: the points, and the per-tet arrays written on
+/// demand (`fill`) straight into the memory they are read from — the vertex
+/// indices (16 bytes a tet), `plane_stride` vec4s a tet of planes (and, in cell
+/// records, the corners and the field), and the linear fields (16 bytes a tet,
+/// none without a scalar): a mesh never has them in host memory twice.
+pub struct ModernLayout<'m> {
     pub points: Vec<u8>,
-    pub tets: Vec<u8>,
-    /// Per tet, `plane_stride` vec4s: the planes (and, in cell records, the
-    /// corners and the field).
-    pub planes: Vec<u8>,
-    /// vec4s per tet in `planes`: 4, or 8 in cell records.
+    /// vec4s per tet in the planes: 4, or 8 in cell records.
     pub plane_stride: usize,
-    /// Empty when the model needs no scalar.
-    pub linear: Vec<u8>,
     /// Mesh tet index of each drawn tet (degenerate ones are skipped).
     pub drawn: Vec<u32>,
     pub origin: DVec3,
+    mesh: &'m TetMesh,
+    scalar: Option<&'m [f64]>,
+    cell_records: bool,
 }
 
-impl ModernLayout {
-    pub fn bytes(&self) -> usize {
-        self.points.len() + self.tets.len() + self.planes.len() + self.linear.len()
+impl ModernLayout<'_> {
+    /// Bytes a tet of the linear fields: 16, or 0 without a scalar.
+    pub fn linear_bytes(&self) -> usize {
+        if self.scalar.is_some() {
+            16
+        } else {
+            0
+        }
     }
+
+    pub fn bytes(&self) -> usize {
+        self.points.len() + self.drawn.len() * (16 + 16 * self.plane_stride + self.linear_bytes())
+    }
+    /// Writes the per-tet arrays of the drawn tets from `first`, as many as
+    /// `tets` holds (16 bytes a tet), into `tets`, `planes` and `linear`
+    /// (empty without a scalar), in parallel blocks.
+    pub fn fill(&self, first: usize, tets: &mut [u8], planes: &mut [u8], linear: &mut [u8]) {
+        // Each block of tets writes its own piece of every array, in place: the
+        // arrays are never in memory twice.
+        const BLOCK: usize = 4096;
+        let (mesh, scalar, origin) = (self.mesh, self.scalar, self.origin);
+        let (plane_stride, cell_records) = (self.plane_stride, self.cell_records);
+        let n = tets.len() / 16;
+        let drawn = &self.drawn[first..first + n];
+        let mut linear_pieces: Vec<&mut [u8]> = match self.linear_bytes() {
+            0 => (0..drawn.len().div_ceil(BLOCK))
+                .map(|_| &mut [][..])
+                .collect(),
+            n => linear.chunks_mut(BLOCK * n).collect(),
+        };
+        tets.par_chunks_mut(BLOCK * 16)
+            .zip(planes.par_chunks_mut(BLOCK * 16 * plane_stride))
+            .zip(linear_pieces.par_iter_mut())
+            .zip(drawn.par_chunks(BLOCK))
+            .for_each(|(((t_out, pl_out), li_out), block)| {
+                let (mut t, mut pl, mut li) = (
+                    Vec::with_capacity(block.len() * 16),
+                    Vec::with_capacity(block.len() * 16 * plane_stride),
+                    Vec::with_capacity(block.len() * 16),
+                );
+                for &k in block {
+                    let k = k as usize;
+                    for v in mesh.tets[k] {
+                        t.extend_from_slice(&v.to_le_bytes());
+                    }
+                    // Planes relative to the tet's vertex 0: faces 1–3 pass through it
+                    // (constant 0), so the record holds the four unit normals, face 0's
+                    // constant, and vertex 0 itself (in the w slots of normals 1–3). The
+                    // fragment shader then works in coordinates local to the tet, which
+                    // keeps Eq. 3 accurate for thin or distant cells.
+                    let p = mesh.tet_points(k).map(|x| x - origin);
+                    let local = p.map(|x| x - p[0]);
+                    let planes = tet_planes(&local);
+                    for (i, (n, a)) in planes.iter().enumerate() {
+                        let w = match i {
+                            0 => *a,
+                            1 => p[0].x,
+                            2 => p[0].y,
+                            _ => p[0].z,
+                        };
+                        f32s([n.x, n.y, n.z, w], &mut pl);
+                    }
+                    let field = scalar.map(|s| {
+                        let (g, c) = tet_gradient(&p, mesh.tets[k].map(|i| s[i as usize]));
+                        [g.x, g.y, g.z, c]
+                    });
+                    if let Some(f) = field {
+                        f32s(f, &mut li);
+                    }
+                    if cell_records {
+                        for x in &p[1..] {
+                            f32s([x.x, x.y, x.z, 0.0], &mut pl);
+                        }
+                        f32s(field.unwrap_or([0.0; 4]), &mut pl);
+                    }
+                }
+                t_out.copy_from_slice(&t);
+                pl_out.copy_from_slice(&pl);
+                li_out.copy_from_slice(&li);
+            });
+    }
+
     pub fn bytes_per_tet(&self) -> f64 {
         self.bytes() as f64 / self.drawn.len() as f64
     }
@@ -96,7 +176,11 @@ fn f32s(v: impl IntoIterator<Item = f64>, out: &mut Vec<u8>) {
 
 /// The arrays of `mesh`; `cell_records`: each tet's planes, corners and field
 /// together (the sorted scenes).
-pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>, cell_records: bool) -> Result<ModernLayout> {
+pub fn build<'m>(
+    mesh: &'m TetMesh,
+    scalar: Option<&'m [f64]>,
+    cell_records: bool,
+) -> Result<ModernLayout<'m>> {
     let plane_stride = if cell_records { 8 } else { 4 };
     let drawn: Vec<u32> = (0..mesh.tets.len() as u32)
         .filter(|&t| !mesh.degenerate[t as usize])
@@ -119,78 +203,14 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>, cell_records: bool) -> Resu
             &mut points,
         );
     }
-    // Each block of tets writes its own piece of every array, in place: the
-    // arrays are never in memory twice.
-    const BLOCK: usize = 4096;
-    let linear_bytes = if scalar.is_some() { 16 } else { 0 };
-    let mut tets = vec![0u8; drawn.len() * 16];
-    let mut planes = vec![0u8; drawn.len() * 16 * plane_stride];
-    let mut linear = vec![0u8; drawn.len() * linear_bytes];
-    let mut linear_pieces: Vec<&mut [u8]> = match linear_bytes {
-        0 => (0..drawn.len().div_ceil(BLOCK))
-            .map(|_| &mut [][..])
-            .collect(),
-        n => linear.chunks_mut(BLOCK * n).collect(),
-    };
-    tets.par_chunks_mut(BLOCK * 16)
-        .zip(planes.par_chunks_mut(BLOCK * 16 * plane_stride))
-        .zip(linear_pieces.par_iter_mut())
-        .zip(drawn.par_chunks(BLOCK))
-        .for_each(|(((t_out, pl_out), li_out), block)| {
-            let (mut t, mut pl, mut li) = (
-                Vec::with_capacity(block.len() * 16),
-                Vec::with_capacity(block.len() * 16 * plane_stride),
-                Vec::with_capacity(block.len() * 16),
-            );
-            for &k in block {
-                let k = k as usize;
-                for v in mesh.tets[k] {
-                    t.extend_from_slice(&v.to_le_bytes());
-                }
-                // Planes relative to the tet's vertex 0: faces 1–3 pass through it
-                // (constant 0), so the record holds the four unit normals, face 0's
-                // constant, and vertex 0 itself (in the w slots of normals 1–3). The
-                // fragment shader then works in coordinates local to the tet, which
-                // keeps Eq. 3 accurate for thin or distant cells.
-                let p = mesh.tet_points(k).map(|x| x - origin);
-                let local = p.map(|x| x - p[0]);
-                let planes = tet_planes(&local);
-                for (i, (n, a)) in planes.iter().enumerate() {
-                    let w = match i {
-                        0 => *a,
-                        1 => p[0].x,
-                        2 => p[0].y,
-                        _ => p[0].z,
-                    };
-                    f32s([n.x, n.y, n.z, w], &mut pl);
-                }
-                let field = scalar.map(|s| {
-                    let (g, c) = tet_gradient(&p, mesh.tets[k].map(|i| s[i as usize]));
-                    [g.x, g.y, g.z, c]
-                });
-                if let Some(f) = field {
-                    f32s(f, &mut li);
-                }
-                if cell_records {
-                    for x in &p[1..] {
-                        f32s([x.x, x.y, x.z, 0.0], &mut pl);
-                    }
-                    f32s(field.unwrap_or([0.0; 4]), &mut pl);
-                }
-            }
-            t_out.copy_from_slice(&t);
-            pl_out.copy_from_slice(&pl);
-            li_out.copy_from_slice(&li);
-        });
-    drop(linear_pieces);
     Ok(ModernLayout {
         points,
-        tets,
-        planes,
         plane_stride,
-        linear,
         drawn,
         origin,
+        mesh,
+        scalar,
+        cell_records,
     })
 }
 
@@ -198,6 +218,16 @@ pub fn build(mesh: &TetMesh, scalar: Option<&[f64]>, cell_records: bool) -> Resu
 mod tests {
     use super::*;
     use crate::mesh::ScalarField;
+
+    /// The per-tet arrays filled into host memory: (tets, planes, linear).
+    fn arrays(l: &ModernLayout) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+        let n = l.drawn.len();
+        let mut t = vec![0u8; n * 16];
+        let mut p = vec![0u8; n * 16 * l.plane_stride];
+        let mut li = vec![0u8; n * l.linear_bytes()];
+        l.fill(0, &mut t, &mut p, &mut li);
+        (t, p, li)
+    }
 
     fn f32s(b: &[u8]) -> Vec<f32> {
         b.chunks_exact(4)
@@ -226,7 +256,8 @@ mod tests {
         let l = build(&m, Some(&m.scalars[0].values), false).unwrap();
         assert_eq!(l.drawn, vec![0]);
         assert_eq!(l.bytes(), 4 * 16 + 16 + 64 + 16);
-        let pl = f32s(&l.planes);
+        let (lt, lp, ll) = arrays(&l);
+        let pl = f32s(&lp);
         // Face 0 (opposite vertex 0) is x + y + z = 1e-3 in local coordinates.
         let n0 = DVec3::new(pl[0] as f64, pl[1] as f64, pl[2] as f64);
         assert!((n0 - DVec3::ONE / 3f64.sqrt()).length() < 1e-6);
@@ -239,11 +270,11 @@ mod tests {
         let v0 = DVec3::new(pl[7] as f64, pl[11] as f64, pl[15] as f64) + l.origin;
         assert!((v0 - p[0]).length() < 1e-2 * 1e-3 * 1e3, "{v0}");
         // The linear field s = g·x + c relative to the origin: g = (1, 0, −1).
-        let li = f32s(&l.linear);
+        let li = f32s(&ll);
         assert_eq!([li[0], li[1], li[2]], [1.0, 0.0, -1.0]);
         // The tet record: its four vertex indices.
         assert_eq!(
-            l.tets,
+            lt,
             [0u32, 1, 2, 3]
                 .iter()
                 .flat_map(|v| v.to_le_bytes())
@@ -253,7 +284,7 @@ mod tests {
         let r = build(&m, Some(&m.scalars[0].values), true).unwrap();
         assert_eq!(r.plane_stride, 8);
         assert_eq!(r.bytes(), l.bytes() + 64);
-        let rp = f32s(&r.planes);
+        let rp = f32s(&arrays(&r).1);
         assert_eq!(rp[..16], pl[..16], "the planes first");
         for (k, c) in p.iter().enumerate().skip(1) {
             let at = 16 + 4 * (k - 1);
@@ -268,7 +299,7 @@ mod tests {
         let p = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z];
         let m = TetMesh::new("t", p, vec![[0, 1, 2, 3]], vec![]).unwrap();
         let l = build(&m, None, false).unwrap();
-        assert!(l.linear.is_empty());
+        assert!(arrays(&l).2.is_empty());
         assert_eq!(l.bytes_per_tet(), (4 * 16 + 16 + 64) as f64);
     }
 }

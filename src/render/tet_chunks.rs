@@ -258,26 +258,23 @@ fn refuse_unbindable(shared: &[Part], max: u64, addressed: bool) -> Result<()> {
 }
 
 /// The per-cell arrays of chunk `c` of `chunk` cells, in binding order (the
-/// indices, the planes, the linear fields where the model has them) and then
-/// the hull's corners where the pre-pass computes them (`corners`: their bytes
-/// a cell: room the pre-pass writes).
-fn chunk_parts<'a>(
-    lay: &'a layout::ModernLayout,
+/// indices, the planes of `cell_bytes` a cell, the linear fields where the model
+/// has them) and then the hull's corners where the pre-pass computes them
+/// (`corners`: their bytes a cell): rooms, which `fill_chunk` writes (the
+/// corners the pre-pass does).
+fn chunk_parts(
+    lay: &layout::ModernLayout,
     (c, chunk, cells): (u32, u32, usize),
     (cell_bytes, corners): (u64, u64),
-) -> Vec<Part<'a>> {
+) -> Vec<Part<'static>> {
     let first = c as usize * chunk as usize;
-    let n = (chunk as usize).min(cells - first);
-    let slice = |v: &'a [u8], stride: usize| &v[first * stride..(first + n) * stride];
-    let mut v = vec![
-        Part::Data(slice(&lay.tets, 16)),
-        Part::Data(slice(&lay.planes, cell_bytes as usize)),
-    ];
-    if !lay.linear.is_empty() {
-        v.push(Part::Data(slice(&lay.linear, 16)));
+    let n = (chunk as usize).min(cells - first) as u64;
+    let mut v = vec![Part::Room(n * 16), Part::Room(n * cell_bytes)];
+    if lay.linear_bytes() > 0 {
+        v.push(Part::Room(n * lay.linear_bytes() as u64));
     }
     if corners > 0 {
-        v.push(Part::Room(n as u64 * corners));
+        v.push(Part::Room(n * corners));
     }
     v
 }
@@ -354,7 +351,21 @@ pub(super) fn upload(
     }
     let usage = gpu::BufferUsage::Storage;
     let name = "modern per-tet arrays";
-    let (buffers, places, upload_ms) = gpu.upload_set(&parts, shared, usage, memory, name)?;
+    let (mut buffers, places, mut upload_ms) =
+        gpu.upload_set(&parts, shared, usage, memory, name)?;
+    // Each chunk's arrays written where they are read from, chunk by chunk.
+    let per = (places.len() - shared) / chunks as usize;
+    let arrays = 2 + (lay.linear_bytes() > 0) as usize;
+    let _step = crate::progress::step("writing the modern per-tet arrays");
+    for c in 0..chunks as usize {
+        let at = &places[shared + c * per..shared + c * per + arrays];
+        let first = c * chunk as usize;
+        upload_ms += gpu.fill_places(&mut buffers, at, |d| match d {
+            [t, p, l] => lay.fill(first, t, p, l),
+            [t, p] => lay.fill(first, t, p, &mut []),
+            _ => {}
+        })?;
+    }
     // Where each part went: the shared ones in order, then per chunk.
     let mut shared_at = places[..shared].iter().copied();
     let mut next = || {
@@ -368,7 +379,7 @@ pub(super) fn upload(
     let strips = next()?.offset;
     let per_chunk = places[shared..].chunks(places[shared..].len() / chunks as usize);
     let column = |k: usize| per_chunk.clone().map(|c| c[k]).collect::<Vec<_>>();
-    let linear = !lay.linear.is_empty();
+    let linear = lay.linear_bytes() > 0;
     let mut bound = vec![
         Bound::Whole(points_at),
         Bound::PerChunk(column(0)),

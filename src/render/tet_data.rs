@@ -220,7 +220,7 @@ fn variant_defines(
 /// cell from one record, where one storage binding holds every cell's or the
 /// records are read by address (the order spans them all); else from the plain
 /// arrays, as unsorted scenes do.
-fn layout_of(gpu: &Gpu, model: Model, prep: &Prepared) -> Result<layout::ModernLayout> {
+fn layout_of<'p>(gpu: &Gpu, model: Model, prep: &'p Prepared) -> Result<layout::ModernLayout<'p>> {
     let _step = crate::progress::step("building the modern per-tet arrays");
     let scalar = prep.scalar.as_deref().filter(|_| model.uses_scalar());
     let max = gpu.caps.limits.max_storage_buffer_range as u64;
@@ -329,7 +329,7 @@ impl<'g> TetData<'g> {
         let mut ordering = Ordering::of_scene(scene, &prep.mesh, &gpu.info.device_type)?;
         let how = (model, segment.0, ordering.is_some());
         let corners = HullCornerRoom::of(hull, knobs, how, cells, max);
-        let linear = if lay.linear.is_empty() { 0 } else { 16 };
+        let linear = lay.linear_bytes() as u64;
         let strides = [16, cell_bytes, linear];
         let sort_device = scene.knobs.sort_device;
         let (plan, corners) = tet_chunks::plan(
