@@ -316,6 +316,8 @@ pub(super) struct Placed {
     pub strips: u64,
     pub corners: HullCornerRoom,
     pub upload_ms: f64,
+    /// CPU time of writing the per-tet arrays (part of the layout's).
+    pub fill_cpu_ms: f64,
 }
 
 /// Uploads the layout's arrays, the constants and `extra`: the shared parts
@@ -357,6 +359,7 @@ pub(super) fn upload(
     let per = (places.len() - shared) / chunks as usize;
     let arrays = 2 + (lay.linear_bytes() > 0) as usize;
     let _step = crate::progress::step("writing the modern per-tet arrays");
+    let t0 = std::time::Instant::now();
     for c in 0..chunks as usize {
         let at = &places[shared + c * per..shared + c * per + arrays];
         let first = c * chunk as usize;
@@ -401,5 +404,6 @@ pub(super) fn upload(
         strips,
         corners,
         upload_ms,
+        fill_cpu_ms: t0.elapsed().as_secs_f64() * 1e3,
     })
 }

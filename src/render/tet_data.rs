@@ -359,8 +359,10 @@ impl<'g> TetData<'g> {
             strips,
             corners,
             upload_ms,
+            fill_cpu_ms,
             ..
         } = placed;
+        let layout_cpu_ms = layout_cpu_ms + fill_cpu_ms;
         let ordering = tet_chunks::ordering_placed(gpu, ordering, (&buffers, &bound), at, cells)?;
         let hull_at = extra.hull_at;
         drop(extra);
