@@ -362,7 +362,6 @@ impl<'g> TetData<'g> {
             fill_cpu_ms,
             ..
         } = placed;
-        let layout_cpu_ms = layout_cpu_ms + fill_cpu_ms;
         let ordering = tet_chunks::ordering_placed(gpu, ordering, (&buffers, &bound), at, cells)?;
         let hull_at = extra.hull_at;
         drop(extra);
@@ -407,7 +406,7 @@ impl<'g> TetData<'g> {
                 buffer_bytes,
                 upload_ms,
                 build_ms: table_gpu_ms,
-                layout_cpu_ms,
+                layout_cpu_ms: layout_cpu_ms + fill_cpu_ms,
                 tables_cpu_ms: table_cpu_ms,
             },
             knobs: scene.knobs.clone(),
