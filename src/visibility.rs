@@ -174,6 +174,11 @@ impl Sorter {
     /// The sort a model gets when none is asked for: MPVO, exact where the
     /// mesh is convex, and measured better than the centroid sort on the
     /// non-convex meshes of docs/results.md.
+    /// The cells it orders (the drawn ones).
+    pub fn cells(&self) -> usize {
+        self.drawn
+    }
+
     pub fn default_sort(&self) -> Sort {
         Sort::Mpvo
     }

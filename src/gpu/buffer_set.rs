@@ -84,43 +84,40 @@ impl Gpu {
         let _step = crate::progress::step(&format!("uploading the {name}"));
         let mut buffers = Vec::with_capacity(sizes.len());
         let mut ms = 0.0;
-        let mut placed = Vec::with_capacity(places.len());
+        // Each buffer's parts are consecutive; `upload_parts` aligns them as
+        // `place` did, so their offsets are the places'.
+        let mut first = 0;
         for b in 0..sizes.len() {
-            let which: Vec<usize> = (0..parts.len())
-                .filter(|&i| places[i].buffer == b)
-                .collect();
-            let mine: Vec<Part> = which.iter().map(|&i| parts[i]).collect();
+            let end = first + places[first..].iter().take_while(|p| p.buffer == b).count();
             let label = if sizes.len() == 1 {
                 name.to_string()
             } else {
                 format!("{name} ({} of {})", b + 1, sizes.len())
             };
-            let (buffer, offsets, t) = self.upload_parts(&mine, usage, kind, &label)?;
+            let (buffer, offsets, t) =
+                self.upload_parts(&parts[first..end], usage, kind, &label)?;
+            if offsets
+                .iter()
+                .ne(places[first..end].iter().map(|p| &p.offset))
+            {
+                return Err(Error::Device(format!(
+                    "'{label}': parts uploaded off their places"
+                )));
+            }
             ms += t;
             buffers.push(buffer);
-            placed.extend(which.into_iter().zip(offsets));
+            first = end;
         }
-        placed.sort_by_key(|&(i, _)| i);
-        let places = placed
-            .into_iter()
-            .map(|(i, offset)| Place {
-                offset,
-                ..places[i]
-            })
-            .collect();
         Ok((buffers, places, ms))
     }
-}
 
-impl Gpu {
     /// Refuses `bytes` of buffers in all, before any is created, where they
     /// pass the device's largest device-local heap or, where the device's
     /// memory is the host's (lavapipe, whose heap size is a nominal 2 GiB that
     /// allocations pass), what the host has available.
     pub fn refuse_past_memory(&self, name: &str, bytes: u64) -> Result<()> {
         let what = || format!("the path's data ('{name}')");
-        let heap = self.caps.device_heap_bytes;
-        if heap < self.caps.reported_heap_bytes || !self.caps.memory_is_host {
+        if let Some(heap) = self.caps.heap_bound {
             Gpu::within(what, "memoryHeapSize", bytes, heap)?;
         }
         match crate::mem::available().filter(|_| self.caps.memory_is_host) {

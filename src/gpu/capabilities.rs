@@ -25,11 +25,11 @@ pub struct Capabilities {
     pub max_allocation: u64,
     /// Property flags of each memory type.
     pub memory_types: Vec<vk::MemoryPropertyFlags>,
-    /// Bytes of the largest device-local memory heap: what a path's buffers
-    /// may take in all (`CELLPROJ_LIMITS` may lower it).
-    pub device_heap_bytes: u64,
-    /// The heap's size as the device reported it.
-    pub reported_heap_bytes: u64,
+    /// Bytes of the largest device-local memory heap, what a path's buffers
+    /// may take in all; none where the device's memory is the host's (lavapipe
+    /// reports a nominal 2 GiB heap that allocations pass) unless
+    /// `CELLPROJ_LIMITS` sets one.
+    pub heap_bound: Option<u64>,
     /// Whether the device's memory is the host's (a CPU device: lavapipe), so
     /// that what the host has left bounds it too.
     pub memory_is_host: bool,
@@ -86,7 +86,7 @@ impl Capabilities {
                     *r = (*r as u64).min(bytes) as u32;
                 }
                 "allocation" => self.max_allocation = self.max_allocation.min(bytes),
-                "heap" => self.device_heap_bytes = self.device_heap_bytes.min(bytes),
+                "heap" => self.heap_bound = Some(self.heap_bound.map_or(bytes, |h| h.min(bytes))),
                 _ => return Err(bad()),
             }
         }
@@ -302,10 +302,10 @@ pub(crate) fn query(
         .map(|h| h.size)
         .max()
         .unwrap_or(u64::MAX);
+    let memory_is_host = props.device_type == vk::PhysicalDeviceType::CPU;
     let caps = Capabilities {
-        device_heap_bytes,
-        reported_heap_bytes: device_heap_bytes,
-        memory_is_host: props.device_type == vk::PhysicalDeviceType::CPU,
+        heap_bound: (!memory_is_host).then_some(device_heap_bytes),
+        memory_is_host,
         buffer_device_address: v12.buffer_device_address == vk::TRUE
             && features.shader_int64 == vk::TRUE,
         float_atomic_add,

@@ -56,7 +56,7 @@ impl Prepass {
         };
         let pipeline = gpu.create_compute_pipeline(&desc, &b.resources)?;
         let mut sets = HashMap::new();
-        for c in 1..data.chunks {
+        for c in 1..data.chunking().1 {
             sets.insert(c, gpu.bind_set(&pipeline, &bindings(c, true).resources)?);
         }
         Ok(Prepass { pipeline, sets })
@@ -65,8 +65,8 @@ impl Prepass {
     /// A dispatch a planes chunk over `data`'s cells, with each chunk's push
     /// constants (`pushes`, naming its first cell).
     pub fn dispatches<'s>(&'s self, data: &TetData, pushes: &'s [Push]) -> Vec<gpu::Dispatch<'s>> {
-        let (chunk, cells) = (data.chunk, data.stats.tets as u32);
-        (0..data.chunks)
+        let ((chunk, chunks), cells) = (data.chunking(), data.stats.tets as u32);
+        (0..chunks)
             .map(|c| gpu::Dispatch {
                 pipeline: &self.pipeline,
                 set: self.sets.get(&c),

@@ -204,25 +204,25 @@ fn variant_defines(scene: &Scene, fog_binding: usize) -> Result<Vec<(String, Str
     Ok(defines)
 }
 
-/// The centroid sort on the device: its keys from the records' positions, its
-/// pairs and the frame's 12 indices a tet in the buffer (offset, length each).
+/// The centroid sort on the device: its keys from the records' positions (in
+/// `on`, which need not be the main buffer), its pairs and the frame's 12
+/// indices a tet in the main buffer `main` (offset, length each).
 fn device_sort(
     gpu: &Gpu,
-    buffer: &gpu::Buffer,
-    (offset, range): (u64, u64),
-    pairs: (u64, u64),
-    order: (u64, u64),
+    (on, offset, range): (&gpu::Buffer, u64, u64),
+    main: &gpu::Buffer,
+    (pairs, order): ((u64, u64), (u64, u64)),
     tets: usize,
 ) -> Result<gpu_sort::GpuSort> {
     let positions = gpu::Binding::Storage {
-        buffer,
+        buffer: on,
         offset,
         range,
     };
     gpu_sort::GpuSort::new(
         gpu,
         gpu_sort::KeySource::LegacyPositions(positions),
-        buffer,
+        main,
         pairs,
         order,
         tets,
@@ -251,12 +251,12 @@ fn records_layout<'p>(
     };
     let lay = build(ordering)?;
     let max = gpu.caps.max_allocation;
-    let chunk = legacy_chunks::chunk_tets(&lay, 0, max);
+    let chunk = legacy_chunks::chunk_tets(&lay, max);
     match ordering.as_mut().filter(|o| o.on_gpu) {
         Some(o) if (chunk as usize) < lay.tets => {
             o.sort_on_cpu(opts.sort_device, lay.tets.div_ceil(chunk as usize) as u32)?;
             let lay = build(ordering)?;
-            let chunk = legacy_chunks::chunk_tets(&lay, 0, max);
+            let chunk = legacy_chunks::chunk_tets(&lay, max);
             Ok((lay, chunk))
         }
         _ => Ok((lay, chunk)),
@@ -304,11 +304,11 @@ impl<'g> LegacyRenderer<'g> {
         let mut ordering = ordering.zip(index_at);
         if let Some((o, index_offset)) = ordering.as_mut().filter(|(o, _)| o.on_gpu) {
             let p = records.chunks[0].1[0];
-            let positions = (p.offset, p.len);
+            let positions = (&records.buffers[p.buffer], p.offset, p.len);
             let pairs = (pairs_at.unwrap_or(0), scratch);
             let order = (*index_offset, indices as u64);
-            let on = &records.buffers[p.buffer];
-            o.device_sort = Some(device_sort(gpu, on, positions, pairs, order, lay.tets)?);
+            let main = records.main();
+            o.device_sort = Some(device_sort(gpu, positions, main, (pairs, order), lay.tets)?);
         }
         let (buffer_bytes, bytes_per_tet, tets, decode) = (
             lay.bytes() as u64,

@@ -26,13 +26,12 @@ pub struct Records {
     pub fill_cpu_ms: f64,
 }
 
-/// Tets a chunk: every tet where the arrays and the `shared` bytes fit one
-/// allocation of `max` bytes; else as many as keep each chunk's slice of the
-/// widest array within one.
-pub fn chunk_tets(lay: &LegacyLayout, shared: u64, max: u64) -> u32 {
+/// Tets a chunk: every tet where the arrays fit one allocation of `max` bytes
+/// (the shared parts go where `gpu::upload_set` finds room); else as many as
+/// keep each chunk's slice of the widest array within one.
+pub fn chunk_tets(lay: &LegacyLayout, max: u64) -> u32 {
     let align = gpu::buffer_set::PART_ALIGN;
-    let parts = lay.streams.len() as u64 + 4;
-    let whole = lay.bytes() as u64 + shared + parts * align;
+    let whole = lay.bytes() as u64 + lay.streams.len() as u64 * align;
     if whole <= max || lay.tets == 0 {
         return lay.tets.max(1) as u32;
     }
@@ -68,31 +67,26 @@ pub fn upload(
     let usage = gpu::BufferUsage::Vertex;
     let (mut buffers, places, mut upload_ms) =
         gpu.upload_set(&parts, shared.len(), usage, memory, name)?;
-    let per_chunk = lay.streams.len();
+    let per_chunk = places[shared.len()..].chunks(lay.streams.len());
+    let chunks: Vec<(u32, Vec<Place>)> = tets
+        .into_iter()
+        .zip(per_chunk.map(<[Place]>::to_vec))
+        .collect();
     // Each chunk's records written where they are drawn from, chunk by chunk.
     let _step = crate::progress::step("writing the legacy records");
     let t0 = std::time::Instant::now();
-    for c in 0..tets.len() {
-        let at = shared.len() + c * per_chunk;
+    for (c, (_, mine)) in chunks.iter().enumerate() {
         let first = c * chunk as usize;
-        let mine = &places[at..at + per_chunk];
         upload_ms += gpu.fill_places(&mut buffers, mine, |dst| lay.fill(first, dst))?;
     }
-    let chunks = tets
-        .into_iter()
-        .enumerate()
-        .map(|(c, n)| {
-            let at = shared.len() + c * per_chunk;
-            (n, places[at..at + per_chunk].to_vec())
-        })
-        .collect();
+    let fill_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
     Ok(Records {
         buffers,
         chunks,
         chunk_tets: chunk,
         shared: places[..shared.len()].to_vec(),
         upload_ms,
-        fill_cpu_ms: t0.elapsed().as_secs_f64() * 1e3,
+        fill_cpu_ms,
     })
 }
 

@@ -283,7 +283,7 @@ impl<'g> RasterPass<'g> {
     /// it draws) and, where the main pass streams its corners, the pre-pass;
     /// whether it does.
     fn make_passes(&mut self, data: &TetData, perspective: bool, near: bool) -> Result<bool> {
-        for c in 0..data.chunks {
+        for c in 0..data.chunking().1 {
             self.pipeline(data, perspective, false, c)?;
             if near {
                 self.pipeline(data, perspective, true, c)?;
@@ -447,7 +447,7 @@ impl<'g> RasterPass<'g> {
         near_ranges: &[(u32, u32)],
         pushes: &'a [Push],
     ) -> Result<Vec<Draw<'a>>> {
-        let chunk = data.chunk;
+        let chunk = data.chunking().0;
         // A range of slots split at the chunks' bounds and into batches of the
         // index pattern: (chunk, first, count), one draw each.
         let split = |first: u32, count: u32| {
@@ -562,10 +562,11 @@ impl RenderPath for ModernRenderer<'_> {
         pass.near_cells = near_ranges.iter().map(|r| r.1 as usize).sum();
         let streams = pass.make_passes(data, persp, !near_ranges.is_empty())?;
         // Per chunk of planes, the push constants name its first cell.
-        let pushes: Vec<Push> = (0..data.chunks)
+        let (chunk, chunks) = data.chunking();
+        let pushes: Vec<Push> = (0..chunks)
             .map(|c| {
                 let mut p = push;
-                p.cue[1] = f32::from_bits(c * data.chunk);
+                p.cue[1] = f32::from_bits(c * chunk);
                 p
             })
             .collect();

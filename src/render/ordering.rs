@@ -48,6 +48,9 @@ pub struct Ordering {
     pub write_cpu_ms: f64,
 }
 
+/// Cells from which a frame's CPU sort shows progress.
+const SORT_PROGRESS_CELLS: usize = 5_000_000;
+
 impl Ordering {
     /// The order of a scene whose model needs one, else `None`; `device_type`
     /// (Vulkan's, e.g. "CPU") decides where `--sort-device auto` sorts.
@@ -178,7 +181,11 @@ impl Ordering {
             self.last = Some(a.info);
             return a.order;
         }
-        let _step = crate::progress::step(&format!("sorting the cells ({})", self.sort.name()));
+        // A spinner (a thread of its own) only where a sort can take a second:
+        // MPVO takes 0.03-0.07 µs a cell here (docs/results.md), so not a
+        // frame's sort of a mesh under a few million cells.
+        let _step = (self.sorter.cells() >= SORT_PROGRESS_CELLS)
+            .then(|| crate::progress::step(&format!("sorting the cells ({})", self.sort.name())));
         let (o, info) = self.sorter.order(self.sort, view);
         self.last = Some(info);
         o

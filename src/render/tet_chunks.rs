@@ -12,15 +12,6 @@ use crate::gpu::{self, Binding, Gpu, MemoryKind, Part};
 use crate::layout::modern as layout;
 use bytemuck::{Pod, Zeroable};
 
-/// Cells per chunk of an array of `cell_bytes` a cell: as many as `max_range`
-/// bytes hold, a multiple of the binding offset alignment. (Tests make the
-/// limits small with `CELLPROJ_LIMITS`: `gpu::capabilities::LIMITS_VAR`.)
-pub fn planes_chunk(max_range: u64, align: u64, cell_bytes: u64) -> u32 {
-    let step = (align.max(cell_bytes) / cell_bytes).max(1);
-    let fit = (max_range / cell_bytes / step * step).max(step);
-    fit.min(u32::MAX as u64) as u32
-}
-
 /// The buffer's shared parts after the points and constants: the device
 /// sort's pairs, room for the frame's order (a cell id per drawn slot) where
 /// the model is sorted, and last the index patterns, the strips' then the
@@ -86,22 +77,22 @@ impl Bound {
 /// cell; the indices, the planes — 64 bytes a tet, or a 128-byte record — the
 /// linear fields, the hull's corners) is bound a chunk of cells at a time, each
 /// chunk drawn with its own binding set and in an allocation of its own where
-/// the whole would pass one.
+/// the whole would pass one. (Tests make the limits small with
+/// `CELLPROJ_LIMITS`: `gpu::capabilities::LIMITS_VAR`.)
 pub(super) fn chunks_of(gpu: &Gpu, cells: usize, strides: &[u64]) -> (u32, u32) {
     let range = gpu.caps.limits.max_storage_buffer_range as u64;
     let max = range.min(gpu.caps.max_allocation);
     let align = gpu.caps.limits.min_storage_buffer_offset_alignment;
     let bound = || strides.iter().copied().filter(|&b| b > 0);
-    // Every chunk of every array fits a binding and starts aligned: the smaller
-    // chunk, a multiple of each step.
+    // Every chunk of every array fits a binding and starts aligned: as many
+    // cells as the widest array fits, a multiple of each array's step (the
+    // strides and alignments are powers of two: the largest step is a multiple
+    // of every other).
     let step = bound()
         .map(|b| (align.max(b) / b).max(1))
         .max()
         .unwrap_or(1);
-    let fit = bound()
-        .map(|b| planes_chunk(max, align, b) as u64)
-        .min()
-        .unwrap_or(1);
+    let fit = bound().map(|b| max / b).min().unwrap_or(1);
     let chunk = ((fit / step) * step).max(step).min(u32::MAX as u64) as u32;
     let chunks = (cells as u64).div_ceil(chunk as u64).max(1) as u32;
     (chunk, chunks)
@@ -260,8 +251,8 @@ fn refuse_unbindable(shared: &[Part], max: u64, addressed: bool) -> Result<()> {
 /// The per-cell arrays of chunk `c` of `chunk` cells, in binding order (the
 /// indices, the planes of `cell_bytes` a cell, the linear fields where the model
 /// has them) and then the hull's corners where the pre-pass computes them
-/// (`corners`: their bytes a cell): rooms, which `fill_chunk` writes (the
-/// corners the pre-pass does).
+/// (`corners`: their bytes a cell): rooms, which `upload` fills from the layout
+/// (the corners the pre-pass writes).
 fn chunk_parts(
     lay: &layout::ModernLayout,
     (c, chunk, cells): (u32, u32, usize),
@@ -355,20 +346,22 @@ pub(super) fn upload(
     let name = "modern per-tet arrays";
     let (mut buffers, places, mut upload_ms) =
         gpu.upload_set(&parts, shared, usage, memory, name)?;
+    // Each chunk's places: its arrays (tets, planes, linear), then its corners.
+    let per_chunk = places[shared..].chunks((places.len() - shared) / chunks as usize);
+    let linear = lay.linear_bytes() > 0;
     // Each chunk's arrays written where they are read from, chunk by chunk.
-    let per = (places.len() - shared) / chunks as usize;
-    let arrays = 2 + (lay.linear_bytes() > 0) as usize;
     let _step = crate::progress::step("writing the modern per-tet arrays");
     let t0 = std::time::Instant::now();
-    for c in 0..chunks as usize {
-        let at = &places[shared + c * per..shared + c * per + arrays];
+    for (c, at) in per_chunk.clone().enumerate() {
         let first = c * chunk as usize;
-        upload_ms += gpu.fill_places(&mut buffers, at, |d| match d {
+        let arrays = &at[..2 + linear as usize];
+        upload_ms += gpu.fill_places(&mut buffers, arrays, |d| match d {
             [t, p, l] => lay.fill(first, t, p, l),
             [t, p] => lay.fill(first, t, p, &mut []),
             _ => {}
         })?;
     }
+    let fill_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
     // Where each part went: the shared ones in order, then per chunk.
     let mut shared_at = places[..shared].iter().copied();
     let mut next = || {
@@ -380,9 +373,7 @@ pub(super) fn upload(
     let pairs_at = (extra.scratch > 0).then(&mut next).transpose()?;
     let order_at = extra.order_room.as_ref().map(|_| next()).transpose()?;
     let strips = next()?.offset;
-    let per_chunk = places[shared..].chunks(places[shared..].len() / chunks as usize);
     let column = |k: usize| per_chunk.clone().map(|c| c[k]).collect::<Vec<_>>();
-    let linear = lay.linear_bytes() > 0;
     let mut bound = vec![
         Bound::Whole(points_at),
         Bound::PerChunk(column(0)),
@@ -404,6 +395,6 @@ pub(super) fn upload(
         strips,
         corners,
         upload_ms,
-        fill_cpu_ms: t0.elapsed().as_secs_f64() * 1e3,
+        fill_cpu_ms,
     })
 }

@@ -261,11 +261,6 @@ pub struct TetData<'g> {
     pub strips: u64,
     /// Byte offset of the hull pattern (`layout::hull_indices`), main buffer.
     pub hulls: u64,
-    /// Cells per drawn chunk and the chunks a pass draws or dispatches, each
-    /// with its own bindings: the stored chunks, or one where the passes read
-    /// every chunk by address.
-    pub chunk: u32,
-    pub chunks: u32,
     /// How the cells are stored: cells a chunk, chunks, and read by address.
     pub stored: Chunking,
     /// The chunks' device addresses, where read by address (in the constants).
@@ -374,11 +369,6 @@ impl<'g> TetData<'g> {
         let by_address = plan.addressed.then_some(plan.chunk);
         let ordered = ordering.is_some();
         let defines = variant_defines(scene, prep, knobs, (ordered, by_address), cell_bytes)?;
-        // Read by address, every pass draws the cells as one chunk.
-        let (chunk, chunks) = match plan.addressed {
-            true => ((cells as u32).max(1), 1),
-            false => (plan.chunk, plan.chunks),
-        };
         let (table_tex, table_gpu_ms, table_cpu_ms) =
             table.map_or((None, 0.0, 0.0), |t| (t.texture, t.gpu_ms, t.cpu_ms));
         let mut data = TetData {
@@ -388,8 +378,6 @@ impl<'g> TetData<'g> {
             table: table_tex,
             strips,
             hulls: strips + hull_at,
-            chunk,
-            chunks,
             stored: plan,
             addresses,
             cell_bytes,
@@ -480,9 +468,14 @@ impl<'g> TetData<'g> {
         self.scales.table
     }
 
-    /// The chunks of the planes: cells per chunk and how many.
+    /// Cells per drawn chunk and the chunks a pass draws or dispatches, each
+    /// with its own bindings: the stored chunks, or one of every cell where the
+    /// passes read every chunk by address.
     pub fn chunking(&self) -> (u32, u32) {
-        (self.chunk, self.chunks)
+        match self.stored.addressed {
+            true => ((self.stats.tets as u32).max(1), 1),
+            false => (self.stored.chunk, self.stored.chunks),
+        }
     }
 
     /// Bindings 0–5: the storage ranges (the constants as a uniform) and the
