@@ -7,7 +7,7 @@
 //!
 //! - **MPVO** (Williams 1992): every interior face orders the two cells it
 //!   separates — the one on the eye's side is in front. A topological sort of
-//!   that graph (Kahn's algorithm) is an exact visibility order for a convex
+//!   that graph (Kahn's algorithm, with Williams' FIFO queue) is an exact visibility order for a convex
 //!   mesh without cycles. On a non-convex mesh cells that no chain of faces
 //!   relates (across a gap, or two components) are left unordered by the graph;
 //!   here the cells ready to go are taken far to near by centroid depth, in
@@ -26,7 +26,7 @@ use crate::knobs::Sort;
 use crate::mesh::{tet_planes, TetMesh, BOUNDARY, FACE_VERTS};
 use glam::DVec3;
 use rayon::prelude::*;
-use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// Whether the mesh's boundary is convex, and if not, why (the default sort
 /// and the report's note depend on it).
@@ -50,21 +50,35 @@ pub struct SortInfo {
     pub ahead_wait_ms: Option<f64>,
 }
 
-/// The view-independent data of the sorts, built once per scene.
+/// The view-independent data of the sorts, built once per scene: the mesh
+/// itself (shared, not copied) and four bits a cell. A frame's face order is
+/// computed from the points: each interior face's normal from its vertices in
+/// ascending index order, so the two cells of the face compute the same
+/// numbers and take them with opposite signs, and always agree on which is in
+/// front.
 pub struct Sorter {
-    /// Per mesh tet: the four face planes (unit outward normal, constant), in
-    /// f32 relative to `centre`; each interior face's plane shared exactly
-    /// (negated) by the two cells, so they always agree on which is in front;
-    /// a boundary face all zeros (it orders nothing). 64 bytes a cell: the
-    /// per-frame masks read nothing else.
-    faces: Vec<[[f32; 4]; 4]>,
-    centre: DVec3,
-    neighbors: Vec<[u32; 4]>,
-    centroids: Vec<DVec3>,
-    /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not drawn).
-    slot: Vec<u32>,
+    mesh: Arc<TetMesh>,
+    /// Per cell, bit i: face i's normal in ascending vertex order points out of
+    /// the cell (else into it). Read from the vertex order alone: validation
+    /// orients every cell positively, so face i in `FACE_VERTS` order is
+    /// counter-clockwise from outside, and an even permutation of it keeps that.
+    /// Each interior face's bit comes from one cell (the non-degenerate one,
+    /// else the lower index) and is inverted for the other.
+    outward: Vec<u8>,
+    /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not
+    /// drawn); `None` where no tet is degenerate (the slot is the tet).
+    slot: Option<Vec<u32>>,
     drawn: usize,
     pub convexity: Convexity,
+}
+
+/// Whether face `i` of a positively oriented cell with vertices `tv`, taken
+/// in ascending vertex order, is counter-clockwise seen from outside: its
+/// `FACE_VERTS` order is, and an even permutation keeps the orientation.
+fn ascending_is_outward(tv: [u32; 4], i: usize) -> bool {
+    let [x, y, z] = FACE_VERTS[i].map(|k| tv[k]);
+    let inversions = (x > y) as u8 + (x > z) as u8 + (y > z) as u8;
+    inversions.is_multiple_of(2)
 }
 
 /// An f32's bits as a u32 whose unsigned order is the float's order.
@@ -103,71 +117,59 @@ pub fn radix_sort(pairs: &mut Vec<(u32, u32)>) {
 }
 
 impl Sorter {
-    pub fn new(mesh: &TetMesh) -> Sorter {
-        let n = mesh.tets.len();
-        let own: Vec<[(DVec3, f64); 4]> = (0..n)
-            .into_par_iter()
-            .map(|t| tet_planes(&mesh.tet_points(t)))
-            .collect();
-        // Each interior face's plane comes from one cell (the non-degenerate one,
-        // else the lower index) and is negated for the other, so the two cells
-        // always agree on which is in front.
+    pub fn new(mesh: Arc<TetMesh>) -> Sorter {
+        let m = &*mesh;
+        // The owner of an interior face: the non-degenerate cell, else the
+        // lower index.
         let owner = |t: usize, nb: usize| -> bool {
-            match (mesh.degenerate[t], mesh.degenerate[nb]) {
+            match (m.degenerate[t], m.degenerate[nb]) {
                 (false, true) => true,
                 (true, false) => false,
                 _ => t < nb,
             }
         };
-        let centre = mesh.bounding_sphere().0;
-        let faces: Vec<[[f32; 4]; 4]> = (0..n)
+        let outward = (0..m.tets.len())
             .into_par_iter()
             .map(|t| {
-                std::array::from_fn(|i| {
-                    let nb = mesh.neighbors[t][i];
-                    if nb == BOUNDARY {
-                        return [0.0; 4];
-                    }
-                    let (m, a) = if owner(t, nb as usize) {
-                        own[t][i]
+                let mut bits = 0u8;
+                for i in 0..4 {
+                    let nb = m.neighbors[t][i];
+                    let out = if nb == BOUNDARY || owner(t, nb as usize) {
+                        ascending_is_outward(m.tets[t], i)
                     } else {
-                        let j = mesh.neighbors[nb as usize]
+                        let j = m.neighbors[nb as usize]
                             .iter()
                             .position(|&x| x as usize == t)
                             .unwrap_or(0);
-                        let (m, a) = own[nb as usize][j];
-                        (-m, -a)
+                        !ascending_is_outward(m.tets[nb as usize], j)
                     };
-                    // Negating (m, a) negates each of these exactly.
-                    [
-                        m.x as f32,
-                        m.y as f32,
-                        m.z as f32,
-                        (a - m.dot(centre)) as f32,
-                    ]
-                })
+                    bits |= (out as u8) << i;
+                }
+                bits
             })
             .collect();
-        let centroids = (0..n)
-            .into_par_iter()
-            .map(|t| mesh.tet_points(t).iter().sum::<DVec3>() * 0.25)
-            .collect();
-        let mut slot = vec![u32::MAX; n];
-        let mut drawn = 0u32;
-        for (t, s) in slot.iter_mut().enumerate() {
-            if !mesh.degenerate[t] {
-                *s = drawn;
-                drawn += 1;
-            }
-        }
+        let slot = (m.report.degenerate > 0).then(|| {
+            let mut drawn = 0u32;
+            m.degenerate
+                .iter()
+                .map(|&d| {
+                    if d {
+                        u32::MAX
+                    } else {
+                        drawn += 1;
+                        drawn - 1
+                    }
+                })
+                .collect()
+        });
+        let drawn = m.degenerate.iter().filter(|&&d| !d).count();
+        let convexity = convexity(m);
         Sorter {
-            faces,
-            centre,
-            neighbors: mesh.neighbors.clone(),
-            centroids,
+            mesh,
+            outward,
             slot,
-            drawn: drawn as usize,
-            convexity: convexity(mesh),
+            drawn,
+            convexity,
         }
     }
 
@@ -212,9 +214,11 @@ impl Sorter {
     /// (orthographic) or the distance from the eye (perspective).
     fn depths(&self, view: &View) -> Vec<f32> {
         let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
-        self.centroids
-            .par_iter()
-            .map(|&c| {
+        let m = &*self.mesh;
+        (0..m.tets.len())
+            .into_par_iter()
+            .map(|t| {
+                let c = m.tet_points(t).iter().sum::<DVec3>() * 0.25;
                 if ortho {
                     (eye - c).dot(w) as f32
                 } else {
@@ -237,14 +241,15 @@ impl Sorter {
     }
 
     /// The drawn slots of mesh cells in `order`, degenerate ones left out.
-    fn slots(&self, order: impl Iterator<Item = u32>) -> Vec<u32> {
-        let mut out = Vec::with_capacity(self.drawn);
-        out.extend(
-            order
-                .map(|t| self.slot[t as usize])
-                .filter(|&s| s != u32::MAX),
-        );
-        out
+    fn slots(&self, order: Vec<u32>) -> Vec<u32> {
+        match &self.slot {
+            None => order,
+            Some(slot) => order
+                .into_iter()
+                .map(|t| slot[t as usize])
+                .filter(|&s| s != u32::MAX)
+                .collect(),
+        }
     }
 
     /// The drawn cells' slots back to front for `view`, and what the sort did.
@@ -255,12 +260,12 @@ impl Sorter {
             Sort::None => (0..self.drawn as u32).collect(),
             Sort::Centroid => {
                 let d = self.depths(view);
-                self.slots(self.centroid_order(&d).into_iter())
+                self.slots(self.centroid_order(&d))
             }
             Sort::Mpvo => {
                 let (o, broken) = self.mpvo(view);
                 cycles_broken = broken;
-                self.slots(o.into_iter())
+                self.slots(o)
             }
         };
         let info = SortInfo {
@@ -277,50 +282,47 @@ impl Sorter {
     /// any (the cheapest) order where it is. Centroid depths only where needed:
     /// for the non-convex queue, or on a stall.
     fn mpvo(&self, view: &View) -> (Vec<u32>, usize) {
-        let ortho = view.is_ortho();
-        // The view direction (orthographic) or the eye relative to the centre.
-        let d = if ortho {
-            view.frame.w
-        } else {
-            view.frame.eye - self.centre
-        }
-        .as_vec3();
-        // side < 0: the neighbour across the face is behind the cell (the eye
-        // is on the cell's side of the face); > 0: in front; 0: unrelated (and
-        // a boundary face). The two cells of a face get exactly negated sides.
-        let side = |f: [f32; 4]| -> f32 {
-            let nd = f[0] * d.x + f[1] * d.y + f[2] * d.z;
-            if ortho {
-                nd
-            } else {
-                nd - f[3]
-            }
-        };
+        let m = &*self.mesh;
+        let (ortho, eye, w) = (view.is_ortho(), view.frame.eye, view.frame.w);
         // Per cell: bit i set when the neighbour across face i is behind it
         // (low nibble) or in front of it (high nibble).
-        let masks: Vec<u8> = self
-            .faces
-            .par_iter()
-            .map(|f| {
-                let mut m = 0u8;
-                for (i, &face) in f.iter().enumerate() {
-                    let s = side(face);
-                    if s < 0.0 {
-                        m |= 1 << i;
-                    } else if s > 0.0 {
-                        m |= 16 << i;
+        let masks: Vec<u8> = (0..m.tets.len())
+            .into_par_iter()
+            .map(|t| {
+                let (tv, outward) = (m.tets[t], self.outward[t]);
+                let mut mask = 0u8;
+                for (i, slots) in FACE_VERTS.iter().enumerate() {
+                    if m.neighbors[t][i] == BOUNDARY {
+                        continue; // orders nothing
+                    }
+                    // The face's normal n and a vertex a of it, in ascending
+                    // vertex order: the same numbers in both of its cells.
+                    let mut f = slots.map(|k| tv[k]);
+                    f.sort_unstable();
+                    let [a, b, c] = f.map(|v| m.points[v as usize]);
+                    let n = (b - a).cross(c - a);
+                    // Which side of the face the eye is on (the direction to
+                    // it, orthographic): > 0 the normal's.
+                    let s = if ortho { n.dot(w) } else { n.dot(eye - a) };
+                    // side < 0: the eye is on the cell's side of the face, so
+                    // the neighbour is behind it; > 0: in front; 0: unrelated.
+                    let side = if outward & (1 << i) != 0 { s } else { -s };
+                    if side < 0.0 {
+                        mask |= 1 << i;
+                    } else if side > 0.0 {
+                        mask |= 16 << i;
                     }
                 }
-                m
+                mask
             })
             .collect();
         if self.convexity.convex {
-            graph_order(&masks, &self.neighbors, LastFirst::default(), || {
+            graph_order(&masks, &m.neighbors, FirstFirst::default(), || {
                 self.centroid_order(&self.depths(view))
             })
         } else {
             let depths = self.depths(view);
-            graph_order(&masks, &self.neighbors, FarSlabsFirst::new(&depths), || {
+            graph_order(&masks, &m.neighbors, FarSlabsFirst::new(&depths), || {
                 self.centroid_order(&depths)
             })
         }
@@ -408,18 +410,27 @@ impl Ready for FarSlabsFirst {
     }
 }
 
-/// Ready cells last in, first out: on a convex mesh every topological order is
-/// exact, and this one is O(1) a cell and draws neighbours after each other
-/// (the vertex data they share is fetched while it is still cached).
+/// Ready cells first in, first out: on a convex mesh every topological order
+/// is exact, and this one is O(1) a cell and sweeps the mesh from the back in
+/// waves, so a step's memory is the wavefront's. Last in, first out (a depth
+/// first walk) left a ragged front that outgrew the caches: its per-cell cost
+/// rose 2.4× from cube:16 to cube:180 (docs/results.md, "The per-cell cost of
+/// each one-time stage"). Each cell is pushed once, so a vector and its head
+/// are the queue.
 #[derive(Default)]
-pub struct LastFirst(Vec<u32>);
+pub struct FirstFirst {
+    cells: Vec<u32>,
+    head: usize,
+}
 
-impl Ready for LastFirst {
+impl Ready for FirstFirst {
     fn push(&mut self, t: u32) {
-        self.0.push(t);
+        self.cells.push(t);
     }
     fn pop(&mut self) -> Option<u32> {
-        self.0.pop()
+        let t = self.cells.get(self.head).copied();
+        self.head += t.is_some() as usize;
+        t
     }
 }
 
@@ -435,8 +446,13 @@ pub fn graph_order(
     far_to_near: impl FnOnce() -> Vec<u32>,
 ) -> (Vec<u32>, usize) {
     let n = masks.len();
-    let mut behind: Vec<u8> = masks.iter().map(|m| (m & 15).count_ones() as u8).collect();
-    let mut done = vec![false; n];
+    // Per cell: how many neighbours behind it are not yet drawn, or DRAWN
+    // (one byte a cell, so a step touches one array for both).
+    const DRAWN: u8 = u8::MAX;
+    let mut behind: Vec<u8> = masks
+        .par_iter()
+        .map(|m| (m & 15).count_ones() as u8)
+        .collect();
     for t in (0..n).filter(|&t| behind[t] == 0) {
         ready.push(t as u32);
     }
@@ -446,7 +462,7 @@ pub fn graph_order(
     let mut broken = 0;
     while out.len() < n {
         let t = match ready.pop() {
-            Some(t) if done[t as usize] => continue,
+            Some(t) if behind[t as usize] == DRAWN => continue,
             Some(t) => t,
             None => {
                 // A cycle: the farthest cell not yet drawn goes now.
@@ -454,7 +470,7 @@ pub fn graph_order(
                     let f = far_to_near.take().map(|f| f()).unwrap_or_default();
                     (f, 0)
                 });
-                while *at < order.len() && done[order[*at] as usize] {
+                while *at < order.len() && behind[order[*at] as usize] == DRAWN {
                     *at += 1;
                 }
                 match order.get(*at) {
@@ -466,7 +482,7 @@ pub fn graph_order(
                 }
             }
         };
-        done[t as usize] = true;
+        behind[t as usize] = DRAWN;
         out.push(t);
         // The neighbours in front of it (bits 4–7), one set bit at a time.
         let around = &neighbors[t as usize];
@@ -474,12 +490,13 @@ pub fn graph_order(
         while front != 0 {
             let nb = around[front.trailing_zeros() as usize] as usize;
             front &= front - 1;
-            if done[nb] {
-                continue;
-            }
-            behind[nb] = behind[nb].saturating_sub(1);
-            if behind[nb] == 0 {
-                ready.push(nb as u32);
+            match behind[nb] {
+                DRAWN => {}
+                1 => {
+                    behind[nb] = 0;
+                    ready.push(nb as u32);
+                }
+                k => behind[nb] = k.saturating_sub(1),
             }
         }
     }
@@ -496,29 +513,31 @@ pub fn convexity(mesh: &TetMesh) -> Convexity {
         return no(format!("{components} separate components"));
     }
     let faces = mesh.boundary_faces();
-    let mut edges: BTreeMap<(u32, u32), Vec<(u32, u8)>> = BTreeMap::new();
+    // Each boundary edge with the boundary faces on it, grouped by a stable
+    // sort (every face in the order found).
+    let mut edges: Vec<((u32, u32), (u32, u8))> = Vec::with_capacity(faces.len() * 3);
     for &(t, f) in &faces {
         let tv = mesh.tets[t as usize];
         let fv = FACE_VERTS[f as usize].map(|k| tv[k]);
         for k in 0..3 {
             let (a, b) = (fv[k], fv[(k + 1) % 3]);
-            edges.entry((a.min(b), a.max(b))).or_default().push((t, f));
+            edges.push(((a.min(b), a.max(b)), (t, f)));
         }
     }
+    edges.sort_by_key(|e| e.0);
     let scale = {
         let b = mesh.bounds();
         DVec3::new(b[3] - b[0], b[4] - b[1], b[5] - b[2]).length()
     };
     let mut concave = 0usize;
-    for (edge, fs) in &edges {
-        if fs.len() != 2 {
+    for group in edges.chunk_by(|x, y| x.0 == y.0) {
+        let &[(edge, (t0, f0)), (_, (t1, f1))] = group else {
+            let edge = group[0].0;
             return no(format!(
                 "the boundary is not a closed manifold at edge {}–{}",
                 edge.0, edge.1
             ));
-        }
-        let (t0, f0) = fs[0];
-        let (t1, f1) = fs[1];
+        };
         let (n, a) = tet_planes(&mesh.tet_points(t0 as usize))[f0 as usize];
         // The vertex of the other face that is not on the edge.
         let tv = mesh.tets[t1 as usize];
@@ -571,6 +590,72 @@ fn components(mesh: &TetMesh) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every interior face orders its two cells as its own plane says (the
+    /// old per-cell unit planes, in f64 here): the cell on the eye's side comes
+    /// after the other, on a convex mesh from outside and inside, orthographic
+    /// and perspective, with no cycle broken.
+    #[test]
+    fn mpvo_keeps_every_face_constraint() {
+        use crate::camera::{Camera, Projection};
+        let mesh = Arc::new(crate::synth::build("cube:6").unwrap());
+        let sorter = Sorter::new(mesh.clone());
+        assert!(sorter.convexity.convex, "{}", sorter.convexity.why);
+        assert!(sorter.slot.is_none(), "no degenerate cell, no slot table");
+        let cases = [
+            (DVec3::new(3.0, 1.7, 2.6), Projection::Ortho { height: 2.0 }),
+            (
+                DVec3::new(-2.0, 2.5, 1.2),
+                Projection::Perspective { fov_deg: 40.0 },
+            ),
+            (
+                DVec3::new(0.53, 0.47, 0.56),
+                Projection::Perspective { fov_deg: 60.0 },
+            ),
+        ];
+        let target = DVec3::splat(0.5);
+        for (eye, projection) in cases {
+            let camera = Camera::new(eye, target, DVec3::Y, projection).unwrap();
+            let view = camera.view(32, 32).unwrap();
+            let (order, info) = sorter.order(Sort::Mpvo, &view);
+            assert_eq!(info.cycles_broken, 0, "{eye}");
+            let mut at = vec![usize::MAX; mesh.tets.len()];
+            for (k, &t) in order.iter().enumerate() {
+                at[t as usize] = k;
+            }
+            assert!(at.iter().all(|&k| k != usize::MAX), "every cell once");
+            let (mut checked, to) = (0, |p: DVec3| {
+                if view.is_ortho() {
+                    view.frame.w
+                } else {
+                    view.frame.eye - p
+                }
+            });
+            for t in 0..mesh.tets.len() {
+                let planes = tet_planes(&mesh.tet_points(t));
+                for (i, &(n, a)) in planes.iter().enumerate() {
+                    let nb = mesh.neighbors[t][i];
+                    if nb == BOUNDARY {
+                        continue;
+                    }
+                    let p = n * a; // a point of the face's plane
+                    let side = n.dot(to(p));
+                    if side.abs() < 1e-9 {
+                        continue; // edge-on: unordered
+                    }
+                    // The eye outside the face (side > 0): the neighbour is in
+                    // front, so drawn after this cell (back to front).
+                    assert_eq!(
+                        side > 0.0,
+                        at[nb as usize] > at[t],
+                        "{eye}: cells {t} and {nb}, side {side}"
+                    );
+                    checked += 1;
+                }
+            }
+            assert!(checked > 1000, "{checked} faces checked");
+        }
+    }
 
     #[test]
     fn radix_sort_is_a_stable_sort() {
@@ -635,7 +720,7 @@ mod tests {
         let depths = [5.0f32, 4.0, 3.0, 9.0];
         for convex in [false, true] {
             let (order, broken) = if convex {
-                graph_order(&masks, &neighbors, LastFirst::default(), || {
+                graph_order(&masks, &neighbors, FirstFirst::default(), || {
                     vec![3, 0, 1, 2]
                 })
             } else {

@@ -2,45 +2,57 @@
 # Linear cost (issue 32): the per-cell cost of each one-time stage from cube:16 to
 # cube:N (default 180), from `render --json` of sorted volume on the modern path at
 # 64² (the stages the largest mesh pays most for): reading (building the mesh, its
-# adjacency and its checks: `load`), the visibility sort's face planes and convexity
-# test, the modern layout, the upload, and one MPVO sort. Prints, per stage, µs a
-# cell at each size and the largest over the smallest per-cell cost.
+# adjacency and its checks: `load`), the visibility sort's set-up (its face
+# orientations and the convexity test: `faces`), the modern layout written into the
+# device's memory with what is left to upload (`layout` + `upload`), and one MPVO
+# sort. Each size runs REPEAT times; a stage's cost is the median, and the ratio of
+# the largest to the smallest per-cell median comes with its range over the runs.
 #
 #   tools/stage-scaling.sh [OUTDIR]     (raw JSON in OUTDIR; Markdown on stdout)
-#   CELLPROJ_BIN as for tools/reproduce.sh; SIZES="16 44 88 180" the cubes
+#   CELLPROJ_BIN as for tools/reproduce.sh; SIZES="16 44 88 180" the cubes; REPEAT=3
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=$(realpath -m "${CELLPROJ_BIN:-${CARGO_TARGET_DIR:-$root/target}/release/cellproj}")
 out=$(realpath -m "${1:-$(mktemp -d)}")
 sizes=${SIZES:-16 44 88 180}
+repeat=${REPEAT:-3}
+[[ $repeat =~ ^[1-9][0-9]*$ ]] || { echo "stage-scaling: REPEAT must be a positive integer, not '$repeat'" >&2; exit 2; }
 mkdir -p "$out"
-for n in $sizes; do
-  echo "stage-scaling: cube:$n" >&2
-  "$bin" render --synthetic "cube:$n" --scalar lin --path modern --model volume --sort mpvo \
-    --size 64x64 --view 30,25 --json >"$out/cube_$n.json"
+for r in $(seq 1 "$repeat"); do
+  for n in $sizes; do
+    echo "stage-scaling: cube:$n, run $r of $repeat" >&2
+    "$bin" render --synthetic "cube:$n" --scalar lin --path modern --model volume --sort mpvo \
+      --size 64x64 --view 30,25 --json >"$out/cube_${n}_$r.json"
+  done
 done
-python3 - "$out" $sizes <<'PY'
-import json, sys
-out, sizes = sys.argv[1], sys.argv[2:]
-rows = {n: json.load(open(f"{out}/cube_{n}.json")) for n in sizes}
-first = rows[sizes[0]]
+python3 - "$out" "$repeat" $sizes <<'PY'
+import json, statistics, sys
+out, repeat, sizes = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+runs = {n: [json.load(open(f"{out}/cube_{n}_{r}.json")) for r in range(1, repeat + 1)] for n in sizes}
+first = runs[sizes[0]][0]
 h = first["host"]
-print(f"sorted volume, modern, 64², lavapipe; host: {h['cpu']} ({h.get('cpu_id', '')}), {h['cores']} cores")
+print(f"sorted volume, modern, 64², {first['device']}; host: {h['cpu']} ({h.get('cpu_id', '')}), "
+      f"{h['cores']} cores; median of {repeat} runs a size")
 print()
-stages = [("load", "cpu_ms", "reading: the mesh, its adjacency, its checks"),
-          ("faces", "cpu_ms", "the sort's face planes and convexity test"),
-          ("layout", "cpu_ms", "the modern layout"),
-          ("upload", "gpu_ms", "the upload"),
-          ("sort", "cpu_ms", "one MPVO sort")]
-print("| stage | " + " | ".join(f"cube:{n} ({rows[n]['tets']:,})" for n in sizes) + " | largest / smallest per cell |")
+stages = [("reading: the mesh, its adjacency, its checks", [("cpu_ms", "load")]),
+          ("the sort's set-up: face orientations, convexity test", [("cpu_ms", "faces")]),
+          ("the modern layout, written in place, and the upload", [("cpu_ms", "layout"), ("gpu_ms", "upload")]),
+          ("one MPVO sort", [("cpu_ms", "sort")])]
+def per_cell(row, parts):
+    ms = [row.get(where, {}).get(key) for where, key in parts]
+    return None if None in ms else sum(ms) * 1e3 / row["tets"]
+print("| stage (µs a cell) | " + " | ".join(f"cube:{n} ({runs[n][0]['tets']:,})" for n in sizes)
+      + " | largest / smallest (range) |")
 print("|---|" + "---|" * (len(sizes) + 1))
-for key, where, label in stages:
-    per = []
-    for n in sizes:
-        ms = rows[n].get(where, {}).get(key)
-        per.append(None if ms is None else ms * 1e3 / rows[n]["tets"])
-    cells = [("—" if p is None else f"{p:.3f}") for p in per]
-    known = [p for p in per if p]
-    ratio = f"{max(known) / min(known):.2f}" if len(known) > 1 else "—"
-    print(f"| {label} (µs a cell) | " + " | ".join(cells) + f" | {ratio} |")
+for label, parts in stages:
+    per = {n: [p for p in (per_cell(r, parts) for r in runs[n]) if p is not None] for n in sizes}
+    med = {n: statistics.median(v) for n, v in per.items() if v}
+    cells = [f"{med[n]:.3f}" if n in med else "—" for n in sizes]
+    if len(med) > 1:
+        hi, lo = max(med, key=med.get), min(med, key=med.get)
+        ratio = (f"{med[hi] / med[lo]:.2f} ({min(per[hi]) / max(per[lo]):.2f}–"
+                 f"{max(per[hi]) / min(per[lo]):.2f}), largest at cube:{hi}")
+    else:
+        ratio = "—"
+    print(f"| {label} | " + " | ".join(cells) + f" | {ratio} |")
 PY

@@ -56,7 +56,7 @@ impl Ordering {
     /// (Vulkan's, e.g. "CPU") decides where `--sort-device auto` sorts.
     pub fn of_scene(
         scene: &crate::scene::Scene,
-        mesh: &TetMesh,
+        mesh: &std::sync::Arc<TetMesh>,
         device_type: &str,
     ) -> crate::error::Result<Option<Ordering>> {
         use crate::knobs::SortDevice;
@@ -65,7 +65,7 @@ impl Ordering {
         }
         let _step = crate::progress::step("building the visibility sort's face planes");
         let t0 = std::time::Instant::now();
-        let sorter = Sorter::new(mesh);
+        let sorter = Sorter::new(mesh.clone());
         let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
         let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
         let (on_gpu, why_device) = match (scene.knobs.sort_device, sort) {

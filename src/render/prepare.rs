@@ -10,7 +10,7 @@ use std::time::Instant;
 
 /// The mesh, its scalar and TF, and the camera of a scene, loaded and resolved.
 pub struct Prepared {
-    pub mesh: TetMesh,
+    pub mesh: std::sync::Arc<TetMesh>,
     pub scalar: Option<Vec<f64>>,
     pub scalar_range: [f64; 2],
     pub tf: TransferFunction,
@@ -61,7 +61,7 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     }
     let camera = scene.camera.resolve(&mesh);
     Ok(Prepared {
-        mesh,
+        mesh: std::sync::Arc::new(mesh),
         scalar,
         scalar_range,
         tf,
