@@ -8,7 +8,9 @@
 
 pub mod bench;
 pub mod camera;
+pub mod convexity;
 pub mod dial;
+pub mod distributed;
 pub mod error;
 pub mod gpu;
 pub mod host;

@@ -116,13 +116,48 @@ struct CompareArgs {
 }
 
 fn render(a: RenderArgs) -> Result<()> {
-    let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings)?;
+    let scene = Scene::from_file_and_flags(a.scene.as_deref(), a.settings);
+    #[cfg(feature = "mpi")]
+    if cellproj::distributed::ranks::launched() {
+        return render_ranked(scene, a.json);
+    }
+    let scene = scene?;
     let out = cellproj::dial::render(&scene, a.verify).map_err(|e| scene.attribute(e))?;
+    print_render(&scene, &out, a.json)
+}
+
+/// Under `mpirun`: one image from every rank; rank 0 prints, the others say
+/// nothing, and every rank exits with the same status.
+#[cfg(feature = "mpi")]
+fn render_ranked(scene: cellproj::Result<Scene>, json: bool) -> Result<()> {
+    let ranked = cellproj::distributed::ranks::render(scene);
+    match (ranked.root, ranked.result) {
+        (true, Ok(Some((scene, out)))) => print_render(&scene, &out, json),
+        (_, Ok(_)) => Ok(()),
+        (true, Err(e)) => Err(e.into()),
+        (false, Err(e)) => Err(Quiet(e.exit_code()).into()),
+    }
+}
+
+/// A failure rank 0 reports for every rank: the others exit with its status
+/// and print nothing.
+#[derive(Debug)]
+struct Quiet(i32);
+
+impl std::fmt::Display for Quiet {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "(reported by rank 0)")
+    }
+}
+
+impl std::error::Error for Quiet {}
+
+fn print_render(scene: &Scene, out: &cellproj::render::RenderOutput, json: bool) -> Result<()> {
     let mut text = out.report.text();
-    for line in out.write_outputs(&scene)? {
+    for line in out.write_outputs(scene)? {
         text += &format!("\n{line}");
     }
-    if a.json {
+    if json {
         eprintln!("{text}");
         println!("{}", serde_json::to_string(&out.report)?);
     } else {
@@ -245,18 +280,34 @@ fn run(cli: Cli) -> Result<()> {
 const DEFAULT_OUT: &str = "cellproj.png";
 const DEFAULT_MAIN_PATH: &str = "legacy";
 
+/// Under `mpirun`, a rank other than 0 (which prints for every rank).
+fn launched_elsewhere() -> bool {
+    #[cfg(feature = "mpi")]
+    {
+        use cellproj::distributed::ranks;
+        ranks::launched() && ranks::launcher_rank() != 0
+    }
+    #[cfg(not(feature = "mpi"))]
+    false
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
+            if !launched_elsewhere() {
+                let _ = e.print();
+            }
             return ExitCode::from(code);
         }
     };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            if let Some(Quiet(code)) = e.downcast_ref::<Quiet>() {
+                return ExitCode::from(*code as u8);
+            }
             let code = e
                 .downcast_ref::<cellproj::Error>()
                 .map(|e| e.exit_code())

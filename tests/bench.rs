@@ -306,6 +306,12 @@ fn a_bench_of_several_configurations_opens_the_device_once() {
     for row in rows {
         common::assert_host_sane(row);
         common::assert_peak_sane(row);
+        // Every device buffer the path took, its vertex data among them.
+        let (device, data) = (row["device_bytes"].as_u64(), row["buffer_bytes"].as_u64());
+        assert!(device > Some(0), "device_bytes in {row}");
+        if !row["path"].as_str().unwrap().starts_with("ceiling") {
+            assert!(device >= data, "device_bytes below buffer_bytes in {row}");
+        }
         assert_eq!(row["host"], report["host"]);
         assert_eq!(row["device"], report["device"], "{row}");
         assert!(!row["driver"].as_str().unwrap().is_empty(), "{row}");

@@ -8,6 +8,8 @@
 #   fonts-dejavu-core: the font of plot and heat-map legends
 #   the viewer's window: X11 client libraries (winit loads them at run time),
 #   and xvfb + xauth, a headless X server for its test, xdotool to drive its mouse
+#   MPI (`--features mpi`, docs/distributed.md): Open MPI (openmpi-bin, libopenmpi-dev)
+#   and libclang-dev, which the mpi crate's generated bindings need
 #   the peer (`bench --peer vtk`, and its test): VTK from PyPI in a virtual environment,
 #   $CELLPROJ_VTK_VENV (default /var/tmp/cellproj-vtk), which the program looks for
 # Says what it did and what is still missing (it never installs Rust itself).
@@ -15,7 +17,8 @@ set -euo pipefail
 
 pkgs=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
       libshaderc-dev glslang-dev spirv-tools python3 python3-venv g++ make pkg-config git fonts-dejavu-core
-      libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 xvfb xauth xdotool)
+      libx11-6 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 xvfb xauth xdotool
+      openmpi-bin libopenmpi-dev libclang-dev)
 
 missing=()
 for p in "${pkgs[@]}"; do

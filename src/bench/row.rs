@@ -45,6 +45,9 @@ pub struct BenchRow {
     pub mb_per_s: f64,
     pub bytes_per_tet: f64,
     pub buffer_bytes: u64,
+    /// Bytes of every device buffer the path's data took (`buffer_bytes` and
+    /// the rooms its passes write), as `render --json`'s `device_bytes`.
+    pub device_bytes: u64,
     pub device_local: bool,
     /// The memory-type flags of the path's buffer (what `vertex_memory` got).
     pub memory_flags: String,
@@ -178,6 +181,7 @@ pub(crate) fn row(
         mb_per_s: stats.buffer_bytes as f64 / 1e6 / (frame_ms / 1e3),
         bytes_per_tet: stats.bytes_per_tet,
         buffer_bytes: stats.buffer_bytes,
+        device_bytes: stats.device_bytes,
         device_local: stats.device_local,
         memory_flags: stats.memory_flags.clone(),
         preprocess_ms,

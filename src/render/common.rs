@@ -413,7 +413,7 @@ pub fn table_texture(
             &prep.tf,
             scene.density,
             prep.scalar_range,
-            prep.mesh.max_edge_length(),
+            prep.max_edge,
             opts.table,
             crate::optics::tables::Fit {
                 max: opts.table_format.max_value(),

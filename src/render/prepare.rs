@@ -14,6 +14,9 @@ pub struct Prepared {
     pub scalar: Option<Vec<f64>>,
     pub scalar_range: [f64; 2],
     pub tf: TransferFunction,
+    /// The longest edge of the mesh (of the whole, for a part): the length
+    /// axis of the pre-integrated tables spans it.
+    pub max_edge: f64,
     pub camera: Camera,
     pub load_ms: f64,
     /// What the report should say about the data and the TF.
@@ -27,12 +30,46 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     let mesh = scene.source.load()?;
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
     mesh.check_drawable()?;
-    let (scalar, scalar_range, name) = if scene.model.uses_scalar() {
+    let whole = Whole::of(scene, &mesh)?;
+    prepare_part(scene, mesh, &whole, load_ms)
+}
+
+/// What a part of a mesh (a rank's brick) must take from the whole so that its
+/// image composites with the others': the scalar's range over the whole mesh
+/// (the TF and the tables span it), its longest edge (the tables' `l` axis)
+/// and the camera resolved for the whole.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Whole {
+    pub scalar_range: [f64; 2],
+    pub max_edge: f64,
+    pub camera: Camera,
+}
+
+impl Whole {
+    pub fn of(scene: &Scene, mesh: &TetMesh) -> Result<Whole> {
+        let scalar_range = if scene.model.uses_scalar() {
+            mesh.scalar_or_default(scene.scalar.as_deref())?.range()
+        } else {
+            [0.0, 1.0]
+        };
+        Ok(Whole {
+            scalar_range,
+            max_edge: mesh.max_edge_length(),
+            camera: scene.camera.resolve(mesh),
+        })
+    }
+}
+
+/// A scene's data for `mesh`, with the scalar range and camera of `whole`
+/// (the mesh itself, or the mesh it is a part of).
+pub fn prepare_part(scene: &Scene, mesh: TetMesh, whole: &Whole, load_ms: f64) -> Result<Prepared> {
+    let (scalar, name) = if scene.model.uses_scalar() {
         let f = mesh.scalar_or_default(scene.scalar.as_deref())?;
-        (Some(f.values.clone()), f.range(), f.name.clone())
+        (Some(f.values.clone()), f.name.clone())
     } else {
-        (None, [0.0, 1.0], String::new())
+        (None, String::new())
     };
+    let scalar_range = whole.scalar_range;
     let (tf, mut notes) = scene.transfer_function(scalar_range);
     // A constant field: its tables span a range about the constant, like its TF.
     let scalar_range = match crate::scene::widened(scalar_range[0], scalar_range[1]) {
@@ -59,13 +96,13 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
             scene.knobs.table
         ));
     }
-    let camera = scene.camera.resolve(&mesh);
     Ok(Prepared {
         mesh: std::sync::Arc::new(mesh),
         scalar,
         scalar_range,
         tf,
-        camera,
+        max_edge: whole.max_edge,
+        camera: whole.camera,
         load_ms,
         notes,
     })

@@ -61,6 +61,17 @@ pub struct Report {
     /// dashes, `path` among them) → value.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen: Option<BTreeMap<String, String>>,
+    /// Under `mpirun` (`--features mpi`): the ranks that rendered the image,
+    /// each rank's frame (ms, rank order), the composite's time on rank 0
+    /// (ms) and the image bytes the ranks sent it (GUIDE §7).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ranks: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rank_draw_ms: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub composite_ms: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub composite_bytes: Option<u64>,
     /// Anything the user should know (a knob that does not apply, a limitation).
     pub notes: Vec<String>,
 }
@@ -257,6 +268,10 @@ pub fn report(
         chosen: None,
         validation: stats.device.validation,
         peak_rss_bytes: crate::mem::peak_rss_bytes(),
+        ranks: None,
+        rank_draw_ms: None,
+        composite_ms: None,
+        composite_bytes: None,
         notes,
     }
 }

@@ -1,0 +1,543 @@
+//! One image from K processes under `mpirun` (`--features mpi`): rank 0 reads
+//! and prepares the scene as one process would, splits the mesh into K bricks
+//! (`bricks.rs`) and sends each rank its own; every rank renders its brick on
+//! its own device with the scene's path, model, camera, TF and knobs; MPI's
+//! reduce composites the images (`composite.rs`: a user-defined operation on
+//! whole pixels, non-commutative for `over` and the nearest hit, whose ranks
+//! are put front to back by splitting the world communicator with that key),
+//! and rank 0 reports.
+//!
+//! Faults end every rank: each step ends in [`agree`], where every rank learns
+//! whether any failed; then all return the lowest failing rank's error (rank 0
+//! prints it) and exit with its status, 2 or 1 as one process would. A rank
+//! that dies outright is ended by `mpirun`, which stops the others.
+
+use super::bricks::{partition, Eye, Split};
+use super::clip::Cells;
+use super::composite;
+use crate::camera::{Camera, Projection};
+use crate::error::{Error, Result};
+use crate::mesh::{ScalarField, TetMesh};
+use crate::optics::Composite;
+use crate::render::{self, RenderOutput, Whole};
+use crate::scene::Scene;
+use mpi::collective::{SystemOperation, UnsafeUserOperation};
+use mpi::datatype::{MutView, UserDatatype, View};
+use mpi::topology::{Color, SimpleCommunicator};
+use mpi::traits::*;
+use std::os::raw::{c_int, c_void};
+use std::time::Instant;
+
+/// Whether this process was started by an MPI launcher (Open MPI's `mpirun`,
+/// or a PMI/PMIx one), read before MPI is initialized.
+pub fn launched() -> bool {
+    ["OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some())
+}
+
+/// This process's rank as its launcher set it (0 when not launched, or unknown):
+/// before MPI is up, only rank 0 prints an argument error.
+pub fn launcher_rank() -> u32 {
+    ["OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// What a rank's run came to: rank 0 has the scene, the image and the report.
+pub struct Ranked {
+    pub root: bool,
+    pub result: Result<Option<(Scene, RenderOutput)>>,
+}
+
+/// Renders `scene` (as each rank parsed it: a rank whose arguments or files
+/// failed fails every rank) across every rank of the world.
+pub fn render(scene: Result<Scene>) -> Ranked {
+    let Some(universe) = mpi::initialize() else {
+        return Ranked {
+            root: true,
+            result: Err(Error::Device(
+                "MPI could not be initialized (initialized twice?)".into(),
+            )),
+        };
+    };
+    let world = universe.world();
+    let root = world.rank() == 0;
+    if !root {
+        crate::progress::hide(true);
+    }
+    let result = agree(&world, scene).and_then(|scene| {
+        let out = run(&world, &scene).map_err(|e| scene.attribute(e))?;
+        Ok(out.map(|o| (scene, o)))
+    });
+    Ranked { root, result }
+}
+
+/// The same error on every rank, or every rank's own value: `r` is this
+/// rank's outcome of a step every rank takes.
+fn agree<T>(world: &SimpleCommunicator, r: Result<T>) -> Result<T> {
+    let code: c_int = r.as_ref().err().map_or(0, |e| e.exit_code().max(1));
+    let mut worst: c_int = 0;
+    world.all_reduce_into(&code, &mut worst, SystemOperation::max());
+    if worst == 0 {
+        return r;
+    }
+    let mine = if code != 0 { world.rank() } else { c_int::MAX };
+    let mut first: c_int = 0;
+    world.all_reduce_into(&mine, &mut first, SystemOperation::min());
+    // The failing rank's message, to every rank (rank 0 prints it).
+    let text = match &r {
+        Err(e) if world.rank() == first => format!("{e:#}"),
+        _ => String::new(),
+    };
+    let message = broadcast_bytes(world, first, text.into_bytes());
+    let message = String::from_utf8_lossy(&message).into_owned();
+    let mut status: c_int = code;
+    world.process_at_rank(first).broadcast_into(&mut status);
+    match r {
+        Err(e) if world.rank() == first && first == 0 => Err(e),
+        _ => {
+            let text = format!("rank {first} of {}: {message}", world.size());
+            Err(if status == 2 {
+                Error::usage(text)
+            } else {
+                Error::Device(text)
+            })
+        }
+    }
+}
+
+/// `bytes` of rank `from`, to every rank.
+fn broadcast_bytes(world: &SimpleCommunicator, from: c_int, mut bytes: Vec<u8>) -> Vec<u8> {
+    let p = world.process_at_rank(from);
+    let mut len = bytes.len() as u64;
+    p.broadcast_into(&mut len);
+    bytes.resize(len as usize, 0);
+    if len > 0 {
+        // (Open MPI refuses an empty buffer's dangling pointer.)
+        p.broadcast_into(&mut bytes[..]);
+    }
+    bytes
+}
+
+/// What rank 0 sends a rank: its brick's cells, renumbered to the points they
+/// use, and the scalar's values there.
+struct Brick {
+    points: Vec<f64>,
+    tets: Vec<u32>,
+    field: Vec<f64>,
+}
+
+impl Brick {
+    fn of(cells: &Cells, tets: &[[u32; 4]]) -> Brick {
+        let mut local = std::collections::HashMap::new();
+        let (mut points, mut field) = (Vec::new(), Vec::new());
+        let mut out = Vec::with_capacity(tets.len() * 4);
+        for &v in tets.iter().flatten() {
+            let next = local.len() as u32;
+            let id = *local.entry(v).or_insert_with(|| {
+                points.extend_from_slice(&cells.points[v as usize].to_array());
+                if let Some(f) = cells.fields.first() {
+                    field.push(f[v as usize]);
+                }
+                next
+            });
+            out.push(id);
+        }
+        Brick {
+            points,
+            tets: out,
+            field,
+        }
+    }
+
+    /// The brick as a mesh (its checks included); `None` when it has no cell to draw.
+    fn mesh(self, name: &str, field: &str) -> Result<Option<TetMesh>> {
+        if self.tets.is_empty() {
+            return Ok(None);
+        }
+        let points = self
+            .points
+            .chunks_exact(3)
+            .map(|p| glam::DVec3::new(p[0], p[1], p[2]))
+            .collect();
+        let tets = self
+            .tets
+            .chunks_exact(4)
+            .map(|t| [t[0], t[1], t[2], t[3]])
+            .collect();
+        let scalars = if self.field.is_empty() {
+            Vec::new()
+        } else {
+            vec![ScalarField {
+                name: field.to_string(),
+                values: self.field,
+            }]
+        };
+        let mesh = TetMesh::new(name, points, tets, scalars)?;
+        Ok(mesh.degenerate.iter().any(|&d| !d).then_some(mesh))
+    }
+
+    /// The sizes, then each array that is not empty (Open MPI refuses an
+    /// empty buffer's dangling pointer).
+    fn send(&self, world: &SimpleCommunicator, to: c_int) {
+        let p = world.process_at_rank(to);
+        let sizes = [
+            self.points.len() as u64,
+            self.tets.len() as u64,
+            self.field.len() as u64,
+        ];
+        p.send(&sizes[..]);
+        if !self.tets.is_empty() {
+            p.send(&self.points[..]);
+            p.send(&self.tets[..]);
+        }
+        if !self.field.is_empty() {
+            p.send(&self.field[..]);
+        }
+    }
+
+    fn receive(world: &SimpleCommunicator) -> Brick {
+        let p = world.process_at_rank(0);
+        let mut sizes = [0u64; 3];
+        p.receive_into(&mut sizes[..]);
+        let mut b = Brick {
+            points: vec![0.0; sizes[0] as usize],
+            tets: vec![0; sizes[1] as usize],
+            field: vec![0.0; sizes[2] as usize],
+        };
+        if !b.tets.is_empty() {
+            p.receive_into(&mut b.points[..]);
+            p.receive_into(&mut b.tets[..]);
+        }
+        if !b.field.is_empty() {
+            p.receive_into(&mut b.field[..]);
+        }
+        b
+    }
+}
+
+/// The scene's globals, from rank 0 to every rank: the camera, the scalar's
+/// range over the whole mesh and the field's name.
+fn broadcast_whole(world: &SimpleCommunicator, whole: Option<(Whole, String)>) -> (Whole, String) {
+    let mut v = [0.0f64; 14];
+    let mut name = Vec::new();
+    if let Some((w, n)) = &whole {
+        let c = &w.camera;
+        v[0..3].copy_from_slice(&c.eye);
+        v[3..6].copy_from_slice(&c.target);
+        v[6..9].copy_from_slice(&c.up);
+        (v[9], v[10]) = match c.projection {
+            Projection::Ortho { height } => (0.0, height),
+            Projection::Perspective { fov_deg } => (1.0, fov_deg),
+        };
+        v[11..13].copy_from_slice(&w.scalar_range);
+        v[13] = w.max_edge;
+        name = n.clone().into_bytes();
+    }
+    world.process_at_rank(0).broadcast_into(&mut v[..]);
+    let name = String::from_utf8_lossy(&broadcast_bytes(world, 0, name)).into_owned();
+    let camera = Camera {
+        eye: [v[0], v[1], v[2]],
+        target: [v[3], v[4], v[5]],
+        up: [v[6], v[7], v[8]],
+        projection: if v[9] == 0.0 {
+            Projection::Ortho { height: v[10] }
+        } else {
+            Projection::Perspective { fov_deg: v[10] }
+        },
+    };
+    let whole = Whole {
+        scalar_range: [v[11], v[12]],
+        max_edge: v[13],
+        camera,
+    };
+    (whole, name)
+}
+
+/// Rank 0's part: the scene prepared whole and split (the bricks are sent
+/// once every rank knows it succeeded); the globals and the ranks front to back.
+fn split(k: usize, scene: &Scene) -> Result<(super::bricks::Bricks, Whole, String, Vec<i32>)> {
+    let prep = render::prepare(scene)?;
+    let mesh = &*prep.mesh;
+    let field = match scene.model.uses_scalar() {
+        true => Some(mesh.scalar_or_default(scene.scalar.as_deref())?),
+        false => None,
+    };
+    let whole = Whole::of(scene, mesh)?;
+    let kept: Vec<[u32; 4]> = (0..mesh.tets.len())
+        .filter(|&t| !mesh.degenerate[t])
+        .map(|t| mesh.tets[t])
+        .collect();
+    let cells = Cells {
+        points: mesh.points.clone(),
+        tets: kept,
+        fields: field.iter().map(|f| f.values.clone()).collect(),
+    };
+    let bricks = {
+        let _step = crate::progress::step(&format!(
+            "splitting {} cells into {k} bricks",
+            cells.tets.len()
+        ));
+        let rule = composite::rule(scene.model);
+        let how = if composite::ordered(rule) {
+            Split::Cut
+        } else {
+            Split::Whole
+        };
+        partition(cells, k, how)
+    };
+    let c = &whole.camera;
+    let eye = match c.projection {
+        Projection::Ortho { .. } => {
+            Eye::Towards(glam::DVec3::from(c.eye) - glam::DVec3::from(c.target))
+        }
+        Projection::Perspective { .. } => Eye::At(glam::DVec3::from(c.eye)),
+    };
+    let order = bricks
+        .tree
+        .front_to_back(eye)
+        .into_iter()
+        .map(|r| r as i32)
+        .collect();
+    let name = field.map(|f| f.name.clone()).unwrap_or_default();
+    Ok((bricks, whole, name, order))
+}
+
+/// The rule's MPI operation over whole pixels (`inoutvec = invec ∘ inoutvec`,
+/// `invec` from the lower rank: the front brick where order matters).
+macro_rules! pixel_op {
+    ($name:ident, $rule:expr) => {
+        unsafe extern "C" fn $name(
+            invec: *mut c_void,
+            inoutvec: *mut c_void,
+            len: *mut c_int,
+            _: *mut mpi::ffi::MPI_Datatype,
+        ) {
+            let n = 4 * (*len).max(0) as usize;
+            let front = std::slice::from_raw_parts(invec as *const f32, n);
+            let back = std::slice::from_raw_parts_mut(inoutvec as *mut f32, n);
+            composite::combine_into($rule, front, back);
+        }
+    };
+}
+pixel_op!(sum, Composite::Sum);
+pixel_op!(sum_color_max_alpha, Composite::SumColorMaxAlpha);
+pixel_op!(max, Composite::Max);
+pixel_op!(product, Composite::Product);
+pixel_op!(over, Composite::Over);
+pixel_op!(nearest, Composite::Nearest);
+
+fn operation(rule: Composite) -> UnsafeUserOperation {
+    let f = match rule {
+        Composite::Sum => sum,
+        Composite::SumColorMaxAlpha => sum_color_max_alpha,
+        Composite::Max => max,
+        Composite::Product => product,
+        Composite::Over => over,
+        Composite::Nearest => nearest,
+    };
+    // SAFETY: each function reads and writes `len` whole pixels of f32, the
+    // datatype every reduce here uses, and cannot panic.
+    unsafe { UnsafeUserOperation::new(!composite::ordered(rule), f) }
+}
+
+/// How the images are composited: MPI's reduce onto rank 0, or its
+/// reduce-scatter (each rank composites a block of the pixels) and a gather
+/// of the blocks (`CELLPROJ_COMPOSITE`, a study setting: docs/distributed.md
+/// measures both; the default is the faster there).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strategy {
+    Reduce,
+    ReduceScatter,
+}
+
+/// The study setting naming the strategy.
+pub const STRATEGY_VAR: &str = "CELLPROJ_COMPOSITE";
+
+impl Strategy {
+    pub fn from_env() -> Result<Strategy> {
+        match std::env::var(STRATEGY_VAR).as_deref() {
+            Err(_) | Ok("reduce") => Ok(Strategy::Reduce),
+            Ok("reduce-scatter") => Ok(Strategy::ReduceScatter),
+            Ok(other) => Err(Error::usage(format!(
+                "{STRATEGY_VAR}={other:?}: expected reduce or reduce-scatter"
+            ))),
+        }
+    }
+
+    /// The bytes the collectives move between ranks at the least (what
+    /// `composite_bytes` reports): a reduce, every image but the root's
+    /// once; a reduce-scatter, each rank's image but its own block, then
+    /// every block but the root's to it.
+    pub fn bytes(self, ranks: usize, pixels: usize) -> u64 {
+        let (k, image) = (ranks as u64, 16 * pixels as u64);
+        let block = 16 * pixels.div_ceil(ranks) as u64;
+        match self {
+            Strategy::Reduce => (k - 1) * image,
+            Strategy::ReduceScatter => (k - 1) * block * k + (k - 1) * block,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Reduce => "MPI_Reduce",
+            Strategy::ReduceScatter => "MPI_Reduce_scatter_block and MPI_Gather",
+        }
+    }
+}
+
+/// Every rank's image composited onto world rank 0 (its pixels there; empty
+/// elsewhere), ranks taken in `order` where the rule needs one.
+fn composite_all(
+    world: &SimpleCommunicator,
+    (rule, strategy): (Composite, Strategy),
+    order: &[i32],
+    image: &[f32],
+) -> Vec<f32> {
+    let key = if composite::ordered(rule) {
+        order.iter().position(|&r| r == world.rank()).unwrap_or(0) as c_int
+    } else {
+        world.rank()
+    };
+    let comm = world
+        .split_by_color_with_key(Color::with_value(0), key)
+        .expect("every rank takes color 0");
+    // World rank 0's place in the ordered communicator.
+    let mut root: c_int = if world.rank() == 0 { comm.rank() } else { 0 };
+    world.process_at_rank(0).broadcast_into(&mut root);
+    let pixel = UserDatatype::contiguous(4, &f32::equivalent_datatype());
+    let op = operation(rule);
+    let target = comm.process_at_rank(root);
+    match strategy {
+        Strategy::Reduce => {
+            let count = (image.len() / 4) as mpi::Count;
+            // SAFETY: the pixel datatype covers exactly four f32 of each buffer.
+            let send = unsafe { View::with_count_and_datatype(image, count, &pixel) };
+            if comm.rank() == root {
+                let mut out = vec![0.0f32; image.len()];
+                let mut recv =
+                    unsafe { MutView::with_count_and_datatype(&mut out[..], count, &pixel) };
+                target.reduce_into_root(&send, &mut recv, &op);
+                out
+            } else {
+                target.reduce_into(&send, &op);
+                Vec::new()
+            }
+        }
+        Strategy::ReduceScatter => {
+            // Blocks of whole pixels, one a rank; the last padded with the
+            // empty brick's pixels (which change nothing).
+            let k = comm.size() as usize;
+            let pixels = image.len() / 4;
+            let block = pixels.div_ceil(k);
+            let mut padded = image.to_vec();
+            padded.extend(composite::empty(rule).repeat(block * k - pixels));
+            let mut mine = vec![0.0f32; block * 4];
+            let (b, all) = (block as mpi::Count, (block * k) as mpi::Count);
+            unsafe {
+                let send = View::with_count_and_datatype(&padded[..], all, &pixel);
+                let mut recv = MutView::with_count_and_datatype(&mut mine[..], b, &pixel);
+                comm.reduce_scatter_block_into(&send, &mut recv, &op);
+            }
+            let send = unsafe { View::with_count_and_datatype(&mine[..], b, &pixel) };
+            if comm.rank() == root {
+                let mut out = vec![0.0f32; block * k * 4];
+                let mut recv =
+                    unsafe { MutView::with_count_and_datatype(&mut out[..], all, &pixel) };
+                target.gather_into_root(&send, &mut recv);
+                out.truncate(image.len());
+                out
+            } else {
+                target.gather_into(&send);
+                Vec::new()
+            }
+        }
+    }
+}
+
+fn run(world: &SimpleCommunicator, scene: &Scene) -> Result<Option<RenderOutput>> {
+    let k = world.size() as usize;
+    let strategy = agree(world, Strategy::from_env())?;
+    let t0 = Instant::now();
+    // Rank 0 reads, prepares and splits; the others wait for their brick.
+    let mine = if world.rank() == 0 {
+        agree(world, split(k, scene).map(Some))?
+    } else {
+        agree(world, Ok(None))?
+    };
+    let (brick, whole, mut order) = match mine {
+        Some((bricks, w, n, o)) => {
+            for r in 1..k {
+                Brick::of(&bricks.cells, &bricks.bricks[r]).send(world, r as c_int);
+            }
+            (Brick::of(&bricks.cells, &bricks.bricks[0]), Some((w, n)), o)
+        }
+        None => (Brick::receive(world), None, vec![0; k]),
+    };
+    let (whole, name) = broadcast_whole(world, whole);
+    world.process_at_rank(0).broadcast_into(&mut order[..]);
+    let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+    // Every rank renders its brick (an empty brick draws nothing).
+    let source = format!(
+        "{} (brick {} of {k})",
+        scene.source.describe(),
+        world.rank()
+    );
+    let drawn = agree(
+        world,
+        brick.mesh(&source, &name).and_then(|m| match m {
+            None => Ok(None),
+            Some(mesh) => {
+                let prep = render::prepare_part(scene, mesh, &whole, load_ms)?;
+                let session = render::Session::new(scene.knobs.device.clone());
+                render::render_with(&session, scene, &prep).map(Some)
+            }
+        }),
+    )?;
+    let rule = composite::rule(scene.model);
+    let (w, h) = (scene.width, scene.height);
+    let pixels: Vec<f32> = match &drawn {
+        Some(out) => out.image.data.iter().flatten().copied().collect(),
+        None => composite::empty(rule).repeat(w * h),
+    };
+    // The frame as its report counts it (the draw and its passes: tets/s).
+    let draw_ms = drawn.as_ref().map_or(0.0, |o| {
+        1e3 * o.report.tets as f64 / o.report.tets_per_s.max(1e-300)
+    });
+    let tets = drawn.as_ref().map_or(0, |o| o.report.tets) as u64;
+    // The composite alone: every rank has drawn when it starts.
+    world.barrier();
+    let t = Instant::now();
+    let composited = composite_all(world, (rule, strategy), &order, &pixels);
+    let composite_ms = t.elapsed().as_secs_f64() * 1e3;
+    let root = world.process_at_rank(0);
+    let mut all_tets = 0u64;
+    if world.rank() == 0 {
+        let mut draws = vec![0.0f64; k];
+        root.gather_into_root(&draw_ms, &mut draws[..]);
+        root.reduce_into_root(&tets, &mut all_tets, SystemOperation::sum());
+        let stats = super::Composited {
+            strategy: strategy.name(),
+            ranks: k,
+            rank_draw_ms: draws,
+            composite_ms,
+            composite_bytes: strategy.bytes(k, w * h),
+            tets: all_tets as usize,
+        };
+        let image = crate::image::Image {
+            width: w,
+            height: h,
+            data: composited
+                .chunks_exact(4)
+                .map(|p| [p[0], p[1], p[2], p[3]])
+                .collect(),
+        };
+        Ok(Some(stats.output(scene, image, drawn)))
+    } else {
+        root.gather_into(&draw_ms);
+        root.reduce_into(&tets, SystemOperation::sum());
+        Ok(None)
+    }
+}

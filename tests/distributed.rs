@@ -1,0 +1,370 @@
+//! Sort-last rendering over MPI (issue 33): `mpirun -np K cellproj render …`
+//! against the one-process render, on every model, for K = 1, 2, 3, 4 and 7;
+//! orthographic and perspective from inside the mesh; a non-convex mesh; more
+//! ranks than cells; and a failure on one rank ending every rank.
+//!
+//! Built only with `--features mpi` (the README's test command runs it so);
+//! every run is bounded by `timeout`, so a hang fails the test instead of the
+//! suite.
+#![cfg(feature = "mpi")]
+
+mod common;
+use cellproj::image::Image;
+use common::Run;
+use std::path::Path;
+use std::process::Command;
+
+/// `mpirun -np k cellproj ARGS` (as root where CI runs, oversubscribed: more
+/// ranks than cores), validation on.
+fn mpirun(k: usize, args: &[&str]) -> Run {
+    mpirun_mpmd(&[(k, vec![], args.to_vec())])
+}
+
+/// One program of an MPI world: its rank count, extra environment, arguments.
+type Part<'a> = (usize, Vec<(&'a str, &'a str)>, Vec<&'a str>);
+
+/// Several programs in one MPI world (`A : B`).
+fn mpirun_mpmd(parts: &[Part]) -> Run {
+    let mut cmd = Command::new("timeout");
+    cmd.args(["300", "mpirun", "--allow-run-as-root", "--oversubscribe"]);
+    cmd.args(["-x", "CELLPROJ_VALIDATION=1"]);
+    for (i, (k, env, args)) in parts.iter().enumerate() {
+        if i > 0 {
+            cmd.arg(":");
+        }
+        cmd.args(["-np", &k.to_string()]);
+        for (key, value) in env {
+            cmd.args(["-x", &format!("{key}={value}")]);
+        }
+        cmd.arg(common::bin()).args(args);
+    }
+    let out = cmd.output().expect("run mpirun");
+    let r = Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    assert_ne!(r.code, 124, "mpirun timed out (a hang): {}", r.stderr);
+    r
+}
+
+/// Relative RMSE of the colour channels of `a` against `b`.
+fn rel_rmse(a: &Image, b: &Image) -> f64 {
+    let (mut se, mut ss) = (0.0, 0.0);
+    for (p, q) in a.data.iter().zip(&b.data) {
+        for c in 0..3 {
+            let d = p[c] as f64 - q[c] as f64;
+            se += d * d;
+            ss += (q[c] as f64).powi(2);
+        }
+    }
+    (se / ss.max(1e-300)).sqrt()
+}
+
+/// The one-process image of `args` and its K-rank image; asserts the K-rank
+/// run's JSON (GUIDE §7) and that the image is not blank.
+fn both(k: usize, args: &[&str], dir: &Path, tag: &str) -> (Image, Image) {
+    let one = dir.join(format!("{tag}-one.npy"));
+    let many = dir.join(format!("{tag}-{k}.npy"));
+    let r = common::run(&[args, &["--raw", one.to_str().unwrap()]].concat());
+    assert_eq!(r.code, 0, "{tag}: one process: {}", r.stderr);
+    let r = mpirun(
+        k,
+        &[args, &["--raw", many.to_str().unwrap(), "--json"]].concat(),
+    );
+    assert_eq!(r.code, 0, "{tag}: {k} ranks: {}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout)
+        .unwrap_or_else(|e| panic!("{tag}: one JSON object from rank 0 ({e}): {}", r.stdout));
+    assert_eq!(v["ranks"].as_u64(), Some(k as u64), "{v}");
+    let draws = v["rank_draw_ms"].as_array().expect("rank_draw_ms");
+    assert_eq!(draws.len(), k, "{v}");
+    assert!(v["composite_ms"].as_f64().unwrap() >= 0.0, "{v}");
+    let size = v["size"][0].as_u64().unwrap() * v["size"][1].as_u64().unwrap();
+    assert_eq!(
+        v["composite_bytes"].as_u64(),
+        Some((k as u64 - 1) * size * 16),
+        "{v}"
+    );
+    let (a, b) = (
+        Image::read_raw(&many).unwrap(),
+        Image::read_raw(&one).unwrap(),
+    );
+    assert!(
+        b.data.iter().any(|p| p[3] > 0.0),
+        "{tag}: a blank image tests nothing"
+    );
+    (a, b)
+}
+
+fn scene<'a>(mesh: &'a str, path: &'a str, model: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
+        "render",
+        "--synthetic",
+        mesh,
+        "--path",
+        path,
+        "--model",
+        model,
+    ];
+    v.extend_from_slice(&["--size", "40x40", "--view", "30,20"]);
+    v.extend_from_slice(extra);
+    v
+}
+
+/// Every model on the exact reference: K ranks give the one-process image to
+/// within the summation order (1e-5), cut cells and all.
+#[test]
+fn every_model_composites_to_the_one_process_image() {
+    let dir = common::tmp();
+    for model in [
+        "thickness",
+        "emission",
+        "absorption",
+        "mip",
+        "volume",
+        "iso",
+    ] {
+        let extra: &[&str] = if model == "iso" {
+            &["--iso", "0.3"]
+        } else {
+            &["--density", "4"]
+        };
+        let args = scene("sphere:6", "reference", model, extra);
+        let (many, one) = both(3, &args, dir.path(), model);
+        let e = rel_rmse(&many, &one);
+        eprintln!("reference {model}, 3 ranks: rel RMSE {e:.2e}");
+        assert!(e < 1e-5, "{model}: rel RMSE {e}");
+    }
+}
+
+/// K = 1, 2, 3, 4 and 7 on the modern path: emission (whole cells to each
+/// brick) within 1e-5 of one process; sorted volume (cells cut, the ranks
+/// composited front to back) within 1e-4 of one process and within the
+/// modern path's bar against the reference.
+#[test]
+fn any_number_of_ranks_gives_the_one_process_image() {
+    let dir = common::tmp();
+    let reference = dir.path().join("reference.npy");
+    let vol = scene("sphere:8", "modern", "volume", &["--density", "6"]);
+    let mut exact = vol.clone();
+    exact[4] = "reference";
+    let r = common::run(&[&exact[..], &["--raw", reference.to_str().unwrap()]].concat());
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let reference = Image::read_raw(&reference).unwrap();
+    for k in [1, 2, 3, 4, 7] {
+        let (many, one) = both(
+            k,
+            &scene("sphere:8", "modern", "emission", &[]),
+            dir.path(),
+            "emission",
+        );
+        let e = rel_rmse(&many, &one);
+        eprintln!("modern emission, {k} ranks: {e:.2e}");
+        assert!(e < 1e-5, "emission, {k} ranks: rel RMSE {e}");
+        let (many, one) = both(k, &vol, dir.path(), "volume");
+        let (e, r) = (rel_rmse(&many, &one), rel_rmse(&many, &reference));
+        eprintln!("modern volume, {k} ranks: {e:.2e} of one process, {r:.2e} of the reference");
+        assert!(e < 1e-4, "volume, {k} ranks: rel RMSE {e} of one process");
+        assert!(r < 1e-3, "volume, {k} ranks: rel RMSE {r} of the reference");
+    }
+}
+
+/// Perspective from inside the mesh: the eye in a brick, bricks beside and
+/// behind it; the ranks still composite front to back (modern and the
+/// reference; the legacy path is orthographic only).
+#[test]
+fn perspective_from_inside_a_brick() {
+    let dir = common::tmp();
+    for path in ["modern", "reference"] {
+        let args = [
+            "render",
+            "--synthetic",
+            "cube:8",
+            "--path",
+            path,
+            "--model",
+            "volume",
+            "--density",
+            "5",
+            "--size",
+            "40x40",
+            "--eye",
+            "0.45,0.52,0.4",
+            "--target",
+            "0.9,0.6,0.95",
+            "--up",
+            "0,1,0",
+            "--fov",
+            "70",
+        ];
+        for k in [2, 4, 7] {
+            let (many, one) = both(k, &args, dir.path(), path);
+            let e = rel_rmse(&many, &one);
+            eprintln!("{path} volume from inside, {k} ranks: {e:.2e}");
+            assert!(e < 1e-4, "{path}, {k} ranks: rel RMSE {e}");
+        }
+    }
+}
+
+/// A non-convex mesh (the heat sink's fins): its bricks are not convex
+/// either, and each rank's MPVO orders its own brick's gaps far to near.
+#[test]
+fn a_non_convex_mesh_composites_in_brick_order() {
+    let dir = common::tmp();
+    let args = scene("heatsink:8", "modern", "volume", &["--density", "6"]);
+    for k in [2, 3] {
+        let (many, one) = both(k, &args, dir.path(), "heatsink");
+        let e = rel_rmse(&many, &one);
+        eprintln!("heatsink volume, {k} ranks: {e:.2e}");
+        assert!(e < 1e-4, "{k} ranks: rel RMSE {e}");
+    }
+}
+
+/// More ranks than cells: a one-cell mesh on three ranks and cube:1's six
+/// cells on seven; ranks without cells are idle and the image is whole.
+#[test]
+fn more_ranks_than_cells_leave_ranks_idle() {
+    let dir = common::tmp();
+    let pts = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let one = common::write(
+        dir.path(),
+        "one.vtk",
+        common::ascii_vtk_tets(&pts, &[[0, 1, 2, 3]], &common::lin(&pts)),
+    );
+    let args = [
+        "render",
+        "--mesh",
+        one.to_str().unwrap(),
+        "--path",
+        "modern",
+        "--model",
+        "emission",
+        "--size",
+        "32x32",
+    ];
+    let (many, single) = both(3, &args, dir.path(), "one-cell");
+    assert!(rel_rmse(&many, &single) < 1e-5);
+    let args = scene("cube:1", "modern", "emission", &[]);
+    let (many, single) = both(7, &args, dir.path(), "emission");
+    let e = rel_rmse(&many, &single);
+    assert!(e < 1e-5, "cube:1 emission on 7 ranks: rel RMSE {e}");
+    // Sorted volume cuts cube:1's six cells into slivers for seven bricks:
+    // each sliver's segment is looked up in the table on its own, so the
+    // image is held to the modern path's bar against the exact one.
+    let args = scene("cube:1", "modern", "volume", &[]);
+    let (many, _) = both(7, &args, dir.path(), "volume");
+    let mut exact = args.clone();
+    exact[4] = "reference";
+    let (_, reference) = both(1, &exact, dir.path(), "volume-reference");
+    let e = rel_rmse(&many, &reference);
+    eprintln!("cube:1 volume on 7 ranks: {e:.2e} of the reference");
+    assert!(
+        e < 1e-3,
+        "cube:1 volume on 7 ranks: rel RMSE {e} of the reference"
+    );
+}
+
+/// A failure ends every rank, never a hang: an unreadable mesh and a bad
+/// flag (every rank) and a limit only rank 1 runs into; rank 0 prints the
+/// message once and every rank exits 2, as one process would.
+#[test]
+fn a_failure_on_any_rank_ends_every_rank() {
+    let r = mpirun(
+        3,
+        &[
+            "render",
+            "--mesh",
+            "/nonexistent/mesh.vtk",
+            "--size",
+            "16x16",
+        ],
+    );
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert_eq!(
+        r.stderr.matches("/nonexistent/mesh.vtk").count(),
+        1,
+        "{}",
+        r.stderr
+    );
+    let r = mpirun(2, &["render", "--synthetic", "cube:2", "--model", "bogus"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert_eq!(r.stderr.matches("bogus").count(), 1, "once: {}", r.stderr);
+    // Rank 1 alone may hold 1 KB of device memory: its brick is refused.
+    let args = vec![
+        "render",
+        "--synthetic",
+        "cube:4",
+        "--path",
+        "modern",
+        "--size",
+        "16x16",
+    ];
+    let r = mpirun_mpmd(&[
+        (1, vec![], args.clone()),
+        (1, vec![("CELLPROJ_LIMITS", "heap=1024")], args),
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("rank 1 of 2"),
+        "names the rank: {}",
+        r.stderr
+    );
+    assert!(
+        r.stderr.contains("heap") || r.stderr.contains("memory"),
+        "{}",
+        r.stderr
+    );
+}
+
+/// The two composites (CELLPROJ_COMPOSITE, docs/distributed.md) give the same
+/// image to within the grouping of the float operations (MPI picks it), an
+/// image whose pixels the ranks do not divide evenly included, and report
+/// their own bytes; a bad value fails every rank with exit 2, once.
+#[test]
+fn reduce_scatter_composites_as_reduce_does() {
+    let dir = common::tmp();
+    for (k, model) in [(3, "volume"), (4, "emission")] {
+        let mut images = Vec::new();
+        for strategy in ["reduce", "reduce-scatter"] {
+            let out = dir.path().join(format!("{model}-{strategy}.npy"));
+            let mut args = scene("sphere:6", "modern", model, &[]);
+            let at = args.iter().position(|&a| a == "--size").unwrap();
+            args[at + 1] = "50x37";
+            args.extend_from_slice(&["--raw", out.to_str().unwrap(), "--json"]);
+            let r = mpirun_mpmd(&[(k, vec![("CELLPROJ_COMPOSITE", strategy)], args)]);
+            assert_eq!(r.code, 0, "{strategy}: {}", r.stderr);
+            let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+            let (k, image) = (k as u64, 50 * 37 * 16);
+            let bytes = if strategy == "reduce" {
+                (k - 1) * image
+            } else {
+                let block = 16 * (50u64 * 37).div_ceil(k);
+                (k - 1) * block * k + (k - 1) * block
+            };
+            assert_eq!(
+                v["composite_bytes"].as_u64(),
+                Some(bytes),
+                "{strategy}: {v}"
+            );
+            images.push(Image::read_raw(&out).unwrap());
+        }
+        let e = rel_rmse(&images[1], &images[0]);
+        assert!(e < 1e-6, "{model}: the two composites differ by {e}");
+    }
+    for bad in ["bogus", "", "REDUCE"] {
+        let args = vec!["render", "--synthetic", "cube:2", "--size", "8x8"];
+        let r = mpirun_mpmd(&[(2, vec![("CELLPROJ_COMPOSITE", bad)], args)]);
+        assert_eq!(r.code, 2, "{bad:?}: {}", r.stderr);
+        assert_eq!(
+            r.stderr.matches("CELLPROJ_COMPOSITE").count(),
+            1,
+            "{bad:?}: {}",
+            r.stderr
+        );
+    }
+}
