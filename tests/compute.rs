@@ -7,6 +7,7 @@
 
 mod common;
 use cellproj::scene::SceneSettings;
+use common::rel_rmse_rgb as rel_rmse;
 use common::*;
 
 fn compute(
@@ -22,18 +23,6 @@ fn compute(
         accumulate: Some(acc.into()),
         ..synth(name, "compute", model, size, view)
     }
-}
-
-/// Relative RMSE of the RGB of `a` against `b`.
-fn rel_rmse(a: &cellproj::image::Image, b: &cellproj::image::Image) -> f64 {
-    let (mut se, mut ss) = (0.0, 0.0);
-    for (p, q) in a.data.iter().zip(&b.data) {
-        for c in 0..3 {
-            se += (p[c] as f64 - q[c] as f64).powi(2);
-            ss += (q[c] as f64).powi(2);
-        }
-    }
-    (se / ss.max(1e-300)).sqrt()
 }
 
 #[test]

@@ -10,6 +10,7 @@
 
 mod common;
 use cellproj::image::Image;
+use common::rel_rmse_rgb as rel_rmse;
 use common::Run;
 use std::path::Path;
 use std::process::Command;
@@ -46,19 +47,6 @@ fn mpirun_mpmd(parts: &[Part]) -> Run {
     };
     assert_ne!(r.code, 124, "mpirun timed out (a hang): {}", r.stderr);
     r
-}
-
-/// Relative RMSE of the colour channels of `a` against `b`.
-fn rel_rmse(a: &Image, b: &Image) -> f64 {
-    let (mut se, mut ss) = (0.0, 0.0);
-    for (p, q) in a.data.iter().zip(&b.data) {
-        for c in 0..3 {
-            let d = p[c] as f64 - q[c] as f64;
-            se += d * d;
-            ss += (q[c] as f64).powi(2);
-        }
-    }
-    (se / ss.max(1e-300)).sqrt()
 }
 
 /// The one-process image of `args` and its K-rank image; asserts the K-rank
@@ -116,14 +104,7 @@ fn scene<'a>(mesh: &'a str, path: &'a str, model: &'a str, extra: &[&'a str]) ->
 #[test]
 fn every_model_composites_to_the_one_process_image() {
     let dir = common::tmp();
-    for model in [
-        "thickness",
-        "emission",
-        "absorption",
-        "mip",
-        "volume",
-        "iso",
-    ] {
+    for model in cellproj::optics::MODELS.iter().map(|m| m.name) {
         let extra: &[&str] = if model == "iso" {
             &["--iso", "0.3"]
         } else {

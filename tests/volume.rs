@@ -7,20 +7,8 @@
 mod common;
 use cellproj::image::Image;
 use cellproj::scene::SceneSettings;
+use common::rel_rmse_rgb as rel_rmse;
 use common::*;
-
-/// Relative RMSE of the RGB of `a` against `b` (over all pixels).
-fn rel_rmse(a: &Image, b: &Image) -> f64 {
-    let (mut se, mut ss) = (0.0, 0.0);
-    for (p, q) in a.data.iter().zip(&b.data) {
-        for c in 0..3 {
-            let d = p[c] as f64 - q[c] as f64;
-            se += d * d;
-            ss += (q[c] as f64).powi(2);
-        }
-    }
-    (se / ss.max(1e-300)).sqrt()
-}
 
 fn volume(name: &str, path: &str, view: [f64; 2], sort: Option<&str>) -> SceneSettings {
     SceneSettings {

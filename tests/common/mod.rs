@@ -45,6 +45,18 @@ pub fn assert_refused(r: &Run, says: &str, what: &str) {
     assert!(r.stderr.contains(says), "{what}: {}", r.stderr);
 }
 
+/// Relative RMSE of the colour channels (RGB) of `a` against `b`.
+pub fn rel_rmse_rgb(a: &cellproj::image::Image, b: &cellproj::image::Image) -> f64 {
+    let (mut se, mut ss) = (0.0, 0.0);
+    for (p, q) in a.data.iter().zip(&b.data) {
+        for c in 0..3 {
+            se += (p[c] as f64 - q[c] as f64).powi(2);
+            ss += (q[c] as f64).powi(2);
+        }
+    }
+    (se / ss.max(1e-300)).sqrt()
+}
+
 pub fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().expect("tempdir")
 }
