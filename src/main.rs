@@ -210,7 +210,7 @@ struct InfoArgs {
     /// PLOT3D solution (q) file.
     #[arg(long)]
     solution: Option<PathBuf>,
-    /// Mesh format, when the extension does not tell (vtk, vtu, plot3d, msh, tetgen).
+    /// Mesh format, when the extension does not tell (vtk, vtu, pvtu, plot3d, msh, tetgen).
     #[arg(long)]
     format: Option<String>,
     /// A synthetic scene instead of a file: cube[:N], sphere[:N], orbital[:N].

@@ -349,3 +349,64 @@ fn reduce_scatter_composites_as_reduce_does() {
         );
     }
 }
+
+/// A partitioned mesh (a `.pvtu` of three pieces): each rank reads its share
+/// of the pieces and the cells move to their bricks by all-to-all, so no rank
+/// holds the whole mesh; K = 2, 3 and 5 (two ranks without a piece) give the
+/// one-process image of the same mesh in one `.vtu`. A missing piece fails
+/// every rank once, naming it.
+#[test]
+fn a_partitioned_mesh_is_read_a_share_of_pieces_a_rank() {
+    let dir = common::tmp();
+    let cube = cellproj::synth::build("cube:6").unwrap();
+    let pts: Vec<[f64; 3]> = cube.points.iter().map(|p| p.to_array()).collect();
+    let (whole, pvtu) = common::pvtu_pieces(dir.path(), &pts, &cube.tets, 3);
+    let (whole, pvtu) = (whole.to_str().unwrap(), pvtu.to_str().unwrap());
+    let tail = [
+        "--scalar",
+        "lin",
+        "--size",
+        "40x40",
+        "--view",
+        "30,20",
+        "--density",
+        "2",
+    ];
+    for (model, bar) in [("emission", 1e-5), ("volume", 1e-4)] {
+        let one = dir.path().join(format!("{model}-whole.npy"));
+        let mut args = vec![
+            "render", "--mesh", whole, "--path", "modern", "--model", model,
+        ];
+        args.extend_from_slice(&tail);
+        let r = common::run(&[&args[..], &["--raw", one.to_str().unwrap()]].concat());
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let one = Image::read_raw(&one).unwrap();
+        assert!(
+            one.data.iter().any(|p| p[3] > 0.0),
+            "a blank image tests nothing"
+        );
+        args[2] = pvtu;
+        for k in [2, 3, 5] {
+            let out = dir.path().join(format!("{model}-{k}.npy"));
+            let r = mpirun(
+                k,
+                &[&args[..], &["--raw", out.to_str().unwrap(), "--json"]].concat(),
+            );
+            assert_eq!(r.code, 0, "{model} on {k}: {}", r.stderr);
+            let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+            assert_eq!(v["ranks"].as_u64(), Some(k as u64));
+            let e = rel_rmse(&Image::read_raw(&out).unwrap(), &one);
+            eprintln!("pvtu {model}, {k} ranks: {e:.2e} of one process");
+            assert!(e < bar, "{model} on {k} ranks: rel RMSE {e}");
+        }
+    }
+    std::fs::remove_file(dir.path().join("piece_1.vtu")).unwrap();
+    let r = mpirun(3, &["render", "--mesh", pvtu, "--size", "16x16"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert_eq!(
+        r.stderr.matches("piece_1.vtu").count(),
+        1,
+        "once: {}",
+        r.stderr
+    );
+}

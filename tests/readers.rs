@@ -292,3 +292,48 @@ fn synthetic_scenes() {
         }
     }
 }
+
+/// A `.pvtu` of three pieces (points repeated where they meet) reads as the
+/// whole mesh: the same cells, one point of each position, the field, the
+/// faces shared again (its boundary the whole's); bad `.pvtu` files name the
+/// file and the place.
+#[test]
+fn pvtu_pieces_merge_into_the_whole_mesh() {
+    let dir = tmp();
+    let cube = cellproj::synth::build("cube:3").unwrap();
+    let pts: Vec<[f64; 3]> = cube.points.iter().map(|p| p.to_array()).collect();
+    let (whole, pvtu) = pvtu_pieces(dir.path(), &pts, &cube.tets, 3);
+    let (a, b) = (load(&whole), load(&pvtu));
+    assert_eq!(b.tets.len(), a.tets.len());
+    assert_eq!(b.points.len(), a.points.len(), "repeated points merged");
+    assert_eq!(
+        b.boundary_faces().len(),
+        a.boundary_faces().len(),
+        "faces shared"
+    );
+    let f = b
+        .scalars
+        .iter()
+        .find(|f| f.name == "lin")
+        .expect("the field");
+    for (p, v) in b.points.iter().zip(&f.values) {
+        assert_close(*v, p.x + 2.0 * p.y + 3.0 * p.z);
+    }
+    let cases = [
+        ("empty.pvtu", "<VTKFile type=\"PUnstructuredGrid\"><PUnstructuredGrid></PUnstructuredGrid></VTKFile>", "no <Piece"),
+        ("nosource.pvtu", "<VTKFile type=\"PUnstructuredGrid\"><PUnstructuredGrid><Piece/></PUnstructuredGrid></VTKFile>", "without a Source"),
+        ("missing.pvtu", "<VTKFile type=\"PUnstructuredGrid\"><PUnstructuredGrid><Piece Source=\"gone.vtu\"/></PUnstructuredGrid></VTKFile>", "gone.vtu"),
+        ("wrong.pvtu", "<VTKFile type=\"UnstructuredGrid\"></VTKFile>", "PUnstructuredGrid"),
+        ("broken.pvtu", "<VTKFile type=\"PUnstructuredGrid\"><PUnstructured", "XML"),
+    ];
+    for (name, text, says) in cases {
+        let p = write(dir.path(), name, text);
+        let r = run(&["info", p.to_str().unwrap()]);
+        assert_refused(&r, says, name);
+        assert!(
+            r.stderr.contains(name) || says == "gone.vtu",
+            "{name}: {}",
+            r.stderr
+        );
+    }
+}

@@ -135,6 +135,116 @@ fn split(
     }
 }
 
+/// A tree planned from centroids alone (a sample of every rank's cells, when
+/// no rank holds the mesh): each node's plane at the quantile of its share,
+/// on the axis its centroids spread most along.
+pub fn plan(centroids: Vec<DVec3>, ranks: usize) -> Node {
+    plan_node(centroids, (0, ranks.max(1)))
+}
+
+fn plan_node(mut c: Vec<DVec3>, (first, count): (usize, usize)) -> Node {
+    if count == 1 || c.len() < 2 {
+        return Node::Leaf {
+            rank: first,
+            idle: count - 1,
+        };
+    }
+    let below_ranks = count / 2;
+    let (lo, hi) = c.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let extent = hi - lo;
+    let axis = (0..3)
+        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
+        .unwrap_or(0);
+    let k = (c.len() * below_ranks / count).clamp(1, c.len() - 1);
+    c.select_nth_unstable_by(k, |a, b| a[axis].total_cmp(&b[axis]));
+    let plane = Plane {
+        axis,
+        at: c[k][axis],
+    };
+    let above = c.split_off(k);
+    Node::Split {
+        plane,
+        below: Box::new(plan_node(c, (first, below_ranks))),
+        above: Box::new(plan_node(above, (first + below_ranks, count - below_ranks))),
+    }
+}
+
+/// Tets sent down `tree` into `bricks` (one list a rank): cut at each plane
+/// they cross, or kept whole on their centroid's side, as `how` says.
+pub fn route(
+    tree: &Node,
+    cells: &mut Cells,
+    tets: Vec<[u32; 4]>,
+    how: Split,
+    bricks: &mut [Vec<[u32; 4]>],
+) {
+    match tree {
+        Node::Leaf { rank, .. } => bricks[*rank].extend(tets),
+        Node::Split {
+            plane,
+            below,
+            above,
+        } => {
+            let (down, up) = match how {
+                Split::Cut => Cut::new(cells, *plane).split(&tets),
+                Split::Whole => tets.into_iter().partition(|t| {
+                    let c = t.iter().map(|&v| cells.points[v as usize]).sum::<DVec3>() / 4.0;
+                    c[plane.axis] < plane.at
+                }),
+            };
+            route(below, cells, down, how, bricks);
+            route(above, cells, up, how, bricks);
+        }
+    }
+}
+
+impl Node {
+    /// The tree as numbers, preorder (a split: 0, axis, position; a leaf:
+    /// 1, rank, idle ranks), to send to every rank.
+    pub fn to_numbers(&self, out: &mut Vec<f64>) {
+        match self {
+            Node::Leaf { rank, idle } => out.extend([1.0, *rank as f64, *idle as f64]),
+            Node::Split {
+                plane,
+                below,
+                above,
+            } => {
+                out.extend([0.0, plane.axis as f64, plane.at]);
+                below.to_numbers(out);
+                above.to_numbers(out);
+            }
+        }
+    }
+
+    /// The tree [`Node::to_numbers`] wrote (from `at`, which it advances);
+    /// `None` for numbers it did not write.
+    pub fn from_numbers(v: &[f64], at: &mut usize) -> Option<Node> {
+        let head = v.get(*at..*at + 3)?;
+        *at += 3;
+        Some(if head[0] == 1.0 {
+            Node::Leaf {
+                rank: head[1] as usize,
+                idle: head[2] as usize,
+            }
+        } else {
+            let plane = Plane {
+                axis: (head[1] as usize).min(2),
+                at: head[2],
+            };
+            let below = Box::new(Node::from_numbers(v, at)?);
+            let above = Box::new(Node::from_numbers(v, at)?);
+            Node::Split {
+                plane,
+                below,
+                above,
+            }
+        })
+    }
+}
+
 /// The centroid coordinates along `axis` a plane may move within and keep the
 /// split balanced: those of the cells 10% of the node's cells either side of
 /// the `k`-th (`by_centroid` has the `k`-th in place, smaller ones before).
@@ -307,6 +417,36 @@ mod tests {
                 mesh.tets.len()
             );
         }
+    }
+
+    /// A tree planned from centroids alone and sent as numbers routes the
+    /// cells as the partition does: every cell's volume once, K bricks.
+    #[test]
+    fn a_planned_tree_routes_every_cell_once() {
+        let mesh = cube(6);
+        let centroids: Vec<DVec3> = mesh
+            .tets
+            .iter()
+            .map(|t| t.iter().map(|&v| mesh.points[v as usize]).sum::<DVec3>() / 4.0)
+            .collect();
+        for k in [1, 3, 7] {
+            let tree = plan(centroids.clone(), k);
+            let mut numbers = Vec::new();
+            tree.to_numbers(&mut numbers);
+            let back = Node::from_numbers(&numbers, &mut 0).unwrap();
+            assert_eq!(back, tree);
+            assert_eq!(tree.ranks(), k);
+            for how in [Split::Cut, Split::Whole] {
+                let mut cells = mesh.clone();
+                let tets = std::mem::take(&mut cells.tets);
+                let mut bricks = vec![Vec::new(); k];
+                route(&tree, &mut cells, tets, how, &mut bricks);
+                let total: f64 = bricks.iter().map(|t| volume(&cells, t)).sum();
+                assert!((total - 1.0).abs() < 1e-12, "K={k} {how:?}: {total}");
+                assert!(bricks.iter().all(|b| !b.is_empty()), "K={k} {how:?}");
+            }
+        }
+        assert_eq!(Node::from_numbers(&[0.0, 1.0], &mut 0), None, "cut short");
     }
 
     /// Whole cells: every cell in exactly one brick, as it was, balanced.

@@ -5,10 +5,13 @@
 //!
 //! The parts stay conforming: a new point on an edge is made once for the mesh
 //! (keyed by the edge), and every quadrilateral face a part has is split by its
-//! diagonal through the lower vertex index, which the part on the other side of
-//! that face (a neighbour's part, cut at the same points) splits the same way.
-//! Each part is convex, and a convex polytope is split into tets by coning from
-//! its lowest vertex to the (so triangulated) faces that do not hold it.
+//! diagonal through its lowest vertex, which the part on the other side of that
+//! face (a neighbour's part, cut at the same points) splits the same way. Each
+//! part is convex, and a convex polytope is split into tets by coning from its
+//! lowest vertex to the (so triangulated) faces that do not hold it. "Lowest"
+//! and an edge's direction are by position (x, then y, then z), not by index, so
+//! the same cell cut on two ranks (each numbering its own points) gives the same
+//! points and the same tets.
 
 use glam::DVec3;
 use std::collections::HashMap;
@@ -79,16 +82,22 @@ impl<'c> Cut<'c> {
         (below, above)
     }
 
+    /// Whether point `a` comes before point `b` by position (then index).
+    fn before(&self, a: u32, b: u32) -> bool {
+        lower(&self.cells.points, a, b)
+    }
+
     /// The point where edge (a, b) crosses the plane (`d`: their distances,
-    /// of opposite signs), made once for the edge: computed from the lower
-    /// index, so the same numbers whichever cell asks.
+    /// of opposite signs), made once for the edge: computed from its lower
+    /// end by position, so the same numbers whichever cell (or rank) asks.
     fn crossing(&mut self, a: u32, b: u32, da: f64, db: f64) -> u32 {
-        let (a, b, da, db) = if a < b {
+        let (a, b, da, db) = if self.before(a, b) {
             (a, b, da, db)
         } else {
             (b, a, db, da)
         };
-        if let Some(&v) = self.on_edge.get(&(a, b)) {
+        let key = (a.min(b), a.max(b));
+        if let Some(&v) = self.on_edge.get(&key) {
             return v;
         }
         let t = da / (da - db);
@@ -102,7 +111,7 @@ impl<'c> Cut<'c> {
             let (sa, sb) = (f[a as usize], f[b as usize]);
             f.push(sa + (sb - sa) * t);
         }
-        self.on_edge.insert((a, b), v);
+        self.on_edge.insert(key, v);
         v
     }
 
@@ -139,18 +148,18 @@ impl<'c> Cut<'c> {
             }
         }
         faces.push(self.convex_order(cut));
-        let corners = {
-            let mut all: Vec<u32> = faces.iter().flatten().copied().collect();
-            all.sort_unstable();
-            all.dedup();
-            all
-        };
-        let apex = corners[0];
+        let points = &self.cells.points;
+        let apex = faces
+            .iter()
+            .flatten()
+            .copied()
+            .reduce(|a, b| if lower(points, a, b) { a } else { b })
+            .expect("a part has faces");
         for face in &faces {
             if face.contains(&apex) {
                 continue;
             }
-            for tri in fan_from_lowest(face) {
+            for tri in fan_from_lowest(points, face) {
                 out.push([apex, tri[0], tri[1], tri[2]]);
             }
         }
@@ -171,12 +180,32 @@ impl<'c> Cut<'c> {
     }
 }
 
+/// Whether point `a` comes before point `b`: by x, y, z, then index (a
+/// repeated position).
+fn lower(points: &[DVec3], a: u32, b: u32) -> bool {
+    let (p, q) = (points[a as usize], points[b as usize]);
+    let by =
+        p.x.total_cmp(&q.x)
+            .then(p.y.total_cmp(&q.y))
+            .then(p.z.total_cmp(&q.z))
+            .then(a.cmp(&b));
+    by == std::cmp::Ordering::Less
+}
+
 /// A convex polygon's triangles, fanned from its lowest vertex: the diagonal
-/// of a quadrilateral through its lower index, so the two polytopes sharing the
-/// face split it alike.
-fn fan_from_lowest(face: &[u32]) -> Vec<[u32; 3]> {
+/// of a quadrilateral through its lowest vertex, so the two polytopes sharing
+/// the face split it alike.
+fn fan_from_lowest(points: &[DVec3], face: &[u32]) -> Vec<[u32; 3]> {
     let n = face.len();
-    let low = (0..n).min_by_key(|&k| face[k]).unwrap_or(0);
+    let low = (0..n)
+        .reduce(|a, b| {
+            if lower(points, face[a], face[b]) {
+                a
+            } else {
+                b
+            }
+        })
+        .unwrap_or(0);
     (1..n - 1)
         .map(|k| [face[low], face[(low + k) % n], face[(low + k + 1) % n]])
         .collect()

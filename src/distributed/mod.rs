@@ -10,6 +10,11 @@
 //! - `ranks.rs` (`--features mpi`): the run under `mpirun`: the bricks sent
 //!   out, rendered, reduced, reported by rank 0; a failure on any rank ends
 //!   every rank.
+//! - `pieces.rs` (`--features mpi`): a `.pvtu` read a share of its pieces a
+//!   rank, the cells moved to their bricks by MPI's all-to-all, so that no
+//!   rank holds the whole mesh.
+//! - `wire.rs` (`--features mpi`): what ranks send each other: a step's
+//!   agreement on failure, bytes broadcast, a brick's cells.
 //!
 //! The first three need no MPI and are tested in the default build.
 
@@ -17,7 +22,11 @@ pub mod bricks;
 pub mod clip;
 pub mod composite;
 #[cfg(feature = "mpi")]
+pub mod pieces;
+#[cfg(feature = "mpi")]
 pub mod ranks;
+#[cfg(feature = "mpi")]
+mod wire;
 
 use crate::image::Image;
 use crate::render::{RenderOutput, Report};

@@ -15,9 +15,10 @@
 use super::bricks::{partition, Eye, Split};
 use super::clip::Cells;
 use super::composite;
+use super::wire::{agree, broadcast_bytes, Brick};
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
-use crate::mesh::{ScalarField, TetMesh};
+
 use crate::optics::Composite;
 use crate::render::{self, RenderOutput, Whole};
 use crate::scene::Scene;
@@ -72,150 +73,6 @@ pub fn render(scene: Result<Scene>) -> Ranked {
         Ok(out.map(|o| (scene, o)))
     });
     Ranked { root, result }
-}
-
-/// The same error on every rank, or every rank's own value: `r` is this
-/// rank's outcome of a step every rank takes.
-fn agree<T>(world: &SimpleCommunicator, r: Result<T>) -> Result<T> {
-    let code: c_int = r.as_ref().err().map_or(0, |e| e.exit_code().max(1));
-    let mut worst: c_int = 0;
-    world.all_reduce_into(&code, &mut worst, SystemOperation::max());
-    if worst == 0 {
-        return r;
-    }
-    let mine = if code != 0 { world.rank() } else { c_int::MAX };
-    let mut first: c_int = 0;
-    world.all_reduce_into(&mine, &mut first, SystemOperation::min());
-    // The failing rank's message, to every rank (rank 0 prints it).
-    let text = match &r {
-        Err(e) if world.rank() == first => format!("{e:#}"),
-        _ => String::new(),
-    };
-    let message = broadcast_bytes(world, first, text.into_bytes());
-    let message = String::from_utf8_lossy(&message).into_owned();
-    let mut status: c_int = code;
-    world.process_at_rank(first).broadcast_into(&mut status);
-    match r {
-        Err(e) if world.rank() == first && first == 0 => Err(e),
-        _ => {
-            let text = format!("rank {first} of {}: {message}", world.size());
-            Err(if status == 2 {
-                Error::usage(text)
-            } else {
-                Error::Device(text)
-            })
-        }
-    }
-}
-
-/// `bytes` of rank `from`, to every rank.
-fn broadcast_bytes(world: &SimpleCommunicator, from: c_int, mut bytes: Vec<u8>) -> Vec<u8> {
-    let p = world.process_at_rank(from);
-    let mut len = bytes.len() as u64;
-    p.broadcast_into(&mut len);
-    bytes.resize(len as usize, 0);
-    if len > 0 {
-        // (Open MPI refuses an empty buffer's dangling pointer.)
-        p.broadcast_into(&mut bytes[..]);
-    }
-    bytes
-}
-
-/// What rank 0 sends a rank: its brick's cells, renumbered to the points they
-/// use, and the scalar's values there.
-struct Brick {
-    points: Vec<f64>,
-    tets: Vec<u32>,
-    field: Vec<f64>,
-}
-
-impl Brick {
-    fn of(cells: &Cells, tets: &[[u32; 4]]) -> Brick {
-        let mut local = std::collections::HashMap::new();
-        let (mut points, mut field) = (Vec::new(), Vec::new());
-        let mut out = Vec::with_capacity(tets.len() * 4);
-        for &v in tets.iter().flatten() {
-            let next = local.len() as u32;
-            let id = *local.entry(v).or_insert_with(|| {
-                points.extend_from_slice(&cells.points[v as usize].to_array());
-                if let Some(f) = cells.fields.first() {
-                    field.push(f[v as usize]);
-                }
-                next
-            });
-            out.push(id);
-        }
-        Brick {
-            points,
-            tets: out,
-            field,
-        }
-    }
-
-    /// The brick as a mesh (its checks included); `None` when it has no cell to draw.
-    fn mesh(self, name: &str, field: &str) -> Result<Option<TetMesh>> {
-        if self.tets.is_empty() {
-            return Ok(None);
-        }
-        let points = self
-            .points
-            .chunks_exact(3)
-            .map(|p| glam::DVec3::new(p[0], p[1], p[2]))
-            .collect();
-        let tets = self
-            .tets
-            .chunks_exact(4)
-            .map(|t| [t[0], t[1], t[2], t[3]])
-            .collect();
-        let scalars = if self.field.is_empty() {
-            Vec::new()
-        } else {
-            vec![ScalarField {
-                name: field.to_string(),
-                values: self.field,
-            }]
-        };
-        let mesh = TetMesh::new(name, points, tets, scalars)?;
-        Ok(mesh.degenerate.iter().any(|&d| !d).then_some(mesh))
-    }
-
-    /// The sizes, then each array that is not empty (Open MPI refuses an
-    /// empty buffer's dangling pointer).
-    fn send(&self, world: &SimpleCommunicator, to: c_int) {
-        let p = world.process_at_rank(to);
-        let sizes = [
-            self.points.len() as u64,
-            self.tets.len() as u64,
-            self.field.len() as u64,
-        ];
-        p.send(&sizes[..]);
-        if !self.tets.is_empty() {
-            p.send(&self.points[..]);
-            p.send(&self.tets[..]);
-        }
-        if !self.field.is_empty() {
-            p.send(&self.field[..]);
-        }
-    }
-
-    fn receive(world: &SimpleCommunicator) -> Brick {
-        let p = world.process_at_rank(0);
-        let mut sizes = [0u64; 3];
-        p.receive_into(&mut sizes[..]);
-        let mut b = Brick {
-            points: vec![0.0; sizes[0] as usize],
-            tets: vec![0; sizes[1] as usize],
-            field: vec![0.0; sizes[2] as usize],
-        };
-        if !b.tets.is_empty() {
-            p.receive_into(&mut b.points[..]);
-            p.receive_into(&mut b.tets[..]);
-        }
-        if !b.field.is_empty() {
-            p.receive_into(&mut b.field[..]);
-        }
-        b
-    }
 }
 
 /// The scene's globals, from rank 0 to every rank: the camera, the scalar's
@@ -462,6 +319,16 @@ fn run(world: &SimpleCommunicator, scene: &Scene) -> Result<Option<RenderOutput>
     let strategy = agree(world, Strategy::from_env())?;
     let t0 = Instant::now();
     // Rank 0 reads, prepares and splits; the others wait for their brick.
+    if let Some(path) = partitioned(scene) {
+        let (brick, whole, name, order) = super::pieces::gather(world, scene, &path)?;
+        let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+        return draw_and_composite(
+            world,
+            scene,
+            (brick, whole, name, order),
+            (strategy, load_ms),
+        );
+    }
     let mine = if world.rank() == 0 {
         agree(world, split(k, scene).map(Some))?
     } else {
@@ -479,7 +346,39 @@ fn run(world: &SimpleCommunicator, scene: &Scene) -> Result<Option<RenderOutput>
     let (whole, name) = broadcast_whole(world, whole);
     world.process_at_rank(0).broadcast_into(&mut order[..]);
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
-    // Every rank renders its brick (an empty brick draws nothing).
+    draw_and_composite(
+        world,
+        scene,
+        (brick, whole, name, order),
+        (strategy, load_ms),
+    )
+}
+
+/// A `.pvtu` mesh file: its ranks read its pieces (`pieces.rs`).
+fn partitioned(scene: &Scene) -> Option<std::path::PathBuf> {
+    match &scene.source {
+        crate::scene::MeshSource::File { path, format, .. } => {
+            let pvtu = match format {
+                Some(f) => *f == crate::mesh::Format::Pvtu,
+                None => {
+                    crate::mesh::Format::from_path(path).ok() == Some(crate::mesh::Format::Pvtu)
+                }
+            };
+            pvtu.then(|| path.clone())
+        }
+        _ => None,
+    }
+}
+
+/// Every rank draws its brick (an empty brick draws nothing); the images are
+/// composited onto rank 0, which reports.
+fn draw_and_composite(
+    world: &SimpleCommunicator,
+    scene: &Scene,
+    (brick, whole, name, order): (Brick, Whole, String, Vec<i32>),
+    (strategy, load_ms): (Strategy, f64),
+) -> Result<Option<RenderOutput>> {
+    let k = world.size() as usize;
     let source = format!(
         "{} (brick {} of {k})",
         scene.source.describe(),

@@ -9,6 +9,7 @@ pub mod cells;
 pub mod cursor;
 pub mod gmsh;
 pub mod plot3d;
+pub mod pvtu;
 pub mod reader;
 pub mod tetgen;
 pub mod vtk;

@@ -9,18 +9,21 @@ use std::path::{Path, PathBuf};
 pub enum Format {
     Vtk,
     Vtu,
+    /// VTK's partitioned grid: a `.pvtu` naming `.vtu` pieces.
+    Pvtu,
     Plot3d,
     Gmsh,
     Tetgen,
 }
 
 impl Format {
-    pub const NAMES: &'static str = "vtk, vtu, plot3d, msh, tetgen";
+    pub const NAMES: &'static str = "vtk, vtu, pvtu, plot3d, msh, tetgen";
 
     pub fn parse(s: &str) -> Result<Format> {
         match s.to_ascii_lowercase().as_str() {
             "vtk" => Ok(Format::Vtk),
             "vtu" => Ok(Format::Vtu),
+            "pvtu" => Ok(Format::Pvtu),
             "plot3d" | "p3d" | "xyz" | "bin" => Ok(Format::Plot3d),
             "msh" | "gmsh" => Ok(Format::Gmsh),
             "tetgen" | "node" | "ele" => Ok(Format::Tetgen),
@@ -31,7 +34,7 @@ impl Format {
         }
     }
 
-    /// By extension: `.vtk`, `.vtu`, `.msh`, `.node`/`.ele`, `.xyz`/`.bin`/`.p3d`/`.g` (PLOT3D).
+    /// By extension: `.vtk`, `.vtu`, `.pvtu`, `.msh`, `.node`/`.ele`, `.xyz`/`.bin`/`.p3d`/`.g` (PLOT3D).
     pub fn from_path(path: &Path) -> Result<Format> {
         let ext = path
             .extension()
@@ -41,6 +44,7 @@ impl Format {
         match ext.as_str() {
             "vtk" => Ok(Format::Vtk),
             "vtu" => Ok(Format::Vtu),
+            "pvtu" => Ok(Format::Pvtu),
             "msh" => Ok(Format::Gmsh),
             "node" | "ele" => Ok(Format::Tetgen),
             "xyz" | "bin" | "p3d" | "g" | "x" => Ok(Format::Plot3d),
@@ -72,6 +76,7 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<TetMesh> {
     match format {
         Format::Vtk => super::vtk::read(path),
         Format::Vtu => super::vtu::read(path),
+        Format::Pvtu => super::pvtu::read(path),
         Format::Plot3d => super::plot3d::read(path, opts.solution.as_deref()),
         Format::Gmsh => super::gmsh::read(path),
         Format::Tetgen => super::tetgen::read(path),

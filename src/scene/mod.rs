@@ -83,9 +83,15 @@ pub enum CameraSetting {
 
 impl CameraSetting {
     pub fn resolve(&self, mesh: &TetMesh) -> Camera {
+        self.resolve_bounds(mesh.bounds())
+    }
+
+    /// The camera for a mesh with these bounds (a partitioned mesh's, from
+    /// every rank's pieces).
+    pub fn resolve_bounds(&self, bounds: [f64; 6]) -> Camera {
         match self {
             CameraSetting::Explicit(c) => *c,
-            CameraSetting::Framing { view } => Camera::framing(mesh.bounds(), *view),
+            CameraSetting::Framing { view } => Camera::framing(bounds, *view),
         }
     }
 }

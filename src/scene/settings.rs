@@ -162,7 +162,7 @@ scene {
     /// PLOT3D solution file.
     #[arg(long)]
     solution: Option<PathBuf>,
-    /// Mesh format (vtk, vtu, plot3d, msh, tetgen).
+    /// Mesh format (vtk, vtu, pvtu, plot3d, msh, tetgen).
     #[arg(long)]
     format: Option<String>,
     /// Synthetic scene: cube[:N], sphere[:N], orbital[:N].

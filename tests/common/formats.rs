@@ -5,6 +5,7 @@
 
 use base64::Engine;
 use std::io::Write;
+use std::path::{Path, PathBuf};
 
 /// The unit cube's 8 corners in VTK hexahedron order, with x offset `dx`.
 pub fn hex_points(dx: f64) -> Vec<[f64; 3]> {
@@ -512,4 +513,86 @@ pub fn npy_image(w: usize, h: usize) -> Vec<u8> {
         b.extend(((k % 7) as f32 * 0.25).to_le_bytes());
     }
     b
+}
+
+/// Writes `data` to `dir/name`.
+fn put(dir: &Path, name: &str, data: impl AsRef<[u8]>) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, data).expect("write a test file");
+    p
+}
+
+/// An ASCII `.vtu` of tets with the point field `lin`.
+pub fn ascii_vtu_tets(pts: &[[f64; 3]], tets: &[[u32; 4]], lin: &[f64]) -> String {
+    let join = |v: Vec<String>| v.join(" ");
+    let points = join(
+        pts.iter()
+            .map(|p| format!("{:?} {:?} {:?}", p[0], p[1], p[2]))
+            .collect(),
+    );
+    let conn = join(tets.iter().flatten().map(|v| v.to_string()).collect());
+    let offsets = join((1..=tets.len()).map(|i| (4 * i).to_string()).collect());
+    let types = join(tets.iter().map(|_| "10".to_string()).collect());
+    let field = join(lin.iter().map(|v| format!("{v:?}")).collect());
+    format!(
+        r#"<?xml version="1.0"?>
+<VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">
+<UnstructuredGrid><Piece NumberOfPoints="{}" NumberOfCells="{}">
+<PointData Scalars="lin"><DataArray type="Float64" Name="lin" format="ascii">{field}</DataArray></PointData>
+<Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">{points}</DataArray></Points>
+<Cells>
+<DataArray type="Int32" Name="connectivity" format="ascii">{conn}</DataArray>
+<DataArray type="Int32" Name="offsets" format="ascii">{offsets}</DataArray>
+<DataArray type="UInt8" Name="types" format="ascii">{types}</DataArray>
+</Cells></Piece></UnstructuredGrid></VTKFile>
+"#,
+        pts.len(),
+        tets.len()
+    )
+}
+
+/// A mesh written whole (`whole.vtu`) and as `parts` pieces named by
+/// `mesh.pvtu` (consecutive runs of its cells, each piece with the points it
+/// uses, repeated where pieces meet): (the .vtu, the .pvtu).
+pub fn pvtu_pieces(
+    dir: &Path,
+    pts: &[[f64; 3]],
+    tets: &[[u32; 4]],
+    parts: usize,
+) -> (PathBuf, PathBuf) {
+    let lin = |p: &[f64; 3]| p[0] + 2.0 * p[1] + 3.0 * p[2];
+    let all: Vec<f64> = pts.iter().map(lin).collect();
+    let whole = put(dir, "whole.vtu", ascii_vtu_tets(pts, tets, &all));
+    let mut names = Vec::new();
+    for (i, chunk) in tets.chunks(tets.len().div_ceil(parts)).enumerate() {
+        let mut local = std::collections::HashMap::new();
+        let mut used = Vec::new();
+        let renum: Vec<[u32; 4]> = chunk
+            .iter()
+            .map(|t| {
+                t.map(|v| {
+                    *local.entry(v).or_insert_with(|| {
+                        used.push(pts[v as usize]);
+                        (used.len() - 1) as u32
+                    })
+                })
+            })
+            .collect();
+        let field: Vec<f64> = used.iter().map(lin).collect();
+        let name = format!("piece_{i}.vtu");
+        put(dir, &name, ascii_vtu_tets(&used, &renum, &field));
+        names.push(name);
+    }
+    let pieces: String = names
+        .iter()
+        .map(|n| format!("<Piece Source=\"{n}\"/>\n"))
+        .collect();
+    let pvtu = put(
+        dir,
+        "mesh.pvtu",
+        format!(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"PUnstructuredGrid\" version=\"0.1\">\n<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData Scalars=\"lin\"><PDataArray type=\"Float64\" Name=\"lin\"/></PPointData>\n<PPoints><PDataArray type=\"Float64\" NumberOfComponents=\"3\"/></PPoints>\n{pieces}</PUnstructuredGrid>\n</VTKFile>\n"
+        ),
+    );
+    (whole, pvtu)
 }
