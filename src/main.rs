@@ -255,6 +255,18 @@ fn run(cli: Cli) -> Result<()> {
         None => false,
     };
     cellproj::progress::hide(json);
+    #[cfg(feature = "mpi")]
+    if cellproj::distributed::ranks::launched() && !matches!(cli.command, Some(Command::Render(_)))
+    {
+        // Each rank would run the command on its own, K times over.
+        let e = cellproj::Error::usage(
+            "under mpirun only `cellproj render` runs across the ranks (docs/distributed.md); run the other commands as one process",
+        );
+        return Err(match cellproj::distributed::ranks::launcher_rank() {
+            0 => e.into(),
+            _ => Quiet(2).into(),
+        });
+    }
     match cli.command {
         Some(Command::Info(a)) => info(a),
         Some(Command::Render(a)) => render(*a),

@@ -272,6 +272,16 @@ fn a_failure_on_any_rank_ends_every_rank() {
         "{}",
         r.stderr
     );
+    // Only `render` runs across the ranks: the other commands are refused
+    // once, not run K times over.
+    let r = mpirun(3, &["info", "--synthetic", "cube:2"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert_eq!(
+        r.stderr.matches("only `cellproj render`").count(),
+        1,
+        "once: {}",
+        r.stderr
+    );
     let r = mpirun(2, &["render", "--synthetic", "cube:2", "--model", "bogus"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert_eq!(r.stderr.matches("bogus").count(), 1, "once: {}", r.stderr);
