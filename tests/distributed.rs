@@ -187,6 +187,51 @@ fn perspective_from_inside_a_brick() {
     }
 }
 
+/// A brick wholly behind the eye: two bricks of cube:8 split at a mid plane,
+/// the eye just past it looking away along each axis in turn (so along the
+/// split's axis, whichever the tree chose, the other brick is all behind the
+/// eye) — it draws nothing and composites as the empty image.
+#[test]
+fn a_brick_wholly_behind_the_eye_adds_nothing() {
+    let dir = common::tmp();
+    for (eye, target) in [
+        ("0.55,0.5,0.5", "1.5,0.5,0.5"),
+        ("0.5,0.55,0.5", "0.5,1.5,0.5"),
+        ("0.5,0.5,0.55", "0.5,0.5,1.5"),
+    ] {
+        let up = if eye.starts_with("0.5,0.55") {
+            "0,0,1"
+        } else {
+            "0,1,0"
+        };
+        let args = [
+            "render",
+            "--synthetic",
+            "cube:8",
+            "--path",
+            "modern",
+            "--model",
+            "volume",
+            "--density",
+            "5",
+            "--size",
+            "32x32",
+            "--eye",
+            eye,
+            "--target",
+            target,
+            "--up",
+            up,
+            "--fov",
+            "60",
+        ];
+        let (many, one) = both(2, &args, dir.path(), "behind");
+        let e = rel_rmse(&many, &one);
+        eprintln!("eye {eye} looking away from a brick, 2 ranks: {e:.2e}");
+        assert!(e < 1e-4, "eye {eye}: rel RMSE {e}");
+    }
+}
+
 /// A non-convex mesh (the heat sink's fins): its bricks are not convex
 /// either, and each rank's MPVO orders its own brick's gaps far to near.
 #[test]
