@@ -83,15 +83,7 @@ fn split(
     let below_ranks = count / 2;
     let centroid = |t: &[u32; 4]| t.iter().map(|&v| cells.points[v as usize]).sum::<DVec3>() / 4.0;
     let centroids: Vec<DVec3> = tets.iter().map(centroid).collect();
-    // The axis the centroids spread most along.
-    let (lo, hi) = centroids.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), c| (lo.min(*c), hi.max(*c)),
-    );
-    let extent = hi - lo;
-    let axis = (0..3)
-        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
-        .unwrap_or(0);
+    let axis = widest_axis(&centroids);
     // The first k cells by centroid go below.
     let k = (tets.len() * below_ranks / count).clamp(1, tets.len() - 1);
     let mut by_centroid: Vec<usize> = (0..tets.len()).collect();
@@ -135,6 +127,18 @@ fn split(
     }
 }
 
+/// The axis the points spread most along.
+fn widest_axis(points: &[DVec3]) -> usize {
+    let (lo, hi) = points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let extent = hi - lo;
+    (0..3)
+        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
+        .unwrap_or(0)
+}
+
 /// A tree planned from centroids alone (a sample of every rank's cells, when
 /// no rank holds the mesh): each node's plane at the quantile of its share,
 /// on the axis its centroids spread most along.
@@ -150,14 +154,7 @@ fn plan_node(mut c: Vec<DVec3>, (first, count): (usize, usize)) -> Node {
         };
     }
     let below_ranks = count / 2;
-    let (lo, hi) = c.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
-    let extent = hi - lo;
-    let axis = (0..3)
-        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))
-        .unwrap_or(0);
+    let axis = widest_axis(&c);
     let k = (c.len() * below_ranks / count).clamp(1, c.len() - 1);
     c.select_nth_unstable_by(k, |a, b| a[axis].total_cmp(&b[axis]));
     let plane = Plane {
