@@ -84,6 +84,50 @@ fn both(k: usize, args: &[&str], dir: &Path, tag: &str) -> (Image, Image) {
     (a, b)
 }
 
+/// The K-rank image of `args` against the one-process image ([`both`]): its
+/// relative RMSE, printed as `what`'s and held below `bar`.
+fn like_one_process(k: usize, args: &[&str], dir: &Path, what: &str, bar: f64) {
+    let tag: String = what
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
+    let (many, one) = both(k, args, dir, &tag);
+    let e = rel_rmse(&many, &one);
+    eprintln!("{what}, {k} ranks: rel RMSE {e:.2e} of one process");
+    assert!(e < bar, "{what}, {k} ranks: rel RMSE {e} of one process");
+}
+
+/// A perspective render of sorted volume on cube:8 at `size`, from `eye`
+/// towards `target` with `up`.
+fn perspective<'a>(
+    path: &'a str,
+    [eye, target, up]: [&'a str; 3],
+    fov: &'a str,
+    size: &'a str,
+) -> Vec<&'a str> {
+    vec![
+        "render",
+        "--synthetic",
+        "cube:8",
+        "--path",
+        path,
+        "--model",
+        "volume",
+        "--density",
+        "5",
+        "--size",
+        size,
+        "--eye",
+        eye,
+        "--target",
+        target,
+        "--up",
+        up,
+        "--fov",
+        fov,
+    ]
+}
+
 fn scene<'a>(mesh: &'a str, path: &'a str, model: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut v = vec![
         "render",
@@ -111,10 +155,7 @@ fn every_model_composites_to_the_one_process_image() {
             &["--density", "4"]
         };
         let args = scene("sphere:6", "reference", model, extra);
-        let (many, one) = both(3, &args, dir.path(), model);
-        let e = rel_rmse(&many, &one);
-        eprintln!("reference {model}, 3 ranks: rel RMSE {e:.2e}");
-        assert!(e < 1e-5, "{model}: rel RMSE {e}");
+        like_one_process(3, &args, dir.path(), &format!("reference {model}"), 1e-5);
     }
 }
 
@@ -133,15 +174,8 @@ fn any_number_of_ranks_gives_the_one_process_image() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     let reference = Image::read_raw(&reference).unwrap();
     for k in [1, 2, 3, 4, 7] {
-        let (many, one) = both(
-            k,
-            &scene("sphere:8", "modern", "emission", &[]),
-            dir.path(),
-            "emission",
-        );
-        let e = rel_rmse(&many, &one);
-        eprintln!("modern emission, {k} ranks: {e:.2e}");
-        assert!(e < 1e-5, "emission, {k} ranks: rel RMSE {e}");
+        let emission = scene("sphere:8", "modern", "emission", &[]);
+        like_one_process(k, &emission, dir.path(), "modern emission", 1e-5);
         let (many, one) = both(k, &vol, dir.path(), "volume");
         let (e, r) = (rel_rmse(&many, &one), rel_rmse(&many, &reference));
         eprintln!("modern volume, {k} ranks: {e:.2e} of one process, {r:.2e} of the reference");
@@ -157,32 +191,20 @@ fn any_number_of_ranks_gives_the_one_process_image() {
 fn perspective_from_inside_a_brick() {
     let dir = common::tmp();
     for path in ["modern", "reference"] {
-        let args = [
-            "render",
-            "--synthetic",
-            "cube:8",
-            "--path",
+        let args = perspective(
             path,
-            "--model",
-            "volume",
-            "--density",
-            "5",
-            "--size",
-            "40x40",
-            "--eye",
-            "0.45,0.52,0.4",
-            "--target",
-            "0.9,0.6,0.95",
-            "--up",
-            "0,1,0",
-            "--fov",
+            ["0.45,0.52,0.4", "0.9,0.6,0.95", "0,1,0"],
             "70",
-        ];
+            "40x40",
+        );
         for k in [2, 4, 7] {
-            let (many, one) = both(k, &args, dir.path(), path);
-            let e = rel_rmse(&many, &one);
-            eprintln!("{path} volume from inside, {k} ranks: {e:.2e}");
-            assert!(e < 1e-4, "{path}, {k} ranks: rel RMSE {e}");
+            like_one_process(
+                k,
+                &args,
+                dir.path(),
+                &format!("{path} volume from inside"),
+                1e-4,
+            );
         }
     }
 }
@@ -204,31 +226,9 @@ fn a_brick_wholly_behind_the_eye_adds_nothing() {
         } else {
             "0,1,0"
         };
-        let args = [
-            "render",
-            "--synthetic",
-            "cube:8",
-            "--path",
-            "modern",
-            "--model",
-            "volume",
-            "--density",
-            "5",
-            "--size",
-            "32x32",
-            "--eye",
-            eye,
-            "--target",
-            target,
-            "--up",
-            up,
-            "--fov",
-            "60",
-        ];
-        let (many, one) = both(2, &args, dir.path(), "behind");
-        let e = rel_rmse(&many, &one);
-        eprintln!("eye {eye} looking away from a brick, 2 ranks: {e:.2e}");
-        assert!(e < 1e-4, "eye {eye}: rel RMSE {e}");
+        let args = perspective("modern", [eye, target, up], "60", "32x32");
+        let what = format!("eye {eye} looking away from a brick");
+        like_one_process(2, &args, dir.path(), &what, 1e-4);
     }
 }
 
@@ -239,10 +239,7 @@ fn a_non_convex_mesh_composites_in_brick_order() {
     let dir = common::tmp();
     let args = scene("heatsink:8", "modern", "volume", &["--density", "6"]);
     for k in [2, 3] {
-        let (many, one) = both(k, &args, dir.path(), "heatsink");
-        let e = rel_rmse(&many, &one);
-        eprintln!("heatsink volume, {k} ranks: {e:.2e}");
-        assert!(e < 1e-4, "{k} ranks: rel RMSE {e}");
+        like_one_process(k, &args, dir.path(), "heatsink volume", 1e-4);
     }
 }
 
@@ -273,12 +270,9 @@ fn more_ranks_than_cells_leave_ranks_idle() {
         "--size",
         "32x32",
     ];
-    let (many, single) = both(3, &args, dir.path(), "one-cell");
-    assert!(rel_rmse(&many, &single) < 1e-5);
+    like_one_process(3, &args, dir.path(), "one cell", 1e-5);
     let args = scene("cube:1", "modern", "emission", &[]);
-    let (many, single) = both(7, &args, dir.path(), "emission");
-    let e = rel_rmse(&many, &single);
-    assert!(e < 1e-5, "cube:1 emission on 7 ranks: rel RMSE {e}");
+    like_one_process(7, &args, dir.path(), "cube:1 emission", 1e-5);
     // Sorted volume cuts cube:1's six cells into slivers for seven bricks:
     // each sliver's segment is looked up in the table on its own, so the
     // image is held to the modern path's bar against the exact one.

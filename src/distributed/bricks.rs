@@ -52,6 +52,17 @@ pub enum Split {
     Whole,
 }
 
+impl Split {
+    /// Cut where the model's images composite in order, else whole.
+    pub fn for_model(model: crate::optics::Model) -> Split {
+        if super::composite::ordered(super::composite::rule(model)) {
+            Split::Cut
+        } else {
+            Split::Whole
+        }
+    }
+}
+
 /// Splits `cells` into `ranks` bricks.
 pub fn partition(mut cells: Cells, ranks: usize, how: Split) -> Bricks {
     let ranks = ranks.max(1);
@@ -81,8 +92,7 @@ fn split(
         };
     }
     let below_ranks = count / 2;
-    let centroid = |t: &[u32; 4]| t.iter().map(|&v| cells.points[v as usize]).sum::<DVec3>() / 4.0;
-    let centroids: Vec<DVec3> = tets.iter().map(centroid).collect();
+    let centroids: Vec<DVec3> = tets.iter().map(|t| cells.centroid(t)).collect();
     let axis = widest_axis(&centroids);
     // The first k cells by centroid go below.
     let k = (tets.len() * below_ranks / count).clamp(1, tets.len() - 1);
@@ -187,10 +197,9 @@ pub fn route(
         } => {
             let (down, up) = match how {
                 Split::Cut => Cut::new(cells, *plane).split(&tets),
-                Split::Whole => tets.into_iter().partition(|t| {
-                    let c = t.iter().map(|&v| cells.points[v as usize]).sum::<DVec3>() / 4.0;
-                    c[plane.axis] < plane.at
-                }),
+                Split::Whole => tets
+                    .into_iter()
+                    .partition(|t| cells.centroid(t)[plane.axis] < plane.at),
             };
             route(below, cells, down, how, bricks);
             route(above, cells, up, how, bricks);
@@ -315,7 +324,27 @@ pub enum Eye {
     Towards(DVec3),
 }
 
+impl Eye {
+    pub fn of(camera: &crate::camera::Camera) -> Eye {
+        let eye = DVec3::from(camera.eye);
+        match camera.projection {
+            crate::camera::Projection::Ortho { .. } => {
+                Eye::Towards(eye - DVec3::from(camera.target))
+            }
+            crate::camera::Projection::Perspective { .. } => Eye::At(eye),
+        }
+    }
+}
+
 impl Node {
+    /// The ranks front to back for `camera`, as MPI's ranks (`i32`).
+    pub fn ranks_front_to_back(&self, camera: &crate::camera::Camera) -> Vec<i32> {
+        self.front_to_back(Eye::of(camera))
+            .into_iter()
+            .map(|r| r as i32)
+            .collect()
+    }
+
     /// The ranks' bricks front to back for `eye` (every rank once).
     pub fn front_to_back(&self, eye: Eye) -> Vec<usize> {
         let mut out = Vec::new();
@@ -421,11 +450,7 @@ mod tests {
     #[test]
     fn a_planned_tree_routes_every_cell_once() {
         let mesh = cube(6);
-        let centroids: Vec<DVec3> = mesh
-            .tets
-            .iter()
-            .map(|t| t.iter().map(|&v| mesh.points[v as usize]).sum::<DVec3>() / 4.0)
-            .collect();
+        let centroids: Vec<DVec3> = mesh.tets.iter().map(|t| mesh.centroid(t)).collect();
         for k in [1, 3, 7] {
             let tree = plan(centroids.clone(), k);
             let mut numbers = Vec::new();

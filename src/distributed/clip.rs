@@ -26,6 +26,13 @@ pub struct Cells {
     pub fields: Vec<Vec<f64>>,
 }
 
+impl Cells {
+    /// The centroid of tet `t`.
+    pub fn centroid(&self, t: &[u32; 4]) -> DVec3 {
+        t.iter().map(|&v| self.points[v as usize]).sum::<DVec3>() / 4.0
+    }
+}
+
 /// An axis-aligned plane: `x[axis] = at`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plane {

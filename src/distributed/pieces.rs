@@ -8,11 +8,9 @@
 //! made one: the cut points of a cell that two pieces share come out the same
 //! on both ranks, `clip.rs`).
 
-use super::bricks::{plan, route, Eye, Node, Split};
+use super::bricks::{plan, route, Node, Split};
 use super::clip::Cells;
-use super::composite;
 use super::wire::{agree, broadcast_bytes, Brick};
-use crate::camera::Projection;
 use crate::error::{Error, Result};
 use crate::mesh::pvtu;
 use crate::render::Whole;
@@ -44,23 +42,8 @@ pub(super) fn gather(
     let cells = agree(world, cells_of(mine, scene, &name))?;
     let whole = agree(world, globals(world, scene, &cells))?;
     let tree = tree(world, &cells, k)?;
-    let rule = composite::rule(scene.model);
-    let how = if composite::ordered(rule) {
-        Split::Cut
-    } else {
-        Split::Whole
-    };
-    let brick = exchange(world, cells, &tree, how, k);
-    let c = &whole.camera;
-    let eye = match c.projection {
-        Projection::Ortho { .. } => Eye::Towards(DVec3::from(c.eye) - DVec3::from(c.target)),
-        Projection::Perspective { .. } => Eye::At(DVec3::from(c.eye)),
-    };
-    let order = tree
-        .front_to_back(eye)
-        .into_iter()
-        .map(|r| r as i32)
-        .collect();
+    let brick = exchange(world, cells, &tree, Split::for_model(scene.model), k);
+    let order = tree.ranks_front_to_back(&whole.camera);
     Ok((brick, whole, name, order))
 }
 
@@ -104,13 +87,9 @@ fn cells_of(mesh: Option<crate::mesh::TetMesh>, scene: &Scene, name: &str) -> Re
     } else {
         Vec::new()
     };
-    let tets = (0..m.tets.len())
-        .filter(|&t| !m.degenerate[t])
-        .map(|t| m.tets[t])
-        .collect();
     Ok(Cells {
+        tets: m.drawable_tets(),
         points: m.points,
-        tets,
         fields,
     })
 }
@@ -169,7 +148,7 @@ fn tree(world: &SimpleCommunicator, cells: &Cells, k: usize) -> Result<Node> {
         .tets
         .iter()
         .step_by(stride)
-        .flat_map(|t| (t.iter().map(|&v| cells.points[v as usize]).sum::<DVec3>() / 4.0).to_array())
+        .flat_map(|t| cells.centroid(t).to_array())
         .collect();
     let count = sample.len() as Count;
     sample.push(0.0); // never an empty buffer (Open MPI refuses its pointer)
@@ -178,10 +157,7 @@ fn tree(world: &SimpleCommunicator, cells: &Cells, k: usize) -> Result<Node> {
     if world.rank() == 0 {
         let mut counts = vec![0 as Count; k];
         root.gather_into_root(&count, &mut counts[..]);
-        let displs: Vec<Count> = counts
-            .iter()
-            .scan(0, |at, &c| Some(std::mem::replace(at, *at + c)))
-            .collect();
+        let displs = displacements(&counts);
         let mut all = vec![0.0f64; counts.iter().sum::<Count>() as usize + 1];
         {
             let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
@@ -224,14 +200,25 @@ fn exchange(
     let points = all_to_all(world, out.iter().map(|b| &b.points[..]).collect());
     let tets = all_to_all(world, out.iter().map(|b| &b.tets[..]).collect());
     let field = all_to_all(world, out.iter().map(|b| &b.field[..]).collect());
-    let parts = (0..k)
-        .map(|r| Brick {
-            points: points[r].clone(),
-            tets: tets[r].clone(),
-            field: field[r].clone(),
+    let parts = points
+        .into_iter()
+        .zip(tets)
+        .zip(field)
+        .map(|((points, tets), field)| Brick {
+            points,
+            tets,
+            field,
         })
         .collect();
     Brick::merged(parts)
+}
+
+/// Where each of `counts`' runs starts in one buffer of them all.
+fn displacements(counts: &[Count]) -> Vec<Count> {
+    counts
+        .iter()
+        .scan(0, |at, &n| Some(std::mem::replace(at, *at + n)))
+        .collect()
 }
 
 /// MPI's all-to-all of one array a destination: what every rank sent this one.
@@ -242,16 +229,11 @@ fn all_to_all<T: Equivalence + Copy + Default>(
     let counts: Vec<Count> = send.iter().map(|s| s.len() as Count).collect();
     let mut theirs = vec![0 as Count; send.len()];
     world.all_to_all_into(&counts[..], &mut theirs[..]);
-    let offsets = |c: &[Count]| -> Vec<Count> {
-        c.iter()
-            .scan(0, |at, &n| Some(std::mem::replace(at, *at + n)))
-            .collect()
-    };
     let mut flat: Vec<T> = send.concat();
     flat.push(T::default()); // never an empty buffer
     let mut recv = vec![T::default(); theirs.iter().sum::<Count>() as usize + 1];
     {
-        let (sd, rd) = (offsets(&counts), offsets(&theirs));
+        let (sd, rd) = (displacements(&counts), displacements(&theirs));
         let s = Partition::new(&flat[..], &counts[..], &sd[..]);
         let mut r = PartitionMut::new(&mut recv[..], &theirs[..], &rd[..]);
         world.all_to_all_varcount_into(&s, &mut r);

@@ -12,7 +12,7 @@
 //! prints it) and exit with its status, 2 or 1 as one process would. A rank
 //! that dies outright is ended by `mpirun`, which stops the others.
 
-use super::bricks::{partition, Eye, Split};
+use super::bricks::{partition, Split};
 use super::clip::Cells;
 use super::composite;
 use super::wire::{agree, broadcast_bytes, Brick};
@@ -116,49 +116,30 @@ fn broadcast_whole(world: &SimpleCommunicator, whole: Option<(Whole, String)>) -
 /// Rank 0's part: the scene prepared whole and split (the bricks are sent
 /// once every rank knows it succeeded); the globals and the ranks front to back.
 fn split(k: usize, scene: &Scene) -> Result<(super::bricks::Bricks, Whole, String, Vec<i32>)> {
-    let prep = render::prepare(scene)?;
+    let (mut prep, whole) = render::prepare_whole(scene)?;
+    // The scalar's values, as prepared (taken: the bricks carry them on).
+    let values = prep.scalar.take();
     let mesh = &*prep.mesh;
-    let field = match scene.model.uses_scalar() {
-        true => Some(mesh.scalar_or_default(scene.scalar.as_deref())?),
-        false => None,
+    let name = match values {
+        Some(_) => mesh
+            .scalar_or_default(scene.scalar.as_deref())?
+            .name
+            .clone(),
+        None => String::new(),
     };
-    let whole = Whole::of(scene, mesh)?;
-    let kept: Vec<[u32; 4]> = (0..mesh.tets.len())
-        .filter(|&t| !mesh.degenerate[t])
-        .map(|t| mesh.tets[t])
-        .collect();
     let cells = Cells {
         points: mesh.points.clone(),
-        tets: kept,
-        fields: field.iter().map(|f| f.values.clone()).collect(),
+        tets: mesh.drawable_tets(),
+        fields: values.into_iter().collect(),
     };
     let bricks = {
         let _step = crate::progress::step(&format!(
             "splitting {} cells into {k} bricks",
             cells.tets.len()
         ));
-        let rule = composite::rule(scene.model);
-        let how = if composite::ordered(rule) {
-            Split::Cut
-        } else {
-            Split::Whole
-        };
-        partition(cells, k, how)
+        partition(cells, k, Split::for_model(scene.model))
     };
-    let c = &whole.camera;
-    let eye = match c.projection {
-        Projection::Ortho { .. } => {
-            Eye::Towards(glam::DVec3::from(c.eye) - glam::DVec3::from(c.target))
-        }
-        Projection::Perspective { .. } => Eye::At(glam::DVec3::from(c.eye)),
-    };
-    let order = bricks
-        .tree
-        .front_to_back(eye)
-        .into_iter()
-        .map(|r| r as i32)
-        .collect();
-    let name = field.map(|f| f.name.clone()).unwrap_or_default();
+    let order = bricks.tree.ranks_front_to_back(&whole.camera);
     Ok((bricks, whole, name, order))
 }
 

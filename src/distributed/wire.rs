@@ -95,7 +95,7 @@ impl Brick {
     /// Bricks (each numbering its own points) as one: a point for each
     /// distinct position, as [`crate::mesh::pvtu::merge`] makes them.
     pub(super) fn merged(parts: Vec<Brick>) -> Brick {
-        let mut index: std::collections::HashMap<[u64; 3], u32> = Default::default();
+        let mut positions = crate::mesh::pvtu::Positions::default();
         let mut out = Brick {
             points: Vec::new(),
             tets: Vec::new(),
@@ -107,14 +107,14 @@ impl Brick {
                 .chunks_exact(3)
                 .enumerate()
                 .map(|(i, p)| {
-                    let key = [p[0].to_bits(), p[1].to_bits(), p[2].to_bits()];
-                    *index.entry(key).or_insert_with(|| {
+                    let (id, new) = positions.index(glam::DVec3::new(p[0], p[1], p[2]));
+                    if new {
                         out.points.extend_from_slice(p);
                         if let Some(&f) = part.field.get(i) {
                             out.field.push(f);
                         }
-                        (out.points.len() / 3 - 1) as u32
-                    })
+                    }
+                    id
                 })
                 .collect();
             out.tets.extend(part.tets.iter().map(|&v| ids[v as usize]));

@@ -284,6 +284,14 @@ impl TetMesh {
         [lo.x, lo.y, lo.z, hi.x, hi.y, hi.z]
     }
 
+    /// The tets that are drawn (every one but the degenerate).
+    pub fn drawable_tets(&self) -> Vec<[u32; 4]> {
+        (0..self.tets.len())
+            .filter(|&t| !self.degenerate[t])
+            .map(|t| self.tets[t])
+            .collect()
+    }
+
     pub fn tet_points(&self, t: usize) -> [DVec3; 4] {
         self.tets[t].map(|v| self.points[v as usize])
     }

@@ -70,11 +70,29 @@ pub fn read(path: &Path) -> Result<TetMesh> {
     merge(&path.display().to_string(), parts)
 }
 
+/// One index for each distinct position (exactly equal coordinates), in the
+/// order first seen: how pieces (and, under MPI, the parts of a brick that
+/// come from different ranks) share their repeated points again.
+#[derive(Debug, Default)]
+pub struct Positions {
+    index: HashMap<[u64; 3], u32>,
+}
+
+impl Positions {
+    /// The index of `p`, and whether it is new (the caller appends its data).
+    pub fn index(&mut self, p: DVec3) -> (u32, bool) {
+        let next = self.index.len() as u32;
+        let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+        let id = *self.index.entry(key).or_insert(next);
+        (id, id == next)
+    }
+}
+
 /// Pieces as one mesh: a point for each distinct position, the cells of every
 /// piece in order, and the fields every piece has (a field some piece lacks
 /// is dropped).
 pub fn merge(name: &str, parts: Vec<TetMesh>) -> Result<TetMesh> {
-    let mut index: HashMap<[u64; 3], u32> = HashMap::new();
+    let mut positions = Positions::default();
     let mut points: Vec<DVec3> = Vec::new();
     let mut tets = Vec::new();
     let names: Vec<String> = match parts.first() {
@@ -97,14 +115,14 @@ pub fn merge(name: &str, parts: Vec<TetMesh>) -> Result<TetMesh> {
             .iter()
             .enumerate()
             .map(|(i, p)| {
-                let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
-                *index.entry(key).or_insert_with(|| {
+                let (id, new) = positions.index(*p);
+                if new {
                     points.push(*p);
                     for (v, f) in values.iter_mut().zip(&fields) {
                         v.push(f.values[i]);
                     }
-                    (points.len() - 1) as u32
-                })
+                }
+                id
             })
             .collect();
         tets.extend(part.tets.iter().map(|t| t.map(|v| ids[v as usize])));

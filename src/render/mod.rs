@@ -31,7 +31,7 @@ pub mod tet_data;
 pub use path::{
     frame_ms_of, DisplaySource, DisplayValues, Pass, PathEntry, PathStats, RenderPath, Retune,
 };
-pub use prepare::{prepare, prepare_part, Prepared, Whole, MAX_OPTICAL};
+pub use prepare::{prepare, prepare_part, prepare_whole, Prepared, Whole, MAX_OPTICAL};
 pub use registry::{block_layouts, build, entry, render, render_with, PATHS};
 pub use report::{report, RenderOutput, Report};
 pub use session::Session;

@@ -24,6 +24,12 @@ pub struct Prepared {
 }
 
 pub fn prepare(scene: &Scene) -> Result<Prepared> {
+    prepare_whole(scene).map(|(prep, _)| prep)
+}
+
+/// A scene's data as [`prepare`] makes it, and the [`Whole`] it was made with
+/// (what the parts of the mesh take: rank 0 sends it to every rank).
+pub fn prepare_whole(scene: &Scene) -> Result<(Prepared, Whole)> {
     // Checked when the scene is resolved too; the viewer's model key comes here.
     scene.model.require_isovalues(scene.isovalues.len())?;
     let t0 = Instant::now();
@@ -31,7 +37,7 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
     mesh.check_drawable()?;
     let whole = Whole::of(scene, &mesh)?;
-    prepare_part(scene, mesh, &whole, load_ms)
+    Ok((prepare_part(scene, mesh, &whole, load_ms)?, whole))
 }
 
 /// What a part of a mesh (a rank's brick) must take from the whole so that its
