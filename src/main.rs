@@ -126,21 +126,21 @@ fn render(a: RenderArgs) -> Result<()> {
     print_render(&scene, &out, a.json)
 }
 
-/// Under `mpirun`: one image from every rank; rank 0 prints, the others say
-/// nothing, and every rank exits with the same status.
+/// Under `mpirun`: one image from every rank; rank 0 prints (a failure too,
+/// before any rank exits), the others say nothing, and every rank exits with
+/// the same status.
 #[cfg(feature = "mpi")]
 fn render_ranked(scene: cellproj::Result<Scene>, json: bool) -> Result<()> {
-    let ranked = cellproj::distributed::ranks::render(scene);
+    let ranked = cellproj::distributed::ranks::render(scene, |e| print_error(e));
     match (ranked.root, ranked.result) {
         (true, Ok(Some((scene, out)))) => print_render(&scene, &out, json),
         (_, Ok(_)) => Ok(()),
-        (true, Err(e)) => Err(e.into()),
-        (false, Err(e)) => Err(Quiet(e.exit_code()).into()),
+        (_, Err(e)) => Err(Quiet(e.exit_code()).into()),
     }
 }
 
-/// A failure rank 0 reports for every rank: the others exit with its status
-/// and print nothing.
+/// A failure already reported (under `mpirun`, by rank 0 for every rank):
+/// exit with its status and print nothing.
 #[derive(Debug)]
 struct Quiet(i32);
 
@@ -262,10 +262,7 @@ fn run(cli: Cli) -> Result<()> {
         let e = cellproj::Error::usage(
             "under mpirun only `cellproj render` runs across the ranks (docs/distributed.md); run the other commands as one process",
         );
-        return Err(match cellproj::distributed::ranks::launcher_rank() {
-            0 => e.into(),
-            _ => Quiet(2).into(),
-        });
+        return Err(e.into());
     }
     match cli.command {
         Some(Command::Info(a)) => info(a),
@@ -292,15 +289,19 @@ fn run(cli: Cli) -> Result<()> {
 const DEFAULT_OUT: &str = "cellproj.png";
 const DEFAULT_MAIN_PATH: &str = "legacy";
 
-/// Under `mpirun`, a rank other than 0 (which prints for every rank).
-fn launched_elsewhere() -> bool {
+/// Prints a failure: under `mpirun`, once, by rank 0, before any rank exits
+/// (`ranks::report_once`).
+fn report(print: impl FnOnce()) {
     #[cfg(feature = "mpi")]
-    {
-        use cellproj::distributed::ranks;
-        ranks::launched() && ranks::launcher_rank() != 0
+    if cellproj::distributed::ranks::launched() {
+        return cellproj::distributed::ranks::report_once(print);
     }
-    #[cfg(not(feature = "mpi"))]
-    false
+    print()
+}
+
+/// The one line a failure prints (`{:#}`: an error with its causes).
+fn print_error(e: &dyn std::fmt::Display) {
+    eprintln!("cellproj: error: {e:#}");
 }
 
 fn main() -> ExitCode {
@@ -308,9 +309,9 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
-            if !launched_elsewhere() {
+            report(|| {
                 let _ = e.print();
-            }
+            });
             return ExitCode::from(code);
         }
     };
@@ -324,7 +325,7 @@ fn main() -> ExitCode {
                 .downcast_ref::<cellproj::Error>()
                 .map(|e| e.exit_code())
                 .unwrap_or(1);
-            eprintln!("cellproj: error: {e:#}");
+            report(|| print_error(&e));
             ExitCode::from(code as u8)
         }
     }

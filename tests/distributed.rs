@@ -321,6 +321,16 @@ fn a_failure_on_any_rank_ends_every_rank() {
         "once: {}",
         r.stderr
     );
+    // An argument error before MPI is up: rank 0 prints it before any rank
+    // exits (mpirun ends the job at the first failing rank).
+    let r = mpirun(3, &["render", "--bogus-flag"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert_eq!(
+        r.stderr.matches("'--bogus-flag'").count(),
+        1,
+        "once: {}",
+        r.stderr
+    );
     let r = mpirun(2, &["render", "--synthetic", "cube:2", "--model", "bogus"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert_eq!(r.stderr.matches("bogus").count(), 1, "once: {}", r.stderr);

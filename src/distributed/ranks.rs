@@ -52,9 +52,29 @@ pub struct Ranked {
     pub result: Result<Option<(Scene, RenderOutput)>>,
 }
 
+/// Runs `report` on rank 0 only, and lets no rank exit before it has run:
+/// `mpirun` ends the whole job as soon as one rank exits with a failure, so a
+/// rank that left first could cut rank 0's message off. For a failure every
+/// rank meets before MPI is up (an argument error); where MPI has already run
+/// and finished, rank 0 reports alone.
+pub fn report_once(report: impl FnOnce()) {
+    match mpi::initialize() {
+        Some(universe) => {
+            let world = universe.world();
+            if world.rank() == 0 {
+                report();
+            }
+            world.barrier();
+        }
+        None if launcher_rank() == 0 => report(),
+        None => {}
+    }
+}
+
 /// Renders `scene` (as each rank parsed it: a rank whose arguments or files
-/// failed fails every rank) across every rank of the world.
-pub fn render(scene: Result<Scene>) -> Ranked {
+/// failed fails every rank) across every rank of the world. A failure is
+/// `report`ed by rank 0 before any rank returns (see [`report_once`]).
+pub fn render(scene: Result<Scene>, report: impl FnOnce(&Error)) -> Ranked {
     let Some(universe) = mpi::initialize() else {
         return Ranked {
             root: true,
@@ -72,6 +92,15 @@ pub fn render(scene: Result<Scene>) -> Ranked {
         let out = run(&world, &scene).map_err(|e| scene.attribute(e))?;
         Ok(out.map(|o| (scene, o)))
     });
+    // Every rank takes part whether or not it failed, so none waits alone.
+    let (failed, mut any) = (result.is_err() as c_int, 0);
+    world.all_reduce_into(&failed, &mut any, SystemOperation::max());
+    if any != 0 {
+        if let (true, Err(e)) = (root, &result) {
+            report(e);
+        }
+        world.barrier();
+    }
     Ranked { root, result }
 }
 
