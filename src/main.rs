@@ -142,7 +142,7 @@ fn render_ranked(scene: cellproj::Result<Scene>, json: bool) -> Result<()> {
 /// A failure already reported (under `mpirun`, by rank 0 for every rank):
 /// exit with its status and print nothing.
 #[derive(Debug)]
-struct Quiet(i32);
+pub(crate) struct Quiet(pub(crate) i32);
 
 impl std::fmt::Display for Quiet {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
@@ -256,11 +256,12 @@ fn run(cli: Cli) -> Result<()> {
     };
     cellproj::progress::hide(json);
     #[cfg(feature = "mpi")]
-    if cellproj::distributed::ranks::launched() && !matches!(cli.command, Some(Command::Render(_)))
+    if cellproj::distributed::ranks::launched()
+        && !matches!(cli.command, Some(Command::Render(_) | Command::Bench(_)))
     {
         // Each rank would run the command on its own, K times over.
         let e = cellproj::Error::usage(
-            "under mpirun only `cellproj render` runs across the ranks (docs/distributed.md); run the other commands as one process",
+            "under mpirun only `cellproj render` and `cellproj bench` run across the ranks (docs/distributed.md); run the other commands as one process",
         );
         return Err(e.into());
     }
@@ -300,7 +301,7 @@ fn report(print: impl FnOnce()) {
 }
 
 /// The one line a failure prints (`{:#}`: an error with its causes).
-fn print_error(e: &dyn std::fmt::Display) {
+pub(crate) fn print_error(e: &dyn std::fmt::Display) {
     eprintln!("cellproj: error: {e:#}");
 }
 

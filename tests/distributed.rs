@@ -311,12 +311,12 @@ fn a_failure_on_any_rank_ends_every_rank() {
         "{}",
         r.stderr
     );
-    // Only `render` runs across the ranks: the other commands are refused
-    // once, not run K times over.
+    // Only `render` and `bench` run across the ranks: the other commands are
+    // refused once, not run K times over.
     let r = mpirun(3, &["info", "--synthetic", "cube:2"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert_eq!(
-        r.stderr.matches("only `cellproj render`").count(),
+        r.stderr.matches("only `cellproj render` and `cellproj bench`").count(),
         1,
         "once: {}",
         r.stderr
@@ -468,4 +468,93 @@ fn a_partitioned_mesh_is_read_a_share_of_pieces_a_rank() {
         "once: {}",
         r.stderr
     );
+}
+
+/// `bench` under mpirun (GUIDE §7): a row per configuration from rank 0 with
+/// every rank's frame, the composite's time and bytes, the whole mesh's cells
+/// (the bricks' cells, a cut cell once a part: none on the grid-aligned cube)
+/// and tets/s over the slowest rank's frame and the composite; more ranks
+/// than cells leave ranks idle (a frame of 0 ms); the flags that need one
+/// process are refused once, each naming itself.
+#[test]
+fn bench_under_mpirun_reports_every_rank() {
+    let (k, frames) = (3usize, 3usize);
+    let bench = |k: usize, mesh: &str, models: &str| {
+        let r = mpirun(
+            k,
+            &[
+                "bench",
+                "--synthetic",
+                mesh,
+                "--paths",
+                "modern,legacy-i16",
+                "--models",
+                models,
+                "--sizes",
+                "32x32,48x40",
+                "--frames",
+                &frames.to_string(),
+                "--warmup",
+                "1",
+                "--json",
+            ],
+        );
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        let v: serde_json::Value = serde_json::from_str(&r.stdout)
+            .unwrap_or_else(|e| panic!("one JSON report from rank 0 ({e}): {}", r.stdout));
+        v
+    };
+    let v = bench(k, "cube:4", "emission,volume");
+    assert!(v["host"]["cpu"].is_string(), "{v}");
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2 * 2 * 2, "paths × models × sizes: {v}");
+    for x in rows {
+        assert!(x["error"].is_null(), "{x}");
+        assert_eq!(x["ranks"].as_u64(), Some(k as u64), "{x}");
+        assert_eq!(x["tets"].as_u64(), Some(6 * 4 * 4 * 4), "{x}");
+        assert_eq!(x["frames"].as_u64(), Some(frames as u64), "{x}");
+        let draws: Vec<f64> = x["rank_draw_ms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|d| d.as_f64().unwrap())
+            .collect();
+        assert_eq!(draws.len(), k, "{x}");
+        assert!(draws.iter().all(|&d| d > 0.0 && d.is_finite()), "{x}");
+        let composite = x["composite_ms"].as_f64().unwrap();
+        assert!(composite > 0.0 && composite.is_finite(), "{x}");
+        let px = x["size"][0].as_u64().unwrap() * x["size"][1].as_u64().unwrap();
+        assert_eq!(x["composite_bytes"].as_u64(), Some((k as u64 - 1) * 16 * px));
+        // tets/s counts the slowest rank's median frame at most and the composite.
+        let slowest = draws.iter().copied().fold(0.0, f64::max);
+        let tets_per_s = x["tets_per_s"].as_f64().unwrap();
+        assert!(tets_per_s > 0.0, "{x}");
+        assert!(x["wall_ms_median"].as_f64().unwrap() >= x["draw_ms_median"].as_f64().unwrap());
+        assert!(x["draw_ms_median"].as_f64().unwrap() >= 0.5 * slowest, "{x}");
+        assert!(x["buffer_bytes"].as_u64().unwrap() > 0, "{x}");
+    }
+    // Seven ranks on cube:1's six cells: one rank draws nothing.
+    let v = bench(7, "cube:1", "emission");
+    for x in v["rows"].as_array().unwrap() {
+        assert_eq!(x["tets"].as_u64(), Some(6), "{x}");
+        let draws = x["rank_draw_ms"].as_array().unwrap();
+        assert_eq!(draws.len(), 7, "{x}");
+        assert!(draws.iter().any(|d| d.as_f64() == Some(0.0)), "an idle rank: {x}");
+    }
+    for flag in [
+        vec!["--interleave"],
+        vec!["--repeat", "3"],
+        vec!["--breakdown"],
+        vec!["--target-error", "0.01"],
+    ] {
+        let args = [
+            &["bench", "--synthetic", "cube:2", "--sizes", "16x16"][..],
+            &flag,
+        ]
+        .concat();
+        let r = mpirun(2, &args);
+        assert_eq!(r.code, 2, "{flag:?}: {}", r.stderr);
+        let said = format!("{} does not run under mpirun", flag[0]);
+        assert_eq!(r.stderr.matches(&said).count(), 1, "once: {}", r.stderr);
+    }
 }

@@ -120,6 +120,17 @@ pub struct BenchRow {
     pub predicted_error: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen: Option<std::collections::BTreeMap<String, String>>,
+    /// Under `mpirun` (`--features mpi`; GUIDE §7): the ranks that drew each
+    /// frame, each rank's frame (median ms, rank order), the composite's
+    /// median ms on rank 0 and the image bytes sent to be composited.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ranks: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rank_draw_ms: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub composite_ms: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub composite_bytes: Option<u64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -216,6 +227,10 @@ pub(crate) fn row(
         note: timing_gap(frame_ms, wmed),
         predicted_error: None,
         chosen: None,
+        ranks: None,
+        rank_draw_ms: None,
+        composite_ms: None,
+        composite_bytes: None,
     }
 }
 
@@ -255,7 +270,21 @@ pub(crate) fn failed_row(
     tets: usize,
     why: String,
 ) -> BenchRow {
-    let stats = PathStats {
+    let stats = no_path_stats(tets);
+    let nan = Frames {
+        draw: vec![f64::NAN],
+        wall: vec![f64::NAN],
+        ..Default::default()
+    };
+    let mut x = row(scene, path, memory, &stats, &nan);
+    x.error = Some(why);
+    x
+}
+
+/// The figures of a path that built nothing (of `tets` cells): no device, no
+/// buffer, no preprocessing.
+pub(crate) fn no_path_stats(tets: usize) -> PathStats {
+    PathStats {
         device: crate::gpu::DeviceInfo {
             name: String::new(),
             driver: String::new(),
@@ -271,15 +300,7 @@ pub(crate) fn failed_row(
         memory_flags: String::new(),
         preprocess: vec![("none", f64::NAN, false)],
         notes: Vec::new(),
-    };
-    let nan = Frames {
-        draw: vec![f64::NAN],
-        wall: vec![f64::NAN],
-        ..Default::default()
-    };
-    let mut x = row(scene, path, memory, &stats, &nan);
-    x.error = Some(why);
-    x
+    }
 }
 
 pub const HEADER: [&str; 19] = [

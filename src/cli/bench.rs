@@ -194,11 +194,53 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
             ..spec
         },
     };
+    #[cfg(feature = "mpi")]
+    if cellproj::distributed::ranks::launched() {
+        return ranked(a, spec);
+    }
     let mut partial = PartialOut::new(a.out.as_deref());
     let report = with_progress(|p| run(&spec, a.target_error, p, &mut partial))?;
+    print(a, &report)
+}
+
+/// Under `mpirun`: every configuration drawn by every rank on its brick and
+/// composited (`distributed::bench`); rank 0 prints, a failure once.
+#[cfg(feature = "mpi")]
+fn ranked(a: &BenchArgs, spec: cellproj::bench::BenchSpec) -> Result<()> {
+    let alone = [
+        ("--interleave", a.interleave),
+        ("--repeat", a.repeat > 1),
+        ("--breakdown", a.breakdown),
+        ("--peer", a.peer.is_some()),
+        ("--calibrate-split", a.calibrate_split.is_some()),
+        ("--target-error", a.target_error.is_some()),
+        ("--plot-footprint", a.plot_footprint.is_some()),
+    ];
+    if let Some((flag, _)) = alone.iter().find(|f| f.1) {
+        return Err(cellproj::Error::usage(format!(
+            "{flag} does not run under mpirun, where bench takes each configuration's frames in a block of their own, one frame at a time (docs/distributed.md); run it as one process"
+        ))
+        .into());
+    }
+    if cellproj::distributed::ranks::launcher_rank() != 0 {
+        cellproj::progress::hide(true);
+    }
+    let ranked = with_progress(|p| {
+        cellproj::distributed::bench::bench(Ok(spec), p, |e| crate::print_error(e))
+    });
+    match ranked.result {
+        Ok(Some(report)) => print(a, &report),
+        Ok(None) => Ok(()),
+        Err(e) => Err(crate::Quiet(e.exit_code()).into()),
+    }
+}
+
+/// The report printed (Markdown, JSON or CSV) and written where asked.
+fn print(a: &BenchArgs, report: &cellproj::bench::BenchReport) -> Result<()> {
+    use cellproj::bench;
     let md = report.markdown();
     if let Some(file) = &a.calibrate_split {
-        let profile = bench::split::split_profile(&report)?;
+        let profile = bench::split::split_profile(report)?;
         profile.write(file)?;
         eprintln!(
             "wrote the split measured on this device to {}: --compute-max-px {} ({})",
@@ -218,7 +260,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
     }
     if a.json {
         eprintln!("{md}");
-        println!("{}", serde_json::to_string(&report)?);
+        println!("{}", serde_json::to_string(report)?);
     } else if a.csv {
         eprintln!("{md}");
         print!("{}", report.csv());

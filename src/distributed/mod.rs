@@ -13,11 +13,15 @@
 //! - `pieces.rs` (`--features mpi`): a `.pvtu` read a share of its pieces a
 //!   rank, the cells moved to their bricks by MPI's all-to-all, so that no
 //!   rank holds the whole mesh.
+//! - `bench.rs` (`--features mpi`): `bench` under `mpirun`, a row per
+//!   configuration with every rank's frame and the composite.
 //! - `wire.rs` (`--features mpi`): what ranks send each other: a step's
 //!   agreement on failure, bytes broadcast, a brick's cells.
 //!
 //! The first three need no MPI and are tested in the default build.
 
+#[cfg(feature = "mpi")]
+pub mod bench;
 pub mod bricks;
 pub mod clip;
 pub mod composite;

@@ -10,7 +10,7 @@
 
 use super::bricks::{plan, route, Node, Split};
 use super::clip::Cells;
-use super::wire::{agree, broadcast_bytes, Brick};
+use super::wire::{agree, broadcast_bytes, broadcast_tree, Brick};
 use crate::error::{Error, Result};
 use crate::mesh::pvtu;
 use crate::render::Whole;
@@ -26,13 +26,13 @@ use std::path::Path;
 /// Centroids rank 0 plans the tree from, at most (a sample of every rank's).
 const SAMPLE: usize = 1 << 16;
 
-/// Every rank's brick, the globals and the ranks front to back, from the
-/// pieces of `path`.
+/// Every rank's brick, the globals and the tree of bricks, from the pieces
+/// of `path`.
 pub(super) fn gather(
     world: &SimpleCommunicator,
     scene: &Scene,
     path: &Path,
-) -> Result<(Brick, Whole, String, Vec<i32>)> {
+) -> Result<(Brick, Whole, String, Node)> {
     let (k, rank) = (world.size() as usize, world.rank() as usize);
     let list = agree(world, pvtu::pieces(path))?;
     // This rank's pieces, merged (none where there are fewer pieces than ranks).
@@ -43,8 +43,7 @@ pub(super) fn gather(
     let whole = agree(world, globals(world, scene, &cells))?;
     let tree = tree(world, &cells, k)?;
     let brick = exchange(world, cells, &tree, Split::for_model(scene.model), k);
-    let order = tree.ranks_front_to_back(&whole.camera);
-    Ok((brick, whole, name, order))
+    Ok((brick, whole, name, tree))
 }
 
 fn read_share(
@@ -134,6 +133,7 @@ fn globals(world: &SimpleCommunicator, scene: &Scene, cells: &Cells) -> Result<W
         scalar_range,
         max_edge: gedge,
         camera: scene.camera.resolve_bounds(bounds),
+        bounds,
     })
 }
 
@@ -153,7 +153,7 @@ fn tree(world: &SimpleCommunicator, cells: &Cells, k: usize) -> Result<Node> {
     let count = sample.len() as Count;
     sample.push(0.0); // never an empty buffer (Open MPI refuses its pointer)
     let root = world.process_at_rank(0);
-    let mut numbers = Vec::new();
+    let mut planned = None;
     if world.rank() == 0 {
         let mut counts = vec![0 as Count; k];
         root.gather_into_root(&count, &mut counts[..]);
@@ -168,19 +168,12 @@ fn tree(world: &SimpleCommunicator, cells: &Cells, k: usize) -> Result<Node> {
             .chunks_exact(3)
             .map(|c| DVec3::new(c[0], c[1], c[2]))
             .collect();
-        plan(centroids, k).to_numbers(&mut numbers);
+        planned = Some(plan(centroids, k));
     } else {
         root.gather_into(&count);
         root.gather_varcount_into(&sample[..count as usize]);
     }
-    let bytes: Vec<u8> = numbers.iter().flat_map(|x| x.to_le_bytes()).collect();
-    let bytes = broadcast_bytes(world, 0, bytes);
-    let numbers: Vec<f64> = bytes
-        .chunks_exact(8)
-        .map(|b| f64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
-        .collect();
-    Node::from_numbers(&numbers, &mut 0)
-        .ok_or_else(|| Error::Device("the k-d tree did not arrive whole".into()))
+    broadcast_tree(world, planned.as_ref())
 }
 
 /// Every rank's cells cut down the tree, each part sent to its brick's rank;

@@ -12,10 +12,10 @@
 //! prints it) and exit with its status, 2 or 1 as one process would. A rank
 //! that dies outright is ended by `mpirun`, which stops the others.
 
-use super::bricks::{partition, Split};
+use super::bricks::{partition, Node, Split};
 use super::clip::Cells;
 use super::composite;
-use super::wire::{agree, broadcast_bytes, Brick};
+use super::wire::{agree, broadcast_bytes, broadcast_tree, Brick};
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 
@@ -46,10 +46,11 @@ pub fn launcher_rank() -> u32 {
         .unwrap_or(0)
 }
 
-/// What a rank's run came to: rank 0 has the scene, the image and the report.
-pub struct Ranked {
+/// What a rank's run came to: rank 0 has the result (a render's scene and
+/// image, a benchmark's report).
+pub struct Ranked<T> {
     pub root: bool,
-    pub result: Result<Option<(Scene, RenderOutput)>>,
+    pub result: Result<Option<T>>,
 }
 
 /// Runs `report` on rank 0 only, and lets no rank exit before it has run:
@@ -74,7 +75,26 @@ pub fn report_once(report: impl FnOnce()) {
 /// Renders `scene` (as each rank parsed it: a rank whose arguments or files
 /// failed fails every rank) across every rank of the world. A failure is
 /// `report`ed by rank 0 before any rank returns (see [`report_once`]).
-pub fn render(scene: Result<Scene>, report: impl FnOnce(&Error)) -> Ranked {
+pub fn render(scene: Result<Scene>, report: impl FnOnce(&Error)) -> Ranked<(Scene, RenderOutput)> {
+    across(
+        scene,
+        |world, scene| {
+            let out = run(world, &scene).map_err(|e| scene.attribute(e))?;
+            Ok(out.map(|o| (scene, o)))
+        },
+        report,
+    )
+}
+
+/// Runs `body` on every rank of the world with `input` as each rank made it
+/// (a rank whose input failed fails every rank): rank 0's result, the others'
+/// `None`; a failure on any rank is every rank's, `report`ed by rank 0 before
+/// any rank returns.
+pub fn across<I, T>(
+    input: Result<I>,
+    body: impl FnOnce(&SimpleCommunicator, I) -> Result<Option<T>>,
+    report: impl FnOnce(&Error),
+) -> Ranked<T> {
     let Some(universe) = mpi::initialize() else {
         return Ranked {
             root: true,
@@ -88,10 +108,7 @@ pub fn render(scene: Result<Scene>, report: impl FnOnce(&Error)) -> Ranked {
     if !root {
         crate::progress::hide(true);
     }
-    let result = agree(&world, scene).and_then(|scene| {
-        let out = run(&world, &scene).map_err(|e| scene.attribute(e))?;
-        Ok(out.map(|o| (scene, o)))
-    });
+    let result = agree(&world, input).and_then(|i| body(&world, i));
     // Every rank takes part whether or not it failed, so none waits alone.
     let (failed, mut any) = (result.is_err() as c_int, 0);
     world.all_reduce_into(&failed, &mut any, SystemOperation::max());
@@ -107,7 +124,7 @@ pub fn render(scene: Result<Scene>, report: impl FnOnce(&Error)) -> Ranked {
 /// The scene's globals, from rank 0 to every rank: the camera, the scalar's
 /// range over the whole mesh and the field's name.
 fn broadcast_whole(world: &SimpleCommunicator, whole: Option<(Whole, String)>) -> (Whole, String) {
-    let mut v = [0.0f64; 14];
+    let mut v = [0.0f64; 20];
     let mut name = Vec::new();
     if let Some((w, n)) = &whole {
         let c = &w.camera;
@@ -120,6 +137,7 @@ fn broadcast_whole(world: &SimpleCommunicator, whole: Option<(Whole, String)>) -
         };
         v[11..13].copy_from_slice(&w.scalar_range);
         v[13] = w.max_edge;
+        v[14..20].copy_from_slice(&w.bounds);
         name = n.clone().into_bytes();
     }
     world.process_at_rank(0).broadcast_into(&mut v[..]);
@@ -138,13 +156,14 @@ fn broadcast_whole(world: &SimpleCommunicator, whole: Option<(Whole, String)>) -
         scalar_range: [v[11], v[12]],
         max_edge: v[13],
         camera,
+        bounds: [v[14], v[15], v[16], v[17], v[18], v[19]],
     };
     (whole, name)
 }
 
 /// Rank 0's part: the scene prepared whole and split (the bricks are sent
-/// once every rank knows it succeeded); the globals and the ranks front to back.
-fn split(k: usize, scene: &Scene) -> Result<(super::bricks::Bricks, Whole, String, Vec<i32>)> {
+/// once every rank knows it succeeded), and the globals.
+fn split(k: usize, scene: &Scene) -> Result<(super::bricks::Bricks, Whole, String)> {
     let (mut prep, whole) = render::prepare_whole(scene)?;
     // The scalar's values, as prepared (taken: the bricks carry them on).
     let values = prep.scalar.take();
@@ -168,8 +187,7 @@ fn split(k: usize, scene: &Scene) -> Result<(super::bricks::Bricks, Whole, Strin
         ));
         partition(cells, k, Split::for_model(scene.model))
     };
-    let order = bricks.tree.ranks_front_to_back(&whole.camera);
-    Ok((bricks, whole, name, order))
+    Ok((bricks, whole, name))
 }
 
 /// The rule's MPI operation over whole pixels (`inoutvec = invec ∘ inoutvec`,
@@ -257,7 +275,7 @@ impl Strategy {
 
 /// Every rank's image composited onto world rank 0 (its pixels there; empty
 /// elsewhere), ranks taken in `order` where the rule needs one.
-fn composite_all(
+pub(super) fn composite_all(
     world: &SimpleCommunicator,
     (rule, strategy): (Composite, Strategy),
     order: &[i32],
@@ -325,43 +343,64 @@ fn composite_all(
 }
 
 fn run(world: &SimpleCommunicator, scene: &Scene) -> Result<Option<RenderOutput>> {
-    let k = world.size() as usize;
     let strategy = agree(world, Strategy::from_env())?;
+    let share = share(world, scene)?;
+    draw_and_composite(world, scene, share, strategy)
+}
+
+/// A rank's share of a scene: its brick; and, alike on every rank, the
+/// whole's globals, the scalar field's name and the tree of bricks (their
+/// order for any eye); the ms it took to read, split and send.
+pub(super) struct Share {
+    pub brick: Brick,
+    pub whole: Whole,
+    pub name: String,
+    pub tree: Node,
+    pub load_ms: f64,
+}
+
+/// Every rank's share of `scene`: its pieces read by every rank (`.pvtu`),
+/// or the mesh read, prepared and split by rank 0, which sends each rank its
+/// brick while the others wait for theirs.
+pub(super) fn share(world: &SimpleCommunicator, scene: &Scene) -> Result<Share> {
     let t0 = Instant::now();
-    // Rank 0 reads, prepares and splits; the others wait for their brick.
+    let load_ms = || t0.elapsed().as_secs_f64() * 1e3;
     if let Some(path) = partitioned(scene) {
-        let (brick, whole, name, order) = super::pieces::gather(world, scene, &path)?;
-        let load_ms = t0.elapsed().as_secs_f64() * 1e3;
-        return draw_and_composite(
-            world,
-            scene,
-            (brick, whole, name, order),
-            (strategy, load_ms),
-        );
+        let (brick, whole, name, tree) = super::pieces::gather(world, scene, &path)?;
+        let load_ms = load_ms();
+        return Ok(Share {
+            brick,
+            whole,
+            name,
+            tree,
+            load_ms,
+        });
     }
+    let k = world.size() as usize;
     let mine = if world.rank() == 0 {
         agree(world, split(k, scene).map(Some))?
     } else {
         agree(world, Ok(None))?
     };
-    let (brick, whole, mut order) = match mine {
-        Some((bricks, w, n, o)) => {
+    let (brick, whole, tree) = match mine {
+        Some((bricks, w, n)) => {
             for r in 1..k {
                 Brick::of(&bricks.cells, &bricks.bricks[r]).send(world, r as c_int);
             }
-            (Brick::of(&bricks.cells, &bricks.bricks[0]), Some((w, n)), o)
+            let own = Brick::of(&bricks.cells, &bricks.bricks[0]);
+            (own, Some((w, n)), Some(bricks.tree))
         }
-        None => (Brick::receive(world), None, vec![0; k]),
+        None => (Brick::receive(world), None, None),
     };
     let (whole, name) = broadcast_whole(world, whole);
-    world.process_at_rank(0).broadcast_into(&mut order[..]);
-    let load_ms = t0.elapsed().as_secs_f64() * 1e3;
-    draw_and_composite(
-        world,
-        scene,
-        (brick, whole, name, order),
-        (strategy, load_ms),
-    )
+    let tree = broadcast_tree(world, tree.as_ref())?;
+    Ok(Share {
+        brick,
+        whole,
+        name,
+        tree,
+        load_ms: load_ms(),
+    })
 }
 
 /// A `.pvtu` mesh file: its ranks read its pieces (`pieces.rs`).
@@ -385,9 +424,17 @@ fn partitioned(scene: &Scene) -> Option<std::path::PathBuf> {
 fn draw_and_composite(
     world: &SimpleCommunicator,
     scene: &Scene,
-    (brick, whole, name, order): (Brick, Whole, String, Vec<i32>),
-    (strategy, load_ms): (Strategy, f64),
+    share: Share,
+    strategy: Strategy,
 ) -> Result<Option<RenderOutput>> {
+    let Share {
+        brick,
+        whole,
+        name,
+        tree,
+        load_ms,
+    } = share;
+    let order = tree.ranks_front_to_back(&whole.camera);
     let k = world.size() as usize;
     let source = format!(
         "{} (brick {} of {k})",

@@ -2,6 +2,7 @@
 //! whether any rank failed (so a failure ends every rank, never a hang), bytes
 //! from one rank to all, and a brick's cells.
 
+use super::bricks::Node;
 use super::clip::Cells;
 use crate::error::{Error, Result};
 use crate::mesh::{ScalarField, TetMesh};
@@ -42,6 +43,22 @@ pub(super) fn agree<T>(world: &SimpleCommunicator, r: Result<T>) -> Result<T> {
             })
         }
     }
+}
+
+/// Rank 0's tree of bricks (`tree` there), to every rank.
+pub(super) fn broadcast_tree(world: &SimpleCommunicator, tree: Option<&Node>) -> Result<Node> {
+    let mut numbers = Vec::new();
+    if let Some(t) = tree {
+        t.to_numbers(&mut numbers);
+    }
+    let bytes: Vec<u8> = numbers.iter().flat_map(|x| x.to_le_bytes()).collect();
+    let bytes = broadcast_bytes(world, 0, bytes);
+    let numbers: Vec<f64> = bytes
+        .chunks_exact(8)
+        .map(|b| f64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+        .collect();
+    Node::from_numbers(&numbers, &mut 0)
+        .ok_or_else(|| Error::Device("the k-d tree did not arrive whole".into()))
 }
 
 /// `bytes` of rank `from`, to every rank.

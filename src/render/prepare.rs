@@ -43,12 +43,14 @@ pub fn prepare_whole(scene: &Scene) -> Result<(Prepared, Whole)> {
 /// What a part of a mesh (a rank's brick) must take from the whole so that its
 /// image composites with the others': the scalar's range over the whole mesh
 /// (the TF and the tables span it), its longest edge (the tables' `l` axis)
-/// and the camera resolved for the whole.
+/// and the camera resolved for the whole; and the whole's bounds (where a
+/// benchmark's turning cameras look from).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Whole {
     pub scalar_range: [f64; 2],
     pub max_edge: f64,
     pub camera: Camera,
+    pub bounds: [f64; 6],
 }
 
 impl Whole {
@@ -62,6 +64,7 @@ impl Whole {
             scalar_range,
             max_edge: mesh.max_edge_length(),
             camera: scene.camera.resolve(mesh),
+            bounds: mesh.bounds(),
         })
     }
 }
