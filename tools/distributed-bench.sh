@@ -6,6 +6,8 @@
 # process's bench does). Prints a Markdown table: the slowest rank's frame and the
 # ranks' range, the composite, the wall time, tets/s and the load balance (the
 # slowest rank's median frame over the ranks' mean); the raw JSON goes to OUTDIR.
+# The ranks are not bound to cores (--bind-to none): on one machine they share its
+# cores as the system schedules them, so K = 1 has every core, as one process does.
 #
 #   tools/distributed-bench.sh [OUTDIR]
 #   CELLPROJ_BIN (a build with --features mpi), KS="1 2 3 4", MESH=cube:40,
@@ -26,7 +28,7 @@ command -v mpirun >/dev/null || { echo "distributed-bench: no mpirun (tools/setu
 mkdir -p "$out"
 for k in $ks; do
   echo "distributed-bench: K=$k, $mesh, $paths, $models, $sizes" >&2
-  timeout 1800 mpirun --allow-run-as-root --oversubscribe -np "$k" \
+  timeout 1800 mpirun --allow-run-as-root --oversubscribe --bind-to none -np "$k" \
     "$bin" bench --synthetic "$mesh" --paths "$paths" --models "$models" \
     --sizes "$sizes" --frames "$frames" --json >"$out/bench_$k.json"
 done
