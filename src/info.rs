@@ -19,6 +19,11 @@ pub struct MeshInfo {
     pub convexity: String,
     pub max_edge: f64,
     pub load_ms: f64,
+    /// The mesh's bytes in host memory (`TetMesh::bytes`: f64 points, u32
+    /// cells and neighbours, flags, f64 scalars).
+    pub mesh_bytes: usize,
+    /// This process's peak resident memory so far (the read, the checks).
+    pub peak_rss_bytes: Option<u64>,
 }
 
 impl MeshInfo {
@@ -52,6 +57,8 @@ impl MeshInfo {
             convexity: convexity.why,
             max_edge: mesh.max_edge_length(),
             load_ms,
+            mesh_bytes: mesh.bytes(),
+            peak_rss_bytes: crate::mem::peak_rss_bytes(),
         }
     }
 
@@ -60,6 +67,19 @@ impl MeshInfo {
         let mut s = format!(
             "{}\n  tets            {}\n  points          {}\n  bounds          [{:.6}, {:.6}] × [{:.6}, {:.6}] × [{:.6}, {:.6}]\n  boundary faces  {}\n  convex          {} ({})\n  reoriented      {}\n  degenerate      {}\n  max edge        {:.6}\n  loaded in       {:.1} ms\n  scalars",
             self.source, self.tets, self.points, b[0], b[3], b[1], b[4], b[2], b[5], self.boundary_faces, if self.convex { "yes" } else { "no" }, self.convexity, self.reoriented, self.degenerate, self.max_edge, self.load_ms
+        );
+        s = s.replacen(
+            "\n  scalars",
+            &format!(
+                "\n  in memory       {:.1} MB ({:.1} bytes a tet){}\n  scalars",
+                self.mesh_bytes as f64 / 1e6,
+                self.mesh_bytes as f64 / self.tets.max(1) as f64,
+                self.peak_rss_bytes.map_or(String::new(), |p| format!(
+                    "; peak resident {:.1} MB",
+                    p as f64 / 1e6
+                ))
+            ),
+            1,
         );
         if self.scalars.is_empty() {
             s.push_str("         (none)");

@@ -337,3 +337,68 @@ fn pvtu_pieces_merge_into_the_whole_mesh() {
         );
     }
 }
+
+// ---------------------------------------------------------------- memory
+
+/// The readers hold no copy of a file (issue 32): its bytes are mapped and the
+/// pages a reader has passed are handed back as it goes, so a file with 64 MiB of
+/// white space (a comment, in TetGen's) in it adds far less than 64 MiB to the
+/// process's peak — ASCII VTK, binary VTK and TetGen. A comment right after a
+/// number ends the number.
+#[test]
+fn a_file_is_not_held_whole_while_it_is_read() {
+    const PAD: usize = 64 << 20;
+    let d = tmp();
+    // The peak of `info` on a file, and its cells.
+    let peak = |p: &std::path::Path| {
+        let j = info_json(p, &[]);
+        let peak = j["peak_rss_bytes"].as_u64().expect("peak_rss_bytes");
+        (peak, j["tets"].as_u64().unwrap())
+    };
+    // `bytes` with PAD bytes of `filler` (then a newline) before `at`.
+    let padded = |bytes: &[u8], at: &[u8], filler: u8| {
+        let i = bytes.windows(at.len()).position(|w| w == at).unwrap();
+        let mut v = bytes[..i].to_vec();
+        v.extend(std::iter::repeat(filler).take(PAD - 1));
+        v.push(b'\n');
+        v.extend_from_slice(&bytes[i..]);
+        v
+    };
+    let (pts, tets) = cube_tets();
+    let ascii = ascii_vtk_tets(&pts, &tets, &lin(&pts)).into_bytes();
+    let binary = binary_vtk_hexes(false);
+    let (node, ele) = tetgen_files();
+    let node = node.replace(" 5 0 # comment", " 5 0#comment");
+    let cases: [(&str, Vec<u8>, Vec<u8>); 3] = [
+        ("ascii.vtk", ascii.clone(), padded(&ascii, b"CELLS", b' ')),
+        (
+            "binary.vtk",
+            binary.clone(),
+            padded(&binary, b"\nCELLS", b' '),
+        ),
+        (
+            "c.node",
+            node.clone().into_bytes(),
+            padded(node.as_bytes(), b"8 3 2 1", b'#'),
+        ),
+    ];
+    write(d.path(), "c.ele", ele);
+    for (name, plain, big) in cases {
+        let (small, cells) = peak(&write(d.path(), name, &plain));
+        let (large, same) = peak(&write(d.path(), name, &big));
+        assert_eq!(cells, same, "{name}: the same mesh");
+        let added = large.saturating_sub(small);
+        assert!(
+            added < (PAD / 4) as u64,
+            "{name}: {PAD} bytes more of file added {added} bytes to the peak ({small} → {large})"
+        );
+    }
+    // The comment right after the attribute: 5, not a parse error.
+    assert_eq!(
+        load(&d.path().join("c.node"))
+            .scalar("attr1")
+            .unwrap()
+            .range(),
+        [5.0, 5.0]
+    );
+}

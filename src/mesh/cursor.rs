@@ -11,11 +11,55 @@ use std::path::Path;
 /// refused before it is read.
 pub const MAX_INPUT_BYTES: u64 = 64 << 30;
 
-/// Reads an input file whole: a regular file only (a directory, a pipe or a
-/// device such as /dev/zero is refused up front, never read or waited on), of
-/// at most [`MAX_INPUT_BYTES`]; the bytes read are the file's, never more.
-pub fn read_file(path: &Path) -> Result<Vec<u8>> {
-    use std::io::Read;
+/// An input file's bytes, mapped from the file rather than copied into the
+/// process (an empty file has none to map). A reader's [`Cursor`] over it
+/// hands the pages it has passed back to the system as it goes
+/// ([`Input::release`]), so the file is never resident whole beside the mesh
+/// built from it: a reader holds about [`RELEASE_EVERY`] of it at a time.
+///
+/// As with any mapped file, a file truncated by another program while it is
+/// read ends the process (SIGBUS): inputs are read, not written, while a
+/// command runs.
+pub struct Input {
+    map: Option<memmap2::Mmap>,
+}
+
+impl std::ops::Deref for Input {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        self.map.as_deref().unwrap_or(&[])
+    }
+}
+
+/// How far a cursor goes before it hands the pages behind it back (bytes).
+pub const RELEASE_EVERY: usize = 8 << 20;
+
+/// The alignment of what is handed back: a multiple of every page size
+/// (4 KiB to 64 KiB).
+const RELEASE_ALIGN: usize = 64 << 10;
+
+impl Input {
+    /// Hands back the pages wholly inside `range`: the process no longer
+    /// holds them; touched again, they are read from the file again.
+    pub fn release(&self, range: std::ops::Range<usize>) {
+        let Some(map) = &self.map else { return };
+        let start = range.start.next_multiple_of(RELEASE_ALIGN);
+        let end = range.end.min(map.len()) / RELEASE_ALIGN * RELEASE_ALIGN;
+        if end > start {
+            // SAFETY: the map is private and read-only, so its pages are the
+            // file's: dropping them loses nothing (they are read again if
+            // touched). A failure only leaves them held.
+            let _ = unsafe {
+                map.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, start, end - start)
+            };
+        }
+    }
+}
+
+/// Opens an input file: a regular file only (a directory, a pipe or a device
+/// such as /dev/zero is refused up front, never read or waited on), of at most
+/// [`MAX_INPUT_BYTES`]; its bytes are the file's, mapped, never more.
+pub fn read_file(path: &Path) -> Result<Input> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     let ft = meta.file_type();
     if !ft.is_file() {
@@ -42,16 +86,19 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>> {
         ));
     }
     let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut data = Vec::with_capacity(meta.len() as usize);
-    f.take(MAX_INPUT_BYTES)
-        .read_to_end(&mut data)
-        .map_err(|e| Error::io(path, e))?;
-    Ok(data)
+    if f.metadata().map_err(|e| Error::io(path, e))?.len() == 0 {
+        return Ok(Input { map: None });
+    }
+    // SAFETY: a private, read-only map of a regular file (see `Input` for a
+    // file truncated meanwhile).
+    let map = unsafe { memmap2::MmapOptions::new().map(&f) }.map_err(|e| Error::io(path, e))?;
+    let _ = map.advise(memmap2::Advice::Sequential);
+    Ok(Input { map: Some(map) })
 }
 
 /// Reads a text input file (scene, TF) with [`read_file`]'s checks.
 pub fn read_text(path: &Path) -> Result<String> {
-    String::from_utf8(read_file(path)?).map_err(|e| {
+    String::from_utf8(read_file(path)?.to_vec()).map_err(|e| {
         Error::input(
             path,
             Location::Byte(e.utf8_error().valid_up_to() as u64),
@@ -70,21 +117,59 @@ pub fn finish_mesh(
     TetMesh::new(&path.display().to_string(), points, tets, scalars)
 }
 
-/// A position in a file being parsed: bytes, offset, line.
+/// A position in a file being parsed: bytes, offset, line. Over an [`Input`],
+/// it hands the pages it has passed back as it goes (readers only go forward).
 pub struct Cursor<'a> {
     pub data: &'a [u8],
     pub pos: usize,
     pub line: usize,
     pub file: &'a Path,
+    input: Option<&'a Input>,
+    /// Where the pages handed back end.
+    released: usize,
+    /// The byte that starts a comment running to the end of its line, read
+    /// as white space (`#` in TetGen's files).
+    comment: Option<u8>,
 }
 
 impl<'a> Cursor<'a> {
+    /// A cursor over bytes in memory.
     pub fn new(file: &'a Path, data: &'a [u8]) -> Self {
         Cursor {
             data,
             pos: 0,
             line: 1,
             file,
+            input: None,
+            released: 0,
+            comment: None,
+        }
+    }
+
+    /// The same cursor reading `byte` to the end of its line as white space.
+    pub fn with_comments(self, byte: u8) -> Self {
+        Cursor {
+            comment: Some(byte),
+            ..self
+        }
+    }
+
+    /// A cursor over a file's mapped bytes, handing back what it has passed.
+    pub fn over(file: &'a Path, input: &'a Input) -> Self {
+        Cursor {
+            input: Some(input),
+            ..Cursor::new(file, input)
+        }
+    }
+
+    /// Hands the pages behind the cursor back, every [`RELEASE_EVERY`] bytes.
+    #[inline]
+    fn passed(&mut self) {
+        if self.pos - self.released >= RELEASE_EVERY {
+            if let Some(input) = self.input {
+                input.release(self.released..self.pos);
+            }
+            self.released = self.pos;
         }
     }
 
@@ -108,22 +193,37 @@ impl<'a> Cursor<'a> {
 
     pub fn skip_space(&mut self) {
         while self.pos < self.data.len() {
+            if self.pos % RELEASE_ALIGN == 0 {
+                self.passed(); // a long run of space hands back as it goes
+            }
             match self.data[self.pos] {
                 b'\n' => {
                     self.line += 1;
                     self.pos += 1;
                 }
                 b' ' | b'\t' | b'\r' => self.pos += 1,
+                b if Some(b) == self.comment => {
+                    while self.pos < self.data.len() && self.data[self.pos] != b'\n' {
+                        self.pos += 1;
+                        if self.pos % RELEASE_ALIGN == 0 {
+                            self.passed();
+                        }
+                    }
+                }
                 _ => break,
             }
         }
+        self.passed();
     }
 
     /// Next whitespace-separated token, or `None` at the end of the file.
     pub fn token(&mut self) -> Option<&'a str> {
         self.skip_space();
         let start = self.pos;
-        while self.pos < self.data.len() && !self.data[self.pos].is_ascii_whitespace() {
+        while self.pos < self.data.len()
+            && !self.data[self.pos].is_ascii_whitespace()
+            && Some(self.data[self.pos]) != self.comment
+        {
             self.pos += 1;
         }
         if start == self.pos {
@@ -164,6 +264,7 @@ impl<'a> Cursor<'a> {
 
     /// The rest of the current line (without the newline), advancing past it.
     pub fn rest_of_line(&mut self) -> &'a str {
+        self.passed();
         let start = self.pos;
         while self.pos < self.data.len() && self.data[self.pos] != b'\n' {
             self.pos += 1;
@@ -193,6 +294,7 @@ impl<'a> Cursor<'a> {
     }
 
     pub fn bytes(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
+        self.passed();
         self.need(n, 1, what)?;
         let s = &self.data[self.pos..self.pos + n];
         // Binary blocks may contain newlines; keep the line count honest.

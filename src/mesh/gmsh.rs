@@ -112,7 +112,7 @@ fn skip_section(c: &mut Cursor, name: &str) -> Result<()> {
 
 pub fn read(path: &Path) -> Result<TetMesh> {
     let data = read_file(path)?;
-    let mut c = Cursor::new(path, &data);
+    let mut c = Cursor::over(path, &data);
     let enc = read_header(&mut c)?;
 
     let mut coords: Vec<DVec3> = Vec::new();

@@ -106,7 +106,7 @@ pub fn read(path: &Path, solution: Option<&Path>) -> Result<TetMesh> {
     let data = read_file(path)?;
     let l = detect(path, &data, 12)?;
     let n = l.dims[0] * l.dims[1] * l.dims[2];
-    let mut c = Cursor::new(path, &data);
+    let mut c = Cursor::over(path, &data);
     skip_marker(&mut c, &l, 12, "dimensions record")?;
     for _ in 0..3 {
         c.i32_at(l.big_endian, "dimension")?;
@@ -144,7 +144,7 @@ fn read_solution(path: &Path, grid: &Layout, n: usize, f64s: bool) -> Result<Vec
         ));
     }
     let rsize = if f64s { 8 } else { 4 };
-    let mut c = Cursor::new(path, &data);
+    let mut c = Cursor::over(path, &data);
     skip_marker(&mut c, &l, 12, "dimensions record")?;
     for _ in 0..3 {
         c.i32_at(l.big_endian, "dimension")?;

@@ -8,28 +8,11 @@ use crate::error::{Error, Location, Result};
 use glam::DVec3;
 use std::path::Path;
 
-/// Strips `#` comments, keeping line structure so errors still name lines.
-fn strip_comments(data: &[u8]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(data.len());
-    let mut in_comment = false;
-    for &b in data {
-        if b == b'#' {
-            in_comment = true;
-        }
-        if b == b'\n' {
-            in_comment = false;
-        }
-        out.push(if in_comment { b' ' } else { b });
-    }
-    out
-}
-
 pub fn read(path: &Path) -> Result<TetMesh> {
     let node_path = path.with_extension("node");
     let ele_path = path.with_extension("ele");
-    let node_raw = read_file(&node_path)?;
-    let node_data = strip_comments(&node_raw);
-    let mut c = Cursor::new(&node_path, &node_data);
+    let node_data = read_file(&node_path)?;
+    let mut c = Cursor::over(&node_path, &node_data).with_comments(b'#');
     let n = c.expect_usize("node count")?;
     let dim = c.expect_usize("dimension")?;
     if dim != 3 {
@@ -69,9 +52,8 @@ pub fn read(path: &Path) -> Result<TetMesh> {
             c.expect_i64("boundary marker")?;
         }
     }
-    let ele_raw = read_file(&ele_path)?;
-    let ele_data = strip_comments(&ele_raw);
-    let mut e = Cursor::new(&ele_path, &ele_data);
+    let ele_data = read_file(&ele_path)?;
+    let mut e = Cursor::over(&ele_path, &ele_data).with_comments(b'#');
     let nt = e.expect_usize("tetrahedron count")?;
     let npt = e.expect_usize("nodes per tetrahedron")?;
     let nreg = e.expect_usize("region attribute count")?;

@@ -86,7 +86,7 @@ fn expect_keyword(c: &mut Cursor, want: &str) -> Result<()> {
 
 pub fn read(path: &Path) -> Result<TetMesh> {
     let data = read_file(path)?;
-    let mut c = Cursor::new(path, &data);
+    let mut c = Cursor::over(path, &data);
     let header = c.rest_of_line();
     if !header.starts_with("# vtk DataFile Version") {
         return Err(crate::error::Error::input(
