@@ -328,6 +328,11 @@ impl Sorter {
 pub trait Ready {
     fn push(&mut self, t: u32);
     fn pop(&mut self) -> Option<u32>;
+    /// The cell `k` pops from now, where the queue knows it (FIFO does): its
+    /// memory can be fetched while the cells before it are drawn.
+    fn ahead(&self, _k: usize) -> Option<u32> {
+        None
+    }
 }
 
 /// Slabs of the depth range the non-convex queue orders ready cells by. Within
@@ -426,6 +431,30 @@ impl Ready for FirstFirst {
         self.head += t.is_some() as usize;
         t
     }
+    fn ahead(&self, k: usize) -> Option<u32> {
+        self.cells.get(self.head + k).copied()
+    }
+}
+
+/// How far ahead in a queue that knows its order (`Ready::ahead`) a cell's
+/// mask, neighbours and state are fetched, and (nearer, once its neighbours
+/// have arrived) its neighbours' states: each step of the sort is a few
+/// scattered reads, which a large mesh's wavefront takes from memory rather
+/// than the caches, and fetching them ahead overlaps them.
+const FETCH_CELL_AHEAD: usize = 16;
+const FETCH_NEIGHBOURS_AHEAD: usize = 8;
+
+/// Asks the processor to bring `x`'s cache line in (a hint; nothing elsewhere).
+#[inline(always)]
+fn fetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch reads nothing and faults on no address.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(x as *const T as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 /// Kahn's algorithm over cells whose `masks` say which neighbours are behind
@@ -476,6 +505,20 @@ pub fn graph_order(
                 }
             }
         };
+        if let Some(a) = ready.ahead(FETCH_CELL_AHEAD) {
+            let a = a as usize;
+            fetch(&masks[a]);
+            fetch(&neighbors[a]);
+            fetch(&behind[a]);
+        }
+        if let Some(b) = ready.ahead(FETCH_NEIGHBOURS_AHEAD) {
+            let front = masks[b as usize] >> 4;
+            for (i, &nb) in neighbors[b as usize].iter().enumerate() {
+                if front & (1 << i) != 0 {
+                    fetch(&behind[nb as usize]);
+                }
+            }
+        }
         behind[t as usize] = DRAWN;
         out.push(t);
         // The neighbours in front of it (bits 4–7), one set bit at a time.
