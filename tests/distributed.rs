@@ -316,7 +316,9 @@ fn a_failure_on_any_rank_ends_every_rank() {
     let r = mpirun(3, &["info", "--synthetic", "cube:2"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert_eq!(
-        r.stderr.matches("only `cellproj render` and `cellproj bench`").count(),
+        r.stderr
+            .matches("only `cellproj render` and `cellproj bench`")
+            .count(),
         1,
         "once: {}",
         r.stderr
@@ -524,13 +526,19 @@ fn bench_under_mpirun_reports_every_rank() {
         let composite = x["composite_ms"].as_f64().unwrap();
         assert!(composite > 0.0 && composite.is_finite(), "{x}");
         let px = x["size"][0].as_u64().unwrap() * x["size"][1].as_u64().unwrap();
-        assert_eq!(x["composite_bytes"].as_u64(), Some((k as u64 - 1) * 16 * px));
+        assert_eq!(
+            x["composite_bytes"].as_u64(),
+            Some((k as u64 - 1) * 16 * px)
+        );
         // tets/s counts the slowest rank's median frame at most and the composite.
         let slowest = draws.iter().copied().fold(0.0, f64::max);
         let tets_per_s = x["tets_per_s"].as_f64().unwrap();
         assert!(tets_per_s > 0.0, "{x}");
         assert!(x["wall_ms_median"].as_f64().unwrap() >= x["draw_ms_median"].as_f64().unwrap());
-        assert!(x["draw_ms_median"].as_f64().unwrap() >= 0.5 * slowest, "{x}");
+        assert!(
+            x["draw_ms_median"].as_f64().unwrap() >= 0.5 * slowest,
+            "{x}"
+        );
         assert!(x["buffer_bytes"].as_u64().unwrap() > 0, "{x}");
     }
     // Seven ranks on cube:1's six cells: one rank draws nothing.
@@ -539,7 +547,10 @@ fn bench_under_mpirun_reports_every_rank() {
         assert_eq!(x["tets"].as_u64(), Some(6), "{x}");
         let draws = x["rank_draw_ms"].as_array().unwrap();
         assert_eq!(draws.len(), 7, "{x}");
-        assert!(draws.iter().any(|d| d.as_f64() == Some(0.0)), "an idle rank: {x}");
+        assert!(
+            draws.iter().any(|d| d.as_f64() == Some(0.0)),
+            "an idle rank: {x}"
+        );
     }
     for flag in [
         vec!["--interleave"],

@@ -171,9 +171,9 @@ fn measure(
     }
     agree(world, session.check_validation())?;
     let stats = r.as_ref().map(|r| r.stats());
-    let counts = stats.as_ref().map_or([0; 3], |s| {
-        [s.tets as u64, s.buffer_bytes, s.device_bytes]
-    });
+    let counts = stats
+        .as_ref()
+        .map_or([0; 3], |s| [s.tets as u64, s.buffer_bytes, s.device_bytes]);
     let root = world.process_at_rank(0);
     let k = world.size() as usize;
     if world.rank() != 0 {
@@ -227,7 +227,9 @@ impl Gathered {
         };
         let mut x = row(c.scene, c.path.name(), c.memory, &stats, &measured);
         // The frame as `render` counts it: the slowest rank's, then the composite.
-        let frame: Vec<f64> = (0..n).map(|i| slowest_frame[i] + root.composite[i]).collect();
+        let frame: Vec<f64> = (0..n)
+            .map(|i| slowest_frame[i] + root.composite[i])
+            .collect();
         let frame_s = stats::median(&frame) / 1e3;
         x.tets_per_s = tets as f64 / frame_s;
         x.mb_per_s = buffer_bytes as f64 / 1e6 / frame_s;
