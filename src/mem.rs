@@ -57,3 +57,43 @@ pub fn check(what: &str, bytes: f64) -> Result<()> {
         _ => Ok(()),
     }
 }
+
+/// The size of a huge page where the system has them (x86-64 and most
+/// others: 2 MiB).
+const HUGE_PAGE: usize = 2 << 20;
+
+/// Asks the system to back the unused capacity of `v` (still untouched, so
+/// not yet backed) with huge pages, where it has them on request
+/// (transparent huge pages in `madvise` mode): an array read at random, as
+/// the visibility sort reads its cells, then misses the TLB far less often.
+/// A hint: where it is refused, or too small for a huge page, nothing changes.
+pub fn advise_huge<T>(v: &Vec<T>) {
+    let bytes = (v.capacity() - v.len()) * std::mem::size_of::<T>();
+    if bytes < 2 * HUGE_PAGE {
+        return;
+    }
+    #[cfg(target_os = "linux")]
+    {
+        let start = v.as_ptr() as usize + v.len() * std::mem::size_of::<T>();
+        let (lo, hi) = (
+            start.next_multiple_of(HUGE_PAGE),
+            (start + bytes) / HUGE_PAGE * HUGE_PAGE,
+        );
+        if hi > lo {
+            // SAFETY: advice on pages of this vector's own allocation; it
+            // changes how they are backed, never their contents.
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+}
+
+/// `n` copies of `value` in a vector backed by huge pages where the system
+/// gives them ([`advise_huge`]).
+pub fn huge_vec<T: Clone>(n: usize, value: T) -> Vec<T> {
+    let mut v = Vec::with_capacity(n);
+    advise_huge(&v);
+    v.resize(n, value);
+    v
+}

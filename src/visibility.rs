@@ -280,40 +280,42 @@ impl Sorter {
         let (ortho, eye, w) = (view.is_ortho(), view.frame.eye, view.frame.w);
         // Per cell: bit i set when the neighbour across face i is behind it
         // (low nibble) or in front of it (high nibble).
-        let masks: Vec<u8> = (0..m.tets.len())
-            .into_par_iter()
-            .map(|t| {
-                let (tv, outward) = (m.tets[t], self.outward[t]);
-                let mut mask = 0u8;
-                for (i, slots) in FACE_VERTS.iter().enumerate() {
-                    if m.neighbors[t][i] == BOUNDARY {
-                        continue; // orders nothing
-                    }
-                    // The face's normal n and a vertex a of it, in ascending
-                    // vertex order: the same numbers in both of its cells.
-                    let mut f = slots.map(|k| tv[k]);
-                    f.sort_unstable();
-                    let [a, b, c] = f.map(|v| m.points[v as usize]);
-                    let n = (b - a).cross(c - a);
-                    // Which side of the face the eye is on (the direction to
-                    // it, orthographic): > 0 the normal's.
-                    let s = if ortho { n.dot(w) } else { n.dot(eye - a) };
-                    // side < 0: the eye is on the cell's side of the face, so
-                    // the neighbour is behind it; > 0: in front; 0: unrelated.
-                    let side = if outward & (1 << i) != 0 { s } else { -s };
-                    if side < 0.0 {
-                        mask |= 1 << i;
-                    } else if side > 0.0 {
-                        mask |= 16 << i;
-                    }
+        let mut masks: Vec<u8> = Vec::with_capacity(m.tets.len());
+        crate::mem::advise_huge(&masks);
+        masks.par_extend((0..m.tets.len()).into_par_iter().map(|t| {
+            let (tv, outward) = (m.tets[t], self.outward[t]);
+            let mut mask = 0u8;
+            for (i, slots) in FACE_VERTS.iter().enumerate() {
+                if m.neighbors[t][i] == BOUNDARY {
+                    continue; // orders nothing
                 }
-                mask
-            })
-            .collect();
+                // The face's normal n and a vertex a of it, in ascending
+                // vertex order: the same numbers in both of its cells.
+                let mut f = slots.map(|k| tv[k]);
+                f.sort_unstable();
+                let [a, b, c] = f.map(|v| m.points[v as usize]);
+                let n = (b - a).cross(c - a);
+                // Which side of the face the eye is on (the direction to
+                // it, orthographic): > 0 the normal's.
+                let s = if ortho { n.dot(w) } else { n.dot(eye - a) };
+                // side < 0: the eye is on the cell's side of the face, so
+                // the neighbour is behind it; > 0: in front; 0: unrelated.
+                let side = if outward & (1 << i) != 0 { s } else { -s };
+                if side < 0.0 {
+                    mask |= 1 << i;
+                } else if side > 0.0 {
+                    mask |= 16 << i;
+                }
+            }
+            mask
+        }));
         if self.convexity.convex {
-            graph_order(&masks, &m.neighbors, FirstFirst::default(), || {
-                self.centroid_order(&self.depths(view))
-            })
+            graph_order(
+                &masks,
+                &m.neighbors,
+                FirstFirst::for_cells(masks.len()),
+                || self.centroid_order(&self.depths(view)),
+            )
         } else {
             let depths = self.depths(view);
             graph_order(&masks, &m.neighbors, FarSlabsFirst::new(&depths), || {
@@ -422,6 +424,16 @@ pub struct FirstFirst {
     head: usize,
 }
 
+impl FirstFirst {
+    /// A queue for `n` cells, its room taken once (huge pages where the
+    /// system gives them: [`crate::mem::advise_huge`]).
+    pub fn for_cells(n: usize) -> FirstFirst {
+        let cells = Vec::with_capacity(n);
+        crate::mem::advise_huge(&cells);
+        FirstFirst { cells, head: 0 }
+    }
+}
+
 impl Ready for FirstFirst {
     fn push(&mut self, t: u32) {
         self.cells.push(t);
@@ -437,12 +449,12 @@ impl Ready for FirstFirst {
 }
 
 /// How far ahead in a queue that knows its order (`Ready::ahead`) a cell's
-/// mask, neighbours and state are fetched, and (nearer, once its neighbours
-/// have arrived) its neighbours' states: each step of the sort is a few
+/// state and neighbours are fetched, and (nearer, once its neighbours have
+/// arrived) its front neighbours' states: each step of the sort is a few
 /// scattered reads, which a large mesh's wavefront takes from memory rather
 /// than the caches, and fetching them ahead overlaps them.
-const FETCH_CELL_AHEAD: usize = 16;
-const FETCH_NEIGHBOURS_AHEAD: usize = 8;
+const FETCH_CELL_AHEAD: usize = 48;
+const FETCH_NEIGHBOURS_AHEAD: usize = 24;
 
 /// Asks the processor to bring `x`'s cache line in (a hint; nothing elsewhere).
 #[inline(always)]
@@ -469,23 +481,28 @@ pub fn graph_order(
     far_to_near: impl FnOnce() -> Vec<u32>,
 ) -> (Vec<u32>, usize) {
     let n = masks.len();
-    // Per cell: how many neighbours behind it are not yet drawn, or DRAWN
-    // (one byte a cell, so a step touches one array for both).
+    // Per cell: how many neighbours behind it are not yet drawn, or DRAWN;
+    // and which neighbours are in front of it (bits 0-3): two bytes a cell in
+    // one array, so a step reads one line for a cell's state and its front.
     const DRAWN: u8 = u8::MAX;
-    let mut behind: Vec<u8> = masks
-        .par_iter()
-        .map(|m| (m & 15).count_ones() as u8)
-        .collect();
-    for t in (0..n).filter(|&t| behind[t] == 0) {
+    let mut cell: Vec<[u8; 2]> = Vec::with_capacity(n);
+    crate::mem::advise_huge(&cell);
+    cell.par_extend(
+        masks
+            .par_iter()
+            .map(|m| [(m & 15).count_ones() as u8, m >> 4]),
+    );
+    for t in (0..n).filter(|&t| cell[t][0] == 0) {
         ready.push(t as u32);
     }
     let mut out = Vec::with_capacity(n);
+    crate::mem::advise_huge(&out);
     let mut fallback: Option<(Vec<u32>, usize)> = None;
     let mut far_to_near = Some(far_to_near);
     let mut broken = 0;
     while out.len() < n {
         let t = match ready.pop() {
-            Some(t) if behind[t as usize] == DRAWN => continue,
+            Some(t) if cell[t as usize][0] == DRAWN => continue,
             Some(t) => t,
             None => {
                 // A cycle: the farthest cell not yet drawn goes now.
@@ -493,7 +510,7 @@ pub fn graph_order(
                     let f = far_to_near.take().map(|f| f()).unwrap_or_default();
                     (f, 0)
                 });
-                while *at < order.len() && behind[order[*at] as usize] == DRAWN {
+                while *at < order.len() && cell[order[*at] as usize][0] == DRAWN {
                     *at += 1;
                 }
                 match order.get(*at) {
@@ -507,33 +524,32 @@ pub fn graph_order(
         };
         if let Some(a) = ready.ahead(FETCH_CELL_AHEAD) {
             let a = a as usize;
-            fetch(&masks[a]);
+            fetch(&cell[a]);
             fetch(&neighbors[a]);
-            fetch(&behind[a]);
         }
         if let Some(b) = ready.ahead(FETCH_NEIGHBOURS_AHEAD) {
-            let front = masks[b as usize] >> 4;
+            let front = cell[b as usize][1];
             for (i, &nb) in neighbors[b as usize].iter().enumerate() {
                 if front & (1 << i) != 0 {
-                    fetch(&behind[nb as usize]);
+                    fetch(&cell[nb as usize]);
                 }
             }
         }
-        behind[t as usize] = DRAWN;
+        cell[t as usize][0] = DRAWN;
         out.push(t);
         // The neighbours in front of it (bits 4–7), one set bit at a time.
         let around = &neighbors[t as usize];
-        let mut front = masks[t as usize] >> 4;
+        let mut front = cell[t as usize][1];
         while front != 0 {
             let nb = around[front.trailing_zeros() as usize] as usize;
             front &= front - 1;
-            match behind[nb] {
+            match cell[nb][0] {
                 DRAWN => {}
                 1 => {
-                    behind[nb] = 0;
+                    cell[nb][0] = 0;
                     ready.push(nb as u32);
                 }
-                k => behind[nb] = k.saturating_sub(1),
+                k => cell[nb][0] = k.saturating_sub(1),
             }
         }
     }

@@ -361,7 +361,7 @@ fn face_adjacency(tets: &[[u32; 4]]) -> std::result::Result<Vec<[u32; 4]>, (usiz
         }
     }
     faces.sort_unstable();
-    let mut neighbors = vec![[BOUNDARY; 4]; tets.len()];
+    let mut neighbors = crate::mem::huge_vec(tets.len(), [BOUNDARY; 4]);
     let mut i = 0;
     while i < faces.len() {
         let mut j = i + 1;
