@@ -31,6 +31,7 @@ pub mod scene;
 pub mod scratch;
 pub mod stability;
 pub mod synth;
+pub mod topological;
 pub mod viewer;
 pub mod visibility;
 

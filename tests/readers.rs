@@ -359,7 +359,7 @@ fn a_file_is_not_held_whole_while_it_is_read() {
     let padded = |bytes: &[u8], at: &[u8], filler: u8| {
         let i = bytes.windows(at.len()).position(|w| w == at).unwrap();
         let mut v = bytes[..i].to_vec();
-        v.extend(std::iter::repeat(filler).take(PAD - 1));
+        v.extend(std::iter::repeat_n(filler, PAD - 1));
         v.push(b'\n');
         v.extend_from_slice(&bytes[i..]);
         v

@@ -242,13 +242,8 @@ impl Gathered {
         x.composite_ms = Some(stats::median(&root.composite));
         x.composite_bytes = Some(c.strategy.bytes(k, c.scene.width * c.scene.height));
         x.note = Some(format!(
-            "{k} ranks, {}: a frame is the slowest rank's draw{} and the composite ({:.1} ms); the read-back to composite ({:.1} ms at the slowest rank) is in the wall time; one frame at a time; no ceiling under mpirun",
+            "{k} ranks, {}: a frame is the slowest rank's (its draw, and its sort where it sorts) and the composite ({:.1} ms); the read-back to composite ({:.1} ms at the slowest rank) is in the wall time; one frame at a time; no ceiling under mpirun",
             c.strategy.name(),
-            if c.scene.model == crate::optics::Model::Volume {
-                " (and its sort)"
-            } else {
-                ""
-            },
             stats::median(&root.composite),
             stats::median(&reads),
         ));

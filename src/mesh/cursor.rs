@@ -193,7 +193,7 @@ impl<'a> Cursor<'a> {
 
     pub fn skip_space(&mut self) {
         while self.pos < self.data.len() {
-            if self.pos % RELEASE_ALIGN == 0 {
+            if self.pos.is_multiple_of(RELEASE_ALIGN) {
                 self.passed(); // a long run of space hands back as it goes
             }
             match self.data[self.pos] {
@@ -205,7 +205,7 @@ impl<'a> Cursor<'a> {
                 b if Some(b) == self.comment => {
                     while self.pos < self.data.len() && self.data[self.pos] != b'\n' {
                         self.pos += 1;
-                        if self.pos % RELEASE_ALIGN == 0 {
+                        if self.pos.is_multiple_of(RELEASE_ALIGN) {
                             self.passed();
                         }
                     }
