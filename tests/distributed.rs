@@ -290,8 +290,9 @@ fn more_ranks_than_cells_leave_ranks_idle() {
 }
 
 /// A failure ends every rank, never a hang: an unreadable mesh and a bad
-/// flag (every rank) and a limit only rank 1 runs into; rank 0 prints the
-/// message once and every rank exits 2, as one process would.
+/// flag (every rank), and a memory limit and a missing device that only rank
+/// 1 runs into; rank 0 prints the message once and every rank exits 2, as one
+/// process would.
 #[test]
 fn a_failure_on_any_rank_ends_every_rank() {
     let r = mpirun(
@@ -359,6 +360,18 @@ fn a_failure_on_any_rank_ends_every_rank() {
     assert!(
         r.stderr.contains("heap") || r.stderr.contains("memory"),
         "{}",
+        r.stderr
+    );
+    // Rank 1 alone has no device to draw on: its failure ends both ranks.
+    let args = vec!["render", "--synthetic", "cube:4", "--size", "16x16"];
+    let no_device = [&args[..], &["--device", "nosuchgpu"]].concat();
+    let r = mpirun_mpmd(&[(1, vec![], args), (1, vec![], no_device)]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("rank 1 of 2"), "{}", r.stderr);
+    assert_eq!(
+        r.stderr.matches("nosuchgpu").count(),
+        1,
+        "once: {}",
         r.stderr
     );
 }
