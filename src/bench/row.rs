@@ -120,17 +120,10 @@ pub struct BenchRow {
     pub predicted_error: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen: Option<std::collections::BTreeMap<String, String>>,
-    /// Under `mpirun` (`--features mpi`; GUIDE §7): the ranks that drew each
-    /// frame, each rank's frame (median ms, rank order), the composite's
-    /// median ms on rank 0 and the image bytes sent to be composited.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub ranks: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub rank_draw_ms: Option<Vec<f64>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub composite_ms: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub composite_bytes: Option<u64>,
+    /// Under `mpirun` (`--features mpi`): the ranks' figures, medians over
+    /// the frames, as fields of the row (GUIDE §7).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub ranked: Option<render::RankFigures>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -227,10 +220,7 @@ pub(crate) fn row(
         note: timing_gap(frame_ms, wmed),
         predicted_error: None,
         chosen: None,
-        ranks: None,
-        rank_draw_ms: None,
-        composite_ms: None,
-        composite_bytes: None,
+        ranked: None,
     }
 }
 

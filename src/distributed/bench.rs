@@ -237,10 +237,12 @@ impl Gathered {
         x.fragments_per_s = None;
         let rank_ms = |v: &[f64], r: usize| stats::median(&v[r * n..(r + 1) * n]);
         let reads: Vec<f64> = (0..n).map(|i| slowest(&self.reads, i)).collect();
-        x.ranks = Some(k);
-        x.rank_draw_ms = Some((0..k).map(|r| rank_ms(&self.frames, r)).collect());
-        x.composite_ms = Some(stats::median(&root.composite));
-        x.composite_bytes = Some(c.strategy.bytes(k, c.scene.width * c.scene.height));
+        x.ranked = Some(crate::render::RankFigures {
+            ranks: k,
+            rank_draw_ms: (0..k).map(|r| rank_ms(&self.frames, r)).collect(),
+            composite_ms: stats::median(&root.composite),
+            composite_bytes: c.strategy.bytes(k, c.scene.width * c.scene.height),
+        });
         x.note = Some(format!(
             "{k} ranks, {}: a frame is the slowest rank's (its draw, and its sort where it sorts) and the composite ({:.1} ms); the read-back to composite ({:.1} ms at the slowest rank) is in the wall time; one frame at a time; no ceiling under mpirun",
             c.strategy.name(),

@@ -33,7 +33,7 @@ pub mod ranks;
 mod wire;
 
 use crate::image::Image;
-use crate::render::{RenderOutput, Report};
+use crate::render::{RankFigures, RenderOutput, Report};
 use crate::scene::Scene;
 
 /// What the ranks measured, for rank 0's report.
@@ -41,12 +41,7 @@ use crate::scene::Scene;
 pub struct Composited {
     /// The MPI collectives that composited.
     pub strategy: &'static str,
-    pub ranks: usize,
-    /// Each rank's frame (ms), in rank order (0 for a rank with no cells).
-    pub rank_draw_ms: Vec<f64>,
-    pub composite_ms: f64,
-    /// The image bytes sent to be composited: every rank's but the root's.
-    pub composite_bytes: u64,
+    pub figures: RankFigures,
     /// The cells the bricks drew (cut cells counted once a part).
     pub tets: usize,
 }
@@ -66,16 +61,17 @@ impl Composited {
             peak_rss_bytes: crate::mem::peak_rss_bytes(),
             ..Report::default()
         });
-        let slowest = self.rank_draw_ms.iter().copied().fold(0.0, f64::max);
-        let frame_s = ((slowest + self.composite_ms) / 1e3).max(1e-12);
+        let f = &self.figures;
+        let slowest = f.rank_draw_ms.iter().copied().fold(0.0, f64::max);
+        let frame_s = ((slowest + f.composite_ms) / 1e3).max(1e-12);
         report.tets = self.tets;
         report.tets_per_s = self.tets as f64 / frame_s;
         report.notes.push(format!(
             "{} ranks, one brick each (a k-d tree balanced by cell count): {} cells drawn; the slowest rank's frame {slowest:.1} ms, the composite {:.1} ms ({} bytes sent), {} by the {} rule{}",
-            self.ranks,
+            f.ranks,
             self.tets,
-            self.composite_ms,
-            self.composite_bytes,
+            f.composite_ms,
+            f.composite_bytes,
             self.strategy,
             scene.model.name(),
             if composite::ordered(composite::rule(scene.model)) {
@@ -84,10 +80,7 @@ impl Composited {
                 ""
             }
         ));
-        report.ranks = Some(self.ranks);
-        report.rank_draw_ms = Some(self.rank_draw_ms);
-        report.composite_ms = Some(self.composite_ms);
-        report.composite_bytes = Some(self.composite_bytes);
+        report.ranked = Some(self.figures);
         RenderOutput { image, report }
     }
 }

@@ -476,10 +476,12 @@ fn draw_and_composite(
         root.reduce_into_root(&tets, &mut all_tets, SystemOperation::sum());
         let stats = super::Composited {
             strategy: strategy.name(),
-            ranks: k,
-            rank_draw_ms: draws,
-            composite_ms,
-            composite_bytes: strategy.bytes(k, w * h),
+            figures: crate::render::RankFigures {
+                ranks: k,
+                rank_draw_ms: draws,
+                composite_ms,
+                composite_bytes: strategy.bytes(k, w * h),
+            },
             tets: all_tets as usize,
         };
         let image = crate::image::Image {

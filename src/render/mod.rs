@@ -33,5 +33,5 @@ pub use path::{
 };
 pub use prepare::{prepare, prepare_part, prepare_whole, Prepared, Whole, MAX_OPTICAL};
 pub use registry::{block_layouts, build, entry, render, render_with, PATHS};
-pub use report::{report, RenderOutput, Report};
+pub use report::{report, RankFigures, RenderOutput, Report};
 pub use session::Session;

@@ -10,6 +10,21 @@ use crate::scene::Scene;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
+/// What K ranks under `mpirun` measured of a frame (GUIDE §7): `render
+/// --json` and every `bench` row gain these fields.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RankFigures {
+    /// The ranks that drew.
+    pub ranks: usize,
+    /// Each rank's frame (ms; a row's median), in rank order, 0 for a rank
+    /// with no cells.
+    pub rank_draw_ms: Vec<f64>,
+    /// The composite's time on rank 0 (ms; a row's median).
+    pub composite_ms: f64,
+    /// The image bytes the collectives move between ranks at the least.
+    pub composite_bytes: u64,
+}
+
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct Report {
     pub device: String,
@@ -61,17 +76,10 @@ pub struct Report {
     /// dashes, `path` among them) → value.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen: Option<BTreeMap<String, String>>,
-    /// Under `mpirun` (`--features mpi`): the ranks that rendered the image,
-    /// each rank's frame (ms, rank order), the composite's time on rank 0
-    /// (ms) and the image bytes the ranks sent it (GUIDE §7).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub ranks: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub rank_draw_ms: Option<Vec<f64>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub composite_ms: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub composite_bytes: Option<u64>,
+    /// Under `mpirun` (`--features mpi`): the ranks' figures, as fields of
+    /// the report (GUIDE §7).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub ranked: Option<RankFigures>,
     /// Anything the user should know (a knob that does not apply, a limitation).
     pub notes: Vec<String>,
 }
@@ -268,10 +276,7 @@ pub fn report(
         chosen: None,
         validation: stats.device.validation,
         peak_rss_bytes: crate::mem::peak_rss_bytes(),
-        ranks: None,
-        rank_draw_ms: None,
-        composite_ms: None,
-        composite_bytes: None,
+        ranked: None,
         notes,
     }
 }
