@@ -4,30 +4,34 @@
 # 64² (the stages the largest mesh pays most for): reading (building the mesh, its
 # adjacency and its checks: `load`), the visibility sort's set-up (its face
 # orientations and the convexity test: `faces`), the modern layout written into the
-# device's memory with what is left to upload (`layout` + `upload`), and one MPVO
-# sort. Each size runs REPEAT times; a stage's cost is the median, and the ratio of
+# device's memory with what is left to upload (`layout` + `upload`), and one sort
+# of the cells (SORT: mpvo, the default, or centroid, the CPU radix sort of their
+# centroid depths). Each size runs REPEAT times; a stage's cost is the median, and the ratio of
 # the largest to the smallest per-cell median comes with its range over the runs.
 #
 #   tools/stage-scaling.sh [OUTDIR]     (raw JSON in OUTDIR; Markdown on stdout)
-#   CELLPROJ_BIN as for tools/reproduce.sh; SIZES="16 44 88 180" the cubes; REPEAT=3
+#   CELLPROJ_BIN as for tools/reproduce.sh; SIZES="16 44 88 180" the cubes; REPEAT=3;
+#   SORT=mpvo
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=$(realpath -m "${CELLPROJ_BIN:-${CARGO_TARGET_DIR:-$root/target}/release/cellproj}")
 out=$(realpath -m "${1:-$(mktemp -d)}")
 sizes=${SIZES:-16 44 88 180}
 repeat=${REPEAT:-3}
+sort=${SORT:-mpvo}
+[[ $sort == mpvo || $sort == centroid ]] || { echo "stage-scaling: SORT must be mpvo or centroid, not '$sort'" >&2; exit 2; }
 [[ $repeat =~ ^[1-9][0-9]*$ ]] || { echo "stage-scaling: REPEAT must be a positive integer, not '$repeat'" >&2; exit 2; }
 mkdir -p "$out"
 for r in $(seq 1 "$repeat"); do
   for n in $sizes; do
     echo "stage-scaling: cube:$n, run $r of $repeat" >&2
-    "$bin" render --synthetic "cube:$n" --scalar lin --path modern --model volume --sort mpvo \
+    "$bin" render --synthetic "cube:$n" --scalar lin --path modern --model volume --sort "$sort" --sort-device cpu \
       --size 64x64 --view 30,25 --json >"$out/cube_${n}_$r.json"
   done
 done
-python3 - "$out" "$repeat" $sizes <<'PY'
+python3 - "$out" "$repeat" "$sort" $sizes <<'PY'
 import json, statistics, sys
-out, repeat, sizes = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+out, repeat, sort, sizes = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4:]
 runs = {n: [json.load(open(f"{out}/cube_{n}_{r}.json")) for r in range(1, repeat + 1)] for n in sizes}
 first = runs[sizes[0]][0]
 h = first["host"]
@@ -37,7 +41,7 @@ print()
 stages = [("reading: the mesh, its adjacency, its checks", [("cpu_ms", "load")]),
           ("the sort's set-up: face orientations, convexity test", [("cpu_ms", "faces")]),
           ("the modern layout, written in place, and the upload", [("cpu_ms", "layout"), ("gpu_ms", "upload")]),
-          ("one MPVO sort", [("cpu_ms", "sort")])]
+          ("one MPVO sort" if sort == "mpvo" else "one centroid radix sort", [("cpu_ms", "sort")])]
 def per_cell(row, parts):
     ms = [row.get(where, {}).get(key) for where, key in parts]
     return None if None in ms else sum(ms) * 1e3 / row["tets"]
