@@ -87,27 +87,69 @@ pub fn sortable(f: f32) -> u32 {
 }
 
 /// Sorts `(key, value)` pairs by key, ascending and stable: four 8-bit LSD
-/// passes of counting sort.
+/// passes of counting sort, on every thread. Each pass counts each chunk's
+/// digits, places the chunks' runs of a digit one after another in chunk
+/// order (so equal keys keep their order), and scatters the chunks at once;
+/// the passes' room is taken once (huge pages where the system gives them).
 pub fn radix_sort(pairs: &mut Vec<(u32, u32)>) {
-    let mut tmp = vec![(0u32, 0u32); pairs.len()];
+    let n = pairs.len();
+    // A chunk a thread, and none so small that its counts cost more than it.
+    let chunk = n.div_ceil(rayon::current_num_threads().max(1)).max(1 << 16);
+    let mut tmp = crate::mem::huge_vec(n, (0u32, 0u32));
     for pass in 0..4 {
         let shift = 8 * pass;
-        let mut count = [0usize; 257];
-        for &(k, _) in pairs.iter() {
-            count[((k >> shift) & 0xff) as usize + 1] += 1;
-        }
-        if count.contains(&pairs.len()) {
+        let digit = move |k: u32| ((k >> shift) & 0xff) as usize;
+        let counts: Vec<[usize; 256]> = pairs
+            .par_chunks(chunk)
+            .map(|c| {
+                let mut count = [0usize; 256];
+                for &(k, _) in c {
+                    count[digit(k)] += 1;
+                }
+                count
+            })
+            .collect();
+        if (0..256).any(|d| counts.iter().map(|c| c[d]).sum::<usize>() == n) {
             continue; // every key has this digit: the pass changes nothing
         }
-        for i in 0..256 {
-            count[i + 1] += count[i];
+        // Where each chunk's run of each digit starts.
+        let mut starts = vec![[0usize; 256]; counts.len()];
+        let mut at = 0;
+        for d in 0..256 {
+            for (c, count) in counts.iter().enumerate() {
+                starts[c][d] = at;
+                at += count[d];
+            }
         }
-        for &p in pairs.iter() {
-            let d = ((p.0 >> shift) & 0xff) as usize;
-            tmp[count[d]] = p;
-            count[d] += 1;
-        }
+        let out = Scatter(tmp.as_mut_ptr());
+        pairs
+            .par_chunks(chunk)
+            .zip(starts.into_par_iter())
+            .for_each(|(c, mut next)| {
+                for &p in c {
+                    let d = digit(p.0);
+                    // SAFETY: chunk c writes its run of digit d, indices
+                    // starts[c][d] .. starts[c][d] + counts[c][d]: the runs
+                    // are disjoint and cover 0..n, the length of `tmp`.
+                    unsafe { out.write(next[d], p) };
+                    next[d] += 1;
+                }
+            });
         std::mem::swap(pairs, &mut tmp);
+    }
+}
+
+/// Where a radix pass's chunks write, shared by the threads: each writes
+/// only its own runs (`radix_sort`).
+struct Scatter(*mut (u32, u32));
+// SAFETY: the threads write disjoint indices and none reads until all are done.
+unsafe impl Sync for Scatter {}
+
+impl Scatter {
+    /// # Safety
+    /// `i` is in bounds and written by this thread alone.
+    unsafe fn write(&self, i: usize, p: (u32, u32)) {
+        self.0.add(i).write(p);
     }
 }
 
@@ -210,29 +252,35 @@ impl Sorter {
     fn depths(&self, view: &View) -> Vec<f32> {
         let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
         let m = &*self.mesh;
-        (0..m.tets.len())
-            .into_par_iter()
-            .map(|t| {
-                let c = m.tet_points(t).iter().sum::<DVec3>() * 0.25;
-                if ortho {
-                    (eye - c).dot(w) as f32
-                } else {
-                    (c - eye).length() as f32
-                }
-            })
-            .collect()
+        let mut depths = Vec::with_capacity(m.tets.len());
+        crate::mem::advise_huge(&depths);
+        depths.par_extend((0..m.tets.len()).into_par_iter().map(|t| {
+            let c = m.tet_points(t).iter().sum::<DVec3>() * 0.25;
+            if ortho {
+                (eye - c).dot(w) as f32
+            } else {
+                (c - eye).length() as f32
+            }
+        }));
+        depths
     }
 
     /// Mesh cells far to near by centroid depth (every cell, drawn or not).
     fn centroid_order(&self, depths: &[f32]) -> Vec<u32> {
         // Descending depth = ascending complement of the sortable bits.
-        let mut pairs: Vec<(u32, u32)> = depths
-            .par_iter()
-            .enumerate()
-            .map(|(t, &d)| (!sortable(d), t as u32))
-            .collect();
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(depths.len());
+        crate::mem::advise_huge(&pairs);
+        pairs.par_extend(
+            depths
+                .par_iter()
+                .enumerate()
+                .map(|(t, &d)| (!sortable(d), t as u32)),
+        );
         radix_sort(&mut pairs);
-        pairs.into_iter().map(|p| p.1).collect()
+        let mut order = Vec::with_capacity(pairs.len());
+        crate::mem::advise_huge(&order);
+        order.par_extend(pairs.par_iter().map(|p| p.1));
+        order
     }
 
     /// The drawn slots of mesh cells in `order`, degenerate ones left out.
@@ -416,5 +464,13 @@ mod tests {
         let sorted: Vec<f32> = keyed.iter().map(|p| f[p.1 as usize]).collect();
         f.sort_by(f32::total_cmp);
         assert_eq!(sorted, f);
+        // Enough pairs for a chunk a thread: still one stable order.
+        let mut v: Vec<(u32, u32)> = (0..300_000u32)
+            .map(|i| ((i % 5000).wrapping_mul(2654435761), i))
+            .collect();
+        let mut want = v.clone();
+        want.sort_by_key(|p| p.0);
+        radix_sort(&mut v);
+        assert_eq!(v, want);
     }
 }
