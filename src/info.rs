@@ -65,21 +65,11 @@ impl MeshInfo {
     pub fn text(&self) -> String {
         let b = self.bounds;
         let mut s = format!(
-            "{}\n  tets            {}\n  points          {}\n  bounds          [{:.6}, {:.6}] × [{:.6}, {:.6}] × [{:.6}, {:.6}]\n  boundary faces  {}\n  convex          {} ({})\n  reoriented      {}\n  degenerate      {}\n  max edge        {:.6}\n  loaded in       {:.1} ms\n  scalars",
-            self.source, self.tets, self.points, b[0], b[3], b[1], b[4], b[2], b[5], self.boundary_faces, if self.convex { "yes" } else { "no" }, self.convexity, self.reoriented, self.degenerate, self.max_edge, self.load_ms
-        );
-        s = s.replacen(
-            "\n  scalars",
-            &format!(
-                "\n  in memory       {:.1} MB ({:.1} bytes a tet){}\n  scalars",
-                self.mesh_bytes as f64 / 1e6,
-                self.mesh_bytes as f64 / self.tets.max(1) as f64,
-                self.peak_rss_bytes.map_or(String::new(), |p| format!(
-                    "; peak resident {:.1} MB",
-                    p as f64 / 1e6
-                ))
-            ),
-            1,
+            "{}\n  tets            {}\n  points          {}\n  bounds          [{:.6}, {:.6}] × [{:.6}, {:.6}] × [{:.6}, {:.6}]\n  boundary faces  {}\n  convex          {} ({})\n  reoriented      {}\n  degenerate      {}\n  max edge        {:.6}\n  loaded in       {:.1} ms\n  in memory       {:.1} MB ({:.1} bytes a tet){}\n  scalars",
+            self.source, self.tets, self.points, b[0], b[3], b[1], b[4], b[2], b[5], self.boundary_faces, if self.convex { "yes" } else { "no" }, self.convexity, self.reoriented, self.degenerate, self.max_edge, self.load_ms,
+            self.mesh_bytes as f64 / 1e6,
+            self.mesh_bytes as f64 / self.tets.max(1) as f64,
+            self.peak_rss_bytes.map_or(String::new(), |p| format!("; peak resident {:.1} MB", p as f64 / 1e6))
         );
         if self.scalars.is_empty() {
             s.push_str("         (none)");

@@ -14,7 +14,7 @@
 //! next is drawn.
 
 use super::composite;
-use super::ranks::{across, composite_all, share, Ranked, Strategy};
+use super::ranks::{across, composite_timed, share, Ranked, Strategy};
 use super::wire::agree;
 use crate::bench::frames::{frame, Frames, Step};
 use crate::bench::path::configured;
@@ -138,7 +138,7 @@ fn measure(
     let built = prep.map(|p| render::build(session, c.scene, p)).transpose();
     let mut r = agree(world, built)?;
     let rule = composite::rule(c.scene.model);
-    let empty = composite::empty(rule).repeat(c.scene.width * c.scene.height);
+    let pixels = c.scene.width * c.scene.height;
     let mut mine = RankFrames::default();
     for (timed, camera, _) in frame_cameras(c.whole.bounds, spec.warmup, spec.frames) {
         let order = c.tree.ranks_front_to_back(&camera);
@@ -155,15 +155,12 @@ fn measure(
                 Ok((times.total(), read_ms, image))
             })
             .transpose();
-        let (frame_ms, read_ms, pixels) = match agree(world, drawn)? {
-            Some((f, rd, image)) => (f, rd, image.data.into_iter().flatten().collect()),
-            None => (0.0, 0.0, empty.clone()),
-        };
-        world.barrier();
-        let t = Instant::now();
-        composite_all(world, (rule, c.strategy), &order, &pixels);
+        let drawn = agree(world, drawn)?;
+        let (frame_ms, read_ms) = drawn.as_ref().map_or((0.0, 0.0), |d| (d.0, d.1));
+        let image = drawn.as_ref().map(|d| &d.2);
+        let (_, composite_ms) = composite_timed(world, (rule, c.strategy), &order, (image, pixels));
         if timed {
-            mine.composite.push(t.elapsed().as_secs_f64() * 1e3);
+            mine.composite.push(composite_ms);
             mine.wall.push(t0.elapsed().as_secs_f64() * 1e3);
             mine.frame.push(frame_ms);
             mine.read.push(read_ms);
@@ -233,20 +230,19 @@ impl Gathered {
         let frame_s = stats::median(&frame) / 1e3;
         x.tets_per_s = tets as f64 / frame_s;
         x.mb_per_s = buffer_bytes as f64 / 1e6 / frame_s;
-        x.fragments_per_tet = None;
-        x.fragments_per_s = None;
         let rank_ms = |v: &[f64], r: usize| stats::median(&v[r * n..(r + 1) * n]);
         let reads: Vec<f64> = (0..n).map(|i| slowest(&self.reads, i)).collect();
+        let composite_ms = stats::median(&root.composite);
         x.ranked = Some(crate::render::RankFigures {
             ranks: k,
             rank_draw_ms: (0..k).map(|r| rank_ms(&self.frames, r)).collect(),
-            composite_ms: stats::median(&root.composite),
+            composite_ms,
             composite_bytes: c.strategy.bytes(k, c.scene.width * c.scene.height),
         });
         x.note = Some(format!(
             "{k} ranks, {}: a frame is the slowest rank's (its draw, and its sort where it sorts) and the composite ({:.1} ms); the read-back to composite ({:.1} ms at the slowest rank) is in the wall time; one frame at a time; no ceiling under mpirun",
             c.strategy.name(),
-            stats::median(&root.composite),
+            composite_ms,
             stats::median(&reads),
         ));
         x

@@ -273,9 +273,29 @@ impl Strategy {
     }
 }
 
+/// Every rank's brick image (`None`: an empty brick, the rule's empty
+/// pixels) of `pixels` pixels composited onto world rank 0, timed alone: it
+/// starts after a barrier, when every rank has drawn. Rank 0's pixels (empty
+/// elsewhere) and the composite's ms.
+pub(super) fn composite_timed(
+    world: &SimpleCommunicator,
+    how: (Composite, Strategy),
+    order: &[i32],
+    (image, pixels): (Option<&crate::image::Image>, usize),
+) -> (Vec<f32>, f64) {
+    let values: Vec<f32> = match image {
+        Some(i) => i.data.iter().flatten().copied().collect(),
+        None => composite::empty(how.0).repeat(pixels),
+    };
+    world.barrier();
+    let t = Instant::now();
+    let out = composite_all(world, how, order, &values);
+    (out, t.elapsed().as_secs_f64() * 1e3)
+}
+
 /// Every rank's image composited onto world rank 0 (its pixels there; empty
 /// elsewhere), ranks taken in `order` where the rule needs one.
-pub(super) fn composite_all(
+fn composite_all(
     world: &SimpleCommunicator,
     (rule, strategy): (Composite, Strategy),
     order: &[i32],
@@ -454,20 +474,14 @@ fn draw_and_composite(
     )?;
     let rule = composite::rule(scene.model);
     let (w, h) = (scene.width, scene.height);
-    let pixels: Vec<f32> = match &drawn {
-        Some(out) => out.image.data.iter().flatten().copied().collect(),
-        None => composite::empty(rule).repeat(w * h),
-    };
     // The frame as its report counts it (the draw and its passes: tets/s).
     let draw_ms = drawn.as_ref().map_or(0.0, |o| {
         1e3 * o.report.tets as f64 / o.report.tets_per_s.max(1e-300)
     });
     let tets = drawn.as_ref().map_or(0, |o| o.report.tets) as u64;
-    // The composite alone: every rank has drawn when it starts.
-    world.barrier();
-    let t = Instant::now();
-    let composited = composite_all(world, (rule, strategy), &order, &pixels);
-    let composite_ms = t.elapsed().as_secs_f64() * 1e3;
+    let image = drawn.as_ref().map(|o| &o.image);
+    let (composited, composite_ms) =
+        composite_timed(world, (rule, strategy), &order, (image, w * h));
     let root = world.process_at_rank(0);
     let mut all_tets = 0u64;
     if world.rank() == 0 {

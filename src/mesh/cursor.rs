@@ -85,10 +85,10 @@ pub fn read_file(path: &Path) -> Result<Input> {
             ),
         ));
     }
-    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    if f.metadata().map_err(|e| Error::io(path, e))?.len() == 0 {
+    if meta.len() == 0 {
         return Ok(Input { map: None });
     }
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     // SAFETY: a private, read-only map of a regular file (see `Input` for a
     // file truncated meanwhile).
     let map = unsafe { memmap2::MmapOptions::new().map(&f) }.map_err(|e| Error::io(path, e))?;
