@@ -223,7 +223,7 @@ bool footprint_of(uint tet, out Footprint fp) {
     fp.whole = false;
     fp.far_out = false;
     for (int k = 0; k < 4; k++) {
-        vec4 c = project(points[idx[k]].xyz);
+        vec4 c = project(point_at(idx[k]).xyz);
 #if PERSPECTIVE
         if (c.z <= pc.eye_near.w) fp.whole = true;
 #endif

@@ -52,6 +52,10 @@ layout(location = 4) noperspective out vec2 ray_scalar;  // s(v0 + r), g·D
 #endif
 #endif
 
+#if CORNER_ATTRIBUTES
+layout(location = 0) in vec4 corner_in[CORNER_VEC4S];
+#endif
+
 void main() {
     const int strip[8] = int[8](0, 0, 1, 2, 3, 0, 1, 1);
     // The strip's slot in the draw; sorted volume reads the cell through the
@@ -59,6 +63,9 @@ void main() {
 #if STRIP_INDEXED
     // Drawn through the index pattern: vertex id 4·slot + corner.
     uint slot = uint(gl_VertexIndex) >> 2;
+#if CORNER_ATTRIBUTES
+    slot += floatBitsToUint(pc.cue.y);
+#endif
     int corner = gl_VertexIndex & 3;
 #elif HULL
     // Listed cells (the compute path's large ones): the hull's 6 vertices a slot.
@@ -74,7 +81,19 @@ void main() {
 #else
     uint tet = slot;
 #endif
-#if HULL_PREPASS
+#if HULL_PREPASS && CORNER_ATTRIBUTES
+    vec4 head = corner_in[0];
+    Corner k;
+    k.position = vec4(head.xyz, 1.0);
+#if SEGMENT_INTERPOLATED
+    k.elsewhere = uint(head.w);
+    k.num = corner_in[1];
+    k.den = corner_in[2];
+    vec4 fs = corner_in[3];
+    k.frame = fs.xy;
+    k.scalar = fs.zw;
+#endif
+#elif HULL_PREPASS
     // The corner as the pre-pass computed it (modern_hull.comp): streamed.
     uint at = (4u * in_chunk(tet) + uint(corner)) * CORNER_VEC4S;
     vec4 head = corners[at];

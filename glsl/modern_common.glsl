@@ -30,14 +30,24 @@ const int MAX_TF_POINTS = 256;
 const int MAX_ISOVALUES = 64;
 const int MAX_ADDRESSED_CHUNKS = 256;
 
-layout(std430, set = 0, binding = 0) readonly buffer Points { vec4 points[]; };   // xyz, scalar
-layout(std430, set = 0, binding = 1) readonly buffer Tets { uvec4 tets[]; };      // vertex indices
 // PLANE_STRIDE vec4s per tet: its 4 planes (n, a); in cell records (CELL_RECORD,
 // sorted scenes: layout/modern.rs) then vertices 1–3 and the linear field.
 #ifndef PLANE_STRIDE
 #define PLANE_STRIDE 4u
 #endif
+// The points (xyz, scalar), the cells' vertex indices and planes, and below the
+// linear fields: storage buffers, or the same ranges as uniform texel buffers
+// (CELL_TEXELS, render/cell_texels.rs), read through point_at, indices_at,
+// plane_at and linear_at either way.
+#if CELL_TEXELS
+layout(set = 0, binding = 0) uniform samplerBuffer points_t;
+layout(set = 0, binding = 1) uniform usamplerBuffer tets_t;
+layout(set = 0, binding = 2) uniform samplerBuffer planes_t;
+#else
+layout(std430, set = 0, binding = 0) readonly buffer Points { vec4 points[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Tets { uvec4 tets[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Planes { vec4 planes[]; };
+#endif
 layout(std140, set = 0, binding = 3) uniform Constants {
     vec4 tie_break;                  // xyz: the reference's perturbation direction (src/reference/mod.rs)
     uvec4 counts;                    // x: clip planes; z: isovalues (the TF's point count is the variant's TF_POINTS)
@@ -49,7 +59,9 @@ layout(std140, set = 0, binding = 3) uniform Constants {
     uvec4 chunk_addr[2 * MAX_ADDRESSED_CHUNKS];  // CELLS_BY_ADDRESS, per chunk: (planes, linear), (indices, unused) device addresses
     uvec4 order_addr;                // CELLS_BY_ADDRESS: xy the order's device address
 } consts;
-#if !MODEL_THICKNESS
+#if !MODEL_THICKNESS && CELL_TEXELS
+layout(set = 0, binding = 4) uniform samplerBuffer linear_t;   // g, c: s = g.x + c
+#elif !MODEL_THICKNESS
 layout(std430, set = 0, binding = 4) readonly buffer Linear { vec4 linear[]; };   // g, c: s = g.x + c
 #endif
 // Whether modern.vert passes the cell's id to modern.frag: the gathered
@@ -81,6 +93,15 @@ vec4 linear_at(uint tet) {
 #if ORDERED
 uint order_at(uint slot) { return Uints(consts.order_addr.xy).v[slot]; }
 #endif
+#elif CELL_TEXELS
+vec4 plane_at(uint tet, uint k) { return texelFetch(planes_t, int(in_chunk(tet) * PLANE_STRIDE + k)); }
+uvec4 indices_at(uint tet) { return texelFetch(tets_t, int(in_chunk(tet))); }
+#if !MODEL_THICKNESS
+vec4 linear_at(uint tet) { return texelFetch(linear_t, int(in_chunk(tet))); }
+#endif
+#if ORDERED
+uint order_at(uint slot) { return order[slot]; }
+#endif
 #else
 vec4 plane_at(uint tet, uint k) { return planes[in_chunk(tet) * PLANE_STRIDE + k]; }
 uvec4 indices_at(uint tet) { return tets[in_chunk(tet)]; }
@@ -90,4 +111,13 @@ vec4 linear_at(uint tet) { return linear[in_chunk(tet)]; }
 #if ORDERED
 uint order_at(uint slot) { return order[slot]; }
 #endif
+#endif
+
+// Point i (xyz, scalar), and the cells of the bound planes chunk.
+#if CELL_TEXELS
+vec4 point_at(uint i) { return texelFetch(points_t, int(i)); }
+uint cells_bound() { return uint(textureSize(planes_t)) / PLANE_STRIDE; }
+#else
+vec4 point_at(uint i) { return points[i]; }
+uint cells_bound() { return uint(planes.length()) / PLANE_STRIDE; }
 #endif

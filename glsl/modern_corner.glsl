@@ -145,7 +145,7 @@ void cell_of(uint tet, out vec4 P[4], out vec3 X[4]) {
     X = vec3[4](vec3(P[1].w, P[2].w, P[3].w), plane_at(tet, 4u).xyz, plane_at(tet, 5u).xyz, plane_at(tet, 6u).xyz);
 #else
     uvec4 idx = indices_at(tet);
-    X = vec3[4](points[idx.x].xyz, points[idx.y].xyz, points[idx.z].xyz, points[idx.w].xyz);
+    X = vec3[4](point_at(idx.x).xyz, point_at(idx.y).xyz, point_at(idx.z).xyz, point_at(idx.w).xyz);
 #endif
 }
 

@@ -16,7 +16,7 @@ layout(local_size_x = 64) in;
 
 void main() {
     uint local = gl_GlobalInvocationID.x;
-    if (local >= uint(planes.length()) / PLANE_STRIDE) {
+    if (local >= cells_bound()) {
         return;
     }
     uint tet = floatBitsToUint(pc.cue.y) + local;

@@ -10,10 +10,11 @@
 #   DEVICE_NAME    the files' device name (default lavapipe)
 #   SCALE          multiplies every step's time limit (default 1)
 #
-# Steps, their sections and their limits (3.3 hours in all; most steps take well under
+# Steps, their sections and their limits (3.6 hours in all; most steps take well under
 # theirs; each step stops at its limit, keeping the rows it has, and says so):
 #   breakdown       "Where the frame goes"                      10 min
 #   hull-corners    "The hull's corners"                  8 + 10 min
+#   cell-reads      "Cell reads"                          8 + 10 min
 #   volume-share    "Sorted volume's share"                      6 min
 #   tables          "Tables 1-3"                                 7 min
 #   vertex-memory   "Device-local against host-visible"          3 min
@@ -37,7 +38,7 @@ out=$(realpath -m "${1:-$root/docs/results}")
 data=$(realpath -m "${DATA:-$root/../shared/data}")
 dev=${DEVICE_NAME:-lavapipe}
 scale=${SCALE:-1}
-steps=${STEPS:-breakdown hull-corners volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume split target-error big-mesh}
+steps=${STEPS:-breakdown hull-corners cell-reads volume-share tables vertex-memory scaling sweep iso sorts depth-cue crossover peer in-flight steep-volume split target-error big-mesh}
 [[ -x $bin ]] || { echo "reproduce: no binary at $bin (cargo build --release, or set CELLPROJ_BIN)" >&2; exit 2; }
 for f in bluntfinxyz.bin bluntfinq.bin; do
   [[ -f $data/$f ]] || { echo "reproduce: $data/$f not found (set DATA)" >&2; exit 2; }
@@ -84,6 +85,16 @@ step_hull_corners() {
   run hull-corners-cube88 600 bench --synthetic cube:88 --models emission \
     --paths modern,modern-vertex-hulls --sizes 16x16,512x512 --frames 3 --warmup 1 --interleave \
     --out "$out/hull_corners_cube88_$dev.md" --json >"$out/hull_corners_cube88_$dev.json"
+}
+step_cell_reads() {
+  run cell-reads 480 bench "${bluntfin[@]}" --models emission \
+    --paths modern,modern-storage-reads,compute,compute-storage-reads --sizes 16x16,512x512 \
+    --frames 5 --warmup 1 --repeat 3 --breakdown \
+    --out "$out/cell_reads_$dev.md" --json >"$out/cell_reads_$dev.json"
+  run cell-reads-cube88 600 bench --synthetic cube:88 --models emission \
+    --paths modern,modern-storage-reads,compute,compute-storage-reads --sizes 16x16,512x512 \
+    --frames 3 --warmup 1 --interleave \
+    --out "$out/cell_reads_cube88_$dev.md" --json >"$out/cell_reads_cube88_$dev.json"
 }
 step_volume_share() {
   run volume-share 360 bench "${bluntfin[@]}" --models emission,volume --paths legacy-i16,modern \

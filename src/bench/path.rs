@@ -170,9 +170,11 @@ mod tests {
                 "modern",
                 "modern-gathered",
                 "modern-vertex-hulls",
+                "modern-storage-reads",
                 "compute",
                 "compute-all",
-                "compute-group"
+                "compute-group",
+                "compute-storage-reads"
             ]
         );
         // A path named only by its variants is its default one.

@@ -42,7 +42,12 @@ impl BufferUsage {
                 F::VERTEX_BUFFER | F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::INDEX_BUFFER | copies
             }
             BufferUsage::Storage => {
-                F::STORAGE_BUFFER | F::UNIFORM_BUFFER | F::INDEX_BUFFER | copies
+                F::STORAGE_BUFFER
+                    | F::UNIFORM_BUFFER
+                    | F::UNIFORM_TEXEL_BUFFER
+                    | F::INDEX_BUFFER
+                    | F::VERTEX_BUFFER
+                    | copies
             }
             BufferUsage::Uniform => F::UNIFORM_BUFFER | copies,
             BufferUsage::Index => F::INDEX_BUFFER | F::STORAGE_BUFFER | copies,

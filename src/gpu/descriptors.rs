@@ -6,6 +6,7 @@
 
 use super::buffer::Buffer;
 use super::context::{Gpu, Shared};
+use super::texel_view::TexelView;
 use super::texture::Texture;
 use super::vkerr;
 use crate::error::{Error, Result};
@@ -20,6 +21,8 @@ pub enum BindingKind {
     Storage,
     /// A uniform buffer.
     Uniform,
+    /// A uniform texel buffer (a buffer range read as texels).
+    Texels,
 }
 
 impl BindingKind {
@@ -28,6 +31,7 @@ impl BindingKind {
             BindingKind::Texture => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             BindingKind::Storage => vk::DescriptorType::STORAGE_BUFFER,
             BindingKind::Uniform => vk::DescriptorType::UNIFORM_BUFFER,
+            BindingKind::Texels => vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
         }
     }
 }
@@ -46,6 +50,7 @@ pub enum Binding<'a> {
         offset: u64,
         range: u64,
     },
+    Texels(&'a TexelView),
 }
 
 impl Binding<'_> {
@@ -54,6 +59,7 @@ impl Binding<'_> {
             Binding::Texture(_) => BindingKind::Texture,
             Binding::Storage { .. } => BindingKind::Storage,
             Binding::Uniform { .. } => BindingKind::Uniform,
+            Binding::Texels(_) => BindingKind::Texels,
         }
     }
 }
@@ -128,7 +134,7 @@ impl Gpu {
                     *range,
                     l.max_uniform_buffer_range as u64,
                 )?,
-                Binding::Texture(_) => {}
+                Binding::Texture(_) | Binding::Texels(_) => {}
             }
         }
         Ok(())
@@ -248,6 +254,13 @@ impl Gpu {
                     _ => [vk::DescriptorBufferInfo::default()],
                 })
                 .collect();
+            let views: Vec<[vk::BufferView; 1]> = resources
+                .iter()
+                .map(|r| match r {
+                    Binding::Texels(v) => [v.raw],
+                    _ => [vk::BufferView::null()],
+                })
+                .collect();
             let writes: Vec<vk::WriteDescriptorSet> = resources
                 .iter()
                 .enumerate()
@@ -258,6 +271,7 @@ impl Gpu {
                         .descriptor_type(r.kind().vk());
                     match r {
                         Binding::Texture(_) => w.image_info(&images[i]),
+                        Binding::Texels(_) => w.texel_buffer_view(&views[i]),
                         _ => w.buffer_info(&bufs[i]),
                     }
                 })

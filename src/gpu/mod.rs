@@ -7,7 +7,7 @@
 //! can do, queried once), `context` (instance, device, validation, timestamps), `ring` (command
 //! buffers, fences, queries), `submit` (submissions: frames in flight), `upload` (a frame's own
 //! uploads), `buffer`, `buffer_set` (a path's data split at the allocation
-//! limit), `texture`, `shader`,
+//! limit), `texture`, `texel_view` (buffer ranges read as texels), `shader`,
 //! `descriptors`, `pipeline` (graphics), `compute`, `render_pass`, `target`
 //! (render target, draws and read-back), `validation` (the layer's messages).
 
@@ -25,6 +25,7 @@ pub mod shader;
 pub mod submit;
 pub mod swapchain;
 pub mod target;
+pub mod texel_view;
 pub mod texture;
 pub mod upload;
 pub mod validation;
@@ -43,6 +44,7 @@ pub use ring::{Done, Ticket, FRAMES_IN_FLIGHT};
 pub use shader::{ShaderSource, Stage};
 pub use swapchain::{Presented, Swapchain};
 pub use target::{Draw, DrawCall, Target, TargetDesc};
+pub use texel_view::{Texel, TexelView};
 pub use texture::{Filter, TexelFormat, Texture, TextureDesc};
 pub use upload::{FrameStaging, Upload};
 
@@ -60,5 +62,7 @@ pub(crate) static KNOWN_FORMATS: std::sync::LazyLock<Vec<vk::Format>> =
         let mut v: Vec<vk::Format> = TexelFormat::ALL.iter().map(|f| f.vk()).collect();
         v.extend(AttrFormat::ALL.iter().map(|f| f.vk()));
         v.push(vk::Format::D32_SFLOAT);
+        // The texel views' unsigned texels (their floats are AttrFormat::F32x4's).
+        v.push(vk::Format::R32G32B32A32_UINT);
         v
     });

@@ -124,6 +124,24 @@ impl HullCorners {
     }
 }
 
+/// How the modern and compute paths' shaders read the per-cell arrays (the
+/// points, indices, planes and linear fields; `--cell-reads`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CellReads {
+    /// As storage buffers.
+    Storage,
+    /// As uniform texel buffers (`texelFetch`): the same bytes, fetched as texels,
+    /// where the device has them and each chunk's arrays fit a view (else as
+    /// storage, the report's note says why).
+    Texels,
+}
+
+impl CellReads {
+    pub fn name(self) -> &'static str {
+        name_of(self)
+    }
+}
+
 /// The compute path's default footprint limit, pixels (docs/results.md measures it).
 pub const DEFAULT_COMPUTE_MAX_PX: u32 = 256;
 /// The largest footprint limit: every tet in compute.
@@ -170,6 +188,8 @@ pub struct Knobs {
     pub compute_max_px: u32,
     /// Modern path: where the hull pass's corners are computed.
     pub hull_corners: HullCorners,
+    /// Modern and compute paths: how the shaders read the per-cell arrays.
+    pub cell_reads: CellReads,
     /// A bound probe (`bench --paths probe-…`): the path's shader with part of its
     /// per-pixel work left out. Never set by a scene.
     pub probe: Option<Probe>,
@@ -339,6 +359,7 @@ named! {
     Segment, "--segment": "interpolated" => Segment::Interpolated, "gathered" => Segment::Gathered;
     LargeTets, "--large-tets": "raster" => LargeTets::Raster, "group" => LargeTets::Group;
     HullCorners, "--hull-corners": "compute" => HullCorners::Compute, "vertex" => HullCorners::Vertex;
+    CellReads, "--cell-reads": "texels" => CellReads::Texels, "storage" => CellReads::Storage;
 }
 
 impl Sort {

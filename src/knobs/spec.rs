@@ -127,7 +127,7 @@ const FORMATS_RGBA: &[&str] = &["rgba8", "rgba16f", "rgba32f"];
 
 /// The knobs, in the order a scene sets them (`--faithful` first: it changes
 /// the storage defaults of those after it).
-pub static KNOBS: [KnobSpec; 21] = [
+pub static KNOBS: [KnobSpec; 22] = [
     KnobSpec {
         key: "faithful",
         about: "GeForce3 formats everywhere (the paper's 128³ r8 minimum texture, rgba8 tables and framebuffer)",
@@ -514,6 +514,33 @@ pub static KNOBS: [KnobSpec; 21] = [
             value: "vertex",
         }],
     },
+    KnobSpec {
+        key: "cell_reads",
+        about: "Modern and compute paths: how the shaders read the per-cell arrays (points, indices, planes, linear fields): texels (uniform texel buffers, where the device has them and each chunk fits a view) or storage (storage buffers); the same bytes either way",
+        label: "cell reads",
+        scope: "modern, compute",
+        switch: false,
+        set: |k, v, _| {
+            k.cell_reads = named(v, CellReads::Texels)?;
+            Ok(())
+        },
+        now: |k, _| k.cell_reads.name().into(),
+        sweep: &["texels", "storage"],
+        view: None,
+        retune: None,
+        bench: &[
+            BenchVariant {
+                name: "modern-storage-reads",
+                path: "modern",
+                value: "storage",
+            },
+            BenchVariant {
+                name: "compute-storage-reads",
+                path: "compute",
+                value: "storage",
+            },
+        ],
+    },
 ];
 
 impl Knobs {
@@ -563,6 +590,7 @@ impl Knobs {
             split: None,
             compute_max_px: 0,
             hull_corners: HullCorners::Compute,
+            cell_reads: CellReads::Texels,
             probe: None,
         }
     }

@@ -4,7 +4,7 @@
 //! the faces' numerators and denominators, the ray frame and scalar), 1 without.
 
 use crate::error::{Error, Result};
-use crate::gpu::Place;
+use crate::gpu::{AttrFormat, Place, VertexAttr, VertexBinding};
 use crate::knobs::{HullCorners, Knobs, Segment};
 use crate::optics::Model;
 
@@ -125,6 +125,23 @@ impl HullCornerRoom {
         match self {
             HullCornerRoom::Room { vec4s, places, .. } if !places.is_empty() => Some(*vec4s),
             _ => None,
+        }
+    }
+
+    /// The corners as a draw's vertex attributes (an unsorted draw binds the
+    /// room as its vertex buffer, vertex `4·cell + corner`): `vec4s` vec4s a
+    /// vertex at locations 0…, CORNER_ATTRIBUTES in glsl/modern.vert.
+    pub fn vertex_binding(&self) -> VertexBinding {
+        let vec4s = self.vec4s().unwrap_or(1);
+        VertexBinding {
+            stride: 16 * vec4s,
+            attrs: (0..vec4s)
+                .map(|i| VertexAttr {
+                    location: i,
+                    format: AttrFormat::F32x4,
+                    offset: 16 * i,
+                })
+                .collect(),
         }
     }
 

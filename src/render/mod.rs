@@ -7,6 +7,7 @@
 //! `crate::paths`, a new file here and one line in [`PATHS`] (docs/architecture.md
 //! has the recipe). GPU paths borrow the one `Gpu` of a [`Session`].
 
+pub mod cell_texels;
 pub mod common;
 pub mod compute;
 pub mod glsl;

@@ -351,9 +351,19 @@ impl<'g> RasterPass<'g> {
             defines.extend(corner_defines(data, before, "readonly"));
         }
         let hull = draws_hull(data.model, perspective, near_pass);
+        let attributes = corners && order.is_none();
+        if attributes {
+            defines.push(("CORNER_ATTRIBUTES".into(), "1".into()));
+        }
         let (vert, frag) = glsl::compile_pair("modern", &defines)?;
         let b = bindings(data, chunk, order, corners);
+        let vb = data.corners.vertex_binding();
         let desc = PipelineDesc {
+            vertex_bindings: if attributes {
+                std::slice::from_ref(&vb)
+            } else {
+                &[]
+            },
             cull: if near_pass {
                 Cull::Front
             } else if hull {
@@ -446,6 +456,7 @@ impl<'g> RasterPass<'g> {
         persp: bool,
         near_ranges: &[(u32, u32)],
         pushes: &'a [Push],
+        corner_vbs: &'a [(&'a gpu::Buffer, u64)],
     ) -> Result<Vec<Draw<'a>>> {
         let chunk = data.chunking().0;
         // A range of slots split at the chunks' bounds and into batches of the
@@ -469,7 +480,14 @@ impl<'g> RasterPass<'g> {
         // Through the index pattern, a batch of cells a draw.
         let (buffer, strips, hulls, model) =
             (data.main_buffer(), data.strips, data.hulls, data.model);
+        let attributes =
+            streams_corners(data, persp, false, true) && data.order_binding().is_none();
         let strip = |near: bool, first: u32, count: u32| {
+            let base = if attributes && !near {
+                (first / chunk) * chunk
+            } else {
+                0
+            };
             let (offset, per_cell) = if draws_hull(model, persp, near) {
                 (hulls, HULL_INDICES_PER_TET)
             } else {
@@ -481,7 +499,7 @@ impl<'g> RasterPass<'g> {
                 short: true,
                 count: count * per_cell as u32,
                 first: 0,
-                vertex_offset: (4 * first) as i32,
+                vertex_offset: (4 * (first - base)) as i32,
                 instances: 1,
             }
         };
@@ -502,7 +520,11 @@ impl<'g> RasterPass<'g> {
                 draws.push(Draw {
                     pipeline,
                     set,
-                    vertex_buffers: &[],
+                    vertex_buffers: if attributes && !near {
+                        std::slice::from_ref(&corner_vbs[c as usize])
+                    } else {
+                        &[]
+                    },
                     call: strip(near, a, n),
                     push: bytemuck::bytes_of(&pushes[c as usize]),
                 });
@@ -578,7 +600,11 @@ impl RenderPath for ModernRenderer<'_> {
             .ordering
             .take_planned()
             .and_then(|c| c.view(w, h).ok().map(|v| (c, v)));
-        let draws = pass.frame_draws(data, persp, &near_ranges, &pushes)?;
+        let corner_vbs: Vec<(&gpu::Buffer, u64)> = (0..chunks)
+            .filter_map(|c| data.corners.chunk_place(c))
+            .map(|p| (&data.buffers[p.buffer], p.offset))
+            .collect();
+        let draws = pass.frame_draws(data, persp, &near_ranges, &pushes, &corner_vbs)?;
         let model = data.model;
         let uploads: Vec<gpu::Upload> = match (staged, &data.ordering) {
             (Some((i, len)), Some((_, (offset, _)))) => {

@@ -5,6 +5,7 @@
 //! the visibility order where the model needs one; the shader variant's
 //! defines the data decides. No pass is drawn here.
 
+use super::cell_texels::CellReading;
 use super::common::{table_texture, Bindings, GpuStats, Lighting, Scales, Sphere};
 use super::hull_corners::HullCornerRoom;
 use super::ordering::Ordering;
@@ -251,6 +252,9 @@ fn table_and_scales(
 /// A scene's tet data on the device, built once.
 pub struct TetData<'g> {
     pub gpu: &'g Gpu,
+    /// How the shaders read the per-cell arrays: its texel views (dropped
+    /// before the buffers they view).
+    pub reading: CellReading,
     /// One buffer where everything fits one allocation; else the shared parts
     /// (points, constants, order, patterns) in the first, the chunks' arrays after.
     pub buffers: Vec<gpu::Buffer>,
@@ -368,11 +372,16 @@ impl<'g> TetData<'g> {
         let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
         let by_address = plan.addressed.then_some(plan.chunk);
         let ordered = ordering.is_some();
-        let defines = variant_defines(scene, prep, knobs, (ordered, by_address), cell_bytes)?;
+        let mut defines = variant_defines(scene, prep, knobs, (ordered, by_address), cell_bytes)?;
+        let arrays = (&buffers[..], &bound[..]);
+        let reading =
+            CellReading::new(gpu, knobs.cell_reads, arrays, (plan.chunks, plan.addressed))?;
+        defines.extend(reading.define());
         let (table_tex, table_gpu_ms, table_cpu_ms) =
             table.map_or((None, 0.0, 0.0), |t| (t.texture, t.gpu_ms, t.cpu_ms));
         let mut data = TetData {
             gpu,
+            reading,
             buffers,
             bound,
             table: table_tex,
@@ -485,7 +494,9 @@ impl<'g> TetData<'g> {
         let mut b = Bindings::default();
         for (i, bound) in self.bound.iter().enumerate() {
             let p = bound.at(chunk);
-            b.push(if i == 3 {
+            b.push(if let Some(texels) = self.reading.binding(chunk, i) {
+                texels
+            } else if i == 3 {
                 Binding::Uniform {
                     buffer: &self.buffers[p.buffer],
                     offset: p.offset,
@@ -520,6 +531,7 @@ impl<'g> TetData<'g> {
                 self.gpu.caps.max_allocation
             ));
         }
+        v.extend(self.reading.note());
         if self.model.spec().isosurfaces {
             v.push("iso: the exact first crossing per fragment, no table".into());
         } else if self.integration == Integration::Table {

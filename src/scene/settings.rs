@@ -268,6 +268,7 @@ knobs {
     compute_max_px: Option<u32>,
     large_tets: Option<String>,
     hull_corners: Option<String>,
+    cell_reads: Option<String>,
 }
 }
 

@@ -89,6 +89,7 @@ impl<'g> ComputeRenderer<'g> {
         defines.extend(tet_data::address_defines(
             stored.addressed.then_some(stored.chunk),
         ));
+        defines.extend(data.reading.define());
         let large_group = large_group(gpu);
         defines.push(("LARGE_GROUP".into(), large_group.to_string()));
         if hybrid {
