@@ -27,8 +27,9 @@
 //
 // HULL_PREPASS (the orthographic hull pass, by default): a compute pre-pass
 // (modern_hull.comp) has computed each cell's four corners once, on every
-// thread; this stage only streams them (modern_corner.glsl holds the arithmetic
-// both run).
+// thread, in draw order (a sorted draw's in its visibility order); this stage
+// only streams them, as vertex attributes (modern_corner.glsl holds the
+// arithmetic both run).
 
 #include "modern_common.glsl"
 #include "modern_segment.glsl"
@@ -52,7 +53,8 @@ layout(location = 4) noperspective out vec2 ray_scalar;  // s(v0 + r), g·D
 #endif
 #endif
 
-#if CORNER_ATTRIBUTES
+#if HULL_PREPASS
+// The pre-pass's corners (CORNER_VEC4S vec4s a corner), the draw's vertex buffer.
 layout(location = 0) in vec4 corner_in[CORNER_VEC4S];
 #endif
 
@@ -63,7 +65,8 @@ void main() {
 #if STRIP_INDEXED
     // Drawn through the index pattern: vertex id 4·slot + corner.
     uint slot = uint(gl_VertexIndex) >> 2;
-#if CORNER_ATTRIBUTES
+#if HULL_PREPASS
+    // The draw's vertices count from its chunk's first cell.
     slot += floatBitsToUint(pc.cue.y);
 #endif
     int corner = gl_VertexIndex & 3;
@@ -81,7 +84,9 @@ void main() {
 #else
     uint tet = slot;
 #endif
-#if HULL_PREPASS && CORNER_ATTRIBUTES
+#if HULL_PREPASS
+    // The corner as the pre-pass computed it (modern_hull.comp), in draw order:
+    // streamed as vertex attributes.
     vec4 head = corner_in[0];
     Corner k;
     k.position = vec4(head.xyz, 1.0);
@@ -90,20 +95,6 @@ void main() {
     k.num = corner_in[1];
     k.den = corner_in[2];
     vec4 fs = corner_in[3];
-    k.frame = fs.xy;
-    k.scalar = fs.zw;
-#endif
-#elif HULL_PREPASS
-    // The corner as the pre-pass computed it (modern_hull.comp): streamed.
-    uint at = (4u * in_chunk(tet) + uint(corner)) * CORNER_VEC4S;
-    vec4 head = corners[at];
-    Corner k;
-    k.position = vec4(head.xyz, 1.0);
-#if SEGMENT_INTERPOLATED
-    k.elsewhere = uint(head.w);
-    k.num = corners[at + 1u];
-    k.den = corners[at + 2u];
-    vec4 fs = corners[at + 3u];
     k.frame = fs.xy;
     k.scalar = fs.zw;
 #endif

@@ -149,9 +149,10 @@ void cell_of(uint tet, out vec4 P[4], out vec3 X[4]) {
 #endif
 }
 
-#if HULL_PREPASS
-// The pre-pass's corners, CORNER_VEC4S a corner, 4 corners a cell: the clip
-// position (its w, 1 in the orthographic hull pass, holding the in-plane
-// mask's bits), then with interpolated terms num, den and (frame, scalar).
-layout(std430, set = 0, binding = CORNER_BINDING) CORNER_ACCESS buffer Corners { vec4 corners[]; };
+#ifdef CORNER_BINDING
+// The pre-pass's corners, CORNER_VEC4S a corner, 4 corners a slot of the draw:
+// the clip position (its w, 1 in the orthographic hull pass, holding the
+// in-plane mask's bits), then with interpolated terms num, den and (frame,
+// scalar). Written by the pre-pass; the draw reads them as vertex attributes.
+layout(std430, set = 0, binding = CORNER_BINDING) writeonly buffer Corners { vec4 corners[]; };
 #endif

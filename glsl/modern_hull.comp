@@ -6,7 +6,7 @@
 // (modern.vert). On a device that shades vertices on one thread (lavapipe) this
 // work leaves it for a compute dispatch on every thread; a vertex stage that
 // did it loaded and projected every cell once for each of its four corners.
-// One invocation per cell of the dispatch's planes chunk (the push constants'
+// One invocation per slot of the dispatch's planes chunk (the push constants'
 // first cell, as the draw's).
 layout(local_size_x = 64) in;
 
@@ -19,7 +19,13 @@ void main() {
     if (local >= cells_bound()) {
         return;
     }
+    // Written in draw order: a sorted draw's slot holds the cell its order
+    // names (one chunk), an unsorted one's its chunk's cell.
+#if ORDERED
+    uint tet = order_at(local);
+#else
     uint tet = floatBitsToUint(pc.cue.y) + local;
+#endif
     vec4 P[4];
     vec3 X[4];
     cell_of(tet, P, X);

@@ -26,7 +26,7 @@ use crate::knobs::Sort;
 use crate::mesh::{TetMesh, BOUNDARY, FACE_VERTS};
 use glam::DVec3;
 use rayon::prelude::*;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 pub use crate::convexity::{convexity, Convexity};
 pub use crate::topological::{graph_order, FarSlabsFirst, FirstFirst, Ready, MPVO_SLABS};
@@ -60,6 +60,11 @@ pub struct Sorter {
     /// Each interior face's bit comes from one cell (the non-degenerate one,
     /// else the lower index) and is inverted for the other.
     outward: Vec<u8>,
+    /// Each cell's centroid, computed on the first sort that needs depths (the
+    /// centroid sort, non-convex MPVO): view-independent, so a frame's depths
+    /// stream 24 bytes a cell instead of gathering four points a cell from
+    /// wherever they lie (the same numbers: the same sum, once).
+    centroids: OnceLock<Vec<DVec3>>,
     /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not
     /// drawn); `None` where no tet is degenerate (the slot is the tet).
     slot: Option<Vec<u32>>,
@@ -204,6 +209,7 @@ impl Sorter {
         Sorter {
             mesh,
             outward,
+            centroids: OnceLock::new(),
             slot,
             drawn,
             convexity,
@@ -251,11 +257,20 @@ impl Sorter {
     /// (orthographic) or the distance from the eye (perspective).
     fn depths(&self, view: &View) -> Vec<f32> {
         let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
-        let m = &*self.mesh;
-        let mut depths = Vec::with_capacity(m.tets.len());
+        let centroids = self.centroids.get_or_init(|| {
+            let m = &*self.mesh;
+            let mut c = Vec::with_capacity(m.tets.len());
+            crate::mem::advise_huge(&c);
+            c.par_extend(
+                (0..m.tets.len())
+                    .into_par_iter()
+                    .map(|t| m.tet_points(t).iter().sum::<DVec3>() * 0.25),
+            );
+            c
+        });
+        let mut depths = Vec::with_capacity(centroids.len());
         crate::mem::advise_huge(&depths);
-        depths.par_extend((0..m.tets.len()).into_par_iter().map(|t| {
-            let c = m.tet_points(t).iter().sum::<DVec3>() * 0.25;
+        depths.par_extend(centroids.par_iter().map(|&c| {
             if ortho {
                 (eye - c).dot(w) as f32
             } else {

@@ -13,17 +13,17 @@ use std::collections::HashMap;
 /// Invocations a work group (`local_size_x` in modern_hull.comp).
 const GROUP: u32 = 64;
 
-/// The defines of a pass over the pre-pass's corners (`access`: how the pass
-/// uses them: `readonly` draws, `writeonly` the pre-pass), the corners bound
-/// after `before` bindings.
-pub fn corner_defines(data: &TetData, before: usize, access: &str) -> Vec<(String, String)> {
+/// The defines of a pass over the pre-pass's corners: the draw that streams
+/// them as vertex attributes (`binding` None) or the pre-pass, which writes them
+/// at storage binding `binding`.
+pub fn corner_defines(data: &TetData, binding: Option<usize>) -> Vec<(String, String)> {
     let vec4s = data.corners.vec4s().unwrap_or(0);
-    vec![
+    let mut d = vec![
         ("HULL_PREPASS".into(), "1".into()),
         ("CORNER_VEC4S".into(), format!("{vec4s}u")),
-        ("CORNER_BINDING".into(), before.to_string()),
-        ("CORNER_ACCESS".into(), access.into()),
-    ]
+    ];
+    d.extend(binding.map(|b| ("CORNER_BINDING".into(), b.to_string())));
+    d
 }
 
 /// The pre-pass: its compute pipeline (over the first planes chunk) and the other
@@ -46,7 +46,7 @@ impl Prepass {
         bindings: impl Fn(u32, bool) -> Bindings<'a>,
     ) -> Result<Prepass> {
         let before = bindings(0, false).kinds.len();
-        defines.extend(corner_defines(data, before, "writeonly"));
+        defines.extend(corner_defines(data, Some(before)));
         let shader = glsl::compile_compute("modern_hull.comp", &defines)?;
         let b = bindings(0, true);
         let desc = gpu::ComputeDesc {

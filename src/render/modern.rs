@@ -49,7 +49,7 @@ fn build<'a>(
 
 /// A pass's bindings over planes chunk `chunk`: the data's (0–5), then the
 /// cells' order (a buffer range of cell ids) where given, then the hull
-/// pre-pass's corners where the pass reads or writes them.
+/// pre-pass's corners where the pass writes them (the pre-pass).
 fn bindings<'a>(
     data: &'a TetData,
     chunk: u32,
@@ -271,8 +271,7 @@ impl<'g> RasterPass<'g> {
                 .chunk_sets
                 .contains_key(&(perspective, near_pass, chunk))
         {
-            let corners = streams_corners(data, perspective, near_pass, true);
-            let b = bindings(data, chunk, order, corners);
+            let b = bindings(data, chunk, order, false);
             let set = self.gpu.bind_set(&self.pipelines[&key], &b.resources)?;
             self.chunk_sets.insert((perspective, near_pass, chunk), set);
         }
@@ -345,21 +344,17 @@ impl<'g> RasterPass<'g> {
         order: Option<(&gpu::Buffer, (u64, u64))>,
     ) -> Result<gpu::Pipeline> {
         let mut defines = self.pass_defines(data, perspective, near_pass, indexed, chunk, order);
+        // The pre-pass's corners, where the pass streams them: its vertex buffer.
         let corners = streams_corners(data, perspective, near_pass, indexed);
         if corners {
-            let before = bindings(data, chunk, order, false).kinds.len();
-            defines.extend(corner_defines(data, before, "readonly"));
+            defines.extend(corner_defines(data, None));
         }
         let hull = draws_hull(data.model, perspective, near_pass);
-        let attributes = corners && order.is_none();
-        if attributes {
-            defines.push(("CORNER_ATTRIBUTES".into(), "1".into()));
-        }
         let (vert, frag) = glsl::compile_pair("modern", &defines)?;
-        let b = bindings(data, chunk, order, corners);
+        let b = bindings(data, chunk, order, false);
         let vb = data.corners.vertex_binding();
         let desc = PipelineDesc {
-            vertex_bindings: if attributes {
+            vertex_bindings: if corners {
                 std::slice::from_ref(&vb)
             } else {
                 &[]
@@ -480,8 +475,7 @@ impl<'g> RasterPass<'g> {
         // Through the index pattern, a batch of cells a draw.
         let (buffer, strips, hulls, model) =
             (data.main_buffer(), data.strips, data.hulls, data.model);
-        let attributes =
-            streams_corners(data, persp, false, true) && data.order_binding().is_none();
+        let attributes = streams_corners(data, persp, false, true);
         let strip = |near: bool, first: u32, count: u32| {
             let base = if attributes && !near {
                 (first / chunk) * chunk
