@@ -257,17 +257,7 @@ impl Sorter {
     /// (orthographic) or the distance from the eye (perspective).
     fn depths(&self, view: &View) -> Vec<f32> {
         let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
-        let centroids = self.centroids.get_or_init(|| {
-            let m = &*self.mesh;
-            let mut c = Vec::with_capacity(m.tets.len());
-            crate::mem::advise_huge(&c);
-            c.par_extend(
-                (0..m.tets.len())
-                    .into_par_iter()
-                    .map(|t| m.tet_points(t).iter().sum::<DVec3>() * 0.25),
-            );
-            c
-        });
+        let centroids = self.centroids();
         let mut depths = Vec::with_capacity(centroids.len());
         crate::mem::advise_huge(&depths);
         depths.par_extend(centroids.par_iter().map(|&c| {
@@ -278,6 +268,29 @@ impl Sorter {
             }
         }));
         depths
+    }
+
+    /// The cells' centroids, computed on first use.
+    fn centroids(&self) -> &[DVec3] {
+        self.centroids.get_or_init(|| {
+            let m = &*self.mesh;
+            let mut c = Vec::with_capacity(m.tets.len());
+            crate::mem::advise_huge(&c);
+            c.par_extend(
+                (0..m.tets.len())
+                    .into_par_iter()
+                    .map(|t| m.tet_points(t).iter().sum::<DVec3>() * 0.25),
+            );
+            c
+        })
+    }
+
+    /// Computes ahead what `sort`'s frames will read: the centroids, for the
+    /// centroid sort and for MPVO on a non-convex mesh (its far-first queue).
+    pub fn prepare(&self, sort: Sort) {
+        if sort == Sort::Centroid || (sort == Sort::Mpvo && !self.convexity.convex) {
+            self.centroids();
+        }
     }
 
     /// Mesh cells far to near by centroid depth (every cell, drawn or not).

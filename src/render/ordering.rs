@@ -66,7 +66,6 @@ impl Ordering {
         let _step = crate::progress::step("building the visibility sort's face planes");
         let t0 = std::time::Instant::now();
         let sorter = Sorter::new(mesh.clone());
-        let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
         let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
         let (on_gpu, why_device) = match (scene.knobs.sort_device, sort) {
             (SortDevice::Gpu, Sort::Centroid) => (true, "asked for".to_string()),
@@ -94,6 +93,12 @@ impl Ordering {
             }
             (SortDevice::Auto, _) => (false, "auto".to_string()),
         };
+        // The cells' centroids where the CPU sort will need depths: set-up,
+        // view-independent, not a frame's sort.
+        if !on_gpu {
+            sorter.prepare(sort);
+        }
+        let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
         Ok(Some(Ordering {
             sorter,
             sort,
