@@ -130,18 +130,5 @@ fn texel_reads_split_into_chunks_give_the_storage_reads_bytes() {
 
 #[test]
 fn a_bad_cell_reads_value_is_refused_naming_the_flag() {
-    for bad in ["textures", "", "1"] {
-        let r = run(&[
-            "render",
-            "--synthetic",
-            "cube:2",
-            "--path",
-            "modern",
-            "--size",
-            "8x8",
-            "--cell-reads",
-            bad,
-        ]);
-        assert_refused(&r, &format!("--cell-reads '{bad}'"), bad);
-    }
+    assert_knob_refuses("--cell-reads", &["textures", "", "1"]);
 }

@@ -476,18 +476,5 @@ fn the_hull_corners_computed_ahead_are_the_vertex_stage_s_byte_for_byte() {
 
 #[test]
 fn a_bad_hull_corners_value_is_refused_naming_the_flag() {
-    for bad in ["fast", "", "1"] {
-        let r = run(&[
-            "render",
-            "--synthetic",
-            "cube:2",
-            "--path",
-            "modern",
-            "--size",
-            "8x8",
-            "--hull-corners",
-            bad,
-        ]);
-        assert_refused(&r, &format!("--hull-corners '{bad}'"), bad);
-    }
+    assert_knob_refuses("--hull-corners", &["fast", "", "1"]);
 }

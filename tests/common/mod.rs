@@ -45,6 +45,25 @@ pub fn assert_refused(r: &Run, says: &str, what: &str) {
     assert!(r.stderr.contains(says), "{what}: {}", r.stderr);
 }
 
+/// Asserts that a modern render of cube:2 refuses each of `bads` for the named
+/// knob `flag`, exit 2 naming the flag and the value (`--flag 'bad'`).
+pub fn assert_knob_refuses(flag: &str, bads: &[&str]) {
+    for bad in bads {
+        let r = run(&[
+            "render",
+            "--synthetic",
+            "cube:2",
+            "--path",
+            "modern",
+            "--size",
+            "8x8",
+            flag,
+            bad,
+        ]);
+        assert_refused(&r, &format!("{flag} '{bad}'"), bad);
+    }
+}
+
 /// Relative RMSE of the colour channels (RGB) of `a` against `b`.
 pub fn rel_rmse_rgb(a: &cellproj::image::Image, b: &cellproj::image::Image) -> f64 {
     let (mut se, mut ss) = (0.0, 0.0);
