@@ -116,11 +116,7 @@ impl Gpu {
                     vk::AccessFlags::MEMORY_READ | vk::AccessFlags::MEMORY_WRITE,
                 ),
             );
-            // The frame's start: after everything before it, where every device
-            // writes it at once (lavapipe writes a top-of-pipe timestamp only when
-            // its rasterizer reaches it, after any compute dispatched before the
-            // first draw: a pre-pass fell outside the frame's time).
-            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, slot.queries, 0);
+            d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, slot.queries, 0);
             timer.next = 1;
             record(cmd, &mut timer);
             d.end_command_buffer(cmd)
