@@ -72,32 +72,6 @@ pub struct Sorter {
     pub convexity: Convexity,
 }
 
-/// The faces of a cell with vertices `tv`, each taken in ascending vertex order
-/// (a < b < c): its normal (b − a) × (c − a) and its vertex a, by the rank of the
-/// vertex opposite it; and each slot's rank. The cell's four points are loaded
-/// once and the edges from its two lowest vertices shared, but every face's
-/// numbers are those of its own three vertices in ascending order, so the two
-/// cells of a face compute the same ones.
-fn ascending_faces(m: &TetMesh, tv: [u32; 4]) -> ([(DVec3, DVec3); 4], [usize; 4]) {
-    let mut by_vertex = [0usize, 1, 2, 3];
-    by_vertex.sort_unstable_by_key(|&k| tv[k]);
-    let mut rank = [0usize; 4];
-    for (r, &k) in by_vertex.iter().enumerate() {
-        rank[k] = r;
-    }
-    let p = by_vertex.map(|k| m.points[tv[k] as usize]);
-    let (e01, e02, e03) = (p[1] - p[0], p[2] - p[0], p[3] - p[0]);
-    let (e12, e13) = (p[2] - p[1], p[3] - p[1]);
-    // Opposite rank 0: (p1, p2, p3); 1: (p0, p2, p3); 2: (p0, p1, p3); 3: (p0, p1, p2).
-    let normals = [
-        (e12.cross(e13), p[1]),
-        (e02.cross(e03), p[0]),
-        (e01.cross(e03), p[0]),
-        (e01.cross(e02), p[0]),
-    ];
-    (normals, rank)
-}
-
 /// Whether face `i` of a positively oriented cell with vertices `tv`, taken
 /// in ascending vertex order, is counter-clockwise seen from outside: its
 /// `FACE_VERTS` order is, and an even permutation keeps the orientation.
@@ -387,15 +361,17 @@ impl Sorter {
         crate::mem::advise_huge(&masks);
         masks.par_extend((0..m.tets.len()).into_par_iter().map(|t| {
             let (tv, outward) = (m.tets[t], self.outward[t]);
-            let (normals, rank) = ascending_faces(m, tv);
             let mut mask = 0u8;
-            for i in 0..FACE_VERTS.len() {
+            for (i, slots) in FACE_VERTS.iter().enumerate() {
                 if m.neighbors[t][i] == BOUNDARY {
                     continue; // orders nothing
                 }
                 // The face's normal n and a vertex a of it, in ascending
                 // vertex order: the same numbers in both of its cells.
-                let (n, a) = normals[rank[i]];
+                let mut f = slots.map(|k| tv[k]);
+                f.sort_unstable();
+                let [a, b, c] = f.map(|v| m.points[v as usize]);
+                let n = (b - a).cross(c - a);
                 // Which side of the face the eye is on (the direction to
                 // it, orthographic): > 0 the normal's.
                 let s = if ortho { n.dot(w) } else { n.dot(eye - a) };
@@ -494,25 +470,6 @@ mod tests {
                 }
             }
             assert!(checked > 1000, "{checked} faces checked");
-        }
-    }
-
-    #[test]
-    fn a_cell_s_faces_are_each_face_s_own_ascending_numbers() {
-        // The shared edges must give, bit for bit, each face's normal from its
-        // own three vertices in ascending order (what the face's other cell
-        // computes), whatever the order of the cell's vertex indices.
-        let m = crate::synth::build("heatsink:4").unwrap();
-        for (t, &tv) in m.tets.iter().enumerate() {
-            let (normals, rank) = ascending_faces(&m, tv);
-            for (i, slots) in FACE_VERTS.iter().enumerate() {
-                let mut f = slots.map(|k| tv[k]);
-                f.sort_unstable();
-                let [a, b, c] = f.map(|v| m.points[v as usize]);
-                let (n, at) = normals[rank[i]];
-                assert_eq!(n, (b - a).cross(c - a), "cell {t} face {i}");
-                assert_eq!(at, a, "cell {t} face {i}");
-            }
         }
     }
 
