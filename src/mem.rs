@@ -67,7 +67,7 @@ const HUGE_PAGE: usize = 2 << 20;
 /// (transparent huge pages in `madvise` mode): an array read at random, as
 /// the visibility sort reads its cells, then misses the TLB far less often.
 /// A hint: where it is refused, or too small for a huge page, nothing changes.
-pub fn advise_huge<T>(v: &Vec<T>) {
+fn advise_huge<T>(v: &Vec<T>) {
     let bytes = (v.capacity() - v.len()) * std::mem::size_of::<T>();
     if bytes < 2 * HUGE_PAGE {
         return;
@@ -89,11 +89,27 @@ pub fn advise_huge<T>(v: &Vec<T>) {
     }
 }
 
-/// `n` copies of `value` in a vector backed by huge pages where the system
-/// gives them ([`advise_huge`]).
-pub fn huge_vec<T: Clone>(n: usize, value: T) -> Vec<T> {
-    let mut v = Vec::with_capacity(n);
+/// An empty vector with room for `n`, that room backed by huge pages where the
+/// system gives them ([`advise_huge`]).
+pub fn huge_with_capacity<T>(n: usize) -> Vec<T> {
+    let v = Vec::with_capacity(n);
     advise_huge(&v);
+    v
+}
+
+/// `n` copies of `value` in a vector backed by huge pages where the system
+/// gives them.
+pub fn huge_vec<T: Clone>(n: usize, value: T) -> Vec<T> {
+    let mut v = huge_with_capacity(n);
     v.resize(n, value);
+    v
+}
+
+/// The items of `iter`, collected on every thread into a vector backed by huge
+/// pages where the system gives them.
+pub fn huge_collect<T: Send>(iter: impl rayon::iter::IndexedParallelIterator<Item = T>) -> Vec<T> {
+    use rayon::iter::ParallelExtend;
+    let mut v = huge_with_capacity(iter.len());
+    v.par_extend(iter);
     v
 }

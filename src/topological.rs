@@ -106,10 +106,9 @@ pub struct FirstFirst {
 
 impl FirstFirst {
     /// A queue for `n` cells, its room taken once (huge pages where the
-    /// system gives them: [`crate::mem::advise_huge`]).
+    /// system gives them: [`crate::mem::huge_with_capacity`]).
     pub fn for_cells(n: usize) -> FirstFirst {
-        let cells = Vec::with_capacity(n);
-        crate::mem::advise_huge(&cells);
+        let cells = crate::mem::huge_with_capacity(n);
         FirstFirst { cells, head: 0 }
     }
 }
@@ -165,9 +164,7 @@ pub fn graph_order(
     // and which neighbours are in front of it (bits 0-3): two bytes a cell in
     // one array, so a step reads one line for a cell's state and its front.
     const DRAWN: u8 = u8::MAX;
-    let mut cell: Vec<[u8; 2]> = Vec::with_capacity(n);
-    crate::mem::advise_huge(&cell);
-    cell.par_extend(
+    let mut cell: Vec<[u8; 2]> = crate::mem::huge_collect(
         masks
             .par_iter()
             .map(|m| [(m & 15).count_ones() as u8, m >> 4]),
@@ -175,8 +172,7 @@ pub fn graph_order(
     for t in (0..n).filter(|&t| cell[t][0] == 0) {
         ready.push(t as u32);
     }
-    let mut out = Vec::with_capacity(n);
-    crate::mem::advise_huge(&out);
+    let mut out = crate::mem::huge_with_capacity(n);
     let mut fallback: Option<(Vec<u32>, usize)> = None;
     let mut far_to_near = Some(far_to_near);
     let mut broken = 0;

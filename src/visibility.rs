@@ -257,31 +257,24 @@ impl Sorter {
     /// (orthographic) or the distance from the eye (perspective).
     fn depths(&self, view: &View) -> Vec<f32> {
         let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
-        let centroids = self.centroids();
-        let mut depths = Vec::with_capacity(centroids.len());
-        crate::mem::advise_huge(&depths);
-        depths.par_extend(centroids.par_iter().map(|&c| {
+        crate::mem::huge_collect(self.centroids().par_iter().map(|&c| {
             if ortho {
                 (eye - c).dot(w) as f32
             } else {
                 (c - eye).length() as f32
             }
-        }));
-        depths
+        }))
     }
 
     /// The cells' centroids, computed on first use.
     fn centroids(&self) -> &[DVec3] {
         self.centroids.get_or_init(|| {
             let m = &*self.mesh;
-            let mut c = Vec::with_capacity(m.tets.len());
-            crate::mem::advise_huge(&c);
-            c.par_extend(
+            crate::mem::huge_collect(
                 (0..m.tets.len())
                     .into_par_iter()
                     .map(|t| m.tet_points(t).iter().sum::<DVec3>() * 0.25),
-            );
-            c
+            )
         })
     }
 
@@ -296,19 +289,14 @@ impl Sorter {
     /// Mesh cells far to near by centroid depth (every cell, drawn or not).
     fn centroid_order(&self, depths: &[f32]) -> Vec<u32> {
         // Descending depth = ascending complement of the sortable bits.
-        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(depths.len());
-        crate::mem::advise_huge(&pairs);
-        pairs.par_extend(
+        let mut pairs = crate::mem::huge_collect(
             depths
                 .par_iter()
                 .enumerate()
                 .map(|(t, &d)| (!sortable(d), t as u32)),
         );
         radix_sort(&mut pairs);
-        let mut order = Vec::with_capacity(pairs.len());
-        crate::mem::advise_huge(&order);
-        order.par_extend(pairs.par_iter().map(|p| p.1));
-        order
+        crate::mem::huge_collect(pairs.par_iter().map(|p| p.1))
     }
 
     /// The drawn slots of mesh cells in `order`, degenerate ones left out.
@@ -357,9 +345,7 @@ impl Sorter {
         let (ortho, eye, w) = (view.is_ortho(), view.frame.eye, view.frame.w);
         // Per cell: bit i set when the neighbour across face i is behind it
         // (low nibble) or in front of it (high nibble).
-        let mut masks: Vec<u8> = Vec::with_capacity(m.tets.len());
-        crate::mem::advise_huge(&masks);
-        masks.par_extend((0..m.tets.len()).into_par_iter().map(|t| {
+        let masks: Vec<u8> = crate::mem::huge_collect((0..m.tets.len()).into_par_iter().map(|t| {
             let (tv, outward) = (m.tets[t], self.outward[t]);
             let mut mask = 0u8;
             for (i, slots) in FACE_VERTS.iter().enumerate() {

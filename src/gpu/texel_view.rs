@@ -34,8 +34,6 @@ impl Texel {
 pub struct TexelView {
     shared: Rc<Shared>,
     pub(crate) raw: vk::BufferView,
-    /// Texels in the view.
-    pub texels: u64,
 }
 
 impl Drop for TexelView {
@@ -50,7 +48,7 @@ impl Gpu {
     /// Whether `range` bytes at `offset` can be viewed as texels of `texel`:
     /// the format's feature, maxTexelBufferElements and the offset alignment
     /// (queried once, at open). The error names the limit that fails.
-    pub fn texels_fit(&self, texel: Texel, offset: u64, range: u64) -> Result<()> {
+    fn texels_fit(&self, texel: Texel, offset: u64, range: u64) -> Result<()> {
         let f = self.caps.format(texel.vk()).buffer_features;
         if !f.contains(vk::FormatFeatureFlags::UNIFORM_TEXEL_BUFFER) {
             return Err(Error::limit(
@@ -80,7 +78,8 @@ impl Gpu {
     }
 
     /// A view of `range` bytes of `buffer` at `offset` as texels of `texel`
-    /// (checked by `texels_fit`; `range` a whole number of texels).
+    /// (`range` a whole number of texels): `Error::Limit` naming the limit
+    /// where the device cannot view it (`texels_fit`).
     pub fn texel_view(
         &self,
         buffer: &Buffer,
@@ -106,7 +105,6 @@ impl Gpu {
         Ok(TexelView {
             shared: self.shared.clone(),
             raw,
-            texels: range / Texel::BYTES,
         })
     }
 }

@@ -7,7 +7,7 @@
 //! reads", measures it).
 
 use super::tet_chunks::Bound;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::gpu::{self, Binding, Gpu, Texel, TexelView};
 use crate::knobs::CellReads;
 
@@ -54,26 +54,26 @@ impl CellReading {
                 "cell reads: storage: the cells are read by their device addresses across the chunks".into(),
             )));
         }
-        for c in 0..chunks {
-            for (_, texel, p) in viewed(bound, c) {
-                if let Err(e) = gpu.texels_fit(texel, p.offset, p.len) {
-                    return Ok(CellReading::Storage(Some(format!(
-                        "cell reads: storage: {e}"
-                    ))));
-                }
-            }
-        }
+        // A view a chunk of each array; where one does not fit the device's
+        // limits (the format's feature, maxTexelBufferElements, the offset's
+        // alignment), the arrays are read as storage, the note naming the limit.
         let mut views = Vec::with_capacity(chunks as usize);
         for c in 0..chunks {
             let mut chunk = Vec::with_capacity(VIEWED.len());
             for (i, texel, p) in viewed(bound, c) {
-                // An empty array stays a storage binding.
-                if p.len >= Texel::BYTES {
-                    let range = p.len - p.len % Texel::BYTES;
-                    chunk.push((
-                        i,
-                        gpu.texel_view(&buffers[p.buffer], (p.offset, range), texel)?,
-                    ));
+                if p.len < Texel::BYTES {
+                    return Ok(CellReading::Storage(Some(
+                        "cell reads: storage: an array with no cells to view".into(),
+                    )));
+                }
+                match gpu.texel_view(&buffers[p.buffer], (p.offset, p.len), texel) {
+                    Ok(view) => chunk.push((i, view)),
+                    Err(e @ Error::Limit(..)) => {
+                        return Ok(CellReading::Storage(Some(format!(
+                            "cell reads: storage: {e}"
+                        ))))
+                    }
+                    Err(e) => return Err(e),
                 }
             }
             views.push(chunk);

@@ -128,9 +128,9 @@ impl HullCornerRoom {
         }
     }
 
-    /// The corners as a draw's vertex attributes (an unsorted draw binds the
-    /// room as its vertex buffer, vertex `4·cell + corner`): `vec4s` vec4s a
-    /// vertex at locations 0…, CORNER_ATTRIBUTES in glsl/modern.vert.
+    /// The corners as a draw's vertex attributes (every hull draw binds the
+    /// room as its vertex buffer, vertex `4·slot + corner`): `vec4s` vec4s a
+    /// vertex at locations 0…, `corner_in` in glsl/modern.vert.
     pub fn vertex_binding(&self) -> VertexBinding {
         let vec4s = self.vec4s().unwrap_or(1);
         VertexBinding {
