@@ -577,6 +577,34 @@ fn a_bench_without_a_legacy_path_still_measures_the_ceiling() {
 }
 
 #[test]
+fn a_modern_only_knob_leaves_the_added_ceiling_alone() {
+    // --integration is the modern and compute paths' (the legacy path refuses
+    // it); the ceiling legacy-i16 draws for them has a constant fragment, so
+    // it is measured, not refused.
+    let (v, _) = bench_json(
+        "cube:2",
+        &[
+            "--paths",
+            "modern,compute",
+            "--sizes",
+            "16x16",
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+            "--integration",
+            "analytic",
+        ],
+    );
+    let rows = v["rows"].as_array().unwrap();
+    let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
+    assert_eq!(paths, ["modern", "compute", "ceiling-hull", "ceiling"]);
+    assert!(rows
+        .iter()
+        .all(|r| r["error"].is_null() && r["of_ceiling"].is_number()));
+}
+
+#[test]
 fn a_long_bench_reports_its_rows_as_it_goes() {
     // run_reporting hands over the rows measured so far after each group (a
     // scene's paths and ceiling at one size), blocked and interleaved alike:

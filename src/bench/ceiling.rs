@@ -96,7 +96,10 @@ pub(crate) fn ceiling_renderer<'g>(
     size: (usize, usize),
     memory: MemoryKind,
 ) -> Result<Option<(Scene, Box<dyn render::RenderPath + 'g>)>> {
-    let scene = configured(scene0, ceiling_path(), size, memory);
+    let mut scene = configured(scene0, ceiling_path(), size, memory);
+    // Its fragment is a constant: how the asked paths integrate a segment
+    // (a knob the legacy path refuses) does not touch it.
+    scene.knobs.integration = None;
     let built = render::build(session, &scene, prep).and_then(|mut r| {
         ceiling_frame(session, r.as_mut(), &prep.camera)?;
         Ok(r)
