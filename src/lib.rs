@@ -25,6 +25,7 @@ pub mod optics;
 pub mod paths;
 pub mod plot;
 pub mod progress;
+pub mod radix;
 pub mod reference;
 pub mod render;
 pub mod scene;

@@ -17,16 +17,17 @@
 //!   on non-convex or degenerate meshes) stalls the queue: the farthest cell not
 //!   yet drawn is then drawn anyway, counted, and the sort goes on — it never
 //!   loops and never drops a cell.
-//! - **Centroid**: an LSD radix sort of the cells' centroid depths, farthest
+//! - **Centroid**: a radix sort (`radix`) of the cells' centroid depths, farthest
 //!   first (what VTK's projected-tetrahedra mapper does each frame).
 //! - **None**: the drawn order, to show the error.
 
 use crate::camera::View;
 use crate::knobs::Sort;
 use crate::mesh::{TetMesh, BOUNDARY, FACE_VERTS};
+use crate::radix::{sortable, Workspace};
 use glam::DVec3;
 use rayon::prelude::*;
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 pub use crate::convexity::{convexity, Convexity};
 pub use crate::topological::{graph_order, FarSlabsFirst, FirstFirst, Ready, MPVO_SLABS};
@@ -65,6 +66,8 @@ pub struct Sorter {
     /// stream 24 bytes a cell instead of gathering four points a cell from
     /// wherever they lie (the same numbers: the same sum, once).
     centroids: OnceLock<Vec<DVec3>>,
+    /// The centroid sort's pairs and scratch, kept from frame to frame.
+    workspace: Mutex<Workspace>,
     /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not
     /// drawn); `None` where no tet is degenerate (the slot is the tet).
     slot: Option<Vec<u32>>,
@@ -79,83 +82,6 @@ fn ascending_is_outward(tv: [u32; 4], i: usize) -> bool {
     let [x, y, z] = FACE_VERTS[i].map(|k| tv[k]);
     let inversions = (x > y) as u8 + (x > z) as u8 + (y > z) as u8;
     inversions.is_multiple_of(2)
-}
-
-/// An f32's bits as a u32 whose unsigned order is the float's order.
-pub fn sortable(f: f32) -> u32 {
-    let b = f.to_bits();
-    if b & 0x8000_0000 != 0 {
-        !b
-    } else {
-        b | 0x8000_0000
-    }
-}
-
-/// Sorts `(key, value)` pairs by key, ascending and stable: four 8-bit LSD
-/// passes of counting sort, on every thread. Each pass counts each chunk's
-/// digits, places the chunks' runs of a digit one after another in chunk
-/// order (so equal keys keep their order), and scatters the chunks at once;
-/// the passes' room is taken once (huge pages where the system gives them).
-pub fn radix_sort(pairs: &mut Vec<(u32, u32)>) {
-    let n = pairs.len();
-    // A chunk a thread, and none so small that its counts cost more than it.
-    let chunk = n.div_ceil(rayon::current_num_threads().max(1)).max(1 << 16);
-    let mut tmp = crate::mem::huge_vec(n, (0u32, 0u32));
-    for pass in 0..4 {
-        let shift = 8 * pass;
-        let digit = move |k: u32| ((k >> shift) & 0xff) as usize;
-        let counts: Vec<[usize; 256]> = pairs
-            .par_chunks(chunk)
-            .map(|c| {
-                let mut count = [0usize; 256];
-                for &(k, _) in c {
-                    count[digit(k)] += 1;
-                }
-                count
-            })
-            .collect();
-        if (0..256).any(|d| counts.iter().map(|c| c[d]).sum::<usize>() == n) {
-            continue; // every key has this digit: the pass changes nothing
-        }
-        // Where each chunk's run of each digit starts.
-        let mut starts = vec![[0usize; 256]; counts.len()];
-        let mut at = 0;
-        for d in 0..256 {
-            for (c, count) in counts.iter().enumerate() {
-                starts[c][d] = at;
-                at += count[d];
-            }
-        }
-        let out = Scatter(tmp.as_mut_ptr());
-        pairs
-            .par_chunks(chunk)
-            .zip(starts.into_par_iter())
-            .for_each(|(c, mut next)| {
-                for &p in c {
-                    let d = digit(p.0);
-                    // SAFETY: chunk c writes its run of digit d, indices
-                    // starts[c][d] .. starts[c][d] + counts[c][d]: the runs
-                    // are disjoint and cover 0..n, the length of `tmp`.
-                    unsafe { out.write(next[d], p) };
-                    next[d] += 1;
-                }
-            });
-        std::mem::swap(pairs, &mut tmp);
-    }
-}
-
-/// Where a radix pass's chunks write, shared by the threads: each writes
-/// only its own runs (`radix_sort`).
-struct Scatter(*mut (u32, u32));
-// SAFETY: the threads write disjoint indices and none reads until all are done.
-unsafe impl Sync for Scatter {}
-
-impl Scatter {
-    /// # Safety
-    /// `i` is in bounds and written by this thread alone.
-    unsafe fn write(&self, i: usize, p: (u32, u32)) {
-        self.0.add(i).write(p);
-    }
 }
 
 impl Sorter {
@@ -210,6 +136,7 @@ impl Sorter {
             mesh,
             outward,
             centroids: OnceLock::new(),
+            workspace: Mutex::default(),
             slot,
             drawn,
             convexity,
@@ -279,24 +206,35 @@ impl Sorter {
     }
 
     /// Computes ahead what `sort`'s frames will read: the centroids, for the
-    /// centroid sort and for MPVO on a non-convex mesh (its far-first queue).
+    /// centroid sort and for MPVO on a non-convex mesh (its far-first queue),
+    /// and the centroid sort's workspace.
     pub fn prepare(&self, sort: Sort) {
         if sort == Sort::Centroid || (sort == Sort::Mpvo && !self.convexity.convex) {
             self.centroids();
+        }
+        if sort == Sort::Centroid {
+            if let Ok(mut ws) = self.workspace.lock() {
+                ws.reserve(self.mesh.tets.len());
+            }
         }
     }
 
     /// Mesh cells far to near by centroid depth (every cell, drawn or not).
     fn centroid_order(&self, depths: &[f32]) -> Vec<u32> {
+        // The kept workspace, or a fresh one where another sort holds it.
+        let mut mine = Workspace::default();
+        let mut kept = self.workspace.try_lock().ok();
+        let ws = kept.as_deref_mut().unwrap_or(&mut mine);
         // Descending depth = ascending complement of the sortable bits.
-        let mut pairs = crate::mem::huge_collect(
+        ws.pairs.clear();
+        ws.pairs.par_extend(
             depths
                 .par_iter()
                 .enumerate()
                 .map(|(t, &d)| (!sortable(d), t as u32)),
         );
-        radix_sort(&mut pairs);
-        crate::mem::huge_collect(pairs.par_iter().map(|p| p.1))
+        ws.sort();
+        crate::mem::huge_collect(ws.pairs.par_iter().map(|p| p.1))
     }
 
     /// The drawn slots of mesh cells in `order`, degenerate ones left out.
@@ -457,34 +395,5 @@ mod tests {
             }
             assert!(checked > 1000, "{checked} faces checked");
         }
-    }
-
-    #[test]
-    fn radix_sort_is_a_stable_sort() {
-        let mut v: Vec<(u32, u32)> = (0..5000u32)
-            .map(|i| (i.wrapping_mul(2654435761) % 977, i))
-            .collect();
-        let mut want = v.clone();
-        want.sort_by_key(|p| p.0);
-        radix_sort(&mut v);
-        assert_eq!(v, want);
-        let mut f: Vec<f32> = vec![-3.5, 2.0, -0.0, 0.0, 1e-30, -1e30, 7.25];
-        let mut keyed: Vec<(u32, u32)> = f
-            .iter()
-            .enumerate()
-            .map(|(i, &x)| (sortable(x), i as u32))
-            .collect();
-        radix_sort(&mut keyed);
-        let sorted: Vec<f32> = keyed.iter().map(|p| f[p.1 as usize]).collect();
-        f.sort_by(f32::total_cmp);
-        assert_eq!(sorted, f);
-        // Enough pairs for a chunk a thread: still one stable order.
-        let mut v: Vec<(u32, u32)> = (0..300_000u32)
-            .map(|i| ((i % 5000).wrapping_mul(2654435761), i))
-            .collect();
-        let mut want = v.clone();
-        want.sort_by_key(|p| p.0);
-        radix_sort(&mut v);
-        assert_eq!(v, want);
     }
 }
