@@ -113,3 +113,20 @@ pub fn huge_collect<T: Send>(iter: impl rayon::iter::IndexedParallelIterator<Ite
     v.par_extend(iter);
     v
 }
+
+/// Items below which [`huge_map`] works on the calling thread: waking the
+/// thread pool (a few hundred microseconds after it has slept) would cost
+/// more than the work.
+pub const SERIAL_BELOW: usize = 1 << 16;
+
+/// `f(i)` for every `i` in `0..n`, in order, in a vector backed by huge pages
+/// where the system gives them: on every thread, or on this one below
+/// [`SERIAL_BELOW`] items.
+pub fn huge_map<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    use rayon::iter::{IntoParallelIterator, ParallelIterator};
+    if n < SERIAL_BELOW {
+        (0..n).map(f).collect()
+    } else {
+        huge_collect((0..n).into_par_iter().map(f))
+    }
+}

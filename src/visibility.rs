@@ -184,13 +184,15 @@ impl Sorter {
     /// (orthographic) or the distance from the eye (perspective).
     fn depths(&self, view: &View) -> Vec<f32> {
         let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
-        crate::mem::huge_collect(self.centroids().par_iter().map(|&c| {
+        let centroids = self.centroids();
+        crate::mem::huge_map(centroids.len(), |t| {
+            let c = centroids[t];
             if ortho {
                 (eye - c).dot(w) as f32
             } else {
                 (c - eye).length() as f32
             }
-        }))
+        })
     }
 
     /// The cells' centroids, computed on first use.
@@ -226,15 +228,16 @@ impl Sorter {
         let mut kept = self.workspace.try_lock().ok();
         let ws = kept.as_deref_mut().unwrap_or(&mut mine);
         // Descending depth = ascending complement of the sortable bits.
+        let key = |(t, &d): (usize, &f32)| (!sortable(d), t as u32);
         ws.pairs.clear();
-        ws.pairs.par_extend(
-            depths
-                .par_iter()
-                .enumerate()
-                .map(|(t, &d)| (!sortable(d), t as u32)),
-        );
+        if depths.len() < crate::mem::SERIAL_BELOW {
+            ws.pairs.extend(depths.iter().enumerate().map(key));
+        } else {
+            ws.pairs.par_extend(depths.par_iter().enumerate().map(key));
+        }
         ws.sort();
-        crate::mem::huge_collect(ws.pairs.par_iter().map(|p| p.1))
+        let pairs = &ws.pairs;
+        crate::mem::huge_map(pairs.len(), |i| pairs[i].1)
     }
 
     /// The drawn slots of mesh cells in `order`, degenerate ones left out.
