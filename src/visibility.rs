@@ -84,6 +84,19 @@ fn ascending_is_outward(tv: [u32; 4], i: usize) -> bool {
     inversions.is_multiple_of(2)
 }
 
+/// A centroid's depth for `view` in f32: along the view axis (orthographic)
+/// or its distance from the eye (perspective).
+fn depth_of(view: &View) -> impl Fn(DVec3) -> f32 + Sync + Send {
+    let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
+    move |c| {
+        if ortho {
+            (eye - c).dot(w) as f32
+        } else {
+            (c - eye).length() as f32
+        }
+    }
+}
+
 impl Sorter {
     pub fn new(mesh: Arc<TetMesh>) -> Sorter {
         let m = &*mesh;
@@ -183,16 +196,8 @@ impl Sorter {
     /// Depth of each cell's centroid for the view: along the view axis
     /// (orthographic) or the distance from the eye (perspective).
     fn depths(&self, view: &View) -> Vec<f32> {
-        let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
-        let centroids = self.centroids();
-        crate::mem::huge_map(centroids.len(), |t| {
-            let c = centroids[t];
-            if ortho {
-                (eye - c).dot(w) as f32
-            } else {
-                (c - eye).length() as f32
-            }
-        })
+        let (centroids, depth) = (self.centroids(), depth_of(view));
+        crate::mem::huge_map(centroids.len(), |t| depth(centroids[t]))
     }
 
     /// The cells' centroids, computed on first use.
@@ -221,19 +226,21 @@ impl Sorter {
         }
     }
 
-    /// Mesh cells far to near by centroid depth (every cell, drawn or not).
-    fn centroid_order(&self, depths: &[f32]) -> Vec<u32> {
+    /// Mesh cells far to near by centroid depth (every cell, drawn or not),
+    /// `depth(t)` cell t's.
+    fn centroid_order(&self, depth: impl Fn(usize) -> f32 + Sync + Send) -> Vec<u32> {
+        let n = self.mesh.tets.len();
         // The kept workspace, or a fresh one where another sort holds it.
         let mut mine = Workspace::default();
         let mut kept = self.workspace.try_lock().ok();
         let ws = kept.as_deref_mut().unwrap_or(&mut mine);
         // Descending depth = ascending complement of the sortable bits.
-        let key = |(t, &d): (usize, &f32)| (!sortable(d), t as u32);
+        let key = |t: usize| (!sortable(depth(t)), t as u32);
         ws.pairs.clear();
-        if depths.len() < crate::mem::SERIAL_BELOW {
-            ws.pairs.extend(depths.iter().enumerate().map(key));
+        if n < crate::mem::SERIAL_BELOW {
+            ws.pairs.extend((0..n).map(key));
         } else {
-            ws.pairs.par_extend(depths.par_iter().enumerate().map(key));
+            ws.pairs.par_extend((0..n).into_par_iter().map(key));
         }
         ws.sort();
         let pairs = &ws.pairs;
@@ -259,8 +266,9 @@ impl Sorter {
         let order = match sort {
             Sort::None => (0..self.drawn as u32).collect(),
             Sort::Centroid => {
-                let d = self.depths(view);
-                self.slots(self.centroid_order(&d))
+                // The keys straight from the centroids: no depths array.
+                let (centroids, depth) = (self.centroids(), depth_of(view));
+                self.slots(self.centroid_order(|t| depth(centroids[t])))
             }
             Sort::Mpvo => {
                 let (o, broken) = self.mpvo(view);
@@ -318,12 +326,15 @@ impl Sorter {
                 &masks,
                 &m.neighbors,
                 FirstFirst::for_cells(masks.len()),
-                || self.centroid_order(&self.depths(view)),
+                || {
+                    let depths = self.depths(view);
+                    self.centroid_order(|t| depths[t])
+                },
             )
         } else {
             let depths = self.depths(view);
             graph_order(&masks, &m.neighbors, FarSlabsFirst::new(&depths), || {
-                self.centroid_order(&depths)
+                self.centroid_order(|t| depths[t])
             })
         }
     }
