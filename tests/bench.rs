@@ -581,21 +581,8 @@ fn a_modern_only_knob_leaves_the_added_ceiling_alone() {
     // --integration is the modern and compute paths' (the legacy path refuses
     // it); the ceiling legacy-i16 draws for them has a constant fragment, so
     // it is measured, not refused.
-    let (v, _) = bench_json(
-        "cube:2",
-        &[
-            "--paths",
-            "modern,compute",
-            "--sizes",
-            "16x16",
-            "--frames",
-            "1",
-            "--warmup",
-            "0",
-            "--integration",
-            "analytic",
-        ],
-    );
+    let args = "--paths modern,compute --sizes 16x16 --frames 1 --warmup 0 --integration analytic";
+    let (v, _) = bench_json("cube:2", &args.split(' ').collect::<Vec<_>>());
     let rows = v["rows"].as_array().unwrap();
     let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
     assert_eq!(paths, ["modern", "compute", "ceiling-hull", "ceiling"]);
