@@ -2,8 +2,9 @@
 # Two builds of cellproj on the same bench command, their runs alternating
 # (A B A B …), so that "no slower than before" is a ratio taken within the same
 # minutes on the same processor: for each path and size, each build's median
-# draw time (GPU timestamps) and wall time over the rounds, and the ratio
-# new / old of each round with its range.
+# draw time (GPU timestamps) and wall time over the rounds, the ratio new / old
+# of each round with its range, and, where the rows have them, each build's
+# of_emission and sort ms.
 #
 #   tools/build-ab.sh OLD_REV OUTDIR BENCH_ARGS...   (Markdown on stdout, raw JSON in OUTDIR)
 #   NEW_BIN (default: this checkout's release binary, as tools/reproduce.sh finds it);
@@ -62,12 +63,14 @@ for r in range(1, rounds + 1):
             dev = dev or f"{x.get('device')} ({x.get('driver')})"
             size = "×".join(str(v) for v in x["size"]) if isinstance(x["size"], list) else x["size"]
             key = (x["scene"], x["path"], x["model"], size)
-            t.setdefault(key, {}).setdefault(side, {})[r] = (x["draw_ms_median"], x.get("wall_ms_median"))
+            t.setdefault(key, {}).setdefault(side, {})[r] = (x["draw_ms_median"], x.get("wall_ms_median"),
+                                                             x.get("of_emission"), x.get("sort_ms_median"))
 cpu = f"{host['cpu']} ({host['cpu_id']}), {host['cores']} cores" if host else "?"
 print(f"Old {rev}, new {newrev}; {rounds} rounds alternating; host {cpu}; device {dev}.")
 print()
-print(f"| scene | path | model | size | draw ms {rev} | draw ms {newrev} | new / old (draw) | wall ms {rev} | wall ms {newrev} | new / old (wall) |")
-print("|---|---|---|---|---|---|---|---|---|---|")
+print(f"| scene | path | model | size | draw ms {rev} | draw ms {newrev} | new / old (draw) | wall ms {rev} | wall ms {newrev} | new / old (wall) "
+      f"| of emission {rev} | of emission {newrev} | sort ms {rev} | sort ms {newrev} |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 def span(v, d=1):
     return f"{statistics.median(v):.{d}f} ({min(v):.{d}f}–{max(v):.{d}f})" if v else "–"
 for key, s in t.items():
@@ -81,5 +84,7 @@ for key, s in t.items():
         b = [n[r][i] for r in both if n[r][i] is not None]
         q = [n[r][i] / o[r][i] for r in both if o[r][i] and n[r][i] is not None]
         cols += [span(a), span(b), span(q, 2)]
-    print(f"| {' | '.join(key)} | {cols[0]} | {cols[1]} | {cols[2]} | {cols[3]} | {cols[4]} | {cols[5]} |")
+    for i, d in ((2, 3), (3, 1)):  # of emission, sort ms: each build's median (range)
+        cols += [span([s[r][i] for r in both if s[r][i] is not None], d) for s in (o, n)]
+    print(f"| {' | '.join(key)} | " + " | ".join(cols) + " |")
 PY
