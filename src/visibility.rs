@@ -68,11 +68,6 @@ pub struct Sorter {
     centroids: OnceLock<Vec<DVec3>>,
     /// The centroid sort's pairs and scratch, kept from frame to frame.
     workspace: Mutex<Workspace>,
-    /// Each cell's four face normals (`face_normal`), kept for MPVO where they
-    /// fit [`FACE_NORMAL_BUDGET`] (`None` past it: each frame computes them
-    /// from the points). View-independent, and the same numbers a frame would
-    /// compute, so the same order.
-    face_normals: OnceLock<Option<Vec<[DVec3; 4]>>>,
     /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not
     /// drawn); `None` where no tet is degenerate (the slot is the tet).
     slot: Option<Vec<u32>>,
@@ -87,20 +82,6 @@ fn ascending_is_outward(tv: [u32; 4], i: usize) -> bool {
     let [x, y, z] = FACE_VERTS[i].map(|k| tv[k]);
     let inversions = (x > y) as u8 + (x > z) as u8 + (y > z) as u8;
     inversions.is_multiple_of(2)
-}
-
-/// The most bytes MPVO keeps face normals in (96 a cell, f64): 256 MiB, so
-/// 2.8M cells; a larger mesh computes them each frame instead.
-pub const FACE_NORMAL_BUDGET: usize = 256 << 20;
-
-/// Face `i` of the cell with vertices `tv`: its normal `(b − a) × (c − a)` and
-/// its vertex `a`, with a, b, c its vertices in ascending index order, so
-/// that both cells of an interior face compute the same numbers.
-fn face_normal(points: &[DVec3], tv: [u32; 4], i: usize) -> (DVec3, u32) {
-    let mut f = FACE_VERTS[i].map(|k| tv[k]);
-    f.sort_unstable();
-    let [a, b, c] = f.map(|v| points[v as usize]);
-    ((b - a).cross(c - a), f[0])
 }
 
 /// A centroid's depth for `view` in f32: along the view axis (orthographic)
@@ -169,7 +150,6 @@ impl Sorter {
             outward,
             centroids: OnceLock::new(),
             workspace: Mutex::default(),
-            face_normals: OnceLock::new(),
             slot,
             drawn,
             convexity,
@@ -244,26 +224,6 @@ impl Sorter {
                 ws.reserve(self.mesh.tets.len());
             }
         }
-        if sort == Sort::Mpvo {
-            self.face_normals();
-        }
-    }
-
-    /// The kept face normals, computed on first use where they fit the budget.
-    fn face_normals(&self) -> Option<&[[DVec3; 4]]> {
-        self.face_normals
-            .get_or_init(|| {
-                let m = &*self.mesh;
-                let n = m.tets.len();
-                (n.saturating_mul(std::mem::size_of::<[DVec3; 4]>()) <= FACE_NORMAL_BUDGET).then(
-                    || {
-                        crate::mem::huge_map(n, |t| {
-                            std::array::from_fn(|i| face_normal(&m.points, m.tets[t], i).0)
-                        })
-                    },
-                )
-            })
-            .as_deref()
     }
 
     /// Mesh cells far to near by centroid depth (every cell, drawn or not),
@@ -332,34 +292,24 @@ impl Sorter {
     fn mpvo(&self, view: &View) -> (Vec<u32>, usize) {
         let m = &*self.mesh;
         let (ortho, eye, w) = (view.is_ortho(), view.frame.eye, view.frame.w);
-        let kept = self.face_normals();
         // Per cell: bit i set when the neighbour across face i is behind it
         // (low nibble) or in front of it (high nibble).
         let masks: Vec<u8> = crate::mem::huge_collect((0..m.tets.len()).into_par_iter().map(|t| {
             let (tv, outward) = (m.tets[t], self.outward[t]);
             let mut mask = 0u8;
-            for i in 0..4 {
+            for (i, slots) in FACE_VERTS.iter().enumerate() {
                 if m.neighbors[t][i] == BOUNDARY {
                     continue; // orders nothing
                 }
+                // The face's normal n and a vertex a of it, in ascending
+                // vertex order: the same numbers in both of its cells.
+                let mut f = slots.map(|k| tv[k]);
+                f.sort_unstable();
+                let [a, b, c] = f.map(|v| m.points[v as usize]);
+                let n = (b - a).cross(c - a);
                 // Which side of the face the eye is on (the direction to
-                // it, orthographic): > 0 the normal's. The normal kept, or
-                // computed now; its vertex a only where perspective needs it.
-                let s = match (kept, ortho) {
-                    (Some(k), true) => k[t][i].dot(w),
-                    (Some(k), false) => {
-                        let a = FACE_VERTS[i].map(|v| tv[v]).into_iter().min().unwrap_or(0);
-                        k[t][i].dot(eye - m.points[a as usize])
-                    }
-                    (None, _) => {
-                        let (n, a) = face_normal(&m.points, tv, i);
-                        if ortho {
-                            n.dot(w)
-                        } else {
-                            n.dot(eye - m.points[a as usize])
-                        }
-                    }
-                };
+                // it, orthographic): > 0 the normal's.
+                let s = if ortho { n.dot(w) } else { n.dot(eye - a) };
                 // side < 0: the eye is on the cell's side of the face, so
                 // the neighbour is behind it; > 0: in front; 0: unrelated.
                 let side = if outward & (1 << i) != 0 { s } else { -s };
@@ -458,36 +408,6 @@ mod tests {
                 }
             }
             assert!(checked > 1000, "{checked} faces checked");
-        }
-    }
-
-    /// MPVO with its face normals kept and computed each frame gives one
-    /// order: non-convex, orthographic and perspective (the kept normal, the
-    /// face's lowest vertex found again).
-    #[test]
-    fn kept_face_normals_give_the_order_computed_ones_do() {
-        use crate::camera::{Camera, Projection};
-        let mesh = Arc::new(crate::synth::build("heatsink:8").unwrap());
-        let (kept, computed) = (Sorter::new(mesh.clone()), Sorter::new(mesh));
-        assert!(!kept.convexity.convex);
-        kept.prepare(Sort::Mpvo);
-        assert!(kept.face_normals().is_some(), "within the budget");
-        computed.face_normals.set(None).unwrap();
-        for (eye, projection) in [
-            (DVec3::new(3.0, 1.7, 2.6), Projection::Ortho { height: 2.0 }),
-            (
-                DVec3::new(-2.0, 2.5, 1.2),
-                Projection::Perspective { fov_deg: 40.0 },
-            ),
-        ] {
-            let camera = Camera::new(eye, DVec3::ZERO, DVec3::Y, projection).unwrap();
-            let view = camera.view(32, 32).unwrap();
-            let (a, b) = (
-                kept.order(Sort::Mpvo, &view),
-                computed.order(Sort::Mpvo, &view),
-            );
-            assert_eq!(a.0, b.0, "{eye}");
-            assert_eq!(a.1.cycles_broken, b.1.cycles_broken);
         }
     }
 }
