@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Two builds of cellproj on the same bench command, their runs alternating
-# (A B A B …), so that "no slower than before" is a ratio taken within the same
+# (A B B A A B …), so that "no slower than before" is a ratio taken within the same
 # minutes on the same processor: for each path and size, each build's median
 # draw time (GPU timestamps) and wall time over the rounds, the ratio new / old
 # of each round with its range, and, where the rows have them, each build's
@@ -39,8 +39,12 @@ if [[ ! -x $old ]]; then
 fi
 newrev=$(git -C "$root" rev-parse --short HEAD)$(git -C "$root" diff --quiet HEAD -- src glsl build.rs Cargo.toml || echo "+changes")
 mkdir -p "$out"
+# ABBA: odd rounds old first, even rounds new first, so that whatever the second
+# run of a round inherits (a warmer or a slower machine) falls on both builds.
 for r in $(seq 1 "$rounds"); do
-  for side in old new; do
+  order="old new"
+  ((r % 2 == 0)) && order="new old"
+  for side in $order; do
     bin=$old
     [[ $side == new ]] && bin=$new
     echo "build-ab: round $r of $rounds, $side" >&2
@@ -66,7 +70,7 @@ for r in range(1, rounds + 1):
             t.setdefault(key, {}).setdefault(side, {})[r] = (x["draw_ms_median"], x.get("wall_ms_median"),
                                                              x.get("of_emission"), x.get("sort_ms_median"))
 cpu = f"{host['cpu']} ({host['cpu_id']}), {host['cores']} cores" if host else "?"
-print(f"Old {rev}, new {newrev}; {rounds} rounds alternating; host {cpu}; device {dev}.")
+print(f"Old {rev}, new {newrev}; {rounds} rounds alternating (ABBA); host {cpu}; device {dev}.")
 print()
 print(f"| scene | path | model | size | draw ms {rev} | draw ms {newrev} | new / old (draw) | wall ms {rev} | wall ms {newrev} | new / old (wall) "
       f"| of emission {rev} | of emission {newrev} | sort ms {rev} | sort ms {newrev} |")
