@@ -105,11 +105,50 @@ pub struct FirstFirst {
 }
 
 impl FirstFirst {
-    /// A queue for `n` cells, its room taken once (huge pages where the
-    /// system gives them: [`crate::mem::huge_with_capacity`]).
-    pub fn for_cells(n: usize) -> FirstFirst {
-        let cells = crate::mem::huge_with_capacity(n);
-        FirstFirst { cells, head: 0 }
+    /// An empty queue in `room` (its capacity kept: a kept `MpvoRoom`'s).
+    pub fn in_room(mut room: Vec<u32>) -> FirstFirst {
+        room.clear();
+        FirstFirst {
+            cells: room,
+            head: 0,
+        }
+    }
+
+    /// The queue's room back, for the next frame.
+    pub fn into_room(self) -> Vec<u32> {
+        self.cells
+    }
+}
+
+/// The memory one MPVO sort works in, kept from one frame to the next (one a
+/// `Sorter`): the face masks, the cells' states and the FIFO queue, 7 bytes a
+/// cell. A page the process has not touched costs a fault and the system's
+/// zeroing on first use, which at 35M cells cost as much as the sort.
+#[derive(Default)]
+pub struct MpvoRoom {
+    pub masks: Vec<u8>,
+    pub cell: Vec<[u8; 2]>,
+    pub queue: Vec<u32>,
+}
+
+impl MpvoRoom {
+    /// Room for `n` cells in each, taken and touched now on every thread
+    /// (huge pages where the system gives them).
+    pub fn reserve(&mut self, n: usize) {
+        fn touched<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
+            let mut room = crate::mem::huge_map(n, |_| v);
+            room.clear();
+            room
+        }
+        if self.masks.capacity() < n {
+            self.masks = touched(n, 0);
+        }
+        if self.cell.capacity() < n {
+            self.cell = touched(n, [0, 0]);
+        }
+        if self.queue.capacity() < n {
+            self.queue = touched(n, 0);
+        }
     }
 }
 
@@ -156,19 +195,23 @@ fn fetch<T>(x: &T) {
 pub fn graph_order(
     masks: &[u8],
     neighbors: &[[u32; 4]],
-    mut ready: impl Ready,
+    ready: &mut impl Ready,
+    cell: &mut Vec<[u8; 2]>,
     far_to_near: impl FnOnce() -> Vec<u32>,
 ) -> (Vec<u32>, usize) {
     let n = masks.len();
-    // Per cell: how many neighbours behind it are not yet drawn, or DRAWN;
-    // and which neighbours are in front of it (bits 0-3): two bytes a cell in
-    // one array, so a step reads one line for a cell's state and its front.
+    // Per cell (in `cell`, its room kept by the caller): how many neighbours
+    // behind it are not yet drawn, or DRAWN; and which neighbours are in front
+    // of it (bits 0-3): two bytes a cell in one array, so a step reads one
+    // line for a cell's state and its front.
     const DRAWN: u8 = u8::MAX;
-    let mut cell: Vec<[u8; 2]> = crate::mem::huge_collect(
-        masks
-            .par_iter()
-            .map(|m| [(m & 15).count_ones() as u8, m >> 4]),
-    );
+    let state = |m: &u8| [(m & 15).count_ones() as u8, m >> 4];
+    cell.clear();
+    if n < crate::mem::SERIAL_BELOW {
+        cell.extend(masks.iter().map(state));
+    } else {
+        cell.par_extend(masks.par_iter().map(state));
+    }
     for t in (0..n).filter(|&t| cell[t][0] == 0) {
         ready.push(t as u32);
     }
@@ -279,13 +322,21 @@ mod tests {
         let depths = [5.0f32, 4.0, 3.0, 9.0];
         for convex in [false, true] {
             let (order, broken) = if convex {
-                graph_order(&masks, &neighbors, FirstFirst::default(), || {
-                    vec![3, 0, 1, 2]
-                })
+                graph_order(
+                    &masks,
+                    &neighbors,
+                    &mut FirstFirst::default(),
+                    &mut Vec::new(),
+                    || vec![3, 0, 1, 2],
+                )
             } else {
-                graph_order(&masks, &neighbors, FarSlabsFirst::new(&depths), || {
-                    vec![3, 0, 1, 2]
-                })
+                graph_order(
+                    &masks,
+                    &neighbors,
+                    &mut FarSlabsFirst::new(&depths),
+                    &mut Vec::new(),
+                    || vec![3, 0, 1, 2],
+                )
             };
             let mut seen = order.clone();
             seen.sort();

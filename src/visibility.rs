@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use std::sync::{Arc, Mutex, OnceLock};
 
 pub use crate::convexity::{convexity, Convexity};
-pub use crate::topological::{graph_order, FarSlabsFirst, FirstFirst, Ready, MPVO_SLABS};
+pub use crate::topological::{graph_order, FarSlabsFirst, FirstFirst, MpvoRoom, Ready, MPVO_SLABS};
 
 /// What a frame's sort did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,6 +68,8 @@ pub struct Sorter {
     centroids: OnceLock<Vec<DVec3>>,
     /// The centroid sort's pairs and scratch, kept from frame to frame.
     workspace: Mutex<Workspace>,
+    /// MPVO's masks, cell states and queue, kept from frame to frame.
+    mpvo_room: Mutex<MpvoRoom>,
     /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not
     /// drawn); `None` where no tet is degenerate (the slot is the tet).
     slot: Option<Vec<u32>>,
@@ -150,6 +152,7 @@ impl Sorter {
             outward,
             centroids: OnceLock::new(),
             workspace: Mutex::default(),
+            mpvo_room: Mutex::default(),
             slot,
             drawn,
             convexity,
@@ -224,6 +227,11 @@ impl Sorter {
                 ws.reserve(self.mesh.tets.len());
             }
         }
+        if sort == Sort::Mpvo {
+            if let Ok(mut room) = self.mpvo_room.lock() {
+                room.reserve(self.mesh.tets.len());
+            }
+        }
     }
 
     /// Mesh cells far to near by centroid depth (every cell, drawn or not),
@@ -292,9 +300,13 @@ impl Sorter {
     fn mpvo(&self, view: &View) -> (Vec<u32>, usize) {
         let m = &*self.mesh;
         let (ortho, eye, w) = (view.is_ortho(), view.frame.eye, view.frame.w);
+        // The kept room, or a fresh one where another sort holds it.
+        let mut mine = MpvoRoom::default();
+        let mut kept = self.mpvo_room.try_lock().ok();
+        let room = kept.as_deref_mut().unwrap_or(&mut mine);
         // Per cell: bit i set when the neighbour across face i is behind it
         // (low nibble) or in front of it (high nibble).
-        let masks: Vec<u8> = crate::mem::huge_collect((0..m.tets.len()).into_par_iter().map(|t| {
+        let mask_of = |t: usize| {
             let (tv, outward) = (m.tets[t], self.outward[t]);
             let mut mask = 0u8;
             for (i, slots) in FACE_VERTS.iter().enumerate() {
@@ -320,20 +332,27 @@ impl Sorter {
                 }
             }
             mask
-        }));
+        };
+        let n = m.tets.len();
+        room.masks.clear();
+        if n < crate::mem::SERIAL_BELOW {
+            room.masks.extend((0..n).map(mask_of));
+        } else {
+            room.masks.par_extend((0..n).into_par_iter().map(mask_of));
+        }
+        let MpvoRoom { masks, cell, queue } = room;
         if self.convexity.convex {
-            graph_order(
-                &masks,
-                &m.neighbors,
-                FirstFirst::for_cells(masks.len()),
-                || {
-                    let depths = self.depths(view);
-                    self.centroid_order(|t| depths[t])
-                },
-            )
+            let mut fifo = FirstFirst::in_room(std::mem::take(queue));
+            let sorted = graph_order(masks, &m.neighbors, &mut fifo, cell, || {
+                let depths = self.depths(view);
+                self.centroid_order(|t| depths[t])
+            });
+            *queue = fifo.into_room();
+            sorted
         } else {
             let depths = self.depths(view);
-            graph_order(&masks, &m.neighbors, FarSlabsFirst::new(&depths), || {
+            let mut slabs = FarSlabsFirst::new(&depths);
+            graph_order(masks, &m.neighbors, &mut slabs, cell, || {
                 self.centroid_order(|t| depths[t])
             })
         }
