@@ -123,10 +123,30 @@ pub const SERIAL_BELOW: usize = 1 << 16;
 /// where the system gives them: on every thread, or on this one below
 /// [`SERIAL_BELOW`] items.
 pub fn huge_map<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
-    use rayon::iter::{IntoParallelIterator, ParallelIterator};
+    let mut v = huge_with_capacity(n);
+    refill(&mut v, n, f);
+    v
+}
+
+/// `v` emptied and filled again with `f(i)` for every `i` in `0..n`, in
+/// order, in the room it has (a kept array refilled each frame takes no fresh
+/// memory once it has room for `n`): on every thread, or on this one below
+/// [`SERIAL_BELOW`] items.
+pub fn refill<T: Send>(v: &mut Vec<T>, n: usize, f: impl Fn(usize) -> T + Sync + Send) {
+    use rayon::iter::{IntoParallelIterator, ParallelExtend, ParallelIterator};
+    v.clear();
     if n < SERIAL_BELOW {
-        (0..n).map(f).collect()
+        v.extend((0..n).map(f));
     } else {
-        huge_collect((0..n).into_par_iter().map(f))
+        v.par_extend((0..n).into_par_iter().map(f));
     }
+}
+
+/// An empty vector with room for `n` that is already backed: its pages
+/// touched now, on every thread (huge pages where the system gives them), so
+/// that a kept array's first frame takes no fresh memory either.
+pub fn touched_room<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
+    let mut room = huge_map(n, |_| v);
+    room.clear();
+    room
 }

@@ -51,30 +51,27 @@ impl Workspace {
     /// Room for `n` pairs in both, taken and touched now on every thread
     /// (huge pages where the system gives them).
     pub fn reserve(&mut self, n: usize) {
-        let touched = || crate::mem::huge_collect((0..n).into_par_iter().map(|_| (0, 0)));
         if self.pairs.capacity() < n {
-            self.pairs = touched();
+            self.pairs = crate::mem::touched_room(n, (0, 0));
         }
         self.pairs.clear();
-        if self.scratch.len() < n {
-            self.scratch = touched();
-        }
+        scratch_for(&mut self.scratch, n);
     }
 
     /// Sorts [`Workspace::pairs`] by key, ascending and stable.
     pub fn sort(&mut self) {
         let n = self.pairs.len();
-        if self.scratch.len() < n {
-            self.scratch = crate::mem::huge_vec(n, (0, 0));
-        }
-        sort_in_buckets_of(&mut self.pairs, &mut self.scratch[..n], IN_CACHE);
+        let scratch = scratch_for(&mut self.scratch, n);
+        sort_in_buckets_of(&mut self.pairs, scratch, IN_CACHE);
     }
 }
 
-/// Sorts `pairs` by key, ascending and stable.
-pub fn radix_sort(pairs: &mut [Pair]) {
-    let mut scratch = crate::mem::huge_vec(pairs.len(), (0, 0));
-    sort_in_buckets_of(pairs, &mut scratch, IN_CACHE);
+/// The first `n` pairs of `scratch`, grown (and touched) to `n` where shorter.
+fn scratch_for(scratch: &mut Vec<Pair>, n: usize) -> &mut [Pair] {
+    if scratch.len() < n {
+        *scratch = crate::mem::huge_map(n, |_| (0, 0));
+    }
+    &mut scratch[..n]
 }
 
 /// Sorts `pairs` through `scratch` (as long) in buckets of about `in_cache`
@@ -284,13 +281,17 @@ mod tests {
         );
         // Floats by their sortable bits: the float order, -0 before +0.
         let mut f: Vec<f32> = vec![-3.5, 2.0, -0.0, 0.0, 1e-30, -1e30, 7.25];
-        let mut keyed: Vec<Pair> = f
+        let keyed: Vec<Pair> = f
             .iter()
             .enumerate()
             .map(|(i, &x)| (sortable(x), i as u32))
             .collect();
-        radix_sort(&mut keyed);
-        let sorted: Vec<f32> = keyed.iter().map(|p| f[p.1 as usize]).collect();
+        let mut ws = Workspace {
+            pairs: keyed,
+            ..Workspace::default()
+        };
+        ws.sort();
+        let sorted: Vec<f32> = ws.pairs.iter().map(|p| f[p.1 as usize]).collect();
         f.sort_by(f32::total_cmp);
         assert_eq!(sorted, f);
         // Enough pairs for a chunk a thread and buckets of the real size.

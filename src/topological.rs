@@ -135,19 +135,15 @@ impl MpvoRoom {
     /// Room for `n` cells in each, taken and touched now on every thread
     /// (huge pages where the system gives them).
     pub fn reserve(&mut self, n: usize) {
-        fn touched<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
-            let mut room = crate::mem::huge_map(n, |_| v);
-            room.clear();
-            room
-        }
+        use crate::mem::touched_room;
         if self.masks.capacity() < n {
-            self.masks = touched(n, 0);
+            self.masks = touched_room(n, 0);
         }
         if self.cell.capacity() < n {
-            self.cell = touched(n, [0, 0]);
+            self.cell = touched_room(n, [0, 0]);
         }
         if self.queue.capacity() < n {
-            self.queue = touched(n, 0);
+            self.queue = touched_room(n, 0);
         }
     }
 }
@@ -205,13 +201,9 @@ pub fn graph_order(
     // of it (bits 0-3): two bytes a cell in one array, so a step reads one
     // line for a cell's state and its front.
     const DRAWN: u8 = u8::MAX;
-    let state = |m: &u8| [(m & 15).count_ones() as u8, m >> 4];
-    cell.clear();
-    if n < crate::mem::SERIAL_BELOW {
-        cell.extend(masks.iter().map(state));
-    } else {
-        cell.par_extend(masks.par_iter().map(state));
-    }
+    crate::mem::refill(cell, n, |t| {
+        [(masks[t] & 15).count_ones() as u8, masks[t] >> 4]
+    });
     for t in (0..n).filter(|&t| cell[t][0] == 0) {
         ready.push(t as u32);
     }

@@ -86,6 +86,15 @@ fn ascending_is_outward(tv: [u32; 4], i: usize) -> bool {
     inversions.is_multiple_of(2)
 }
 
+/// `f` on the room kept in `kept`, or on a fresh one where another sort holds
+/// it (sorting ahead while a frame sorts): never waits for it.
+fn with_kept<T: Default, R>(kept: &Mutex<T>, f: impl FnOnce(&mut T) -> R) -> R {
+    match kept.try_lock() {
+        Ok(mut room) => f(&mut room),
+        Err(_) => f(&mut T::default()),
+    }
+}
+
 /// A centroid's depth for `view` in f32: along the view axis (orthographic)
 /// or its distance from the eye (perspective).
 fn depth_of(view: &View) -> impl Fn(DVec3) -> f32 + Sync + Send {
@@ -238,21 +247,13 @@ impl Sorter {
     /// `depth(t)` cell t's.
     fn centroid_order(&self, depth: impl Fn(usize) -> f32 + Sync + Send) -> Vec<u32> {
         let n = self.mesh.tets.len();
-        // The kept workspace, or a fresh one where another sort holds it.
-        let mut mine = Workspace::default();
-        let mut kept = self.workspace.try_lock().ok();
-        let ws = kept.as_deref_mut().unwrap_or(&mut mine);
-        // Descending depth = ascending complement of the sortable bits.
-        let key = |t: usize| (!sortable(depth(t)), t as u32);
-        ws.pairs.clear();
-        if n < crate::mem::SERIAL_BELOW {
-            ws.pairs.extend((0..n).map(key));
-        } else {
-            ws.pairs.par_extend((0..n).into_par_iter().map(key));
-        }
-        ws.sort();
-        let pairs = &ws.pairs;
-        crate::mem::huge_map(pairs.len(), |i| pairs[i].1)
+        with_kept(&self.workspace, |ws| {
+            // Descending depth = ascending complement of the sortable bits.
+            crate::mem::refill(&mut ws.pairs, n, |t| (!sortable(depth(t)), t as u32));
+            ws.sort();
+            let pairs = &ws.pairs;
+            crate::mem::huge_map(pairs.len(), |i| pairs[i].1)
+        })
     }
 
     /// The drawn slots of mesh cells in `order`, degenerate ones left out.
@@ -298,12 +299,13 @@ impl Sorter {
     /// any (the cheapest) order where it is. Centroid depths only where needed:
     /// for the non-convex queue, or on a stall.
     fn mpvo(&self, view: &View) -> (Vec<u32>, usize) {
+        with_kept(&self.mpvo_room, |room| self.mpvo_in(room, view))
+    }
+
+    /// [`Sorter::mpvo`] in `room`.
+    fn mpvo_in(&self, room: &mut MpvoRoom, view: &View) -> (Vec<u32>, usize) {
         let m = &*self.mesh;
         let (ortho, eye, w) = (view.is_ortho(), view.frame.eye, view.frame.w);
-        // The kept room, or a fresh one where another sort holds it.
-        let mut mine = MpvoRoom::default();
-        let mut kept = self.mpvo_room.try_lock().ok();
-        let room = kept.as_deref_mut().unwrap_or(&mut mine);
         // Per cell: bit i set when the neighbour across face i is behind it
         // (low nibble) or in front of it (high nibble).
         let mask_of = |t: usize| {
@@ -333,13 +335,7 @@ impl Sorter {
             }
             mask
         };
-        let n = m.tets.len();
-        room.masks.clear();
-        if n < crate::mem::SERIAL_BELOW {
-            room.masks.extend((0..n).map(mask_of));
-        } else {
-            room.masks.par_extend((0..n).into_par_iter().map(mask_of));
-        }
+        crate::mem::refill(&mut room.masks, m.tets.len(), mask_of);
         let MpvoRoom { masks, cell, queue } = room;
         if self.convexity.convex {
             let mut fifo = FirstFirst::in_room(std::mem::take(queue));
