@@ -150,3 +150,74 @@ pub fn touched_room<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
     room.clear();
     room
 }
+
+/// Bytes of one piece that [`populate`] hands to a thread.
+const POPULATE_PIECE: usize = 64 << 20;
+
+/// Backs every page of `bytes` now, on every thread, without changing what
+/// they hold (`MADV_POPULATE_WRITE`, Linux 5.14 on): memory this process has
+/// never touched, a driver's fresh allocation, is given its pages here rather
+/// than one fault at a time by the work that then writes it, so the two costs
+/// are timed apart. The first is the system's: on a virtual machine that hands
+/// freed memory back to its host, fresh pages past what the guest holds cost
+/// several times more each (docs/results.md). False where the system refused
+/// (an older kernel, memory that is not ordinary pages); the writes then back
+/// the pages as before.
+pub fn populate(bytes: &mut [u8]) -> bool {
+    use rayon::prelude::*;
+    bytes
+        .par_chunks_mut(POPULATE_PIECE)
+        .map(populate_piece)
+        .reduce(|| true, |a, b| a && b)
+}
+
+#[cfg(target_os = "linux")]
+fn populate_piece(piece: &mut [u8]) -> bool {
+    const PAGE: usize = 4096;
+    let at = piece.as_mut_ptr() as usize;
+    let (lo, hi) = (at.next_multiple_of(PAGE), (at + piece.len()) / PAGE * PAGE);
+    // SAFETY: a request on whole pages inside this slice's own memory; it
+    // backs them and never changes their contents.
+    hi <= lo
+        || unsafe { libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_POPULATE_WRITE) }
+            == 0
+}
+
+#[cfg(not(target_os = "linux"))]
+fn populate_piece(_: &mut [u8]) -> bool {
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pages of `bytes` (whole pages inside it) that are resident now.
+    fn resident_pages(bytes: &[u8]) -> (usize, usize) {
+        const PAGE: usize = 4096;
+        let at = bytes.as_ptr() as usize;
+        let (lo, hi) = (at.next_multiple_of(PAGE), (at + bytes.len()) / PAGE * PAGE);
+        let mut v = vec![0u8; (hi - lo) / PAGE];
+        // SAFETY: a query on whole pages of this slice's memory into a vector
+        // of one byte a page.
+        let rc = unsafe { libc::mincore(lo as *mut libc::c_void, hi - lo, v.as_mut_ptr()) };
+        assert_eq!(rc, 0);
+        (v.iter().filter(|&&b| b & 1 == 1).count(), v.len())
+    }
+
+    #[test]
+    fn populate_backs_fresh_memory_and_keeps_what_it_holds() {
+        // Zeroed memory past glibc's mmap threshold is fresh pages, untouched
+        // until now (calloc knows they are zero).
+        let n = 48 << 20;
+        let mut fresh = vec![0u8; n];
+        fresh[..4096].fill(7);
+        fresh[n - 5] = 9;
+        let (before, pages) = resident_pages(&fresh);
+        assert!(before < pages / 4, "{before} of {pages} resident already");
+        assert!(populate(&mut fresh), "the system refused to back the pages");
+        assert_eq!(resident_pages(&fresh), (pages, pages));
+        assert!(fresh[..4096].iter().all(|&b| b == 7));
+        assert_eq!((fresh[n - 5], fresh[n - 6], fresh[n / 2]), (9, 0, 0));
+    }
+}

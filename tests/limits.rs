@@ -237,3 +237,27 @@ fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
         assert_refused(&r, "CELLPROJ_LIMITS", bad);
     }
 }
+
+#[test]
+fn the_first_touch_of_the_device_memory_is_timed_apart_from_the_layout() {
+    // lavapipe's device memory is the host's: its fresh pages are backed before
+    // the layout writes them, and that time is its own stage, on both layouts.
+    for path in ["modern", "legacy"] {
+        let r = run(&[
+            "render",
+            "--synthetic",
+            "sphere:10",
+            "--size",
+            "16x16",
+            "--path",
+            path,
+            "--json",
+        ]);
+        assert_eq!(r.code, 0, "{path}: {}", r.stderr);
+        let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        let cpu = &j["cpu_ms"];
+        let (layout, touch) = (cpu["layout"].as_f64(), cpu["first_touch"].as_f64());
+        assert!(layout.is_some_and(|l| l > 0.0), "{path}: {cpu}");
+        assert!(touch.is_some_and(|t| t > 0.0), "{path}: {cpu}");
+    }
+}

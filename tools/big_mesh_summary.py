@@ -39,7 +39,7 @@ for name in names:
     sort = cpu.get("sort", 0) + gpu.get("sort", 0)
     rows.append(
         f"| {name} | {r['tets']:,} | {run['wall_s']:.0f} | {cpu.get('load', 0) / 1e3:.1f} | "
-        f"{cpu.get('layout', 0) / 1e3:.1f} | {gpu.get('upload', 0) / 1e3:.1f} | {sort / 1e3:.1f} | "
+        f"{(cpu.get('layout', 0) + cpu.get('first_touch', 0)) / 1e3:.1f} | {gpu.get('upload', 0) / 1e3:.1f} | {sort / 1e3:.1f} | "
         f"{gpu.get('draw', 0) / 1e3:.1f} | {split}{' ' + by_address if by_address else ''} | "
         f"{dev / GB:.2f} | {mesh / GB:.2f} | {peak / GB:.2f} | {'yes' if peak <= bound else 'NO'} ({bound / GB:.1f}) |"
     )

@@ -17,6 +17,15 @@ pub struct Place {
     pub len: u64,
 }
 
+/// What filling parts in place took: the GPU copy through staging (ms; 0
+/// where the buffers are mapped), and the first touch of mapped memory that is
+/// the host's (ms; [`crate::mem::populate`]), apart from the writing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Filled {
+    pub copy_ms: f64,
+    pub first_touch_ms: f64,
+}
+
 /// Parts start at multiples of this (every binding-offset alignment divides it).
 pub const PART_ALIGN: u64 = 256;
 
@@ -130,13 +139,14 @@ impl Gpu {
     /// `fill`, which gets one slice per place, in order: in place where every
     /// buffer is host-mapped (lavapipe's device memory; no copy of its own),
     /// else in host memory of their size, then copied in through staging.
-    /// Returns the GPU copy time (ms; 0 when mapped).
+    /// Mapped memory that is the host's is backed before it is written, and
+    /// that first touch timed apart ([`Filled`]).
     pub fn fill_places(
         &self,
         buffers: &mut [Buffer],
         places: &[Place],
         fill: impl FnOnce(&mut [&mut [u8]]),
-    ) -> Result<f64> {
+    ) -> Result<Filled> {
         let mapped = places
             .iter()
             .all(|p| buffers[p.buffer].mapped_ref().is_some());
@@ -145,11 +155,14 @@ impl Gpu {
                 places.iter().map(|p| vec![0u8; p.len as usize]).collect();
             let mut slices: Vec<&mut [u8]> = owned.iter_mut().map(|v| v.as_mut_slice()).collect();
             fill(&mut slices);
-            let mut ms = 0.0;
+            let mut copy_ms = 0.0;
             for (p, bytes) in places.iter().zip(&owned) {
-                ms += self.write_buffer(&mut buffers[p.buffer], p.offset, bytes)?;
+                copy_ms += self.write_buffer(&mut buffers[p.buffer], p.offset, bytes)?;
             }
-            return Ok(ms);
+            return Ok(Filled {
+                copy_ms,
+                first_touch_ms: 0.0,
+            });
         }
         // Each buffer's mapped bytes, carved into the places in offset order.
         let mut order: Vec<usize> = (0..places.len()).collect();
@@ -175,8 +188,20 @@ impl Gpu {
             maps[p.buffer] = Some((p.offset + p.len, after));
         }
         let mut slices: Vec<&mut [u8]> = carved.into_iter().flatten().collect();
+        // Where the device's memory is the host's, its fresh pages are backed
+        // first, timed apart from the writing.
+        let t = std::time::Instant::now();
+        if self.caps.memory_is_host {
+            for s in slices.iter_mut() {
+                crate::mem::populate(s);
+            }
+        }
+        let first_touch_ms = t.elapsed().as_secs_f64() * 1e3;
         fill(&mut slices);
-        Ok(0.0)
+        Ok(Filled {
+            copy_ms: 0.0,
+            first_touch_ms,
+        })
     }
 }
 

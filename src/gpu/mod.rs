@@ -31,7 +31,7 @@ pub mod upload;
 pub mod validation;
 
 pub use buffer::{memory_flags_name, Buffer, BufferUsage, MemoryKind, MemoryLocation, Part};
-pub use buffer_set::Place;
+pub use buffer_set::{Filled, Place};
 pub use capabilities::{Capabilities, DeviceInfo};
 pub use compute::{ComputeDesc, ComputePipeline, Dispatch, Groups, ImageIn};
 pub use context::{Geometry, Gpu, WindowHandles};

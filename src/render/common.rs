@@ -151,6 +151,9 @@ pub struct GpuStats {
     /// CPU: the view-independent layout, the tables.
     pub layout_cpu_ms: f64,
     pub tables_cpu_ms: f64,
+    /// CPU: the first touch of the layout's memory where the device's memory
+    /// is the host's (`gpu::Filled`), apart from the layout's own work.
+    pub first_touch_cpu_ms: f64,
 }
 
 impl GpuStats {
@@ -181,6 +184,7 @@ impl GpuStats {
             memory_flags: buffer.memory_flags_name(),
             preprocess: vec![
                 ("layout", self.layout_cpu_ms, false),
+                ("first_touch", self.first_touch_cpu_ms, false),
                 ("tables", self.tables_cpu_ms, false),
                 ("upload", self.upload_ms, true),
                 ("build", self.build_ms, true),

@@ -319,6 +319,7 @@ impl<'g> LegacyRenderer<'g> {
         drop(lay);
         let upload_ms = records.upload_ms;
         let layout_cpu_ms = layout_cpu_ms + records.fill_cpu_ms;
+        let first_touch_cpu_ms = records.first_touch_ms;
 
         // The minimum texture, and the table only if the model needs one.
         let (min_texture, min_ms, min_cpu_ms) = min_texture(gpu, opts)?;
@@ -360,6 +361,7 @@ impl<'g> LegacyRenderer<'g> {
                 build_ms: min_ms + table.gpu_ms,
                 layout_cpu_ms,
                 tables_cpu_ms: min_cpu_ms + table.cpu_ms,
+                first_touch_cpu_ms,
             },
         };
         r.pipeline = Some(r.make_pipeline()?);

@@ -22,8 +22,11 @@ pub struct Records {
     /// The shared parts' places, in the order given (all in the first buffer).
     pub shared: Vec<Place>,
     pub upload_ms: f64,
-    /// CPU time of writing the records (part of the layout's).
+    /// CPU time of writing the records (part of the layout's), less the first
+    /// touch of their memory.
     pub fill_cpu_ms: f64,
+    /// CPU time of the first touch of the records' memory ([`gpu::Filled`]).
+    pub first_touch_ms: f64,
 }
 
 /// Tets a chunk: every tet where the arrays fit one allocation of `max` bytes
@@ -75,11 +78,14 @@ pub fn upload(
     // Each chunk's records written where they are drawn from, chunk by chunk.
     let _step = crate::progress::step("writing the legacy records");
     let t0 = std::time::Instant::now();
+    let mut first_touch_ms = 0.0;
     for (c, (_, mine)) in chunks.iter().enumerate() {
         let first = c * chunk as usize;
-        upload_ms += gpu.fill_places(&mut buffers, mine, |dst| lay.fill(first, dst))?;
+        let filled = gpu.fill_places(&mut buffers, mine, |dst| lay.fill(first, dst))?;
+        upload_ms += filled.copy_ms;
+        first_touch_ms += filled.first_touch_ms;
     }
-    let fill_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let fill_cpu_ms = t0.elapsed().as_secs_f64() * 1e3 - first_touch_ms;
     Ok(Records {
         buffers,
         chunks,
@@ -87,6 +93,7 @@ pub fn upload(
         shared: places[..shared.len()].to_vec(),
         upload_ms,
         fill_cpu_ms,
+        first_touch_ms,
     })
 }
 

@@ -307,8 +307,11 @@ pub(super) struct Placed {
     pub strips: u64,
     pub corners: HullCornerRoom,
     pub upload_ms: f64,
-    /// CPU time of writing the per-tet arrays (part of the layout's).
+    /// CPU time of writing the per-tet arrays (part of the layout's), less
+    /// the first touch of their memory.
     pub fill_cpu_ms: f64,
+    /// CPU time of the first touch of the arrays' memory ([`gpu::Filled`]).
+    pub first_touch_ms: f64,
 }
 
 /// Uploads the layout's arrays, the constants and `extra`: the shared parts
@@ -352,16 +355,19 @@ pub(super) fn upload(
     // Each chunk's arrays written where they are read from, chunk by chunk.
     let _step = crate::progress::step("writing the modern per-tet arrays");
     let t0 = std::time::Instant::now();
+    let mut first_touch_ms = 0.0;
     for (c, at) in per_chunk.clone().enumerate() {
         let first = c * chunk as usize;
         let arrays = &at[..2 + linear as usize];
-        upload_ms += gpu.fill_places(&mut buffers, arrays, |d| match d {
+        let filled = gpu.fill_places(&mut buffers, arrays, |d| match d {
             [t, p, l] => lay.fill(first, t, p, l),
             [t, p] => lay.fill(first, t, p, &mut []),
             _ => {}
         })?;
+        upload_ms += filled.copy_ms;
+        first_touch_ms += filled.first_touch_ms;
     }
-    let fill_cpu_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let fill_cpu_ms = t0.elapsed().as_secs_f64() * 1e3 - first_touch_ms;
     // Where each part went: the shared ones in order, then per chunk.
     let mut shared_at = places[..shared].iter().copied();
     let mut next = || {
@@ -396,5 +402,6 @@ pub(super) fn upload(
         corners,
         upload_ms,
         fill_cpu_ms,
+        first_touch_ms,
     })
 }

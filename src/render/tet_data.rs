@@ -359,6 +359,7 @@ impl<'g> TetData<'g> {
             corners,
             upload_ms,
             fill_cpu_ms,
+            first_touch_ms,
             ..
         } = placed;
         let ordering = tet_chunks::ordering_placed(gpu, ordering, (&buffers, &bound), at, cells)?;
@@ -405,6 +406,7 @@ impl<'g> TetData<'g> {
                 build_ms: table_gpu_ms,
                 layout_cpu_ms: layout_cpu_ms + fill_cpu_ms,
                 tables_cpu_ms: table_cpu_ms,
+                first_touch_cpu_ms: first_touch_ms,
             },
             knobs: scene.knobs.clone(),
             integration,
