@@ -151,10 +151,11 @@ pub fn touched_room<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
     room
 }
 
-/// Bytes of one piece that [`populate`] hands to a thread.
-const POPULATE_PIECE: usize = 64 << 20;
+/// Bytes of one piece that [`populate`] hands to a thread: small enough that
+/// every thread has pieces of even a small array.
+const POPULATE_PIECE: usize = 8 << 20;
 
-/// Backs every page of `bytes` now, on every thread, without changing what
+/// Backs every page of `arrays` now, on every thread, without changing what
 /// they hold (`MADV_POPULATE_WRITE`, Linux 5.14 on): memory this process has
 /// never touched, a driver's fresh allocation, is given its pages here rather
 /// than one fault at a time by the work that then writes it, so the two costs
@@ -163,11 +164,15 @@ const POPULATE_PIECE: usize = 64 << 20;
 /// several times more each (docs/results.md). False where the system refused
 /// (an older kernel, memory that is not ordinary pages); the writes then back
 /// the pages as before.
-pub fn populate(bytes: &mut [u8]) -> bool {
+pub fn populate(arrays: &mut [&mut [u8]]) -> bool {
     use rayon::prelude::*;
-    bytes
-        .par_chunks_mut(POPULATE_PIECE)
-        .map(populate_piece)
+    let mut pieces: Vec<&mut [u8]> = arrays
+        .iter_mut()
+        .flat_map(|a| a.chunks_mut(POPULATE_PIECE))
+        .collect();
+    pieces
+        .par_iter_mut()
+        .map(|p| populate_piece(p))
         .reduce(|| true, |a, b| a && b)
 }
 
@@ -175,10 +180,13 @@ pub fn populate(bytes: &mut [u8]) -> bool {
 fn populate_piece(piece: &mut [u8]) -> bool {
     const PAGE: usize = 4096;
     let at = piece.as_mut_ptr() as usize;
-    let (lo, hi) = (at.next_multiple_of(PAGE), (at + piece.len()) / PAGE * PAGE);
-    // SAFETY: a request on whole pages inside this slice's own memory; it
-    // backs them and never changes their contents.
-    hi <= lo
+    // Every page holding a byte of the piece: a page that is mapped in part is
+    // mapped whole, so the request is valid, and pieces that share a page
+    // both cover it.
+    let (lo, hi) = (at / PAGE * PAGE, (at + piece.len()).next_multiple_of(PAGE));
+    // SAFETY: a request on mapped pages that backs them and never changes
+    // their contents; nothing is read or written through it.
+    piece.is_empty()
         || unsafe { libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_POPULATE_WRITE) }
             == 0
 }
@@ -215,7 +223,10 @@ mod tests {
         fresh[n - 5] = 9;
         let (before, pages) = resident_pages(&fresh);
         assert!(before < pages / 4, "{before} of {pages} resident already");
-        assert!(populate(&mut fresh), "the system refused to back the pages");
+        assert!(
+            populate(&mut [&mut fresh[..]]),
+            "the system refused to back the pages"
+        );
         assert_eq!(resident_pages(&fresh), (pages, pages));
         assert!(fresh[..4096].iter().all(|&b| b == 7));
         assert_eq!((fresh[n - 5], fresh[n - 6], fresh[n / 2]), (9, 0, 0));

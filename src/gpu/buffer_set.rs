@@ -192,9 +192,7 @@ impl Gpu {
         // first, timed apart from the writing.
         let t = std::time::Instant::now();
         if self.caps.memory_is_host {
-            for s in slices.iter_mut() {
-                crate::mem::populate(s);
-            }
+            crate::mem::populate(&mut slices);
         }
         let first_touch_ms = t.elapsed().as_secs_f64() * 1e3;
         fill(&mut slices);
