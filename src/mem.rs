@@ -151,33 +151,65 @@ pub fn touched_room<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
     room
 }
 
-/// Bytes of one piece that [`populate`] hands to a thread: small enough that
-/// every thread has pieces of even a small array.
-const POPULATE_PIECE: usize = 8 << 20;
-
-/// Backs every page of `arrays` now, on every thread, without changing what
-/// they hold (`MADV_POPULATE_WRITE`, Linux 5.14 on): memory this process has
-/// never touched, a driver's fresh allocation, is given its pages here rather
-/// than one fault at a time by the work that then writes it, so the two costs
-/// are timed apart. The first is the system's: on a virtual machine that hands
-/// freed memory back to its host, fresh pages past what the guest holds cost
-/// several times more each (docs/results.md). False where the system refused
-/// (an older kernel, memory that is not ordinary pages); the writes then back
-/// the pages as before.
-pub fn populate(arrays: &mut [&mut [u8]]) -> bool {
-    use rayon::prelude::*;
-    let mut pieces: Vec<&mut [u8]> = arrays
-        .iter_mut()
-        .flat_map(|a| a.chunks_mut(POPULATE_PIECE))
-        .collect();
-    pieces
-        .par_iter_mut()
-        .map(|p| populate_piece(p))
-        .reduce(|| true, |a, b| a && b)
+/// The first touch of fresh memory that parallel blocks write, timed apart
+/// from their work: each block's pieces of the memory are backed
+/// (`MADV_POPULATE_WRITE`, Linux 5.14 on) just before its bytes are copied in,
+/// so the pages are still in cache when they are written, as when the writes
+/// themselves fault them in. That cost is the system's: on a virtual machine
+/// that hands freed memory back to its host, fresh pages past what the guest
+/// holds cost several times more each (docs/results.md).
+#[derive(Default)]
+pub struct FirstTouch {
+    on: bool,
+    touch_ns: std::sync::atomic::AtomicU64,
+    all_ns: std::sync::atomic::AtomicU64,
 }
 
+impl FirstTouch {
+    /// `on`: the memory written is fresh host memory (a CPU device's), whose
+    /// pages are backed apart; else blocks only write.
+    pub fn new(on: bool) -> FirstTouch {
+        FirstTouch {
+            on,
+            ..FirstTouch::default()
+        }
+    }
+
+    /// One block: `compute` makes its bytes, one vector a piece; the pieces
+    /// are backed (where on) and the bytes copied in.
+    pub fn block(&self, pieces: &mut [&mut [u8]], compute: impl FnOnce() -> Vec<Vec<u8>>) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let t0 = std::time::Instant::now();
+        let bytes = compute();
+        let t1 = std::time::Instant::now();
+        if self.on && pieces.iter_mut().all(|p| populate(p)) {
+            let touch = t1.elapsed().as_nanos() as u64;
+            self.touch_ns.fetch_add(touch, Relaxed);
+        }
+        for (piece, b) in pieces.iter_mut().zip(&bytes) {
+            piece.copy_from_slice(b);
+        }
+        self.all_ns
+            .fetch_add(t0.elapsed().as_nanos() as u64, Relaxed);
+    }
+
+    /// The first touch's share of the blocks' time (0 to 1): of a parallel
+    /// fill's wall time, the part that was the system's.
+    pub fn share(&self) -> f64 {
+        use std::sync::atomic::Ordering::Relaxed;
+        match self.all_ns.load(Relaxed) {
+            0 => 0.0,
+            all => self.touch_ns.load(Relaxed) as f64 / all as f64,
+        }
+    }
+}
+
+/// Backs every page of `bytes` now without changing what they hold
+/// (`MADV_POPULATE_WRITE`, Linux 5.14 on). False where the system refused (an
+/// older kernel, memory that is not ordinary pages); writes then back the
+/// pages as before.
 #[cfg(target_os = "linux")]
-fn populate_piece(piece: &mut [u8]) -> bool {
+pub fn populate(piece: &mut [u8]) -> bool {
     const PAGE: usize = 4096;
     let at = piece.as_mut_ptr() as usize;
     // Every page holding a byte of the piece: a page that is mapped in part is
@@ -192,7 +224,7 @@ fn populate_piece(piece: &mut [u8]) -> bool {
 }
 
 #[cfg(not(target_os = "linux"))]
-fn populate_piece(_: &mut [u8]) -> bool {
+pub fn populate(_: &mut [u8]) -> bool {
     false
 }
 
@@ -223,12 +255,27 @@ mod tests {
         fresh[n - 5] = 9;
         let (before, pages) = resident_pages(&fresh);
         assert!(before < pages / 4, "{before} of {pages} resident already");
-        assert!(
-            populate(&mut [&mut fresh[..]]),
-            "the system refused to back the pages"
-        );
+        assert!(populate(&mut fresh), "the system refused to back the pages");
         assert_eq!(resident_pages(&fresh), (pages, pages));
         assert!(fresh[..4096].iter().all(|&b| b == 7));
         assert_eq!((fresh[n - 5], fresh[n - 6], fresh[n / 2]), (9, 0, 0));
+    }
+
+    #[test]
+    fn first_touch_backs_each_block_and_times_it_apart() {
+        for on in [true, false] {
+            let n = 48 << 20;
+            let mut fresh = vec![0u8; n];
+            let touch = FirstTouch::new(on);
+            {
+                let (a, b) = fresh.split_at_mut(n / 2);
+                touch.block(&mut [a, b], || vec![vec![3; n / 2], vec![5; n / 2]]);
+            }
+            assert!(fresh[..n / 2].iter().all(|&x| x == 3));
+            assert!(fresh[n / 2..].iter().all(|&x| x == 5));
+            let share = touch.share();
+            assert!((0.0..1.0).contains(&share), "{share}");
+            assert_eq!(share > 0.0, on, "{share}");
+        }
     }
 }

@@ -8,6 +8,7 @@
 use super::buffer::{Buffer, BufferUsage, MemoryKind, Part};
 use super::context::Gpu;
 use crate::error::{Error, Result};
+use crate::mem::FirstTouch;
 
 /// Where a part lies: its buffer in the set, its byte offset there, its length.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -19,7 +20,8 @@ pub struct Place {
 
 /// What filling parts in place took: the GPU copy through staging (ms; 0
 /// where the buffers are mapped), and the first touch of mapped memory that is
-/// the host's (ms; [`crate::mem::populate`]), apart from the writing.
+/// the host's (ms: the fill's wall time times the first touch's share of its
+/// blocks' time, [`FirstTouch`]), apart from the writing.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Filled {
     pub copy_ms: f64,
@@ -139,13 +141,14 @@ impl Gpu {
     /// `fill`, which gets one slice per place, in order: in place where every
     /// buffer is host-mapped (lavapipe's device memory; no copy of its own),
     /// else in host memory of their size, then copied in through staging.
-    /// Mapped memory that is the host's is backed before it is written, and
-    /// that first touch timed apart ([`Filled`]).
+    /// `fill` writes its blocks through the [`FirstTouch`] it is given, so
+    /// that mapped memory that is the host's is backed block by block and that
+    /// first touch timed apart ([`Filled`]).
     pub fn fill_places(
         &self,
         buffers: &mut [Buffer],
         places: &[Place],
-        fill: impl FnOnce(&mut [&mut [u8]]),
+        fill: impl FnOnce(&mut [&mut [u8]], &FirstTouch),
     ) -> Result<Filled> {
         let mapped = places
             .iter()
@@ -154,7 +157,7 @@ impl Gpu {
             let mut owned: Vec<Vec<u8>> =
                 places.iter().map(|p| vec![0u8; p.len as usize]).collect();
             let mut slices: Vec<&mut [u8]> = owned.iter_mut().map(|v| v.as_mut_slice()).collect();
-            fill(&mut slices);
+            fill(&mut slices, &FirstTouch::new(false));
             let mut copy_ms = 0.0;
             for (p, bytes) in places.iter().zip(&owned) {
                 copy_ms += self.write_buffer(&mut buffers[p.buffer], p.offset, bytes)?;
@@ -189,16 +192,13 @@ impl Gpu {
         }
         let mut slices: Vec<&mut [u8]> = carved.into_iter().flatten().collect();
         // Where the device's memory is the host's, its fresh pages are backed
-        // first, timed apart from the writing.
+        // block by block as they are written, timed apart from the writing.
+        let touch = FirstTouch::new(self.caps.memory_is_host);
         let t = std::time::Instant::now();
-        if self.caps.memory_is_host {
-            crate::mem::populate(&mut slices);
-        }
-        let first_touch_ms = t.elapsed().as_secs_f64() * 1e3;
-        fill(&mut slices);
+        fill(&mut slices, &touch);
         Ok(Filled {
             copy_ms: 0.0,
-            first_touch_ms,
+            first_touch_ms: t.elapsed().as_secs_f64() * 1e3 * touch.share(),
         })
     }
 }

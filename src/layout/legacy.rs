@@ -43,6 +43,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{AttrFormat, VertexAttr, VertexBinding};
+use crate::mem::FirstTouch;
 use crate::mesh::{max_edge, tet_gradient, tet_planes, TetMesh, FACE_VERTS};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -136,8 +137,9 @@ impl LegacyLayout<'_> {
 
     /// Writes the records of the drawn tets from `first` into `dst`: one slice
     /// per array, each a whole number of tets long (the same number), in
-    /// parallel blocks.
-    pub fn fill(&self, first: usize, dst: &mut [&mut [u8]]) {
+    /// parallel blocks, each written through `touch` (which backs fresh memory
+    /// apart).
+    pub fn fill(&self, first: usize, dst: &mut [&mut [u8]], touch: &FirstTouch) {
         let per: Vec<usize> = (0..self.streams.len()).map(|a| self.tet_bytes(a)).collect();
         let n = dst.first().map_or(0, |d| d.len() / per[0]);
         let kept = &self.kept[first..first + n];
@@ -159,24 +161,24 @@ impl LegacyLayout<'_> {
             .into_par_iter()
             .zip(kept.par_chunks(BLOCK))
             .for_each(|(mut pieces, block)| {
-                let mut out: Vec<Vec<u8>> = (per.iter())
-                    .map(|p| Vec::with_capacity(block.len() * p))
-                    .collect();
-                for &t in block {
-                    let geo = TetGeometry::of(self.mesh, self.scalar, t as usize);
-                    for fv in FACE_VERTS {
-                        for k in 0..3 {
-                            w.vertex(&mut out, &geo, fv, k);
-                            // Each record padded to its stride.
-                            for (o, b) in out.iter_mut().zip(&bindings) {
-                                o.resize(o.len().next_multiple_of(b.stride as usize), 0);
+                touch.block(&mut pieces, || {
+                    let mut out: Vec<Vec<u8>> = (per.iter())
+                        .map(|p| Vec::with_capacity(block.len() * p))
+                        .collect();
+                    for &t in block {
+                        let geo = TetGeometry::of(self.mesh, self.scalar, t as usize);
+                        for fv in FACE_VERTS {
+                            for k in 0..3 {
+                                w.vertex(&mut out, &geo, fv, k);
+                                // Each record padded to its stride.
+                                for (o, b) in out.iter_mut().zip(&bindings) {
+                                    o.resize(o.len().next_multiple_of(b.stride as usize), 0);
+                                }
                             }
                         }
                     }
-                }
-                for (piece, o) in pieces.iter_mut().zip(&out) {
-                    piece.copy_from_slice(o);
-                }
+                    out
+                })
             });
     }
 
@@ -475,7 +477,7 @@ mod tests {
             .map(|a| vec![0u8; l.tets * l.tet_bytes(a)])
             .collect();
         let mut dst: Vec<&mut [u8]> = v.iter_mut().map(|d| d.as_mut_slice()).collect();
-        l.fill(0, &mut dst);
+        l.fill(0, &mut dst, &FirstTouch::new(false));
         v
     }
 

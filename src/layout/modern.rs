@@ -27,6 +27,7 @@
 //! footprint's convex hull, two triangles over the same four corners.
 
 use crate::error::{Error, Result};
+use crate::mem::FirstTouch;
 use crate::mesh::{tet_gradient, tet_planes, TetMesh};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -96,13 +97,18 @@ impl ModernLayout<'_> {
     }
     /// Writes the per-tet arrays of the drawn tets from `first`, as many as
     /// `tets` holds (16 bytes a tet), into `tets`, `planes` and `linear`
-    /// (empty without a scalar), in parallel blocks.
-    pub fn fill(&self, first: usize, tets: &mut [u8], planes: &mut [u8], linear: &mut [u8]) {
+    /// (empty without a scalar), in parallel blocks, each written through
+    /// `touch` (which backs fresh memory apart).
+    pub fn fill(
+        &self,
+        first: usize,
+        (tets, planes, linear): (&mut [u8], &mut [u8], &mut [u8]),
+        touch: &FirstTouch,
+    ) {
         // Each block of tets writes its own piece of every array, in place: the
         // arrays are never in memory twice.
         const BLOCK: usize = 4096;
-        let (mesh, scalar, origin) = (self.mesh, self.scalar, self.origin);
-        let (plane_stride, cell_records) = (self.plane_stride, self.cell_records);
+        let plane_stride = self.plane_stride;
         let n = tets.len() / 16;
         let drawn = &self.drawn[first..first + n];
         let mut linear_pieces: Vec<&mut [u8]> = match self.linear_bytes() {
@@ -116,51 +122,57 @@ impl ModernLayout<'_> {
             .zip(linear_pieces.par_iter_mut())
             .zip(drawn.par_chunks(BLOCK))
             .for_each(|(((t_out, pl_out), li_out), block)| {
-                let (mut t, mut pl, mut li) = (
-                    Vec::with_capacity(block.len() * 16),
-                    Vec::with_capacity(block.len() * 16 * plane_stride),
-                    Vec::with_capacity(block.len() * 16),
-                );
-                for &k in block {
-                    let k = k as usize;
-                    for v in mesh.tets[k] {
-                        t.extend_from_slice(&v.to_le_bytes());
-                    }
-                    // Planes relative to the tet's vertex 0: faces 1–3 pass through it
-                    // (constant 0), so the record holds the four unit normals, face 0's
-                    // constant, and vertex 0 itself (in the w slots of normals 1–3). The
-                    // fragment shader then works in coordinates local to the tet, which
-                    // keeps Eq. 3 accurate for thin or distant cells.
-                    let p = mesh.tet_points(k).map(|x| x - origin);
-                    let local = p.map(|x| x - p[0]);
-                    let planes = tet_planes(&local);
-                    for (i, (n, a)) in planes.iter().enumerate() {
-                        let w = match i {
-                            0 => *a,
-                            1 => p[0].x,
-                            2 => p[0].y,
-                            _ => p[0].z,
-                        };
-                        f32s([n.x, n.y, n.z, w], &mut pl);
-                    }
-                    let field = scalar.map(|s| {
-                        let (g, c) = tet_gradient(&p, mesh.tets[k].map(|i| s[i as usize]));
-                        [g.x, g.y, g.z, c]
-                    });
-                    if let Some(f) = field {
-                        f32s(f, &mut li);
-                    }
-                    if cell_records {
-                        for x in &p[1..] {
-                            f32s([x.x, x.y, x.z, 0.0], &mut pl);
-                        }
-                        f32s(field.unwrap_or([0.0; 4]), &mut pl);
-                    }
-                }
-                t_out.copy_from_slice(&t);
-                pl_out.copy_from_slice(&pl);
-                li_out.copy_from_slice(&li);
+                touch.block(&mut [t_out, pl_out, li_out], || self.block(block))
             });
+    }
+
+    /// The arrays of one block of drawn tets: their indices, planes (and in
+    /// cell records corners and field) and linear fields, one vector each.
+    fn block(&self, block: &[u32]) -> Vec<Vec<u8>> {
+        let (mesh, scalar, origin) = (self.mesh, self.scalar, self.origin);
+        let (plane_stride, cell_records) = (self.plane_stride, self.cell_records);
+        let (mut t, mut pl, mut li) = (
+            Vec::with_capacity(block.len() * 16),
+            Vec::with_capacity(block.len() * 16 * plane_stride),
+            Vec::with_capacity(block.len() * 16),
+        );
+        for &k in block {
+            let k = k as usize;
+            for v in mesh.tets[k] {
+                t.extend_from_slice(&v.to_le_bytes());
+            }
+            // Planes relative to the tet's vertex 0: faces 1–3 pass through it
+            // (constant 0), so the record holds the four unit normals, face 0's
+            // constant, and vertex 0 itself (in the w slots of normals 1–3). The
+            // fragment shader then works in coordinates local to the tet, which
+            // keeps Eq. 3 accurate for thin or distant cells.
+            let p = mesh.tet_points(k).map(|x| x - origin);
+            let local = p.map(|x| x - p[0]);
+            let planes = tet_planes(&local);
+            for (i, (n, a)) in planes.iter().enumerate() {
+                let w = match i {
+                    0 => *a,
+                    1 => p[0].x,
+                    2 => p[0].y,
+                    _ => p[0].z,
+                };
+                f32s([n.x, n.y, n.z, w], &mut pl);
+            }
+            let field = scalar.map(|s| {
+                let (g, c) = tet_gradient(&p, mesh.tets[k].map(|i| s[i as usize]));
+                [g.x, g.y, g.z, c]
+            });
+            if let Some(f) = field {
+                f32s(f, &mut li);
+            }
+            if cell_records {
+                for x in &p[1..] {
+                    f32s([x.x, x.y, x.z, 0.0], &mut pl);
+                }
+                f32s(field.unwrap_or([0.0; 4]), &mut pl);
+            }
+        }
+        vec![t, pl, li]
     }
 
     pub fn bytes_per_tet(&self) -> f64 {
@@ -225,7 +237,7 @@ mod tests {
         let mut t = vec![0u8; n * 16];
         let mut p = vec![0u8; n * 16 * l.plane_stride];
         let mut li = vec![0u8; n * l.linear_bytes()];
-        l.fill(0, &mut t, &mut p, &mut li);
+        l.fill(0, (&mut t, &mut p, &mut li), &FirstTouch::new(false));
         (t, p, li)
     }
 

@@ -81,7 +81,8 @@ pub fn upload(
     let mut first_touch_ms = 0.0;
     for (c, (_, mine)) in chunks.iter().enumerate() {
         let first = c * chunk as usize;
-        let filled = gpu.fill_places(&mut buffers, mine, |dst| lay.fill(first, dst))?;
+        let filled =
+            gpu.fill_places(&mut buffers, mine, |dst, touch| lay.fill(first, dst, touch))?;
         upload_ms += filled.copy_ms;
         first_touch_ms += filled.first_touch_ms;
     }

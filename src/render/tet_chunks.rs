@@ -359,9 +359,9 @@ pub(super) fn upload(
     for (c, at) in per_chunk.clone().enumerate() {
         let first = c * chunk as usize;
         let arrays = &at[..2 + linear as usize];
-        let filled = gpu.fill_places(&mut buffers, arrays, |d| match d {
-            [t, p, l] => lay.fill(first, t, p, l),
-            [t, p] => lay.fill(first, t, p, &mut []),
+        let filled = gpu.fill_places(&mut buffers, arrays, |d, touch| match d {
+            [t, p, l] => lay.fill(first, (t, p, l), touch),
+            [t, p] => lay.fill(first, (t, p, &mut []), touch),
             _ => {}
         })?;
         upload_ms += filled.copy_ms;
