@@ -186,13 +186,14 @@ fn fetch<T>(x: &T) {
 /// Kahn's algorithm over cells whose `masks` say which neighbours are behind
 /// (bits 0–3) and in front (bits 4–7), ready cells taken from `ready`. A
 /// stall (a cycle) draws the farthest cell not yet drawn, from `far_to_near()`
-/// (called once, on the first stall). Returns the order of every cell and the
+/// (called once, on the first stall). Returns the order of every cell, in
+/// `out`'s room (emptied first; a kept room takes no fresh memory), and the
 /// number of cells drawn to break cycles.
 pub fn graph_order(
     masks: &[u8],
     neighbors: &[[u32; 4]],
     ready: &mut impl Ready,
-    cell: &mut Vec<[u8; 2]>,
+    (cell, mut out): (&mut Vec<[u8; 2]>, Vec<u32>),
     far_to_near: impl FnOnce() -> Vec<u32>,
 ) -> (Vec<u32>, usize) {
     let n = masks.len();
@@ -207,7 +208,8 @@ pub fn graph_order(
     for t in (0..n).filter(|&t| cell[t][0] == 0) {
         ready.push(t as u32);
     }
-    let mut out = crate::mem::huge_with_capacity(n);
+    out.clear();
+    out.reserve(n);
     let mut fallback: Option<(Vec<u32>, usize)> = None;
     let mut far_to_near = Some(far_to_near);
     let mut broken = 0;
@@ -318,7 +320,7 @@ mod tests {
                     &masks,
                     &neighbors,
                     &mut FirstFirst::default(),
-                    &mut Vec::new(),
+                    (&mut Vec::new(), vec![7; 9]),
                     || vec![3, 0, 1, 2],
                 )
             } else {
@@ -326,7 +328,7 @@ mod tests {
                     &masks,
                     &neighbors,
                     &mut FarSlabsFirst::new(&depths),
-                    &mut Vec::new(),
+                    (&mut Vec::new(), Vec::new()),
                     || vec![3, 0, 1, 2],
                 )
             };

@@ -70,6 +70,10 @@ pub struct Sorter {
     workspace: Mutex<Workspace>,
     /// MPVO's masks, cell states and queue, kept from frame to frame.
     mpvo_room: Mutex<MpvoRoom>,
+    /// Orders given back once drawn ([`Sorter::give_back`]): the room of the
+    /// next frames' orders, which then take no fresh memory (at most
+    /// [`SPARE_ORDERS`], one a frame in flight).
+    spare_orders: Mutex<Vec<Vec<u32>>>,
     /// Mesh tet → drawn slot (`u32::MAX` for degenerate tets, which are not
     /// drawn); `None` where no tet is degenerate (the slot is the tet).
     slot: Option<Vec<u32>>,
@@ -97,6 +101,9 @@ fn with_kept<T: Default, R>(kept: &Mutex<T>, f: impl FnOnce(&mut T) -> R) -> R {
 
 /// A centroid's depth for `view` in f32: along the view axis (orthographic)
 /// or its distance from the eye (perspective).
+/// Orders a sorter keeps for the next frames: one a frame in flight.
+const SPARE_ORDERS: usize = 2;
+
 fn depth_of(view: &View) -> impl Fn(DVec3) -> f32 + Sync + Send {
     let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
     move |c| {
@@ -162,6 +169,7 @@ impl Sorter {
             centroids: OnceLock::new(),
             workspace: Mutex::default(),
             mpvo_room: Mutex::default(),
+            spare_orders: Mutex::default(),
             slot,
             drawn,
             convexity,
@@ -226,7 +234,7 @@ impl Sorter {
 
     /// Computes ahead what `sort`'s frames will read: the centroids, for the
     /// centroid sort and for MPVO on a non-convex mesh (its far-first queue),
-    /// and the centroid sort's workspace.
+    /// the centroid sort's workspace, MPVO's room, and the room of an order.
     pub fn prepare(&self, sort: Sort) {
         if sort == Sort::Centroid || (sort == Sort::Mpvo && !self.convexity.convex) {
             self.centroids();
@@ -241,30 +249,62 @@ impl Sorter {
                 room.reserve(self.mesh.tets.len());
             }
         }
+        if sort != Sort::None {
+            self.give_back(crate::mem::touched_room(self.mesh.tets.len(), 0u32));
+        }
     }
 
     /// Mesh cells far to near by centroid depth (every cell, drawn or not),
     /// `depth(t)` cell t's.
     fn centroid_order(&self, depth: impl Fn(usize) -> f32 + Sync + Send) -> Vec<u32> {
         let n = self.mesh.tets.len();
+        let mut order = self.order_room();
         with_kept(&self.workspace, |ws| {
             // Descending depth = ascending complement of the sortable bits.
             crate::mem::refill(&mut ws.pairs, n, |t| (!sortable(depth(t)), t as u32));
             ws.sort();
             let pairs = &ws.pairs;
-            crate::mem::huge_map(pairs.len(), |i| pairs[i].1)
-        })
+            crate::mem::refill(&mut order, pairs.len(), |i| pairs[i].1);
+        });
+        order
+    }
+
+    /// Room for a frame's order: one given back, or a fresh one.
+    fn order_room(&self) -> Vec<u32> {
+        let spare = self.spare_orders.lock().ok().and_then(|mut s| s.pop());
+        spare.unwrap_or_else(|| crate::mem::huge_with_capacity(self.mesh.tets.len()))
+    }
+
+    /// Takes back an order that has been drawn (written where the device reads
+    /// it): its room serves a later frame's order, which then takes no fresh
+    /// memory. Orders too small for the mesh's cells are dropped.
+    pub fn give_back(&self, order: Vec<u32>) {
+        if order.capacity() < self.mesh.tets.len() {
+            return;
+        }
+        if let Ok(mut spare) = self.spare_orders.lock() {
+            if spare.len() < SPARE_ORDERS {
+                spare.push(order);
+            }
+        }
     }
 
     /// The drawn slots of mesh cells in `order`, degenerate ones left out.
     fn slots(&self, order: Vec<u32>) -> Vec<u32> {
         match &self.slot {
             None => order,
-            Some(slot) => order
-                .into_iter()
-                .map(|t| slot[t as usize])
-                .filter(|&s| s != u32::MAX)
-                .collect(),
+            Some(slot) => {
+                let mut slots = self.order_room();
+                slots.clear();
+                slots.extend(
+                    order
+                        .iter()
+                        .map(|&t| slot[t as usize])
+                        .filter(|&s| s != u32::MAX),
+                );
+                self.give_back(order);
+                slots
+            }
         }
     }
 
@@ -339,7 +379,8 @@ impl Sorter {
         let MpvoRoom { masks, cell, queue } = room;
         if self.convexity.convex {
             let mut fifo = FirstFirst::in_room(std::mem::take(queue));
-            let sorted = graph_order(masks, &m.neighbors, &mut fifo, cell, || {
+            let out = self.order_room();
+            let sorted = graph_order(masks, &m.neighbors, &mut fifo, (cell, out), || {
                 let depths = self.depths(view);
                 self.centroid_order(|t| depths[t])
             });
@@ -348,7 +389,8 @@ impl Sorter {
         } else {
             let depths = self.depths(view);
             let mut slabs = FarSlabsFirst::new(&depths);
-            graph_order(masks, &m.neighbors, &mut slabs, cell, || {
+            let out = self.order_room();
+            graph_order(masks, &m.neighbors, &mut slabs, (cell, out), || {
                 self.centroid_order(|t| depths[t])
             })
         }
@@ -423,6 +465,45 @@ mod tests {
                 }
             }
             assert!(checked > 1000, "{checked} faces checked");
+        }
+    }
+
+    /// An order given back is the room of the next: the same cells in the
+    /// same order as a sorter that never had one back, in the same memory,
+    /// for both sorts.
+    #[test]
+    fn a_given_back_order_is_the_next_ones_room() {
+        use crate::camera::{Camera, Projection};
+        let mesh = Arc::new(crate::synth::build("cube:5").unwrap());
+        let camera = Camera::new(
+            DVec3::new(2.0, 1.5, 2.5),
+            DVec3::splat(0.5),
+            DVec3::Y,
+            Projection::Perspective { fov_deg: 40.0 },
+        )
+        .unwrap();
+        let view = camera.view(16, 16).unwrap();
+        for sort in [Sort::Mpvo, Sort::Centroid] {
+            let (kept, fresh) = (Sorter::new(mesh.clone()), Sorter::new(mesh.clone()));
+            let spares = || kept.spare_orders.lock().unwrap().len();
+            kept.prepare(sort);
+            assert_eq!(spares(), 1, "{sort:?}: the set-up's room");
+            let (first, _) = kept.order(sort, &view);
+            assert_eq!(spares(), 0, "{sort:?}: the first order took it");
+            let at = first.as_ptr();
+            kept.give_back(first);
+            assert_eq!(spares(), 1);
+            let (second, _) = kept.order(sort, &view);
+            assert_eq!(spares(), 0);
+            assert_eq!(
+                second.as_ptr(),
+                at,
+                "{sort:?}: the room was not taken again"
+            );
+            assert_eq!(second, fresh.order(sort, &view).0, "{sort:?}");
+            // Too small a room is not kept.
+            kept.give_back(vec![0; 3]);
+            assert_eq!(spares(), 0);
         }
     }
 }

@@ -516,6 +516,7 @@ impl<'g> LegacyRenderer<'g> {
         })?;
         let runs = legacy_chunks::runs(&order, self.records.chunk_tets);
         ord.wrote(t0);
+        ord.give_back(order);
         Ok(Some((i, len, runs)))
     }
 

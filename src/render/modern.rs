@@ -208,13 +208,15 @@ impl<'g> ModernRenderer<'g> {
             None => Vec::new(),
         };
         let bytes: &[u8] = bytemuck::cast_slice(&order);
+        let len = bytes.len();
         let i = self
             .staging
-            .stage(d.gpu, bytes.len(), |m| m.copy_from_slice(bytes))?;
+            .stage(d.gpu, len, |m| m.copy_from_slice(bytes))?;
         if let Some((ord, _)) = &mut d.ordering {
             ord.wrote(t0);
+            ord.give_back(order);
         }
-        Ok((near_slots, Some((i, bytes.len()))))
+        Ok((near_slots, Some((i, len))))
     }
 }
 

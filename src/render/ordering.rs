@@ -196,6 +196,12 @@ impl Ordering {
         o
     }
 
+    /// Takes back a frame's order once it is written where the device reads
+    /// it: a later frame's order takes its room ([`Sorter::give_back`]).
+    pub fn give_back(&self, order: Vec<u32>) {
+        self.sorter.give_back(order);
+    }
+
     /// Runs `draw` (this frame's) while another thread sorts the cells for
     /// `next` (the next frame's camera and view), where the CPU sorts and the
     /// order is a sort; the next `order` call for that camera takes the result
