@@ -235,10 +235,13 @@ impl Sorter {
     /// Computes ahead what `sort`'s frames will read: the centroids, for the
     /// centroid sort and for MPVO on a non-convex mesh (its far-first queue),
     /// the centroid sort's workspace, MPVO's room, and the room of an order.
-    pub fn prepare(&self, sort: Sort) {
+    /// Returns the time of taking and touching those rooms (ms): fresh memory
+    /// backed and nothing else, the system's cost rather than the sort's.
+    pub fn prepare(&self, sort: Sort) -> f64 {
         if sort == Sort::Centroid || (sort == Sort::Mpvo && !self.convexity.convex) {
             self.centroids();
         }
+        let rooms = std::time::Instant::now();
         if sort == Sort::Centroid {
             if let Ok(mut ws) = self.workspace.lock() {
                 ws.reserve(self.mesh.tets.len());
@@ -252,6 +255,7 @@ impl Sorter {
         if sort != Sort::None {
             self.give_back(crate::mem::touched_room(self.mesh.tets.len(), 0u32));
         }
+        rooms.elapsed().as_secs_f64() * 1e3
     }
 
     /// Mesh cells far to near by centroid depth (every cell, drawn or not),

@@ -241,8 +241,14 @@ fn what_splitting_cannot_meet_is_refused_naming_bytes_and_limit() {
 #[test]
 fn the_first_touch_of_the_device_memory_is_timed_apart_from_the_layout() {
     // lavapipe's device memory is the host's: its fresh pages are backed before
-    // the layout writes them, and that time is its own stage, on both layouts.
-    for path in ["modern", "legacy"] {
+    // the layout writes them, and that time is its own stage, on both layouts;
+    // a sorted scene's kept rooms are touched in it too, not in its set-up.
+    for (path, model) in [
+        ("modern", "emission"),
+        ("legacy", "emission"),
+        ("modern", "volume"),
+        ("legacy", "volume"),
+    ] {
         let r = run(&[
             "render",
             "--synthetic",
@@ -251,13 +257,18 @@ fn the_first_touch_of_the_device_memory_is_timed_apart_from_the_layout() {
             "16x16",
             "--path",
             path,
+            "--model",
+            model,
             "--json",
         ]);
-        assert_eq!(r.code, 0, "{path}: {}", r.stderr);
+        assert_eq!(r.code, 0, "{path} {model}: {}", r.stderr);
         let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
         let cpu = &j["cpu_ms"];
         let (layout, touch) = (cpu["layout"].as_f64(), cpu["first_touch"].as_f64());
-        assert!(layout.is_some_and(|l| l > 0.0), "{path}: {cpu}");
-        assert!(touch.is_some_and(|t| t > 0.0), "{path}: {cpu}");
+        assert!(layout.is_some_and(|l| l > 0.0), "{path} {model}: {cpu}");
+        assert!(touch.is_some_and(|t| t > 0.0), "{path} {model}: {cpu}");
+        let faces = cpu["faces"].as_f64();
+        assert_eq!(faces.is_some(), model == "volume", "{path} {model}: {cpu}");
+        assert!(faces.is_none_or(|f| f > 0.0), "{path} {model}: {cpu}");
     }
 }

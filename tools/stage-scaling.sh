@@ -5,10 +5,11 @@
 # adjacency and its checks: `load`), the visibility sort's set-up (its face
 # orientations and the convexity test: `faces`), the modern layout written into the
 # device's memory with what is left to upload (`layout` + `upload`), apart from the
-# first touch of that memory where it is the host's (`first_touch`: the system
-# giving fresh pages, which on a virtual machine can cost more past what the guest
-# holds; the row after it is the two together, as earlier builds timed the
-# layout; its rate in GB/s is printed below the table), and one sort
+# first touch of that memory where it is the host's and of the rooms the sort keeps
+# from frame to frame (`first_touch`: the system giving fresh pages, which on a
+# virtual machine can cost more past what the guest holds, tools/first-touch.py;
+# earlier builds counted it in the layout and the set-up; its rate in GB/s is
+# printed below the table), and one sort
 # of the cells (SORT: mpvo, the default, or centroid, the CPU radix sort of their
 # centroid depths). Each size runs REPEAT times; a stage's cost is the median, and the ratio of
 # the largest to the smallest per-cell median comes with its range over the runs.
@@ -45,9 +46,7 @@ print()
 stages = [("reading: the mesh, its adjacency, its checks", [("cpu_ms", "load")]),
           ("the sort's set-up: face orientations, convexity test", [("cpu_ms", "faces")]),
           ("the modern layout, written in place, and the upload", [("cpu_ms", "layout"), ("gpu_ms", "upload")]),
-          ("the device memory's first touch: the system's, apart from the layout", [("cpu_ms", "first_touch")]),
-          ("the layout with its first touch (as builds before 2026-12-18 timed it)",
-           [("cpu_ms", "layout"), ("gpu_ms", "upload"), ("cpu_ms", "first_touch")]),
+          ("the first touch of the device memory and of the sort's kept rooms: the system's", [("cpu_ms", "first_touch")]),
           ("one MPVO sort" if sort == "mpvo" else "one centroid radix sort", [("cpu_ms", "sort")])]
 def per_cell(row, parts):
     ms = [row.get(where, {}).get(key) for where, key in parts]
@@ -66,13 +65,15 @@ for label, parts in stages:
     else:
         ratio = "—"
     print(f"| {label} | " + " | ".join(cells) + f" | {ratio} |")
-# The first touch's rate: the device memory given (GB) over its time (s).
+# The first touch's time a GB of device memory (the sort's kept rooms add 11 bytes a
+# cell, MPVO's, or 20, the centroid sort's, to its 167 or so).
 rates = []
 for n in sizes:
-    r = [x["device_bytes"] / 1e6 / x["cpu_ms"]["first_touch"] for x in runs[n] if x.get("cpu_ms", {}).get("first_touch", 0) > 0]
+    r = [x["cpu_ms"]["first_touch"] / (x["device_bytes"] / 1e9) / 1e3 for x in runs[n] if x.get("cpu_ms", {}).get("first_touch", 0) > 0]
     if r:
-        rates.append(f"cube:{n} {runs[n][0]['device_bytes'] / 1e9:.2f} GB at {statistics.median(r):.2f} GB/s")
+        rates.append(f"cube:{n} ({runs[n][0]['device_bytes'] / 1e9:.2f} GB) {statistics.median(r):.2f}")
 if rates:
     print()
-    print("The device memory's first touch, its rate (median): " + "; ".join(rates) + ".")
+    print("The first touch, seconds a GB of device memory (median; the sort's kept rooms add "
+          "7% (MPVO) or 12% (centroid) to the bytes): " + "; ".join(rates) + ".")
 PY

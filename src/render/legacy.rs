@@ -696,7 +696,7 @@ impl RenderPath for LegacyRenderer<'_> {
             .stats
             .path_stats(self.gpu, buffers, memory, self.notes());
         if let Some((o, _)) = &self.ordering {
-            s.preprocess.push(("faces", o.setup_ms, false));
+            o.add_stages(&mut s);
         }
         s
     }

@@ -2,7 +2,7 @@
 //! (`crate::visibility`), where it runs, the order sorted ahead for the next
 //! frame during this one's draw, and the passes a frame reports for it.
 
-use super::Pass;
+use super::{Pass, PathStats};
 use crate::camera::View;
 use crate::knobs::Sort;
 use crate::mesh::TetMesh;
@@ -42,7 +42,10 @@ pub struct Ordering {
     planned: Option<crate::camera::Camera>,
     /// CPU time of building the sort's face planes and testing convexity
     /// (once; the report's `faces` stage).
-    pub setup_ms: f64,
+    setup_ms: f64,
+    /// CPU time of taking and touching the rooms the sort keeps from frame to
+    /// frame (once; part of the report's `first_touch`).
+    rooms_ms: f64,
     /// CPU time of staging the last frame's order (expanding it, the write);
     /// the frame's submission copies it (its `order` pass on the GPU).
     pub write_cpu_ms: f64,
@@ -95,10 +98,8 @@ impl Ordering {
         };
         // The cells' centroids where the CPU sort will need depths: set-up,
         // view-independent, not a frame's sort.
-        if !on_gpu {
-            sorter.prepare(sort);
-        }
-        let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let rooms_ms = if on_gpu { 0.0 } else { sorter.prepare(sort) };
+        let setup_ms = t0.elapsed().as_secs_f64() * 1e3 - rooms_ms;
         Ok(Some(Ordering {
             sorter,
             sort,
@@ -112,6 +113,7 @@ impl Ordering {
             ahead: None,
             planned: None,
             setup_ms,
+            rooms_ms,
             write_cpu_ms: 0.0,
         }))
     }
@@ -194,6 +196,16 @@ impl Ordering {
         let (o, info) = self.sorter.order(self.sort, view);
         self.last = Some(info);
         o
+    }
+
+    /// The sort's one-time stages, added to a path's: its set-up (`faces`)
+    /// and the first touch of its kept rooms (into `first_touch`).
+    pub fn add_stages(&self, stats: &mut PathStats) {
+        stats.preprocess.push(("faces", self.setup_ms, false));
+        match stats.preprocess.iter_mut().find(|p| p.0 == "first_touch") {
+            Some(p) => p.1 += self.rooms_ms,
+            None => stats.preprocess.push(("first_touch", self.rooms_ms, false)),
+        }
     }
 
     /// Takes back a frame's order once it is written where the device reads

@@ -572,7 +572,7 @@ impl<'g> TetData<'g> {
             .stats
             .path_stats(self.gpu, &self.buffers, self.knobs.memory, notes);
         if let Some((o, _)) = &self.ordering {
-            s.preprocess.push(("faces", o.setup_ms, false));
+            o.add_stages(&mut s);
         }
         s
     }
