@@ -515,8 +515,7 @@ impl<'g> LegacyRenderer<'g> {
                 })
         })?;
         let runs = legacy_chunks::runs(&order, self.records.chunk_tets);
-        ord.wrote(t0);
-        ord.give_back(order);
+        ord.wrote(t0, order);
         Ok(Some((i, len, runs)))
     }
 
@@ -695,9 +694,7 @@ impl RenderPath for LegacyRenderer<'_> {
         let mut s = self
             .stats
             .path_stats(self.gpu, buffers, memory, self.notes());
-        if let Some((o, _)) = &self.ordering {
-            o.add_stages(&mut s);
-        }
+        self.ordering.iter().for_each(|(o, _)| o.add_stages(&mut s));
         s
     }
 }

@@ -213,8 +213,7 @@ impl<'g> ModernRenderer<'g> {
             .staging
             .stage(d.gpu, len, |m| m.copy_from_slice(bytes))?;
         if let Some((ord, _)) = &mut d.ordering {
-            ord.wrote(t0);
-            ord.give_back(order);
+            ord.wrote(t0, order);
         }
         Ok((near_slots, Some((i, len))))
     }

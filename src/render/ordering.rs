@@ -208,12 +208,6 @@ impl Ordering {
         }
     }
 
-    /// Takes back a frame's order once it is written where the device reads
-    /// it: a later frame's order takes its room ([`Sorter::give_back`]).
-    pub fn give_back(&self, order: Vec<u32>) {
-        self.sorter.give_back(order);
-    }
-
     /// Runs `draw` (this frame's) while another thread sorts the cells for
     /// `next` (the next frame's camera and view), where the CPU sorts and the
     /// order is a sort; the next `order` call for that camera takes the result
@@ -284,9 +278,12 @@ impl Ordering {
         v
     }
 
-    /// Records the frame's order staged, begun at `started`: the CPU's part.
-    pub fn wrote(&mut self, started: std::time::Instant) {
+    /// Records the frame's order staged, begun at `started` (the CPU's part),
+    /// and takes the order back now that it is written where the device reads
+    /// it: a later frame's order takes its room ([`Sorter::give_back`]).
+    pub fn wrote(&mut self, started: std::time::Instant, order: Vec<u32>) {
         self.write_cpu_ms = started.elapsed().as_secs_f64() * 1e3;
+        self.sorter.give_back(order);
     }
 
     /// The last frame's sort and its CPU part of the order write, as report

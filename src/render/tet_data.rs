@@ -571,9 +571,7 @@ impl<'g> TetData<'g> {
         let mut s = self
             .stats
             .path_stats(self.gpu, &self.buffers, self.knobs.memory, notes);
-        if let Some((o, _)) = &self.ordering {
-            o.add_stages(&mut s);
-        }
+        self.ordering.iter().for_each(|(o, _)| o.add_stages(&mut s));
         s
     }
 
