@@ -36,10 +36,15 @@ layout(location = 5) flat in uint plane_elsewhere;
 #endif
 
 #if !MODEL_THICKNESS && !MODEL_ISO && !INTEGRATION_ANALYTIC
+// The table follows the arrays bound before it (TetData defines the number:
+// 5 with the linear fields' array, 4 with cell records, which hold the field).
+#ifndef TABLE_BINDING
+#define TABLE_BINDING 5
+#endif
 #if MODEL_ABSORPTION || MODEL_VOLUME
-layout(set = 0, binding = 5) uniform sampler3D preintegration_table;
+layout(set = 0, binding = TABLE_BINDING) uniform sampler3D preintegration_table;
 #else
-layout(set = 0, binding = 5) uniform sampler2D preintegration_table;
+layout(set = 0, binding = TABLE_BINDING) uniform sampler2D preintegration_table;
 #endif
 #endif
 

@@ -59,9 +59,12 @@ layout(std140, set = 0, binding = 3) uniform Constants {
     uvec4 chunk_addr[2 * MAX_ADDRESSED_CHUNKS];  // CELLS_BY_ADDRESS, per chunk: (planes, linear), (indices, unused) device addresses
     uvec4 order_addr;                // CELLS_BY_ADDRESS: xy the order's device address
 } consts;
-#if !MODEL_THICKNESS && CELL_TEXELS
+// The linear fields' array: not built for thickness, nor with cell records,
+// whose last vec4 is the field (linear_at reads it there).
+#define LINEAR_ARRAY (!MODEL_THICKNESS && !CELL_RECORD)
+#if LINEAR_ARRAY && CELL_TEXELS
 layout(set = 0, binding = 4) uniform samplerBuffer linear_t;   // g, c: s = g.x + c
-#elif !MODEL_THICKNESS
+#elif LINEAR_ARRAY
 layout(std430, set = 0, binding = 4) readonly buffer Linear { vec4 linear[]; };   // g, c: s = g.x + c
 #endif
 // Whether modern.vert passes the cell's id to modern.frag: the gathered
@@ -85,7 +88,7 @@ vec4 plane_at(uint tet, uint k) {
 uvec4 indices_at(uint tet) {
     return UVec4s(consts.chunk_addr[2u * (tet / CHUNK_CELLS) + 1u].xy).v[tet % CHUNK_CELLS];
 }
-#if !MODEL_THICKNESS
+#if LINEAR_ARRAY
 vec4 linear_at(uint tet) {
     return Vec4s(consts.chunk_addr[2u * (tet / CHUNK_CELLS)].zw).v[tet % CHUNK_CELLS];
 }
@@ -96,7 +99,7 @@ uint order_at(uint slot) { return Uints(consts.order_addr.xy).v[slot]; }
 #elif CELL_TEXELS
 vec4 plane_at(uint tet, uint k) { return texelFetch(planes_t, int(in_chunk(tet) * PLANE_STRIDE + k)); }
 uvec4 indices_at(uint tet) { return texelFetch(tets_t, int(in_chunk(tet))); }
-#if !MODEL_THICKNESS
+#if LINEAR_ARRAY
 vec4 linear_at(uint tet) { return texelFetch(linear_t, int(in_chunk(tet))); }
 #endif
 #if ORDERED
@@ -105,12 +108,15 @@ uint order_at(uint slot) { return order[slot]; }
 #else
 vec4 plane_at(uint tet, uint k) { return planes[in_chunk(tet) * PLANE_STRIDE + k]; }
 uvec4 indices_at(uint tet) { return tets[in_chunk(tet)]; }
-#if !MODEL_THICKNESS
+#if LINEAR_ARRAY
 vec4 linear_at(uint tet) { return linear[in_chunk(tet)]; }
 #endif
 #if ORDERED
 uint order_at(uint slot) { return order[slot]; }
 #endif
+#endif
+#if !MODEL_THICKNESS && CELL_RECORD
+vec4 linear_at(uint tet) { return plane_at(tet, 7u); }
 #endif
 
 // Point i (xyz, scalar), and the cells of the bound planes chunk.

@@ -125,11 +125,7 @@ Corner corner_at(uint tet, vec4 P[4], vec3 x, vec4 q, vec4 c) {
     // The in-plane tolerance on num (image_extent: the same on every path).
     k.frame = vec2(t_at_r, 2.0e-6 * (abs(P[0].w) + length(r)) + 1.0e-6 * image_extent(t_at_r));
 #if !MODEL_THICKNESS
-#if CELL_RECORD
-    vec4 lin = plane_at(tet, 7u);
-#else
-    vec4 lin = linear_at(tet);
-#endif
+    vec4 lin = linear_at(tet);  // in a cell record, its last vec4
     k.scalar = vec2(dot(lin.xyz, v0 + r) + lin.w, dot(lin.xyz, D));
 #endif
 #endif

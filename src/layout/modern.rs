@@ -8,7 +8,7 @@
 //! | `points` | point | 16 | position relative to the mesh centre, scalar |
 //! | `tets` | tet | 16 | the four vertex indices |
 //! | `planes` | tet | 64 | unit outward normals `n_0..n_3`; face 0's constant relative to vertex 0; vertex 0 (relative to the centre) in the w of `n_1..n_3` |
-//! | `linear` | tet | 16 | `(g, c)` with `s(x) = g · x + c` (x relative to the centre); not built for `thickness` |
+//! | `linear` | tet | 16 | `(g, c)` with `s(x) = g · x + c` (x relative to the centre); not built for `thickness`, nor with cell records (the record holds it) |
 //!
 //! About 96 B per tet plus 16 B per point (≈ 99 B/tet on a structured split),
 //! against the legacy path's 720.
@@ -17,10 +17,12 @@
 //! each tet's `planes` entry grows to 128 bytes, its four planes followed by
 //! vertices 1–3 (relative to the centre; vertex 0 is already in the planes) and
 //! its linear field, so the vertex stage reads a cell from one place instead of
-//! its indices, four shared points, its planes and its field from four arrays.
+//! its indices, four shared points, its planes and its field from four arrays;
+//! the `linear` array is then not built (the record's last vec4 is the field).
 //! A depth order jumps from cell to cell, and each jump costs a miss in every
 //! array it reads (docs/results.md, "A record per cell"); the mesh order streams
-//! them alike. +64 B per tet, for the sorted scenes only.
+//! them alike. +48 B per tet (+64 in the planes, −16 of the linear array), for
+//! the sorted scenes only.
 //!
 //! Each tet is drawn as a triangle strip of its four faces, 8 vertices with the stitching repeats (`[a a b c d a b b]`),
 //! instead of 12 vertex instances, or (the orthographic main pass) as its
@@ -83,9 +85,10 @@ pub struct ModernLayout<'m> {
 }
 
 impl ModernLayout<'_> {
-    /// Bytes a tet of the linear fields: 16, or 0 without a scalar.
+    /// Bytes a tet of the linear fields: 16, or 0 without a scalar or with
+    /// cell records (whose last vec4 is the field).
     pub fn linear_bytes(&self) -> usize {
-        if self.scalar.is_some() {
+        if self.scalar.is_some() && !self.cell_records {
             16
         } else {
             0
@@ -162,7 +165,7 @@ impl ModernLayout<'_> {
                 let (g, c) = tet_gradient(&p, mesh.tets[k].map(|i| s[i as usize]));
                 [g.x, g.y, g.z, c]
             });
-            if let Some(f) = field {
+            if let Some(f) = field.filter(|_| !cell_records) {
                 f32s(f, &mut li);
             }
             if cell_records {
@@ -295,7 +298,8 @@ mod tests {
         // A cell record: the same planes, then vertices 1–3 and the field.
         let r = build(&m, Some(&m.scalars[0].values), true).unwrap();
         assert_eq!(r.plane_stride, 8);
-        assert_eq!(r.bytes(), l.bytes() + 64);
+        assert_eq!(r.bytes(), l.bytes() + 64 - 16, "the record holds the field");
+        assert_eq!(r.linear_bytes(), 0);
         let rp = f32s(&arrays(&r).1);
         assert_eq!(rp[..16], pl[..16], "the planes first");
         for (k, c) in p.iter().enumerate().skip(1) {

@@ -192,10 +192,14 @@ fn variant_defines(
     prep: &Prepared,
     knobs: &Knobs,
     (ordered, by_address): (bool, Option<u32>),
-    cell_bytes: u64,
+    (cell_bytes, arrays): (u64, usize),
 ) -> Result<Vec<(String, String)>> {
     let model = scene.model;
-    let mut defines = vec![glsl::model_define(model)];
+    // The table's binding follows the `arrays` bound before it (modern.frag).
+    let mut defines = vec![
+        glsl::model_define(model),
+        ("TABLE_BINDING".into(), arrays.to_string()),
+    ];
     if knobs.integration == Some(Integration::Analytic) {
         defines.extend(analytic_defines(prep));
     }
@@ -372,8 +376,8 @@ impl<'g> TetData<'g> {
         let (table, sphere, scales) = table_and_scales(gpu, scene, prep, integration)?;
         let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
         let by_address = plan.addressed.then_some(plan.chunk);
-        let ordered = ordering.is_some();
-        let mut defines = variant_defines(scene, prep, knobs, (ordered, by_address), cell_bytes)?;
+        let (order, arrays_bound) = ((ordering.is_some(), by_address), (cell_bytes, bound.len()));
+        let mut defines = variant_defines(scene, prep, knobs, order, arrays_bound)?;
         let arrays = (&buffers[..], &bound[..]);
         let reading =
             CellReading::new(gpu, knobs.cell_reads, arrays, (plan.chunks, plan.addressed))?;
