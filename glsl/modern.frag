@@ -36,8 +36,8 @@ layout(location = 5) flat in uint plane_elsewhere;
 #endif
 
 #if !MODEL_THICKNESS && !MODEL_ISO && !INTEGRATION_ANALYTIC
-// The table follows the arrays bound before it (TetData defines the number:
-// 5 with the linear fields' array, 4 with cell records, which hold the field).
+// The table follows the arrays bound before it (TetData::table_binding: 5 with
+// the linear fields' array, 4 with cell records, which hold the field).
 #ifndef TABLE_BINDING
 #define TABLE_BINDING 5
 #endif

@@ -99,11 +99,11 @@ fn with_kept<T: Default, R>(kept: &Mutex<T>, f: impl FnOnce(&mut T) -> R) -> R {
     }
 }
 
-/// A centroid's depth for `view` in f32: along the view axis (orthographic)
-/// or its distance from the eye (perspective).
 /// Orders a sorter keeps for the next frames: one a frame in flight.
 const SPARE_ORDERS: usize = 2;
 
+/// A centroid's depth for `view` in f32: along the view axis (orthographic)
+/// or its distance from the eye (perspective).
 fn depth_of(view: &View) -> impl Fn(DVec3) -> f32 + Sync + Send {
     let (eye, w, ortho) = (view.frame.eye, view.frame.w, view.is_ortho());
     move |c| {
@@ -273,10 +273,13 @@ impl Sorter {
         order
     }
 
-    /// Room for a frame's order: one given back, or a fresh one.
+    /// Room for a frame's order, empty: one given back, or a fresh one.
     fn order_room(&self) -> Vec<u32> {
         let spare = self.spare_orders.lock().ok().and_then(|mut s| s.pop());
-        spare.unwrap_or_else(|| crate::mem::huge_with_capacity(self.mesh.tets.len()))
+        let mut room =
+            spare.unwrap_or_else(|| crate::mem::huge_with_capacity(self.mesh.tets.len()));
+        room.clear();
+        room
     }
 
     /// Takes back an order that has been drawn (written where the device reads
@@ -299,7 +302,6 @@ impl Sorter {
             None => order,
             Some(slot) => {
                 let mut slots = self.order_room();
-                slots.clear();
                 slots.extend(
                     order
                         .iter()

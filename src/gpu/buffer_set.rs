@@ -28,6 +28,13 @@ pub struct Filled {
     pub first_touch_ms: f64,
 }
 
+impl std::ops::AddAssign for Filled {
+    fn add_assign(&mut self, other: Filled) {
+        self.copy_ms += other.copy_ms;
+        self.first_touch_ms += other.first_touch_ms;
+    }
+}
+
 /// Parts start at multiples of this (every binding-offset alignment divides it).
 pub const PART_ALIGN: u64 = 256;
 

@@ -78,14 +78,13 @@ pub fn upload(
     // Each chunk's records written where they are drawn from, chunk by chunk.
     let _step = crate::progress::step("writing the legacy records");
     let t0 = std::time::Instant::now();
-    let mut first_touch_ms = 0.0;
+    let mut filled = gpu::Filled::default();
     for (c, (_, mine)) in chunks.iter().enumerate() {
         let first = c * chunk as usize;
-        let filled =
-            gpu.fill_places(&mut buffers, mine, |dst, touch| lay.fill(first, dst, touch))?;
-        upload_ms += filled.copy_ms;
-        first_touch_ms += filled.first_touch_ms;
+        filled += gpu.fill_places(&mut buffers, mine, |dst, touch| lay.fill(first, dst, touch))?;
     }
+    upload_ms += filled.copy_ms;
+    let first_touch_ms = filled.first_touch_ms;
     let fill_cpu_ms = t0.elapsed().as_secs_f64() * 1e3 - first_touch_ms;
     Ok(Records {
         buffers,

@@ -303,7 +303,7 @@ impl<'g> RasterPass<'g> {
     /// (interpolated in the main pass where asked; the near pass always gathers
     /// them, its cells reaching behind the eye or outside the image, where the
     /// interpolated terms are not to be trusted), the hull, the index pattern, the
-    /// order and its binding after planes chunk `chunk`'s.
+    /// order and its binding after planes chunk `chunk`'s, the table's binding.
     fn pass_defines(
         &self,
         data: &TetData,
@@ -326,6 +326,7 @@ impl<'g> RasterPass<'g> {
         on("ORDERED", order.is_some());
         let order_at = data.chunk_bindings(chunk).kinds.len();
         defines.push(("ORDER_BINDING".into(), order_at.to_string()));
+        defines.push(("TABLE_BINDING".into(), data.table_binding().to_string()));
         defines
     }
 

@@ -355,18 +355,18 @@ pub(super) fn upload(
     // Each chunk's arrays written where they are read from, chunk by chunk.
     let _step = crate::progress::step("writing the modern per-tet arrays");
     let t0 = std::time::Instant::now();
-    let mut first_touch_ms = 0.0;
+    let mut filled = gpu::Filled::default();
     for (c, at) in per_chunk.clone().enumerate() {
         let first = c * chunk as usize;
         let arrays = &at[..2 + linear as usize];
-        let filled = gpu.fill_places(&mut buffers, arrays, |d, touch| match d {
+        filled += gpu.fill_places(&mut buffers, arrays, |d, touch| match d {
             [t, p, l] => lay.fill(first, (t, p, l), touch),
             [t, p] => lay.fill(first, (t, p, &mut []), touch),
             _ => {}
         })?;
-        upload_ms += filled.copy_ms;
-        first_touch_ms += filled.first_touch_ms;
     }
+    upload_ms += filled.copy_ms;
+    let first_touch_ms = filled.first_touch_ms;
     let fill_cpu_ms = t0.elapsed().as_secs_f64() * 1e3 - first_touch_ms;
     // Where each part went: the shared ones in order, then per chunk.
     let mut shared_at = places[..shared].iter().copied();

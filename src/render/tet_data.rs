@@ -192,14 +192,10 @@ fn variant_defines(
     prep: &Prepared,
     knobs: &Knobs,
     (ordered, by_address): (bool, Option<u32>),
-    (cell_bytes, arrays): (u64, usize),
+    cell_bytes: u64,
 ) -> Result<Vec<(String, String)>> {
     let model = scene.model;
-    // The table's binding follows the `arrays` bound before it (modern.frag).
-    let mut defines = vec![
-        glsl::model_define(model),
-        ("TABLE_BINDING".into(), arrays.to_string()),
-    ];
+    let mut defines = vec![glsl::model_define(model)];
     if knobs.integration == Some(Integration::Analytic) {
         defines.extend(analytic_defines(prep));
     }
@@ -376,8 +372,8 @@ impl<'g> TetData<'g> {
         let (table, sphere, scales) = table_and_scales(gpu, scene, prep, integration)?;
         let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
         let by_address = plan.addressed.then_some(plan.chunk);
-        let (order, arrays_bound) = ((ordering.is_some(), by_address), (cell_bytes, bound.len()));
-        let mut defines = variant_defines(scene, prep, knobs, order, arrays_bound)?;
+        let ordered = ordering.is_some();
+        let mut defines = variant_defines(scene, prep, knobs, (ordered, by_address), cell_bytes)?;
         let arrays = (&buffers[..], &bound[..]);
         let reading =
             CellReading::new(gpu, knobs.cell_reads, arrays, (plan.chunks, plan.addressed))?;
@@ -496,6 +492,13 @@ impl<'g> TetData<'g> {
     /// Bindings 0–5: the storage ranges (the constants as a uniform) and the
     /// table, with the per-cell arrays of chunk `chunk` only (cells `chunk·C …`,
     /// C cells a chunk).
+    /// The table's binding in [`TetData::chunk_bindings`]: after the arrays
+    /// (4 with cell records, which hold the linear field; else 5, or 4 without
+    /// a scalar).
+    pub fn table_binding(&self) -> usize {
+        self.bound.len()
+    }
+
     pub fn chunk_bindings(&self, chunk: u32) -> Bindings<'_> {
         let mut b = Bindings::default();
         for (i, bound) in self.bound.iter().enumerate() {
