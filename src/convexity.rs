@@ -72,27 +72,107 @@ pub fn convexity(mesh: &TetMesh) -> Convexity {
     }
 }
 
-/// Connected components of the non-degenerate cells through shared faces.
+/// Connected components of the non-degenerate cells through shared faces: a
+/// union–find over the cells in index order, which reads the neighbours in
+/// the order they are stored (a search through the faces would jump through
+/// memory, more of it the larger the mesh).
 fn components(mesh: &TetMesh) -> usize {
     let n = mesh.tets.len();
-    let mut seen = vec![false; n];
-    let mut count = 0;
-    let mut stack = Vec::new();
-    for start in 0..n {
-        if seen[start] || mesh.degenerate[start] {
+    let mut parent: Vec<u32> = crate::mem::huge_map(n, |t| t as u32);
+    // An upper bound on each root's height: the lower tree goes under the
+    // higher, so no path grows past log2 of the cells.
+    let mut rank = vec![0u8; n];
+    // The root of `t`'s set, halving its path on the way.
+    let find = |parent: &mut [u32], mut t: u32| {
+        while parent[t as usize] != t {
+            let up = parent[parent[t as usize] as usize];
+            parent[t as usize] = up;
+            t = up;
+        }
+        t
+    };
+    let mut count = n - mesh.report.degenerate;
+    for t in 0..n {
+        if mesh.degenerate[t] {
             continue;
         }
-        count += 1;
-        seen[start] = true;
-        stack.push(start);
-        while let Some(t) = stack.pop() {
-            for &nb in &mesh.neighbors[t] {
-                if nb != BOUNDARY && !seen[nb as usize] {
-                    seen[nb as usize] = true;
-                    stack.push(nb as usize);
-                }
+        for &nb in &mesh.neighbors[t] {
+            if nb == BOUNDARY || (nb as usize) < t || mesh.degenerate[nb as usize] {
+                continue;
+            }
+            let (a, b) = (find(&mut parent, t as u32), find(&mut parent, nb));
+            if a != b {
+                let (low, high) = match rank[a as usize].cmp(&rank[b as usize]) {
+                    std::cmp::Ordering::Less => (a, b),
+                    std::cmp::Ordering::Greater => (b, a),
+                    std::cmp::Ordering::Equal => {
+                        rank[a as usize] += 1;
+                        (b, a)
+                    }
+                };
+                parent[low as usize] = high;
+                count -= 1;
             }
         }
     }
     count
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::cells::structured_grid_tets;
+
+    /// Cubes of 3×3×3 points, `cubes` of them 5 apart along x, and one lone tet
+    /// beyond them, the cells' order reversed where `reversed`.
+    fn cubes(cubes: u32, reversed: bool) -> TetMesh {
+        let (mut points, mut tets) = (Vec::new(), Vec::new());
+        for c in 0..cubes {
+            let first = points.len() as u32;
+            for k in 0..3 {
+                for j in 0..3 {
+                    for i in 0..3 {
+                        points.push(DVec3::new(5.0 * c as f64 + i as f64, j as f64, k as f64));
+                    }
+                }
+            }
+            tets.extend(
+                structured_grid_tets(3, 3, 3)
+                    .iter()
+                    .map(|t| t.map(|v| v + first)),
+            );
+        }
+        let first = points.len() as u32;
+        points.extend([
+            DVec3::new(-9.0, 0.0, 0.0),
+            DVec3::new(-8.0, 0.0, 0.0),
+            DVec3::new(-9.0, 1.0, 0.0),
+            DVec3::new(-9.0, 0.0, 1.0),
+        ]);
+        tets.push([first, first + 1, first + 2, first + 3]);
+        if reversed {
+            tets.reverse();
+        }
+        TetMesh::new("cubes", points, tets, Vec::new()).unwrap()
+    }
+
+    #[test]
+    fn components_count_the_separate_pieces_in_any_cell_order() {
+        for reversed in [false, true] {
+            assert_eq!(components(&cubes(1, reversed)), 2);
+            assert_eq!(components(&cubes(3, reversed)), 4);
+        }
+        assert!(convexity(&cubes(2, false))
+            .why
+            .contains("3 separate components"));
+        // A lone cube is convex; a degenerate cell is no component of its own.
+        let mut one = cubes(1, false);
+        one.tets.pop();
+        one.neighbors.pop();
+        one.degenerate.pop();
+        assert!(convexity(&one).convex, "{}", convexity(&one).why);
+        one.degenerate[0] = true;
+        one.report.degenerate = 1;
+        assert_eq!(components(&one), 1);
+    }
 }

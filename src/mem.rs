@@ -204,27 +204,110 @@ impl FirstTouch {
     }
 }
 
+thread_local! {
+    /// Nanoseconds this thread has waited in [`backed_room`].
+    static BACKED_NS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Milliseconds this thread has waited so far for fresh memory to be backed
+/// in [`backed_room`]: its difference across a stage is that stage's first
+/// touch of fresh memory, timed apart from its own work.
+pub fn backed_ms() -> f64 {
+    BACKED_NS.with(|ns| ns.get()) as f64 * 1e-6
+}
+
+/// Bytes each thread backs at a time in [`backed_room`].
+const BACKED_PIECE: usize = 16 << 20;
+
+/// An empty vector with room for `n`, its pages backed now (on every thread
+/// where they are many), the wait counted in [`backed_ms`]: for an array whose
+/// size is known before it is written, the system's first touch of its fresh
+/// memory timed apart from the writes ([`FirstTouch`] says why that can cost
+/// more than the work). Small pages: an array written once and read in order
+/// gains little from huge ones, and fresh huge pages cost more to back (on the
+/// Intel Xeon's virtual machine of docs/results.md, cube:88's mesh took 3.7–4.1
+/// s backed in huge pages against 0.8–1.2 s in small ones).
+pub fn backed_room<T>(n: usize) -> Vec<T> {
+    backed(Vec::with_capacity(n))
+}
+
+/// A [`backed_room`] in huge pages where the system gives them
+/// ([`advise_huge`]): for an array read at random frame after frame.
+pub fn huge_backed_room<T>(n: usize) -> Vec<T> {
+    backed(huge_with_capacity(n))
+}
+
+/// `n` copies of `value` in a [`backed_room`], written on every thread.
+pub fn backed_vec<T: Clone + Send + Sync>(n: usize, value: T) -> Vec<T> {
+    filled(backed_room(n), n, value)
+}
+
+/// `n` copies of `value` in a [`huge_backed_room`], written on every thread.
+pub fn huge_backed_vec<T: Clone + Send + Sync>(n: usize, value: T) -> Vec<T> {
+    filled(huge_backed_room(n), n, value)
+}
+
+fn filled<T: Clone + Send + Sync>(mut v: Vec<T>, n: usize, value: T) -> Vec<T> {
+    use rayon::iter::ParallelExtend;
+    if n < SERIAL_BELOW {
+        v.resize(n, value);
+    } else {
+        v.par_extend(rayon::iter::repeat_n(value, n));
+    }
+    v
+}
+
+/// `v`'s room backed now, the wait counted in [`backed_ms`].
+fn backed<T>(mut v: Vec<T>) -> Vec<T> {
+    use rayon::iter::{IntoParallelIterator, ParallelIterator};
+    let t0 = std::time::Instant::now();
+    let (at, bytes) = (
+        v.as_mut_ptr() as usize,
+        v.capacity() * std::mem::size_of::<T>(),
+    );
+    // SAFETY (each piece): advice on pages of this vector's own room, which
+    // backs them and changes nothing in them.
+    let back = |lo: usize| unsafe { advise_populate(at + lo, BACKED_PIECE.min(bytes - lo)) };
+    if bytes <= BACKED_PIECE {
+        back(0);
+    } else {
+        (0..bytes.div_ceil(BACKED_PIECE))
+            .into_par_iter()
+            .for_each(|i| {
+                back(i * BACKED_PIECE);
+            });
+    }
+    BACKED_NS.with(|ns| ns.set(ns.get() + t0.elapsed().as_nanos() as u64));
+    v
+}
+
 /// Backs every page of `bytes` now without changing what they hold
 /// (`MADV_POPULATE_WRITE`, Linux 5.14 on). False where the system refused (an
 /// older kernel, memory that is not ordinary pages); writes then back the
 /// pages as before.
-#[cfg(target_os = "linux")]
 pub fn populate(piece: &mut [u8]) -> bool {
+    // SAFETY: the piece's own bytes, mapped and writable (a mutable borrow).
+    unsafe { advise_populate(piece.as_mut_ptr() as usize, piece.len()) }
+}
+
+/// Backs every page holding a byte of `len` bytes at `at` (see [`populate`]).
+///
+/// # Safety
+/// The bytes are mapped writable memory of this process.
+#[cfg(target_os = "linux")]
+unsafe fn advise_populate(at: usize, len: usize) -> bool {
     const PAGE: usize = 4096;
-    let at = piece.as_mut_ptr() as usize;
-    // Every page holding a byte of the piece: a page that is mapped in part is
-    // mapped whole, so the request is valid, and pieces that share a page
+    // Every page holding a byte of the range: a page that is mapped in part is
+    // mapped whole, so the request is valid, and ranges that share a page
     // both cover it.
-    let (lo, hi) = (at / PAGE * PAGE, (at + piece.len()).next_multiple_of(PAGE));
-    // SAFETY: a request on mapped pages that backs them and never changes
-    // their contents; nothing is read or written through it.
-    piece.is_empty()
-        || unsafe { libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_POPULATE_WRITE) }
-            == 0
+    let (lo, hi) = (at / PAGE * PAGE, (at + len).next_multiple_of(PAGE));
+    // A request on mapped pages that backs them and never changes their
+    // contents; nothing is read or written through it.
+    len == 0 || libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_POPULATE_WRITE) == 0
 }
 
 #[cfg(not(target_os = "linux"))]
-pub fn populate(_: &mut [u8]) -> bool {
+unsafe fn advise_populate(_: usize, _: usize) -> bool {
     false
 }
 
@@ -259,6 +342,30 @@ mod tests {
         assert_eq!(resident_pages(&fresh), (pages, pages));
         assert!(fresh[..4096].iter().all(|&b| b == 7));
         assert_eq!((fresh[n - 5], fresh[n - 6], fresh[n / 2]), (9, 0, 0));
+    }
+
+    #[test]
+    fn a_backed_room_is_resident_before_it_is_written_and_its_wait_counted() {
+        // Past glibc's mmap threshold and past one piece: fresh pages, backed
+        // on every thread.
+        for n in [1000usize, 5 << 20, 11 << 20] {
+            let before = backed_ms();
+            let room: Vec<[u32; 4]> = backed_room(n);
+            assert!(room.is_empty() && room.capacity() >= n);
+            // SAFETY: the room's own bytes, mapped; mincore reads no byte.
+            let bytes = unsafe { std::slice::from_raw_parts(room.as_ptr() as *const u8, n * 16) };
+            let (resident, pages) = resident_pages(bytes);
+            assert_eq!(resident, pages, "{n}: {resident} of {pages} pages backed");
+            assert!(backed_ms() > before, "{n}: the wait was not counted");
+        }
+        let v = backed_vec(3 << 20, 7u16);
+        assert!(v.len() == 3 << 20 && v.iter().all(|&x| x == 7));
+        let huge: Vec<u64> = huge_backed_room(9 << 20);
+        // SAFETY: as above.
+        let bytes = unsafe { std::slice::from_raw_parts(huge.as_ptr() as *const u8, 9 << 23) };
+        assert_eq!(resident_pages(bytes).0, resident_pages(bytes).1);
+        assert_eq!(huge_backed_vec(70_000, 3u8), vec![3u8; 70_000]);
+        assert_eq!(backed_vec(5, [1u8; 3]), vec![[1u8; 3]; 5]);
     }
 
     #[test]

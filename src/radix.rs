@@ -152,18 +152,8 @@ fn spread(pairs: &[Pair], out: &mut [Pair], lo: u32, shift: u32, width: u32) -> 
             count
         })
         .collect();
-    // Where each chunk's run of each digit starts.
-    let mut starts = vec![vec![0usize; radix]; counts.len()];
-    let mut sizes = vec![0usize; radix];
-    let mut at = 0;
-    for d in 0..radix {
-        for (c, count) in counts.iter().enumerate() {
-            starts[c][d] = at;
-            at += count[d];
-            sizes[d] += count[d];
-        }
-    }
-    let dst = Scatter(out.as_mut_ptr());
+    let (starts, sizes) = runs(&counts);
+    let dst = Scatter::new(out.as_mut_ptr());
     pairs
         .par_chunks(chunk)
         .zip(starts.into_par_iter())
@@ -178,6 +168,25 @@ fn spread(pairs: &[Pair], out: &mut [Pair], lo: u32, shift: u32, width: u32) -> 
             }
         });
     sizes
+}
+
+/// Where each chunk of a counting pass writes each digit's run, from each
+/// chunk's counts of the digits: the runs of a digit one after another in
+/// chunk order, the digits in order (so the pass is stable). Returns each
+/// chunk's starts and how many items each digit holds.
+pub(crate) fn runs(counts: &[Vec<usize>]) -> (Vec<Vec<usize>>, Vec<usize>) {
+    let radix = counts.first().map_or(0, Vec::len);
+    let mut starts = vec![vec![0usize; radix]; counts.len()];
+    let mut sizes = vec![0usize; radix];
+    let mut at = 0;
+    for d in 0..radix {
+        for (c, count) in counts.iter().enumerate() {
+            starts[c][d] = at;
+            at += count[d];
+            sizes[d] += count[d];
+        }
+    }
+    (starts, sizes)
 }
 
 /// Sorts `a` by the low `bits` of each key's offset from `lo` on this thread,
@@ -215,17 +224,21 @@ fn sort_low_bits(a: &mut [Pair], b: &mut [Pair], lo: u32, bits: u32) -> bool {
     in_b
 }
 
-/// Where the spreading pass's chunks write, shared by the threads: each
-/// writes only its own runs (`spread`).
-struct Scatter(*mut Pair);
+/// Where a counting pass's chunks write, shared by the threads: each writes
+/// only its own runs ([`runs`]).
+pub(crate) struct Scatter<T>(*mut T);
 // SAFETY: the threads write disjoint indices and none reads until all are done.
-unsafe impl Sync for Scatter {}
+unsafe impl<T: Send> Sync for Scatter<T> {}
 
-impl Scatter {
+impl<T> Scatter<T> {
+    pub(crate) fn new(at: *mut T) -> Scatter<T> {
+        Scatter(at)
+    }
+
     /// # Safety
     /// `i` is in bounds and written by this thread alone.
-    unsafe fn write(&self, i: usize, p: Pair) {
-        self.0.add(i).write(p);
+    pub(crate) unsafe fn write(&self, i: usize, v: T) {
+        self.0.add(i).write(v);
     }
 }
 

@@ -272,3 +272,30 @@ fn the_first_touch_of_the_device_memory_is_timed_apart_from_the_layout() {
         assert!(faces.is_none_or(|f| f > 0.0), "{path} {model}: {cpu}");
     }
 }
+
+#[test]
+fn reading_times_its_adjacency_and_its_first_touch_apart() {
+    // The first touch of the mesh's own arrays (the synthetic grid's, the
+    // adjacency's) is timed apart from reading, and the adjacency is a part
+    // of reading; the reference path takes no device memory to touch.
+    let r = run(&[
+        "render",
+        "--synthetic",
+        "sphere:10",
+        "--size",
+        "8x8",
+        "--path",
+        "reference",
+        "--json",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let j: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let cpu = &j["cpu_ms"];
+    let ms = |k: &str| cpu[k].as_f64().unwrap_or(-1.0);
+    assert!(ms("load_first_touch") > 0.0, "{cpu}");
+    assert!(cpu.get("first_touch").is_none(), "no device memory: {cpu}");
+    assert!(
+        ms("adjacency") > 0.0 && ms("adjacency") < ms("load"),
+        "{cpu}"
+    );
+}

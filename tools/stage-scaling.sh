@@ -1,18 +1,20 @@
 #!/usr/bin/env bash
 # Linear cost (issue 32): the per-cell cost of each one-time stage from cube:16 to
 # cube:N (default 180), from `render --json` of sorted volume on the modern path at
-# 64² (the stages the largest mesh pays most for): reading (building the mesh, its
-# adjacency and its checks: `load`), the visibility sort's set-up (its face
-# orientations and the convexity test: `faces`), the modern layout written into the
-# device's memory with what is left to upload (`layout` + `upload`), apart from the
-# first touch of that memory where it is the host's and of the rooms the sort keeps
-# from frame to frame (`first_touch`: the system giving fresh pages, which on a
-# virtual machine can cost more past what the guest holds, tools/first-touch.py;
-# earlier builds counted it in the layout and the set-up; its rate in GB/s is
-# printed below the table), and one sort
-# of the cells (SORT: mpvo, the default, or centroid, the CPU radix sort of their
-# centroid depths). Each size runs REPEAT times; a stage's cost is the median, and the ratio of
-# the largest to the smallest per-cell median comes with its range over the runs.
+# 64² (the stages the largest mesh pays most for): reading (building the mesh and its
+# checks: `load` less `adjacency`), the face adjacency (`adjacency`), the visibility
+# sort's set-up (its face orientations and the convexity test: `faces`), the modern
+# layout written into the device's memory with what is left to upload (`layout` +
+# `upload`), one sort of the cells (SORT: mpvo, the default, or centroid, the CPU
+# radix sort of their centroid depths), each apart from the first touch of the fresh
+# memory it takes, which has rows of its own: the mesh's arrays (`load_first_touch`)
+# and the device's memory where it is the host's, with the rooms the sort keeps from
+# frame to frame (`first_touch`). That is the system giving fresh pages, which on a
+# virtual machine can cost more past what the guest holds (tools/first-touch.py);
+# earlier builds counted it in the stages, and the device memory's rate in GB/s is
+# printed below the table. Each size runs REPEAT times; a stage's cost is the median,
+# and the ratio of the largest to the smallest per-cell median comes with its range
+# over the runs.
 #
 #   tools/stage-scaling.sh [OUTDIR]     (raw JSON in OUTDIR; Markdown on stdout)
 #   CELLPROJ_BIN as for tools/reproduce.sh; SIZES="16 44 88 180" the cubes; REPEAT=3;
@@ -43,14 +45,18 @@ h = first["host"]
 print(f"sorted volume, modern, 64², {first['device']}; host: {h['cpu']} ({h.get('cpu_id', '')}), "
       f"{h['cores']} cores; median of {repeat} runs a size")
 print()
-stages = [("reading: the mesh, its adjacency, its checks", [("cpu_ms", "load")]),
+stages = [("reading: the mesh and its checks", [("cpu_ms", "load"), ("cpu_ms", "adjacency", -1)]),
+          ("the face adjacency", [("cpu_ms", "adjacency")]),
+          ("the first touch of the mesh's arrays: the system's", [("cpu_ms", "load_first_touch")]),
           ("the sort's set-up: face orientations, convexity test", [("cpu_ms", "faces")]),
           ("the modern layout, written in place, and the upload", [("cpu_ms", "layout"), ("gpu_ms", "upload")]),
           ("the first touch of the device memory and of the sort's kept rooms: the system's", [("cpu_ms", "first_touch")]),
           ("one MPVO sort" if sort == "mpvo" else "one centroid radix sort", [("cpu_ms", "sort")])]
 def per_cell(row, parts):
-    ms = [row.get(where, {}).get(key) for where, key in parts]
-    return None if None in ms else sum(ms) * 1e3 / row["tets"]
+    # Each part: where, key and a sign (added unless -1); a build without the
+    # key has no figure for the row.
+    ms = [(row.get(p[0], {}).get(p[1]), p[2] if len(p) > 2 else 1) for p in parts]
+    return None if any(m is None for m, _ in ms) else sum(m * k for m, k in ms) * 1e3 / row["tets"]
 print("| stage (µs a cell) | " + " | ".join(f"cube:{n} ({runs[n][0]['tets']:,})" for n in sizes)
       + " | largest / smallest (range) |")
 print("|---|" + "---|" * (len(sizes) + 1))

@@ -38,7 +38,7 @@ pub fn kuhn_hex(corner: impl Fn(usize, usize, usize) -> u32, out: &mut Vec<[u32;
 /// All tets of a structured grid of `ni × nj × nk` points (i fastest).
 pub fn structured_grid_tets(ni: usize, nj: usize, nk: usize) -> Vec<[u32; 4]> {
     let cells = ni.saturating_sub(1) * nj.saturating_sub(1) * nk.saturating_sub(1);
-    let mut tets = Vec::with_capacity(cells * 6);
+    let mut tets = crate::mem::backed_room(cells * 6);
     for k in 0..nk.saturating_sub(1) {
         for j in 0..nj.saturating_sub(1) {
             for i in 0..ni.saturating_sub(1) {

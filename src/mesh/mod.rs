@@ -5,6 +5,7 @@
 //! After validation every tet has positive orientation:
 //! `(p1 − p0) · ((p2 − p0) × (p3 − p0)) > 0`.
 
+pub mod adjacency;
 pub mod cells;
 pub mod cursor;
 pub mod gmsh;
@@ -15,13 +16,12 @@ pub mod tetgen;
 pub mod vtk;
 pub mod vtu;
 
+pub use adjacency::{BOUNDARY, FACE_VERTS};
 pub use reader::{load, Format, LoadOptions};
 
 use crate::error::{Error, Location, Result};
 use glam::DVec3;
-
-/// Marks "no neighbour": the face lies on the boundary.
-pub const BOUNDARY: u32 = u32::MAX;
+use rayon::prelude::*;
 
 /// Relative volume below which a tet counts as degenerate:
 /// `|6·V| < DEGENERATE_REL · (max edge)³`. A regular tet has `6V/e³ ≈ 0.707`.
@@ -84,15 +84,42 @@ pub struct TetMesh {
     pub degenerate: Vec<bool>,
     /// The file (or synthetic scene) it came from, for later errors.
     pub source: String,
+    /// Milliseconds its face adjacency took to find (part of reading it), less
+    /// the first touch of its fresh memory ([`crate::mem::backed_ms`]).
+    pub adjacency_ms: f64,
+}
+
+/// Each tet's degenerate flag, its orientation made positive where it was
+/// negative (two vertices swapped), and the count of each, on every thread.
+fn orient(points: &[DVec3], tets: &mut [[u32; 4]]) -> (Vec<bool>, ValidationReport) {
+    let mut degenerate = crate::mem::backed_vec(tets.len(), false);
+    let (degenerate_count, reoriented) = tets
+        .par_iter_mut()
+        .zip(degenerate.par_iter_mut())
+        .with_min_len(crate::mem::SERIAL_BELOW)
+        .map(|(t, flag)| {
+            let repeated = (0..4).any(|i| (i + 1..4).any(|j| t[i] == t[j]));
+            let p = t.map(|v| points[v as usize]);
+            let vol6 = (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]));
+            let e = max_edge(&p);
+            *flag = repeated || !(vol6.abs() >= DEGENERATE_REL * e * e * e) || e == 0.0;
+            let swap = !*flag && vol6 < 0.0;
+            if swap {
+                t.swap(2, 3);
+            }
+            (*flag as usize, swap as usize)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let report = ValidationReport {
+        reoriented,
+        degenerate: degenerate_count,
+    };
+    (degenerate, report)
 }
 
 /// The largest coordinate magnitude accepted: beyond it a tet's geometry (edge
 /// products, plane constants) would overflow, and no GPU path holds it in f32.
 pub const MAX_COORDINATE: f64 = 1e30;
-
-/// The three vertex slots of face `i` (opposite vertex `i`), ordered so that the
-/// face is counter-clockwise seen from outside a positively oriented tet.
-pub const FACE_VERTS: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
 
 impl TetMesh {
     /// Bytes the mesh holds in host memory: its points (f64), cells and
@@ -138,22 +165,23 @@ impl TetMesh {
                 "too many points for u32 indices".into(),
             ));
         }
-        for (i, p) in points.iter().enumerate() {
-            if !p.is_finite() {
-                return Err(err(
-                    Location::Point(i),
-                    format!("position is not finite ({}, {}, {})", p.x, p.y, p.z),
-                ));
-            }
-            if p.abs().max_element() > MAX_COORDINATE {
-                return Err(err(
-                    Location::Point(i),
+        let beyond = |v: f64| v.abs() > MAX_COORDINATE;
+        if let Some(i) = points
+            .par_iter()
+            .position_first(|p| !p.is_finite() || beyond(p.abs().max_element()))
+        {
+            let p = points[i];
+            return Err(err(
+                Location::Point(i),
+                if !p.is_finite() {
+                    format!("position is not finite ({}, {}, {})", p.x, p.y, p.z)
+                } else {
                     format!(
                         "position ({:e}, {:e}, {:e}) is beyond ±{MAX_COORDINATE:e}, where its geometry would overflow",
                         p.x, p.y, p.z
-                    ),
-                ));
-            }
+                    )
+                },
+            ));
         }
         for f in &scalars {
             if f.values.len() != points.len() {
@@ -167,13 +195,13 @@ impl TetMesh {
                     ),
                 ));
             }
-            if let Some(i) = f.values.iter().position(|v| !v.is_finite()) {
+            if let Some(i) = f.values.par_iter().position_first(|v| !v.is_finite()) {
                 return Err(err(
                     Location::Point(i),
                     format!("scalar '{}' is not finite ({})", f.name, f.values[i]),
                 ));
             }
-            if let Some(i) = f.values.iter().position(|v| v.abs() > MAX_COORDINATE) {
+            if let Some(i) = f.values.par_iter().position_first(|&v| beyond(v)) {
                 return Err(err(
                     Location::Point(i),
                     format!(
@@ -184,38 +212,21 @@ impl TetMesh {
             }
         }
         let n = points.len() as u32;
-        let mut report = ValidationReport::default();
-        let mut degenerate = vec![false; tets.len()];
-        for (c, t) in tets.iter_mut().enumerate() {
-            if let Some(&bad) = t.iter().find(|&&v| v >= n) {
-                return Err(err(
-                    Location::Cell(c),
-                    format!("vertex index {bad} out of range (mesh has {n} points)"),
-                ));
-            }
-            if t[0] == t[1]
-                || t[0] == t[2]
-                || t[0] == t[3]
-                || t[1] == t[2]
-                || t[1] == t[3]
-                || t[2] == t[3]
-            {
-                degenerate[c] = true;
-                report.degenerate += 1;
-                continue;
-            }
-            let p = t.map(|v| points[v as usize]);
-            let vol6 = (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]));
-            let e = max_edge(&p);
-            if !(vol6.abs() >= DEGENERATE_REL * e * e * e) || e == 0.0 {
-                degenerate[c] = true;
-                report.degenerate += 1;
-            } else if vol6 < 0.0 {
-                t.swap(2, 3);
-                report.reoriented += 1;
-            }
+        if let Some(c) = tets
+            .par_iter()
+            .position_first(|t| t.iter().any(|&v| v >= n))
+        {
+            let bad = tets[c].iter().find(|&&v| v >= n).copied().unwrap_or(n);
+            return Err(err(
+                Location::Cell(c),
+                format!("vertex index {bad} out of range (mesh has {n} points)"),
+            ));
         }
-        let neighbors = face_adjacency(&tets).map_err(|(c, msg)| err(Location::Cell(c), msg))?;
+        let (degenerate, report) = orient(&points, &mut tets);
+        let (t0, touched) = (std::time::Instant::now(), crate::mem::backed_ms());
+        let neighbors = adjacency::face_adjacency(&tets, points.len())
+            .map_err(|(c, msg)| err(Location::Cell(c), msg))?;
+        let adjacency_ms = t0.elapsed().as_secs_f64() * 1e3 - (crate::mem::backed_ms() - touched);
         Ok(TetMesh {
             points,
             tets,
@@ -224,6 +235,7 @@ impl TetMesh {
             neighbors,
             degenerate,
             source: source_name.to_string(),
+            adjacency_ms,
         })
     }
 
@@ -343,56 +355,6 @@ pub fn max_edge(p: &[DVec3; 4]) -> f64 {
         }
     }
     m
-}
-
-/// Neighbour across each face, by sorting the faces' vertex triples. A face
-/// shared by more than two tets is an error naming one of the cells.
-fn face_adjacency(tets: &[[u32; 4]]) -> std::result::Result<Vec<[u32; 4]>, (usize, String)> {
-    let mut faces: Vec<([u32; 3], u32)> = Vec::with_capacity(tets.len() * 4);
-    for (t, tv) in tets.iter().enumerate() {
-        let repeated = (0..4).any(|i| (i + 1..4).any(|j| tv[i] == tv[j]));
-        if repeated {
-            continue; // a collapsed cell has no faces to share
-        }
-        for (f, fv) in FACE_VERTS.iter().enumerate() {
-            let mut key = fv.map(|i| tv[i]);
-            key.sort_unstable();
-            faces.push((key, (t as u32) * 4 + f as u32));
-        }
-    }
-    faces.sort_unstable();
-    let mut neighbors = crate::mem::huge_vec(tets.len(), [BOUNDARY; 4]);
-    let mut i = 0;
-    while i < faces.len() {
-        let mut j = i + 1;
-        while j < faces.len() && faces[j].0 == faces[i].0 {
-            j += 1;
-        }
-        match j - i {
-            1 => {}
-            2 => {
-                let (a, b) = (faces[i].1, faces[i + 1].1);
-                neighbors[(a / 4) as usize][(a % 4) as usize] = b / 4;
-                neighbors[(b / 4) as usize][(b % 4) as usize] = a / 4;
-            }
-            k => {
-                let cells: Vec<String> =
-                    faces[i..j].iter().map(|f| (f.1 / 4).to_string()).collect();
-                return Err((
-                    (faces[i].1 / 4) as usize,
-                    format!(
-                        "face ({}, {}, {}) is shared by {k} cells ({}); a tetrahedral mesh allows two",
-                        faces[i].0[0],
-                        faces[i].0[1],
-                        faces[i].0[2],
-                        cells.join(", ")
-                    ),
-                ));
-            }
-        }
-        i = j;
-    }
-    Ok(neighbors)
 }
 
 /// The four face planes of a positively oriented tet: unit outward normal `n_i`

@@ -18,7 +18,11 @@ pub struct Prepared {
     /// axis of the pre-integrated tables spans it.
     pub max_edge: f64,
     pub camera: Camera,
+    /// Reading the mesh, less the first touch of its fresh memory.
     pub load_ms: f64,
+    /// The first touch of the fresh memory its arrays took, where timed apart
+    /// ([`crate::mem::backed_room`]: the adjacency's, the synthetic meshes').
+    pub first_touch_ms: f64,
     /// What the report should say about the data and the TF.
     pub notes: Vec<String>,
 }
@@ -32,12 +36,15 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
 pub fn prepare_whole(scene: &Scene) -> Result<(Prepared, Whole)> {
     // Checked when the scene is resolved too; the viewer's model key comes here.
     scene.model.require_isovalues(scene.isovalues.len())?;
-    let t0 = Instant::now();
+    let (t0, touched) = (Instant::now(), crate::mem::backed_ms());
     let mesh = scene.source.load()?;
-    let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let touch_ms = crate::mem::backed_ms() - touched;
+    let load_ms = t0.elapsed().as_secs_f64() * 1e3 - touch_ms;
     mesh.check_drawable()?;
     let whole = Whole::of(scene, &mesh)?;
-    Ok((prepare_part(scene, mesh, &whole, load_ms)?, whole))
+    let mut prep = prepare_part(scene, mesh, &whole, load_ms)?;
+    prep.first_touch_ms = touch_ms;
+    Ok((prep, whole))
 }
 
 /// What a part of a mesh (a rank's brick) must take from the whole so that its
@@ -113,6 +120,7 @@ pub fn prepare_part(scene: &Scene, mesh: TetMesh, whole: &Whole, load_ms: f64) -
         max_edge: whole.max_edge,
         camera: whole.camera,
         load_ms,
+        first_touch_ms: 0.0,
         notes,
     })
 }

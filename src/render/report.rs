@@ -204,10 +204,12 @@ pub fn report(
     let mut cpu: BTreeMap<String, f64> = BTreeMap::new();
     let mut gpu: BTreeMap<String, f64> = BTreeMap::new();
     cpu.insert("load".into(), prep.load_ms);
+    cpu.insert("adjacency".into(), prep.mesh.adjacency_ms);
     for &(k, v, on_gpu) in &stats.preprocess {
         let into = if on_gpu { &mut gpu } else { &mut cpu };
         into.insert(k.into(), v);
     }
+    cpu.insert("load_first_touch".into(), prep.first_touch_ms);
     if scene.path.gpu {
         gpu.insert("draw".into(), draw_ms);
         gpu.insert("readback".into(), readback_ms);

@@ -34,7 +34,7 @@ pub const DEFAULT_SCENE: &str = "orbital";
 
 fn grid(n: usize, lo: f64, hi: f64) -> Vec<DVec3> {
     let m = n + 1;
-    let mut pts = Vec::with_capacity(m * m * m);
+    let mut pts = crate::mem::backed_room(m * m * m);
     let h = (hi - lo) / n as f64;
     for k in 0..m {
         for j in 0..m {
@@ -116,8 +116,9 @@ pub fn build(spec: &str) -> Result<TetMesh> {
 /// The unit cube, with the linear field `lin` = x + 2y + 3z and the constant `one`.
 fn cube_field(n: usize) -> (Vec<DVec3>, Vec<ScalarField>) {
     let p = grid(n, 0.0, 1.0);
-    let lin = p.iter().map(|p| p.x + 2.0 * p.y + 3.0 * p.z).collect();
-    let one = vec![1.0; p.len()];
+    let mut lin = crate::mem::backed_room(p.len());
+    lin.extend(p.iter().map(|p| p.x + 2.0 * p.y + 3.0 * p.z));
+    let one = crate::mem::backed_vec(p.len(), 1.0);
     (p, vec![field("lin", lin), field("one", one)])
 }
 
