@@ -23,6 +23,9 @@ pub const BOUNDARY: u32 = u32::MAX;
 /// face is counter-clockwise seen from outside a positively oriented tet.
 pub const FACE_VERTS: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
 
+/// The most tets a mesh may have: each face's number `4·tet + i` is a u32.
+pub const MOST_TETS: usize = (u32::MAX / 4) as usize;
+
 /// Faces a bucket should hold to be sorted in cache: 128K, 2 MiB.
 pub const IN_CACHE: usize = 1 << 17;
 
@@ -30,9 +33,13 @@ pub const IN_CACHE: usize = 1 << 17;
 /// count of each).
 const MOST_BUCKETS: usize = 1 << 16;
 
-/// Tets a chunk of the counting pass takes at least: fewer cost more to count
-/// than to sort.
-const CHUNK_TETS: usize = 1 << 16;
+/// Tets a chunk of the counting pass takes at least: fewer cost more to wake
+/// a thread for than to count.
+const CHUNK_TETS: usize = 1 << 12;
+
+/// Faces a bucket holds at least where the buckets are more than the cache
+/// asks for (so that every thread has some).
+const FEW_FACES: usize = 1 << 12;
 
 /// A face as one number whose order is the faces' order: its vertices, least
 /// first, in the top 96 bits, and its own number `4·tet + i` in the low 32.
@@ -67,7 +74,7 @@ fn faces_of(t: usize, tv: &[u32; 4]) -> impl Iterator<Item = Face> + '_ {
 }
 
 /// `neighbors[t][i]`: the tet across face `i` of tet `t`, or [`BOUNDARY`],
-/// for tets over `points` points. A face shared by more than two tets is an
+/// for at most [`MOST_TETS`] tets whose vertices are below `points`. A face shared by more than two tets is an
 /// error naming the first of them and all of them.
 pub fn face_adjacency(
     tets: &[[u32; 4]],
@@ -85,15 +92,19 @@ fn adjacency_in_buckets_of(
 ) -> std::result::Result<Vec<[u32; 4]>, (usize, String)> {
     let faces = 4 * tets.len();
     // The least vertex's index shifted right by `shift` is a face's bucket.
-    let wanted = faces.div_ceil(in_cache).clamp(1, MOST_BUCKETS);
+    // As many buckets as keep each in cache, and no fewer than a few a thread
+    // while each still holds a few thousand faces: a small mesh is paired on
+    // every thread too.
+    let threads = rayon::current_num_threads().max(1);
+    let wanted = faces
+        .div_ceil(in_cache)
+        .max((4 * threads).min(faces / FEW_FACES))
+        .clamp(1, MOST_BUCKETS);
     let index_bits = usize::BITS - points.max(1).leading_zeros();
     let shift = index_bits.saturating_sub(wanted.next_power_of_two().trailing_zeros());
     let buckets = ((points.max(1) - 1) >> shift) + 1;
     let bucket = move |f: Face| (f >> 96) as usize >> shift;
-    let chunk = tets
-        .len()
-        .div_ceil(rayon::current_num_threads().max(1))
-        .max(CHUNK_TETS);
+    let chunk = tets.len().div_ceil(threads).max(CHUNK_TETS);
     let counts: Vec<Vec<usize>> = tets
         .par_chunks(chunk)
         .enumerate()

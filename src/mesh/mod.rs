@@ -89,27 +89,47 @@ pub struct TetMesh {
     pub adjacency_ms: f64,
 }
 
+/// The index of the first item of `items` for which `bad` holds: on every
+/// thread, or on this one below [`crate::mem::SERIAL_BELOW`] items (waking the
+/// threads would cost more than the search).
+fn first_where<T: Sync>(items: &[T], bad: impl Fn(&T) -> bool + Sync + Send) -> Option<usize> {
+    if items.len() < crate::mem::SERIAL_BELOW {
+        items.iter().position(bad)
+    } else {
+        items.par_iter().position_first(bad)
+    }
+}
+
 /// Each tet's degenerate flag, its orientation made positive where it was
 /// negative (two vertices swapped), and the count of each, on every thread.
 fn orient(points: &[DVec3], tets: &mut [[u32; 4]]) -> (Vec<bool>, ValidationReport) {
     let mut degenerate = crate::mem::backed_vec(tets.len(), false);
-    let (degenerate_count, reoriented) = tets
-        .par_iter_mut()
-        .zip(degenerate.par_iter_mut())
-        .with_min_len(crate::mem::SERIAL_BELOW)
-        .map(|(t, flag)| {
-            let repeated = (0..4).any(|i| (i + 1..4).any(|j| t[i] == t[j]));
-            let p = t.map(|v| points[v as usize]);
-            let vol6 = (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]));
-            let e = max_edge(&p);
-            *flag = repeated || !(vol6.abs() >= DEGENERATE_REL * e * e * e) || e == 0.0;
-            let swap = !*flag && vol6 < 0.0;
-            if swap {
-                t.swap(2, 3);
-            }
-            (*flag as usize, swap as usize)
-        })
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let one = |(t, flag): (&mut [u32; 4], &mut bool)| {
+        let repeated = (0..4).any(|i| (i + 1..4).any(|j| t[i] == t[j]));
+        let p = t.map(|v| points[v as usize]);
+        let vol6 = (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]));
+        let e = max_edge(&p);
+        *flag = repeated || !(vol6.abs() >= DEGENERATE_REL * e * e * e) || e == 0.0;
+        let swap = !*flag && vol6 < 0.0;
+        if swap {
+            t.swap(2, 3);
+        }
+        (*flag as usize, swap as usize)
+    };
+    let add = |a: (usize, usize), b: (usize, usize)| (a.0 + b.0, a.1 + b.1);
+    // A tet's test is some 40 ns (its edges' square roots): past a few
+    // thousand, the threads earn their waking.
+    let (degenerate_count, reoriented) = if tets.len() < 1 << 12 {
+        tets.iter_mut()
+            .zip(degenerate.iter_mut())
+            .map(one)
+            .fold((0, 0), add)
+    } else {
+        tets.par_iter_mut()
+            .zip(degenerate.par_iter_mut())
+            .map(one)
+            .reduce(|| (0, 0), add)
+    };
     let report = ValidationReport {
         reoriented,
         degenerate: degenerate_count,
@@ -165,6 +185,16 @@ impl TetMesh {
                 "too many points for u32 indices".into(),
             ));
         }
+        if tets.len() > adjacency::MOST_TETS {
+            return Err(err(
+                Location::Whole,
+                format!(
+                    "{} tetrahedra: at most {} have u32 face numbers",
+                    tets.len(),
+                    adjacency::MOST_TETS
+                ),
+            ));
+        }
         let beyond = |v: f64| v.abs() > MAX_COORDINATE;
         if let Some(i) = points
             .par_iter()
@@ -195,13 +225,13 @@ impl TetMesh {
                     ),
                 ));
             }
-            if let Some(i) = f.values.par_iter().position_first(|v| !v.is_finite()) {
+            if let Some(i) = first_where(&f.values, |v| !v.is_finite()) {
                 return Err(err(
                     Location::Point(i),
                     format!("scalar '{}' is not finite ({})", f.name, f.values[i]),
                 ));
             }
-            if let Some(i) = f.values.par_iter().position_first(|&v| beyond(v)) {
+            if let Some(i) = first_where(&f.values, |&v| beyond(v)) {
                 return Err(err(
                     Location::Point(i),
                     format!(
