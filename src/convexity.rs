@@ -78,7 +78,7 @@ pub fn convexity(mesh: &TetMesh) -> Convexity {
 /// memory, more of it the larger the mesh).
 fn components(mesh: &TetMesh) -> usize {
     let n = mesh.tets.len();
-    let mut parent: Vec<u32> = crate::mem::huge_map(n, |t| t as u32);
+    let mut parent: Vec<u32> = (0..n as u32).collect();
     // An upper bound on each root's height: the lower tree goes under the
     // higher, so no path grows past log2 of the cells.
     let mut rank = vec![0u8; n];

@@ -224,9 +224,8 @@ const BACKED_PIECE: usize = 16 << 20;
 /// size is known before it is written, the system's first touch of its fresh
 /// memory timed apart from the writes ([`FirstTouch`] says why that can cost
 /// more than the work). Small pages: an array written once and read in order
-/// gains little from huge ones, and fresh huge pages cost more to back (on the
-/// Intel Xeon's virtual machine of docs/results.md, cube:88's mesh took 3.7–4.1
-/// s backed in huge pages against 0.8–1.2 s in small ones).
+/// gains little from huge ones, and fresh huge pages can cost more to back
+/// (`PAGES=both tools/first-touch.py` measures both; docs/results.md).
 pub fn backed_room<T>(n: usize) -> Vec<T> {
     backed(Vec::with_capacity(n))
 }

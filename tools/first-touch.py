@@ -8,6 +8,8 @@ times more each; this shows that rate at each size, with no cellproj code involv
 
   tools/first-touch.py [GB ...]        (default 0.5 2 6; each size ROUNDS=2 times)
   PAUSE=3 seconds between rounds, so memory freed by one round is handed back first
+  PAGES=small (the default), huge (MADV_HUGEPAGE asked for first, as cellproj's
+  arrays read at random each frame do: mem::advise_huge) or both (alternating)
 
 Prints one Markdown table on stdout; exits 2 on a bad size or where the system
 refuses the request."""
@@ -18,6 +20,11 @@ def fail(msg):
     sys.exit(2)
 
 MADV_POPULATE_WRITE = getattr(mmap, "MADV_POPULATE_WRITE", 23)
+MADV_HUGEPAGE = getattr(mmap, "MADV_HUGEPAGE", 14)
+pages = os.environ.get("PAGES", "small")
+if pages not in ("small", "huge", "both"):
+    fail(f"PAGES must be small, huge or both, not '{pages}'")
+kinds = ["small", "huge"] if pages == "both" else [pages]
 try:
     sizes = [float(a) for a in sys.argv[1:]] or [0.5, 2.0, 6.0]
     rounds, pause = int(os.environ.get("ROUNDS", "2")), float(os.environ.get("PAUSE", "3"))
@@ -29,18 +36,21 @@ cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.start
 print(f"fresh memory backed by one MADV_POPULATE_WRITE a round; host: {cpu}, {os.cpu_count()} cores, "
       f"kernel {os.uname().release}")
 print()
-print("| GB | round | seconds | GB/s |")
-print("|---|---|---|---|")
+print("| GB | pages | round | seconds | GB/s |")
+print("|---|---|---|---|---|")
 for gb in sizes:
     n = int(gb * 1e9) // mmap.PAGESIZE * mmap.PAGESIZE
     for r in range(1, rounds + 1):
-        m = mmap.mmap(-1, n, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
-        t = time.perf_counter()
-        try:
-            m.madvise(MADV_POPULATE_WRITE, 0, n)
-        except OSError as e:
-            fail(f"the system refused to back {gb} GB: {e}")
-        s = time.perf_counter() - t
-        m.close()
-        print(f"| {gb:g} | {r} | {s:.2f} | {n / 1e9 / s:.2f} |", flush=True)
-        time.sleep(pause)
+        for kind in kinds:
+            m = mmap.mmap(-1, n, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+            t = time.perf_counter()
+            try:
+                if kind == "huge":
+                    m.madvise(MADV_HUGEPAGE, 0, n)
+                m.madvise(MADV_POPULATE_WRITE, 0, n)
+            except OSError as e:
+                fail(f"the system refused to back {gb} GB in {kind} pages: {e}")
+            s = time.perf_counter() - t
+            m.close()
+            print(f"| {gb:g} | {kind} | {r} | {s:.2f} | {n / 1e9 / s:.2f} |", flush=True)
+            time.sleep(pause)
