@@ -326,18 +326,30 @@ impl Gpu {
         };
         let mut dst = self.create_buffer(size.max(256), usage, location, Some(kind), name)?;
         let mut ms = 0.0;
-        match kind {
-            MemoryKind::Host => {
-                let m = dst
-                    .mapped()
-                    .ok_or_else(|| Error::Device(format!("'{name}' is not host-mapped")))?;
+        let raw = dst.raw;
+        match (kind, dst.mapped()) {
+            (MemoryKind::Host, None) => {
+                return Err(Error::Device(format!("'{name}' is not host-mapped")));
+            }
+            // Host-mapped device memory (lavapipe's) is written where it is
+            // read, as the layouts write theirs: no staging buffer, no copy
+            // submitted and waited for. The upload's time is then the copy's
+            // on the CPU.
+            (MemoryKind::Device, Some(m)) => {
+                let t0 = std::time::Instant::now();
+                for (p, o) in written {
+                    m[o as usize..o as usize + p.len()].copy_from_slice(p);
+                }
+                ms = t0.elapsed().as_secs_f64() * 1e3;
+            }
+            (MemoryKind::Host, Some(m)) => {
                 for (p, o) in written {
                     m[o as usize..o as usize + p.len()].copy_from_slice(p);
                 }
             }
-            MemoryKind::Device => {
+            (MemoryKind::Device, None) => {
                 for (p, o) in written {
-                    ms += self.staged_write(dst.raw, o, p, 1)?;
+                    ms += self.staged_write(raw, o, p, 1)?;
                 }
             }
         }
