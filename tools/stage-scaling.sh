@@ -16,9 +16,13 @@
 # and the ratio of the largest to the smallest per-cell median comes with its range
 # over the runs.
 #
+# Each stage also gets the line through its medians that a user would predict with,
+# fixed ms + µs a cell (least squares in relative terms, so the small meshes count as
+# much as the large), with the largest miss of that line at any size.
+#
 #   tools/stage-scaling.sh [OUTDIR]     (raw JSON in OUTDIR; Markdown on stdout)
 #   CELLPROJ_BIN as for tools/reproduce.sh; SIZES="16 44 88 180" the cubes; REPEAT=3;
-#   SORT=mpvo
+#   SORT=mpvo; REUSE=1 tables the rows already in OUTDIR instead of rendering them
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=$(realpath -m "${CELLPROJ_BIN:-${CARGO_TARGET_DIR:-$root/target}/release/cellproj}")
@@ -28,9 +32,15 @@ repeat=${REPEAT:-3}
 sort=${SORT:-mpvo}
 [[ $sort == mpvo || $sort == centroid ]] || { echo "stage-scaling: SORT must be mpvo or centroid, not '$sort'" >&2; exit 2; }
 [[ $repeat =~ ^[1-9][0-9]*$ ]] || { echo "stage-scaling: REPEAT must be a positive integer, not '$repeat'" >&2; exit 2; }
-mkdir -p "$out"
+reuse=${REUSE:-0}
+[[ $reuse == 0 || $reuse == 1 ]] || { echo "stage-scaling: REUSE must be 0 or 1, not '$reuse'" >&2; exit 2; }
+[[ $reuse == 1 ]] || mkdir -p "$out"
 for r in $(seq 1 "$repeat"); do
   for n in $sizes; do
+    if [[ $reuse == 1 ]]; then
+      [[ -s $out/cube_${n}_$r.json ]] || { echo "stage-scaling: REUSE=1 but $out/cube_${n}_$r.json is missing" >&2; exit 2; }
+      continue
+    fi
     echo "stage-scaling: cube:$n, run $r of $repeat" >&2
     "$bin" render --synthetic "cube:$n" --scalar lin --path modern --model volume --sort "$sort" --sort-device cpu \
       --size 64x64 --view 30,25 --json >"$out/cube_${n}_$r.json"
@@ -57,9 +67,22 @@ def per_cell(row, parts):
     # key has no figure for the row.
     ms = [(row.get(p[0], {}).get(p[1]), p[2] if len(p) > 2 else 1) for p in parts]
     return None if any(m is None for m, _ in ms) else sum(m * k for m, k in ms) * 1e3 / row["tets"]
+def line(points):
+    # t = a + b n through (n, t), least squares in t's relative terms: each row
+    # weighted 1/t, so that every size counts alike. Returns a (ms), b (µs a
+    # cell) and the largest |line / t - 1|.
+    w = [1 / t for _, t in points]
+    sw, sn, st = sum(x * x for x in w), sum(x * x * n for x, (n, _) in zip(w, points)), sum(x * x * t for x, (_, t) in zip(w, points))
+    snn = sum(x * x * n * n for x, (n, _) in zip(w, points))
+    snt = sum(x * x * n * t for x, (n, t) in zip(w, points))
+    det = sw * snn - sn * sn
+    if det == 0:
+        return None
+    a, b = (snn * st - sn * snt) / det, (sw * snt - sn * st) / det
+    return a, b * 1e3, max(abs((a + b * n) / t - 1) for n, t in points)
 print("| stage (µs a cell) | " + " | ".join(f"cube:{n} ({runs[n][0]['tets']:,})" for n in sizes)
-      + " | largest / smallest (range) |")
-print("|---|" + "---|" * (len(sizes) + 1))
+      + " | largest / smallest (range) | fixed ms + µs a cell (largest miss) |")
+print("|---|" + "---|" * (len(sizes) + 2))
 for label, parts in stages:
     per = {n: [p for p in (per_cell(r, parts) for r in runs[n]) if p is not None] for n in sizes}
     med = {n: statistics.median(v) for n, v in per.items() if v}
@@ -70,7 +93,9 @@ for label, parts in stages:
                  f"{max(per[hi]) / min(per[lo]):.2f}), largest at cube:{hi}")
     else:
         ratio = "—"
-    print(f"| {label} | " + " | ".join(cells) + f" | {ratio} |")
+    fit = line([(runs[n][0]["tets"], med[n] * runs[n][0]["tets"] / 1e3) for n in sizes if n in med]) if len(med) > 2 else None
+    fit = f"{fit[0]:.2f} + {fit[1]:.3f} ({fit[2] * 100:.0f}%)" if fit else "—"
+    print(f"| {label} | " + " | ".join(cells) + f" | {ratio} | {fit} |")
 # The first touch's time a GB of device memory (the sort's kept rooms add 11 bytes a
 # cell, MPVO's, or 20, the centroid sort's, to its 167 or so).
 rates = []
