@@ -78,10 +78,11 @@ pub fn convexity(mesh: &TetMesh) -> Convexity {
 /// memory, more of it the larger the mesh).
 fn components(mesh: &TetMesh) -> usize {
     let n = mesh.tets.len();
-    let mut parent: Vec<u32> = (0..n as u32).collect();
+    let mut parent: Vec<u32> = crate::mem::backed_room(n);
+    parent.extend(0..n as u32);
     // An upper bound on each root's height: the lower tree goes under the
     // higher, so no path grows past log2 of the cells.
-    let mut rank = vec![0u8; n];
+    let mut rank = crate::mem::backed_vec(n, 0u8);
     // The root of `t`'s set, halving its path on the way.
     let find = |parent: &mut [u32], mut t: u32| {
         while parent[t as usize] != t {

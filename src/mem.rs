@@ -105,15 +105,6 @@ pub fn huge_vec<T: Clone>(n: usize, value: T) -> Vec<T> {
     v
 }
 
-/// The items of `iter`, collected on every thread into a vector backed by huge
-/// pages where the system gives them.
-pub fn huge_collect<T: Send>(iter: impl rayon::iter::IndexedParallelIterator<Item = T>) -> Vec<T> {
-    use rayon::iter::ParallelExtend;
-    let mut v = huge_with_capacity(iter.len());
-    v.par_extend(iter);
-    v
-}
-
 /// Items below which [`huge_map`] works on the calling thread: waking the
 /// thread pool (a few hundred microseconds after it has slept) would cost
 /// more than the work.

@@ -127,26 +127,32 @@ impl Sorter {
                 _ => t < nb,
             }
         };
-        let outward = (0..m.tets.len())
-            .into_par_iter()
-            .map(|t| {
-                let mut bits = 0u8;
-                for i in 0..4 {
-                    let nb = m.neighbors[t][i];
-                    let out = if nb == BOUNDARY || owner(t, nb as usize) {
-                        ascending_is_outward(m.tets[t], i)
-                    } else {
-                        let j = m.neighbors[nb as usize]
-                            .iter()
-                            .position(|&x| x as usize == t)
-                            .unwrap_or(0);
-                        !ascending_is_outward(m.tets[nb as usize], j)
-                    };
-                    bits |= (out as u8) << i;
-                }
-                bits
-            })
-            .collect();
+        let bits = |t: usize| {
+            let mut bits = 0u8;
+            for i in 0..4 {
+                let nb = m.neighbors[t][i];
+                let out = if nb == BOUNDARY || owner(t, nb as usize) {
+                    ascending_is_outward(m.tets[t], i)
+                } else {
+                    let j = m.neighbors[nb as usize]
+                        .iter()
+                        .position(|&x| x as usize == t)
+                        .unwrap_or(0);
+                    !ascending_is_outward(m.tets[nb as usize], j)
+                };
+                bits |= (out as u8) << i;
+            }
+            bits
+        };
+        // Fresh memory backed and timed apart (mem::backed_room), filled on
+        // every thread, or on this one for a small mesh.
+        let mut outward = crate::mem::backed_room(m.tets.len());
+        if m.tets.len() < crate::mem::SERIAL_BELOW {
+            outward.extend((0..m.tets.len()).map(bits));
+        } else {
+            outward.par_extend((0..m.tets.len()).into_par_iter().map(bits));
+        }
+
         let slot = (m.report.degenerate > 0).then(|| {
             let mut drawn = 0u32;
             m.degenerate
@@ -224,23 +230,29 @@ impl Sorter {
     fn centroids(&self) -> &[DVec3] {
         self.centroids.get_or_init(|| {
             let m = &*self.mesh;
-            crate::mem::huge_collect(
+            // Streamed in order each frame, so small pages: backed and timed
+            // apart (the system's first touch, not the set-up's work).
+            let mut centroids = crate::mem::backed_room(m.tets.len());
+            centroids.par_extend(
                 (0..m.tets.len())
                     .into_par_iter()
                     .map(|t| m.tet_points(t).iter().sum::<DVec3>() * 0.25),
-            )
+            );
+            centroids
         })
     }
 
     /// Computes ahead what `sort`'s frames will read: the centroids, for the
     /// centroid sort and for MPVO on a non-convex mesh (its far-first queue),
     /// the centroid sort's workspace, MPVO's room, and the room of an order.
-    /// Returns the time of taking and touching those rooms (ms): fresh memory
-    /// backed and nothing else, the system's cost rather than the sort's.
+    /// Returns the time of taking and touching those rooms and of backing the
+    /// centroids' fresh memory (ms): the system's cost rather than the sort's.
     pub fn prepare(&self, sort: Sort) -> f64 {
+        let touched = crate::mem::backed_ms();
         if sort == Sort::Centroid || (sort == Sort::Mpvo && !self.convexity.convex) {
             self.centroids();
         }
+        let centroids_touch = crate::mem::backed_ms() - touched;
         let rooms = std::time::Instant::now();
         if sort == Sort::Centroid {
             if let Ok(mut ws) = self.workspace.lock() {
@@ -255,7 +267,7 @@ impl Sorter {
         if sort != Sort::None {
             self.give_back(crate::mem::touched_room(self.mesh.tets.len(), 0u32));
         }
-        rooms.elapsed().as_secs_f64() * 1e3
+        centroids_touch + rooms.elapsed().as_secs_f64() * 1e3
     }
 
     /// Mesh cells far to near by centroid depth (every cell, drawn or not),

@@ -8,8 +8,9 @@
 # `upload`), one sort of the cells (SORT: mpvo, the default, or centroid, the CPU
 # radix sort of their centroid depths), each apart from the first touch of the fresh
 # memory it takes, which has rows of its own: the mesh's arrays (`load_first_touch`)
-# and the device's memory where it is the host's, with the rooms the sort keeps from
-# frame to frame (`first_touch`). That is the system giving fresh pages, which on a
+# and the device's memory where it is the host's, with the sort's set-up arrays and the
+# rooms it keeps from frame to frame (`first_touch`; builds up to 4c7d067 counted the
+# set-up's arrays in the set-up). That is the system giving fresh pages, which on a
 # virtual machine can cost more past what the guest holds (tools/first-touch.py);
 # earlier builds counted it in the stages, and the device memory's rate in GB/s is
 # printed below the table. Each size runs REPEAT times; a stage's cost is the median,
@@ -60,7 +61,7 @@ stages = [("reading: the mesh and its checks", [("cpu_ms", "load"), ("cpu_ms", "
           ("the first touch of the mesh's arrays: the system's", [("cpu_ms", "load_first_touch")]),
           ("the sort's set-up: face orientations, convexity test", [("cpu_ms", "faces")]),
           ("the modern layout, written in place, and the upload", [("cpu_ms", "layout"), ("gpu_ms", "upload")]),
-          ("the first touch of the device memory and of the sort's kept rooms: the system's", [("cpu_ms", "first_touch")]),
+          ("the first touch of the device memory, the sort's set-up arrays and kept rooms: the system's", [("cpu_ms", "first_touch")]),
           ("one MPVO sort" if sort == "mpvo" else "one centroid radix sort", [("cpu_ms", "sort")])]
 def per_cell(row, parts):
     # Each part: where, key and a sign (added unless -1); a build without the

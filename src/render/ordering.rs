@@ -67,8 +67,11 @@ impl Ordering {
             return Ok(None);
         }
         let _step = crate::progress::step("building the visibility sort's face planes");
-        let t0 = std::time::Instant::now();
+        let (t0, touched) = (std::time::Instant::now(), crate::mem::backed_ms());
         let sorter = Sorter::new(mesh.clone());
+        // The set-up's own arrays' first touch, the system's, goes with the
+        // kept rooms' (`first_touch`).
+        let arrays_ms = crate::mem::backed_ms() - touched;
         let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
         let (on_gpu, why_device) = match (scene.knobs.sort_device, sort) {
             (SortDevice::Gpu, Sort::Centroid) => (true, "asked for".to_string()),
@@ -98,7 +101,7 @@ impl Ordering {
         };
         // The cells' centroids where the CPU sort will need depths: set-up,
         // view-independent, not a frame's sort.
-        let rooms_ms = if on_gpu { 0.0 } else { sorter.prepare(sort) };
+        let rooms_ms = arrays_ms + if on_gpu { 0.0 } else { sorter.prepare(sort) };
         let setup_ms = t0.elapsed().as_secs_f64() * 1e3 - rooms_ms;
         Ok(Some(Ordering {
             sorter,
