@@ -238,12 +238,7 @@ pub fn huge_backed_vec<T: Clone + Send + Sync>(n: usize, value: T) -> Vec<T> {
 }
 
 fn filled<T: Clone + Send + Sync>(mut v: Vec<T>, n: usize, value: T) -> Vec<T> {
-    use rayon::iter::ParallelExtend;
-    if n < SERIAL_BELOW {
-        v.resize(n, value);
-    } else {
-        v.par_extend(rayon::iter::repeat_n(value, n));
-    }
+    refill(&mut v, n, |_| value.clone());
     v
 }
 

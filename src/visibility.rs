@@ -26,7 +26,6 @@ use crate::knobs::Sort;
 use crate::mesh::{TetMesh, BOUNDARY, FACE_VERTS};
 use crate::radix::{sortable, Workspace};
 use glam::DVec3;
-use rayon::prelude::*;
 use std::sync::{Arc, Mutex, OnceLock};
 
 pub use crate::convexity::{convexity, Convexity};
@@ -147,11 +146,7 @@ impl Sorter {
         // Fresh memory backed and timed apart (mem::backed_room), filled on
         // every thread, or on this one for a small mesh.
         let mut outward = crate::mem::backed_room(m.tets.len());
-        if m.tets.len() < crate::mem::SERIAL_BELOW {
-            outward.extend((0..m.tets.len()).map(bits));
-        } else {
-            outward.par_extend((0..m.tets.len()).into_par_iter().map(bits));
-        }
+        crate::mem::refill(&mut outward, m.tets.len(), bits);
 
         let slot = (m.report.degenerate > 0).then(|| {
             let mut drawn = 0u32;
@@ -233,11 +228,9 @@ impl Sorter {
             // Streamed in order each frame, so small pages: backed and timed
             // apart (the system's first touch, not the set-up's work).
             let mut centroids = crate::mem::backed_room(m.tets.len());
-            centroids.par_extend(
-                (0..m.tets.len())
-                    .into_par_iter()
-                    .map(|t| m.tet_points(t).iter().sum::<DVec3>() * 0.25),
-            );
+            crate::mem::refill(&mut centroids, m.tets.len(), |t| {
+                m.tet_points(t).iter().sum::<DVec3>() * 0.25
+            });
             centroids
         })
     }

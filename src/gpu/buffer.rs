@@ -331,20 +331,17 @@ impl Gpu {
             (MemoryKind::Host, None) => {
                 return Err(Error::Device(format!("'{name}' is not host-mapped")));
             }
-            // Host-mapped device memory (lavapipe's) is written where it is
-            // read, as the layouts write theirs: no staging buffer, no copy
-            // submitted and waited for. The upload's time is then the copy's
-            // on the CPU.
-            (MemoryKind::Device, Some(m)) => {
+            // Host-mapped memory is written where it is read, device memory
+            // too where it is mapped (lavapipe's), as the layouts write
+            // theirs: no staging buffer, no copy submitted and waited for.
+            // Device memory's upload time is then the copy's on the CPU.
+            (kind, Some(m)) => {
                 let t0 = std::time::Instant::now();
                 for (p, o) in written {
                     m[o as usize..o as usize + p.len()].copy_from_slice(p);
                 }
-                ms = t0.elapsed().as_secs_f64() * 1e3;
-            }
-            (MemoryKind::Host, Some(m)) => {
-                for (p, o) in written {
-                    m[o as usize..o as usize + p.len()].copy_from_slice(p);
+                if kind == MemoryKind::Device {
+                    ms = t0.elapsed().as_secs_f64() * 1e3;
                 }
             }
             (MemoryKind::Device, None) => {

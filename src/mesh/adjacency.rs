@@ -61,15 +61,20 @@ fn cell(f: Face) -> u32 {
     f as u32 / 4
 }
 
+/// Whether a vertex of `tv` repeats: a collapsed cell, with no faces to share.
+pub fn collapsed(tv: &[u32; 4]) -> bool {
+    (0..4).any(|i| (i + 1..4).any(|j| tv[i] == tv[j]))
+}
+
 /// The four faces of tet `t` with vertices `tv`, none where a vertex repeats
-/// (a collapsed cell has no faces to share).
+/// ([`collapsed`]).
 fn faces_of(t: usize, tv: &[u32; 4]) -> impl Iterator<Item = Face> + '_ {
-    let collapsed = (0..4).any(|i| (i + 1..4).any(|j| tv[i] == tv[j]));
+    let skip = collapsed(tv);
     let first = (t as u32) * 4;
     FACE_VERTS
         .iter()
         .enumerate()
-        .filter(move |_| !collapsed)
+        .filter(move |_| !skip)
         .map(move |(i, fv)| face(fv.map(|k| tv[k]), first + i as u32))
 }
 
@@ -90,15 +95,15 @@ fn adjacency_in_buckets_of(
     points: usize,
     in_cache: usize,
 ) -> std::result::Result<Vec<[u32; 4]>, (usize, String)> {
-    let faces = 4 * tets.len();
+    let most_faces = 4 * tets.len();
     // The least vertex's index shifted right by `shift` is a face's bucket.
     // As many buckets as keep each in cache, and no fewer than a few a thread
     // while each still holds a few thousand faces: a small mesh is paired on
     // every thread too.
     let threads = rayon::current_num_threads().max(1);
-    let wanted = faces
+    let wanted = most_faces
         .div_ceil(in_cache)
-        .max((4 * threads).min(faces / FEW_FACES))
+        .max((4 * threads).min(most_faces / FEW_FACES))
         .clamp(1, MOST_BUCKETS);
     let index_bits = usize::BITS - points.max(1).leading_zeros();
     let shift = index_bits.saturating_sub(wanted.next_power_of_two().trailing_zeros());

@@ -105,7 +105,7 @@ fn first_where<T: Sync>(items: &[T], bad: impl Fn(&T) -> bool + Sync + Send) -> 
 fn orient(points: &[DVec3], tets: &mut [[u32; 4]]) -> (Vec<bool>, ValidationReport) {
     let mut degenerate = crate::mem::backed_vec(tets.len(), false);
     let one = |(t, flag): (&mut [u32; 4], &mut bool)| {
-        let repeated = (0..4).any(|i| (i + 1..4).any(|j| t[i] == t[j]));
+        let repeated = adjacency::collapsed(t);
         let p = t.map(|v| points[v as usize]);
         let vol6 = (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]));
         let e = max_edge(&p);
