@@ -9,7 +9,8 @@
 //! (a barrier), each draws (and sorts, for sorted volume) its brick and reads
 //! it back, and MPI composites the images with the bricks' order for that
 //! frame's eye. A frame is the slowest rank's draw and the composite, as
-//! `render` counts it; its wall time holds the read-back and the barriers too.
+//! `render` counts it; its wall time, the slowest rank's, holds the read-back
+//! and the barriers too.
 //! Frames are taken one at a time: a frame's image is composited before the
 //! next is drawn.
 
@@ -177,30 +178,35 @@ fn measure(
         root.reduce_into(&counts[..], SystemOperation::sum());
         root.gather_into(&mine.frame[..]);
         root.gather_into(&mine.read[..]);
+        root.gather_into(&mine.wall[..]);
         return Ok(None);
     }
     let mut sums = [0u64; 3];
     root.reduce_into_root(&counts[..], &mut sums[..], SystemOperation::sum());
     let n = mine.frame.len();
-    let (mut frames, mut reads) = (vec![0.0; k * n], vec![0.0; k * n]);
+    let (mut frames, mut reads, mut walls) = (vec![0.0; k * n], vec![0.0; k * n], vec![0.0; k * n]);
     root.gather_into_root(&mine.frame[..], &mut frames[..]);
     root.gather_into_root(&mine.read[..], &mut reads[..]);
+    root.gather_into_root(&mine.wall[..], &mut walls[..]);
     let all = Gathered {
         ranks: k,
         sums,
         frames,
         reads,
+        walls,
     };
     Ok(Some(all.row(c, stats, &mine)))
 }
 
 /// What rank 0 gathered of a configuration: the ranks' tets, buffer and
-/// device bytes summed, and every rank's frames and read-backs (rank-major).
+/// device bytes summed, and every rank's frames, read-backs and wall times
+/// (rank-major).
 struct Gathered {
     ranks: usize,
     sums: [u64; 3],
     frames: Vec<f64>,
     reads: Vec<f64>,
+    walls: Vec<f64>,
 }
 
 impl Gathered {
@@ -217,9 +223,12 @@ impl Gathered {
         stats.buffer_bytes = buffer_bytes;
         stats.device_bytes = device_bytes;
         stats.bytes_per_tet = buffer_bytes as f64 / tets.max(1) as f64;
+        // A frame's wall time is its slowest rank's, each rank's from its own
+        // barrier release: the ranks leave a barrier at different instants, so
+        // rank 0's alone can be shorter than a rank's frame that began earlier.
         let measured = Frames {
             draw: slowest_frame.clone(),
-            wall: root.wall.clone(),
+            wall: (0..n).map(|i| slowest(&self.walls, i)).collect(),
             ..Default::default()
         };
         let mut x = row(c.scene, c.path.name(), c.memory, &stats, &measured);
