@@ -36,7 +36,8 @@ const int MAX_ADDRESSED_CHUNKS = 256;
 #define PLANE_STRIDE 4u
 #endif
 // The points (xyz, scalar), the cells' vertex indices and planes, and below the
-// linear fields: storage buffers, or the same ranges as uniform texel buffers
+// linear fields (cell records sorted on the CPU bind 16 unread bytes for the
+// points and the indices: layout/modern.rs): storage buffers, or the same ranges as uniform texel buffers
 // (CELL_TEXELS, render/cell_texels.rs), read through point_at, indices_at,
 // plane_at and linear_at either way.
 #if CELL_TEXELS

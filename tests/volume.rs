@@ -428,6 +428,15 @@ fn the_device_centroid_sort_draws_the_cpu_order() {
             assert_eq!(cpu.report.bytes_per_tet, bytes, "{format}: one array");
             let two = if format == "i16" { 456.0 } else { 720.0 };
             assert_eq!(gpu.report.bytes_per_tet, two, "{format}: two arrays");
+        } else {
+            // Sorted on the CPU, every cell is read from its 128-byte record:
+            // no points nor vertex indices, which the device sort's keys read.
+            assert_eq!(cpu.report.bytes_per_tet, 128.0);
+            assert!(
+                gpu.report.bytes_per_tet > 128.0 + 16.0,
+                "{}",
+                gpu.report.bytes_per_tet
+            );
         }
     }
     // MPVO is a topological sort: it does not run on the device.

@@ -5,8 +5,8 @@
 //!
 //! | array | per | bytes | content |
 //! |---|---|---|---|
-//! | `points` | point | 16 | position relative to the mesh centre, scalar |
-//! | `tets` | tet | 16 | the four vertex indices |
+//! | `points` | point | 16 | position relative to the mesh centre, scalar; not built with unindexed cell records |
+//! | `tets` | tet | 16 | the four vertex indices; not built with unindexed cell records |
 //! | `planes` | tet | 64 | unit outward normals `n_0..n_3`; face 0's constant relative to vertex 0; vertex 0 (relative to the centre) in the w of `n_1..n_3` |
 //! | `linear` | tet | 16 | `(g, c)` with `s(x) = g · x + c` (x relative to the centre); not built for `thickness`, nor with cell records (the record holds it) |
 //!
@@ -22,7 +22,11 @@
 //! A depth order jumps from cell to cell, and each jump costs a miss in every
 //! array it reads (docs/results.md, "A record per cell"); the mesh order streams
 //! them alike. +48 B per tet (+64 in the planes, −16 of the linear array), for
-//! the sorted scenes only.
+//! the sorted scenes only. Where the CPU sorts and only the raster passes read
+//! the cells, the records are all that is read: the layout is then
+//! **unindexed** (`ModernLayout::unindexed`), without the points and the
+//! indices, 128 B a tet in all (the device sort's keys and the compute path's
+//! footprints read them, and keep them).
 //!
 //! Each tet is drawn as a triangle strip of its four faces, 8 vertices with the stitching repeats (`[a a b c d a b b]`),
 //! instead of 12 vertex instances, or (the orthographic main pass) as its
@@ -82,6 +86,8 @@ pub struct ModernLayout<'m> {
     mesh: &'m TetMesh,
     scalar: Option<&'m [f64]>,
     cell_records: bool,
+    /// The vertex indices and the points are built (see [`ModernLayout::unindexed`]).
+    indexed: bool,
 }
 
 impl ModernLayout<'_> {
@@ -95,13 +101,36 @@ impl ModernLayout<'_> {
         }
     }
 
+    /// Bytes a tet of the vertex indices: 16, or 0 where they are not built.
+    pub fn index_bytes(&self) -> usize {
+        if self.indexed {
+            16
+        } else {
+            0
+        }
+    }
+
+    /// Without the vertex indices and the points: where every pass reads a
+    /// cell from its record (cell records, sorted on the CPU, drawn by the
+    /// raster passes), the shared points and the indices into them are never
+    /// read. −16 B a tet and −16 B a point. Layouts without cell records keep them.
+    pub fn unindexed(mut self) -> Self {
+        if self.cell_records {
+            self.indexed = false;
+            self.points = Vec::new();
+        }
+        self
+    }
+
     pub fn bytes(&self) -> usize {
-        self.points.len() + self.drawn.len() * (16 + 16 * self.plane_stride + self.linear_bytes())
+        self.points.len()
+            + self.drawn.len() * (self.index_bytes() + 16 * self.plane_stride + self.linear_bytes())
     }
     /// Writes the per-tet arrays of the drawn tets from `first`, as many as
-    /// `tets` holds (16 bytes a tet), into `tets`, `planes` and `linear`
-    /// (empty without a scalar), in parallel blocks, each written through
-    /// `touch` (which backs fresh memory apart).
+    /// `planes` holds (`16 · plane_stride` bytes a tet), into `tets` (empty
+    /// where unindexed), `planes` and `linear` (empty without a scalar), in
+    /// parallel blocks, each written through `touch` (which backs fresh memory
+    /// apart).
     pub fn fill(
         &self,
         first: usize,
@@ -112,15 +141,20 @@ impl ModernLayout<'_> {
         // arrays are never in memory twice.
         const BLOCK: usize = 4096;
         let plane_stride = self.plane_stride;
-        let n = tets.len() / 16;
+        let n = planes.len() / (16 * plane_stride);
         let drawn = &self.drawn[first..first + n];
-        let mut linear_pieces: Vec<&mut [u8]> = match self.linear_bytes() {
-            0 => (0..drawn.len().div_ceil(BLOCK))
-                .map(|_| &mut [][..])
-                .collect(),
-            n => linear.chunks_mut(BLOCK * n).collect(),
-        };
-        tets.par_chunks_mut(BLOCK * 16)
+        // An array of `bytes` a tet in a piece a block (empty pieces for none).
+        fn pieces(array: &mut [u8], bytes: usize, blocks: usize) -> Vec<&mut [u8]> {
+            match bytes {
+                0 => (0..blocks).map(|_| &mut [][..]).collect(),
+                b => array.chunks_mut(BLOCK * b).collect(),
+            }
+        }
+        let blocks = drawn.len().div_ceil(BLOCK);
+        let mut tet_pieces = pieces(tets, self.index_bytes(), blocks);
+        let mut linear_pieces = pieces(linear, self.linear_bytes(), blocks);
+        tet_pieces
+            .par_iter_mut()
             .zip(planes.par_chunks_mut(BLOCK * 16 * plane_stride))
             .zip(linear_pieces.par_iter_mut())
             .zip(drawn.par_chunks(BLOCK))
@@ -135,14 +169,16 @@ impl ModernLayout<'_> {
         let (mesh, scalar, origin) = (self.mesh, self.scalar, self.origin);
         let (plane_stride, cell_records) = (self.plane_stride, self.cell_records);
         let (mut t, mut pl, mut li) = (
-            Vec::with_capacity(block.len() * 16),
+            Vec::with_capacity(block.len() * self.index_bytes()),
             Vec::with_capacity(block.len() * 16 * plane_stride),
             Vec::with_capacity(block.len() * 16),
         );
         for &k in block {
             let k = k as usize;
-            for v in mesh.tets[k] {
-                t.extend_from_slice(&v.to_le_bytes());
+            if self.indexed {
+                for v in mesh.tets[k] {
+                    t.extend_from_slice(&v.to_le_bytes());
+                }
             }
             // Planes relative to the tet's vertex 0: faces 1–3 pass through it
             // (constant 0), so the record holds the four unit normals, face 0's
@@ -226,6 +262,7 @@ pub fn build<'m>(
         mesh,
         scalar,
         cell_records,
+        indexed: true,
     })
 }
 
@@ -237,7 +274,7 @@ mod tests {
     /// The per-tet arrays filled into host memory: (tets, planes, linear).
     fn arrays(l: &ModernLayout) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
         let n = l.drawn.len();
-        let mut t = vec![0u8; n * 16];
+        let mut t = vec![0u8; n * l.index_bytes()];
         let mut p = vec![0u8; n * 16 * l.plane_stride];
         let mut li = vec![0u8; n * l.linear_bytes()];
         l.fill(0, (&mut t, &mut p, &mut li), &FirstTouch::new(false));
@@ -308,6 +345,21 @@ mod tests {
             assert!((v - *c).length() < 1e-2 * 1e-3 * 1e3, "vertex {k}: {v}");
         }
         assert_eq!(rp[28..32], li[..4], "the field last");
+        // Unindexed, the same records, and no points nor indices.
+        let u = build(&m, Some(&m.scalars[0].values), true)
+            .unwrap()
+            .unindexed();
+        assert_eq!(u.bytes(), 128);
+        assert!(u.points.is_empty());
+        let (ut, up, _) = arrays(&u);
+        assert!(ut.is_empty());
+        assert_eq!(f32s(&up), rp);
+        // Without cell records, the indices stay.
+        let kept = build(&m, Some(&m.scalars[0].values), false)
+            .unwrap()
+            .unindexed();
+        assert_eq!(kept.bytes(), l.bytes());
+        assert_eq!(arrays(&kept).0, lt);
     }
 
     #[test]

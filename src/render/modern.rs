@@ -134,7 +134,7 @@ type Runs = Vec<(u32, u32)>;
 impl<'g> ModernRenderer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, prep: &'g Prepared) -> Result<ModernRenderer<'g>> {
         check_model("modern", scene.model)?;
-        let data = TetData::new(gpu, scene, prep, (true, false))?;
+        let data = TetData::new(gpu, scene, prep, (true, false, false))?;
         let pass = RasterPass::new(gpu, scene, prep, &data)?;
         Ok(ModernRenderer {
             data,

@@ -249,8 +249,8 @@ fn refuse_unbindable(shared: &[Part], max: u64, addressed: bool) -> Result<()> {
 }
 
 /// The per-cell arrays of chunk `c` of `chunk` cells, in binding order (the
-/// indices, the planes of `cell_bytes` a cell, the linear fields where the model
-/// has them) and then the hull's corners where the pre-pass computes them
+/// indices where the layout has them, the planes of `cell_bytes` a cell, the
+/// linear fields where the model has them) and then the hull's corners where the pre-pass computes them
 /// (`corners`: their bytes a cell): rooms, which `upload` fills from the layout
 /// (the corners the pre-pass writes).
 fn chunk_parts(
@@ -260,7 +260,11 @@ fn chunk_parts(
 ) -> Vec<Part<'static>> {
     let first = c as usize * chunk as usize;
     let n = (chunk as usize).min(cells - first) as u64;
-    let mut v = vec![Part::Room(n * 16), Part::Room(n * cell_bytes)];
+    let mut v = Vec::with_capacity(4);
+    if lay.index_bytes() > 0 {
+        v.push(Part::Room(n * lay.index_bytes() as u64));
+    }
+    v.push(Part::Room(n * cell_bytes));
     if lay.linear_bytes() > 0 {
         v.push(Part::Room(n * lay.linear_bytes() as u64));
     }
@@ -334,13 +338,17 @@ pub(super) fn upload(
     let cells = lay.drawn.len();
     let corner_bytes = corners.cell_bytes();
     // The shared parts, bound whole by every chunk: points and constants
-    // (bindings 0 and 3), the sort's pairs, the order; then the patterns.
-    let mut parts: Vec<Part> = vec![Part::Data(&lay.points), Part::Data(consts)];
+    // (bindings 0 and 3), the sort's pairs, the order; then the patterns. An
+    // unindexed layout binds 16 unread bytes for the points and the indices.
+    let indexed = lay.index_bytes() > 0;
+    const UNREAD: [u8; 16] = [0; 16];
+    let points: &[u8] = if indexed { &lay.points } else { &UNREAD };
+    let mut parts: Vec<Part> = vec![Part::Data(points), Part::Data(consts)];
     extra.append(&mut parts);
     refuse_unbindable(&parts, max, addressed && extra.order_room.is_some())?;
     let shared = parts.len();
-    // Then each chunk's arrays: tets, planes, linear (bindings 1, 2, 4) and
-    // the hull's corners.
+    // Then each chunk's arrays: tets (where indexed), planes, linear
+    // (bindings 1, 2, 4) and the hull's corners.
     for c in 0..chunks {
         let at = (c, chunk, cells);
         parts.extend(chunk_parts(lay, at, (cell_bytes, corner_bytes)));
@@ -349,20 +357,27 @@ pub(super) fn upload(
     let name = "modern per-tet arrays";
     let (mut buffers, places, mut upload_ms) =
         gpu.upload_set(&parts, shared, usage, memory, name)?;
-    // Each chunk's places: its arrays (tets, planes, linear), then its corners.
+    // Each chunk's places: its arrays (tets where indexed, planes, linear),
+    // then its corners.
     let per_chunk = places[shared..].chunks((places.len() - shared) / chunks as usize);
     let linear = lay.linear_bytes() > 0;
+    let arrays = indexed as usize + 1 + linear as usize;
     // Each chunk's arrays written where they are read from, chunk by chunk.
     let _step = crate::progress::step("writing the modern per-tet arrays");
     let t0 = std::time::Instant::now();
     let mut filled = gpu::Filled::default();
     for (c, at) in per_chunk.clone().enumerate() {
         let first = c * chunk as usize;
-        let arrays = &at[..2 + linear as usize];
-        filled += gpu.fill_places(&mut buffers, arrays, |d, touch| match d {
-            [t, p, l] => lay.fill(first, (t, p, l), touch),
-            [t, p] => lay.fill(first, (t, p, &mut []), touch),
-            _ => {}
+        filled += gpu.fill_places(&mut buffers, &at[..arrays], |d, touch| {
+            let (t, rest): (&mut [u8], _) = match (indexed, d) {
+                (true, [t, rest @ ..]) => (t, rest),
+                (_, rest) => (&mut [], rest),
+            };
+            match rest {
+                [p, l] => lay.fill(first, (t, p, l), touch),
+                [p] => lay.fill(first, (t, p, &mut []), touch),
+                _ => {}
+            }
         })?;
     }
     upload_ms += filled.copy_ms;
@@ -380,18 +395,22 @@ pub(super) fn upload(
     let order_at = extra.order_room.as_ref().map(|_| next()).transpose()?;
     let strips = next()?.offset;
     let column = |k: usize| per_chunk.clone().map(|c| c[k]).collect::<Vec<_>>();
+    let k = indexed as usize;
     let mut bound = vec![
         Bound::Whole(points_at),
-        Bound::PerChunk(column(0)),
-        Bound::PerChunk(column(1)),
+        match indexed {
+            true => Bound::PerChunk(column(0)),
+            false => Bound::Whole(points_at),
+        },
+        Bound::PerChunk(column(k)),
         Bound::Whole(consts_at),
     ];
     if linear {
-        bound.push(Bound::PerChunk(column(2)));
+        bound.push(Bound::PerChunk(column(k + 1)));
     }
     let corners = match corner_bytes {
         0 => corners,
-        _ => corners.placed(column(2 + linear as usize))?,
+        _ => corners.placed(column(arrays))?,
     };
     Ok(Placed {
         buffers,

@@ -231,6 +231,21 @@ fn layout_of<'p>(gpu: &Gpu, model: Model, prep: &'p Prepared) -> Result<layout::
     layout::build(&prep.mesh, scalar, records)
 }
 
+/// The layout with its points and vertex indices where a pass reads them: the
+/// compute path's footprints (`footprints`), the device sort's keys, and the
+/// passes without cell records. Cell records sorted on the CPU and drawn by
+/// the raster passes read neither ([`layout::ModernLayout::unindexed`]).
+fn indexed_for<'p>(
+    lay: layout::ModernLayout<'p>,
+    footprints: bool,
+    ordering: Option<&Ordering>,
+) -> layout::ModernLayout<'p> {
+    match footprints || ordering.is_some_and(|o| o.on_gpu) {
+        true => lay,
+        false => lay.unindexed(),
+    }
+}
+
 /// The table a scene's model needs (none for isosurfaces: the crossing is
 /// exact per fragment, or for the closed-form integration), the mesh's
 /// bounding sphere and the storage scales.
@@ -301,12 +316,14 @@ pub struct TetData<'g> {
 impl<'g> TetData<'g> {
     /// Builds and uploads a scene's data; `hull`: its path draws the orthographic
     /// hull main pass (and so may compute the hulls' corners ahead); `any_cell`:
-    /// a pass reads any cell, not only its chunk's (sorted draws do too).
+    /// a pass reads any cell, not only its chunk's (sorted draws do too);
+    /// `footprints`: its kernels find each cell's footprint through its vertex
+    /// indices (the compute path), which cell records then keep.
     pub fn new(
         gpu: &'g Gpu,
         scene: &Scene,
         prep: &Prepared,
-        (hull, any_cell): (bool, bool),
+        (hull, any_cell, footprints): (bool, bool, bool),
     ) -> Result<TetData<'g>> {
         let (model, density) = (scene.model, scene.density);
         // The segment's terms as given, or as the projection chooses them
@@ -338,6 +355,7 @@ impl<'g> TetData<'g> {
             (&mut ordering, sort_device),
             any_cell,
         )?;
+        let lay = indexed_for(lay, footprints, ordering.as_ref());
         let extra = Extra::new(ordering.as_ref(), cells);
         let consts_bytes = bytemuck::bytes_of(&consts);
         let placed = tet_chunks::upload(
@@ -368,7 +386,6 @@ impl<'g> TetData<'g> {
         let (bytes_per_tet, buffer_bytes) = (lay.bytes_per_tet(), lay.bytes() as u64);
         let (origin, drawn) = (lay.origin, lay.drawn.clone());
         drop(lay);
-
         let (table, sphere, scales) = table_and_scales(gpu, scene, prep, integration)?;
         let coords = table.as_ref().map(|t| t.coords).unwrap_or([0.0; 4]);
         let by_address = plan.addressed.then_some(plan.chunk);

@@ -32,7 +32,7 @@ impl<'g> ComputeRenderer<'g> {
         let pixels = w as u64 * h as u64;
         // The isosurface resolve reads any cell's planes and field.
         let any_cell = composite == Composite::Nearest;
-        let data = TetData::new(gpu, &inner, prep, (false, any_cell))?;
+        let data = TetData::new(gpu, &inner, prep, (false, any_cell, true))?;
         let pass = RasterPass::new(gpu, &inner, prep, &data)?;
         let cells = data.stats.tets as u32;
         // Sums stay below 2³¹ with the rounding of every contribution to spare.
