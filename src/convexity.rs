@@ -2,7 +2,7 @@
 //! report, `cellproj info`): one connected component whose boundary surface is
 //! closed, manifold and locally convex at every edge.
 
-use crate::mesh::{tet_planes, TetMesh, BOUNDARY, FACE_VERTS};
+use crate::mesh::{face_plane, TetMesh, BOUNDARY, FACE_VERTS};
 use glam::DVec3;
 
 /// Whether the mesh's boundary is convex, and if not, why (the default sort
@@ -23,32 +23,37 @@ pub fn convexity(mesh: &TetMesh) -> Convexity {
         return no(format!("{components} separate components"));
     }
     let faces = mesh.boundary_faces();
-    // Each boundary edge with the boundary faces on it, grouped by a stable
-    // sort (every face in the order found).
-    let mut edges: Vec<((u32, u32), (u32, u8))> = Vec::with_capacity(faces.len() * 3);
+    // Each boundary edge with the boundary faces on it: (edge, face) packed
+    // as its two vertices, then the face's cell and number, sorted, so an
+    // edge's faces come in the order found (cells, then faces, ascending).
+    let mut edges: Vec<u128> = Vec::with_capacity(faces.len() * 3);
     for &(t, f) in &faces {
         let tv = mesh.tets[t as usize];
         let fv = FACE_VERTS[f as usize].map(|k| tv[k]);
         for k in 0..3 {
             let (a, b) = (fv[k], fv[(k + 1) % 3]);
-            edges.push(((a.min(b), a.max(b)), (t, f)));
+            let edge = (a.min(b) as u128) << 96 | (a.max(b) as u128) << 64;
+            edges.push(edge | (t as u128) << 8 | f as u128);
         }
     }
-    edges.sort_by_key(|e| e.0);
+    edges.sort_unstable();
+    let edge_of = |e: u128| ((e >> 96) as u32, (e >> 64) as u32);
+    let face_of = |e: u128| ((e >> 8) as u32, e as u8);
     let scale = {
         let b = mesh.bounds();
         DVec3::new(b[3] - b[0], b[4] - b[1], b[5] - b[2]).length()
     };
     let mut concave = 0usize;
-    for group in edges.chunk_by(|x, y| x.0 == y.0) {
-        let &[(edge, (t0, f0)), (_, (t1, f1))] = group else {
-            let edge = group[0].0;
+    for group in edges.chunk_by(|&x, &y| x >> 64 == y >> 64) {
+        let &[first, second] = group else {
+            let edge = edge_of(group[0]);
             return no(format!(
                 "the boundary is not a closed manifold at edge {}–{}",
                 edge.0, edge.1
             ));
         };
-        let (n, a) = tet_planes(&mesh.tet_points(t0 as usize))[f0 as usize];
+        let (edge, (t0, f0), (t1, f1)) = (edge_of(first), face_of(first), face_of(second));
+        let (n, a) = face_plane(&mesh.tet_points(t0 as usize), f0 as usize);
         // The vertex of the other face that is not on the edge.
         let tv = mesh.tets[t1 as usize];
         let other = FACE_VERTS[f1 as usize]
@@ -175,5 +180,40 @@ mod tests {
         one.degenerate[0] = true;
         one.report.degenerate = 1;
         assert_eq!(components(&one), 1);
+    }
+
+    /// A block of 3×2×1 unit cubes, without the cube at x 2–3, y 1–2 where
+    /// `notched`: an L whose inner corner is one concave edge.
+    fn block(notched: bool) -> TetMesh {
+        let mut points = Vec::new();
+        for k in 0..2 {
+            for j in 0..3 {
+                for i in 0..4 {
+                    points.push(DVec3::new(i as f64, j as f64, k as f64));
+                }
+            }
+        }
+        let tets: Vec<[u32; 4]> = structured_grid_tets(4, 3, 2)
+            .into_iter()
+            .filter(|t| {
+                let c = t.iter().map(|&v| points[v as usize]).sum::<DVec3>() / 4.0;
+                !(notched && c.x > 2.0 && c.y > 1.0)
+            })
+            .collect();
+        TetMesh::new("block", points, tets, Vec::new()).unwrap()
+    }
+
+    #[test]
+    fn the_boundary_edges_tell_a_convex_block_from_a_notched_one() {
+        let whole = convexity(&block(false));
+        // 2 triangles a unit square: 2·(3·2 + 3·1 + 2·1) squares.
+        assert!(whole.convex, "{}", whole.why);
+        assert_eq!(
+            whole.why,
+            "one component, 44 boundary faces, no concave edge"
+        );
+        let notched = convexity(&block(true));
+        assert!(!notched.convex);
+        assert_eq!(notched.why, "1 concave boundary edges");
     }
 }

@@ -390,11 +390,14 @@ pub fn max_edge(p: &[DVec3; 4]) -> f64 {
 /// The four face planes of a positively oriented tet: unit outward normal `n_i`
 /// and constant `a_i` with `n_i · x = a_i` on face `i` (opposite vertex `i`, §3.2).
 pub fn tet_planes(p: &[DVec3; 4]) -> [(DVec3, f64); 4] {
-    std::array::from_fn(|i| {
-        let [a, b, c] = FACE_VERTS[i].map(|k| p[k]);
-        let n = (b - a).cross(c - a).normalize_or_zero();
-        (n, n.dot(a))
-    })
+    std::array::from_fn(|i| face_plane(p, i))
+}
+
+/// Face `i`'s plane of [`tet_planes`] alone.
+pub fn face_plane(p: &[DVec3; 4], i: usize) -> (DVec3, f64) {
+    let [a, b, c] = FACE_VERTS[i].map(|k| p[k]);
+    let n = (b - a).cross(c - a).normalize_or_zero();
+    (n, n.dot(a))
 }
 
 /// The constant gradient `g` of the linear scalar in a tet and the offset `c`
