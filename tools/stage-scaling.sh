@@ -21,6 +21,9 @@
 # fixed ms + µs a cell (least squares in relative terms, so the small meshes count as
 # much as the large), with the largest miss of that line at any size.
 #
+# RAYON_NUM_THREADS=1 runs every stage on one thread (the header says so): the
+# algorithms' own scaling, without the cost of waking a second processor.
+#
 #   tools/stage-scaling.sh [OUTDIR]     (raw JSON in OUTDIR; Markdown on stdout)
 #   CELLPROJ_BIN as for tools/reproduce.sh; SIZES="16 44 88 180" the cubes; REPEAT=3;
 #   SORT=mpvo; REUSE=1 tables the rows already in OUTDIR instead of rendering them
@@ -47,14 +50,14 @@ for r in $(seq 1 "$repeat"); do
       --size 64x64 --view 30,25 --json >"$out/cube_${n}_$r.json"
   done
 done
-python3 - "$out" "$repeat" "$sort" $sizes <<'PY'
+python3 - "$out" "$repeat" "$sort" "${RAYON_NUM_THREADS:-}" $sizes <<'PY'
 import json, statistics, sys
-out, repeat, sort, sizes = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4:]
+out, repeat, sort, threads, sizes = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5:]
 runs = {n: [json.load(open(f"{out}/cube_{n}_{r}.json")) for r in range(1, repeat + 1)] for n in sizes}
 first = runs[sizes[0]][0]
 h = first["host"]
 print(f"sorted volume, modern, 64², {first['device']}; host: {h['cpu']} ({h.get('cpu_id', '')}), "
-      f"{h['cores']} cores; median of {repeat} runs a size")
+      f"{h['cores']} cores" + (f", RAYON_NUM_THREADS={threads}" if threads else "") + f"; median of {repeat} runs a size")
 print()
 stages = [("reading: the mesh and its checks", [("cpu_ms", "load"), ("cpu_ms", "adjacency", -1)]),
           ("the face adjacency", [("cpu_ms", "adjacency")]),
