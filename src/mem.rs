@@ -207,6 +207,15 @@ pub fn backed_ms() -> f64 {
     BACKED_NS.with(|ns| ns.get()) as f64 * 1e-6
 }
 
+/// Runs `f`: what it returns, the milliseconds it took less this thread's
+/// wait in it for fresh memory to be backed ([`backed_ms`]), and that wait.
+pub fn timed_apart<T>(f: impl FnOnce() -> T) -> (T, f64, f64) {
+    let (t0, before) = (std::time::Instant::now(), backed_ms());
+    let out = f();
+    let touch_ms = backed_ms() - before;
+    (out, t0.elapsed().as_secs_f64() * 1e3 - touch_ms, touch_ms)
+}
+
 /// Bytes each thread backs at a time in [`backed_room`].
 const BACKED_PIECE: usize = 16 << 20;
 
@@ -343,6 +352,9 @@ mod tests {
             assert_eq!(resident, pages, "{n}: {resident} of {pages} pages backed");
             assert!(backed_ms() > before, "{n}: the wait was not counted");
         }
+        // timed_apart: the wait in it, and the rest of its time, apart.
+        let (room, own_ms, touch_ms) = timed_apart(|| backed_room::<u64>(3 << 20));
+        assert!(room.capacity() >= 3 << 20 && touch_ms > 0.0 && own_ms >= 0.0);
         let v = backed_vec(3 << 20, 7u16);
         assert!(v.len() == 3 << 20 && v.iter().all(|&x| x == 7));
         let huge: Vec<u64> = huge_backed_room(9 << 20);

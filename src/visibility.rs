@@ -241,11 +241,11 @@ impl Sorter {
     /// Returns the time of taking and touching those rooms and of backing the
     /// centroids' fresh memory (ms): the system's cost rather than the sort's.
     pub fn prepare(&self, sort: Sort) -> f64 {
-        let touched = crate::mem::backed_ms();
-        if sort == Sort::Centroid || (sort == Sort::Mpvo && !self.convexity.convex) {
-            self.centroids();
-        }
-        let centroids_touch = crate::mem::backed_ms() - touched;
+        let ((), _, centroids_touch) = crate::mem::timed_apart(|| {
+            if sort == Sort::Centroid || (sort == Sort::Mpvo && !self.convexity.convex) {
+                self.centroids();
+            }
+        });
         let rooms = std::time::Instant::now();
         if sort == Sort::Centroid {
             if let Ok(mut ws) = self.workspace.lock() {

@@ -196,10 +196,7 @@ impl TetMesh {
             ));
         }
         let beyond = |v: f64| v.abs() > MAX_COORDINATE;
-        if let Some(i) = points
-            .par_iter()
-            .position_first(|p| !p.is_finite() || beyond(p.abs().max_element()))
-        {
+        if let Some(i) = first_where(&points, |p| !p.is_finite() || beyond(p.abs().max_element())) {
             let p = points[i];
             return Err(err(
                 Location::Point(i),
@@ -242,10 +239,7 @@ impl TetMesh {
             }
         }
         let n = points.len() as u32;
-        if let Some(c) = tets
-            .par_iter()
-            .position_first(|t| t.iter().any(|&v| v >= n))
-        {
+        if let Some(c) = first_where(&tets, |t| t.iter().any(|&v| v >= n)) {
             let bad = tets[c].iter().find(|&&v| v >= n).copied().unwrap_or(n);
             return Err(err(
                 Location::Cell(c),
@@ -253,10 +247,9 @@ impl TetMesh {
             ));
         }
         let (degenerate, report) = orient(&points, &mut tets);
-        let (t0, touched) = (std::time::Instant::now(), crate::mem::backed_ms());
-        let neighbors = adjacency::face_adjacency(&tets, points.len())
-            .map_err(|(c, msg)| err(Location::Cell(c), msg))?;
-        let adjacency_ms = t0.elapsed().as_secs_f64() * 1e3 - (crate::mem::backed_ms() - touched);
+        let (neighbors, adjacency_ms, _) =
+            crate::mem::timed_apart(|| adjacency::face_adjacency(&tets, points.len()));
+        let neighbors = neighbors.map_err(|(c, msg)| err(Location::Cell(c), msg))?;
         Ok(TetMesh {
             points,
             tets,

@@ -67,11 +67,10 @@ impl Ordering {
             return Ok(None);
         }
         let _step = crate::progress::step("building the visibility sort's face planes");
-        let (t0, touched) = (std::time::Instant::now(), crate::mem::backed_ms());
-        let sorter = Sorter::new(mesh.clone());
+        let t0 = std::time::Instant::now();
         // The set-up's own arrays' first touch, the system's, goes with the
         // kept rooms' (`first_touch`).
-        let arrays_ms = crate::mem::backed_ms() - touched;
+        let (sorter, _, arrays_ms) = crate::mem::timed_apart(|| Sorter::new(mesh.clone()));
         let sort = scene.knobs.sort.unwrap_or_else(|| sorter.default_sort());
         let (on_gpu, why_device) = match (scene.knobs.sort_device, sort) {
             (SortDevice::Gpu, Sort::Centroid) => (true, "asked for".to_string()),

@@ -6,7 +6,6 @@ use crate::error::{Error, Result};
 use crate::mesh::TetMesh;
 use crate::optics::tf::TransferFunction;
 use crate::scene::Scene;
-use std::time::Instant;
 
 /// The mesh, its scalar and TF, and the camera of a scene, loaded and resolved.
 pub struct Prepared {
@@ -36,10 +35,8 @@ pub fn prepare(scene: &Scene) -> Result<Prepared> {
 pub fn prepare_whole(scene: &Scene) -> Result<(Prepared, Whole)> {
     // Checked when the scene is resolved too; the viewer's model key comes here.
     scene.model.require_isovalues(scene.isovalues.len())?;
-    let (t0, touched) = (Instant::now(), crate::mem::backed_ms());
-    let mesh = scene.source.load()?;
-    let touch_ms = crate::mem::backed_ms() - touched;
-    let load_ms = t0.elapsed().as_secs_f64() * 1e3 - touch_ms;
+    let (mesh, load_ms, touch_ms) = crate::mem::timed_apart(|| scene.source.load());
+    let mesh = mesh?;
     mesh.check_drawable()?;
     let whole = Whole::of(scene, &mesh)?;
     let mut prep = prepare_part(scene, mesh, &whole, load_ms)?;
