@@ -2,7 +2,7 @@
 //! machine to start work on an idle thread, the fixed part of every one-time
 //! stage's time on a small mesh (tools/stage-scaling.sh, issue 32). Two
 //! Markdown tables, medians with the 10th and 90th percentiles over TRIES
-//! (default 40):
+//! (1 to 100000, default 40; another is refused with exit 2):
 //!
 //! - the wake: a thread asleep on a condition variable for a gap (0.1, 1, 5 ms)
 //!   is notified; the time until it runs;
@@ -108,11 +108,16 @@ fn region(pool: &rayon::ThreadPool, items: usize, each: Duration) -> f64 {
 }
 
 fn main() {
-    let tries: usize = std::env::args()
-        .nth(1)
-        .and_then(|a| a.parse().ok())
-        .filter(|&n| n > 0)
-        .unwrap_or(40);
+    let tries: usize = match std::env::args().nth(1) {
+        None => 40,
+        Some(a) => match a.parse() {
+            Ok(n) if (1..=100_000).contains(&n) => n,
+            _ => {
+                eprintln!("thread_wake: TRIES must be a whole number from 1 to 100000, not '{a}'");
+                std::process::exit(2);
+            }
+        },
+    };
     let cpus = allowed();
     let (Ok(free), Ok(pinned)) = (pool(&cpus, false), pool(&cpus, true)) else {
         eprintln!("thread_wake: no thread pool");
